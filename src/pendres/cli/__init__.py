@@ -1,0 +1,1 @@
+"""The ``pendres`` command line: a thin shell over the library."""

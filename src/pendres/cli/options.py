@@ -1,0 +1,93 @@
+"""Options and error handling shared by every command."""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from ..errors import PendresError
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def scene_argument(f):
+    return click.argument("scene", metavar="SCENE", type=click.Path(dir_okay=True))(f)
+
+
+def set_option(f):
+    return click.option(
+        "--set", "overrides", multiple=True, metavar="KEY=VALUE",
+        help="Override a scene key, e.g. --set params.c2=0.004 (repeatable).")(f)
+
+
+def output_option(required: bool = False, help_text: str = "Write the result to this HDF5 file."):
+    def deco(f):
+        return click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
+                            required=required, help=help_text)(f)
+    return deco
+
+
+def plot_option(f):
+    return click.option("--plot", "plot", type=click.Path(dir_okay=False), default=None,
+                        help="Draw a figure to FILE (.png, .pdf or .svg).")(f)
+
+
+def format_option(f):
+    return click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+                        show_default=True, help="How to print the result on stdout.")(f)
+
+
+def quiet_option(f):
+    return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
+
+
+def check_output_path(path: str | None, key: str, suffixes=None) -> None:
+    """Refuse an output path before any work is done."""
+    if path is None:
+        return
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise click.BadParameter(f"{path!r}: expected a file name ending in {', '.join(suffixes)}",
+                                 param_hint=key)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise click.BadParameter(f"{path!r}: the folder {str(parent)!r} does not exist", param_hint=key)
+    if not os.access(parent, os.W_OK):
+        raise click.BadParameter(f"{path!r}: the folder {str(parent)!r} is not writable", param_hint=key)
+    if p.is_dir():
+        raise click.BadParameter(f"{path!r}: is a directory, expected a file", param_hint=key)
+
+
+def check_outputs(output=None, plot=None):
+    check_output_path(output, "'-o' / '--output'", (".h5", ".hdf5", ".nc"))
+    check_output_path(plot, "'--plot'", PLOT_SUFFIXES)
+
+
+def command_line() -> str:
+    return " ".join(["pendres", *sys.argv[1:]]) if sys.argv else "pendres"
+
+
+def guarded(f):
+    """Turn library errors into one line on stderr and exit code 2 (no traceback)."""
+
+    @functools.wraps(f)
+    def wrapper(*args, **kwargs):
+        try:
+            return f(*args, **kwargs)
+        except PendresError as exc:
+            click.echo(f"Error: {exc}", err=True)
+            raise SystemExit(getattr(exc, "exit_code", 2)) from None
+        except KeyboardInterrupt:
+            click.echo("Interrupted; no output file was written.", err=True)
+            raise SystemExit(130) from None
+
+    return wrapper
+
+
+def load(scene: str, overrides):
+    from ..config import load_scene
+    return load_scene(scene, overrides)

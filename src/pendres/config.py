@@ -1,0 +1,210 @@
+"""YAML scene -> validated :class:`~pendres.params.Scene`.
+
+The only YAML reader. Validation happens here, before any work: unknown keys
+(with a did-you-mean), wrong types and non-finite numbers are caught against
+the schema below; physical ranges are checked by the records in ``params``.
+Every failure is a :class:`~pendres.errors.SceneError` whose one-line message
+names the key, the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from pathlib import Path
+
+import yaml
+
+from .errors import MISSING, UNKNOWN, SceneError
+from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
+                     TimeGrid, SWEEPABLE)
+
+NUMBER, INT, STR, LIST, SECTION = "a number", "an integer", "a string", "a list", "a mapping"
+
+_AXIS = {"parameter": STR, "from": NUMBER, "to": NUMBER, "num": INT}
+
+#: The scene vocabulary: section -> key -> kind. One source of truth for what
+#: a scene may contain (documented in the README's scene reference).
+SCHEMA: dict = {
+    "params": {k: NUMBER for k in ("w", "c1", "c2", "f1", "f2", "p1", "p2", "sigma2",
+                                   "rx", "px", "sigma1", "ry", "py")},
+    "initial": {k: NUMBER for k in ("z", "zdot", "phi", "phidot")},
+    "time": {"start": NUMBER, "end": NUMBER, "samples": INT, "dt": NUMBER},
+    "solver": {"rtol": NUMBER, "atol": NUMBER, "max_steps": INT, "method": STR},
+    "coefficients": STR,
+    "outputs": {"series": LIST, "extrema": LIST},
+    "sweep": {**_AXIS, "family": SECTION},
+    "map": {"x": _AXIS, "y": _AXIS},
+}
+
+
+def _did_you_mean(word: str, choices) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'?" if close else ""
+
+
+def _unknown(key: str, choices) -> SceneError:
+    leaf = key.rsplit(".", 1)[-1]
+    return SceneError(key, UNKNOWN, "one of " + ", ".join(choices),
+                      _did_you_mean(leaf, choices))
+
+
+def _check_types(data, schema, prefix: str = "") -> None:
+    if not isinstance(data, dict):
+        raise SceneError(prefix.rstrip(".") or "scene", data, SECTION)
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        if not isinstance(key, str) or key not in schema:
+            raise _unknown(dotted, schema)
+        kind = schema[key]
+        if isinstance(kind, dict):
+            _check_types(value, kind, dotted + ".")
+        elif kind == NUMBER:
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise SceneError(dotted, value, NUMBER)
+            if not math.isfinite(value):
+                raise SceneError(dotted, value, "a finite number")
+        elif kind == INT:
+            if isinstance(value, float) and value.is_integer():
+                continue  # 1e6 in YAML is a float; a whole value is accepted
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise SceneError(dotted, value, INT)
+        elif kind == STR and not isinstance(value, str):
+            raise SceneError(dotted, value, STR)
+        elif kind == LIST and not isinstance(value, list):
+            raise SceneError(dotted, value, LIST)
+        elif kind == SECTION and not isinstance(value, dict):
+            raise SceneError(dotted, value, SECTION)
+
+
+def _ints(section: dict, *keys) -> dict:
+    out = dict(section)
+    for k in keys:
+        if isinstance(out.get(k), float):
+            out[k] = int(out[k])
+    return out
+
+
+def _params(d: dict) -> Params:
+    d = dict(d)
+    if "w" not in d:
+        raise SceneError("params.w", MISSING, "a positive number (the key is required)")
+    for a, b in (("px", "sigma1"), ("p2", "sigma2")):
+        if a in d and b in d:
+            raise SceneError(f"params.{b}", d[b], f"either params.{a} or params.{b}, not both")
+    if "sigma1" in d:
+        d["px"] = 1.0 + d.pop("sigma1")
+    if "sigma2" in d:
+        d["p2"] = d["w"] + d.pop("sigma2")
+    return Params(**d)
+
+
+def _axis(d: dict, key: str) -> Axis:
+    for k in ("parameter", "from", "to", "num"):
+        if k not in d:
+            raise SceneError(f"{key}.{k}", MISSING, "a value (from, to, num and parameter are required)")
+    d = _ints(d, "num")
+    return Axis(d["parameter"], d["from"], d["to"], d["num"], key=key)
+
+
+def _family(d: dict) -> tuple[str, tuple[float, ...]]:
+    if len(d) != 1:
+        raise SceneError("sweep.family", d, "one parameter mapped to a list of values")
+    (name, values), = d.items()
+    if name not in SWEEPABLE:
+        raise SceneError(f"sweep.family.{name}", UNKNOWN,
+                         "one of " + ", ".join(SWEEPABLE), _did_you_mean(name, SWEEPABLE))
+    if not isinstance(values, list) or not values or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+        raise SceneError(f"sweep.family.{name}", values, "a non-empty list of finite numbers")
+    return name, tuple(float(v) for v in values)
+
+
+def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
+    """Validate a scene given as a mapping (what the YAML file holds)."""
+    if data is None:
+        data = {}
+    _check_types(data, SCHEMA)
+    if "params" not in data:
+        raise SceneError("params", MISSING, "a mapping of the system parameters (at least w)")
+    sweep = data.get("sweep") or {}
+    family = _family(sweep["family"]) if "family" in sweep else None
+    sweep_axis = {k: v for k, v in sweep.items() if k != "family"}
+    m = data.get("map")
+    return Scene(
+        params=_params(data["params"]),
+        initial=Initial(**data.get("initial", {})),
+        time=TimeGrid(**_ints(data["time"], "samples")) if "time" in data else None,
+        solver=SolverOptions(**_ints(data.get("solver", {}), "max_steps")),
+        coefficients=data.get("coefficients", "derived"),
+        outputs=Outputs(**data.get("outputs", {})),
+        sweep=_axis(sweep_axis, "sweep") if sweep_axis else None,
+        family=family,
+        map=(_axis(m.get("x", {}), "map.x"), _axis(m.get("y", {}), "map.y")) if m else None,
+        source=source,
+        path=path,
+    )
+
+
+def _parse_value(text: str):
+    try:
+        return yaml.safe_load(text) if text.strip() else None
+    except yaml.YAMLError:
+        return text
+
+
+def apply_overrides(data: dict, overrides) -> dict:
+    """Apply ``dotted.key=VALUE`` strings to a scene mapping (VALUE is read as YAML)."""
+    data = copy.deepcopy(data) if data else {}
+    for item in overrides or ():
+        if "=" not in item:
+            raise SceneError("--set", item, "dotted.key=VALUE, e.g. params.c2=0.004")
+        dotted, text = item.split("=", 1)
+        dotted = dotted.strip()
+        parts = dotted.split(".")
+        schema, node = SCHEMA, data
+        for i, part in enumerate(parts):
+            here = ".".join(parts[: i + 1])
+            if not isinstance(schema, dict) or part not in schema:
+                raise _unknown(here, schema if isinstance(schema, dict) else {})
+            if i == len(parts) - 1:
+                if isinstance(schema[part], dict):
+                    raise SceneError(f"--set {dotted}", text, f"a leaf key below '{dotted}'")
+                node[part] = _parse_value(text)
+            else:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise SceneError(here, node, SECTION)
+                schema = schema[part]
+    return data
+
+
+def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
+    """Scene from YAML text, with optional ``dotted.key=VALUE`` overrides."""
+    where = path or "scene"
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise SceneError(where, "(broken YAML)", f"valid YAML: {problem}{at}") from None
+    if data is not None and not isinstance(data, dict):
+        raise SceneError(where, data, "a YAML mapping with sections such as params, time")
+    data = apply_overrides(data or {}, overrides)
+    return build_scene(data, source=text, path=path)
+
+
+def load_scene(path, overrides=()) -> Scene:
+    """Read and validate a scene file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError("SCENE", str(path), "an existing scene file") from None
+    except IsADirectoryError:
+        raise SceneError("SCENE", str(path), "a file, not a directory") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError("SCENE", str(path), f"a readable UTF-8 file ({exc.__class__.__name__})") from None
+    return parse_scene(text, overrides, path=str(path))
