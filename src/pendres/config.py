@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import re
 from pathlib import Path
 
 import yaml
@@ -19,6 +20,24 @@ import yaml
 from .errors import MISSING, UNKNOWN, SceneError
 from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
                      TimeGrid, SWEEPABLE)
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML loader that also reads 1e-9 (no dot) as a number, as users write it."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                  |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def yaml_load(text: str):
+    return yaml.load(text, Loader=_Loader)
+
 
 NUMBER, INT, STR, LIST, SECTION = "a number", "an integer", "a string", "a list", "a mapping"
 
@@ -149,7 +168,7 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
 
 def _parse_value(text: str):
     try:
-        return yaml.safe_load(text) if text.strip() else None
+        return yaml_load(text) if text.strip() else None
     except yaml.YAMLError:
         return text
 
@@ -184,7 +203,7 @@ def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
     """Scene from YAML text, with optional ``dotted.key=VALUE`` overrides."""
     where = path or "scene"
     try:
-        data = yaml.safe_load(text)
+        data = yaml_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
