@@ -12,7 +12,14 @@ params:
   c2: 0.004        # sec. 4
   rx: 0.001        # sec. 4
   ry: 0.001        # sec. 4
-initial:           # not given in the paper (see README: Fig. 2 initial conditions)
+initial:
+  # Not given in the paper. The pendulum starts at rest in its static equilibrium
+  # (z = phi = 0, zdot = phidot = 0), the only start that needs no invented numbers.
+  # The z-mode then builds up through the kinematic resonance px ~ 1 with beats of
+  # period ~ 2 pi / |sigma1| ~ 300, and phi through the moment f2 at p2 ~ w, as in the
+  # paper's Fig. 2. `pendres modulate` maps this state to a1(0) ~ 5e-4, a2(0) ~ 0.032:
+  # the free motion that cancels, at t = 0, the non-resonant forced responses to
+  # f1 cos(p1 t) and to the support motion ry sin(py t) (see pendres.modulate).
   z: 0.0
   zdot: 0.0
   phi: 0.0

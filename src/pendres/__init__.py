@@ -23,7 +23,7 @@ _EXPORTS = {
     "load_scene": "config",
     "parse_scene": "config",
     "simulate": "simulate",
-    "Trajectory": "results",
+    "Trajectory": "simulate",
 }
 
 

@@ -7,7 +7,20 @@ The slow flow has the structure (F1 = rx px^2 / 2, F2 = f2 / (2 w))::
     a2' = -c2/2 a2 + F2 sin(theta2)                                  (47)
     a2 theta2' = sigma2 a2 + beta a2 a1^2 + gamma a2^3 + F2 cos(theta2)   (46)
 
-so a set is three functions of w: alpha, beta, gamma.
+so a set is three functions of w: alpha, beta, gamma.  With z ~ a1 cos(tau + psi1),
+phi ~ a2 cos(w tau + psi2) and theta_j = sigma_j tau - psi_j, the free (unforced, undamped)
+frequencies are 1 - alpha a2^2 for the z-mode and w - beta a1^2 - gamma a2^2 for the swing.
+
+Sets:
+
+* ``derived`` -- the multiple-scale derivation of ``scripts/derive_slowflow.py`` applied to
+  (13)-(14) with the paper's orderings; checked against frequencies measured on the full
+  equations in ``tests/test_frequency_shifts.py``.
+* ``paper`` -- as printed in (44) and (46) (identical to (42)-(43)).
+* ``paper49`` -- alpha, beta as printed, and the gamma implied by the frequency response (49),
+  which disagrees with (46); the curves of Figs. 3-6 may have been drawn from (48)-(49).
+
+See docs/errata.md for the comparison.
 """
 
 from __future__ import annotations
@@ -31,6 +44,14 @@ class CoefficientSet:
         return self.alpha(w), self.beta(w), self.gamma(w)
 
 
+DERIVED = CoefficientSet(
+    name="derived",
+    source="multiple-scale derivation from (13)-(14), scripts/derive_slowflow.py",
+    alpha=lambda w: 3 * w**2 * (1 - w**2) / (4 * (4 * w**2 - 1)),
+    beta=lambda w: 3 * w * (1 - w**2) / (4 * (4 * w**2 - 1)),
+    gamma=lambda w: w * (w**2 - 1) * (8 * w**2 + 1) / (16 * (4 * w**2 - 1)),
+)
+
 PAPER = CoefficientSet(
     name="paper",
     source="as printed in eqs. (44) and (46) of the paper",
@@ -39,7 +60,15 @@ PAPER = CoefficientSet(
     gamma=lambda w: (8 * w**4 + 5 * w**2 - 1) * w / (16 * (4 * w**2 - 1)),
 )
 
-SETS = {"paper": PAPER}
+PAPER49 = CoefficientSet(
+    name="paper49",
+    source="alpha, beta as printed in (44), (46); gamma as implied by the printed (49)",
+    alpha=PAPER.alpha,
+    beta=PAPER.beta,
+    gamma=lambda w: (8 * w**4 - 5 * w**2 + 1) * w / (16 * (4 * w**2 - 1)),
+)
+
+SETS = {"derived": DERIVED, "paper": PAPER, "paper49": PAPER49}
 
 
 def get(name: str) -> CoefficientSet:
@@ -50,19 +79,56 @@ def get(name: str) -> CoefficientSet:
         raise SceneError("coefficients", name, "one of " + ", ".join(SETS)) from None
 
 
-#: Half-width of the band around the internal resonance 1 = 2w where the
-#: slow flow (44)-(47) does not hold (its coefficients are singular at w = 1/2).
-INTERNAL_RESONANCE_GAP = 0.03
+#: Half-width of the band around the internal resonance 1 = 2w where the slow flow
+#: (44)-(47) is refused.  The coefficients are singular at w = 1/2, and a z-oscillation of
+#: amplitude a1 makes the swing autoparametrically unstable (which the slow flow cannot
+#: show) for |w - 1/2| < 3 a1 / 8 (measured on the full equations: +-0.018 at a1 = 0.05,
+#: +-0.036 at a1 = 0.1).  0.05 keeps that band out for a1 up to about 0.13; at its edge
+#: (w = 0.45) the swing's measured frequency shift at a2 = 0.05 is within 2 % of the
+#: derived gamma a2^2.  No other value of w makes the third-order slow flow singular
+#: (at w = 1 the would-be resonant cubic terms have zero coefficient).
+INTERNAL_RESONANCE_GAP = 0.05
+
+#: Half-width of the bands around the external resonances that (44)-(47) assumes absent:
+#: py = w, py = |1 - w|, py = 1 + w (for ry > 0) and p1 = 1 (for f1 > 0); section 4.
+EXTERNAL_RESONANCE_GAP = 0.05
 
 
-def check_validity(w) -> None:
-    """Refuse w near the internal resonance 1 = 2w, where this slow flow breaks down."""
+def _first(values, bad) -> float:
+    return float(np.broadcast_to(values, np.shape(bad))[bad][0])
+
+
+def check_validity(w, *, py=None, ry=None, p1=None, f1=None) -> None:
+    """Refuse parameters where the slow flow (44)-(47) does not hold.
+
+    Always: w near the internal resonance 1 = 2w.  If ``py`` and ``ry`` are given: py near
+    w, |1 - w| or 1 + w while ry > 0.  If ``p1`` and ``f1`` are given: p1 near 1 while
+    f1 > 0.  Arguments broadcast; the first offending value is named.
+    """
+    from .errors import OutsideValidityError
     w = np.asarray(w, dtype=float)
-    bad = np.abs(2.0 * w - 1.0) < 2.0 * INTERNAL_RESONANCE_GAP
+    bad = np.atleast_1d(np.abs(2.0 * w - 1.0) < 2.0 * INTERNAL_RESONANCE_GAP)
     if np.any(bad):
-        from .errors import OutsideValidityError
-        wb = float(np.atleast_1d(w)[np.atleast_1d(bad)][0])
         raise OutsideValidityError(
-            f"params.w: got {wb:g}, expected |w - 1/2| >= {INTERNAL_RESONANCE_GAP:g}: near the "
-            "internal resonance 1 = 2w the slow flow (44)-(47) is outside its validity "
-            "(its coefficients are singular at w = 1/2)")
+            f"params.w: got {_first(np.atleast_1d(w), bad):g}, expected |w - 1/2| >= "
+            f"{INTERNAL_RESONANCE_GAP:g}: near the internal resonance 1 = 2w the scene is "
+            "outside the validity of the slow flow (44)-(47) (its coefficients are singular "
+            "at w = 1/2)")
+    g = EXTERNAL_RESONANCE_GAP
+    if py is not None and ry is not None:
+        py_, ry_, w_ = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float)) for x in (py, ry, w)))
+        near = np.minimum.reduce([np.abs(py_ - w_), np.abs(py_ - np.abs(1 - w_)), np.abs(py_ - 1 - w_)])
+        bad = (near < g) & (ry_ > 0)
+        if np.any(bad):
+            raise OutsideValidityError(
+                f"params.py: got {_first(py_, bad):g}, expected py at least {g:g} away from w, "
+                "|1 - w| and 1 + w when ry > 0: near these resonances the scene is outside "
+                "the validity of the slow flow (44)-(47), which omits the ry excitation")
+    if p1 is not None and f1 is not None:
+        p1_, f1_ = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float)) for x in (p1, f1)))
+        bad = (np.abs(p1_ - 1.0) < g) & (f1_ > 0)
+        if np.any(bad):
+            raise OutsideValidityError(
+                f"params.p1: got {_first(p1_, bad):g}, expected |p1 - 1| >= {g:g} when f1 > 0: "
+                "near p1 = 1 the scene is outside the validity of the slow flow (44)-(47), "
+                "which omits the f1 excitation")

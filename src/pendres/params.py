@@ -11,11 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+from .coefficients import SETS as _COEFFICIENT_SETS
 from .errors import SceneError
 
 SERIES = ("z", "zdot", "phi", "phidot")
 EXTREMA_SERIES = ("z", "phi")
-COEFFICIENT_SETS = ("derived", "paper")
+COEFFICIENT_SETS = tuple(_COEFFICIENT_SETS)  # the names of pendres.coefficients.SETS
 METHODS = ("dop853", "dopri5")
 
 #: Sane ranges of the solver tolerances (inclusive).

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from ..errors import PendresError
+from ..errors import PendresError, SceneError
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -46,25 +46,27 @@ def quiet_option(f):
 
 
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
-    """Refuse an output path before any work is done."""
+    """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:
         return
     p = Path(path)
     if suffixes and p.suffix.lower() not in suffixes:
-        raise click.BadParameter(f"{path!r}: expected a file name ending in {', '.join(suffixes)}",
-                                 param_hint=key)
+        raise SceneError(key, path, "a file name ending in " + ", ".join(suffixes))
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
-        raise click.BadParameter(f"{path!r}: the folder {str(parent)!r} does not exist", param_hint=key)
+        raise SceneError(key, path, f"a file in an existing folder ({str(parent)!r} does not exist)")
     if not os.access(parent, os.W_OK):
-        raise click.BadParameter(f"{path!r}: the folder {str(parent)!r} is not writable", param_hint=key)
+        raise SceneError(key, path, f"a file in a writable folder ({str(parent)!r} is not writable)")
     if p.is_dir():
-        raise click.BadParameter(f"{path!r}: is a directory, expected a file", param_hint=key)
+        raise SceneError(key, path, "a file name, not a directory")
 
 
-def check_outputs(output=None, plot=None):
-    check_output_path(output, "'-o' / '--output'", (".h5", ".hdf5", ".nc"))
-    check_output_path(plot, "'--plot'", PLOT_SUFFIXES)
+def check_outputs(output=None, plot=None, **others):
+    """Check -o/--output (HDF5), --plot and any other figure paths given as keywords."""
+    check_output_path(output, "--output", (".h5", ".hdf5", ".nc"))
+    check_output_path(plot, "--plot", PLOT_SUFFIXES)
+    for name, path in others.items():
+        check_output_path(path, "--" + name.replace("_", "-"), PLOT_SUFFIXES)
 
 
 def command_line() -> str:

@@ -1,0 +1,127 @@
+"""The full equations of motion (13)-(14) of the paper, exact trigonometry.
+
+State ``y = (z, zdot, phi, phidot)``, shape ``(4,)``; dimensionless time ``t``
+(the paper's tau). Eq. (13) gives z'' directly; eq. (14) is divided by the
+squared spring length ``(1 + z)**2`` to give phi''::
+
+    z''   = f1 cos(p1 t) - c1 z' + (1+z) phi'^2 - z - w^2 (1 - cos phi)
+            + rx px^2 cos(px t) cos phi + ry py^2 sin(py t) sin phi            (13)
+    phi'' = [f2 cos(p2 t) - (c2 + 2 (1+z) z') phi' - w^2 (1+z) sin phi
+             + ry py^2 (1+z) sin(py t) cos phi
+             - rx px^2 (1+z) cos(px t) sin phi] / (1+z)^2                      (14)
+
+No Taylor expansion is made (that is the slow flow's business). The equations
+are singular where the spring length ``1 + z`` vanishes; the integrator stops
+there.
+
+Parameters travel as one float array ``p`` of shape ``(11,)`` in the order of
+:data:`PARAM_ORDER`. Terms whose amplitude is zero (rx, ry, f1, f2, c1, c2) are
+compiled out: the kernel takes one boolean per term, and the specialised
+kernels built by :func:`make_rhs` (and the integrator in ``integrate.py``) pass
+them as compile-time constants, so the dead branches never reach the machine
+code. Each specialisation is cached on disk by numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Order of the parameter array ``p`` used by every kernel.
+PARAM_ORDER = ("w", "c1", "c2", "f1", "p1", "f2", "p2", "rx", "px", "ry", "py")
+#: The terms that can be compiled out, in the order of the boolean flags.
+TERMS = ("rx", "ry", "f1", "f2", "c1", "c2")
+
+W, C1, C2, F1, P1, F2, P2, RX, PX, RY, PY = range(11)
+
+
+def param_array(params) -> np.ndarray:
+    """``Params`` -> float array of shape (11,) in :data:`PARAM_ORDER`."""
+    return np.array([float(getattr(params, name)) for name in PARAM_ORDER])
+
+
+def term_flags(params) -> tuple[bool, ...]:
+    """Which of :data:`TERMS` are present (non-zero amplitude) in ``params``."""
+    return tuple(bool(getattr(params, name) != 0.0) for name in TERMS)
+
+
+@njit(cache=True, inline="always")
+def accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2):
+    """Write dy/dt of eqs. (13)-(14) into ``out`` (shape (4,)).
+
+    ``t`` float, ``y`` (4,), ``p`` (11,) in PARAM_ORDER; the six flags say
+    which terms exist. Returns nothing; ``out`` may not alias ``y``.
+    """
+    z = y[0]
+    zd = y[1]
+    phi = y[2]
+    phid = y[3]
+    w2 = p[W] * p[W]
+    # half-angle forms: two trigonometric calls, and 1 - cos(phi) = 2 sin^2(phi/2)
+    # without cancellation for small phi
+    sh = math.sin(0.5 * phi)
+    ch = math.cos(0.5 * phi)
+    one_minus_c = 2.0 * sh * sh
+    s = 2.0 * sh * ch
+    c = 1.0 - one_minus_c
+    length = 1.0 + z
+    zdd = length * phid * phid - z - w2 * one_minus_c
+    # phi'' * (1+z): the terms of (14) that carry one factor (1+z)
+    pl = -2.0 * zd * phid - w2 * s
+    # phi'' * (1+z)^2: the terms of (14) without that factor
+    pl2 = 0.0
+    if has_rx:
+        ax = p[RX] * p[PX] * p[PX] * math.cos(p[PX] * t)
+        zdd += ax * c
+        pl -= ax * s
+    if has_ry:
+        ay = p[RY] * p[PY] * p[PY] * math.sin(p[PY] * t)
+        zdd += ay * s
+        pl += ay * c
+    if has_f1:
+        zdd += p[F1] * math.cos(p[P1] * t)
+    if has_c1:
+        zdd -= p[C1] * zd
+    if has_f2:
+        pl2 += p[F2] * math.cos(p[P2] * t)
+    if has_c2:
+        pl2 -= p[C2] * phid
+    out[0] = zd
+    out[1] = zdd
+    out[2] = phid
+    out[3] = (pl + pl2 / length) / length
+
+
+_RHS_CACHE: dict = {}
+
+
+def make_rhs(flags):
+    """A compiled ``rhs(t, y, p, out)`` with the terms in ``flags`` fixed.
+
+    ``flags`` is a 6-tuple of booleans in the order of :data:`TERMS` (see
+    :func:`term_flags`). The flags are closure constants, so the absent terms
+    are removed at compile time; numba caches each specialisation on disk.
+    """
+    key = tuple(bool(f) for f in flags)
+    if key in _RHS_CACHE:
+        return _RHS_CACHE[key]
+    has_rx, has_ry, has_f1, has_f2, has_c1, has_c2 = key
+
+    @njit(cache=True)
+    def rhs(t, y, p, out):
+        accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
+
+    _RHS_CACHE[key] = rhs
+    return rhs
+
+
+def rhs(t, y, params) -> np.ndarray:
+    """dy/dt of eqs. (13)-(14) at one point (plain-Python convenience).
+
+    ``params`` is a ``Params``; ``y`` has shape (4,); returns shape (4,).
+    """
+    out = np.empty(4)
+    make_rhs(term_flags(params))(float(t), np.asarray(y, dtype=float), param_array(params), out)
+    return out

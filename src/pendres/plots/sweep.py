@@ -1,0 +1,94 @@
+"""Figs. 4-6: amplitudes a1 and a2 against the swept parameter (stable branches solid,
+unstable dashed, folds and Hopf points marked), families overlaid, and the
+two-parameter maps of the number of steady and stable states."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import pyplot, save
+
+_LABELS = {"sigma1": r"$\sigma_1$", "sigma2": r"$\sigma_2$", "c1": "$c_1$", "c2": "$c_2$",
+           "w": "$w$", "rx": "$r_x$", "f2": "$f_2$", "px": "$p_x$", "p2": "$p_2$"}
+
+
+def _label(name: str) -> str:
+    return _LABELS.get(name, name)
+
+
+def _runs(stable: np.ndarray):
+    """(start, stop_inclusive, stable) runs; consecutive runs share their boundary point."""
+    if stable.size == 0:
+        return []
+    edges = np.flatnonzero(stable[1:] != stable[:-1]) + 1
+    starts = np.concatenate([[0], edges])
+    stops = np.concatenate([edges, [stable.size - 1]])
+    return [(int(a), int(b), bool(stable[a])) for a, b in zip(starts, stops)]
+
+
+def _draw_sweep(axes, s, color, label=None):
+    for v, a1, a2, st in s.polylines():
+        for a, b, stable in _runs(st.astype(bool)):
+            for ax, amp in zip(axes, (a1, a2)):
+                ax.plot(v[a:b + 1], amp[a:b + 1], color=color, lw=1.4 if stable else 1.0,
+                        ls="-" if stable else "--", label=label)
+            label = None
+    if s.folds:
+        fv = [f.value for f in s.folds]
+        for ax, name in zip(axes, ("a1", "a2")):
+            ax.plot(fv, [getattr(f, name) for f in s.folds], "o", mfc="white", mec=color, ms=5)
+    hopf = [c for c in s.changes if c.kind == "hopf"]
+    if hopf:
+        for ax, name in zip(axes, ("a1", "a2")):
+            ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=5)
+
+
+def response(result, path, title: str | None = None) -> None:
+    """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family."""
+    from ..sweep import Family
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 7.0), sharex=True)
+    sweeps = result.sweeps if isinstance(result, Family) else (result,)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for j, s in enumerate(sweeps):
+        label = ", ".join(f"{_label(k)} = {v:g}" for k, v in s.fixed.items()) or None
+        _draw_sweep(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)], label)
+    p = sweeps[0].parameter
+    axes[0].set_ylabel("$a_1$ (z)")
+    axes[1].set_ylabel(r"$a_2$ ($\varphi$)")
+    axes[1].set_xlabel(_label(p))
+    from matplotlib.lines import Line2D
+    keys = [Line2D([], [], color="gray", ls="-", label="stable"),
+            Line2D([], [], color="gray", ls="--", label="unstable"),
+            Line2D([], [], color="gray", ls="", marker="o", mfc="white", label="fold"),
+            Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
+    handles, labels = axes[0].get_legend_handles_labels()
+    axes[0].legend(handles=handles + keys, fontsize=8, loc="best")
+    for ax in axes:
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+    if title:
+        axes[0].set_title(title, fontsize=9)
+    save(fig, path)
+
+
+def count_map(m, path, title: str | None = None) -> None:
+    """Number of steady states (left) and of stable ones (right) over the grid; the
+    boundaries where the numbers change (fold curves) are drawn as black lines."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6), sharey=True)
+    top = int(max(m.count.max(), 1))
+    cmap = plt.get_cmap("viridis", top + 1)
+    for ax, data, name in zip(axes, (m.count, m.stable), ("steady states", "stable steady states")):
+        mesh = ax.pcolormesh(m.x_values, m.y_values, data, cmap=cmap, vmin=-0.5, vmax=top + 0.5,
+                             shading="nearest")
+        values = np.unique(data)
+        if values.size > 1 and min(data.shape) > 1:   # one line between neighbouring numbers
+            ax.contour(m.x_values, m.y_values, data, levels=0.5 * (values[1:] + values[:-1]),
+                       colors="black", linewidths=0.6)
+        fig.colorbar(mesh, ax=ax, ticks=range(top + 1), label=f"number of {name}")
+        ax.set_xlabel(_label(m.x))
+    axes[0].set_ylabel(_label(m.y))
+    if title:
+        fig.suptitle(title, fontsize=9)
+    save(fig, path)

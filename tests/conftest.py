@@ -1,0 +1,56 @@
+"""Shared fixtures: the paper's Fig. 2 parameters, a scene-file writer, and an
+independent NumPy right-hand side of eqs. (13)-(14) for reference solutions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FIG2 = ROOT / "configs" / "fig2.yaml"
+
+
+def full_ode_rhs(params):
+    """dy/dt of eqs. (13)-(14), written from the paper's equations, for scipy.
+
+    Kept independent of ``pendres.ode`` so that reference solutions do not
+    share its code: (13) solved for z'', (14) divided by (1 + z)^2.
+    """
+    w, c1, c2, f1, f2 = params.w, params.c1, params.c2, params.f1, params.f2
+    p1, p2, rx, px, ry, py = params.p1, params.p2, params.rx, params.px, params.ry, params.py
+
+    def rhs(t, y):
+        z, zd, ph, phd = y
+        L = 1.0 + z
+        zdd = (f1 * np.cos(p1 * t) - c1 * zd + L * phd ** 2 - z - w ** 2 * (1 - np.cos(ph))
+               + rx * px ** 2 * np.cos(px * t) * np.cos(ph) + ry * py ** 2 * np.sin(py * t) * np.sin(ph))
+        phdd = (f2 * np.cos(p2 * t) - (c2 + 2 * L * zd) * phd - w ** 2 * np.sin(ph) * L
+                + ry * py ** 2 * L * np.sin(py * t) * np.cos(ph)
+                - rx * px ** 2 * L * np.cos(px * t) * np.sin(ph)) / L ** 2
+        return np.array([zd, zdd, phd, phdd])
+
+    return rhs
+
+
+@pytest.fixture
+def fig2_params():
+    from pendres.config import load_scene
+    return load_scene(FIG2).params
+
+
+@pytest.fixture
+def write_scene(tmp_path):
+    """write_scene(text, name="scene.yaml") -> path of a scene file in tmp_path."""
+    def write(text: str, name: str = "scene.yaml") -> Path:
+        p = tmp_path / name
+        p.write_text(text, encoding="utf-8")
+        return p
+    return write
+
+
+@pytest.fixture(scope="session")
+def reference_rhs():
+    """The factory :func:`full_ode_rhs` (params -> rhs(t, y) for scipy)."""
+    return full_ode_rhs

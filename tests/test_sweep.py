@@ -1,0 +1,415 @@
+"""Sweeps, branches, folds, stability changes and maps (pendres.sweep).
+
+Reference values come from independent computations:
+
+* the single-mode (Duffing-like) response a^2 ((sigma + gamma a^2)^2 + c^2/4) = F^2,
+  which is mode 2 of the slow flow when rx = 0: its roots from ``numpy.roots`` of the
+  cubic, its folds in closed form (see :func:`duffing_folds`);
+* the eliminated polynomial of (48)-(49), built here with ``numpy.polynomial``
+  from the slow-flow coefficients (not from pendres.steady);
+* the single-point solver ``steady.solve`` called once per parameter value.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from numpy.polynomial import Polynomial
+
+from pendres import coefficients, steady
+from pendres import sweep as sw
+from pendres.errors import SceneError
+from pendres.params import Params
+from pendres.slowflow import SlowFlow, jacobian_cartesian, to_cartesian
+
+#: Every coefficient set that exists; the properties below hold for any of them.
+SETS = sorted(coefficients.SETS)
+
+#: Fig. 4 of the paper (section 5: w, f2, c1, c2, rx; caption: sigma2 = -0.03).
+FIG4 = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002).replace(sigma2=-0.03)
+
+
+def single_point(params, coef, parameter, value):
+    """steady.solve at one parameter value (no sweep machinery involved)."""
+    return steady.solve(SlowFlow.from_params(params.replace(**{parameter: float(value)}), coef))
+
+
+def eliminated_polynomial(flow) -> Polynomial:
+    """p(Y), Y = a2^2, from (48)-(49): a1^2 = F1^2 / D(Y) put into (49), times D(Y)^2."""
+    h1, h2 = flow.c1 / 2, flow.c2 / 2
+    y = Polynomial([0.0, 1.0])
+    d = (flow.sigma1 + flow.alpha * y) ** 2 + h1 ** 2
+    e = (flow.sigma2 + flow.gamma * y) * d + flow.beta * flow.F1 ** 2
+    return y * (e ** 2 + h2 ** 2 * d ** 2) - flow.F2 ** 2 * d ** 2
+
+
+def relative_value(poly: Polynomial, y: float) -> float:
+    """|poly(y)| relative to the sum of the magnitudes of its terms at y."""
+    c = poly.coef
+    return abs(poly(y)) / np.sum(np.abs(c) * abs(y) ** np.arange(c.size))
+
+
+def duffing_folds(gamma, F, h):
+    """Folds (sigma, Y) of Y ((sigma + gamma Y)^2 + h^2) = F^2, in closed form.
+
+    With s = sigma + gamma Y, a double root also satisfies s^2 + h^2 + 2 gamma Y s = 0,
+    so Y = -(s^2 + h^2) / (2 gamma s) and then (s^2 + h^2)^2 + 2 gamma F^2 s = 0.
+    """
+    coeffs = [1.0, 0.0, 2 * h * h, 2 * gamma * F * F, h ** 4]     # s^4 + 2h^2 s^2 + 2 gamma F^2 s + h^4
+    out = []
+    for s in np.roots(coeffs):
+        if abs(s.imag) > 1e-12 * abs(s):
+            continue
+        s = s.real
+        y = -(s * s + h * h) / (2 * gamma * s)
+        if y > 0:
+            out.append((s - gamma * y, y))
+    return sorted(out)
+
+
+@pytest.fixture(scope="module", params=SETS)
+def coef(request):
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def fig4_sweep(coef):
+    values = np.linspace(-0.05, 0.05, 401)
+    return sw.sweep(FIG4, coef, "sigma1", values)
+
+
+# --------------------------------------------------------------------------- alignment unit tests
+
+def test_align_finds_the_pair_that_vanished():
+    # roots 1.00 and 1.02 meet between the two lists, the others move a little
+    r = np.array([[0, 0.0], [0, 1.0], [0, 1.02], [0, 2.0]])
+    s = np.array([[0, 0.01], [0, 2.01]])
+    matches, pr, ps, sr, ss = sw._align(r, s)
+    assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [] and sr == [] and ss == []
+
+
+def test_align_pair_vanishing_and_another_appearing():
+    r = np.array([[0, 0.0], [0, 0.50], [0, 0.51], [0, 2.0]])
+    s = np.array([[0, 0.0], [0, 2.0], [0, 3.00], [0, 3.01]])
+    matches, pr, ps, sr, ss = sw._align(r, s)
+    assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [2]
+
+
+def test_connect_flags_a_swap_hidden_by_equal_counts():
+    # slots 0..2 on a smooth grid; between rows 5 and 6 the pair (1, 2) vanishes and
+    # a new pair appears above: equal counts, but slot-by-slot matching would jump.
+    n = 12
+    base = np.linspace(0, 0.011, n)
+    a2 = np.full((n, 3), np.nan)
+    a2[:, 0] = base
+    a2[:6, 1] = 0.5 + base[:6]
+    a2[:6, 2] = 0.52 - base[:6]
+    a2[6:, 1] = 3.0 + base[6:]
+    a2[6:, 2] = 3.05 - base[6:]
+    a1 = np.where(np.isfinite(a2), 1.0, np.nan)
+    con = sw.connect(a1, a2)
+    assert sorted(con.pairs) == [(5, 0, 1, 2), (5, 1, 1, 2)]
+    assert con.next_slot[5].tolist() == [0, -1, -1]
+
+
+# --------------------------------------------------------------------------- Duffing: exact answers
+
+def duffing_params(f2=0.004, c2=0.003):
+    # rx = 0 switches the z-mode off (F1 = 0, a1 = 0): mode 2 is then the Duffing response
+    return Params(w=0.23, f2=f2, c2=c2, c1=0.002, rx=0.0)
+
+
+def test_duffing_connection_on_synthetic_roots(coef):
+    """connect/label_branches on roots from numpy.roots alone (no pendres solver)."""
+    params = duffing_params()
+    flow = SlowFlow.from_params(params, coef)
+    gamma, F, h = float(flow.gamma), float(flow.F2), float(flow.c2) / 2
+    folds = duffing_folds(gamma, F, h)
+    assert len(folds) == 2, "these parameters have a hysteresis loop"
+    lo, hi = folds[0][0], folds[1][0]
+    values = np.linspace(lo - 2 * (hi - lo), hi + 2 * (hi - lo), 601)
+    a2 = np.full((values.size, 3), np.nan)
+    for i, s in enumerate(values):
+        r = np.roots([gamma ** 2, 2 * s * gamma, s * s + h * h, -F * F])
+        y = np.sort(r[np.abs(r.imag) <= 1e-9 * np.abs(r)].real)
+        a2[i, :y.size] = np.sqrt(y)
+    a1 = np.where(np.isfinite(a2), 0.0, np.nan)
+    con = sw.connect(a1, a2)
+    present = np.isfinite(a2)
+    label = sw.label_branches(present, con)
+    assert len(con.pairs) == 2 and not con.singles
+    for (i, side, k, k2), (sigma_exact, _) in zip(sorted(con.pairs, key=lambda p: p[0]), folds):
+        assert values[i] <= sigma_exact <= values[i + 1]
+        assert k2 == k + 1
+    assert label.max() + 1 == 3          # lower, middle and upper branch
+
+
+def test_duffing_folds_refined_to_the_closed_form(coef):
+    params = duffing_params()
+    flow = SlowFlow.from_params(params, coef)
+    exact = duffing_folds(float(flow.gamma), float(flow.F2), float(flow.c2) / 2)
+    lo, hi = exact[0][0], exact[1][0]
+    values = np.linspace(lo - (hi - lo), hi + (hi - lo), 301)
+    result = sw.sweep(params, coef, "sigma2", values)
+    got = sorted((f.value, f.a2 ** 2) for f in result.folds)
+    assert len(got) == len(exact) == 2
+    assert all(f.converged for f in result.folds)
+    for (s, y), (s_ref, y_ref) in zip(got, exact):
+        # Newton on (f, det J) is regular at a fold: the fold value to rounding level
+        # relative to the sweep's scale, Y to ~1e-7 (it moves like sqrt(parameter) there)
+        assert abs(s - s_ref) <= 1e-12 * np.ptp(values)
+        assert abs(y - y_ref) <= 1e-7 * y_ref
+    # one curve: lower branch -> fold -> middle -> fold -> upper
+    assert len(result.curves()) == 1 and result.n_branches == 3
+
+
+# --------------------------------------------------------------------------- two-mode sweep
+
+def test_sweep_roots_equal_single_point_solver(fig4_sweep, coef):
+    s = fig4_sweep
+    for i in range(0, s.values.size, 9):
+        one = single_point(FIG4, coef, "sigma1", s.values[i])
+        n = int(one.count)
+        assert int(s.states.count[i]) == n
+        for name in ("a1", "a2", "theta1", "theta2"):
+            np.testing.assert_allclose(np.asarray(getattr(s.states, name))[i, :n],
+                                       getattr(one, name)[:n], rtol=1e-9, atol=1e-12)
+        assert np.array_equal(np.asarray(s.states.stable)[i, :n], one.stable[:n])
+
+
+def test_branches_are_continuous(fig4_sweep, coef):
+    """Every connected step (i, k) -> (i + 1, k') is a piece of one curve.
+
+    Check: at the middle value the single-point solver has a root near the mean of
+    the two ends, nearer than any other root. For a smooth branch the mid root is
+    off the chord mean by ~ dp^2 |a''| / 8, much less than the step |a'| dp; next
+    to a fold (a ~ sqrt(dp)) at most 0.21 of the step. So 0.3 of the step plus a
+    rounding floor is the tolerance; a step joining two different branches fails.
+    """
+    s = fig4_sweep
+    a1, a2 = np.asarray(s.states.a1), np.asarray(s.states.a2)
+    s1, s2 = sw.amplitude_scales(a1, a2)
+    x = np.stack([a1 / s1, a2 / s2], -1)
+    checked = 0
+    for i in range(s.values.size - 1):
+        mid = single_point(FIG4, coef, "sigma1", 0.5 * (s.values[i] + s.values[i + 1]))
+        xm = np.stack([mid.a1 / s1, mid.a2 / s2], -1)[: int(mid.count)]
+        for k in np.flatnonzero(s.branch[i] >= 0):
+            k2 = np.flatnonzero(s.branch[i + 1] == s.branch[i, k])
+            if k2.size == 0:
+                continue
+            p, q = x[i, k], x[i + 1, k2[0]]
+            d = np.linalg.norm(xm - 0.5 * (p + q), axis=1)
+            step = np.linalg.norm(q - p)
+            assert d.min() <= 0.3 * step + 1e-9, (i, k)
+            checked += 1
+    assert checked >= s.values.size - 1
+
+
+def test_folds_are_double_roots_where_det_j_changes_sign(fig4_sweep, coef):
+    s = fig4_sweep
+    if coef == "paper":
+        assert len(s.folds) == 4   # the four turns of Fig. 4 in this range
+    assert s.folds, "the Fig. 4 parameters have folds"
+    dv = abs(s.values[1] - s.values[0])
+    for fold in s.folds:
+        i = fold.interval
+        assert min(s.values[i], s.values[i + 1]) <= fold.value <= max(s.values[i], s.values[i + 1])
+        assert fold.converged and fold.residual < 1e-15
+        # det J has opposite signs on the two branches that meet
+        exists = i + 1 if (fold.side > 0) == (s.values[-1] > s.values[0]) else i
+        flow = SlowFlow.from_params(FIG4.replace(sigma1=float(s.values[exists])), coef)
+        dets = []
+        for b in fold.branches:
+            k = np.flatnonzero(s.branch[exists] == b)[0]
+            u = to_cartesian(np.array([s.states.a1[exists, k], s.states.theta1[exists, k],
+                                       s.states.a2[exists, k], s.states.theta2[exists, k]]))
+            dets.append(np.linalg.det(jacobian_cartesian(u, flow)))
+        assert dets[0] * dets[1] < 0
+        # p(Y*) = p'(Y*) = 0 at the fold: relative to the size of their terms, p to
+        # 1e-12 and p' to 1e-7 (p' is a difference of large terms at a double root)
+        flow = SlowFlow.from_params(FIG4.replace(sigma1=fold.value), coef)
+        p = eliminated_polynomial(flow)
+        y = fold.a2 ** 2
+        assert relative_value(p, y) <= 1e-12
+        assert relative_value(p.deriv(), y) <= 1e-7
+        # the number of states changes by two across it
+        eps = 1e-3 * dv
+        n_in = int(single_point(FIG4, coef, "sigma1", fold.value + fold.side * eps).count)
+        n_out = int(single_point(FIG4, coef, "sigma1", fold.value - fold.side * eps).count)
+        assert n_in == n_out + 2
+
+
+def test_hopf_changes_are_complex_pairs(fig4_sweep, coef):
+    s = fig4_sweep
+    hopf = [c for c in s.changes if c.kind == "hopf"]
+    if coef == "paper":
+        assert len(hopf) == 4   # the triangles of the paper-coefficient Fig. 4 (see configs/fig4.yaml)
+    dv = abs(s.values[1] - s.values[0])
+    for c in hopf:
+        assert c.refined
+        sides = []
+        for sign in (-1, 1):
+            one = single_point(FIG4, coef, "sigma1", c.value + sign * 1e-5 * dv)
+            k = np.argmin(np.hypot(one.a1[: one.count] - c.a1, one.a2[: one.count] - c.a2))
+            lam = one.eigenvalues[k, 0]              # largest real part
+            assert abs(lam.imag) > 1e3 * abs(lam.real)   # a complex pair at the imaginary axis
+            sides.append(bool(one.stable[k]))
+        assert sides == [c.stable_before, c.stable_after] and sides[0] != sides[1]
+
+
+def test_stability_changes_only_where_reported(fig4_sweep):
+    s = fig4_sweep
+    arrays = s.branch_arrays()
+    st = arrays["stable"]
+    present = np.isfinite(arrays["a1"])
+    reported = {c.branch for c in s.changes if c.kind != "fold"}
+    for b in range(s.n_branches):
+        idx = np.flatnonzero(present[:, b])
+        flips = np.count_nonzero(st[idx[1:], b] != st[idx[:-1], b])
+        assert flips == sum(1 for c in s.changes if c.kind != "fold" and c.branch == b)
+        assert (flips > 0) == (b in reported)
+
+
+def test_descending_values_give_the_same_folds(coef):
+    values = np.linspace(-0.05, 0.05, 201)
+    up = sw.sweep(FIG4, coef, "sigma1", values)
+    down = sw.sweep(FIG4, coef, "sigma1", values[::-1])
+    np.testing.assert_allclose(sorted(f.value for f in up.folds),
+                               sorted(f.value for f in down.folds), rtol=0, atol=1e-12)
+    assert sorted(f.side for f in up.folds) == sorted(f.side for f in down.folds)
+    assert len(up.curves()) == len(down.curves())
+
+
+def test_polylines_pass_through_every_root_and_fold(fig4_sweep):
+    s = fig4_sweep
+    lines = s.polylines()
+    n_points = sum(line[0].size for line in lines)
+    n_roots = int(np.count_nonzero(s.branch >= 0))
+    assert n_points == n_roots + sum(len(c) - 1 for c in s.curves())
+    fold_values = {f.value for f in s.folds}
+    on_lines = set(np.concatenate([line[0] for line in lines]).tolist())
+    assert fold_values <= on_lines
+
+
+def test_family_members_equal_separate_sweeps(coef):
+    params = Params(w=0.23, f2=0.004, c1=0.004, rx=0.004, c2=0.005).replace(sigma1=-0.01, sigma2=-0.04)
+    values = np.linspace(-0.1, 0.0, 101)
+    fam = sw.family_sweep(params, coef, "sigma2", values, "c2", [0.005, 0.02])
+    assert [s.fixed for s in fam.sweeps] == [{"c2": 0.005}, {"c2": 0.02}]
+    for v, member in zip(fam.values, fam.sweeps):
+        alone = sw.sweep(params.replace(c2=v), coef, "sigma2", values)
+        np.testing.assert_array_equal(member.states.a2, alone.states.a2)
+        assert [f.value for f in member.folds] == [f.value for f in alone.folds]
+
+
+# --------------------------------------------------------------------------- maps
+
+def test_map_counts_equal_point_by_point(coef):
+    xs = np.linspace(-0.05, 0.05, 9)
+    ys = np.linspace(-0.08, 0.02, 7)
+    done = []
+    m = sw.count_map(FIG4, coef, "sigma1", xs, "sigma2", ys, block=20, progress=done.append)
+    assert sum(done) == xs.size * ys.size and len(done) == ys.size   # one row per block here
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            one = steady.solve(SlowFlow.from_params(FIG4.replace(sigma1=x, sigma2=y), coef))
+            assert m.count[j, i] == int(one.count)
+            assert m.stable[j, i] == int(np.count_nonzero(one.stable))
+    if coef == "paper":
+        assert m.count.max() == 7 and m.count.min() == 1
+
+
+# --------------------------------------------------------------------------- refusals
+
+@pytest.mark.parametrize("name", sorted(sw.IGNORED))
+def test_parameters_the_slow_flow_ignores_are_refused(name):
+    with pytest.raises(SceneError) as info:
+        sw.sweep(FIG4, SETS[0], name, np.linspace(0.1, 1.0, 5))
+    msg = str(info.value)
+    assert "\n" not in msg and repr(name) in msg
+    assert msg.startswith(f"sweep.parameter: got '{name}'")
+    assert f"the steady states do not depend on {name}" in msg
+
+
+def test_unknown_parameter_and_same_axes_refused():
+    with pytest.raises(SceneError, match="sweep.parameter"):
+        sw.check_parameter("sigma3")
+    with pytest.raises(SceneError, match="map.y.parameter"):
+        sw.count_map(FIG4, SETS[0], "sigma1", [0, 1e-3], "sigma1", [0, 1e-3])
+    with pytest.raises(SceneError, match="sweep.family"):
+        sw.family_sweep(FIG4, SETS[0], "sigma1", [0, 1e-3], "sigma1", [0.0])
+
+
+def test_values_must_be_monotonic():
+    with pytest.raises(SceneError, match="monotonic"):
+        sw.sweep(FIG4, SETS[0], "sigma1", [0.0, 0.01, 0.005])
+
+
+def test_resolve_axis_defaults_and_checks():
+    from pendres.params import Axis
+    scene_axis = Axis("sigma1", -0.05, 0.05, 11)
+    a = sw.resolve_axis(scene_axis, None, None, 0.02, None)
+    assert (a.parameter, a.start, a.stop, a.num) == ("sigma1", -0.05, 0.02, 11)
+    with pytest.raises(SceneError, match=r"--from: got nothing .*sweep is for sigma1"):
+        sw.resolve_axis(scene_axis, "sigma2", None, 0.02, 11)
+    with pytest.raises(SceneError, match=r"sweep.from: got -0.01, expected c2 >= 0"):
+        sw.resolve_axis(None, "c2", -0.01, 0.02, 11, params=FIG4)
+    assert sw.parse_family("c2=0.001, 0.002") == ("c2", (0.001, 0.002))
+    for bad in ("c2", "c2=a,b", "c2=nan", "p1=1,2"):
+        with pytest.raises(SceneError, match="--family"):
+            sw.parse_family(bad)
+
+
+# --------------------------------------------------------------------------- serialisation
+
+def test_json_record_round_trip(fig4_sweep):
+    s = fig4_sweep
+    rec = json.loads(json.dumps(sw.sweep_record(s)))
+    assert rec["parameter"] == "sigma1" and len(rec["points"]) == s.values.size
+    for i in (0, 77, 200, 400):
+        pt = rec["points"][i]
+        assert pt["value"] == s.values[i]
+        n = int(s.states.count[i])
+        assert [r["a2"] for r in pt["roots"]] == s.states.a2[i, :n].tolist()
+        assert [r["stable"] for r in pt["roots"]] == s.states.stable[i, :n].tolist()
+    assert [f["value"] for f in rec["folds"]] == [f.value for f in s.folds]
+    assert {c["kind"] for c in rec["stability_changes"]} <= set(sw.CHANGE_KINDS)
+
+
+def test_hdf5_round_trip_with_xarray(tmp_path, fig4_sweep, coef):
+    xr = pytest.importorskip("xarray")
+    s = fig4_sweep
+    path = tmp_path / "sweep.h5"
+    sw.write_hdf5(path, sw.sweep_layout(s))
+    arrays = s.branch_arrays()
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        np.testing.assert_array_equal(ds["sigma1"].values, s.values)
+        assert ds["a1"].dims == ("sigma1", "branch")
+        np.testing.assert_array_equal(ds["a1"].values, arrays["a1"])
+        np.testing.assert_array_equal(ds["stable"].values.astype(bool), arrays["stable"])
+        np.testing.assert_array_equal(ds["fold_sigma1"].values, [f.value for f in s.folds])
+        np.testing.assert_array_equal(ds["count"].values, s.states.count)
+        assert ds.attrs["sweep_parameter"] == "sigma1"
+
+
+def test_hdf5_family_and_map_round_trip(tmp_path, coef):
+    xr = pytest.importorskip("xarray")
+    values = np.linspace(-0.05, 0.05, 51)
+    fam = sw.family_sweep(FIG4, coef, "sigma1", values, "c2", [0.003, 0.006])
+    sw.write_hdf5(tmp_path / "fam.h5", sw.sweep_layout(fam))
+    with xr.open_dataset(tmp_path / "fam.h5", engine="h5netcdf") as ds:
+        assert ds["a2"].dims == ("c2", "sigma1", "branch")
+        np.testing.assert_array_equal(ds["c2"].values, [0.003, 0.006])
+        for j, member in enumerate(fam.sweeps):
+            b = member.n_branches
+            np.testing.assert_array_equal(ds["a2"].values[j, :, :b], member.branch_arrays()["a2"])
+            assert np.all(np.isnan(ds["a2"].values[j, :, b:]))
+    m = sw.count_map(FIG4, coef, "sigma1", values[::10], "c2", [0.002, 0.004, 0.008])
+    sw.write_hdf5(tmp_path / "map.h5", sw.map_layout(m))
+    with xr.open_dataset(tmp_path / "map.h5", engine="h5netcdf") as ds:
+        assert ds["count"].dims == ("c2", "sigma1")
+        np.testing.assert_array_equal(ds["count"].values, m.count)
+        np.testing.assert_array_equal(ds["n_stable"].values, m.stable)
