@@ -10,15 +10,15 @@ params:
   c2: 0.003        # sec. 5: c2 = 0.003
   rx: 0.002        # sec. 5: rx = 0.002
   sigma2: -0.03    # caption of Fig. 4: "for sigma2 = -0.03"; p2 = w + sigma2 (eq. 35)
-  sigma1: 0.0      # the swept parameter; px = 1 + sigma1 (eq. 35); value used by other commands
+  sigma1: -0.005   # swept; this value (Fig. 5 caption) is the Fig. 3 point, whose states sec. 5 says are marked in Figs. 4-5
   # f1, p1, ry, py do not enter the slow flow (44)-(47); the paper gives none for this figure.
 coefficients: derived  # the slow-flow coefficient set (see README: coefficient sets);
                        # --set coefficients=paper gives the printed (44)-(47), with up to 7 states
 sweep:
   parameter: sigma1    # horizontal axis of Fig. 4
-  from: -0.05          # wide enough for the whole resonance structure: all four folds lie
-  to: 0.05             # in -0.026 < sigma1 < 0.001 (paper coefficients)
+  from: -0.05          # the whole resonance structure: the peak of a1 near sigma1 = 0 and the
+  to: 0.15             # four folds in 0.07 < sigma1 < 0.104 (derived coefficients)
   num: 2001
 map:                   # where the curves of Figs. 4 and 5 live: number of states over (sigma1, sigma2)
-  x: {parameter: sigma1, from: -0.05, to: 0.05, num: 201}
-  y: {parameter: sigma2, from: -0.08, to: 0.02, num: 201}
+  x: {parameter: sigma1, from: -0.05, to: 0.15, num: 201}
+  y: {parameter: sigma2, from: -0.08, to: 0.04, num: 201}

@@ -9,15 +9,15 @@ params:
   c2: 0.003        # sec. 5: c2 = 0.003
   rx: 0.002        # sec. 5: rx = 0.002
   sigma1: -0.005   # caption of Fig. 5: "for sigma1 = -0.005"; px = 1 + sigma1 (eq. 35)
-  sigma2: 0.0      # the swept parameter; p2 = w + sigma2 (eq. 35); value used by other commands
+  sigma2: -0.03    # swept; this value (Fig. 4 caption) is the Fig. 3 point, whose states sec. 5 says are marked in Figs. 4-5
   # f1, p1, ry, py do not enter the slow flow (44)-(47); the paper gives none for this figure.
 coefficients: derived  # the slow-flow coefficient set (see README: coefficient sets);
                        # --set coefficients=paper gives the printed (44)-(47), with up to 7 states
 sweep:
   parameter: sigma2    # horizontal axis of Fig. 5
-  from: -0.08          # all six folds lie in -0.054 < sigma2 < -0.010 (paper coefficients)
-  to: 0.02
+  from: -0.08          # both folds (-0.052, -0.007) and both Hopf points (0.003, 0.014), derived coefficients
+  to: 0.04
   num: 2001
 map:
-  x: {parameter: sigma1, from: -0.05, to: 0.05, num: 201}
-  y: {parameter: sigma2, from: -0.08, to: 0.02, num: 201}
+  x: {parameter: sigma1, from: -0.05, to: 0.15, num: 201}
+  y: {parameter: sigma2, from: -0.08, to: 0.04, num: 201}

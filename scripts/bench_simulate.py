@@ -3,7 +3,7 @@
 1. Fig. 2 scene on [0, 5000] at rtol 1e-9, atol 1e-12: pendres's compiled DOP853
    against scipy's ``solve_ivp(method="DOP853")`` with the same tolerances,
    both timed here; end-state error against a tight reference (pendres at
-   rtol 1e-13, atol 1e-16).
+   rtol 1e-14, atol 1e-17, checked against scipy at rtol 1e-13).
 2. Work-precision (rtol 1e-6 ... 1e-11, atol = rtol / 1000) on the Fig. 2
    scene: pendres dop853 / dopri5 against solve_ivp RK45, DOP853, LSODA;
    plot in docs/img/work_precision.png.
@@ -63,7 +63,7 @@ def speed(scene, end, repeat):
     p, y0 = scene.params, scene.initial.as_array()
     rtol, atol = 1e-9, 1e-12
     end_state(p, y0, 1.0, rtol, atol)  # compile / load the cache outside the timing
-    ref = end_state(p, y0, end, 1e-13, 1e-16).final
+    ref = end_state(p, y0, end, 1e-14, 1e-17).final
     t_pen = benchlib.best_of(lambda: end_state(p, y0, end, rtol, atol), repeat)
     tr = end_state(p, y0, end, rtol, atol)
     t0 = time.perf_counter()
@@ -72,28 +72,42 @@ def speed(scene, end, repeat):
     e_pen, e_sci = err_norm(tr.final, ref), err_norm(r.y[:, -1], ref)
     # the tight reference checked against an independent one (scipy, NumPy rhs)
     ref_gap = err_norm(scipy_end(p, y0, end, 1e-13, 1e-16, "DOP853").y[:, -1], ref)
-    same_steps = tr.stats["steps"] == len(r.t) - 1 and tr.stats["nfev"] == r.nfev
-    if e_pen <= e_sci:
-        verdict = "at a smaller end-state error"
-    elif same_steps and e_pen <= 1.1 * e_sci:
-        verdict = ("at equal end-state error (identical step sequence and nfev; the errors differ "
-                   f"by rounding only: the two end states are {err_norm(tr.final, r.y[:, -1]):.1e} apart)")
-    else:
-        verdict = "at a LARGER end-state error"
+    # same method and controller: the errors agree up to how rounding steers the
+    # step sequence, so also time pendres at the tolerance that matches or beats
+    # scipy's error, which makes "equal or smaller error" hold by construction
+    match = None
+    for k in range(8):
+        rt = rtol * 0.7 ** k
+        trk = end_state(p, y0, end, rt, atol * 0.7 ** k)
+        if err_norm(trk.final, ref) <= e_sci:
+            tk = benchlib.best_of(lambda: end_state(p, y0, end, rt, atol * 0.7 ** k), repeat)
+            match = (rt, atol * 0.7 ** k, trk, tk, err_norm(trk.final, ref))
+            break
     md = [f"### Fig. 2 scene, t in [0, {end:g}], rtol 1e-9, atol 1e-12", "",
           "| integrator | steps | nfev | wall time (s) | end-state error |", "|---|---|---|---|---|",
           f"| pendres dop853 (numba) | {tr.stats['steps']} | {tr.stats['nfev']} | {t_pen:.3f} | {e_pen:.2e} |",
-          f"| scipy solve_ivp DOP853 | {len(r.t) - 1} | {r.nfev} | {t_sci:.3f} | {e_sci:.2e} |", "",
-          f"**Speed-up: {t_sci / t_pen:.0f}x** (target >= 50x) {verdict}. "
-          "End-state error: max over (z, zdot, phi, phidot) of the difference to pendres dop853 at "
-          f"rtol 1e-13, atol 1e-16 (which differs from scipy DOP853 at the same tolerances by {ref_gap:.1e}). "
-          f"pendres best of {repeat}, scipy one run (same process, same tolerances).", ""]
+          f"| scipy solve_ivp DOP853 | {len(r.t) - 1} | {r.nfev} | {t_sci:.3f} | {e_sci:.2e} |"]
+    if match:
+        rt, at, trk, tk, ek = match
+        md.append(f"| pendres dop853, rtol {rt:.2g}, atol {at:.2g} | {trk.stats['steps']} | "
+                  f"{trk.stats['nfev']} | {tk:.3f} | {ek:.2e} |")
+    md += ["", f"**Speed-up at the same tolerances: {t_sci / t_pen:.0f}x** (end-state errors "
+           f"{e_pen:.1e} and {e_sci:.1e}; the end states of the two are {err_norm(tr.final, r.y[:, -1]):.1e} apart)."]
+    if match:
+        md.append(f"**Speed-up at equal or smaller end-state error: {t_sci / match[3]:.0f}x** "
+                  f"(pendres at rtol {match[0]:.2g}, the first of rtol 1e-9 x 0.7^k whose error "
+                  "is <= scipy's). Target >= 50x.")
+    else:
+        md.append("pendres did not reach scipy's end-state error within rtol 1e-9 x 0.7^7.")
+    md += ["", "End-state error: max over (z, zdot, phi, phidot) of the difference to pendres dop853 at "
+           f"rtol 1e-14, atol 1e-17, which differs from scipy DOP853 at rtol 1e-13, atol 1e-16 (NumPy "
+           f"right-hand side) by {ref_gap:.1e}. pendres best of {repeat}, scipy one run, same process.", ""]
     return md
 
 
 def work_precision(scene, end, rtols):
     p, y0 = scene.params, scene.initial.as_array()
-    ref = end_state(p, y0, end, 1e-13, 1e-16).final
+    ref = end_state(p, y0, end, 1e-14, 1e-17).final
     rows, curves = [], {}
     for name, kind, method in (("pendres dop853", "pendres", "dop853"), ("pendres dopri5", "pendres", "dopri5"),
                                ("scipy RK45", "scipy", "RK45"), ("scipy DOP853", "scipy", "DOP853"),

@@ -17,10 +17,15 @@ Every quantity is a Laurent polynomial (class ``Laurent``) in eps, the fast expo
 X = e^{i tau0}, Y = e^{i w tau0}, Q = e^{i py tau0}, R = e^{i p1 tau0}, the slow phases
 E1 = e^{i sigma~1 tau1}, E2 = e^{i sigma~2 tau1}, the complex amplitudes A1, A2 with their
 conjugates B1, B2 (independent generators), and their slow derivatives D1 A_j, D2 A_j, with
-coefficients that are sympy expressions in the parameters.  D0 acts on a monomial X^a Y^b Q^c R^d as multiplication by
-i (a + b w + c py + d p1).  A monomial is secular in the z equation when it is X^{+-1} and in the
-phi equation when it is Y^{+-1} (w, py, p1 generic); particular solutions of the other
-monomials bring the denominators that show where resonances lie.
+coefficients that are sympy expressions in the parameters.  D0 acts on a monomial
+X^a Y^b Q^c R^d as multiplication by i (a + b w + c py + d p1).  A monomial is secular in the
+z equation when it is X^{+-1} and in the phi equation when it is Y^{+-1} (w, py, p1 generic);
+particular solutions of the other monomials bring the denominators that show where
+resonances lie.
+
+The eps^3 condition for A1 contains -D1^2 A1, which the O(eps^2) kinematic forcing makes
+nonzero: the reconstituted z-forcing is rx px^2 (1 - sigma1/2) / 2 (see docs/errata.md, (38)).
+The cubic coefficients are checked against the full equations in tests/test_frequency_shifts.py.
 
 Reconstitution (eps -> 1, tildes dropped, A_j = a_j/2 e^{i psi_j}, theta_j = sigma_j tau - psi_j)
 turns the solvability conditions 2i A1' = K1 A1 A2 B2 + ... and 2i w A2' = K2 A2 A1 B1 +

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import newton
+from scipy.optimize import brentq, newton
 
 from pendres import coefficients
 
@@ -168,3 +168,68 @@ def test_extraction_resolves_the_amplitude_dependence():
     small = a / 2
     c2_small = quadratic_coefficient(small, [swing_frequency(x, w) - w for x in small])
     assert abs(c2_small - c2) < 0.25 * REL_TOL * abs(c2)
+
+
+def swing_half_trace(a1, w, d=1e-5):
+    """cos(2 pi nu) of the swing's monodromy while z = a1 cos(tau); below -1 it is unstable."""
+    M = np.empty((2, 2))
+    for j in range(2):
+        y0 = np.array([a1, 0.0, 0.0, 0.0])
+        y0[2 + j] = d
+        M[:, j] = flow(y0, 2 * np.pi, w)[2:] / d
+    return np.trace(M) / 2
+
+
+def instability_band(a1):
+    """Edges (w_lo, w_hi) of the autoparametric instability of the swing at z-amplitude a1."""
+    f = lambda w: swing_half_trace(a1, w) + 1.0    # noqa: E731
+    centre = 0.5                                    # the band straddles w = 1/2
+    assert f(centre) < 0
+    lo = brentq(f, 0.5 - 0.8 * a1, centre, xtol=1e-6)
+    hi = brentq(f, centre, 0.5 + 0.8 * a1, xtol=1e-6)
+    return lo, hi
+
+
+def test_refused_band_covers_the_autoparametric_instability():
+    """INTERNAL_RESONANCE_GAP: for a z-amplitude a1 the full equations make the swing unstable
+    for |w - 1/2| < ~3 a1 / 8 (the slow flow (44)-(47) cannot: its swing is neutral); the
+    refused band contains that band for a1 = 0.1, and at its edge the swing's frequency shift
+    at a2 = 0.05 is still within 3 % of the derived gamma a2^2."""
+    gap = coefficients.INTERNAL_RESONANCE_GAP
+    lo, hi = instability_band(0.1)
+    assert 0.5 - gap < lo < 0.5 < hi < 0.5 + gap
+    assert abs((hi - lo) / 2 - 3 * 0.1 / 8) < 0.05 * 3 * 0.1 / 8   # leading-order width
+    w = 0.5 - gap
+    a = 0.05
+    shift = swing_frequency(a, w) - w
+    assert abs(shift / (-coefficients.DERIVED.gamma(w) * a**2) - 1) < 0.03
+
+
+def main() -> None:
+    """Print the measured coefficients next to the derived and printed ones (docs/errata.md)."""
+    print("| w | coefficient | measured (full ODE) | derived | rel. difference | paper (44)/(46) | paper (49) |")
+    print("|---|---|---|---|---|---|---|")
+    for w in W_VALUES:
+        for name in ("alpha", "beta", "gamma"):
+            value = measured(name, w)
+            derived = float(getattr(coefficients.DERIVED, name)(w))
+            print(f"| {w} | {name} | {value:.7f} | {derived:.7f} | {(value - derived) / derived:.1e} "
+                  f"| {float(getattr(coefficients.PAPER, name)(w)):.5f} "
+                  f"| {float(getattr(coefficients.PAPER49, name)(w)):.5f} |")
+    print()
+    print("| a1 | swing unstable for w in | half-width | 3 a1 / 8 |")
+    print("|---|---|---|---|")
+    for a1 in (0.02, 0.05, 0.1, 0.2):
+        lo, hi = instability_band(a1)
+        print(f"| {a1} | ({lo:.4f}, {hi:.4f}) | {(hi - lo) / 2:.4f} | {3 * a1 / 8:.4f} |")
+    print()
+    print("| w | a2 | measured shift / (-gamma a2^2) |")
+    print("|---|---|---|")
+    for w in (0.40, 0.44, 0.45, 0.46, 0.47, 0.48):
+        for a in (0.02, 0.05, 0.1):
+            ratio = (swing_frequency(a, w) - w) / (-coefficients.DERIVED.gamma(w) * a**2)
+            print(f"| {w} | {a} | {ratio:.4f} |")
+
+
+if __name__ == "__main__":
+    main()

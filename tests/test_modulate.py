@@ -87,9 +87,11 @@ def test_long_run_settles_on_a_steady_state(coeffs):
     sc = fig2("params.c1=0.02", "params.c2=0.02", "time.end=3000", coefficients=coeffs)
     mod = M.modulate_scene(sc)
     p = sc.params
-    al, be, ga = coefficients.get(coeffs)(p.w)
+    cset = coefficients.get(coeffs)
+    al, be, ga = cset(p.w)
     a1, a2, th1, th2 = mod.a1[-1], mod.a2[-1], mod.theta1[-1], mod.theta2[-1]
-    F1, F2 = p.rx * (1 + p.sigma1) ** 2 / 2, p.f2 / (2 * p.w)   # as printed in (44)-(47)
+    # the set's forcing amplitudes (the paper's rx px^2/2, f2/(2w) for the printed sets)
+    F1, F2 = cset.forcing(p.rx, p.px, p.f2, p.w, p.p2)
     # (44)-(47) with zero derivatives, written out here independently of slowflow.py
     res = [-p.c1 / 2 * a1 + F1 * math.sin(th1),
            p.sigma1 * a1 + al * a1 * a2**2 + F1 * math.cos(th1),
@@ -158,9 +160,11 @@ def test_refuses_w_near_internal_resonance():
 
 
 def _linear_bound(p):
-    # In the linear limit the first-order slow flow's steady amplitude is
-    # F / sqrt(sigma^2 + c^2/4), the exact one F' / |omega^2 - p^2 + i c p|: they
-    # differ by the relative factor ~ |sigma| / (2 omega) (|sigma1|/2 for z, sigma2/(2w) for phi).
+    # In the linear limit the slow flow's steady amplitude is F / sqrt(sigma^2 + c^2/4) and
+    # the exact one rx px^2 / |1 - px^2 + i c1 px| (likewise for phi). With the paper's
+    # F1 = rx px^2 / 2, F2 = f2 / (2 w) they differ by the relative factor ~ |sigma| / (2 omega)
+    # (|sigma1|/2 for z, sigma2/(2w) for phi); the derived set's F1 = rx px^2/(1 + px),
+    # F2 = f2/(w + p2) removes that first-order error.
     return abs(p.sigma1) / 2, abs(p.sigma2) / (2 * p.w)
 
 
@@ -169,16 +173,21 @@ SMALL = ("params.rx=1e-4", "params.f2=5e-5", "params.ry=0", "params.f1=0", "time
 
 @pytest.mark.parametrize("detuning", [1.0, 0.25])
 def test_envelopes_follow_the_full_ode_at_small_amplitude(detuning):
-    # amplitudes ~ 0.005: cubic terms are negligible and the error left is that of
-    # first-order averaging, which must shrink with the detuning.
+    # amplitudes ~ 0.005: cubic terms are negligible, and what is left is the linear error
+    # of the forcing normalisation: of size _linear_bound for the paper's set (and shrinking
+    # with the detuning), well below it for the derived set.
     s1, s2 = -0.02 * detuning, 0.02 * detuning
     sc = fig2(*SMALL, f"params.sigma1={s1}", f"params.sigma2={s2}",
               f"params.rx={1e-4 * detuning}", f"params.f2={5e-5 * detuning}")
-    c = M.compare_scene(sc, series=())
+    cd = M.compare_scene(sc, series=())
+    cp = M.compare(M.modulate_scene(fig2(*SMALL, f"params.sigma1={s1}", f"params.sigma2={s2}",
+                                         f"params.rx={1e-4 * detuning}",
+                                         f"params.f2={5e-5 * detuning}", coefficients="paper")),
+                   cd.trajectory)
     b1, b2 = _linear_bound(sc.params)
-    assert c.n1 > 100 and c.n2 > 30
-    assert c.E1 < 1.3 * b1 and c.E2 < 1.3 * b2
-    assert c.E1 > 0.5 * b1 and c.E2 > 0.5 * b2   # the bound is the actual size, not slack
+    assert cd.n1 > 100 and cd.n2 > 30
+    assert 0.5 * b1 < cp.E1 < 1.3 * b1 and 0.5 * b2 < cp.E2 < 1.3 * b2  # the bound is the actual size
+    assert cd.E1 < 0.3 * b1 and cd.E2 < 0.3 * b2
 
 
 def test_subtracting_the_forced_response_improves_fig2():

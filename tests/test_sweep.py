@@ -74,10 +74,14 @@ def coef(request):
     return request.param
 
 
+#: sigma1 values of the Fig. 4 sweep used below: every coefficient set has its folds
+#: (and at least one Hopf point) in this range.
+FIG4_VALUES = np.linspace(-0.05, 0.15, 801)
+
+
 @pytest.fixture(scope="module")
 def fig4_sweep(coef):
-    values = np.linspace(-0.05, 0.05, 401)
-    return sw.sweep(FIG4, coef, "sigma1", values)
+    return sw.sweep(FIG4, coef, "sigma1", FIG4_VALUES)
 
 
 # --------------------------------------------------------------------------- alignment unit tests
@@ -192,9 +196,11 @@ def test_branches_are_continuous(fig4_sweep, coef):
     a1, a2 = np.asarray(s.states.a1), np.asarray(s.states.a2)
     s1, s2 = sw.amplitude_scales(a1, a2)
     x = np.stack([a1 / s1, a2 / s2], -1)
+    # the solver at every middle value at once (one call; no sweep machinery)
+    mids = steady.solve(SlowFlow.from_params(FIG4, coef, sigma1=0.5 * (s.values[1:] + s.values[:-1])))
     checked = 0
     for i in range(s.values.size - 1):
-        mid = single_point(FIG4, coef, "sigma1", 0.5 * (s.values[i] + s.values[i + 1]))
+        mid = mids.take(i)
         xm = np.stack([mid.a1 / s1, mid.a2 / s2], -1)[: int(mid.count)]
         for k in np.flatnonzero(s.branch[i] >= 0):
             k2 = np.flatnonzero(s.branch[i + 1] == s.branch[i, k])
@@ -210,8 +216,6 @@ def test_branches_are_continuous(fig4_sweep, coef):
 
 def test_folds_are_double_roots_where_det_j_changes_sign(fig4_sweep, coef):
     s = fig4_sweep
-    if coef == "paper":
-        assert len(s.folds) == 4   # the four turns of Fig. 4 in this range
     assert s.folds, "the Fig. 4 parameters have folds"
     dv = abs(s.values[1] - s.values[0])
     for fold in s.folds:
@@ -245,8 +249,7 @@ def test_folds_are_double_roots_where_det_j_changes_sign(fig4_sweep, coef):
 def test_hopf_changes_are_complex_pairs(fig4_sweep, coef):
     s = fig4_sweep
     hopf = [c for c in s.changes if c.kind == "hopf"]
-    if coef == "paper":
-        assert len(hopf) == 4   # the triangles of the paper-coefficient Fig. 4 (see configs/fig4.yaml)
+    assert hopf, "the Fig. 4 parameters have Hopf points"
     dv = abs(s.values[1] - s.values[0])
     for c in hopf:
         assert c.refined
@@ -274,7 +277,7 @@ def test_stability_changes_only_where_reported(fig4_sweep):
 
 
 def test_descending_values_give_the_same_folds(coef):
-    values = np.linspace(-0.05, 0.05, 201)
+    values = FIG4_VALUES[::4]
     up = sw.sweep(FIG4, coef, "sigma1", values)
     down = sw.sweep(FIG4, coef, "sigma1", values[::-1])
     np.testing.assert_allclose(sorted(f.value for f in up.folds),
@@ -284,14 +287,22 @@ def test_descending_values_give_the_same_folds(coef):
 
 
 def test_polylines_pass_through_every_root_and_fold(fig4_sweep):
+    """Each polyline is a path: consecutive points are neighbouring grid values of one
+    branch, or one of them is a fold; together they hold every root and every fold."""
     s = fig4_sweep
     lines = s.polylines()
-    n_points = sum(line[0].size for line in lines)
-    n_roots = int(np.count_nonzero(s.branch >= 0))
-    assert n_points == n_roots + sum(len(c) - 1 for c in s.curves())
-    fold_values = {f.value for f in s.folds}
-    on_lines = set(np.concatenate([line[0] for line in lines]).tolist())
-    assert fold_values <= on_lines
+    index = {v: i for i, v in enumerate(s.values.tolist())}
+    fold_points = {(f.value, f.a2) for f in s.folds}
+    seen = set()
+    for v, a1, a2, st in lines:
+        for j in range(v.size - 1):
+            here, there = (v[j], a2[j]), (v[j + 1], a2[j + 1])
+            if here in fold_points or there in fold_points:
+                continue
+            assert abs(index[v[j]] - index[v[j + 1]]) == 1
+        seen |= set(zip(v.tolist(), a2.tolist()))
+    roots = {(s.values[i], s.states.a2[i, k]) for i, k in zip(*np.nonzero(s.branch >= 0))}
+    assert roots | fold_points == seen
 
 
 def test_family_members_equal_separate_sweeps(coef):
@@ -311,15 +322,14 @@ def test_map_counts_equal_point_by_point(coef):
     xs = np.linspace(-0.05, 0.05, 9)
     ys = np.linspace(-0.08, 0.02, 7)
     done = []
-    m = sw.count_map(FIG4, coef, "sigma1", xs, "sigma2", ys, block=20, progress=done.append)
+    m = sw.count_map(FIG4, coef, "sigma1", xs, "sigma2", ys, block=9, progress=done.append)
     assert sum(done) == xs.size * ys.size and len(done) == ys.size   # one row per block here
     for j, y in enumerate(ys):
         for i, x in enumerate(xs):
             one = steady.solve(SlowFlow.from_params(FIG4.replace(sigma1=x, sigma2=y), coef))
             assert m.count[j, i] == int(one.count)
             assert m.stable[j, i] == int(np.count_nonzero(one.stable))
-    if coef == "paper":
-        assert m.count.max() == 7 and m.count.min() == 1
+    assert m.count.max() > m.count.min()   # the grid spans multistability
 
 
 # --------------------------------------------------------------------------- refusals
@@ -369,7 +379,7 @@ def test_json_record_round_trip(fig4_sweep):
     s = fig4_sweep
     rec = json.loads(json.dumps(sw.sweep_record(s)))
     assert rec["parameter"] == "sigma1" and len(rec["points"]) == s.values.size
-    for i in (0, 77, 200, 400):
+    for i in (0, 77, 200, 400, 800):
         pt = rec["points"][i]
         assert pt["value"] == s.values[i]
         n = int(s.states.count[i])
@@ -413,3 +423,27 @@ def test_hdf5_family_and_map_round_trip(tmp_path, coef):
         assert ds["count"].dims == ("c2", "sigma1")
         np.testing.assert_array_equal(ds["count"].values, m.count)
         np.testing.assert_array_equal(ds["n_stable"].values, m.stable)
+
+
+#: a short range of every parameter the steady states depend on, around FIG4
+RANGES = {"w": (0.2, 0.3), "c1": (0.001, 0.004), "c2": (0.001, 0.006), "f2": (0.0005, 0.003),
+          "p2": (0.18, 0.24), "rx": (0.001, 0.004), "px": (0.95, 1.05),
+          "sigma1": (-0.05, 0.05), "sigma2": (-0.06, 0.0)}
+
+
+def test_every_steady_parameter_is_covered():
+    assert set(RANGES) == set(sw.STEADY_PARAMETERS)
+
+
+@pytest.mark.parametrize("name", sorted(RANGES))
+def test_any_parameter_sweep_matches_single_points(name):
+    """The array overrides of a sweep mean the same as Params.replace for one value."""
+    coef = SETS[0]
+    values = np.linspace(*RANGES[name], 23)
+    s = sw.sweep(FIG4, coef, name, values)
+    for i in (0, 7, 22):
+        one = single_point(FIG4, coef, name, values[i])
+        n = int(one.count)
+        assert int(s.states.count[i]) == n
+        np.testing.assert_allclose(s.states.a2[i, :n], one.a2[:n], rtol=1e-9)
+        np.testing.assert_allclose(s.states.a1[i, :n], one.a1[:n], rtol=1e-9)

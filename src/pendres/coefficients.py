@@ -7,7 +7,8 @@ The slow flow has the structure (F1 = rx px^2 / 2, F2 = f2 / (2 w))::
     a2' = -c2/2 a2 + F2 sin(theta2)                                  (47)
     a2 theta2' = sigma2 a2 + beta a2 a1^2 + gamma a2^3 + F2 cos(theta2)   (46)
 
-so a set is three functions of w: alpha, beta, gamma.  With z ~ a1 cos(tau + psi1),
+so a set is three functions of w (alpha, beta, gamma) and the two forcing amplitudes
+F1(rx, px), F2(f2, w, p2).  With z ~ a1 cos(tau + psi1),
 phi ~ a2 cos(w tau + psi2) and theta_j = sigma_j tau - psi_j, the free (unforced, undamped)
 frequencies are 1 - alpha a2^2 for the z-mode and w - beta a1^2 - gamma a2^2 for the swing.
 
@@ -38,10 +39,17 @@ class CoefficientSet:
     alpha: Callable  # coefficient of a1 a2^2 in (44): z-mode frequency shift by the swing
     beta: Callable   # coefficient of a2 a1^2 in (46): swing frequency shift by the z-mode
     gamma: Callable  # coefficient of a2^3 in (46): swing frequency shift by itself
+    # forcing amplitudes of (45) and (47); the paper's rx px^2 / 2 and f2 / (2 w) by default
+    F1: Callable = lambda rx, px: rx * px**2 / 2.0
+    F2: Callable = lambda f2, w, p2: f2 / (2.0 * w)
 
     def __call__(self, w):
         w = np.asarray(w, dtype=float)
         return self.alpha(w), self.beta(w), self.gamma(w)
+
+    def forcing(self, rx, px, f2, w, p2):
+        """(F1, F2) of (45), (47) for these parameters (arrays broadcast)."""
+        return self.F1(rx, px), self.F2(f2, w, p2)
 
 
 DERIVED = CoefficientSet(
@@ -50,6 +58,13 @@ DERIVED = CoefficientSet(
     alpha=lambda w: 3 * w**2 * (1 - w**2) / (4 * (4 * w**2 - 1)),
     beta=lambda w: 3 * w * (1 - w**2) / (4 * (4 * w**2 - 1)),
     gamma=lambda w: w * (w**2 - 1) * (8 * w**2 + 1) / (16 * (4 * w**2 - 1)),
+    # The kinematic forcing enters at O(eps^2), so the third-order solvability condition
+    # carries its O(sigma1) correction (docs/errata.md, (38)): F1 = rx px^2 (1 - sigma1/2) / 2
+    # to this order. rx px^2 / (1 + px) is that value and is exact for the linear oscillator
+    # z'' + z = rx px^2 cos(px tau); f2 / (w + p2) is its counterpart for the moment (its
+    # correction is of fourth order, and it too makes the linear response exact).
+    F1=lambda rx, px: rx * px**2 / (1.0 + px),
+    F2=lambda f2, w, p2: f2 / (w + p2),
 )
 
 PAPER = CoefficientSet(

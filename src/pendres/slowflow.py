@@ -11,7 +11,8 @@ Two forms of the same system:
       u2' = -c2/2 u2 - nu2 v2            nu2 = sigma2 + beta a1^2 + gamma a2^2
       v2' = -c2/2 v2 + nu2 u2 + F2
 
-with F1 = rx px^2 / 2 and F2 = f2 / (2 w). All functions broadcast over
+with the forcing amplitudes F1 ~ rx px^2 / 2 and F2 ~ f2 / (2 w) of the chosen
+coefficient set (``coefficients.CoefficientSet.forcing``). All functions broadcast over
 leading array axes of the parameters, so one call serves many parameter points.
 """
 
@@ -32,8 +33,8 @@ class SlowFlow:
     c2: np.ndarray
     sigma1: np.ndarray
     sigma2: np.ndarray
-    F1: np.ndarray      # rx px^2 / 2, the kinematic forcing of the z-mode
-    F2: np.ndarray      # f2 / (2 w), the moment forcing of the swing
+    F1: np.ndarray      # ~ rx px^2 / 2, the kinematic forcing of the z-mode
+    F2: np.ndarray      # ~ f2 / (2 w), the moment forcing of the swing
     alpha: np.ndarray
     beta: np.ndarray
     gamma: np.ndarray
@@ -57,11 +58,13 @@ class SlowFlow:
             raise ValueError(f"slow flow does not depend on {sorted(unknown)}")
         v.update({k: np.asarray(x, dtype=float) for k, x in overrides.items()})
         _coefficients.check_validity(v["w"])
-        alpha, beta, gamma = _coefficients.get(coefficients)(v["w"])
+        cset = _coefficients.get(coefficients)
+        alpha, beta, gamma = cset(v["w"])
         px = 1.0 + np.asarray(v["sigma1"], float)
+        p2 = np.asarray(v["w"], float) + np.asarray(v["sigma2"], float)
+        F1, F2 = cset.forcing(v["rx"], px, v["f2"], v["w"], p2)
         return cls(c1=v["c1"], c2=v["c2"], sigma1=v["sigma1"], sigma2=v["sigma2"],
-                   F1=v["rx"] * px**2 / 2.0, F2=v["f2"] / (2.0 * v["w"]),
-                   alpha=alpha, beta=beta, gamma=gamma)
+                   F1=F1, F2=F2, alpha=alpha, beta=beta, gamma=gamma)
 
     def broadcast(self) -> "SlowFlow":
         arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f.name), float) for f in fields(self)))

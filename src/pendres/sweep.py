@@ -379,7 +379,11 @@ class Sweep:
         return cid
 
     def polylines(self):
-        """Each curve as arrays (value, a1, a2, stable) that pass through its folds."""
+        """Each curve as arrays (value, a1, a2, stable) that pass through its folds.
+
+        A closed curve (an isola: two branches joined by folds at both ends) ends
+        at its first point again.
+        """
         arrays = self.branch_arrays()
         by_end = _fold_ends(self)
         lines = []
@@ -393,9 +397,13 @@ class Sweep:
                 a2.append(arrays["a2"][idx, b]); st.append(arrays["stable"][idx, b])
                 end = ("start" if rev else "stop")
                 fold = by_end.get((b, end))
-                if fold is not None and pos + 1 < len(curve):
+                closing = (fold is not None and pos + 1 == len(curve) and len(curve) > 1
+                           and curve[0][0] in fold.branches)
+                if fold is not None and (pos + 1 < len(curve) or closing):
                     v.append([fold.value]); a1.append([fold.a1]); a2.append([fold.a2])
                     st.append([st[-1][-1] if len(st[-1]) else False])
+                if closing:   # a closed curve (isola): back to its first point
+                    v.append(v[0][:1]); a1.append(a1[0][:1]); a2.append(a2[0][:1]); st.append(st[0][:1])
             lines.append(tuple(np.concatenate(x) for x in (v, a1, a2, st)))
         return lines
 
@@ -484,8 +492,10 @@ def merged_double_roots(states) -> np.ndarray:
     rows = np.flatnonzero(~odd & neighbour_odd & (count > 0))
     if rows.size:
         ev = np.abs(np.asarray(states.eigenvalues)[rows])
+        missing = np.isnan(ev)
         with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.nanmin(ev, axis=-1) / np.nanmax(ev, axis=-1)
+            ratio = (np.where(missing, np.inf, ev).min(axis=-1)
+                     / np.where(missing, -np.inf, ev).max(axis=-1))
         ratio = np.where(np.isfinite(ratio), ratio, np.inf)
         out[rows, np.argmin(ratio, axis=1)] = True
     return out
@@ -906,7 +916,7 @@ def sweep_layout(result) -> tuple[dict, list, dict]:
                                         (nc,), -1, np.int8), lead + ("change",),
                    {"flag_values": np.arange(len(CHANGE_KINDS), dtype=np.int8),
                     "flag_meanings": " ".join(CHANGE_KINDS), "long_name": "kind of stability change"}))
-    attrs = {"sweep_parameter": p}
+    attrs = {"kind": "family sweep" if fam else "sweep", "sweep_parameter": p}
     if fam:
         attrs["family_parameter"] = fam.parameter
     return scales, arrays, attrs
@@ -916,7 +926,7 @@ def map_layout(m: CountMap) -> tuple[dict, list, dict]:
     scales = {m.y: m.y_values, m.x: m.x_values}
     arrays = [("count", m.count, (m.y, m.x), {"long_name": "number of steady states"}),
               ("n_stable", m.stable, (m.y, m.x), {"long_name": "number of stable steady states"})]
-    return scales, arrays, {"map_x": m.x, "map_y": m.y}
+    return scales, arrays, {"kind": "map", "map_x": m.x, "map_y": m.y}
 
 
 # --------------------------------------------------------------------------- scenes and reports
@@ -952,6 +962,18 @@ def resolve_axis(scene_axis, parameter=None, start=None, stop=None, num=None, ke
         for name, value in (("from", axis.start), ("to", axis.stop)):
             check_value(params, parameter, value, f"{key}.{name}")
     return axis
+
+
+def resolve_map(scene, x=None, y=None, x_range=(None, None, None), y_range=(None, None, None)):
+    """The two axes of a map: command-line values first, then the scene's map section."""
+    sx, sy = scene.map if scene.map else (None, None)
+    x_name = x or (sx.parameter if sx else None)
+    y_name = y or (sy.parameter if sy else None)
+    if x_name is not None and x_name == y_name:
+        raise SceneError("map.y.parameter", y_name, f"a parameter other than map.x.parameter ({x_name})")
+    ax = resolve_axis(sx, x, *x_range, key="map.x", option_prefix="--x-", params=scene.params)
+    ay = resolve_axis(sy, y, *y_range, key="map.y", option_prefix="--y-", params=scene.params)
+    return ax, ay
 
 
 def check_value(params: Params, parameter: str, value: float, key: str) -> None:

@@ -39,11 +39,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, p
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
     from .. import sweep as sw
-    sx, sy = sc.map if sc.map else (None, None)
-    ax = sw.resolve_axis(sx, x, x_from, x_to, x_num, key="map.x", option_prefix="--x-",
-                         params=sc.params)
-    ay = sw.resolve_axis(sy, y, y_from, y_to, y_num, key="map.y", option_prefix="--y-",
-                         params=sc.params)
+    ax, ay = sw.resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     with progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
         result = sw.count_map(sc.params, sc.coefficients, ax.parameter, ax.values(),
                               ay.parameter, ay.values(), progress=advance)

@@ -64,8 +64,13 @@ def response(result, path, title: str | None = None) -> None:
             Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
     handles, labels = axes[0].get_legend_handles_labels()
     axes[0].legend(handles=handles + keys, fontsize=8, loc="best")
-    for ax in axes:
+    from ..steady import VALID_A1_MAX, VALID_A2_MAX
+    for ax, bound in zip(axes, (VALID_A1_MAX, VALID_A2_MAX)):
         ax.set_ylim(bottom=0)
+        if bound < ax.get_ylim()[1]:   # the amplitude up to which the slow flow is trusted
+            ax.axhline(bound, color="gray", lw=0.8, ls=":")
+            ax.annotate("validity bound", (1.0, bound), xycoords=("axes fraction", "data"),
+                        ha="right", va="bottom", fontsize=7, color="gray")
         ax.grid(alpha=0.3)
     if title:
         axes[0].set_title(title, fontsize=9)
