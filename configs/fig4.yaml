@@ -17,8 +17,9 @@ coefficients: derived  # the slow-flow coefficient set (see README: coefficient 
 sweep:
   parameter: sigma1    # horizontal axis of Fig. 4
   from: -0.05          # the whole resonance structure: the peak of a1 near sigma1 = 0 and the
-  to: 0.15             # four folds in 0.07 < sigma1 < 0.104 (derived coefficients)
+  to: 0.15             # four folds near 0.07-0.12 (derived coefficients; with the paper's
+                       # printed ones all four folds lie in -0.03 < sigma1 < 0.001)
   num: 2001
 map:                   # where the curves of Figs. 4 and 5 live: number of states over (sigma1, sigma2)
   x: {parameter: sigma1, from: -0.05, to: 0.15, num: 201}
-  y: {parameter: sigma2, from: -0.08, to: 0.04, num: 201}
+  y: {parameter: sigma2, from: -0.1, to: 0.04, num: 201}

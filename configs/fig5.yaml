@@ -15,9 +15,10 @@ coefficients: derived  # the slow-flow coefficient set (see README: coefficient 
                        # --set coefficients=paper gives the printed (44)-(47), with up to 7 states
 sweep:
   parameter: sigma2    # horizontal axis of Fig. 5
-  from: -0.08          # both folds (-0.052, -0.007) and both Hopf points (0.003, 0.014), derived coefficients
-  to: 0.04
+  from: -0.1           # both folds (near -0.073 and -0.007) and both Hopf points (near 0.003 and
+  to: 0.04             # 0.014) of the derived coefficients; the paper's printed ones have six
+                       # folds in -0.055 < sigma2 < -0.01
   num: 2001
 map:
   x: {parameter: sigma1, from: -0.05, to: 0.15, num: 201}
-  y: {parameter: sigma2, from: -0.08, to: 0.04, num: 201}
+  y: {parameter: sigma2, from: -0.1, to: 0.04, num: 201}

@@ -6,8 +6,8 @@
 #   pendres sweep configs/fig6.yaml --plot fig6.png     # a1, a2 vs sigma2, one curve per c2 (family)
 #   pendres sweep c2 configs/fig6.yaml --from 0.0005 --to 0.03 --num 2951   # the states vs c2 itself
 #   pendres map configs/fig6.yaml --plot fig6-map.png   # number of states over (sigma2, c2)
-# At sigma2 = -0.04 there are 3 states for c2 below a fold at c2 ~ 0.0137 and 1 above it
-# (derived coefficients; with --set coefficients=paper: 7, 5, 3, 1 states with folds at
+# At sigma2 = -0.04 there are 3 states for c2 below a fold at c2 ~ 0.015 and 1 above it
+# (derived coefficients; with --set coefficients=paper: 7, 5, 3, 1 states, folds at
 # c2 ~ 0.0100, 0.0165, 0.0193).
 params:
   w: 0.23          # sec. 5, text above Fig. 6: w = 0.23
@@ -26,7 +26,7 @@ sweep:
   to: 0.0
   num: 2001
   family:              # not printed in the paper: two values below and two above the fold at
-    c2: [0.002, 0.008, 0.016, 0.025]   # c2 ~ 0.0137, so sigma2 = -0.04 has 3, 3, 1, 1 states
+    c2: [0.002, 0.008, 0.016, 0.025]   # c2 ~ 0.015, so sigma2 = -0.04 has 3, 3, 1, 1 states
 map:
   x: {parameter: sigma2, from: -0.1, to: 0.0, num: 201}
   y: {parameter: c2, from: 0.0005, to: 0.03, num: 119}

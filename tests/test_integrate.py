@@ -94,7 +94,7 @@ def test_accuracy_against_scipy_reference(name, fig2_params, reference_rhs):
     # global error over tens of periods, in units of the tolerance applied to
     # each component's size; tolerance proportionality keeps it O(10)
     units = err / (atol + rtol * np.abs(ref.y).max(axis=1))
-    assert units.max() < 100, units
+    assert units.max() < 100, units  # measured: 0.6 (fig2), 0.8 (large), 37 (ry)
 
 
 def test_linear_case_matches_closed_form():
@@ -113,7 +113,8 @@ def test_linear_case_matches_closed_form():
 def test_error_falls_at_the_method_order(method, order, bound):
     """log(max error) against log(number of steps) has slope -order (fit over
     rtol 1e-6 ... 1e-11, atol = rtol / 100, linear case on [0, 60]); and at each
-    tolerance the error stays within ``bound`` tolerance units."""
+    tolerance the error stays within ``bound`` tolerance units (measured:
+    slopes -8.2 and -5.0, at most 45 and 129 units)."""
     steps, errors = [], []
     for rtol in 10.0 ** -np.arange(6, 12):
         atol = rtol / 100
@@ -136,7 +137,7 @@ def exact_extrema(end):
     return times, linear_exact(times)[0]
 
 
-@pytest.mark.parametrize("method,tol_t", [("dop853", 1e-8), ("dopri5", 1e-6)])
+@pytest.mark.parametrize("method,tol_t", [("dop853", 1e-9), ("dopri5", 1e-9)])
 def test_extrema_match_exact_solution(method, tol_t):
     end = 60.0
     tr = run(LIN, LIN_Y0, end, rtol=1e-10, atol=1e-12, method=method, series=(), extrema=("z",))
@@ -144,6 +145,7 @@ def test_extrema_match_exact_solution(method, tol_t):
     et, ev = tr.extrema["z"]
     want_t, want_v = exact_extrema(end)
     assert len(et) == len(want_t) > 15
+    # measured: times within 8e-11 (dop853) and 2e-10 (dopri5), values within 1.1e-10
     np.testing.assert_allclose(et, want_t, rtol=0, atol=tol_t)
     # z is flat at an extremum, so its value is far more accurate than its time
     np.testing.assert_allclose(ev, want_v, rtol=0, atol=1e-9)
@@ -165,8 +167,9 @@ def test_extrema_nonlinear_against_brute_force(fig2_params, reference_rhs):
         values = ref.sol(times)[iv - 1]
         et, ev = tr.extrema[name]
         assert len(et) == len(times), name
-        np.testing.assert_allclose(et, times, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(ev, values, rtol=0, atol=1e-10)
+        # measured: times within 5e-11, values within 2e-12
+        np.testing.assert_allclose(et, times, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ev, values, rtol=0, atol=1e-11)
 
 
 def test_start_at_rest_is_not_an_extremum():

@@ -52,7 +52,7 @@ def relative_value(poly: Polynomial, y: float) -> float:
 
 
 def duffing_folds(gamma, F, h):
-    """Folds (sigma, Y) of Y ((sigma + gamma Y)^2 + h^2) = F^2, in closed form.
+    """Folds (sigma, Y) of Y ((sigma + gamma Y)^2 + h^2) = F^2 for fixed F, in closed form.
 
     With s = sigma + gamma Y, a double root also satisfies s^2 + h^2 + 2 gamma Y s = 0,
     so Y = -(s^2 + h^2) / (2 gamma s) and then (s^2 + h^2)^2 + 2 gamma F^2 s = 0.
@@ -67,6 +67,14 @@ def duffing_folds(gamma, F, h):
         if y > 0:
             out.append((s - gamma * y, y))
     return sorted(out)
+
+
+def duffing_folds_in_forcing(gamma, sigma, h):
+    """Folds (F, Y) of the same response for fixed sigma: Y from the double-root
+    condition 3 gamma^2 Y^2 + 4 sigma gamma Y + sigma^2 + h^2 = 0, then F^2 = Y (...)."""
+    disc = 16 * sigma ** 2 * gamma ** 2 - 12 * gamma ** 2 * (sigma ** 2 + h ** 2)
+    ys = [(-4 * sigma * gamma + sign * np.sqrt(disc)) / (6 * gamma ** 2) for sign in (-1, 1)]
+    return sorted((np.sqrt(y * ((sigma + gamma * y) ** 2 + h ** 2)), y) for y in ys if y > 0)
 
 
 @pytest.fixture(scope="module", params=SETS)
@@ -120,15 +128,14 @@ def test_connect_flags_a_swap_hidden_by_equal_counts():
 
 # --------------------------------------------------------------------------- Duffing: exact answers
 
-def duffing_params(f2=0.004, c2=0.003):
+def duffing_params(f2=0.0015, c2=0.003, sigma2=0.0):
     # rx = 0 switches the z-mode off (F1 = 0, a1 = 0): mode 2 is then the Duffing response
-    return Params(w=0.23, f2=f2, c2=c2, c1=0.002, rx=0.0)
+    return Params(w=0.23, f2=f2, c2=c2, c1=0.002, rx=0.0).replace(sigma2=sigma2)
 
 
 def test_duffing_connection_on_synthetic_roots(coef):
     """connect/label_branches on roots from numpy.roots alone (no pendres solver)."""
-    params = duffing_params()
-    flow = SlowFlow.from_params(params, coef)
+    flow = SlowFlow.from_params(duffing_params(), coef)
     gamma, F, h = float(flow.gamma), float(flow.F2), float(flow.c2) / 2
     folds = duffing_folds(gamma, F, h)
     assert len(folds) == 2, "these parameters have a hysteresis loop"
@@ -150,23 +157,48 @@ def test_duffing_connection_on_synthetic_roots(coef):
     assert label.max() + 1 == 3          # lower, middle and upper branch
 
 
+def _duffing_f2_folds(coef):
+    """Scene and exact folds (f2, Y) in f2 of the Duffing response (mode 2, rx = 0)."""
+    flow = SlowFlow.from_params(duffing_params(), coef)
+    gamma, h = float(flow.gamma), float(flow.c2) / 2
+    sigma2 = -0.03 * np.sign(gamma)      # on the side where the response bends: bistable
+    params = duffing_params(sigma2=sigma2)
+    # F2 is proportional to f2 (for fixed w, sigma2): F2 per unit f2 from the flow
+    per_f2 = float(SlowFlow.from_params(params.replace(f2=1.0), coef).F2)
+    exact = [(F / per_f2, y) for F, y in duffing_folds_in_forcing(gamma, sigma2, h)]
+    return params, exact
+
+
 def test_duffing_folds_refined_to_the_closed_form(coef):
-    params = duffing_params()
-    flow = SlowFlow.from_params(params, coef)
-    exact = duffing_folds(float(flow.gamma), float(flow.F2), float(flow.c2) / 2)
+    params, exact = _duffing_f2_folds(coef)
+    assert len(exact) == 2
     lo, hi = exact[0][0], exact[1][0]
-    values = np.linspace(lo - (hi - lo), hi + (hi - lo), 301)
-    result = sw.sweep(params, coef, "sigma2", values)
+    values = np.linspace(max(lo - (hi - lo), 0.0), hi + (hi - lo), 301)
+    result = sw.sweep(params, coef, "f2", values)
     got = sorted((f.value, f.a2 ** 2) for f in result.folds)
-    assert len(got) == len(exact) == 2
-    assert all(f.converged for f in result.folds)
-    for (s, y), (s_ref, y_ref) in zip(got, exact):
+    assert len(got) == 2 and all(f.converged for f in result.folds)
+    for (v, y), (v_ref, y_ref) in zip(got, exact):
         # Newton on (f, det J) is regular at a fold: the fold value to rounding level
-        # relative to the sweep's scale, Y to ~1e-7 (it moves like sqrt(parameter) there)
-        assert abs(s - s_ref) <= 1e-12 * np.ptp(values)
+        # relative to the sweep's range, Y to 1e-7 relative
+        assert abs(v - v_ref) <= 1e-12 * np.ptp(values)
         assert abs(y - y_ref) <= 1e-7 * y_ref
-    # one curve: lower branch -> fold -> middle -> fold -> upper
+    # one S-shaped curve: lower branch -> fold -> middle -> fold -> upper
     assert len(result.curves()) == 1 and result.n_branches == 3
+
+
+def test_duffing_folds_on_grid_values(coef):
+    """Grid values exactly at the folds, where the solver may list the double root
+    once, twice or not at all: still two folds, one curve, no lone ends."""
+    params, exact = _duffing_f2_folds(coef)
+    lo, hi = exact[0][0], exact[1][0]
+    step = (hi - lo) / 40
+    below = min(30, int(0.9 * lo / step))            # keep f2 > 0
+    values = lo + step * np.arange(-below, 71)       # lo and hi (up to rounding) are grid values
+    result = sw.sweep(params, coef, "f2", values)
+    got = sorted(f.value for f in result.folds)
+    assert len(got) == 2 and all(f.converged for f in result.folds)
+    np.testing.assert_allclose(got, [lo, hi], rtol=0, atol=1e-12 * np.ptp(values))
+    assert len(result.curves()) == 1 and not result.ends
 
 
 # --------------------------------------------------------------------------- two-mode sweep
@@ -239,8 +271,10 @@ def test_folds_are_double_roots_where_det_j_changes_sign(fig4_sweep, coef):
         y = fold.a2 ** 2
         assert relative_value(p, y) <= 1e-12
         assert relative_value(p.deriv(), y) <= 1e-7
-        # the number of states changes by two across it
-        eps = 1e-3 * dv
+        # the number of states changes by two across it (a quarter of the grid step
+        # away, so that the solver resolves the two roots of the pair: a flat fold
+        # separates them only like sqrt(distance))
+        eps = 0.25 * dv
         n_in = int(single_point(FIG4, coef, "sigma1", fold.value + fold.side * eps).count)
         n_out = int(single_point(FIG4, coef, "sigma1", fold.value - fold.side * eps).count)
         assert n_in == n_out + 2

@@ -240,7 +240,6 @@ def _make_advance(method_id: int, flags: tuple):
         tmp = np.empty(4)
         scale = np.empty(4)
         err = np.empty(4)
-        err3 = np.empty(4)
         t = st[ST_T]
         h_abs = st[ST_H]
         for i in range(4):

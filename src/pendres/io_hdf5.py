@@ -22,13 +22,18 @@ from . import __version__
 
 
 @contextlib.contextmanager
-def atomic_file(path):
-    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success."""
+def atomic_file(path, **h5py_options):
+    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success.
+
+    ``h5py_options`` go to ``h5py.File`` (e.g. ``rdcc_nbytes=0`` for files
+    that are only appended to, so the chunk cache does not grow with them).
+    """
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent or ".")
     os.close(fd)
+    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
     try:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", **h5py_options) as f:
             yield f
         os.replace(tmp, target)
     except BaseException:
@@ -110,3 +115,9 @@ def read(path) -> dict:
         f.visititems(visit)
         out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
     return out
+
+
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask

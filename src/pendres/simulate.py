@@ -183,7 +183,9 @@ def simulate_to_file(scene, path, command: str | None = None, keep_points: int =
     counter = {"n": 0}
     found_n = {name: 0 for name in outputs.extrema}
 
-    with io_hdf5.atomic_file(path) as f:
+    # append-only file: no raw-data chunk cache, which would otherwise keep
+    # growing with the file and make memory depend on the run length
+    with io_hdf5.atomic_file(path, rdcc_nbytes=0) as f:
         attrs = io_hdf5.standard_attrs(scene, command)
         attrs.update({f"initial_{k}": v for k, v in zip(SERIES, _initial_array(scene.initial))})
         io_hdf5.set_attrs(f, attrs)

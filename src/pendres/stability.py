@@ -78,7 +78,8 @@ def of_jacobian(J) -> Stability:
     J = np.asarray(J, dtype=float)
     batch = J.shape[:-2]
     finite = np.all(np.isfinite(J), axis=(-2, -1))
-    Jf = np.where(finite[..., None, None], J, 0.0)
+    everywhere = bool(finite.all())
+    Jf = J if everywhere else np.where(finite[..., None, None], J, 0.0)
     if Jf.size:
         lam = np.linalg.eigvals(Jf)
         order = np.argsort(-lam.real, axis=-1, kind="stable")
@@ -90,13 +91,14 @@ def of_jacobian(J) -> Stability:
         max_real = scale = np.zeros(batch)
     tol = MARGINAL_RTOL * scale
     gammas = characteristic_coefficients(Jf)
-    nan = np.nan
-    return Stability(eigenvalues=np.where(finite[..., None], lam, nan + 0j),
-                     gammas=np.where(finite[..., None], gammas, nan),
-                     max_real=np.where(finite, max_real, nan),
-                     stable=finite & (max_real < -tol),
-                     marginal=finite & (np.abs(max_real) <= tol),
-                     routh_hurwitz=finite & routh_hurwitz(gammas))
+    stable, marginal, rh = max_real < -tol, np.abs(max_real) <= tol, routh_hurwitz(gammas)
+    if not everywhere:
+        lam = np.where(finite[..., None], lam, np.nan + 0j)
+        gammas = np.where(finite[..., None], gammas, np.nan)
+        max_real = np.where(finite, max_real, np.nan)
+        stable, marginal, rh = stable & finite, marginal & finite, rh & finite
+    return Stability(eigenvalues=lam, gammas=gammas, max_real=max_real, stable=stable,
+                     marginal=marginal, routh_hurwitz=rh)
 
 
 def of_states(y, flow: slowflow.SlowFlow) -> Stability:

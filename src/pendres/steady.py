@@ -267,24 +267,32 @@ def _newton_Y(Y, flow, steps=NEWTON_STEPS):
 def _newton(y, flow, steps=NEWTON_STEPS):
     """Polish states ``y (M, 4)`` by Newton on the four Cartesian equations.
 
-    A step is kept only where it lowers the scaled residual, so a root that is
-    already at rounding level (or a fold, where J is singular) is never made worse.
+    Only candidates that are near a root but not yet at rounding level
+    (1e-13 < residual < 1e-6) are iterated; a step is kept only where it lowers
+    the scaled residual, so a fold (J singular) is never made worse.
     """
     res = residual(y, flow)
+    active = np.nonzero((res > 1e-13) & (res < 1e-6))[0]
+    if active.size == 0:
+        return y, res
+    sub = slowflow.SlowFlow(*(np.broadcast_to(getattr(flow, f.name), res.shape)[active] for f in fields(flow)))
+    ya, ra = y[active], res[active]
     for _ in range(steps):
-        if not np.any(res > 1e-14):
-            break
-        J = slowflow.jacobian_cartesian(y, flow)
-        r = slowflow.rhs_cartesian(y, flow)
+        J = slowflow.jacobian_cartesian(ya, sub)
+        r = slowflow.rhs_cartesian(ya, sub)
         try:
             step = np.linalg.solve(J, r[..., None])[..., 0]
         except np.linalg.LinAlgError:   # an exactly singular J somewhere (a fold)
             step = (np.linalg.pinv(J) @ r[..., None])[..., 0]
-        trial = y - step
-        res_trial = residual(trial, flow)
-        better = res_trial < res
-        y = np.where(better[..., None], trial, y)
-        res = np.where(better, res_trial, res)
+        trial = ya - step
+        res_trial = residual(trial, sub)
+        better = res_trial < ra
+        if not np.any(better):
+            break
+        ya = np.where(better[..., None], trial, ya)
+        ra = np.where(better, res_trial, ra)
+    y, res = y.copy(), res.copy()
+    y[active], res[active] = ya, ra
     return y, res
 
 
@@ -357,17 +365,18 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     resid = np.full((N, MAX_STATES), np.nan)
     polar[row[ok], slot[ok]] = slowflow.to_polar(y[ok])
     resid[row[ok], slot[ok]] = res[ok]
-    a1, th1, a2, th2 = (polar[..., i] for i in range(4))
-    # order by a2 then a1 (NaN last), then merge duplicates of one root
-    order = np.lexsort((a1, a2), axis=-1)
-    a1, th1, a2, th2, resid = (np.take_along_axis(x, order, -1) for x in (a1, th1, a2, th2, resid))
-    Ysorted = a2**2
+    # order by a2 then a1 (NaN last), merge duplicates of one root, order again
+    table = np.concatenate([polar, resid[..., None]], axis=-1)          # (N, 7, 5)
+    order = np.lexsort((table[..., 0], table[..., 2]), axis=-1)
+    table = np.take_along_axis(table, order[..., None], axis=1)
+    Ysorted = table[..., 2] ** 2
     prev = np.concatenate([np.full((N, 1), np.nan), Ysorted[:, :-1]], axis=1)
-    dup = np.abs(Ysorted - prev) <= DEDUPE_RTOL * Ysorted
-    dup |= (Ysorted == 0) & (prev == 0)
-    a1, th1, a2, th2, resid = (np.where(dup, np.nan, x) for x in (a1, th1, a2, th2, resid))
-    order = np.argsort(np.isnan(a2), axis=-1, kind="stable")
-    a1, th1, a2, th2, resid = (np.take_along_axis(x, order, -1) for x in (a1, th1, a2, th2, resid))
+    dup = (np.abs(Ysorted - prev) <= DEDUPE_RTOL * Ysorted) | ((Ysorted == 0) & (prev == 0))
+    if np.any(dup):
+        table[dup] = np.nan
+        order = np.argsort(np.isnan(table[..., 2]), axis=-1, kind="stable")
+        table = np.take_along_axis(table, order[..., None], axis=1)
+    a1, th1, a2, th2, resid = (table[..., i] for i in range(5))
     found = np.isfinite(a2)
     # stability of the found states only (compact stack of 4x4 Jacobians)
     row, slot = np.nonzero(found)
@@ -453,6 +462,7 @@ def write_hdf5(path, scene, states: SteadyStates, command: str | None = None) ->
     n = int(states.count)
     with io_hdf5.atomic_file(path) as f:
         io_hdf5.set_attrs(f, io_hdf5.standard_attrs(scene, command))
+        f.attrs["kind"] = "steady_states"
         f.attrs["continuum"] = np.int8(bool(states.continuum))
         f.attrs["valid_a1_max"] = VALID_A1_MAX
         f.attrs["valid_a2_max"] = VALID_A2_MAX

@@ -26,7 +26,9 @@ over the sorted lists, deletions in adjacent pairs) finds which pair vanished.
 A map counts the steady states and the stable ones over a two-parameter grid,
 computed in blocks so that memory grows with the output only.
 
-Everything here is a pure function on arrays; no I/O, printing or plotting.
+The computations are pure functions on arrays (no I/O, printing or plotting);
+:func:`sweep_layout` / :func:`map_layout` describe an output file as plain arrays,
+which :func:`write_hdf5` hands to :mod:`pendres.io_hdf5`.
 """
 
 from __future__ import annotations
@@ -167,16 +169,19 @@ class Connection:
 def _align(r: np.ndarray, s: np.ndarray):
     """Optimal order-preserving alignment of sorted root lists r (n, 2) and s (m, 2).
 
-    Operations: match r[a] with s[b] (cost: distance), drop the adjacent pair
-    r[a], r[a+1] or s[b], s[b+1] (cost: their distance, small near the fold where
-    they meet), or drop one root alone (a large penalty). Returns (matches,
+    Operations: match r[a] with s[b] (cost: squared distance), drop the adjacent
+    pair r[a], r[a+1] or s[b], s[b+1] (cost: their squared distance, small near the
+    fold where they meet), or drop one root alone (a large penalty). Squared
+    distances, because with plain ones the triangle inequality makes "drop both
+    pairs" tie with "match" wherever two roots meet at a root listed twice (a fold
+    on the grid) or at the last grid value before a fold. Returns (matches,
     pairs_r, pairs_s, singles_r, singles_s).
     """
     n, m = len(r), len(s)
     cost = np.full((n + 1, m + 1), np.inf)
     move = np.zeros((n + 1, m + 1), dtype=np.int8)
     cost[0, 0] = 0.0
-    dist = lambda p, q: float(np.hypot(*(p - q)))  # noqa: E731
+    dist = lambda p, q: float(np.sum((p - q) ** 2))  # noqa: E731
     for a in range(n + 1):
         for b in range(m + 1):
             if not (a or b):
@@ -341,7 +346,8 @@ class Sweep:
     parameter: str
     values: np.ndarray          # (N,)
     states: object              # SteadyStates of shape (N, K)
-    branch: np.ndarray          # (N, K) branch id of each root, -1 where none
+    branch: np.ndarray          # (N, K2) branch id of each connection slot, -1 where none
+    slot: np.ndarray            # (N, K2) solver slot of each connection slot (expand_slots)
     folds: tuple[Fold, ...]
     changes: tuple[StabilityChange, ...]
     ends: tuple[tuple[int, int], ...]     # (value index, branch) where a lone root ends
@@ -356,16 +362,21 @@ class Sweep:
         n, b = self.values.size, self.n_branches
         ii, kk = np.nonzero(self.branch >= 0)
         bb = self.branch[ii, kk]
+        ss = self.slot[ii, kk]
         out = {}
         for name in ("a1", "a2", "theta1", "theta2"):
             a = np.full((n, b), np.nan)
-            a[ii, bb] = np.asarray(getattr(self.states, name))[ii, kk]
+            a[ii, bb] = np.asarray(getattr(self.states, name))[ii, ss]
             out[name] = a
         for name in ("stable", "marginal"):
             a = np.zeros((n, b), dtype=bool)
-            a[ii, bb] = np.asarray(getattr(self.states, name))[ii, kk]
+            a[ii, bb] = np.asarray(getattr(self.states, name))[ii, ss]
             out[name] = a
         return out
+
+    def branches_of_root(self, i: int, k: int) -> list[int]:
+        """Branches through solver root k at value i (two at a merged double root)."""
+        return [int(b) for b in self.branch[i][(self.slot[i] == k) & (self.branch[i] >= 0)]]
 
     def curves(self) -> list[list[tuple[int, bool]]]:
         """Branches chained through folds: each curve is a list of (branch, reversed)."""
@@ -477,9 +488,8 @@ def merged_double_roots(states) -> np.ndarray:
     positive leading coefficient, so their number counted with multiplicity is odd.
     The solver lists a double root once; a row with an even count next to rows with
     an odd one therefore holds one, and it is the root with the smallest
-    |lambda|_min / |lambda|_max (one eigenvalue vanishes at a fold). Such a root is
-    left out of the branch connection: the fold is found between the grid values
-    next to it and refined onto it.
+    |lambda|_min / |lambda|_max (one eigenvalue vanishes at a fold). The branch
+    connection counts such a root twice (:func:`expand_slots`).
     """
     count = np.asarray(states.count)
     out = np.zeros(np.shape(states.a1), dtype=bool)
@@ -499,6 +509,56 @@ def merged_double_roots(states) -> np.ndarray:
         ratio = np.where(np.isfinite(ratio), ratio, np.inf)
         out[rows, np.argmin(ratio, axis=1)] = True
     return out
+
+
+def expand_slots(states) -> np.ndarray:
+    """(N, K2) solver slot behind each connection slot, -1 for padding.
+
+    Every root once, in the solver's order, except a merged double root
+    (:func:`merged_double_roots`), which is listed twice: it is the coincident pair
+    that meets at the fold, the end of two branches.
+    """
+    present = np.isfinite(np.asarray(states.a1)) & np.isfinite(np.asarray(states.a2))
+    double = merged_double_roots(states) & present
+    n, k = present.shape
+    extra = int(double.sum(axis=1).max()) if double.size else 0
+    slot = np.where(present, np.arange(k)[None, :], -1)
+    if extra:
+        slot = np.concatenate([slot, np.full((n, extra), -1)], axis=1)
+        for i in np.flatnonzero(double.any(axis=1)):
+            order = []
+            for kk in np.flatnonzero(present[i]):
+                order += [kk, kk] if double[i, kk] else [kk]
+            slot[i] = -1
+            slot[i, :len(order)] = order
+    return slot
+
+
+@dataclass(frozen=True)
+class _View:
+    """Solver arrays gathered onto the connection slots of :func:`expand_slots`."""
+
+    a1: np.ndarray
+    a2: np.ndarray
+    theta1: np.ndarray
+    theta2: np.ndarray
+    stable: np.ndarray
+    marginal: np.ndarray
+    eigenvalues: np.ndarray
+
+
+def _view(states, slot) -> _View:
+    rows = np.arange(slot.shape[0])[:, None]
+    safe = np.maximum(slot, 0)
+    have = slot >= 0
+    out = {}
+    for name in ("a1", "a2", "theta1", "theta2"):
+        out[name] = np.where(have, np.asarray(getattr(states, name))[rows, safe], np.nan)
+    for name in ("stable", "marginal"):
+        out[name] = have & np.asarray(getattr(states, name), bool)[rows, safe]
+    ev = np.asarray(states.eigenvalues)[rows, safe]
+    out["eigenvalues"] = np.where(have[..., None], ev, np.nan)
+    return _View(**out)
 
 
 def _cartesian(states, index) -> np.ndarray:
@@ -577,15 +637,18 @@ def _bisect(solve_at, lo, hi, keep_lo):
     return lo, hi
 
 
-def _refine_folds(params, coefficients, parameter, values, states, label, pairs, solver):
+def _refine_folds(params, coefficients, parameter, values, states, view, slot_map, label, pairs,
+                  solver):
     """Fold objects for the (interval, side, slot, slot) pairs found by :func:`connect`."""
     if not pairs:
         return ()
     pairs = list(pairs)
     idx = np.array([i + side for i, side, _, _ in pairs])          # where the pair exists
     other = np.array([i + 1 - side for i, side, _, _ in pairs])    # where it does not
-    slot = np.array([k for _, _, k, _ in pairs])
+    slot = np.array([k for _, _, k, _ in pairs])              # connection slots
     slot2 = np.array([k for _, _, _, k in pairs])
+    orig, orig2 = slot_map[idx, slot], slot_map[idx, slot2]   # solver slots
+    on_grid = orig == orig2          # a merged double root: the grid value is the fold
     count = np.asarray(states.count)
     n_in = count[idx]
     pscale = float(np.max(np.abs(values)) or 1.0)
@@ -598,13 +661,13 @@ def _refine_folds(params, coefficients, parameter, values, states, label, pairs,
         c = np.asarray(st.count)
         return c == n_in, c == n_in - 2
 
-    p_in, _ = _bisect(solve_at, values[idx], values[other], keep_lo)
+    p_in, _ = _bisect(solve_at, values[idx], np.where(on_grid, values[idx], values[other]), keep_lo)
     near = solve_at(p_in)
     rows = np.arange(len(pairs))
     ok = np.asarray(near.count) == n_in
     u_pair = np.where(ok[:, None, None],
-                      np.stack([_cartesian(near, (rows, slot)), _cartesian(near, (rows, slot2))], 1),
-                      np.stack([_cartesian(states, (idx, slot)), _cartesian(states, (idx, slot2))], 1))
+                      np.stack([_cartesian(near, (rows, orig)), _cartesian(near, (rows, orig2))], 1),
+                      np.stack([_cartesian(view, (idx, slot)), _cartesian(view, (idx, slot2))], 1))
     guess = u_pair.mean(axis=1)
     p_guess = np.where(ok, p_in, values[idx])
     u, p, conv, res = _extended_newton(params, coefficients, parameter, guess, p_guess, pscale)
@@ -637,11 +700,11 @@ def _refine_folds(params, coefficients, parameter, values, states, label, pairs,
 
 # --------------------------------------------------------------------------- stability changes
 
-def _stability_changes(params, coefficients, parameter, values, states, label, connection,
+def _stability_changes(params, coefficients, parameter, values, view, slot_map, label, connection,
                        folds, solver):
-    stable = np.asarray(states.stable, bool)
+    stable = np.asarray(view.stable, bool)
     increasing = values[-1] > values[0]
-    det_sign = np.sign(determinant(states))
+    det_sign = np.sign(determinant(view))
     nxt = connection.next_slot
     ii, kk = np.nonzero(nxt >= 0)
     k2 = nxt[ii, kk]
@@ -651,7 +714,8 @@ def _stability_changes(params, coefficients, parameter, values, states, label, c
     if ii.size:
         kinds = np.where(det_sign[ii, kk] != det_sign[ii + 1, k2], "branch-point", "hopf")
         same_slot = kk == k2
-        n_at = np.asarray(states.count)[ii]
+        n_at = np.count_nonzero(slot_map[ii] >= 0, axis=1)
+        orig = np.maximum(slot_map[ii, kk], 0)
         st_lo = stable[ii, kk]
 
         def solve_at(v):
@@ -662,15 +726,15 @@ def _stability_changes(params, coefficients, parameter, values, states, label, c
         def keep_lo(st):
             c = np.asarray(st.count)
             ok = (c == n_at) & same_slot
-            s = np.asarray(st.stable, bool)[rows, kk]
+            s = np.asarray(st.stable, bool)[rows, orig]
             return ok & (s == st_lo), ok & (s != st_lo)
 
         lo, hi = _bisect(solve_at, values[ii], values[ii + 1], keep_lo)
         mid = 0.5 * (lo + hi)
         near = solve_at(lo)
         okn = (np.asarray(near.count) == n_at) & same_slot
-        a1 = np.where(okn, np.asarray(near.a1)[rows, kk], np.asarray(states.a1)[ii, kk])
-        a2 = np.where(okn, np.asarray(near.a2)[rows, kk], np.asarray(states.a2)[ii, kk])
+        a1 = np.where(okn, np.asarray(near.a1)[rows, orig], view.a1[ii, kk])
+        a2 = np.where(okn, np.asarray(near.a2)[rows, orig], view.a2[ii, kk])
         for j in range(ii.size):
             before, after = bool(stable[ii[j], kk[j]]), bool(stable[ii[j] + 1, k2[j]])
             if not increasing:
@@ -723,19 +787,22 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     d = np.diff(values)
     if not (np.all(d > 0) or np.all(d < 0)):
         raise SceneError("sweep", "values", "strictly monotonic values of the swept parameter")
+    for value in (values.min(), values.max()):   # e.g. c2 >= 0, p2 >= 0
+        check_value(params, parameter, value, "sweep.from" if value == values[0] else "sweep.to")
     solver = solver or _default_solver()
     states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress)
-    a1, a2 = np.asarray(states.a1), np.asarray(states.a2)
-    present = np.isfinite(a1) & np.isfinite(a2) & ~merged_double_roots(states)
-    connection = connect(a1, a2, present)
+    slot = expand_slots(states)
+    view = _view(states, slot)
+    present = slot >= 0
+    connection = connect(view.a1, view.a2, present)
     label = label_branches(present, connection)
-    folds = _refine_folds(params, coefficients, parameter, values, states, label,
+    folds = _refine_folds(params, coefficients, parameter, values, states, view, slot, label,
                           connection.pairs, solver)
-    changes = _stability_changes(params, coefficients, parameter, values, states, label,
+    changes = _stability_changes(params, coefficients, parameter, values, view, slot, label,
                                  connection, folds, solver)
     ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
-    return Sweep(parameter=parameter, values=values, states=states, branch=label, folds=folds,
-                 changes=changes, ends=ends, fixed=dict(fixed or {}))
+    return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
+                 folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}))
 
 
 @dataclass(frozen=True)
@@ -789,6 +856,9 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
     solver = solver or _default_solver()
     xv = np.asarray(x_values, float)
     yv = np.asarray(y_values, float)
+    for name, vals, key in ((x, xv, "map.x"), (y, yv, "map.y")):
+        for value in (vals.min(), vals.max()):
+            check_value(params, name, value, f"{key}.from" if value == vals[0] else f"{key}.to")
     count = np.zeros((yv.size, xv.size), dtype=np.int16)
     stable = np.zeros((yv.size, xv.size), dtype=np.int16)
     rows = max(1, block // max(xv.size, 1))
@@ -804,11 +874,6 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
 
 # --------------------------------------------------------------------------- serialisation
 
-def _num(v):
-    v = float(v)
-    return v if np.isfinite(v) else None
-
-
 def sweep_record(s: Sweep) -> dict:
     """JSON-ready description: every point with its roots, folds, stability changes."""
     st = s.states
@@ -819,7 +884,7 @@ def sweep_record(s: Sweep) -> dict:
     for i, v in enumerate(s.values):
         roots = [{"a1": float(a1[i, k]), "a2": float(a2[i, k]), "theta1": float(th1[i, k]),
                   "theta2": float(th2[i, k]), "stable": bool(stable[i, k]),
-                  "branch": int(s.branch[i, k])}
+                  "branch": (s.branches_of_root(i, k) or [-1])[0]}
                  for k in np.flatnonzero(np.isfinite(a1[i]))]
         points.append({"value": float(v), "roots": roots})
     return {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},

@@ -25,6 +25,7 @@ def save(fig, path) -> None:
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent or ".")
     os.close(fd)
+    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
     try:
         fig.savefig(tmp, dpi=150, bbox_inches="tight", format=target.suffix.lstrip(".").lower())
         os.replace(tmp, target)
@@ -34,3 +35,9 @@ def save(fig, path) -> None:
         raise
     finally:
         pyplot().close(fig)
+
+
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
