@@ -14,7 +14,6 @@ from scipy.optimize import brentq, fsolve
 
 from pendres import coefficients, slowflow, steady
 from pendres.config import load_scene
-from pendres.params import Params
 
 from conftest import ROOT
 
@@ -172,6 +171,35 @@ def test_many_root_points_complete():
     assert len(many) > 100 and np.any(s.count == 7)
     for i in many[:120]:
         assert_complete(flow.take(i), s.take(i))
+
+
+#: Parameter points where weak damping of mode 1 crowds 4 roots into a relative width of
+#: ~1e-3 around nu1 = 0 (found by a 60 000-point stress run of the brute-force comparison);
+#: there the expanded polynomial's companion roots are off by ~1e-4 relative, or come out as a
+#: complex pair; the refinement (Aberth steps on the factored p, split seeds for near-real
+#: pairs, Newton) must separate them. Each of the first two failed before that refinement,
+#: the third fails without the Aberth steps.
+CLUSTERED = [
+    dict(c1=0.0002375108520226813, c2=0.0013267380678516402, sigma1=-0.037542378757241715,
+         sigma2=0.055258720990496724, F1=0.00021293850634535882, F2=0.0004784558471424542,
+         alpha=0.1245543017230484, beta=-0.010689300889576078, gamma=-0.0842203410684124),
+    dict(c1=0.0003659278092742371, c2=0.0029518230577875813, sigma1=-0.03360927246375873,
+         sigma2=0.05008624211893331, F1=0.0005543263060675115, F2=0.0032404514944243397,
+         alpha=0.007183597111757716, beta=-0.10539381120254022, gamma=0.16990201829613935),
+    dict(c1=4.032183208273451e-05, c2=0.00012880239540290063, sigma1=-0.05644141603054729,
+         sigma2=-0.0030615002109077166, F1=1.0995571603602742e-05, F2=8.13160697838247e-05,
+         alpha=0.08858403205442406, beta=0.003194500324858335, gamma=0.00445866984104468),
+]
+
+
+@pytest.mark.parametrize("p", CLUSTERED)
+def test_clustered_roots_near_a_weakly_damped_resonance(p):
+    flow = make_flow(**p)
+    s = steady.solve(flow)
+    roots, _ = brute_force_Y(flow)
+    assert len(roots) >= 5
+    assert int(s.count) == len(roots)
+    assert_complete(flow, s)
 
 
 @pytest.mark.parametrize("name", SETS)
@@ -361,7 +389,8 @@ def test_stable_state_matches_the_full_ode(reference_rhs):
     times 1/|max Re lambda| of the slow flow, so the perturbation decays by ~e^-6). The
     amplitudes of the px- and p2-components over the last 8 swing periods must agree with the
     slow flow to 5 % (relative): the slow flow is a first-order multiple-scale approximation
-    whose neglected terms are O(a^2) relative, a1^2 ~ 0.04 here.
+    whose neglected terms are O(a^2) relative, a1^2 ~ 0.04 here. (Measured: +0.3 % in a1,
+    +2.1 % in a2; the 'paper' set misses a2 by 17 % on the same run, so the test separates them.)
     """
     from scipy.integrate import solve_ivp
     scene = load_scene(FIG3, ["coefficients=derived"])
@@ -380,7 +409,11 @@ def test_stable_state_matches_the_full_ode(reference_rhs):
     window = 8 * 2 * math.pi / p.p2
     t = np.linspace(t_end - window, t_end, 4000, endpoint=False)
     z, _, phi, _ = sol.sol(t)
-    A1, _ = fourier_amplitude(t, z, p.px)
-    A2, _ = fourier_amplitude(t, phi, p.p2)
+    A1, T1 = fourier_amplitude(t, z, p.px)
+    A2, T2 = fourier_amplitude(t, phi, p.p2)
     assert abs(A1 - a1) <= 0.05 * a1, (A1, a1)
     assert abs(A2 - a2) <= 0.05 * a2, (A2, a2)
+    # the phases follow the same first-order solution (0.02 rad: the O(a^2) error times a
+    # phase of order 1, with the same margin as the amplitudes)
+    assert abs(np.angle(np.exp(1j * (T1 - th1)))) <= 0.02, (T1, th1)
+    assert abs(np.angle(np.exp(1j * (T2 - th2)))) <= 0.02, (T2, th2)

@@ -55,7 +55,7 @@ RESIDUAL_TOL = 1e-10
 
 #: Two polished roots whose Y = a2^2 agree to this relative distance are one
 #: state (a double root at a fold is only resolved to ~sqrt(eps) relative).
-DEDUPE_RTOL = 1e-6
+DEDUPE_RTOL = 1e-7
 
 #: Companion eigenvalues (scaled to the unit disc) are real candidates when
 #: their imaginary part is below this (near-double real roots can split into a
@@ -72,7 +72,9 @@ Y_CEILING = 1e4
 VALID_A1_MAX = 0.3
 VALID_A2_MAX = 0.5
 
-NEWTON_STEPS = 3
+#: Newton iterations in Y (on g) and then on the four Cartesian equations.
+NEWTON_STEPS_Y = 12
+NEWTON_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -152,13 +154,80 @@ def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
     return np.where((F2 == 0)[..., None], monomial, out)
 
 
-def _real_roots(coef):
+def _p_and_slope(Y, flow):
+    """p(Y) and p'(Y) evaluated in factored form (complex Y allowed).
+
+    The factored form is accurate where the expanded coefficients are not: near
+    nu1 = 0 with little damping D(Y) is tiny and several roots crowd together.
+    Same variants as :func:`polynomial` (cubic for F1 = 0, Y for F2 = 0).
+    """
+    h1sq, h2sq = (0.5 * flow.c1) ** 2, (0.5 * flow.c2) ** 2
+    nu1 = flow.sigma1 + flow.alpha * Y
+    D = nu1**2 + h1sq
+    dD = 2 * flow.alpha * nu1
+    P = flow.sigma2 + flow.gamma * Y
+    E = P * D + flow.beta * flow.F1**2
+    dE = flow.gamma * D + P * dD
+    F2sq = flow.F2**2
+    general = Y * (E**2 + h2sq * D**2) - F2sq * D**2
+    dgeneral = E**2 + h2sq * D**2 + Y * (2 * E * dE + 2 * h2sq * D * dD) - 2 * F2sq * D * dD
+    cubic = Y * (P**2 + h2sq) - F2sq
+    dcubic = P**2 + h2sq + 2 * Y * P * flow.gamma
+    f1zero, f2zero = flow.F1 == 0, flow.F2 == 0
+    p = np.where(f2zero, Y, np.where(f1zero, cubic, general))
+    dp = np.where(f2zero, 1.0, np.where(f1zero, dcubic, dgeneral))
+    return p, dp
+
+
+#: Aberth-Ehrlich iterations that refine the companion roots on the factored p.
+ABERTH_STEPS = 30
+
+
+def _aberth(z, flow):
+    """Refine all roots z (rows, n) of p at once (Aberth-Ehrlich); keeps roots apart in clusters.
+
+    Each root's correction is Newton's p/p' deflated by the others
+    (1 - (p/p') sum 1/(z_k - z_j)), so iterates repel and a cluster of close roots is
+    resolved into all its members rather than collapsing onto one. Rows stop
+    iterating once their corrections are at rounding level.
+    """
+    n = z.shape[1]
+    if n < 2 or z.shape[0] == 0:
+        return z
+    off = ~np.eye(n, dtype=bool)
+    # Iterates started conjugate-symmetric stay so: a pair r +- i d would never split into
+    # two real roots. A small rotation, different for each root, breaks the symmetry.
+    z = z + 1e-6 * np.abs(z) * np.exp(1j * (0.7 + 2.1 * np.arange(n)))
+    live = np.arange(z.shape[0])
+    sub = flow
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(ABERTH_STEPS):
+            zl = z[live]
+            p, dp = _p_and_slope(zl, sub)
+            ratio = p / dp
+            diff = zl[:, :, None] - zl[:, None, :]
+            repel = np.sum(np.where(off, 1.0 / np.where(off, diff, 1.0), 0.0), axis=2)
+            step = ratio / (1.0 - ratio * repel)
+            good = np.isfinite(step)
+            z[live] = np.where(good, zl - step, zl)
+            moving = np.any(good & (np.abs(step) > 1e-14 * np.abs(zl)), axis=1)
+            if not np.all(moving):
+                live = live[moving]
+                if live.size == 0:
+                    break
+                sub = slowflow.SlowFlow(*(getattr(flow, f.name)[live] for f in fields(flow)))
+    return z
+
+
+def _real_roots(coef, flow):
     """Real non-negative candidate roots of each row of ``coef`` (N, 8), padded with NaN.
 
     Coefficients that cannot matter for Y <= Y_CEILING are dropped from the top;
     the polynomial is rescaled Y = s t so that its roots lie in the unit disc
     (s is Fujiwara's bound), and the roots are the eigenvalues of the companion
     matrix of the monic polynomial in t, one batched eigvals call per degree.
+    They are then refined together by Aberth-Ehrlich steps on the factored p
+    (``flow`` is the flat flow of the rows).
     """
     N = coef.shape[0]
     out = np.full((N, MAX_STATES), np.nan)
@@ -183,9 +252,24 @@ def _real_roots(coef):
         comp[:, 0, :] = -monic[:, ::-1]
         if n > 1:
             comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
-        t = np.linalg.eigvals(comp)
+        t = np.linalg.eigvals(comp).astype(complex)
+        # rows with a near-real complex pair (possibly two close real roots smeared by the
+        # rounding of the expanded coefficients) are refined on the factored p
+        # rows where roots crowd (two within 1e-2 of the unit disc, one of them near the
+        # positive real axis) are refined on the factored p: there the rounding of the
+        # expanded coefficients smears close real roots, even into a complex pair
+        near_axis = (np.abs(t.imag) < 1e-2) & (t.real > -1e-2)
+        gap = np.abs(t[:, :, None] - t[:, None, :]) + 2 * np.eye(n)
+        crowded = np.any(near_axis & (gap.min(axis=2) < 1e-2), axis=1)
+        hard = np.nonzero(crowded)[0]
+        if hard.size:
+            sub = slowflow.SlowFlow(*(getattr(flow, f.name)[rows[hard], None] for f in fields(flow)))
+            t[hard] = _aberth(t[hard] * s[hard, None], sub) / s[hard, None]
         ok = (np.abs(t.imag) <= IMAG_TOL) & (t.real >= -IMAG_TOL)
-        Y = np.where(ok, np.maximum(t.real, 0.0) * s[:, None], np.nan)
+        # a close pair of real roots may come out as a complex pair r +- i d: seed its two
+        # members at r + d and r - d so that polishing can find both
+        seed = t.real + np.sign(t.imag) * np.abs(t.imag)
+        Y = np.where(ok, np.maximum(seed, 0.0) * s[:, None], np.nan)
         out[rows, :n] = Y
     return out
 
@@ -230,7 +314,7 @@ def residual(y, flow: slowflow.SlowFlow):
     return rel.max(axis=-1)
 
 
-def _newton_Y(Y, flow, steps=NEWTON_STEPS):
+def _newton_Y(Y, flow, steps=NEWTON_STEPS_Y):
     """Polish roots of g(Y) = Y (nu2^2 + h2^2) - F2^2 (with X = X(Y)) by Newton in Y.
 
     g is the eliminated equation in its rational form, better conditioned than
@@ -257,7 +341,7 @@ def _newton_Y(Y, flow, steps=NEWTON_STEPS):
             trial = np.maximum(Y - g / slope, 0.0)
             g_t, slope_t, rel_t = g_and_slope(trial)
             better = np.isfinite(rel_t) & (rel_t < rel)
-            if not np.any(better):
+            if not np.any(better & (rel > 1e-15)):
                 break
             Y = np.where(better, trial, Y)
             g, slope, rel = (np.where(better, a, b) for a, b in ((g_t, g), (slope_t, slope), (rel_t, rel)))
@@ -268,11 +352,11 @@ def _newton(y, flow, steps=NEWTON_STEPS):
     """Polish states ``y (M, 4)`` by Newton on the four Cartesian equations.
 
     Only candidates that are near a root but not yet at rounding level
-    (1e-13 < residual < 1e-6) are iterated; a step is kept only where it lowers
+    (1e-13 < residual < 1) are iterated; a step is kept only where it lowers
     the scaled residual, so a fold (J singular) is never made worse.
     """
     res = residual(y, flow)
-    active = np.nonzero((res > 1e-13) & (res < 1e-6))[0]
+    active = np.nonzero((res > 1e-13) & (res < 1.0))[0]
     if active.size == 0:
         return y, res
     sub = slowflow.SlowFlow(*(np.broadcast_to(getattr(flow, f.name), res.shape)[active] for f in fields(flow)))
@@ -354,7 +438,7 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     S = flow.broadcast().c1.shape
     N = int(np.prod(S))
     flat = _flat_flow(flow, N)
-    Y = _real_roots(polynomial(flat).reshape(N, 8))
+    Y = _real_roots(polynomial(flat).reshape(N, 8), flat)
     row, slot = np.nonzero(np.isfinite(Y))
     cand = slowflow.SlowFlow(*(getattr(flat, f.name)[row] for f in fields(flat)))
     y0 = _from_Y(_newton_Y(Y[row, slot], cand), cand)

@@ -11,6 +11,7 @@ from importlib import import_module
 import click
 
 from .. import __version__
+from .options import OneLineUsage
 
 #: command name -> (module in pendres.cli, one-line summary shown by --help)
 COMMANDS = {
@@ -22,7 +23,7 @@ COMMANDS = {
 }
 
 
-class LazyGroup(click.Group):
+class LazyGroup(OneLineUsage, click.Group):
     def list_commands(self, ctx):
         return list(COMMANDS)
 

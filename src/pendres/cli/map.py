@@ -7,7 +7,7 @@ import json
 import click
 
 from . import options
-from .sweep import OneLineCommand, progress_bar, split_arguments
+from .sweep import progress_bar, split_arguments
 
 
 def _axis_options(f):
@@ -21,7 +21,7 @@ def _axis_options(f):
     return f
 
 
-@click.command("map", cls=OneLineCommand)
+@click.command("map", cls=options.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[X Y] SCENE")
 @_axis_options
 @options.set_option

@@ -57,7 +57,7 @@ def _write(path, sc, mod, comparison, command):
             io_hdf5.add_array(f, name, getattr(mod, name), dims=("t",), attrs={"long_name": long_name})
 
 
-@click.command("modulate")
+@click.command("modulate", cls=options.OneLineCommand)
 @options.scene_argument
 @options.output_option(help_text="Write t, a1, a2, theta1, theta2 to this HDF5 file.")
 @options.plot_option

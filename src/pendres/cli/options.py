@@ -14,6 +14,29 @@ from ..errors import PendresError, SceneError
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
+class OneLineUsage:
+    """Mixin for click commands and groups: usage errors are one line on stderr
+    (``Error: ...``, exit code 2) without the usage text."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except click.UsageError as exc:
+            exc.ctx = None
+            raise
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except click.UsageError as exc:
+            exc.ctx = None
+            raise
+
+
+class OneLineCommand(OneLineUsage, click.Command):
+    """A click command with one-line usage errors."""
+
+
 def scene_argument(f):
     return click.argument("scene", metavar="SCENE", type=click.Path(dir_okay=True))(f)
 

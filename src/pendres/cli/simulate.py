@@ -12,7 +12,7 @@ EXIT_INCOMPLETE = 3
 PLOT_POINTS = 200_000
 
 
-@click.command("simulate")
+@click.command("simulate", cls=options.OneLineCommand)
 @options.scene_argument
 @options.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
 @options.plot_option

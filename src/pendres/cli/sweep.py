@@ -11,24 +11,6 @@ import click
 from . import options
 
 
-class OneLineCommand(click.Command):
-    """A command whose usage errors are one line on stderr (exit code 2), without the usage text."""
-
-    def make_context(self, info_name, args, parent=None, **extra):
-        try:
-            return super().make_context(info_name, args, parent=parent, **extra)
-        except click.UsageError as exc:
-            exc.ctx = None
-            raise
-
-    def invoke(self, ctx):
-        try:
-            return super().invoke(ctx)
-        except click.UsageError as exc:
-            exc.ctx = None
-            raise
-
-
 @contextlib.contextmanager
 def progress_bar(total: int, label: str, quiet: bool):
     """A progress callback ``advance(n)``: a bar on stderr when it is a terminal, else silent."""
@@ -48,7 +30,7 @@ def split_arguments(args, names: tuple[str, ...], usage: str):
     raise click.UsageError(f"expected {usage}, got {len(args)} argument(s)")
 
 
-@click.command("sweep", cls=OneLineCommand)
+@click.command("sweep", cls=options.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[PARAM] SCENE")
 @click.option("--from", "start", type=float, default=None,
               help="First value of PARAM (default: the scene's sweep.from).")

@@ -46,6 +46,12 @@ def fig3(flow, states, path, title: str | None = None, n: int = 600) -> None:
     un = found & ~states.stable
     ax.plot(states.a1[st], states.a2[st], "o", color="k", ms=7, label="stable")
     ax.plot(states.a1[un], states.a2[un], "o", mfc="white", mec="k", ms=7, label="unstable")
+    from ..steady import VALID_A1_MAX, VALID_A2_MAX
+    if a2[-1] > VALID_A2_MAX:
+        ax.axhline(VALID_A2_MAX, color="0.6", ls=":", lw=1.0, label="validity bound")
+    if a1[-1] > VALID_A1_MAX:
+        ax.axvline(VALID_A1_MAX, color="0.6", ls=":", lw=1.0,
+                   label=None if a2[-1] > VALID_A2_MAX else "validity bound")
     ax.plot([], [], "k--", lw=1.0, label="(48)")
     ax.plot([], [], "k-", lw=1.0, label="(49)")
     ax.set_xlabel("a1")
