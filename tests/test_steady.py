@@ -202,6 +202,81 @@ def test_clustered_roots_near_a_weakly_damped_resonance(p):
     assert_complete(flow, s)
 
 
+def mp_roots(flow, digits=60):
+    """Real non-negative roots of p(Y) (module docstring of steady) by mpmath.polyroots at
+    ``digits`` significant digits, the coefficients multiplied out in that precision from the
+    float parameters: an independent reference that resolves roots 1e-10 apart."""
+    mp = pytest.importorskip("mpmath")
+    ctx = mp.mp.clone()
+    ctx.dps = digits
+    c1, c2, s1, s2, F1, F2, al, be, ga = (ctx.mpf(float(getattr(flow, k))) for k in
+                                          "c1 c2 sigma1 sigma2 F1 F2 alpha beta gamma".split())
+    h1, h2 = c1 / 2, c2 / 2
+
+    def mul(a, b):   # highest degree first
+        out = [ctx.mpf(0)] * (len(a) + len(b) - 1)
+        for i, x in enumerate(a):
+            for j, y in enumerate(b):
+                out[i + j] += x * y
+        return out
+
+    def add(a, b):
+        n = max(len(a), len(b))
+        a, b = [0] * (n - len(a)) + a, [0] * (n - len(b)) + b
+        return [x + y for x, y in zip(a, b)]
+
+    D = [al**2, 2 * al * s1, s1**2 + h1**2]
+    E = add(mul([ga, s2], D), [be * F1**2])
+    DD = mul(D, D)
+    p = add(add(mul(E, E), [h2**2 * x for x in DD]) + [ctx.mpf(0)], [-F2**2 * x for x in DD])
+    roots = ctx.polyroots(p, maxsteps=400, extraprec=400)
+    tiny = ctx.mpf(10) ** (-digits // 2)
+    return sorted(float(r.real) for r in roots if abs(r.imag) <= tiny * max(1, abs(r)) and r.real >= 0)
+
+
+#: Points with pairs of real roots only 1e-7 .. 2e-5 apart (relative), too close for any
+#: scan; found by comparing 3000 points of a wide distribution with mp_roots.
+HARD = [
+    dict(c1=2.096964455870072e-05, c2=2.5617872397902557e-05, sigma1=0.08669300933756816,
+         sigma2=0.08542069806650918, F1=0.00285546230971597, F2=0.002985359580124348,
+         alpha=-0.0020265829082623857, beta=0.00481013416117602, gamma=-0.11426285405684138),
+    dict(c1=8.277173029782106e-05, c2=0.0023735922585549044, sigma1=-0.007415395055000634,
+         sigma2=-0.09825646729058451, F1=1.994387964449346e-05, F2=0.00021237170387611916,
+         alpha=0.23631909280905405, beta=0.7352829642453168, gamma=-0.00975268207540219),
+]
+
+
+def assert_matches_mp(flow, states):
+    Y = states.a2[: int(states.count)] ** 2
+    ref = [r for r in mp_roots(flow) if r <= steady.Y_CEILING]
+    merged = []
+    for r in ref:   # the contract: roots closer than DEDUPE_RTOL are one state
+        if not merged or r - merged[-1] > steady.DEDUPE_RTOL * r:
+            merged.append(r)
+    assert len(Y) == len(merged), (Y, merged)
+    np.testing.assert_allclose(Y, merged, rtol=1e-8)
+
+
+@pytest.mark.parametrize("p", HARD + CLUSTERED)
+def test_hard_points_match_high_precision_roots(p):
+    flow = make_flow(**p)
+    assert_matches_mp(flow, steady.solve(flow))
+
+
+def test_random_points_match_high_precision_roots():
+    """40 random points with 5 or 7 states, damping down to 1e-5: every root, no extra."""
+    rng = np.random.default_rng(21)
+    n = 2000
+    lu = lambda lo, hi: np.exp(rng.uniform(math.log(lo), math.log(hi), n))
+    sg = lambda: rng.choice([-1.0, 1.0], n)
+    flow = slowflow.SlowFlow(c1=lu(1e-5, 1e-2), c2=lu(1e-5, 1e-2), sigma1=rng.uniform(-0.1, 0.1, n),
+                             sigma2=rng.uniform(-0.1, 0.1, n), F1=lu(1e-5, 1e-2), F2=lu(1e-5, 1e-2),
+                             alpha=sg() * lu(1e-3, 1), beta=sg() * lu(1e-3, 1), gamma=sg() * lu(1e-3, 1))
+    s = steady.solve(flow)
+    for i in np.nonzero(s.count >= 5)[0][:40]:
+        assert_matches_mp(flow.take(i), s.take(i))
+
+
 @pytest.mark.parametrize("name", SETS)
 def test_fig3_scene_complete(name):
     flow = fig3_flow(name)

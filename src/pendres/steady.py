@@ -14,9 +14,14 @@ becomes one equation in Y. Multiplied by D(Y)^2 it is the polynomial
 of degree 7 (leading coefficient gamma^2 alpha^4). Every steady state is a real
 root Y >= 0 of p (each root gives exactly one state, the phases follow from
 z_i), so taking *all* roots of p — companion-matrix eigenvalues, vectorised over
-parameter points — finds every state by construction. Each candidate is then
-polished by Newton's method on the four Cartesian fixed-point equations and
-kept if its scaled residual (:func:`residual`) is at most ``RESIDUAL_TOL``.
+parameter points — finds every state by construction. Where roots crowd (weak
+damping near nu1 = 0 puts several within 1e-3 relative) the rounding of the
+expanded coefficients smears them, so such rows are refined by Aberth-Ehrlich
+steps on p evaluated in factored form; near-real complex pairs are seeded as
+two real candidates. Each candidate is polished by Newton's method on g(Y)
+(the rational form of (49) with X(Y) substituted) and then on the four
+Cartesian fixed-point equations, and kept if its scaled residual
+(:func:`residual`) is at most ``RESIDUAL_TOL``.
 
 Degenerate cases:
 
@@ -28,12 +33,13 @@ Degenerate cases:
   coefficients negligible against the others for every Y <= ``Y_CEILING`` are
   dropped with it (such roots lie at a2 > 100, far outside any meaning);
 * zero damping is allowed; when F_i = 0, c_i = 0 and nu_i can vanish on a
-  state, mode i has a whole circle of fixed points (any phase, and for i = 1 any
-  amplitude): ``continuum`` is then True for that parameter point and only the
+  state, mode i has a whole circle of fixed points (any phase theta_i):
+  ``continuum`` is then True for that parameter point and only the
   isolated states are listed;
 * double roots at folds come out of the companion matrix as a close pair (real
   or complex with a tiny imaginary part); both are polished and merged when
-  their Y agree to ``DEDUPE_RTOL`` relative, so a fold is one state.
+  their Y agree to ``DEDUPE_RTOL`` (1e-7) relative, so a fold is one state (two
+  genuine roots closer than that are numerically a double root and are one state too).
 
 At most ``MAX_STATES`` = 7 states exist (degree of p); the degenerate cases
 have at most 3 isolated ones, so every result has exactly 7 slots.
@@ -134,7 +140,9 @@ def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
     For F1 = 0 the cubic Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2 is returned
     instead (p divided by D^2), for F2 = 0 the monomial Y (the state a2 = 0).
     """
-    b = flow.broadcast()
+    values = [getattr(flow, f.name) for f in fields(flow)]
+    same = all(isinstance(v, np.ndarray) for v in values) and len({v.shape for v in values}) == 1
+    b = flow if same else flow.broadcast()
     h1, h2 = 0.5 * b.c1, 0.5 * b.c2
     s1, s2, al, be, ga, F1, F2 = b.sigma1, b.sigma2, b.alpha, b.beta, b.gamma, b.F1, b.F2
     D = np.stack([s1**2 + h1**2, 2 * al * s1, al**2], -1)
@@ -174,10 +182,17 @@ def _p_and_slope(Y, flow):
     cubic = Y * (P**2 + h2sq) - F2sq
     dcubic = P**2 + h2sq + 2 * Y * P * flow.gamma
     f1zero, f2zero = flow.F1 == 0, flow.F2 == 0
+    if not (np.any(f1zero) or np.any(f2zero)):
+        return general, dgeneral
     p = np.where(f2zero, Y, np.where(f1zero, cubic, general))
     dp = np.where(f2zero, 1.0, np.where(f1zero, dcubic, dgeneral))
     return p, dp
 
+
+#: Rows whose companion roots (scaled to the unit disc) have two within this distance,
+#: one of them near the positive real axis, are refined by Aberth steps. The crowded
+#: clusters that defeat the companion roots alone were ~1e-4 wide or narrower.
+CROWD_GAP = 1e-3
 
 #: Aberth-Ehrlich iterations that refine the companion roots on the factored p.
 ABERTH_STEPS = 30
@@ -255,12 +270,12 @@ def _real_roots(coef, flow):
         t = np.linalg.eigvals(comp).astype(complex)
         # rows with a near-real complex pair (possibly two close real roots smeared by the
         # rounding of the expanded coefficients) are refined on the factored p
-        # rows where roots crowd (two within 1e-2 of the unit disc, one of them near the
+        # rows where roots crowd (two within CROWD_GAP in the unit disc, one of them near the
         # positive real axis) are refined on the factored p: there the rounding of the
         # expanded coefficients smears close real roots, even into a complex pair
         near_axis = (np.abs(t.imag) < 1e-2) & (t.real > -1e-2)
         gap = np.abs(t[:, :, None] - t[:, None, :]) + 2 * np.eye(n)
-        crowded = np.any(near_axis & (gap.min(axis=2) < 1e-2), axis=1)
+        crowded = np.any(near_axis & (gap.min(axis=2) < CROWD_GAP), axis=1)
         hard = np.nonzero(crowded)[0]
         if hard.size:
             sub = slowflow.SlowFlow(*(getattr(flow, f.name)[rows[hard], None] for f in fields(flow)))
@@ -341,7 +356,10 @@ def _newton_Y(Y, flow, steps=NEWTON_STEPS_Y):
             trial = np.maximum(Y - g / slope, 0.0)
             g_t, slope_t, rel_t = g_and_slope(trial)
             better = np.isfinite(rel_t) & (rel_t < rel)
-            if not np.any(better & (rel > 1e-15)):
+            # go on while some candidate still converges (at a double root |g| falls by
+            # ~4 per step); candidates far from any real root stall and do not hold it up
+            if not np.any(better & (rel > 1e-15) & (rel_t < 0.5 * rel)):
+                Y = np.where(better, trial, Y)
                 break
             Y = np.where(better, trial, Y)
             g, slope, rel = (np.where(better, a, b) for a, b in ((g_t, g), (slope_t, slope), (rel_t, rel)))
@@ -535,7 +553,7 @@ def table(scene, states: SteadyStates, only_stable: bool = False) -> str:
     for r in rows:
         verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
         lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
-                     f"{verdict:>8} {r['max_real']:12.4e} {r['residual']:10.2e} "
+                     f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
                      f"{'yes' if r['valid'] else 'no':>6}")
     return "\n".join(lines)
 
