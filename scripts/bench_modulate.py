@@ -31,8 +31,8 @@ def main() -> None:
 
     from pendres import coefficients
     from pendres.config import load_scene
-    from pendres.modulate import compare, modulate_scene
-    from pendres.simulate import simulate
+    from pendres.modulation import compare, modulate_scene
+    from pendres.simulation import simulate
     from pendres.slowflow import SlowFlow, rhs_cartesian, rhs_polar
 
     overrides = [] if "derived" in coefficients.SETS else ["coefficients=paper"]

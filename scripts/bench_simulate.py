@@ -36,7 +36,7 @@ from conftest import full_ode_rhs  # noqa: E402  (the independent NumPy right-ha
 
 from pendres.config import load_scene  # noqa: E402
 from pendres.params import Outputs, SolverOptions, TimeGrid  # noqa: E402
-from pendres.simulate import simulate  # noqa: E402
+from pendres.simulation import simulate  # noqa: E402
 
 
 def end_state(params, y0, end, rtol, atol, method="dop853"):

@@ -14,9 +14,9 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from pendres import integrate as ig
-from pendres import simulate as sim_mod
+from pendres import simulation as sim_mod
 from pendres.params import SERIES, Initial, Outputs, Params, SolverOptions, TimeGrid
-from pendres.simulate import simulate
+from pendres.simulation import simulate
 
 # --- the linear special case, solved in closed form ---------------------------
 LIN = Params(w=0.7, c1=0.05, f1=0.3, p1=1.3)

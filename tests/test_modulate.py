@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from pendres import coefficients
-from pendres import modulate as M
+from pendres import modulation as M
 from pendres.config import load_scene
 from pendres.errors import OutsideValidityError
 from pendres.params import Initial, Params, TimeGrid

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from pendres import coefficients
 from pendres.cli.main import cli
 from pendres.config import load_scene
-from pendres.modulate import modulate_scene
+from pendres.modulation import modulate_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = str(ROOT / "configs" / "fig2.yaml")

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from pendres.cli.main import cli
 from pendres.config import load_scene, parse_scene
-from pendres.simulate import simulate_scene
+from pendres.simulation import simulate_scene
 
 SHORT = """params: {w: 0.23, sigma1: -0.02, sigma2: 0.02, p1: 1.76, py: 7.3, f1: 0.001,
          f2: 0.0005, c1: 0.002, c2: 0.004, rx: 0.001, ry: 0.001}
@@ -179,7 +179,7 @@ def test_interrupt_leaves_previous_file(write_scene, tmp_path, monkeypatch):
         return orig(self, *a, **kw)
 
     monkeypatch.setattr(integrate.Integrator, "run", interrupted)
-    monkeypatch.setattr("pendres.simulate.CHUNK", 50)
+    monkeypatch.setattr("pendres.simulation.CHUNK", 50)
     r = invoke(write_scene(SHORT), "-o", out)
     assert r.exit_code == 130 and calls["n"] == 2
     assert out.read_bytes() == b"previous result"

@@ -1,4 +1,4 @@
-"""Sweeps, branches, folds, stability changes and maps (pendres.sweep).
+"""Sweeps, branches, folds, stability changes and maps (pendres.sweeps).
 
 Reference values come from independent computations:
 
@@ -19,7 +19,7 @@ import pytest
 from numpy.polynomial import Polynomial
 
 from pendres import coefficients, steady
-from pendres import sweep as sw
+from pendres import sweeps as sw
 from pendres.errors import SceneError
 from pendres.params import Params
 from pendres.slowflow import SlowFlow, jacobian_cartesian, to_cartesian

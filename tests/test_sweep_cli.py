@@ -13,7 +13,7 @@ import pytest
 from click.testing import CliRunner
 
 from pendres import steady
-from pendres import sweep as sw
+from pendres import sweeps as sw
 from pendres.cli.main import cli
 from pendres.config import load_scene
 from pendres.slowflow import SlowFlow

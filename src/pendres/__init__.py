@@ -12,26 +12,49 @@ __version__ = "0.1.0"
 
 # public name -> module that defines it (imported lazily, keeps `pendres --help` fast)
 _EXPORTS = {
+    # records and errors
     "Params": "params",
     "Initial": "params",
     "TimeGrid": "params",
     "SolverOptions": "params",
     "Outputs": "params",
     "Scene": "params",
+    "Axis": "params",
     "PendresError": "errors",
     "SceneError": "errors",
+    "OutsideValidityError": "errors",
+    # scenes
     "load_scene": "config",
     "parse_scene": "config",
-    "simulate": "simulate",
-    "Trajectory": "simulate",
+    # full equations of motion (13)-(14)
+    "simulate": "simulation",
+    "simulate_scene": "simulation",
+    "Trajectory": "simulation",
+    # slow flow (44)-(47)
+    "SlowFlow": "slowflow",
+    "modulate": "modulation",
+    "modulate_scene": "modulation",
+    "compare": "modulation",
+    "compare_scene": "modulation",
+    "Modulation": "modulation",
+    "modulation_error": "metrics",
+    # steady states and stability
+    "solve_steady": ("steady", "solve"),
+    "steady_scene": ("steady", "solve_scene"),
+    "SteadyStates": "steady",
+    # sweeps and maps
+    "sweep": "sweeps",
+    "family_sweep": "sweeps",
+    "count_map": "sweeps",
 }
 
 
 def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
+    where = _EXPORTS.get(name)
+    if where is None:
         raise AttributeError(f"module 'pendres' has no attribute {name!r}")
-    return getattr(import_module(f".{module}", __name__), name)
+    module, attr = where if isinstance(where, tuple) else (where, name)
+    return getattr(import_module(f".{module}", __name__), attr)
 
 
 def __dir__():

@@ -16,7 +16,7 @@ and (45), (47) give their balance on the slow scale::
     dE_2/dt = w^2 (F2 a2 sin(theta2) - c2 a2^2 / 2)     (moment f2, minus damping)
 
 Applied to the full motion, E_z and E_phi are best taken of the state minus the
-non-resonant forced responses (``modulate.forced_response``), the part that
+non-resonant forced responses (``modulation.forced_response``), the part that
 a1, a2 describe: the forced swing at py alone has phidot ~ ry py and would
 dominate E_phi (``plots.modulation.plot_energy`` does this).
 

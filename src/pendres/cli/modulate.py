@@ -80,7 +80,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
     options.check_outputs(output, plot)
     options.check_outputs(energy_plot=energy_plot)
     sc = options.load(scene, overrides)
-    from ..modulate import compare_scene, modulate_scene
+    from ..modulation import compare_scene, modulate_scene
 
     if compare:
         want = ("z", "zdot", "phi", "phidot") if energy_plot else ("z", "phi") if plot else ()

@@ -29,7 +29,7 @@ def command(scene, output, plot, overrides, quiet):
     """
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
-    from ..simulate import simulate_scene, simulate_to_file
+    from ..simulation import simulate_scene, simulate_to_file
 
     if output:
         traj = simulate_to_file(sc, output, options.command_line(),

@@ -9,7 +9,7 @@ import click
 from . import options
 
 
-@click.command("steady")
+@click.command("steady", cls=options.OneLineCommand)
 @options.scene_argument
 @click.option("--all-roots", "all_roots", is_flag=True,
               help="List every steady state, unstable ones included "

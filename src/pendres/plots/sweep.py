@@ -45,7 +45,7 @@ def _draw_sweep(axes, s, color, label=None):
 
 def response(result, path, title: str | None = None) -> None:
     """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family."""
-    from ..sweep import Family
+    from ..sweeps import Family
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 7.0), sharex=True)
     sweeps = result.sweeps if isinstance(result, Family) else (result,)

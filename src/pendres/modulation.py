@@ -446,7 +446,7 @@ def compare_scene(scene, series=("z", "zdot", "phi", "phidot"), **kwargs) -> Com
     """Run the slow flow and the full ODE (``pendres.simulate``) on ``scene``; measure E_j."""
     from dataclasses import replace
 
-    from .simulate import simulate
+    from .simulation import simulate
     mod = modulate_scene(scene, **kwargs)
     outputs = replace(scene.outputs, series=tuple(series), extrema=("z", "phi"))
     traj = simulate(scene.params, scene.initial, _time_of(scene), scene.solver, outputs)
