@@ -48,6 +48,9 @@ from numba import njit
 
 from . import coefficients as _coefficients
 from .errors import OutsideValidityError, SceneError
+# Dormand-Prince 5(4) tables: those of the full-ODE integrator (one copy of the data)
+from .integrate import _DOPRI5_A as DP_A, _DOPRI5_B as DP_B, _DOPRI5_C as DP_C
+from .integrate import _DOPRI5_E as DP_E, _DOPRI5_P as DP_P
 from .params import Initial, Params, SolverOptions, TimeGrid
 from .slowflow import SlowFlow
 
@@ -57,30 +60,6 @@ from .slowflow import SlowFlow
 #: with cubic interpolation to ~1e-7 relative, at 1/20 of the samples of a
 #: full-ODE grid with dt = 0.05.
 SLOW_SPACING = 1.0
-
-# --- Dormand-Prince 5(4) tables (Dormand & Prince 1980; dense output Shampine 1986) ---
-DP_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-DP_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
-])
-DP_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-#: Error estimate (5th minus 4th order), on the 7 stages (the 7th is f(t+h, y_new)).
-DP_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
-#: Dense output: y(t + x h) = y + h sum_q K_q (P[q,0] x + P[q,1] x^2 + P[q,2] x^3 + P[q,3] x^4).
-DP_P = np.array([
-    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
-    [0.0, 0.0, 0.0, 0.0],
-    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
-    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
-    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
-    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
-    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423],
-])
 
 STATUS_MESSAGES = {
     0: "reached the end of the interval",
