@@ -54,3 +54,13 @@ def test_readme_documents_every_scene_key():
     for dotted in keys(SCHEMA):
         leaf = dotted.rsplit(".", 1)[-1]
         assert f"`{leaf}`" in README or f"`{dotted}`" in README, dotted
+
+
+def test_readme_library_example_runs(monkeypatch):
+    block = README.split("## Library", 1)[1]
+    code = re.search(r"```python\n(.*?)\n```", block, re.S).group(1)
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    assert 0 < namespace["err"].E1 < 0.1 and int(namespace["states"].count) >= 1
+    assert namespace["many"].count.shape == namespace["sigma1"].shape
