@@ -22,7 +22,8 @@ from pendres.config import load_scene  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 N_VECTOR = 10_000
 N_FSOLVE = 20
-GRIDS = ((6, 6, 2, 2), (3, 3, 2, 2))   # starts: a1 x a2 x theta1 x theta2
+# starts: a1 x a2 x theta1 x theta2 (a single phase choice is theta1 = theta2 = 0.5)
+GRIDS = ((6, 6, 2, 2), (3, 3, 2, 2), (2, 2, 2, 2), (4, 4, 1, 1), (2, 2, 1, 1))
 
 
 def fsolve_all_roots(flow, grid):
@@ -50,8 +51,10 @@ def main():
     many = slowflow.SlowFlow.from_params(scene.params, "paper", sigma1=s1, sigma2=s2)
     one = slowflow.SlowFlow.from_params(scene.params.replace(sigma2=-0.027), "paper")
     n_one = int(steady.solve(one).count)
+    for _ in range(1000):   # warm-up: the first ~second of calls runs measurably slower
+        steady.solve(one)
 
-    t_one = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=5) / 200
+    t_one = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=7) / 200
     t_vec = benchlib.best_of(lambda: steady.solve(many), repeat=3) / N_VECTOR
     res = steady.solve(many)
 
@@ -75,9 +78,9 @@ def main():
         rows.append((int(np.prod(grid)), (time.perf_counter() - t0) / len(idx), missed, total))
     t_fs = rows[0][1]
     fs_lines = "\n".join(
-        f"| `scipy.optimize.fsolve` from {n} starts + eigvals (mean of the {len(idx)} points) "
-        f"| {t * 1e3:.1f} ms | {t_fs / t:.2g} |" for n, t, _, _ in rows)
-    miss_lines = "; ".join(f"{n} starts missed {m} of the {tot} states" for n, _, m, tot in rows)
+        f"| `scipy.optimize.fsolve` from {n} starts ({' x '.join(map(str, g))}) + eigvals "
+        f"| {t * 1e3:.1f} ms | {t_fs / t:.2g} | {t / t_one:.0f}x | {t / t_vec:.0f}x | {m} of {tot} |"
+        for g, (n, t, m, tot) in zip(GRIDS, rows))
 
     body = f"""## steady: all steady states with stability (`scripts/bench_steady.py`)
 
@@ -89,11 +92,16 @@ the vectorised run draws sigma1 in [-0.03, 0.03], sigma2 in [-0.06, 0.03] ({N_VE
 | --- | --- | --- |
 | `steady.solve`, one point (roots, polish, eigenvalues, Routh-Hurwitz) | {t_one * 1e6:.0f} us | {t_fs / t_one:.0f}x faster |
 | `steady.solve`, vectorised over {N_VECTOR} points | {t_vec * 1e6:.1f} us | {t_fs / t_vec:.0f}x faster |
-{fs_lines}
 
-The fsolve comparison uses {len(idx)} of those points, half with 7 states and half with 3 or 5.
-On them the fsolve grids: {miss_lines} (a state counts as found when a
-converged start lands within 1e-6 relative in a1 and a2).
+fsolve on the four Cartesian equations from a grid of starts (a1 x a2 x theta1 x theta2,
+a1, a2 from 5 % to 100 % of F_i / h_i, phases in [0.5, 2.5]; one phase value means 0.5),
+on {len(idx)} of those points, half with 7 states and half with 3 or 5 (mean time per point;
+a state of `steady.solve` counts as found when a converged start lands within 1e-6 relative
+in a1 and a2):
+
+| fsolve grid | time per point | faster than the {rows[0][0]}-start grid by | `steady.solve` one point is faster by | vectorised is faster by | states missed |
+| --- | --- | --- | --- | --- | --- |
+{fs_lines}
 """
     benchlib.write_section("steady", body)
 

@@ -57,8 +57,12 @@ def characteristic_coefficients(J):
     e1 = p1
     e2 = 0.5 * (e1 * p1 - p2)
     e3 = (e2 * p1 - e1 * p2 + p3) / 3.0
-    e4 = np.linalg.det(J) if J.size else np.zeros(J.shape[:-2])
-    return np.stack([-e1, e2, -e3, e4], axis=-1)
+    out = np.empty(J.shape[:-2] + (4,))
+    out[..., 0] = -e1
+    out[..., 1] = e2
+    out[..., 2] = -e3
+    out[..., 3] = np.linalg.det(J) if J.size else 0.0
+    return out
 
 
 def routh_hurwitz(gammas):
@@ -77,13 +81,17 @@ def of_jacobian(J) -> Stability:
     """
     J = np.asarray(J, dtype=float)
     batch = J.shape[:-2]
-    finite = np.all(np.isfinite(J), axis=(-2, -1))
-    everywhere = bool(finite.all())
+    everywhere = bool(np.isfinite(J).all())
+    finite = (np.ones(batch, bool) if everywhere
+              else np.all(np.isfinite(J), axis=(-2, -1)))
     Jf = J if everywhere else np.where(finite[..., None, None], J, 0.0)
     if Jf.size:
         lam = np.linalg.eigvals(Jf)
         order = np.argsort(-lam.real, axis=-1, kind="stable")
-        lam = np.take_along_axis(lam, order, axis=-1)
+        if lam.ndim == 2:   # the usual flat stack: plain indexing is cheaper than take_along_axis
+            lam = lam[np.arange(lam.shape[0])[:, None], order]
+        else:
+            lam = np.take_along_axis(lam, order, axis=-1)
         max_real = lam[..., 0].real
         scale = np.max(np.abs(Jf), axis=(-2, -1))
     else:

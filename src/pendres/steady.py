@@ -50,8 +50,17 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from . import slowflow, stability
+
+#: Field names of a SlowFlow, in order (the flat flows below are built from them).
+_FIELDS = tuple(f.name for f in fields(slowflow.SlowFlow))
+
+
+def _subset(flow, index):
+    """The flat flow of the rows ``index`` of a flat flow."""
+    return slowflow.SlowFlow(*(getattr(flow, k)[index] for k in _FIELDS))
 
 #: Number of root slots (the degree of p; the degenerate cases need fewer).
 MAX_STATES = 7
@@ -125,13 +134,43 @@ class SteadyStates:
 
 # --------------------------------------------------------------------------- polynomial
 
-def _polymul(a, b):
-    """Product of polynomials stored lowest degree first along the last axis."""
-    m, n = a.shape[-1], b.shape[-1]
-    out = np.zeros(np.broadcast_shapes(a.shape[:-1], b.shape[:-1]) + (m + n - 1,))
-    for i in range(m):
-        out[..., i:i + n] += a[..., i:i + 1] * b
-    return out
+@njit(cache=True)
+def _polymul_into(a, b, out):
+    """out = a * b for polynomials stored lowest degree first (1-D, out zeroed here)."""
+    out[:] = 0.0
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            out[i + j] += a[i] * b[j]
+
+
+@njit(cache=True)
+def _polynomial_rows(c1, c2, s1, s2, F1, F2, al, be, ga, out):
+    """Coefficients of p (or its degenerate variants) for flat parameter arrays into out (N, 8)."""
+    D, P, E, Q, DD = np.empty(3), np.empty(2), np.empty(4), np.empty(7), np.empty(5)
+    for r in range(out.shape[0]):
+        h1, h2 = 0.5 * c1[r], 0.5 * c2[r]
+        F2sq = F2[r] ** 2
+        out[r, :] = 0.0
+        if F2[r] == 0:                      # the state a2 = 0: the monomial Y
+            out[r, 1] = 1.0
+        elif F1[r] == 0:                    # Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2
+            out[r, 0] = -F2sq
+            out[r, 1] = s2[r] ** 2 + h2**2
+            out[r, 2] = 2 * s2[r] * ga[r]
+            out[r, 3] = ga[r] ** 2
+        else:
+            D[0], D[1], D[2] = s1[r] ** 2 + h1**2, 2 * al[r] * s1[r], al[r] ** 2
+            P[0], P[1] = s2[r], ga[r]
+            _polymul_into(P, D, E)
+            E[0] += be[r] * F1[r] ** 2
+            _polymul_into(E, E, Q)
+            _polymul_into(D, D, DD)
+            for k in range(5):
+                Q[k] += h2**2 * DD[k]
+            for k in range(7):
+                out[r, k + 1] = Q[k]
+            for k in range(5):
+                out[r, k] -= F2sq * DD[k]
 
 
 def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
@@ -140,26 +179,15 @@ def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
     For F1 = 0 the cubic Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2 is returned
     instead (p divided by D^2), for F2 = 0 the monomial Y (the state a2 = 0).
     """
-    values = [getattr(flow, f.name) for f in fields(flow)]
-    same = all(isinstance(v, np.ndarray) for v in values) and len({v.shape for v in values}) == 1
-    b = flow if same else flow.broadcast()
-    h1, h2 = 0.5 * b.c1, 0.5 * b.c2
-    s1, s2, al, be, ga, F1, F2 = b.sigma1, b.sigma2, b.alpha, b.beta, b.gamma, b.F1, b.F2
-    D = np.stack([s1**2 + h1**2, 2 * al * s1, al**2], -1)
-    P = np.stack([s2, ga], -1)
-    E = _polymul(P, D)
-    E[..., 0] += be * F1**2
-    Q = _polymul(E, E)
-    Q[..., :5] += (h2**2)[..., None] * _polymul(D, D)
-    general = np.zeros(b.c1.shape + (8,))
-    general[..., 1:] = Q
-    general[..., :5] -= (F2**2)[..., None] * _polymul(D, D)
-    cubic = np.zeros_like(general)
-    cubic[..., :4] = np.stack([-F2**2, s2**2 + h2**2, 2 * s2 * ga, ga**2], -1)
-    monomial = np.zeros_like(general)
-    monomial[..., 1] = 1.0
-    out = np.where((F1 == 0)[..., None], cubic, general)
-    return np.where((F2 == 0)[..., None], monomial, out)
+    flat, shape = _flat_flow(flow)
+    return _polynomial_flat(flat).reshape(shape + (8,))
+
+
+def _polynomial_flat(flat):
+    """:func:`polynomial` of a flat flow (contiguous arrays of shape (N,)), shape (N, 8)."""
+    out = np.empty((flat.c1.shape[0], 8))
+    _polynomial_rows(*(getattr(flat, k) for k in _FIELDS), out)
+    return out
 
 
 def _p_and_slope(Y, flow):
@@ -182,7 +210,7 @@ def _p_and_slope(Y, flow):
     cubic = Y * (P**2 + h2sq) - F2sq
     dcubic = P**2 + h2sq + 2 * Y * P * flow.gamma
     f1zero, f2zero = flow.F1 == 0, flow.F2 == 0
-    if not (np.any(f1zero) or np.any(f2zero)):
+    if not (f1zero.any() or f2zero.any()):
         return general, dgeneral
     p = np.where(f2zero, Y, np.where(f1zero, cubic, general))
     dp = np.where(f2zero, 1.0, np.where(f1zero, dcubic, dgeneral))
@@ -230,8 +258,85 @@ def _aberth(z, flow):
                 live = live[moving]
                 if live.size == 0:
                     break
-                sub = slowflow.SlowFlow(*(getattr(flow, f.name)[live] for f in fields(flow)))
+                sub = _subset(flow, live)
     return z
+
+
+_POWERS = Y_CEILING ** np.arange(8)
+
+
+@njit(cache=True)
+def _degrees(coef, powers):
+    """Degree of each row of ``coef`` (N, 8) once coefficients negligible for Y <= Y_CEILING are dropped."""
+    N = coef.shape[0]
+    degree = np.zeros(N, np.int64)
+    size = np.empty(8)
+    for r in range(N):
+        biggest = -np.inf
+        for k in range(8):
+            size[k] = np.abs(coef[r, k]) * powers[k]
+            if np.isnan(size[k]) or np.isnan(biggest):
+                biggest = np.nan
+            elif size[k] > biggest:
+                biggest = size[k]
+        for k in range(7, -1, -1):
+            if size[k] > 1e-13 * biggest:
+                degree[r] = k
+                break
+    return degree
+
+
+@njit(cache=True)
+def _companions(coef, rows, n):
+    """Companion matrices (len(rows), n, n) of the rows of degree n, scaled by Fujiwara's bound s."""
+    comp = np.zeros((rows.shape[0], n, n))
+    scale = np.empty(rows.shape[0])
+    for i in range(rows.shape[0]):
+        c = coef[rows[i]]
+        lead = c[n]
+        s = 0.0
+        for k in range(n):
+            ratio = np.abs(c[k] / lead)
+            if ratio > 0:
+                b = ratio ** (1.0 / (n - k))
+                if b > s:
+                    s = b
+        s = 2.0 * s if s > 0 else 1.0
+        scale[i] = s
+        for k in range(n):
+            comp[i, 0, n - 1 - k] = -(c[k] / lead * s ** float(k - n))   # b_k of t^n + sum b_k t^k
+        for k in range(1, n):
+            comp[i, k, k - 1] = 1.0
+    return comp, scale
+
+
+@njit(cache=True)
+def _crowded(t, gap_max):
+    """Rows of roots t (rows, n) in the unit disc with two within gap_max, one near the positive real axis."""
+    m, n = t.shape
+    out = np.zeros(m, np.bool_)
+    for i in range(m):
+        for j in range(n):
+            if np.abs(t[i, j].imag) < 1e-2 and t[i, j].real > -1e-2:
+                for k in range(n):
+                    if k != j and np.abs(t[i, j] - t[i, k]) < gap_max:
+                        out[i] = True
+    return out
+
+
+@njit(cache=True)
+def _seeds(t, scale, rows, out):
+    """Real candidates Y from the roots t (rows, n) into out[rows, :n] (NaN where not real)."""
+    m, n = t.shape
+    for i in range(m):
+        for j in range(n):
+            tr, ti = t[i, j].real, t[i, j].imag
+            if np.abs(ti) <= IMAG_TOL and tr >= -IMAG_TOL:
+                # a close pair of real roots may come out as a complex pair r +- i d: seed its
+                # two members at r + d and r - d (r + Im t) so that polishing can find both
+                out[rows[i], j] = max(tr + ti, 0.0) * scale[i]
+            else:
+                out[rows[i], j] = np.nan
 
 
 def _real_roots(coef, flow):
@@ -241,70 +346,52 @@ def _real_roots(coef, flow):
     the polynomial is rescaled Y = s t so that its roots lie in the unit disc
     (s is Fujiwara's bound), and the roots are the eigenvalues of the companion
     matrix of the monic polynomial in t, one batched eigvals call per degree.
-    They are then refined together by Aberth-Ehrlich steps on the factored p
-    (``flow`` is the flat flow of the rows).
+    Rows where roots crowd are then refined together by Aberth-Ehrlich steps on the
+    factored p (``flow`` is the flat flow of the rows).
     """
     N = coef.shape[0]
     out = np.full((N, MAX_STATES), np.nan)
-    powers = Y_CEILING ** np.arange(8)
-    size = np.abs(coef) * powers
-    biggest = size.max(axis=1, keepdims=True)
-    kept = size > 1e-13 * biggest
-    degree = np.where(kept.any(axis=1), 7 - np.argmax(kept[:, ::-1], axis=1), 0)
-    for n in range(1, 8):
-        rows = np.nonzero(degree == n)[0]
-        if rows.size == 0:
+    degree = _degrees(coef, _POWERS)
+    present = np.unique(degree) if N > 1 else degree
+    for n in present.tolist():
+        if n == 0:
             continue
-        c = coef[rows, : n + 1]
-        lead = c[:, n:n + 1]
-        ratio = np.abs(c[:, :n] / lead)
-        k = np.arange(n)
-        with np.errstate(divide="ignore"):
-            s = np.max(np.where(ratio > 0, ratio ** (1.0 / (n - k)), 0.0), axis=1)
-        s = np.where(s > 0, 2.0 * s, 1.0)
-        monic = c[:, :n] / lead * s[:, None] ** (k - n)   # b_k of t^n + sum b_k t^k
-        comp = np.zeros((rows.size, n, n))
-        comp[:, 0, :] = -monic[:, ::-1]
-        if n > 1:
-            comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        rows = np.nonzero(degree == n)[0] if present.size > 1 else np.arange(N)
+        comp, s = _companions(coef, rows, n)
         t = np.linalg.eigvals(comp).astype(complex)
-        # rows with a near-real complex pair (possibly two close real roots smeared by the
-        # rounding of the expanded coefficients) are refined on the factored p
         # rows where roots crowd (two within CROWD_GAP in the unit disc, one of them near the
         # positive real axis) are refined on the factored p: there the rounding of the
         # expanded coefficients smears close real roots, even into a complex pair
-        near_axis = (np.abs(t.imag) < 1e-2) & (t.real > -1e-2)
-        gap = np.abs(t[:, :, None] - t[:, None, :]) + 2 * np.eye(n)
-        crowded = np.any(near_axis & (gap.min(axis=2) < CROWD_GAP), axis=1)
-        hard = np.nonzero(crowded)[0]
+        hard = np.nonzero(_crowded(t, CROWD_GAP))[0]
         if hard.size:
-            sub = slowflow.SlowFlow(*(getattr(flow, f.name)[rows[hard], None] for f in fields(flow)))
+            sub = slowflow.SlowFlow(*(getattr(flow, k)[rows[hard], None] for k in _FIELDS))
             t[hard] = _aberth(t[hard] * s[hard, None], sub) / s[hard, None]
-        ok = (np.abs(t.imag) <= IMAG_TOL) & (t.real >= -IMAG_TOL)
-        # a close pair of real roots may come out as a complex pair r +- i d: seed its two
-        # members at r + d and r - d so that polishing can find both
-        seed = t.real + np.sign(t.imag) * np.abs(t.imag)
-        Y = np.where(ok, np.maximum(seed, 0.0) * s[:, None], np.nan)
-        out[rows, :n] = Y
+        _seeds(t, s, rows, out)
     return out
 
 
 # --------------------------------------------------------------------------- states
 
-def _from_Y(Y, flow):
-    """Cartesian state (u1, v1, u2, v2) determined by Y = a2^2 (phases from z_i)."""
-    h1, h2 = 0.5 * flow.c1, 0.5 * flow.c2
-    nu1 = flow.sigma1 + flow.alpha * Y
-    d1 = nu1**2 + h1**2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u1 = np.where(flow.F1 == 0, 0.0, -flow.F1 * nu1 / d1)
-        v1 = np.where(flow.F1 == 0, 0.0, flow.F1 * h1 / d1)
+@njit(cache=True, error_model="numpy")
+def _from_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
+    out = np.empty((Y.shape[0], 4))
+    for m in range(Y.shape[0]):
+        h1, h2 = 0.5 * c1[m], 0.5 * c2[m]
+        nu1 = s1[m] + al[m] * Y[m]
+        d1 = nu1**2 + h1**2
+        u1, v1 = (0.0, 0.0) if F1[m] == 0 else (-F1[m] * nu1 / d1, F1[m] * h1 / d1)
         X = u1**2 + v1**2
-        nu2 = flow.sigma2 + flow.beta * X + flow.gamma * Y
+        nu2 = s2[m] + be[m] * X + ga[m] * Y[m]
         d2 = nu2**2 + h2**2
-        u2 = np.where(flow.F2 == 0, 0.0, -flow.F2 * nu2 / d2)
-        v2 = np.where(flow.F2 == 0, 0.0, flow.F2 * h2 / d2)
-    return np.stack([u1, v1, u2, v2], -1)
+        u2, v2 = (0.0, 0.0) if F2[m] == 0 else (-F2[m] * nu2 / d2, F2[m] * h2 / d2)
+        out[m, 0], out[m, 1], out[m, 2], out[m, 3] = u1, v1, u2, v2
+    return out
+
+
+def _from_Y(Y, flow):
+    """Cartesian states (u1, v1, u2, v2), shape (M, 4), determined by Y = a2^2 (M,) (phases
+    from z_i); ``flow`` is the flat flow of the candidates."""
+    return _from_Y_rows(Y, *(getattr(flow, k) for k in _FIELDS))
 
 
 def residual(y, flow: slowflow.SlowFlow):
@@ -316,17 +403,58 @@ def residual(y, flow: slowflow.SlowFlow):
     maximum over the equations is returned (0 where all terms vanish).
     """
     y = np.asarray(y, dtype=float)
-    u1, v1, u2, v2 = (y[..., i] for i in range(4))
+    u1, v1, u2, v2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]
     nu1, nu2 = slowflow.detunings(flow, u1**2 + v1**2, u2**2 + v2**2)
     h1, h2 = 0.5 * flow.c1, 0.5 * flow.c2
-    r = slowflow.rhs_cartesian(y, flow)
-    scale = np.stack([np.abs(h1 * u1) + np.abs(nu1 * v1),
-                      np.abs(h1 * v1) + np.abs(nu1 * u1) + np.abs(flow.F1),
-                      np.abs(h2 * u2) + np.abs(nu2 * v2),
-                      np.abs(h2 * v2) + np.abs(nu2 * u2) + np.abs(flow.F2)], -1)
+    r = np.abs(slowflow.rhs_cartesian(y, flow))
+    scale = np.empty(r.shape)
+    scale[..., 0] = np.abs(h1 * u1) + np.abs(nu1 * v1)
+    scale[..., 1] = np.abs(h1 * v1) + np.abs(nu1 * u1) + np.abs(flow.F1)
+    scale[..., 2] = np.abs(h2 * u2) + np.abs(nu2 * v2)
+    scale[..., 3] = np.abs(h2 * v2) + np.abs(nu2 * u2) + np.abs(flow.F2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(scale > 0, np.abs(r) / scale, np.abs(r))
+        rel = np.divide(r, scale, out=r.copy(), where=scale > 0)
     return rel.max(axis=-1)
+
+
+@njit(cache=True, inline="always")
+def _g_and_slope(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
+    """g(Y), g'(Y) and |g| relative to the size of its terms, for one candidate."""
+    h1sq, h2sq = (0.5 * c1) ** 2, (0.5 * c2) ** 2
+    F2sq = F2**2
+    nu1 = s1 + al * Y
+    d1 = nu1**2 + h1sq
+    X = F1**2 / d1
+    nu2 = s2 + be * X + ga * Y
+    q = nu2**2 + h2sq
+    g = Y * q - F2sq
+    slope = q + 2 * Y * nu2 * (ga - 2 * be * al * nu1 * X / d1)
+    return g, slope, np.abs(g) / (Y * q + F2sq)
+
+
+@njit(cache=True, error_model="numpy")
+def _newton_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga, steps):
+    """Newton in Y on all candidates together (see :func:`_newton_Y`); Y is updated in place."""
+    M = Y.shape[0]
+    g, slope, rel = np.empty(M), np.empty(M), np.empty(M)
+    for m in range(M):
+        g[m], slope[m], rel[m] = _g_and_slope(Y[m], c1[m], c2[m], s1[m], s2[m], F1[m], F2[m],
+                                              al[m], be[m], ga[m])
+    for _ in range(steps):
+        going = False
+        for m in range(M):
+            trial = Y[m] - g[m] / slope[m]
+            if trial < 0.0:
+                trial = 0.0
+            g_t, slope_t, rel_t = _g_and_slope(trial, c1[m], c2[m], s1[m], s2[m], F1[m], F2[m],
+                                               al[m], be[m], ga[m])
+            if np.isfinite(rel_t) and rel_t < rel[m]:
+                going |= rel[m] > 1e-15 and rel_t < 0.5 * rel[m]
+                Y[m], g[m], slope[m], rel[m] = trial, g_t, slope_t, rel_t
+        # go on while some candidate still converges (at a double root |g| falls by
+        # ~4 per step); candidates far from any real root stall and do not hold it up
+        if not going:
+            break
 
 
 def _newton_Y(Y, flow, steps=NEWTON_STEPS_Y):
@@ -335,34 +463,10 @@ def _newton_Y(Y, flow, steps=NEWTON_STEPS_Y):
     g is the eliminated equation in its rational form, better conditioned than
     the expanded polynomial. A step is kept only where it lowers |g| relative
     to the size of its terms, so roots at rounding level and folds (g' = 0) are
-    never made worse.
+    never made worse. ``flow`` is the flat flow of the candidates (same shape as Y).
     """
-    h1sq, h2sq = (0.5 * flow.c1) ** 2, (0.5 * flow.c2) ** 2
-    F1sq, F2sq = flow.F1**2, flow.F2**2
-
-    def g_and_slope(Y):
-        nu1 = flow.sigma1 + flow.alpha * Y
-        d1 = nu1**2 + h1sq
-        X = F1sq / d1
-        nu2 = flow.sigma2 + flow.beta * X + flow.gamma * Y
-        q = nu2**2 + h2sq
-        g = Y * q - F2sq
-        slope = q + 2 * Y * nu2 * (flow.gamma - 2 * flow.beta * flow.alpha * nu1 * X / d1)
-        return g, slope, np.abs(g) / (Y * q + F2sq)
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g, slope, rel = g_and_slope(Y)
-        for _ in range(steps):
-            trial = np.maximum(Y - g / slope, 0.0)
-            g_t, slope_t, rel_t = g_and_slope(trial)
-            better = np.isfinite(rel_t) & (rel_t < rel)
-            # go on while some candidate still converges (at a double root |g| falls by
-            # ~4 per step); candidates far from any real root stall and do not hold it up
-            if not np.any(better & (rel > 1e-15) & (rel_t < 0.5 * rel)):
-                Y = np.where(better, trial, Y)
-                break
-            Y = np.where(better, trial, Y)
-            g, slope, rel = (np.where(better, a, b) for a, b in ((g_t, g), (slope_t, slope), (rel_t, rel)))
+    Y = np.array(Y, dtype=float)
+    _newton_Y_rows(Y, *(getattr(flow, k) for k in _FIELDS), steps)
     return Y
 
 
@@ -377,7 +481,7 @@ def _newton(y, flow, steps=NEWTON_STEPS):
     active = np.nonzero((res > 1e-13) & (res < 1.0))[0]
     if active.size == 0:
         return y, res
-    sub = slowflow.SlowFlow(*(np.broadcast_to(getattr(flow, f.name), res.shape)[active] for f in fields(flow)))
+    sub = flow if active.size == res.size else _subset(flow, active)
     ya, ra = y[active], res[active]
     for _ in range(steps):
         J = slowflow.jacobian_cartesian(ya, sub)
@@ -389,18 +493,22 @@ def _newton(y, flow, steps=NEWTON_STEPS):
         trial = ya - step
         res_trial = residual(trial, sub)
         better = res_trial < ra
-        if not np.any(better):
+        if not better.any():
             break
         ya = np.where(better[..., None], trial, ya)
         ra = np.where(better, res_trial, ra)
+    if active.size == res.size:
+        return ya, ra
     y, res = y.copy(), res.copy()
     y[active], res[active] = ya, ra
     return y, res
 
 
-def _flat_flow(flow, n):
-    b = flow.broadcast()
-    return slowflow.SlowFlow(*(np.reshape(getattr(b, f.name), (n,)) for f in fields(b)))
+def _flat_flow(flow):
+    """The flow broadcast and flattened to shape (N,), and its parameter shape S."""
+    arrays = np.broadcast_arrays(*(np.asarray(getattr(flow, k), float) for k in _FIELDS))
+    S = arrays[0].shape
+    return slowflow.SlowFlow(*(np.ascontiguousarray(a).reshape(-1) for a in arrays)), S
 
 
 def _continuum(flow) -> np.ndarray:
@@ -451,44 +559,47 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
 
     Vectorised: the parameters of ``flow`` may be arrays of any common shape S;
     the heavy parts (companion eigenvalues, Newton, Jacobian eigenvalues) are
-    batched numpy calls over all points.
+    batched calls over all points (numpy, and small numba kernels that loop over
+    the rows), so one point and many points run the same code.
     """
-    S = flow.broadcast().c1.shape
-    N = int(np.prod(S))
-    flat = _flat_flow(flow, N)
-    Y = _real_roots(polynomial(flat).reshape(N, 8), flat)
+    flat, S = _flat_flow(flow)
+    N = flat.c1.shape[0]
+    Y = _real_roots(_polynomial_flat(flat), flat)
     row, slot = np.nonzero(np.isfinite(Y))
-    cand = slowflow.SlowFlow(*(getattr(flat, f.name)[row] for f in fields(flat)))
+    cand = _subset(flat, row)
     y0 = _from_Y(_newton_Y(Y[row, slot], cand), cand)
-    ok = np.all(np.isfinite(y0), axis=-1)
+    ok = np.isfinite(y0).all(axis=-1)
     y, res = _newton(np.where(ok[:, None], y0, 0.0), cand)
     ok &= res <= RESIDUAL_TOL
-    polar = np.full((N, MAX_STATES, 4), np.nan)
-    resid = np.full((N, MAX_STATES), np.nan)
-    polar[row[ok], slot[ok]] = slowflow.to_polar(y[ok])
-    resid[row[ok], slot[ok]] = res[ok]
+    # table of (a1, theta1, a2, theta2, residual) per slot
+    table = np.full((N, MAX_STATES, 5), np.nan)
+    r_ok, s_ok = row[ok], slot[ok]
+    table[r_ok, s_ok, :4] = slowflow.to_polar(y[ok])
+    table[r_ok, s_ok, 4] = res[ok]
     # order by a2 then a1 (NaN last), merge duplicates of one root, order again
-    table = np.concatenate([polar, resid[..., None]], axis=-1)          # (N, 7, 5)
+    rows = np.arange(N)[:, None]
     order = np.lexsort((table[..., 0], table[..., 2]), axis=-1)
-    table = np.take_along_axis(table, order[..., None], axis=1)
+    table = table[rows, order]
     Ysorted = table[..., 2] ** 2
-    prev = np.concatenate([np.full((N, 1), np.nan), Ysorted[:, :-1]], axis=1)
+    prev = np.empty((N, MAX_STATES))
+    prev[:, 0] = np.nan
+    prev[:, 1:] = Ysorted[:, :-1]
     dup = (np.abs(Ysorted - prev) <= DEDUPE_RTOL * Ysorted) | ((Ysorted == 0) & (prev == 0))
-    if np.any(dup):
+    if dup.any():
         table[dup] = np.nan
         order = np.argsort(np.isnan(table[..., 2]), axis=-1, kind="stable")
-        table = np.take_along_axis(table, order[..., None], axis=1)
-    a1, th1, a2, th2, resid = (table[..., i] for i in range(5))
+        table = table[rows, order]
+    a1, th1, a2, th2, resid = table[..., 0], table[..., 1], table[..., 2], table[..., 3], table[..., 4]
     found = np.isfinite(a2)
     # stability of the found states only (compact stack of 4x4 Jacobians)
     row, slot = np.nonzero(found)
-    at = slowflow.SlowFlow(*(getattr(flat, f.name)[row] for f in fields(flat)))
-    st = stability.of_states(slowflow.to_cartesian(
-        np.stack([a1[found], th1[found], a2[found], th2[found]], -1)), at)
+    at = _subset(flat, row)
+    st = stability.of_states(slowflow.to_cartesian(table[row, slot, :4]), at)
     stable = np.zeros((N, MAX_STATES), bool)
     marginal, rh = stable.copy(), stable.copy()
     lam = np.full((N, MAX_STATES, 4), np.nan + 0j)
-    stable[found], marginal[found], rh[found], lam[found] = st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues
+    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
+        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
 
     def shaped(x):
         return x.reshape(S + x.shape[1:])
