@@ -41,12 +41,7 @@ NONFINITE = -2       #: non-finite values that no step size could avoid
 MAX_STEPS = -3       #: solver.max_steps accepted steps taken
 STEP_TOO_SMALL = -4  #: the step size fell below the floating-point resolution of t
 
-STATUS_NAMES = {SUCCESS: "success", PAUSED: "paused", DOMAIN: "domain", NONFINITE: "nonfinite",
-                MAX_STEPS: "max_steps", STEP_TOO_SMALL: "step_too_small"}
-
 METHOD_IDS = {"dop853": 0, "dopri5": 1}
-#: Order of the error estimator (sets the step-size exponent) per method.
-ERROR_ORDER = {"dop853": 7, "dopri5": 4}
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
