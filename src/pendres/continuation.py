@@ -1,0 +1,318 @@
+"""Pseudo-arclength continuation of a curve F(x) = 0, F: R^(n+1) -> R^n.
+
+One generic follower for every curve pendres traces: branches of periodic orbits
+(the collocation system continued in one parameter), fold and Hopf curves (the
+extended systems continued in two). It knows nothing about pendulums.
+
+Method (Keller's pseudo-arclength, as in AUTO and BifurcationKit):
+
+* predictor: ``x + h t`` along the unit tangent ``t`` (null vector of the Jacobian
+  ``F_x`` (n, n+1), oriented to continue the previous one);
+* corrector: Newton on the bordered system ``F(x) = 0, t . (x - x_pred) = 0``;
+* step control: a step that does not converge within ``max_newton`` iterations, or
+  whose tangent turns by more than ``max_turn`` radians, is halved; quick
+  convergence (<= 3 iterations) lets the step grow by 1.5 up to ``max_step``;
+* the continuation stops when it leaves ``bounds`` (the boundary point itself is
+  solved for and kept), closes on itself, reaches ``max_points``, or when the step
+  falls below ``min_step``; ``Branch.stop`` says which.
+
+Test functions ``tests[name](x, t) -> float`` are evaluated at every point; a sign
+change between two points is an *event*, located by Newton on ``F(x) = 0,
+test(x, t) = 0`` from the secant estimate (``Event.converged`` False if that
+fails: the secant estimate is kept).
+
+All work is done in scaled coordinates ``x / scale`` (``scale`` defaults to ones):
+components of very different sizes (amplitudes ~ 0.1, detunings ~ 0.01) should be
+given comparable weight in the arclength.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Event:
+    """A sign change of a test function between points ``index`` and ``index + 1``."""
+
+    name: str
+    index: int
+    x: np.ndarray           # (n+1,) the located point (unscaled)
+    converged: bool         # Newton on (F, test) converged; else the secant estimate
+    residual: float         # max |F| at x
+
+
+@dataclass
+class Branch:
+    """The points of one continued curve, in order, with its events."""
+
+    points: np.ndarray                      # (m, n+1), unscaled
+    tangents: np.ndarray                    # (m, n+1), unit tangents in scaled coordinates
+    events: list = field(default_factory=list)
+    stop: str = ""
+    newton_iterations: int = 0
+
+    def __len__(self) -> int:
+        return self.points.shape[0]
+
+
+class ContinuationError(ValueError):
+    """The starting point could not be corrected onto the curve."""
+
+
+def _fd_jacobian(F, x, f0=None, rel=1e-7):
+    """Central-difference Jacobian of F at x, shape (n, n+1)."""
+    x = np.asarray(x, float)
+    cols = []
+    for i in range(x.size):
+        h = rel * max(1.0, abs(x[i]))
+        e = np.zeros_like(x)
+        e[i] = h
+        cols.append((np.asarray(F(x + e)) - np.asarray(F(x - e))) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def tangent(J, previous=None) -> np.ndarray:
+    """Unit null vector of J (n, n+1), oriented along ``previous`` when given."""
+    _, _, vt = np.linalg.svd(J)
+    t = vt[-1]
+    if previous is not None and np.dot(t, previous) < 0:
+        t = -t
+    return t / np.linalg.norm(t)
+
+
+class _Scaled:
+    """F and its Jacobian in the coordinates xs = x / scale."""
+
+    def __init__(self, F, jac, scale):
+        self.F0, self.jac0, self.scale = F, jac, scale
+        self.nfev = 0
+
+    def F(self, xs):
+        self.nfev += 1
+        return np.asarray(self.F0(xs * self.scale), float)
+
+    def J(self, xs, f0=None):
+        if self.jac0 is not None:
+            return np.asarray(self.jac0(xs * self.scale), float) * self.scale[None, :]
+        return _fd_jacobian(self.F, xs, f0)
+
+
+def _newton(sys, x, extra, tol, max_newton):
+    """Newton on [F(x); extra(x)] = 0. ``extra(x) -> (value, gradient (n+1,))``.
+
+    Returns (x, converged, iterations, J at x).
+    """
+    for k in range(1, max_newton + 1):
+        f = sys.F(x)
+        J = sys.J(x, f)
+        g, dg = extra(x)
+        A = np.vstack([J, dg[None, :]])
+        r = np.concatenate([f, [g]])
+        try:
+            dx = np.linalg.solve(A, -r)
+        except np.linalg.LinAlgError:
+            return x, False, k, J
+        if not np.all(np.isfinite(dx)):
+            return x, False, k, J
+        x = x + dx
+        if np.linalg.norm(dx) <= tol * (1.0 + np.linalg.norm(x)):
+            f = sys.F(x)
+            if np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x))):
+                return x, True, k, sys.J(x, f)
+    return x, False, max_newton, sys.J(x)
+
+
+def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None) -> np.ndarray:
+    """Put a point near the curve onto it: Newton with one extra equation.
+
+    ``fix`` = index of a component held at its value (default: the minimum-norm
+    step, i.e. the extra equation is orthogonality to the null vector).
+    Raises :class:`ContinuationError` when Newton does not converge.
+    """
+    x0 = np.asarray(x0, float)
+    scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
+    sys = _Scaled(F, jac, scale)
+    xs = x0 / scale
+    if fix is None:
+        t = tangent(sys.J(xs))
+        base = xs.copy()
+        extra = lambda x: (float(np.dot(t, x - base)), t)  # noqa: E731
+    else:
+        e = np.zeros_like(xs)
+        e[fix] = 1.0
+        extra = lambda x: (float(x[fix] - xs[fix]), e)  # noqa: E731
+    x, ok, _, _ = _newton(sys, xs, extra, tol, max_newton)
+    if not ok:
+        raise ContinuationError("Newton did not converge onto the curve from the starting point")
+    return x * scale
+
+
+def _inside(bounds, x):
+    lo, hi = bounds
+    return bool(np.all((x >= lo) | np.isnan(lo)) and np.all((x <= hi) | np.isnan(hi)))
+
+
+def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step: float = 1e-2,
+           min_step: float = 1e-9, max_step: float = 0.1, max_points: int = 2000,
+           bounds=None, tests: Mapping[str, Callable] | None = None, scale=None,
+           tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
+           stop_on: Callable | None = None) -> Branch:
+    """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
+
+    ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)`` (finite differences
+    when absent); ``direction`` (n+1,) picks the sense of the first tangent;
+    ``step``/``min_step``/``max_step`` are arclengths in scaled coordinates;
+    ``bounds = (lo, hi)`` arrays of shape (n+1,) (NaN: unbounded) on the unscaled
+    x; ``tests`` name -> ``f(x, t)`` (unscaled x, scaled tangent) whose sign
+    changes become events; ``stop_on(x, t) -> str | None`` ends the branch with that
+    reason when it returns a string (e.g. a period growing without bound).
+    """
+    x0 = np.asarray(x0, float)
+    scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
+    sys = _Scaled(F, jac, scale)
+    tests = dict(tests or {})
+    if bounds is not None:
+        bounds = (np.broadcast_to(np.asarray(bounds[0], float), x0.shape),
+                  np.broadcast_to(np.asarray(bounds[1], float), x0.shape))
+    xs = correct(F, x0, jac=jac, scale=scale, tol=tol) / scale
+    J = sys.J(xs)
+    t = tangent(J)
+    if direction is not None and np.dot(t, np.asarray(direction, float) / scale) < 0:
+        t = -t
+    pts, tans = [xs], [t]
+    values = {name: fn(xs * scale, t) for name, fn in tests.items()}
+    events: list[Event] = []
+    h = float(step)
+    iterations = 0
+    stop = f"reached max_points = {max_points}"
+    while len(pts) < max_points:
+        x_prev, t_prev = pts[-1], tans[-1]
+        while True:
+            pred = x_prev + h * t_prev
+            extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
+            x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton)
+            iterations += k
+            if ok:
+                t_new = tangent(J, t_prev)
+                turn = np.arccos(np.clip(np.dot(t_new, t_prev), -1.0, 1.0))
+                if turn <= max_turn and np.linalg.norm(x_new - x_prev) <= 2.0 * h:
+                    break
+            h *= 0.5
+            if h < min_step:
+                return Branch(np.array(pts) * scale, np.array(tans), events,
+                              f"step size fell below min_step = {min_step:g} (a singular point, or "
+                              "the curve ends)", iterations)
+        if bounds is not None and not _inside(bounds, x_new * scale):
+            edge = _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton)
+            if edge is not None:
+                pts.append(edge)
+                tans.append(t_new)
+                _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+            stop = "left the box"
+            break
+        pts.append(x_new)
+        tans.append(t_new)
+        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+        if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
+            pts.append(pts[0])
+            tans.append(tans[0])
+            stop = "closed on itself"
+            break
+        if stop_on is not None:
+            why = stop_on(x_new * scale, t_new)
+            if why:
+                stop = why
+                break
+        if k <= 3:
+            h = min(1.5 * h, max_step)
+        elif k >= 6:
+            h = max(0.7 * h, min_step)
+    return Branch(np.array(pts) * scale, np.array(tans), events, stop, iterations)
+
+
+def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
+    """The point where the curve crosses the box boundary between two points (scaled)."""
+    lo, hi = bounds[0] / scale, bounds[1] / scale
+    with np.errstate(invalid="ignore"):
+        out_hi = np.where(np.isnan(hi), False, x_new > hi)
+        out_lo = np.where(np.isnan(lo), False, x_new < lo)
+    # the component that leaves first along the secant
+    best, frac, target = None, 2.0, 0.0
+    for i in np.flatnonzero(out_hi | out_lo):
+        b = hi[i] if out_hi[i] else lo[i]
+        d = x_new[i] - x_prev[i]
+        if d != 0:
+            s = (b - x_prev[i]) / d
+            if 0 <= s < frac:
+                best, frac, target = i, s, b
+    if best is None:
+        return None
+    e = np.zeros_like(x_prev)
+    e[best] = 1.0
+    guess = x_prev + frac * (x_new - x_prev)
+    x, ok, _, _ = _newton(sys, guess, lambda x: (float(x[best] - target), e), tol, max_newton)
+    return x if ok else guess
+
+
+def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton):
+    """Evaluate the tests at the newest point; locate sign changes since the previous one.
+
+    A sign change is located in the arclength s along the previous tangent t0:
+    x(s) solves F = 0 with t0 . (x - x0) = s, and the test (with the tangent at x(s))
+    is a function of s alone, whose zero in (0, s1) is found by Illinois regula
+    falsi. Each evaluation costs one short Newton correction, whatever the size of
+    the system.
+    """
+    if not tests:
+        return
+    x1, t1 = pts[-1], tans[-1]
+    x0, t0 = pts[-2], tans[-2]
+    s1 = float(np.dot(t0, x1 - x0))
+    for name, fn in tests.items():
+        v0 = values[name]
+        v1 = fn(x1 * scale, t1)
+        values[name] = v1
+        if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
+            continue
+        x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton)
+        res = float(np.max(np.abs(sys.F(x)), initial=0.0))
+        events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
+                            residual=res))
+
+
+def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40):
+    """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
+    a, b, ga, gb = 0.0, s1, v0, v1
+    xa, xb = x0, x1
+    best = xb if abs(gb) < abs(ga) else xa
+    side = 0
+    for _ in range(iterations):
+        if abs(b - a) <= 1e-13 * max(abs(s1), 1e-300):
+            return best, True
+        s = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        if not (min(a, b) < s < max(a, b)):
+            s = 0.5 * (a + b)
+        guess = x0 + (s / s1) * (x1 - x0)
+        extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
+        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton)
+        if not ok:
+            return guess, False
+        g = fn(x * scale, tangent(J, t0))
+        best = x
+        if g == 0.0:
+            return x, True
+        if np.sign(g) == np.sign(ga):
+            a, ga, xa = s, g, x
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        else:
+            b, gb, xb = s, g, x
+            if side == 1:
+                ga *= 0.5
+            side = 1
+    return best, False
