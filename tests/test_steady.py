@@ -440,7 +440,7 @@ def test_vectorised_equals_point_by_point(name):
 def test_solve_scene_uses_the_scene_coefficients():
     for name in SETS:
         scene = load_scene(FIG3, [f"coefficients={name}"])
-        a = steady.solve_scene(scene)
+        a = steady.steady_scene(scene)
         b = steady.solve(slowflow.SlowFlow.from_params(scene.params, name))
         np.testing.assert_array_equal(a.a2, b.a2)
 
@@ -470,7 +470,7 @@ def test_stable_state_matches_the_full_ode(reference_rhs):
     from scipy.integrate import solve_ivp
     scene = load_scene(FIG3, ["coefficients=derived"])
     p = scene.params
-    s = steady.solve_scene(scene)
+    s = steady.steady_scene(scene)
     k = [i for i in range(int(s.count)) if s.stable[i] and s.valid[i]]
     assert k, "no stable valid state at the Fig. 3 parameters"
     k = k[0]

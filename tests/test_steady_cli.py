@@ -23,7 +23,7 @@ def run(*args):
 
 
 def reference(name):
-    return steady.solve_scene(load_scene(FIG3, [f"coefficients={name}"]))
+    return steady.steady_scene(load_scene(FIG3, [f"coefficients={name}"]))
 
 
 @pytest.mark.parametrize("name", SETS)

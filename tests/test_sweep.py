@@ -19,7 +19,10 @@ import pytest
 from numpy.polynomial import Polynomial
 
 from pendres import coefficients, steady
+from pendres import branches, folds, io_hdf5, records
 from pendres import sweeps as sw
+from pendres.cli import axes
+from pendres.models import primary
 from pendres.errors import SceneError
 from pendres.params import Params
 from pendres.slowflow import SlowFlow, jacobian_cartesian, to_cartesian
@@ -98,14 +101,14 @@ def test_align_finds_the_pair_that_vanished():
     # roots 1.00 and 1.02 meet between the two lists, the others move a little
     r = np.array([[0, 0.0], [0, 1.0], [0, 1.02], [0, 2.0]])
     s = np.array([[0, 0.01], [0, 2.01]])
-    matches, pr, ps, sr, ss = sw._align(r, s)
+    matches, pr, ps, sr, ss = branches.align(r, s)
     assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [] and sr == [] and ss == []
 
 
 def test_align_pair_vanishing_and_another_appearing():
     r = np.array([[0, 0.0], [0, 0.50], [0, 0.51], [0, 2.0]])
     s = np.array([[0, 0.0], [0, 2.0], [0, 3.00], [0, 3.01]])
-    matches, pr, ps, sr, ss = sw._align(r, s)
+    matches, pr, ps, sr, ss = branches.align(r, s)
     assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [2]
 
 
@@ -121,7 +124,7 @@ def test_connect_flags_a_swap_hidden_by_equal_counts():
     a2[6:, 1] = 3.0 + base[6:]
     a2[6:, 2] = 3.05 - base[6:]
     a1 = np.where(np.isfinite(a2), 1.0, np.nan)
-    con = sw.connect(a1, a2)
+    con = branches.connect(a1, a2)
     assert sorted(con.pairs) == [(5, 0, 1, 2), (5, 1, 1, 2)]
     assert con.next_slot[5].tolist() == [0, -1, -1]
 
@@ -147,9 +150,9 @@ def test_duffing_connection_on_synthetic_roots(coef):
         y = np.sort(r[np.abs(r.imag) <= 1e-9 * np.abs(r)].real)
         a2[i, :y.size] = np.sqrt(y)
     a1 = np.where(np.isfinite(a2), 0.0, np.nan)
-    con = sw.connect(a1, a2)
+    con = branches.connect(a1, a2)
     present = np.isfinite(a2)
-    label = sw.label_branches(present, con)
+    label = branches.label_branches(present, con)
     assert len(con.pairs) == 2 and not con.singles
     for (i, side, k, k2), (sigma_exact, _) in zip(sorted(con.pairs, key=lambda p: p[0]), folds):
         assert values[i] <= sigma_exact <= values[i + 1]
@@ -226,7 +229,7 @@ def test_branches_are_continuous(fig4_sweep, coef):
     """
     s = fig4_sweep
     a1, a2 = np.asarray(s.states.a1), np.asarray(s.states.a2)
-    s1, s2 = sw.amplitude_scales(a1, a2)
+    s1, s2 = branches.amplitude_scales(a1, a2)
     x = np.stack([a1 / s1, a2 / s2], -1)
     # the solver at every middle value at once (one call; no sweep machinery)
     mids = steady.solve(SlowFlow.from_params(FIG4, coef, sigma1=0.5 * (s.values[1:] + s.values[:-1])))
@@ -368,7 +371,7 @@ def test_map_counts_equal_point_by_point(coef):
 
 # --------------------------------------------------------------------------- refusals
 
-@pytest.mark.parametrize("name", sorted(sw.IGNORED))
+@pytest.mark.parametrize("name", sorted(primary.IGNORED))
 def test_parameters_the_slow_flow_ignores_are_refused(name):
     with pytest.raises(SceneError) as info:
         sw.sweep(FIG4, SETS[0], name, np.linspace(0.1, 1.0, 5))
@@ -395,23 +398,23 @@ def test_values_must_be_monotonic():
 def test_resolve_axis_defaults_and_checks():
     from pendres.params import Axis
     scene_axis = Axis("sigma1", -0.05, 0.05, 11)
-    a = sw.resolve_axis(scene_axis, None, None, 0.02, None)
+    a = axes.resolve_axis(scene_axis, None, None, 0.02, None)
     assert (a.parameter, a.start, a.stop, a.num) == ("sigma1", -0.05, 0.02, 11)
     with pytest.raises(SceneError, match=r"--from: got nothing .*sweep is for sigma1"):
-        sw.resolve_axis(scene_axis, "sigma2", None, 0.02, 11)
+        axes.resolve_axis(scene_axis, "sigma2", None, 0.02, 11)
     with pytest.raises(SceneError, match=r"sweep.from: got -0.01, expected c2 >= 0"):
-        sw.resolve_axis(None, "c2", -0.01, 0.02, 11, params=FIG4)
-    assert sw.parse_family("c2=0.001, 0.002") == ("c2", (0.001, 0.002))
+        axes.resolve_axis(None, "c2", -0.01, 0.02, 11, params=FIG4)
+    assert axes.parse_family("c2=0.001, 0.002") == ("c2", (0.001, 0.002))
     for bad in ("c2", "c2=a,b", "c2=nan", "p1=1,2"):
         with pytest.raises(SceneError, match="--family"):
-            sw.parse_family(bad)
+            axes.parse_family(bad)
 
 
 # --------------------------------------------------------------------------- serialisation
 
 def test_json_record_round_trip(fig4_sweep):
     s = fig4_sweep
-    rec = json.loads(json.dumps(sw.sweep_record(s)))
+    rec = json.loads(json.dumps(records.record(s)))
     assert rec["parameter"] == "sigma1" and len(rec["points"]) == s.values.size
     for i in (0, 77, 200, 400, 800):
         pt = rec["points"][i]
@@ -420,14 +423,14 @@ def test_json_record_round_trip(fig4_sweep):
         assert [r["a2"] for r in pt["roots"]] == s.states.a2[i, :n].tolist()
         assert [r["stable"] for r in pt["roots"]] == s.states.stable[i, :n].tolist()
     assert [f["value"] for f in rec["folds"]] == [f.value for f in s.folds]
-    assert {c["kind"] for c in rec["stability_changes"]} <= set(sw.CHANGE_KINDS)
+    assert {c["kind"] for c in rec["stability_changes"]} <= set(folds.CHANGE_KINDS)
 
 
 def test_hdf5_round_trip_with_xarray(tmp_path, fig4_sweep, coef):
     xr = pytest.importorskip("xarray")
     s = fig4_sweep
     path = tmp_path / "sweep.h5"
-    sw.write_hdf5(path, sw.sweep_layout(s))
+    io_hdf5.write(path, s)
     arrays = s.branch_arrays()
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         np.testing.assert_array_equal(ds["sigma1"].values, s.values)
@@ -443,7 +446,7 @@ def test_hdf5_family_and_map_round_trip(tmp_path, coef):
     xr = pytest.importorskip("xarray")
     values = np.linspace(-0.05, 0.05, 51)
     fam = sw.family_sweep(FIG4, coef, "sigma1", values, "c2", [0.003, 0.006])
-    sw.write_hdf5(tmp_path / "fam.h5", sw.sweep_layout(fam))
+    io_hdf5.write(tmp_path / "fam.h5", fam)
     with xr.open_dataset(tmp_path / "fam.h5", engine="h5netcdf") as ds:
         assert ds["a2"].dims == ("c2", "sigma1", "branch")
         np.testing.assert_array_equal(ds["c2"].values, [0.003, 0.006])
@@ -452,7 +455,7 @@ def test_hdf5_family_and_map_round_trip(tmp_path, coef):
             np.testing.assert_array_equal(ds["a2"].values[j, :, :b], member.branch_arrays()["a2"])
             assert np.all(np.isnan(ds["a2"].values[j, :, b:]))
     m = sw.count_map(FIG4, coef, "sigma1", values[::10], "c2", [0.002, 0.004, 0.008])
-    sw.write_hdf5(tmp_path / "map.h5", sw.map_layout(m))
+    io_hdf5.write(tmp_path / "map.h5", m)
     with xr.open_dataset(tmp_path / "map.h5", engine="h5netcdf") as ds:
         assert ds["count"].dims == ("c2", "sigma1")
         np.testing.assert_array_equal(ds["count"].values, m.count)
@@ -466,7 +469,7 @@ RANGES = {"w": (0.2, 0.3), "c1": (0.001, 0.004), "c2": (0.001, 0.006), "f2": (0.
 
 
 def test_every_steady_parameter_is_covered():
-    assert set(RANGES) == set(sw.STEADY_PARAMETERS)
+    assert set(RANGES) == set(primary.PARAMETERS)
 
 
 @pytest.mark.parametrize("name", sorted(RANGES))

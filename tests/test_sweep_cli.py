@@ -188,7 +188,7 @@ def test_real_process_one_line_and_exit_code(tmp_path):
 
 def test_progress_bar_only_on_a_terminal(monkeypatch):
     import io
-    from pendres.cli.sweep import progress_bar
+    from pendres.cli.common import progress_bar
 
     class Terminal(io.StringIO):
         def isatty(self):

@@ -40,12 +40,19 @@ _EXPORTS = {
     "modulation_error": "metrics",
     # steady states and stability
     "solve_steady": ("steady", "solve"),
-    "steady_scene": ("steady", "solve_scene"),
+    "steady_scene": "steady",
     "SteadyStates": "steady",
     # sweeps and maps
     "sweep": "sweeps",
     "family_sweep": "sweeps",
     "count_map": "sweeps",
+    "sweep_scene": "sweeps",
+    "map_scene": "sweeps",
+    # slow-flow models and the output convention
+    "models": ("models", None),
+    "record": "records",
+    "summary": "records",
+    "write": "io_hdf5",
 }
 
 
@@ -54,7 +61,8 @@ def __getattr__(name):
     if where is None:
         raise AttributeError(f"module 'pendres' has no attribute {name!r}")
     module, attr = where if isinstance(where, tuple) else (where, name)
-    return getattr(import_module(f".{module}", __name__), attr)
+    loaded = import_module(f".{module}", __name__)
+    return loaded if attr is None else getattr(loaded, attr)
 
 
 def __dir__():

@@ -215,6 +215,7 @@ class Scene:
     time: TimeGrid | None = None
     solver: SolverOptions = field(default_factory=SolverOptions)
     coefficients: str = "derived"
+    model: str = "primary"      # the slow-flow model (pendres.models.MODELS)
     outputs: Outputs = field(default_factory=Outputs)
     sweep: "Axis | None" = None
     family: "tuple[str, tuple[float, ...]] | None" = None
@@ -225,6 +226,8 @@ class Scene:
     def __post_init__(self):
         _check("coefficients", self.coefficients, self.coefficients in COEFFICIENT_SETS,
                "one of " + ", ".join(COEFFICIENT_SETS))
+        from .models import get as _model
+        _model(self.model)      # an unknown name: SceneError naming the key "model"
 
 
 #: Scene parameters a sweep or map may vary (the detunings included).

@@ -2,9 +2,9 @@
 
 Library functions on plain data: :func:`simulate` (parameters, initial state,
 time grid, solver options, outputs -> :class:`Trajectory` in memory),
-:func:`simulate_scene` (the same from a ``Scene``) and :func:`simulate_to_file`
-(streams a scene's run into an HDF5 file chunk by chunk, so that memory stays
-flat however long the run). What ``outputs`` does not ask for is neither
+:func:`simulate_scene` (the same from a ``Scene``) and :class:`TrajectoryStream`
+(a scene's run that ``io_hdf5.write`` streams into an HDF5 file chunk by chunk, so
+that memory stays flat however long the run). What ``outputs`` does not ask for is neither
 computed nor stored: without series no dense output is evaluated for samples,
 without extrema no crossings are searched.
 """
@@ -153,60 +153,43 @@ def run_attrs(stats: dict, complete: bool, t_final: float, final, solver) -> dic
             "max_steps": solver.max_steps}
 
 
-def simulate_to_file(scene, path, command: str | None = None, keep_points: int = 0,
-                     keep_extrema: bool = True) -> Trajectory:
-    """Run a scene and stream its outputs into the HDF5 file ``path``.
+@dataclass(frozen=True)
+class TrajectoryStream:
+    """A run of a scene, to be streamed into a file: ``io_hdf5.write(path, stream, scene, command)``.
 
-    The file is written atomically (``io_hdf5.atomic_file``): an exception or
-    Ctrl-C leaves ``path`` as it was. A run that stops early is still written,
-    with attributes ``complete = 0``, ``status`` and ``message``.
-
-    Layout: ``t`` (a dimension scale) and the asked series over it; for each
-    asked extremum ``<name>_extrema_t`` (a dimension scale) and
-    ``<name>_extrema`` over it; root attributes: every parameter, the scene
-    YAML, the command line, the pendres version, the creation time and the
-    solver statistics.
-
-    Returns a Trajectory with the statistics (``stats["extrema_found"]``
-    counts the extrema written per name), the extrema when ``keep_extrema``,
-    and the series decimated to at most ``keep_points`` samples (none when 0),
-    enough for a plot without holding a long run in memory.
+    :meth:`run` integrates the scene and hands every chunk of samples and of extrema
+    to the writer's callbacks as they come, so that memory stays flat however long the
+    run. It returns a Trajectory with the statistics (``stats["extrema_found"]`` counts
+    the extrema written per name), the extrema when ``keep_extrema``, and the series
+    decimated to at most ``keep_points`` samples (none when 0), enough for a plot
+    without holding a long run in memory.
     """
-    from . import io_hdf5
 
-    time = _require_time(scene)
-    outputs = scene.outputs
-    integ = _runner(scene.params, scene.initial, time, scene.solver, outputs)
-    stride = max(1, math.ceil(time.n_samples / keep_points)) if keep_points else 0
-    kept_t, kept = [], []
-    ext = {"z": ([], []), "phi": ([], [])}
-    counter = {"n": 0}
-    found_n = {name: 0 for name in outputs.extrema}
+    scene: object               # pendres.params.Scene (with a time section)
+    keep_points: int = 0
+    keep_extrema: bool = True
 
-    # append-only file: no raw-data chunk cache, which would otherwise keep
-    # growing with the file and make memory depend on the run length
-    with io_hdf5.atomic_file(path, rdcc_nbytes=0) as f:
-        attrs = io_hdf5.standard_attrs(scene, command)
-        attrs.update({f"initial_{k}": v for k, v in zip(SERIES, _initial_array(scene.initial))})
-        io_hdf5.set_attrs(f, attrs)
-        ds = {}
-        if outputs.series:
-            ds["t"] = io_hdf5.add_scale(f, "t", np.empty(0), chunked=True,
-                                        attrs={"long_name": "dimensionless time tau"})
-            for name in outputs.series:
-                ds[name] = io_hdf5.add_array(f, name, np.empty(0), dims=("t",), chunked=True)
-        for name in outputs.extrema:
-            ds[f"{name}_extrema_t"] = io_hdf5.add_scale(
-                f, f"{name}_extrema_t", np.empty(0), chunked=True,
-                attrs={"long_name": f"times of the local maxima and minima of {name}"})
-            ds[f"{name}_extrema"] = io_hdf5.add_array(
-                f, f"{name}_extrema", np.empty(0), dims=(f"{name}_extrema_t",), chunked=True,
-                attrs={"long_name": f"{name} at its local maxima and minima"})
+    def initial_attrs(self) -> dict:
+        return {f"initial_{k}": v for k, v in zip(SERIES, _initial_array(self.scene.initial))}
+
+    def run_attrs(self, traj: "Trajectory") -> dict:
+        return run_attrs(traj.stats, traj.complete, traj.t_final, traj.final, self.scene.solver)
+
+    def run(self, on_series, on_extrema) -> "Trajectory":
+        """Integrate; ``on_series(t, {name: values})`` per chunk of samples of the asked
+        series, ``on_extrema(name, times, values)`` per chunk of asked extrema."""
+        scene = self.scene
+        time = _require_time(scene)
+        outputs = scene.outputs
+        integ = _runner(scene.params, scene.initial, time, scene.solver, outputs)
+        stride = max(1, math.ceil(time.n_samples / self.keep_points)) if self.keep_points else 0
+        kept_t, kept = [], []
+        ext = {"z": ([], []), "phi": ([], [])}
+        counter = {"n": 0}
+        found_n = {name: 0 for name in outputs.extrema}
 
         def on_samples(t, s):
-            io_hdf5.append(ds["t"], t)
-            for name in outputs.series:
-                io_hdf5.append(ds[name], s[:, SERIES.index(name)])
+            on_series(t, {name: s[:, SERIES.index(name)] for name in outputs.series})
             if stride:
                 i0 = counter["n"]
                 sel = np.arange((-i0) % stride, len(t), stride)
@@ -214,26 +197,23 @@ def simulate_to_file(scene, path, command: str | None = None, keep_points: int =
                 kept.append(s[sel])
             counter["n"] += len(t)
 
-        def on_extrema(found):
+        def on_found(found):
             for name, (et, ev) in zip(("z", "phi"), found):
                 if name in outputs.extrema and len(et):
-                    io_hdf5.append(ds[f"{name}_extrema_t"], et)
-                    io_hdf5.append(ds[f"{name}_extrema"], ev)
+                    on_extrema(name, et, ev)
                     found_n[name] += len(et)
-                    if keep_extrema:
+                    if self.keep_extrema:
                         ext[name][0].append(et)
                         ext[name][1].append(ev)
 
-        _drive(integ, time, bool(outputs.series), on_samples, on_extrema)
+        _drive(integ, time, bool(outputs.series), on_samples, on_found)
         stats = integ.stats()
         stats["extrema_found"] = dict(found_n)
-        io_hdf5.set_attrs(f, run_attrs(stats, integ.status == SUCCESS, integ.t, integ.y, scene.solver))
-
-    data = np.concatenate(kept) if kept else np.empty((0, 4))
-    return Trajectory(
-        t=np.concatenate(kept_t) if kept_t else np.empty(0),
-        series={name: data[:, SERIES.index(name)].copy() for name in outputs.series} if stride else {},
-        extrema={name: (np.concatenate(ext[name][0]) if ext[name][0] else np.empty(0),
-                        np.concatenate(ext[name][1]) if ext[name][1] else np.empty(0))
-                 for name in outputs.extrema},
-        final=integ.y, t_final=integ.t, stats=stats, complete=integ.status == SUCCESS)
+        data = np.concatenate(kept) if kept else np.empty((0, 4))
+        return Trajectory(
+            t=np.concatenate(kept_t) if kept_t else np.empty(0),
+            series={name: data[:, SERIES.index(name)].copy() for name in outputs.series} if stride else {},
+            extrema={name: (np.concatenate(ext[name][0]) if ext[name][0] else np.empty(0),
+                            np.concatenate(ext[name][1]) if ext[name][1] else np.empty(0))
+                     for name in outputs.extrema},
+            final=integ.y, t_final=integ.t, stats=stats, complete=integ.status == SUCCESS)

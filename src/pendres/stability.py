@@ -2,7 +2,8 @@
 
 Two independent verdicts for each fixed point of the Cartesian slow flow:
 
-* the eigenvalues of the 4x4 Jacobian (``slowflow.jacobian_cartesian``);
+* the eigenvalues of the 4x4 Jacobian (the model's ``jacobian``; for (44)-(47)
+  ``slowflow.jacobian_cartesian``);
 * the Routh-Hurwitz test of section 6 on the characteristic polynomial
   ``lambda^4 + G1 lambda^3 + G2 lambda^2 + G3 lambda + G4`` whose coefficients are
   computed from the same Jacobian (G1 = -trace, G2 = sum of principal 2x2
@@ -24,8 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from . import slowflow
 
 #: Relative width of the band around Re(lambda) = 0 that counts as marginal.
 #: Steady states next to a fold are only accurate to about sqrt(machine eps)
@@ -109,6 +108,8 @@ def of_jacobian(J) -> Stability:
                      marginal=marginal, routh_hurwitz=rh)
 
 
-def of_states(y, flow: slowflow.SlowFlow) -> Stability:
-    """Stability of Cartesian states ``y[..., 4]`` of ``flow`` (broadcasting)."""
-    return of_jacobian(slowflow.jacobian_cartesian(y, flow))
+def of_states(y, flow, model=None) -> Stability:
+    """Stability of Cartesian states ``y[..., n]`` of ``flow`` of ``model`` (default: the
+    primary model (44)-(47)), broadcasting; the Jacobian is the model's."""
+    from .models import get
+    return of_jacobian(get(model).jacobian(y, flow))

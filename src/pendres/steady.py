@@ -53,6 +53,7 @@ import numpy as np
 from numba import njit
 
 from . import slowflow, stability
+from .models.primary import VALID_MAX as _VALID_MAX
 
 #: Field names of a SlowFlow, in order (the flat flows below are built from them).
 _FIELDS = tuple(f.name for f in fields(slowflow.SlowFlow))
@@ -80,12 +81,9 @@ IMAG_TOL = 1e-5
 #: Roots are searched for Y = a2^2 up to this value (a2 <= 100 rad).
 Y_CEILING = 1e4
 
-#: Bounds of the asymptotic validity of (44)-(47): the third-order expansion
-#: treats the amplitudes as small (Taylor series of sin, cos to the cubic term;
-#: the neglected fifth-order terms are below a2^2/20 = 1.25 % of the kept cubic
-#: ones at a2 = 0.5 rad, and a1 <= 0.3 keeps the spring length 1 + z within 30 %).
-VALID_A1_MAX = 0.3
-VALID_A2_MAX = 0.5
+#: Bounds of the asymptotic validity of (44)-(47) (``models.primary.VALID_MAX``).
+VALID_A1_MAX = _VALID_MAX["a1"]
+VALID_A2_MAX = _VALID_MAX["a2"]
 
 #: Newton iterations in Y (on g) and then on the four Cartesian equations.
 NEWTON_STEPS_Y = 12
@@ -615,77 +613,8 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     )
 
 
-def solve_scene(scene) -> SteadyStates:
-    """Steady states of a :class:`~pendres.params.Scene` (its params and coefficient set)."""
-    return solve(slowflow.SlowFlow.from_params(scene.params, scene.coefficients))
-
-
-# --------------------------------------------------------------------------- reporting
-
-def records(states: SteadyStates, only_stable: bool = False) -> list[dict]:
-    """The states of one parameter point as plain dicts (JSON-ready)."""
-    if states.count.ndim:
-        raise ValueError("records() takes the states of one parameter point")
-    out = []
-    for k in range(int(states.count)):
-        if only_stable and not states.stable[k]:
-            continue
-        out.append({
-            "a1": float(states.a1[k]), "a2": float(states.a2[k]),
-            "theta1": float(states.theta1[k]), "theta2": float(states.theta2[k]),
-            "stable": bool(states.stable[k]), "marginal": bool(states.marginal[k]),
-            "routh_hurwitz": bool(states.routh_hurwitz[k]),
-            "max_real": float(states.max_real[k]),
-            "eigenvalues": [[float(z.real), float(z.imag)] for z in states.eigenvalues[k]],
-            "residual": float(states.residual[k]), "valid": bool(states.valid[k]),
-        })
-    return out
-
-
-def report(scene, states: SteadyStates, only_stable: bool = False) -> dict:
-    """``{"parameters", "coefficients", "continuum", "roots"}`` for ``--format json``."""
-    return {"parameters": scene.params.attrs(), "coefficients": scene.coefficients,
-            "continuum": bool(states.continuum), "roots": records(states, only_stable)}
-
-
-def table(scene, states: SteadyStates, only_stable: bool = False) -> str:
-    """A plain-text table of the states of one parameter point."""
-    rows = records(states, only_stable)
-    which = "stable steady states" if only_stable else "steady states"
-    head = (f"{len(rows)} {which} of {int(states.count)} "
-            f"(coefficients: {scene.coefficients}; sigma1 = {scene.params.sigma1:g}, "
-            f"sigma2 = {scene.params.sigma2:g})")
-    lines = [head]
-    if bool(states.continuum):
-        lines.append("note: a continuum of fixed points also exists (F_i = 0 and c_i = 0 "
-                     "for an undamped, unforced mode); only isolated states are listed")
-    lines.append(f"{'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
-                 f"{'max Re lam':>12} {'residual':>10} {'valid':>6}")
-    for r in rows:
-        verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
-        lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
-                     f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
-                     f"{'yes' if r['valid'] else 'no':>6}")
-    return "\n".join(lines)
-
-
-def write_hdf5(path, scene, states: SteadyStates, command: str | None = None) -> None:
-    """Every state of one parameter point to HDF5 (dimension ``root``; xarray-openable)."""
-    from . import io_hdf5
-    n = int(states.count)
-    with io_hdf5.atomic_file(path) as f:
-        io_hdf5.set_attrs(f, io_hdf5.standard_attrs(scene, command))
-        f.attrs["kind"] = "steady_states"
-        f.attrs["continuum"] = np.int8(bool(states.continuum))
-        f.attrs["valid_a1_max"] = VALID_A1_MAX
-        f.attrs["valid_a2_max"] = VALID_A2_MAX
-        io_hdf5.add_scale(f, "root", np.arange(n), attrs={"long_name": "steady state, by a2 ascending"})
-        io_hdf5.add_scale(f, "eigenvalue", np.arange(4), attrs={"long_name": "by decreasing real part"})
-        for name, units in (("a1", "1"), ("a2", "rad"), ("theta1", "rad"), ("theta2", "rad")):
-            io_hdf5.add_array(f, name, getattr(states, name)[:n], dims=("root",), attrs={"units": units})
-        for name in ("stable", "marginal", "routh_hurwitz", "valid"):
-            io_hdf5.add_array(f, name, getattr(states, name)[:n].astype(np.int8), dims=("root",))
-        io_hdf5.add_array(f, "residual", states.residual[:n], dims=("root",))
-        io_hdf5.add_array(f, "max_real", states.max_real[:n], dims=("root",))
-        io_hdf5.add_array(f, "eigenvalue_real", states.eigenvalues[:n].real, dims=("root", "eigenvalue"))
-        io_hdf5.add_array(f, "eigenvalue_imag", states.eigenvalues[:n].imag, dims=("root", "eigenvalue"))
+def steady_scene(scene) -> SteadyStates:
+    """Steady states of a :class:`~pendres.params.Scene` (its model, params and coefficient set)."""
+    from .models import get
+    model = get(scene.model)
+    return model.solve(model.flow(scene.params, scene.coefficients))

@@ -11,7 +11,7 @@ from importlib import import_module
 import click
 
 from .. import __version__
-from .options import OneLineUsage
+from .common import OneLineUsage
 
 #: command name -> (module in pendres.cli, one-line summary shown by --help)
 COMMANDS = {

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 import click
 
-from . import options
-from .sweep import progress_bar, split_arguments
+from . import common
 
 
 def _axis_options(f):
@@ -21,31 +18,30 @@ def _axis_options(f):
     return f
 
 
-@click.command("map", cls=options.OneLineCommand)
+@click.command("map", cls=common.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[X Y] SCENE")
 @_axis_options
-@options.set_option
-@options.output_option(help_text="Write the counts to this HDF5 file.")
-@options.plot_option
-@options.format_option
-@options.quiet_option
-@options.guarded
+@common.set_option
+@common.output_option(help_text="Write the counts to this HDF5 file.")
+@common.plot_option
+@common.format_option
+@common.quiet_option
+@common.guarded
 def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, plot, fmt, quiet):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
     X, Y and their ranges default to the scene's map section.
     """
-    (x, y), scene = split_arguments(args, ("X", "Y"), "[X Y] SCENE")
-    options.check_outputs(output, plot)
-    sc = options.load(scene, overrides)
-    from .. import sweeps as sw
-    ax, ay = sw.resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
-    with progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
-        result = sw.count_map(sc.params, sc.coefficients, ax.parameter, ax.values(),
-                              ay.parameter, ay.values(), progress=advance)
-    if output:
-        sw.write_hdf5(output, sw.map_layout(result), sc, options.command_line())
+    (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
+    common.check_outputs(output, plot)
+    sc = common.load(scene, overrides)
+    from .. import sweeps
+    from .axes import resolve_map
+    ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
+    with common.progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
+        result = sweeps.map_scene(sc, ax, ay, progress=advance)
+    common.write_output(output, result, sc)
     if plot:
-        from ..plots.sweep import count_map
-        count_map(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
-    click.echo(json.dumps(sw.map_record(result)) if fmt == "json" else sw.map_summary(result))
+        from ..plots.sweep import plot_count_map
+        plot_count_map(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+    common.echo_result(result, sc, fmt)

@@ -4,21 +4,19 @@ from __future__ import annotations
 
 import click
 
-from . import options
+from . import common
 
-#: Exit code of a run that stopped before time.end (file still written, complete = 0).
-EXIT_INCOMPLETE = 3
 #: Samples kept in memory for --plot when streaming to a file.
 PLOT_POINTS = 200_000
 
 
-@click.command("simulate", cls=options.OneLineCommand)
-@options.scene_argument
-@options.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
-@options.plot_option
-@options.set_option
-@options.quiet_option
-@options.guarded
+@click.command("simulate", cls=common.OneLineCommand)
+@common.scene_argument
+@common.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
+@common.plot_option
+@common.set_option
+@common.quiet_option
+@common.guarded
 def command(scene, output, plot, overrides, quiet):
     """Integrate eqs. (13)-(14) of SCENE over time.start..time.end.
 
@@ -27,27 +25,22 @@ def command(scene, output, plot, overrides, quiet):
     non-finite values, solver.max_steps) still writes what it computed, marked
     complete = 0, and exits with status 3.
     """
-    options.check_outputs(output, plot)
-    sc = options.load(scene, overrides)
-    from ..simulation import simulate_scene, simulate_to_file
+    common.check_outputs(output, plot)
+    sc = common.load(scene, overrides)
+    from .. import records
+    from ..simulation import TrajectoryStream, simulate_scene
 
     if output:
-        traj = simulate_to_file(sc, output, options.command_line(),
-                                keep_points=PLOT_POINTS if plot else 0, keep_extrema=False)
-        found = traj.stats["extrema_found"]
+        stream = TrajectoryStream(sc, keep_points=PLOT_POINTS if plot else 0, keep_extrema=False)
+        traj = common.write_output(output, stream, sc)
     else:
         traj = simulate_scene(sc)
-        found = {k: len(v[0]) for k, v in traj.extrema.items()}
     if plot:
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
     if not quiet:
-        s = traj.stats
-        ext = ", ".join(f"{n} extrema of {k}" for k, n in found.items())
-        click.echo(f"t_final = {traj.t_final:.10g}; {s['steps']} steps ({s['rejected']} rejected), "
-                   f"{s['nfev']} evaluations" + (f"; {ext}" if ext else "")
-                   + (f"; wrote {output}" if output else ""))
+        click.echo(records.summary(traj, sc, wrote=output))
     if not traj.complete:
         click.echo(f"Error: integration stopped: {traj.message}"
                    + (f" (partial result written to {output}, complete = 0)" if output else ""), err=True)
-        raise SystemExit(EXIT_INCOMPLETE)
+        raise SystemExit(common.EXIT_INCOMPLETE)

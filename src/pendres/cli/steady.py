@@ -2,36 +2,31 @@
 
 from __future__ import annotations
 
-import json
-
 import click
 
-from . import options
+from . import common
 
 
-@click.command("steady", cls=options.OneLineCommand)
-@options.scene_argument
+@click.command("steady", cls=common.OneLineCommand)
+@common.scene_argument
 @click.option("--all-roots", "all_roots", is_flag=True,
               help="List every steady state, unstable ones included "
                    "(without it only the stable states are printed; -o and --plot always hold all).")
-@options.set_option
-@options.output_option()
-@options.plot_option
-@options.format_option
-@options.guarded
+@common.set_option
+@common.output_option()
+@common.plot_option
+@common.format_option
+@common.guarded
 def command(scene, all_roots, overrides, output, plot, fmt):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
-    options.check_outputs(output, plot)
-    sc = options.load(scene, overrides)
-    from .. import slowflow, steady
-    flow = slowflow.SlowFlow.from_params(sc.params, sc.coefficients)
-    states = steady.solve(flow)
-    if output:
-        steady.write_hdf5(output, sc, states, options.command_line())
+    common.check_outputs(output, plot)
+    sc = common.load(scene, overrides)
+    from ..models import get
+    model = get(sc.model)
+    flow = model.flow(sc.params, sc.coefficients)
+    states = model.solve(flow)
+    common.write_output(output, states, sc)
     if plot:
-        from ..plots.steady import fig3
-        fig3(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
-    if fmt == "json":
-        click.echo(json.dumps(steady.report(sc, states, only_stable=not all_roots), indent=1))
-    else:
-        click.echo(steady.table(sc, states, only_stable=not all_roots))
+        from ..plots.steady import plot_steady
+        plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+    common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None, only_stable=not all_roots)

@@ -32,7 +32,7 @@ def implicit_curves(flow, a1, a2):
     return A1, A2, f48, f49
 
 
-def fig3(flow, states, path, title: str | None = None, n: int = 600) -> None:
+def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> None:
     """Draw Fig. 3 for one parameter point (``flow`` scalar, ``states`` of that point)."""
     plt = pyplot()
     a1 = np.linspace(0.0, _extent(flow, states, 1), n)

@@ -43,7 +43,7 @@ def _draw_sweep(axes, s, color, label=None):
             ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=5)
 
 
-def response(result, path, title: str | None = None) -> None:
+def plot_response(result, path, title: str | None = None) -> None:
     """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family."""
     from ..sweeps import Family
     plt = pyplot()
@@ -77,7 +77,7 @@ def response(result, path, title: str | None = None) -> None:
     save(fig, path)
 
 
-def count_map(m, path, title: str | None = None) -> None:
+def plot_count_map(m, path, title: str | None = None) -> None:
     """Number of steady states (left) and of stable ones (right) over the grid; the
     boundaries where the numbers change (fold curves) are drawn as black lines."""
     plt = pyplot()

@@ -1,7 +1,9 @@
-"""Options and error handling shared by every command."""
+"""What every command shares: options, output-path checks, error handling, exit codes,
+the progress bar and the splitting of ``[NAMES...] SCENE`` arguments."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import sys
@@ -12,6 +14,13 @@ import click
 from ..errors import PendresError, SceneError
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+#: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
+EXIT_USAGE = 2
+#: Exit code of a run that stopped before time.end (what was computed is still written).
+EXIT_INCOMPLETE = 3
+#: Exit code after Ctrl-C (128 + SIGINT).
+EXIT_INTERRUPTED = 130
 
 
 class OneLineUsage:
@@ -105,10 +114,10 @@ def guarded(f):
             return f(*args, **kwargs)
         except PendresError as exc:
             click.echo(f"Error: {exc}", err=True)
-            raise SystemExit(getattr(exc, "exit_code", 2)) from None
+            raise SystemExit(EXIT_USAGE) from None
         except KeyboardInterrupt:
             click.echo("Interrupted; no output file was written.", err=True)
-            raise SystemExit(130) from None
+            raise SystemExit(EXIT_INTERRUPTED) from None
 
     return wrapper
 
@@ -116,3 +125,41 @@ def guarded(f):
 def load(scene: str, overrides):
     from ..config import load_scene
     return load_scene(scene, overrides)
+
+
+@contextlib.contextmanager
+def progress_bar(total: int, label: str, quiet: bool):
+    """A progress callback ``advance(n)``: a bar on stderr when it is a terminal, else silent."""
+    if quiet or total <= 0 or not sys.stderr.isatty():
+        yield None
+        return
+    with click.progressbar(length=total, label=label, file=sys.stderr) as bar:
+        yield bar.update
+
+
+def split_arguments(args, names: tuple[str, ...], usage: str):
+    """``[NAMES...] SCENE`` -> (names or Nones, scene)."""
+    if len(args) == 1:
+        return (None,) * len(names), args[0]
+    if len(args) == len(names) + 1:
+        return tuple(args[:-1]), args[-1]
+    raise click.UsageError(f"expected {usage}, got {len(args)} argument(s)")
+
+
+def echo_result(result, scene, fmt: str, indent=None, **options) -> None:
+    """Print ``result`` as its JSON record or its text summary (:mod:`pendres.records`)."""
+    import json
+
+    from .. import records
+    if fmt == "json":
+        click.echo(json.dumps(records.record(result, scene, **options), indent=indent))
+    else:
+        click.echo(records.summary(result, scene, **options))
+
+
+def write_output(path, result, scene) -> object:
+    """``io_hdf5.write(path, result, scene, command line)`` when ``path`` is given."""
+    if not path:
+        return None
+    from .. import io_hdf5
+    return io_hdf5.write(path, result, scene, command_line())

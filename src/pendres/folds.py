@@ -1,0 +1,311 @@
+"""Folds and stability changes along a sweep: located by bisection, polished by Newton.
+
+* every **fold** (saddle-node): a bisection on the number of roots brackets it,
+  Newton's method on the extended system ``f(u; p) = 0, det J(u; p) = 0``
+  (u the model's Cartesian state, p the swept parameter) polishes it;
+* where the stability changes along a branch and of which kind:
+  ``fold`` (a real eigenvalue through zero where two branches meet),
+  ``hopf`` (a complex pair through the imaginary axis, no fold),
+  ``branch-point`` (det J changes sign without a fold).
+
+The functions take the slow-flow model (:mod:`pendres.models`) and ``flow_at(p)``,
+the model's flow at an array of values of the swept parameter; they are pure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .models.base import cartesian, polar
+
+#: Kinds of stability change, with the integer codes used in output files.
+CHANGE_KINDS = ("fold", "hopf", "branch-point")
+
+#: Bisection steps that bracket a fold or a stability change before it is polished.
+BISECTION_STEPS = 24
+
+
+@dataclass(frozen=True)
+class Fold:
+    """A saddle-node point: two branches meet and end there."""
+
+    value: float            # swept parameter at the fold
+    a1: float
+    a2: float
+    theta1: float
+    theta2: float
+    branches: tuple[int, int]
+    side: int               # +1: the two branches exist for values above `value`, -1: below
+    interval: int           # the fold lies between values[interval] and values[interval + 1]
+    converged: bool         # Newton on (f = 0, det J = 0) converged (else: the bisection estimate)
+    residual: float         # max |f| at the reported point
+
+
+
+@dataclass(frozen=True)
+class StabilityChange:
+    """Where a branch (or a pair of branches through a fold) changes stability."""
+
+    value: float
+    a1: float
+    a2: float
+    branch: int             # the branch whose stability changes (fold: the stable one)
+    kind: str               # one of CHANGE_KINDS
+    stable_before: bool     # hopf, branch-point: stability below the value; fold: of `branch`
+    stable_after: bool      # hopf, branch-point: stability above the value; fold: of `other`
+    other: int              # fold: the unstable branch met there; else -1
+    refined: bool           # located by bisection (hopf, branch-point) or Newton (fold)
+
+
+
+
+def fold_end(fold: Fold, increasing: bool) -> str:
+    """Which end (in grid order) of its two branches a fold sits at."""
+    return "start" if (fold.side > 0) == increasing else "stop"
+
+
+
+# --------------------------------------------------------------------------- folds
+
+def determinant(states) -> np.ndarray:
+    """det J at every root (product of the eigenvalues), NaN where there is no root."""
+    ev = np.asarray(states.eigenvalues)
+    return np.prod(ev, axis=-1).real
+
+
+@dataclass(frozen=True)
+class View:
+    """Solver arrays gathered onto the connection slots of :func:`expand_slots`."""
+
+    a1: np.ndarray
+    a2: np.ndarray
+    theta1: np.ndarray
+    theta2: np.ndarray
+    stable: np.ndarray
+    marginal: np.ndarray
+    eigenvalues: np.ndarray
+
+
+def gather(states, slot) -> View:
+    """The solver's (N, K) arrays gathered onto the connection slots ``slot`` (N, K2)."""
+    rows = np.arange(slot.shape[0])[:, None]
+    safe = np.maximum(slot, 0)
+    have = slot >= 0
+    out = {}
+    for name in ("a1", "a2", "theta1", "theta2"):
+        out[name] = np.where(have, np.asarray(getattr(states, name))[rows, safe], np.nan)
+    for name in ("stable", "marginal"):
+        out[name] = have & np.asarray(getattr(states, name), bool)[rows, safe]
+    ev = np.asarray(states.eigenvalues)[rows, safe]
+    out["eigenvalues"] = np.where(have[..., None], ev, np.nan)
+    return View(**out)
+
+
+def _cartesian(states, index) -> np.ndarray:
+    pol = np.stack([np.asarray(getattr(states, n))[index] for n in ("a1", "theta1", "a2", "theta2")], -1)
+    return cartesian(pol)
+
+
+def extended_newton(model, flow_at, u, p, pscale, iterations=30):
+    """Newton on f(u; p) = 0, det J(u; p) = 0 for M points at once.
+
+    u (M, n) states of ``model``, p (M,) values of the swept parameter, ``flow_at(p)``
+    the model's flow there. Returns (u, p, converged, residual).
+    """
+    u = np.array(u, float)
+    p = np.array(p, float)
+    m = p.size
+    converged = np.zeros(m, dtype=bool)
+    if m == 0:
+        return u, p, converged, np.zeros(0)
+    n = u.shape[1]
+    eye = np.eye(n)
+
+    def fg(uu, pp):
+        flow = flow_at(pp)
+        return model.rhs(uu, flow), np.linalg.det(model.jacobian(uu, flow))
+
+    for _ in range(iterations):
+        flow = flow_at(p)
+        f = model.rhs(u, flow)
+        jac = model.jacobian(u, flow)
+        g = np.linalg.det(jac)
+        amp = np.maximum(np.linalg.norm(u, axis=1), 1e-300)
+        hu = 1e-7 * amp
+        shifted = u[:, None, :] + np.concatenate([eye, -eye])[None] * hu[:, None, None]
+        _, g_shift = fg(shifted, p[:, None])
+        g_u = (g_shift[:, :4] - g_shift[:, 4:]) / (2 * hu[:, None])
+        hp = 1e-7 * np.maximum(np.abs(p), pscale)
+        f_hi, g_hi = fg(u, p + hp)
+        f_lo, g_lo = fg(u, p - hp)
+        f_p = (f_hi - f_lo) / (2 * hp[:, None])
+        g_p = (g_hi - g_lo) / (2 * hp)
+        a = np.zeros((m, 5, 5))
+        a[:, :4, :4] = jac
+        a[:, :4, 4] = f_p
+        row = np.concatenate([g_u, g_p[:, None]], axis=1)
+        norm = np.maximum(np.linalg.norm(row, axis=1), 1e-300)
+        a[:, 4, :] = row / norm[:, None]
+        rhs = -np.concatenate([f, (g / norm)[:, None]], axis=1)
+        try:
+            step = np.linalg.solve(a, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            break
+        step = np.where(np.isfinite(step), step, 0.0)
+        u = u + step[:, :4]
+        p = p + step[:, 4]
+        small = (np.linalg.norm(step[:, :4], axis=1) <= 1e-12 * amp) & (np.abs(step[:, 4]) <= 1e-13 * pscale)
+        converged |= small
+        if converged.all():
+            break
+    residual = np.max(np.abs(model.rhs(u, flow_at(p))), axis=1)
+    return u, p, converged, residual
+
+
+def bisect(solve_at, lo, hi, keep_lo):
+    """Vectorised bisection: ``keep_lo(states, index)`` says whether the midpoint is like lo."""
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    active = np.ones(lo.size, dtype=bool)
+    for _ in range(BISECTION_STEPS):
+        if not active.any():
+            break
+        mid = 0.5 * (lo + hi)
+        states = solve_at(mid)
+        like_lo, like_hi = keep_lo(states)
+        lo = np.where(active & like_lo, mid, lo)
+        hi = np.where(active & like_hi, mid, hi)
+        active &= like_lo | like_hi
+    return lo, hi
+
+
+def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, solver):
+    """Fold objects for the (interval, side, slot, slot) pairs found by :func:`pendres.branches.connect`."""
+    if not pairs:
+        return ()
+    pairs = list(pairs)
+    idx = np.array([i + side for i, side, _, _ in pairs])          # where the pair exists
+    other = np.array([i + 1 - side for i, side, _, _ in pairs])    # where it does not
+    slot = np.array([k for _, _, k, _ in pairs])              # connection slots
+    slot2 = np.array([k for _, _, _, k in pairs])
+    orig, orig2 = slot_map[idx, slot], slot_map[idx, slot2]   # solver slots
+    on_grid = orig == orig2          # a merged double root: the grid value is the fold
+    count = np.asarray(states.count)
+    n_in = count[idx]
+    pscale = float(np.max(np.abs(values)) or 1.0)
+    pscale = max(pscale, float(np.ptp(values)))
+
+    def solve_at(v):
+        return solver(flow_at(v))
+
+    def keep_lo(st):
+        c = np.asarray(st.count)
+        return c == n_in, c == n_in - 2
+
+    p_in, _ = bisect(solve_at, values[idx], np.where(on_grid, values[idx], values[other]), keep_lo)
+    near = solve_at(p_in)
+    rows = np.arange(len(pairs))
+    ok = np.asarray(near.count) == n_in
+    u_pair = np.where(ok[:, None, None],
+                      np.stack([_cartesian(near, (rows, orig)), _cartesian(near, (rows, orig2))], 1),
+                      np.stack([_cartesian(view, (idx, slot)), _cartesian(view, (idx, slot2))], 1))
+    guess = u_pair.mean(axis=1)
+    p_guess = np.where(ok, p_in, values[idx])
+    u, p, conv, res = extended_newton(model, flow_at, guess, p_guess, pscale)
+    lo = np.minimum(values[idx], values[other])
+    hi = np.maximum(values[idx], values[other])
+    spread = np.linalg.norm(u_pair[:, 0] - u_pair[:, 1], axis=1)
+    amp = np.linalg.norm(guess, axis=1)
+    step = hi - lo
+    conv &= (p >= lo - 1e-9 * step) & (p <= hi + 1e-9 * step)
+    conv &= np.linalg.norm(u - guess, axis=1) <= 10 * spread + 1e-6 * amp
+    conv &= np.isfinite(p) & np.all(np.isfinite(u), axis=1)
+    u = np.where(conv[:, None], u, guess)
+    p = np.where(conv, p, p_guess)
+    if not conv.all():
+        res = np.where(conv, res, np.max(np.abs(model.rhs(u, flow_at(p))), axis=1))
+    pol = polar(u)
+    folds = []
+    direction = np.sign(values[-1] - values[0]) or 1.0
+    for j, (i, side, k, k2) in enumerate(pairs):
+        exists_later = side == 1       # the pair exists at the later grid value
+        sign = direction if exists_later else -direction
+        folds.append(Fold(value=float(p[j]), a1=float(pol[j, 0]), a2=float(pol[j, 2]),
+                          theta1=float(pol[j, 1]), theta2=float(pol[j, 3]),
+                          branches=(int(label[idx[j], k]), int(label[idx[j], k2])),
+                          side=int(sign), interval=int(i), converged=bool(conv[j]),
+                          residual=float(res[j])))
+    return tuple(folds)
+
+
+# --------------------------------------------------------------------------- stability changes
+
+def stability_changes(values, view, slot_map, label, connection, folds, flow_at, solver):
+    """Every StabilityChange along the branches ``label`` (and at the folds), sorted by value."""
+    stable = np.asarray(view.stable, bool)
+    increasing = values[-1] > values[0]
+    det_sign = np.sign(determinant(view))
+    nxt = connection.next_slot
+    ii, kk = np.nonzero(nxt >= 0)
+    k2 = nxt[ii, kk]
+    differ = stable[ii, kk] != stable[ii + 1, k2]
+    ii, kk, k2 = ii[differ], kk[differ], k2[differ]
+    changes = []
+    if ii.size:
+        kinds = np.where(det_sign[ii, kk] != det_sign[ii + 1, k2], "branch-point", "hopf")
+        same_slot = kk == k2
+        n_at = np.count_nonzero(slot_map[ii] >= 0, axis=1)
+        orig = np.maximum(slot_map[ii, kk], 0)
+        st_lo = stable[ii, kk]
+
+        def solve_at(v):
+            return solver(flow_at(v))
+
+        rows = np.arange(ii.size)
+
+        def keep_lo(st):
+            c = np.asarray(st.count)
+            ok = (c == n_at) & same_slot
+            s = np.asarray(st.stable, bool)[rows, orig]
+            return ok & (s == st_lo), ok & (s != st_lo)
+
+        lo, hi = bisect(solve_at, values[ii], values[ii + 1], keep_lo)
+        mid = 0.5 * (lo + hi)
+        near = solve_at(lo)
+        okn = (np.asarray(near.count) == n_at) & same_slot
+        a1 = np.where(okn, np.asarray(near.a1)[rows, orig], view.a1[ii, kk])
+        a2 = np.where(okn, np.asarray(near.a2)[rows, orig], view.a2[ii, kk])
+        for j in range(ii.size):
+            before, after = bool(stable[ii[j], kk[j]]), bool(stable[ii[j] + 1, k2[j]])
+            if not increasing:
+                before, after = after, before
+            changes.append(StabilityChange(value=float(mid[j]), a1=float(a1[j]), a2=float(a2[j]),
+                                           branch=int(label[ii[j], kk[j]]), kind=str(kinds[j]),
+                                           stable_before=before, stable_after=after, other=-1,
+                                           refined=bool(okn[j])))
+    ends = _branch_stability_at_ends(label, stable)
+    increasing = values[-1] > values[0]
+    for fold in folds:
+        b0, b1 = fold.branches
+        end = fold_end(fold, increasing)
+        s0, s1 = ends.get((b0, end)), ends.get((b1, end))
+        if s0 is None or s1 is None or s0 == s1:
+            continue
+        first, second = (b0, b1) if s0 else (b1, b0)
+        changes.append(StabilityChange(value=fold.value, a1=fold.a1, a2=fold.a2, branch=first,
+                                       kind="fold", stable_before=True, stable_after=False,
+                                       other=second, refined=fold.converged))
+    return tuple(sorted(changes, key=lambda c: c.value))
+
+
+def _branch_stability_at_ends(label, stable):
+    """(branch, 'start'|'stop') -> stability at its first / last grid value."""
+    out = {}
+    ii, kk = np.nonzero(label >= 0)
+    order = np.argsort(ii, kind="stable")
+    for i, k in zip(ii[order], kk[order]):
+        b = int(label[i, k])
+        out.setdefault((b, "start"), bool(stable[i, k]))
+        out[(b, "stop")] = bool(stable[i, k])
+    return out

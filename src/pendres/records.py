@@ -1,0 +1,249 @@
+"""JSON-ready records and text summaries of every result type (what a command prints).
+
+One output convention for every result: :func:`record` (a dict that ``json.dumps``
+takes as it is), :func:`summary` (the text a command prints) and
+:func:`pendres.io_hdf5.write` (the file). Each takes the result first and the scene it
+came from second; ``options`` are the few per-type choices (``only_stable`` for steady
+states, ``wrote`` to mention an output file).
+
+Result types: :class:`~pendres.simulation.Trajectory`,
+:class:`~pendres.modulation.Modulation`, :class:`~pendres.modulation.Comparison`,
+:class:`~pendres.steady.SteadyStates` (one parameter point),
+:class:`~pendres.sweeps.Sweep`, :class:`~pendres.sweeps.Family`,
+:class:`~pendres.sweeps.CountMap`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _kind(result) -> str:
+    """The result type's name, dispatched on without importing every result module."""
+    return type(result).__name__
+
+
+def record(result, scene=None, **options) -> dict:
+    """JSON-ready description of ``result`` (see the module docstring)."""
+    try:
+        make = _RECORDS[_kind(result)]
+    except KeyError:
+        raise TypeError(f"no record for a {_kind(result)}") from None
+    return make(result, scene, **options)
+
+
+def summary(result, scene=None, **options) -> str:
+    """Plain-text report of ``result`` (see the module docstring)."""
+    try:
+        make = _SUMMARIES[_kind(result)]
+    except KeyError:
+        raise TypeError(f"no summary for a {_kind(result)}") from None
+    return make(result, scene, **options)
+
+
+# --------------------------------------------------------------------------- full ODE
+
+def _trajectory_summary(traj, scene=None, wrote=None) -> str:
+    s = traj.stats
+    found = s.get("extrema_found") or {k: len(v[0]) for k, v in traj.extrema.items()}
+    ext = ", ".join(f"{n} extrema of {k}" for k, n in found.items())
+    return (f"t_final = {traj.t_final:.10g}; {s['steps']} steps ({s['rejected']} rejected), "
+            f"{s['nfev']} evaluations" + (f"; {ext}" if ext else "")
+            + (f"; wrote {wrote}" if wrote else ""))
+
+
+def _trajectory_record(traj, scene=None) -> dict:
+    found = traj.stats.get("extrema_found") or {k: len(v[0]) for k, v in traj.extrema.items()}
+    return {"complete": bool(traj.complete), "t_final": float(traj.t_final),
+            "stats": {k: (v if isinstance(v, (int, str)) else float(v))
+                      for k, v in traj.stats.items() if k != "extrema_found"},
+            "extrema_found": dict(found)}
+
+
+# --------------------------------------------------------------------------- slow flow in time
+
+def _jsonable(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def _modulation_record(result, scene) -> dict:
+    comparison = result if _kind(result) == "Comparison" else None
+    mod = comparison.modulation if comparison is not None else result
+    out = {
+        "coefficients": mod.coefficients,
+        "parameters": mod.params.attrs(),
+        "initial": {"z": scene.initial.z, "zdot": scene.initial.zdot, "phi": scene.initial.phi,
+                    "phidot": scene.initial.phidot},
+        "slow_initial": {"a1": float(mod.a1[0]), "theta1": float(mod.theta1[0]),
+                         "a2": float(mod.a2[0]), "theta2": float(mod.theta2[0])},
+        "slow_final": {"a1": float(mod.a1[-1]), "theta1": float(mod.theta1[-1]),
+                       "a2": float(mod.a2[-1]), "theta2": float(mod.theta2[-1])},
+        "t_start": float(mod.t[0]), "t_end": float(mod.t[-1]), "samples": int(mod.t.size),
+        "slow_flow": {"status": mod.status, "message": mod.message, "steps": mod.nsteps,
+                      "nfev": mod.nfev},
+    }
+    if comparison is not None:
+        out = {**_jsonable(comparison.as_dict()), **out}
+        tr = comparison.trajectory
+        out["full_ode"] = {k: (v if isinstance(v, (int, str)) else float(v)) for k, v in tr.stats.items()}
+        out["full_ode"]["complete"] = bool(tr.complete)
+    return out
+
+
+def _modulation_summary(result, scene, wrote=None) -> str:
+    comparison = result if _kind(result) == "Comparison" else None
+    mod = comparison.modulation if comparison is not None else result
+    lines = [f"slow flow ({mod.coefficients} coefficients), t = {mod.t[0]:g}..{mod.t[-1]:g}: "
+             f"a1 {mod.a1[0]:.6g} -> {mod.a1[-1]:.6g}, a2 {mod.a2[0]:.6g} -> {mod.a2[-1]:.6g}; "
+             f"{mod.nsteps} steps" + (f"; wrote {wrote}" if wrote else "")]
+    if comparison is not None:
+        c = comparison
+        lines.append(f"E1 = {c.E1:.4g} over {c.n1} extrema of z, E2 = {c.E2:.4g} over {c.n2} "
+                     f"extrema of phi (half-cycle crests only: E1 = {c.E1_peaks:.4g}, "
+                     f"E2 = {c.E2_peaks:.4g})")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- steady states
+
+def state_records(states, only_stable: bool = False) -> list[dict]:
+    """The states of one parameter point as plain dicts (JSON-ready)."""
+    if states.count.ndim:
+        raise ValueError("state_records() takes the states of one parameter point")
+    out = []
+    for k in range(int(states.count)):
+        if only_stable and not states.stable[k]:
+            continue
+        out.append({
+            "a1": float(states.a1[k]), "a2": float(states.a2[k]),
+            "theta1": float(states.theta1[k]), "theta2": float(states.theta2[k]),
+            "stable": bool(states.stable[k]), "marginal": bool(states.marginal[k]),
+            "routh_hurwitz": bool(states.routh_hurwitz[k]),
+            "max_real": float(states.max_real[k]),
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in states.eigenvalues[k]],
+            "residual": float(states.residual[k]), "valid": bool(states.valid[k]),
+        })
+    return out
+
+
+def _steady_record(states, scene, only_stable: bool = False) -> dict:
+    """``{"parameters", "coefficients", "continuum", "roots"}`` for ``--format json``."""
+    return {"parameters": scene.params.attrs(), "coefficients": scene.coefficients,
+            "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
+
+
+def _steady_summary(states, scene, only_stable: bool = False) -> str:
+    """A plain-text table of the states of one parameter point."""
+    rows = state_records(states, only_stable)
+    which = "stable steady states" if only_stable else "steady states"
+    head = (f"{len(rows)} {which} of {int(states.count)} "
+            f"(coefficients: {scene.coefficients}; sigma1 = {scene.params.sigma1:g}, "
+            f"sigma2 = {scene.params.sigma2:g})")
+    lines = [head]
+    if bool(states.continuum):
+        lines.append("note: a continuum of fixed points also exists (F_i = 0 and c_i = 0 "
+                     "for an undamped, unforced mode); only isolated states are listed")
+    lines.append(f"{'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
+                 f"{'max Re lam':>12} {'residual':>10} {'valid':>6}")
+    for r in rows:
+        verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
+        lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
+                     f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
+                     f"{'yes' if r['valid'] else 'no':>6}")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- sweeps and maps
+
+def _fold_record(f) -> dict:
+    return {"value": f.value, "a1": f.a1, "a2": f.a2,
+            "theta1": f.theta1, "theta2": f.theta2, "branches": list(f.branches),
+            "exists": "above" if f.side > 0 else "below", "converged": f.converged,
+            "residual": f.residual}
+
+
+def _change_record(c) -> dict:
+    return {"value": c.value, "a1": c.a1, "a2": c.a2, "branch": c.branch,
+            "other": c.other, "kind": c.kind, "stable_before": c.stable_before,
+            "stable_after": c.stable_after, "refined": c.refined}
+
+
+def _sweep_record(s, scene=None) -> dict:
+    """Every point with its roots, folds, stability changes."""
+    st = s.states
+    a1, a2 = np.asarray(st.a1), np.asarray(st.a2)
+    th1, th2 = np.asarray(st.theta1), np.asarray(st.theta2)
+    stable = np.asarray(st.stable, bool)
+    points = []
+    for i, v in enumerate(s.values):
+        roots = [{"a1": float(a1[i, k]), "a2": float(a2[i, k]), "theta1": float(th1[i, k]),
+                  "theta2": float(th2[i, k]), "stable": bool(stable[i, k]),
+                  "branch": (s.branches_of_root(i, k) or [-1])[0]}
+                 for k in np.flatnonzero(np.isfinite(a1[i]))]
+        points.append({"value": float(v), "roots": roots})
+    return {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},
+            "n_branches": s.n_branches, "points": points,
+            "folds": [_fold_record(f) for f in s.folds],
+            "stability_changes": [_change_record(c) for c in s.changes]}
+
+
+def _family_record(fam, scene=None) -> dict:
+    members = [_sweep_record(s) for s in fam.sweeps]
+    return {"parameter": fam.sweeps[0].parameter if fam.sweeps else None,
+            "family": {"parameter": fam.parameter, "values": [float(v) for v in fam.values]},
+            "members": members}
+
+
+def _map_record(m, scene=None) -> dict:
+    return {"x": {"parameter": m.x, "values": m.x_values.tolist()},
+            "y": {"parameter": m.y, "values": m.y_values.tolist()},
+            "count": m.count.tolist(), "stable": m.stable.tolist()}
+
+
+def _sweep_summary(result, scene=None) -> str:
+    """Roots per value, branches, folds and stability changes."""
+    sweeps = result.sweeps if _kind(result) == "Family" else (result,)
+    lines = []
+    for s in sweeps:
+        p = s.parameter
+        count = np.asarray(s.states.count)
+        head = f"{p} from {s.values[0]:g} to {s.values[-1]:g}, {s.values.size} values"
+        if s.fixed:
+            head = ", ".join(f"{k} = {v:g}" for k, v in s.fixed.items()) + ": " + head
+        lines.append(head)
+        lines.append(f"  steady states per value: {count.min()} to {count.max()}; "
+                     f"{s.n_branches} branches in {len(s.curves())} curves")
+        lines.append(f"  folds: {len(s.folds)}")
+        for f in s.folds:
+            lines.append(f"    {p} = {f.value:.10g}  a1 = {f.a1:.6g}  a2 = {f.a2:.6g}  "
+                         f"branches {f.branches[0]}, {f.branches[1]} (exist {'above' if f.side > 0 else 'below'})"
+                         + ("" if f.converged else "  [not refined]"))
+        lines.append(f"  stability changes: {len(s.changes)}")
+        for c in s.changes:
+            if c.kind == "fold":
+                what = f"stable branch {c.branch} meets unstable branch {c.other}"
+            else:
+                what = (f"branch {c.branch}: {'stable' if c.stable_before else 'unstable'} -> "
+                        f"{'stable' if c.stable_after else 'unstable'}")
+            lines.append(f"    {p} = {c.value:.10g}  {c.kind:<12}  a1 = {c.a1:.6g}  a2 = {c.a2:.6g}  {what}")
+    return "\n".join(lines)
+
+
+def _map_summary(m, scene=None) -> str:
+    lines = [f"{m.x} from {m.x_values[0]:g} to {m.x_values[-1]:g} ({m.x_values.size}) x "
+             f"{m.y} from {m.y_values[0]:g} to {m.y_values[-1]:g} ({m.y_values.size})"]
+    for n, k in zip(*np.unique(m.count, return_counts=True)):
+        lines.append(f"  {int(n)} steady states: {int(k)} grid points")
+    for n, k in zip(*np.unique(m.stable, return_counts=True)):
+        lines.append(f"  {int(n)} stable: {int(k)} grid points")
+    return "\n".join(lines)
+
+
+_RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
+            "Comparison": _modulation_record, "SteadyStates": _steady_record,
+            "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record}
+_SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
+              "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
+              "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary}
