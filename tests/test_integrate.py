@@ -48,15 +48,17 @@ def run(params, y0, end, dt=0.1, rtol=1e-10, atol=1e-13, method="dop853", series
 def test_tables_are_scipys_and_consistent():
     import scipy.integrate._ivp.dop853_coefficients as d
     from scipy.integrate._ivp.rk import RK45
-    for mine, theirs in ((ig._DOP853_A, d.A), (ig._DOP853_B, d.B), (ig._DOP853_C, d.C),
-                         (ig._DOP853_E3, d.E3), (ig._DOP853_E5, d.E5), (ig._DOP853_D, d.D),
-                         (ig._DOPRI5_A, RK45.A), (ig._DOPRI5_B, RK45.B), (ig._DOPRI5_C, RK45.C),
-                         (ig._DOPRI5_E, RK45.E), (ig._DOPRI5_P, RK45.P)):
+
+    from pendres.tableaus import DOP853, DOPRI5
+    for mine, theirs in ((DOP853.A, d.A), (DOP853.b, d.B), (DOP853.c, d.C),
+                         (DOP853.error[1], d.E3), (DOP853.error[0], d.E5), (DOP853.dense, d.D),
+                         (DOPRI5.A, RK45.A), (DOPRI5.b, RK45.B), (DOPRI5.c, RK45.C),
+                         (DOPRI5.error, RK45.E), (DOPRI5.dense, RK45.P)):
         np.testing.assert_array_equal(mine, theirs)
     # row sums of A are the nodes C; the weights sum to one
-    np.testing.assert_allclose(ig._DOP853_A.sum(axis=1), ig._DOP853_C, atol=1e-14)
-    np.testing.assert_allclose(ig._DOPRI5_A.sum(axis=1), ig._DOPRI5_C, atol=1e-15)
-    assert abs(ig._DOP853_B.sum() - 1) < 1e-14 and abs(ig._DOPRI5_B.sum() - 1) < 1e-15
+    np.testing.assert_allclose(DOP853.A.sum(axis=1), DOP853.c, atol=1e-14)
+    np.testing.assert_allclose(DOPRI5.A.sum(axis=1), DOPRI5.c, atol=1e-15)
+    assert abs(DOP853.b.sum() - 1) < 1e-14 and abs(DOPRI5.b.sum() - 1) < 1e-15
 
 
 def test_same_step_sequence_as_scipy(fig2_params, reference_rhs):

@@ -32,8 +32,12 @@ def fig2(*overrides, coefficients=DEFAULT_SET):
 
 def test_butcher_tables_are_scipys_rk45():
     from scipy.integrate import RK45
+
+    from pendres.tableaus import TABLEAUS
+    tab = TABLEAUS[M.SLOW_METHOD]   # the tables the slow flow is integrated with
+    mine = {"A": tab.A, "B": tab.b, "C": tab.c, "E": tab.error, "P": tab.dense}
     for name in ("A", "B", "C", "E", "P"):
-        np.testing.assert_allclose(getattr(M, f"DP_{name}"), getattr(RK45, name), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(mine[name], getattr(RK45, name), rtol=0, atol=1e-15)
 
 
 def test_linear_slow_flow_matches_exact_solution():

@@ -1,6 +1,7 @@
-"""Adaptive explicit Runge-Kutta integration of eqs. (13)-(14), compiled with numba.
+"""The Runge-Kutta core: one compiled adaptive stepper for every right-hand side.
 
-Two methods, both with scipy ``integrate._ivp``'s step control (error scaled by
+Two embedded Dormand-Prince pairs (tables in :mod:`pendres.tableaus`), both
+with scipy ``integrate._ivp``'s step control (error scaled by
 ``atol + rtol * max(|y_old|, |y_new|)``, RMS norm, safety factor 0.9, step
 factors limited to [0.2, 10], no growth right after a rejection) and its
 initial step selection (Hairer, Norsett & Wanner, Sec. II.4):
@@ -9,124 +10,105 @@ initial step selection (Hairer, Norsett & Wanner, Sec. II.4):
   7th-order dense output (3 extra stages, built only for steps that need it);
 * ``dopri5`` -- Dormand-Prince 5(4) with its free 4th-order dense output.
 
-The Butcher tables below are data (the double values of scipy's tables, which
-reproduce Hairer's DOP853 and Dormand & Prince (1980)).
+The right-hand side is a compiled function ``rhs(t, y, p, out)`` over an
+n-dimensional state (``y``, ``out`` shape (n,), ``p`` its parameter array):
+the full ODE (13)-(14) (``ode.make_rhs``, one specialisation per set of
+present terms) or the slow flow (44)-(47) (``modulation.slow_rhs``).
+:func:`make_stepper` compiles one chunk kernel per (method, rhs, extrema
+scanning, domain test). The stepper is assembled from inline helpers -- stage
+input, error norm, dense output, extrema scanning -- so each piece is written
+once for both methods and every right-hand side.
+
+Why the right-hand side is a global of the kernel and not an argument or a
+closure variable: numba keys its on-disk cache on the kernel's signature and
+the pickled closure cells, and a compiled function does not pickle to the same
+bytes in two processes, so a kernel that receives or captures the right-hand
+side recompiles at every start (measured: a miss on every warm start, seconds
+each). :func:`make_stepper` therefore binds ``rhs`` as the global name ``RHS``
+of a fresh copy of the kernel's Python function and puts a fingerprint of it
+(source file hash, qualified name, closure constants) into the closure, which
+separates the cache entries of different right-hand sides and invalidates them
+when the right-hand side's source changes.
 
 Output is never obtained by shortening steps: samples at the requested times
 are evaluated on the dense interpolant of the step that covers them, and local
-extrema of z and phi are the zero crossings of zdot and phidot located on that
-interpolant (Illinois regula falsi), with the interpolated z or phi there.
+extrema of the pairs (y0, y1) and (y2, y3) -- z and phi of the full ODE -- are
+the zero crossings of the velocity components y1 and y3 located on that
+interpolant (Illinois regula falsi), with the interpolated y0 or y2 there.
 
-The compiled kernel :func:`advance` works in chunks and can resume from its
-state vector, so long runs keep memory flat: it returns when the sample buffer
-of the chunk is full, an extrema buffer is nearly full, a step budget is spent,
-the end time is reached, or the run fails (1 + z <= 0, non-finite values, step
-size underflow, max_steps). :class:`Integrator` is the Python driver.
+The kernel works in chunks and can resume from its state vector, so long runs
+keep memory flat: it returns when the sample buffer of the chunk is full, an
+extrema buffer is nearly full, a step budget is spent, the end time is
+reached, or the run fails (the domain test, non-finite values, step size
+underflow, max_steps); the codes are :class:`pendres.status.Status`.
+:class:`Stepper` is the Python driver, :class:`Integrator` that of the full
+ODE, :func:`solve` samples a whole interval in one call.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import types
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 from . import ode
+from .status import Status, describe
+from .tableaus import DOP853, DOPRI5, TABLEAUS
 
-# --- status codes (returned by the kernel and stored in result files) -------
-SUCCESS = 0          #: t_end reached
-PAUSED = 1           #: chunk finished; call again to continue
-DOMAIN = -1          #: the spring length 1 + z reached <= 0
-NONFINITE = -2       #: non-finite values that no step size could avoid
-MAX_STEPS = -3       #: solver.max_steps accepted steps taken
-STEP_TOO_SMALL = -4  #: the step size fell below the floating-point resolution of t
+# --- status codes (one table: pendres.status) --------------------------------
+SUCCESS = Status.SUCCESS
+PAUSED = Status.PAUSED
+DOMAIN = Status.DOMAIN
+NONFINITE = Status.NONFINITE
+MAX_STEPS = Status.MAX_STEPS
+STEP_TOO_SMALL = Status.STEP_TOO_SMALL
+# plain ints for the compiled code
+_SUCCESS, _PAUSED, _DOMAIN = int(SUCCESS), int(PAUSED), int(DOMAIN)
+_NONFINITE, _MAX_STEPS, _STEP_TOO_SMALL = int(NONFINITE), int(MAX_STEPS), int(STEP_TOO_SMALL)
 
-METHOD_IDS = {"dop853": 0, "dopri5": 1}
+METHOD_IDS = {name: i for i, name in enumerate(TABLEAUS)}
+assert METHOD_IDS == {"dop853": 0, "dopri5": 1}
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 
-# layout of the float state vector st, shape (ST_SIZE,)
-ST_T, ST_H, ST_Y, ST_F, ST_TBAD, ST_SGN = 0, 1, 2, 6, 10, 11
-ST_SIZE = 13
+
+def state_layout(n: int):
+    """Offsets in the float state vector ``st`` of an n-dimensional system:
+    (t, h, y, f, t_bad, sgn, size); ``sgn`` holds the two last velocity signs."""
+    return 0, 1, 2, 2 + n, 2 + 2 * n, 3 + 2 * n, 5 + 2 * n
+
+
+# layout of the float state vector st of the 4-dimensional systems, shape (ST_SIZE,)
+ST_T, ST_H, ST_Y, ST_F, ST_TBAD, ST_SGN, ST_SIZE = state_layout(4)
 # layout of the int counters cnt, shape (3,)
 CNT_STEPS, CNT_REJECTED, CNT_NFEV = 0, 1, 2
 
-# subintervals of a step scanned for sign changes of zdot / phidot
+# subintervals of a step scanned for sign changes of the velocity components
 _NSCAN = 8
 
-# --- Butcher tables ----------------------------------------------------------
-_DOP853_C = np.array([0.0, 0.05260015195876773, 0.0789002279381516, 0.1183503419072274, 0.2816496580927726, 0.3333333333333333, 0.25, 0.3076923076923077, 0.6512820512820513, 0.6, 0.8571428571428571, 1.0, 1.0, 0.1, 0.2, 0.7777777777777778])
-
-_DOP853_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.05260015195876773, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.0197250569845379, 0.0591751709536137, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.02958758547680685, 0.0, 0.08876275643042054, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.03709200011850479, 0.0, 0.0, 0.17038392571223998, 0.10726203044637328, -0.015319437748624402, 0.008273789163814023, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.6241109587160757, 0.0, 0.0, -3.3608926294469414, -0.868219346841726, 27.59209969944671, 20.154067550477894, -43.48988418106996, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.47766253643826434, 0.0, 0.0, -2.4881146199716677, -0.590290826836843, 21.230051448181193, 15.279233632882423, -33.28821096898486, -0.020331201708508627, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [-0.9371424300859873, 0.0, 0.0, 5.186372428844064, 1.0914373489967295, -8.149787010746927, -18.52006565999696, 22.739487099350505, 2.4936055526796523, -3.0467644718982196, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [2.273310147516538, 0.0, 0.0, -10.53449546673725, -2.0008720582248625, -17.9589318631188, 27.94888452941996, -2.8589982771350235, -8.87285693353063, 12.360567175794303, 0.6433927460157636, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259, 0.0, 0.0, 0.0, 0.0],
-    [0.056167502283047954, 0.0, 0.0, 0.0, 0.0, 0.0, 0.25350021021662483, -0.2462390374708025, -0.12419142326381637, 0.15329179827876568, 0.00820105229563469, 0.007567897660545699, -0.008298, 0.0, 0.0, 0.0],
-    [0.03183464816350214, 0.0, 0.0, 0.0, 0.0, 0.028300909672366776, 0.053541988307438566, -0.05492374857139099, 0.0, 0.0, -0.00010834732869724932, 0.0003825710908356584, -0.00034046500868740456, 0.1413124436746325, 0.0, 0.0],
-    [-0.42889630158379194, 0.0, 0.0, 0.0, 0.0, -4.697621415361164, 7.683421196062599, 4.06898981839711, 0.3567271874552811, 0.0, 0.0, 0.0, -0.0013990241651590145, 2.9475147891527724, -9.15095847217987, 0.0],
-])
-
-_DOP853_B = np.array([0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034, 0.04471061572777259])
-
-_DOP853_E3 = np.array([-0.18980075407240762, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003, -5.801203960010585, -0.4226823213237919, -0.1521609496625161, 0.20136540080403034, 0.02265179219836082, 0.0])
-
-_DOP853_E5 = np.array([0.01312004499419488, 0.0, 0.0, 0.0, 0.0, -1.2251564463762044, -0.4957589496572502, 1.6643771824549864, -0.35032884874997366, 0.3341791187130175, 0.08192320648511571, -0.022355307863886294, 0.0])
-
-_DOP853_D = np.array([
-    [-8.428938276109013, 0.0, 0.0, 0.0, 0.0, 0.5667149535193777, -3.0689499459498917, 2.38466765651207, 2.117034582445028, -0.871391583777973, 2.2404374302607883, 0.6315787787694688, -0.08899033645133331, 18.148505520854727, -9.194632392478356, -4.436036387594894],
-    [10.427508642579134, 0.0, 0.0, 0.0, 0.0, 242.28349177525817, 165.20045171727028, -374.5467547226902, -22.113666853125306, 7.733432668472264, -30.674084731089398, -9.332130526430229, 15.697238121770845, -31.139403219565178, -9.35292435884448, 35.81684148639408],
-    [19.985053242002433, 0.0, 0.0, 0.0, 0.0, -387.0373087493518, -189.17813819516758, 527.8081592054236, -11.57390253995963, 6.8812326946963, -1.0006050966910838, 0.7777137798053443, -2.778205752353508, -60.19669523126412, 84.32040550667716, 11.99229113618279],
-    [-25.69393346270375, 0.0, 0.0, 0.0, 0.0, -154.18974869023643, -231.5293791760455, 357.6391179106141, 93.40532418362432, -37.45832313645163, 104.0996495089623, 29.8402934266605, -43.53345659001114, 96.32455395918828, -39.17726167561544, -149.72683625798564],
-])
-
-_DOPRI5_C = np.array([0.0, 0.2, 0.3, 0.8, 0.8888888888888888, 1.0])
-
-_DOPRI5_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [0.2, 0.0, 0.0, 0.0, 0.0],
-    [0.075, 0.225, 0.0, 0.0, 0.0],
-    [0.9777777777777777, -3.7333333333333334, 3.5555555555555554, 0.0, 0.0],
-    [2.9525986892242035, -11.595793324188385, 9.822892851699436, -0.2908093278463649, 0.0],
-    [2.8462752525252526, -10.757575757575758, 8.906422717743473, 0.2784090909090909, -0.2735313036020583],
-])
-
-_DOPRI5_B = np.array([0.09114583333333333, 0.0, 0.44923629829290207, 0.6510416666666666, -0.322376179245283, 0.13095238095238096])
-
-_DOPRI5_E = np.array([-0.0012326388888888888, 0.0, 0.0042527702905061394, -0.03697916666666667, 0.05086379716981132, -0.0419047619047619, 0.025])
-
-_DOPRI5_P = np.array([
-    [1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835],
-    [0.0, 0.0, 0.0, 0.0],
-    [0.0, 4.023133379230305, -6.249321565289, 2.675424484351598],
-    [0.0, -3.7324019615885042, 10.068970589843675, -5.685526961588504],
-    [0.0, 2.5548038301849423, -6.399112377351017, 3.5219323679207912],
-    [0.0, -1.3744241142186024, 3.272657752246729, -1.7672812570757455],
-    [0.0, 1.3824689317781436, -3.764937863556287, 2.382468931778144],
-])
-
-_DOP853_NS = 12      # stages of the 8th-order step (K has one more row: f_new)
-_DOPRI5_NS = 6
+# the tables as module globals: numba freezes global arrays into the machine code
+_A853, _B853, _C853, _E853, _D853 = DOP853.A, DOP853.b, DOP853.c, DOP853.error, DOP853.dense
+_A5, _B5, _C5, _E5, _P5 = DOPRI5.A, DOPRI5.b, DOPRI5.c, DOPRI5.error, DOPRI5.dense
+_NS853, _NS5 = DOP853.stages, DOPRI5.stages
+_NK853 = DOP853.c.size       # all stages, dense output included
+_NK5 = DOPRI5.stages + 1     # the FSAL row
 
 
-# --- small compiled helpers --------------------------------------------------
+# --- inline helpers of the stepper --------------------------------------------
 @njit(cache=True, inline="always")
 def _dense_comp(method, F, Q, y0, i, x):
     """Component ``i`` of the dense interpolant at ``x = (t - t_old) / h``.
 
-    dop853: ``F`` (7, 4) in scipy's Dop853DenseOutput form; dopri5: ``Q``
-    (4, 4) holds h * K.T @ P, polynomial in x without constant term.
+    dop853: ``F`` (7, n) in scipy's Dop853DenseOutput form; dopri5: ``Q``
+    (n, 4) holds h * K.T @ P, polynomial in x without constant term.
     """
     if method == 0:
         v = 0.0
@@ -186,122 +168,262 @@ def _rms(v, n):
     return math.sqrt(s / n)
 
 
-def _make_advance(method_id: int, flags: tuple):
-    """The compiled chunk kernel for one method and one set of present terms.
+@njit(cache=True, inline="always")
+def _stage_input(A, s, h, y, K, out, n):
+    """``out = y + h * sum_j A[s, j] K[j]`` (j < s): the state of stage ``s``."""
+    for i in range(n):
+        acc = 0.0
+        for j in range(s):
+            acc += A[s, j] * K[j, i]
+        out[i] = y[i] + h * acc
 
-    ``method_id`` and the six term flags are closure constants: numba folds
-    the branches on them, and caches each combination on disk.
+
+@njit(cache=True, inline="always")
+def _initial_h0(t_span, y, f, rtol, atol, scale, tmp, err, n):
+    """First guess of the initial step (scipy ``_ivp.common.select_initial_step``).
+
+    Fills ``scale`` and ``tmp = y + h0 f`` (the state for the probe evaluation);
+    returns (h0, d1).
     """
-    METHOD = int(method_id)
-    has_rx, has_ry, has_f1, has_f2, has_c1, has_c2 = (bool(f) for f in flags)
+    for i in range(n):
+        scale[i] = atol + abs(y[i]) * rtol
+        tmp[i] = y[i] / scale[i]
+        err[i] = f[i] / scale[i]
+    d0 = _rms(tmp, n)
+    d1 = _rms(err, n)
+    if d0 < 1e-5 or d1 < 1e-5:
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, t_span)
+    for i in range(n):
+        tmp[i] = y[i] + h0 * f[i]
+    return h0, d1
 
-    @njit(cache=True)
+
+@njit(cache=True, inline="always")
+def _initial_h(t_span, h0, d1, f, f1, scale, err, est_order, n):
+    """The initial step from the probe ``f1 = f(t + h0, y + h0 f)``."""
+    for i in range(n):
+        err[i] = (f1[i] - f[i]) / scale[i]
+    d2 = _rms(err, n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / (est_order + 1.0))
+    return min(100.0 * h0, h1, t_span)
+
+
+@njit(cache=True, inline="always")
+def _error_norm(method, K, h, y, y_new, rtol, atol, scale, err, n):
+    """Scaled norm of the local error estimate of a step (< 1: accept).
+
+    dopri5: RMS of h * E.K / scale; dop853: Hairer's combination of the 5th-
+    and 3rd-order estimates, ``h e5 / sqrt((e5 + 0.01 e3) n)`` (scipy's form).
+    """
+    for i in range(n):
+        scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+    if method == 0:
+        e5 = 0.0
+        e3 = 0.0
+        for i in range(n):
+            a5 = 0.0
+            a3 = 0.0
+            for j in range(_NS853 + 1):
+                a5 += _E853[0, j] * K[j, i]
+                a3 += _E853[1, j] * K[j, i]
+            a5 /= scale[i]
+            a3 /= scale[i]
+            e5 += a5 * a5
+            e3 += a3 * a3
+        if e5 == 0.0 and e3 == 0.0:
+            return 0.0
+        return h * e5 / math.sqrt((e5 + 0.01 * e3) * float(n))
+    for i in range(n):
+        acc = 0.0
+        for j in range(_NS5 + 1):
+            acc += _E5[j] * K[j, i]
+        err[i] = h * acc / scale[i]
+    return _rms(err, n)
+
+
+@njit(cache=True, inline="always")
+def _dense_coefficients(method, K, h, y, y_new, F, Q, n):
+    """The dense output of a step into ``F`` (dop853, after the extra stages
+    are in ``K``) or ``Q`` (dopri5)."""
+    if method == 0:
+        ns = _NS853
+        for i in range(n):
+            dy = y_new[i] - y[i]
+            F[0, i] = dy
+            F[1, i] = h * K[0, i] - dy
+            F[2, i] = 2.0 * dy - h * (K[ns, i] + K[0, i])
+            for r in range(4):
+                acc = 0.0
+                for j in range(_NK853):
+                    acc += _D853[r, j] * K[j, i]
+                F[3 + r, i] = h * acc
+    else:
+        for i in range(n):
+            for r in range(4):
+                acc = 0.0
+                for j in range(_NS5 + 1):
+                    acc += K[j, i] * _P5[j, r]
+                Q[i, r] = h * acc
+
+
+@njit(cache=True, inline="always")
+def _sign(v):
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+@njit(cache=True, inline="always")
+def _may_turn(a, b, fa, fb, sp):
+    """Can the velocity component go from ``a`` to ``b`` over the step through a
+    zero? ``fa``, ``fb`` its derivatives at the ends, ``sp`` its last non-zero sign."""
+    sb = _sign(b)
+    if sp == 0.0 or (sb != 0.0 and sb != sp):
+        return True   # a sign change, or no sign yet (start at rest)
+    return a * fa < 0.0 and b * fb > 0.0   # |velocity| has an interior minimum
+
+
+@njit(cache=True, inline="always")
+def _scan_extrema(method, F, Q, y, y_new, t, h, iv, sp, ext_t, ext_v, ext_n, k):
+    """Append the extrema of component ``iv - 1`` in the step (zeros of the
+    velocity component ``iv``) to row ``k`` of ``ext_t``, ``ext_v``; returns
+    the last non-zero sign of the velocity.
+
+    A crossing is a change between non-zero signs, so a start at rest
+    (velocity 0 at t0) is not an extremum.
+    """
+    xa = 0.0
+    ga = y[iv]
+    for q in range(1, _NSCAN + 1):
+        xb = q / _NSCAN
+        if q == _NSCAN:
+            gb = y_new[iv]
+        else:
+            gb = _dense_comp(method, F, Q, y, iv, xb)
+        sb = _sign(gb)
+        if sb != 0.0:
+            if sp != 0.0 and sb != sp:
+                if ga == 0.0:
+                    xr = xa
+                else:
+                    xr = _root(method, F, Q, y, iv, xa, xb, ga, gb)
+                ext_t[k, ext_n[k]] = t + xr * h
+                ext_v[k, ext_n[k]] = _dense_comp(method, F, Q, y, iv - 1, xr)
+                ext_n[k] += 1
+            sp = sb
+        xa = xb
+        ga = gb
+    return sp
+
+
+@njit(cache=True, inline="always")
+def anywhere(y):
+    """The domain test of a system defined everywhere."""
+    return True
+
+
+# --- the stepper ---------------------------------------------------------------
+def _stepper_template(METHOD, N, EXTREMA, KEY):
+    """The chunk kernel's Python function; ``RHS`` and ``INSIDE`` are globals
+    bound by :func:`make_stepper`, the arguments closure constants."""
+
     def advance(p, rtol, atol, t_end, st, cnt, max_steps, steps_limit,
                 sample_t, samples, want_ext, ext_t, ext_v, ext_n, F, Q, dmeta):
         """Integrate from the state ``st`` until the chunk is done.
 
-        p (11,) parameters (ode.PARAM_ORDER); st (ST_SIZE,) float state:
-        t, h_abs (0 = choose), y (4), f = dy/dt at (t, y) (4), t_bad, and
-        the last non-zero sign of zdot and of phidot (0 = none yet); cnt (3,)
-        steps, rejected, nfev (nfev == 0 means "not started"); sample_t (m,)
-        increasing times >= t to sample; samples (m, 4) output; want_ext (2,)
-        booleans for z / phi extrema; ext_t, ext_v (2, K) output and ext_n (2,)
-        their fill counts; F (7, 4), Q (4, 4) and dmeta (7,) = t_old, h,
-        y_old (4), valid hold the dense output of the last step, so that a
+        p parameters of RHS; st (5 + 2n,) float state (:func:`state_layout`):
+        t, h_abs (0 = choose), y (n), f = dy/dt at (t, y) (n), t_bad, and the
+        last non-zero sign of y1 and of y3 (0 = none yet); cnt (3,) steps,
+        rejected, nfev (nfev == 0 means "not started"); sample_t (m,)
+        increasing times >= t to sample; samples (m, n) output; want_ext (2,)
+        booleans for extrema of y0 / y2; ext_t, ext_v (2, K) output and ext_n
+        (2,) their fill counts; F (7, n), Q (n, 4) and dmeta (3 + n,) = t_old,
+        h, y_old (n), valid hold the dense output of the last step, so that a
         chunk of samples may end inside a step. Returns (status, samples
         written).
         """
+        KEY  # noqa: B018  (a closure constant: numba's cache key of this specialisation)
         if METHOD == 0:
-            A = _DOP853_A
-            B = _DOP853_B
-            C = _DOP853_C
-            NS = _DOP853_NS
-            NK = 16
+            A = _A853
+            B = _B853
+            C = _C853
+            NS = _NS853
+            NK = _NK853
             exponent = -1.0 / 8.0
             est_order = 7.0
         else:
-            A = _DOPRI5_A
-            B = _DOPRI5_B
-            C = _DOPRI5_C
-            NS = _DOPRI5_NS
-            NK = 7
+            A = _A5
+            B = _B5
+            C = _C5
+            NS = _NS5
+            NK = _NK5
             exponent = -1.0 / 5.0
             est_order = 4.0
-        K = np.empty((NK, 4))
-        y = np.empty(4)
-        y_old = np.empty(4)
-        f = np.empty(4)
-        y_new = np.empty(4)
-        tmp = np.empty(4)
-        scale = np.empty(4)
-        err = np.empty(4)
-        t = st[ST_T]
-        h_abs = st[ST_H]
-        for i in range(4):
-            y[i] = st[ST_Y + i]
-            f[i] = st[ST_F + i]
+        SY = 2
+        SF = 2 + N
+        STBAD = 2 + 2 * N
+        SSGN = 3 + 2 * N
+        VALID = 2 + N
+        K = np.empty((NK, N))
+        y = np.empty(N)
+        y_old = np.empty(N)
+        f = np.empty(N)
+        y_new = np.empty(N)
+        tmp = np.empty(N)
+        scale = np.empty(N)
+        err = np.empty(N)
+        t = st[0]
+        h_abs = st[1]
+        for i in range(N):
+            y[i] = st[SY + i]
+            f[i] = st[SF + i]
         m = sample_t.shape[0]
         kmax = ext_t.shape[1]
         n_done = 0
 
         if cnt[CNT_NFEV] == 0:
-            ode.accel(t, y, p, f, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
+            RHS(t, y, p, f)
             cnt[CNT_NFEV] += 1
-            for i in range(4):
+            for i in range(N):
                 if not (math.isfinite(y[i]) and math.isfinite(f[i])):
-                    st[ST_TBAD] = t
-                    return NONFINITE, 0
+                    st[STBAD] = t
+                    return _NONFINITE, 0
         if h_abs <= 0.0:
-            # initial step (scipy _ivp.common.select_initial_step)
-            for i in range(4):
-                scale[i] = atol + abs(y[i]) * rtol
-                tmp[i] = y[i] / scale[i]
-                err[i] = f[i] / scale[i]
-            d0 = _rms(tmp, 4)
-            d1 = _rms(err, 4)
-            if d0 < 1e-5 or d1 < 1e-5:
-                h0 = 1e-6
-            else:
-                h0 = 0.01 * d0 / d1
-            h0 = min(h0, t_end - t)
-            for i in range(4):
-                tmp[i] = y[i] + h0 * f[i]
-            ode.accel(t + h0, tmp, p, K[1], has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
+            h0, d1 = _initial_h0(t_end - t, y, f, rtol, atol, scale, tmp, err, N)
+            RHS(t + h0, tmp, p, K[1])
             cnt[CNT_NFEV] += 1
-            for i in range(4):
-                err[i] = (K[1, i] - f[i]) / scale[i]
-            d2 = _rms(err, 4) / h0
-            if d1 <= 1e-15 and d2 <= 1e-15:
-                h1 = max(1e-6, h0 * 1e-3)
-            else:
-                h1 = (0.01 / max(d1, d2)) ** (1.0 / (est_order + 1.0))
-            h_abs = min(100.0 * h0, h1, t_end - t)
+            h_abs = _initial_h(t_end - t, h0, d1, f, K[1], scale, err, est_order, N)
 
         # samples inside the last step of the previous call
-        if dmeta[6] == 1.0:
-            for i in range(4):
+        if dmeta[VALID] == 1.0:
+            for i in range(N):
                 y_old[i] = dmeta[2 + i]
             while n_done < m and sample_t[n_done] <= t:
                 x = (sample_t[n_done] - dmeta[0]) / dmeta[1]
-                for i in range(4):
+                for i in range(N):
                     samples[n_done, i] = _dense_comp(METHOD, F, Q, y_old, i, x)
                 n_done += 1
 
-        status = PAUSED
+        status = _PAUSED
         steps_here = 0
         while True:
             if t >= t_end:
-                status = SUCCESS
+                status = _SUCCESS
                 break
             if m > 0 and n_done >= m:
                 break
             if steps_here >= steps_limit:
                 break
-            if (want_ext[0] and ext_n[0] + 2 * _NSCAN > kmax) or \
-               (want_ext[1] and ext_n[1] + 2 * _NSCAN > kmax):
-                break
+            if EXTREMA:
+                if (want_ext[0] and ext_n[0] + 2 * _NSCAN > kmax) or \
+                   (want_ext[1] and ext_n[1] + 2 * _NSCAN > kmax):
+                    break
             if cnt[CNT_STEPS] >= max_steps:
-                status = MAX_STEPS
+                status = _MAX_STEPS
                 break
             min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
             if h_abs < min_step:
@@ -320,26 +442,20 @@ def _make_advance(method_id: int, flags: tuple):
                     t_new = t_end
                 h = t_new - t
                 h_abs = h
-                # stages
-                for i in range(4):
+                for i in range(N):
                     K[0, i] = f[i]
                 for s in range(1, NS):
-                    for i in range(4):
-                        acc = 0.0
-                        for j in range(s):
-                            acc += A[s, j] * K[j, i]
-                        tmp[i] = y[i] + h * acc
-                    ode.accel(t + C[s] * h, tmp, p, K[s], has_rx, has_ry, has_f1, has_f2,
-                              has_c1, has_c2)
-                for i in range(4):
+                    _stage_input(A, s, h, y, K, tmp, N)
+                    RHS(t + C[s] * h, tmp, p, K[s])
+                for i in range(N):
                     acc = 0.0
                     for j in range(NS):
                         acc += B[j] * K[j, i]
                     y_new[i] = y[i] + h * acc
-                ode.accel(t_new, y_new, p, K[NS], has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
+                RHS(t_new, y_new, p, K[NS])
                 cnt[CNT_NFEV] += NS
                 finite = True
-                for i in range(4):
+                for i in range(N):
                     if not (math.isfinite(y_new[i]) and math.isfinite(K[NS, i])):
                         finite = False
                 if not finite:
@@ -349,32 +465,7 @@ def _make_advance(method_id: int, flags: tuple):
                     cnt[CNT_REJECTED] += 1
                     continue
                 nonfinite = False
-                for i in range(4):
-                    scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-                if METHOD == 0:
-                    e5 = 0.0
-                    e3 = 0.0
-                    for i in range(4):
-                        a5 = 0.0
-                        a3 = 0.0
-                        for j in range(NS + 1):
-                            a5 += _DOP853_E5[j] * K[j, i]
-                            a3 += _DOP853_E3[j] * K[j, i]
-                        a5 /= scale[i]
-                        a3 /= scale[i]
-                        e5 += a5 * a5
-                        e3 += a3 * a3
-                    if e5 == 0.0 and e3 == 0.0:
-                        error_norm = 0.0
-                    else:
-                        error_norm = h * e5 / math.sqrt((e5 + 0.01 * e3) * 4.0)
-                else:
-                    for i in range(4):
-                        acc = 0.0
-                        for j in range(NS + 1):
-                            acc += _DOPRI5_E[j] * K[j, i]
-                        err[i] = h * acc / scale[i]
-                    error_norm = _rms(err, 4)
+                error_norm = _error_norm(METHOD, K, h, y, y_new, rtol, atol, scale, err, N)
                 if error_norm < 1.0:
                     if error_norm == 0.0:
                         factor = MAX_FACTOR
@@ -388,177 +479,166 @@ def _make_advance(method_id: int, flags: tuple):
                 rejected = True
                 cnt[CNT_REJECTED] += 1
             if failed:
-                st[ST_TBAD] = t
-                status = NONFINITE if nonfinite else STEP_TOO_SMALL
+                st[STBAD] = t
+                status = _NONFINITE if nonfinite else _STEP_TOO_SMALL
                 break
             cnt[CNT_STEPS] += 1
             steps_here += 1
-            if not (1.0 + y_new[0] > 0.0):
-                st[ST_TBAD] = t_new
-                status = DOMAIN
+            if not INSIDE(y_new):
+                st[STBAD] = t_new
+                status = _DOMAIN
                 break
 
             # dense output, built only when a sample or an extremum needs it
-            dense = False
             need = m > 0 and n_done < m and sample_t[n_done] <= t_new
-            if not need:
+            if EXTREMA and not need:
                 for k in range(2):
-                    if want_ext[k]:
-                        iv = 2 * k + 1
-                        a = y[iv]
-                        b = y_new[iv]
-                        sp = st[ST_SGN + k]
-                        sb = 1.0 if b > 0.0 else (-1.0 if b < 0.0 else 0.0)
-                        if sp == 0.0 or (sb != 0.0 and sb != sp):
-                            need = True  # a sign change, or no sign yet (start at rest)
-                        elif a * f[iv] < 0.0 and b * K[NS, iv] > 0.0:
-                            need = True  # |velocity| has an interior minimum
-            dmeta[6] = 0.0
+                    if want_ext[k] and _may_turn(y[2 * k + 1], y_new[2 * k + 1], f[2 * k + 1],
+                                                 K[NS, 2 * k + 1], st[SSGN + k]):
+                        need = True
+            dmeta[VALID] = 0.0
             if need:
-                dense = True
                 dmeta[0] = t
                 dmeta[1] = h
-                for i in range(4):
+                for i in range(N):
                     dmeta[2 + i] = y[i]
-                dmeta[6] = 1.0
+                dmeta[VALID] = 1.0
                 if METHOD == 0:
-                    for s in range(NS + 1, 16):
-                        for i in range(4):
-                            acc = 0.0
-                            for j in range(s):
-                                acc += A[s, j] * K[j, i]
-                            tmp[i] = y[i] + h * acc
-                        ode.accel(t + C[s] * h, tmp, p, K[s], has_rx, has_ry, has_f1, has_f2,
-                                  has_c1, has_c2)
-                    cnt[CNT_NFEV] += 3
-                    for i in range(4):
-                        dy = y_new[i] - y[i]
-                        F[0, i] = dy
-                        F[1, i] = h * K[0, i] - dy
-                        F[2, i] = 2.0 * dy - h * (K[NS, i] + K[0, i])
-                        for r in range(4):
-                            acc = 0.0
-                            for j in range(16):
-                                acc += _DOP853_D[r, j] * K[j, i]
-                            F[3 + r, i] = h * acc
-                else:
-                    for i in range(4):
-                        for r in range(4):
-                            acc = 0.0
-                            for j in range(NS + 1):
-                                acc += K[j, i] * _DOPRI5_P[j, r]
-                            Q[i, r] = h * acc
-
-            if dense:
+                    for s in range(NS + 1, NK):
+                        _stage_input(A, s, h, y, K, tmp, N)
+                        RHS(t + C[s] * h, tmp, p, K[s])
+                    cnt[CNT_NFEV] += NK - NS - 1
+                _dense_coefficients(METHOD, K, h, y, y_new, F, Q, N)
                 while n_done < m and sample_t[n_done] <= t_new:
                     x = (sample_t[n_done] - t) / h
-                    for i in range(4):
+                    for i in range(N):
                         samples[n_done, i] = _dense_comp(METHOD, F, Q, y, i, x)
                     n_done += 1
-                for k in range(2):
-                    if not want_ext[k]:
-                        continue
-                    # a crossing is a change between non-zero signs, so a start
-                    # at rest (zdot = 0 at t0) is not an extremum
-                    iv = 2 * k + 1
-                    sp = st[ST_SGN + k]
-                    xa = 0.0
-                    ga = y[iv]
-                    for q in range(1, _NSCAN + 1):
-                        xb = q / _NSCAN
-                        if q == _NSCAN:
-                            gb = y_new[iv]
-                        else:
-                            gb = _dense_comp(METHOD, F, Q, y, iv, xb)
-                        sb = 1.0 if gb > 0.0 else (-1.0 if gb < 0.0 else 0.0)
-                        if sb != 0.0:
-                            if sp != 0.0 and sb != sp:
-                                if ga == 0.0:
-                                    xr = xa
-                                else:
-                                    xr = _root(METHOD, F, Q, y, iv, xa, xb, ga, gb)
-                                ext_t[k, ext_n[k]] = t + xr * h
-                                ext_v[k, ext_n[k]] = _dense_comp(METHOD, F, Q, y, iv - 1, xr)
-                                ext_n[k] += 1
-                            sp = sb
-                        xa = xb
-                        ga = gb
-                    st[ST_SGN + k] = sp
-
-            if not dense:
+                if EXTREMA:
+                    for k in range(2):
+                        if want_ext[k]:
+                            st[SSGN + k] = _scan_extrema(METHOD, F, Q, y, y_new, t, h, 2 * k + 1,
+                                                         st[SSGN + k], ext_t, ext_v, ext_n, k)
+            if EXTREMA and not need:
                 for k in range(2):
                     b = y_new[2 * k + 1]
                     if b != 0.0:
-                        st[ST_SGN + k] = 1.0 if b > 0.0 else -1.0
+                        st[SSGN + k] = 1.0 if b > 0.0 else -1.0
             t = t_new
-            for i in range(4):
+            for i in range(N):
                 y[i] = y_new[i]
                 f[i] = K[NS, i]
 
-        st[ST_T] = t
-        st[ST_H] = h_abs
-        for i in range(4):
-            st[ST_Y + i] = y[i]
-            st[ST_F + i] = f[i]
+        st[0] = t
+        st[1] = h_abs
+        for i in range(N):
+            st[SY + i] = y[i]
+            st[SF + i] = f[i]
         return status, n_done
 
     return advance
 
 
-_ADVANCE: dict = {}
+def fingerprint(fn) -> str:
+    """A key of a compiled function that is the same in every process: its
+    module, qualified name, closure constants and the hash of its source file."""
+    py = getattr(fn, "py_func", fn)
+    cells = tuple(c.cell_contents for c in (py.__closure__ or ()))
+    try:
+        digest = hashlib.sha256(Path(inspect.getsourcefile(py)).read_bytes()).hexdigest()[:16]
+    except (OSError, TypeError):
+        digest = "nosource"
+    return f"{py.__module__}.{py.__qualname__}{cells!r}@{digest}"
 
 
-def get_kernel(method: str, flags: tuple):
-    """The compiled chunk kernel for ``method`` and the term flags (memoised)."""
-    key = (METHOD_IDS[method], tuple(bool(x) for x in flags))
-    kern = _ADVANCE.get(key)
+_STEPPERS: dict = {}
+
+
+def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, inside=anywhere):
+    """The compiled chunk kernel of ``rhs`` (memoised; cached on disk by numba).
+
+    ``rhs(t, y, p, out)`` a compiled (numba) right-hand side over states of
+    dimension ``n``; ``method`` a key of :data:`tableaus.TABLEAUS`;
+    ``extrema`` compiles the scanning for extrema of (y0, y2) in;
+    ``inside(y) -> bool`` the compiled domain test (failing it ends the run
+    with ``Status.DOMAIN``). Other constructions of the same right-hand side
+    (same :func:`fingerprint`) share the kernel.
+    """
+    if method not in METHOD_IDS:
+        raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
+    n = int(n)
+    if extrema and n < 4:
+        raise ValueError(f"extrema: need a state of dimension >= 4 (y0..y3), got {n}")
+    key = (METHOD_IDS[method], n, bool(extrema), fingerprint(rhs) + "|" + fingerprint(inside))
+    kern = _STEPPERS.get(key)
     if kern is None:
-        kern = _ADVANCE[key] = _make_advance(*key)
+        proto = _stepper_template(*key)
+        scope = dict(globals())
+        scope["RHS"] = rhs
+        scope["INSIDE"] = inside
+        fn = types.FunctionType(proto.__code__, scope, proto.__name__, None, proto.__closure__)
+        fn.__qualname__ = proto.__qualname__
+        fn.__doc__ = proto.__doc__
+        kern = _STEPPERS[key] = njit(cache=True)(fn)
     return kern
 
 
-class Integrator:
-    """Resumable driver of the compiled kernel for one parameter set.
+def get_kernel(method: str, flags: tuple):
+    """The full ODE's chunk kernel for ``method`` and the term flags (memoised)."""
+    return make_stepper(ode.make_rhs(flags), 4, method, extrema=True, inside=ode.inside)
 
-    ``params`` a ``Params``; ``y0`` shape (4,) at ``t0``; integrates forward to
-    ``t_end``. Call :meth:`run` repeatedly with chunks of sample times; the
-    state (t, y, step size, counters) carries over between calls.
+
+class Stepper:
+    """Resumable driver of a compiled chunk kernel (see :func:`make_stepper`).
+
+    ``kernel`` from :func:`make_stepper` for states of dimension ``n``; ``p``
+    the parameter array of its right-hand side; ``y0`` (n,) at ``t0``;
+    integrates forward to ``t_end``. Call :meth:`run` repeatedly with chunks of
+    sample times; the state (t, y, step size, counters) carries over.
     """
 
-    def __init__(self, params, y0, t0: float, t_end: float, rtol: float = 1e-9,
-                 atol: float = 1e-12, method: str = "dop853", max_steps: int = 50_000_000,
-                 extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
-        if method not in METHOD_IDS:
-            raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
-        self.kernel = get_kernel(method, ode.term_flags(params))
-        self.p = ode.param_array(params)
+    def __init__(self, kernel, p, y0, t0: float, t_end: float, rtol: float = 1e-9,
+                 atol: float = 1e-12, max_steps: int = 50_000_000, extrema=(False, False),
+                 extrema_buffer: int = 4096, steps_per_call: int = 200_000):
+        y0 = np.asarray(y0, dtype=float)
+        n = self.n = y0.shape[0]
+        self.kernel = kernel
+        self.p = np.ascontiguousarray(p, dtype=float)
         self.rtol, self.atol = float(rtol), float(atol)
         self.t_end = float(t_end)
         self.max_steps = int(max_steps)
         self.steps_per_call = int(steps_per_call)
-        self.st = np.zeros(ST_SIZE)
-        self.st[ST_T] = float(t0)
-        self.st[ST_Y:ST_Y + 4] = np.asarray(y0, dtype=float)
-        self.st[ST_TBAD] = np.nan
-        self.st[ST_SGN:ST_SGN + 2] = np.sign(self.st[[ST_Y + 1, ST_Y + 3]])
+        _, _, sy, _, stbad, ssgn, size = state_layout(n)
+        self._sy, self._stbad = sy, stbad
+        self.st = np.zeros(size)
+        self.st[0] = float(t0)
+        self.st[sy:sy + n] = y0
+        self.st[stbad] = np.nan
+        if n >= 4:
+            self.st[ssgn:ssgn + 2] = np.sign(self.st[[sy + 1, sy + 3]])
         self.cnt = np.zeros(3, dtype=np.int64)
         self.want_ext = np.array([bool(extrema[0]), bool(extrema[1])])
         k = max(int(extrema_buffer), 4 * _NSCAN) if self.want_ext.any() else 1
         self.ext_t = np.empty((2, k))
         self.ext_v = np.empty((2, k))
         self.ext_n = np.zeros(2, dtype=np.int64)
-        self.dense_F = np.zeros((7, 4))
-        self.dense_Q = np.zeros((4, 4))
-        self.dense_meta = np.zeros(7)
+        self.dense_F = np.zeros((7, n))
+        self.dense_Q = np.zeros((n, 4))
+        self.dense_meta = np.zeros(3 + n)
         self.status = PAUSED
 
     @property
     def t(self) -> float:
-        return float(self.st[ST_T])
+        return float(self.st[0])
 
     @property
     def y(self) -> np.ndarray:
-        return self.st[ST_Y:ST_Y + 4].copy()
+        return self.st[self._sy:self._sy + self.n].copy()
+
+    @property
+    def t_bad(self) -> float:
+        """End of the failed step (NaN while nothing failed)."""
+        return float(self.st[self._stbad])
 
     @property
     def done(self) -> bool:
@@ -569,20 +649,20 @@ class Integrator:
         sampled, the extrema buffers fill, the step budget of one call is spent,
         or the run ends.
 
-        Returns ``(samples (k, 4), extrema)`` where ``samples`` covers the first
-        ``k`` of ``sample_t`` and ``extrema`` is ``[(times, values) of z,
-        (times, values) of phi]`` found in this call.
+        Returns ``(samples (k, n), extrema)`` where ``samples`` covers the first
+        ``k`` of ``sample_t`` and ``extrema`` is ``[(times, values) of y0,
+        (times, values) of y2]`` found in this call.
         """
         if sample_t is None:
             sample_t = np.empty(0)
         sample_t = np.ascontiguousarray(sample_t, dtype=float)
-        samples = np.empty((sample_t.shape[0], 4))
+        samples = np.empty((sample_t.shape[0], self.n))
         self.ext_n[:] = 0
         status, n = self.kernel(self.p, self.rtol, self.atol, self.t_end, self.st, self.cnt,
                                 self.max_steps, self.steps_per_call, sample_t, samples,
                                 self.want_ext, self.ext_t, self.ext_v, self.ext_n,
                                 self.dense_F, self.dense_Q, self.dense_meta)
-        self.status = int(status)
+        self.status = Status(int(status))
         ext = [(self.ext_t[k, :self.ext_n[k]].copy(), self.ext_v[k, :self.ext_n[k]].copy())
                for k in range(2)]
         return samples[:n], ext
@@ -592,21 +672,72 @@ class Integrator:
                 "nfev": int(self.cnt[CNT_NFEV]), "status": int(self.status),
                 "message": self.message()}
 
+    def _note(self) -> str:
+        """What a message adds for this system (hook for subclasses)."""
+        return ""
+
     def message(self) -> str:
-        s, t, tb = self.status, self.t, float(self.st[ST_TBAD])
-        if s == SUCCESS:
-            return f"reached t_end = {self.t_end:g}"
-        if s == PAUSED:
-            return f"running (t = {t:.6g})"
-        if s == DOMAIN:
-            return (f"the spring length 1 + z reached <= 0 in the step from t = {t:.10g} "
-                    f"to t = {tb:.10g}; the equations (13)-(14) are singular there")
-        if s == NONFINITE:
-            return f"non-finite values appeared after t = {tb:.10g}"
-        if s == MAX_STEPS:
-            return f"max_steps = {self.max_steps} steps taken; stopped at t = {t:.10g}"
-        if s == STEP_TOO_SMALL:
-            return (f"the step size fell below the resolution of t at t = {tb:.10g}, where the "
-                    f"spring length 1 + z = {1.0 + self.st[ST_Y]:.3g} (eqs. (13)-(14) are singular "
-                    f"at 1 + z = 0)")
-        return f"unknown status {s}"
+        return describe(self.status, t=self.t, t_bad=self.t_bad, t_end=self.t_end,
+                        max_steps=self.max_steps, note=self._note())
+
+
+class Integrator(Stepper):
+    """Resumable driver of the compiled kernel of the full ODE (13)-(14) for one
+    parameter set.
+
+    ``params`` a ``Params``; ``y0`` shape (4,) at ``t0``; integrates forward to
+    ``t_end``. Call :meth:`run` repeatedly with chunks of sample times; the
+    state (t, y, step size, counters) carries over between calls. Extrema are
+    those of z and phi.
+    """
+
+    def __init__(self, params, y0, t0: float, t_end: float, rtol: float = 1e-9,
+                 atol: float = 1e-12, method: str = "dop853", max_steps: int = 50_000_000,
+                 extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
+        if method not in METHOD_IDS:
+            raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
+        super().__init__(get_kernel(method, ode.term_flags(params)), ode.param_array(params), y0,
+                         t0, t_end, rtol=rtol, atol=atol, max_steps=max_steps, extrema=extrema,
+                         extrema_buffer=extrema_buffer, steps_per_call=steps_per_call)
+
+    def _note(self) -> str:
+        if self.status == STEP_TOO_SMALL:
+            return (f", where the spring length 1 + z = {1.0 + self.st[ST_Y]:.3g} (eqs. (13)-(14) "
+                    f"are singular at 1 + z = 0)")
+        return ""
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A run of :func:`solve`: ``y`` (m, n) at the asked times (NaN after a
+    failure), how it ended (``status``, ``message``), ``t_final`` the time
+    reached, and the counters."""
+
+    y: np.ndarray
+    status: Status
+    message: str
+    t_final: float
+    nfev: int
+    nsteps: int
+    nrejected: int
+
+
+def solve(kernel, p, y0, t_eval, rtol: float = 1e-9, atol: float = 1e-12,
+          max_steps: int = 50_000_000) -> Solution:
+    """Integrate from ``t_eval[0]`` to ``t_eval[-1]`` with ``kernel`` (from
+    :func:`make_stepper`), sampled at ``t_eval`` (m,) increasing; ``y0`` (n,)."""
+    t_eval = np.ascontiguousarray(t_eval, dtype=float)
+    y0 = np.asarray(y0, dtype=float)
+    run = Stepper(kernel, p, y0, float(t_eval[0]), float(t_eval[-1]), rtol=rtol, atol=atol,
+                  max_steps=max_steps, steps_per_call=max(1, int(max_steps)))
+    Y = np.full((t_eval.size, y0.size), np.nan)
+    done = 0
+    while True:
+        samples, _ = run.run(t_eval[done:])
+        Y[done:done + len(samples)] = samples
+        done += len(samples)
+        if run.done:
+            break
+    return Solution(y=Y, status=run.status, message=run.message(), t_final=run.t,
+                    nfev=int(run.cnt[CNT_NFEV]), nsteps=int(run.cnt[CNT_STEPS]),
+                    nrejected=int(run.cnt[CNT_REJECTED]))

@@ -1,9 +1,10 @@
 """Integrate the slow flow (44)-(47) from a scene's initial state.
 
 The slow flow is integrated in its Cartesian form (``slowflow.rhs_cartesian``,
-regular at zero amplitude) by a compiled Dormand-Prince 5(4) integrator with
-its 4th-order dense output (the tables of Dormand & Prince 1980 / Shampine
-1986, the same as scipy's ``RK45``). The state has four components and moves on
+regular at zero amplitude) by the Runge-Kutta core of ``integrate.py`` with the
+Dormand-Prince 5(4) pair and its 4th-order dense output (the tables of Dormand
+& Prince 1980 / Shampine 1986, the same as scipy's ``RK45``), on the compiled
+right-hand side :func:`slow_rhs`. The state has four components and moves on
 the slow time scale, so steps are of order one and a whole run of fig2.yaml
 (t in [0, 5000]) costs a few milliseconds.
 
@@ -47,12 +48,11 @@ import numpy as np
 from numba import njit
 
 from . import coefficients as _coefficients
+from . import integrate as _rk
 from .errors import OutsideValidityError, SceneError
-# Dormand-Prince 5(4) tables: those of the full-ODE integrator (one copy of the data)
-from .integrate import _DOPRI5_A as DP_A, _DOPRI5_B as DP_B, _DOPRI5_C as DP_C
-from .integrate import _DOPRI5_E as DP_E, _DOPRI5_P as DP_P
 from .params import Initial, Params, SolverOptions, TimeGrid
 from .slowflow import SlowFlow
+from .status import Status, describe
 
 #: Target spacing of the output grid of the slow flow (dimensionless time).
 #: The fast periods are 2 pi and 2 pi / w; the envelopes change on the scale
@@ -61,148 +61,60 @@ from .slowflow import SlowFlow
 #: full-ODE grid with dt = 0.05.
 SLOW_SPACING = 1.0
 
-STATUS_MESSAGES = {
-    0: "reached the end of the interval",
-    -1: "stopped: the maximum number of steps (solver.max_steps) was reached",
-    -2: "stopped: the step size fell below the resolution of the time axis",
-    -3: "stopped: the slow flow produced a non-finite state",
-}
+#: Order of the slow flow's parameter array ``p`` (the coefficients of (44)-(47)).
+SLOW_PARAM_ORDER = ("c1", "c2", "sigma1", "sigma2", "F1", "F2", "alpha", "beta", "gamma")
+S_C1, S_C2, S_SIGMA1, S_SIGMA2, S_F1, S_F2, S_ALPHA, S_BETA, S_GAMMA = range(len(SLOW_PARAM_ORDER))
+
+#: The Runge-Kutta method of the slow flow (a key of ``tableaus.TABLEAUS``).
+SLOW_METHOD = "dopri5"
 
 
-@njit(cache=True)
-def _rhs(p, y, out):
-    """Cartesian slow flow; ``p = (c1, c2, sigma1, sigma2, F1, F2, alpha, beta, gamma)``."""
+@njit(cache=True, inline="always")
+def slow_rhs(t, y, p, out):
+    """The compiled kernel of the Cartesian slow flow (44)-(47): dy/dt into ``out``.
+
+    This is the right-hand side that the Runge-Kutta core integrates
+    (``integrate.make_stepper(slow_rhs, 4, "dopri5")``) and that a slow-flow
+    model exposes as its ``kernel``. ``t`` float (unused: the flow is
+    autonomous), ``y`` (4,) = (u1, v1, u2, v2) = (a1 cos theta1, a1 sin theta1,
+    a2 cos theta2, a2 sin theta2), ``p`` (9,) in :data:`SLOW_PARAM_ORDER`,
+    ``out`` (4,), not aliasing ``y``. With nu1 = sigma1 + alpha a2^2 and
+    nu2 = sigma2 + beta a1^2 + gamma a2^2::
+
+        u1' = -c1/2 u1 - nu1 v1        v1' = -c1/2 v1 + nu1 u1 + F1
+        u2' = -c2/2 u2 - nu2 v2        v2' = -c2/2 v2 + nu2 u2 + F2
+    """
     a1sq = y[0] * y[0] + y[1] * y[1]
     a2sq = y[2] * y[2] + y[3] * y[3]
-    nu1 = p[2] + p[6] * a2sq
-    nu2 = p[3] + p[7] * a1sq + p[8] * a2sq
-    h1 = 0.5 * p[0]
-    h2 = 0.5 * p[1]
+    nu1 = p[S_SIGMA1] + p[S_ALPHA] * a2sq
+    nu2 = p[S_SIGMA2] + p[S_BETA] * a1sq + p[S_GAMMA] * a2sq
+    h1 = 0.5 * p[S_C1]
+    h2 = 0.5 * p[S_C2]
     out[0] = -h1 * y[0] - nu1 * y[1]
-    out[1] = -h1 * y[1] + nu1 * y[0] + p[4]
+    out[1] = -h1 * y[1] + nu1 * y[0] + p[S_F1]
     out[2] = -h2 * y[2] - nu2 * y[3]
-    out[3] = -h2 * y[3] + nu2 * y[2] + p[5]
-
-
-@njit(cache=True)
-def _rms(v, scale):
-    s = 0.0
-    for i in range(v.size):
-        q = v[i] / scale[i]
-        s += q * q
-    return math.sqrt(s / v.size)
-
-
-@njit(cache=True)
-def _dopri5(p, y0, t_eval, rtol, atol, max_steps, A, B, C, E, P):
-    """Adaptive DOPRI5 from ``t_eval[0]`` to ``t_eval[-1]``, sampled at ``t_eval``.
-
-    Returns (Y (len(t_eval), 4), status, nfev, nsteps, nrejected); status as
-    in :data:`STATUS_MESSAGES`. ``t_eval`` must be increasing.
-    """
-    n = y0.size
-    m = t_eval.size
-    Y = np.full((m, n), np.nan)
-    K = np.empty((7, n))
-    y = y0.copy()
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    scale = np.empty(n)
-    t = t_eval[0]
-    tend = t_eval[m - 1]
-    Y[0, :] = y
-    _rhs(p, y, K[0])
-    nfev = 1
-    # initial step (Hairer, Norsett & Wanner, II.4)
-    for i in range(n):
-        scale[i] = atol + rtol * abs(y[i])
-    d0 = _rms(y, scale)
-    d1 = _rms(K[0], scale)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    h0 = min(h0, tend - t)
-    for i in range(n):
-        ytmp[i] = y[i] + h0 * K[0, i]
-    _rhs(p, ytmp, K[1])
-    nfev += 1
-    for i in range(n):
-        ynew[i] = K[1, i] - K[0, i]
-    d2 = _rms(ynew, scale) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** 0.2
-    h = min(100.0 * h0, h1, tend - t)
-    j = 1
-    nsteps = 0
-    nrej = 0
-    status = 0
-    rejected_last = False
-    while j < m:
-        if nsteps >= max_steps:
-            status = -1
-            break
-        last = False
-        if h >= tend - t:
-            h = tend - t
-            last = True
-        if h <= 1e-14 * max(1.0, abs(t)):
-            status = -2
-            break
-        for s in range(1, 6):
-            for i in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += A[s, q] * K[q, i]
-                ytmp[i] = y[i] + h * acc
-            _rhs(p, ytmp, K[s])
-        for i in range(n):
-            acc = 0.0
-            for q in range(6):
-                acc += B[q] * K[q, i]
-            ynew[i] = y[i] + h * acc
-        _rhs(p, ynew, K[6])
-        nfev += 6
-        nsteps += 1
-        for i in range(n):
-            acc = 0.0
-            for q in range(7):
-                acc += E[q] * K[q, i]
-            ytmp[i] = h * acc
-            scale[i] = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        err = _rms(ytmp, scale)
-        if not math.isfinite(err):
-            status = -3
-            break
-        if err <= 1.0:
-            tnew = tend if last else t + h
-            while j < m and t_eval[j] <= tnew:
-                x = (t_eval[j] - t) / h
-                for i in range(n):
-                    acc = 0.0
-                    for q in range(7):
-                        acc += K[q, i] * (x * (P[q, 0] + x * (P[q, 1] + x * (P[q, 2] + x * P[q, 3]))))
-                    Y[j, i] = y[i] + h * acc
-                j += 1
-            t = tnew
-            for i in range(n):
-                y[i] = ynew[i]
-                K[0, i] = K[6, i]
-            fac = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.2)
-            if rejected_last:
-                fac = min(fac, 1.0)
-            h *= fac
-            rejected_last = False
-        else:
-            nrej += 1
-            h *= max(0.2, 0.9 * err ** -0.2)
-            rejected_last = True
-    return Y, status, nfev, nsteps, nrej
+    out[3] = -h2 * y[3] + nu2 * y[2] + p[S_F2]
 
 
 def flow_vector(flow: SlowFlow) -> np.ndarray:
-    """The kernel's parameter vector of a scalar :class:`SlowFlow`."""
-    return np.array([float(np.asarray(getattr(flow, k)).reshape(())) for k in
-                     ("c1", "c2", "sigma1", "sigma2", "F1", "F2", "alpha", "beta", "gamma")])
+    """The kernel's parameter vector (:data:`SLOW_PARAM_ORDER`) of a scalar :class:`SlowFlow`."""
+    return np.array([float(np.asarray(getattr(flow, k)).reshape(())) for k in SLOW_PARAM_ORDER])
+
+
+def solve_slow_flow(flow: SlowFlow, y0, t, rtol: float = 1e-9, atol: float = 1e-12,
+                    max_steps: int = 50_000_000) -> _rk.Solution:
+    """Integrate the Cartesian slow flow of one parameter point (the whole record).
+
+    ``y0`` (4,) = (u1, v1, u2, v2) at ``t[0]``; ``t`` (m,) increasing output
+    times. Returns an ``integrate.Solution``: ``y`` (m, 4), NaN after the last
+    reached time on failure, ``status`` a :class:`~pendres.status.Status`.
+    """
+    t = np.ascontiguousarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be an increasing 1-D array of at least two times")
+    kernel = _rk.make_stepper(slow_rhs, 4, SLOW_METHOD)
+    return _rk.solve(kernel, flow_vector(flow), np.asarray(y0, float), t, rtol=float(rtol),
+                     atol=float(atol), max_steps=int(max_steps))
 
 
 def integrate_slow_flow(flow: SlowFlow, y0, t, rtol: float = 1e-9, atol: float = 1e-12,
@@ -211,15 +123,10 @@ def integrate_slow_flow(flow: SlowFlow, y0, t, rtol: float = 1e-9, atol: float =
 
     ``y0`` (4,) = (u1, v1, u2, v2) at ``t[0]``; ``t`` (m,) increasing output
     times. Returns ``(Y (m, 4), status, nfev, nsteps)``; on failure the rows
-    after the last reached time are NaN and ``status < 0``.
+    after the last reached time are NaN and ``status < 0`` (``pendres.status``).
     """
-    t = np.ascontiguousarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError("t must be an increasing 1-D array of at least two times")
-    Y, status, nfev, nsteps, _ = _dopri5(flow_vector(flow), np.asarray(y0, float).copy(), t,
-                                         float(rtol), float(atol), int(max_steps),
-                                         DP_A, DP_B, DP_C, DP_E, DP_P)
-    return Y, int(status), int(nfev), int(nsteps)
+    sol = solve_slow_flow(flow, y0, t, rtol, atol, max_steps)
+    return sol.y, int(sol.status), sol.nfev, sol.nsteps
 
 
 # --------------------------------------------------------------------------- initial mapping
@@ -290,7 +197,9 @@ class Modulation:
     """Slow-flow solution sampled at ``t`` (n,).
 
     ``a1, a2`` amplitudes of z and phi; ``theta1, theta2`` modified phases
-    (41) wrapped to (-pi, pi]; ``cartesian`` (n, 4) = (u1, v1, u2, v2).
+    (41) wrapped to (-pi, pi]; ``cartesian`` (n, 4) = (u1, v1, u2, v2);
+    ``status`` a :class:`~pendres.status.Status` integer, ``stop_message`` the
+    integrator's message (``message`` falls back to the status table).
     """
 
     t: np.ndarray
@@ -301,6 +210,7 @@ class Modulation:
     nfev: int = 0
     nsteps: int = 0
     subtract_forced: bool = True
+    stop_message: str = field(default="", repr=False)
     a1: np.ndarray = field(init=False, repr=False)
     a2: np.ndarray = field(init=False, repr=False)
     theta1: np.ndarray = field(init=False, repr=False)
@@ -315,11 +225,13 @@ class Modulation:
 
     @property
     def complete(self) -> bool:
-        return self.status == 0
+        return self.status == Status.SUCCESS
 
     @property
     def message(self) -> str:
-        return STATUS_MESSAGES.get(self.status, f"status {self.status}")
+        if self.stop_message:
+            return self.stop_message
+        return describe(self.status, t_end=float(self.t[-1]) if len(self.t) else math.nan)
 
     def amplitudes_at(self, t):
         """(a1(t), a2(t)) by cubic-spline interpolation of the smooth Cartesian
@@ -356,10 +268,10 @@ def modulate(params: Params, initial: Initial, time: TimeGrid, coefficients: str
     flow = SlowFlow.from_params(params, coefficients)
     t = slow_times(time, max_spacing)
     y0 = initial_slow_state(params, initial, t0=float(t[0]), subtract_forced=subtract_forced)
-    Y, status, nfev, nsteps = integrate_slow_flow(flow, y0, t, solver.rtol, solver.atol,
-                                                  solver.max_steps)
-    return Modulation(t=t, cartesian=Y, params=params, coefficients=coefficients,
-                      status=status, nfev=nfev, nsteps=nsteps, subtract_forced=subtract_forced)
+    sol = solve_slow_flow(flow, y0, t, solver.rtol, solver.atol, solver.max_steps)
+    return Modulation(t=t, cartesian=sol.y, params=params, coefficients=coefficients,
+                      status=int(sol.status), nfev=sol.nfev, nsteps=sol.nsteps,
+                      subtract_forced=subtract_forced, stop_message=sol.message)
 
 
 def _time_of(scene) -> TimeGrid:

@@ -17,8 +17,8 @@ there.
 Parameters travel as one float array ``p`` of shape ``(11,)`` in the order of
 :data:`PARAM_ORDER`. Terms whose amplitude is zero (rx, ry, f1, f2, c1, c2) are
 compiled out: the kernel takes one boolean per term, and the specialised
-kernels built by :func:`make_rhs` (and the integrator in ``integrate.py``) pass
-them as compile-time constants, so the dead branches never reach the machine
+kernels built by :func:`make_rhs` (the right-hand sides that the Runge-Kutta
+core in ``integrate.py`` integrates) pass them as compile-time constants, so the dead branches never reach the machine
 code. Each specialisation is cached on disk by numba.
 """
 
@@ -94,6 +94,12 @@ def accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2):
     out[3] = (pl + pl2 / length) / length
 
 
+@njit(cache=True, inline="always")
+def inside(y):
+    """The domain of eqs. (13)-(14): a positive spring length 1 + z (``y`` (4,))."""
+    return 1.0 + y[0] > 0.0
+
+
 _RHS_CACHE: dict = {}
 
 
@@ -109,7 +115,7 @@ def make_rhs(flags):
         return _RHS_CACHE[key]
     has_rx, has_ry, has_f1, has_f2, has_c1, has_c2 = key
 
-    @njit(cache=True)
+    @njit(cache=True, inline="always")
     def rhs(t, y, p, out):
         accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
 
