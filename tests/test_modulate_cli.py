@@ -88,6 +88,17 @@ def test_missing_time_section(tmp_path):
     assert r.exit_code == 2 and "time" in r.output and len(r.output.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("command", ["modulate", "simulate"])
+def test_missing_time_section_is_named_alike_by_every_command(tmp_path, command):
+    # one check (Scene.require_time): the missing section is shown unquoted, like a missing key
+    scene = tmp_path / "s.yaml"
+    scene.write_text("params: {w: 0.23, rx: 0.001, f2: 0.0005}\n")
+    r = CliRunner().invoke(cli, [command, str(scene)])
+    assert r.exit_code == 2
+    assert r.stderr.strip() == ("Error: time: got nothing (the section is missing), expected a "
+                                f"mapping with at least 'end' ({command} integrates over a time interval)")
+
+
 def test_bad_output_paths_are_refused_before_work(tmp_path):
     r = run(FIG2, *SHORT, "-o", str(tmp_path / "m.txt"))
     assert r.exit_code == 2 and ".h5" in r.output

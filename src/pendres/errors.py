@@ -16,6 +16,7 @@ class Missing(str):
 
 MISSING = Missing("nothing (the key is missing)")
 UNKNOWN = Missing("an unknown key")
+MISSING_SECTION = Missing("nothing (the section is missing)")
 
 
 class SceneError(PendresError, ValueError):

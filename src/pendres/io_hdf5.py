@@ -11,35 +11,25 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import os
-import tempfile
-from pathlib import Path
 
 import h5py
 import numpy as np
 
 from . import __version__
+from .files import atomic_path
 
 
 @contextlib.contextmanager
 def atomic_file(path, **h5py_options):
-    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success.
+    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success
+    (:func:`pendres.files.atomic_path`).
 
     ``h5py_options`` go to ``h5py.File`` (e.g. ``rdcc_nbytes=0`` for files
     that are only appended to, so the chunk cache does not grow with them).
     """
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent or ".")
-    os.close(fd)
-    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", **h5py_options) as f:
             yield f
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def _attr_value(v):
@@ -117,10 +107,6 @@ def read(path) -> dict:
     return out
 
 
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
 
 
 # --------------------------------------------------------------------------- one writer per result

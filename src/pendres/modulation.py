@@ -42,17 +42,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from . import coefficients as _coefficients
-from .errors import OutsideValidityError, SceneError
+from .errors import OutsideValidityError
 # Dormand-Prince 5(4) tables: those of the full-ODE integrator (one copy of the data)
 from .integrate import _DOPRI5_A as DP_A, _DOPRI5_B as DP_B, _DOPRI5_C as DP_C
 from .integrate import _DOPRI5_E as DP_E, _DOPRI5_P as DP_P
 from .params import Initial, Params, SolverOptions, TimeGrid
 from .slowflow import SlowFlow
+
+if TYPE_CHECKING:
+    from .simulation import Trajectory
 
 #: Target spacing of the output grid of the slow flow (dimensionless time).
 #: The fast periods are 2 pi and 2 pi / w; the envelopes change on the scale
@@ -363,10 +367,7 @@ def modulate(params: Params, initial: Initial, time: TimeGrid, coefficients: str
 
 
 def _time_of(scene) -> TimeGrid:
-    if scene.time is None:
-        raise SceneError("time", "nothing (the section is missing)",
-                         "a mapping with at least 'end' (modulate integrates over a time interval)")
-    return scene.time
+    return scene.require_time("modulate")
 
 
 def modulate_scene(scene, **kwargs) -> Modulation:
@@ -388,7 +389,7 @@ class Comparison:
     """
 
     modulation: Modulation
-    trajectory: object          # pendres Trajectory of the same scene
+    trajectory: "Trajectory"    # the full ODE on the same scene
     E1: float
     E2: float
     n1: int

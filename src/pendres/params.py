@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field, fields
 
 from .coefficients import SETS as _COEFFICIENT_SETS
-from .errors import SceneError
+from .errors import MISSING_SECTION, SceneError
 
 SERIES = ("z", "zdot", "phi", "phidot")
 EXTREMA_SERIES = ("z", "phi")
@@ -228,6 +228,13 @@ class Scene:
                "one of " + ", ".join(COEFFICIENT_SETS))
         from .models import get as _model
         _model(self.model)      # an unknown name: SceneError naming the key "model"
+
+    def require_time(self, command: str) -> "TimeGrid":
+        """The time section, which ``command`` needs (the one check of its presence)."""
+        if self.time is None:
+            raise SceneError("time", MISSING_SECTION,
+                             f"a mapping with at least 'end' ({command} integrates over a time interval)")
+        return self.time
 
 
 #: Scene parameters a sweep or map may vary (the detunings included).

@@ -16,9 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import MISSING, SceneError
 from .integrate import SUCCESS, Integrator
-from .params import SERIES, Initial, Outputs, SolverOptions, TimeGrid
+from .params import SERIES, Initial, Outputs, Scene, SolverOptions, TimeGrid
 
 #: Samples evaluated per call of the compiled kernel (4 floats each).
 CHUNK = 1 << 16
@@ -133,9 +132,7 @@ def simulate(params, initial, time: TimeGrid, solver: SolverOptions = SolverOpti
 
 
 def _require_time(scene) -> TimeGrid:
-    if scene.time is None:
-        raise SceneError("time", MISSING, "a time section with at least 'end' (simulate integrates over time)")
-    return scene.time
+    return scene.require_time("simulate")
 
 
 def simulate_scene(scene) -> Trajectory:
@@ -165,7 +162,7 @@ class TrajectoryStream:
     without holding a long run in memory.
     """
 
-    scene: object               # pendres.params.Scene (with a time section)
+    scene: Scene                # with a time section
     keep_points: int = 0
     keep_extrema: bool = True
 

@@ -127,6 +127,8 @@ def rhs_polar(y, flow: SlowFlow):
     """Right-hand side of (44)-(47) as printed; ``y[..., 4] = (a1, theta1, a2, theta2)``.
 
     Singular at a_i = 0; for a_i > 0 it is the Cartesian flow in other coordinates.
+    The printed form, kept as a reference (tests, benchmarks): pendres computes with
+    :func:`rhs_cartesian`.
     """
     y = np.asarray(y, dtype=float)
     a1, th1, a2, th2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]

@@ -35,7 +35,6 @@ MARGINAL_RTOL = 1e-7
 @dataclass(frozen=True)
 class Stability:
     eigenvalues: np.ndarray     # (..., 4) complex, sorted by decreasing real part
-    gammas: np.ndarray          # (..., 4) real: Gamma_1..Gamma_4
     max_real: np.ndarray        # (...,) max Re lambda
     stable: np.ndarray          # (...,) bool: max Re lambda < -tol
     marginal: np.ndarray        # (...,) bool: |max Re lambda| <= tol
@@ -101,10 +100,9 @@ def of_jacobian(J) -> Stability:
     stable, marginal, rh = max_real < -tol, np.abs(max_real) <= tol, routh_hurwitz(gammas)
     if not everywhere:
         lam = np.where(finite[..., None], lam, np.nan + 0j)
-        gammas = np.where(finite[..., None], gammas, np.nan)
         max_real = np.where(finite, max_real, np.nan)
         stable, marginal, rh = stable & finite, marginal & finite, rh & finite
-    return Stability(eigenvalues=lam, gammas=gammas, max_real=max_real, stable=stable,
+    return Stability(eigenvalues=lam, max_real=max_real, stable=stable,
                      marginal=marginal, routh_hurwitz=rh)
 
 

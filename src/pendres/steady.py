@@ -176,6 +176,7 @@ def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
 
     For F1 = 0 the cubic Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2 is returned
     instead (p divided by D^2), for F2 = 0 the monomial Y (the state a2 = 0).
+    Library helper for inspection and tests; :func:`solve` works on the flat rows.
     """
     flat, shape = _flat_flow(flow)
     return _polynomial_flat(flat).reshape(shape + (8,))

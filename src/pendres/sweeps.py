@@ -143,6 +143,7 @@ class Sweep:
     changes: tuple[StabilityChange, ...]
     ends: tuple[tuple[int, int], ...]     # (value index, branch) where a lone root ends
     fixed: dict                 # scalar parameters held fixed (e.g. a family value)
+    model: str = _models.DEFAULT  # name of the slow-flow model that gave the states
 
     @property
     def n_branches(self) -> int:
@@ -299,7 +300,8 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver)
     ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
-                 folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}))
+                 folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
+                 model=model.name)
 
 
 @dataclass(frozen=True)

@@ -90,10 +90,6 @@ class Model:
             return self._kernel
         return self._kernel_loader()
 
-    @property
-    def n_state(self) -> int:
-        return len(self.state_names)
-
 
 def polar(y) -> np.ndarray:
     """Cartesian pairs (..., 2m) -> (a_1, theta_1, ..., a_m, theta_m), theta in (-pi, pi]."""

@@ -6,9 +6,6 @@ it atomically in the format the file name asks for.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import tempfile
 from pathlib import Path
 
 
@@ -21,23 +18,11 @@ def pyplot():
 
 
 def save(fig, path) -> None:
-    """Save ``fig`` to ``path`` (.png, .pdf, .svg) via a temporary file, then close it."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent or ".")
-    os.close(fd)
-    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
+    """Save ``fig`` to ``path`` (.png, .pdf, .svg) atomically (:func:`pendres.files.atomic_path`),
+    then close it."""
+    from ..files import atomic_path
     try:
-        fig.savefig(tmp, dpi=150, bbox_inches="tight", format=target.suffix.lstrip(".").lower())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=150, bbox_inches="tight", format=Path(path).suffix.lstrip(".").lower())
     finally:
         pyplot().close(fig)
-
-
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask

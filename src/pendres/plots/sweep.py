@@ -64,8 +64,9 @@ def plot_response(result, path, title: str | None = None) -> None:
             Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
     handles, labels = axes[0].get_legend_handles_labels()
     axes[0].legend(handles=handles + keys, fontsize=8, loc="best")
-    from ..steady import VALID_A1_MAX, VALID_A2_MAX
-    for ax, bound in zip(axes, (VALID_A1_MAX, VALID_A2_MAX)):
+    from ..models import get
+    valid = get(sweeps[0].model).valid_max
+    for ax, bound in zip(axes, (valid["a1"], valid["a2"])):
         ax.set_ylim(bottom=0)
         if bound < ax.get_ylim()[1]:   # the amplitude up to which the slow flow is trusted
             ax.axhline(bound, color="gray", lw=0.8, ls=":")
