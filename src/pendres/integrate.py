@@ -47,6 +47,7 @@ ODE, :func:`solve` samples a whole interval in one call.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import math
@@ -539,9 +540,11 @@ def _stepper_template(METHOD, N, EXTREMA, KEY):
     return advance
 
 
+@functools.lru_cache(maxsize=None)
 def fingerprint(fn) -> str:
     """A key of a compiled function that is the same in every process: its
-    module, qualified name, closure constants and the hash of its source file."""
+    module, qualified name, closure constants and the hash of its source file
+    (memoised: the file is read once per function and process)."""
     py = getattr(fn, "py_func", fn)
     cells = tuple(c.cell_contents for c in (py.__closure__ or ()))
     try:
