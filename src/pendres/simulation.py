@@ -34,7 +34,7 @@ class Trajectory:
     (t_start, t_final), for the names asked in ``outputs.extrema``; ``final``
     (4,) state (z, zdot, phi, phidot) at ``t_final``; ``stats`` steps,
     rejected, nfev, status (0 = success, negative = failure, see
-    ``integrate``), message; ``complete`` is True when t_end was reached.
+    ``pendres.status``), message; ``complete`` is True when t_end was reached.
     """
 
     t: np.ndarray
