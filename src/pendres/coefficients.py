@@ -113,37 +113,45 @@ def _first(values, bad) -> float:
     return float(np.broadcast_to(values, np.shape(bad))[bad][0])
 
 
+#: Relative slack of the band edges: w = 0.45 is |w - 1/2| = 0.04999999999999999 in binary
+#: floating point and must count as on the edge (accepted), as the message says.
+_EDGE_RTOL = 1e-9
+
+
 def check_validity(w, *, py=None, ry=None, p1=None, f1=None) -> None:
     """Refuse parameters where the slow flow (44)-(47) does not hold.
 
     Always: w near the internal resonance 1 = 2w.  If ``py`` and ``ry`` are given: py near
-    w, |1 - w| or 1 + w while ry > 0.  If ``p1`` and ``f1`` are given: p1 near 1 while
-    f1 > 0.  Arguments broadcast; the first offending value is named.
+    w, |1 - w| or 1 + w while ry > 0 (the horizontal support motion).  If ``p1`` and ``f1``
+    are given: p1 near 1 while f1 > 0 (the force along the pendulum).  A value on a band's
+    edge is accepted. Arguments broadcast; the first offending value is named.
     """
     from .errors import OutsideValidityError
     w = np.asarray(w, dtype=float)
-    bad = np.atleast_1d(np.abs(2.0 * w - 1.0) < 2.0 * INTERNAL_RESONANCE_GAP)
+    bad = np.atleast_1d(np.abs(2.0 * w - 1.0) < 2.0 * INTERNAL_RESONANCE_GAP * (1 - _EDGE_RTOL))
     if np.any(bad):
         raise OutsideValidityError(
             f"params.w: got {_first(np.atleast_1d(w), bad):g}, expected |w - 1/2| >= "
             f"{INTERNAL_RESONANCE_GAP:g}: near the internal resonance 1 = 2w the scene is "
             "outside the validity of the slow flow (44)-(47) (its coefficients are singular "
             "at w = 1/2)")
-    g = EXTERNAL_RESONANCE_GAP
+    g = EXTERNAL_RESONANCE_GAP * (1 - _EDGE_RTOL)
     if py is not None and ry is not None:
         py_, ry_, w_ = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float)) for x in (py, ry, w)))
         near = np.minimum.reduce([np.abs(py_ - w_), np.abs(py_ - np.abs(1 - w_)), np.abs(py_ - 1 - w_)])
         bad = (near < g) & (ry_ > 0)
         if np.any(bad):
             raise OutsideValidityError(
-                f"params.py: got {_first(py_, bad):g}, expected py at least {g:g} away from w, "
+                f"params.py: got {_first(py_, bad):g}, expected py at least {EXTERNAL_RESONANCE_GAP:g} away from w, "
                 "|1 - w| and 1 + w when ry > 0: near these resonances the scene is outside "
-                "the validity of the slow flow (44)-(47), which omits the ry excitation")
+                "the validity of the slow flow (44)-(47), which omits the horizontal excitation "
+                "ry sin(py tau)")
     if p1 is not None and f1 is not None:
         p1_, f1_ = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float)) for x in (p1, f1)))
         bad = (np.abs(p1_ - 1.0) < g) & (f1_ > 0)
         if np.any(bad):
             raise OutsideValidityError(
-                f"params.p1: got {_first(p1_, bad):g}, expected |p1 - 1| >= {g:g} when f1 > 0: "
+                f"params.p1: got {_first(p1_, bad):g}, expected |p1 - 1| >= {EXTERNAL_RESONANCE_GAP:g} "
+                "when f1 > 0: "
                 "near p1 = 1 the scene is outside the validity of the slow flow (44)-(47), "
-                "which omits the f1 excitation")
+                "which omits the force f1 cos(p1 tau) along the pendulum")

@@ -12,12 +12,14 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import os
 import re
 from pathlib import Path
 
 import yaml
 
-from .errors import MISSING, UNKNOWN, SceneError
+from . import limits
+from .errors import MISSING, UNKNOWN, Missing, SceneError
 from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
                      TimeGrid, SWEEPABLE)
 
@@ -35,8 +37,69 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def yaml_load(text: str):
-    return yaml.load(text, Loader=_Loader)
+def _check_nodes(root, where: str) -> None:
+    """Refuse a composed YAML document that is too deep, expands to too many nodes once
+    aliases are followed (an alias bomb), or repeats a key within one mapping.
+
+    Iterative, so that a deep document cannot exhaust the interpreter's stack; the
+    expanded size is counted per distinct node (memoised), so the count itself is cheap.
+    """
+    size: dict[int, int] = {}
+    # (node, dotted path, depth, children done?)
+    stack = [(root, "", 0, False)]
+    while stack:
+        node, path, depth, done = stack.pop()
+        if id(node) in size and not done:
+            continue
+        children = ([v for kv in node.value for v in kv] if isinstance(node, yaml.MappingNode)
+                    else list(node.value) if isinstance(node, yaml.SequenceNode) else [])
+        if done:
+            total = 1 + sum(size[id(c)] for c in children)
+            if total > limits.MAX_YAML_NODES:
+                raise SceneError(path or where, Missing(f"a document that expands to more than "
+                                 f"{limits.MAX_YAML_NODES} YAML nodes (aliases followed)"),
+                                 f"at most {limits.MAX_YAML_NODES} (pendres.limits.MAX_YAML_NODES)")
+            size[id(node)] = total
+            continue
+        if depth > limits.MAX_YAML_DEPTH:
+            raise SceneError(path or where, Missing(f"collections nested more than "
+                             f"{limits.MAX_YAML_DEPTH} levels deep"),
+                             f"at most {limits.MAX_YAML_DEPTH} levels (a scene needs 3)")
+        size[id(node)] = 0   # being visited: a recursive alias counts as nothing more
+        stack.append((node, path, depth, True))
+        if isinstance(node, yaml.MappingNode):
+            first: dict = {}
+            for k, v in node.value:
+                name = k.value if isinstance(k, yaml.ScalarNode) else "?"
+                dotted = f"{path}.{name}" if path else str(name)
+                if isinstance(k, yaml.ScalarNode) and k.tag != "tag:yaml.org,2002:merge":
+                    if name in first:
+                        raise SceneError(dotted, Missing(
+                            f"the key twice (lines {first[name]} and {k.start_mark.line + 1})"),
+                            "each key once in a mapping")
+                    first[name] = k.start_mark.line + 1
+                stack.append((k, dotted, depth + 1, False))
+                stack.append((v, dotted, depth + 1, False))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                stack.append((v, f"{path}[{i}]", depth + 1, False))
+
+
+def yaml_load(text: str, where: str = "scene"):
+    """Parse YAML text with the checks of :func:`_check_nodes` applied before construction."""
+    loader = _Loader(text)
+    try:
+        try:
+            node = loader.get_single_node()
+        except RecursionError:
+            raise SceneError(where, Missing("collections nested too deeply to read"),
+                             f"at most {limits.MAX_YAML_DEPTH} levels (a scene needs 3)") from None
+        if node is None:
+            return None
+        _check_nodes(node, where)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 NUMBER, INT, STR, LIST, SECTION = "a number", "an integer", "a string", "a list", "a mapping"
@@ -59,6 +122,11 @@ SCHEMA: dict = {
 
 
 def _did_you_mean(word: str, choices) -> str:
+    if not isinstance(word, str):
+        return ""
+    same = [c for c in choices if c.lower() == word.lower()]
+    if same:
+        return f"did you mean '{same[0]}'?"
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return f"did you mean '{close[0]}'?" if close else ""
 
@@ -166,21 +234,27 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
     )
 
 
-def _parse_value(text: str):
+def _parse_value(text: str, key: str):
     try:
-        return yaml_load(text) if text.strip() else None
+        return yaml_load(text, where=f"--set {key}") if text.strip() else None
     except yaml.YAMLError:
         return text
 
 
 def apply_overrides(data: dict, overrides) -> dict:
-    """Apply ``dotted.key=VALUE`` strings to a scene mapping (VALUE is read as YAML)."""
+    """Apply ``dotted.key=VALUE`` strings to a scene mapping (VALUE is read as YAML).
+
+    A VALUE of ``null`` (or nothing) removes the key, so that e.g. ``time.dt=null``
+    lets ``time.samples`` define the grid.
+    """
     data = copy.deepcopy(data) if data else {}
     for item in overrides or ():
         if "=" not in item:
             raise SceneError("--set", item, "dotted.key=VALUE, e.g. params.c2=0.004")
         dotted, text = item.split("=", 1)
         dotted = dotted.strip()
+        if not dotted or "" in dotted.split("."):
+            raise SceneError("--set", item, "dotted.key=VALUE with a key before '=', e.g. params.c2=0.004")
         parts = dotted.split(".")
         schema, node = SCHEMA, data
         for i, part in enumerate(parts):
@@ -190,7 +264,11 @@ def apply_overrides(data: dict, overrides) -> dict:
             if i == len(parts) - 1:
                 if isinstance(schema[part], dict):
                     raise SceneError(f"--set {dotted}", text, f"a leaf key below '{dotted}'")
-                node[part] = _parse_value(text)
+                value = _parse_value(text, dotted)
+                if value is None:
+                    node.pop(part, None)
+                else:
+                    node[part] = value
             else:
                 node = node.setdefault(part, {})
                 if not isinstance(node, dict):
@@ -203,7 +281,7 @@ def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
     """Scene from YAML text, with optional ``dotted.key=VALUE`` overrides."""
     where = path or "scene"
     try:
-        data = yaml_load(text)
+        data = yaml_load(text, where)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -216,10 +294,22 @@ def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
 
 
 def load_scene(path, overrides=()) -> Scene:
-    """Read and validate a scene file."""
+    """Read and validate a scene file (a regular file of at most ``limits.MAX_SCENE_BYTES``)."""
+    import stat
     p = Path(path)
+    cap = limits.MAX_SCENE_BYTES
     try:
-        text = p.read_text(encoding="utf-8")
+        mode = os.stat(p).st_mode   # before opening: opening a FIFO would block
+        if stat.S_ISDIR(mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(mode):
+            raise SceneError("SCENE", str(path), "a regular file (not a device, pipe or socket)")
+        with open(p, "rb") as fh:
+            raw = fh.read(cap + 1)
+        if len(raw) > cap:
+            raise SceneError("SCENE", str(path), f"a scene file of at most {cap} bytes "
+                             "(pendres.limits.MAX_SCENE_BYTES)")
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise SceneError("SCENE", str(path), "an existing scene file") from None
     except IsADirectoryError:

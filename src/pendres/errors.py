@@ -3,6 +3,25 @@
 from __future__ import annotations
 
 
+def shorten(text: str) -> str:
+    """``text`` cut to ``limits.MAX_ECHO_CHARS`` (a user's value echoed in a message)."""
+    from .limits import MAX_ECHO_CHARS
+    if len(text) <= MAX_ECHO_CHARS:
+        return text
+    return text[: MAX_ECHO_CHARS - 25] + f"... ({len(text)} characters)"
+
+
+def _bounded_repr(value) -> str:
+    """repr of a value, without walking more than a few levels and items of a collection."""
+    if isinstance(value, (list, tuple, dict, set)):
+        import reprlib
+        r = reprlib.Repr()
+        r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 8, 8, 8, 8
+        r.maxstring = r.maxother = 200
+        return r.repr(value)
+    return repr(value)
+
+
 class PendresError(Exception):
     """Base class: the message is one line that the CLI prints as it is."""
 
@@ -26,7 +45,7 @@ class SceneError(PendresError, ValueError):
 
     def __init__(self, key: str, value, expected: str, hint: str = ""):
         self.key, self.value, self.expected = key, value, expected
-        shown = value if isinstance(value, Missing) else repr(value)
+        shown = value if isinstance(value, Missing) else shorten(_bounded_repr(value))
         text = f"{key}: got {shown}, expected {expected}"
         if hint:
             text += f" ({hint})"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
+from . import limits as L
 from .coefficients import SETS as _COEFFICIENT_SETS
 from .errors import SceneError
 
@@ -71,6 +72,10 @@ class Params:
         for name in ("p1", "p2", "px", "py"):
             v = getattr(self, name)
             _check(f"params.{name}", v, v >= 0, f"{name} >= 0 (a frequency)")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            _check(f"params.{f.name}", v, L.param_ok(f.name, v),
+                   L.param_expected(f.name) + " (the range over which pendres is checked)")
 
     @property
     def sigma1(self) -> float:
@@ -118,6 +123,10 @@ class Initial:
         for f in fields(self):
             object.__setattr__(self, f.name, _finite(f"initial.{f.name}", getattr(self, f.name)))
         _check("initial.z", self.z, 1.0 + self.z > 0, "z > -1 (the spring length 1 + z must be positive)")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            _check(f"initial.{f.name}", v, abs(v) <= L.INITIAL_MAX,
+                   f"a value in [-{L.INITIAL_MAX:g}, {L.INITIAL_MAX:g}]")
 
     def as_array(self):
         import numpy as np
@@ -140,6 +149,9 @@ class TimeGrid:
     def __post_init__(self):
         object.__setattr__(self, "start", _finite("time.start", self.start))
         object.__setattr__(self, "end", _finite("time.end", self.end))
+        for name in ("start", "end"):
+            v = getattr(self, name)
+            _check(f"time.{name}", v, abs(v) <= L.TIME_MAX, f"a time in [-{L.TIME_MAX:g}, {L.TIME_MAX:g}]")
         _check("time.end", self.end, self.end > self.start, f"end > start (start = {self.start:g})")
         if self.samples is not None and self.dt is not None:
             raise SceneError("time.dt", self.dt, "only one of time.samples and time.dt")
@@ -147,13 +159,18 @@ class TimeGrid:
             _check("time.samples", self.samples,
                    isinstance(self.samples, int) and not isinstance(self.samples, bool),
                    "an integer")
-            _check("time.samples", self.samples, self.samples >= 2, "an integer >= 2")
+            _check("time.samples", self.samples, 2 <= self.samples <= L.MAX_SAMPLES,
+                   f"an integer >= 2 and <= {L.MAX_SAMPLES} (pendres.limits.MAX_SAMPLES)")
         else:
             dt = 0.1 if self.dt is None else self.dt
             dt = _finite("time.dt", dt)
             _check("time.dt", dt, dt > 0, "dt > 0")
             _check("time.dt", dt, dt <= self.end - self.start,
                    f"dt <= end - start ({self.end - self.start:g})")
+            n = (self.end - self.start) / dt + 1
+            _check("time.dt", dt, n <= L.MAX_SAMPLES,
+                   f"dt >= {(self.end - self.start) / (L.MAX_SAMPLES - 1):.6g}: (end - start) / dt + 1 = "
+                   f"{n:.3g} samples, more than the limit {L.MAX_SAMPLES} (pendres.limits.MAX_SAMPLES)")
             object.__setattr__(self, "dt", dt)
 
     @property
@@ -185,7 +202,7 @@ class SolverOptions:
             object.__setattr__(self, name, v)
         _check("solver.max_steps", self.max_steps,
                isinstance(self.max_steps, int) and not isinstance(self.max_steps, bool)
-               and self.max_steps >= 1, "an integer >= 1")
+               and 1 <= self.max_steps <= L.MAX_STEPS, f"an integer >= 1 and <= {L.MAX_STEPS}")
         _check("solver.method", self.method, self.method in METHODS, "one of " + ", ".join(METHODS))
 
 
@@ -225,6 +242,17 @@ class Scene:
     def __post_init__(self):
         _check("coefficients", self.coefficients, self.coefficients in COEFFICIENT_SETS,
                "one of " + ", ".join(COEFFICIENT_SETS))
+        if self.map is not None:
+            x, y = self.map
+            _check("map.y.num", y.num, x.num * y.num <= L.MAX_MAP_POINTS,
+                   f"map.x.num * map.y.num <= {L.MAX_MAP_POINTS} (got {x.num} * {y.num} = "
+                   f"{x.num * y.num} points)")
+        if self.family is not None:
+            name, values = self.family
+            _check(f"sweep.family.{name}", len(values), len(values) <= L.MAX_FAMILY,
+                   f"at most {L.MAX_FAMILY} values")
+            for v in values:
+                _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
 
 
 #: Scene parameters a sweep or map may vary (the detunings included).
@@ -248,8 +276,12 @@ class Axis:
         object.__setattr__(self, "stop", _finite(f"{self.key}.to", self.stop))
         _check(f"{self.key}.to", self.stop, self.stop != self.start, "a value different from 'from'")
         _check(f"{self.key}.num", self.num,
-               isinstance(self.num, int) and not isinstance(self.num, bool) and self.num >= 2,
-               "an integer >= 2")
+               isinstance(self.num, int) and not isinstance(self.num, bool)
+               and 2 <= self.num <= L.MAX_AXIS_NUM, f"an integer >= 2 and <= {L.MAX_AXIS_NUM}")
+        if self.parameter in SWEEPABLE:
+            for name, v in (("from", self.start), ("to", self.stop)):
+                _check(f"{self.key}.{name}", v, L.param_ok(self.parameter, v),
+                       f"{L.param_expected(self.parameter)} (the range of {self.parameter})")
 
     def values(self):
         import numpy as np

@@ -34,7 +34,7 @@ class SlowFlow:
     sigma1: np.ndarray
     sigma2: np.ndarray
     F1: np.ndarray      # ~ rx px^2 / 2, the kinematic forcing of the z-mode
-    F2: np.ndarray      # ~ f2 / (2 w), the moment forcing of the swing
+    F2: np.ndarray      # ~ f2 / (2 w), the forcing of the swing by the moment f2
     alpha: np.ndarray
     beta: np.ndarray
     gamma: np.ndarray
@@ -57,7 +57,10 @@ class SlowFlow:
         if unknown:
             raise ValueError(f"slow flow does not depend on {sorted(unknown)}")
         v.update({k: np.asarray(x, dtype=float) for k, x in overrides.items()})
-        _coefficients.check_validity(v["w"])
+        # the excitations the slow flow omits must be away from their resonances (f1, p1,
+        # ry, py are scalars of the scene: the slow flow does not depend on them)
+        _coefficients.check_validity(v["w"], py=params.py, ry=params.ry, p1=params.p1,
+                                     f1=params.f1)
         cset = _coefficients.get(coefficients)
         alpha, beta, gamma = cset(v["w"])
         px = 1.0 + np.asarray(v["sigma1"], float)

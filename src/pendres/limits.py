@@ -1,0 +1,132 @@
+"""Documented limits of what a scene may ask for, and the size of what it makes.
+
+One place for every bound that keeps a scene from asking for unbounded memory,
+disk or time, and for the ranges within which the numerics are checked to be
+right (tests/stress/). The README's scene tables quote these values; a value
+outside them is refused with one line naming the key, the value and the range.
+
+:func:`estimate_output_bytes` is what a command compares with its output-size
+limit before any work is done.
+"""
+
+from __future__ import annotations
+
+import math
+
+# --------------------------------------------------------------------------- scene files
+
+#: Largest scene file read (bytes). A scene is a few hundred bytes; this leaves room for
+#: long comments and family lists while refusing /dev/zero-like inputs.
+MAX_SCENE_BYTES = 1_000_000
+
+#: Largest number of YAML nodes a scene may expand to once aliases are followed.
+#: A scene holds a few dozen; an alias bomb ("billion laughs") expands to 10^9.
+MAX_YAML_NODES = 100_000
+
+#: Deepest nesting of YAML collections (the scene vocabulary needs 3: map.x.num).
+MAX_YAML_DEPTH = 20
+
+#: Longest rendering of a user's value echoed in a message (characters).
+MAX_ECHO_CHARS = 120
+
+# --------------------------------------------------------------------------- numbers
+
+#: Largest magnitude of any system parameter (frequencies, amplitudes, damping).
+#: The steady solver is checked over the whole range (tests/stress/test_steady_range.py).
+PARAM_MAX = 1e4
+
+#: Smallest non-zero magnitude of an amplitude or a damping coefficient (c1, c2, f1, f2,
+#: rx, ry); zero itself is allowed. Below it the forcing F_i underflows in the squared
+#: terms of the eliminated polynomial and a state could be lost.
+PARAM_MIN_NONZERO = 1e-12
+
+#: Smallest frequency ratio w (w -> 0 is checked down to this value).
+W_MIN = 1e-3
+
+#: Largest magnitude of an initial value z(0), z'(0), phi(0), phi'(0).
+INITIAL_MAX = 1e3
+
+#: Largest magnitude of time.start and time.end.
+TIME_MAX = 1e7
+
+#: Largest number of output samples of a time grid (samples, or (end - start) / dt + 1).
+MAX_SAMPLES = 10_000_000
+
+#: Largest step budget solver.max_steps.
+MAX_STEPS = 10_000_000_000
+
+#: Largest number of points of one sweep axis, of a whole map, and of a family.
+MAX_AXIS_NUM = 1_000_000
+MAX_MAP_POINTS = 4_000_000
+MAX_FAMILY = 1_000
+
+#: Amplitudes and damping (the keys for which PARAM_MIN_NONZERO holds).
+SMALL_OR_ZERO = ("c1", "c2", "f1", "f2", "rx", "ry")
+
+
+def param_range(name: str) -> tuple[float, float]:
+    """(lowest, highest) allowed value of a scene parameter (sigma1, sigma2 included)."""
+    if name in ("sigma1", "sigma2"):
+        return -PARAM_MAX, PARAM_MAX
+    if name == "w":
+        return W_MIN, PARAM_MAX
+    return 0.0, PARAM_MAX
+
+
+def param_expected(name: str) -> str:
+    """Human wording of :func:`param_range` (with the non-zero floor where it applies)."""
+    lo, hi = param_range(name)
+    text = f"a value in [{lo:g}, {hi:g}]"
+    if name in SMALL_OR_ZERO:
+        text = f"0 or a value in [{PARAM_MIN_NONZERO:g}, {hi:g}]"
+    return text
+
+
+def param_ok(name: str, value: float) -> bool:
+    lo, hi = param_range(name)
+    if not (lo <= value <= hi):
+        return False
+    return not (name in SMALL_OR_ZERO and 0 < value < PARAM_MIN_NONZERO)
+
+
+# --------------------------------------------------------------------------- output size
+
+_F8 = 8
+
+
+def estimate_output_bytes(scene, command: str) -> int:
+    """Estimated size in bytes of what ``command`` stores for ``scene`` (an HDF5 file or,
+    without one, memory), before any work is done.
+
+    ``simulate``: the sampled series and t (extrema not counted: they are at most a
+    few per period and far fewer than samples). ``modulate``: t, a1, a2, theta1, theta2 on
+    the thinned slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of
+    four amplitudes/phases and two flags per point, per family member. ``map``: two
+    small-integer counts per point. Within a factor of two of the real files for the
+    ordinary cases (the branch count of a sweep is what can exceed the estimate).
+    """
+    if command in ("simulate", "modulate"):
+        time = scene.time
+        if time is None:
+            return 0
+        n = time.n_samples
+        if command == "simulate":
+            return (n * (len(scene.outputs.series) + 1)) * _F8
+        from .modulation import SLOW_SPACING
+        span = time.end - time.start
+        spacing = span / (n - 1) if time.samples is not None else time.dt
+        stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))
+        return (-(-n // stride) + 1) * 5 * _F8
+    if command == "steady":
+        return 7 * (4 + 4 + 2 * 4) * _F8
+    if command == "sweep":
+        if scene.sweep is None:
+            return 0
+        members = len(scene.family[1]) if scene.family else 1
+        per_point = 7 * (4 * _F8 + 2) + 4
+        return members * scene.sweep.num * per_point
+    if command == "map":
+        if scene.map is None:
+            return 0
+        return scene.map[0].num * scene.map[1].num * 4
+    raise ValueError(f"unknown command {command!r}")
