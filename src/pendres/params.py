@@ -279,8 +279,10 @@ class Axis:
                isinstance(self.num, int) and not isinstance(self.num, bool)
                and 2 <= self.num <= L.MAX_AXIS_NUM, f"an integer >= 2 and <= {L.MAX_AXIS_NUM}")
         if self.parameter in SWEEPABLE:
+            # magnitudes only: the sign of each value is checked by the Params it makes
+            lo, hi = L.param_range(self.parameter)
             for name, v in (("from", self.start), ("to", self.stop)):
-                _check(f"{self.key}.{name}", v, L.param_ok(self.parameter, v),
+                _check(f"{self.key}.{name}", v, v < lo or L.param_ok(self.parameter, v),
                        f"{L.param_expected(self.parameter)} (the range of {self.parameter})")
 
     def values(self):

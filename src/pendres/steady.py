@@ -77,6 +77,16 @@ DEDUPE_RTOL = 1e-7
 #: complex pair of that size by rounding; polishing and the residual decide).
 IMAG_TOL = 1e-5
 
+#: Which rows get their number of states certified by an exact count of the real roots
+#: of p in [0, Y_CEILING] (:mod:`pendres.certify`, a Sturm sequence in rational
+#: arithmetic, ~1.5 ms a row): "doubtful" (a candidate root that failed the residual
+#: test, two candidates merged into one state, an even number of states where p(0) < 0
+#: and a positive leading coefficient make the number of positive roots odd, or a mode
+#: damped below WEAK_DAMPING_RTOL), "all" or "off". Where the exact count disagrees, the row's
+#: states are recomputed from arb's certified roots. docs/benchmarks.md (roots) measures
+#: how rare doubtful rows are and what certifying them costs.
+CERTIFY = "doubtful"
+
 #: Roots are searched for Y = a2^2 up to this value (a2 <= 100 rad).
 Y_CEILING = 1e4
 
@@ -367,6 +377,7 @@ def _real_roots(coef, flow):
             sub = slowflow.SlowFlow(*(getattr(flow, k)[rows[hard], None] for k in _FIELDS))
             t[hard] = _aberth(t[hard] * s[hard, None], sub) / s[hard, None]
         _seeds(t, s, rows, out)
+
     return out
 
 
@@ -554,23 +565,20 @@ def _continuum(flow) -> np.ndarray:
     return out
 
 
-def solve(flow: slowflow.SlowFlow) -> SteadyStates:
-    """Every steady state of ``flow`` with its stability, for every parameter point.
-
-    Vectorised: the parameters of ``flow`` may be arrays of any common shape S;
-    the heavy parts (companion eigenvalues, Newton, Jacobian eigenvalues) are
-    batched calls over all points (numpy, and small numba kernels that loop over
-    the rows), so one point and many points run the same code.
+def _states_table(flat, Y, doubtful=None, tol=RESIDUAL_TOL):
+    """States of the candidate roots Y (N, 7) of the flat flow: polished, checked, sorted by
+    a2 then a1 and merged where two candidates found one root. Returns the table
+    (N, 7, 5) of (a1, theta1, a2, theta2, residual), NaN padded. Rows where a candidate
+    failed, two merged, or the count has the wrong parity are marked in ``doubtful`` (N,)
+    when it is given.
     """
-    flat, S = _flat_flow(flow)
-    N = flat.c1.shape[0]
-    Y = _real_roots(_polynomial_flat(flat), flat)
+    N = Y.shape[0]
     row, slot = np.nonzero(np.isfinite(Y))
     cand = _subset(flat, row)
     y0 = _from_Y(_newton_Y(Y[row, slot], cand), cand)
     ok = np.isfinite(y0).all(axis=-1)
     y, res = _newton(np.where(ok[:, None], y0, 0.0), cand)
-    ok &= res <= RESIDUAL_TOL
+    ok &= res <= tol
     # table of (a1, theta1, a2, theta2, residual) per slot
     table = np.full((N, MAX_STATES, 5), np.nan)
     r_ok, s_ok = row[ok], slot[ok]
@@ -585,10 +593,97 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     prev[:, 0] = np.nan
     prev[:, 1:] = Ysorted[:, :-1]
     dup = (np.abs(Ysorted - prev) <= DEDUPE_RTOL * Ysorted) | ((Ysorted == 0) & (prev == 0))
+    if doubtful is not None:
+        doubtful |= dup.any(axis=1)
+        failed = np.zeros(N, bool)
+        failed[row[~ok]] = True
+        doubtful |= failed
+        n = np.isfinite(table[..., 2]).sum(axis=1) - dup.sum(axis=1)
+        doubtful |= (n % 2 == 0) & (flat.F2 != 0)
+        # a mode damped so weakly that the two states on either side of its resonance
+        # nu_i = 0 share Y to better than double precision can separate (seen at
+        # c_i / (|sigma| + |coefficients|) ~ 1e-10: pairs 1e-11 apart, both missed)
+        size = (np.abs(flat.sigma1) + np.abs(flat.sigma2) + np.abs(flat.alpha)
+                + np.abs(flat.beta) + np.abs(flat.gamma))
+        doubtful |= (np.minimum(flat.c1, flat.c2) <= WEAK_DAMPING_RTOL * size) & (flat.F2 != 0)
     if dup.any():
         table[dup] = np.nan
         order = np.argsort(np.isnan(table[..., 2]), axis=-1, kind="stable")
         table = table[rows, order]
+    return table
+
+
+#: Damping below this fraction of the size of the detunings and coefficients makes a row's
+#: count doubtful (see :func:`_states_table`).
+WEAK_DAMPING_RTOL = 1e-6
+
+#: Residual up to which the state of a certified root is accepted (see :func:`_certify`): the
+#: root is certified and its state computed in arb, so the residual only measures the
+#: rounding of the state to doubles, which near nu_i = 0 is far above RESIDUAL_TOL.
+CERTIFIED_RESIDUAL_TOL = 1e-4
+
+
+def _merged(balls):
+    """Certified roots (arb balls, ascending) with those closer than DEDUPE_RTOL merged."""
+    out = []
+    for b in balls:
+        y = float(b.mid())
+        if not out or y - float(out[-1].mid()) > DEDUPE_RTOL * y:
+            out.append(b)
+    return out
+
+
+def _certify(flat, table, rows) -> np.ndarray:
+    """Check the number of states of ``rows`` of ``table`` (in place) against the exact
+    count of distinct real roots of p in [0, Y_CEILING]; where they differ, recompute the
+    row's states from the certified roots. Returns the exact counts of ``rows``.
+
+    Exact roots closer than DEDUPE_RTOL are one state, as everywhere in this module; the
+    returned counts are those of the distinct exact roots.
+    """
+    from . import certify
+    exact = np.empty(rows.size, np.int64)
+    for i, r in enumerate(rows.tolist()):
+        args = [float(getattr(flat, k)[r]) for k in ("c1", "c2", "sigma1", "sigma2", "F1", "F2",
+                                                     "alpha", "beta", "gamma")]
+        p = certify.exact_polynomial(*args)
+        exact[i] = certify.count_real_roots(p, Y_CEILING)
+        numeric = int(np.sum(table[r, :, 2] ** 2 <= Y_CEILING))
+        if numeric == exact[i]:
+            continue
+        balls = _merged(certify.real_root_balls(p, Y_CEILING))[:MAX_STATES]
+        if len(balls) == numeric:   # roots closer than DEDUPE_RTOL: one state by contract
+            continue
+        sub = _subset(flat, np.zeros(len(balls), int) + r)
+        y = np.array([certify.state_of_root(args, b) for b in balls]).reshape(-1, 4)
+        y, res = _newton(y, sub)
+        good = res <= CERTIFIED_RESIDUAL_TOL
+        redo = np.concatenate([slowflow.to_polar(y[good]), res[good, None]], axis=1)
+        redo = redo[np.lexsort((redo[:, 0], redo[:, 2]))]
+        beyond = table[r, :, 2] ** 2 > Y_CEILING   # states above the ceiling are kept as they were
+        keep = np.concatenate([redo, table[r][beyond]])[:MAX_STATES]
+        table[r] = np.nan
+        table[r, :len(keep)] = keep
+    return exact
+
+
+def solve(flow: slowflow.SlowFlow) -> SteadyStates:
+    """Every steady state of ``flow`` with its stability, for every parameter point.
+
+    Vectorised: the parameters of ``flow`` may be arrays of any common shape S;
+    the heavy parts (companion eigenvalues, Newton, Jacobian eigenvalues) are
+    batched calls over all points (numpy, and small numba kernels that loop over
+    the rows), so one point and many points run the same code.
+    """
+    flat, S = _flat_flow(flow)
+    N = flat.c1.shape[0]
+    doubtful = np.zeros(N, bool)
+    Y = _real_roots(_polynomial_flat(flat), flat)
+    table = _states_table(flat, Y, doubtful)
+    if CERTIFY == "all":
+        doubtful[:] = True
+    if CERTIFY != "off" and doubtful.any():
+        _certify(flat, table, np.nonzero(doubtful)[0])
     a1, th1, a2, th2, resid = table[..., 0], table[..., 1], table[..., 2], table[..., 3], table[..., 4]
     found = np.isfinite(a2)
     # stability of the found states only (compact stack of 4x4 Jacobians)
