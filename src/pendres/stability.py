@@ -14,7 +14,9 @@ wherever a_i > 0, so the characteristic polynomial does not depend on the
 choice; the Cartesian Jacobian is used because it is regular at a_i = 0.
 
 A state is *marginal* when ``|max Re lambda| <= MARGINAL_RTOL * scale``, with
-``scale`` the largest entry of ``|J|`` (the natural unit of the eigenvalues);
+``scale`` the largest entry of ``|J|`` (the natural unit of the eigenvalues) or, where that
+flags a state, the entries of the rows the leading eigenvector lives on
+(:func:`local_scale`: a weakly damped mode next to a strongly damped one);
 there (folds, Hopf points, undamped modes) the two verdicts may differ by
 rounding and neither is reported as stable.
 """
@@ -74,6 +76,17 @@ def routh_hurwitz(gammas):
     return (g1 > 0) & (h2 > 0) & (h3 > 0) & (g4 > 0)
 
 
+def local_scale(J) -> np.ndarray:
+    """Scale of the leading eigenvalue of each J (M, 4, 4): the largest |J_ij| of each row,
+    averaged with the weights |v_i| of the leading eigenvector (so a mode whose entries are
+    tiny is measured against its own entries, not the other mode's)."""
+    lam, V = np.linalg.eig(J)
+    k = np.argmax(lam.real, axis=-1)
+    v = np.abs(np.take_along_axis(V, k[:, None, None], axis=-1)[..., 0])
+    rows = np.max(np.abs(J), axis=-1)
+    return np.sum(v * rows, axis=-1) / np.sum(v, axis=-1)
+
+
 def of_jacobian(J) -> Stability:
     """Both stability verdicts for a stack of Jacobians ``(..., 4, 4)``.
 
@@ -100,6 +113,15 @@ def of_jacobian(J) -> Stability:
     tol = MARGINAL_RTOL * scale
     gammas = characteristic_coefficients(Jf)
     stable, marginal, rh = max_real < -tol, np.abs(max_real) <= tol, routh_hurwitz(gammas)
+    if Jf.size and marginal.any():
+        # the band relative to max|J| is too wide where the modes' scales differ by orders of
+        # magnitude (c1 = 1e4 next to c2 = 1e-4): measure the leading eigenvalue against the
+        # rows of J its eigenvector lives on instead
+        idx = np.nonzero(marginal)
+        local = MARGINAL_RTOL * local_scale(Jf[idx])
+        m = max_real[idx]
+        marginal[idx] = np.abs(m) <= local
+        stable[idx] = m < -local
     if not everywhere:
         lam = np.where(finite[..., None], lam, np.nan + 0j)
         gammas = np.where(finite[..., None], gammas, np.nan)
