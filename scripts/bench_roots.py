@@ -45,7 +45,7 @@ def regimes(rng):
     w = loguniform(rng, limits.W_MIN, 1e2, N)
     w = np.where(np.abs(w - 0.5) < 0.06, w + 0.2, w)
     sgn = lambda: np.where(rng.uniform(size=N) < 0.5, -1.0, 1.0)   # noqa: E731
-    out["spread: w, c_i, rx, f2, |sigma_i| log-uniform over the documented range"] = (
+    out["spread: w, c_i, rx, f2, abs(sigma_i) log-uniform over the documented range"] = (
         slowflow.SlowFlow.from_params(
             fig3, "derived", w=w, c1=loguniform(rng, 1e-12, 1e4, N), c2=loguniform(rng, 1e-12, 1e4, N),
             rx=loguniform(rng, 1e-12, 1e4, N), f2=loguniform(rng, 1e-12, 1e4, N),

@@ -56,6 +56,11 @@ def main():
 
     t_one = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=7) / 200
     t_vec = benchlib.best_of(lambda: steady.solve(many), repeat=3) / N_VECTOR
+    default = steady.CERTIFY
+    steady.CERTIFY = "off"   # the same runs without certification of doubtful rows
+    t_one_off = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=7) / 200
+    t_vec_off = benchlib.best_of(lambda: steady.solve(many), repeat=3) / N_VECTOR
+    steady.CERTIFY = default
     res = steady.solve(many)
 
     # fsolve on a sample of points that have 3 or more states (where missing one matters)
@@ -92,6 +97,7 @@ the vectorised run draws sigma1 in [-0.03, 0.03], sigma2 in [-0.06, 0.03] ({N_VE
 | --- | --- | --- |
 | `steady.solve`, one point (roots, polish, eigenvalues, Routh-Hurwitz) | {t_one * 1e6:.0f} us | {t_fs / t_one:.0f}x faster |
 | `steady.solve`, vectorised over {N_VECTOR} points | {t_vec * 1e6:.1f} us | {t_fs / t_vec:.0f}x faster |
+| the same two without certifying doubtful rows (`steady.CERTIFY = "off"`) | {t_one_off * 1e6:.0f} us, {t_vec_off * 1e6:.1f} us | certification costs {t_one / t_one_off:.2f}x, {t_vec / t_vec_off:.2f}x |
 
 fsolve on the four Cartesian equations from a grid of starts (a1 x a2 x theta1 x theta2,
 a1, a2 from 5 % to 100 % of F_i / h_i, phases in [0.5, 2.5]; one phase value means 0.5),
