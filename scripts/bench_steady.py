@@ -54,13 +54,18 @@ def main():
     for _ in range(1000):   # warm-up: the first ~second of calls runs measurably slower
         steady.solve(one)
 
-    t_one = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=7) / 200
-    t_vec = benchlib.best_of(lambda: steady.solve(many), repeat=3) / N_VECTOR
-    default = steady.CERTIFY
-    steady.CERTIFY = "off"   # the same runs without certification of doubtful rows
-    t_one_off = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=7) / 200
-    t_vec_off = benchlib.best_of(lambda: steady.solve(many), repeat=3) / N_VECTOR
+    # with and without certifying doubtful rows (steady.CERTIFY), interleaved so that a
+    # change of machine load affects both alike; best of the repeats
+    default, best = steady.CERTIFY, {}
+    for _ in range(5):
+        for mode in (default, "off"):
+            steady.CERTIFY = mode
+            t1 = benchlib.best_of(lambda: [steady.solve(one) for _ in range(200)], repeat=1) / 200
+            tv = benchlib.best_of(lambda: steady.solve(many), repeat=1) / N_VECTOR
+            o, v = best.get(mode, (np.inf, np.inf))
+            best[mode] = (min(o, t1), min(v, tv))
     steady.CERTIFY = default
+    (t_one, t_vec), (t_one_off, t_vec_off) = best[default], best["off"]
     res = steady.solve(many)
 
     # fsolve on a sample of points that have 3 or more states (where missing one matters)
