@@ -67,7 +67,7 @@ def test_sweep_and_map_refuse_them_too():
     from pendres import sweeps
     sc = load_scene(FIG6, ["params.f1=0.001", "params.p1=1.01"])
     with pytest.raises(OutsideValidityError, match="params.p1"):
-        sweeps.run(sc, sc.sweep)
+        sweeps.sweep_scene(sc, sc.sweep)
     with pytest.raises(OutsideValidityError, match="params.py"):
         sc = load_scene(FIG6, ["params.ry=0.001", "params.py=0.24"])
         sweeps.count_map(sc.params, sc.coefficients, "sigma2", [-0.05, -0.04], "c2", [0.002, 0.003])

@@ -36,8 +36,9 @@ PARAMETERS = tuple(p for p in SWEEPABLE if p not in IGNORED)
 
 
 def check(params) -> None:
-    """Refuse w near the internal resonance 1 = 2w (``coefficients.check_validity``)."""
-    _coefficients.check_validity(params.w)
+    """Refuse w near the internal resonance 1 = 2w, p1 near 1 (f1 > 0) and py near w, |1 - w|,
+    1 + w (ry > 0): ``coefficients.check_validity``."""
+    _coefficients.check_validity(params.w, py=params.py, ry=params.ry, p1=params.p1, f1=params.f1)
 
 
 def flow(params, coefficients: str = "derived", **overrides) -> _slowflow.SlowFlow:
