@@ -1,0 +1,783 @@
+"""Fold and Hopf curves in two parameters, continued, with their codimension-2 points.
+
+A count map (:func:`pendres.sweeps.count_map`) shows where the number of steady states
+changes only as sharply as its grid. The boundaries themselves are curves in the plane
+of two parameters q = (q_x, q_y), and this module follows them exactly.
+
+For a vector field y' = f(y, q), y in R^n (the Cartesian slow flow (44)-(47): n = 4):
+
+* a **fold curve** is the solution set of the extended system
+
+      f(y, q) = 0,   det J(y, q) = 0          (n + 1 equations, n + 2 unknowns),
+
+  J = df/dy. The determinant rather than the minimally augmented system: for the
+  4x4 slow flow it is a polynomial in (y, q), cheap, with no borders to choose or to
+  refresh, regular (non-zero gradient) at every simple fold; it is the test function
+  :func:`pendres.sweep` refines its folds with, so a sweep's fold lies on the curve to
+  rounding. Its size (the product of the other eigenvalues) only scales the equation,
+  which is divided by its gradient norm at the seed.
+
+* a **Hopf curve** is ``f = 0, det(2 J (.) I) = 0`` with ``2 J (.) I`` the bialternate
+  product (:func:`bialternate`), whose determinant is prod_{i<j} (lambda_i + lambda_j);
+  for n = 4 it equals the Routh-Hurwitz quantity G1 G2 G3 - G3^2 - G1^2 G4 of
+  section 6 (the Gammas of :func:`pendres.stability.characteristic_coefficients`).
+  It vanishes where a pair lambda = +-i omega crosses the imaginary axis (Hopf) and
+  at neutral saddles lambda = +-mu; only the parts with omega^2 > 0 are Hopf curves.
+
+Both are continued by pseudo-arclength (:func:`pendres.continuation.follow`) in scaled
+coordinates z = (y, (q - lo) / (hi - lo)), so that the box is the unit square, until
+they leave the box, close or end. Test functions along them locate the codimension-2
+points, named as in AUTO:
+
+=================  ====  ==========================================================
+kind               AUTO  test function (sign change along the curve)
+=================  ====  ==========================================================
+cusp               CP    fold: a = <w, B(v, v)> (made orientation-free, see below)
+bogdanov-takens    BT    fold: c_{n-1} (a second zero eigenvalue); Hopf: omega^2
+zero-hopf          ZH    fold: det(2 J (.) I) with a pair +-i omega; Hopf: det J
+hopf-hopf          HH    Hopf: sum of the other pair, with that pair imaginary
+generalised-hopf   GH    Hopf: the first Lyapunov coefficient l1
+=================  ====  ==========================================================
+
+(v, w the right and left null vectors of J, B and C the second and third derivatives
+of f; c_k the coefficients of det(lambda I - J) = lambda^n + c_1 lambda^{n-1} + ... + c_n.)
+The cusp's normal-form coefficient c = <w, C(v,v,v) + 3 B(v, h)> / 6, J h = -B(v, v),
+<w, v> = 1 (Kuznetsov, Elements of Applied Bifurcation Theory, sec. 8.2) is reported.
+
+All kernels are pure functions on arrays; the slow flow enters through
+:func:`slowflow_field` only (two callables ``f(y, q)``, ``jac(y, q)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+#: Kinds of curve and of special point, with their AUTO labels.
+CURVE_KINDS = ("fold", "hopf")
+POINT_KINDS = {"cusp": "CP", "bogdanov-takens": "BT", "zero-hopf": "ZH", "hopf-hopf": "HH",
+               "generalised-hopf": "GH"}
+
+#: Continuation steps in the scaled coordinates (the box is the unit square).
+STEP, MIN_STEP, MAX_STEP = 0.01, 1e-6, 0.04
+#: Points per direction of one curve before it is given up.
+MAX_POINTS = 2000
+#: Newton tolerance on the scaled extended system.
+TOL = 1e-11
+#: Two seeds (or special points) closer than this in scaled coordinates are the same.
+SAME = 1e-6
+#: Relative finite-difference step in the scaled coordinates.
+FD_STEP = 1e-6
+
+
+# --------------------------------------------------------------------------- linear algebra
+
+def characteristic_polynomial(J):
+    """Coefficients c_1..c_n of det(lambda I - J) = lambda^n + c_1 lambda^{n-1} + ... + c_n.
+
+    Faddeev-LeVerrier recursion (a polynomial in the entries, smooth where the
+    eigenvalues are not). ``J`` (..., n, n) -> (..., n). For n = 4 these are the
+    Gammas of section 6 (:func:`pendres.stability.characteristic_coefficients`).
+    """
+    J = np.asarray(J, dtype=float)
+    n = J.shape[-1]
+    eye = np.broadcast_to(np.eye(n), J.shape)
+    M = np.zeros_like(J)
+    c = np.empty(J.shape[:-2] + (n,))
+    prev = np.ones(J.shape[:-2])
+    for k in range(1, n + 1):
+        M = J @ M + prev[..., None, None] * eye
+        prev = -np.trace(J @ M, axis1=-2, axis2=-1) / k
+        c[..., k - 1] = prev
+    return c
+
+
+def _bialternate_index(n):
+    pairs = [(p, q) for p in range(1, n) for q in range(p)]
+    return pairs
+
+
+def bialternate(J):
+    """The bialternate product 2 J (.) I, shape (..., m, m), m = n (n - 1) / 2.
+
+    Rows and columns are the index pairs (p, q), p > q (Kuznetsov, Elements, eq.
+    (10.57) / Govaerts). Its eigenvalues are lambda_i + lambda_j, i < j, so its
+    determinant vanishes at Hopf points and neutral saddles.
+    """
+    J = np.asarray(J, dtype=float)
+    n = J.shape[-1]
+    pairs = _bialternate_index(n)
+    m = len(pairs)
+    out = np.zeros(J.shape[:-2] + (m, m))
+    for i, (p, q) in enumerate(pairs):
+        for j, (r, s) in enumerate(pairs):
+            if r == p and s == q:
+                out[..., i, j] = J[..., p, p] + J[..., q, q]
+            elif r == q:
+                out[..., i, j] = -J[..., p, s]
+            elif s == p:
+                out[..., i, j] = -J[..., q, r]
+            elif r == p:
+                out[..., i, j] = J[..., q, s]
+            elif s == q:
+                out[..., i, j] = J[..., p, r]
+    return out
+
+
+def hopf_function(J):
+    """det(2 J (.) I) = prod_{i<j} (lambda_i + lambda_j), (..., n, n) -> (...)."""
+    J = np.asarray(J, dtype=float)
+    if J.shape[-1] < 2:
+        return np.ones(J.shape[:-2])
+    return np.linalg.det(bialternate(J))
+
+
+def _hopf_pair(J):
+    """Indices (i, j) of the eigenvalue pair with the smallest |lambda_i + lambda_j|,
+    and omega^2 = lambda_i lambda_j (> 0: +-i omega, < 0: a neutral saddle). One J (n, n)."""
+    lam = np.linalg.eigvals(J)
+    n = lam.size
+    best, pair = np.inf, (0, 1)
+    for i in range(n):
+        for j in range(i + 1, n):
+            s = abs(lam[i] + lam[j])
+            if s < best:
+                best, pair = s, (i, j)
+    i, j = pair
+    return lam, pair, float((lam[i] * lam[j]).real)
+
+
+# --------------------------------------------------------------------------- vector fields
+
+@dataclass(frozen=True)
+class VectorField:
+    """y' = f(y, q): ``f(y (..., n), q (..., 2)) -> (..., n)``, ``jac -> (..., n, n)``."""
+
+    f: Callable
+    jac: Callable
+    n: int
+    parameters: tuple = ("x", "y")
+
+
+@dataclass(frozen=True)
+class Box:
+    """The rectangle lo <= q <= hi of the two parameters."""
+
+    lo: np.ndarray      # (2,)
+    hi: np.ndarray      # (2,)
+
+    @property
+    def width(self):
+        return self.hi - self.lo
+
+    def to_unit(self, q):
+        return (np.asarray(q, float) - self.lo) / self.width
+
+    def from_unit(self, s):
+        return self.lo + np.asarray(s, float) * self.width
+
+
+@dataclass(frozen=True)
+class Seed:
+    """A point (y, q) on a fold or Hopf curve (e.g. a sweep's refined fold)."""
+
+    kind: str           # "fold" | "hopf"
+    y: np.ndarray       # (n,)
+    q: np.ndarray       # (2,)
+
+
+@dataclass(frozen=True)
+class SpecialPoint:
+    kind: str           # a key of POINT_KINDS
+    q: np.ndarray       # (2,)
+    y: np.ndarray       # (n,)
+    curve: int          # index of the curve it was found on
+    converged: bool     # refined to TOL (else the bisection estimate)
+    coefficient: float  # cusp: normal-form c; generalised Hopf: l1 at the point (~0); else omega^2
+    eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+
+    @property
+    def label(self) -> str:
+        return POINT_KINDS[self.kind]
+
+
+@dataclass(frozen=True)
+class Curve:
+    kind: str           # "fold" | "hopf"
+    q: np.ndarray       # (m, 2) the two parameters along the curve
+    y: np.ndarray       # (m, n) the state along it
+    stop: tuple         # why it ended at its first and at its last point
+    closed: bool
+
+
+@dataclass(frozen=True)
+class Curves:
+    """Every fold and Hopf curve found in a box, and their special points."""
+
+    parameters: tuple   # (x name, y name)
+    box: Box
+    curves: tuple       # of Curve
+    points: tuple       # of SpecialPoint
+    seeds: int = 0      # seeds tried (each either started a curve or lay on one)
+
+
+# --------------------------------------------------------------------------- extended systems
+
+class _Extended:
+    """F(z) = [f / s_f ; g / s_g] on z = (y, unit q), with its Jacobian (n + 1, n + 2)."""
+
+    def __init__(self, field: VectorField, box: Box, kind: str, z0):
+        self.field, self.box, self.kind, self.n = field, box, kind, field.n
+        self.s_f = 1.0
+        self.s_g = 1.0
+        J = field.jac(z0[:self.n], box.from_unit(z0[self.n:]))
+        self.s_f = max(float(np.max(np.abs(J))), 1e-300)
+        grad = self.jacobian(z0)[-1]
+        self.s_g = max(float(np.linalg.norm(grad)), 1e-300)
+
+    def split(self, z):
+        z = np.asarray(z, float)
+        return z[..., :self.n], self.box.from_unit(z[..., self.n:])
+
+    def test(self, J):
+        return np.linalg.det(J) if self.kind == "fold" else hopf_function(J)
+
+    def __call__(self, z):
+        y, q = self.split(z)
+        f = self.field.f(y, q) / self.s_f
+        g = self.test(self.field.jac(y, q)) / self.s_g
+        return np.concatenate([f, np.asarray(g)[..., None]], axis=-1)
+
+    def jacobian(self, z):
+        z = np.asarray(z, float)
+        n = self.n
+        h = FD_STEP * np.maximum(1.0, np.abs(z))
+        e = np.eye(n + 2) * h[None, :]
+        shifted = np.concatenate([z + e, z - e])          # (2(n+2), n+2)
+        y, q = self.split(shifted)
+        f = self.field.f(y, q)
+        g = self.test(self.field.jac(y, q))
+        m = n + 2
+        out = np.empty((n + 1, n + 2))
+        out[:n, n:] = ((f[:m] - f[m:]) / (2 * h)[:, None]).T[:, n:] / self.s_f
+        y0, q0 = self.split(z)
+        out[:n, :n] = self.field.jac(y0, q0) / self.s_f
+        out[n] = (g[:m] - g[m:]) / (2 * h) / self.s_g
+        return out
+
+    def fixed(self, axis: int, value: float):
+        """The square system with unit parameter ``axis`` held at ``value``: (z without it)."""
+        n = self.n
+        keep = [i for i in range(n + 2) if i != n + axis]
+
+        def full(x):
+            z = np.empty(n + 2)
+            z[keep] = x
+            z[n + axis] = value
+            return z
+
+        return keep, full
+
+
+def _newton(ext: _Extended, z0, axis: int, value: float, iterations: int = 30):
+    """Newton on the extended system with unit parameter ``axis`` fixed. Returns (z, ok)."""
+    keep, full = ext.fixed(axis, value)
+    x = np.asarray(z0, float)[keep]
+    ok = False
+    for _ in range(iterations):
+        z = full(x)
+        F = ext(z)
+        A = ext.jacobian(z)[:, keep]
+        try:
+            dx = np.linalg.solve(A, -F)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(dx)):
+            break
+        x = x + dx
+        if np.linalg.norm(dx) <= 1e-13 * max(1.0, np.linalg.norm(x)):
+            ok = np.linalg.norm(ext(full(x))) <= 10 * TOL
+            break
+    z = full(x)
+    return z, ok or bool(np.linalg.norm(ext(z)) <= TOL)
+
+
+# --------------------------------------------------------------------------- multilinear forms
+
+def _second(f, y, a, b, eps):
+    """B(a, b) = d^2 f(y)[a, b] by central differences (polarisation)."""
+    return (f(y + eps * (a + b)) - f(y + eps * (a - b)) - f(y - eps * (a - b))
+            + f(y - eps * (a + b))) / (4 * eps**2)
+
+
+def _third(f, y, a, eps):
+    """C(a, a, a) = d^3 f(y)[a, a, a] by central differences."""
+    return (f(y + 2 * eps * a) - 2 * f(y + eps * a) + 2 * f(y - eps * a)
+            - f(y - 2 * eps * a)) / (2 * eps**3)
+
+
+def _null_vectors(J):
+    """Unit right and left null vectors (v, w) of a (nearly) singular J (n, n)."""
+    U, _, Vt = np.linalg.svd(J)
+    return Vt[-1], U[:, -1]
+
+
+def _scale(y):
+    return max(1e-3, float(np.max(np.abs(y))))
+
+
+def cusp_coefficient(f, y, J):
+    """Normal-form coefficient c of a cusp point of y' = f(y) (Kuznetsov, sec. 8.2).
+
+    c = <w, C(v,v,v) + 3 B(v, h)> / 6 with J v = 0, w^T J = 0, <w, v> = 1 and
+    J h = -B(v, v) (h orthogonal to v). Independent of the orientation of v.
+    """
+    v, w = _null_vectors(J)
+    w = w / np.dot(w, v)
+    eps = 1e-4 * _scale(y)
+    Bvv = _second(f, y, v, v, eps)
+    h = np.linalg.lstsq(J, -Bvv, rcond=None)[0]
+    h = h - np.dot(h, v) * v
+    eps3 = 1e-3 * _scale(y)
+    return float(np.dot(w, _third(f, y, v, eps3) + 3 * _second(f, y, v, h, eps)) / 6.0)
+
+
+# --------------------------------------------------------------------------- test functions
+
+def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
+    """Test functions (z, tangent) -> float along a curve of ``kind``."""
+    field, n = ext.field, ext.n
+
+    def parts(z):
+        y, q = ext.split(z)
+        return y, q, field.jac(y, q)
+
+    if kind == "fold":
+        def cusp(z, t):
+            y, q, J = parts(z)
+            v, w = _null_vectors(J)
+            eps = 1e-4 * _scale(y)
+            fq = lambda yy: field.f(yy, q)      # noqa: E731
+            a = float(np.dot(w, _second(fq, y, v, v, eps)))
+            # a is odd in w and even in v: (w . v)(v . y') makes it orientation-free
+            ty = np.asarray(t, float)[:n]
+            return a * float(np.dot(w, v)) * float(np.dot(v, ty) / max(np.linalg.norm(ty), 1e-300))
+
+        def bt(z, t):
+            return float(characteristic_polynomial(parts(z)[2])[n - 2]) if n >= 2 else 1.0
+
+        def zh(z, t):
+            return float(hopf_function(parts(z)[2]))
+
+        return {"cusp": cusp, "bogdanov-takens": bt, "zero-hopf": zh}
+
+    def omega2(z, t):
+        return _hopf_pair(parts(z)[2])[2]
+
+    def zh(z, t):
+        return float(np.linalg.det(parts(z)[2]))
+
+    tests = {"bogdanov-takens": omega2, "zero-hopf": zh}
+    if n >= 4:
+        def hh(z, t):
+            lam, (i, j), _ = _hopf_pair(parts(z)[2])
+            rest = np.delete(lam, [i, j])
+            return float(np.sum(rest).real) if rest.size == 2 else float(np.prod(
+                [(rest[a] + rest[b]).real for a in range(rest.size) for b in range(a + 1, rest.size)]))
+        tests["hopf-hopf"] = hh
+    if lyapunov is not None:
+        def gh(z, t):
+            y, q, J = parts(z)
+            if _hopf_pair(J)[2] <= 0:
+                return np.nan
+            return float(lyapunov(lambda yy: field.f(yy, q), y, J))
+        tests["generalised-hopf"] = gh
+    return tests
+
+
+def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, curve: int,
+              lyapunov: Callable | None):
+    """The special point of test ``name`` at z, or None where the zero is not one."""
+    y, q = ext.split(z)
+    J = ext.field.jac(y, q)
+    lam, (i, j), w2 = _hopf_pair(J)
+    scale = max(float(np.max(np.abs(J))), 1e-300)
+    small = 1e-6 * scale
+    coefficient = w2
+    if curve_kind == "fold":
+        zero = int(np.argmin(np.abs(lam)))
+        others = np.delete(lam, zero)
+        if name == "cusp":
+            v, w = _null_vectors(J)
+            if abs(np.dot(w, v)) < 1e-4:        # the (w . v) factor: a Bogdanov-Takens point
+                return None
+            eps = 1e-4 * _scale(y)
+            fq = lambda yy: ext.field.f(yy, q)   # noqa: E731
+            a = abs(np.dot(w, _second(fq, y, v, v, eps)))
+            bvv = np.linalg.norm(_second(fq, y, v, v, eps)) + np.linalg.norm(_second(fq, y, w, w, eps))
+            if a > 1e-4 * max(bvv, 1e-300):    # the (v . y') factor: no cusp
+                return None
+            coefficient = cusp_coefficient(fq, y, J)
+        elif name == "bogdanov-takens":
+            if np.min(np.abs(others)) > small * 1e2:
+                return None
+            coefficient = 0.0
+        elif name == "zero-hopf":
+            pair = [(a, b) for a in range(others.size) for b in range(a + 1, others.size)]
+            if not pair:
+                return None
+            a, b = min(pair, key=lambda ab: abs(others[ab[0]] + others[ab[1]]))
+            w2 = float((others[a] * others[b]).real)
+            if w2 <= small**2:
+                return None
+            coefficient = w2
+    else:
+        if name == "bogdanov-takens":
+            coefficient = 0.0
+        elif w2 <= small**2:
+            return None
+        elif name == "hopf-hopf":
+            rest = np.delete(lam, [i, j])
+            if rest.size < 2 or float((rest[0] * rest[1]).real) <= small**2:
+                return None
+        elif name == "generalised-hopf":
+            coefficient = float(lyapunov(lambda yy: ext.field.f(yy, q), y, J)) if lyapunov else np.nan
+    return SpecialPoint(kind=name, q=q, y=y, curve=curve, converged=bool(converged),
+                        coefficient=float(coefficient), eigenvalues=lam)
+
+
+# --------------------------------------------------------------------------- continuation
+
+def _lyapunov():
+    try:
+        from .normal_form import first_lyapunov
+    except ImportError:      # pragma: no cover - the module ships with pendres
+        return None
+    return first_lyapunov
+
+
+def _follow_both(ext: _Extended, z0, tests, *, step, max_step):
+    """Continue from z0 in both directions; returns (points, tangents, events, stops, closed)."""
+    from .continuation import follow
+
+    n = ext.n
+    lo = np.concatenate([np.full(n, -np.inf), np.zeros(2)])
+    hi = np.concatenate([np.full(n, np.inf), np.ones(2)])
+    kw = dict(jac=ext.jacobian, step=step, min_step=MIN_STEP, max_step=max_step,
+              max_points=MAX_POINTS, bounds=(lo, hi), tests=tests, tol=TOL)
+    forward = follow(ext, z0, **kw)
+    if _is_closed(forward):
+        return forward.points, list(forward.events), ("closed", "closed"), True, forward
+    t0 = np.asarray(forward.tangents)[0]
+    backward = follow(ext, z0, direction=-t0, **kw)
+    pts = np.concatenate([backward.points[::-1], forward.points[1:]])
+    m = len(backward.points)
+    events = [(ev, m - 1 - ev.index) for ev in backward.events] + \
+             [(ev, m - 1 + ev.index) for ev in forward.events]
+    return pts, [e for e, _ in events], (backward.stop, forward.stop), False, forward
+
+
+def _clip(ext: _Extended, pts):
+    """Ends outside the box replaced by the curve's crossing of the box edge (Newton)."""
+    n = ext.n
+    pts = np.array(pts, float)
+    inside = np.all((pts[:, n:] >= -1e-12) & (pts[:, n:] <= 1 + 1e-12), axis=1)
+    if inside.all() or not inside.any():
+        return pts
+    first, last = np.flatnonzero(inside)[[0, -1]]
+    out = [pts[first:last + 1]]
+    for a, b, at_end in ((first, first - 1, False), (last, last + 1, True)):
+        if b < 0 or b >= len(pts):
+            continue
+        s_in, s_out = pts[a, n:], pts[b, n:]
+        best = None
+        for axis in range(2):
+            for edge in (0.0, 1.0):
+                d = s_out[axis] - s_in[axis]
+                if (s_out[axis] - edge) * (s_in[axis] - edge) > 0 or d == 0:
+                    continue
+                t = (edge - s_in[axis]) / d
+                if best is None or t < best[0]:
+                    best = (t, axis, edge)
+        if best is None:
+            continue
+        t, axis, edge = best
+        z, ok = _newton(ext, pts[a] + t * (pts[b] - pts[a]), axis, edge)
+        if ok:
+            out.insert(len(out) if at_end else 0, z[None])
+    return np.concatenate(out)
+
+
+def _is_closed(branch) -> bool:
+    return "clos" in str(branch.stop).lower()
+
+
+def _event_name(ev) -> str:
+    return getattr(ev, "name", None) or getattr(ev, "kind")
+
+
+def _on_curve(z, curve_pts, tol):
+    """Whether z lies within ``tol`` of the polyline ``curve_pts`` (m, d)."""
+    if len(curve_pts) == 0:
+        return False
+    a, b = curve_pts[:-1], curve_pts[1:]
+    if len(a) == 0:
+        return bool(np.linalg.norm(curve_pts[0] - z) <= tol)
+    d = b - a
+    t = np.clip(np.einsum("ij,ij->i", z - a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1)
+    dist = np.linalg.norm(a + t[:, None] * d - z, axis=1)
+    return bool(dist.min() <= tol)
+
+
+def follow_curves(field: VectorField, box: Box, seeds, *, step: float = STEP,
+                  max_step: float = MAX_STEP, lyapunov: Callable | None = None,
+                  codim2: bool = True) -> Curves:
+    """Continue every seed's curve through the box; seeds already on a curve are skipped.
+
+    ``seeds``: iterable of :class:`Seed`. ``lyapunov(f, y, J) -> l1`` (default
+    :func:`pendres.normal_form.first_lyapunov`) is used for generalised Hopf points.
+    """
+    lyapunov = lyapunov or (_lyapunov() if codim2 else None)
+    curves, points = [], []
+    scaled = []     # per curve, its points in scaled coordinates
+    n_seeds = 0
+    for seed in seeds:
+        n_seeds += 1
+        z0 = np.concatenate([np.asarray(seed.y, float), box.to_unit(seed.q)])
+        if np.any(z0[field.n:] < -1e-12) or np.any(z0[field.n:] > 1 + 1e-12):
+            continue
+        if any(c.kind == seed.kind and _on_curve(z0, s, 0.05 * max_step)
+               for c, s in zip(curves, scaled)):
+            continue
+        ext = _Extended(field, box, seed.kind, z0)
+        tests = _tests(ext, seed.kind, lyapunov) if codim2 else None
+        pts, events, stops, closed, _ = _follow_both(ext, z0, tests, step=step, max_step=max_step)
+        pts = _clip(ext, pts)
+        y, q = ext.split(pts)
+        index = len(curves)
+        curves.append(Curve(kind=seed.kind, q=q, y=y, stop=tuple(str(s) for s in stops),
+                            closed=closed))
+        scaled.append(pts)
+        for ev in events:
+            p = _classify(ext, seed.kind, _event_name(ev), np.asarray(ev.x, float),
+                          getattr(ev, "converged", False), index, lyapunov)
+            if p is not None:
+                points.append(p)
+    return Curves(parameters=field.parameters, box=box, curves=tuple(_hopf_parts(curves, field)),
+                  points=tuple(_unique(points, box, field.n)), seeds=n_seeds)
+
+
+def _hopf_parts(curves, field: VectorField):
+    """Hopf curves cut to their parts with omega^2 > 0 (the rest are neutral saddles)."""
+    out = []
+    for c in curves:
+        if c.kind != "hopf":
+            out.append(c)
+            continue
+        J = field.jac(c.y, c.q)
+        w2 = np.array([_hopf_pair(Jk)[2] for Jk in J])
+        good = w2 > 0
+        if good.all():
+            out.append(c)
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], good.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a >= 2:
+                out.append(Curve(kind="hopf", q=c.q[a:b], y=c.y[a:b],
+                                 stop=(c.stop[0] if a == 0 else "bogdanov-takens",
+                                       c.stop[1] if b == len(good) else "bogdanov-takens"),
+                                 closed=False))
+    return out
+
+
+def _unique(points, box: Box, n: int):
+    """One special point per place and kind (a BT or ZH point is found on two curves)."""
+    kept = []
+    for p in sorted(points, key=lambda p: not p.converged):
+        z = np.concatenate([p.y, box.to_unit(p.q)])
+        if any(k.kind == p.kind and np.linalg.norm(np.concatenate([k.y, box.to_unit(k.q)]) - z)
+               <= 1e3 * SAME for k in kept):
+            continue
+        kept.append(p)
+    return kept
+
+
+def crossings(field: VectorField, box: Box, curve: Curve, axis: int, value: float):
+    """Points where ``curve`` crosses q[axis] = value, refined on the extended system.
+
+    Returns a list of (y (n,), q (2,), converged). The refinement is Newton's method
+    on the same equations the curve solves, with that parameter held fixed.
+    """
+    s = (curve.q[:, axis] - value)
+    idx = np.flatnonzero(np.sign(s[:-1]) * np.sign(s[1:]) <= 0)
+    unit = (value - box.lo[axis]) / box.width[axis]
+    out = []
+    for i in idx:
+        t = s[i] / (s[i] - s[i + 1]) if s[i] != s[i + 1] else 0.0
+        y = curve.y[i] + t * (curve.y[i + 1] - curve.y[i])
+        q = curve.q[i] + t * (curve.q[i + 1] - curve.q[i])
+        z0 = np.concatenate([y, box.to_unit(q)])
+        ext = _Extended(field, box, curve.kind, z0)
+        z, ok = _newton(ext, z0, axis, unit)
+        yy, qq = ext.split(z)
+        out.append((yy, qq, ok))
+    return out
+
+
+# --------------------------------------------------------------------------- the slow flow
+
+def slowflow_field(params, coefficients: str, x: str, y: str) -> VectorField:
+    """The Cartesian slow flow (44)-(47) as a field in the two parameters (x, y).
+
+    The one place where this module meets today's model: ``f(u, q)``, ``jac(u, q)`` with
+    u (..., 4) = (u1, v1, u2, v2) and q (..., 2) = (x, y) values.
+    """
+    from .slowflow import jacobian_cartesian, rhs_cartesian
+    from .sweeps import flow_along
+
+    cache = {}
+
+    def flow(q):
+        # f and J are asked at the same parameters in turn: build each flow once
+        q = np.asarray(q, float)
+        key = (q.shape, q.tobytes())
+        hit = cache.get(key)
+        if hit is None:
+            if len(cache) > 8:
+                cache.clear()
+            hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]})
+        return hit
+
+    return VectorField(f=lambda u, q: rhs_cartesian(u, flow(q)),
+                       jac=lambda u, q: jacobian_cartesian(u, flow(q)), n=4, parameters=(x, y))
+
+
+#: Seeding lines: how many lines along each axis, and points per line.
+SEED_LINES = (8, 8)
+SEED_NUM = 81
+
+
+def _line_values(lo, hi, k):
+    return lo + (hi - lo) * (np.arange(k) + 0.5) / k
+
+
+def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
+               lines=SEED_LINES, num: int = SEED_NUM, solver=None):
+    """Seeds on the fold and Hopf curves from lines across the box.
+
+    ``lines[0]`` lines along x at fixed y values, ``lines[1]`` along y at fixed x,
+    ``num`` points each, all solved in one vectorised call of the complete steady-state
+    solver (:func:`pendres.steady.solve`). The states are sorted by a2 and real roots
+    appear or vanish in adjacent pairs (see :mod:`pendres.sweeps`), so
+
+    * where the count drops by two between neighbours, the closest adjacent pair on the
+      richer side is a fold's two states: their midpoint starts Newton's method on
+      (f = 0, det J = 0) with the line's fixed parameter held;
+    * where the count stays, slot k continues slot k, and a sign change of
+      det(2 J (.) I) with omega^2 > 0 on both sides starts Newton on the Hopf system.
+
+    Any converged point is a point of some curve, which is all a seed must be.
+    This is a one-parameter sweep without its branch bookkeeping: the curves need a
+    point on each, not the sweep's branches.
+    """
+    from .slowflow import to_cartesian
+    from .sweeps import flow_along
+
+    if solver is None:
+        from .steady import solve as solver
+    field = slowflow_field(params, coefficients, x, y)
+    qs = []
+    for axis, count in ((0, lines[0]), (1, lines[1])):
+        run = np.linspace(box.lo[axis], box.hi[axis], num)
+        for fixed in _line_values(box.lo[1 - axis], box.hi[1 - axis], count):
+            q = np.empty((num, 2))
+            q[:, axis], q[:, 1 - axis] = run, fixed
+            qs.append((axis, q))
+    Q = np.stack([q for _, q in qs])                                   # (L, num, 2)
+    states = solver(flow_along(params, coefficients, {x: Q[..., 0], y: Q[..., 1]}))
+    pol = np.stack([np.asarray(getattr(states, k), float) for k in ("a1", "theta1", "a2", "theta2")], -1)
+    U = to_cartesian(pol)                                              # (L, num, K, 4)
+    count = np.asarray(states.count)
+    seeds = []
+    for line, (axis, q) in enumerate(qs):
+        seeds.extend(_line_fold_seeds(field, box, U[line], count[line], q, axis))
+        seeds.extend(_line_hopf_seeds(field, box, U[line], count[line], q, axis))
+    return seeds
+
+
+def _seed_newton(field, box, kind, u, q, axis):
+    z0 = np.concatenate([u, box.to_unit(q)])
+    ext = _Extended(field, box, kind, z0)
+    z, ok = _newton(ext, z0, 1 - axis, z0[field.n + 1 - axis])
+    if not ok:
+        return None
+    yy, qq = ext.split(z)
+    return Seed(kind, yy, qq)
+
+
+def _line_fold_seeds(field, box, U, count, q, axis):
+    seeds = []
+    for i in np.flatnonzero(np.abs(np.diff(count)) >= 2):
+        rich = i if count[i] > count[i + 1] else i + 1
+        u = U[rich, :count[rich]]
+        gaps = np.linalg.norm(np.diff(u, axis=0), axis=1)
+        if gaps.size == 0:
+            continue
+        k = int(np.argmin(gaps))
+        seed = _seed_newton(field, box, "fold", 0.5 * (u[k] + u[k + 1]), q[rich], axis)
+        if seed is not None:
+            seeds.append(seed)
+    return seeds
+
+
+def _line_hopf_seeds(field, box, U, count, q, axis):
+    ok = np.all(np.isfinite(U), axis=-1)                                # (num, K)
+    J = field.jac(np.where(ok[..., None], U, 0.0), q[:, None, :])
+    H = np.where(ok, hopf_function(J), np.nan)
+    c = characteristic_polynomial(J)
+    w2 = np.where(ok, c[..., 2] / c[..., 0], np.nan) if field.n == 4 else np.ones(ok.shape)
+    same = (count[:-1] == count[1:])[:, None] & ok[:-1] & ok[1:]
+    ii, kk = np.nonzero(same & (np.sign(H[:-1]) != np.sign(H[1:])) & (w2[:-1] > 0) & (w2[1:] > 0))
+    seeds = []
+    for i, k in zip(ii, kk):
+        t = H[i, k] / (H[i, k] - H[i + 1, k])
+        seed = _seed_newton(field, box, "hopf", U[i, k] + t * (U[i + 1, k] - U[i, k]),
+                            q[i] + t * (q[i + 1] - q[i]), axis)
+        if seed is not None:
+            seeds.append(seed)
+    return seeds
+
+
+def find_curves(params, coefficients: str, x: str, x_range, y: str, y_range, *,
+                lines=SEED_LINES, num: int = SEED_NUM, solver=None, codim2: bool = True) -> Curves:
+    """Every fold and Hopf curve of the slow flow in the box x_range x y_range.
+
+    ``x_range``, ``y_range``: (from, to). Seeds come from :func:`line_seeds`; the
+    curves do not depend on any map grid.
+    """
+    from .errors import SceneError
+    from .sweeps import check_parameter, check_value
+
+    check_parameter(x, "map.x.parameter")
+    check_parameter(y, "map.y.parameter")
+    if x == y:
+        raise SceneError("map.y.parameter", y, f"a parameter other than map.x.parameter ({x})")
+    lo = np.array([min(x_range), min(y_range)], float)
+    hi = np.array([max(x_range), max(y_range)], float)
+    for name, key, k in ((x, "map.x", 0), (y, "map.y", 1)):
+        if not hi[k] > lo[k]:
+            raise SceneError(f"{key}.to", float(hi[k]), f"a value different from {key}.from")
+        check_value(params, name, lo[k], f"{key}.from")
+        check_value(params, name, hi[k], f"{key}.to")
+    box = Box(lo, hi)
+    seeds = line_seeds(params, coefficients, x, y, box, lines=lines, num=num, solver=solver)
+    field = slowflow_field(params, coefficients, x, y)
+    return follow_curves(field, box, seeds, codim2=codim2)
+
+
+def amplitudes(state):
+    """a_k = hypot of the state pair (2k, 2k+1): (m, n) -> (m, n // 2)."""
+    state = np.asarray(state, float)
+    return np.hypot(state[..., 0::2], state[..., 1::2])
