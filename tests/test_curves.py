@@ -164,17 +164,6 @@ def test_bogdanov_takens_normal_form():
 
 # --------------------------------------------------------------------------- linear algebra
 
-def test_bialternate_determinant_is_the_product_of_eigenvalue_pair_sums():
-    rng = np.random.default_rng(3)
-    for n in (2, 3, 4, 5):
-        A = rng.normal(size=(n, n))
-        lam = np.linalg.eigvals(A)
-        ref = np.prod([lam[i] + lam[j] for i in range(n) for j in range(i + 1, n)]).real
-        assert C.hopf_function(A) == pytest.approx(ref, rel=1e-10)
-        assert np.sort_complex(np.linalg.eigvals(C.bialternate(A))) == pytest.approx(
-            np.sort_complex(np.array([lam[i] + lam[j] for i in range(n) for j in range(i + 1, n)])), rel=1e-9)
-
-
 def test_characteristic_polynomial_and_routh_hurwitz_quantity_for_n4():
     from pendres.stability import characteristic_coefficients
     rng = np.random.default_rng(5)
@@ -254,7 +243,14 @@ def test_fig6_curves_and_cusp(fig6):
     sx, sy = cusps[0].q
     above = solve(flow_along(scene.params, scene.coefficients, {"sigma2": np.linspace(-0.1, 0, 401), "c2": sy + 1e-5}))
     below = solve(flow_along(scene.params, scene.coefficients, {"sigma2": np.linspace(-0.1, 0, 401), "c2": sy - 1e-4}))
-    assert np.all(np.asarray(above.count) == 1) and np.any(np.asarray(below.count) == 3)
+    assert np.all(np.asarray(above.count) == 1)
+    # just below it the wedge is narrow: between the fold curve's two crossings, 3 states
+    field = C.slowflow_field(scene.params, scene.coefficients, "sigma2", "c2")
+    hits = sorted(h[1][0] for h in C.crossings(field, curves.box, folds[0], 1, sy - 1e-4))
+    assert len(hits) == 2 and abs(hits[1] - hits[0]) < 1e-3
+    mid = solve(flow_along(scene.params, scene.coefficients, {"sigma2": 0.5 * (hits[0] + hits[1]),
+                                                              "c2": sy - 1e-4}))
+    assert int(mid.count) == 3
 
 
 def test_fig6_sweep_folds_lie_on_the_curve(fig6):

@@ -18,7 +18,7 @@ For a vector field y' = f(y, q), y in R^n (the Cartesian slow flow (44)-(47): n 
   which is divided by its gradient norm at the seed.
 
 * a **Hopf curve** is ``f = 0, det(2 J (.) I) = 0`` with ``2 J (.) I`` the bialternate
-  product (:func:`bialternate`), whose determinant is prod_{i<j} (lambda_i + lambda_j);
+  product (:func:`pendres.normal_form.bialternate`), whose determinant is prod_{i<j} (lambda_i + lambda_j);
   for n = 4 it equals the Routh-Hurwitz quantity G1 G2 G3 - G3^2 - G1^2 G4 of
   section 6 (the Gammas of :func:`pendres.stability.characteristic_coefficients`).
   It vanishes where a pair lambda = +-i omega crosses the imaginary axis (Hopf) and
@@ -94,44 +94,11 @@ def characteristic_polynomial(J):
     return c
 
 
-def _bialternate_index(n):
-    pairs = [(p, q) for p in range(1, n) for q in range(p)]
-    return pairs
-
-
-def bialternate(J):
-    """The bialternate product 2 J (.) I, shape (..., m, m), m = n (n - 1) / 2.
-
-    Rows and columns are the index pairs (p, q), p > q (Kuznetsov, Elements, eq.
-    (10.57) / Govaerts). Its eigenvalues are lambda_i + lambda_j, i < j, so its
-    determinant vanishes at Hopf points and neutral saddles.
-    """
-    J = np.asarray(J, dtype=float)
-    n = J.shape[-1]
-    pairs = _bialternate_index(n)
-    m = len(pairs)
-    out = np.zeros(J.shape[:-2] + (m, m))
-    for i, (p, q) in enumerate(pairs):
-        for j, (r, s) in enumerate(pairs):
-            if r == p and s == q:
-                out[..., i, j] = J[..., p, p] + J[..., q, q]
-            elif r == q:
-                out[..., i, j] = -J[..., p, s]
-            elif s == p:
-                out[..., i, j] = -J[..., q, r]
-            elif r == p:
-                out[..., i, j] = J[..., q, s]
-            elif s == q:
-                out[..., i, j] = J[..., p, r]
-    return out
-
-
 def hopf_function(J):
-    """det(2 J (.) I) = prod_{i<j} (lambda_i + lambda_j), (..., n, n) -> (...)."""
-    J = np.asarray(J, dtype=float)
-    if J.shape[-1] < 2:
-        return np.ones(J.shape[:-2])
-    return np.linalg.det(bialternate(J))
+    """det(2 J (.) I) = prod_{i<j} (lambda_i + lambda_j), (..., n, n) -> (...):
+    :func:`pendres.normal_form.hopf_test`."""
+    from .normal_form import hopf_test
+    return hopf_test(J)
 
 
 def _hopf_pair(J):
@@ -307,15 +274,16 @@ def _newton(ext: _Extended, z0, axis: int, value: float, iterations: int = 30):
 # --------------------------------------------------------------------------- multilinear forms
 
 def _second(f, y, a, b, eps):
-    """B(a, b) = d^2 f(y)[a, b] by central differences (polarisation)."""
-    return (f(y + eps * (a + b)) - f(y + eps * (a - b)) - f(y - eps * (a - b))
-            + f(y - eps * (a + b))) / (4 * eps**2)
+    """B(a, b) = d^2 f(y)[a, b] for real a, b (:mod:`pendres.normal_form`'s differences)."""
+    from .normal_form import _bilinear
+    return _bilinear(f, y, eps)(np.asarray(a, float), np.asarray(b, float)).real
 
 
 def _third(f, y, a, eps):
-    """C(a, a, a) = d^3 f(y)[a, a, a] by central differences."""
-    return (f(y + 2 * eps * a) - 2 * f(y + eps * a) + 2 * f(y - eps * a)
-            - f(y - 2 * eps * a)) / (2 * eps**3)
+    """C(a, a, a) = d^3 f(y)[a, a, a] for real a (:mod:`pendres.normal_form`'s differences)."""
+    from .normal_form import _trilinear
+    a = np.asarray(a, float)
+    return _trilinear(f, y, eps)(a, a, a).real
 
 
 def _null_vectors(J):
@@ -463,8 +431,8 @@ def _follow_both(ext: _Extended, z0, tests, *, step, max_step):
     from .continuation import follow
 
     n = ext.n
-    lo = np.concatenate([np.full(n, -np.inf), np.zeros(2)])
-    hi = np.concatenate([np.full(n, np.inf), np.ones(2)])
+    lo = np.concatenate([np.full(n, np.nan), np.zeros(2)])
+    hi = np.concatenate([np.full(n, np.nan), np.ones(2)])
     kw = dict(jac=ext.jacobian, step=step, min_step=MIN_STEP, max_step=max_step,
               max_points=MAX_POINTS, bounds=(lo, hi), tests=tests, tol=TOL)
     forward = follow(ext, z0, **kw)
