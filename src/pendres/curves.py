@@ -197,12 +197,12 @@ class _Extended:
 
     def __init__(self, field: VectorField, box: Box, kind: str, z0):
         self.field, self.box, self.kind, self.n = field, box, kind, field.n
-        self.s_f = 1.0
-        self.s_g = 1.0
-        J = field.jac(z0[:self.n], box.from_unit(z0[self.n:]))
-        self.s_f = max(float(np.max(np.abs(J))), 1e-300)
-        grad = self.jacobian(z0)[-1]
-        self.s_g = max(float(np.linalg.norm(grad)), 1e-300)
+        self.s_f = self.s_g = 1.0
+        self._last = None
+        z0 = np.asarray(z0, float)
+        self.s_f = max(float(np.max(np.abs(self._evaluate(z0)[2]))), 1e-300)
+        self._last = None
+        self.s_g = max(float(np.linalg.norm(self._evaluate(z0)[1][-1])), 1e-300)
 
     def split(self, z):
         z = np.asarray(z, float)
@@ -211,28 +211,33 @@ class _Extended:
     def test(self, J):
         return np.linalg.det(J) if self.kind == "fold" else hopf_function(J)
 
+    def _evaluate(self, z):
+        """(F (n+1,), dF/dz (n+1, n+2), J (n, n)) at one z, from one batched call of the
+        field at z and at its 2 (n+2) central-difference neighbours (the continuation
+        asks for F and its Jacobian at the same point in turn)."""
+        if self._last is not None and np.array_equal(self._last[0], z):
+            return self._last[1]
+        n, m = self.n, self.n + 2
+        h = FD_STEP * np.maximum(1.0, np.abs(z))
+        e = np.eye(m) * h[None, :]
+        y, q = self.split(np.concatenate([z + e, z - e, z[None]]))
+        f = self.field.f(y, q)
+        J = self.field.jac(y, q)
+        g = self.test(J)
+        F = np.concatenate([f[-1] / self.s_f, [g[-1] / self.s_g]])
+        D = np.empty((n + 1, m))
+        D[:n, :n] = J[-1] / self.s_f
+        D[:n, n:] = ((f[n:m] - f[m + n:2 * m]) / (2 * h[n:, None])).T / self.s_f
+        D[n] = (g[:m] - g[m:2 * m]) / (2 * h) / self.s_g
+        out = (F, D, J[-1])
+        self._last = (np.array(z), out)
+        return out
+
     def __call__(self, z):
-        y, q = self.split(z)
-        f = self.field.f(y, q) / self.s_f
-        g = self.test(self.field.jac(y, q)) / self.s_g
-        return np.concatenate([f, np.asarray(g)[..., None]], axis=-1)
+        return self._evaluate(np.asarray(z, float))[0]
 
     def jacobian(self, z):
-        z = np.asarray(z, float)
-        n = self.n
-        h = FD_STEP * np.maximum(1.0, np.abs(z))
-        e = np.eye(n + 2) * h[None, :]
-        shifted = np.concatenate([z + e, z - e])          # (2(n+2), n+2)
-        y, q = self.split(shifted)
-        f = self.field.f(y, q)
-        g = self.test(self.field.jac(y, q))
-        m = n + 2
-        out = np.empty((n + 1, n + 2))
-        out[:n, n:] = ((f[:m] - f[m:]) / (2 * h)[:, None]).T[:, n:] / self.s_f
-        y0, q0 = self.split(z)
-        out[:n, :n] = self.field.jac(y0, q0) / self.s_f
-        out[n] = (g[:m] - g[m:]) / (2 * h) / self.s_g
-        return out
+        return self._evaluate(np.asarray(z, float))[1]
 
     def fixed(self, axis: int, value: float):
         """The square system with unit parameter ``axis`` held at ``value``: (z without it)."""
