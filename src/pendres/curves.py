@@ -754,3 +754,107 @@ def amplitudes(state):
     """a_k = hypot of the state pair (2k, 2k+1): (m, n) -> (m, n // 2)."""
     state = np.asarray(state, float)
     return np.hypot(state[..., 0::2], state[..., 1::2])
+
+
+# --------------------------------------------------------------------------- records
+
+def _state_columns(y):
+    """a1, a2, theta1, theta2 from Cartesian states (..., 4) (pairs (u_k, v_k))."""
+    y = np.asarray(y, float)
+    a = amplitudes(y)
+    th = np.arctan2(y[..., 1::2], y[..., 0::2])
+    return {"a1": a[..., 0], "a2": a[..., 1], "theta1": th[..., 0], "theta2": th[..., 1]}
+
+
+def record(c: Curves) -> dict:
+    """JSON-ready: the two axes, each curve (kind, x, y, a1, a2, theta1, theta2, stop,
+    closed) and each special point (kind, AUTO label, x, y, a1, a2, ..., coefficient)."""
+    x, y = c.parameters
+    curves = []
+    for k, cv in enumerate(c.curves):
+        cols = _state_columns(cv.y)
+        curves.append({"kind": cv.kind, "x": cv.q[:, 0].tolist(), "y": cv.q[:, 1].tolist(),
+                       **{n: v.tolist() for n, v in cols.items()},
+                       "stop": list(cv.stop), "closed": bool(cv.closed)})
+    points = []
+    for p in c.points:
+        cols = _state_columns(p.y)
+        points.append({"kind": p.kind, "label": p.label, "x": float(p.q[0]), "y": float(p.q[1]),
+                       **{n: float(v) for n, v in cols.items()}, "curve": int(p.curve),
+                       "coefficient": float(p.coefficient), "converged": bool(p.converged)})
+    return {"x": {"parameter": x, "from": float(c.box.lo[0]), "to": float(c.box.hi[0])},
+            "y": {"parameter": y, "from": float(c.box.lo[1]), "to": float(c.box.hi[1])},
+            "curves": curves, "points": points}
+
+
+def layout(c: Curves) -> tuple[dict, list, dict]:
+    """Scales and arrays of the curves for an output file (see :func:`pendres.sweeps.map_layout`).
+
+    Dimensions: ``curve_point`` (all curves' points, curve after curve), ``curve`` and
+    ``special``. Per point ``curve_<x>``, ``curve_<y>``, ``curve_a1`` ... and
+    ``curve_id``; per curve ``curve_kind``, ``curve_start``, ``curve_length``,
+    ``curve_closed``; per special point ``special_kind`` (flags), ``special_<x>``, ...
+    """
+    x, y = c.parameters
+    m = sum(len(cv.q) for cv in c.curves)
+    q = np.concatenate([cv.q for cv in c.curves]) if c.curves else np.zeros((0, 2))
+    ys = np.concatenate([cv.y for cv in c.curves]) if c.curves else np.zeros((0, 4))
+    cid = np.concatenate([np.full(len(cv.q), k) for k, cv in enumerate(c.curves)]) if c.curves \
+        else np.zeros(0, np.int64)
+    lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
+    scales = {"curve_point": np.arange(m), "curve": np.arange(len(c.curves)),
+              "special": np.arange(len(c.points))}
+    cols = _state_columns(ys) if m else {n: np.zeros(0) for n in ("a1", "a2", "theta1", "theta2")}
+    arrays = [(f"curve_{x}", q[:, 0], ("curve_point",), {"long_name": f"{x} along the curves"}),
+              (f"curve_{y}", q[:, 1], ("curve_point",), {"long_name": f"{y} along the curves"})]
+    arrays += [(f"curve_{n}", v, ("curve_point",), {"long_name": f"{n} of the state on the curve"})
+               for n, v in cols.items()]
+    arrays += [("curve_id", cid.astype(np.int64), ("curve_point",), {"long_name": "curve of each point"}),
+               ("curve_kind", np.array([CURVE_KINDS.index(cv.kind) for cv in c.curves], np.int8),
+                ("curve",), {"flag_values": np.arange(len(CURVE_KINDS), dtype=np.int8),
+                             "flag_meanings": " ".join(CURVE_KINDS), "long_name": "kind of curve"}),
+               ("curve_start", np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+                if len(lengths) else np.zeros(0, np.int64), ("curve",),
+                {"long_name": "index of the curve's first point along curve_point"}),
+               ("curve_length", lengths, ("curve",), {"long_name": "number of points of the curve"}),
+               ("curve_closed", np.array([cv.closed for cv in c.curves], np.int8), ("curve",),
+                {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "no yes",
+                 "long_name": "closed curve"})]
+    kinds = tuple(POINT_KINDS)
+    pq = np.array([p.q for p in c.points]).reshape(-1, 2)
+    py = np.array([p.y for p in c.points]).reshape(len(c.points), -1)
+    pcols = _state_columns(py) if c.points else {n: np.zeros(0) for n in ("a1", "a2", "theta1", "theta2")}
+    arrays += [("special_kind", np.array([kinds.index(p.kind) for p in c.points], np.int8), ("special",),
+                {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds),
+                 "long_name": "kind of codimension-2 point (AUTO: "
+                              + ", ".join(POINT_KINDS[k] for k in kinds) + ")"}),
+               (f"special_{x}", pq[:, 0], ("special",), {"long_name": f"{x} at the special point"}),
+               (f"special_{y}", pq[:, 1], ("special",), {"long_name": f"{y} at the special point"})]
+    arrays += [(f"special_{n}", v, ("special",), {"long_name": f"{n} at the special point"})
+               for n, v in pcols.items()]
+    arrays += [("special_curve", np.array([p.curve for p in c.points], np.int64), ("special",),
+                {"long_name": "curve the point was found on"}),
+               ("special_coefficient", np.array([p.coefficient for p in c.points], float), ("special",),
+                {"long_name": "cusp: normal-form coefficient c; generalised Hopf: l1; else omega^2"}),
+               ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
+                {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "no yes",
+                 "long_name": "refined (else the secant estimate)"})]
+    return scales, arrays, {"curves_x": x, "curves_y": y}
+
+
+def summary(c: Curves) -> str:
+    """A few lines: the curves and the special points."""
+    x, y = c.parameters
+    lines = [f"curves in {x} [{c.box.lo[0]:g}, {c.box.hi[0]:g}] x {y} [{c.box.lo[1]:g}, {c.box.hi[1]:g}]: "
+             + ", ".join(f"{sum(cv.kind == k for cv in c.curves)} {k}" for k in CURVE_KINDS)]
+    for k, cv in enumerate(c.curves):
+        end = "closed" if cv.closed else " / ".join(cv.stop)
+        lines.append(f"  {k}: {cv.kind}, {len(cv.q)} points, {x} {cv.q[:, 0].min():.6g}..{cv.q[:, 0].max():.6g}, "
+                     f"{y} {cv.q[:, 1].min():.6g}..{cv.q[:, 1].max():.6g} ({end})")
+    for p in c.points:
+        cols = _state_columns(p.y)
+        extra = f", c = {p.coefficient:.6g}" if p.kind == "cusp" else ""
+        lines.append(f"  {p.label} {p.kind}: {x} = {p.q[0]:.10g}, {y} = {p.q[1]:.10g}, "
+                     f"a1 = {cols['a1']:.6g}, a2 = {cols['a2']:.6g}{extra}"
+                     + ("" if p.converged else " (not refined)"))
+    return "\n".join(lines)

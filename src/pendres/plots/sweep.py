@@ -77,9 +77,10 @@ def response(result, path, title: str | None = None) -> None:
     save(fig, path)
 
 
-def count_map(m, path, title: str | None = None) -> None:
+def count_map(m, path, title: str | None = None, curves=None) -> None:
     """Number of steady states (left) and of stable ones (right) over the grid; the
-    boundaries where the numbers change (fold curves) are drawn as black lines."""
+    boundaries where the numbers change (fold curves) are drawn as black lines, and the
+    continued fold and Hopf curves (:mod:`pendres.curves`) over them when given."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.6), sharey=True)
     top = int(max(m.count.max(), 1))
@@ -92,6 +93,9 @@ def count_map(m, path, title: str | None = None) -> None:
             ax.contour(m.x_values, m.y_values, data, levels=0.5 * (values[1:] + values[:-1]),
                        colors="black", linewidths=0.6)
         fig.colorbar(mesh, ax=ax, ticks=range(top + 1), label=f"number of {name}")
+        if curves is not None:
+            from .curves import draw
+            draw(ax, curves, legend=ax is axes[0])
         ax.set_xlabel(_label(m.x))
     axes[0].set_ylabel(_label(m.y))
     if title:
