@@ -148,11 +148,16 @@ class Box:
 
 @dataclass(frozen=True)
 class Seed:
-    """A point (y, q) on a fold or Hopf curve (e.g. a sweep's refined fold)."""
+    """A point (y, q) on a fold or Hopf curve (e.g. a sweep's refined fold), or an
+    estimate of one on a line of parameter ``fixed`` = ``q[fixed]``, known to lie
+    between ``interval`` (two values of the other parameter): refined by Newton with
+    q[fixed] held, unless a curve found before already crosses that interval."""
 
     kind: str           # "fold" | "hopf"
     y: np.ndarray       # (n,)
     q: np.ndarray       # (2,)
+    fixed: int | None = None
+    interval: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -452,6 +457,35 @@ def _follow_both(ext: _Extended, z0, tests, *, step, max_step):
     return pts, [e for e, _ in events], (backward.stop, forward.stop), False, forward
 
 
+def _crosses(curve: Curve, seed: Seed) -> bool:
+    """Whether ``curve`` crosses the seed's line q[fixed] = value inside its interval."""
+    k = seed.fixed
+    value = seed.q[k]
+    s = curve.q[:, k] - value
+    idx = np.flatnonzero(np.sign(s[:-1]) * np.sign(s[1:]) <= 0)
+    if idx.size == 0:
+        return False
+    t = s[idx] / np.where(s[idx] != s[idx + 1], s[idx] - s[idx + 1], 1.0)
+    run = curve.q[idx, 1 - k] + t * (curve.q[idx + 1, 1 - k] - curve.q[idx, 1 - k])
+    a, b = min(seed.interval), max(seed.interval)
+    return bool(np.any((run >= a) & (run <= b)))
+
+
+def _refine_seed(field: VectorField, box: Box, seed: Seed):
+    """Newton on the extended system with q[seed.fixed] held; None if it fails or leaves."""
+    z0 = np.concatenate([np.asarray(seed.y, float), box.to_unit(seed.q)])
+    ext = _Extended(field, box, seed.kind, z0)
+    z, ok = _newton(ext, z0, seed.fixed, z0[field.n + seed.fixed])
+    if not ok:
+        return None
+    y, q = ext.split(z)
+    a, b = min(seed.interval), max(seed.interval)
+    width = b - a
+    if not (a - 2 * width <= q[1 - seed.fixed] <= b + 2 * width):
+        return None       # converged onto some curve, far from the count change: its own seed will do
+    return Seed(seed.kind, y, q)
+
+
 def _clip(ext: _Extended, pts):
     """Ends outside the box replaced by the curve's crossing of the box edge (Newton)."""
     n = ext.n
@@ -518,6 +552,12 @@ def follow_curves(field: VectorField, box: Box, seeds, *, step: float = STEP,
     n_seeds = 0
     for seed in seeds:
         n_seeds += 1
+        if seed.fixed is not None:
+            if any(c.kind == seed.kind and _crosses(c, seed) for c in curves):
+                continue
+            seed = _refine_seed(field, box, seed)
+            if seed is None:
+                continue
         z0 = np.concatenate([np.asarray(seed.y, float), box.to_unit(seed.q)])
         if np.any(z0[field.n:] < -1e-12) or np.any(z0[field.n:] > 1 + 1e-12):
             continue
@@ -646,12 +686,14 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
     appear or vanish in adjacent pairs (see :mod:`pendres.sweeps`), so
 
     * where the count drops by two between neighbours, the closest adjacent pair on the
-      richer side is a fold's two states: their midpoint starts Newton's method on
-      (f = 0, det J = 0) with the line's fixed parameter held;
+      richer side is a fold's two states: their midpoint is an estimate for Newton's
+      method on (f = 0, det J = 0) with the line's fixed parameter held;
     * where the count stays, slot k continues slot k, and a sign change of
-      det(2 J (.) I) with omega^2 > 0 on both sides starts Newton on the Hopf system.
+      det(2 J (.) I) with omega^2 > 0 on both sides estimates a point of a Hopf curve.
 
-    Any converged point is a point of some curve, which is all a seed must be.
+    The estimates are refined in :func:`follow_curves` only when no curve found before
+    crosses their interval; any converged point is a point of some curve, which is all
+    a seed must be.
     This is a one-parameter sweep without its branch bookkeeping: the curves need a
     point on each, not the sweep's branches.
     """
@@ -680,14 +722,9 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
     return seeds
 
 
-def _seed_newton(field, box, kind, u, q, axis):
-    z0 = np.concatenate([u, box.to_unit(q)])
-    ext = _Extended(field, box, kind, z0)
-    z, ok = _newton(ext, z0, 1 - axis, z0[field.n + 1 - axis])
-    if not ok:
-        return None
-    yy, qq = ext.split(z)
-    return Seed(kind, yy, qq)
+def _estimate(kind, u, q, axis, qa, qb):
+    return Seed(kind, np.asarray(u, float), np.asarray(q, float), fixed=1 - axis,
+                interval=(float(qa[axis]), float(qb[axis])))
 
 
 def _line_fold_seeds(field, box, U, count, q, axis):
@@ -699,9 +736,7 @@ def _line_fold_seeds(field, box, U, count, q, axis):
         if gaps.size == 0:
             continue
         k = int(np.argmin(gaps))
-        seed = _seed_newton(field, box, "fold", 0.5 * (u[k] + u[k + 1]), q[rich], axis)
-        if seed is not None:
-            seeds.append(seed)
+        seeds.append(_estimate("fold", 0.5 * (u[k] + u[k + 1]), q[rich], axis, q[i], q[i + 1]))
     return seeds
 
 
@@ -716,10 +751,8 @@ def _line_hopf_seeds(field, box, U, count, q, axis):
     seeds = []
     for i, k in zip(ii, kk):
         t = H[i, k] / (H[i, k] - H[i + 1, k])
-        seed = _seed_newton(field, box, "hopf", U[i, k] + t * (U[i + 1, k] - U[i, k]),
-                            q[i] + t * (q[i + 1] - q[i]), axis)
-        if seed is not None:
-            seeds.append(seed)
+        seeds.append(_estimate("hopf", U[i, k] + t * (U[i + 1, k] - U[i, k]),
+                               q[i] + t * (q[i + 1] - q[i]), axis, q[i], q[i + 1]))
     return seeds
 
 
