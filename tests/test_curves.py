@@ -272,3 +272,81 @@ def test_fig6_sweep_folds_lie_on_the_curve(fig6):
             assert np.max(np.abs(best[0] - u)) < 1e-8
             checked += 1
     assert checked >= 4
+
+
+@pytest.mark.slow
+def test_fig6_paper_coefficients_all_boundaries_and_their_points():
+    """The printed coefficients give up to 7 states: three fold curves with three cusps,
+    Hopf curves between Bogdanov-Takens points, a zero-Hopf point. Each special point is
+    checked on the eigenvalues of the slow flow's Jacobian at it; the count map is checked
+    against the fold curves as above."""
+    from pendres.config import load_scene
+    from pendres.slowflow import jacobian_cartesian
+    from pendres.sweeps import count_map, flow_along
+    from conftest import ROOT
+    scene = load_scene(ROOT / "configs" / "fig6.yaml")
+    box = ((-0.1, 0.0), (0.0005, 0.03))
+    curves = C.find_curves(scene.params, "paper", "sigma2", box[0], "c2", box[1])
+    kinds = sorted(p.kind for p in curves.points)
+    assert kinds.count("cusp") == 3 and kinds.count("bogdanov-takens") >= 2
+    for p in curves.points:
+        J = jacobian_cartesian(p.y, flow_along(scene.params, "paper", {"sigma2": p.q[0], "c2": p.q[1]}))
+        lam = np.linalg.eigvals(J)
+        lam = lam[np.argsort(np.abs(lam))]
+        tol = 1e-6 * np.abs(J).max()
+        if p.kind == "bogdanov-takens":           # a double zero eigenvalue
+            assert np.abs(lam[1]) < 1e2 * tol
+        elif p.kind == "zero-hopf":               # zero and +-i omega
+            pair = lam[1:][np.argsort(np.abs(lam[1:].real))][:2]
+            assert np.abs(lam[0]) < tol and np.all(np.abs(pair.real) < tol) and np.abs(pair[0].imag) > 1e3 * tol
+        else:                                     # cusp: a simple zero
+            assert np.abs(lam[0]) < tol < np.abs(lam[1])
+    m = count_map(scene.params, "paper", "sigma2", np.linspace(*box[0], 121), "c2", np.linspace(*box[1], 71))
+    assert set(np.unique(m.count)) == {1, 3, 5, 7}
+    n, worst = _count_changes_explained(curves, m)
+    assert n > 100 and worst <= 1.0
+    # the Hopf curves carry a pair +-i omega (the neutral-saddle parts are cut off)
+    hopf = [c for c in curves.curves if c.kind == "hopf"]
+    assert hopf
+    for c in hopf:
+        J = jacobian_cartesian(c.y, flow_along(scene.params, "paper", {"sigma2": c.q[:, 0], "c2": c.q[:, 1]}))
+        lam = np.linalg.eigvals(J)
+        crit = np.take_along_axis(lam, np.argsort(np.abs(lam.real), axis=1), axis=1)[:, 0]
+        assert np.all(np.abs(crit.real) < 1e-6 * np.abs(J).max()) and np.all(np.abs(crit.imag) > 0)
+
+
+def test_generalised_hopf_point_of_the_bautin_normal_form():
+    # z' = (b1 + i) z + b2 z |z|^2 - z |z|^4: Hopf at b1 = 0 with l1 = 2 b2 (normal_form's
+    # convention for z' = i z + c z |z|^2 in (Re z, Im z)): a generalised Hopf point at b = 0.
+    def f(y, q):
+        y, q = np.asarray(y, float), np.asarray(q, float)
+        x, v = y[..., 0], y[..., 1]
+        r2 = x * x + v * v
+        g = q[..., 0] + q[..., 1] * r2 - r2 * r2
+        return np.stack(np.broadcast_arrays(g * x - v, x + g * v), -1)
+
+    def jac(y, q):
+        y, q = np.asarray(y, float), np.asarray(q, float)
+        x, v = y[..., 0], y[..., 1]
+        r2 = x * x + v * v
+        g = q[..., 0] + q[..., 1] * r2 - r2 * r2
+        dg = 2 * q[..., 1] - 4 * r2                   # dg/d(r2) times 2
+        J = np.zeros(np.broadcast(x, q[..., 0]).shape + (2, 2))
+        J[..., 0, 0] = g + dg * x * x
+        J[..., 0, 1] = dg * x * v - 1
+        J[..., 1, 0] = 1 + dg * x * v
+        J[..., 1, 1] = g + dg * v * v
+        return J
+
+    field = C.VectorField(f, jac, 2, ("b1", "b2"))
+    from pendres.normal_form import first_lyapunov
+    assert first_lyapunov(field.at(np.array([0.0, 0.3])), np.zeros(2), jac(np.zeros(2), np.array([0.0, 0.3]))) \
+        == pytest.approx(0.6, rel=1e-6)
+    box = C.Box(np.array([-0.5, -1.0]), np.array([0.5, 1.0]))
+    res = C.follow_curves(field, box, [C.Seed("hopf", np.zeros(2), np.array([0.0, -0.5]))])
+    assert len(res.curves) == 1 and res.curves[0].kind == "hopf"
+    assert np.max(np.abs(res.curves[0].q[:, 0])) < 1e-10
+    assert res.curves[0].q[:, 1].min() == pytest.approx(-1) and res.curves[0].q[:, 1].max() == pytest.approx(1)
+    gh = [p for p in res.points if p.kind == "generalised-hopf"]
+    assert [p.kind for p in res.points] == ["generalised-hopf"] and gh[0].label == "GH"
+    assert np.max(np.abs(gh[0].q)) < 1e-6 and abs(gh[0].coefficient) < 1e-5

@@ -126,6 +126,17 @@ class VectorField:
     jac: Callable
     n: int
     parameters: tuple = ("x", "y")
+    #: f is a polynomial of degree <= 3 in y (every slow flow of pendres): the
+    #: difference formulas of its multilinear forms are then exact at any step
+    cubic: bool = False
+    #: optional ``frozen(q) -> (y -> f(y, q))``, a faster f at fixed parameters
+    frozen: Callable | None = None
+
+    def at(self, q) -> Callable:
+        """y -> f(y, q) at fixed parameters q (2,)."""
+        if self.frozen is not None:
+            return self.frozen(q)
+        return lambda y: self.f(y, q)
 
 
 @dataclass(frozen=True)
@@ -337,7 +348,7 @@ def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
             y, q, J = parts(z)
             v, w = _null_vectors(J)
             eps = 1e-4 * _scale(y)
-            fq = lambda yy: field.f(yy, q)      # noqa: E731
+            fq = field.at(q)
             a = float(np.dot(w, _second(fq, y, v, v, eps)))
             # a is odd in w and even in v: (w . v)(v . y') makes it orientation-free
             ty = np.asarray(t, float)[:n]
@@ -370,7 +381,7 @@ def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
             y, q, J = parts(z)
             if _hopf_pair(J)[2] <= 0:
                 return np.nan
-            return float(lyapunov(lambda yy: field.f(yy, q), y, J))
+            return _l1(field, y, q, J, lyapunov)
         tests["generalised-hopf"] = gh
     return tests
 
@@ -392,7 +403,7 @@ def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, cu
             if abs(np.dot(w, v)) < 1e-4:        # the (w . v) factor: a Bogdanov-Takens point
                 return None
             eps = 1e-4 * _scale(y)
-            fq = lambda yy: ext.field.f(yy, q)   # noqa: E731
+            fq = ext.field.at(q)
             a = abs(np.dot(w, _second(fq, y, v, v, eps)))
             bvv = np.linalg.norm(_second(fq, y, v, v, eps)) + np.linalg.norm(_second(fq, y, w, w, eps))
             if a > 1e-4 * max(bvv, 1e-300):    # the (v . y') factor: no cusp
@@ -421,12 +432,25 @@ def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, cu
             if rest.size < 2 or float((rest[0] * rest[1]).real) <= small**2:
                 return None
         elif name == "generalised-hopf":
-            coefficient = float(lyapunov(lambda yy: ext.field.f(yy, q), y, J)) if lyapunov else np.nan
+            if not converged or np.min(np.abs(lam)) <= 1e-6 * scale:
+                return None      # l1 changes sign through a pole at a zero-Hopf point, not a zero
+            coefficient = _l1(ext.field, y, q, J, lyapunov) if lyapunov else np.nan
     return SpecialPoint(kind=name, q=q, y=y, curve=curve, converged=bool(converged),
                         coefficient=float(coefficient), eigenvalues=lam)
 
 
 # --------------------------------------------------------------------------- continuation
+
+def _l1(field: VectorField, y, q, J, lyapunov) -> float:
+    """First Lyapunov coefficient at (y, q); for a cubic field with the multilinear forms
+    of :mod:`pendres.normal_form` at one step (exact there), else as ``lyapunov`` chooses."""
+    f = field.at(q)
+    from .normal_form import _bilinear, _trilinear, first_lyapunov
+    if field.cubic and lyapunov is first_lyapunov:
+        h = 1e-2 * max(1.0, float(np.max(np.abs(y))))
+        return float(lyapunov(f, y, J, h=h, B=_bilinear(f, y, h), C=_trilinear(f, y, h)))
+    return float(lyapunov(f, y, J))
+
 
 def _lyapunov():
     try:
@@ -663,8 +687,13 @@ def slowflow_field(params, coefficients: str, x: str, y: str) -> VectorField:
             hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]})
         return hit
 
+    def frozen(q):
+        fl = flow(q)
+        return lambda u: rhs_cartesian(u, fl)
+
     return VectorField(f=lambda u, q: rhs_cartesian(u, flow(q)),
-                       jac=lambda u, q: jacobian_cartesian(u, flow(q)), n=4, parameters=(x, y))
+                       jac=lambda u, q: jacobian_cartesian(u, flow(q)), n=4, parameters=(x, y),
+                       cubic=True, frozen=frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.
