@@ -245,7 +245,7 @@ def test_fig6_curves_and_cusp(fig6):
     below = solve(flow_along(scene.params, scene.coefficients, {"sigma2": np.linspace(-0.1, 0, 401), "c2": sy - 1e-4}))
     assert np.all(np.asarray(above.count) == 1)
     # just below it the wedge is narrow: between the fold curve's two crossings, 3 states
-    field = C.slowflow_field(scene.params, scene.coefficients, "sigma2", "c2")
+    field = C.model_field(scene.params, scene.coefficients, "sigma2", "c2")
     hits = sorted(h[1][0] for h in C.crossings(field, curves.box, folds[0], 1, sy - 1e-4))
     assert len(hits) == 2 and abs(hits[1] - hits[0]) < 1e-3
     mid = solve(flow_along(scene.params, scene.coefficients, {"sigma2": 0.5 * (hits[0] + hits[1]),
@@ -256,7 +256,7 @@ def test_fig6_curves_and_cusp(fig6):
 def test_fig6_sweep_folds_lie_on_the_curve(fig6):
     from pendres.sweeps import sweep
     scene, box, curves = fig6
-    field = C.slowflow_field(scene.params, scene.coefficients, "sigma2", "c2")
+    field = C.model_field(scene.params, scene.coefficients, "sigma2", "c2")
     checked = 0
     for c2 in (0.0031, 0.0123, 0.0201):      # not on a seeding line
         s = sweep(scene.params.replace(c2=c2), scene.coefficients, "sigma2", np.linspace(-0.1, 0, 401))

@@ -45,12 +45,14 @@ The cusp's normal-form coefficient c = <w, C(v,v,v) + 3 B(v, h)> / 6, J h = -B(v
 <w, v> = 1 (Kuznetsov, Elements of Applied Bifurcation Theory, sec. 8.2) is reported.
 
 All kernels are pure functions on arrays; the slow flow enters through
-:func:`slowflow_field` only (two callables ``f(y, q)``, ``jac(y, q)``).
+:func:`model_field` only (two callables ``f(y, q)``, ``jac(y, q)`` from the model's
+``rhs`` and ``jacobian``). Records, files and plots: :mod:`pendres.records`,
+:func:`pendres.io_hdf5.write`, :mod:`pendres.plots.curves`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -204,6 +206,18 @@ class Curves:
     curves: tuple       # of Curve
     points: tuple       # of SpecialPoint
     seeds: int = 0      # seeds tried (each either started a curve or lay on one)
+    amplitudes: tuple = ("a1", "a2")        # the model's names of the state pairs
+    phases: tuple = ("theta1", "theta2")
+    grid: object = None                     # the CountMap drawn under the curves, if any
+
+    def columns(self, y) -> dict:
+        """Amplitudes and phases of Cartesian states y (..., n): name -> (...)."""
+        y = np.asarray(y, float)
+        out = {}
+        for k, (a, t) in enumerate(zip(self.amplitudes, self.phases)):
+            out[a] = np.hypot(y[..., 2 * k], y[..., 2 * k + 1])
+            out[t] = np.arctan2(y[..., 2 * k + 1], y[..., 2 * k])
+        return out
 
 
 # --------------------------------------------------------------------------- extended systems
@@ -665,15 +679,18 @@ def crossings(field: VectorField, box: Box, curve: Curve, axis: int, value: floa
 
 # --------------------------------------------------------------------------- the slow flow
 
-def slowflow_field(params, coefficients: str, x: str, y: str) -> VectorField:
-    """The Cartesian slow flow (44)-(47) as a field in the two parameters (x, y).
+def model_field(params, coefficients: str, x: str, y: str, model=None) -> VectorField:
+    """A slow-flow model (:mod:`pendres.models`) as a field in the two parameters (x, y).
 
-    The one place where this module meets today's model: ``f(u, q)``, ``jac(u, q)`` with
-    u (..., 4) = (u1, v1, u2, v2) and q (..., 2) = (x, y) values.
+    The one place where this module meets a model: ``f(u, q) = model.rhs(u, flow)``,
+    ``jac(u, q) = model.jacobian(u, flow)`` with the model's flow at q (..., 2) = (x, y)
+    values. Every slow flow of pendres is a polynomial of degree <= 3 in the state
+    (:mod:`pendres.normal_form`), hence ``cubic``.
     """
-    from .slowflow import jacobian_cartesian, rhs_cartesian
+    from . import models
     from .sweeps import flow_along
 
+    m = models.get(model)
     cache = {}
 
     def flow(q):
@@ -684,16 +701,15 @@ def slowflow_field(params, coefficients: str, x: str, y: str) -> VectorField:
         if hit is None:
             if len(cache) > 8:
                 cache.clear()
-            hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]})
+            hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]}, m)
         return hit
 
     def frozen(q):
         fl = flow(q)
-        return lambda u: rhs_cartesian(u, fl)
+        return lambda u: m.rhs(u, fl)
 
-    return VectorField(f=lambda u, q: rhs_cartesian(u, flow(q)),
-                       jac=lambda u, q: jacobian_cartesian(u, flow(q)), n=4, parameters=(x, y),
-                       cubic=True, frozen=frozen)
+    return VectorField(f=lambda u, q: m.rhs(u, flow(q)), jac=lambda u, q: m.jacobian(u, flow(q)),
+                       n=m.n_state, parameters=(x, y), cubic=True, frozen=frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.
@@ -706,12 +722,12 @@ def _line_values(lo, hi, k):
 
 
 def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
-               lines=SEED_LINES, num: int = SEED_NUM, solver=None):
+               lines=SEED_LINES, num: int = SEED_NUM, solver=None, model=None):
     """Seeds on the fold and Hopf curves from lines across the box.
 
     ``lines[0]`` lines along x at fixed y values, ``lines[1]`` along y at fixed x,
-    ``num`` points each, all solved in one vectorised call of the complete steady-state
-    solver (:func:`pendres.steady.solve`). The states are sorted by a2 and real roots
+    ``num`` points each, all solved in one vectorised call of the model's complete
+    steady-state solver (``model.solve``). The states are sorted by a2 and real roots
     appear or vanish in adjacent pairs (see :mod:`pendres.sweeps`), so
 
     * where the count drops by two between neighbours, the closest adjacent pair on the
@@ -726,12 +742,13 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
     This is a one-parameter sweep without its branch bookkeeping: the curves need a
     point on each, not the sweep's branches.
     """
-    from .slowflow import to_cartesian
+    from . import models
+    from .models.base import cartesian
     from .sweeps import flow_along
 
-    if solver is None:
-        from .steady import solve as solver
-    field = slowflow_field(params, coefficients, x, y)
+    m = models.get(model)
+    solver = solver or m.solve
+    field = model_field(params, coefficients, x, y, m)
     qs = []
     for axis, count in ((0, lines[0]), (1, lines[1])):
         run = np.linspace(box.lo[axis], box.hi[axis], num)
@@ -740,9 +757,9 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
             q[:, axis], q[:, 1 - axis] = run, fixed
             qs.append((axis, q))
     Q = np.stack([q for _, q in qs])                                   # (L, num, 2)
-    states = solver(flow_along(params, coefficients, {x: Q[..., 0], y: Q[..., 1]}))
-    pol = np.stack([np.asarray(getattr(states, k), float) for k in ("a1", "theta1", "a2", "theta2")], -1)
-    U = to_cartesian(pol)                                              # (L, num, K, 4)
+    states = solver(flow_along(params, coefficients, {x: Q[..., 0], y: Q[..., 1]}, m))
+    names = [n for pair in zip(m.amplitudes, m.phases) for n in pair]   # a1, theta1, a2, theta2
+    U = cartesian(np.stack([np.asarray(getattr(states, k), float) for k in names], -1))   # (L, num, K, n)
     count = np.asarray(states.count)
     seeds = []
     for line, (axis, q) in enumerate(qs):
@@ -786,137 +803,41 @@ def _line_hopf_seeds(field, box, U, count, q, axis):
 
 
 def find_curves(params, coefficients: str, x: str, x_range, y: str, y_range, *,
-                lines=SEED_LINES, num: int = SEED_NUM, solver=None, codim2: bool = True) -> Curves:
+                lines=SEED_LINES, num: int = SEED_NUM, solver=None, codim2: bool = True,
+                model=None) -> Curves:
     """Every fold and Hopf curve of the slow flow in the box x_range x y_range.
 
     ``x_range``, ``y_range``: (from, to). Seeds come from :func:`line_seeds`; the
     curves do not depend on any map grid.
     """
+    from . import models
     from .errors import SceneError
-    from .sweeps import check_parameter, check_value
+    from .sweeps import check_distinct, check_parameter, check_value
 
-    check_parameter(x, "map.x.parameter")
-    check_parameter(y, "map.y.parameter")
-    if x == y:
-        raise SceneError("map.y.parameter", y, f"a parameter other than map.x.parameter ({x})")
+    m = models.get(model)
+    check_parameter(x, "map.x.parameter", model=m)
+    check_parameter(y, "map.y.parameter", model=m)
+    check_distinct(x, y)
     lo = np.array([min(x_range), min(y_range)], float)
     hi = np.array([max(x_range), max(y_range)], float)
-    for name, key, k in ((x, "map.x", 0), (y, "map.y", 1)):
+    for name, key, k, rng in ((x, "map.x", 0, x_range), (y, "map.y", 1, y_range)):
         if not hi[k] > lo[k]:
-            raise SceneError(f"{key}.to", float(hi[k]), f"a value different from {key}.from")
-        check_value(params, name, lo[k], f"{key}.from")
-        check_value(params, name, hi[k], f"{key}.to")
+            raise SceneError(f"{key}.to", float(rng[1]), f"a value different from {key}.from")
+        check_value(params, name, rng[0], f"{key}.from")
+        check_value(params, name, rng[1], f"{key}.to")
     box = Box(lo, hi)
-    seeds = line_seeds(params, coefficients, x, y, box, lines=lines, num=num, solver=solver)
-    field = slowflow_field(params, coefficients, x, y)
-    return follow_curves(field, box, seeds, codim2=codim2)
+    seeds = line_seeds(params, coefficients, x, y, box, lines=lines, num=num, solver=solver, model=m)
+    field = model_field(params, coefficients, x, y, m)
+    res = follow_curves(field, box, seeds, codim2=codim2)
+    return replace(res, amplitudes=tuple(m.amplitudes), phases=tuple(m.phases))
 
 
-def amplitudes(state):
-    """a_k = hypot of the state pair (2k, 2k+1): (m, n) -> (m, n // 2)."""
-    state = np.asarray(state, float)
-    return np.hypot(state[..., 0::2], state[..., 1::2])
-
-
-# --------------------------------------------------------------------------- records
-
-def _state_columns(y):
-    """a1, a2, theta1, theta2 from Cartesian states (..., 4) (pairs (u_k, v_k))."""
-    y = np.asarray(y, float)
-    a = amplitudes(y)
-    th = np.arctan2(y[..., 1::2], y[..., 0::2])
-    return {"a1": a[..., 0], "a2": a[..., 1], "theta1": th[..., 0], "theta2": th[..., 1]}
-
-
-def record(c: Curves) -> dict:
-    """JSON-ready: the two axes, each curve (kind, x, y, a1, a2, theta1, theta2, stop,
-    closed) and each special point (kind, AUTO label, x, y, a1, a2, ..., coefficient)."""
-    x, y = c.parameters
-    curves = []
-    for k, cv in enumerate(c.curves):
-        cols = _state_columns(cv.y)
-        curves.append({"kind": cv.kind, "x": cv.q[:, 0].tolist(), "y": cv.q[:, 1].tolist(),
-                       **{n: v.tolist() for n, v in cols.items()},
-                       "stop": list(cv.stop), "closed": bool(cv.closed)})
-    points = []
-    for p in c.points:
-        cols = _state_columns(p.y)
-        points.append({"kind": p.kind, "label": p.label, "x": float(p.q[0]), "y": float(p.q[1]),
-                       **{n: float(v) for n, v in cols.items()}, "curve": int(p.curve),
-                       "coefficient": float(p.coefficient), "converged": bool(p.converged)})
-    return {"x": {"parameter": x, "from": float(c.box.lo[0]), "to": float(c.box.hi[0])},
-            "y": {"parameter": y, "from": float(c.box.lo[1]), "to": float(c.box.hi[1])},
-            "curves": curves, "points": points}
-
-
-def layout(c: Curves) -> tuple[dict, list, dict]:
-    """Scales and arrays of the curves for an output file (see :func:`pendres.sweeps.map_layout`).
-
-    Dimensions: ``curve_point`` (all curves' points, curve after curve), ``curve`` and
-    ``special``. Per point ``curve_<x>``, ``curve_<y>``, ``curve_a1`` ... and
-    ``curve_id``; per curve ``curve_kind``, ``curve_start``, ``curve_length``,
-    ``curve_closed``; per special point ``special_kind`` (flags), ``special_<x>``, ...
-    """
-    x, y = c.parameters
-    m = sum(len(cv.q) for cv in c.curves)
-    q = np.concatenate([cv.q for cv in c.curves]) if c.curves else np.zeros((0, 2))
-    ys = np.concatenate([cv.y for cv in c.curves]) if c.curves else np.zeros((0, 4))
-    cid = np.concatenate([np.full(len(cv.q), k) for k, cv in enumerate(c.curves)]) if c.curves \
-        else np.zeros(0, np.int64)
-    lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
-    scales = {"curve_point": np.arange(m), "curve": np.arange(len(c.curves)),
-              "special": np.arange(len(c.points))}
-    cols = _state_columns(ys) if m else {n: np.zeros(0) for n in ("a1", "a2", "theta1", "theta2")}
-    arrays = [(f"curve_{x}", q[:, 0], ("curve_point",), {"long_name": f"{x} along the curves"}),
-              (f"curve_{y}", q[:, 1], ("curve_point",), {"long_name": f"{y} along the curves"})]
-    arrays += [(f"curve_{n}", v, ("curve_point",), {"long_name": f"{n} of the state on the curve"})
-               for n, v in cols.items()]
-    arrays += [("curve_id", cid.astype(np.int64), ("curve_point",), {"long_name": "curve of each point"}),
-               ("curve_kind", np.array([CURVE_KINDS.index(cv.kind) for cv in c.curves], np.int8),
-                ("curve",), {"flag_values": np.arange(len(CURVE_KINDS), dtype=np.int8),
-                             "flag_meanings": " ".join(CURVE_KINDS), "long_name": "kind of curve"}),
-               ("curve_start", np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
-                if len(lengths) else np.zeros(0, np.int64), ("curve",),
-                {"long_name": "index of the curve's first point along curve_point"}),
-               ("curve_length", lengths, ("curve",), {"long_name": "number of points of the curve"}),
-               ("curve_closed", np.array([cv.closed for cv in c.curves], np.int8), ("curve",),
-                {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "no yes",
-                 "long_name": "closed curve"})]
-    kinds = tuple(POINT_KINDS)
-    pq = np.array([p.q for p in c.points]).reshape(-1, 2)
-    py = np.array([p.y for p in c.points]).reshape(len(c.points), -1)
-    pcols = _state_columns(py) if c.points else {n: np.zeros(0) for n in ("a1", "a2", "theta1", "theta2")}
-    arrays += [("special_kind", np.array([kinds.index(p.kind) for p in c.points], np.int8), ("special",),
-                {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds),
-                 "long_name": "kind of codimension-2 point (AUTO: "
-                              + ", ".join(POINT_KINDS[k] for k in kinds) + ")"}),
-               (f"special_{x}", pq[:, 0], ("special",), {"long_name": f"{x} at the special point"}),
-               (f"special_{y}", pq[:, 1], ("special",), {"long_name": f"{y} at the special point"})]
-    arrays += [(f"special_{n}", v, ("special",), {"long_name": f"{n} at the special point"})
-               for n, v in pcols.items()]
-    arrays += [("special_curve", np.array([p.curve for p in c.points], np.int64), ("special",),
-                {"long_name": "curve the point was found on"}),
-               ("special_coefficient", np.array([p.coefficient for p in c.points], float), ("special",),
-                {"long_name": "cusp: normal-form coefficient c; generalised Hopf: l1; else omega^2"}),
-               ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
-                {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "no yes",
-                 "long_name": "refined (else the secant estimate)"})]
-    return scales, arrays, {"curves_x": x, "curves_y": y}
-
-
-def summary(c: Curves) -> str:
-    """A few lines: the curves and the special points."""
-    x, y = c.parameters
-    lines = [f"curves in {x} [{c.box.lo[0]:g}, {c.box.hi[0]:g}] x {y} [{c.box.lo[1]:g}, {c.box.hi[1]:g}]: "
-             + ", ".join(f"{sum(cv.kind == k for cv in c.curves)} {k}" for k in CURVE_KINDS)]
-    for k, cv in enumerate(c.curves):
-        end = "closed" if cv.closed else " / ".join(cv.stop)
-        lines.append(f"  {k}: {cv.kind}, {len(cv.q)} points, {x} {cv.q[:, 0].min():.6g}..{cv.q[:, 0].max():.6g}, "
-                     f"{y} {cv.q[:, 1].min():.6g}..{cv.q[:, 1].max():.6g} ({end})")
-    for p in c.points:
-        cols = _state_columns(p.y)
-        extra = f", c = {p.coefficient:.6g}" if p.kind == "cusp" else ""
-        lines.append(f"  {p.label} {p.kind}: {x} = {p.q[0]:.10g}, {y} = {p.q[1]:.10g}, "
-                     f"a1 = {cols['a1']:.6g}, a2 = {cols['a2']:.6g}{extra}"
-                     + ("" if p.converged else " (not refined)"))
-    return "\n".join(lines)
+def curves_scene(scene, x_axis, y_axis, *, grid: bool = False, solver=None, progress=None) -> Curves:
+    """The curves of a scene in the box of ``x_axis`` x ``y_axis`` (their ends; ``num`` is the
+    grid's), with the count map on that grid under them when ``grid``."""
+    res = find_curves(scene.params, scene.coefficients, x_axis.parameter, (x_axis.start, x_axis.stop),
+                      y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model)
+    if grid:
+        from .sweeps import map_scene
+        res = replace(res, grid=map_scene(scene, x_axis, y_axis, solver=solver, progress=progress))
+    return res

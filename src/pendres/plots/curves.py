@@ -26,7 +26,7 @@ def draw(ax, curves, legend: bool = True) -> None:
         ax.legend(loc="best", fontsize=8, framealpha=0.8)
 
 
-def figure(curves, path, title: str | None = None) -> None:
+def plot_curves(curves, path, title: str | None = None) -> None:
     """The curves alone in the box of their two parameters."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 4.6))
