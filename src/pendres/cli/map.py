@@ -21,16 +21,21 @@ def _axis_options(f):
 @click.command("map", cls=common.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[X Y] SCENE")
 @_axis_options
+@click.option("--curves", "with_curves", is_flag=True,
+              help="Also continue the fold and Hopf curves and their special points (cusp, "
+                   "Bogdanov-Takens, ...) in the box and draw them over the counts.")
 @common.set_option
-@common.output_option(help_text="Write the counts to this HDF5 file.")
+@common.output_option(help_text="Write the counts (and the curves) to this HDF5 file.")
 @common.plot_option
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, plot, fmt, quiet):
+def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrides, output, plot,
+            fmt, quiet):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
-    X, Y and their ranges default to the scene's map section.
+    X, Y and their ranges default to the scene's map section. With --curves the exact
+    boundaries too (`pendres curves` gives them without the grid).
     """
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     common.check_outputs(output, plot)
@@ -39,9 +44,17 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, p
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     with common.progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
-        result = sweeps.map_scene(sc, ax, ay, progress=advance)
+        if with_curves:
+            from ..curves import curves_scene
+            result = curves_scene(sc, ax, ay, grid=True, progress=advance)
+        else:
+            result = sweeps.map_scene(sc, ax, ay, progress=advance)
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import plot_count_map
-        plot_count_map(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+        title = f"{sc.path or 'scene'} ({sc.coefficients} coefficients)"
+        if with_curves:
+            plot_count_map(result.grid, plot, title=title, curves=result)
+        else:
+            plot_count_map(result, plot, title=title)
     common.echo_result(result, sc, fmt)

@@ -1,0 +1,53 @@
+"""``pendres curves``: fold and Hopf curves in two parameters with their special points."""
+
+from __future__ import annotations
+
+import click
+
+from . import common
+
+
+def _box_options(f):
+    for axis in ("y", "x"):
+        f = click.option(f"--{axis}-to", f"{axis}_to", type=float, default=None,
+                         help=f"Last value of {axis.upper()} (default: map.{axis}.to).")(f)
+        f = click.option(f"--{axis}-from", f"{axis}_from", type=float, default=None,
+                         help=f"First value of {axis.upper()} (default: map.{axis}.from).")(f)
+    return f
+
+
+@click.command("curves", cls=common.OneLineCommand)
+@click.argument("args", nargs=-1, metavar="[X Y] SCENE")
+@_box_options
+@common.set_option
+@common.output_option(help_text="Write the curves and special points to this HDF5 file.")
+@common.plot_option
+@common.format_option
+@common.quiet_option
+@common.guarded
+def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quiet):
+    """Fold and Hopf curves of SCENE in the box X x Y, continued exactly, with their cusp,
+    Bogdanov-Takens, zero-Hopf, Hopf-Hopf and generalised-Hopf points (AUTO's CP, BT, ZH,
+    HH, GH).
+
+    X, Y and the box default to the scene's map section (its num is not used: the curves
+    do not depend on a grid; `pendres map --curves` draws them over the counts).
+    """
+    (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
+    common.check_outputs(output, plot)
+    sc = common.load(scene, overrides)
+    from ..curves import curves_scene
+    from .axes import resolve_map
+    sx, sy = sc.map if sc.map else (None, None)
+
+    def num(axis, name):     # the grid size is irrelevant; take the scene's when it applies
+        same = axis is not None and (name is None or axis.parameter == name)
+        return None if same else 2
+
+    ax, ay = resolve_map(sc, x, y, (x_from, x_to, num(sx, x)), (y_from, y_to, num(sy, y)))
+    result = curves_scene(sc, ax, ay)
+    common.write_output(output, result, sc)
+    if plot:
+        from ..plots.curves import plot_curves
+        plot_curves(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+    common.echo_result(result, sc, fmt)
