@@ -289,6 +289,9 @@ def test_fig6_paper_coefficients_all_boundaries_and_their_points():
     curves = C.find_curves(scene.params, "paper", "sigma2", box[0], "c2", box[1])
     kinds = sorted(p.kind for p in curves.points)
     assert kinds.count("cusp") == 3 and kinds.count("bogdanov-takens") >= 2
+    for p in curves.points:                       # each point lies on the curve it names
+        on = curves.curves[p.curve]
+        assert np.min(np.linalg.norm(curves.box.to_unit(on.q) - curves.box.to_unit(p.q), axis=1)) < 0.05
     for p in curves.points:
         J = jacobian_cartesian(p.y, flow_along(scene.params, "paper", {"sigma2": p.q[0], "c2": p.q[1]}))
         lam = np.linalg.eigvals(J)

@@ -48,6 +48,10 @@ _EXPORTS = {
     "count_map": "sweeps",
     "sweep_scene": "sweeps",
     "map_scene": "sweeps",
+    # fold and Hopf curves in two parameters
+    "find_curves": "curves",
+    "curves_scene": "curves",
+    "Curves": "curves",
     # slow-flow models and the output convention
     "models": ("models", None),
     "record": "records",

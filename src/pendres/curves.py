@@ -178,7 +178,7 @@ class SpecialPoint:
     kind: str           # a key of POINT_KINDS
     q: np.ndarray       # (2,)
     y: np.ndarray       # (n,)
-    curve: int          # index of the curve it was found on
+    curve: int          # index of the curve it was found on (-1: on a neutral-saddle part)
     converged: bool     # refined to TOL (else the bisection estimate)
     coefficient: float  # cusp: normal-form c; generalised Hopf: l1 at the point (~0); else omega^2
     eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
@@ -616,8 +616,22 @@ def follow_curves(field: VectorField, box: Box, seeds, *, step: float = STEP,
                           getattr(ev, "converged", False), index, lyapunov)
             if p is not None:
                 points.append(p)
-    return Curves(parameters=field.parameters, box=box, curves=tuple(_hopf_parts(curves, field)),
-                  points=tuple(_unique(points, box, field.n)), seeds=n_seeds)
+    # the reported curves: Hopf curves cut to their Hopf parts; points renumbered to them
+    out, parts_of = [], []
+    for c in curves:
+        parts = _hopf_parts([c], field)
+        parts_of.append(list(range(len(out), len(out) + len(parts))))
+        out.extend(parts)
+
+    def renumber(p):
+        parts = parts_of[p.curve]
+        if not parts:
+            return replace(p, curve=-1)
+        near = [np.min(np.linalg.norm(box.to_unit(out[k].q) - box.to_unit(p.q), axis=1)) for k in parts]
+        return replace(p, curve=parts[int(np.argmin(near))])
+
+    return Curves(parameters=field.parameters, box=box, curves=tuple(out),
+                  points=tuple(renumber(p) for p in _unique(points, box, field.n)), seeds=n_seeds)
 
 
 def _hopf_parts(curves, field: VectorField):
