@@ -11,6 +11,7 @@ Run: python scripts/bench_curves.py
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -63,22 +64,38 @@ def main() -> None:
     t_map = benchlib.best_of(count_map, repeat=1)
     m = count_map()
     n_changes, worst = _worst_cell_distance(result, m)
-    kinds = ", ".join(f"{sum(c.kind == k for c in result.curves)} {k}" for k in C.CURVE_KINDS)
-    points = ", ".join(f"{p.label} at ({p.q[0]:.6g}, {p.q[1]:.6g})" for p in result.points) or "none"
-    n_pts = sum(len(c.q) for c in result.curves)
+
+    def paper():        # the printed coefficients: 3 fold curves, 2 Hopf curves, CP, BT, ZH points
+        return C.find_curves(params, "paper", "sigma2", BOX[0], "c2", BOX[1])
+
+    rich = paper()
+    t_paper = benchlib.best_of(paper, repeat=1)
+    load = os.getloadavg()[0]
+
+    def found(res):
+        kinds = ", ".join(f"{sum(c.kind == k for c in res.curves)} {k}" for k in C.CURVE_KINDS)
+        labels = [p.label for p in res.points]
+        pts = ", ".join(f"{labels.count(k)} {k}" for k in dict.fromkeys(labels)) or "none"
+        return f"{kinds} curve(s) ({sum(len(c.q) for c in res.curves)} points); special points: {pts}"
+
     body = f"""## curves
 
-`python scripts/bench_curves.py`: the Fig. 6 scene (`configs/fig6.yaml`, derived coefficients),
-box sigma2 in [-0.1, 0] x c2 in [0.0005, 0.03].
+`python scripts/bench_curves.py`: the Fig. 6 scene (`configs/fig6.yaml`), box sigma2 in
+[-0.1, 0] x c2 in [0.0005, 0.03]; every time is the best of the runs made, all in the same
+process (load average {load:.1f} during the run: the ratios, not the seconds, carry over).
 
 | computation | time | ratio |
 |---|---|---|
-| all fold and Hopf curves with their special points (`pendres.curves.find_curves`) | {t_curves:.3f} s | 1 |
-| 400 x 400 count map of the same box (`pendres.sweeps.count_map`) | {t_map:.3f} s | {t_map / t_curves:.1f} |
+| all fold and Hopf curves with their special points (`pendres.curves.find_curves`), derived coefficients | {t_curves:.3f} s | 1 |
+| 400 x 400 count map of the same box (`pendres.sweeps.count_map`), derived coefficients | {t_map:.3f} s | {t_map / t_curves:.1f} |
+| all curves and special points, printed coefficients (`coefficients: paper`, up to 7 states) | {t_paper:.3f} s | {t_paper / t_curves:.1f} |
 
-Found: {kinds} curve(s), {n_pts} points; special points: {points}.
-Every one of the {n_changes} count changes between neighbouring cells of the 400 x 400 map lies
-within {worst:.2f} cells of a continued fold curve.
+Derived coefficients: {found(result)}; the cusp at (sigma2, c2) =
+({result.points[0].q[0]:.8g}, {result.points[0].q[1]:.8g}). Every one of the {n_changes} count
+changes between neighbouring cells of the 400 x 400 map lies within {worst:.2f} cells of a
+continued fold curve. Printed coefficients: {found(rich)}; in a profile about half of that
+time goes to the test functions along the curves (a quarter to the first Lyapunov coefficient
+of the generalised-Hopf test) and to locating the special points.
 """
     benchlib.write_section("curves", body)
 
