@@ -41,6 +41,12 @@ generalised-hopf   GH    Hopf: the first Lyapunov coefficient l1
 
 (v, w the right and left null vectors of J, B and C the second and third derivatives
 of f; c_k the coefficients of det(lambda I - J) = lambda^n + c_1 lambda^{n-1} + ... + c_n.)
+The sign of a = <w, B(v, v)> depends on the orientation of w, which no rule fixes along a
+curve; psi = a (w . v)(v . y') / |y'| with unit v, w and y' the state part of the curve's
+tangent is invariant under v -> -v and w -> -w and continuous. Its other zeros (w . v = 0
+at a Bogdanov-Takens point, v . y' = 0) are told apart at the located point. Every zero
+is classified on the eigenvalues there (a zero-Hopf test zero with a real pair is a neutral
+saddle, not a point; l1 through a pole at a zero-Hopf point is not a generalised Hopf point).
 The cusp's normal-form coefficient c = <w, C(v,v,v) + 3 B(v, h)> / 6, J h = -B(v, v),
 <w, v> = 1 (Kuznetsov, Elements of Applied Bifurcation Theory, sec. 8.2) is reported.
 
@@ -68,8 +74,9 @@ STEP, MIN_STEP, MAX_STEP = 0.01, 1e-6, 0.04
 MAX_POINTS = 2000
 #: Newton tolerance on the scaled extended system.
 TOL = 1e-11
-#: Two seeds (or special points) closer than this in scaled coordinates are the same.
-SAME = 1e-6
+#: Two special points of one kind closer than this in scaled coordinates (state, unit box) are one
+#: (a Bogdanov-Takens or zero-Hopf point is found on a fold and on a Hopf curve).
+SAME = 1e-3
 #: Relative finite-difference step in the scaled coordinates.
 FD_STEP = 1e-6
 
@@ -438,6 +445,8 @@ def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, cu
             coefficient = w2
     else:
         if name == "bogdanov-takens":
+            if np.sort(np.abs(lam))[1] > small * 1e2:
+                return None      # the critical pair switched, not a double zero
             coefficient = 0.0
         elif w2 <= small**2:
             return None
@@ -663,7 +672,7 @@ def _unique(points, box: Box, n: int):
     for p in sorted(points, key=lambda p: not p.converged):
         z = np.concatenate([p.y, box.to_unit(p.q)])
         if any(k.kind == p.kind and np.linalg.norm(np.concatenate([k.y, box.to_unit(k.q)]) - z)
-               <= 1e3 * SAME for k in kept):
+               <= SAME for k in kept):
             continue
         kept.append(p)
     return kept
