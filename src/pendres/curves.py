@@ -732,7 +732,7 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
         return lambda u: m.rhs(u, fl)
 
     return VectorField(f=lambda u, q: m.rhs(u, flow(q)), jac=lambda u, q: m.jacobian(u, flow(q)),
-                       n=m.n_state, parameters=(x, y), cubic=True, frozen=frozen)
+                       n=len(m.state_names), parameters=(x, y), cubic=True, frozen=frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.
