@@ -116,7 +116,7 @@ def write(path, result, scene=None, command: str | None = None):
 
     The one writer of every result type (the layout of each is below):
     :class:`~pendres.steady.SteadyStates` (one parameter point),
-    :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``,
+    :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``, :class:`~pendres.curves.Curves`,
     :class:`~pendres.modulation.Modulation` / ``Comparison``, and a
     :class:`~pendres.simulation.TrajectoryStream` (a run not yet made: it is driven
     here and streamed into the file chunk by chunk; the Trajectory it returns is
@@ -262,9 +262,70 @@ def _modulation_layout(result, scene):
     return scales, arrays, attrs
 
 
+def _curves_layout(c, scene=None):
+    """Fold and Hopf curves (and the count map under them, if any).
+
+    Dimensions ``curve_point`` (the points of all curves, curve after curve), ``curve``
+    and ``special``. Per point ``curve_<x>``, ``curve_<y>``, the amplitudes and phases
+    (``curve_a1``, ...) and ``curve_id``; per curve ``curve_kind`` (flags),
+    ``curve_start``, ``curve_length``, ``curve_closed``; per special point
+    ``special_kind`` (flags; AUTO's CP, BT, ZH, HH, GH), ``special_<x>``, ``special_<y>``,
+    the amplitudes and phases, ``special_curve``, ``special_coefficient``,
+    ``special_converged``. With a grid, ``count`` and ``n_stable`` as in a map.
+    """
+    from .curves import CURVE_KINDS, POINT_KINDS
+    x, y = c.parameters
+    n_state = 2 * len(c.amplitudes)
+    lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
+    q = np.concatenate([cv.q for cv in c.curves]) if c.curves else np.zeros((0, 2))
+    ys = np.concatenate([cv.y for cv in c.curves]) if c.curves else np.zeros((0, n_state))
+    scales, arrays = [], []
+    attrs = {"kind": "curves", "curves_x": x, "curves_y": y,
+             "box": np.array([c.box.lo[0], c.box.hi[0], c.box.lo[1], c.box.hi[1]])}
+    if c.grid is not None:
+        scales, arrays, grid_attrs = _map_layout(c.grid, scene)
+        attrs.update({k: v for k, v in grid_attrs.items() if k != "kind"})
+        attrs["kind"] = "map with curves"
+    scales = scales + [("curve_point", np.arange(len(q)), None), ("curve", np.arange(len(c.curves)), None),
+                       ("special", np.arange(len(c.points)), None)]
+    arrays += [(f"curve_{x}", q[:, 0], ("curve_point",), {"long_name": f"{x} along the curves"}),
+               (f"curve_{y}", q[:, 1], ("curve_point",), {"long_name": f"{y} along the curves"})]
+    arrays += [(f"curve_{n}", v, ("curve_point",), {"long_name": f"{n} of the steady state on the curve"})
+               for n, v in c.columns(ys).items()]
+    arrays += [("curve_id", np.repeat(np.arange(len(c.curves)), lengths), ("curve_point",),
+                {"long_name": "curve of each point"}),
+               ("curve_kind", np.array([CURVE_KINDS.index(cv.kind) for cv in c.curves], np.int8), ("curve",),
+                {"flag_values": np.arange(len(CURVE_KINDS), dtype=np.int8),
+                 "flag_meanings": " ".join(CURVE_KINDS), "long_name": "kind of curve"}),
+               ("curve_start", np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)[:len(lengths)],
+                ("curve",), {"long_name": "index along curve_point of the curve's first point"}),
+               ("curve_length", lengths, ("curve",), {"long_name": "number of points of the curve"}),
+               ("curve_closed", np.array([cv.closed for cv in c.curves], np.int8), ("curve",),
+                {**FLAG, "long_name": "the curve is closed"})]
+    kinds = tuple(POINT_KINDS)
+    pq = np.array([p.q for p in c.points], float).reshape(-1, 2)
+    py = np.array([p.y for p in c.points], float).reshape(-1, n_state)
+    arrays += [("special_kind", np.array([kinds.index(p.kind) for p in c.points], np.int8), ("special",),
+                {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds),
+                 "long_name": "kind of codimension-2 point (AUTO: "
+                              + ", ".join(POINT_KINDS[k] for k in kinds) + ")"}),
+               (f"special_{x}", pq[:, 0], ("special",), {"long_name": f"{x} at the special point"}),
+               (f"special_{y}", pq[:, 1], ("special",), {"long_name": f"{y} at the special point"})]
+    arrays += [(f"special_{n}", v, ("special",), {"long_name": f"{n} at the special point"})
+               for n, v in c.columns(py).items()]
+    arrays += [("special_curve", np.array([p.curve for p in c.points], np.int64), ("special",),
+                {"long_name": "curve the point was found on"}),
+               ("special_coefficient", np.array([p.coefficient for p in c.points], float), ("special",),
+                {"long_name": "cusp: normal-form coefficient c; generalised Hopf: l1; "
+                              "zero-Hopf, Hopf-Hopf: omega^2; Bogdanov-Takens: 0"}),
+               ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
+                {**FLAG, "long_name": "refined (else the secant estimate)"})]
+    return scales, arrays, attrs
+
+
 _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _sweep_layout,
             "CountMap": _map_layout, "Modulation": _modulation_layout,
-            "Comparison": _modulation_layout}
+            "Comparison": _modulation_layout, "Curves": _curves_layout}
 
 
 def _write_stream(path, stream, scene, command):

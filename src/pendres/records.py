@@ -10,7 +10,7 @@ Result types: :class:`~pendres.simulation.Trajectory`,
 :class:`~pendres.modulation.Modulation`, :class:`~pendres.modulation.Comparison`,
 :class:`~pendres.steady.SteadyStates` (one parameter point),
 :class:`~pendres.sweeps.Sweep`, :class:`~pendres.sweeps.Family`,
-:class:`~pendres.sweeps.CountMap`.
+:class:`~pendres.sweeps.CountMap`, :class:`~pendres.curves.Curves`.
 """
 
 from __future__ import annotations
@@ -241,9 +241,54 @@ def _map_summary(m, scene=None) -> str:
     return "\n".join(lines)
 
 
+# --------------------------------------------------------------------------- fold and Hopf curves
+
+def _curves_record(c, scene=None) -> dict:
+    """The two axes, each curve (kind, x, y, its amplitudes and phases, stop, closed), each
+    special point (kind, AUTO label, x, y, amplitudes, phases, curve, coefficient,
+    converged); with a grid, also its values and counts (as the map's record)."""
+    x, y = c.parameters
+    out = {"x": {"parameter": x, "from": float(c.box.lo[0]), "to": float(c.box.hi[0])},
+           "y": {"parameter": y, "from": float(c.box.lo[1]), "to": float(c.box.hi[1])}}
+    if c.grid is not None:
+        grid = _map_record(c.grid)
+        out["x"]["values"], out["y"]["values"] = grid["x"]["values"], grid["y"]["values"]
+        out["count"], out["stable"] = grid["count"], grid["stable"]
+    out["curves"] = [{"kind": cv.kind, "x": cv.q[:, 0].tolist(), "y": cv.q[:, 1].tolist(),
+                      **{n: v.tolist() for n, v in c.columns(cv.y).items()},
+                      "stop": list(cv.stop), "closed": bool(cv.closed)} for cv in c.curves]
+    out["points"] = [{"kind": p.kind, "label": p.label, "x": float(p.q[0]), "y": float(p.q[1]),
+                      **{n: float(v) for n, v in c.columns(p.y).items()}, "curve": int(p.curve),
+                      "coefficient": float(p.coefficient), "converged": bool(p.converged)}
+                     for p in c.points]
+    return out
+
+
+def _curves_summary(c, scene=None) -> str:
+    x, y = c.parameters
+    kinds = ("fold", "hopf")
+    lines = [f"curves in {x} [{c.box.lo[0]:g}, {c.box.hi[0]:g}] x {y} [{c.box.lo[1]:g}, {c.box.hi[1]:g}]: "
+             + ", ".join(f"{sum(cv.kind == k for cv in c.curves)} {k}" for k in kinds)]
+    for k, cv in enumerate(c.curves):
+        end = "closed" if cv.closed else " / ".join(cv.stop)
+        lines.append(f"  curve {k}: {cv.kind}, {len(cv.q)} points, {x} {cv.q[:, 0].min():.6g} .. "
+                     f"{cv.q[:, 0].max():.6g}, {y} {cv.q[:, 1].min():.6g} .. {cv.q[:, 1].max():.6g} ({end})")
+    lines.append(f"  special points: {len(c.points)}")
+    for p in c.points:
+        amps = "  ".join(f"{n} = {v:.6g}" for n, v in c.columns(p.y).items() if n in c.amplitudes)
+        extra = f"  c = {p.coefficient:.6g}" if p.kind == "cusp" else ""
+        lines.append(f"    {p.label}  {p.kind:<16}  {x} = {p.q[0]:.10g}  {y} = {p.q[1]:.10g}  {amps}"
+                     f"  (curve {p.curve}){extra}" + ("" if p.converged else "  [not refined]"))
+    if c.grid is not None:
+        lines.append(_map_summary(c.grid))
+    return "\n".join(lines)
+
+
 _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
             "Comparison": _modulation_record, "SteadyStates": _steady_record,
-            "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record}
+            "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record,
+            "Curves": _curves_record}
 _SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
               "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
-              "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary}
+              "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary,
+              "Curves": _curves_summary}
