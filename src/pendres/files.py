@@ -1,33 +1,121 @@
 """Atomic file writing, shared by every writer (``io_hdf5``, ``plots``).
 
-Everything goes to a temporary file in the target's folder, which replaces the
-target only when writing succeeded (``os.replace``, atomic on one file system). A
-failure or Ctrl-C leaves the target as it was (absent or the previous file) and
-no temporary file behind.
+Everything goes to a temporary file ``.NAME.PID.RANDOM.part`` in the target's
+folder (PID: the writing process), which replaces the target only when writing
+succeeded (``os.replace``, atomic on one file system). A failure, Ctrl-C, SIGTERM
+or SIGHUP leaves the target as it was (absent or the previous file, with its
+permissions) and no temporary file behind. A process killed with SIGKILL cannot
+clean up; the next writer to the same target removes the ``.NAME.*.part`` files
+whose PID is no longer alive.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import re
+import stat
 import tempfile
 from pathlib import Path
 
+from . import interrupt
+
+
+def _folder(target: Path) -> Path:
+    return target.parent if str(target.parent) else Path(".")
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_parts(path) -> list[Path]:
+    """Remove the temporary files ``.NAME.PID.*.part`` of ``path`` left by dead processes.
+
+    Returns the removed paths. Files of live processes (a concurrent writer) and
+    files not of this pattern are left alone.
+    """
+    target = Path(path)
+    pattern = re.compile(r"^\." + re.escape(target.name) + r"\.(\d+)\.[^.]+\.part$")
+    removed = []
+    try:
+        entries = list(_folder(target).iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        m = pattern.match(entry.name)
+        if m and int(m.group(1)) != os.getpid() and not _pid_alive(int(m.group(1))):
+            with contextlib.suppress(OSError):
+                entry.unlink()
+                removed.append(entry)
+    return removed
+
+
+def _mode_for(target: Path) -> int:
+    """The permissions the new file gets: those of the file it replaces, else the umask's."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        return _umask_mode()
+
 
 @contextlib.contextmanager
-def atomic_path(path):
-    """Yield the name of a temporary file that becomes ``path`` when the block succeeds."""
+def atomic_path(path, final=None):
+    """Yield the name of a temporary file that becomes ``path`` when the block succeeds.
+
+    ``final``, if given, is called when the block has succeeded and returns the path
+    the file becomes instead (e.g. a partial result's name, known only at the end).
+
+    The rename is skipped (and the temporary file removed) when a signal was received
+    during the block (:func:`pendres.interrupt.check`), even if its exception was
+    swallowed somewhere inside.
+    """
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent or ".")
+    remove_stale_parts(target)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
+                               dir=_folder(target))
     os.close(fd)
-    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
     try:
+        os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600
         yield tmp
-        os.replace(tmp, target)
+        interrupt.check()
+        dest = Path(final()) if final is not None else target
+        if dest != target:
+            os.chmod(tmp, _mode_for(dest))
+        os.replace(tmp, dest)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def probe_writable(path) -> None:
+    """Create and remove a temporary file beside ``path``; raises OSError if that fails."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
+                               dir=_folder(target))
+    os.close(fd)
+    os.unlink(tmp)
+
+
+def free_bytes(path) -> int:
+    """Free bytes on the file system that would hold ``path``."""
+    import shutil
+    return int(shutil.disk_usage(_folder(Path(path))).free)
+
+
+def partial_path(path) -> Path:
+    """Where a partial result for ``path`` goes: ``t.h5`` -> ``t.partial.h5``."""
+    p = Path(path)
+    return p.with_name(p.stem + ".partial" + p.suffix)
 
 
 def _umask_mode() -> int:

@@ -20,14 +20,15 @@ from .files import atomic_path
 
 
 @contextlib.contextmanager
-def atomic_file(path, **h5py_options):
+def atomic_file(path, final=None, **h5py_options):
     """Yield an open, writable ``h5py.File`` that becomes ``path`` on success
     (:func:`pendres.files.atomic_path`).
 
     ``h5py_options`` go to ``h5py.File`` (e.g. ``rdcc_nbytes=0`` for files
     that are only appended to, so the chunk cache does not grow with them).
+    ``final`` as in :func:`~pendres.files.atomic_path` (the name chosen at the end).
     """
-    with atomic_path(path) as tmp:
+    with atomic_path(path, final) as tmp:
         with h5py.File(tmp, "w", **h5py_options) as f:
             yield f
 
@@ -111,7 +112,7 @@ def read(path) -> dict:
 
 # --------------------------------------------------------------------------- one writer per result
 
-def write(path, result, scene=None, command: str | None = None):
+def write(path, result, scene=None, command: str | None = None, partial=None):
     """Write ``result`` to the HDF5 file ``path`` atomically, with the provenance of ``scene``.
 
     The one writer of every result type (the layout of each is below):
@@ -121,10 +122,15 @@ def write(path, result, scene=None, command: str | None = None):
     :class:`~pendres.simulation.TrajectoryStream` (a run not yet made: it is driven
     here and streamed into the file chunk by chunk; the Trajectory it returns is
     returned). Returns None for the others.
+
+    With ``partial`` (a path), a result that is not complete (a run stopped early) is
+    written there instead of to ``path``, which then stays as it was.
     """
     kind = type(result).__name__
     if kind == "TrajectoryStream":
-        return _write_stream(path, result, scene, command)
+        return _write_stream(path, result, scene, command, partial)
+    if partial is not None and not _complete(result):
+        path = partial
     try:
         layout = _LAYOUTS[kind]
     except KeyError:
@@ -328,14 +334,26 @@ _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _s
             "Comparison": _modulation_layout, "Curves": _curves_layout}
 
 
-def _write_stream(path, stream, scene, command):
+def _complete(result) -> bool:
+    """False for a Modulation or Comparison whose integrations stopped early."""
+    if type(result).__name__ == "Comparison":
+        return bool(result.modulation.complete and result.trajectory.complete)
+    return bool(getattr(result, "complete", True))
+
+
+def _write_stream(path, stream, scene, command, partial=None):
     """Drive a TrajectoryStream into ``path``: ``t`` (a dimension scale) and the asked series
     over it; for each asked extremum ``<name>_extrema_t`` (a dimension scale) and
     ``<name>_extrema`` over it; the run's statistics as root attributes at the end."""
     outputs = scene.outputs
     # append-only file: no raw-data chunk cache, which would otherwise keep
     # growing with the file and make memory depend on the run length
-    with atomic_file(path, rdcc_nbytes=0) as f:
+    done = {}
+
+    def final():
+        return path if partial is None or done["traj"].complete else partial
+
+    with atomic_file(path, final=final, rdcc_nbytes=0) as f:
         attrs = standard_attrs(scene, command)
         attrs.update(stream.initial_attrs())
         set_attrs(f, attrs)
@@ -362,6 +380,6 @@ def _write_stream(path, stream, scene, command):
             append(ds[f"{name}_extrema_t"], times)
             append(ds[f"{name}_extrema"], values)
 
-        traj = stream.run(on_series, on_extrema)
+        traj = done["traj"] = stream.run(on_series, on_extrema)
         set_attrs(f, stream.run_attrs(traj))
     return traj

@@ -91,6 +91,10 @@ def param_ok(name: str, value: float) -> bool:
 
 # --------------------------------------------------------------------------- output size
 
+#: Default of ``--max-output-gb``: the largest estimated output (file, or memory without
+#: one) a command starts to make, in gigabytes (10^9 bytes). Overridable per run.
+MAX_OUTPUT_GB = 4.0
+
 _F8 = 8
 
 

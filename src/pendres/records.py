@@ -34,6 +34,30 @@ def record(result, scene=None, **options) -> dict:
     return make(result, scene, **options)
 
 
+def strict(obj):
+    """``obj`` with every non-finite float (NaN, +-inf; numpy scalars and arrays too)
+    replaced by None, so that it is valid JSON (RFC 8259 has no NaN)."""
+    if isinstance(obj, dict):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def to_json(obj, indent=None) -> str:
+    """The one JSON encoder of every printed record: strict JSON (non-finite -> null)."""
+    import json
+    return json.dumps(strict(obj), indent=indent, allow_nan=False)
+
+
 def summary(result, scene=None, **options) -> str:
     """Plain-text report of ``result`` (see the module docstring)."""
     try:
@@ -71,6 +95,7 @@ def _jsonable(d: dict) -> dict:
 def _modulation_record(result, scene) -> dict:
     comparison = result if _kind(result) == "Comparison" else None
     mod = comparison.modulation if comparison is not None else result
+    last = _last_reached(mod)
     out = {
         "coefficients": mod.coefficients,
         "parameters": mod.params.attrs(),
@@ -78,8 +103,9 @@ def _modulation_record(result, scene) -> dict:
                     "phidot": scene.initial.phidot},
         "slow_initial": {"a1": float(mod.a1[0]), "theta1": float(mod.theta1[0]),
                          "a2": float(mod.a2[0]), "theta2": float(mod.theta2[0])},
-        "slow_final": {"a1": float(mod.a1[-1]), "theta1": float(mod.theta1[-1]),
-                       "a2": float(mod.a2[-1]), "theta2": float(mod.theta2[-1])},
+        "slow_final": {"a1": float(mod.a1[last]), "theta1": float(mod.theta1[last]),
+                       "a2": float(mod.a2[last]), "theta2": float(mod.theta2[last])},
+        "t_final": float(mod.t[last]),
         "t_start": float(mod.t[0]), "t_end": float(mod.t[-1]), "samples": int(mod.t.size),
         "slow_flow": {"status": mod.status, "message": mod.message, "steps": mod.nsteps,
                       "nfev": mod.nfev},
@@ -92,11 +118,18 @@ def _modulation_record(result, scene) -> dict:
     return out
 
 
+def _last_reached(mod) -> int:
+    """Index of the last sample the slow flow reached (the series are NaN after an early stop)."""
+    ok = np.flatnonzero(np.isfinite(np.asarray(mod.a1)) & np.isfinite(np.asarray(mod.a2)))
+    return int(ok[-1]) if ok.size else 0
+
+
 def _modulation_summary(result, scene, wrote=None) -> str:
     comparison = result if _kind(result) == "Comparison" else None
     mod = comparison.modulation if comparison is not None else result
     lines = [f"slow flow ({mod.coefficients} coefficients), t = {mod.t[0]:g}..{mod.t[-1]:g}: "
-             f"a1 {mod.a1[0]:.6g} -> {mod.a1[-1]:.6g}, a2 {mod.a2[0]:.6g} -> {mod.a2[-1]:.6g}; "
+             f"a1 {mod.a1[0]:.6g} -> {mod.a1[_last_reached(mod)]:.6g}, "
+             f"a2 {mod.a2[0]:.6g} -> {mod.a2[_last_reached(mod)]:.6g}; "
              f"{mod.nsteps} steps" + (f"; wrote {wrote}" if wrote else "")]
     if comparison is not None:
         c = comparison

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import interrupt
 from .integrate import SUCCESS, Integrator
 from .params import SERIES, Initial, Outputs, Scene, SolverOptions, TimeGrid
 
@@ -83,6 +84,7 @@ def _drive(integ: Integrator, time: TimeGrid, want_series: bool, on_samples, on_
     chunks = _sample_chunks(time) if want_series else iter(())
     pending = None  # (index of first sample, sample times) not yet reached
     while True:
+        interrupt.check()   # a signal stops the run between chunks, even if its exception was swallowed
         if pending is None:
             pending = next(chunks, None)
         times = pending[1] if pending is not None else None

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
+from . import interrupt
 from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
@@ -121,6 +122,7 @@ def solve_along(params: Params, coefficients: str, parameter: str, values, *,
     values = np.asarray(values, dtype=float)
     parts = []
     for start in range(0, values.size, block):
+        interrupt.check()
         chunk = values[start:start + block]
         parts.append(solver(flow_along(params, coefficients, {parameter: chunk}, m)))
         if progress:
@@ -369,6 +371,7 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
     stable = np.zeros((yv.size, xv.size), dtype=np.int16)
     rows = max(1, block // max(xv.size, 1))
     for start in range(0, yv.size, rows):
+        interrupt.check()
         ys = yv[start:start + rows]
         states = solver(flow_along(params, coefficients, {x: xv[None, :], y: ys[:, None]}, m))
         count[start:start + ys.size] = np.asarray(states.count)

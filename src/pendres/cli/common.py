@@ -19,7 +19,7 @@ PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 EXIT_USAGE = 2
 #: Exit code of a run that stopped before time.end (what was computed is still written).
 EXIT_INCOMPLETE = 3
-#: Exit code after Ctrl-C (128 + SIGINT).
+#: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
 EXIT_INTERRUPTED = 130
 
 
@@ -30,6 +30,10 @@ class OneLineUsage:
     def make_context(self, info_name, args, parent=None, **extra):
         try:
             return super().make_context(info_name, args, parent=parent, **extra)
+        except click.exceptions.NoArgsIsHelpError as exc:
+            # `pendres` alone: the help, not an error (its ctx is needed to format it)
+            click.echo(exc.ctx.get_help())
+            raise SystemExit(0) from None
         except click.UsageError as exc:
             exc.ctx = None
             raise
@@ -91,6 +95,11 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, f"a file in a writable folder ({str(parent)!r} is not writable)")
     if p.is_dir():
         raise SceneError(key, path, "a file name, not a directory")
+    from ..files import probe_writable
+    try:   # what the writer will do, done now: /proc, /sys, read-only mounts fail here
+        probe_writable(p)
+    except OSError as exc:
+        raise SceneError(key, path, f"a file in a writable folder ({exc.strerror or exc})") from None
 
 
 def check_outputs(output=None, plot=None, **others):
@@ -105,19 +114,65 @@ def command_line() -> str:
     return " ".join(["pendres", *sys.argv[1:]]) if sys.argv else "pendres"
 
 
+def max_output_option(f):
+    from ..limits import MAX_OUTPUT_GB
+    return click.option(
+        "--max-output-gb", "max_output_gb", type=click.FloatRange(min=0, min_open=True),
+        default=MAX_OUTPUT_GB, show_default=True, metavar="GB",
+        help="Refuse a run whose estimated output (file or memory) is larger than this.")(f)
+
+
+def check_output_size(scene, command: str, output, max_gb: float, key: str, value) -> None:
+    """Refuse, before any work, a run whose output (``limits.estimate_output_bytes``) exceeds
+    ``max_gb`` gigabytes, or, with ``-o``, the free space of the target's file system.
+    ``key`` and ``value`` name the scene key or option that sets the size (e.g.
+    ``time.samples``, 1e12)."""
+    from ..limits import estimate_output_bytes
+    est = estimate_output_bytes(scene, command)
+    if est > max_gb * 1e9:
+        raise SceneError(key, value,
+                         f"an output of at most --max-output-gb = {max_gb:g} GB "
+                         f"(this one is estimated at {est / 1e9:.3g} GB)")
+    if output:
+        from ..files import free_bytes
+        free = free_bytes(output)
+        if est > free:
+            raise SceneError("--output", output, f"a folder with room for the estimated "
+                             f"{est / 1e9:.3g} GB ({free / 1e9:.3g} GB free)")
+
+
+def time_size_key(scene) -> tuple[str, object]:
+    """The scene key that sets the number of samples, and its value."""
+    t = scene.time
+    if t is None:
+        return "time", None
+    return ("time.samples", t.samples) if t.samples is not None else ("time.dt", t.dt)
+
+
 def guarded(f):
-    """Turn library errors into one line on stderr and exit code 2 (no traceback)."""
+    """Run a command with the signal handlers of :mod:`pendres.interrupt` installed; turn
+    library errors into one line on stderr and exit code 2 (no traceback), and a signal
+    (SIGINT, SIGTERM, SIGHUP) into exit code 128 + its number (130 for Ctrl-C)."""
 
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
+        from .. import interrupt
         try:
-            return f(*args, **kwargs)
+            with interrupt.handled():
+                try:
+                    out = f(*args, **kwargs)
+                except SystemExit:
+                    interrupt.check()   # a signal whose exception was swallowed wins
+                    raise
+                interrupt.check()
+                return out
         except PendresError as exc:
             click.echo(f"Error: {exc}", err=True)
             raise SystemExit(EXIT_USAGE) from None
-        except KeyboardInterrupt:
-            click.echo("Interrupted; no output file was written.", err=True)
-            raise SystemExit(EXIT_INTERRUPTED) from None
+        except KeyboardInterrupt as exc:
+            code = getattr(exc, "exit_code", EXIT_INTERRUPTED)
+            click.echo("Interrupted; no output file was written or replaced.", err=True)
+            raise SystemExit(code) from None
 
     return wrapper
 
@@ -148,18 +203,30 @@ def split_arguments(args, names: tuple[str, ...], usage: str):
 
 def echo_result(result, scene, fmt: str, indent=None, **options) -> None:
     """Print ``result`` as its JSON record or its text summary (:mod:`pendres.records`)."""
-    import json
-
     from .. import records
     if fmt == "json":
-        click.echo(json.dumps(records.record(result, scene, **options), indent=indent))
+        click.echo(records.to_json(records.record(result, scene, **options), indent=indent))
     else:
         click.echo(records.summary(result, scene, **options))
 
 
 def write_output(path, result, scene) -> object:
-    """``io_hdf5.write(path, result, scene, command line)`` when ``path`` is given."""
+    """``io_hdf5.write(path, result, scene, command line)`` when ``path`` is given.
+
+    A partial result (a run that stopped early) goes beside the target, to
+    ``files.partial_path(path)`` (``t.h5`` -> ``t.partial.h5``), so an existing complete
+    file is never replaced by an incomplete one (:func:`written_path` says where it went).
+    """
     if not path:
         return None
     from .. import io_hdf5
-    return io_hdf5.write(path, result, scene, command_line())
+    from ..files import partial_path
+    return io_hdf5.write(path, result, scene, command_line(), partial=partial_path(path))
+
+
+def written_path(path, complete: bool):
+    """Where :func:`write_output` put a result: ``path``, or its partial name when incomplete."""
+    if not path:
+        return None
+    from ..files import partial_path
+    return str(path) if complete else str(partial_path(path))

@@ -29,9 +29,10 @@ def _axis_options(f):
 @common.plot_option
 @common.format_option
 @common.quiet_option
+@common.max_output_option
 @common.guarded
 def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrides, output, plot,
-            fmt, quiet):
+            fmt, quiet, max_output_gb):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
     X, Y and their ranges default to the scene's map section. With --curves the exact
@@ -43,6 +44,9 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrid
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
+    import dataclasses
+    common.check_output_size(dataclasses.replace(sc, map=(ax, ay)), "map", output, max_output_gb,
+                             "map", f"{ax.num} x {ay.num} points")
     with common.progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
         if with_curves:
             from ..curves import curves_scene

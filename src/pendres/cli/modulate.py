@@ -17,8 +17,9 @@ from . import common
               help="Draw the energy in each mode and the power balance to FILE.")
 @common.set_option
 @common.format_option
+@common.max_output_option
 @common.guarded
-def command(scene, output, plot, compare, energy_plot, overrides, fmt):
+def command(scene, output, plot, compare, energy_plot, overrides, fmt, max_output_gb):
     """Integrate the slow flow (44)-(47) of SCENE over time.start..time.end.
 
     Initial amplitudes and phases come from the scene's initial state (first-
@@ -30,6 +31,8 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
     common.check_outputs(output, plot)
     common.check_outputs(energy_plot=energy_plot)
     sc = common.load(scene, overrides)
+    common.check_output_size(sc, "modulate", output, max_output_gb,
+                             *common.time_size_key(sc))
     from ..modulation import compare_scene, modulate_scene
 
     if compare:
@@ -53,10 +56,13 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
         common.echo_result(result, sc, fmt)
     else:
         from .. import records
-        click.echo(records.summary(result, sc, wrote=output))
+        complete = mod.complete and (comparison is None or comparison.trajectory.complete)
+        click.echo(records.summary(result, sc, wrote=common.written_path(output, complete)))
     problems = [] if mod.complete else [f"slow flow {mod.message}"]
     if comparison is not None and not comparison.trajectory.complete:
         problems.append(f"full ODE {comparison.trajectory.message}")
     if problems:
+        if output:
+            problems.append(f"partial result written to {common.written_path(output, False)}")
         click.echo("Error: " + "; ".join(problems), err=True)
         raise SystemExit(common.EXIT_INCOMPLETE)

@@ -16,17 +16,19 @@ PLOT_POINTS = 200_000
 @common.plot_option
 @common.set_option
 @common.quiet_option
+@common.max_output_option
 @common.guarded
-def command(scene, output, plot, overrides, quiet):
+def command(scene, output, plot, overrides, quiet, max_output_gb):
     """Integrate eqs. (13)-(14) of SCENE over time.start..time.end.
 
     Samples the series of outputs.series on the time grid and locates the
     local extrema of outputs.extrema. A run that stops early (1 + z <= 0,
     non-finite values, solver.max_steps) still writes what it computed, marked
-    complete = 0, and exits with status 3.
+    complete = 0, beside the target (t.h5 -> t.partial.h5), and exits with status 3.
     """
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    common.check_output_size(sc, "simulate", output, max_output_gb, *common.time_size_key(sc))
     from .. import records
     from ..simulation import TrajectoryStream, simulate_scene
 
@@ -38,9 +40,10 @@ def command(scene, output, plot, overrides, quiet):
     if plot:
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
+    wrote = common.written_path(output, traj.complete)
     if not quiet:
-        click.echo(records.summary(traj, sc, wrote=output))
+        click.echo(records.summary(traj, sc, wrote=wrote))
     if not traj.complete:
         click.echo(f"Error: integration stopped: {traj.message}"
-                   + (f" (partial result written to {output}, complete = 0)" if output else ""), err=True)
+                   + (f" (partial result written to {wrote}, complete = 0)" if output else ""), err=True)
         raise SystemExit(common.EXIT_INCOMPLETE)

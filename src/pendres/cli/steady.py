@@ -16,11 +16,13 @@ from . import common
 @common.output_option()
 @common.plot_option
 @common.format_option
+@common.max_output_option
 @common.guarded
-def command(scene, all_roots, overrides, output, plot, fmt):
+def command(scene, all_roots, overrides, output, plot, fmt, max_output_gb):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
     from ..models import get
     model = get(sc.model)
     flow = model.flow(sc.params, sc.coefficients)

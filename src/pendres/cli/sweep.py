@@ -23,8 +23,10 @@ from . import common
 @common.plot_option
 @common.format_option
 @common.quiet_option
+@common.max_output_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet):
+def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet,
+            max_output_gb):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
@@ -38,6 +40,9 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
     members = len(fam[1]) if fam else 1
+    import dataclasses
+    common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
+                             max_output_gb, "--num" if num is not None else "sweep.num", axis.num)
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
         result = sweeps.sweep_scene(sc, axis, fam, progress=advance)
     common.write_output(output, result, sc)
