@@ -235,7 +235,12 @@ def _sweep_layout(result, scene=None):
                                         (nc,), -1, np.int8), lead + ("change",),
                    {"flag_values": np.arange(len(CHANGE_KINDS), dtype=np.int8),
                     "flag_meanings": " ".join(CHANGE_KINDS), "long_name": "kind of stability change"}))
-    attrs = {"kind": "family sweep" if fam else "sweep", "sweep_parameter": p}
+    arrays.append(("requested", stack(lambda s: (np.ones(s.values.size, bool) if s.requested is None
+                                                 else s.requested), (n,), 0, np.int8),
+                   lead + (p,), {**FLAG, "long_name": "value of the requested grid (1) or inserted "
+                                 "where the grid did not resolve the steady states (0)"}))
+    attrs = {"kind": "family sweep" if fam else "sweep", "sweep_parameter": p,
+             "grid": "requested values plus refinement points (non-uniform where refined)"}
     if fam:
         attrs["family_parameter"] = fam.parameter
     return scales, arrays, attrs

@@ -266,6 +266,11 @@ class Scene:
 
 
 #: Scene parameters a sweep or map may vary (the detunings included).
+#: Pairs of parameters that are one degree of freedom: px = 1 + sigma1, p2 = w + sigma2
+#: (eq. (35)). Setting one sets the other, so they cannot be two axes of a map or a
+#: sweep and its family.
+DEPENDENT = (frozenset({"sigma1", "px"}), frozenset({"sigma2", "p2"}))
+
 SWEEPABLE = ("w", "c1", "c2", "f1", "f2", "p1", "p2", "rx", "px", "ry", "py", "sigma1", "sigma2")
 
 

@@ -17,6 +17,7 @@ written by :func:`pendres.io_hdf5.write` and described by :mod:`pendres.records`
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -27,7 +28,7 @@ from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
 from .folds import Fold, StabilityChange, fold_end, gather, refine_folds, stability_changes
-from .params import SWEEPABLE, Params
+from .params import DEPENDENT, SWEEPABLE, Params
 
 if TYPE_CHECKING:
     from .steady import SteadyStates
@@ -49,10 +50,16 @@ def check_parameter(name: str, key: str = "sweep.parameter", model=None) -> str:
     return name
 
 
-def check_distinct(x: str, y: str) -> None:
-    """The two axes of a map are two different parameters."""
+def check_distinct(x: str, y: str, key: str = "map.y.parameter",
+                   other: str = "map.x.parameter") -> None:
+    """The two axes of a map (or a sweep and its family) are two independent parameters:
+    not the same one, nor a pair of :data:`pendres.params.DEPENDENT` (sigma1 and px, sigma2
+    and p2), of which one would silently override the other."""
     if x == y:
-        raise SceneError("map.y.parameter", y, f"a parameter other than map.x.parameter ({x})")
+        raise SceneError(key, y, f"a parameter other than {other} ({x})")
+    if frozenset({x, y}) in DEPENDENT:
+        relation = "px = 1 + sigma1" if "px" in (x, y) else "p2 = w + sigma2"
+        raise SceneError(key, y, f"a parameter independent of {other} ({x}; {relation}, eq. 35)")
 
 
 def check_value(params: Params, parameter: str, value: float, key: str) -> None:
@@ -146,6 +153,7 @@ class Sweep:
     ends: tuple[tuple[int, int], ...]     # (value index, branch) where a lone root ends
     fixed: dict                 # scalar parameters held fixed (e.g. a family value)
     model: str = _models.DEFAULT  # name of the slow-flow model that gave the states
+    requested: np.ndarray | None = None  # (N,) bool: value asked for (False: inserted by refinement)
 
     @property
     def n_branches(self) -> int:
@@ -268,11 +276,15 @@ def _curves(sweep: Sweep):
 
 def sweep(params: Params, coefficients: str, parameter: str, values, *,
           solver: Callable | None = None, progress: Callable | None = None,
-          fixed: dict | None = None, model=None) -> Sweep:
+          fixed: dict | None = None, model=None, refine: bool = True) -> Sweep:
     """Steady states, branches, folds and stability changes along ``parameter``.
 
     ``values`` must be strictly monotonic. ``solver`` defaults to the model's
-    ``solve`` (any function with its contract will do).
+    ``solve`` (any function with its contract will do). With ``refine`` (the default)
+    midpoints are inserted where the grid does not resolve the steady states
+    (:func:`pendres.refine.refine_values`), so that the folds and stability changes do
+    not depend on the grid or the direction; the sweep's ``values`` are then the
+    requested values plus the inserted ones (non-uniform; ``requested`` marks which).
     """
     m = _models.get(model)
     check_parameter(parameter, model=m)
@@ -283,16 +295,37 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     if not (np.all(d > 0) or np.all(d < 0)):
         raise SceneError("sweep", "values", "strictly monotonic values of the swept parameter")
     check_range(params, parameter, values, "sweep")   # e.g. c2 >= 0, p2 >= 0
-    return _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m)
+    return _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m,
+                  refine)
 
 
-def _sweep(params, coefficients, parameter, values, solver, progress, fixed, model) -> Sweep:
+def refined_grid(params, coefficients, parameter, values, solver, progress, model):
+    """(values, states, requested) on the grid ``values`` refined by :func:`pendres.refine.refine_values`."""
+    from .refine import refine_values
+    states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress,
+                         model=model)
+
+    def solve(v):
+        interrupt.check()
+        return solve_along(params, coefficients, parameter, v, solver=solver, model=model)
+
+    grid, states = refine_values(values, states, solve)
+    return grid, states, np.isin(grid, values)
+
+
+def _sweep(params, coefficients, parameter, values, solver, progress, fixed, model,
+           refine=True) -> Sweep:
     """:func:`sweep` on checked input."""
     def flow_at(v):
         return flow_along(params, coefficients, {parameter: v}, model)
 
-    states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress,
-                         model=model)
+    if refine:
+        values, states, requested = refined_grid(params, coefficients, parameter, values, solver,
+                                                 progress, model)
+    else:
+        states = solve_along(params, coefficients, parameter, values, solver=solver,
+                             progress=progress, model=model)
+        requested = np.ones(values.size, bool)
     slot = expand_slots(states)
     view = gather(states, slot)
     present = slot >= 0
@@ -303,7 +336,7 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
                  folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
-                 model=model.name)
+                 model=model.name, requested=requested)
 
 
 @dataclass(frozen=True)
@@ -317,23 +350,36 @@ class Family:
 
 
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
-                 family: str, family_values, *, solver=None, progress=None, model=None) -> Family:
+                 family: str, family_values, *, solver=None, progress=None, model=None,
+                 refine: bool = True) -> Family:
     """A :func:`sweep` for each value of ``family`` (the other parameters held).
 
-    Every member value is checked before any work (key ``sweep.family.PARAM``).
+    Every member value is checked before any work (key ``sweep.family.PARAM``). With
+    ``refine`` every member is swept on one grid: the requested values plus the points
+    the refinement of any member inserts (so the members share the swept coordinate).
     """
     m = _models.get(model)
     check_parameter(family, "sweep.family", model=m)
     check_parameter(parameter, model=m)
-    if family == parameter:
-        raise SceneError("sweep.family", family, f"a parameter other than the swept one ({parameter})")
+    check_distinct(parameter, family, "sweep.family", "the swept parameter")
     for v in family_values:
         check_value(params, family, v, f"sweep.family.{family}")
+    values = np.asarray(values, float)
+    grid = values
+    if refine:
+        solver_ = solver or m.solve
+        grids = [refined_grid(params.replace(**{family: float(v)}), coefficients, parameter,
+                              values, solver_, progress, m)[0] for v in family_values]
+        grid = np.unique(np.concatenate(grids))
+        if values.size > 1 and values[-1] < values[0]:
+            grid = grid[::-1]
     sweeps = []
     for v in family_values:
         member = params.replace(**{family: float(v)})
-        sweeps.append(sweep(member, coefficients, parameter, values, solver=solver,
-                            progress=progress, fixed={family: float(v)}, model=m))
+        s = sweep(member, coefficients, parameter, grid, solver=solver,
+                  progress=None if refine else progress, fixed={family: float(v)}, model=m,
+                  refine=False)
+        sweeps.append(dataclasses.replace(s, requested=np.isin(grid, values)))
     return Family(parameter=family, values=np.asarray(family_values, float), sweeps=tuple(sweeps))
 
 

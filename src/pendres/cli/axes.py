@@ -58,6 +58,15 @@ def resolve_map(scene, x=None, y=None, x_range=(None, None, None), y_range=(None
     return ax, ay
 
 
+def one_family(texts) -> str | None:
+    """The one ``--family`` given (repeating it would silently drop all but the last)."""
+    texts = tuple(texts or ())
+    if len(texts) > 1:
+        raise SceneError("--family", texts[1], f"--family given once (got {len(texts)}: "
+                         + " and ".join(texts) + ")")
+    return texts[0] if texts else None
+
+
 def parse_family(text: str, model=None) -> tuple[str, tuple[float, ...]]:
     """``PARAM=v1,v2,...`` -> (PARAM, values); the values are checked by the sweep."""
     if "=" not in text:

@@ -210,23 +210,33 @@ def echo_result(result, scene, fmt: str, indent=None, **options) -> None:
         click.echo(records.summary(result, scene, **options))
 
 
-def write_output(path, result, scene) -> object:
-    """``io_hdf5.write(path, result, scene, command line)`` when ``path`` is given.
+def partial_target(path):
+    """Where a partial result (a run that stopped early) for ``path`` goes: beside it,
+    ``files.partial_path(path)`` (``t.h5`` -> ``t.partial.h5``), when ``path`` exists, so
+    that an existing file is never replaced by an incomplete one; else None (``path``
+    itself). Decided before the run."""
+    if not path or not Path(path).exists():
+        return None
+    from ..files import partial_path
+    return partial_path(path)
 
-    A partial result (a run that stopped early) goes beside the target, to
-    ``files.partial_path(path)`` (``t.h5`` -> ``t.partial.h5``), so an existing complete
-    file is never replaced by an incomplete one (:func:`written_path` says where it went).
-    """
+
+_AUTO = object()
+
+
+def write_output(path, result, scene, partial=_AUTO) -> object:
+    """``io_hdf5.write(path, result, scene, command line)`` when ``path`` is given;
+    an incomplete result goes to ``partial`` (default :func:`partial_target`)."""
     if not path:
         return None
     from .. import io_hdf5
-    from ..files import partial_path
-    return io_hdf5.write(path, result, scene, command_line(), partial=partial_path(path))
+    if partial is _AUTO:
+        partial = partial_target(path)
+    return io_hdf5.write(path, result, scene, command_line(), partial=partial)
 
 
-def written_path(path, complete: bool):
-    """Where :func:`write_output` put a result: ``path``, or its partial name when incomplete."""
+def written_path(path, complete: bool, partial):
+    """Where :func:`write_output` put a result (``partial`` as given to it)."""
     if not path:
         return None
-    from ..files import partial_path
-    return str(path) if complete else str(partial_path(path))
+    return str(path) if complete or partial is None else str(partial)

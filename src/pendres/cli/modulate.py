@@ -42,7 +42,8 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, max_outpu
     else:
         comparison, mod = None, modulate_scene(sc)
     result = comparison if comparison is not None else mod
-    common.write_output(output, result, sc)
+    partial = common.partial_target(output)
+    common.write_output(output, result, sc, partial)
     if plot:
         from ..plots import modulation as figs
         if comparison is not None:
@@ -57,12 +58,12 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, max_outpu
     else:
         from .. import records
         complete = mod.complete and (comparison is None or comparison.trajectory.complete)
-        click.echo(records.summary(result, sc, wrote=common.written_path(output, complete)))
+        click.echo(records.summary(result, sc, wrote=common.written_path(output, complete, partial)))
     problems = [] if mod.complete else [f"slow flow {mod.message}"]
     if comparison is not None and not comparison.trajectory.complete:
         problems.append(f"full ODE {comparison.trajectory.message}")
     if problems:
         if output:
-            problems.append(f"partial result written to {common.written_path(output, False)}")
+            problems.append(f"partial result written to {common.written_path(output, False, partial)}")
         click.echo("Error: " + "; ".join(problems), err=True)
         raise SystemExit(common.EXIT_INCOMPLETE)

@@ -24,7 +24,7 @@ def command(scene, output, plot, overrides, quiet, max_output_gb):
     Samples the series of outputs.series on the time grid and locates the
     local extrema of outputs.extrema. A run that stops early (1 + z <= 0,
     non-finite values, solver.max_steps) still writes what it computed, marked
-    complete = 0, beside the target (t.h5 -> t.partial.h5), and exits with status 3.
+    complete = 0 (beside an existing target: t.h5 -> t.partial.h5), and exits with status 3.
     """
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
@@ -32,15 +32,16 @@ def command(scene, output, plot, overrides, quiet, max_output_gb):
     from .. import records
     from ..simulation import TrajectoryStream, simulate_scene
 
+    partial = common.partial_target(output)
     if output:
         stream = TrajectoryStream(sc, keep_points=PLOT_POINTS if plot else 0, keep_extrema=False)
-        traj = common.write_output(output, stream, sc)
+        traj = common.write_output(output, stream, sc, partial)
     else:
         traj = simulate_scene(sc)
     if plot:
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
-    wrote = common.written_path(output, traj.complete)
+    wrote = common.written_path(output, traj.complete, partial)
     if not quiet:
         click.echo(records.summary(traj, sc, wrote=wrote))
     if not traj.complete:

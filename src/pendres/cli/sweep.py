@@ -15,8 +15,9 @@ from . import common
               help="Last value of PARAM (default: the scene's sweep.to).")
 @click.option("--num", "num", type=int, default=None,
               help="Number of values (default: the scene's sweep.num).")
-@click.option("--family", "family", default=None, metavar="PARAM=v1,v2,...",
-              help="One curve per value of a second parameter (default: the scene's sweep.family).")
+@click.option("--family", "family", multiple=True, metavar="PARAM=v1,v2,...",
+              help="One curve per value of a second parameter (default: the scene's sweep.family); "
+                   "at most once.")
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
@@ -36,9 +37,14 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
     from .. import sweeps
-    from .axes import parse_family, resolve_axis
+    from .axes import one_family, parse_family, resolve_axis
+    family = one_family(family)
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
+    if fam:
+        from ..sweeps import check_distinct
+        check_distinct(axis.parameter, fam[0], "--family" if family else "sweep.family",
+                       "the swept parameter")
     members = len(fam[1]) if fam else 1
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
