@@ -68,7 +68,8 @@ def test_scene_defaults_hdf5_and_plot(tmp_path):
     assert "sigma2 from -0.1 to 0.04, 301 values" in r.stdout      # the scene's sweep section
     assert png.stat().st_size > 10_000
     scene = load_scene(FIG5)
-    ref = sw.sweep(scene.params, scene.coefficients, "sigma2", np.linspace(-0.1, 0.04, 301))
+    ref = sw.sweep(scene.params, scene.coefficients, "sigma2", np.linspace(-0.1, 0.04, 301),
+                   refine=True)   # what the command runs (sweeps.sweep_scene)
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         np.testing.assert_array_equal(ds["sigma2"].values, ref.values)
         np.testing.assert_array_equal(ds["a2"].values, ref.branch_arrays()["a2"])

@@ -204,20 +204,25 @@ def _change_record(c) -> dict:
 
 
 def _sweep_record(s, scene=None) -> dict:
-    """Every point with its roots, folds, stability changes."""
+    """Every requested point with its roots (the points a refined grid inserted are in the
+    HDF5 file, flagged ``requested = 0``), folds and stability changes (found on the
+    refined grid), and ``refined_points``, how many were inserted."""
     st = s.states
     a1, a2 = np.asarray(st.a1), np.asarray(st.a2)
     th1, th2 = np.asarray(st.theta1), np.asarray(st.theta2)
     stable = np.asarray(st.stable, bool)
     points = []
+    requested = np.ones(s.values.size, bool) if s.requested is None else np.asarray(s.requested)
     for i, v in enumerate(s.values):
+        if not requested[i]:
+            continue
         roots = [{"a1": float(a1[i, k]), "a2": float(a2[i, k]), "theta1": float(th1[i, k]),
                   "theta2": float(th2[i, k]), "stable": bool(stable[i, k]),
                   "branch": (s.branches_of_root(i, k) or [-1])[0]}
                  for k in np.flatnonzero(np.isfinite(a1[i]))]
         points.append({"value": float(v), "roots": roots})
     return {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},
-            "n_branches": s.n_branches, "points": points,
+            "n_branches": s.n_branches, "refined_points": int(np.sum(~requested)), "points": points,
             "folds": [_fold_record(f) for f in s.folds],
             "stability_changes": [_change_record(c) for c in s.changes]}
 
@@ -242,7 +247,10 @@ def _sweep_summary(result, scene=None) -> str:
     for s in sweeps:
         p = s.parameter
         count = np.asarray(s.states.count)
-        head = f"{p} from {s.values[0]:g} to {s.values[-1]:g}, {s.values.size} values"
+        inserted = 0 if s.requested is None else int(np.sum(~np.asarray(s.requested)))
+        head = f"{p} from {s.values[0]:g} to {s.values[-1]:g}, {s.values.size - inserted} values"
+        if inserted:
+            head += f" (+ {inserted} inserted by refinement)"
         if s.fixed:
             head = ", ".join(f"{k} = {v:g}" for k, v in s.fixed.items()) + ": " + head
         lines.append(head)

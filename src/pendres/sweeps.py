@@ -276,12 +276,12 @@ def _curves(sweep: Sweep):
 
 def sweep(params: Params, coefficients: str, parameter: str, values, *,
           solver: Callable | None = None, progress: Callable | None = None,
-          fixed: dict | None = None, model=None, refine: bool = True) -> Sweep:
+          fixed: dict | None = None, model=None, refine: bool = False) -> Sweep:
     """Steady states, branches, folds and stability changes along ``parameter``.
 
     ``values`` must be strictly monotonic. ``solver`` defaults to the model's
-    ``solve`` (any function with its contract will do). With ``refine`` (the default)
-    midpoints are inserted where the grid does not resolve the steady states
+    ``solve`` (any function with its contract will do). With ``refine`` (what
+    :func:`sweep_scene`, and so ``pendres sweep``, does) midpoints are inserted where the grid does not resolve the steady states
     (:func:`pendres.refine.refine_values`), so that the folds and stability changes do
     not depend on the grid or the direction; the sweep's ``values`` are then the
     requested values plus the inserted ones (non-uniform; ``requested`` marks which).
@@ -351,7 +351,7 @@ class Family:
 
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
                  family: str, family_values, *, solver=None, progress=None, model=None,
-                 refine: bool = True) -> Family:
+                 refine: bool = False) -> Family:
     """A :func:`sweep` for each value of ``family`` (the other parameters held).
 
     Every member value is checked before any work (key ``sweep.family.PARAM``). With
@@ -361,7 +361,7 @@ def family_sweep(params: Params, coefficients: str, parameter: str, values,
     m = _models.get(model)
     check_parameter(family, "sweep.family", model=m)
     check_parameter(parameter, model=m)
-    check_distinct(parameter, family, "sweep.family", "the swept parameter")
+    check_distinct(parameter, family, "sweep.family", "the swept one")
     for v in family_values:
         check_value(params, family, v, f"sweep.family.{family}")
     values = np.asarray(values, float)
@@ -429,14 +429,16 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
 
 # --------------------------------------------------------------------------- scenes
 
-def sweep_scene(scene, axis, family=None, *, solver=None, progress=None):
-    """The sweep of a scene along ``axis`` (a :class:`Family` when ``family = (name, values)``)."""
+def sweep_scene(scene, axis, family=None, *, solver=None, progress=None, refine: bool = True):
+    """The sweep of a scene along ``axis`` (a :class:`Family` when ``family = (name, values)``),
+    on the axis' values refined where they do not resolve the steady states (``refine``)."""
     if family:
         name, values = family
         return family_sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                            name, values, solver=solver, progress=progress, model=scene.model)
+                            name, values, solver=solver, progress=progress, model=scene.model,
+                            refine=refine)
     return sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                 solver=solver, progress=progress, model=scene.model)
+                 solver=solver, progress=progress, model=scene.model, refine=refine)
 
 
 def map_scene(scene, x_axis, y_axis, *, solver=None, progress=None) -> CountMap:

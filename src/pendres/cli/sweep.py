@@ -41,10 +41,6 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     family = one_family(family)
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
-    if fam:
-        from ..sweeps import check_distinct
-        check_distinct(axis.parameter, fam[0], "--family" if family else "sweep.family",
-                       "the swept parameter")
     members = len(fam[1]) if fam else 1
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
