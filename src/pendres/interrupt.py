@@ -62,17 +62,27 @@ def _handler(signum, frame):
         raise Interrupted(signum)
 
 
+_depth = 0
+
+
 @contextlib.contextmanager
 def handled():
-    """Install the handlers for the duration of a run (main thread only; elsewhere a no-op)."""
-    global _received
-    if threading.current_thread() is not threading.main_thread():
+    """Install the handlers for the duration of a run (main thread only; elsewhere a no-op).
+
+    Nested uses share the outer one. On leaving the outermost block the record is cleared,
+    so that a later run in the same process (tests, notebooks) is not stopped by it.
+    """
+    global _received, _depth
+    if threading.current_thread() is not threading.main_thread() or _depth:
         yield
         return
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
     _received = None
+    _depth += 1
     try:
         yield
     finally:
+        _depth -= 1
         for s, h in previous.items():
             signal.signal(s, h)
+        _received = None
