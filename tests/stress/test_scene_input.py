@@ -37,6 +37,22 @@ def pendres(*args, timeout=120):
                           capture_output=True, text=True, timeout=timeout, env=env)
 
 
+class _Result:
+    def __init__(self, returncode, stderr):
+        self.returncode, self.stderr = returncode, stderr
+
+
+def in_process(*args):
+    """The command through click's CliRunner (in this process: no interpreter start-up);
+    used where a subprocess adds nothing to what is checked."""
+    from click.testing import CliRunner
+    from pendres.cli.main import cli
+    r = CliRunner().invoke(cli, [str(a) for a in args])
+    if r.exception is not None and not isinstance(r.exception, SystemExit):
+        raise r.exception
+    return _Result(r.exit_code, r.stderr)
+
+
 def assert_one_line_refusal(proc, key):
     assert proc.returncode == 2, (proc.returncode, proc.stderr[-2000:])
     lines = proc.stderr.strip().splitlines()
@@ -58,7 +74,7 @@ def assert_one_line_refusal(proc, key):
 ])
 def test_slow_flow_commands_refuse_the_external_resonances(command, sets, key):
     args = [a for s in sets for a in ("--set", s)]
-    proc = pendres(command, FIG2, *args)
+    proc = in_process(command, FIG2, *args)
     line = assert_one_line_refusal(proc, key)
     assert "horizontal" in line if key == "params.py" else "along the pendulum" in line
 
@@ -103,7 +119,7 @@ def test_the_edges_of_the_bands_are_accepted():
 ])
 def test_unbounded_grids_are_refused_before_any_allocation(args, key):
     t0 = time.perf_counter()
-    proc = pendres(*args)
+    proc = in_process(*args)
     assert_one_line_refusal(proc, key)
     assert time.perf_counter() - t0 < 60
 
@@ -120,6 +136,7 @@ def test_device_files_fifos_and_oversized_scenes_are_refused(tmp_path):
     assert str(limits.MAX_SCENE_BYTES) in line
 
 
+@pytest.mark.slow
 def test_estimate_output_bytes_matches_the_files_written(tmp_path):
     """Reference: the sizes of the HDF5 files the commands write (within a factor of 2)."""
     sc = load_scene(FIG2, ["time.end=200", "time.dt=0.001", "outputs.extrema=[]"])
@@ -153,7 +170,7 @@ def test_estimate_output_bytes_matches_the_files_written(tmp_path):
     (("steady", FIG3, "--set", "params.c1=1e100"), "params.c1"),
 ])
 def test_huge_numbers_get_one_line(args, key):
-    proc = pendres(*args)
+    proc = in_process(*args)
     assert_one_line_refusal(proc, key)
     assert "RuntimeWarning" not in proc.stderr
 
@@ -222,6 +239,7 @@ def _alias_bomb(levels: int) -> str:
     return "x:\n" + "\n".join("  " + s for s in lines) + f"\nparams: {{w: *a{levels - 1}}}\n"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("levels", [9, 10])
 def test_alias_bomb_is_refused_with_a_short_message_and_little_memory(tmp_path, levels):
     scene = tmp_path / "bomb.yaml"
@@ -247,7 +265,7 @@ def test_long_values_are_cut_in_messages():
 # --------------------------------------------------------------------------- item 13: messages
 
 def test_set_without_key_and_case_insensitive_did_you_mean():
-    line = assert_one_line_refusal(pendres("steady", FIG3, "--set", "=3"), "--set")
+    line = assert_one_line_refusal(in_process("steady", FIG3, "--set", "=3"), "--set")
     assert "dotted.key=VALUE" in line
     with pytest.raises(SceneError, match=r"params.W: got an unknown key.*did you mean 'w'\?"):
         parse_scene("params: {W: 0.23}\n")

@@ -98,6 +98,7 @@ def test_states_over_the_range_solve_are_complete_and_at_most_seven(c1, c2, rx, 
     assert int(np.sum(states_Y(s) <= steady.Y_CEILING)) == exact_merged_count(flow)
 
 
+@pytest.mark.slow
 @settings(max_examples=10, deadline=None)
 @given(s1=st.floats(-0.03, 0.03), s2=st.floats(-0.06, 0.03))
 def test_fig3_neighbourhood_agrees_with_many_start_fsolve(s1, s2):
@@ -198,6 +199,7 @@ def test_strong_damping_of_one_mode_does_not_make_the_other_marginal():
     assert np.array_equal(s.stable[:n], lam < 0)
 
 
+@pytest.mark.slow
 def test_double_root_at_a_fold_is_one_state():
     """Bisect sigma2 onto the fold where two states are born: at the fold one or two
     states (closer than DEDUPE_RTOL merged), never three; the exact count agrees."""
