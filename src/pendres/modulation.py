@@ -28,7 +28,7 @@ the forcing rx px^2 cos(px tau) feeds a1' = ... + F1 sin(theta1).
 
 Before this inversion the non-resonant *linear* forced responses are taken out
 of the initial state (``subtract_forced=True``, the default): the response of
-z to f1 cos(p1 tau) and that of phi to the vertical support motion
+z to f1 cos(p1 tau) and that of phi to the horizontal support motion
 ry py^2 sin(py tau) (the f1 term of (32) and the ry term of (31), here with
 damping). They are part of every solution, are not described by a1, a2, and
 they are not small at the start: a pendulum released at rest while the support
