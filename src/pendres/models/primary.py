@@ -20,7 +20,8 @@ from .base import Model, Resonance
 IGNORED = {
     name: f"the steady states do not depend on {name}: {what} enters only the full "
           "equations (13)-(14), not the slow flow (44)-(47)"
-    for name, what in (("p1", "the frequency p1 of the force along the pendulum"), ("f1", "the amplitude f1 of the force along the pendulum"),
+    for name, what in (("p1", "the frequency p1 of the force along the pendulum"),
+                       ("f1", "the amplitude f1 of the force along the pendulum"),
                        ("py", "the horizontal excitation frequency py"),
                        ("ry", "the horizontal excitation amplitude ry"))
 }
