@@ -19,11 +19,11 @@ The envelope (demodulation)
 ---------------------------
 Over short windows of length ``Tw`` (two periods of the slower excitation),
 sliding by ``Tw / 4``, z and phi are fitted by linear least squares to the
-harmonics the motion is made of: z to a constant (the static shift w^2 a2^2 / 4),
-px and 2 p2 (the quadratic coupling through phi'^2 and 1 - cos phi); phi to p2,
-px - p2 and px + p2 (the parametric term rx px^2 cos(px t) sin phi) and 3 p2
-(the cubic term of sin phi, large on the branches at a2 ~ 1 rad); and the
-non-resonant forced responses at p1 (f1) and py (ry) when present. The
+harmonics the motion is made of (:func:`harmonics`): the combinations
+m px + n p2 up to third order, n even in z (the static shift w^2 a2^2 / 4 and
+the 2 p2 coupling through phi'^2 and 1 - cos phi, ...) and odd in phi (px +- p2
+from the parametric term rx px^2 cos(px t) sin phi, 3 p2 from sin phi, ...),
+and the non-resonant forced responses at p1 (f1) and py (ry) when present. The
 amplitudes at px and p2 of these fits are a1(t), a2(t). Fitting the
 neighbours instead of filtering them keeps a steady motion's envelope flat to
 rounding level and resolves a modulation whose period is a few Tw.
@@ -32,17 +32,20 @@ The settling criterion
 ----------------------
 The run is cut into windows of length ``W`` (default 20 periods of the slower
 excitation). It is ``steady`` when, in each of the last two windows, the
-envelope's spread (max - min) and the change of its mean from the previous
-window are at most ``rtol`` times the amplitude (amplitudes below
-``amplitude_floor`` count as that floor). Then a1, a2, theta1, theta2 are the
+envelope's spread (max - min) is at most ``flat`` (default 0.5 %) and the
+change of its mean from the previous window at most ``rtol`` (0.1 %) times the
+amplitude (amplitudes below ``amplitude_floor`` count as that floor). The
+spread may not be required to vanish: near a higher-order combination
+resonance (e.g. px ~ 4 p2) the full equations carry a small slow ripple that
+no fit over a short window can separate, a steady motion for the slow flow's
+purposes. Then a1, a2, theta1, theta2 are the
 least-squares fit over the whole last window. It is ``modulated`` when the
 envelope of the mode that oscillates more has at least four local maxima, its
-depth over the last cycle exceeds 10 ``rtol`` times the amplitude (a smaller
-ripple is a transient the steady test will see decay), and the last two
-modulation cycles (maximum to maximum) agree: their min and max of a1 and a2 to
-``mod_rtol`` times the cycle's depth plus ``rtol`` times the amplitude (a
-decaying or growing oscillation fails this), their durations to ``mod_rtol``
-relative. The min, max and period reported are those of the last
+relative depth over the last cycle exceeds ``flat`` (a smaller ripple is left
+to the steady test), and the last two modulation cycles (maximum to maximum)
+agree: their min and max of a1 and a2 to ``mod_rtol`` times the cycle's depth
+plus ``rtol / 10`` times the amplitude (a decaying or growing oscillation fails
+this), their durations to ``mod_rtol`` relative. The min, max and period reported are those of the last
 cycle (extrema refined by a parabola through three envelope samples).
 """
 
@@ -73,6 +76,7 @@ class Settle:
     """
 
     rtol: float = 1e-3
+    flat: float = 5e-3
     mod_rtol: float = 1e-2
     window: float | None = None
     t_max: float | None = None
@@ -81,7 +85,7 @@ class Settle:
     samples_per_period: int = 16
 
     def __post_init__(self):
-        for key in ("rtol", "mod_rtol", "amplitude_floor", "phi_limit"):
+        for key in ("rtol", "flat", "mod_rtol", "amplitude_floor", "phi_limit"):
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{key}: got {v!r}, expected a finite number > 0")
@@ -144,11 +148,18 @@ def _distinct(freqs, resolution):
 
 
 def harmonics(params, resolution: float):
-    """Frequencies fitted in z and phi, the target (px, p2) first in each list;
-    frequencies closer than ``resolution`` to an earlier one are dropped."""
+    """Frequencies fitted in z and phi, the target (px, p2) first in each list.
+
+    The combinations |m px + n p2| with |m| + |n| <= 3 that the symmetry
+    phi -> -phi of eqs. (13)-(14) allows: n even in z (z is even in phi), n
+    odd in phi; plus p1 in z (f1) and py in phi (ry) when present.
+    Frequencies closer than ``resolution`` to an earlier one are dropped.
+    """
     px, p2 = float(params.px), float(params.p2)
-    fz = [px, 0.0, 2.0 * p2] + ([float(params.p1)] if params.f1 else [])
-    fp = [p2, abs(px - p2), px + p2, 3.0 * p2] + ([float(params.py)] if params.ry else [])
+    fz = [px, 0.0, 2.0 * p2, 2.0 * px, abs(px - 2.0 * p2), px + 2.0 * p2, 3.0 * px]
+    fp = [p2, abs(px - p2), px + p2, 3.0 * p2, abs(2.0 * px - p2), 2.0 * px + p2]
+    fz += [float(params.p1)] if params.f1 else []
+    fp += [float(params.py)] if params.ry else []
     return _distinct(fz, resolution), _distinct(fp, resolution)
 
 
@@ -267,10 +278,10 @@ def _modulation(tc, a1, a2, settle: Settle):
     c_prev = _cycle(tc, (a1, a2), peaks[-3], peaks[-2])
     c_last = _cycle(tc, (a1, a2), peaks[-2], peaks[-1])
     (l1, h1), (l2, h2) = c_last
-    if max((h1 - l1) / scales[0], (h2 - l2) / scales[1]) <= 10.0 * settle.rtol:
-        return None               # a ripple of the steady tolerance's size: not a modulation
+    if max((h1 - l1) / scales[0], (h2 - l2) / scales[1]) <= settle.flat:
+        return None               # a ripple the steady test accepts: not a modulation
     for (lo0, hi0), (lo1, hi1), s in zip(c_prev, c_last, scales):
-        allowed = settle.mod_rtol * (hi1 - lo1) + settle.rtol * s
+        allowed = settle.mod_rtol * (hi1 - lo1) + 0.1 * settle.rtol * s
         if abs(lo1 - lo0) > allowed or abs(hi1 - hi0) > allowed:
             return None           # still growing or decaying
     p_prev, p_last = times[1] - times[0], times[2] - times[1]
@@ -336,7 +347,7 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
         a1, a2 = np.abs(A1), np.abs(A2)
         m = (float(np.mean(a1)), float(np.mean(a2)))
         s = (max(m[0], floor), max(m[1], floor))
-        flat = all(float(np.ptp(a)) <= settle.rtol * sk for a, sk in zip((a1, a2), s))
+        flat = all(float(np.ptp(a)) <= settle.flat * sk for a, sk in zip((a1, a2), s))
         still = bool(means) and all(abs(mk - pk) <= settle.rtol * sk
                                     for mk, pk, sk in zip(m, means[-1], s))
         means.append(m)
@@ -346,7 +357,8 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
             B1 = fit_harmonic(last[:, 0], last[:, 1], plan.fz)
             B2 = fit_harmonic(last[:, 0], last[:, 3], plan.fp)
             return _result("steady", integ.t - t0,
-                           f"envelope flat to {settle.rtol:g} over two windows of {plan.n_window * dt:.4g}",
+                           f"envelope flat to {settle.flat:g} and still to {settle.rtol:g} over two "
+                           f"windows of {plan.n_window * dt:.4g}",
                            integ, tcs, A1s, A2s,
                            a1=float(abs(B1)), a2=float(abs(B2)),
                            theta1=float(-np.angle(B1)), theta2=float(-np.angle(B2)))

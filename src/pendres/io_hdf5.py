@@ -121,3 +121,60 @@ def _umask_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+
+#: Measured quantities of an attractor stored per run (``measured_<name>``).
+_MEASURED = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
+             "t_end")
+
+
+def _codes(f, name, values, names, dim):
+    add_array(f, name, np.array([names.index(v) for v in values], dtype=np.int8), dims=(dim,),
+              attrs={"flag_values": np.arange(len(names), dtype=np.int8),
+                     "flag_meanings": " ".join(names)})
+
+
+def _runs(f, prefix: str, runs, initials, dim: str) -> None:
+    """Initial states and measured attractors of runs along ``dim``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    for k in SERIES:
+        add_array(f, f"{prefix}initial_{k}", np.array([y[k] for y in initials], dtype=float), dims=(dim,))
+    _codes(f, f"{prefix}measured_class", [m.kind for m in runs], CLASSES, dim)
+    for name in _MEASURED:
+        add_array(f, f"{prefix}measured_{name}", np.array([getattr(m, name) for m in runs], dtype=float),
+                  dims=(dim,))
+    add_array(f, f"{prefix}nfev", np.array([m.stats.get("nfev", 0) for m in runs], dtype=np.int64),
+              dims=(dim,))
+
+
+def write_verify(path, result, scene, command: str | None = None) -> None:
+    """A :class:`pendres.verify.Verification` to HDF5, atomically (xarray-openable).
+
+    Dimensions ``state`` (the predicted states) and ``start`` (rest, then the
+    random starts). Per state: ``a1, a2, theta1, theta2`` (predicted),
+    ``stable, valid``, ``verdict`` (codes, names in ``flag_meanings``),
+    ``error``; per start ``start_matches`` (-1: none); for both
+    ``[start_]initial_<z|zdot|phi|phidot>``, ``[start_]measured_class`` (codes)
+    and ``[start_]measured_<a1, a2, theta1, theta2, a1_min, ..., period, t_end>``
+    (NaN where they do not apply) and ``[start_]nfev``. Root attributes: the
+    standard ones plus ``tol``, ``seed``, ``ok``.
+    """
+    from .verify import VERDICTS
+    states, starts = result.states, result.starts
+    with atomic_file(path) as f:
+        set_attrs(f, standard_attrs(scene, command))
+        set_attrs(f, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok})
+        add_scale(f, "state", np.arange(len(states)), attrs={"long_name": "predicted steady state"})
+        add_scale(f, "start", np.arange(len(starts)), attrs={"long_name": "start: 0 = rest, then random"})
+        for name in ("a1", "a2", "theta1", "theta2", "error"):
+            add_array(f, name, np.array([s[name] for s in states], dtype=float), dims=("state",))
+        for name in ("stable", "valid"):
+            add_array(f, name, np.array([s[name] for s in states], dtype=np.int8), dims=("state",))
+        _codes(f, "verdict", [s["verdict"] for s in states], VERDICTS, "state")
+        add_array(f, "start_matches",
+                  np.array([-1 if s["matches"] is None else s["matches"] for s in starts], dtype=np.int64),
+                  dims=("start",))
+        _runs(f, "", [s["measured"] for s in states], [s["initial"] for s in states], "state")
+        _runs(f, "start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")

@@ -20,6 +20,7 @@ COMMANDS = {
     "steady": ("steady", "Every steady state of the slow flow and its stability (Fig. 3)."),
     "sweep": ("sweep", "Frequency-response curves: branches, stability and folds (Figs. 4-6)."),
     "map": ("map", "Two-parameter map of the number of steady and stable states."),
+    "verify": ("verify", "Run the slow flow's steady states in the full equations; confirm or refute them."),
 }
 
 
