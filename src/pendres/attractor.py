@@ -152,14 +152,15 @@ def harmonics(params, resolution: float):
 
     The combinations |m px + n p2| with |m| + |n| <= 3 that the symmetry
     phi -> -phi of eqs. (13)-(14) allows: n even in z (z is even in phi), n
-    odd in phi; plus p1 in z (f1) and py in phi (ry) when present.
+    odd in phi; after the target, p1 in z (f1) and py in phi (ry) when present.
     Frequencies closer than ``resolution`` to an earlier one are dropped.
     """
     px, p2 = float(params.px), float(params.p2)
-    fz = [px, 0.0, 2.0 * p2, 2.0 * px, abs(px - 2.0 * p2), px + 2.0 * p2, 3.0 * px]
-    fp = [p2, abs(px - p2), px + p2, 3.0 * p2, abs(2.0 * px - p2), 2.0 * px + p2]
-    fz += [float(params.p1)] if params.f1 else []
-    fp += [float(params.py)] if params.ry else []
+    # the linear forced responses first: they are larger than any combination tone
+    fz = [px] + ([float(params.p1)] if params.f1 else [])
+    fp = [p2] + ([float(params.py)] if params.ry else [])
+    fz += [0.0, 2.0 * p2, 2.0 * px, abs(px - 2.0 * p2), px + 2.0 * p2, 3.0 * px]
+    fp += [abs(px - p2), px + p2, 3.0 * p2, abs(2.0 * px - p2), 2.0 * px + p2]
     return _distinct(fz, resolution), _distinct(fp, resolution)
 
 
