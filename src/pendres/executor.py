@@ -141,7 +141,7 @@ class Executor:
             futures = client.map(fn, tasks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
             results = [None] * len(tasks)
-            for n, fut in enumerate(as_completed(futures), start=1):
+            for n, fut in enumerate(as_completed(futures, loop=client.loop), start=1):
                 results[index[fut.key]] = fut.result()
                 if progress:
                     progress(n, len(tasks))
