@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from pendres import modulation, steady
-from pendres.attractor import Attractor
+from pendres.attractor import Attractor, Settle
 from pendres.config import load_scene
 from pendres.params import Initial
 from pendres.verify import VERDICTS, amplitude_error, random_starts, verdict, verify_scene
@@ -34,15 +34,13 @@ def hann_amplitude(t, x, f):
 def test_state_inside_validity_is_confirmed_and_matches_scipy(reference_rhs):
     from scipy.integrate import solve_ivp
     sc = load_scene(FIG4, ["params.sigma1=-0.03"])
-    res = verify_scene(sc, starts=0)
+    res = verify_scene(sc, starts=0, settle=Settle(t_max=5000.0))   # settles by t ~ 2600
     valid = [s for s in res.states if s["valid"]]
     assert len(valid) == 1
     s = valid[0]
     m = s["measured"]
     assert s["verdict"] == "confirmed" and s["error"] <= 0.02 and s["nearest"] == 0
     assert res.ok
-    # the rest start settles on the same state
-    assert res.starts[0]["matches"] == 0
 
     y0 = [s["initial"][k] for k in ("z", "zdot", "phi", "phidot")]
     t_end = m.t_end
@@ -111,6 +109,8 @@ def test_record_has_the_documented_keys():
                 "measured"} <= set(s)
         assert keys <= set(s["measured"])
     assert len(rec["starts"]) == 2
+    # released from rest the pendulum settles on the stable state inside the validity range
+    assert rec["starts"][0]["matches"] == 0 and rec["states"][0]["valid"]
     for s in rec["starts"]:
         assert set(s["initial"]) == {"z", "zdot", "phi", "phidot"}
         assert keys <= set(s["measured"])
