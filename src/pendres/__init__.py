@@ -46,6 +46,11 @@ _EXPORTS = {
     "sweep": "sweeps",
     "family_sweep": "sweeps",
     "count_map": "sweeps",
+    # the full equations as the judge
+    "measure_attractor": ("attractor", "measure"),
+    "Attractor": "attractor",
+    "verify_scene": "verify",
+    "Executor": "executor",
 }
 
 
