@@ -82,7 +82,7 @@ class Settle:
     t_max: float | None = None
     amplitude_floor: float = 1e-5
     phi_limit: float = math.pi
-    samples_per_period: int = 16
+    samples_per_period: int = 8
 
     def __post_init__(self):
         for key in ("rtol", "flat", "mod_rtol", "amplitude_floor", "phi_limit"):
@@ -205,6 +205,15 @@ class _Plan:
     n_windows: int    # settling windows before the cap
     fz: list
     fp: list
+    qz: np.ndarray    # (n_short,) complex: least-squares projector onto px of a window of z
+    qp: np.ndarray    # (n_short,) complex: the same onto p2 for phi
+
+
+def _projector(freqs, s):
+    """Row q (m,) with q @ x = the local complex amplitude at freqs[0] of the least-squares
+    fit of x (m,) sampled at offsets ``s`` from the window centre (see :func:`fit_harmonic`)."""
+    P = np.linalg.pinv(_design(freqs, s))
+    return P[0] - 1j * P[1]
 
 
 def _plan(params, settle: Settle) -> _Plan:
@@ -223,7 +232,9 @@ def _plan(params, settle: Settle) -> _Plan:
     n_window = max(int(math.ceil(window / dt / hop)) * hop, 2 * n_short)
     t_max = settle.t_max if settle.t_max is not None else 800.0 * 2.0 * math.pi / slow
     n_windows = max(2, int(t_max // (n_window * dt)))
-    return _Plan(dt, n_short, hop, n_window, n_windows, fz, fp)
+    # every demodulation window has the same offsets from its centre: one projector each
+    s = (np.arange(n_short) - 0.5 * (n_short - 1)) * dt
+    return _Plan(dt, n_short, hop, n_window, n_windows, fz, fp, _projector(fz, s), _projector(fp, s))
 
 
 def _envelope(t, z, phi, plan: _Plan):
@@ -231,10 +242,12 @@ def _envelope(t, z, phi, plan: _Plan):
     m = len(t)
     starts = np.arange(0, m - plan.n_short + 1, plan.hop)
     idx = starts[:, None] + np.arange(plan.n_short)[None, :]
-    tt = t[idx]
-    A1 = fit_harmonic(tt, z[idx], plan.fz)
-    A2 = fit_harmonic(tt, phi[idx], plan.fp)
-    return 0.5 * (tt[:, 0] + tt[:, -1]), A1, A2
+    tc = t[starts] + 0.5 * (plan.n_short - 1) * plan.dt
+    # real and imaginary parts apart: numpy's real @ complex product bypasses BLAS
+    zw, pw = z[idx], phi[idx]
+    A1 = (zw @ plan.qz.real + 1j * (zw @ plan.qz.imag)) * np.exp(-1j * plan.fz[0] * tc)
+    A2 = (pw @ plan.qp.real + 1j * (pw @ plan.qp.imag)) * np.exp(-1j * plan.fp[0] * tc)
+    return tc, A1, A2
 
 
 def _vertex(x, i):
