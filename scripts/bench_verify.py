@@ -53,10 +53,22 @@ def timed(fn):
     return time.perf_counter() - t0, out
 
 
+def cpu_timed(fn):
+    t0 = time.process_time()
+    out = fn()
+    return time.process_time() - t0, out
+
+
+#: Short runs for the Dask overhead: the run itself is ~1 ms, so the difference is Dask's.
+N_SHORT = 200
+SHORT = Settle(window=20.0, t_max=40.0)
+
+
 def main():
     sc, tasks = fig4_tasks()
     warm(sc.params)
     t_serial, serial = timed(lambda: Executor(jobs=1).run(tasks, run_task))
+    c_serial, _ = cpu_timed(lambda: Executor(jobs=1).run(tasks, run_task))
     t_int = sum(r.t_end for r in serial)
     kinds = {k: sum(r.kind == k for r in serial) for k in ("steady", "modulated", "escaped", "unsettled")}
     # bare integrator over the same spans (no samples, no extrema)
@@ -75,11 +87,19 @@ def main():
             exd = Executor(scheduler=cluster.scheduler_address, warm=partial(warm, sc.params))
             exd.run(tasks[:1], run_task)             # connect once, warm the worker
             t_dask, viad = timed(lambda: exd.run(tasks, run_task))
+            short = [Task(t.params, t.y0, SHORT, t.solver) for t in (tasks * N_SHORT)[:N_SHORT]]
+            t_short_dask, _ = timed(lambda: exd.run(short, run_task))
+        t_short, _ = timed(lambda: Executor(jobs=1).run(short, run_task))
         same_dask = [a.as_dict() for a in viad] == [a.as_dict() for a in serial]
-        over = (t_dask - t_serial) / len(tasks)
+        over = (t_short_dask - t_short) / N_SHORT
         dask_rows = (f"| same tasks on a Dask LocalCluster (1 worker, 1 thread, loopback) | "
                      f"{t_dask:.2f} s | {t_dask / t_serial:.2f} |\n")
-        dask_text = (f"Dask overhead per task beyond the run itself: {1e3 * over:.1f} ms "
+        dask_rows += (f"| {N_SHORT} short runs (t_max = {SHORT.t_max:g}) serially | {t_short:.2f} s | "
+                      f"{t_short / t_serial:.2f} |\n"
+                      f"| the same {N_SHORT} short runs on the Dask LocalCluster | {t_short_dask:.2f} s | "
+                      f"{t_short_dask / t_serial:.2f} |\n")
+        dask_text = (f"Dask overhead per task beyond the run itself (the {N_SHORT} short runs on Dask "
+                     f"minus serially, per task): {1e3 * over:.1f} ms "
                      f"(target < 20 ms: {'met' if over < 0.020 else 'NOT met'}); "
                      f"results identical to the serial run: {same_dask}.")
     except ImportError:
@@ -101,8 +121,8 @@ each integrated until settled (default `Settle`, rtol 1e-9): {kinds['steady']} s
 | bare integrator (`simulate`, no output) over the same spans | {t_bare:.2f} s | {t_bare / t_serial:.2f} |
 | `Executor(jobs=2)`: local process pool | {t_pool:.2f} s | {t_pool / t_serial:.2f} |
 {dask_rows}
-Settled full-ODE runs per second per core: {len(tasks) / t_serial:.2f}
-({t_int / t_serial:.0f} time units per second). The demodulation and settling tests cost
+Settled full-ODE runs per second per core: {len(tasks) / c_serial:.2f} by CPU time
+({len(tasks) / t_serial:.2f} by wall time; {t_int / c_serial:.0f} time units per CPU second). The demodulation and settling tests cost
 {100 * (t_serial - t_bare) / t_serial:.0f} % of a run.
 
 Parallel speed-up on 2 processes against 1: {speedup:.2f}x (target >= 1.7x:

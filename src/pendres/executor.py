@@ -21,6 +21,7 @@ process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
 from __future__ import annotations
 
 import os
+from functools import partial
 from typing import Callable, Sequence
 
 from .errors import SceneError
@@ -32,6 +33,11 @@ def default_jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def _apply_chunk(fn, chunk):
+    """Run ``fn`` over one chunk of tasks (a Dask task: one round trip per chunk)."""
+    return [fn(task) for task in chunk]
 
 
 def _call_warm(warm):
@@ -57,11 +63,12 @@ class Executor:
     ``jobs`` worker processes (None: :func:`default_jobs`; 1: serial in this
     process); ``scheduler`` a Dask scheduler address (``tcp://HOST:PORT``),
     which takes precedence over ``jobs``; ``warm`` a picklable top-level
-    callable run once per worker process before its first task.
+    callable run once per worker process before its first task; ``chunk`` the
+    most tasks Dask sends as one (fewer round trips for many short runs).
     """
 
     def __init__(self, jobs: int | None = None, scheduler: str | None = None,
-                 warm: Callable[[], None] | None = None):
+                 warm: Callable[[], None] | None = None, chunk: int = 16):
         if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
             raise SceneError("--jobs", jobs, "a whole number >= 1")
         if scheduler is not None and "://" not in str(scheduler):
@@ -69,6 +76,7 @@ class Executor:
         self.jobs = default_jobs() if jobs is None else jobs
         self.scheduler = scheduler
         self.warm = warm
+        self.chunk = max(1, int(chunk))
 
     @property
     def kind(self) -> str:
@@ -138,14 +146,21 @@ class Executor:
         try:
             if self.warm is not None:
                 _register(client, _WarmPlugin(self.warm))
-            futures = client.map(fn, tasks, pure=False)
+            # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
+            # scheduling and transfer, which a chunk pays once for all its runs
+            slots = max(1, sum(client.nthreads().values()))
+            size = max(1, min(self.chunk, -(-len(tasks) // (4 * slots))))
+            chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+            futures = client.map(partial(_apply_chunk, fn), chunks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
-            results = [None] * len(tasks)
-            for n, fut in enumerate(as_completed(futures, loop=client.loop), start=1):
-                results[index[fut.key]] = fut.result()
+            parts = [None] * len(chunks)
+            done = 0
+            for fut in as_completed(futures, loop=client.loop):
+                parts[index[fut.key]] = fut.result()
+                done += len(parts[index[fut.key]])
                 if progress:
-                    progress(n, len(tasks))
-            return results
+                    progress(done, len(tasks))
+            return [r for part in parts for r in part]
         except BaseException:
             if futures:
                 client.cancel(futures)
