@@ -2,8 +2,8 @@
 
 :func:`verify_scene` starts every stable steady state of a scene's slow flow
 (44)-(47) (with ``all_roots`` the unstable ones too) in the full equations
-(13)-(14) from its first-order reconstruction (``modulation.first_order_state``
-at t = 0: z ~ a1 cos(px t - theta1), phi ~ a2 cos(p2 t - theta2), plus the
+(13)-(14) from its first-order reconstruction (the slow-flow model's
+``reconstruct`` at t = 0, :mod:`pendres.models`: z ~ a1 cos(px t - theta1), phi ~ a2 cos(p2 t - theta2), plus the
 non-resonant forced responses), measures where each run settles
 (:func:`pendres.attractor.measure`) and gives a verdict:
 
@@ -34,8 +34,7 @@ from functools import partial
 
 import numpy as np
 
-from . import coefficients as _coefficients
-from . import modulation, steady
+from . import models
 from .attractor import Attractor, Settle, measure
 from .params import SERIES, Params, SolverOptions
 
@@ -110,27 +109,28 @@ class Verification:
                 "states": states, "starts": starts}
 
 
-def amplitude_error(predicted, measured) -> float:
+def amplitude_error(predicted, measured, model=None) -> float:
     """max_k |m_k - p_k| / max(p_k, floor_k) over (a1, a2); NaN if not measured."""
-    floors = (FLOOR_FRACTION * steady.VALID_A1_MAX, FLOOR_FRACTION * steady.VALID_A2_MAX)
+    valid = models.get(model).valid_max
+    floors = (FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"])
     if not all(math.isfinite(m) for m in measured):
         return math.nan
     return max(abs(m - p) / max(p, f) for p, m, f in zip(predicted, measured, floors))
 
 
-def verdict(predicted, measured: Attractor, tol: float) -> tuple[str, float]:
+def verdict(predicted, measured: Attractor, tol: float, model=None) -> tuple[str, float]:
     """(verdict, error) of a predicted state (a1, a2) against what the full equations did."""
     if measured.kind != "steady":
         return measured.kind, math.nan
-    err = amplitude_error(predicted, (measured.a1, measured.a2))
+    err = amplitude_error(predicted, (measured.a1, measured.a2), model)
     return ("confirmed" if err <= tol else "moved"), err
 
 
-def _nearest(states, m: Attractor):
+def _nearest(states, m: Attractor, model=None):
     """Index of the predicted state closest (by :func:`amplitude_error`) to a steady measurement."""
     if m.kind != "steady" or not states:
         return None
-    errs = [amplitude_error((s["a1"], s["a2"]), (m.a1, m.a2)) for s in states]
+    errs = [amplitude_error((s["a1"], s["a2"]), (m.a1, m.a2), model) for s in states]
     return int(np.argmin(errs))
 
 
@@ -138,38 +138,41 @@ def _initial(y) -> dict:
     return {name: float(v) for name, v in zip(SERIES, y)}
 
 
-def random_starts(params: Params, n: int, seed: int) -> np.ndarray:
+def random_starts(params: Params, n: int, seed: int, model=None) -> np.ndarray:
     """``n`` first-order initial states (n, 4) with amplitudes inside the validity range."""
+    model = models.get(model)
     rng = np.random.default_rng(seed)
-    a1 = rng.uniform(0.0, steady.VALID_A1_MAX, n)
-    a2 = rng.uniform(0.0, steady.VALID_A2_MAX, n)
+    a1 = rng.uniform(0.0, model.valid_max["a1"], n)
+    a2 = rng.uniform(0.0, model.valid_max["a2"], n)
     th1 = rng.uniform(-math.pi, math.pi, n)
     th2 = rng.uniform(-math.pi, math.pi, n)
     slow = np.stack([a1 * np.cos(th1), a1 * np.sin(th1), a2 * np.cos(th2), a2 * np.sin(th2)], -1)
-    return np.stack(modulation.first_order_state(params, slow, np.zeros(n)), -1)
+    return np.stack(model.reconstruct(params, slow, np.zeros(n)), -1)
 
 
 def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: float = DEFAULT_TOL,
            all_roots: bool = False, seed: int = 0, settle: Settle = Settle(),
-           solver: SolverOptions = SolverOptions(), executor=None, progress=None) -> Verification:
+           solver: SolverOptions = SolverOptions(), executor=None, progress=None,
+           model=None) -> Verification:
     """Judge the steady states of the slow flow at ``params`` by the full equations.
 
-    ``executor`` a :class:`pendres.executor.Executor` (default: serial);
-    ``progress(done, total)`` is passed on to it.
+    ``model`` a slow-flow model or its name (default ``primary``); ``executor`` a
+    :class:`pendres.executor.Executor` (default: serial); ``progress(done, total)``
+    is passed on to it.
     """
     from .executor import Executor
-    from .slowflow import SlowFlow
+    model = models.get(model)
 
     if not (isinstance(starts, int) and starts >= 0):
         raise ValueError(f"starts: got {starts!r}, expected a whole number >= 0")
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol: got {tol!r}, expected a number > 0")
-    _coefficients.check_validity(params.w)
-    states = steady.solve(SlowFlow.from_params(params, coefficients))
+    model.check(params)
+    states = model.solve(model.flow(params, coefficients))
     chosen = [k for k in range(int(states.count)) if all_roots or bool(states.stable[k])]
     cart = states.cartesian
-    y_states = [np.array(modulation.first_order_state(params, cart[k], 0.0)) for k in chosen]
-    y_starts = [np.zeros(4), *random_starts(params, starts, seed)]
+    y_states = [np.array(model.reconstruct(params, cart[k], 0.0)) for k in chosen]
+    y_starts = [np.zeros(4), *random_starts(params, starts, seed, model)]
     tasks = [Task(params, tuple(float(v) for v in y), settle, solver) for y in y_states + y_starts]
     executor = executor or Executor(jobs=1)
     measured = executor.run(tasks, run_task, progress)
@@ -177,7 +180,7 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
     out_states = []
     for k, y, m in zip(chosen, y_states, measured[:len(chosen)]):
         pred = (float(states.a1[k]), float(states.a2[k]))
-        v, err = verdict(pred, m, tol)
+        v, err = verdict(pred, m, tol, model)
         out_states.append({
             "a1": pred[0], "a2": pred[1],
             "theta1": float(states.theta1[k]), "theta2": float(states.theta2[k]),
@@ -185,13 +188,13 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
             "valid": bool(states.valid[k]), "initial": _initial(y),
             "verdict": v, "error": err, "measured": m})
     for s in out_states:
-        s["nearest"] = _nearest(out_states, s["measured"])
+        s["nearest"] = _nearest(out_states, s["measured"], model)
     out_starts = []
     for y, m in zip(y_starts, measured[len(chosen):]):
         match = None
         if m.kind == "steady":
             for i, s in enumerate(out_states):
-                if s["stable"] and amplitude_error((s["a1"], s["a2"]), (m.a1, m.a2)) <= tol:
+                if s["stable"] and amplitude_error((s["a1"], s["a2"]), (m.a1, m.a2), model) <= tol:
                     match = i
                     break
         out_starts.append({"initial": _initial(y), "matches": match, "measured": m})
@@ -202,6 +205,7 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
 def verify_scene(scene, **kwargs) -> Verification:
     """:func:`verify` on a :class:`~pendres.params.Scene` (its params, coefficients, solver)."""
     kwargs.setdefault("solver", scene.solver)
+    kwargs.setdefault("model", getattr(scene, "model", None))
     return verify(scene.params, scene.coefficients, **kwargs)
 
 

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import sys
 
 import click
 
-from . import options
+from . import common as options
 from ..errors import SceneError
 
 #: Exit code when a stable state inside the validity range is not confirmed.
@@ -102,11 +101,10 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
                                  settle=Settle(t_max=cap), executor=executor,
                                  progress=progress)
     if output:
-        from ..io_hdf5 import write_verify
-        write_verify(output, result, sc, options.command_line())
+        options.write_output(output, result, sc)
     if plot:
         from ..plots.verify import envelopes
         envelopes(result, plot, title=f"{sc.path or 'scene'}: full equations vs slow flow")
-    click.echo(json.dumps(result.record(), indent=1) if fmt == "json" else vf.summary(result))
+    options.echo_result(result, sc, fmt, indent=1)
     if not result.ok:
         raise SystemExit(EXIT_NOT_CONFIRMED)
