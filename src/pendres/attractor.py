@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrate import DOMAIN, MAX_STEPS, NONFINITE, STEP_TOO_SMALL, SUCCESS, Integrator
+from .integrate import DOMAIN, MAX_STEPS, NONFINITE, PAUSED, STEP_TOO_SMALL, SUCCESS, Integrator
 from .params import SolverOptions
 
 #: Classes of settled motion, in the order used in output files.
@@ -402,7 +402,7 @@ def _result(kind, t_end, reason, integ, tcs, A1s, A2s, **values) -> Attractor:
     stats = integ.stats()
     if kind == "steady" or kind == "modulated":
         # the integrator was stopped by the criterion, not by its end time
-        stats["status"] = SUCCESS if integ.status in (SUCCESS, 1) else stats["status"]
+        stats["status"] = SUCCESS if integ.status in (SUCCESS, PAUSED) else stats["status"]
         stats["message"] = f"stopped when settled at t = {integ.t:.6g}"
     return Attractor(kind=kind, t_end=float(t_end), reason=reason, stats=stats,
                      envelope=env, **values)
