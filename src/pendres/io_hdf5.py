@@ -321,11 +321,63 @@ def _curves_layout(c, scene=None):
                ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
                 {**FLAG, "long_name": "refined (else the secant estimate)"})]
     return scales, arrays, attrs
+#: Measured quantities of an attractor stored per run (``measured_<name>``).
+_MEASURED = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
+             "t_end")
+
+
+def _codes(name, values, names, dim):
+    return (name, np.array([names.index(v) for v in values], dtype=np.int8), (dim,),
+            {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)})
+
+
+def _runs(prefix: str, runs, initials, dim: str) -> list:
+    """Initial states and measured attractors of full-ODE runs along ``dim``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    arrays = [(f"{prefix}initial_{k}", np.array([y[k] for y in initials], dtype=float), (dim,), None)
+              for k in SERIES]
+    arrays.append(_codes(f"{prefix}measured_class", [m.kind for m in runs], CLASSES, dim))
+    arrays += [(f"{prefix}measured_{name}", np.array([getattr(m, name) for m in runs], dtype=float),
+                (dim,), None) for name in _MEASURED]
+    arrays.append((f"{prefix}nfev", np.array([m.stats.get("nfev", 0) for m in runs], dtype=np.int64),
+                   (dim,), None))
+    return arrays
+
+
+def _verify_layout(result, scene=None):
+    """A :class:`pendres.verify.Verification`. Dimensions ``state`` (the predicted
+    states) and ``start`` (rest, then the random starts). Per state: ``a1, a2, theta1,
+    theta2`` (predicted), ``stable, valid``, ``verdict`` (codes, names in
+    ``flag_meanings``), ``error``; per start ``start_matches`` (-1: none); for both
+    ``[start_]initial_<z|zdot|phi|phidot>``, ``[start_]measured_class`` (codes) and
+    ``[start_]measured_<a1, a2, theta1, theta2, a1_min, ..., period, t_end>`` (NaN where
+    they do not apply) and ``[start_]nfev``. Root attributes ``tol``, ``seed``, ``ok``."""
+    from .verify import VERDICTS
+    states, starts = result.states, result.starts
+    scales = [("state", np.arange(len(states)), {"long_name": "predicted steady state"}),
+              ("start", np.arange(len(starts)), {"long_name": "start: 0 = rest, then random"})]
+    arrays = [(name, np.array([s[name] for s in states], dtype=float), ("state",), None)
+              for name in ("a1", "a2", "theta1", "theta2", "error")]
+    arrays += [(name, np.array([s[name] for s in states], dtype=np.int8), ("state",), FLAG)
+               for name in ("stable", "valid")]
+    arrays.append(_codes("verdict", [s["verdict"] for s in states], VERDICTS, "state"))
+    arrays.append(("start_matches",
+                   np.array([-1 if s["matches"] is None else s["matches"] for s in starts], dtype=np.int64),
+                   ("start",), {"long_name": "predicted state the start settled on (-1: none)"}))
+    arrays += _runs("", [s["measured"] for s in states], [s["initial"] for s in states], "state")
+    arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
+    return scales, arrays, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
+
+
+def write_verify(path, result, scene, command: str | None = None) -> None:
+    """:func:`write` of a :class:`pendres.verify.Verification` (layout: ``_verify_layout``)."""
+    write(path, result, scene, command)
 
 
 _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _sweep_layout,
             "CountMap": _map_layout, "Modulation": _modulation_layout,
-            "Comparison": _modulation_layout, "Curves": _curves_layout}
+            "Comparison": _modulation_layout, "Curves": _curves_layout, "Verification": _verify_layout}
 
 
 def _write_stream(path, stream, scene, command):

@@ -10,7 +10,7 @@ Result types: :class:`~pendres.simulation.Trajectory`,
 :class:`~pendres.modulation.Modulation`, :class:`~pendres.modulation.Comparison`,
 :class:`~pendres.steady.SteadyStates` (one parameter point),
 :class:`~pendres.sweeps.Sweep`, :class:`~pendres.sweeps.Family`,
-:class:`~pendres.sweeps.CountMap`, :class:`~pendres.curves.Curves`.
+:class:`~pendres.sweeps.CountMap`, :class:`~pendres.curves.Curves`, :class:`~pendres.verify.Verification`.
 """
 
 from __future__ import annotations
@@ -282,13 +282,22 @@ def _curves_summary(c, scene=None) -> str:
     if c.grid is not None:
         lines.append(_map_summary(c.grid))
     return "\n".join(lines)
+# --------------------------------------------------------------------------- verify
+
+def _verify_record(result, scene=None) -> dict:
+    return result.record()          # defined with the result (pendres.verify.Verification)
+
+
+def _verify_summary(result, scene=None) -> str:
+    from .verify import summary as _summary
+    return _summary(result)
 
 
 _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
             "Comparison": _modulation_record, "SteadyStates": _steady_record,
             "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record,
-            "Curves": _curves_record}
+            "Curves": _curves_record, "Verification": _verify_record}
 _SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
               "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
               "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary,
-              "Curves": _curves_summary}
+              "Curves": _curves_summary, "Verification": _verify_summary}

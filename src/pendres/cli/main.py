@@ -21,6 +21,7 @@ COMMANDS = {
     "sweep": ("sweep", "Frequency-response curves: branches, stability and folds (Figs. 4-6)."),
     "map": ("map", "Two-parameter map of the number of steady and stable states."),
     "curves": ("curves", "Fold and Hopf curves in two parameters with their cusp, BT, ... points."),
+    "verify": ("verify", "Run the slow flow's steady states in the full equations; confirm or refute them."),
 }
 
 
