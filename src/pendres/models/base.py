@@ -53,7 +53,7 @@ class Resonance:
     excitation: str     # what drives it, e.g. "rx (vertical support motion)"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Model:
     """A slow-flow model: its vocabulary as data, its operations as functions.
 
@@ -82,6 +82,9 @@ class Model:
     ignored: Mapping[str, str] = field(default_factory=dict)
     _kernel: Callable | None = None
     _kernel_loader: Callable | None = None
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}: {self.description})"
 
     @property
     def kernel(self):
