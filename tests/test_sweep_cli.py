@@ -152,6 +152,8 @@ def test_map_with_explicit_parameters():
     (["sweep", "a", "b", "c"], ["[PARAM] SCENE"]),
     (["sweep", "missing.yaml"], ["SCENE: got 'missing.yaml'"]),
     (["sweep", FIG4, "--set", "params.c9=1"], ["params.c9"]),
+    (["sweep", FIG4, "--set", "model=nope"], ["model: got 'nope'", "one of primary"]),
+    (["map", FIG4, "--set", "model=nope"], ["model: got 'nope'", "one of primary"]),
     (["map", "sigma1", "sigma1", FIG4], ["map.y.parameter", "other than map.x.parameter"]),
     (["map", "sigma1", "p1", FIG4, "--y-from", "1", "--y-to", "2", "--y-num", "3"],
      ["map.y.parameter: got 'p1'"]),
