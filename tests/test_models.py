@@ -10,7 +10,6 @@ and give the same result as the unwrapped one.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +21,6 @@ from pendres.models import PRIMARY
 from pendres.models.base import cartesian, polar
 from pendres.params import Initial, Params
 
-ROOT = Path(__file__).resolve().parent.parent
 FIG4 = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002).replace(sigma2=-0.03)   # as tests/test_sweep.py
 RNG = np.random.default_rng(8)
 
