@@ -33,9 +33,16 @@ def machine() -> str:
                 break
     except OSError:
         pass
+    try:
+        load = os.getloadavg()[0]
+        # a busy machine slows the compiled code less than scipy's Python loops: say so
+        busy = f"; load average {load:.1f} when written" + (
+            " (busy machine: times are inflated, ratios to scipy too high)" if load > 0.5 * (os.cpu_count() or 1) else "")
+    except OSError:  # pragma: no cover
+        busy = ""
     return (f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, "
             f"numpy {numpy.__version__}, scipy {scipy.__version__}, numba {nb}; "
-            f"measured {time.strftime('%Y-%m-%d')}")
+            f"measured {time.strftime('%Y-%m-%d')}{busy}")
 
 
 def best_of(fn, repeat: int = 3) -> float:
