@@ -1,0 +1,282 @@
+"""Periodic orbits of an autonomous vector field by orthogonal collocation.
+
+A periodic orbit of ``y' = f(y, q)`` (n states, one parameter q) with period T is
+written on the unit time interval, ``x(s) = y(T s)``, ``x' = T f(x, q)``,
+``x(0) = x(1)``. The interval [0, 1] is cut into N mesh intervals; on each, x is
+a polynomial of degree m through m + 1 equispaced nodes, and the equation is
+imposed at the m Gauss-Legendre points of the interval (orthogonal collocation,
+as in AUTO and COLSYS). At the mesh points the solution is then accurate to
+O(h^{2m}) (superconvergence); m = 4 gives order 8.
+
+Why collocation rather than multiple shooting: the slow flow's cycles near their
+Hopf points are weakly attracting and far from them (near a homoclinic orbit)
+they have strongly contracting and expanding directions; shooting integrates
+across those directions and loses digits as exp(|Re lambda| T), while
+collocation solves one sparse, well-conditioned system whose size does not grow
+with T. The same system also yields the monodromy matrix by condensing each
+interval (:func:`monodromy`), without a second integration, and its Jacobian
+is an exact block matrix, so Newton converges quadratically.
+
+Unknowns: the node values ``Y`` of shape ``(N m, n)`` (node 0 of interval j is
+``Y[j m]``; the last node of the last interval is ``Y[0]``, which imposes
+periodicity), the period T and, when continued, q. The phase is fixed by
+``f_k(Y[0], q) = 0``: t = 0 sits at an extremum of component k (a condition
+that does not depend on a reference orbit, so the extended system is one fixed
+map F: R^{N m n + 2} -> R^{N m n + 1}, as pseudo-arclength continuation needs).
+
+Callables: ``f(y, q) -> (..., n)`` and ``J(y, q) -> (..., n, n)`` vectorised
+over leading axes of ``y`` with a scalar q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+@lru_cache(maxsize=None)
+def _basis(m: int):
+    """Lagrange basis on nodes i/m (i = 0..m) at the m Gauss points of [0, 1].
+
+    Returns ``(L, D, zeta, weights)``: ``L[k, i] = l_i(zeta_k)``, ``D[k, i] = l_i'(zeta_k)``.
+    """
+    g, w = np.polynomial.legendre.leggauss(m)
+    zeta, weights = 0.5 * (g + 1.0), 0.5 * w
+    nodes = np.arange(m + 1) / m
+    L = np.empty((m, m + 1))
+    D = np.empty((m, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        c = np.poly(others) / np.prod(nodes[i] - others)
+        L[:, i] = np.polyval(c, zeta)
+        D[:, i] = np.polyval(np.polyder(c), zeta)
+    return L, D, zeta, weights
+
+
+@lru_cache(maxsize=None)
+def _sample_basis(m: int, k: int):
+    """Lagrange basis on the m + 1 nodes at k equispaced points of [0, 1)."""
+    nodes = np.arange(m + 1) / m
+    s = np.arange(k) / k
+    B = np.empty((k, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        B[:, i] = np.polyval(np.poly(others) / np.prod(nodes[i] - others), s)
+    return B
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """N intervals of [0, 1] (widths ``h``, shape (N,)) with degree-m polynomials."""
+
+    h: np.ndarray
+    m: int = 4
+
+    @classmethod
+    def uniform(cls, intervals: int = 40, degree: int = 4) -> "Mesh":
+        return cls(h=np.full(intervals, 1.0 / intervals), m=degree)
+
+    @property
+    def intervals(self) -> int:
+        return self.h.size
+
+    @property
+    def nodes(self) -> int:
+        return self.h.size * self.m
+
+    def times(self) -> np.ndarray:
+        """Scaled times of the nodes, shape (N m,), in [0, 1)."""
+        t0 = np.concatenate([[0.0], np.cumsum(self.h)[:-1]])
+        return (t0[:, None] + self.h[:, None] * (np.arange(self.m) / self.m)).ravel()
+
+    def node_index(self) -> np.ndarray:
+        """(N, m + 1): index into Y of the nodes of each interval (periodic wrap)."""
+        N, m = self.intervals, self.m
+        return (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]) % (N * m)
+
+
+@lru_cache(maxsize=64)
+def _pattern(N: int, m: int, n: int):
+    """Row and column indices of the collocation blocks, in the order of :func:`_blocks`."""
+    idx = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]) % (N * m)
+    j, k, i, a, b = np.meshgrid(np.arange(N), np.arange(m), np.arange(m + 1), np.arange(n),
+                                np.arange(n), indexing="ij")
+    rows = ((j * m + k) * n + a).ravel()
+    cols = (idx[j, i] * n + b).ravel()
+    return rows, cols
+
+
+def _at_collocation(Y, mesh: Mesh):
+    """x and dx/ds at the Gauss points, each (N, m, n), from node values Y (N m, n)."""
+    L, D, _, _ = _basis(mesh.m)
+    X = Y[mesh.node_index()]                        # (N, m+1, n)
+    P = np.einsum("ki,jin->jkn", L, X)
+    dP = np.einsum("ki,jin->jkn", D, X) / mesh.h[:, None, None]
+    return P, dP
+
+
+def residual(Y, T, q, f, mesh: Mesh, phase_index: int):
+    """Collocation residual ``x' - T f(x, q)`` at the Gauss points (scaled by h) and the phase.
+
+    Shapes: Y (N m, n) -> (N m n + 1,).
+    """
+    P, dP = _at_collocation(Y, mesh)
+    R = (dP - T * f(P, q)) * mesh.h[:, None, None]
+    phase = f(Y[0], q)[phase_index]
+    return np.concatenate([R.ravel(), [phase]])
+
+
+def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, dq: float = None):
+    """Sparse Jacobian of :func:`residual` in (Y, T[, q]); shape (M+1, M+1[+1]), M = N m n."""
+    N, m, n = mesh.intervals, mesh.m, Y.shape[1]
+    L, D, _, _ = _basis(m)
+    P, _ = _at_collocation(Y, mesh)
+    JP = J(P, q)                                    # (N, m, n, n)
+    h = mesh.h[:, None, None, None, None]
+    eye = np.eye(n)
+    blocks = (D[None, :, :, None, None] * eye
+              - h * T * L[None, :, :, None, None] * JP[:, :, None, :, :])   # (N, m, m+1, n, n)
+    rows, cols = _pattern(N, m, n)
+    M = N * m * n
+    fP = f(P, q)
+    colT = (-mesh.h[:, None, None] * fP).ravel()
+    y0 = Y[0]
+    phase_row = J(y0, q)[phase_index]
+    extra_r = [np.arange(M), np.full(n, M), [M]]
+    extra_c = [np.full(M, M), np.arange(n), [M]]
+    extra_v = [colT, phase_row, [0.0]]
+    ncols = M + 1
+    if with_q:
+        dq = dq or 1e-7 * max(1.0, abs(q))
+        fq = (f(P, q + dq) - f(P, q - dq)) / (2 * dq)
+        fq0 = (f(y0, q + dq) - f(y0, q - dq)) / (2 * dq)
+        extra_r += [np.arange(M), [M]]
+        extra_c += [np.full(M, M + 1), [M + 1]]
+        extra_v += [(-mesh.h[:, None, None] * T * fq).ravel(), [fq0[phase_index]]]
+        ncols = M + 2
+    r = np.concatenate([rows] + [np.asarray(x) for x in extra_r])
+    c = np.concatenate([cols] + [np.asarray(x) for x in extra_c])
+    v = np.concatenate([blocks.ravel()] + [np.asarray(x, float) for x in extra_v])
+    return sp.csc_matrix((v, (r, c)), shape=(M + 1, ncols))
+
+
+def monodromy(Y, T, q, J, mesh: Mesh) -> np.ndarray:
+    """Monodromy matrix (n, n) of the orbit, condensed from the collocation equations.
+
+    On interval j the linearised collocation equations read
+    ``A0 dx_j + A' (interior, dx_{j+1}) = 0``; eliminating the interior nodes gives
+    ``dx_{j+1} = M_j dx_j``, and the monodromy is ``M_{N-1} ... M_0`` (the
+    variational equation discretised by the same collocation, so the trivial
+    multiplier equals 1 to the collocation error O(h^{2m})).
+    """
+    N, m, n = mesh.intervals, mesh.m, Y.shape[1]
+    L, D, _, _ = _basis(m)
+    P, _ = _at_collocation(Y, mesh)
+    JP = J(P, q)
+    h = mesh.h[:, None, None, None, None]
+    A = (D[None, :, :, None, None] * np.eye(n)
+         - h * T * L[None, :, :, None, None] * JP[:, :, None, :, :])      # (N, m, m+1, n, n)
+    A = A.transpose(0, 1, 3, 2, 4).reshape(N, m * n, (m + 1) * n)
+    A0, Ar = A[:, :, :n], A[:, :, n:]
+    Mj = -np.linalg.solve(Ar, A0)[:, -n:, :]        # (N, n, n)
+    out = np.eye(n)
+    for j in range(N):
+        out = Mj[j] @ out
+    return out
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A periodic orbit: node values on the mesh, period, parameter, Floquet multipliers."""
+
+    Y: np.ndarray                # (N m, n) states at the nodes, t = T * mesh.times()
+    period: float
+    q: float
+    mesh: Mesh
+    multipliers: np.ndarray      # (n,) complex, the trivial one first, the rest by decreasing modulus
+    residual: float              # max |collocation residual| at convergence
+    converged: bool
+    iterations: int
+
+    @property
+    def trivial_multiplier(self) -> complex:
+        return complex(self.multipliers[0])
+
+    @property
+    def stable(self) -> bool:
+        """All nontrivial multipliers strictly inside the unit circle."""
+        return bool(np.all(np.abs(self.multipliers[1:]) < 1.0 - 1e-6))
+
+    def sample(self, per_interval: int = 16) -> tuple[np.ndarray, np.ndarray]:
+        """Times (K,) and states (K, n) on a fine grid over one period, K = N * per_interval."""
+        B = _sample_basis(self.mesh.m, per_interval)
+        X = self.Y[self.mesh.node_index()]
+        Z = np.einsum("si,jin->jsn", B, X).reshape(-1, self.Y.shape[1])
+        t0 = np.concatenate([[0.0], np.cumsum(self.mesh.h)[:-1]])
+        s = (t0[:, None] + self.mesh.h[:, None] * (np.arange(per_interval) / per_interval)).ravel()
+        return s * self.period, Z
+
+
+def sort_multipliers(mu: np.ndarray) -> np.ndarray:
+    """The multiplier nearest to 1 first (the trivial one), then by decreasing modulus."""
+    mu = np.asarray(mu, complex)
+    k = int(np.argmin(np.abs(mu - 1.0)))
+    rest = np.delete(mu, k)
+    rest = rest[np.argsort(-np.abs(rest), kind="stable")]
+    return np.concatenate([[mu[k]], rest])
+
+
+def extrema(values: np.ndarray) -> tuple[float, float]:
+    """Min and max of a periodic sampled signal (K,), refined by a parabola through 3 samples."""
+    out = []
+    for sgn in (-1.0, 1.0):
+        v = sgn * values
+        k = int(np.argmax(v))
+        a, b, c = v[k - 1], v[k], v[(k + 1) % v.size]
+        den = a - 2 * b + c
+        peak = b - 0.125 * (a - c) ** 2 / den if den < 0 else b
+        out.append(sgn * peak)
+    return out[0], out[1]
+
+
+def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
+          max_iter: int = 30) -> Orbit:
+    """Newton on the collocation equations at fixed q from the guess (Y, T)."""
+    Y = np.array(Y, float)
+    T = float(T)
+    n = Y.shape[1]
+    converged, it, res = False, 0, np.inf
+    scale = max(1.0, float(np.max(np.abs(Y))))
+    for it in range(1, max_iter + 1):
+        R = residual(Y, T, q, f, mesh, phase_index)
+        A = jacobian(Y, T, q, f, J, mesh, phase_index)
+        d = spla.spsolve(A, -R)
+        Y = Y + d[:-1].reshape(Y.shape)
+        T = T + d[-1]
+        step = float(np.max(np.abs(d[:-1])))
+        if not np.all(np.isfinite(d)) or T <= 0:
+            break
+        if step <= tol * scale and abs(d[-1]) <= tol * max(1.0, abs(T)):
+            converged = True
+            break
+    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
+    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    return Orbit(Y=Y, period=T, q=float(q), mesh=mesh, multipliers=mu, residual=res,
+                 converged=converged and np.isfinite(res), iterations=it)
+
+
+def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -> Orbit:
+    """Orbit through an initial guess obtained by integrating from y0 over one T_guess.
+
+    Helper for starting the solver from a trajectory (e.g. after a long run that
+    settled on the cycle). Uses scipy's DOP853 on ``y' = f(y, q)``.
+    """
+    from scipy.integrate import solve_ivp
+    t = T_guess * mesh.times()
+    sol = solve_ivp(lambda _t, y: f(y, q), (0.0, T_guess), np.asarray(y0, float), method="DOP853",
+                    rtol=1e-10, atol=1e-12, t_eval=t, dense_output=False)
+    return solve(f, J, sol.y.T, T_guess, q, mesh, phase_index, **kw)
