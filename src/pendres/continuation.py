@@ -76,7 +76,22 @@ def _fd_jacobian(F, x, f0=None, rel=1e-7):
 
 
 def tangent(J, previous=None) -> np.ndarray:
-    """Unit null vector of J (n, n+1), oriented along ``previous`` when given."""
+    """Unit null vector of J (n, n+1), oriented along ``previous`` when given.
+
+    With ``previous``, one LU solve of the bordered system [J; previous] t = e_{n+1}
+    (a tenth of the cost of the SVD for the large collocation systems of cycle
+    branches); the SVD when there is no previous tangent or the border is singular.
+    """
+    if previous is not None:
+        A = np.vstack([J, previous[None, :]])
+        e = np.zeros(A.shape[0])
+        e[-1] = 1.0
+        try:
+            t = np.linalg.solve(A, e)
+        except np.linalg.LinAlgError:
+            t = None
+        if t is not None and np.all(np.isfinite(t)):
+            return t / np.linalg.norm(t)
     _, _, vt = np.linalg.svd(J)
     t = vt[-1]
     if previous is not None and np.dot(t, previous) < 0:

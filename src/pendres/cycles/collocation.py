@@ -280,3 +280,50 @@ def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -
     sol = solve_ivp(lambda _t, y: f(y, q), (0.0, T_guess), np.asarray(y0, float), method="DOP853",
                     rtol=1e-10, atol=1e-12, t_eval=t, dense_output=False)
     return solve(f, J, sol.y.T, T_guess, q, mesh, phase_index, **kw)
+
+
+def mean_square_deviation(Y, mesh: Mesh):
+    """A^2 = int_0^1 |x(s) - xbar|^2 ds by Gauss quadrature (exact for the collocation polynomial
+    up to degree 2m - 1), with xbar the mean state; and its gradient with respect to Y (N m, n)."""
+    L, _, _, w = _basis(mesh.m)
+    P, _ = _at_collocation(Y, mesh)
+    W = mesh.h[:, None] * w[None, :]                    # (N, m) quadrature weights, sum 1
+    xbar = np.einsum("jk,jkn->n", W, P)
+    dev = P - xbar
+    a2 = float(np.einsum("jk,jkn,jkn->", W, dev, dev))
+    dP = 2 * W[:, :, None] * dev                        # d a2 / d P (the xbar terms cancel)
+    G = np.zeros_like(Y)
+    np.add.at(G, mesh.node_index(), np.einsum("ki,jkn->jin", L, dP))
+    return a2, G
+
+
+def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: float, *,
+                       tol: float = 1e-11, max_iter: int = 40):
+    """Newton on collocation + phase + ``A^2(Y) = amplitude2`` for (Y, T, q).
+
+    Used to start a cycle branch at a Hopf point without knowing on which side of
+    it the cycles lie: the amplitude is fixed, the parameter is found.
+    Returns ``(Orbit, converged)``.
+    """
+    Y, T, q = np.array(Y, float), float(T), float(q)
+    scale = max(1.0, float(np.max(np.abs(Y))))
+    converged = False
+    for it in range(1, max_iter + 1):
+        R = residual(Y, T, q, f, mesh, phase_index)
+        A = jacobian(Y, T, q, f, J, mesh, phase_index, with_q=True)
+        a2, G = mean_square_deviation(Y, mesh)
+        row = sp.csr_matrix(np.concatenate([G.ravel(), [0.0, 0.0]])[None, :])
+        K = sp.vstack([A, row]).tocsc()
+        d = spla.spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
+        if not np.all(np.isfinite(d)):
+            break
+        Y = Y + d[:-2].reshape(Y.shape)
+        T, q = T + d[-2], q + d[-1]
+        if (np.max(np.abs(d[:-2])) <= tol * scale and abs(d[-2]) <= tol * max(1.0, T)
+                and abs(d[-1]) <= tol * max(1.0, abs(q))):
+            converged = True
+            break
+    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
+    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
+                 converged=converged, iterations=it)

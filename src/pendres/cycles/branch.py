@@ -1,0 +1,277 @@
+"""Branches of periodic orbits: started at a Hopf point, continued in one parameter.
+
+The collocation system of :mod:`.collocation` (unknowns Y (N m, n), period T and
+parameter q) is one fixed map F: R^{M+2} -> R^{M+1}, M = N m n, continued by
+:func:`pendres.continuation.follow` (pseudo-arclength with step control). The
+branch starts at a Hopf point from the linear part of the normal form's small
+cycle, ``y(t) = y* + 2 eps Re(v exp(i omega t))`` with ``<v, v> = 1``: that orbit is
+corrected with its mean square deviation held at ``2 eps^2`` and q free
+(:func:`.collocation.solve_at_amplitude`), so the start needs neither the side on
+which the cycles lie nor l1 -- which stays an independent check.
+
+Along the branch, every point carries its Floquet multipliers (the trivial one
+first). Test functions (their sign changes are located by the continuation):
+
+* ``fold`` (cycle saddle-node): dq/ds, the parameter component of the tangent;
+* ``period-doubling``: prod (mu_i + 1) over the nontrivial multipliers (a real
+  multiplier through -1);
+* ``torus`` (Neimark-Sacker): prod_{i<j} (mu_i mu_j - 1) over the nontrivial ones
+  (a complex pair through the unit circle; a real pair with mu_i mu_j = 1, a
+  neutral saddle cycle, also changes its sign and is discarded).
+
+The branch ends where its amplitude returns to zero (at another Hopf point), when
+it leaves the parameter range, or when the period exceeds ``period_limit`` times
+the Hopf period: the orbit is then approaching a homoclinic orbit (the period of
+cycles near a homoclinic orbit to a saddle grows like -log|q - q_hom|), and the
+stop message says so.
+
+Scaling of the arclength (``follow``'s ``scale``): node values by sqrt(N m) (so the
+state part measures the L2 change of the orbit), the period by the Hopf period
+(x 10), the parameter by ``parameter_scale``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dc_field
+
+import numpy as np
+
+from .. import continuation
+from ..hopf import Hopf
+from . import collocation as col
+from .field import Field
+
+SPECIAL_KINDS = ("hopf", "fold", "period-doubling", "torus", "homoclinic")
+
+
+@dataclass(frozen=True)
+class SpecialPoint:
+    """A special point on a cycle branch (AUTO's vocabulary: HB, LP, PD, TR)."""
+
+    kind: str                   # one of SPECIAL_KINDS
+    value: float                # the parameter value
+    period: float
+    a_min: tuple                # amplitude minima over the orbit
+    a_max: tuple
+    multipliers: np.ndarray     # (n,) complex
+    converged: bool
+    index: int                  # between branch points index and index + 1
+
+    def as_dict(self, amplitude_names=("a1", "a2")) -> dict:
+        d = {"kind": self.kind, "value": self.value, "period": self.period}
+        for name, lo, hi in zip(amplitude_names, self.a_min, self.a_max):
+            d[f"{name}_min"], d[f"{name}_max"] = lo, hi
+        d["multipliers"] = [[float(m.real), float(m.imag)] for m in self.multipliers]
+        d["converged"] = self.converged
+        return d
+
+
+@dataclass(frozen=True)
+class CycleBranch:
+    """A continued branch of periodic orbits, one row per point."""
+
+    parameter: str
+    values: np.ndarray          # (m,) parameter
+    period: np.ndarray          # (m,)
+    a_min: np.ndarray           # (m, k) amplitude minima over each orbit
+    a_max: np.ndarray           # (m, k)
+    stable: np.ndarray          # (m,) bool
+    multipliers: np.ndarray     # (m, n) complex, trivial first
+    special: tuple              # SpecialPoint, ordered along the branch
+    stop: str                   # why the continuation ended
+    hopf: Hopf                  # where it started
+    orbits: tuple = dc_field(default=(), repr=False)   # Orbit per point (node values)
+
+    def __len__(self) -> int:
+        return self.values.size
+
+    def contains(self, value: float) -> list[int]:
+        """Indices i with value between values[i] and values[i+1] (the branch may fold)."""
+        v = self.values
+        return [i for i in range(v.size - 1) if min(v[i], v[i + 1]) <= value <= max(v[i], v[i + 1])]
+
+
+class Problem:
+    """The extended collocation system of one field on one mesh, packed for ``follow``."""
+
+    def __init__(self, field: Field, mesh: col.Mesh, phase_index: int, n: int):
+        self.field, self.mesh, self.phase_index, self.n = field, mesh, phase_index, n
+        self.M = mesh.nodes * n
+        self._cache_x = None
+        self._cache_mu = None
+
+    def pack(self, Y, T, q) -> np.ndarray:
+        return np.concatenate([np.asarray(Y, float).ravel(), [T, q]])
+
+    def unpack(self, x):
+        return x[:self.M].reshape(self.mesh.nodes, self.n), float(x[self.M]), float(x[self.M + 1])
+
+    def F(self, x):
+        Y, T, q = self.unpack(x)
+        return col.residual(Y, T, q, self.field.f, self.mesh, self.phase_index)
+
+    def jac(self, x):
+        Y, T, q = self.unpack(x)
+        return col.jacobian(Y, T, q, self.field.f, self.field.J, self.mesh, self.phase_index,
+                            with_q=True).toarray()
+
+    def multipliers(self, x) -> np.ndarray:
+        if self._cache_x is None or not np.array_equal(self._cache_x, x):
+            Y, T, q = self.unpack(x)
+            mu = np.linalg.eigvals(col.monodromy(Y, T, q, self.field.J, self.mesh))
+            self._cache_x, self._cache_mu = np.array(x), col.sort_multipliers(mu)
+        return self._cache_mu
+
+    def orbit(self, x, converged=True) -> col.Orbit:
+        Y, T, q = self.unpack(x)
+        res = float(np.max(np.abs(self.F(x))))
+        return col.Orbit(Y=Y, period=T, q=q, mesh=self.mesh, multipliers=self.multipliers(x),
+                         residual=res, converged=converged, iterations=0)
+
+    def envelope(self, x, per_interval=16):
+        """(a_min (k,), a_max (k,)) of the orbit at x."""
+        _, Z = self.orbit(x).sample(per_interval)
+        a = self.field.amplitudes(Z)
+        ext = [col.extrema(a[:, i]) for i in range(a.shape[1])]
+        return tuple(e[0] for e in ext), tuple(e[1] for e in ext)
+
+
+def _test_period_doubling(problem):
+    def test(x, t):
+        return float(np.prod(problem.multipliers(x)[1:] + 1.0).real)
+    return test
+
+
+def _pair_products(mu):
+    rest = mu[1:]
+    return [rest[i] * rest[j] for i in range(rest.size) for j in range(i + 1, rest.size)]
+
+
+def _test_torus(problem):
+    def test(x, t):
+        return float(np.prod([p - 1.0 for p in _pair_products(problem.multipliers(x))]).real)
+    return test
+
+
+def _is_torus(mu, tol=1e-3):
+    """At a located torus event: is the critical pair complex on the unit circle?"""
+    rest = mu[1:]
+    best, pair = np.inf, None
+    for i in range(rest.size):
+        for j in range(i + 1, rest.size):
+            d = abs(rest[i] * rest[j] - 1.0)
+            if d < best:
+                best, pair = d, (rest[i], rest[j])
+    return pair is not None and abs(pair[0].imag) > tol and abs(abs(pair[0]) - 1.0) < 1e-2
+
+
+def start_orbit(field: Field, hopf: Hopf, mesh: col.Mesh, eps: float):
+    """The small cycle at amplitude eps from the normal form, corrected (see module doc).
+
+    Returns ``(Orbit, phase_index)``; t = 0 at the extremum of the component with the
+    largest share of the critical eigenvector.
+    """
+    v = hopf.eigenvector
+    k = int(np.argmax(np.abs(v)))
+    v = v * np.exp(-1j * np.angle(v[k]))        # component k: a cosine, extremum at t = 0
+    s = 2 * np.pi * mesh.times()
+    Y = hopf.y + 2 * eps * np.real(v[None, :] * np.exp(1j * s)[:, None])
+    orbit = col.solve_at_amplitude(field.f, field.J, Y, hopf.period, hopf.q, mesh, k, 2 * eps ** 2)
+    return orbit, k
+
+
+def continue_from_hopf(field: Field, hopf: Hopf, *, bounds=None, mesh: col.Mesh | None = None,
+                       eps: float | None = None, step: float = 0.01, max_step: float = 0.05,
+                       max_points: int = 400, period_limit: float = 20.0,
+                       parameter_scale: float = 0.01, end_amplitude: float | None = None,
+                       keep_orbits: bool = False) -> CycleBranch:
+    """The cycle branch born at ``hopf``, continued in ``field.parameter``.
+
+    ``bounds = (lo, hi)`` limits the parameter; ``eps`` the starting amplitude
+    (default 1e-3 of the state scale). The branch stops at a Hopf point (amplitude
+    back below ``end_amplitude``, default eps / 2), at the bounds, at
+    ``period_limit`` x the Hopf period (homoclinic approach), or at ``max_points``.
+    """
+    mesh = mesh or col.Mesh.uniform(24, 4)
+    n = hopf.y.size
+    yscale = max(float(np.max(np.abs(hopf.y))), 1e-3)
+    eps = eps or 1e-3 * yscale
+    end_amplitude = end_amplitude or 0.5 * eps
+    orbit, k = start_orbit(field, hopf, mesh, eps)
+    if not orbit.converged:
+        raise continuation.ContinuationError(
+            f"no small cycle near the Hopf point at {field.parameter} = {hopf.q:.10g}")
+    problem = Problem(field, mesh, k, n)
+    x0 = problem.pack(orbit.Y, orbit.period, orbit.q)
+    scale = np.concatenate([np.full(problem.M, np.sqrt(mesh.nodes)),
+                            [hopf.period, parameter_scale]])
+    # the branch leaves the Hopf point in the direction of growing amplitude
+    direction = x0 - problem.pack(np.broadcast_to(hopf.y, orbit.Y.shape), hopf.period, hopf.q)
+    lo = np.full(x0.size, np.nan)
+    hi = np.full(x0.size, np.nan)
+    if bounds is not None:
+        lo[-1], hi[-1] = min(bounds), max(bounds)
+    t_limit = period_limit * hopf.period
+    grown = {"yes": False}
+
+    def stop_on(x, t):
+        Y, T, q = problem.unpack(x)
+        if T > t_limit:
+            return (f"period {T:.6g} exceeds {period_limit:g} x the Hopf period at "
+                    f"{field.parameter} = {q:.8g}: approaching a homoclinic orbit")
+        a2, _ = col.mean_square_deviation(Y, mesh)
+        if a2 > 16 * eps ** 2:
+            grown["yes"] = True
+        if grown["yes"] and a2 < 2 * end_amplitude ** 2:
+            return f"amplitude back to zero at {field.parameter} = {q:.8g}: a Hopf point"
+        return None
+
+    tests = {"fold": lambda x, t: float(t[-1]),
+             "period-doubling": _test_period_doubling(problem),
+             "torus": _test_torus(problem)}
+    br = continuation.follow(problem.F, x0, jac=problem.jac, direction=direction, step=step,
+                             max_step=max_step, max_points=max_points, bounds=(lo, hi),
+                             tests=tests, scale=scale, stop_on=stop_on)
+    return _record(problem, field, hopf, br, keep_orbits)
+
+
+def _record(problem: Problem, field: Field, hopf: Hopf, br, keep_orbits: bool) -> CycleBranch:
+    pts = br.points
+    m = pts.shape[0]
+    values = pts[:, -1].copy()
+    period = pts[:, -2].copy()
+    mins, maxs, mus = [], [], []
+    for x in pts:
+        lo, hi = problem.envelope(x)
+        mins.append(lo)
+        maxs.append(hi)
+        mus.append(problem.multipliers(x))
+    mus = np.array(mus)
+    stable = np.all(np.abs(mus[:, 1:]) < 1.0 - 1e-6, axis=1)
+    special = [_special(problem, "hopf", pts[0], True, 0)]
+    special[0] = SpecialPoint(kind="hopf", value=hopf.q, period=hopf.period,
+                              a_min=tuple(field.amplitudes(hopf.y)), a_max=tuple(field.amplitudes(hopf.y)),
+                              multipliers=special[0].multipliers, converged=hopf.converged, index=0)
+    for ev in br.events:
+        kind = ev.name
+        mu = problem.multipliers(ev.x)
+        if kind == "torus" and not _is_torus(mu):
+            continue
+        special.append(_special(problem, kind, ev.x, ev.converged, ev.index))
+    stop = br.stop
+    if stop.startswith("period"):
+        special.append(_special(problem, "homoclinic", pts[-1], False, m - 1))
+    elif stop.startswith("amplitude back"):
+        special.append(_special(problem, "hopf", pts[-1], True, m - 1))
+    special.sort(key=lambda s: s.index)
+    orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()
+    return CycleBranch(parameter=field.parameter, values=values, period=period,
+                       a_min=np.array(mins), a_max=np.array(maxs), stable=stable, multipliers=mus,
+                       special=tuple(special), stop=stop, hopf=hopf, orbits=orbits)
+
+
+def _special(problem, kind, x, converged, index) -> SpecialPoint:
+    lo, hi = problem.envelope(x)
+    Y, T, q = problem.unpack(x)
+    return SpecialPoint(kind=kind, value=q, period=T, a_min=lo, a_max=hi,
+                        multipliers=problem.multipliers(x), converged=bool(converged), index=int(index))
