@@ -31,6 +31,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Mapping
 
+import warnings
+
 import numpy as np
 
 
@@ -75,24 +77,55 @@ def _fd_jacobian(F, x, f0=None, rel=1e-7):
     return np.stack(cols, axis=-1)
 
 
+def _issparse(J) -> bool:
+    """A scipy.sparse matrix (tested without importing scipy on the start-up path)."""
+    return hasattr(J, "tocsc") and hasattr(J, "nnz")
+
+
+def _bordered_solve(J, row, rhs):
+    """Solve [J; row] x = rhs; J (n, n+1) dense or scipy.sparse (then a sparse LU)."""
+    if _issparse(J):
+        import scipy.sparse as _sparse
+        import scipy.sparse.linalg as spla
+        J = J.tocsr()
+        nz = np.flatnonzero(row)
+        A = _sparse.csr_matrix((np.concatenate([J.data, row[nz]]),
+                                np.concatenate([J.indices, nz]),
+                                np.concatenate([J.indptr, [J.indptr[-1] + nz.size]])),
+                               shape=(J.shape[0] + 1, J.shape[1]))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", spla.MatrixRankWarning)
+            try:
+                return spla.spsolve(A, rhs)
+            except (spla.MatrixRankWarning, RuntimeError):
+                raise np.linalg.LinAlgError("singular bordered system") from None
+    return np.linalg.solve(np.vstack([J, row[None, :]]), rhs)
+
+
 def tangent(J, previous=None) -> np.ndarray:
     """Unit null vector of J (n, n+1), oriented along ``previous`` when given.
 
     With ``previous``, one LU solve of the bordered system [J; previous] t = e_{n+1}
     (a tenth of the cost of the SVD for the large collocation systems of cycle
     branches); the SVD when there is no previous tangent or the border is singular.
+    A sparse J (scipy.sparse) is never densified: without ``previous`` it is
+    bordered by a fixed pseudo-random row instead of the SVD.
     """
-    if previous is not None:
-        A = np.vstack([J, previous[None, :]])
-        e = np.zeros(A.shape[0])
+    rows = [previous] if previous is not None else []
+    if _issparse(J):
+        rows.append(np.random.default_rng(12345).standard_normal(J.shape[1]))
+    for row in rows:
+        e = np.zeros(J.shape[0] + 1)
         e[-1] = 1.0
         try:
-            t = np.linalg.solve(A, e)
+            t = _bordered_solve(J, np.asarray(row, float), e)
         except np.linalg.LinAlgError:
-            t = None
-        if t is not None and np.all(np.isfinite(t)):
+            continue
+        if np.all(np.isfinite(t)):
+            if previous is not None and np.dot(t, previous) < 0:
+                t = -t
             return t / np.linalg.norm(t)
-    _, _, vt = np.linalg.svd(J)
+    _, _, vt = np.linalg.svd(J.toarray() if _issparse(J) else J)
     t = vt[-1]
     if previous is not None and np.dot(t, previous) < 0:
         t = -t
@@ -112,7 +145,12 @@ class _Scaled:
 
     def J(self, xs, f0=None):
         if self.jac0 is not None:
-            return np.asarray(self.jac0(xs * self.scale), float) * self.scale[None, :]
+            J = self.jac0(xs * self.scale)
+            if _issparse(J):     # kept sparse: the cycle collocation systems
+                J = J.tocsr(copy=True)
+                J.data *= self.scale[J.indices]
+                return J
+            return np.asarray(J, float) * self.scale[None, :]
         return _fd_jacobian(self.F, xs, f0)
 
 
@@ -125,10 +163,9 @@ def _newton(sys, x, extra, tol, max_newton):
         f = sys.F(x)
         J = sys.J(x, f)
         g, dg = extra(x)
-        A = np.vstack([J, dg[None, :]])
         r = np.concatenate([f, [g]])
         try:
-            dx = np.linalg.solve(A, -r)
+            dx = _bordered_solve(J, dg, -r)
         except np.linalg.LinAlgError:
             return x, False, k, J
         if not np.all(np.isfinite(dx)):
@@ -178,7 +215,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            stop_on: Callable | None = None) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
-    ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)`` (finite differences
+    ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
     when absent); ``direction`` (n+1,) picks the sense of the first tangent;
     ``step``/``min_step``/``max_step`` are arclengths in scaled coordinates;
     ``bounds = (lo, hi)`` arrays of shape (n+1,) (NaN: unbounded) on the unscaled

@@ -113,7 +113,7 @@ class Problem:
     def jac(self, x):
         Y, T, q = self.unpack(x)
         return col.jacobian(Y, T, q, self.field.f, self.field.J, self.mesh, self.phase_index,
-                            with_q=True).toarray()
+                            with_q=True)
 
     def multipliers(self, x) -> np.ndarray:
         if self._cache_x is None or not np.array_equal(self._cache_x, x):
@@ -181,7 +181,7 @@ def start_orbit(field: Field, hopf: Hopf, mesh: col.Mesh, eps: float):
 
 
 def continue_from_hopf(field: Field, hopf: Hopf, *, bounds=None, mesh: col.Mesh | None = None,
-                       eps: float | None = None, step: float = 0.01, max_step: float = 0.05,
+                       eps: float | None = None, step: float = 0.01, max_step: float = 0.1,
                        max_points: int = 400, period_limit: float = 20.0,
                        parameter_scale: float = 0.01, end_amplitude: float | None = None,
                        keep_orbits: bool = False) -> CycleBranch:
@@ -212,18 +212,20 @@ def continue_from_hopf(field: Field, hopf: Hopf, *, bounds=None, mesh: col.Mesh 
     if bounds is not None:
         lo[-1], hi[-1] = min(bounds), max(bounds)
     t_limit = period_limit * hopf.period
-    grown = {"yes": False}
+    history = []    # rms amplitude sqrt(A^2) of the points so far
 
     def stop_on(x, t):
         Y, T, q = problem.unpack(x)
         if T > t_limit:
             return (f"period {T:.6g} exceeds {period_limit:g} x the Hopf period at "
                     f"{field.parameter} = {q:.8g}: approaching a homoclinic orbit")
-        a2, _ = col.mean_square_deviation(Y, mesh)
-        if a2 > 16 * eps ** 2:
-            grown["yes"] = True
-        if grown["yes"] and a2 < 2 * end_amplitude ** 2:
-            return f"amplitude back to zero at {field.parameter} = {q:.8g}: a Hopf point"
+        a = np.sqrt(col.mean_square_deviation(Y, mesh)[0])
+        history.append(a)
+        if len(history) >= 3 and a < history[-2] and a < 0.25 * max(history):
+            # the amplitude falls linearly to zero at a Hopf point: stop before the step
+            # would carry the branch through it (beyond, it retraces itself shifted by T/2)
+            if a <= 1.5 * (history[-2] - a) or a < end_amplitude:
+                return f"amplitude falls to zero near {field.parameter} = {q:.8g}: a Hopf point"
         return None
 
     tests = {"fold": lambda x, t: float(t[-1]),
@@ -261,8 +263,8 @@ def _record(problem: Problem, field: Field, hopf: Hopf, br, keep_orbits: bool) -
     stop = br.stop
     if stop.startswith("period"):
         special.append(_special(problem, "homoclinic", pts[-1], False, m - 1))
-    elif stop.startswith("amplitude back"):
-        special.append(_special(problem, "hopf", pts[-1], True, m - 1))
+    elif stop.startswith("amplitude falls"):
+        special.append(_end_hopf(problem, field, pts[-1], m - 1))
     special.sort(key=lambda s: s.index)
     orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()
     return CycleBranch(parameter=field.parameter, values=values, period=period,
@@ -275,3 +277,19 @@ def _special(problem, kind, x, converged, index) -> SpecialPoint:
     Y, T, q = problem.unpack(x)
     return SpecialPoint(kind=kind, value=q, period=T, a_min=lo, a_max=hi,
                         multipliers=problem.multipliers(x), converged=bool(converged), index=int(index))
+
+
+def _end_hopf(problem, field, x, index) -> SpecialPoint:
+    """The Hopf point where the branch ends, refined from the last orbit's mean state."""
+    from .. import hopf as _hopf
+    Y, T, q = problem.unpack(x)
+    try:
+        h = _hopf.refine(field.f, field.J, Y.mean(axis=0), q, lyapunov=False)
+        ok = h.converged and abs(h.q - q) < 0.1 * max(abs(q), 1e-3)
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        return _special(problem, "hopf", x, False, index)
+    a = tuple(field.amplitudes(h.y))
+    return SpecialPoint(kind="hopf", value=h.q, period=h.period, a_min=a, a_max=a,
+                        multipliers=problem.multipliers(x), converged=True, index=int(index))

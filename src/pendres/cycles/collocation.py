@@ -100,14 +100,31 @@ class Mesh:
 
 
 @lru_cache(maxsize=64)
-def _pattern(N: int, m: int, n: int):
-    """Row and column indices of the collocation blocks, in the order of :func:`_blocks`."""
+def _pattern(N: int, m: int, n: int, extra: int):
+    """CSR column indices and row pointers of the collocation Jacobian.
+
+    Row (j, k, a) (interval, Gauss point, component) holds the (m + 1) n node
+    columns of interval j, then the ``extra`` columns (T, q); the phase row holds
+    the n columns of Y[0] and q (when continued).
+    """
+    if N < 2:
+        raise ValueError("the collocation mesh needs at least 2 intervals")
+    M = N * m * n
     idx = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]) % (N * m)
-    j, k, i, a, b = np.meshgrid(np.arange(N), np.arange(m), np.arange(m + 1), np.arange(n),
-                                np.arange(n), indexing="ij")
-    rows = ((j * m + k) * n + a).ravel()
-    cols = (idx[j, i] * n + b).ravel()
-    return rows, cols
+    node_cols = (idx[:, None, None, :, None] * n + np.arange(n)[None, None, None, None, :])
+    node_cols = np.broadcast_to(node_cols, (N, m, n, m + 1, n)).reshape(M, (m + 1) * n)
+    extra_cols = np.broadcast_to(M + np.arange(extra), (M, extra))
+    cols = np.concatenate([node_cols, extra_cols], axis=1).ravel()
+    width = (m + 1) * n + extra
+    phase = np.concatenate([np.arange(n), [M + 1]] if extra == 2 else [np.arange(n)])
+    indices = np.concatenate([cols, phase]).astype(np.int32)
+    indptr = np.concatenate([np.arange(M + 1) * width, [M * width + phase.size]]).astype(np.int32)
+    row = np.repeat(np.arange(M + 1), np.diff(indptr))
+    order = np.lexsort((indices, row))          # sorted columns within each row
+    indices = indices[order]
+    for a in (indices, indptr, order):
+        a.flags.writeable = False
+    return indices, indptr, order
 
 
 def _at_collocation(Y, mesh: Mesh):
@@ -131,37 +148,35 @@ def residual(Y, T, q, f, mesh: Mesh, phase_index: int):
 
 
 def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, dq: float = None):
-    """Sparse Jacobian of :func:`residual` in (Y, T[, q]); shape (M+1, M+1[+1]), M = N m n."""
+    """Sparse (CSR) Jacobian of :func:`residual` in (Y, T[, q]); shape (M+1, M+1[+1]), M = N m n.
+
+    Assembled directly in CSR order from a cached pattern (no COO conversion):
+    this runs once per Newton step of the continuation.
+    """
     N, m, n = mesh.intervals, mesh.m, Y.shape[1]
     L, D, _, _ = _basis(m)
     P, _ = _at_collocation(Y, mesh)
     JP = J(P, q)                                    # (N, m, n, n)
     h = mesh.h[:, None, None, None, None]
-    eye = np.eye(n)
-    blocks = (D[None, :, :, None, None] * eye
+    blocks = (D[None, :, :, None, None] * np.eye(n)
               - h * T * L[None, :, :, None, None] * JP[:, :, None, :, :])   # (N, m, m+1, n, n)
-    rows, cols = _pattern(N, m, n)
     M = N * m * n
-    fP = f(P, q)
-    colT = (-mesh.h[:, None, None] * fP).ravel()
+    extra = 2 if with_q else 1
+    cols = [blocks.transpose(0, 1, 3, 2, 4).reshape(M, (m + 1) * n),
+            (-mesh.h[:, None, None] * f(P, q)).reshape(M, 1)]
     y0 = Y[0]
-    phase_row = J(y0, q)[phase_index]
-    extra_r = [np.arange(M), np.full(n, M), [M]]
-    extra_c = [np.full(M, M), np.arange(n), [M]]
-    extra_v = [colT, phase_row, [0.0]]
-    ncols = M + 1
+    phase = [J(y0, q)[phase_index]]
     if with_q:
         dq = dq or 1e-7 * max(1.0, abs(q))
         fq = (f(P, q + dq) - f(P, q - dq)) / (2 * dq)
         fq0 = (f(y0, q + dq) - f(y0, q - dq)) / (2 * dq)
-        extra_r += [np.arange(M), [M]]
-        extra_c += [np.full(M, M + 1), [M + 1]]
-        extra_v += [(-mesh.h[:, None, None] * T * fq).ravel(), [fq0[phase_index]]]
-        ncols = M + 2
-    r = np.concatenate([rows] + [np.asarray(x) for x in extra_r])
-    c = np.concatenate([cols] + [np.asarray(x) for x in extra_c])
-    v = np.concatenate([blocks.ravel()] + [np.asarray(x, float) for x in extra_v])
-    return sp.csc_matrix((v, (r, c)), shape=(M + 1, ncols))
+        cols.append((-mesh.h[:, None, None] * T * fq).reshape(M, 1))
+        phase.append([fq0[phase_index]])
+    data = np.concatenate([np.concatenate(cols, axis=1).ravel()] + [np.asarray(p, float) for p in phase])
+    indices, indptr, order = _pattern(N, m, n, extra)
+    A = sp.csr_matrix((data[order], indices.copy(), indptr.copy()), shape=(M + 1, M + extra))
+    A.has_sorted_indices = True
+    return A
 
 
 def monodromy(Y, T, q, J, mesh: Mesh) -> np.ndarray:
