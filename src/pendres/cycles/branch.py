@@ -80,6 +80,7 @@ class CycleBranch:
     special: tuple              # SpecialPoint, ordered along the branch
     stop: str                   # why the continuation ended
     hopf: Hopf                  # where it started
+    phase_index: int = 0        # the phase condition's component (for re-solving orbits)
     orbits: tuple = dc_field(default=(), repr=False)   # Orbit per point (node values)
 
     def __len__(self) -> int:
@@ -128,12 +129,10 @@ class Problem:
         return col.Orbit(Y=Y, period=T, q=q, mesh=self.mesh, multipliers=self.multipliers(x),
                          residual=res, converged=converged, iterations=0)
 
-    def envelope(self, x, per_interval=16):
+    def envelope(self, x, per_interval=8):
         """(a_min (k,), a_max (k,)) of the orbit at x."""
-        _, Z = self.orbit(x).sample(per_interval)
-        a = self.field.amplitudes(Z)
-        ext = [col.extrema(a[:, i]) for i in range(a.shape[1])]
-        return tuple(e[0] for e in ext), tuple(e[1] for e in ext)
+        lo, hi = envelope(self.field, self.orbit(x), per_interval)
+        return tuple(lo), tuple(hi)
 
 
 def _test_period_doubling(problem):
@@ -269,7 +268,8 @@ def _record(problem: Problem, field: Field, hopf: Hopf, br, keep_orbits: bool) -
     orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()
     return CycleBranch(parameter=field.parameter, values=values, period=period,
                        a_min=np.array(mins), a_max=np.array(maxs), stable=stable, multipliers=mus,
-                       special=tuple(special), stop=stop, hopf=hopf, orbits=orbits)
+                       special=tuple(special), stop=stop, hopf=hopf,
+                       phase_index=problem.phase_index, orbits=orbits)
 
 
 def _special(problem, kind, x, converged, index) -> SpecialPoint:
@@ -293,3 +293,36 @@ def _end_hopf(problem, field, x, index) -> SpecialPoint:
     a = tuple(field.amplitudes(h.y))
     return SpecialPoint(kind="hopf", value=h.q, period=h.period, a_min=a, a_max=a,
                         multipliers=problem.multipliers(x), converged=True, index=int(index))
+
+
+def cycles_at(field: Field, br: CycleBranch, value: float) -> list:
+    """Every orbit of the branch at parameter ``value`` (the branch may fold: several).
+
+    Each is a fixed-q collocation solve started from the nearer of the two branch
+    points that bracket ``value``; needs ``br.orbits`` (``keep_orbits=True``).
+    """
+    if not br.orbits:
+        raise ValueError("the branch was computed without keep_orbits=True")
+    out = []
+    for i in br.contains(value):
+        v0, v1 = br.values[i], br.values[i + 1]
+        j = i if abs(value - v0) <= abs(value - v1) else i + 1
+        o = br.orbits[j]
+        w = 0.0 if v1 == v0 else (value - v0) / (v1 - v0)
+        Y = (1 - w) * br.orbits[i].Y + w * br.orbits[i + 1].Y
+        T = (1 - w) * br.orbits[i].period + w * br.orbits[i + 1].period
+        orbit = col.solve(field.f, field.J, Y, T, value, o.mesh, br.phase_index)
+        if orbit.converged and not any(_same_orbit(orbit, p) for p in out):
+            out.append(orbit)
+    return out
+
+
+def _same_orbit(a: col.Orbit, b: col.Orbit) -> bool:
+    return (abs(a.period - b.period) <= 1e-8 * a.period
+            and np.max(np.abs(a.Y - b.Y)) <= 1e-7 * max(1.0, float(np.max(np.abs(a.Y)))))
+
+
+def envelope(field: Field, orbit: col.Orbit, per_interval: int = 8):
+    """(a_min (k,), a_max (k,)) of the amplitudes over one orbit."""
+    ext = [col.pair_extrema(orbit, i, j, per_interval) for i, j in field.amplitude_pairs]
+    return np.array([e[0] for e in ext]), np.array([e[1] for e in ext])

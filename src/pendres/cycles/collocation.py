@@ -342,3 +342,46 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
     mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
     return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
                  converged=converged, iterations=it)
+
+
+@lru_cache(maxsize=None)
+def _basis_coefficients(m: int) -> np.ndarray:
+    """(m + 1, m + 1): row i = power-series coefficients (ascending) of l_i on [0, 1]."""
+    nodes = np.arange(m + 1) / m
+    C = np.empty((m + 1, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        C[i] = (np.poly(others) / np.prod(nodes[i] - others))[::-1]
+    return C
+
+
+def pair_extrema(orbit: Orbit, i: int, j: int, per_interval: int = 8) -> tuple[float, float]:
+    """Min and max over the orbit of a = hypot(x_i, x_j), exact for the collocation polynomial.
+
+    a^2 is a polynomial of degree 2m on each mesh interval; its extrema are the real
+    roots of its derivative in the interval (or the ends). The intervals searched are
+    those around the sampled extremum (``per_interval`` samples each) and their
+    neighbours. An amplitude near zero has a sharp minimum: sampling alone would miss
+    it by O(h^2 / per_interval^2).
+    """
+    P = np.polynomial.polynomial
+    C = _basis_coefficients(orbit.mesh.m)
+    X = orbit.Y[orbit.mesh.node_index()]                    # (N, m+1, n)
+    _, Z = orbit.sample(per_interval)
+    a2 = Z[:, i] ** 2 + Z[:, j] ** 2
+    N = orbit.mesh.intervals
+    out = []
+    for sgn in (1.0, -1.0):                                  # min, then max
+        k = int(np.argmin(sgn * a2)) // per_interval
+        best = a2.min() if sgn > 0 else a2.max()
+        for jj in ((k - 1) % N, k, (k + 1) % N):
+            u = X[jj, :, i] @ C
+            v = X[jj, :, j] @ C
+            q = P.polyadd(P.polymul(u, u), P.polymul(v, v))
+            r = P.polyroots(P.polyder(q)) if np.any(q[1:]) else np.array([])
+            cand = np.concatenate([r[(np.abs(r.imag) < 1e-9) & (r.real >= 0) & (r.real <= 1)].real,
+                                   [0.0, 1.0]])
+            vals = P.polyval(cand, q)
+            best = min(best, vals.min()) if sgn > 0 else max(best, vals.max())
+        out.append(np.sqrt(max(best, 0.0)))
+    return out[0], out[1]

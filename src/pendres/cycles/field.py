@@ -3,7 +3,8 @@
 The cycle, Hopf and continuation code is generic: it sees ``f(y, q) -> (..., n)``
 and ``J(y, q) -> (..., n, n)`` (numpy, vectorised over leading axes of ``y``, q the
 continued parameter as a scalar). This module is the only place that knows where
-those come from; switching to another model means changing :func:`of_scene`.
+those come from: the slow-flow model interface (:mod:`pendres.models`), so every
+model gets cycles.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from typing import Callable
 
 import numpy as np
 
-from .. import slowflow
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,7 @@ class Field:
     parameter: str
     state_names: tuple
     amplitude_pairs: tuple = ((0, 1), (2, 3))   # a_k = hypot(y[i], y[j])
+    amplitude_names: tuple = ("a1", "a2")
 
     def amplitudes(self, y) -> np.ndarray:
         """(..., n) states -> (..., k) amplitudes."""
@@ -32,12 +33,19 @@ class Field:
         return np.stack([np.hypot(y[..., i], y[..., j]) for i, j in self.amplitude_pairs], axis=-1)
 
 
-def of_scene(params, coefficients: str, parameter: str) -> Field:
-    """The Cartesian slow flow (44)-(47) of ``params`` with ``parameter`` free.
+def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
+    """The Cartesian slow flow of ``model`` (default: the scene default, today (44)-(47))
+    at ``params`` with ``parameter`` free, through the model interface
+    (:mod:`pendres.models.base`: ``flow``, ``rhs``, ``jacobian``).
 
-    The flow for one value of q is built once and kept until q changes (Newton
+    The flow for one value of q is built once and kept while it is in use (Newton
     and the collocation evaluate many states at one q).
     """
+    from .. import models
+    mdl = models.get(model)
+    if parameter not in mdl.parameters:
+        from ..errors import SceneError
+        raise SceneError("sweep.parameter", parameter, "one of " + ", ".join(mdl.parameters))
     cache = {}
 
     def flow(q):
@@ -46,13 +54,15 @@ def of_scene(params, coefficients: str, parameter: str) -> Field:
         if fl is None:
             if len(cache) > 8:
                 cache.clear()
-            fl = cache[q] = slowflow.SlowFlow.from_params(params, coefficients, **{parameter: q})
+            fl = cache[q] = mdl.flow(params, coefficients, **{parameter: q})
         return fl
 
     def f(y, q):
-        return slowflow.rhs_cartesian(y, flow(q))
+        return mdl.rhs(y, flow(q))
 
     def J(y, q):
-        return slowflow.jacobian_cartesian(y, flow(q))
+        return mdl.jacobian(y, flow(q))
 
-    return Field(f=f, J=J, parameter=parameter, state_names=("u1", "v1", "u2", "v2"))
+    pairs = tuple((2 * k, 2 * k + 1) for k in range(len(mdl.amplitudes)))
+    return Field(f=f, J=J, parameter=parameter, state_names=tuple(mdl.state_names),
+                 amplitude_pairs=pairs, amplitude_names=tuple(mdl.amplitudes))
