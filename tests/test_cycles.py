@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pendres import hopf as hopf_mod
+from pendres import folds
 from pendres import steady
 from pendres.config import load_scene
 from pendres.cycles import branch as cb
@@ -71,7 +71,7 @@ def test_stuart_landau_cycle_radius_period_multipliers():
 
 def test_stuart_landau_branch_from_hopf():
     field = stuart_landau()
-    h = hopf_mod.refine(field.f, field.J, [1e-3, -2e-3], 0.01)
+    h = folds.refine_hopf(field.f, field.J, [1e-3, -2e-3], 0.01)
     assert h.converged and abs(h.q) < 1e-14 and abs(h.omega - OMEGA) < 1e-12
     assert abs(h.lyapunov - (-2.0 / OMEGA)) < 1e-8 and h.kind == "supercritical"
     br = cb.continue_from_hopf(field, h, bounds=(-1.0, 0.5), parameter_scale=0.1)
@@ -105,7 +105,7 @@ def test_homoclinic_approach_stops_the_branch():
     b2 = -0.2
     field = bogdanov_takens(b2)
     # the equilibrium x = 0 at b1 = 0 has trace 0 and eigenvalues +- i sqrt(-b2)
-    h = hopf_mod.refine(field.f, field.J, [0.0, 0.0], 1e-4)
+    h = folds.refine_hopf(field.f, field.J, [0.0, 0.0], 1e-4)
     assert abs(h.q) < 1e-14 and abs(h.omega - np.sqrt(-b2)) < 1e-12
     br = cb.continue_from_hopf(field, h, bounds=(-0.1, 0.1), period_limit=4.0,
                                mesh=col.Mesh.uniform(40, 4), parameter_scale=0.01)
@@ -130,7 +130,7 @@ def fig5():
     for q0, a1, a2 in [(0.0026716982543, 0.0792, 0.3966), (0.0138762709558, 0.1432, 0.1974)]:
         st = steady.solve(SlowFlow.from_params(scene.params, scene.coefficients, sigma2=q0))
         k = int(np.nanargmin(np.abs(st.a1 - a1) + np.abs(st.a2 - a2)))
-        hopfs.append(hopf_mod.refine(field.f, field.J, st.cartesian[k], q0))
+        hopfs.append(folds.refine_hopf(field.f, field.J, st.cartesian[k], q0))
     br = cb.continue_from_hopf(field, hopfs[0], bounds=(-0.1, 0.04), keep_orbits=True)
     return scene, field, hopfs, br
 

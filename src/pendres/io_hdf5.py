@@ -246,7 +246,71 @@ def _sweep_layout(result, scene=None):
     attrs = {"kind": "family sweep" if fam else "sweep", "sweep_parameter": p}
     if fam:
         attrs["family_parameter"] = fam.parameter
+    if s0.hopf is not None:
+        more_scales, more_arrays = _cycles_layout(sweeps, p)
+        scales += more_scales
+        arrays += more_arrays
     return scales, arrays, attrs
+
+
+HOPF_KINDS = ("supercritical", "subcritical", "degenerate", "unknown")
+
+
+def _cycles_layout(sweeps, p):
+    """Hopf points (root dimension ``hopf``) and the group ``cycles``: every orbit of every
+    cycle branch (dimension ``cycles/point``, multipliers along ``cycles/multiplier``) and the
+    branches' special points (``cycles/special``). For a family, ``member`` says which sweep."""
+    from .cycles.branch import SPECIAL_KINDS
+    hopf = [(j, h) for j, s in enumerate(sweeps) for h in s.hopf]
+    pts = [(j, b, br, i) for j, s in enumerate(sweeps) for b, br in enumerate(s.cycles)
+           for i in range(len(br))]
+    special = [(j, b, sp) for j, s in enumerate(sweeps) for b, br in enumerate(s.cycles)
+               for sp in br.special]
+    n = max([len(br.multipliers[0]) for s in sweeps for br in s.cycles] or [0])
+    scales = [("hopf", np.arange(len(hopf)), None), ("cycles/point", np.arange(len(pts)), None),
+              ("cycles/multiplier", np.arange(n), {"long_name": "trivial first, then by decreasing modulus"}),
+              ("cycles/special", np.arange(len(special)), None)]
+    H = ("hopf",)
+    arrays = [(f"hopf_{p}", np.array([h.q for _, h in hopf], float), H,
+               {"long_name": "parameter value at the Hopf point (refined: f = 0, Re lambda = 0)"}),
+              ("hopf_a1", np.array([np.hypot(h.y[0], h.y[1]) for _, h in hopf], float), H, None),
+              ("hopf_a2", np.array([np.hypot(h.y[2], h.y[3]) for _, h in hopf], float), H, None),
+              ("hopf_lyapunov", np.array([h.lyapunov for _, h in hopf], float), H,
+               {"long_name": "first Lyapunov coefficient l1 (< 0: supercritical)"}),
+              ("hopf_omega", np.array([h.omega for _, h in hopf], float), H,
+               {"long_name": "imaginary part of the critical eigenvalue pair"}),
+              ("hopf_kind", np.array([HOPF_KINDS.index(h.kind) for _, h in hopf], np.int8), H,
+               {"flag_values": np.arange(len(HOPF_KINDS), dtype=np.int8),
+                "flag_meanings": " ".join(HOPF_KINDS)})]
+    P, S = ("cycles/point",), ("cycles/special",)
+    arrays += [("cycles/branch", np.array([b for _, b, _, _ in pts], np.int64), P,
+                {"long_name": "cycle branch of the orbit"}),
+               (f"cycles/{p}", np.array([br.values[i] for _, _, br, i in pts], float), P, None),
+               ("cycles/period", np.array([br.period[i] for _, _, br, i in pts], float), P, None),
+               ("cycles/stable", np.array([br.stable[i] for _, _, br, i in pts], np.int8), P,
+                {**FLAG, "long_name": "all nontrivial Floquet multipliers inside the unit circle"})]
+    for k, name in enumerate(("a1", "a2")):
+        for end, attr in (("min", "a_min"), ("max", "a_max")):
+            arrays.append((f"cycles/{name}_{end}",
+                           np.array([getattr(br, attr)[i][k] for _, _, br, i in pts], float), P,
+                           {"long_name": f"{end} of {name} over the orbit"}))
+    mu = np.array([br.multipliers[i] for _, _, br, i in pts], complex).reshape(len(pts), n)
+    arrays += [("cycles/multiplier_real", mu.real, P + ("cycles/multiplier",), None),
+               ("cycles/multiplier_imag", mu.imag, P + ("cycles/multiplier",), None),
+               ("cycles/special_kind", np.array([SPECIAL_KINDS.index(sp.kind) for _, _, sp in special],
+                                                np.int8), S,
+                {"flag_values": np.arange(len(SPECIAL_KINDS), dtype=np.int8),
+                 "flag_meanings": " ".join(SPECIAL_KINDS)}),
+               ("cycles/special_branch", np.array([b for _, b, _ in special], np.int64), S, None),
+               (f"cycles/special_{p}", np.array([sp.value for _, _, sp in special], float), S, None),
+               ("cycles/special_period", np.array([sp.period for _, _, sp in special], float), S, None),
+               ("cycles/special_converged", np.array([sp.converged for _, _, sp in special], np.int8), S,
+                FLAG)]
+    if len(sweeps) > 1:
+        arrays += [("hopf_member", np.array([j for j, _ in hopf], np.int64), H, None),
+                   ("cycles/member", np.array([j for j, _, _, _ in pts], np.int64), P, None),
+                   ("cycles/special_member", np.array([j for j, _, _ in special], np.int64), S, None)]
+    return scales, arrays
 
 
 def _map_layout(m, scene=None):

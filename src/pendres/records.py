@@ -183,10 +183,45 @@ def _sweep_record(s, scene=None) -> dict:
                   "branch": (s.branches_of_root(i, k) or [-1])[0]}
                  for k in np.flatnonzero(np.isfinite(a1[i]))]
         points.append({"value": float(v), "roots": roots})
-    return {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},
-            "n_branches": s.n_branches, "points": points,
-            "folds": [_fold_record(f) for f in s.folds],
-            "stability_changes": [_change_record(c) for c in s.changes]}
+    out = {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},
+           "n_branches": s.n_branches, "points": points,
+           "folds": [_fold_record(f) for f in s.folds],
+           "stability_changes": [_change_record(c) for c in s.changes]}
+    if s.hopf is not None:
+        out.update(_cycles_record(s))
+    return out
+
+
+def _multipliers(mu) -> list:
+    return [[float(m.real), float(m.imag)] for m in mu]
+
+
+def hopf_record(h) -> dict:
+    """A refined Hopf point: value, amplitudes, first Lyapunov coefficient, criticality."""
+    return {"value": float(h.q), "a1": float(math.hypot(h.y[0], h.y[1])),
+            "a2": float(math.hypot(h.y[2], h.y[3])), "lyapunov": float(h.lyapunov), "kind": h.kind,
+            "omega": float(h.omega), "period": float(h.period), "converged": bool(h.converged),
+            "residual": float(h.residual)}
+
+
+def cycle_record(lo, hi, period, stable, mu) -> dict:
+    """One periodic orbit: period, envelope (min and max of a1, a2), stability, multipliers."""
+    return {"period": float(period), "a1_min": float(lo[0]), "a1_max": float(hi[0]),
+            "a2_min": float(lo[1]), "a2_max": float(hi[1]), "stable": bool(stable),
+            "multipliers": _multipliers(mu)}
+
+
+def _cycles_record(s) -> dict:
+    """Hopf points, every point of every cycle branch, and the branches' special points."""
+    cycles, branches = [], []
+    for b, br in enumerate(s.cycles):
+        for i in range(len(br)):
+            cycles.append({"branch": b, "value": float(br.values[i]),
+                           **cycle_record(br.a_min[i], br.a_max[i], br.period[i], br.stable[i],
+                                          br.multipliers[i])})
+        branches.append({"branch": b, "hopf": float(br.hopf.q), "stop": br.stop,
+                         "special": [sp.as_dict() for sp in br.special]})
+    return {"hopf": [hopf_record(h) for h in s.hopf], "cycles": cycles, "cycle_branches": branches}
 
 
 def _family_record(fam, scene=None) -> dict:
@@ -228,7 +263,44 @@ def _sweep_summary(result, scene=None) -> str:
                 what = (f"branch {c.branch}: {'stable' if c.stable_before else 'unstable'} -> "
                         f"{'stable' if c.stable_after else 'unstable'}")
             lines.append(f"    {p} = {c.value:.10g}  {c.kind:<12}  a1 = {c.a1:.6g}  a2 = {c.a2:.6g}  {what}")
+        if s.hopf is not None:
+            lines += _cycles_summary(s)
     return "\n".join(lines)
+
+
+def _cycles_summary(s) -> list:
+    p = s.parameter
+    lines = [f"  Hopf points: {len(s.hopf)}"]
+    for h in s.hopf:
+        r = hopf_record(h)
+        lines.append(f"    {p} = {r['value']:.12g}  a1 = {r['a1']:.6g}  a2 = {r['a2']:.6g}  "
+                     f"l1 = {r['lyapunov']:.6g} ({r['kind']}), period {r['period']:.6g}")
+    lines.append(f"  cycle branches (periodic orbits of the slow flow: modulated responses): "
+                 f"{len(s.cycles)}")
+    for b, br in enumerate(s.cycles):
+        st = np.asarray(br.stable, bool)
+        lines.append(f"    branch {b} from the Hopf point at {p} = {br.hopf.q:.10g}: {len(br)} orbits, "
+                     f"{p} in [{br.values.min():.6g}, {br.values.max():.6g}], period "
+                     f"{br.period.min():.6g} to {br.period.max():.6g}; "
+                     f"{int(st.sum())} stable; ends: {br.stop}")
+        for ranges in _stable_ranges(br.values, st):
+            lines.append(f"      stable cycles for {p} from {ranges[0]:.6g} to {ranges[1]:.6g}")
+        for sp in br.special:
+            lines.append(f"      {sp.kind:<16} {p} = {sp.value:.10g}  period {sp.period:.6g}  "
+                         f"a1 {sp.a_min[0]:.4g}..{sp.a_max[0]:.4g}  a2 {sp.a_min[1]:.4g}..{sp.a_max[1]:.4g}")
+    return lines
+
+
+def _stable_ranges(values, stable) -> list:
+    out, start = [], None
+    for i, st in enumerate(stable):
+        if st and start is None:
+            start = i
+        if start is not None and (not st or i == len(stable) - 1):
+            stop = i if st else i - 1
+            out.append((float(values[start]), float(values[stop])))
+            start = None
+    return out
 
 
 def _map_summary(m, scene=None) -> str:

@@ -17,6 +17,7 @@ written by :func:`pendres.io_hdf5.write` and described by :mod:`pendres.records`
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -143,6 +144,8 @@ class Sweep:
     changes: tuple[StabilityChange, ...]
     ends: tuple[tuple[int, int], ...]     # (value index, branch) where a lone root ends
     fixed: dict                 # scalar parameters held fixed (e.g. a family value)
+    hopf: tuple | None = None   # folds.HopfPoint, refined, with l1 (None: cycles not asked for)
+    cycles: tuple | None = None  # cycles.branch.CycleBranch born at those Hopf points
 
     @property
     def n_branches(self) -> int:
@@ -265,11 +268,13 @@ def _curves(sweep: Sweep):
 
 def sweep(params: Params, coefficients: str, parameter: str, values, *,
           solver: Callable | None = None, progress: Callable | None = None,
-          fixed: dict | None = None, model=None) -> Sweep:
+          fixed: dict | None = None, model=None, cycles: bool = False) -> Sweep:
     """Steady states, branches, folds and stability changes along ``parameter``.
 
     ``values`` must be strictly monotonic. ``solver`` defaults to the model's
-    ``solve`` (any function with its contract will do).
+    ``solve`` (any function with its contract will do). With ``cycles``, the Hopf
+    points are refined (with l1) and the branches of periodic orbits born there are
+    continued across the range (:func:`pendres.cycles.along_sweep`).
     """
     m = _models.get(model)
     check_parameter(parameter, model=m)
@@ -280,7 +285,12 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     if not (np.all(d > 0) or np.all(d < 0)):
         raise SceneError("sweep", "values", "strictly monotonic values of the swept parameter")
     check_range(params, parameter, values, "sweep")   # e.g. c2 >= 0, p2 >= 0
-    return _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m)
+    result = _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m)
+    if cycles:
+        from . import cycles as _cycles
+        hopf, branches = _cycles.along_sweep(result, params, coefficients, m)
+        result = dataclasses.replace(result, hopf=hopf, cycles=branches)
+    return result
 
 
 def _sweep(params, coefficients, parameter, values, solver, progress, fixed, model) -> Sweep:
@@ -313,7 +323,8 @@ class Family:
 
 
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
-                 family: str, family_values, *, solver=None, progress=None, model=None) -> Family:
+                 family: str, family_values, *, solver=None, progress=None, model=None,
+                 cycles: bool = False) -> Family:
     """A :func:`sweep` for each value of ``family`` (the other parameters held).
 
     Every member value is checked before any work (key ``sweep.family.PARAM``).
@@ -329,7 +340,7 @@ def family_sweep(params: Params, coefficients: str, parameter: str, values,
     for v in family_values:
         member = params.replace(**{family: float(v)})
         sweeps.append(sweep(member, coefficients, parameter, values, solver=solver,
-                            progress=progress, fixed={family: float(v)}, model=m))
+                            progress=progress, fixed={family: float(v)}, model=m, cycles=cycles))
     return Family(parameter=family, values=np.asarray(family_values, float), sweeps=tuple(sweeps))
 
 
@@ -378,14 +389,16 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
 
 # --------------------------------------------------------------------------- scenes
 
-def sweep_scene(scene, axis, family=None, *, solver=None, progress=None):
-    """The sweep of a scene along ``axis`` (a :class:`Family` when ``family = (name, values)``)."""
+def sweep_scene(scene, axis, family=None, *, solver=None, progress=None, cycles: bool = False):
+    """The sweep of a scene along ``axis`` (a :class:`Family` when ``family = (name, values)``);
+    ``cycles``: with Hopf points refined and cycle branches (see :func:`sweep`)."""
     if family:
         name, values = family
         return family_sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                            name, values, solver=solver, progress=progress, model=scene.model)
+                            name, values, solver=solver, progress=progress, model=scene.model,
+                            cycles=cycles)
     return sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                 solver=solver, progress=progress, model=scene.model)
+                 solver=solver, progress=progress, model=scene.model, cycles=cycles)
 
 
 def map_scene(scene, x_axis, y_axis, *, solver=None, progress=None) -> CountMap:

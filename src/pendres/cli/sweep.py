@@ -18,17 +18,23 @@ from . import common
 @click.option("--family", "family", default=None, metavar="PARAM=v1,v2,...",
               help="One curve per value of a second parameter (default: the scene's sweep.family).")
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
+@click.option("--no-cycles", "no_cycles", is_flag=True,
+              help="Skip the Hopf points' refinement and the cycle branches born there.")
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
 @common.plot_option
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet):
+def command(args, start, stop, num, family, no_family, no_cycles, overrides, output, plot, fmt,
+            quiet):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
-    sweep section; `pendres sweep SCENE` sweeps what the scene says.
+    sweep section; `pendres sweep SCENE` sweeps what the scene says. Hopf points
+    are refined (with their first Lyapunov coefficient) and the branches of
+    periodic orbits of the slow flow born there (modulated responses) are
+    continued with their Floquet stability, unless --no-cycles.
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     common.check_outputs(output, plot)
@@ -39,7 +45,7 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
     members = len(fam[1]) if fam else 1
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
-        result = sweeps.sweep_scene(sc, axis, fam, progress=advance)
+        result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=not no_cycles)
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import plot_response

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field as dc_field
 import numpy as np
 
 from .. import continuation
-from ..hopf import Hopf
+from ..folds import HopfPoint, refine_hopf
 from . import collocation as col
 from .field import Field
 
@@ -79,7 +79,7 @@ class CycleBranch:
     multipliers: np.ndarray     # (m, n) complex, trivial first
     special: tuple              # SpecialPoint, ordered along the branch
     stop: str                   # why the continuation ended
-    hopf: Hopf                  # where it started
+    hopf: HopfPoint                  # where it started
     phase_index: int = 0        # the phase condition's component (for re-solving orbits)
     orbits: tuple = dc_field(default=(), repr=False)   # Orbit per point (node values)
 
@@ -164,7 +164,7 @@ def _is_torus(mu, tol=1e-3):
     return pair is not None and abs(pair[0].imag) > tol and abs(abs(pair[0]) - 1.0) < 1e-2
 
 
-def start_orbit(field: Field, hopf: Hopf, mesh: col.Mesh, eps: float):
+def start_orbit(field: Field, hopf: HopfPoint, mesh: col.Mesh, eps: float):
     """The small cycle at amplitude eps from the normal form, corrected (see module doc).
 
     Returns ``(Orbit, phase_index)``; t = 0 at the extremum of the component with the
@@ -179,7 +179,7 @@ def start_orbit(field: Field, hopf: Hopf, mesh: col.Mesh, eps: float):
     return orbit, k
 
 
-def continue_from_hopf(field: Field, hopf: Hopf, *, bounds=None, mesh: col.Mesh | None = None,
+def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.Mesh | None = None,
                        eps: float | None = None, step: float = 0.01, max_step: float = 0.1,
                        max_points: int = 400, period_limit: float = 20.0,
                        parameter_scale: float = 0.01, end_amplitude: float | None = None,
@@ -236,7 +236,7 @@ def continue_from_hopf(field: Field, hopf: Hopf, *, bounds=None, mesh: col.Mesh 
     return _record(problem, field, hopf, br, keep_orbits)
 
 
-def _record(problem: Problem, field: Field, hopf: Hopf, br, keep_orbits: bool) -> CycleBranch:
+def _record(problem: Problem, field: Field, hopf: HopfPoint, br, keep_orbits: bool) -> CycleBranch:
     pts = br.points
     m = pts.shape[0]
     values = pts[:, -1].copy()
@@ -281,10 +281,9 @@ def _special(problem, kind, x, converged, index) -> SpecialPoint:
 
 def _end_hopf(problem, field, x, index) -> SpecialPoint:
     """The Hopf point where the branch ends, refined from the last orbit's mean state."""
-    from .. import hopf as _hopf
     Y, T, q = problem.unpack(x)
     try:
-        h = _hopf.refine(field.f, field.J, Y.mean(axis=0), q, lyapunov=False)
+        h = refine_hopf(field.f, field.J, Y.mean(axis=0), q, lyapunov=False)
         ok = h.converged and abs(h.q - q) < 0.1 * max(abs(q), 1e-3)
     except np.linalg.LinAlgError:
         ok = False
