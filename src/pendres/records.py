@@ -291,6 +291,27 @@ def _cycles_summary(s) -> list:
     return lines
 
 
+def point_cycles_record(found, only_stable: bool = False) -> list:
+    """The cycles at one parameter point (:class:`pendres.cycles.PointCycles`)."""
+    return [cycle_record(lo, hi, o.period, o.stable, o.multipliers)
+            for o, lo, hi in zip(found.orbits, found.a_min, found.a_max)
+            if o.stable or not only_stable]
+
+
+def point_cycles_summary(found, only_stable: bool = False) -> str:
+    rows = point_cycles_record(found, only_stable)
+    what = "stable periodic orbits" if only_stable else "periodic orbits"
+    lines = [f"{what} of the slow flow (modulated responses): {len(rows)} (from {found.source})"]
+    if rows:
+        lines.append(f"{'period':>12} {'a1_min':>10} {'a1_max':>10} {'a2_min':>10} {'a2_max':>10} "
+                     f"{'stable':>7} {'max |mu|':>10}")
+    for r in rows:
+        mu = max(math.hypot(*m) for m in r["multipliers"][1:]) if len(r["multipliers"]) > 1 else float("nan")
+        lines.append(f"{r['period']:12.6g} {r['a1_min']:10.5g} {r['a1_max']:10.5g} {r['a2_min']:10.5g} "
+                     f"{r['a2_max']:10.5g} {'yes' if r['stable'] else 'no':>7} {mu:10.4g}")
+    return "\n".join(lines)
+
+
 def _stable_ranges(values, stable) -> list:
     out, start = [], None
     for i, st in enumerate(stable):

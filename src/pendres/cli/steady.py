@@ -12,12 +12,15 @@ from . import common
 @click.option("--all-roots", "all_roots", is_flag=True,
               help="List every steady state, unstable ones included "
                    "(without it only the stable states are printed; -o and --plot always hold all).")
+@click.option("--cycles", "cycles", is_flag=True,
+              help="Also report the periodic orbits of the slow flow (modulated responses) at this "
+                   "point, with their Floquet stability (only the stable ones without --all-roots).")
 @common.set_option
 @common.output_option()
 @common.plot_option
 @common.format_option
 @common.guarded
-def command(scene, all_roots, overrides, output, plot, fmt):
+def command(scene, all_roots, cycles, overrides, output, plot, fmt):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
@@ -29,4 +32,19 @@ def command(scene, all_roots, overrides, output, plot, fmt):
     if plot:
         from ..plots.steady import plot_steady
         plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
-    common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None, only_stable=not all_roots)
+    if not cycles:
+        common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
+                           only_stable=not all_roots)
+        return
+    import json
+
+    from .. import cycles as _cycles
+    from .. import records
+    found = _cycles.at_point(sc)
+    if fmt == "json":
+        out = records.record(states, sc, only_stable=not all_roots)
+        out["cycles"] = records.point_cycles_record(found, only_stable=not all_roots)
+        click.echo(json.dumps(out, indent=1))
+    else:
+        click.echo(records.summary(states, sc, only_stable=not all_roots))
+        click.echo(records.point_cycles_summary(found, only_stable=not all_roots))

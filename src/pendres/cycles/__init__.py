@@ -12,6 +12,8 @@ reached. :func:`at_point` gives the stable cycles at one parameter point (``stea
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import folds as _folds
@@ -70,3 +72,100 @@ def along_sweep(sweep, params, coefficients: str, model=None, **options):
     return tuple(points), tuple(branches)
 
 
+
+
+@dataclass(frozen=True)
+class PointCycles:
+    """Periodic orbits of the slow flow at one parameter point (``steady --cycles``)."""
+
+    orbits: tuple               # collocation.Orbit
+    a_min: np.ndarray           # (k, 2) envelope minima of a1, a2
+    a_max: np.ndarray           # (k, 2)
+    source: str                 # how they were found
+
+
+def at_point(scene, *, starts: int = 6, sweep_num: int = 301) -> PointCycles:
+    """The cycles at the scene's parameters.
+
+    When the scene has a ``sweep`` section whose range holds the scene's value of
+    that parameter, the cycle branches along it are continued and every orbit of a
+    branch at that value is solved for (stable and unstable). Otherwise (or when no
+    branch passes there) the slow flow is integrated from ``starts`` points -- the
+    unstable steady states, perturbed, and points on a ring of amplitudes -- and
+    every run that does not settle on a steady state seeds a collocation solve.
+    """
+    from . import branch as _branch
+    from .field import of_scene
+    model = _models.get(scene.model)
+    ax = scene.sweep
+    if ax is not None and ax.parameter in model.parameters:
+        value = float(getattr(scene.params, ax.parameter))
+        lo, hi = sorted((ax.start, ax.stop))
+        if lo <= value <= hi:
+            from .. import sweeps
+            values = np.linspace(ax.start, ax.stop, min(ax.num, sweep_num))
+            s = sweeps.sweep(scene.params, scene.coefficients, ax.parameter, values, model=model)
+            _, branches = along_sweep(s, scene.params, scene.coefficients, model, keep_orbits=True)
+            field = of_scene(scene.params, scene.coefficients, ax.parameter, model)
+            found = []
+            for br in branches:
+                for o in _branch.cycles_at(field, br, value):
+                    if not any(_branch._same_orbit(o, p) for p in found):
+                        found.append(o)
+            if found:
+                return _pack(field, found, f"cycle branches along {ax.parameter}")
+    return _by_integration(scene, model, starts)
+
+
+def _pack(field, orbits, source) -> PointCycles:
+    from . import branch as _branch
+    env = [_branch.envelope(field, o) for o in orbits]
+    return PointCycles(orbits=tuple(orbits), a_min=np.array([e[0] for e in env]).reshape(-1, 2),
+                       a_max=np.array([e[1] for e in env]).reshape(-1, 2), source=source)
+
+
+def _by_integration(scene, model, starts: int) -> PointCycles:
+    """Long slow-flow runs from a few starts; a run that keeps moving seeds a cycle."""
+    from scipy.integrate import solve_ivp
+
+    from . import collocation as col
+    from .field import of_scene
+    name = model.parameters[0]
+    field = of_scene(scene.params, scene.coefficients, name, model)
+    q = float(getattr(scene.params, name))
+    flow = model.flow(scene.params, scene.coefficients)
+    states = model.solve(flow)
+    y_eq = np.asarray(states.cartesian)
+    y_eq = y_eq[np.all(np.isfinite(y_eq), axis=-1)]
+    J0 = model.jacobian(y_eq, flow) if y_eq.size else np.zeros((0, 4, 4))
+    rate = max(float(np.max(np.abs(J0))) if J0.size else 0.0, 1e-3)
+    t_end = 400.0 / rate
+    scale = max(float(np.max(np.abs(y_eq))) if y_eq.size else 0.1, 0.05)
+    seeds = [y + 0.05 * scale * np.eye(y.size)[0] for y, st in zip(y_eq, np.asarray(states.stable)[:len(y_eq)])
+             if not st]
+    ring = np.linspace(0, 2 * np.pi, max(starts - len(seeds), 1), endpoint=False)
+    seeds += [scale * np.array([np.cos(a), np.sin(a), np.sin(a), np.cos(a)]) for a in ring]
+    found = []
+    for y0 in seeds[:max(starts, 1)]:
+        sol = solve_ivp(lambda t, y: field.f(y, q), (0.0, t_end), y0, method="DOP853",
+                        rtol=1e-9, atol=1e-12, dense_output=True)
+        y_end = sol.y[:, -1]
+        if y_eq.size and np.min(np.linalg.norm(y_eq - y_end, axis=1)) < 1e-6 * scale:
+            continue                                  # settled on a steady state
+        t = np.linspace(0.5 * t_end, t_end, 20001)
+        Y = sol.sol(t)
+        u = Y[0] - Y[0].mean()
+        up = np.flatnonzero((u[:-1] < 0) & (u[1:] >= 0))
+        if up.size < 3:
+            continue
+        T = float(np.median(np.diff(t[up])))
+        k = int(np.argmax(np.ptp(Y, axis=1)))
+        mesh = col.Mesh.uniform(24, 4)
+        try:
+            o = col.orbit_from_state(field.f, field.J, Y[:, up[-2]], q, T, mesh, k)
+        except np.linalg.LinAlgError:
+            continue
+        from . import branch as _branch
+        if o.converged and not any(_branch._same_orbit(o, p) for p in found):
+            found.append(o)
+    return _pack(field, found, "slow-flow runs from a few starts")
