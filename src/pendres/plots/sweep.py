@@ -1,5 +1,6 @@
 """Figs. 4-6: amplitudes a1 and a2 against the swept parameter (stable branches solid,
-unstable dashed, folds and Hopf points marked), families overlaid, and the
+unstable dashed, folds and Hopf points marked; cycle branches as the band between the
+min and max amplitude over the orbit, special points marked), families overlaid, and the
 two-parameter maps of the number of steady and stable states."""
 
 from __future__ import annotations
@@ -43,6 +44,30 @@ def _draw_sweep(axes, s, color, label=None):
             ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=5)
 
 
+#: Marker of each special point of a cycle branch (AUTO's LP, PD, TR; Hopf as on the branches).
+_CYCLE_MARKERS = {"fold": "s", "period-doubling": "D", "torus": "P", "homoclinic": "X", "hopf": "^"}
+
+
+def _draw_cycles(axes, s, color):
+    """Each cycle branch as its envelope: min and max of a1 and a2 over the orbit, lines
+    stable solid / unstable dashed, the band between them shaded; special points marked."""
+    for br in s.cycles or ():
+        st = np.asarray(br.stable, bool)
+        for k, ax in enumerate(axes):
+            lo, hi = br.a_min[:, k], br.a_max[:, k]
+            ax.fill_between(br.values, lo, hi, color="tab:orange", alpha=0.12, lw=0)
+            for a, b, stable in _runs(st):
+                for edge in (lo, hi):
+                    ax.plot(br.values[a:b + 1], edge[a:b + 1], color="tab:orange",
+                            lw=1.3 if stable else 0.9, ls="-" if stable else "--")
+            for sp in br.special:
+                if sp.kind == "hopf":
+                    continue
+                m = _CYCLE_MARKERS[sp.kind]
+                ax.plot([sp.value, sp.value], [sp.a_min[k], sp.a_max[k]], m, color="tab:orange",
+                        mec=color, ms=5, ls="")
+
+
 def plot_response(result, path, title: str | None = None) -> None:
     """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family."""
     from ..sweeps import Family
@@ -53,6 +78,7 @@ def plot_response(result, path, title: str | None = None) -> None:
     for j, s in enumerate(sweeps):
         label = ", ".join(f"{_label(k)} = {v:g}" for k, v in s.fixed.items()) or None
         _draw_sweep(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)], label)
+        _draw_cycles(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)])
     p = sweeps[0].parameter
     axes[0].set_ylabel("$a_1$ (z)")
     axes[1].set_ylabel(r"$a_2$ ($\varphi$)")
@@ -62,6 +88,12 @@ def plot_response(result, path, title: str | None = None) -> None:
             Line2D([], [], color="gray", ls="--", label="unstable"),
             Line2D([], [], color="gray", ls="", marker="o", mfc="white", label="fold"),
             Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
+    if any(s.cycles for s in sweeps):
+        keys.append(Line2D([], [], color="tab:orange", ls="-", label="cycle: min/max amplitude"))
+        kinds = {sp.kind for s in sweeps for br in s.cycles for sp in br.special} - {"hopf"}
+        keys += [Line2D([], [], color="tab:orange", mec="black", ls="", marker=_CYCLE_MARKERS[k],
+                        label=f"cycle {k}") for k in ("fold", "period-doubling", "torus", "homoclinic")
+                 if k in kinds]
     handles, labels = axes[0].get_legend_handles_labels()
     axes[0].legend(handles=handles + keys, fontsize=8, loc="best")
     from ..steady import VALID_A1_MAX, VALID_A2_MAX
