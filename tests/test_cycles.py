@@ -188,6 +188,7 @@ def _long_run(field, q, y0, t_end, periods=4):
     return period, ext
 
 
+@pytest.mark.slow
 def test_fig5_cycle_against_a_long_scipy_run(fig5):
     _, field, hopfs, br = fig5
     q = 0.004
