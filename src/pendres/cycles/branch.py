@@ -26,8 +26,9 @@ cycles near a homoclinic orbit to a saddle grows like -log|q - q_hom|), and the
 stop message says so.
 
 Scaling of the arclength (``follow``'s ``scale``): node values by sqrt(N m) (so the
-state part measures the L2 change of the orbit), the period by the Hopf period
-(x 10), the parameter by ``parameter_scale``.
+state part measures the L2 change of the orbit), the period by the Hopf period, the
+parameter by ``parameter_scale``. The Jacobian handed to ``follow`` is sparse (CSR):
+the bordered Newton systems are solved by sparse LU, which is where the time goes.
 """
 
 from __future__ import annotations

@@ -245,19 +245,6 @@ def sort_multipliers(mu: np.ndarray) -> np.ndarray:
     return np.concatenate([[mu[k]], rest])
 
 
-def extrema(values: np.ndarray) -> tuple[float, float]:
-    """Min and max of a periodic sampled signal (K,), refined by a parabola through 3 samples."""
-    out = []
-    for sgn in (-1.0, 1.0):
-        v = sgn * values
-        k = int(np.argmax(v))
-        a, b, c = v[k - 1], v[k], v[(k + 1) % v.size]
-        den = a - 2 * b + c
-        peak = b - 0.125 * (a - c) ** 2 / den if den < 0 else b
-        out.append(sgn * peak)
-    return out[0], out[1]
-
-
 def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
           max_iter: int = 30) -> Orbit:
     """Newton on the collocation equations at fixed q from the guess (Y, T)."""
