@@ -250,3 +250,40 @@ def test_fig5_period_doubling_located(fig5):
             real = mu[np.abs(mu.imag) < 1e-9].real
             sides.append(real.min() + 1.0)
         assert sides[0] * sides[1] < 0
+
+
+def stuart_landau_times_focus(Omega=0.7, nu0=0.5) -> Field:
+    """A Stuart-Landau cycle (mu = q) times a linear focus x2' = (q - nu0 + i Omega) x2.
+
+    The cycle (x1 on its circle, x2 = 0) has the multipliers 1, exp(-2 q T) and
+    exp((q - nu0 +- i Omega) T): a Neimark-Sacker (torus) point at exactly q = nu0.
+    """
+    sl = stuart_landau()
+
+    def f(y, q):
+        a = sl.f(y[..., :2], q)
+        x, v = y[..., 2], y[..., 3]
+        nu = q - nu0
+        return np.concatenate([a, np.stack([nu * x - Omega * v, Omega * x + nu * v], -1)], -1)
+
+    def J(y, q):
+        out = np.zeros(y.shape + (4,))
+        out[..., :2, :2] = sl.J(y[..., :2], q)
+        nu = q - nu0
+        out[..., 2, 2] = out[..., 3, 3] = nu
+        out[..., 2, 3], out[..., 3, 2] = -Omega, Omega
+        return out
+    return Field(f=f, J=J, parameter="q", state_names=("x1", "y1", "x2", "y2"))
+
+
+def test_torus_point_located_exactly():
+    field = stuart_landau_times_focus()
+    h = folds.refine_hopf(field.f, field.J, [1e-3, 0.0, 0.0, 0.0], 0.01)
+    assert abs(h.q) < 1e-14 and abs(h.omega - OMEGA) < 1e-12
+    br = cb.continue_from_hopf(field, h, bounds=(-1.0, 0.8), parameter_scale=0.1)
+    tori = [s for s in br.special if s.kind == "torus"]
+    assert len(tori) == 1 and tori[0].converged
+    assert abs(tori[0].value - 0.5) < 1e-8
+    assert br.stable[(br.values > 1e-3) & (br.values < 0.5)].all()
+    assert not br.stable[br.values > 0.5].any()
+    assert [s.kind for s in br.special if s.kind != "torus"] == ["hopf"]
