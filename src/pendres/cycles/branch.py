@@ -23,7 +23,11 @@ The branch ends where its amplitude returns to zero (at another Hopf point), whe
 it leaves the parameter range, or when the period exceeds ``period_limit`` times
 the Hopf period: the orbit is then approaching a homoclinic orbit (the period of
 cycles near a homoclinic orbit to a saddle grows like -log|q - q_hom|), and the
-stop message says so.
+stop message says so; likewise after ``wiggle_folds`` folds of cycles at growing
+periods (a branch spiralling onto a homoclinic orbit to a saddle-focus turns back
+and forth in q, with period doublings between the folds). The mesh is uniform in
+time, so orbits very close to a homoclinic one are resolved less well: the branch
+is not meant to be followed far into that regime.
 
 Scaling of the arclength (``follow``'s ``scale``): node values by sqrt(N m) (so the
 state part measures the L2 change of the orbit), the period by the Hopf period, the
@@ -184,13 +188,15 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
                        eps: float | None = None, step: float = 0.01, max_step: float = 0.1,
                        max_points: int = 400, period_limit: float = 20.0,
                        parameter_scale: float = 0.01, end_amplitude: float | None = None,
+                       wiggle_folds: int = 4,
                        keep_orbits: bool = False) -> CycleBranch:
     """The cycle branch born at ``hopf``, continued in ``field.parameter``.
 
     ``bounds = (lo, hi)`` limits the parameter; ``eps`` the starting amplitude
     (default 1e-3 of the state scale). The branch stops at a Hopf point (amplitude
     back below ``end_amplitude``, default eps / 2), at the bounds, at
-    ``period_limit`` x the Hopf period (homoclinic approach), or at ``max_points``.
+    ``period_limit`` x the Hopf period or after ``wiggle_folds`` folds with the period
+    growing (both: the approach to a homoclinic orbit), or at ``max_points``.
     """
     mesh = mesh or col.Mesh.uniform(24, 4)
     n = hopf.y.size
@@ -213,12 +219,27 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
         lo[-1], hi[-1] = min(bounds), max(bounds)
     t_limit = period_limit * hopf.period
     history = []    # rms amplitude sqrt(A^2) of the points so far
+    turns = []      # periods where the branch turned in q (folds of cycles)
+    last_dir = [np.sign(direction[-1]) or 1.0]
 
     def stop_on(x, t):
         Y, T, q = problem.unpack(x)
         if T > t_limit:
             return (f"period {T:.6g} exceeds {period_limit:g} x the Hopf period at "
                     f"{field.parameter} = {q:.8g}: approaching a homoclinic orbit")
+        d = np.sign(t[-1])
+        if d and d != last_dir[0]:
+            last_dir[0] = d
+            turns.append(T)
+            # folds that accumulate while the period grows: the wiggles of a branch that
+            # spirals onto a homoclinic orbit to a saddle-focus (Shil'nikov)
+            # (the period at each fold exceeds the one two folds earlier)
+            recent = np.asarray(turns[-wiggle_folds:])
+            if (len(turns) >= wiggle_folds and np.all(recent[2:] > recent[:-2])
+                    and turns[-1] > 2.0 * hopf.period):
+                return (f"{len(turns)} folds of cycles with the period growing to {T:.6g} "
+                        f"({T / hopf.period:.3g} x the Hopf period) near {field.parameter} = "
+                        f"{q:.8g}: approaching a homoclinic orbit")
         a = np.sqrt(col.mean_square_deviation(Y, mesh)[0])
         history.append(a)
         if len(history) >= 3 and a < history[-2] and a < 0.25 * max(history):
@@ -261,7 +282,7 @@ def _record(problem: Problem, field: Field, hopf: HopfPoint, br, keep_orbits: bo
             continue
         special.append(_special(problem, kind, ev.x, ev.converged, ev.index))
     stop = br.stop
-    if stop.startswith("period"):
+    if stop.endswith("approaching a homoclinic orbit"):
         special.append(_special(problem, "homoclinic", pts[-1], False, m - 1))
     elif stop.startswith("amplitude falls"):
         special.append(_end_hopf(problem, field, pts[-1], m - 1))
