@@ -287,3 +287,21 @@ def test_torus_point_located_exactly():
     assert br.stable[(br.values > 1e-3) & (br.values < 0.5)].all()
     assert not br.stable[br.values > 0.5].any()
     assert [s.kind for s in br.special if s.kind != "torus"] == ["hopf"]
+
+
+@pytest.mark.slow
+def test_fig4_branch_stops_at_the_wiggles_of_a_homoclinic_approach():
+    """Fig. 4 (sweep in sigma1): the cycle branch turns back and forth with folds at growing
+    periods (a Shil'nikov spiral); the continuation stops there and says why."""
+    scene = load_scene(str(ROOT / "configs" / "fig4.yaml"))
+    field = of_scene(scene.params, scene.coefficients, "sigma1")
+    q0 = 0.04781753156      # the sweep's (bisected) Hopf label
+    st = steady.solve(SlowFlow.from_params(scene.params, scene.coefficients, sigma1=q0))
+    k = int(np.nanargmin(np.abs(st.a1 - 0.0711626) + np.abs(st.a2 - 1.14836)))
+    h = folds.refine_hopf(field.f, field.J, st.cartesian[k], q0)
+    assert h.kind == "supercritical"
+    br = cb.continue_from_hopf(field, h, bounds=(0.0, 0.1))
+    assert br.stop.endswith("approaching a homoclinic orbit") and "folds of cycles" in br.stop
+    assert br.special[-1].kind == "homoclinic"
+    fold_periods = [s.period for s in br.special if s.kind == "fold"]
+    assert len(fold_periods) >= 4 and fold_periods[-1] > 2 * h.period
