@@ -48,11 +48,20 @@ _EXPORTS = {
     "count_map": "sweeps",
     "sweep_scene": "sweeps",
     "map_scene": "sweeps",
+    # fold and Hopf curves in two parameters
+    "find_curves": "curves",
+    "curves_scene": "curves",
+    "Curves": "curves",
     # slow-flow models and the output convention
     "models": ("models", None),
     "record": "records",
     "summary": "records",
     "write": "io_hdf5",
+    # the full equations as the judge
+    "measure_attractor": ("attractor", "measure"),
+    "Attractor": "attractor",
+    "verify_scene": "verify",
+    "Executor": "executor",
 }
 
 

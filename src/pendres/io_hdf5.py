@@ -11,35 +11,25 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import os
-import tempfile
-from pathlib import Path
 
 import h5py
 import numpy as np
 
 from . import __version__
+from .files import atomic_path
 
 
 @contextlib.contextmanager
 def atomic_file(path, **h5py_options):
-    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success.
+    """Yield an open, writable ``h5py.File`` that becomes ``path`` on success
+    (:func:`pendres.files.atomic_path`).
 
     ``h5py_options`` go to ``h5py.File`` (e.g. ``rdcc_nbytes=0`` for files
     that are only appended to, so the chunk cache does not grow with them).
     """
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent or ".")
-    os.close(fd)
-    os.chmod(tmp, _umask_mode())  # mkstemp makes 0600; give the file the usual permissions
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w", **h5py_options) as f:
             yield f
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def _attr_value(v):
@@ -117,10 +107,6 @@ def read(path) -> dict:
     return out
 
 
-def _umask_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
 
 
 # --------------------------------------------------------------------------- one writer per result
@@ -130,7 +116,7 @@ def write(path, result, scene=None, command: str | None = None):
 
     The one writer of every result type (the layout of each is below):
     :class:`~pendres.steady.SteadyStates` (one parameter point),
-    :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``,
+    :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``, :class:`~pendres.curves.Curves`,
     :class:`~pendres.modulation.Modulation` / ``Comparison``, and a
     :class:`~pendres.simulation.TrajectoryStream` (a run not yet made: it is driven
     here and streamed into the file chunk by chunk; the Trajectory it returns is
@@ -340,9 +326,122 @@ def _modulation_layout(result, scene):
     return scales, arrays, attrs
 
 
+def _curves_layout(c, scene=None):
+    """Fold and Hopf curves (and the count map under them, if any).
+
+    Dimensions ``curve_point`` (the points of all curves, curve after curve), ``curve``
+    and ``special``. Per point ``curve_<x>``, ``curve_<y>``, the amplitudes and phases
+    (``curve_a1``, ...) and ``curve_id``; per curve ``curve_kind`` (flags),
+    ``curve_start``, ``curve_length``, ``curve_closed``; per special point
+    ``special_kind`` (flags; AUTO's CP, BT, ZH, HH, GH), ``special_<x>``, ``special_<y>``,
+    the amplitudes and phases, ``special_curve``, ``special_coefficient``,
+    ``special_converged``. With a grid, ``count`` and ``n_stable`` as in a map.
+    """
+    from .curves import CURVE_KINDS, POINT_KINDS
+    x, y = c.parameters
+    n_state = 2 * len(c.amplitudes)
+    lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
+    q = np.concatenate([cv.q for cv in c.curves]) if c.curves else np.zeros((0, 2))
+    ys = np.concatenate([cv.y for cv in c.curves]) if c.curves else np.zeros((0, n_state))
+    scales, arrays = [], []
+    attrs = {"kind": "curves", "curves_x": x, "curves_y": y,
+             "box": np.array([c.box.lo[0], c.box.hi[0], c.box.lo[1], c.box.hi[1]])}
+    if c.grid is not None:
+        scales, arrays, grid_attrs = _map_layout(c.grid, scene)
+        attrs.update({k: v for k, v in grid_attrs.items() if k != "kind"})
+        attrs["kind"] = "map with curves"
+    scales = scales + [("curve_point", np.arange(len(q)), None), ("curve", np.arange(len(c.curves)), None),
+                       ("special", np.arange(len(c.points)), None)]
+    arrays += [(f"curve_{x}", q[:, 0], ("curve_point",), {"long_name": f"{x} along the curves"}),
+               (f"curve_{y}", q[:, 1], ("curve_point",), {"long_name": f"{y} along the curves"})]
+    arrays += [(f"curve_{n}", v, ("curve_point",), {"long_name": f"{n} of the steady state on the curve"})
+               for n, v in c.columns(ys).items()]
+    arrays += [("curve_id", np.repeat(np.arange(len(c.curves)), lengths), ("curve_point",),
+                {"long_name": "curve of each point"}),
+               ("curve_kind", np.array([CURVE_KINDS.index(cv.kind) for cv in c.curves], np.int8), ("curve",),
+                {"flag_values": np.arange(len(CURVE_KINDS), dtype=np.int8),
+                 "flag_meanings": " ".join(CURVE_KINDS), "long_name": "kind of curve"}),
+               ("curve_start", np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)[:len(lengths)],
+                ("curve",), {"long_name": "index along curve_point of the curve's first point"}),
+               ("curve_length", lengths, ("curve",), {"long_name": "number of points of the curve"}),
+               ("curve_closed", np.array([cv.closed for cv in c.curves], np.int8), ("curve",),
+                {**FLAG, "long_name": "the curve is closed"})]
+    kinds = tuple(POINT_KINDS)
+    pq = np.array([p.q for p in c.points], float).reshape(-1, 2)
+    py = np.array([p.y for p in c.points], float).reshape(-1, n_state)
+    arrays += [("special_kind", np.array([kinds.index(p.kind) for p in c.points], np.int8), ("special",),
+                {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds),
+                 "long_name": "kind of codimension-2 point (AUTO: "
+                              + ", ".join(POINT_KINDS[k] for k in kinds) + ")"}),
+               (f"special_{x}", pq[:, 0], ("special",), {"long_name": f"{x} at the special point"}),
+               (f"special_{y}", pq[:, 1], ("special",), {"long_name": f"{y} at the special point"})]
+    arrays += [(f"special_{n}", v, ("special",), {"long_name": f"{n} at the special point"})
+               for n, v in c.columns(py).items()]
+    arrays += [("special_curve", np.array([p.curve for p in c.points], np.int64), ("special",),
+                {"long_name": "curve the point was found on"}),
+               ("special_coefficient", np.array([p.coefficient for p in c.points], float), ("special",),
+                {"long_name": "cusp: normal-form coefficient c; generalised Hopf: l1; "
+                              "zero-Hopf, Hopf-Hopf: omega^2; Bogdanov-Takens: 0"}),
+               ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
+                {**FLAG, "long_name": "refined (else the secant estimate)"})]
+    return scales, arrays, attrs
+#: Measured quantities of an attractor stored per run (``measured_<name>``).
+_MEASURED = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
+             "t_end")
+
+
+def _codes(name, values, names, dim):
+    return (name, np.array([names.index(v) for v in values], dtype=np.int8), (dim,),
+            {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)})
+
+
+def _runs(prefix: str, runs, initials, dim: str) -> list:
+    """Initial states and measured attractors of full-ODE runs along ``dim``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    arrays = [(f"{prefix}initial_{k}", np.array([y[k] for y in initials], dtype=float), (dim,), None)
+              for k in SERIES]
+    arrays.append(_codes(f"{prefix}measured_class", [m.kind for m in runs], CLASSES, dim))
+    arrays += [(f"{prefix}measured_{name}", np.array([getattr(m, name) for m in runs], dtype=float),
+                (dim,), None) for name in _MEASURED]
+    arrays.append((f"{prefix}nfev", np.array([m.stats.get("nfev", 0) for m in runs], dtype=np.int64),
+                   (dim,), None))
+    return arrays
+
+
+def _verify_layout(result, scene=None):
+    """A :class:`pendres.verify.Verification`. Dimensions ``state`` (the predicted
+    states) and ``start`` (rest, then the random starts). Per state: ``a1, a2, theta1,
+    theta2`` (predicted), ``stable, valid``, ``verdict`` (codes, names in
+    ``flag_meanings``), ``error``; per start ``start_matches`` (-1: none); for both
+    ``[start_]initial_<z|zdot|phi|phidot>``, ``[start_]measured_class`` (codes) and
+    ``[start_]measured_<a1, a2, theta1, theta2, a1_min, ..., period, t_end>`` (NaN where
+    they do not apply) and ``[start_]nfev``. Root attributes ``tol``, ``seed``, ``ok``."""
+    from .verify import VERDICTS
+    states, starts = result.states, result.starts
+    scales = [("state", np.arange(len(states)), {"long_name": "predicted steady state"}),
+              ("start", np.arange(len(starts)), {"long_name": "start: 0 = rest, then random"})]
+    arrays = [(name, np.array([s[name] for s in states], dtype=float), ("state",), None)
+              for name in ("a1", "a2", "theta1", "theta2", "error")]
+    arrays += [(name, np.array([s[name] for s in states], dtype=np.int8), ("state",), FLAG)
+               for name in ("stable", "valid")]
+    arrays.append(_codes("verdict", [s["verdict"] for s in states], VERDICTS, "state"))
+    arrays.append(("start_matches",
+                   np.array([-1 if s["matches"] is None else s["matches"] for s in starts], dtype=np.int64),
+                   ("start",), {"long_name": "predicted state the start settled on (-1: none)"}))
+    arrays += _runs("", [s["measured"] for s in states], [s["initial"] for s in states], "state")
+    arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
+    return scales, arrays, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
+
+
+def write_verify(path, result, scene, command: str | None = None) -> None:
+    """:func:`write` of a :class:`pendres.verify.Verification` (layout: ``_verify_layout``)."""
+    write(path, result, scene, command)
+
+
 _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _sweep_layout,
             "CountMap": _map_layout, "Modulation": _modulation_layout,
-            "Comparison": _modulation_layout}
+            "Comparison": _modulation_layout, "Curves": _curves_layout, "Verification": _verify_layout}
 
 
 def _write_stream(path, stream, scene, command):

@@ -20,9 +20,10 @@ from .base import Model, Resonance
 IGNORED = {
     name: f"the steady states do not depend on {name}: {what} enters only the full "
           "equations (13)-(14), not the slow flow (44)-(47)"
-    for name, what in (("p1", "the moment frequency p1"), ("f1", "the moment amplitude f1"),
-                       ("py", "the vertical excitation frequency py"),
-                       ("ry", "the vertical excitation amplitude ry"))
+    for name, what in (("p1", "the frequency p1 of the force along the pendulum"),
+                       ("f1", "the amplitude f1 of the force along the pendulum"),
+                       ("py", "the horizontal excitation frequency py"),
+                       ("ry", "the horizontal excitation amplitude ry"))
 }
 
 #: Bounds of the asymptotic validity of (44)-(47): the third-order expansion
@@ -36,8 +37,9 @@ PARAMETERS = tuple(p for p in SWEEPABLE if p not in IGNORED)
 
 
 def check(params) -> None:
-    """Refuse w near the internal resonance 1 = 2w (``coefficients.check_validity``)."""
-    _coefficients.check_validity(params.w)
+    """Refuse w near the internal resonance 1 = 2w, p1 near 1 (f1 > 0) and py near w, |1 - w|,
+    1 + w (ry > 0): ``coefficients.check_validity``."""
+    _coefficients.check_validity(params.w, py=params.py, ry=params.ry, p1=params.p1, f1=params.f1)
 
 
 def flow(params, coefficients: str = "derived", **overrides) -> _slowflow.SlowFlow:
