@@ -128,14 +128,21 @@ def state_records(states, only_stable: bool = False) -> list[dict]:
     return out
 
 
-def _steady_record(states, scene, only_stable: bool = False) -> dict:
-    """``{"parameters", "coefficients", "continuum", "roots"}`` for ``--format json``."""
-    return {"parameters": scene.params.attrs(), "coefficients": scene.coefficients,
-            "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
+def _steady_record(states, scene, only_stable: bool = False, cycles=None) -> dict:
+    """``{"parameters", "coefficients", "continuum", "roots"}`` for ``--format json``;
+    with ``cycles`` (a :class:`pendres.cycles.PointCycles`) also ``"cycles"``."""
+    out = {"parameters": scene.params.attrs(), "coefficients": scene.coefficients,
+           "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
+    if cycles is not None:
+        out["cycles"] = point_cycles_record(cycles, only_stable)
+    return out
 
 
-def _steady_summary(states, scene, only_stable: bool = False) -> str:
-    """A plain-text table of the states of one parameter point."""
+def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> str:
+    """A plain-text table of the states of one parameter point (and of its cycles)."""
+    if cycles is not None:
+        return (_steady_summary(states, scene, only_stable) + "\n"
+                + point_cycles_summary(cycles, only_stable))
     rows = state_records(states, only_stable)
     which = "stable steady states" if only_stable else "steady states"
     head = (f"{len(rows)} {which} of {int(states.count)} "

@@ -32,19 +32,9 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt):
     if plot:
         from ..plots.steady import plot_steady
         plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
-    if not cycles:
-        common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
-                           only_stable=not all_roots)
-        return
-    import json
-
-    from .. import cycles as _cycles
-    from .. import records
-    found = _cycles.at_point(sc)
-    if fmt == "json":
-        out = records.record(states, sc, only_stable=not all_roots)
-        out["cycles"] = records.point_cycles_record(found, only_stable=not all_roots)
-        click.echo(json.dumps(out, indent=1))
-    else:
-        click.echo(records.summary(states, sc, only_stable=not all_roots))
-        click.echo(records.point_cycles_summary(found, only_stable=not all_roots))
+    found = None
+    if cycles:
+        from .. import cycles as _cycles
+        found = _cycles.at_point(sc)
+    common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
+                       only_stable=not all_roots, cycles=found)
