@@ -1,0 +1,374 @@
+"""Periodic orbits of an autonomous vector field by orthogonal collocation.
+
+A periodic orbit of ``y' = f(y, q)`` (n states, one parameter q) with period T is
+written on the unit time interval, ``x(s) = y(T s)``, ``x' = T f(x, q)``,
+``x(0) = x(1)``. The interval [0, 1] is cut into N mesh intervals; on each, x is
+a polynomial of degree m through m + 1 equispaced nodes, and the equation is
+imposed at the m Gauss-Legendre points of the interval (orthogonal collocation,
+as in AUTO and COLSYS). At the mesh points the solution is then accurate to
+O(h^{2m}) (superconvergence); m = 4 gives order 8.
+
+Why collocation rather than multiple shooting: the slow flow's cycles near their
+Hopf points are weakly attracting and far from them (near a homoclinic orbit)
+they have strongly contracting and expanding directions; shooting integrates
+across those directions and loses digits as exp(|Re lambda| T), while
+collocation solves one sparse, well-conditioned system whose size does not grow
+with T. The same system also yields the monodromy matrix by condensing each
+interval (:func:`monodromy`), without a second integration, and its Jacobian
+is an exact block matrix, so Newton converges quadratically.
+
+Unknowns: the node values ``Y`` of shape ``(N m, n)`` (node 0 of interval j is
+``Y[j m]``; the last node of the last interval is ``Y[0]``, which imposes
+periodicity), the period T and, when continued, q. The phase is fixed by
+``f_k(Y[0], q) = 0``: t = 0 sits at an extremum of component k (a condition
+that does not depend on a reference orbit, so the extended system is one fixed
+map F: R^{N m n + 2} -> R^{N m n + 1}, as pseudo-arclength continuation needs).
+
+Callables: ``f(y, q) -> (..., n)`` and ``J(y, q) -> (..., n, n)`` vectorised
+over leading axes of ``y`` with a scalar q.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+@lru_cache(maxsize=None)
+def _basis(m: int):
+    """Lagrange basis on nodes i/m (i = 0..m) at the m Gauss points of [0, 1].
+
+    Returns ``(L, D, zeta, weights)``: ``L[k, i] = l_i(zeta_k)``, ``D[k, i] = l_i'(zeta_k)``.
+    """
+    g, w = np.polynomial.legendre.leggauss(m)
+    zeta, weights = 0.5 * (g + 1.0), 0.5 * w
+    nodes = np.arange(m + 1) / m
+    L = np.empty((m, m + 1))
+    D = np.empty((m, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        c = np.poly(others) / np.prod(nodes[i] - others)
+        L[:, i] = np.polyval(c, zeta)
+        D[:, i] = np.polyval(np.polyder(c), zeta)
+    return L, D, zeta, weights
+
+
+@lru_cache(maxsize=None)
+def _sample_basis(m: int, k: int):
+    """Lagrange basis on the m + 1 nodes at k equispaced points of [0, 1)."""
+    nodes = np.arange(m + 1) / m
+    s = np.arange(k) / k
+    B = np.empty((k, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        B[:, i] = np.polyval(np.poly(others) / np.prod(nodes[i] - others), s)
+    return B
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """N intervals of [0, 1] (widths ``h``, shape (N,)) with degree-m polynomials."""
+
+    h: np.ndarray
+    m: int = 4
+
+    @classmethod
+    def uniform(cls, intervals: int = 40, degree: int = 4) -> "Mesh":
+        return cls(h=np.full(intervals, 1.0 / intervals), m=degree)
+
+    @property
+    def intervals(self) -> int:
+        return self.h.size
+
+    @property
+    def nodes(self) -> int:
+        return self.h.size * self.m
+
+    def times(self) -> np.ndarray:
+        """Scaled times of the nodes, shape (N m,), in [0, 1)."""
+        t0 = np.concatenate([[0.0], np.cumsum(self.h)[:-1]])
+        return (t0[:, None] + self.h[:, None] * (np.arange(self.m) / self.m)).ravel()
+
+    def node_index(self) -> np.ndarray:
+        """(N, m + 1): index into Y of the nodes of each interval (periodic wrap)."""
+        N, m = self.intervals, self.m
+        return (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]) % (N * m)
+
+
+@lru_cache(maxsize=64)
+def _pattern(N: int, m: int, n: int, extra: int):
+    """CSR column indices and row pointers of the collocation Jacobian.
+
+    Row (j, k, a) (interval, Gauss point, component) holds the (m + 1) n node
+    columns of interval j, then the ``extra`` columns (T, q); the phase row holds
+    the n columns of Y[0] and q (when continued).
+    """
+    if N < 2:
+        raise ValueError("the collocation mesh needs at least 2 intervals")
+    M = N * m * n
+    idx = (np.arange(N)[:, None] * m + np.arange(m + 1)[None, :]) % (N * m)
+    node_cols = (idx[:, None, None, :, None] * n + np.arange(n)[None, None, None, None, :])
+    node_cols = np.broadcast_to(node_cols, (N, m, n, m + 1, n)).reshape(M, (m + 1) * n)
+    extra_cols = np.broadcast_to(M + np.arange(extra), (M, extra))
+    cols = np.concatenate([node_cols, extra_cols], axis=1).ravel()
+    width = (m + 1) * n + extra
+    phase = np.concatenate([np.arange(n), [M + 1]] if extra == 2 else [np.arange(n)])
+    indices = np.concatenate([cols, phase]).astype(np.int32)
+    indptr = np.concatenate([np.arange(M + 1) * width, [M * width + phase.size]]).astype(np.int32)
+    row = np.repeat(np.arange(M + 1), np.diff(indptr))
+    order = np.lexsort((indices, row))          # sorted columns within each row
+    indices = indices[order]
+    for a in (indices, indptr, order):
+        a.flags.writeable = False
+    return indices, indptr, order
+
+
+def _at_collocation(Y, mesh: Mesh):
+    """x and dx/ds at the Gauss points, each (N, m, n), from node values Y (N m, n)."""
+    L, D, _, _ = _basis(mesh.m)
+    X = Y[mesh.node_index()]                        # (N, m+1, n)
+    P = np.einsum("ki,jin->jkn", L, X)
+    dP = np.einsum("ki,jin->jkn", D, X) / mesh.h[:, None, None]
+    return P, dP
+
+
+def residual(Y, T, q, f, mesh: Mesh, phase_index: int):
+    """Collocation residual ``x' - T f(x, q)`` at the Gauss points (scaled by h) and the phase.
+
+    Shapes: Y (N m, n) -> (N m n + 1,).
+    """
+    P, dP = _at_collocation(Y, mesh)
+    R = (dP - T * f(P, q)) * mesh.h[:, None, None]
+    phase = f(Y[0], q)[phase_index]
+    return np.concatenate([R.ravel(), [phase]])
+
+
+def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, dq: float = None):
+    """Sparse (CSR) Jacobian of :func:`residual` in (Y, T[, q]); shape (M+1, M+1[+1]), M = N m n.
+
+    Assembled directly in CSR order from a cached pattern (no COO conversion):
+    this runs once per Newton step of the continuation.
+    """
+    N, m, n = mesh.intervals, mesh.m, Y.shape[1]
+    L, D, _, _ = _basis(m)
+    P, _ = _at_collocation(Y, mesh)
+    JP = J(P, q)                                    # (N, m, n, n)
+    h = mesh.h[:, None, None, None, None]
+    blocks = (D[None, :, :, None, None] * np.eye(n)
+              - h * T * L[None, :, :, None, None] * JP[:, :, None, :, :])   # (N, m, m+1, n, n)
+    M = N * m * n
+    extra = 2 if with_q else 1
+    cols = [blocks.transpose(0, 1, 3, 2, 4).reshape(M, (m + 1) * n),
+            (-mesh.h[:, None, None] * f(P, q)).reshape(M, 1)]
+    y0 = Y[0]
+    phase = [J(y0, q)[phase_index]]
+    if with_q:
+        dq = dq or 1e-7 * max(1.0, abs(q))
+        fq = (f(P, q + dq) - f(P, q - dq)) / (2 * dq)
+        fq0 = (f(y0, q + dq) - f(y0, q - dq)) / (2 * dq)
+        cols.append((-mesh.h[:, None, None] * T * fq).reshape(M, 1))
+        phase.append([fq0[phase_index]])
+    data = np.concatenate([np.concatenate(cols, axis=1).ravel()] + [np.asarray(p, float) for p in phase])
+    indices, indptr, order = _pattern(N, m, n, extra)
+    A = sp.csr_matrix((data[order], indices.copy(), indptr.copy()), shape=(M + 1, M + extra))
+    A.has_sorted_indices = True
+    return A
+
+
+def monodromy(Y, T, q, J, mesh: Mesh) -> np.ndarray:
+    """Monodromy matrix (n, n) of the orbit, condensed from the collocation equations.
+
+    On interval j the linearised collocation equations read
+    ``A0 dx_j + A' (interior, dx_{j+1}) = 0``; eliminating the interior nodes gives
+    ``dx_{j+1} = M_j dx_j``, and the monodromy is ``M_{N-1} ... M_0`` (the
+    variational equation discretised by the same collocation, so the trivial
+    multiplier equals 1 to the collocation error O(h^{2m})).
+    """
+    N, m, n = mesh.intervals, mesh.m, Y.shape[1]
+    L, D, _, _ = _basis(m)
+    P, _ = _at_collocation(Y, mesh)
+    JP = J(P, q)
+    h = mesh.h[:, None, None, None, None]
+    A = (D[None, :, :, None, None] * np.eye(n)
+         - h * T * L[None, :, :, None, None] * JP[:, :, None, :, :])      # (N, m, m+1, n, n)
+    A = A.transpose(0, 1, 3, 2, 4).reshape(N, m * n, (m + 1) * n)
+    A0, Ar = A[:, :, :n], A[:, :, n:]
+    Mj = -np.linalg.solve(Ar, A0)[:, -n:, :]        # (N, n, n)
+    out = np.eye(n)
+    for j in range(N):
+        out = Mj[j] @ out
+    return out
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A periodic orbit: node values on the mesh, period, parameter, Floquet multipliers."""
+
+    Y: np.ndarray                # (N m, n) states at the nodes, t = T * mesh.times()
+    period: float
+    q: float
+    mesh: Mesh
+    multipliers: np.ndarray      # (n,) complex, the trivial one first, the rest by decreasing modulus
+    residual: float              # max |collocation residual| at convergence
+    converged: bool
+    iterations: int
+
+    @property
+    def trivial_multiplier(self) -> complex:
+        return complex(self.multipliers[0])
+
+    @property
+    def stable(self) -> bool:
+        """All nontrivial multipliers strictly inside the unit circle."""
+        return bool(np.all(np.abs(self.multipliers[1:]) < 1.0 - 1e-6))
+
+    def sample(self, per_interval: int = 16) -> tuple[np.ndarray, np.ndarray]:
+        """Times (K,) and states (K, n) on a fine grid over one period, K = N * per_interval."""
+        B = _sample_basis(self.mesh.m, per_interval)
+        X = self.Y[self.mesh.node_index()]
+        Z = np.einsum("si,jin->jsn", B, X).reshape(-1, self.Y.shape[1])
+        t0 = np.concatenate([[0.0], np.cumsum(self.mesh.h)[:-1]])
+        s = (t0[:, None] + self.mesh.h[:, None] * (np.arange(per_interval) / per_interval)).ravel()
+        return s * self.period, Z
+
+
+def sort_multipliers(mu: np.ndarray) -> np.ndarray:
+    """The multiplier nearest to 1 first (the trivial one), then by decreasing modulus."""
+    mu = np.asarray(mu, complex)
+    k = int(np.argmin(np.abs(mu - 1.0)))
+    rest = np.delete(mu, k)
+    rest = rest[np.argsort(-np.abs(rest), kind="stable")]
+    return np.concatenate([[mu[k]], rest])
+
+
+def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
+          max_iter: int = 30) -> Orbit:
+    """Newton on the collocation equations at fixed q from the guess (Y, T)."""
+    Y = np.array(Y, float)
+    T = float(T)
+    n = Y.shape[1]
+    converged, it, res = False, 0, np.inf
+    scale = max(1.0, float(np.max(np.abs(Y))))
+    for it in range(1, max_iter + 1):
+        R = residual(Y, T, q, f, mesh, phase_index)
+        A = jacobian(Y, T, q, f, J, mesh, phase_index)
+        d = spla.spsolve(A, -R)
+        Y = Y + d[:-1].reshape(Y.shape)
+        T = T + d[-1]
+        step = float(np.max(np.abs(d[:-1])))
+        if not np.all(np.isfinite(d)) or T <= 0:
+            break
+        if step <= tol * scale and abs(d[-1]) <= tol * max(1.0, abs(T)):
+            converged = True
+            break
+    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
+    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    return Orbit(Y=Y, period=T, q=float(q), mesh=mesh, multipliers=mu, residual=res,
+                 converged=converged and np.isfinite(res), iterations=it)
+
+
+def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -> Orbit:
+    """Orbit through an initial guess obtained by integrating from y0 over one T_guess.
+
+    Helper for starting the solver from a trajectory (e.g. after a long run that
+    settled on the cycle). Uses scipy's DOP853 on ``y' = f(y, q)``.
+    """
+    from scipy.integrate import solve_ivp
+    t = T_guess * mesh.times()
+    sol = solve_ivp(lambda _t, y: f(y, q), (0.0, T_guess), np.asarray(y0, float), method="DOP853",
+                    rtol=1e-10, atol=1e-12, t_eval=t, dense_output=False)
+    return solve(f, J, sol.y.T, T_guess, q, mesh, phase_index, **kw)
+
+
+def mean_square_deviation(Y, mesh: Mesh):
+    """A^2 = int_0^1 |x(s) - xbar|^2 ds by Gauss quadrature (exact for the collocation polynomial
+    up to degree 2m - 1), with xbar the mean state; and its gradient with respect to Y (N m, n)."""
+    L, _, _, w = _basis(mesh.m)
+    P, _ = _at_collocation(Y, mesh)
+    W = mesh.h[:, None] * w[None, :]                    # (N, m) quadrature weights, sum 1
+    xbar = np.einsum("jk,jkn->n", W, P)
+    dev = P - xbar
+    a2 = float(np.einsum("jk,jkn,jkn->", W, dev, dev))
+    dP = 2 * W[:, :, None] * dev                        # d a2 / d P (the xbar terms cancel)
+    G = np.zeros_like(Y)
+    np.add.at(G, mesh.node_index(), np.einsum("ki,jkn->jin", L, dP))
+    return a2, G
+
+
+def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: float, *,
+                       tol: float = 1e-11, max_iter: int = 40):
+    """Newton on collocation + phase + ``A^2(Y) = amplitude2`` for (Y, T, q).
+
+    Used to start a cycle branch at a Hopf point without knowing on which side of
+    it the cycles lie: the amplitude is fixed, the parameter is found.
+    Returns ``(Orbit, converged)``.
+    """
+    Y, T, q = np.array(Y, float), float(T), float(q)
+    scale = max(1.0, float(np.max(np.abs(Y))))
+    converged = False
+    for it in range(1, max_iter + 1):
+        R = residual(Y, T, q, f, mesh, phase_index)
+        A = jacobian(Y, T, q, f, J, mesh, phase_index, with_q=True)
+        a2, G = mean_square_deviation(Y, mesh)
+        row = sp.csr_matrix(np.concatenate([G.ravel(), [0.0, 0.0]])[None, :])
+        K = sp.vstack([A, row]).tocsc()
+        d = spla.spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
+        if not np.all(np.isfinite(d)):
+            break
+        Y = Y + d[:-2].reshape(Y.shape)
+        T, q = T + d[-2], q + d[-1]
+        if (np.max(np.abs(d[:-2])) <= tol * scale and abs(d[-2]) <= tol * max(1.0, T)
+                and abs(d[-1]) <= tol * max(1.0, abs(q))):
+            converged = True
+            break
+    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
+    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
+                 converged=converged, iterations=it)
+
+
+@lru_cache(maxsize=None)
+def _basis_coefficients(m: int) -> np.ndarray:
+    """(m + 1, m + 1): row i = power-series coefficients (ascending) of l_i on [0, 1]."""
+    nodes = np.arange(m + 1) / m
+    C = np.empty((m + 1, m + 1))
+    for i in range(m + 1):
+        others = np.delete(nodes, i)
+        C[i] = (np.poly(others) / np.prod(nodes[i] - others))[::-1]
+    return C
+
+
+def pair_extrema(orbit: Orbit, i: int, j: int, per_interval: int = 8) -> tuple[float, float]:
+    """Min and max over the orbit of a = hypot(x_i, x_j), exact for the collocation polynomial.
+
+    a^2 is a polynomial of degree 2m on each mesh interval; its extrema are the real
+    roots of its derivative in the interval (or the ends). The intervals searched are
+    those around the sampled extremum (``per_interval`` samples each) and their
+    neighbours. An amplitude near zero has a sharp minimum: sampling alone would miss
+    it by O(h^2 / per_interval^2).
+    """
+    P = np.polynomial.polynomial
+    C = _basis_coefficients(orbit.mesh.m)
+    X = orbit.Y[orbit.mesh.node_index()]                    # (N, m+1, n)
+    _, Z = orbit.sample(per_interval)
+    a2 = Z[:, i] ** 2 + Z[:, j] ** 2
+    N = orbit.mesh.intervals
+    out = []
+    for sgn in (1.0, -1.0):                                  # min, then max
+        k = int(np.argmin(sgn * a2)) // per_interval
+        best = a2.min() if sgn > 0 else a2.max()
+        for jj in ((k - 1) % N, k, (k + 1) % N):
+            u = X[jj, :, i] @ C
+            v = X[jj, :, j] @ C
+            q = P.polyadd(P.polymul(u, u), P.polymul(v, v))
+            r = P.polyroots(P.polyder(q)) if np.any(q[1:]) else np.array([])
+            cand = np.concatenate([r[(np.abs(r.imag) < 1e-9) & (r.real >= 0) & (r.real <= 1)].real,
+                                   [0.0, 1.0]])
+            vals = P.polyval(cand, q)
+            best = min(best, vals.min()) if sgn > 0 else max(best, vals.max())
+        out.append(np.sqrt(max(best, 0.0)))
+    return out[0], out[1]
