@@ -57,6 +57,11 @@ _EXPORTS = {
     "record": "records",
     "summary": "records",
     "write": "io_hdf5",
+    # the full equations as the judge
+    "measure_attractor": ("attractor", "measure"),
+    "Attractor": "attractor",
+    "verify_scene": "verify",
+    "Executor": "executor",
 }
 
 

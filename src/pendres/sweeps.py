@@ -154,6 +154,8 @@ class Sweep:
     fixed: dict                 # scalar parameters held fixed (e.g. a family value)
     model: str = _models.DEFAULT  # name of the slow-flow model that gave the states
     requested: np.ndarray | None = None  # (N,) bool: value asked for (False: inserted by refinement)
+    hopf: tuple | None = None   # folds.HopfPoint, refined, with l1 (None: cycles not asked for)
+    cycles: tuple | None = None  # cycles.branch.CycleBranch born at those Hopf points
 
     @property
     def n_branches(self) -> int:
@@ -276,15 +278,19 @@ def _curves(sweep: Sweep):
 
 def sweep(params: Params, coefficients: str, parameter: str, values, *,
           solver: Callable | None = None, progress: Callable | None = None,
-          fixed: dict | None = None, model=None, refine: bool = False) -> Sweep:
+          fixed: dict | None = None, model=None, refine: bool = False,
+          cycles: bool = False) -> Sweep:
     """Steady states, branches, folds and stability changes along ``parameter``.
 
     ``values`` must be strictly monotonic. ``solver`` defaults to the model's
     ``solve`` (any function with its contract will do). With ``refine`` (what
-    :func:`sweep_scene`, and so ``pendres sweep``, does) midpoints are inserted where the grid does not resolve the steady states
-    (:func:`pendres.refine.refine_values`), so that the folds and stability changes do
-    not depend on the grid or the direction; the sweep's ``values`` are then the
-    requested values plus the inserted ones (non-uniform; ``requested`` marks which).
+    :func:`sweep_scene`, and so ``pendres sweep``, does) midpoints are inserted where the
+    grid does not resolve the steady states (:func:`pendres.refine.refine_values`), so that
+    the folds and stability changes do not depend on the grid or the direction; the sweep's
+    ``values`` are then the requested values plus the inserted ones (non-uniform;
+    ``requested`` marks which). With ``cycles``, the Hopf points are refined (with l1) and
+    the branches of periodic orbits born there are continued across the range
+    (:func:`pendres.cycles.along_sweep`).
     """
     m = _models.get(model)
     check_parameter(parameter, model=m)
@@ -295,8 +301,13 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     if not (np.all(d > 0) or np.all(d < 0)):
         raise SceneError("sweep", "values", "strictly monotonic values of the swept parameter")
     check_range(params, parameter, values, "sweep")   # e.g. c2 >= 0, p2 >= 0
-    return _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m,
-                  refine)
+    result = _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m,
+                    refine)
+    if cycles:
+        from . import cycles as _cycles
+        hopf, branches = _cycles.along_sweep(result, params, coefficients, m)
+        result = dataclasses.replace(result, hopf=hopf, cycles=branches)
+    return result
 
 
 def refined_grid(params, coefficients, parameter, values, solver, progress, model):
@@ -351,7 +362,7 @@ class Family:
 
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
                  family: str, family_values, *, solver=None, progress=None, model=None,
-                 refine: bool = False) -> Family:
+                 refine: bool = False, cycles: bool = False) -> Family:
     """A :func:`sweep` for each value of ``family`` (the other parameters held).
 
     Every member value is checked before any work (key ``sweep.family.PARAM``). With
@@ -378,7 +389,7 @@ def family_sweep(params: Params, coefficients: str, parameter: str, values,
         member = params.replace(**{family: float(v)})
         s = sweep(member, coefficients, parameter, grid, solver=solver,
                   progress=None if refine else progress, fixed={family: float(v)}, model=m,
-                  refine=False)
+                  refine=False, cycles=cycles)
         sweeps.append(dataclasses.replace(s, requested=np.isin(grid, values)))
     return Family(parameter=family, values=np.asarray(family_values, float), sweeps=tuple(sweeps))
 
@@ -429,16 +440,18 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
 
 # --------------------------------------------------------------------------- scenes
 
-def sweep_scene(scene, axis, family=None, *, solver=None, progress=None, refine: bool = True):
+def sweep_scene(scene, axis, family=None, *, solver=None, progress=None, refine: bool = True,
+                cycles: bool = False):
     """The sweep of a scene along ``axis`` (a :class:`Family` when ``family = (name, values)``),
-    on the axis' values refined where they do not resolve the steady states (``refine``)."""
+    on the axis' values refined where they do not resolve the steady states (``refine``);
+    ``cycles``: with Hopf points refined and cycle branches (see :func:`sweep`)."""
     if family:
         name, values = family
         return family_sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
                             name, values, solver=solver, progress=progress, model=scene.model,
-                            refine=refine)
+                            refine=refine, cycles=cycles)
     return sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                 solver=solver, progress=progress, model=scene.model, refine=refine)
+                 solver=solver, progress=progress, model=scene.model, refine=refine, cycles=cycles)
 
 
 def map_scene(scene, x_axis, y_axis, *, solver=None, progress=None) -> CountMap:
