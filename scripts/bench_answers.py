@@ -35,6 +35,14 @@ POINTS = [("fig3", None, (None,)),
           ("fig5", "sigma2", (-0.05, -0.02, 0.02))]
 
 
+def _num(x, fmt):
+    return format(x, fmt) if np.isfinite(x) else "—"
+
+
+def _pct(x):
+    return f"{100 * x:.2f} %" if np.isfinite(x) else "—"
+
+
 def rows():
     for name, parameter, values in POINTS:
         sc = load_scene(ROOT / "configs" / f"{name}.yaml")
@@ -56,15 +64,21 @@ def rows():
                 d1 = abs(att.a1 - a1) / a1 if a1 > 0 else float("nan")
                 d2 = abs(att.a2 - a2) / a2 if a2 > 0 else float("nan")
                 where = name if parameter is None else f"{name}, {parameter} = {v:g}"
-                yield (where, a1, a2, att.kind, att.a1, att.a2, d1, d2, t_steady, t_full, att.t_end)
+                if att.kind == "modulated":   # the envelope's range over the last cycle
+                    f1 = f"{att.a1_min:.5f}-{att.a1_max:.5f}"
+                    f2 = f"{att.a2_min:.5f}-{att.a2_max:.5f}"
+                else:
+                    f1, f2 = _num(att.a1, ".5f"), _num(att.a2, ".5f")
+                yield (where, a1, a2, att.kind, f1, f2, _pct(d1), _pct(d2), t_steady, t_full,
+                       att.t_end)
 
 
 def main():
     list(rows())   # warm every compiled kernel once (numba cache), then measure
     lines = []
     for (where, a1, a2, kind, f1, f2, d1, d2, ts, tf, tend) in rows():
-        lines.append(f"| {where} | {a1:.5f} | {a2:.5f} | {kind} | {f1:.5f} | {f2:.5f} | "
-                     f"{100 * d1:.2f} % | {100 * d2:.2f} % | {1e3 * ts:.2f} ms | {tf:.2f} s | "
+        lines.append(f"| {where} | {a1:.5f} | {a2:.5f} | {kind} | {f1} | {f2} | "
+                     f"{d1} | {d2} | {1e3 * ts:.2f} ms | {tf:.2f} s | "
                      f"{tf / ts:,.0f} | {tend:.0f} |")
     body = (
         "## answers: slow flow against full equations (`python scripts/bench_answers.py`)\n\n"
@@ -73,7 +87,11 @@ def main():
         "settled (`pendres.attractor.measure`, default settling criterion, the scene's solver "
         "tolerances). Difference = |full - slow| / slow. Ratio = full-ODE time / steady time (the "
         "steady solve of all states of the point is the baseline, best of 5, same run). "
-        "`t settled` is the integrated time.\n\n"
+        "`t settled` is the integrated time. A modulated run (a limit cycle of the slow flow "
+        "around an unstable-looking or weakly stable state, or quasi-periodic motion) gives the "
+        "envelope's range over its last cycle; unsettled means no criterion was met before the "
+        "time cap. Large differences on the swinging branch (a2 ~ 1.1) are the first-order "
+        "theory outside its validity (a2 is not small).\n\n"
         "| point | a1 slow | a2 slow | full ODE | a1 full | a2 full | diff a1 | diff a2 | "
         "steady | full ODE | ratio | t settled |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|---|\n" + "\n".join(lines))
