@@ -88,8 +88,8 @@ def atomic_path(path, final=None):
         yield tmp
         interrupt.check()
         dest = Path(final()) if final is not None else target
-        if dest != target:
-            os.chmod(tmp, _mode_for(dest))
+        if dest != target and dest.exists():   # else keep the target's mode (a private file's
+            os.chmod(tmp, _mode_for(dest))      # partial result stays private)
         os.replace(tmp, dest)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
