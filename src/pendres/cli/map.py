@@ -38,6 +38,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, p
     (x, y), scene = split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from .. import sweeps as sw
     ax, ay = sw.resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     with progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:

@@ -67,8 +67,9 @@ def _write(path, sc, mod, comparison, command):
               help="Draw the energy in each mode and the power balance to FILE.")
 @options.set_option
 @options.format_option
+@options.quiet_option
 @options.guarded
-def command(scene, output, plot, compare, energy_plot, overrides, fmt):
+def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet):
     """Integrate the slow flow (44)-(47) of SCENE over time.start..time.end.
 
     Initial amplitudes and phases come from the scene's initial state (first-
@@ -80,6 +81,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
     options.check_outputs(output, plot)
     options.check_outputs(energy_plot=energy_plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from ..modulation import compare_scene, modulate_scene
 
     if compare:

@@ -84,12 +84,31 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, "a file name, not a directory")
 
 
+HDF5_SUFFIXES = (".h5", ".hdf5", ".nc")
+
+
 def check_outputs(output=None, plot=None, **others):
-    """Check -o/--output (HDF5), --plot and any other figure paths given as keywords."""
-    check_output_path(output, "--output", (".h5", ".hdf5", ".nc"))
+    """Check -o/--output (HDF5), --plot and any other figure paths given as keywords.
+
+    A templated -o (``{params.c2}``...) is checked by :func:`render_output`
+    once the scene is read.
+    """
+    from ..templates import is_template
+    if not is_template(output):
+        check_output_path(output, "--output", HDF5_SUFFIXES)
     check_output_path(plot, "--plot", PLOT_SUFFIXES)
     for name, path in others.items():
         check_output_path(path, "--" + name.replace("_", "-"), PLOT_SUFFIXES)
+
+
+def render_output(output, scene):
+    """-o with its template fields filled from ``scene``, then checked (one line, exit 2)."""
+    from ..templates import is_template, render
+    if not is_template(output):
+        return output
+    output = render(output, scene, "--output")
+    check_output_path(output, "--output", HDF5_SUFFIXES)
+    return output
 
 
 def command_line() -> str:

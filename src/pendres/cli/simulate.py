@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import click
 
 from . import options
@@ -12,14 +14,24 @@ EXIT_INCOMPLETE = 3
 PLOT_POINTS = 200_000
 
 
+def _record(sc, traj, found, output) -> dict:
+    """The JSON document of ``--format json``: how the run went and what it found."""
+    from ..simulation import run_attrs
+    rec = run_attrs(traj.stats, traj.complete, traj.t_final, traj.final, sc.solver)
+    rec["final_state"] = [float(x) if x == x else None for x in rec["final_state"]]
+    return {**rec, "extrema_found": dict(found), "output": output,
+            "coefficients": sc.coefficients, "parameters": sc.params.attrs()}
+
+
 @click.command("simulate", cls=options.OneLineCommand)
 @options.scene_argument
 @options.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
 @options.plot_option
 @options.set_option
+@options.format_option
 @options.quiet_option
 @options.guarded
-def command(scene, output, plot, overrides, quiet):
+def command(scene, output, plot, overrides, fmt, quiet):
     """Integrate eqs. (13)-(14) of SCENE over time.start..time.end.
 
     Samples the series of outputs.series on the time grid and locates the
@@ -29,6 +41,7 @@ def command(scene, output, plot, overrides, quiet):
     """
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from ..simulation import simulate_scene, simulate_to_file
 
     if output:
@@ -41,7 +54,9 @@ def command(scene, output, plot, overrides, quiet):
     if plot:
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
-    if not quiet:
+    if fmt == "json":
+        click.echo(json.dumps(_record(sc, traj, found, output)))
+    elif not quiet:
         s = traj.stats
         ext = ", ".join(f"{n} extrema of {k}" for k, n in found.items())
         click.echo(f"t_final = {traj.t_final:.10g}; {s['steps']} steps ({s['rejected']} rejected), "

@@ -18,11 +18,13 @@ from . import options
 @options.output_option()
 @options.plot_option
 @options.format_option
+@options.quiet_option
 @options.guarded
-def command(scene, all_roots, overrides, output, plot, fmt):
+def command(scene, all_roots, overrides, output, plot, fmt, quiet):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from .. import slowflow, steady
     flow = slowflow.SlowFlow.from_params(sc.params, sc.coefficients)
     states = steady.solve(flow)

@@ -56,6 +56,7 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     (parameter,), scene = split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from .. import sweeps as sw
     axis = sw.resolve_axis(sc.sweep, parameter, start, stop, num, params=sc.params)
     fam = None if no_family else (sw.parse_family(family) if family else sc.family)
