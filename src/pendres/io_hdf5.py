@@ -117,6 +117,13 @@ def read(path) -> dict:
     return out
 
 
+def read_attr(path, name: str, default=None):
+    """One root attribute of a file (``default`` when absent); OSError if not HDF5."""
+    with h5py.File(path, "r") as f:
+        v = f.attrs.get(name, default)
+    return v.decode() if isinstance(v, bytes) else v
+
+
 def _umask_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -1,0 +1,426 @@
+"""Parameter studies as batches of ordinary command runs: manifest, points, resume, collect.
+
+A manifest (YAML, read by :func:`load_manifest`) names a base scene, the
+command to run at each point with its options, an output-name template
+(:mod:`pendres.templates`) and the points: a ``grid`` (Cartesian product of
+lists or ``{from, to, num}`` ranges of scene keys, first key slowest) or an
+explicit list of ``points`` (mappings of scene keys to values)::
+
+    scene: fig6.yaml               # relative to the manifest's folder
+    command: steady
+    options: [--all-roots]
+    set: [coefficients=derived]    # overrides common to every point
+    grid:
+      params.c2: {from: 0.001, to: 0.025, num: 10}
+      params.sigma2: [-0.06, -0.04, -0.02]
+    output: "c2={params.c2:.5f}_sigma2={params.sigma2:.5f}.h5"
+    folder: batch-out              # outputs go below it (default: batch-out)
+
+Each point becomes one run of ``pendres COMMAND [ARGS] SCENE OPTIONS --set
+... -o OUTPUT --format json -q``; ``pendres.cli.batch`` executes them. A run
+that succeeded leaves its output file and, next to it, ``OUTPUT.json``: its
+record (overrides, status, exit code, seconds, key results), written after the
+output file was renamed into place. A re-run skips a point whose output and
+record both exist, whose record says done with the same command line and
+whose file is not marked ``complete = 0``: atomic writes make that
+trustworthy, and a run killed half-way leaves neither.
+
+:func:`digest` reduces a command's JSON document to the scalar results kept
+in the record; :func:`write_collection` gathers them into one HDF5 file whose
+dimensions are the grid's keys (xarray opens it as a labelled cube).
+
+No function here prints; only :func:`write_collection` (through io_hdf5)
+and :func:`write_record` write files.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import SceneError
+
+#: Commands a batch may run, with the positional arguments they take before SCENE.
+COMMANDS = ("steady", "simulate", "modulate", "sweep", "map")
+#: Options the batch sets itself (refused in a manifest's ``options``).
+RESERVED_OPTIONS = ("-o", "--output", "--format", "--set", "-q", "--quiet", "--plot",
+                    "--energy-plot", "-h", "--help")
+MANIFEST_KEYS = ("scene", "command", "arguments", "options", "set", "grid", "points",
+                 "output", "folder")
+#: Status of a run in its record.
+DONE, SKIPPED, FAILED = "done", "skipped", "failed"
+RECORD_SUFFIX = ".json"
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """A validated manifest. ``points`` are mappings scene key -> value, in run order;
+    ``grid`` is ``((key, values), ...)`` for a grid and ``None`` for an explicit list."""
+
+    scene: Path
+    command: str
+    arguments: tuple[str, ...]
+    options: tuple[str, ...]
+    fixed: tuple[str, ...]
+    points: tuple[dict, ...]
+    grid: tuple[tuple[str, tuple], ...] | None
+    output: str
+    folder: Path
+    source: str = ""
+    path: str | None = None
+
+
+@dataclass
+class Task:
+    """One run: everything a worker needs (plain data, picklable)."""
+
+    index: int
+    command: str
+    args: list[str]
+    overrides: dict
+    output: str | None
+    message: str = ""           # set when the point is refused before running
+    extra: dict = field(default_factory=dict)
+
+
+def _strings(value, key: str) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, (str, int, float)) for v in value):
+        raise SceneError(key, value, "a list of strings")
+    return tuple(str(v) for v in value)
+
+
+def _axis_values(key: str, spec) -> tuple:
+    where = f"grid.{key}"
+    if isinstance(spec, list):
+        if not spec:
+            raise SceneError(where, spec, "a non-empty list of values or {from, to, num}")
+        return tuple(spec)
+    if isinstance(spec, dict):
+        if set(spec) != {"from", "to", "num"}:
+            raise SceneError(where, spec, "a list of values or a mapping with exactly from, to, num")
+        a, b, n = spec["from"], spec["to"], spec["num"]
+        for k, v in (("from", a), ("to", b)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise SceneError(f"{where}.{k}", v, "a finite number")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise SceneError(f"{where}.num", n, "an integer >= 1")
+        if n == 1:
+            return (float(a),)
+        # the same values as numpy.linspace, without importing numpy here
+        return tuple(float(a + (b - a) * i / (n - 1)) if i < n - 1 else float(b) for i in range(n))
+    raise SceneError(where, spec, "a list of values or {from, to, num}")
+
+
+def parse_manifest(text: str, path: str | None = None, folder: str | None = None) -> Manifest:
+    """Validate a manifest given as YAML text (``folder`` overrides the manifest's)."""
+    from .config import yaml_load
+    import yaml
+    where = path or "manifest"
+    try:
+        data = yaml_load(text)
+    except yaml.YAMLError as exc:
+        raise SceneError(where, "(broken YAML)", f"valid YAML: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise SceneError(where, data, "a YAML mapping with scene, command, grid or points, output")
+    for k in data:
+        if k not in MANIFEST_KEYS:
+            raise SceneError(str(k), "an unknown key", "one of " + ", ".join(MANIFEST_KEYS))
+    for k in ("scene", "command", "output"):
+        if not isinstance(data.get(k), str) or not data[k]:
+            raise SceneError(k, data.get(k, "nothing"), "a string" if k in data else "this key")
+    if data["command"] not in COMMANDS:
+        raise SceneError("command", data["command"], "one of " + ", ".join(COMMANDS))
+    base = Path(path).parent if path else Path(".")
+    scene = Path(data["scene"])
+    scene = scene if scene.is_absolute() else base / scene
+    if not scene.is_file():
+        raise SceneError("scene", data["scene"], f"an existing scene file ({str(scene)!r} is not one)")
+    options = _strings(data.get("options"), "options")
+    for opt in options:
+        if opt.split("=", 1)[0] in RESERVED_OPTIONS:
+            raise SceneError("options", opt, "options of the command other than "
+                             + ", ".join(RESERVED_OPTIONS) + " (the batch sets those)")
+    fixed = _strings(data.get("set"), "set")
+    if ("grid" in data) == ("points" in data):
+        raise SceneError("grid", data.get("grid", "nothing"), "either grid or points (exactly one)")
+    if "grid" in data:
+        g = data["grid"]
+        if not isinstance(g, dict) or not g:
+            raise SceneError("grid", g, "a mapping scene key -> list of values or {from, to, num}")
+        grid = tuple((str(k), _axis_values(str(k), v)) for k, v in g.items())
+        keys = [k for k, _ in grid]
+        points = tuple(dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in grid)))
+    else:
+        pts = data["points"]
+        if not isinstance(pts, list) or not pts or not all(isinstance(p, dict) for p in pts):
+            raise SceneError("points", pts, "a non-empty list of mappings scene key -> value")
+        grid, points = None, tuple({str(k): v for k, v in p.items()} for p in pts)
+    out_folder = folder if folder is not None else data.get("folder", "batch-out")
+    if not isinstance(out_folder, str) or not out_folder:
+        raise SceneError("folder", out_folder, "a folder name")
+    return Manifest(scene=scene, command=data["command"],
+                    arguments=_strings(data.get("arguments"), "arguments"), options=options,
+                    fixed=fixed, points=points, grid=grid, output=data["output"],
+                    folder=Path(out_folder), source=text, path=path)
+
+
+def load_manifest(path, folder: str | None = None) -> Manifest:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        raise SceneError("MANIFEST", str(path), "an existing, readable manifest file") from None
+    return parse_manifest(text, str(path), folder)
+
+
+def override_text(key: str, value) -> str:
+    """``key=value`` as ``--set`` reads it back to the same value (YAML)."""
+    if isinstance(value, float):
+        text = repr(value)
+    elif isinstance(value, (bool, int, str)) or value is None:
+        text = json.dumps(value) if not isinstance(value, str) else value
+    else:
+        text = json.dumps(value)
+    return f"{key}={text}"
+
+
+def tasks(manifest: Manifest) -> list[Task]:
+    """One :class:`Task` per point, its output name rendered from its own scene.
+
+    Raises SceneError for what would fail at every point (an unknown scene key
+    in the grid, a broken template); a value refused at one point makes that
+    point's task carry the message instead (it fails, the others run).
+    """
+    from .config import apply_overrides, build_scene, yaml_load
+    from .errors import PendresError
+    from .templates import render
+    text = manifest.scene.read_text(encoding="utf-8")
+    raw = yaml_load(text) or {}
+    keys = {k for p in manifest.points for k in p}
+    # key errors are the same at every point: refuse the manifest
+    apply_overrides(raw, list(manifest.fixed) + [override_text(k, 0) for k in sorted(keys)])
+    out = []
+    seen = {}
+    for i, point in enumerate(manifest.points):
+        sets = list(manifest.fixed) + [override_text(k, v) for k, v in point.items()]
+        args = [*manifest.arguments, str(manifest.scene), *manifest.options]
+        for s in sets:
+            args += ["--set", s]
+        task = Task(index=i, command=manifest.command, args=args, overrides=dict(point), output=None)
+        try:
+            scene = build_scene(apply_overrides(raw, sets), source=text, path=str(manifest.scene))
+        except PendresError as exc:
+            task.message = str(exc)
+            out.append(task)
+            continue
+        name = render(manifest.output, scene, "output")
+        task.output = str(manifest.folder / name)
+        if task.output in seen:
+            raise SceneError("output", manifest.output, "a template that gives every point its own file "
+                             f"(points {seen[task.output]} and {i} both give {task.output!r})")
+        seen[task.output] = i
+        task.args += ["-o", task.output, "--format", "json", "-q"]
+        out.append(task)
+    return out
+
+
+def record_path(output: str) -> str:
+    return output + RECORD_SUFFIX
+
+
+def write_record(output: str, record: dict) -> None:
+    """The run's record next to its output, atomically (temporary file, then rename)."""
+    target = Path(record_path(output))
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(record, f)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def completed_record(task: Task) -> dict | None:
+    """The stored record of ``task`` when its output is there and complete, else None."""
+    if not task.output:
+        return None
+    try:
+        with open(record_path(task.output), encoding="utf-8") as f:
+            rec = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if rec.get("status") != DONE or rec.get("args") != task.args or not os.path.isfile(task.output):
+        return None
+    from . import io_hdf5
+    if io_hdf5.read_attr(task.output, "complete", default=1) in (0, False):
+        return None
+    return rec
+
+
+def _scalar(v):
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, (int, float)):
+        return v if not (isinstance(v, float) and not math.isfinite(v)) else None
+    if isinstance(v, str):
+        return v
+    return None
+
+
+def _steady(doc: dict, options) -> dict:
+    roots = doc.get("roots", [])
+    stable = [r for r in roots if r.get("stable")]
+    out = {"n_stable": len(stable), "n_marginal": sum(bool(r.get("marginal")) for r in roots),
+           "a1_max_stable": max((r["a1"] for r in stable), default=None),
+           "a2_max_stable": max((r["a2"] for r in stable), default=None)}
+    if "--all-roots" in options:  # otherwise the document lists the stable states only
+        out["n_states"] = len(roots)
+        out["n_invalid"] = sum(not r.get("valid", True) for r in roots)
+    return out
+
+
+def _sweep_member(doc: dict) -> dict:
+    changes = doc.get("stability_changes", [])
+    return {"n_branches": doc.get("n_branches"), "n_folds": len(doc.get("folds", [])),
+            "n_hopf": sum(c.get("kind") == "hopf" for c in changes), "n_changes": len(changes),
+            "max_states": max((len(p["roots"]) for p in doc.get("points", [])), default=0)}
+
+
+def _sweep(doc: dict, options) -> dict:
+    members = doc.get("members")
+    if members is None:
+        return _sweep_member(doc)
+    parts = [_sweep_member(m) for m in members]
+    return {k: sum(p[k] or 0 for p in parts) if k != "max_states" else max(p[k] for p in parts)
+            for k in parts[0]} if parts else {}
+
+
+def _map(doc: dict, options) -> dict:
+    counts = [c for row in doc.get("count", []) for c in row]
+    stable = [c for row in doc.get("stable", []) for c in row]
+    return {"max_count": max(counts, default=None), "max_stable": max(stable, default=None),
+            "multistable_points": sum(s > 1 for s in stable)}
+
+
+def _simulate(doc: dict, options) -> dict:
+    out = {k: _scalar(doc.get(k)) for k in ("complete", "status", "t_final", "steps", "rejected", "nfev")}
+    out.update({f"extrema_{k}": v for k, v in (doc.get("extrema_found") or {}).items()})
+    return out
+
+
+def _modulate(doc: dict, options) -> dict:
+    out = {k: _scalar(v) for k, v in doc.items() if _scalar(v) is not None and not isinstance(v, str)}
+    for end in ("slow_final",):
+        for k, v in (doc.get(end) or {}).items():
+            out[f"{k}_final"] = _scalar(v)
+    if "full_ode" in doc:
+        out["full_ode_complete"] = bool(doc["full_ode"].get("complete"))
+    return out
+
+
+_DIGESTS = {"steady": _steady, "sweep": _sweep, "map": _map, "simulate": _simulate, "modulate": _modulate}
+
+
+def digest(command: str, doc: dict, options=()) -> dict:
+    """The scalar key results of one command's ``--format json`` document."""
+    return _DIGESTS[command](doc, tuple(options))
+
+
+def summary_counts(records) -> dict:
+    counts = {DONE: 0, SKIPPED: 0, FAILED: 0}
+    for r in records:
+        counts[r["status"]] += 1
+    return counts
+
+
+def summary_table(records, seconds: float) -> str:
+    """Plain text for stderr: counts, then one line per failed run with its message."""
+    c = summary_counts(records)
+    lines = [f"batch: {len(records)} runs: {c[DONE]} done, {c[SKIPPED]} skipped (already complete), "
+             f"{c[FAILED]} failed; {seconds:.2f} s"]
+    failed = [r for r in records if r["status"] == FAILED]
+    if failed:
+        lines.append(f"{'run':>5} {'exit':>4}  overrides -> message")
+        for r in failed:
+            over = ", ".join(f"{k}={v}" for k, v in r["overrides"].items())
+            lines.append(f"{r['index']:>5} {r['exit_code']:>4}  {over} -> {r['message']}")
+    return "\n".join(lines)
+
+
+def dimension_names(keys) -> list[str]:
+    """Grid keys -> dimension names: the last part (``params.c2`` -> ``c2``) unless two clash."""
+    short = [k.split(".")[-1] for k in keys]
+    return [s if short.count(s) == 1 else k.replace(".", "_") for s, k in zip(short, keys)]
+
+
+def write_collection(path, manifest: Manifest, records, command_line: str | None = None) -> None:
+    """Every run's scalar results in one HDF5 file (xarray-openable).
+
+    A grid gives one dimension per grid key (its values as the coordinate, in
+    the manifest's order), an explicit list one dimension ``run`` with every
+    override key as a variable along it. Each numeric result is one float64
+    variable (NaN where a run failed or did not report it; booleans as 0/1);
+    ``exit_code`` and ``failed`` say how each run went. Root attribute
+    ``complete`` is 1 when every run succeeded.
+    """
+    import numpy as np
+    from . import io_hdf5
+    recs = sorted(records, key=lambda r: r["index"])
+    names = []
+    for r in recs:
+        for k, v in (r.get("results") or {}).items():
+            if k not in names and (v is None or isinstance(v, (int, float, bool))):
+                names.append(k)
+    if manifest.grid is not None:
+        keys = [k for k, _ in manifest.grid]
+        dims = dimension_names(keys)
+        shape = tuple(len(v) for _, v in manifest.grid)
+        coords = {d: np.asarray(v, dtype=float) for d, (_, v) in zip(dims, manifest.grid)}
+    else:
+        keys = list(dict.fromkeys(k for p in manifest.points for k in p))
+        dims, shape = ["run"], (len(recs),)
+        coords = {"run": np.arange(len(recs))}
+
+    def cube(values, dtype=float, fill=np.nan):
+        a = np.full(len(recs), fill, dtype=dtype)
+        for i, v in enumerate(values):
+            if v is not None:
+                a[i] = v
+        return a.reshape(shape)
+
+    with io_hdf5.atomic_file(path) as f:
+        attrs = io_hdf5.standard_attrs(None, command_line)
+        attrs.update({"kind": "batch_collection", "command": manifest.command,
+                      "options": " ".join(manifest.options), "set": " ".join(manifest.fixed),
+                      "manifest_yaml": manifest.source, "scene_path": str(manifest.scene),
+                      "scene_yaml": manifest.scene.read_text(encoding="utf-8"),
+                      "grid_keys": ",".join(keys),
+                      "complete": all(r["status"] != FAILED for r in recs)})
+        io_hdf5.set_attrs(f, attrs)
+        for d, c in coords.items():
+            io_hdf5.add_scale(f, d, c)
+        if manifest.grid is not None:
+            for d, k in zip(dims, keys):
+                f[d].attrs["scene_key"] = k
+        else:
+            for k in keys:
+                vals = [r["overrides"].get(k) for r in recs]
+                if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals if v is not None):
+                    io_hdf5.add_array(f, k.replace(".", "_"), cube(vals), dims=dims,
+                                      attrs={"scene_key": k})
+        for n in names:
+            vals = [(r.get("results") or {}).get(n) for r in recs]
+            vals = [float(v) if v is not None else None for v in vals]
+            io_hdf5.add_array(f, n, cube(vals), dims=dims)
+        io_hdf5.add_array(f, "exit_code", cube([r["exit_code"] for r in recs], np.int16, -1), dims=dims)
+        io_hdf5.add_array(f, "failed", cube([r["status"] == FAILED for r in recs], np.int8, 1), dims=dims,
+                          attrs={"long_name": "1 where the run failed (its results are NaN)"})

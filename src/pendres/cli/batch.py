@@ -1,0 +1,200 @@
+"""``pendres batch``: run one command over the points of a manifest, resumably, in parallel.
+
+Each point is an ordinary run of ``pendres COMMAND ... --format json -q``,
+executed in a worker process by :func:`invoke` (the click command itself,
+stdout and stderr captured, exit codes as the shell would see them): a batch
+point and a shell run write the same file and print the same JSON. Workers
+come from :class:`pendres.executor.Executor` (this process, a local pool, or
+Dask), each importing pendres and loading the kernels once (:func:`warm`).
+Manifest, resume and collection are :mod:`pendres.batch`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import io
+import json
+import sys
+import time
+from importlib import import_module
+
+import click
+
+from . import options
+
+#: Exit code of a batch in which at least one run failed (the others completed).
+EXIT_SOME_FAILED = 1
+#: Exit code of an interrupted batch (completed runs are kept; a re-run resumes).
+EXIT_INTERRUPTED = 130
+
+
+def _command(name: str):
+    from .main import COMMANDS
+    return getattr(import_module(f".{COMMANDS[name][0]}", __package__), "command")
+
+
+def invoke(name: str, args: list[str]) -> tuple[int, str, str]:
+    """Run ``pendres NAME ARGS`` in this process: ``(exit code, stdout, stderr)``.
+
+    Exit codes are those of the shell run: 0, 1, 2 (usage or scene), 3
+    (stopped early), 130 (interrupted). ``sys.argv`` is set to the equivalent
+    command line for the duration, so the file's ``command_line`` attribute
+    is the one a shell run would record. Not thread-safe (it redirects the
+    process's stdout and stderr): one task per worker process at a time.
+    """
+    out, err = io.StringIO(), io.StringIO()
+    argv = sys.argv
+    sys.argv = ["pendres", name, *args]
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                _command(name).main(list(args), prog_name=f"pendres {name}", standalone_mode=False)
+                code = 0
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            except click.exceptions.Exit as exc:
+                code = exc.exit_code
+            except click.ClickException as exc:
+                click.echo(f"Error: {exc.format_message()}", err=True)
+                code = exc.exit_code
+            except click.exceptions.Abort:
+                code = EXIT_INTERRUPTED
+            except Exception as exc:  # a bug in one run must not stop the others
+                click.echo(f"Error: internal error: {exc.__class__.__name__}: {exc}", err=True)
+                code = 1
+    finally:
+        sys.argv = argv
+    return code, out.getvalue(), err.getvalue()
+
+
+def _message(stderr: str) -> str:
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    errors = [ln[len("Error: "):] for ln in lines if ln.startswith("Error: ")]
+    return errors[-1] if errors else (lines[-1] if lines else "")
+
+
+def run_task(task) -> dict:
+    """One point of a batch (top-level and picklable: runs in a worker).
+
+    Returns its record; when the run succeeded the record is also stored next
+    to the output (:func:`pendres.batch.write_record`) so that a re-run of an
+    interrupted batch skips it.
+    """
+    from .. import batch
+    t0 = time.perf_counter()
+    record = {"index": task.index, "overrides": task.overrides, "output": task.output,
+              "args": task.args}
+    if task.message:  # refused before running (a value of this point)
+        return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
+                "results": {}, "message": task.message}
+    code, out, err = invoke(task.command, task.args)
+    results, message = {}, _message(err)
+    if out.strip():
+        try:
+            results = batch.digest(task.command, json.loads(out), task.args)
+        except (ValueError, KeyError, TypeError) as exc:
+            code, message = code or 1, f"unreadable JSON from {task.command}: {exc}"
+    record.update(status=batch.DONE if code == 0 else batch.FAILED, exit_code=code,
+                  seconds=time.perf_counter() - t0, results=results, message=message)
+    if code == 0 and task.output:
+        batch.write_record(task.output, record)
+    return record
+
+
+def warm(command: str, scene: str) -> None:
+    """Once per worker: import the command and its library, load the steady-state kernels."""
+    _command(command)
+    from .. import io_hdf5, slowflow, steady  # noqa: F401  (imports are the point)
+    from ..config import load_scene
+    sc = load_scene(scene)
+    steady.solve(slowflow.SlowFlow.from_params(sc.params, sc.coefficients))
+
+
+@contextlib.contextmanager
+def _progress(total: int, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    with click.progressbar(length=total, label="batch", file=sys.stderr) as bar:
+        last = [0]
+
+        def advance(done, _total):
+            bar.update(done - last[0])
+            last[0] = done
+        yield advance
+
+
+@click.command("batch", cls=options.OneLineCommand)
+@click.argument("manifest", metavar="MANIFEST", type=click.Path(dir_okay=False))
+@click.option("--jobs", "-j", "jobs", type=int, default=None,
+              help="Worker processes (default: the cores available; 1: in this process).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786.")
+@click.option("--folder", default=None, type=click.Path(file_okay=False),
+              help="Folder of the outputs (default: the manifest's folder key, else batch-out).")
+@click.option("--collect", default=None, type=click.Path(dir_okay=False),
+              help="Gather every run's scalar results into this HDF5 file (grid keys as dimensions).")
+@click.option("--redo", is_flag=True, help="Recompute every point, even those already complete.")
+@options.format_option
+@options.quiet_option
+@options.guarded
+def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
+    """Run the manifest's command at every point of its grid or list.
+
+    Outputs that exist and are complete are skipped (a re-run resumes an
+    interrupted batch); a failing point does not stop the others. A summary
+    goes to stderr; --format json prints {"runs": [one record per run], ...}.
+    Exit code 0 when every run succeeded, 1 when some failed.
+    """
+    from pathlib import Path
+    from .. import batch
+    from ..errors import SceneError
+    from ..executor import Executor
+    if collect:
+        options.check_output_path(collect, "--collect", options.HDF5_SUFFIXES)
+    ex = Executor(jobs=jobs, scheduler=scheduler)
+    m = batch.load_manifest(manifest, folder)
+    try:
+        m.folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SceneError("folder", str(m.folder), f"a folder that can be created ({exc.strerror})") from None
+    todo = batch.tasks(m)
+    for t in todo:
+        if t.output:
+            Path(t.output).parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    records, pending = [None] * len(todo), []
+    for t in todo:
+        rec = None if redo else batch.completed_record(t)
+        if rec is not None:
+            records[t.index] = {**rec, "status": batch.SKIPPED, "seconds": 0.0}
+        else:
+            pending.append(t)
+    ex.warm = functools.partial(warm, m.command, str(m.scene))
+    if not quiet:
+        click.echo(f"batch: {len(todo)} points of `pendres {m.command}`, {len(todo) - len(pending)} already "
+                   f"complete; running {len(pending)} on {ex.describe()}", err=True)
+    try:
+        with _progress(len(pending), quiet) as advance:
+            for rec in ex.run(pending, run_task, progress=advance):
+                records[rec["index"]] = rec
+    except KeyboardInterrupt:
+        click.echo("Interrupted; completed runs are kept, run the same command again to resume.", err=True)
+        raise SystemExit(EXIT_INTERRUPTED) from None
+    seconds = time.perf_counter() - t0
+    for r in records:
+        r.pop("args", None)
+    if collect:
+        batch.write_collection(collect, m, records, options.command_line())
+    if not quiet:
+        click.echo(batch.summary_table(records, seconds), err=True)
+    counts = batch.summary_counts(records)
+    if fmt == "json":
+        click.echo(json.dumps({"manifest": str(manifest), "command": m.command, "folder": str(m.folder),
+                               "counts": counts, "seconds": seconds, "collect": collect,
+                               "runs": records}))
+    if counts[batch.FAILED]:
+        if quiet:
+            click.echo(f"Error: {counts[batch.FAILED]} of {len(records)} runs failed", err=True)
+        raise SystemExit(EXIT_SOME_FAILED)
