@@ -261,9 +261,11 @@ def completed_record(task: Task) -> dict | None:
     if rec.get("status") != DONE or rec.get("args") != task.args or not os.path.isfile(task.output):
         return None
     from . import io_hdf5
-    if io_hdf5.read_attr(task.output, "complete", default=1) in (0, False):
+    try:
+        complete = io_hdf5.read_attr(task.output, "complete", default=1)
+    except OSError:  # not an HDF5 file (replaced by something else): redo
         return None
-    return rec
+    return rec if complete not in (0, False) else None
 
 
 def _scalar(v):

@@ -89,6 +89,8 @@ def run_task(task) -> dict:
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
+    if code == EXIT_INTERRUPTED:  # Ctrl-C stops the batch, not only this run
+        raise KeyboardInterrupt
     results, message = {}, _message(err)
     if out.strip():
         try:
