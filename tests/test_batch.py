@@ -256,3 +256,26 @@ def test_dask_local_cluster_gives_the_records_of_the_local_pool(tmp_path):
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         dask = records("--folder", tmp_path / "dask", "--scheduler", cluster.scheduler_address)
     assert dask == pool
+
+
+def test_shipped_manifest_has_200_distinct_steady_points(tmp_path):
+    m = batch.load_manifest(ROOT / "configs" / "batch.yaml", folder=str(tmp_path))
+    assert m.command == "steady" and len(m.points) >= 200
+    assert [k for k, _ in m.grid] == ["params.c2", "params.sigma2"]
+    todo = batch.tasks(m)   # refuses two points with one file name
+    assert len({t.output for t in todo}) == len(m.points) and not any(t.message for t in todo)
+    assert all(t.output.startswith(str(tmp_path)) for t in todo)
+
+
+def test_readme_manifest_runs_and_matches_the_library(tmp_path):
+    import re
+    readme = (ROOT / "README.md").read_text()
+    text = re.search(r"The equivalent manifest:\n\n```yaml\n(.*?)```", readme, re.S).group(1)
+    m = tmp_path / "readme.yaml"
+    m.write_text(text.replace("scene: fig6.yaml", f"scene: {FIG6}"))
+    r = run_batch(m, "--folder", tmp_path / "out", "--jobs", 1, "--format", "json", "-q")
+    assert r.exit_code == 0, r.output
+    runs = json.loads(r.stdout)["runs"]
+    assert [x["overrides"] for x in runs] == [{"params.c2": v} for v in (0.002, 0.008, 0.016)]
+    for x in runs:
+        assert (x["results"]["n_states"], x["results"]["n_stable"]) == reference_counts(x["overrides"])
