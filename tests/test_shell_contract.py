@@ -45,10 +45,12 @@ SUCCESS = {
     "steady": lambda tmp: [str(CFG / "fig3.yaml")],
     "sweep": lambda tmp: [str(CFG / "fig4.yaml"), "--num", "41"],
     "map": lambda tmp: [str(CFG / "fig6.yaml"), "--x-num", "5", "--y-num", "4"],
+    "verify": lambda tmp: [str(CFG / "fig4.yaml"), "--set", "params.sigma1=-0.03", "--starts", "0",
+                           "--jobs", "1"],
     "batch": lambda tmp: [manifest(tmp), "--jobs", "1"],
 }
 #: commands that take -o (the batch takes --collect and the manifest's template instead)
-WRITERS = ("simulate", "modulate", "steady", "sweep", "map")
+WRITERS = ("simulate", "modulate", "steady", "sweep", "map", "verify")
 
 
 def invoke(*args):
@@ -72,8 +74,9 @@ def test_output_names_are_templated_from_the_scene(name, tmp_path):
     template = str(tmp_path / "{scene}_c2={params.c2}_s1={params.sigma1:.3f}_{coefficients}.h5")
     r = invoke(name, *SUCCESS[name](tmp_path), "-q", "--set", "params.c2=0.0031", "-o", template)
     assert r.exit_code == 0, r.output
-    scene = SUCCESS[name](tmp_path)[0]
-    s1 = load_scene(scene).params.sigma1
+    args = SUCCESS[name](tmp_path)
+    scene, sets = args[0], [v for k, v in zip(args, args[1:]) if k == "--set"]
+    s1 = load_scene(scene, sets).params.sigma1
     stem = os.path.splitext(os.path.basename(scene))[0]
     assert [p.name for p in tmp_path.glob("*.h5")] == [f"{stem}_c2=0.0031_s1={s1:.3f}_derived.h5"]
 
@@ -118,6 +121,14 @@ def test_exit_3_when_the_computation_stops_early(name, args, tmp_path):
         assert doc["complete"] is False
     else:
         assert doc["slow_flow"]["status"] != 0
+
+
+def test_exit_1_when_a_verdict_failed(tmp_path):
+    """verify: a stable state not confirmed (here: runs cut at t = 50, before they settle)."""
+    r = invoke("verify", *SUCCESS["verify"](tmp_path), "--t-max", "50", "--format", "json", "-q")
+    assert r.exit_code == 1, r.output
+    assert r.stderr == ""
+    assert json.loads(r.stdout)["ok"] is False
 
 
 def test_exit_1_when_some_batch_runs_failed(tmp_path):

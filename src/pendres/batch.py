@@ -46,7 +46,10 @@ from pathlib import Path
 from .errors import SceneError
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.
-COMMANDS = ("steady", "simulate", "modulate", "sweep", "map")
+COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "verify")
+#: Exit code of a run that completed with a negative verdict (``verify``): its record is
+#: ``done`` (a re-run gives the same verdict), the batch as a whole exits with it.
+EXIT_VERDICT = 1
 #: Options the batch sets itself (refused in a manifest's ``options``).
 RESERVED_OPTIONS = ("-o", "--output", "--format", "--set", "-q", "--quiet", "--plot",
                     "--energy-plot", "-h", "--help")
@@ -227,6 +230,9 @@ def tasks(manifest: Manifest) -> list[Task]:
                              f"(points {seen[task.output]} and {i} both give {task.output!r})")
         seen[task.output] = i
         task.args += ["-o", task.output, "--format", "json", "-q"]
+        if manifest.command == "verify" and not {"--jobs", "--scheduler"} & {
+                o.split("=", 1)[0] for o in manifest.options}:
+            task.args += ["--jobs", "1"]  # the batch's workers are the parallelism
         out.append(task)
     return out
 
@@ -329,7 +335,20 @@ def _modulate(doc: dict, options) -> dict:
     return out
 
 
-_DIGESTS = {"steady": _steady, "sweep": _sweep, "map": _map, "simulate": _simulate, "modulate": _modulate}
+def _verify(doc: dict, options) -> dict:
+    states = doc.get("states", [])
+    verdicts = [s.get("verdict") for s in states]
+    out = {"ok": bool(doc.get("ok")), "n_states": len(states),
+           "n_stable": sum(bool(s.get("stable")) for s in states),
+           "n_starts": len(doc.get("starts", []))}
+    for v in ("confirmed", "moved", "modulated", "escaped", "unsettled"):
+        out[f"n_{v}"] = verdicts.count(v)
+    errors = [s["error"] for s in states if isinstance(s.get("error"), (int, float))]
+    out["max_error"] = max(errors, default=None)
+    return out
+
+
+_DIGESTS = {"verify": _verify, "steady": _steady, "sweep": _sweep, "map": _map, "simulate": _simulate, "modulate": _modulate}
 
 
 def digest(command: str, doc: dict, options=()) -> dict:
@@ -349,6 +368,10 @@ def summary_table(records, seconds: float) -> str:
     c = summary_counts(records)
     lines = [f"batch: {len(records)} runs: {c[DONE]} done, {c[SKIPPED]} skipped (already complete), "
              f"{c[FAILED]} failed; {seconds:.2f} s"]
+    verdicts = [r for r in records if r["status"] != FAILED and r["exit_code"] == EXIT_VERDICT]
+    if verdicts:
+        lines[0] += f"; {len(verdicts)} with a failing verdict (exit code {EXIT_VERDICT}): runs " + \
+            ", ".join(str(r["index"]) for r in verdicts)
     failed = [r for r in records if r["status"] == FAILED]
     if failed:
         lines.append(f"{'run':>5} {'exit':>4}  overrides -> message")

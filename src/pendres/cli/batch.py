@@ -97,9 +97,10 @@ def run_task(task) -> dict:
             results = batch.digest(task.command, json.loads(out), task.args)
         except (ValueError, KeyError, TypeError) as exc:
             code, message = code or 1, f"unreadable JSON from {task.command}: {exc}"
-    record.update(status=batch.DONE if code == 0 else batch.FAILED, exit_code=code,
+    ok = code == 0 or (code == batch.EXIT_VERDICT and bool(results))
+    record.update(status=batch.DONE if ok else batch.FAILED, exit_code=code,
                   seconds=time.perf_counter() - t0, results=results, message=message)
-    if code == 0 and task.output:
+    if ok and task.output:
         batch.write_record(task.output, record)
     return record
 
@@ -147,7 +148,8 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     Outputs that exist and are complete are skipped (a re-run resumes an
     interrupted batch); a failing point does not stop the others. A summary
     goes to stderr; --format json prints {"runs": [one record per run], ...}.
-    Exit code 0 when every run succeeded, 1 when some failed.
+    Exit code 0 when every run succeeded, 1 when some failed (or, for verify,
+    gave a failing verdict).
     """
     from pathlib import Path
     from .. import batch
@@ -196,7 +198,10 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
         click.echo(json.dumps({"manifest": str(manifest), "command": m.command, "folder": str(m.folder),
                                "counts": counts, "seconds": seconds, "collect": collect,
                                "runs": records}))
-    if counts[batch.FAILED]:
+    verdicts = sum(r["status"] != batch.FAILED and r["exit_code"] == batch.EXIT_VERDICT for r in records)
+    if counts[batch.FAILED] or verdicts:
         if quiet:
-            click.echo(f"Error: {counts[batch.FAILED]} of {len(records)} runs failed", err=True)
+            click.echo("Error: " + "; ".join(
+                ([f"{counts[batch.FAILED]} of {len(records)} runs failed"] if counts[batch.FAILED] else [])
+                + ([f"{verdicts} of {len(records)} runs gave a failing verdict"] if verdicts else [])), err=True)
         raise SystemExit(EXIT_SOME_FAILED)

@@ -91,6 +91,7 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from functools import partial
 
     from .. import verify as vf
