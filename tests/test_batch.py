@@ -53,7 +53,7 @@ def run_batch(*args):
 def reference_counts(overrides: dict):
     """n_states, n_stable of one point, from the library directly."""
     sets = [batch.override_text(k, v) for k, v in overrides.items()]
-    st = steady.solve_scene(load_scene(FIG6, sets))
+    st = steady.steady_scene(load_scene(FIG6, sets))
     n = int(st.count)
     return n, int(np.sum(np.asarray(st.stable)[:n]))
 

@@ -197,7 +197,7 @@ def test_a_real_bash_loop_over_three_scenes(tmp_path):
             pos += 1
     assert len(docs) == 3
     for c2, doc in zip(values, docs):
-        ref = steady.solve_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
+        ref = steady.steady_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
         n = int(ref.count)
         assert doc["parameters"]["c2"] == float(c2)
         assert len(doc["roots"]) == n

@@ -43,13 +43,13 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .cli.common import EXIT_VERDICT
 from .errors import SceneError
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.
 COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "verify")
-#: Exit code of a run that completed with a negative verdict (``verify``): its record is
-#: ``done`` (a re-run gives the same verdict), the batch as a whole exits with it.
-EXIT_VERDICT = 1
+#: A run that exits with ``EXIT_VERDICT`` (``verify``: a state not confirmed) completed: its
+#: record is ``done`` (a re-run gives the same verdict); the batch as a whole exits with it.
 #: Options the batch sets itself (refused in a manifest's ``options``).
 RESERVED_OPTIONS = ("-o", "--output", "--format", "--set", "-q", "--quiet", "--plot",
                     "--energy-plot", "-h", "--help")
@@ -320,7 +320,9 @@ def _map(doc: dict, options) -> dict:
 
 
 def _simulate(doc: dict, options) -> dict:
-    out = {k: _scalar(doc.get(k)) for k in ("complete", "status", "t_final", "steps", "rejected", "nfev")}
+    stats = doc.get("stats") or {}
+    out = {"complete": bool(doc.get("complete")), "t_final": _scalar(doc.get("t_final"))}
+    out.update({k: _scalar(stats.get(k)) for k in ("status", "steps", "rejected", "nfev")})
     out.update({f"extrema_{k}": v for k, v in (doc.get("extrema_found") or {}).items()})
     return out
 

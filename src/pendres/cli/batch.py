@@ -21,12 +21,8 @@ from importlib import import_module
 
 import click
 
-from . import options
+from . import common
 
-#: Exit code of a batch in which at least one run failed (the others completed).
-EXIT_SOME_FAILED = 1
-#: Exit code of an interrupted batch (completed runs are kept; a re-run resumes).
-EXIT_INTERRUPTED = 130
 
 
 def _command(name: str):
@@ -59,7 +55,7 @@ def invoke(name: str, args: list[str]) -> tuple[int, str, str]:
                 click.echo(f"Error: {exc.format_message()}", err=True)
                 code = exc.exit_code
             except click.exceptions.Abort:
-                code = EXIT_INTERRUPTED
+                code = common.EXIT_INTERRUPTED
             except Exception as exc:  # a bug in one run must not stop the others
                 click.echo(f"Error: internal error: {exc.__class__.__name__}: {exc}", err=True)
                 code = 1
@@ -89,7 +85,7 @@ def run_task(task) -> dict:
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
-    if code == EXIT_INTERRUPTED:  # Ctrl-C stops the batch, not only this run
+    if code == common.EXIT_INTERRUPTED:  # Ctrl-C stops the batch, not only this run
         raise KeyboardInterrupt
     results, message = {}, _message(err)
     if out.strip():
@@ -108,10 +104,12 @@ def run_task(task) -> dict:
 def warm(command: str, scene: str) -> None:
     """Once per worker: import the command and its library, load the steady-state kernels."""
     _command(command)
-    from .. import io_hdf5, slowflow, steady  # noqa: F401  (imports are the point)
+    from .. import io_hdf5, records  # noqa: F401  (imports are the point)
     from ..config import load_scene
+    from ..models import get
     sc = load_scene(scene)
-    steady.solve(slowflow.SlowFlow.from_params(sc.params, sc.coefficients))
+    model = get(sc.model)
+    model.solve(model.flow(sc.params, sc.coefficients))
 
 
 @contextlib.contextmanager
@@ -128,7 +126,7 @@ def _progress(total: int, quiet: bool):
         yield advance
 
 
-@click.command("batch", cls=options.OneLineCommand)
+@click.command("batch", cls=common.OneLineCommand)
 @click.argument("manifest", metavar="MANIFEST", type=click.Path(dir_okay=False))
 @click.option("--jobs", "-j", "jobs", type=int, default=None,
               help="Worker processes (default: the cores available; 1: in this process).")
@@ -139,9 +137,9 @@ def _progress(total: int, quiet: bool):
 @click.option("--collect", default=None, type=click.Path(dir_okay=False),
               help="Gather every run's scalar results into this HDF5 file (grid keys as dimensions).")
 @click.option("--redo", is_flag=True, help="Recompute every point, even those already complete.")
-@options.format_option
-@options.quiet_option
-@options.guarded
+@common.format_option
+@common.quiet_option
+@common.guarded
 def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     """Run the manifest's command at every point of its grid or list.
 
@@ -156,7 +154,7 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     from ..errors import SceneError
     from ..executor import Executor
     if collect:
-        options.check_output_path(collect, "--collect", options.HDF5_SUFFIXES)
+        common.check_output_path(collect, "--collect", common.HDF5_SUFFIXES)
     ex = Executor(jobs=jobs, scheduler=scheduler)
     m = batch.load_manifest(manifest, folder)
     try:
@@ -185,12 +183,12 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
                 records[rec["index"]] = rec
     except KeyboardInterrupt:
         click.echo("Interrupted; completed runs are kept, run the same command again to resume.", err=True)
-        raise SystemExit(EXIT_INTERRUPTED) from None
+        raise SystemExit(common.EXIT_INTERRUPTED) from None
     seconds = time.perf_counter() - t0
     for r in records:
         r.pop("args", None)
     if collect:
-        batch.write_collection(collect, m, records, options.command_line())
+        batch.write_collection(collect, m, records, common.command_line())
     if not quiet:
         click.echo(batch.summary_table(records, seconds), err=True)
     counts = batch.summary_counts(records)
@@ -204,4 +202,4 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
             click.echo("Error: " + "; ".join(
                 ([f"{counts[batch.FAILED]} of {len(records)} runs failed"] if counts[batch.FAILED] else [])
                 + ([f"{verdicts} of {len(records)} runs gave a failing verdict"] if verdicts else [])), err=True)
-        raise SystemExit(EXIT_SOME_FAILED)
+        raise SystemExit(common.EXIT_VERDICT)
