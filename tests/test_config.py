@@ -15,7 +15,8 @@ from pendres.errors import SceneError
 from pendres.params import Params
 
 ROOT = Path(__file__).resolve().parent.parent
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+# every shipped scene; configs/batch.yaml is a batch manifest (tests/test_batch.py), not a scene
+CONFIGS = sorted(p for p in (ROOT / "configs").glob("*.yaml") if p.name != "batch.yaml")
 
 BASE = "params: {w: 0.23}\ntime: {end: 10}\n"
 
