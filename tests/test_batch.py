@@ -279,3 +279,24 @@ def test_readme_manifest_runs_and_matches_the_library(tmp_path):
     assert [x["overrides"] for x in runs] == [{"params.c2": v} for v in (0.002, 0.008, 0.016)]
     for x in runs:
         assert (x["results"]["n_states"], x["results"]["n_stable"]) == reference_counts(x["overrides"])
+
+
+def test_collect_with_a_grid_of_coefficient_sets(tmp_path):
+    xr = pytest.importorskip("xarray")
+    body = """command: steady
+options: [--all-roots]
+grid:
+  coefficients: [derived, paper]
+  params.c2: [0.002, 0.02]
+output: "{coefficients}_c2={params.c2}.h5"
+"""
+    cube = tmp_path / "sets.h5"
+    r = run_batch(write_manifest(tmp_path, body), "--folder", tmp_path / "o", "--jobs", 1, "--collect", cube)
+    assert r.exit_code == 0, r.output
+    with xr.open_dataset(cube, engine="h5netcdf") as ds:
+        assert [v.decode() for v in ds["coefficients"].values] == ["derived", "paper"]
+        for name in ("derived", "paper"):
+            for c2 in (0.002, 0.02):
+                n, n_stable = reference_counts({"coefficients": name, "params.c2": c2})
+                at = {"coefficients": name.encode(), "c2": c2}
+                assert ds["n_states"].sel(at).item() == n and ds["n_stable"].sel(at).item() == n_stable

@@ -40,7 +40,7 @@ import json
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from .cli.common import EXIT_VERDICT
@@ -88,7 +88,6 @@ class Task:
     overrides: dict
     output: str | None
     message: str = ""           # set when the point is refused before running
-    extra: dict = field(default_factory=dict)
 
 
 def _strings(value, key: str) -> tuple[str, ...]:
@@ -114,10 +113,8 @@ def _axis_values(key: str, spec) -> tuple:
                 raise SceneError(f"{where}.{k}", v, "a finite number")
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SceneError(f"{where}.num", n, "an integer >= 1")
-        if n == 1:
-            return (float(a),)
-        # the same values as numpy.linspace, without importing numpy here
-        return tuple(float(a + (b - a) * i / (n - 1)) if i < n - 1 else float(b) for i in range(n))
+        import numpy as np
+        return tuple(np.linspace(float(a), float(b), n).tolist())
     raise SceneError(where, spec, "a list of values or {from, to, num}")
 
 
@@ -389,6 +386,14 @@ def dimension_names(keys) -> list[str]:
     return [s if short.count(s) == 1 else k.replace(".", "_") for s, k in zip(short, keys)]
 
 
+def _coordinate(values):
+    """Grid values as a coordinate: float64 for numbers, byte strings otherwise (coefficients)."""
+    import numpy as np
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return np.asarray(values, dtype=float)
+    return np.asarray([str(v).encode() for v in values])
+
+
 def write_collection(path, manifest: Manifest, records, command_line: str | None = None) -> None:
     """Every run's scalar results in one HDF5 file (xarray-openable).
 
@@ -411,7 +416,7 @@ def write_collection(path, manifest: Manifest, records, command_line: str | None
         keys = [k for k, _ in manifest.grid]
         dims = dimension_names(keys)
         shape = tuple(len(v) for _, v in manifest.grid)
-        coords = {d: np.asarray(v, dtype=float) for d, (_, v) in zip(dims, manifest.grid)}
+        coords = {d: _coordinate(v) for d, (_, v) in zip(dims, manifest.grid)}
     else:
         keys = list(dict.fromkeys(k for p in manifest.points for k in p))
         dims, shape = ["run"], (len(recs),)
