@@ -39,7 +39,6 @@ import itertools
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -239,17 +238,11 @@ def record_path(output: str) -> str:
 
 
 def write_record(output: str, record: dict) -> None:
-    """The run's record next to its output, atomically (temporary file, then rename)."""
-    target = Path(record_path(output))
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+    """The run's record next to its output, atomically (:func:`pendres.files.atomic_path`)."""
+    from .files import atomic_path
+    with atomic_path(record_path(output)) as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
             json.dump(record, f)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def completed_record(task: Task) -> dict | None:
