@@ -103,6 +103,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--points", type=int, default=200, help="grid points (10 values of c2 x points/10 of sigma2)")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--separate", type=int, default=None,
+                    help="time only the first N points as separate processes (default: all) and "
+                         "scale their time to all points")
     args = ap.parse_args()
     from pendres import batch
     n_s2 = max(1, args.points // 10)
@@ -121,9 +124,11 @@ def main():
             t_batch[jobs], r = timed([*PENDRES, "batch", str(m), "--jobs", str(jobs), "--folder", str(folder),
                                       "--format", "json", "-q"])
             runs[jobs] = json.loads(r.stdout)["runs"]
-        t_sep, sep_results = separate_processes(tasks)
+        k = min(args.separate or n, n)
+        t_sep, sep_results = separate_processes(tasks[:k])
+        t_sep *= n / k
         for jobs in (1, 2):
-            assert [x["results"] for x in runs[jobs]] == sep_results, "batch and shell runs disagree"
+            assert [x["results"] for x in runs[jobs][:k]] == sep_results, "batch and shell runs disagree"
 
         serial = executor_overhead(1)
         pool = executor_overhead(2)
@@ -138,7 +143,8 @@ def main():
 
     per_sep = t_sep / n
     rows = [
-        f"| {n} separate `pendres steady` processes, one after the other | {t_sep:.1f} s | {per_sep * 1e3:.0f} ms | 1 |",
+        f"| {n} separate `pendres steady` processes, one after the other"
+        + (f" ({k} timed, scaled to {n})" if k < n else "") + f" | {t_sep:.1f} s | {per_sep * 1e3:.0f} ms | 1 |",
         f"| `pendres batch --jobs 1` (one process) | {t_batch[1]:.1f} s | {t_batch[1] / n * 1e3:.0f} ms | "
         f"{t_sep / t_batch[1]:.1f} |",
         f"| `pendres batch --jobs 2` (local pool, 2 workers) | {t_batch[2]:.1f} s | {t_batch[2] / n * 1e3:.0f} ms | "
@@ -157,7 +163,7 @@ def main():
 
 {n} `steady` points of `configs/batch.yaml` resized to 10 x {n_s2} (c2 x sigma2 on the Fig. 6
 scene, `--all-roots`, one HDF5 file per point), every run's results checked equal between
-the batch and the separate processes.
+the batch and the separate processes{f" (the first {k} points were run as separate processes, their time scaled to {n})" if k < n else ""}.
 
 | run | wall | per point | speed-up |
 |---|---|---|---|
