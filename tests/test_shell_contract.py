@@ -155,15 +155,15 @@ def test_exit_130_when_interrupted(tmp_path):
     """SIGINT (Ctrl-C) once the work has started: exit 130, one line, no file left behind."""
     out = tmp_path / "long.h5"
     code, _, err = _interrupt(
-        [sys.executable, "-m", "pendres.cli.main", "simulate", str(CFG / "fig2.yaml"), "--set", "time.end=1e7",
+        [sys.executable, "-m", "pendres.cli.main", "simulate", str(CFG / "fig2.yaml"), "--set", "time.end=2e5", "--set", "outputs.series=[]",
          "-o", str(out)], lambda: any(tmp_path.glob(".long.h5.*.part")), tmp_path)
     assert code == 130, err
     assert err.strip().splitlines()[-1].startswith("Interrupted")
     assert not out.exists() and not list(tmp_path.glob("*.part"))
     # a batch: stops at once (not only its current run), says how to resume
     m = tmp_path / "b.yaml"
-    m.write_text(f"scene: {CFG / 'fig2.yaml'}\ncommand: simulate\nset: [time.end=1e6]\n"
-                 f"grid: {{params.c2: [0.001, 0.002, 0.003]}}\noutput: 'c2={{params.c2}}.h5'\n"
+    m.write_text(f"scene: {CFG / 'fig2.yaml'}\ncommand: simulate\nset: [time.end=2e4, \"outputs.series=[]\"]\n"
+                 f"grid: {{params.c2: [0.001, 0.002, 0.003, 0.004, 0.005, 0.006]}}\noutput: 'c2={{params.c2}}.h5'\n"
                  f"folder: {tmp_path / 'b'}\n")
     code, out_text, err = _interrupt(
         [sys.executable, "-m", "pendres.cli.main", "batch", str(m), "--jobs", "1", "--format", "json"],

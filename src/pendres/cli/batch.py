@@ -85,8 +85,9 @@ def run_task(task) -> dict:
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
-    if code == common.EXIT_INTERRUPTED:  # Ctrl-C stops the batch, not only this run
-        raise KeyboardInterrupt
+    from ..interrupt import received
+    if code == common.EXIT_INTERRUPTED or received() is not None:
+        raise KeyboardInterrupt  # Ctrl-C stops the batch, not only this run
     results, message = {}, _message(err)
     if out.strip():
         try:
@@ -177,13 +178,18 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     if not quiet:
         click.echo(f"batch: {len(todo)} points of `pendres {m.command}`, {len(todo) - len(pending)} already "
                    f"complete; running {len(pending)} on {ex.describe()}", err=True)
+    from ..interrupt import handled, received
     try:
-        with _progress(len(pending), quiet) as advance:
+        # a signal is recorded even where its KeyboardInterrupt gets swallowed (h5py
+        # callbacks): the batch then stops after the current run at the latest
+        with handled(), _progress(len(pending), quiet) as advance:
             for rec in ex.run(pending, run_task, progress=advance):
                 records[rec["index"]] = rec
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         click.echo("Interrupted; completed runs are kept, run the same command again to resume.", err=True)
-        raise SystemExit(common.EXIT_INTERRUPTED) from None
+        raise SystemExit(getattr(exc, "exit_code", common.EXIT_INTERRUPTED)) from None
+    if received() is not None:  # pragma: no cover - the signal came after the last run
+        raise SystemExit(128 + received())
     seconds = time.perf_counter() - t0
     for r in records:
         r.pop("args", None)
