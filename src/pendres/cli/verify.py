@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import sys
 
 import click
 
-from . import common
+from . import common as options
 from ..errors import SceneError
 
 #: Exit code when a stable state inside the validity range is not confirmed.
@@ -53,8 +52,8 @@ def _progress(quiet: bool):
             state["bar"].__exit__(None, None, None)
 
 
-@click.command("verify", cls=common.OneLineCommand)
-@common.scene_argument
+@click.command("verify", cls=options.OneLineCommand)
+@options.scene_argument
 @click.option("--starts", "starts", default="8", show_default=True, metavar="N",
               help="Random initial states (inside the validity range) run besides rest.")
 @click.option("--tol", "tol", default="0.02", show_default=True, metavar="T",
@@ -68,12 +67,12 @@ def _progress(quiet: bool):
               help="Local worker processes (default: the machine's cores; 1: serial).")
 @click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
               help="Run on this Dask scheduler instead of local processes.")
-@common.set_option
-@common.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
-@common.plot_option
-@common.format_option
-@common.quiet_option
-@common.guarded
+@options.set_option
+@options.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
+@options.plot_option
+@options.format_option
+@options.quiet_option
+@options.guarded
 def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrides, output, plot,
             fmt, quiet):
     """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
@@ -89,9 +88,9 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     seed_v = _number("--seed", seed, int, lambda v: v >= 0, "a whole number >= 0")
     cap = _number("--t-max", t_max, float, lambda v: v > 0, "a time > 0")
     jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
-    common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
-    output = common.render_output(output, sc)
+    options.check_outputs(output, plot)
+    sc = options.load(scene, overrides)
+    output = options.render_output(output, sc)
     from functools import partial
 
     from .. import verify as vf
@@ -103,11 +102,10 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
                                  settle=Settle(t_max=cap), executor=executor,
                                  progress=progress)
     if output:
-        from ..io_hdf5 import write_verify
-        write_verify(output, result, sc, common.command_line())
+        options.write_output(output, result, sc)
     if plot:
         from ..plots.verify import envelopes
         envelopes(result, plot, title=f"{sc.path or 'scene'}: full equations vs slow flow")
-    click.echo(json.dumps(result.record(), indent=1) if fmt == "json" else vf.summary(result))
+    options.echo_result(result, sc, fmt, indent=1)
     if not result.ok:
         raise SystemExit(EXIT_NOT_CONFIRMED)
