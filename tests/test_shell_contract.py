@@ -47,10 +47,11 @@ SUCCESS = {
     "map": lambda tmp: [str(CFG / "fig6.yaml"), "--x-num", "5", "--y-num", "4"],
     "verify": lambda tmp: [str(CFG / "fig4.yaml"), "--set", "params.sigma1=-0.03", "--starts", "0",
                            "--jobs", "1"],
+    "curves": lambda tmp: [str(CFG / "fig6.yaml")],
     "batch": lambda tmp: [manifest(tmp), "--jobs", "1"],
 }
 #: commands that take -o (the batch takes --collect and the manifest's template instead)
-WRITERS = ("simulate", "modulate", "steady", "sweep", "map", "verify")
+WRITERS = ("simulate", "modulate", "steady", "sweep", "map", "curves", "verify")
 
 
 def invoke(*args):

@@ -46,7 +46,7 @@ from .cli.common import EXIT_VERDICT
 from .errors import SceneError
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.
-COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "verify")
+COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "curves", "verify")
 #: A run that exits with ``EXIT_VERDICT`` (``verify``: a state not confirmed) completed: its
 #: record is ``done`` (a re-run gives the same verdict); the batch as a whole exits with it.
 #: Options the batch sets itself (refused in a manifest's ``options``).
@@ -340,7 +340,14 @@ def _verify(doc: dict, options) -> dict:
     return out
 
 
-_DIGESTS = {"verify": _verify, "steady": _steady, "sweep": _sweep, "map": _map, "simulate": _simulate, "modulate": _modulate}
+def _curves(doc: dict, options) -> dict:
+    kinds = [c.get("kind") for c in doc.get("curves", [])]
+    out = {"n_curves": len(kinds), "n_fold_curves": kinds.count("fold"),
+           "n_hopf_curves": kinds.count("hopf"), "n_points": len(doc.get("points", []))}
+    return out
+
+
+_DIGESTS = {"curves": _curves, "verify": _verify, "steady": _steady, "sweep": _sweep, "map": _map, "simulate": _simulate, "modulate": _modulate}
 
 
 def digest(command: str, doc: dict, options=()) -> dict:

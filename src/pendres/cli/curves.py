@@ -36,6 +36,7 @@ def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quie
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     from ..curves import curves_scene
     from .axes import resolve_map
     sx, sy = sc.map if sc.map else (None, None)
