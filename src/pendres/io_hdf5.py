@@ -107,6 +107,13 @@ def read(path) -> dict:
     return out
 
 
+def read_attr(path, name: str, default=None):
+    """One root attribute of a file (``default`` when absent); OSError if not HDF5."""
+    with h5py.File(path, "r") as f:
+        v = f.attrs.get(name, default)
+    return v.decode() if isinstance(v, bytes) else v
+
+
 
 
 # --------------------------------------------------------------------------- one writer per result

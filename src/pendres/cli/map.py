@@ -40,6 +40,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrid
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))

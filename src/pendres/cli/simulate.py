@@ -15,9 +15,10 @@ PLOT_POINTS = 200_000
 @common.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
 @common.plot_option
 @common.set_option
+@common.format_option
 @common.quiet_option
 @common.guarded
-def command(scene, output, plot, overrides, quiet):
+def command(scene, output, plot, overrides, fmt, quiet):
     """Integrate eqs. (13)-(14) of SCENE over time.start..time.end.
 
     Samples the series of outputs.series on the time grid and locates the
@@ -27,6 +28,7 @@ def command(scene, output, plot, overrides, quiet):
     """
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     from .. import records
     from ..simulation import TrajectoryStream, simulate_scene
 
@@ -38,7 +40,9 @@ def command(scene, output, plot, overrides, quiet):
     if plot:
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
-    if not quiet:
+    if fmt == "json":
+        common.echo_result(traj, sc, fmt)
+    elif not quiet:
         click.echo(records.summary(traj, sc, wrote=output))
     if not traj.complete:
         click.echo(f"Error: integration stopped: {traj.message}"

@@ -19,11 +19,13 @@ from . import common
 @common.output_option()
 @common.plot_option
 @common.format_option
+@common.quiet_option
 @common.guarded
-def command(scene, all_roots, cycles, overrides, output, plot, fmt):
+def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     from ..models import get
     model = get(sc.model)
     flow = model.flow(sc.params, sc.coefficients)

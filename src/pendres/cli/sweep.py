@@ -39,6 +39,7 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     from .. import sweeps
     from .axes import parse_family, resolve_axis
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
