@@ -1,7 +1,11 @@
 """Multiple-scale derivation of the slow flow (44)-(47) from the equations of motion (13)-(14).
 
 Run ``python scripts/derive_slowflow.py`` to print the solvability conditions and the
-closed forms of the cubic coefficients alpha, beta, gamma.
+closed forms of the cubic coefficients alpha, beta, gamma (resonance set {px ~ 1, p2 ~ w}, the
+primary model), and ``python scripts/derive_slowflow.py --set 1~2w,px~1 --write`` to derive the
+quadratic slow flow of the internal resonance 1 = 2w with px = 1 (model internal-1:2, orderings
+in the comment above ``INTERNAL12_SCALING``) and write its coefficients to
+src/pendres/models/internal12_coefficients.py.
 
 Method (section 3 of the paper, with its orderings):
 
@@ -36,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import sys
+from pathlib import Path
 
 import sympy as sp
 
@@ -53,16 +58,17 @@ IDX = {g: i for i, g in enumerate(GENS)}
 FAST_RATES = {"X": sp.Integer(1), "Y": w, "Q": py, "R": p1}
 CONJ = {"A1": "B1", "B1": "A1", "A2": "B2", "B2": "A2", "P1": "PB1", "PB1": "P1",
         "P2": "PB2", "PB2": "P2", "S1": "SB1", "SB1": "S1", "S2": "SB2", "SB2": "S2"}
-ORDER = 3   # highest power of eps kept
+ORDER = 3   # highest power of eps kept (the primary model; a resonance set may choose another)
 
 
 class Laurent:
     """Sparse Laurent polynomial {exponent tuple over GENS: sympy coefficient}, truncated in eps."""
 
     __slots__ = ("terms",)
+    order = ORDER   # truncation; set for one derivation by ``_truncated``
 
     def __init__(self, terms=None):
-        self.terms = {k: v for k, v in (terms or {}).items() if v != 0 and k[0] <= ORDER}
+        self.terms = {k: v for k, v in (terms or {}).items() if v != 0 and k[0] <= Laurent.order}
 
     @classmethod
     def gen(cls, name, power=1):
@@ -99,7 +105,7 @@ class Laurent:
         out = {}
         for k1, v1 in self.terms.items():
             for k2, v2 in other.terms.items():
-                if k1[0] + k2[0] > ORDER:
+                if k1[0] + k2[0] > Laurent.order:
                     continue
                 k = tuple(a + b for a, b in zip(k1, k2))
                 out[k] = out.get(k, 0) + v1 * v2
@@ -164,25 +170,35 @@ def _time_derivative(D1: dict, D2: dict):
     return d
 
 
-def _residuals(z: Laurent, phi: Laurent, d):
-    """Left minus right sides of (13) and (14), Taylor expanded as in (16), to O(eps^3)."""
+#: eps powers of the small parameters, eqs. (17)-(18) (the primary model's orderings)
+PRIMARY_SCALING = {"c": 2, "rx": 2, "ry": 2, "f1": 3, "f2": 3}
+
+
+def _residuals(z: Laurent, phi: Laurent, d, scaling=None, p2_gens=("Y", "E2")):
+    """Left minus right sides of (13) and (14), Taylor expanded as in (16), to O(eps^order).
+
+    ``scaling`` maps c (both dampings), rx, ry, f1, f2 to their power of eps; ``p2_gens``
+    the fast and slow generators whose product is exp(i p2 tau).
+    """
     G = Laurent.gen
     eps = G("eps")
-    e2, e3 = eps**2, eps**3
+    k = dict(PRIMARY_SCALING, **(scaling or {}))
+    ec, erx, ery, ef1, ef2 = (eps**k[n] for n in ("c", "rx", "ry", "f1", "f2"))
     sin_phi = phi - phi**3 * sp.Rational(1, 6)
     cos_phi = 1 - phi**2 * sp.Rational(1, 2)
     cos_px = (G("X") * G("E1") + G("X", -1) * G("E1", -1)) * sp.Rational(1, 2)
     sin_py = (G("Q") - G("Q", -1)) * (1 / (2 * I))
     cos_p1 = (G("R") + G("R", -1)) * sp.Rational(1, 2)
-    cos_p2 = (G("Y") * G("E2") + G("Y", -1) * G("E2", -1)) * sp.Rational(1, 2)
+    fast, slow = p2_gens
+    cos_p2 = (G(fast) * G(slow) + G(fast, -1) * G(slow, -1)) * sp.Rational(1, 2)
     zd, phid = d(z), d(phi)
     zdd, phidd = d(zd), d(phid)
-    rz = (zdd + e2 * c1 * zd - (1 + z) * phid**2 + z + w**2 * (1 - cos_phi)
-          - e2 * rx * px**2 * cos_px * cos_phi - e2 * ry * py**2 * sin_py * sin_phi
-          - e3 * f1 * cos_p1)
-    rphi = ((1 + z)**2 * phidd + (e2 * c2 + 2 * (1 + z) * zd) * phid + w**2 * sin_phi * (1 + z)
-            - e2 * ry * py**2 * (1 + z) * sin_py * cos_phi
-            + e2 * rx * px**2 * (1 + z) * cos_px * sin_phi - e3 * f2 * cos_p2)
+    rz = (zdd + ec * c1 * zd - (1 + z) * phid**2 + z + w**2 * (1 - cos_phi)
+          - erx * rx * px**2 * cos_px * cos_phi - ery * ry * py**2 * sin_py * sin_phi
+          - ef1 * f1 * cos_p1)
+    rphi = ((1 + z)**2 * phidd + (ec * c2 + 2 * (1 + z) * zd) * phid + w**2 * sin_phi * (1 + z)
+            - ery * ry * py**2 * (1 + z) * sin_py * cos_phi
+            + erx * rx * px**2 * (1 + z) * cos_px * sin_phi - ef2 * f2 * cos_p2)
     return rz, rphi
 
 
@@ -296,7 +312,229 @@ def derive() -> dict[str, sp.Expr]:
             "gamma": sp.factor(_coefficient(rhs2, "A2*A2*B2") / (8 * w))}
 
 
+# --------------------------------------------------------------------------- resonance sets
+#
+# The internal resonance 1 = 2w with the kinematic excitation px = 1 (model "internal-1:2").
+# Orderings (amplitudes O(eps) as above):
+#
+# * z = eps z1 + eps^2 z2, phi = eps phi1 + eps^2 phi2; tau0 = tau, tau1 = eps tau; the
+#   expansion stops at eps^2: the quadratic couplings (z phi, phi^2) enter one order earlier
+#   than the cubic ones of (44)-(47), so the slow flow is quadratic;
+# * c_i = eps c~_i (damping in the eps^2 condition), r_x, r_y, f_1, f_2 = eps^2 (forcing in
+#   the eps^2 condition); the parametric term r_x px^2 cos(px tau) sin(phi) of (14) is then
+#   O(eps^3) and drops out (it is smaller than the quadratic coupling z phi by c1: at a
+#   steady state a1 ~ rx / c1);
+# * 1 = 2w + eps sigma~_int, px = 1 + eps sigma~1; a monomial X^a Y^b is secular in the z
+#   equation when a + b/2 = 1 and in the phi equation when a + b/2 = 1/2 (py, p1 generic);
+#   the secular monomial keeps its fast factor relative to X (resp. Y), e.g. X^-1 Y^2 =
+#   exp(i (2w - 1) tau), a slow phase.
+#
+# Reconstitution: A1 = Z1 exp(i sigma1 tau), A2 = Z2 exp(i nu tau) with nu = px/2 - w (the
+# swing at half the excitation frequency), Z_j = (u_j - i v_j)/2 = a_j/2 exp(-i theta_j), so
+# that z ~ a1 cos(px tau - theta1), phi ~ a2 cos(px tau/2 - theta2).  Every explicit time
+# dependence cancels exactly when the moment is applied at p2 = px/2 (or f2 = 0): that is the
+# condition for an autonomous slow flow, checked symbolically in ``internal12``.
+
+INTERNAL12_SCALING = {"c": 1, "rx": 2, "ry": 2, "f1": 2, "f2": 2}
+
+#: resonance set -> model name; the sets the derivation knows how to treat
+RESONANCE_SETS = {frozenset({"px~1", "p2~w"}): "primary",
+                  frozenset({"1~2w", "px~1"}): "internal-1:2"}
+
+
+def _split_near(residual: Laurent, natural2, base: tuple, ratio=sp.Rational(1, 2)):
+    """As ``_split``, for w = ratio + detuning: a monomial is secular when its fast frequency
+    at w = ratio equals that of ``base`` (the fast key of the mode); the secular part keeps
+    the fast factor relative to ``base`` (a slow phase)."""
+    sec, part = {}, {}
+    target = base[0] + base[1] * ratio
+    for k, v in residual.terms.items():
+        fk = _fast_key(k)
+        f_at = fk[0] + fk[1] * ratio
+        generic = fk[2] == 0 and fk[3] == 0
+        if generic and f_at == target:
+            key = list(k)
+            for g, b in zip(FAST_RATES, base):
+                key[IDX[g]] -= b
+            sec[tuple(key)] = sec.get(tuple(key), 0) + v
+        elif generic and f_at == -target:
+            continue
+        else:
+            part[k] = part.get(k, 0) - v / (natural2 - residual.fast_frequency(k)**2)
+    return (Laurent(sec).map_coeffs(sp.cancel), Laurent(part).map_coeffs(sp.cancel))
+
+
+@functools.lru_cache(maxsize=None)
+def solvability_internal12() -> dict:
+    """The eps^2 solvability conditions near 1 = 2w, px = 1 (orderings above).
+
+    Returns {"D1": {"A1": Laurent, "A2": Laurent}, "z2", "phi2"}.
+    """
+    G = Laurent.gen
+    eps = G("eps")
+    saved, Laurent.order = Laurent.order, 2
+    try:
+        z1 = G("A1") * G("X") + G("B1") * G("X", -1)
+        phi1 = G("A2") * G("Y") + G("B2") * G("Y", -1)
+        phases = {"E1": I * s1 * G("E1"), "E2": I * s2 * G("E2")}
+        D1 = dict(phases, A1=G("P1"), B1=G("PB1"), A2=G("P2"), B2=G("PB2"))
+        d = _time_derivative(D1, {})
+        rz, rphi = _residuals(eps * z1, eps * phi1, d, INTERNAL12_SCALING)
+        assert not rz.eps_coeff(1).map_coeffs(sp.cancel).terms
+        assert not rphi.eps_coeff(1).map_coeffs(sp.cancel).terms
+        sec_z, z2 = _split_near(rz.eps_coeff(2), 1, (1, 0, 0, 0))
+        sec_phi, phi2 = _split_near(rphi.eps_coeff(2), w**2, (0, 1, 0, 0))
+        return {"D1": {"A1": _solve_linear(sec_z, "P1"), "A2": _solve_linear(sec_phi, "P2")},
+                "z2": z2, "phi2": phi2}
+    finally:
+        Laurent.order = saved
+
+
+def structure_internal12() -> dict[str, dict[str, sp.Expr]]:
+    """Terms of 2i A1' and 2i w A2' near 1 = 2w (as ``structure``; E2 = exp(i (p2 - w) tau))."""
+    s = solvability_internal12()["D1"]
+    out = {}
+    for name, fac in (("A1", 2 * I), ("A2", 2 * I * w)):
+        rhs = (s[name] * fac).map_coeffs(sp.factor)
+        out[name] = {str(Laurent({k: sp.Integer(1)}).to_expr()): sp.factor(v)
+                     for k, v in rhs.terms.items()}
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def internal12() -> dict:
+    """The Cartesian slow flow near 1 = 2w (model "internal-1:2") and its coefficients.
+
+    Returns {"rhs": [u1', v1', u2', v2'] (sympy, in u1, v1, u2, v2, c1, c2, sigma1, nu, and
+    the coefficients), "coefficients": {"q": .., "kappa": .., "F1": .., "F2": ..}} for
+
+        u1' = -c1/2 u1 - sigma1 v1 + q u2 v2
+        v1' = sigma1 u1 - c1/2 v1 - q/2 (u2^2 - v2^2) + F1
+        u2' = -c2/2 u2 - nu v2 + kappa/2 (u1 v2 - v1 u2)
+        v2' = nu u2 - c2/2 v2 + kappa/2 (u1 u2 + v1 v2) + F2
+
+    with nu = px/2 - w.  Checks (assertions): the explicit time dependence cancels when
+    p2 = px/2, and the equations have exactly this form.
+    """
+    t, nu = sp.symbols("tau nu", real=True)
+    u1, v1, u2, v2 = sp.symbols("u1 v1 u2 v2", real=True)
+    Z1, Z2 = (u1 - I * v1) / 2, (u2 - I * v2) / 2
+    A = {"A1": Z1 * sp.exp(I * s1 * t), "B1": sp.conjugate(Z1) * sp.exp(-I * s1 * t),
+         "A2": Z2 * sp.exp(I * nu * t), "B2": sp.conjugate(Z2) * sp.exp(-I * nu * t)}
+    # slow phases: X -> exp(i t), Y -> exp(i w t) (relative factors only), E1, E2
+    # with 1 - 2w = 2 nu - sigma1 (nu = px/2 - w, px = 1 + sigma1) and p2 - w = nu
+    wv = (1 + s1) / 2 - nu
+    sub = {"X": sp.exp(I * t), "Y": sp.exp(I * wv * t), "E1": sp.exp(I * s1 * t),
+           "E2": sp.exp(I * nu * t)}
+    s = solvability_internal12()["D1"]
+    dZ = {}
+    for name, rate in (("A1", s1), ("A2", nu)):
+        expr = 0
+        for k, v in s[name].terms.items():
+            term = v.subs(w, wv)
+            for g in GENS[1:]:
+                n = k[IDX[g]]
+                if n:
+                    term *= (A[g] if g in A else sub[g]) ** n
+            expr += term
+        # A' = (Z' + i rate Z) e^{i rate t}  ->  Z' = A' e^{-i rate t} - i rate Z
+        Z = Z1 if name == "A1" else Z2
+        dZ[name] = sp.expand(sp.powsimp(sp.expand(expr * sp.exp(-I * rate * t)), combine="exp")
+                             - I * rate * Z)
+        assert not dZ[name].has(t), ("not autonomous", name, dZ[name])
+    rhs = []
+    for name in ("A1", "A2"):
+        dz = dZ[name].subs(nu, (1 + s1) / 2 - w)   # back to w
+        rhs += [sp.expand(2 * sp.re(dz)), sp.expand(-2 * sp.im(dz))]
+    rhs = [sp.expand(r.subs(nu, (1 + s1) / 2 - w)) for r in rhs]
+    nu_w = (1 + s1) / 2 - w
+    q = sp.factor(rhs[0].coeff(u2).coeff(v2))
+    kappa = sp.factor(2 * rhs[2].coeff(u1).coeff(v2))
+    F1 = sp.factor(rhs[1].subs({u1: 0, v1: 0, u2: 0, v2: 0}))
+    F2 = sp.factor(rhs[3].subs({u1: 0, v1: 0, u2: 0, v2: 0}))
+    form = [-c1 / 2 * u1 - s1 * v1 + q * u2 * v2,
+            s1 * u1 - c1 / 2 * v1 - q / 2 * (u2**2 - v2**2) + F1,
+            -c2 / 2 * u2 - nu_w * v2 + kappa / 2 * (u1 * v2 - v1 * u2),
+            nu_w * u2 - c2 / 2 * v2 + kappa / 2 * (u1 * u2 + v1 * v2) + F2]
+    for r, f in zip(rhs, form):
+        assert sp.simplify(r - f) == 0, (r, f)
+    return {"rhs": form, "coefficients": {"q": q, "kappa": kappa, "F1": F1, "F2": F2}}
+
+
+def derive_set(resonances) -> dict[str, sp.Expr]:
+    """Coefficients of the slow flow for a resonance set, e.g. {"1~2w", "px~1"}.
+
+    Known sets: ``RESONANCE_SETS``; others raise ValueError naming them.
+    """
+    model = RESONANCE_SETS.get(frozenset(resonances))
+    if model == "primary":
+        return derive()
+    if model == "internal-1:2":
+        return internal12()["coefficients"]
+    known = ", ".join("{" + ", ".join(sorted(k)) + "}" for k in RESONANCE_SETS)
+    raise ValueError(f"resonance set {sorted(resonances)}: expected one of {known}")
+
+
+GENERATED = Path(__file__).resolve().parent.parent / "src" / "pendres" / "models" / "internal12_coefficients.py"
+
+
+def internal12_module() -> str:
+    """Text of src/pendres/models/internal12_coefficients.py (written with --write)."""
+    plain = {px: sp.Symbol("px"), rx: sp.Symbol("rx"), f2: sp.Symbol("f2"),
+             c1: sp.Symbol("c1"), c2: sp.Symbol("c2")}
+    c = {k: v.subs(plain) for k, v in internal12()["coefficients"].items()}
+    lines = [
+        '"""Coefficients of the internal-resonance slow flow (1 = 2w, px = 1).',
+        "",
+        "GENERATED by `python scripts/derive_slowflow.py --set 1~2w,px~1 --write`; do not edit.",
+        "The derivation and its checks are in that script (``internal12``); the slow flow is",
+        "",
+    ]
+    for name, f in zip(("u1", "v1", "u2", "v2"), internal12()["rhs"]):
+        lines.append(f"    {name}' = {f.subs(plain)}")
+    lines += ['"""', "", "from __future__ import annotations", ""]
+    args = {"q": "w", "kappa": "w", "F1": "rx, px", "F2": "f2, w"}
+    docs = {"q": "Coefficient of the swing's quadratic forcing of the z-mode, u2 v2 in u1'.",
+            "kappa": "Coefficient of the parametric coupling z phi in the swing's equations (x 2).",
+            "F1": "Kinematic forcing of the z-mode (v1').",
+            "F2": "Moment forcing of the swing (v2'), applied at p2 = px/2."}
+    for name in ("q", "kappa", "F1", "F2"):
+        expr = sp.pycode(c[name]).replace("math.", "")
+        lines += ["", f"def {name}({args[name]}):", f'    """{docs[name]}"""', f"    return {expr}", ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
 def main(argv=None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", default="px~1,p2~w",
+                    help="resonance set, comma separated: px~1,p2~w (primary, default) or 1~2w,px~1")
+    ap.add_argument("--write", action="store_true",
+                    help="for 1~2w,px~1: write src/pendres/models/internal12_coefficients.py")
+    args = ap.parse_args(argv)
+    chosen = frozenset(x.strip() for x in args.set.split(","))
+    try:
+        coeffs = derive_set(chosen)
+    except ValueError as exc:
+        print(f"Error: --set: {exc}", file=sys.stderr)
+        return 2
+    if RESONANCE_SETS[chosen] == "internal-1:2":
+        print("Complex modulation equations near 1 = 2w, px = 1 (eps = 1; X = exp(i tau),")
+        print("Y = exp(i w tau), E1 = exp(i sigma1 tau), E2 = exp(i (p2 - w) tau)):")
+        for lhs, name in (("2 i dA1/dtau", "A1"), ("2 i w dA2/dtau", "A2")):
+            print(f"  {lhs} =")
+            for mono, coeff in structure_internal12()[name].items():
+                print(f"      + ({coeff}) * {mono}")
+        print("\nCartesian slow flow (autonomous for p2 = px/2; nu = px/2 - w):")
+        for name, f in zip(("u1", "v1", "u2", "v2"), internal12()["rhs"]):
+            print(f"  {name}' = {f}")
+        print("\nCoefficients:")
+        for k, v in coeffs.items():
+            print(f"  {k:5s} = {v}")
+        if args.write:
+            GENERATED.write_text(internal12_module())
+            print(f"\nwrote {GENERATED}")
+        return 0
     print("Reconstituted complex modulation equations (eps = 1; A_j = a_j/2 exp(i psi_j),")
     print("B_j = conj(A_j), E_j = exp(i sigma_j tau)):")
     for lhs, name in (("2 i dA1/dtau", "A1"), ("2 i w dA2/dtau", "A2")):
@@ -304,7 +542,7 @@ def main(argv=None) -> int:
         for mono, coeff in structure()[name].items():
             print(f"      + ({coeff}) * {mono}")
     print("\nCubic coefficients of (44)-(47):")
-    for k, v in derive().items():
+    for k, v in coeffs.items():
         print(f"  {k:5s} = {v}")
     s = solvability()
     print("\nSecond-order solutions (30)-(31), X = exp(i tau), Y = exp(i w tau), Q = exp(i py tau):")
