@@ -50,12 +50,15 @@ rx, ry, f1, f2, c1, c2 = sp.symbols("r_x r_y f_1 f_2 c_1 c_2", positive=True)
 I = sp.I
 
 # generators of the Laurent polynomials, in a fixed order
-GENS = ("eps", "X", "Y", "Q", "R", "E1", "E2",
+GENS = ("eps", "X", "Y", "Q", "R", "P", "S", "E1", "E2",
         "A1", "B1", "A2", "B2",          # amplitudes and conjugates
         "P1", "PB1", "P2", "PB2",        # D1 of A1, B1, A2, B2 (unknown until solved)
         "S1", "SB1", "S2", "SB2")        # D2 of A1, B1, A2, B2 (unknown until solved)
 IDX = {g: i for i, g in enumerate(GENS)}
-FAST_RATES = {"X": sp.Integer(1), "Y": w, "Q": py, "R": p1}
+p2 = sp.Symbol("p_2", positive=True)
+# P = exp(i px tau0), S = exp(i p2 tau0): used only where px, p2 are generic (``denominators``);
+# the resonant models write exp(i px tau) = X E1 and exp(i p2 tau) = Y E2 instead
+FAST_RATES = {"X": sp.Integer(1), "Y": w, "Q": py, "R": p1, "P": px, "S": p2}
 CONJ = {"A1": "B1", "B1": "A1", "A2": "B2", "B2": "A2", "P1": "PB1", "PB1": "P1",
         "P2": "PB2", "PB2": "P2", "S1": "SB1", "SB1": "S1", "S2": "SB2", "SB2": "S2"}
 ORDER = 3   # highest power of eps kept (the primary model; a resonance set may choose another)
@@ -141,7 +144,7 @@ class Laurent:
         out = {}
         for k, v in self.terms.items():
             key = list(k)
-            for g in ("X", "Y", "Q", "R", "E1", "E2"):
+            for g in ("X", "Y", "Q", "R", "P", "S", "E1", "E2"):
                 key[IDX[g]] = -k[IDX[g]]
             for g, h in CONJ.items():
                 key[IDX[h]] = k[IDX[g]]
@@ -174,11 +177,20 @@ def _time_derivative(D1: dict, D2: dict):
 PRIMARY_SCALING = {"c": 2, "rx": 2, "ry": 2, "f1": 3, "f2": 3}
 
 
-def _residuals(z: Laurent, phi: Laurent, d, scaling=None, p2_gens=("Y", "E2")):
+def _cos(fast, slow):
+    """cos of the phase of the generator product fast * slow (slow may be None)."""
+    G = Laurent.gen
+    e = G(fast) * (G(slow) if slow else 1)
+    e_inv = G(fast, -1) * (G(slow, -1) if slow else 1)
+    return (e + e_inv) * sp.Rational(1, 2)
+
+
+def _residuals(z: Laurent, phi: Laurent, d, scaling=None, p2_gens=("Y", "E2"),
+               px_gens=("X", "E1")):
     """Left minus right sides of (13) and (14), Taylor expanded as in (16), to O(eps^order).
 
     ``scaling`` maps c (both dampings), rx, ry, f1, f2 to their power of eps; ``p2_gens``
-    the fast and slow generators whose product is exp(i p2 tau).
+    (``px_gens``) the fast and slow generators whose product is exp(i p2 tau) (exp(i px tau)).
     """
     G = Laurent.gen
     eps = G("eps")
@@ -186,11 +198,10 @@ def _residuals(z: Laurent, phi: Laurent, d, scaling=None, p2_gens=("Y", "E2")):
     ec, erx, ery, ef1, ef2 = (eps**k[n] for n in ("c", "rx", "ry", "f1", "f2"))
     sin_phi = phi - phi**3 * sp.Rational(1, 6)
     cos_phi = 1 - phi**2 * sp.Rational(1, 2)
-    cos_px = (G("X") * G("E1") + G("X", -1) * G("E1", -1)) * sp.Rational(1, 2)
+    cos_px = _cos(*px_gens)
     sin_py = (G("Q") - G("Q", -1)) * (1 / (2 * I))
     cos_p1 = (G("R") + G("R", -1)) * sp.Rational(1, 2)
-    fast, slow = p2_gens
-    cos_p2 = (G(fast) * G(slow) + G(fast, -1) * G(slow, -1)) * sp.Rational(1, 2)
+    cos_p2 = _cos(*p2_gens)
     zd, phid = d(z), d(phi)
     zdd, phidd = d(zd), d(phid)
     rz = (zdd + ec * c1 * zd - (1 + z) * phid**2 + z + w**2 * (1 - cos_phi)
@@ -200,6 +211,10 @@ def _residuals(z: Laurent, phi: Laurent, d, scaling=None, p2_gens=("Y", "E2")):
             - ery * ry * py**2 * (1 + z) * sin_py * cos_phi
             + erx * rx * px**2 * (1 + z) * cos_px * sin_phi - ef2 * f2 * cos_p2)
     return rz, rphi
+
+
+Z_KEY = (1, 0, 0, 0, 0, 0)     # fast key of exp(i tau): the z-mode
+PHI_KEY = (0, 1, 0, 0, 0, 0)   # fast key of exp(i w tau): the swing
 
 
 def _fast_key(k):
@@ -255,14 +270,14 @@ def solvability() -> dict:
     rz, rphi = _residuals(eps * z1, eps * phi1, d)
     assert not rz.eps_coeff(1).map_coeffs(sp.cancel).terms
     assert not rphi.eps_coeff(1).map_coeffs(sp.cancel).terms
-    sec_z, z2 = _split(rz.eps_coeff(2), 1, (1, 0, 0, 0))
-    sec_phi, phi2 = _split(rphi.eps_coeff(2), w**2, (0, 1, 0, 0))
+    sec_z, z2 = _split(rz.eps_coeff(2), 1, Z_KEY)
+    sec_phi, phi2 = _split(rphi.eps_coeff(2), w**2, PHI_KEY)
     dA1, dA2 = _solve_linear(sec_z, "P1"), _solve_linear(sec_phi, "P2")
     D1 = dict(phases, A1=dA1, B1=dA1.conj(), A2=dA2, B2=dA2.conj())
     d = _time_derivative(D1, D2)
     rz, rphi = _residuals(eps * z1 + eps**2 * z2, eps * phi1 + eps**2 * phi2, d)
-    sec3z, z3 = _split(rz.eps_coeff(3), 1, (1, 0, 0, 0))
-    sec3phi, phi3 = _split(rphi.eps_coeff(3), w**2, (0, 1, 0, 0))
+    sec3z, z3 = _split(rz.eps_coeff(3), 1, Z_KEY)
+    sec3phi, phi3 = _split(rphi.eps_coeff(3), w**2, PHI_KEY)
     D2 = {"A1": _solve_linear(sec3z, "S1"), "A2": _solve_linear(sec3phi, "S2")}
     return {"D1": {"A1": dA1, "A2": dA2}, "D2": D2, "z2": z2, "phi2": phi2,
             "z3": z3, "phi3": phi3}
@@ -312,6 +327,52 @@ def derive() -> dict[str, sp.Expr]:
             "gamma": sp.factor(_coefficient(rhs2, "A2*A2*B2") / (8 * w))}
 
 
+# --------------------------------------------------------------------------- resonance conditions
+
+@functools.lru_cache(maxsize=None)
+def denominators() -> frozenset:
+    """Every small denominator of the expansion with all excitation frequencies generic.
+
+    The derivation of ``solvability`` (the paper's orderings, to eps^3) with exp(i px tau)
+    and exp(i p2 tau) as fast exponentials of their own (P, S) instead of X E1, Y E2, so that
+    no excitation is assumed resonant.  The particular solutions z2, phi2, z3, phi3 then carry
+    denominators natural^2 - frequency^2; their linear factors that can vanish for positive
+    frequencies are the resonance conditions up to the order of the expansion.  Returns them
+    as sympy expressions (each zero at one resonance), normalised to a positive leading
+    coefficient in the order (px, p1, p2, py, w).
+    """
+    G = Laurent.gen
+    eps = G("eps")
+    z1 = G("A1") * G("X") + G("B1") * G("X", -1)
+    phi1 = G("A2") * G("Y") + G("B2") * G("Y", -1)
+    gens = {"px_gens": ("P", None), "p2_gens": ("S", None)}
+    D1 = dict(A1=G("P1"), B1=G("PB1"), A2=G("P2"), B2=G("PB2"))
+    D2 = dict(A1=G("S1"), B1=G("SB1"), A2=G("S2"), B2=G("SB2"))
+    rz, rphi = _residuals(eps * z1, eps * phi1, _time_derivative(D1, D2), **gens)
+    sec_z, z2 = _split(rz.eps_coeff(2), 1, Z_KEY)
+    sec_phi, phi2 = _split(rphi.eps_coeff(2), w**2, PHI_KEY)
+    dA1, dA2 = _solve_linear(sec_z, "P1"), _solve_linear(sec_phi, "P2")
+    D1 = dict(A1=dA1, B1=dA1.conj(), A2=dA2, B2=dA2.conj())
+    rz, rphi = _residuals(eps * z1 + eps**2 * z2, eps * phi1 + eps**2 * phi2,
+                          _time_derivative(D1, D2), **gens)
+    _, z3 = _split(rz.eps_coeff(3), 1, Z_KEY)
+    _, phi3 = _split(rphi.eps_coeff(3), w**2, PHI_KEY)
+    order = (px, p1, p2, py, w)
+    out = set()
+    for sol in (z2, phi2, z3, phi3):
+        for v in sol.terms.values():
+            for f, _ in sp.factor_list(sp.denom(sp.together(v)))[1]:
+                poly = sp.Poly(f, *order)
+                if poly.total_degree() != 1:
+                    continue
+                coeffs = [poly.coeff_monomial(x) for x in order] + [poly.coeff_monomial(1)]
+                if all(c >= 0 for c in coeffs) or all(c <= 0 for c in coeffs):
+                    continue   # cannot vanish for positive frequencies
+                lead = next(c for c in coeffs if c != 0)
+                out.add(sp.expand(f / lead))
+    return frozenset(out)
+
+
 # --------------------------------------------------------------------------- resonance sets
 #
 # The internal resonance 1 = 2w with the kinematic excitation px = 1 (model "internal-1:2").
@@ -351,7 +412,7 @@ def _split_near(residual: Laurent, natural2, base: tuple, ratio=sp.Rational(1, 2
     for k, v in residual.terms.items():
         fk = _fast_key(k)
         f_at = fk[0] + fk[1] * ratio
-        generic = fk[2] == 0 and fk[3] == 0
+        generic = not any(fk[2:])
         if generic and f_at == target:
             key = list(k)
             for g, b in zip(FAST_RATES, base):
@@ -382,8 +443,8 @@ def solvability_internal12() -> dict:
         rz, rphi = _residuals(eps * z1, eps * phi1, d, INTERNAL12_SCALING)
         assert not rz.eps_coeff(1).map_coeffs(sp.cancel).terms
         assert not rphi.eps_coeff(1).map_coeffs(sp.cancel).terms
-        sec_z, z2 = _split_near(rz.eps_coeff(2), 1, (1, 0, 0, 0))
-        sec_phi, phi2 = _split_near(rphi.eps_coeff(2), w**2, (0, 1, 0, 0))
+        sec_z, z2 = _split_near(rz.eps_coeff(2), 1, Z_KEY)
+        sec_phi, phi2 = _split_near(rphi.eps_coeff(2), w**2, PHI_KEY)
         return {"D1": {"A1": _solve_linear(sec_z, "P1"), "A2": _solve_linear(sec_phi, "P2")},
                 "z2": z2, "phi2": phi2}
     finally:

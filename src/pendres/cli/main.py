@@ -20,6 +20,7 @@ COMMANDS = {
     "steady": ("steady", "Every steady state of the slow flow and its stability (Fig. 3)."),
     "sweep": ("sweep", "Frequency-response curves: branches, stability and folds (Figs. 4-6)."),
     "map": ("map", "Two-parameter map of the number of steady and stable states."),
+    "resonances": ("resonances", "Every resonance condition, the scene's distance from it, the model covering it."),
 }
 
 
