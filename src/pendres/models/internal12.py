@@ -343,7 +343,8 @@ def _candidates(p):
         g = G[i, None] + H[i, None] * s
         det = np.abs(g)**2 - K[i, None]**2
         Li = L[i, None]
-        z2 = (-Li * np.conj(g) + K[i, None] * np.conj(Li)) / det
+        with np.errstate(invalid="ignore", divide="ignore"):
+            z2 = (-Li * np.conj(g) + K[i, None] * np.conj(Li)) / det
         Z2[i] = z2
         Z1[i] = (q[i, None] * z2**2 - F1h[i, None]) / D[i, None]
     # --- F2 = 0: trivial swing + saturated (coupled) states, each with +-Z2

@@ -1,0 +1,18 @@
+# Internal resonance 1 = 2w (model internal-1:2): saturation.  a1 and a2 against the
+# support amplitude rx at fixed detunings: below the threshold (rx = 2.7e-4 here) the swing
+# is at rest and a1 grows linearly with rx; above it a1 stays at the saturation value
+# c2 / |kappa| = 0.0133 while the swing takes every further increase (a2 ~ sqrt(rx)).
+# Checked against the full equations in tests/test_internal12.py (a1 constant to 0.3 %).
+#   pendres sweep configs/internal12_saturation.yaml --plot internal12_saturation.png
+model: internal-1:2
+params:
+  w: 0.5
+  px: 1.0
+  rx: 0.001        # swept
+  c1: 0.02
+  c2: 0.01
+sweep:
+  parameter: rx
+  from: 0.0
+  to: 0.002
+  num: 401
