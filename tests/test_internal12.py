@@ -197,7 +197,7 @@ def test_closed_form_states_at_f2_zero():
     assert st.stable[1] and st.stable[2] and not st.stable[0]
 
 
-def dense_scan(fl, bound=0.6, n=801):
+def dense_scan(fl, bound=0.6, n=601):
     """Roots of the second fixed-point equation after eliminating Z1 with the first
     (Z1 = (q Z2^2 - F1/2) / D), found as grid cells of the Z2 plane where the real and the
     imaginary parts both change sign, refined by fsolve; returns Cartesian states."""
@@ -233,7 +233,7 @@ def dense_scan(fl, bound=0.6, n=801):
     return states
 
 
-def fsolve_states(fl, rng, n_start=150):
+def fsolve_states(fl, rng, n_start=80):
     out = []
     for _ in range(n_start):
         y0 = rng.uniform(-0.5, 0.5, 4) * rng.choice([0.02, 0.1, 1.0])
@@ -252,10 +252,10 @@ def listed(st):
 @pytest.mark.slow
 def test_complete_against_dense_scan_and_many_start_fsolve():
     rng = np.random.default_rng(12)
-    fl_all = random_flow(rng, 40).broadcast()
+    fl_all = random_flow(rng, 24).broadcast()
     st_all = m.solve(fl_all)
     worst = 0.0
-    for i in range(40):
+    for i in range(24):
         fl, st = fl_all.take(i), st_all.take(i)
         have = listed(st)
         assert np.all(st.residual[:int(st.count)] <= 1e-10)

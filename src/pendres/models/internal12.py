@@ -268,179 +268,219 @@ def residual(y, fl: Flow):
 def _flat(fl: Flow):
     b = fl.broadcast()
     S = b.c1.shape
-    return {k: getattr(b, k).reshape(-1) for k in _FIELDS}, S
+    return [np.ascontiguousarray(getattr(b, k).reshape(-1), dtype=float) for k in _FIELDS], S
 
 
-def _polymul(a, b):
-    """Row-wise product of coefficient arrays (ascending powers), shapes (N, m), (N, n)."""
-    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1), dtype=np.result_type(a, b))
-    for i in range(a.shape[1]):
-        out[:, i:i + b.shape[1]] += a[:, i:i + 1] * b
-    return out
+@njit(cache=True)
+def _rhs1(y, p, out):
+    kernel(0.0, y, p, out)
 
 
-def polynomial(fl: Flow) -> np.ndarray:
-    """Coefficients of P(s), s = a2^2 / 4 = |Z2|^2, ascending powers, shape S + (6,)."""
-    p, S = _flat(fl)
-    return _poly_rows(p).reshape(S + (6,))
+@njit(cache=True)
+def _residual1(y, p):
+    """Scaled residual of one state (as ``residual``)."""
+    u1, v1, u2, v2 = abs(y[0]), abs(y[1]), abs(y[2]), abs(y[3])
+    h1, h2, s1, nu, F1, F2, q, k2 = (abs(0.5 * p[0]), abs(0.5 * p[1]), abs(p[2]), abs(p[3]),
+                                     abs(p[4]), abs(p[5]), abs(p[6]), abs(0.5 * p[7]))
+    sc0 = h1 * u1 + s1 * v1 + q * u2 * v2
+    sc1 = s1 * u1 + h1 * v1 + 0.5 * q * (u2 * u2 + v2 * v2) + F1
+    sc2 = h2 * u2 + nu * v2 + k2 * (u1 * v2 + v1 * u2)
+    sc3 = nu * u2 + h2 * v2 + k2 * (u1 * u2 + v1 * v2) + F2
+    r = np.empty(4)
+    _rhs1(y, p, r)
+    worst = 0.0
+    for i, sc in enumerate((sc0, sc1, sc2, sc3)):
+        v = abs(r[i]) / sc if sc > 0 else abs(r[i])
+        if v > worst:
+            worst = v
+    return worst
 
 
-def _complex_parts(p):
-    D = p["sigma1"] - 0.5j * p["c1"]
-    G = D * (p["nu"] - 0.5j * p["c2"])
-    H = p["kappa"] * p["q"]
-    K = -0.5 * p["kappa"] * p["F1"]
-    L = 0.5 * D * p["F2"]
-    return D, G, H, K, L
+@njit(cache=True)
+def _jacobian1(y, p, J):
+    u1, v1, u2, v2 = y[0], y[1], y[2], y[3]
+    h1, h2, s1, nu, q, k2 = 0.5 * p[0], 0.5 * p[1], p[2], p[3], p[6], 0.5 * p[7]
+    J[0, 0], J[0, 1], J[0, 2], J[0, 3] = -h1, -s1, q * v2, q * u2
+    J[1, 0], J[1, 1], J[1, 2], J[1, 3] = s1, -h1, -q * u2, q * v2
+    J[2, 0], J[2, 1], J[2, 2], J[2, 3] = k2 * v2, -k2 * u2, -h2 - k2 * v1, -nu + k2 * u1
+    J[3, 0], J[3, 1], J[3, 2], J[3, 3] = k2 * u2, k2 * v2, nu + k2 * u1, -h2 + k2 * v1
 
 
-def _poly_rows(p):
-    D, G, H, K, L = _complex_parts(p)
-    N = D.shape[0]
-    Gr, Gi = G.real, G.imag
-    m = np.stack([Gr**2 + Gi**2, 2 * Gr * H, H**2], -1)                 # |g|^2
-    L2 = L * L
-    reL2g = np.stack([L2.real * Gr + L2.imag * Gi, L2.real * H], -1)   # Re(L^2 conj g)
-    mk = m.copy()
-    mk[:, 0] -= K**2
-    P = np.zeros((N, 6))
-    absL2 = np.abs(L)**2
-    P[:, :3] += absL2[:, None] * m
-    P[:, 0] += absL2 * K**2
-    P[:, :2] -= 2 * K[:, None] * reL2g
-    P[:, 1:] -= _polymul(mk, mk)
-    return P
-
-
-def _roots_deg5(P):
-    """Complex roots of the degree-5 rows P (N, 6) (leading coefficient nonzero), (N, 5)."""
-    N = P.shape[0]
-    C = np.zeros((N, 5, 5))
-    C[:, np.arange(1, 5), np.arange(4)] = 1.0
-    C[:, :, -1] = -P[:, :5] / P[:, 5:6]
-    return np.linalg.eigvals(C)
-
-
-def _candidates(p):
-    """Candidate states (N, MAX_STATES, 4) Cartesian (NaN = empty) and the continuum flag."""
-    D, G, H, K, L = _complex_parts(p)
-    N = D.shape[0]
-    Z1 = np.full((N, MAX_STATES), np.nan + 0j)
-    Z2 = np.full((N, MAX_STATES), np.nan + 0j)
-    continuum = np.zeros(N, bool)
-    F1h, F2h = 0.5 * p["F1"], 0.5 * p["F2"]
-    q, kap, nu, h2 = p["q"], p["kappa"], p["nu"], 0.5 * p["c2"]
-    d0 = D == 0
-    l0 = (L == 0) & ~d0
-    gen = ~d0 & ~l0
-    # --- generic: the roots of P
-    if gen.any():
-        i = np.nonzero(gen)[0]
-        P = _poly_rows({k: v[i] for k, v in p.items()})
-        s = _roots_deg5(P)
-        real = (np.abs(s.imag) <= IMAG_TOL * (1 + np.abs(s))) & (s.real >= -IMAG_TOL)
-        s = np.where(real, np.maximum(s.real, 0.0), np.nan)
-        g = G[i, None] + H[i, None] * s
-        det = np.abs(g)**2 - K[i, None]**2
-        Li = L[i, None]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            z2 = (-Li * np.conj(g) + K[i, None] * np.conj(Li)) / det
-        Z2[i] = z2
-        Z1[i] = (q[i, None] * z2**2 - F1h[i, None]) / D[i, None]
-    # --- F2 = 0: trivial swing + saturated (coupled) states, each with +-Z2
-    if l0.any():
-        i = np.nonzero(l0)[0]
-        Z2[i, 0] = 0.0
-        Z1[i, 0] = -F1h[i] / D[i]
-        Gr, Gi, Hi, Ki = G[i].real, G[i].imag, H[i], K[i]
-        disc = Ki**2 - Gi**2
-        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
-        for j, sign in enumerate((1.0, -1.0)):
-            s = (-Gr + sign * root) / Hi
-            ok = (s > 0) & (Ki != 0) & ~((j == 1) & (root == 0))
-            g = G[i] + Hi * s
-            chi = 0.5 * np.angle(-Ki / np.where(ok, g, 1.0))
-            z2 = np.where(ok, np.sqrt(np.where(ok, s, 0.0)) * np.exp(1j * chi), np.nan)
-            for k, zz in ((1 + 2 * j, z2), (2 + 2 * j, -z2)):
-                Z2[i, k] = zz
-                Z1[i, k] = (q[i] * zz**2 - F1h[i]) / D[i]
-        # F1 = F2 = 0 with g(s) = 0 for some s > 0: a circle of fixed points
-        s0 = -Gr / Hi
-        continuum[i] = (Ki == 0) & (Gi == 0) & (s0 > 0)
-    # --- D = 0 (sigma1 = c1 = 0): q Z2^2 = F1/2
-    if d0.any():
-        i = np.nonzero(d0)[0]
-        r = np.sqrt(F1h[i] / q[i])
-        ok = r > 0
-        for k, zz in ((0, r), (1, -r)):
-            zz = np.where(ok, zz, np.nan) + 0j
-            Z2[i, k] = zz
-            Z1[i, k] = ((-1j * nu[i] - h2[i]) * zz - 1j * F2h[i]) / (1j * kap[i] * np.conj(zz))
-        continuum[i] = (F1h[i] == 0) & (F2h[i] == 0)
-    y = np.stack([2 * Z1.real, -2 * Z1.imag, 2 * Z2.real, -2 * Z2.imag], -1)
-    return y, continuum
-
-
-def _newton(y, p):
-    """Newton on the Cartesian equations, (M, 4) states with flat parameters p (M,)."""
-    fl = Flow(**p)
-    res = residual(y, fl)
-    for _ in range(NEWTON_STEPS):
-        active = (res > 1e-14) & np.isfinite(res)
-        if not active.any():
+@njit(cache=True)
+def _polish(y, p, steps):
+    """Newton on the Cartesian equations; a step is kept only if it lowers the residual."""
+    res = _residual1(y, p)
+    J = np.empty((4, 4))
+    r = np.empty(4)
+    for _ in range(steps):
+        if not res > 1e-15:
             break
-        J = jacobian(y, fl)
-        r = rhs(y, fl)
-        Js = np.where(active[:, None, None], J, np.eye(4))
-        try:
-            step = np.linalg.solve(Js, r[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            step = (np.linalg.pinv(Js) @ r[..., None])[..., 0]
-        trial = y - np.where(active[:, None], step, 0.0)
-        rt = residual(trial, fl)
-        better = rt < res
-        if not better.any():
+        _jacobian1(y, p, J)
+        _rhs1(y, p, r)
+        if abs(np.linalg.det(J)) < 1e-300:
             break
-        y = np.where(better[:, None], trial, y)
-        res = np.where(better, rt, res)
+        trial = y - np.linalg.solve(J, r)
+        rt = _residual1(trial, p)
+        if not rt < res:
+            break
+        y, res = trial, rt
     return y, res
+
+
+@njit(cache=True)
+def _state_rows(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol, residual_tol, newton_steps,
+                out, resid, continuum):
+    """Every steady state of each parameter row (see the module doc), polished, deduplicated
+    and sorted by (a2, a1, theta2): ``out (N, MAX_STATES, 4)`` Cartesian, NaN padded;
+    ``resid (N, MAX_STATES)``; ``continuum (N,)``."""
+    N = c1.shape[0]
+    M = out.shape[1]
+    p = np.empty(8)
+    Z1 = np.empty(M, np.complex128)
+    Z2 = np.empty(M, np.complex128)
+    C = np.zeros((5, 5))
+    kept = np.empty((M, 4))
+    kres = np.empty(M)
+    for n in range(N):
+        p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7] = (c1[n], c2[n], sigma1[n], nu[n], F1[n],
+                                                          F2[n], q[n], kappa[n])
+        D = sigma1[n] - 0.5j * c1[n]
+        G = D * (nu[n] - 0.5j * c2[n])
+        H = kappa[n] * q[n]
+        K = -0.5 * kappa[n] * F1[n]
+        L = 0.5 * D * F2[n]
+        F1h, F2h = 0.5 * F1[n], 0.5 * F2[n]
+        m = 0
+        continuum[n] = False
+        if D == 0:                      # sigma1 = c1 = 0: q Z2^2 = F1/2
+            if F1h > 0:
+                r = np.sqrt(F1h / q[n])
+                for zz in (r, -r):
+                    z2 = zz + 0j
+                    Z2[m] = z2
+                    Z1[m] = ((-1j * nu[n] - 0.5 * c2[n]) * z2 - 1j * F2h) / (1j * kappa[n] * np.conj(z2))
+                    m += 1
+            else:
+                continuum[n] = F2h == 0
+        elif L == 0:                    # f2 = 0: trivial swing + saturated pairs
+            Z2[m] = 0.0
+            Z1[m] = -F1h / D
+            m += 1
+            disc = K * K - G.imag * G.imag
+            if K != 0 and disc >= 0:
+                root = np.sqrt(disc)
+                for sign in (1.0, -1.0):
+                    if sign < 0 and root == 0:
+                        break
+                    s = (-G.real + sign * root) / H
+                    if s > 0:
+                        g = G + H * s
+                        z2 = np.sqrt(s) * np.exp(0.5j * np.angle(-K / g))
+                        for zz in (z2, -z2):
+                            Z2[m] = zz
+                            Z1[m] = (q[n] * zz * zz - F1h) / D
+                            m += 1
+            if K == 0 and G.imag == 0 and -G.real / H > 0:
+                continuum[n] = True
+        else:                           # generic: the real roots s >= 0 of P(s), degree 5
+            Gr, Gi = G.real, G.imag
+            m0, m1, m2 = Gr * Gr + Gi * Gi, 2 * Gr * H, H * H          # |g|^2
+            L2 = L * L
+            e0, e1 = L2.real * Gr + L2.imag * Gi, L2.real * H          # Re(L^2 conj g)
+            k0 = m0 - K * K                                           # |g|^2 - K^2
+            aL = abs(L) ** 2
+            P = np.zeros(6)
+            P[0] = aL * (m0 + K * K) - 2 * K * e0
+            P[1] = aL * m1 - 2 * K * e1 - k0 * k0
+            P[2] = aL * m2 - 2 * k0 * m1
+            P[3] = -(m1 * m1 + 2 * k0 * m2)
+            P[4] = -2 * m1 * m2
+            P[5] = -m2 * m2
+            C[:, :] = 0.0
+            for i in range(4):
+                C[i + 1, i] = 1.0
+            for i in range(5):
+                C[i, 4] = -P[i] / P[5]
+            roots = np.linalg.eigvals(C.astype(np.complex128))
+            for s in roots:
+                if abs(s.imag) <= imag_tol * (1 + abs(s)) and s.real >= -imag_tol:
+                    sr = max(s.real, 0.0)
+                    g = G + H * sr
+                    det = abs(g) ** 2 - K * K
+                    if det == 0:
+                        continue
+                    z2 = (-L * np.conj(g) + K * np.conj(L)) / det
+                    Z2[m] = z2
+                    Z1[m] = (q[n] * z2 * z2 - F1h) / D
+                    m += 1
+        # polish, keep converged, drop duplicates
+        nk = 0
+        for j in range(m):
+            y = np.array([2 * Z1[j].real, -2 * Z1[j].imag, 2 * Z2[j].real, -2 * Z2[j].imag])
+            if not np.all(np.isfinite(y)):
+                continue
+            y, res = _polish(y, p, newton_steps)
+            if not res <= residual_tol:
+                continue
+            tol = 1e-7 * (1 + np.max(np.abs(y)))
+            dup = False
+            for k in range(nk):
+                if np.max(np.abs(kept[k] - y)) <= tol:
+                    dup = True
+                    break
+            if not dup:
+                kept[nk] = y
+                kres[nk] = res
+                nk += 1
+        # insertion sort by (a2, a1, theta2)
+        for i in range(nk):
+            out[n, i] = kept[i]
+            resid[n, i] = kres[i]
+        for i in range(1, nk):
+            j = i
+            while j > 0 and _key_less(out[n, j], out[n, j - 1]):
+                tmp = out[n, j].copy()
+                out[n, j] = out[n, j - 1]
+                out[n, j - 1] = tmp
+                t = resid[n, j]
+                resid[n, j] = resid[n, j - 1]
+                resid[n, j - 1] = t
+                j -= 1
+        for i in range(nk, M):
+            out[n, i] = np.nan
+            resid[n, i] = np.nan
+
+
+@njit(cache=True)
+def _key_less(a, b):
+    ka = (np.hypot(a[2], a[3]), np.hypot(a[0], a[1]), np.arctan2(a[3], a[2]))
+    kb = (np.hypot(b[2], b[3]), np.hypot(b[0], b[1]), np.arctan2(b[3], b[2]))
+    return ka < kb
 
 
 def solve(fl: Flow) -> SteadyStates:
     """Every steady state of the 1:2 slow flow with its stability, for every parameter point
-    (shape S of the flow); slots S + (MAX_STATES,), NaN padded, sorted by a2 then a1."""
-    p, S = _flat(fl)
-    N = p["c1"].shape[0]
-    y, continuum = _candidates(p)
-    row, slot = np.nonzero(np.isfinite(y).all(-1))
-    sub = {k: v[row] for k, v in p.items()}
-    ys, res = _newton(y[row, slot], sub)
-    ok = res <= RESIDUAL_TOL
-    table = np.full((N, MAX_STATES, 5), np.nan)
-    polar = np.stack([np.hypot(ys[:, 0], ys[:, 1]), np.arctan2(ys[:, 1], ys[:, 0]),
-                      np.hypot(ys[:, 2], ys[:, 3]), np.arctan2(ys[:, 3], ys[:, 2]), res], -1)
-    table[row[ok], slot[ok]] = polar[ok]
-    cart = np.full((N, MAX_STATES, 4), np.nan)
-    cart[row[ok], slot[ok]] = ys[ok]
-    # merge duplicates (a double root at a fold, found twice): same Cartesian state
-    scale = 1e-7 * (1.0 + np.nanmax(np.abs(cart), axis=(1, 2), initial=0.0))
-    for a in range(MAX_STATES):
-        for b in range(a + 1, MAX_STATES):
-            dup = np.max(np.abs(cart[:, a] - cart[:, b]), axis=-1) <= scale
-            table[dup, b] = np.nan
-            cart[dup, b] = np.nan
-    rows = np.arange(N)[:, None]
-    order = np.lexsort((table[..., 3], table[..., 0], table[..., 2]), axis=-1)
-    table, cart = table[rows, order], cart[rows, order]
-    found = np.isfinite(table[..., 2])
+    (shape S of the flow); slots S + (MAX_STATES,), NaN padded, sorted by a2 then a1.
+
+    Candidates, polishing and ordering run in one compiled loop over the points
+    (``_state_rows``); the eigenvalues and the Routh-Hurwitz test in one batched call.
+    """
+    cols, S = _flat(fl)
+    N = cols[0].shape[0]
+    cart = np.empty((N, MAX_STATES, 4))
+    resid = np.empty((N, MAX_STATES))
+    continuum = np.empty(N, np.bool_)
+    _state_rows(*cols, IMAG_TOL, RESIDUAL_TOL, NEWTON_STEPS, cart, resid, continuum)
+    found = np.isfinite(resid)
+    a1, a2 = np.hypot(cart[..., 0], cart[..., 1]), np.hypot(cart[..., 2], cart[..., 3])
+    th1, th2 = np.arctan2(cart[..., 1], cart[..., 0]), np.arctan2(cart[..., 3], cart[..., 2])
     r2, s2 = np.nonzero(found)
-    st = stability.of_jacobian(jacobian(cart[r2, s2], Flow(**{k: v[r2] for k, v in p.items()})))
+    st = stability.of_jacobian(jacobian(cart[r2, s2], Flow(*(c[r2] for c in cols))))
     stable = np.zeros((N, MAX_STATES), bool)
     marginal, rh = stable.copy(), stable.copy()
     lam = np.full((N, MAX_STATES, 4), np.nan + 0j)
     stable[r2, s2], marginal[r2, s2], rh[r2, s2], lam[r2, s2] = (
         st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
-    a1, th1, a2, th2, resid = (table[..., k] for k in range(5))
 
     def shaped(x):
         return x.reshape(S + x.shape[1:])
