@@ -186,15 +186,16 @@ def test_closed_form_states_at_f2_zero():
     P = Params(w=0.5, c1=0.01, c2=0.01, rx=2e-3, px=1.01)
     fl = m.flow(P)
     st = m.solve(fl)
-    assert int(st.count) == 3
-    n = int(st.count)
+    assert int(st.count) == 2     # the coupled state's mirror image (theta2 + pi) not listed
     D = np.hypot(0.01, 0.005)
     assert st.a1[0] == pytest.approx(fl.F1 / D, rel=1e-12) and st.a2[0] == 0
     nu = 1.01 / 2 - 0.5
-    np.testing.assert_allclose(st.a1[1:n], np.sqrt(4 * nu**2 + 0.01**2) / 0.75, rtol=1e-12)
-    # the two coupled states differ by pi in theta2 only
-    assert abs(abs(st.theta2[1] - st.theta2[2]) - np.pi) < 1e-9
-    assert st.stable[1] and st.stable[2] and not st.stable[0]
+    assert st.a1[1] == pytest.approx(np.sqrt(4 * nu**2 + 0.01**2) / 0.75, rel=1e-12)
+    assert abs(st.theta2[1]) <= np.pi / 2
+    mirror = np.array([st.a1[1] * np.cos(st.theta1[1]), st.a1[1] * np.sin(st.theta1[1]),
+                       -st.a2[1] * np.cos(st.theta2[1]), -st.a2[1] * np.sin(st.theta2[1])])
+    assert m.residual(mirror, fl) < 1e-12
+    assert st.stable[1] and not st.stable[0]
 
 
 def dense_scan(fl, bound=0.6, n=601):
@@ -263,6 +264,8 @@ def test_complete_against_dense_scan_and_many_start_fsolve():
         for y in found:
             if np.hypot(y[2], y[3]) > 1.0:
                 continue
+            if fl.F2 == 0 and (y[2] < 0 or (y[2] == 0 and y[3] < 0)):
+                y = np.array([y[0], y[1], -y[2], -y[3]])   # listed as its mirror image
             d = np.max(np.abs(have - y), axis=-1) if len(have) else np.array([np.inf])
             worst = max(worst, d.min())
             assert d.min() <= 1e-7 * (1 + np.max(np.abs(y))), (i, y, have)
@@ -299,8 +302,10 @@ def test_stability_verdicts_agree_and_match_eigenvalues():
 def test_degenerate_cases():
     # D = 0 (sigma1 = c1 = 0): Z2 = +-sqrt(F1/(2q))
     st = m.solve(m.flow(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0)))
-    assert int(st.count) == 2
-    np.testing.assert_allclose(st.a2[:2], 2 * np.sqrt(0.5 * 1e-3 / 2 / (3 / 16)), rtol=1e-12)
+    assert int(st.count) == 1     # and its mirror image
+    assert st.a2[0] == pytest.approx(2 * np.sqrt(0.5 * 1e-3 / 2 / (3 / 16)), rel=1e-12)
+    st = m.solve(m.flow(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0, f2=1e-4, p2=0.5)))
+    assert int(st.count) == 2     # the moment breaks the mirror symmetry
     # no forcing, damped: only the rest state
     st = m.solve(m.flow(Params(w=0.5, c1=0.01, c2=0.01, px=1.01)))
     assert int(st.count) == 1 and st.a1[0] == 0 and st.a2[0] == 0 and not st.continuum
@@ -448,5 +453,5 @@ def test_saturation_scene_shows_saturation():
 # --------------------------------------------------------------------------- resonances
 
 def test_model_lists_its_resonances():
-    assert set(m.INTERNAL12.resonances) <= set(resonances.BY_KEY)
-    assert set(m.INTERNAL12.resonances) <= set(resonances.COVERED_BY[m.NAME])
+    assert set(m.RESONANCE_KEYS) <= set(resonances.BY_KEY)
+    assert set(m.RESONANCE_KEYS) == set(resonances.COVERED_BY[m.NAME])

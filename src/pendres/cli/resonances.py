@@ -7,19 +7,19 @@ import json
 
 import click
 
-from . import options
+from . import common
 
 
-@click.command("resonances", cls=options.OneLineCommand)
-@options.scene_argument
-@options.set_option
-@options.format_option
-@options.guarded
+@click.command("resonances", cls=common.OneLineCommand)
+@common.scene_argument
+@common.set_option
+@common.format_option
+@common.guarded
 def command(scene, overrides, fmt):
     """Every resonance condition of eqs. (13)-(14) with SCENE's distance from it."""
-    sc = options.load(scene, overrides)
+    sc = common.load(scene, overrides)
     from .. import resonances
-    model = getattr(sc, "model", None) or "primary"
+    model = sc.model
     rows = resonances.table(sc.params)
     if fmt == "json":
         click.echo(json.dumps({"model": model, "near_width": resonances.NEAR,

@@ -7,10 +7,11 @@ to :data:`MODELS`; the scene key ``model`` picks it (default ``primary``).
 from __future__ import annotations
 
 from .base import Model, Resonance
+from .internal12 import INTERNAL12
 from .primary import PRIMARY
 
 #: name -> model; the scene key ``model`` is one of these names.
-MODELS = {"primary": PRIMARY}
+MODELS = {"primary": PRIMARY, "internal-1:2": INTERNAL12}
 
 DEFAULT = "primary"
 
@@ -26,4 +27,4 @@ def get(name: str | Model | None = None) -> Model:
         raise SceneError("model", name, "one of " + ", ".join(MODELS)) from None
 
 
-__all__ = ["MODELS", "DEFAULT", "Model", "Resonance", "PRIMARY", "get"]
+__all__ = ["MODELS", "DEFAULT", "Model", "Resonance", "PRIMARY", "INTERNAL12", "get"]

@@ -47,9 +47,11 @@ whose solution must have |Z2|^2 = s:
 a polynomial of degree 5 (leading coefficient -H^4 != 0).  Every real root s >= 0 gives one
 state.  Degenerate cases, exact: F2 = 0 (L = 0): the trivial-swing state Z2 = 0,
 Z1 = -F1/(2D), and the coupled states |g(s)| = |K| (a quadratic: the swing's amplitude
-saturates the spring's at a1 = 2 sqrt(4 nu^2 + c2^2) / (2 - w)), each with Z2 and -Z2 (the
-swing's phase is fixed only modulo pi: two distinct fixed points); D = 0 (sigma1 = c1 = 0):
-Z2 = +-sqrt(F1/(2q)).  A continuum of fixed points (F1 = F2 = 0 with an undamped resonant
+saturates the spring's at a1 = 2 sqrt(4 nu^2 + c2^2) / (2 - w)); D = 0 (sigma1 = c1 = 0):
+Z2 = +-sqrt(F1/(2q)).  Mirror images: with f2 = 0 the equations are invariant under
+phi -> -phi, so every state with a2 > 0 has a mirror image Z2 -> -Z2 (theta2 + pi), the same
+motion reflected; only the representative with |theta2| <= pi/2 is listed ("complete up to
+the mirror image").  A continuum of fixed points (F1 = F2 = 0 with an undamped resonant
 mode) is flagged.  Every state is polished by Newton on the Cartesian equations.
 """
 
@@ -69,7 +71,7 @@ from . import internal12_coefficients as _coef
 
 NAME = "internal-1:2"
 
-#: Root slots: 5 roots of P (generic), or 1 + 2 x 2 (F2 = 0), or 2 (D = 0).
+#: Root slots: 5 roots of P (generic), or 1 + 2 (F2 = 0, mirror images not listed), or 2 (D = 0).
 MAX_STATES = 5
 
 #: The model holds near 1 = 2w: |w - 1/2| at most this (its detuning 1 - 2w is treated
@@ -355,8 +357,8 @@ def _state_rows(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol, residual_tol, ne
         if D == 0:                      # sigma1 = c1 = 0: q Z2^2 = F1/2
             if F1h > 0:
                 r = np.sqrt(F1h / q[n])
-                for zz in (r, -r):
-                    z2 = zz + 0j
+                for jj in range(1 if F2h == 0 else 2):   # f2 = 0: one of the mirror pair
+                    z2 = (r if jj == 0 else -r) + 0j
                     Z2[m] = z2
                     Z1[m] = ((-1j * nu[n] - 0.5 * c2[n]) * z2 - 1j * F2h) / (1j * kappa[n] * np.conj(z2))
                     m += 1
@@ -376,10 +378,11 @@ def _state_rows(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol, residual_tol, ne
                     if s > 0:
                         g = G + H * s
                         z2 = np.sqrt(s) * np.exp(0.5j * np.angle(-K / g))
-                        for zz in (z2, -z2):
-                            Z2[m] = zz
-                            Z1[m] = (q[n] * zz * zz - F1h) / D
-                            m += 1
+                        if z2.real < 0 or (z2.real == 0 and z2.imag < 0):
+                            z2 = -z2            # the representative with |theta2| <= pi/2
+                        Z2[m] = z2              # (-z2, its mirror image, is not listed)
+                        Z1[m] = (q[n] * z2 * z2 - F1h) / D
+                        m += 1
             if K == 0 and G.imag == 0 and -G.real / H > 0:
                 continuum[n] = True
         else:                           # generic: the real roots s >= 0 of P(s), degree 5
@@ -545,32 +548,53 @@ def reconstruct(params, slow, t, add_forced: bool = True):
 
 # --------------------------------------------------------------------------- model object
 
-class Internal12Model:
-    """The model object of the slow-flow model interface (``pendres.models``)."""
+#: Scene parameters the 1:2 slow flow, and so every steady state, does not depend on.
+IGNORED = {
+    "p1": "the steady states do not depend on p1: the force f1 enters model internal-1:2 only "
+          "as a non-resonant forced response",
+    "f1": "the steady states do not depend on f1: it enters model internal-1:2 only as a "
+          "non-resonant forced response",
+    "py": "the steady states do not depend on py: the support motion ry enters model "
+          "internal-1:2 only as a non-resonant forced response",
+    "ry": "the steady states do not depend on ry: it enters model internal-1:2 only as a "
+          "non-resonant forced response",
+    "p2": "p2 is tied to px in model internal-1:2 (the moment f2 acts at p2 = px/2); sweep px "
+          "or sigma1",
+    "sigma2": "model internal-1:2 has no sigma2: the swing's detuning is nu = px/2 - w; sweep "
+              "px, sigma1 or w",
+}
 
-    name = NAME
-    description = ("internal resonance 1 = 2w with the vertical support motion at px = 1 "
-                   "(quadratic slow flow; swing at px/2)")
-    state_names = ("u1", "v1", "u2", "v2")
-    amplitudes = ("a1", "a2")
-    phases = ("theta1", "theta2")
-    parameters = PARAMETERS
-    coefficient_sets = COEFFICIENT_SETS
-    valid_max = {"a1": VALID_A1_MAX, "a2": VALID_A2_MAX}
-    resonances = ("1~2w", "px~1", "p2~w")
-    max_states = MAX_STATES
-    Flow = Flow
-
-    check = staticmethod(check)
-    flow = staticmethod(flow)
-    rhs = staticmethod(rhs)
-    jacobian = staticmethod(jacobian)
-    kernel = staticmethod(kernel)
-    parameter_vector = staticmethod(parameter_vector)
-    solve = staticmethod(solve)
-    residual = staticmethod(residual)
-    initial_state = staticmethod(initial_state)
-    reconstruct = staticmethod(reconstruct)
+#: Keys of pendres.resonances.CONDITIONS this model is derived for.
+RESONANCE_KEYS = ("1~2w", "px~1", "px~2w", "p2~w")
 
 
-INTERNAL12 = Internal12Model()
+def _model():
+    from .base import Model, Resonance
+    return Model(
+        name=NAME,
+        description="internal resonance 1 = 2w with the vertical support motion at px ~ 1 "
+                    "(autoparametric; quadratic slow flow, the swing at px/2)",
+        state_names=("u1", "v1", "u2", "v2"),
+        amplitudes=("a1", "a2"),
+        phases=("theta1", "theta2"),
+        parameters=PARAMETERS,
+        coefficient_sets=COEFFICIENT_SETS,
+        valid_max={"a1": VALID_A1_MAX, "a2": VALID_A2_MAX},
+        resonances=(Resonance("1 = 2w", "w", "internal: the spring mode excites the swing"),
+                    Resonance("px = 1 + sigma1", "sigma1", "rx (vertical support motion)"),
+                    Resonance("p2 = px/2", "px", "f2 (moment on the swing), at p2 = px/2 only")),
+        check=check,
+        flow=flow,
+        rhs=rhs,
+        jacobian=jacobian,
+        parameter_vector=parameter_vector,
+        solve=solve,
+        residual=residual,
+        initial_state=initial_state,
+        reconstruct=reconstruct,
+        ignored=IGNORED,
+        _kernel=kernel,
+    )
+
+
+INTERNAL12 = _model()
