@@ -168,10 +168,7 @@ def test_check_refuses_what_the_model_does_not_describe():
         m.flow(Params(w=0.5, f2=1e-3, p2=0.52, px=1.0))
     m.flow(Params(w=0.5, f2=1e-3, p2=0.505, px=1.01))     # p2 = px/2: accepted
     m.flow(Params(w=0.5, f2=0.0, p2=0.9, px=1.01))        # no moment: p2 irrelevant
-    with pytest.raises(OutsideValidityError, match=r"params.p1"):
-        m.flow(Params(w=0.5, f1=1e-3, p1=1.02))
-    with pytest.raises(OutsideValidityError, match=r"params.py"):
-        m.flow(Params(w=0.5, ry=1e-3, py=1.49))
+    m.flow(Params(w=0.5, f1=1e-3, p1=1.02))     # near p1 = 1: warned about, not refused
     with pytest.raises(SceneError, match="coefficients"):
         m.flow(Params(w=0.5), coefficients="paper")
     with pytest.raises(OutsideValidityError):

@@ -122,9 +122,16 @@ def guarded(f):
     return wrapper
 
 
-def load(scene: str, overrides):
+def load(scene: str, overrides, warn_resonances: bool = False):
+    """The scene; with ``warn_resonances`` one ``Warning:`` line on stderr per resonance the
+    scene is near that its slow-flow model does not cover (``pendres.resonances``)."""
     from ..config import load_scene
-    return load_scene(scene, overrides)
+    sc = load_scene(scene, overrides)
+    if warn_resonances:
+        from ..resonances import warning_lines
+        for line in warning_lines(sc.params, sc.model):
+            click.echo(line, err=True)
+    return sc
 
 
 @contextlib.contextmanager

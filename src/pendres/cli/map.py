@@ -34,7 +34,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, overrides, output, p
     """
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))

@@ -29,7 +29,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
     """
     common.check_outputs(output, plot)
     common.check_outputs(energy_plot=energy_plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     from ..modulation import compare_scene, modulate_scene
 
     if compare:

@@ -20,7 +20,7 @@ from . import common
 def command(scene, all_roots, overrides, output, plot, fmt):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     from ..models import get
     model = get(sc.model)
     flow = model.flow(sc.params, sc.coefficients)

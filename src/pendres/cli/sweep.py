@@ -32,7 +32,7 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     from .. import sweeps
     from .axes import parse_family, resolve_axis
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)

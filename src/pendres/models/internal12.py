@@ -26,8 +26,7 @@ px (the z-mode) or px/2 (the swing).  The moment f2 cos(p2 tau) therefore enters
 p2 = px/2 (checked to 1e-9); with f2 > 0 at any other p2 the scene is refused with that
 reason.  f1 (at p1) and ry (at py) enter the eps^2 equations only as non-resonant forced
 responses, which ``initial_state`` / ``reconstruct`` take out / add back as the primary model
-does; p1 near 1, px/2 or w and py near w, 1 - w, 1 + w, 1 (resonances of the spring or the
-swing) are refused.  The parametric term rx px^2 cos(px tau) sin(phi) of (14) is O(eps^3)
+does; near their resonances (p1 = 1, py = w, ...: ``pendres.resonances``) the commands warn.  The parametric term rx px^2 cos(px tau) sin(phi) of (14) is O(eps^3)
 in these orderings and is left out (it is smaller than the quadratic coupling by a factor
 of order c1).
 
@@ -80,9 +79,6 @@ W_GAP = 0.1
 
 #: p2 must equal px/2 to this absolute tolerance when f2 > 0 (autonomy).
 P2_TOL = 1e-9
-
-#: Half-width of the bands around the resonances of the non-resonant excitations f1, ry.
-EXCITATION_GAP = 0.05
 
 #: Companion eigenvalues s are real candidates when |Im s| <= IMAG_TOL * (1 + |s|) ...
 IMAG_TOL = 1e-5
@@ -142,20 +138,6 @@ def check(params) -> None:
             f"params.p2: got {params.p2:g}, expected p2 = px/2 = {px / 2:g} when f2 > 0 for "
             f"model {NAME}: a moment at any other frequency makes the slow flow "
             "non-autonomous (the swing responds at px/2)")
-    g = EXCITATION_GAP
-    if params.f1 > 0:
-        for target, what in ((1.0, "1 (the spring's frequency)"), (px / 2, "px/2"), (w, "w")):
-            if abs(params.p1 - target) < g:
-                raise OutsideValidityError(
-                    f"params.p1: got {params.p1:g}, expected p1 at least {g:g} away from {what} "
-                    f"when f1 > 0: model {NAME} treats the f1 excitation as non-resonant")
-    if params.ry > 0:
-        for target, what in ((w, "w"), (abs(1 - w), "|1 - w|"), (1 + w, "1 + w"),
-                             (1.0, "1")):
-            if abs(params.py - target) < g:
-                raise OutsideValidityError(
-                    f"params.py: got {params.py:g}, expected py at least {g:g} away from {what} "
-                    f"when ry > 0: model {NAME} treats the ry excitation as non-resonant")
 
 
 #: The scene parameters the slow flow depends on (what sweeps and maps may vary).
@@ -164,7 +146,9 @@ PARAMETERS = ("sigma1", "px", "w", "c1", "c2", "rx", "f2")
 
 def flow(params, coefficients: str = "derived", **overrides) -> Flow:
     """The slow flow of a :class:`~pendres.params.Params`; ``overrides`` replace parameters
-    (sigma1 or px, w, c1, c2, rx, f2) by arrays, so one Flow describes a sweep or a grid."""
+    (sigma1 or px, w, c1, c2, rx, f2) by arrays, so one Flow describes a sweep or a grid.
+    The moment f2 acts at p2 = px/2 (checked for the scene's own values); along a sweep of
+    px or sigma1 its frequency follows px/2."""
     if coefficients not in COEFFICIENT_SETS:
         raise SceneError("coefficients", coefficients,
                          "one of " + ", ".join(COEFFICIENT_SETS) + f" for model {NAME}")
