@@ -452,3 +452,39 @@ def test_saturation_scene_shows_saturation():
 def test_model_lists_its_resonances():
     assert set(m.RESONANCE_KEYS) <= set(resonances.BY_KEY)
     assert set(m.RESONANCE_KEYS) == set(resonances.COVERED_BY[m.NAME])
+
+
+# --------------------------------------------------------------------------- through the CLI
+
+def _cli(*args):
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
+                          text=True, env=env, cwd=ROOT)
+
+
+@pytest.mark.slow
+def test_cli_steady_sweep_and_modulate_run_the_model():
+    import json
+    r = _cli("steady", "configs/internal12_saturation.yaml", "--all-roots", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    roots = json.loads(r.stdout)["roots"]
+    assert {"a1", "a2", "theta1", "theta2", "stable"} <= set(roots[0])
+    fl = m.flow(Params(w=0.5, px=1.0, rx=0.001, c1=0.02, c2=0.01))
+    sat = float(m.saturation_amplitude(fl))
+    assert [x["stable"] for x in roots] == [False, True]
+    assert roots[1]["a1"] == pytest.approx(sat, rel=1e-12)
+    r = _cli("sweep", "configs/internal12_sweep.yaml", "--num", "201", "--format", "json", "-q")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["points"]) == 201 and out["folds"]
+    r = _cli("modulate", "configs/internal12_exchange.yaml", "--compare", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["E1"] <= 0.02 and out["E2"] <= 0.02
+    r = _cli("steady", "configs/internal12_sweep.yaml", "--set", "params.f2=0.001",
+             "--set", "params.p2=0.7")
+    assert r.returncode == 2 and r.stderr.startswith("Error: params.p2")
+    assert r.stderr.count("\n") == 1

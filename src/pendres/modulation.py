@@ -370,7 +370,13 @@ def _time_of(scene) -> TimeGrid:
 
 
 def modulate_scene(scene, **kwargs) -> Modulation:
-    """:func:`modulate` on a :class:`~pendres.params.Scene`."""
+    """:func:`modulate` on a :class:`~pendres.params.Scene` (other models than the primary
+    one: ``pendres.models.integration.modulate`` through the model interface)."""
+    if getattr(scene, "model", "primary") != "primary":
+        from .models import get
+        from .models.integration import modulate as modulate_model
+        return modulate_model(get(scene.model), scene.params, scene.initial, _time_of(scene),
+                              scene.coefficients, scene.solver, **kwargs)
     return modulate(scene.params, scene.initial, _time_of(scene), scene.coefficients,
                     scene.solver, **kwargs)
 
