@@ -9,8 +9,8 @@ params:
   w: 0.5           # exact internal resonance 1 = 2w
   px: 1.0          # sigma1 = 0: vertical support motion at the spring's frequency
   rx: 0.001        # 3.75 x the threshold 2.67e-4 of the swing's instability
-  c1: 0.02
-  c2: 0.01
+  c1: 0.02         # light damping of the spring mode (not from the paper: the 1:2 case is not analysed there)
+  c2: 0.01         # light damping of the swing; sets the saturation value c2/|kappa| at nu = 0
 initial:
   z: 0.0
   zdot: 0.0

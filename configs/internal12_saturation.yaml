@@ -6,11 +6,11 @@
 #   pendres sweep configs/internal12_saturation.yaml --plot internal12_saturation.png
 model: internal-1:2
 params:
-  w: 0.5
+  w: 0.5           # exact internal resonance 1 = 2w
   px: 1.0
   rx: 0.001        # swept
-  c1: 0.02
-  c2: 0.01
+  c1: 0.02         # light damping of the spring mode (not from the paper: the 1:2 case is not analysed there)
+  c2: 0.01         # light damping of the swing; sets the saturation value c2/|kappa| at nu = 0
 sweep:
   parameter: rx
   from: 0.0

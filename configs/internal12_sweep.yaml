@@ -7,11 +7,11 @@
 #   pendres sweep configs/internal12_sweep.yaml --plot internal12_sweep.png
 model: internal-1:2
 params:
-  w: 0.5
+  w: 0.5           # exact internal resonance 1 = 2w
   sigma1: 0.0      # swept
   rx: 0.002        # 7.5 x the threshold at sigma1 = 0
-  c1: 0.02
-  c2: 0.01
+  c1: 0.02         # light damping of the spring mode (not from the paper: the 1:2 case is not analysed there)
+  c2: 0.01         # light damping of the swing; sets the saturation value c2/|kappa| at nu = 0
 sweep:
   parameter: sigma1
   from: -0.06
