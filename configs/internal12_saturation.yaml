@@ -7,7 +7,7 @@
 model: internal-1:2
 params:
   w: 0.5           # exact internal resonance 1 = 2w
-  px: 1.0
+  px: 1.0          # sigma1 = 0: vertical support motion at the spring's frequency
   rx: 0.001        # swept
   c1: 0.02         # light damping of the spring mode (not from the paper: the 1:2 case is not analysed there)
   c2: 0.01         # light damping of the swing; sets the saturation value c2/|kappa| at nu = 0
