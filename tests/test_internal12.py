@@ -32,7 +32,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
-from pendres import resonances, stability
+from pendres import resonances
 from pendres.errors import OutsideValidityError, SceneError
 from pendres.models import internal12 as m
 from pendres.params import Initial, Outputs, Params, SolverOptions, TimeGrid
@@ -51,12 +51,14 @@ def derivation():
 
 # --------------------------------------------------------------------------- derivation
 
+@pytest.mark.slow
 def test_generated_coefficients_are_the_derivation(derivation):
     """The model's coefficient module is exactly what the script writes."""
     text = (ROOT / "src" / "pendres" / "models" / "internal12_coefficients.py").read_text()
     assert text == derivation.internal12_module()
 
 
+@pytest.mark.slow
 def test_derivation_structure_and_reciprocity(derivation):
     """Only the terms of the classic autoparametric normal form appear, nothing from ry, f1;
     and, the system being Lagrangian, at w = 1/2 the coupling of 2i w A2' (A1 B2) is twice
