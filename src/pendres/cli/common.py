@@ -128,7 +128,13 @@ def load(scene: str, overrides, warn_resonances: bool = False):
     from ..config import load_scene
     sc = load_scene(scene, overrides)
     if warn_resonances:
+        from ..errors import PendresError
+        from ..models import get
         from ..resonances import warning_lines
+        try:
+            get(sc.model).check(sc.params)
+        except PendresError:
+            return sc       # the command refuses the scene: its one error line, no warnings
         for line in warning_lines(sc.params, sc.model):
             click.echo(line, err=True)
     return sc

@@ -65,8 +65,11 @@ from numba import njit
 
 from .. import stability
 from ..errors import OutsideValidityError, SceneError
-from ..steady import RESIDUAL_TOL, VALID_A1_MAX, VALID_A2_MAX, SteadyStates
 from . import internal12_coefficients as _coef
+from .primary import VALID_MAX   # the amplitude bounds of the expansion, as for (44)-(47)
+
+# A polished candidate is a steady state when its scaled residual is at most
+# pendres.steady.RESIDUAL_TOL (imported in ``solve``, at call time, to keep imports acyclic).
 
 NAME = "internal-1:2"
 
@@ -80,9 +83,8 @@ W_GAP = 0.1
 #: p2 must equal px/2 to this absolute tolerance when f2 > 0 (autonomy).
 P2_TOL = 1e-9
 
-#: Companion eigenvalues s are real candidates when |Im s| <= IMAG_TOL * (1 + |s|) ...
+#: Companion eigenvalues s are real candidates when |Im s| <= IMAG_TOL * (1 + |s|).
 IMAG_TOL = 1e-5
-#: ... and a polished state is kept when its scaled residual is at most RESIDUAL_TOL.
 
 NEWTON_STEPS = 6
 
@@ -452,6 +454,7 @@ def solve(fl: Flow) -> SteadyStates:
     Candidates, polishing and ordering run in one compiled loop over the points
     (``_state_rows``); the eigenvalues and the Routh-Hurwitz test in one batched call.
     """
+    from ..steady import RESIDUAL_TOL, SteadyStates
     cols, S = _flat(fl)
     N = cols[0].shape[0]
     cart = np.empty((N, MAX_STATES, 4))
@@ -476,7 +479,7 @@ def solve(fl: Flow) -> SteadyStates:
         a1=shaped(a1), a2=shaped(a2), theta1=shaped(th1), theta2=shaped(th2),
         count=shaped(found.sum(axis=1)), stable=shaped(stable), marginal=shaped(marginal),
         eigenvalues=shaped(lam), routh_hurwitz=shaped(rh), residual=shaped(resid),
-        valid=shaped(found & (a1 <= VALID_A1_MAX) & (a2 <= VALID_A2_MAX)),
+        valid=shaped(found & (a1 <= VALID_MAX["a1"]) & (a2 <= VALID_MAX["a2"])),
         continuum=shaped(continuum))
 
 
@@ -563,7 +566,7 @@ def _model():
         phases=("theta1", "theta2"),
         parameters=PARAMETERS,
         coefficient_sets=COEFFICIENT_SETS,
-        valid_max={"a1": VALID_A1_MAX, "a2": VALID_A2_MAX},
+        valid_max=VALID_MAX,
         resonances=(Resonance("1 = 2w", "w", "internal: the spring mode excites the swing"),
                     Resonance("px = 1 + sigma1", "sigma1", "rx (vertical support motion)"),
                     Resonance("p2 = px/2", "px", "f2 (moment on the swing), at p2 = px/2 only")),
