@@ -30,7 +30,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet):
     """
     common.check_outputs(output, plot)
     common.check_outputs(energy_plot=energy_plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
     from ..modulation import compare_scene, modulate_scene
 

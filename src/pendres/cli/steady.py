@@ -24,7 +24,7 @@ from . import common
 def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
     from ..models import get
     model = get(sc.model)
