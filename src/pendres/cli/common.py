@@ -15,6 +15,8 @@ from ..errors import PendresError, SceneError
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
+#: Exit code of a failing verdict (``verify``: a state not confirmed; ``batch``: some runs failed).
+EXIT_VERDICT = 1
 #: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
 EXIT_USAGE = 2
 #: Exit code of a run that stopped before time.end (what was computed is still written).
@@ -102,12 +104,31 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, f"a file in a writable folder ({exc.strerror or exc})") from None
 
 
+HDF5_SUFFIXES = (".h5", ".hdf5", ".nc")
+
+
 def check_outputs(output=None, plot=None, **others):
-    """Check -o/--output (HDF5), --plot and any other figure paths given as keywords."""
-    check_output_path(output, "--output", (".h5", ".hdf5", ".nc"))
+    """Check -o/--output (HDF5), --plot and any other figure paths given as keywords.
+
+    A templated -o (``{params.c2}``...) is checked by :func:`render_output`
+    once the scene is read.
+    """
+    from ..templates import is_template
+    if not is_template(output):
+        check_output_path(output, "--output", HDF5_SUFFIXES)
     check_output_path(plot, "--plot", PLOT_SUFFIXES)
     for name, path in others.items():
         check_output_path(path, "--" + name.replace("_", "-"), PLOT_SUFFIXES)
+
+
+def render_output(output, scene):
+    """-o with its template fields filled from ``scene``, then checked (one line, exit 2)."""
+    from ..templates import is_template, render
+    if not is_template(output):
+        return output
+    output = render(output, scene, "--output")
+    check_output_path(output, "--output", HDF5_SUFFIXES)
+    return output
 
 
 def command_line() -> str:
@@ -177,9 +198,22 @@ def guarded(f):
     return wrapper
 
 
-def load(scene: str, overrides):
+def load(scene: str, overrides, warn_resonances: bool = False):
+    """The scene; with ``warn_resonances`` one ``Warning:`` line on stderr per resonance the
+    scene is near that its slow-flow model does not cover (``pendres.resonances``)."""
     from ..config import load_scene
-    return load_scene(scene, overrides)
+    sc = load_scene(scene, overrides)
+    if warn_resonances:
+        from ..errors import PendresError
+        from ..models import get
+        from ..resonances import warning_lines
+        try:
+            get(sc.model).check(sc.params)
+        except PendresError:
+            return sc       # the command refuses the scene: its one error line, no warnings
+        for line in warning_lines(sc.params, sc.model):
+            click.echo(line, err=True)
+    return sc
 
 
 @contextlib.contextmanager

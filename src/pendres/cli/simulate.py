@@ -15,10 +15,11 @@ PLOT_POINTS = 200_000
 @common.output_option(help_text="Write t, the asked series and extrema to this HDF5 file.")
 @common.plot_option
 @common.set_option
+@common.format_option
 @common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(scene, output, plot, overrides, quiet, max_output_gb):
+def command(scene, output, plot, overrides, fmt, quiet, max_output_gb):
     """Integrate eqs. (13)-(14) of SCENE over time.start..time.end.
 
     Samples the series of outputs.series on the time grid and locates the
@@ -28,6 +29,7 @@ def command(scene, output, plot, overrides, quiet, max_output_gb):
     """
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
+    output = common.render_output(output, sc)
     common.check_output_size(sc, "simulate", output, max_output_gb, *common.time_size_key(sc))
     from .. import records
     from ..simulation import TrajectoryStream, simulate_scene
@@ -42,7 +44,9 @@ def command(scene, output, plot, overrides, quiet, max_output_gb):
         from ..plots.trajectory import plot_trajectory
         plot_trajectory(traj, plot)
     wrote = common.written_path(output, traj.complete, partial)
-    if not quiet:
+    if fmt == "json":
+        common.echo_result(traj, sc, fmt)
+    elif not quiet:
         click.echo(records.summary(traj, sc, wrote=wrote))
     if not traj.complete:
         click.echo(f"Error: integration stopped: {traj.message}"

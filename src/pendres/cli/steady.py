@@ -19,12 +19,14 @@ from . import common
 @common.output_option()
 @common.plot_option
 @common.format_option
+@common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(scene, all_roots, cycles, overrides, output, plot, fmt, max_output_gb):
+def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_output_gb):
     """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
+    output = common.render_output(output, sc)
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
     from ..models import get
     model = get(sc.model)

@@ -40,7 +40,8 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
+    output = common.render_output(output, sc)
     from .. import sweeps
     from .axes import one_family, parse_family, resolve_axis
     family = one_family(family)
