@@ -182,8 +182,11 @@ def guarded(f):
             with interrupt.handled():
                 try:
                     out = f(*args, **kwargs)
-                except SystemExit:
-                    interrupt.check()   # a signal whose exception was swallowed wins
+                except SystemExit as exc:
+                    # a signal whose exception was swallowed wins over another exit code
+                    # (a command that reported the signal itself exits 128 + N already)
+                    if interrupt.received() is not None and exc.code != 128 + interrupt.received():
+                        interrupt.check()
                     raise
                 interrupt.check()
                 return out
