@@ -27,8 +27,8 @@ RNG = np.random.default_rng(8)
 
 def test_registry_and_scene_key():
     assert models.get() is PRIMARY and models.get("primary") is PRIMARY
-    assert models.MODELS == {"primary": PRIMARY}
-    with pytest.raises(SceneError, match=r"^model: got 'internal', expected one of primary$"):
+    assert set(models.MODELS) == {"primary", "internal-1:2"} and models.MODELS["primary"] is PRIMARY
+    with pytest.raises(SceneError, match=r"^model: got 'internal', expected one of primary, internal-1:2$"):
         models.get("internal")
     assert parse_scene("params: {w: 0.23}\n").model == "primary"
     with pytest.raises(SceneError, match=r"^model: got 'nope'"):

@@ -49,6 +49,7 @@ SUCCESS = {
                            "--jobs", "1"],
     "curves": lambda tmp: [str(CFG / "fig6.yaml")],
     "batch": lambda tmp: [manifest(tmp), "--jobs", "1"],
+    "resonances": lambda tmp: [str(CFG / "fig4.yaml")],
 }
 #: commands that take -o (the batch takes --collect and the manifest's template instead)
 WRITERS = ("simulate", "modulate", "steady", "sweep", "map", "curves", "verify")

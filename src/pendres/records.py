@@ -393,11 +393,33 @@ def _verify_summary(result, scene=None) -> str:
     return _summary(result)
 
 
+# --------------------------------------------------------------------------- resonances
+
+def _resonances_record(r, scene=None) -> dict:
+    return {"model": r.model, "near_width": r.near_width, "parameters": dict(r.parameters),
+            "resonances": [dict(row) for row in r.rows]}
+
+
+def _resonances_summary(r, scene=None) -> str:
+    lines = [f"model: {r.model}",
+             f"{'condition':14s} {'kind':12s} {'distance':>10s}  {'near':4s}  covered by"]
+    for row in r.rows:
+        near = "yes" if row["near"] else ("-" if not row["matters"] else "no")
+        cov = ", ".join(row["covered_by"]) or "none"
+        lines.append(f"{row['condition']:14s} {row['kind']:12s} {row['distance']:+10.4f}  "
+                     f"{near:4s}  {cov}")
+    lines.append(f"near: |distance| < {r.near_width:g} with its excitation on "
+                 "('-': excitation off)")
+    return "\n".join(lines)
+
+
 _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
             "Comparison": _modulation_record, "SteadyStates": _steady_record,
             "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record,
-            "Curves": _curves_record, "Verification": _verify_record}
+            "Curves": _curves_record, "Verification": _verify_record,
+            "ResonanceTable": _resonances_record}
 _SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
               "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
               "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary,
-              "Curves": _curves_summary, "Verification": _verify_summary}
+              "Curves": _curves_summary, "Verification": _verify_summary,
+              "ResonanceTable": _resonances_summary}

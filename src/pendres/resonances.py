@@ -109,6 +109,24 @@ def table(params, near: float = NEAR) -> list[dict]:
     return out
 
 
+@dataclass(frozen=True)
+class ResonanceTable:
+    """Every resonance condition with a scene's distance from it (see :func:`table`)."""
+
+    model: str                  # the scene's slow-flow model
+    near_width: float           # |distance| below which a condition counts as near
+    parameters: dict            # the frequencies and amplitudes the distances depend on
+    rows: tuple                 # the dicts of :func:`table`
+
+
+def resonance_table(params, model: str, near: float = NEAR) -> ResonanceTable:
+    """The :class:`ResonanceTable` of ``params`` for a scene on ``model``."""
+    shown = ("w", "px", "py", "p1", "p2", "rx", "ry", "f1", "f2")
+    return ResonanceTable(model=model, near_width=near,
+                          parameters={k: getattr(params, k) for k in shown},
+                          rows=tuple(table(params, near)))
+
+
 def uncovered_near(params, model: str, near: float = NEAR) -> list[dict]:
     """The conditions a scene is near (excitation on) that ``model`` does not cover.
 
