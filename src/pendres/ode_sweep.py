@@ -1,0 +1,346 @@
+"""Adiabatic sweeps: the full equations (13)-(14) with a slowly ramped excitation frequency.
+
+:func:`ode_sweep` integrates eqs. (13)-(14) while the swept detuning ramps
+linearly from ``start`` to ``stop`` at ``rate`` (detuning per unit of time
+tau) and back, without restarting: the end state of the up ramp starts the
+down ramp. Where the slow flow has two stable states, the motion follows the
+branch it is on until that branch ends at a fold, then jumps: the jumps up and
+down, located on the measured envelopes, are the full equations' answer to the
+slow flow's refined folds (:mod:`pendres.folds`).
+
+The ramped frequency keeps phase continuity
+--------------------------------------------
+A frequency that changes in time is the derivative of a phase: the forcing
+term's argument ``p t`` becomes psi(t) = integral of p(s) ds, with
+psi' = p(t) = p_start + slope (t - t_start). psi is a fifth state component
+(:func:`ramp_px_rhs`, :func:`ramp_p2_rhs`, compiled kernels of the one
+Runge-Kutta core, :func:`pendres.integrate.make_stepper`), so the forcing never
+jumps in phase and the step control sees it like every other component.
+
+* ``sigma1`` (px = 1 + sigma1 ramped): the support moves as x(t) = -rx cos psi,
+  whose acceleration -x'' = -rx (psi'^2 cos psi + psi'' sin psi) replaces
+  rx px^2 cos(px t) in (13) and (14) (psi'' = slope: a term of the size of the
+  rate, kept for exactness);
+* ``sigma2`` (p2 = w + sigma2 ramped): f2 cos(p2 t) in (14) becomes f2 cos psi.
+
+Other parameters are refused (:data:`RAMPED`).
+
+The envelopes
+-------------
+The run is sampled at ``samples_per_period`` points per period of the fastest
+tone (px + 2 p2) and cut into consecutive windows of two periods of the slower
+excitation; over each window z and phi are fitted by linear least squares to
+the harmonics of the motion written in the two phases psi_x (of px) and psi_2
+(of p2) -- z: 1, psi_x, 2 psi_2, psi_x +- 2 psi_2; phi: psi_2, psi_x +- psi_2,
+3 psi_2 -- and a1, a2 are the amplitudes at psi_x and psi_2. The window's
+parameter value is the ramp's value at its centre.
+
+Jumps
+-----
+Along each direction the normalised change of the envelope from one window to
+the next, d_i = |da1| / A1 + |da2| / A2 (A_k the largest a_k of the direction),
+is largest at a jump. The steepest step is a jump when d_i exceeds
+``jump_slope`` times the parameter step per window divided by the sweep's span
+(a change ``jump_slope`` times faster than a uniform drift over the whole
+sweep) and a1 or a2 changes by more than ``jump_size`` (relative to A_k) from
+span / 40 before it to span / 40 after it; the neighbourhood is then masked and
+the next steepest step tried. A jump's value is the centre of its steepest
+step. At a finite rate it leaves later than the
+fold (slow passage through a saddle-node: the delay shrinks like rate^(2/3)),
+so the jump moves toward the fold as the rate decreases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from . import models, ode
+from . import integrate as _rk
+from .errors import SceneError
+from .params import Params, SolverOptions
+
+#: The parameters an adiabatic sweep can ramp, and the frequency each one moves.
+RAMPED = {"sigma1": "px", "sigma2": "p2"}
+
+#: Default ramp rate (detuning per unit of dimensionless time tau); see the README.
+DEFAULT_RATE = 1e-6
+
+#: Indices of the ramp's data in the kernel's parameter array, after ode.PARAM_ORDER.
+R_P0, R_SLOPE, R_T0 = 11, 12, 13
+N_RAMP_PARAMS = 14
+
+#: Amplitude scales of the jump test, as fractions of the validity bounds (as in verify).
+FLOOR_FRACTION = 0.01
+
+
+# --------------------------------------------------------------------------- kernels
+
+@njit(cache=True)
+def ramp_px_rhs(t, y, p, out):
+    """dy/dt of eqs. (13)-(14) with px ramped; ``y`` (5,) = (z, z', phi, phi', psi).
+
+    ``p`` (14,): ode.PARAM_ORDER (p[PX] unused), then px at t0, the slope dpx/dt
+    and t0. psi' = px(t) = p0 + slope (t - t0); the support acceleration
+    rx px^2 cos(px t) of (13)-(14) becomes rx (psi'^2 cos psi + psi'' sin psi).
+    """
+    ode.accel(t, y, p, out, False, True, True, True, True, True)
+    freq = p[R_P0] + p[R_SLOPE] * (t - p[R_T0])
+    psi = y[4]
+    ax = p[ode.RX] * (freq * freq * math.cos(psi) + p[R_SLOPE] * math.sin(psi))
+    length = 1.0 + y[0]
+    out[1] += ax * math.cos(y[2])
+    out[3] -= ax * math.sin(y[2]) / length
+    out[4] = freq
+
+
+@njit(cache=True)
+def ramp_p2_rhs(t, y, p, out):
+    """dy/dt of eqs. (13)-(14) with p2 ramped; ``y`` (5,) = (z, z', phi, phi', psi).
+
+    ``p`` (14,) as in :func:`ramp_px_rhs`; f2 cos(p2 t) of (14) becomes f2 cos psi,
+    psi' = p2(t) = p0 + slope (t - t0).
+    """
+    ode.accel(t, y, p, out, True, True, True, False, True, True)
+    freq = p[R_P0] + p[R_SLOPE] * (t - p[R_T0])
+    length = 1.0 + y[0]
+    out[3] += p[ode.F2] * math.cos(y[4]) / (length * length)
+    out[4] = freq
+
+
+_RHS = {"sigma1": ramp_px_rhs, "sigma2": ramp_p2_rhs}
+
+
+def kernel(parameter: str, method: str = "dop853"):
+    """The compiled chunk kernel of the ramped full ODE for ``parameter`` (memoised)."""
+    return _rk.make_stepper(_RHS[parameter], 5, method, extrema=False, inside=ode.inside)
+
+
+def check_parameter(parameter: str) -> str:
+    if parameter not in RAMPED:
+        raise SceneError("--ode-sweep parameter", parameter,
+                         "one of " + ", ".join(RAMPED) + " (a ramped excitation frequency)")
+    return parameter
+
+
+def ramp_parameters(params: Params, parameter: str, value0: float, slope: float, t0: float):
+    """The kernel's parameter array (14,) for a ramp starting at ``value0`` at ``t0``."""
+    base = params.replace(**{parameter: value0})
+    p = np.zeros(N_RAMP_PARAMS)
+    p[:11] = ode.param_array(base)
+    p[R_P0] = getattr(base, RAMPED[parameter])
+    p[R_SLOPE] = slope
+    p[R_T0] = t0
+    return p
+
+
+# --------------------------------------------------------------------------- envelopes
+
+def _phases(params: Params, parameter: str, t, psi):
+    """(psi_x, psi_2) at the samples: the ramped one is the state's psi."""
+    if parameter == "sigma1":
+        return psi, float(params.p2) * t
+    return float(params.px) * t, psi
+
+
+def _fit(x, cols):
+    """Least squares per window: ``x`` (nw, m), ``cols`` (nw, m, k); coefficients (nw, k)."""
+    G = np.einsum("wmi,wmj->wij", cols, cols)
+    b = np.einsum("wmi,wm->wi", cols, x)
+    return np.linalg.solve(G, b[..., None])[..., 0]
+
+
+def envelopes(t, z, phi, psx, ps2, m: int):
+    """Amplitudes a1 (of z at psi_x) and a2 (of phi at psi_2) over windows of ``m`` samples.
+
+    ``t, z, phi, psx, ps2`` (n,); returns (t_centre (nw,), a1 (nw,), a2 (nw,)).
+    """
+    nw = len(t) // m
+    sl = slice(0, nw * m)
+    T, Z, P, X, Y = (np.asarray(a)[sl].reshape(nw, m) for a in (t, z, phi, psx, ps2))
+
+    def cs(arg):
+        return [np.cos(arg), np.sin(arg)]
+
+    cz = np.stack([np.ones_like(X), *cs(X), *cs(2 * Y), *cs(X - 2 * Y), *cs(X + 2 * Y)], -1)
+    cp = np.stack([*cs(Y), *cs(X - Y), *cs(X + Y), *cs(3 * Y)], -1)
+    kz = _fit(Z, cz)
+    kp = _fit(P, cp)
+    return T.mean(axis=1), np.hypot(kz[:, 1], kz[:, 2]), np.hypot(kp[:, 0], kp[:, 1])
+
+
+def find_jumps(values, a1, a2, span: float, jump_slope: float = 5.0, jump_size: float = 0.1,
+               floors=(0.0, 0.0), max_jumps: int = 4) -> list[dict]:
+    """Jumps of one direction's envelope (see the module doc).
+
+    ``values`` (nw,) parameter at the window centres (monotonic), ``a1, a2`` (nw,);
+    ``span`` |stop - start|; ``floors`` the smallest amplitude scales (so that a
+    mode at rounding level does not count). Each jump: value (the centre of its
+    steepest step), a1_before, a2_before, a1_after, a2_after (the envelope
+    span / 40 before and after).
+    """
+    values, a1, a2 = (np.asarray(v, float) for v in (values, a1, a2))
+    if values.size < 3:
+        return []
+    s1 = max(float(np.nanmax(a1)), floors[0], 1e-12)
+    s2 = max(float(np.nanmax(a2)), floors[1], 1e-12)
+    d = np.abs(np.diff(a1)) / s1 + np.abs(np.diff(a2)) / s2
+    step = abs(float(values[1] - values[0]))
+    k = max(1, int(round(span / 40.0 / step)))
+    free = np.ones(d.size, bool)
+    jumps = []
+    while len(jumps) < max_jumps and free.any():
+        i = int(np.argmax(np.where(free, d, -1.0)))
+        if d[i] <= jump_slope * step / span:
+            break
+        lo, hi = max(0, i - k), min(values.size - 1, i + 1 + k)
+        free[max(0, i - 2 * k):i + 2 * k + 1] = False
+        if abs(a1[hi] - a1[lo]) / s1 > jump_size or abs(a2[hi] - a2[lo]) / s2 > jump_size:
+            jumps.append({"value": float(0.5 * (values[i] + values[i + 1])),
+                          "a1_before": float(a1[lo]), "a2_before": float(a2[lo]),
+                          "a1_after": float(a1[hi]), "a2_after": float(a2[hi])})
+    return sorted(jumps, key=lambda j: j["value"])
+
+
+# --------------------------------------------------------------------------- the sweep
+
+@dataclass(frozen=True)
+class OdeSweep:
+    """An adiabatic sweep of the full equations.
+
+    ``parameter``, ``start``, ``stop``, ``rate``; ``up`` and ``down`` dicts with
+    ``value``, ``t``, ``a1``, ``a2`` (nw,) the envelopes at the window centres and
+    ``jumps`` (list of dicts, :func:`find_jumps`); ``status``, ``message`` and
+    ``nfev`` of the integration (both legs); ``complete`` True when both legs reached
+    their end.
+    """
+
+    parameter: str
+    start: float
+    stop: float
+    rate: float
+    up: dict
+    down: dict
+    status: int
+    message: str
+    nfev: int
+    initial: tuple = field(default=())
+
+    @property
+    def complete(self) -> bool:
+        return self.status == 0
+
+    @property
+    def jumps(self) -> list[tuple[str, dict]]:
+        return [("up", j) for j in self.up["jumps"]] + [("down", j) for j in self.down["jumps"]]
+
+    def record(self, folds=()) -> dict:
+        """JSON-ready; with ``folds`` (values) each jump names the nearest fold."""
+        def leg(d):
+            return {"value": d["value"].tolist(), "a1": d["a1"].tolist(), "a2": d["a2"].tolist(),
+                    "jumps": [{**j, **_nearest_fold(j["value"], folds)} for j in d["jumps"]]}
+        return {"parameter": self.parameter, "from": self.start, "to": self.stop,
+                "rate": self.rate, "status": self.status, "message": self.message,
+                "nfev": self.nfev, "up": leg(self.up), "down": leg(self.down)}
+
+
+def _nearest_fold(value, folds) -> dict:
+    folds = [float(f) for f in folds]
+    if not folds:
+        return {"fold": None, "distance": None}
+    k = int(np.argmin([abs(value - f) for f in folds]))
+    return {"fold": folds[k], "distance": float(value - folds[k])}
+
+
+def _leg(params, parameter, v0, v1, rate, y0, t0, solver, samples_per_period, window_periods):
+    """One ramp from ``v0`` to ``v1``: (leg dict without jumps, end state, end time, stepper)."""
+    slope = math.copysign(rate, v1 - v0)
+    duration = abs(v1 - v0) / rate
+    hi = params.replace(**{parameter: max(v0, v1)})
+    lo = params.replace(**{parameter: min(v0, v1)})
+    fast = max(float(hi.px) + 2.0 * float(hi.p2), float(hi.px), 3.0 * float(hi.p2))
+    slow = min(float(lo.px), float(lo.p2))
+    dt = 2.0 * math.pi / fast / samples_per_period
+    m = max(8, int(math.ceil(window_periods * 2.0 * math.pi / slow / dt)))
+    n = int(duration // dt) + 1
+    times = t0 + np.arange(n) * dt
+    p = ramp_parameters(params, parameter, v0, slope, t0)
+    run = _rk.Stepper(kernel(parameter, solver.method), p, y0, t0, t0 + duration,
+                      rtol=solver.rtol, atol=solver.atol, max_steps=solver.max_steps)
+    out = np.full((n, 5), np.nan)
+    done = 0
+    while not run.done:
+        samples, _ = run.run(times[done:])
+        out[done:done + len(samples)] = samples
+        done += len(samples)
+    out = out[:done]
+    times = times[:done]
+    psx, ps2 = _phases(params, parameter, times, out[:, 4])
+    tc, a1, a2 = envelopes(times, out[:, 0], out[:, 2], psx, ps2, m)
+    leg = {"t": tc, "value": v0 + slope * (tc - t0), "a1": a1, "a2": a2}
+    return leg, run.y, run.t, run
+
+
+def ode_sweep(params: Params, parameter: str, start: float, stop: float, rate: float = DEFAULT_RATE,
+              coefficients: str = "derived", model=None, solver: SolverOptions = SolverOptions(),
+              y0=None, samples_per_period: int = 8, window_periods: float = 2.0,
+              jump_slope: float = 5.0, jump_size: float = 0.1) -> OdeSweep:
+    """The full equations with ``parameter`` ramped from ``start`` to ``stop`` and back.
+
+    ``rate`` > 0 detuning per unit time; ``y0`` (4,) the initial (z, z', phi, phi')
+    at ``start`` (default: the first-order reconstruction of the slow flow's stable
+    state of smallest a1 there, rest if it has none); the phase psi starts at 0.
+    """
+    check_parameter(parameter)
+    if not (math.isfinite(rate) and rate > 0):
+        raise SceneError("--rate", rate, "a number > 0 (detuning per unit time)")
+    if not (math.isfinite(start) and math.isfinite(stop) and start != stop):
+        raise SceneError("--from/--to", f"{start}, {stop}", "two different finite values")
+    if y0 is None:
+        y0 = start_state(params, parameter, start, coefficients, model)
+    y = np.zeros(5)
+    y[:4] = np.asarray(y0, float)
+    up, y_end, t_end, r1 = _leg(params, parameter, start, stop, rate, y, 0.0, solver,
+                                samples_per_period, window_periods)
+    span = abs(stop - start)
+    valid = models.get(model).valid_max
+    floors = (FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"])
+    up["jumps"] = find_jumps(up["value"], up["a1"], up["a2"], span, jump_slope, jump_size, floors)
+    if r1.status != _rk.SUCCESS:
+        down = {"t": np.empty(0), "value": np.empty(0), "a1": np.empty(0), "a2": np.empty(0),
+                "jumps": []}
+        return OdeSweep(parameter, float(start), float(stop), float(rate), up, down,
+                        int(r1.status), "up: " + r1.message(), int(r1.cnt[_rk.CNT_NFEV]),
+                        tuple(float(v) for v in y[:4]))
+    down, _, _, r2 = _leg(params, parameter, stop, start, rate, y_end, t_end, solver,
+                          samples_per_period, window_periods)
+    down["jumps"] = find_jumps(down["value"], down["a1"], down["a2"], span, jump_slope, jump_size,
+                               floors)
+    nfev = int(r1.cnt[_rk.CNT_NFEV] + r2.cnt[_rk.CNT_NFEV])
+    return OdeSweep(parameter, float(start), float(stop), float(rate), up, down, int(r2.status),
+                    ("" if r2.status == _rk.SUCCESS else "down: ") + r2.message(), nfev,
+                    tuple(float(v) for v in y[:4]))
+
+
+def start_state(params: Params, parameter: str, value: float, coefficients: str = "derived",
+                model=None) -> np.ndarray:
+    """(4,) first-order reconstruction at t = 0 of the stable steady state of smallest a1 + a2."""
+    model = models.get(model)
+    p = params.replace(**{parameter: value})
+    states = model.solve(model.flow(p, coefficients))
+    stable = [k for k in range(int(states.count)) if bool(states.stable[k])]
+    if not stable:
+        return np.zeros(4)
+    k = min(stable, key=lambda k: float(states.a2[k]) + float(states.a1[k]))
+    return np.asarray(model.reconstruct(p, states.cartesian[k], 0.0), float)
+
+
+def ode_sweep_scene(scene, parameter: str, start: float, stop: float, rate: float = DEFAULT_RATE,
+                    **kwargs) -> OdeSweep:
+    """:func:`ode_sweep` on a scene (its params, coefficients, model, solver)."""
+    kwargs.setdefault("solver", scene.solver)
+    return ode_sweep(scene.params, parameter, start, stop, rate, coefficients=scene.coefficients,
+                     model=getattr(scene, "model", None), **kwargs)
