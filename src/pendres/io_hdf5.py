@@ -375,9 +375,108 @@ def write_verify(path, result, scene, command: str | None = None) -> None:
     write(path, result, scene, command)
 
 
+def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
+    """A :class:`pendres.verify.SweepVerification` in the group ``verify``: dimensions
+    ``verify/<parameter>`` (the verified values) and ``verify/start`` (the stable
+    states at a value, by a2 ascending; padded). Per (value, start): ``branch``
+    (-1: no run), the prediction ``a1, a2, theta1, theta2``, ``valid``, ``verdict``
+    (codes, -1: no run), ``error``, ``initial_<z|zdot|phi|phidot>``, ``measured_class``
+    (codes, -1: no run), ``measured_<a1 ... period, t_end>`` and ``nfev``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    from .verify import VERDICTS
+    m, w = len(vs.values), vs.width
+    dims = (f"{group}/{vs.parameter}", f"{group}/start")
+    scales = [(dims[0], np.asarray(vs.values, float), {"long_name": f"verified values of {vs.parameter}"}),
+              (dims[1], np.arange(w), {"long_name": "stable steady state at the value, by a2 ascending"})]
+
+    def grid(get, fill, dtype=float):
+        out = np.full((m, w), fill, dtype=dtype)
+        for i, runs in enumerate(vs.runs):
+            for j, r in enumerate(runs):
+                out[i, j] = get(r)
+        return out
+
+    def codes(get, names):
+        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+
+    arrays = [(f"{group}/branch", grid(lambda r: r["branch"], -1, np.int64), dims,
+               {"long_name": "branch of the sweep (-1: no run)"})]
+    arrays += [(f"{group}/{k}", grid(lambda r, k=k: r[k], np.nan), dims, {"long_name": f"predicted {k}"})
+               for k in ("a1", "a2", "theta1", "theta2")]
+    arrays += [(f"{group}/valid", grid(lambda r: r["valid"], 0, np.int8), dims, FLAG),
+               (f"{group}/verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
+                codes(None, VERDICTS)),
+               (f"{group}/error", grid(lambda r: r["error"], np.nan), dims,
+                {"long_name": "relative amplitude error (steady runs)"})]
+    arrays += [(f"{group}/initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
+               for k in SERIES]
+    arrays.append((f"{group}/measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
+                   dims, codes(None, CLASSES)))
+    arrays += [(f"{group}/measured_{k}", grid(lambda r, k=k: getattr(r["measured"], k), np.nan), dims, None)
+               for k in _MEASURED]
+    arrays.append((f"{group}/nfev", grid(lambda r: r["measured"].stats.get("nfev", 0), 0, np.int64), dims,
+                   None))
+    return scales, arrays
+
+
+def _ode_sweep_arrays(o, folds, group: str = "ode_sweep") -> tuple[list, list, dict]:
+    """A :class:`pendres.ode_sweep.OdeSweep` in the group ``ode_sweep``: dimensions
+    ``ode_sweep/up_window``, ``ode_sweep/down_window`` (the envelope windows of each
+    direction) with ``<dir>_<parameter>``, ``<dir>_t``, ``<dir>_a1``, ``<dir>_a2``; and
+    ``ode_sweep/jump`` with ``jump_direction`` (0 up, 1 down), ``jump_<parameter>``,
+    ``jump_a1_before`` ... ``jump_a2_after``, ``jump_fold`` (nearest refined fold, NaN:
+    none) and ``jump_distance``. Root attributes ``ode_sweep_rate``, ``_status``,
+    ``_message``, ``_nfev``."""
+    from .ode_sweep import _nearest_fold
+    p = o.parameter
+    scales, arrays = [], []
+    for d in ("up", "down"):
+        leg = getattr(o, d)
+        dim = f"{group}/{d}_window"
+        scales.append((dim, np.arange(len(leg["value"])), {"long_name": f"envelope window, sweep {d}"}))
+        arrays += [(f"{group}/{d}_{p}", leg["value"], (dim,), {"long_name": f"{p} at the window centre"}),
+                   (f"{group}/{d}_t", leg["t"], (dim,), {"long_name": "time at the window centre"}),
+                   (f"{group}/{d}_a1", leg["a1"], (dim,), {"long_name": "amplitude of z at px (full ODE)"}),
+                   (f"{group}/{d}_a2", leg["a2"], (dim,), {"long_name": "amplitude of phi at p2 (full ODE)"})]
+    jumps = o.jumps
+    dim = f"{group}/jump"
+    scales.append((dim, np.arange(len(jumps)), {"long_name": "jump of the envelope"}))
+    near = [_nearest_fold(j["value"], folds) for _, j in jumps]
+    arrays.append((f"{group}/jump_direction", np.array([0 if d == "up" else 1 for d, _ in jumps], np.int8),
+                   (dim,), {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "up down"}))
+    arrays.append((f"{group}/jump_{p}", np.array([j["value"] for _, j in jumps], float), (dim,), None))
+    for k in ("a1_before", "a2_before", "a1_after", "a2_after"):
+        arrays.append((f"{group}/jump_{k}", np.array([j[k] for _, j in jumps], float), (dim,), None))
+    arrays.append((f"{group}/jump_fold", np.array([np.nan if n["fold"] is None else n["fold"] for n in near],
+                                                  float), (dim,), {"long_name": "nearest refined fold"}))
+    arrays.append((f"{group}/jump_distance",
+                   np.array([np.nan if n["fold"] is None else n["distance"] for n in near], float), (dim,),
+                   {"long_name": "jump minus nearest refined fold"}))
+    attrs = {"ode_sweep_rate": o.rate, "ode_sweep_from": o.start, "ode_sweep_to": o.stop,
+             "ode_sweep_status": o.status, "ode_sweep_message": o.message, "ode_sweep_nfev": o.nfev}
+    return scales, arrays, attrs
+
+
+def _sweep_checks_layout(checks, scene=None):
+    """A :class:`pendres.verify.SweepChecks`: the sweep's layout, plus the groups
+    ``verify`` (:func:`_sweep_verify_arrays`) and ``ode_sweep`` (:func:`_ode_sweep_arrays`)."""
+    scales, arrays, attrs = _sweep_layout(checks.sweep, scene)
+    if checks.verification is not None:
+        sc, ar = _sweep_verify_arrays(checks.verification)
+        scales, arrays = scales + sc, arrays + ar
+        attrs["verify_tol"] = checks.verification.tol
+    if checks.ode is not None:
+        sc, ar, at = _ode_sweep_arrays(checks.ode, [f.value for f in checks.sweep.folds])
+        scales, arrays = scales + sc, arrays + ar
+        attrs.update(at)
+    return scales, arrays, attrs
+
+
 _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _sweep_layout,
             "CountMap": _map_layout, "Modulation": _modulation_layout,
             "Comparison": _modulation_layout, "Curves": _curves_layout, "Verification": _verify_layout}
+_LAYOUTS["SweepChecks"] = _sweep_checks_layout
 
 
 def _write_stream(path, stream, scene, command):

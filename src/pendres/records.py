@@ -293,11 +293,23 @@ def _verify_summary(result, scene=None) -> str:
     return _summary(result)
 
 
+def _sweep_checks_record(checks, scene=None) -> dict:
+    """The sweep's record with ``verify`` and ``ode_sweep`` added (:class:`pendres.verify.SweepChecks`)."""
+    return checks.record(_sweep_record(checks.sweep, scene))
+
+
+def _sweep_checks_summary(checks, scene=None) -> str:
+    from .verify import sweep_checks_summary
+    return "\n".join(x for x in (_sweep_summary(checks.sweep, scene), sweep_checks_summary(checks)) if x)
+
+
 _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
             "Comparison": _modulation_record, "SteadyStates": _steady_record,
             "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record,
             "Curves": _curves_record, "Verification": _verify_record}
+_RECORDS["SweepChecks"] = _sweep_checks_record
 _SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
               "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
               "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary,
               "Curves": _curves_summary, "Verification": _verify_summary}
+_SUMMARIES["SweepChecks"] = _sweep_checks_summary

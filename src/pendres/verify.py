@@ -248,3 +248,147 @@ def summary(result: Verification) -> str:
     lines.append("every stable state inside the validity range is confirmed" if result.ok
                  else "NOT every stable state inside the validity range is confirmed")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- along a sweep
+
+def sweep_values(sweep, num: int) -> np.ndarray:
+    """``num`` of the swept values, evenly spread over the sweep's grid (both ends included)."""
+    n = sweep.values.size
+    if not (isinstance(num, int) and num >= 1):
+        raise ValueError(f"--verify-num: got {num!r}, expected a whole number >= 1")
+    idx = np.unique(np.round(np.linspace(0, n - 1, min(num, n))).astype(int))
+    return np.asarray(sweep.values)[idx]
+
+
+@dataclass(frozen=True)
+class SweepVerification:
+    """:func:`verify` of the stable states along a sweep, at some of its values.
+
+    ``parameter``; ``values`` (M,) the swept values verified; ``runs`` one list per
+    value of dicts (branch, a1, a2, theta1, theta2, valid, initial, verdict, error,
+    measured: an :class:`Attractor`), one per stable steady state there, in the
+    solver's order (by a2 ascending); ``tol``.
+    """
+
+    parameter: str
+    values: np.ndarray
+    runs: tuple
+    tol: float
+    coefficients: str = "derived"
+
+    @property
+    def width(self) -> int:
+        """The most runs at one value (the ``start`` dimension of the files)."""
+        return max((len(r) for r in self.runs), default=0)
+
+    @property
+    def counts(self) -> dict:
+        out = {v: 0 for v in VERDICTS}
+        for runs in self.runs:
+            for r in runs:
+                out[r["verdict"]] += 1
+        return out
+
+    def record(self) -> dict:
+        """JSON-ready: ``{"parameter", "tol", "counts", "points": [{"value", "runs": [...]}]}``."""
+        def clean(x):
+            return None if (isinstance(x, float) and not math.isfinite(x)) else x
+        points = [{"value": float(v),
+                   "runs": [{**{k: clean(x) for k, x in r.items() if k != "measured"},
+                             "measured": r["measured"].as_dict()} for r in runs]}
+                  for v, runs in zip(self.values, self.runs)]
+        return {"parameter": self.parameter, "tol": self.tol, "counts": self.counts,
+                "points": points}
+
+
+def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAULT_TOL,
+                 settle: Settle = Settle(), progress=None) -> SweepVerification:
+    """Start every stable steady state of ``sweep_result`` at ``values`` in the full equations.
+
+    ``sweep_result`` a :class:`pendres.sweeps.Sweep` of ``scene``; ``values`` swept
+    values (each is taken at the nearest grid value of the sweep); ``executor`` as in
+    :func:`verify`. Verdicts as in :func:`verify` (the same tasks and tests).
+    """
+    from .executor import Executor
+    model = models.get(getattr(scene, "model", None))
+    s = sweep_result
+    grid = np.asarray(s.values)
+    idx = [int(np.argmin(np.abs(grid - float(v)))) for v in np.atleast_1d(values)]
+    states = s.states
+    a1, a2 = np.asarray(states.a1), np.asarray(states.a2)
+    th1, th2 = np.asarray(states.theta1), np.asarray(states.theta2)
+    stable, valid = np.asarray(states.stable, bool), np.asarray(states.valid, bool)
+    cart = states.cartesian
+    solver = scene.solver
+    plan, tasks = [], []
+    for i in idx:
+        params = scene.params.replace(**{**s.fixed, s.parameter: float(grid[i])})
+        here = []
+        for k in np.flatnonzero(stable[i] & np.isfinite(a1[i])):
+            y = np.array(model.reconstruct(params, cart[i, k], 0.0))
+            branch = (s.branches_of_root(i, int(k)) or [-1])[0]
+            here.append({"branch": int(branch), "a1": float(a1[i, k]), "a2": float(a2[i, k]),
+                         "theta1": float(th1[i, k]), "theta2": float(th2[i, k]),
+                         "valid": bool(valid[i, k]), "initial": _initial(y)})
+            tasks.append(Task(params, tuple(float(v) for v in y), settle, solver))
+        plan.append(here)
+    executor = executor or Executor(jobs=1)
+    measured = iter(executor.run(tasks, run_task, progress))
+    for here in plan:
+        for r in here:
+            m = next(measured)
+            r["verdict"], r["error"] = verdict((r["a1"], r["a2"]), m, tol, model)
+            r["measured"] = m
+    return SweepVerification(parameter=s.parameter, values=grid[idx], runs=tuple(plan),
+                             tol=float(tol), coefficients=scene.coefficients)
+
+
+@dataclass(frozen=True)
+class SweepChecks:
+    """A sweep with what the full equations say about it: ``verification`` (a
+    :class:`SweepVerification` or None) and ``ode`` (a
+    :class:`pendres.ode_sweep.OdeSweep` or None)."""
+
+    sweep: object
+    verification: SweepVerification | None = None
+    ode: object = None
+
+    def record(self, base: dict) -> dict:
+        out = dict(base)
+        if self.verification is not None:
+            out["verify"] = self.verification.record()
+        if self.ode is not None:
+            out["ode_sweep"] = self.ode.record([f.value for f in self.sweep.folds])
+        return out
+
+
+def sweep_checks_summary(checks: SweepChecks) -> str:
+    """Text lines of the verification and the adiabatic sweep (after the sweep's summary)."""
+    lines = []
+    vs = checks.verification
+    if vs is not None:
+        c = vs.counts
+        lines.append(f"verify: {sum(c.values())} stable state(s) at {vs.values.size} value(s) of "
+                     f"{vs.parameter} (tol = {vs.tol:g}): "
+                     + ", ".join(f"{n} {k}" for k, n in c.items() if n))
+        for v, runs in zip(vs.values, vs.runs):
+            for r in runs:
+                if r["verdict"] != "confirmed":
+                    lines.append(f"  {vs.parameter} = {v:.6g}: a1 = {r['a1']:.4g}, a2 = {r['a2']:.4g} "
+                                 f"(branch {r['branch']}{'' if r['valid'] else ', outside validity'}): "
+                                 f"{r['verdict']}, {_measured_text(r['measured'])}")
+    o = checks.ode
+    if o is not None:
+        folds = [f.value for f in checks.sweep.folds]
+        lines.append(f"ode sweep: {o.parameter} {o.start:g} -> {o.stop:g} -> {o.start:g} at rate "
+                     f"{o.rate:g} per unit time ({o.message}); {len(o.jumps)} jump(s)")
+        from .ode_sweep import _nearest_fold
+        for direction, j in o.jumps:
+            near = _nearest_fold(j["value"], folds)
+            where = (f"; nearest refined fold {near['fold']:.6g} (distance {near['distance']:+.2e})"
+                     if near["fold"] is not None else "")
+            lines.append(f"  {direction:>4}: jump at {o.parameter} = {j['value']:.6g}: a1 "
+                         f"{j['a1_before']:.4g} -> {j['a1_after']:.4g}, a2 {j['a2_before']:.4g} -> "
+                         f"{j['a2_after']:.4g}{where}")
+    return "\n".join(lines)

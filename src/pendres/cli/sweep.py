@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import common
+from . import checks, common
 
 
 @click.command("sweep", cls=common.OneLineCommand)
@@ -18,19 +18,22 @@ from . import common
 @click.option("--family", "family", default=None, metavar="PARAM=v1,v2,...",
               help="One curve per value of a second parameter (default: the scene's sweep.family).")
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
+@checks.options
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
 @common.plot_option
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet):
+def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet,
+            **check_options):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
     sweep section; `pendres sweep SCENE` sweeps what the scene says.
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
+    check_opts = checks.parse(**check_options)
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
     from .. import sweeps
@@ -38,10 +41,14 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
     members = len(fam[1]) if fam else 1
+    checks.check_axis(check_opts, axis, fam)
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
         result = sweeps.sweep_scene(sc, axis, fam, progress=advance)
+    result = checks.run(sc, result, check_opts, quiet)
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import plot_response
-        plot_response(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+        drawn, overlay = checks.for_plot(result)
+        plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
+                      overlay=overlay)
     common.echo_result(result, sc, fmt)

@@ -43,8 +43,10 @@ def _draw_sweep(axes, s, color, label=None):
             ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=5)
 
 
-def plot_response(result, path, title: str | None = None) -> None:
-    """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family."""
+def plot_response(result, path, title: str | None = None, overlay=None) -> None:
+    """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family.
+
+    ``overlay(axes)`` draws more on the two axes (labelled artists join the legend)."""
     from ..sweeps import Family
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 7.0), sharex=True)
@@ -57,6 +59,8 @@ def plot_response(result, path, title: str | None = None) -> None:
     axes[0].set_ylabel("$a_1$ (z)")
     axes[1].set_ylabel(r"$a_2$ ($\varphi$)")
     axes[1].set_xlabel(_label(p))
+    if overlay is not None:
+        overlay(axes)
     from matplotlib.lines import Line2D
     keys = [Line2D([], [], color="gray", ls="-", label="stable"),
             Line2D([], [], color="gray", ls="--", label="unstable"),

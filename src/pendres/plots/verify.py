@@ -30,3 +30,45 @@ def envelopes(result, path, title: str | None = None) -> None:
     if title:
         axes[0].set_title(title)
     save(fig, path)
+
+
+def sweep_overlay(checks):
+    """``overlay(axes)`` for :func:`pendres.plots.sweep.plot_response` drawing what the full
+    equations did along a sweep (:class:`pendres.verify.SweepChecks`): per verified state a
+    filled circle at the measured amplitudes when confirmed, a cross when not (at the
+    measured amplitudes when it settled steady, else at the prediction), a vertical bar
+    from the envelope's min to its max when modulated; the adiabatic sweep's envelopes
+    (up and down) as thin lines and its jumps as vertical dotted lines."""
+    def overlay(axes):
+        vs, o = checks.verification, checks.ode
+        if o is not None:
+            for d, colour in (("up", "tab:red"), ("down", "tab:blue")):
+                leg = getattr(o, d)
+                for ax, k in zip(axes, ("a1", "a2")):
+                    ax.plot(leg["value"], leg[k], color=colour, lw=0.7, alpha=0.8,
+                            label=f"full ODE, sweep {d} (rate {o.rate:g})" if k == "a1" else None)
+            for d, j in o.jumps:
+                for ax in axes:
+                    ax.axvline(j["value"], color="tab:red" if d == "up" else "tab:blue", lw=0.6, ls=":")
+        if vs is not None:
+            first = {"confirmed": True, "other": True, "modulated": True}
+            for v, runs in zip(vs.values, vs.runs):
+                for r in runs:
+                    m = r["measured"]
+                    for ax, k in zip(axes, ("a1", "a2")):
+                        top = ax is axes[0]
+                        if r["verdict"] == "confirmed":
+                            ax.plot(v, getattr(m, k), "o", color="tab:green", ms=4,
+                                    label="full ODE: confirmed" if top and first["confirmed"] else None)
+                            first["confirmed"] &= not top
+                        elif r["verdict"] == "modulated":
+                            ax.vlines(v, getattr(m, f"{k}_min"), getattr(m, f"{k}_max"), color="tab:purple",
+                                      lw=1.5, label="full ODE: modulated (min..max)"
+                                      if top and first["modulated"] else None)
+                            first["modulated"] &= not top
+                        else:
+                            y = getattr(m, k) if m.kind == "steady" else r[k]
+                            ax.plot(v, y, "x", color="tab:red", ms=5,
+                                    label="full ODE: not confirmed" if top and first["other"] else None)
+                            first["other"] &= not top
+    return overlay

@@ -1,0 +1,90 @@
+"""The full-equation checks of ``pendres sweep``: ``--verify`` and ``--ode-sweep``.
+
+Options and their parsing live here so that ``cli/sweep.py`` only adds the
+decorator and two calls.
+"""
+
+from __future__ import annotations
+
+import click
+
+from ..errors import SceneError
+
+
+def options(f):
+    """The options ``--verify``, ``--verify-num``, ``--ode-sweep``, ``--rate``, ``--jobs``, ``--scheduler``."""
+    for opt in reversed([
+        click.option("--verify", "verify", is_flag=True,
+                     help="Start the stable states at --verify-num of the swept values in the full "
+                          "equations (13)-(14) and mark the verdicts on the plot."),
+        click.option("--verify-num", "verify_num", default="21", show_default=True, metavar="M",
+                     help="Number of swept values verified (evenly spread)."),
+        click.option("--ode-sweep", "ode_sweep", is_flag=True,
+                     help="Also ramp the swept frequency (sigma1 or sigma2) slowly up and down in the "
+                          "full equations: envelopes and jumps."),
+        click.option("--rate", "rate", default=None, metavar="R",
+                     help="Ramp rate of --ode-sweep, detuning per unit time (default 1e-6)."),
+        click.option("--jobs", "jobs", default=None, metavar="N",
+                     help="Local worker processes of --verify (default: the machine's cores; 1: serial)."),
+        click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
+                     help="Run the --verify runs on this Dask scheduler."),
+    ]):
+        f = opt(f)
+    return f
+
+
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler) -> dict:
+    """Checked option values (bad input: one line, exit 2, before any work)."""
+    from .verify import _number
+    from ..ode_sweep import DEFAULT_RATE
+    return {"verify": bool(verify),
+            "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
+            "ode_sweep": bool(ode_sweep),
+            "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
+            "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
+            "scheduler": scheduler}
+
+
+def check_axis(opts: dict, axis, family) -> None:
+    """Refuse what the checks cannot do (a family; a ramp of anything but sigma1, sigma2)."""
+    if not (opts["verify"] or opts["ode_sweep"]):
+        return
+    if family:
+        raise SceneError("--verify/--ode-sweep", f"a family over {family[0]}",
+                         "a single curve (add --no-family)")
+    if opts["ode_sweep"]:
+        from ..ode_sweep import RAMPED
+        if axis.parameter not in RAMPED:
+            raise SceneError("--ode-sweep", f"sweep of {axis.parameter}",
+                             "a sweep of " + " or ".join(RAMPED) + " (a ramped excitation frequency)")
+
+
+def run(sc, result, opts: dict, quiet: bool):
+    """The sweep ``result`` with the asked checks (:class:`pendres.verify.SweepChecks`), or itself."""
+    if not (opts["verify"] or opts["ode_sweep"]):
+        return result
+    from functools import partial
+
+    from .. import verify as vf
+    verification = ode = None
+    if opts["verify"]:
+        from ..executor import Executor
+        from .verify import _progress
+        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"],
+                            warm=partial(vf.warm, sc.params, sc.solver.method))
+        with _progress(quiet) as progress:
+            verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),
+                                           executor, progress=progress)
+    if opts["ode_sweep"]:
+        from ..ode_sweep import ode_sweep_scene
+        v = result.values
+        ode = ode_sweep_scene(sc, result.parameter, float(v[0]), float(v[-1]), opts["rate"])
+    return vf.SweepChecks(result, verification, ode)
+
+
+def for_plot(result):
+    """(the sweep to draw, overlay or None)."""
+    if type(result).__name__ != "SweepChecks":
+        return result, None
+    from ..plots.verify import sweep_overlay
+    return result.sweep, sweep_overlay(result)
