@@ -479,6 +479,33 @@ _LAYOUTS = {"SteadyStates": _steady_layout, "Sweep": _sweep_layout, "Family": _s
 _LAYOUTS["SweepChecks"] = _sweep_checks_layout
 
 
+def _validity_layout(vm, scene=None):
+    """A :class:`pendres.verify.ValidityMap`, like the other maps: dimensions y, x (the two
+    parameters); ``difference`` (relative, NaN where not both steady), ``slow_a1``,
+    ``slow_a2``, ``slow_steady``, ``full_a1``, ``full_a2``, ``full_class`` (codes),
+    ``nfev``; root attributes ``kind`` = validity map, ``map_x``, ``map_y``, ``start_<z|...>``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    dims = (vm.y, vm.x)
+    scales = [(vm.y, vm.y_values, None), (vm.x, vm.x_values, None)]
+    arrays = [("difference", vm.difference, dims,
+               {"long_name": "relative amplitude difference, slow flow vs full equations, same start"}),
+              ("slow_a1", vm.slow_a1, dims, {"long_name": "a1 where the slow flow settles"}),
+              ("slow_a2", vm.slow_a2, dims, {"long_name": "a2 where the slow flow settles"}),
+              ("slow_steady", vm.slow_steady.astype(np.int8), dims, FLAG),
+              ("full_a1", vm.full_a1, dims, {"long_name": "a1 of the full equations' attractor (steady)"}),
+              ("full_a2", vm.full_a2, dims, {"long_name": "a2 of the full equations' attractor (steady)"}),
+              ("full_class", vm.full_class, dims, {"flag_values": np.arange(len(CLASSES), dtype=np.int8),
+                                                   "flag_meanings": " ".join(CLASSES)}),
+              ("nfev", vm.nfev, dims, None)]
+    attrs = {"kind": "validity map", "map_x": vm.x, "map_y": vm.y}
+    attrs.update({f"start_{k}": v for k, v in zip(SERIES, vm.start)})
+    return scales, arrays, attrs
+
+
+_LAYOUTS["ValidityMap"] = _validity_layout
+
+
 def _write_stream(path, stream, scene, command):
     """Drive a TrajectoryStream into ``path``: ``t`` (a dimension scale) and the asked series
     over it; for each asked extremum ``<name>_extrema_t`` (a dimension scale) and

@@ -308,8 +308,17 @@ _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
             "Sweep": _sweep_record, "Family": _family_record, "CountMap": _map_record,
             "Curves": _curves_record, "Verification": _verify_record}
 _RECORDS["SweepChecks"] = _sweep_checks_record
+_RECORDS["ValidityMap"] = lambda vm, scene=None: vm.record()      # pendres.verify.ValidityMap
 _SUMMARIES = {"Trajectory": _trajectory_summary, "Modulation": _modulation_summary,
               "Comparison": _modulation_summary, "SteadyStates": _steady_summary,
               "Sweep": _sweep_summary, "Family": _sweep_summary, "CountMap": _map_summary,
               "Curves": _curves_summary, "Verification": _verify_summary}
 _SUMMARIES["SweepChecks"] = _sweep_checks_summary
+
+
+def _validity_summary(vm, scene=None) -> str:
+    from .verify import validity_summary
+    return validity_summary(vm)
+
+
+_SUMMARIES["ValidityMap"] = _validity_summary

@@ -392,3 +392,149 @@ def sweep_checks_summary(checks: SweepChecks) -> str:
                          f"{j['a1_before']:.4g} -> {j['a1_after']:.4g}, a2 {j['a2_before']:.4g} -> "
                          f"{j['a2_after']:.4g}{where}")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- validity maps
+
+@dataclass(frozen=True)
+class ValidityTask:
+    """One grid point of :func:`validity_map`: the slow flow and the full equations from one start."""
+
+    params: Params
+    y0: tuple
+    coefficients: str = "derived"
+    model: str | None = None
+    settle: Settle = Settle()
+    solver: SolverOptions = SolverOptions()
+
+
+def slow_answer(params: Params, coefficients: str, y0, t_end: float, window: float, model=None):
+    """Where the slow flow goes from the full state ``y0`` (4,): (a1, a2, steady).
+
+    The slow state of ``y0`` (the model's ``initial_state`` at t = 0) is integrated
+    to ``t_end`` with the model's compiled kernel (dopri5, rtol 1e-9); ``steady`` when
+    a1 and a2 at t_end - window and t_end agree to 0.1 % (of max(a, 1 % of the
+    validity bound)).
+    """
+    from . import integrate as _rk
+    from .params import Initial
+    model = models.get(model)
+    flow = model.flow(params, coefficients)
+    s0 = np.asarray(model.initial_state(params, Initial(*(float(v) for v in y0)), 0.0), float)
+    kern = _rk.make_stepper(model.kernel, s0.size, "dopri5")
+    sol = _rk.solve(kern, model.parameter_vector(flow), s0,
+                    np.array([0.0, max(t_end - window, 0.5 * t_end), t_end]))
+    if sol.status != 0 or not np.all(np.isfinite(sol.y[-1])):
+        return math.nan, math.nan, False
+    a = np.hypot(sol.y[:, 0], sol.y[:, 1]), np.hypot(sol.y[:, 2], sol.y[:, 3])
+    valid = model.valid_max
+    floors = (FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"])
+    steady = all(abs(x[-1] - x[-2]) <= 1e-3 * max(x[-1], f) for x, f in zip(a, floors))
+    return float(a[0][-1]), float(a[1][-1]), bool(steady)
+
+
+def run_validity_task(task: ValidityTask):
+    """(Attractor of the full equations, slow a1, slow a2, slow steady) of one grid point."""
+    from .attractor import _plan
+    m = measure(task.params, np.asarray(task.y0, float), 0.0, task.settle, task.solver)
+    plan = _plan(task.params, task.settle)
+    t_end = plan.n_windows * plan.n_window * plan.dt
+    a1, a2, steady = slow_answer(task.params, task.coefficients, task.y0, t_end,
+                                 plan.n_window * plan.dt, task.model)
+    return m, a1, a2, steady
+
+
+@dataclass(frozen=True)
+class ValidityMap:
+    """Slow flow against full equations over a grid (:func:`validity_map`).
+
+    ``x, y`` parameter names, ``x_values`` (nx,), ``y_values`` (ny,); ``start`` the
+    full initial state (z, zdot, phi, phidot); arrays of shape (ny, nx):
+    ``difference`` (the relative amplitude difference, :func:`amplitude_error`, NaN
+    unless both settled steady), ``slow_a1, slow_a2, slow_steady``, ``full_a1, full_a2``
+    (NaN unless steady), ``full_class`` (indices into attractor.CLASSES), ``nfev``.
+    """
+
+    x: str
+    x_values: np.ndarray
+    y: str
+    y_values: np.ndarray
+    start: tuple
+    difference: np.ndarray
+    slow_a1: np.ndarray
+    slow_a2: np.ndarray
+    slow_steady: np.ndarray
+    full_a1: np.ndarray
+    full_a2: np.ndarray
+    full_class: np.ndarray
+    nfev: np.ndarray
+
+    def record(self) -> dict:
+        def grid(a):
+            return [[None if isinstance(v, float) and not math.isfinite(v) else v for v in row]
+                    for row in np.asarray(a).tolist()]
+        from .attractor import CLASSES
+        return {"x": {"parameter": self.x, "values": self.x_values.tolist()},
+                "y": {"parameter": self.y, "values": self.y_values.tolist()},
+                "start": dict(zip(SERIES, self.start)),
+                "difference": grid(self.difference), "slow_a1": grid(self.slow_a1),
+                "slow_a2": grid(self.slow_a2), "slow_steady": self.slow_steady.tolist(),
+                "full_a1": grid(self.full_a1), "full_a2": grid(self.full_a2),
+                "full_class": [[CLASSES[k] for k in row] for row in self.full_class.tolist()]}
+
+
+def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settle = Settle(),
+                 progress=None) -> ValidityMap:
+    """Over the grid ``x_axis`` x ``y_axis`` (:class:`~pendres.params.Axis`), the relative
+    difference between the slow flow's answer and the full equations' attractor from
+    the same start ``start`` (4,) (default: the scene's ``initial``).
+
+    Each grid point is one task (:func:`run_validity_task`) for ``executor``.
+    """
+    from .executor import Executor
+    from .sweeps import check_distinct
+    check_distinct(x_axis.parameter, y_axis.parameter)
+    model = models.get(getattr(scene, "model", None))
+    init = scene.initial
+    y0 = tuple(float(v) for v in (start if start is not None else
+                                  (init.z, init.zdot, init.phi, init.phidot)))
+    xs, ys = np.asarray(x_axis.values(), float), np.asarray(y_axis.values(), float)
+    tasks = [ValidityTask(scene.params.replace(**{x_axis.parameter: float(xv), y_axis.parameter: float(yv)}),
+                          y0, scene.coefficients, model.name, settle, scene.solver)
+             for yv in ys for xv in xs]
+    for t in tasks:
+        model.check(t.params)
+    executor = executor or Executor(jobs=1)
+    out = executor.run(tasks, run_validity_task, progress)
+    from .attractor import CLASSES
+    shape = (ys.size, xs.size)
+    diff, fa1, fa2 = (np.full(shape, np.nan) for _ in range(3))
+    sa1, sa2 = (np.full(shape, np.nan) for _ in range(2))
+    ssteady = np.zeros(shape, bool)
+    cls = np.zeros(shape, np.int8)
+    nfev = np.zeros(shape, np.int64)
+    for n, (m, a1, a2, steady) in enumerate(out):
+        j, i = divmod(n, xs.size)
+        sa1[j, i], sa2[j, i], ssteady[j, i] = a1, a2, steady
+        cls[j, i] = CLASSES.index(m.kind)
+        nfev[j, i] = m.stats.get("nfev", 0)
+        if m.kind == "steady":
+            fa1[j, i], fa2[j, i] = m.a1, m.a2
+            if steady:
+                diff[j, i] = amplitude_error((a1, a2), (m.a1, m.a2), model)
+    return ValidityMap(x_axis.parameter, xs, y_axis.parameter, ys, y0, diff, sa1, sa2, ssteady,
+                       fa1, fa2, cls, nfev)
+
+
+def validity_summary(vm: ValidityMap) -> str:
+    d = vm.difference
+    ok = np.isfinite(d)
+    lines = [f"validity map: {vm.x} from {vm.x_values[0]:g} to {vm.x_values[-1]:g} ({vm.x_values.size}) x "
+             f"{vm.y} from {vm.y_values[0]:g} to {vm.y_values[-1]:g} ({vm.y_values.size}), start "
+             + ", ".join(f"{k} = {v:g}" for k, v in zip(SERIES, vm.start)),
+             f"  relative difference slow flow vs full equations: < 1 %: {int(np.sum(d[ok] < 0.01))}, "
+             f"1-5 %: {int(np.sum((d[ok] >= 0.01) & (d[ok] < 0.05)))}, >= 5 %: {int(np.sum(d[ok] >= 0.05))}, "
+             f"not compared (not both steady): {int(np.sum(~ok))} grid points"]
+    if ok.any():
+        lines.append(f"  largest difference {np.nanmax(d):.3g}, median {np.nanmedian(d):.3g}")
+    return "\n".join(lines)

@@ -24,25 +24,39 @@ def _axis_options(f):
 @click.option("--curves", "with_curves", is_flag=True,
               help="Also continue the fold and Hopf curves and their special points (cusp, "
                    "Bogdanov-Takens, ...) in the box and draw them over the counts.")
+@click.option("--verify", "verify", is_flag=True,
+              help="Instead of the counts: the relative difference between the slow flow's answer "
+                   "and the full equations' attractor from the scene's initial state, per grid point.")
+@click.option("--jobs", "jobs", default=None, metavar="N",
+              help="Local worker processes of --verify (default: the machine's cores; 1: serial).")
+@click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
+              help="Run the --verify runs on this Dask scheduler.")
 @common.set_option
 @common.output_option(help_text="Write the counts (and the curves) to this HDF5 file.")
 @common.plot_option
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrides, output, plot,
-            fmt, quiet):
+def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify, jobs, scheduler,
+            overrides, output, plot, fmt, quiet):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
     X, Y and their ranges default to the scene's map section. With --curves the exact
     boundaries too (`pendres curves` gives them without the grid).
     """
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
+    from .verify import _number
+    jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
+    if verify and with_curves:
+        from ..errors import SceneError
+        raise SceneError("--verify", "with --curves", "one of --verify, --curves")
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
+    if verify:
+        return _validity(sc, ax, ay, jobs_v, scheduler, output, plot, fmt, quiet)
     with common.progress_bar(ax.num * ay.num, f"map {ax.parameter} x {ay.parameter}", quiet) as advance:
         if with_curves:
             from ..curves import curves_scene
@@ -57,4 +71,22 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, overrid
             plot_count_map(result.grid, plot, title=title, curves=result)
         else:
             plot_count_map(result, plot, title=title)
+    common.echo_result(result, sc, fmt)
+
+
+def _validity(sc, ax, ay, jobs, scheduler, output, plot, fmt, quiet):
+    """``map --verify``: :func:`pendres.verify.validity_map` written, drawn and printed."""
+    from functools import partial
+
+    from .. import verify as vf
+    from ..executor import Executor
+    from .verify import _progress
+    executor = Executor(jobs=jobs, scheduler=scheduler, warm=partial(vf.warm, sc.params, sc.solver.method))
+    with _progress(quiet) as progress:
+        result = vf.validity_map(sc, ax, ay, executor, progress=progress)
+    common.write_output(output, result, sc)
+    if plot:
+        from ..plots.verify import plot_validity_map
+        plot_validity_map(result, plot, title=f"{sc.path or 'scene'}: slow flow vs full equations "
+                                              f"({sc.coefficients} coefficients)")
     common.echo_result(result, sc, fmt)

@@ -72,3 +72,29 @@ def sweep_overlay(checks):
                                     label="full ODE: not confirmed" if top and first["other"] else None)
                             first["other"] &= not top
     return overlay
+
+
+def plot_validity_map(vm, path, title: str | None = None) -> None:
+    """The relative difference slow flow vs full equations over the grid (log colour scale),
+    contours at 1 % and 5 %; grid points not compared (not both steady) hatched grey."""
+    import numpy as np
+    from matplotlib.colors import LogNorm
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 5.5))
+    d = np.asarray(vm.difference, float)
+    ax.set_facecolor("0.85")
+    pos = d[np.isfinite(d) & (d > 0)]
+    lo = max(float(pos.min()), 1e-5) if pos.size else 1e-4
+    hi = max(float(pos.max()), 0.1) if pos.size else 1.0
+    mesh = ax.pcolormesh(vm.x_values, vm.y_values, np.where(d > 0, d, lo), shading="nearest",
+                         norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="relative difference |a_slow - a_full| / a")
+    if min(d.shape) >= 2 and np.isfinite(d).sum() >= 4:
+        cs = ax.contour(vm.x_values, vm.y_values, np.nan_to_num(d, nan=np.nan), levels=[0.01, 0.05],
+                        colors=["white", "red"], linewidths=1.2)
+        ax.clabel(cs, fmt={0.01: "1 %", 0.05: "5 %"}, fontsize=8)
+    ax.set_xlabel(vm.x)
+    ax.set_ylabel(vm.y)
+    if title:
+        ax.set_title(title, fontsize=9)
+    save(fig, path)
