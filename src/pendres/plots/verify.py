@@ -76,7 +76,7 @@ def sweep_overlay(checks):
 
 def plot_validity_map(vm, path, title: str | None = None) -> None:
     """The relative difference slow flow vs full equations over the grid (log colour scale),
-    contours at 1 % and 5 %; grid points not compared (not both steady) hatched grey."""
+    contours at 1 % and 5 %; grid points not compared (not both steady) grey."""
     import numpy as np
     from matplotlib.colors import LogNorm
     plt = pyplot()
@@ -86,7 +86,7 @@ def plot_validity_map(vm, path, title: str | None = None) -> None:
     pos = d[np.isfinite(d) & (d > 0)]
     lo = max(float(pos.min()), 1e-5) if pos.size else 1e-4
     hi = max(float(pos.max()), 0.1) if pos.size else 1.0
-    mesh = ax.pcolormesh(vm.x_values, vm.y_values, np.where(d > 0, d, lo), shading="nearest",
+    mesh = ax.pcolormesh(vm.x_values, vm.y_values, np.ma.masked_invalid(np.maximum(d, lo)), shading="nearest",
                          norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="relative difference |a_slow - a_full| / a")
     if min(d.shape) >= 2 and np.isfinite(d).sum() >= 4:
