@@ -9,12 +9,19 @@ Every figure is a ratio against a baseline timed in the same run:
   tests) against ``simulate`` of the same time span without output (the bare integrator);
 * speed-up: the same task list on ``Executor(jobs=2)`` against ``Executor(jobs=1)``;
 * Dask: the same tasks on a LocalCluster (1 worker process, 1 thread, loopback) against
-  the serial run; the difference divided by the number of tasks is the overhead per task.
+  the serial run; the difference divided by the number of tasks is the overhead per task;
+* ``pendres sweep configs/fig4.yaml --verify --verify-num 41`` (a subprocess, wall and
+  CPU time) with ``--jobs 1`` and ``--jobs 2``, against the plain sweep;
+* the adiabatic sweep (``--ode-sweep``) of Fig. 4 at the default rate, against the plain
+  sweep, and how far its jumps move when the rate is halved (Fig. 4, and the phi
+  resonance alone, where the slow flow is valid).
 """
 
 from __future__ import annotations
 
 import os
+import resource
+import subprocess
 import sys
 import time
 from functools import partial
@@ -74,7 +81,96 @@ N_SHORT = 200
 SHORT = Settle(window=20.0, t_max=40.0)
 
 
+def run_cli(*args):
+    """(wall s, CPU s of the child) of ``pendres *args`` in a subprocess (this checkout)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], check=False, env=env,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def jumps_at(scene, parameter, start, stop, rate):
+    from pendres.ode_sweep import ode_sweep_scene
+    r = ode_sweep_scene(scene, parameter, start, stop, rate)
+    return r, {d: [j["value"] for j in getattr(r, d)["jumps"]] for d in ("up", "down")}
+
+
+def shift_text(a, b):
+    """Largest move of matched jumps (same direction, in order) between two runs."""
+    moves = [abs(x - y) for d in ("up", "down") for x, y in zip(a[d], b[d])]
+    same = all(len(a[d]) == len(b[d]) for d in ("up", "down"))
+    return (f"{max(moves):.2e}" if moves else "-") + ("" if same else " (different numbers of jumps)")
+
+
+def sweep_checks() -> str:
+    from pendres import sweeps
+    from pendres.ode_sweep import DEFAULT_RATE
+    from pendres.params import Axis
+    fig4 = str(ROOT / "configs" / "fig4.yaml")
+    run_cli("sweep", fig4, "--verify", "--verify-num", "2", "--jobs", "1")       # compile caches warm
+    t_plain, c_plain = run_cli("sweep", fig4)
+    load0 = os.getloadavg()[0]
+    t_v1, c_v1 = run_cli("sweep", fig4, "--verify", "--verify-num", "41", "--jobs", "1")
+    t_v2, c_v2 = run_cli("sweep", fig4, "--verify", "--verify-num", "41", "--jobs", "2")
+    load1 = os.getloadavg()[0]
+    run_cli("sweep", fig4, "--ode-sweep", "--rate", "0.01")                      # compile
+    t_o, c_o = run_cli("sweep", fig4, "--ode-sweep")
+    sc4 = load_scene(fig4)
+    s4 = sweeps.sweep_scene(sc4, sc4.sweep)
+    folds4 = ", ".join(f"{f.value:.5f}" for f in s4.folds)
+    _, j4a = jumps_at(sc4, "sigma1", sc4.sweep.start, sc4.sweep.stop, DEFAULT_RATE)
+    _, j4b = jumps_at(sc4, "sigma1", sc4.sweep.start, sc4.sweep.stop, DEFAULT_RATE / 2)
+    phi = load_scene(ROOT / "configs" / "fig5.yaml", ("params.rx=0", "params.f2=0.0003"))
+    s5 = sweeps.sweep_scene(phi, Axis("sigma2", -0.012, 0.004, 801))
+    folds5 = sorted(f.value for f in s5.folds)
+    rows5 = []
+    prev = None
+    for rate in (4e-7, 2e-7, 1e-7):
+        _, j = jumps_at(phi, "sigma2", -0.008, 0.0, rate)
+        up = j["up"][0] - folds5[1] if j["up"] else float("nan")
+        down = folds5[0] - j["down"][0] if j["down"] else float("nan")
+        rows5.append(f"| {rate:g} | {', '.join(f'{v:.5f}' for v in j['up']) or '-'} | {up:.2e} | "
+                     f"{', '.join(f'{v:.5f}' for v in j['down']) or '-'} | {down:.2e} | "
+                     f"{shift_text(prev, j) if prev else '-'} |")
+        prev = j
+    fmt = lambda js: ", ".join(f"{v:.5f}" for v in js) or "-"  # noqa: E731
+    speed = t_v1 / t_v2
+    return f"""`pendres sweep configs/fig4.yaml --verify --verify-num 41` (subprocess, compiled caches warm;
+1-minute load average {load0:.1f} before, {load1:.1f} after, on {os.cpu_count()} cores):
+
+| run | wall time | CPU time | ratio (wall) |
+|---|---|---|---|
+| `pendres sweep configs/fig4.yaml` (baseline) | {t_plain:.2f} s | {c_plain:.2f} s | 1 |
+| `... --verify --verify-num 41 --jobs 1` | {t_v1:.2f} s | {c_v1:.2f} s | {t_v1 / t_plain:.2f} |
+| `... --verify --verify-num 41 --jobs 2` | {t_v2:.2f} s | {c_v2:.2f} s | {t_v2 / t_plain:.2f} |
+| `pendres sweep configs/fig4.yaml --ode-sweep` (rate {DEFAULT_RATE:g}, up and down) | {t_o:.2f} s | {c_o:.2f} s | {t_o / t_plain:.2f} |
+
+Target < 60 s for `--verify --verify-num 41`: {'met' if min(t_v1, t_v2) < 60 else 'NOT met'}
+({min(t_v1, t_v2):.1f} s); speed-up of `--jobs 2` against `--jobs 1`: {speed:.2f}x (target >= 1.7x:
+{'met' if speed >= 1.7 else 'NOT met'} at this load). Adiabatic sweep of Fig. 4, both directions,
+target < 60 s: {'met' if t_o < 60 else 'NOT met'} ({t_o:.1f} s).
+
+Jumps of the adiabatic sweep of Fig. 4 (sigma1 from {sc4.sweep.start:g} to {sc4.sweep.stop:g} and back;
+refined folds of the slow flow at {folds4}): rate {DEFAULT_RATE:g}: up {fmt(j4a['up'])}, down {fmt(j4a['down'])};
+rate {DEFAULT_RATE / 2:g}: up {fmt(j4b['up'])}, down {fmt(j4b['down'])}; halving the rate moves them by at most
+{shift_text(j4a, j4b)}. (Fig. 4's resonance lies outside the slow flow's validity range, a2 > 0.5:
+the full equations' branches are not the slow flow's; see the verify counts of the same sweep.)
+
+The phi resonance alone (configs/fig5.yaml with rx = 0, f2 = 0.0003: a2 <= 0.44), sigma2 from
+-0.008 to 0 and back; refined folds {folds5[0]:.5f} (upper branch ends) and {folds5[1]:.5f} (lower
+branch ends):
+
+| rate | jump up | minus fold {folds5[1]:.5f} | jump down | fold {folds5[0]:.5f} minus it | move from the rate before |
+|---|---|---|---|---|---|
+""" + "\n".join(rows5)
+
+
 def main():
+    checks_text = sweep_checks()
     sc, tasks = fig4_tasks()
     warm(sc.params)
     t_serial, serial = timed(lambda: Executor(jobs=1).run(tasks, run_task))
@@ -152,8 +248,7 @@ nothing shared, ran {t_burn1 / t_burn2:.2f}x faster on 2 processes than on 1 in 
 the most this machine gave at the time). Results identical to the serial
 run: {same_pool}. {dask_text}
 
-`pendres sweep configs/fig4.yaml --verify --verify-num 41` (target < 60 s): not measured,
-the sweep integration is not built yet."""
+""" + "\n\n" + checks_text
     benchlib.write_section("verify", body)
 
 

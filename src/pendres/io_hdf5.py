@@ -117,7 +117,8 @@ def write(path, result, scene=None, command: str | None = None):
     The one writer of every result type (the layout of each is below):
     :class:`~pendres.steady.SteadyStates` (one parameter point),
     :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``, :class:`~pendres.curves.Curves`,
-    :class:`~pendres.modulation.Modulation` / ``Comparison``, and a
+    :class:`~pendres.modulation.Modulation` / ``Comparison``, the results of
+    :mod:`pendres.verify` (``Verification``, ``SweepChecks``, ``ValidityMap``), and a
     :class:`~pendres.simulation.TrajectoryStream` (a run not yet made: it is driven
     here and streamed into the file chunk by chunk; the Trajectory it returns is
     returned). Returns None for the others.
