@@ -398,7 +398,7 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
                 out[i, j] = get(r)
         return out
 
-    def codes(get, names):
+    def codes(names):
         return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
 
     arrays = [(f"{group}/branch", grid(lambda r: r["branch"], -1, np.int64), dims,
@@ -407,13 +407,13 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
                for k in ("a1", "a2", "theta1", "theta2")]
     arrays += [(f"{group}/valid", grid(lambda r: r["valid"], 0, np.int8), dims, FLAG),
                (f"{group}/verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
-                codes(None, VERDICTS)),
+                codes(VERDICTS)),
                (f"{group}/error", grid(lambda r: r["error"], np.nan), dims,
                 {"long_name": "relative amplitude error (steady runs)"})]
     arrays += [(f"{group}/initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
                for k in SERIES]
     arrays.append((f"{group}/measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
-                   dims, codes(None, CLASSES)))
+                   dims, codes(CLASSES)))
     arrays += [(f"{group}/measured_{k}", grid(lambda r, k=k: getattr(r["measured"], k), np.nan), dims, None)
                for k in _MEASURED]
     arrays.append((f"{group}/nfev", grid(lambda r: r["measured"].stats.get("nfev", 0), 0, np.int64), dims,

@@ -12,7 +12,7 @@ from ..errors import SceneError
 
 
 def options(f):
-    """The options ``--verify``, ``--verify-num``, ``--ode-sweep``, ``--rate``, ``--jobs``, ``--scheduler``."""
+    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler of `sweep`."""
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
