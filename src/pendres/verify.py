@@ -22,6 +22,11 @@ first-order motions with amplitudes drawn uniformly inside the validity range
 ``numpy.random.default_rng(seed)``; each start reports the predicted stable
 state it settled on (``matches``), if any.
 
+Along a sweep, :func:`verify_sweep` does the same for the stable states of a
+:class:`pendres.sweeps.Sweep` at some of its values (``sweep --verify``); over a
+grid, :func:`validity_map` compares where the slow flow and the full equations
+go from the same start (``map --verify``).
+
 All runs are independent tasks for one :class:`pendres.executor.Executor`:
 serial, a local process pool or a Dask cluster give the same numbers.
 """
