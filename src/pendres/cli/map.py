@@ -51,7 +51,8 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
         from ..errors import SceneError
         raise SceneError("--verify", "with --curves", "one of --verify, --curves")
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
+    output = common.render_output(output, sc)
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))

@@ -17,8 +17,9 @@ from . import common
               help="Draw the energy in each mode and the power balance to FILE.")
 @common.set_option
 @common.format_option
+@common.quiet_option
 @common.guarded
-def command(scene, output, plot, compare, energy_plot, overrides, fmt):
+def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet):
     """Integrate the slow flow (44)-(47) of SCENE over time.start..time.end.
 
     Initial amplitudes and phases come from the scene's initial state (first-
@@ -29,7 +30,8 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt):
     """
     common.check_outputs(output, plot)
     common.check_outputs(energy_plot=energy_plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
+    output = common.render_output(output, sc)
     from ..modulation import compare_scene, modulate_scene
 
     if compare:

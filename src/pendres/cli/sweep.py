@@ -18,6 +18,8 @@ from . import checks, common
 @click.option("--family", "family", default=None, metavar="PARAM=v1,v2,...",
               help="One curve per value of a second parameter (default: the scene's sweep.family).")
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
+@click.option("--no-cycles", "no_cycles", is_flag=True,
+              help="Skip the Hopf points' refinement and the cycle branches born there.")
 @checks.options
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
@@ -25,17 +27,21 @@ from . import checks, common
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, overrides, output, plot, fmt, quiet,
-            **check_options):
+def command(args, start, stop, num, family, no_family, no_cycles, overrides, output, plot, fmt,
+            quiet, **check_options):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
-    sweep section; `pendres sweep SCENE` sweeps what the scene says.
+    sweep section; `pendres sweep SCENE` sweeps what the scene says. Hopf points
+    are refined (with their first Lyapunov coefficient) and the branches of
+    periodic orbits of the slow flow born there (modulated responses) are
+    continued with their Floquet stability, unless --no-cycles.
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     check_opts = checks.parse(**check_options)
     common.check_outputs(output, plot)
-    sc = common.load(scene, overrides)
+    sc = common.load(scene, overrides, warn_resonances=True)
+    output = common.render_output(output, sc)
     from .. import sweeps
     from .axes import parse_family, resolve_axis
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
@@ -43,7 +49,7 @@ def command(args, start, stop, num, family, no_family, overrides, output, plot, 
     members = len(fam[1]) if fam else 1
     checks.check_axis(check_opts, axis, fam)
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
-        result = sweeps.sweep_scene(sc, axis, fam, progress=advance)
+        result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=not no_cycles)
     result = checks.run(sc, result, check_opts, quiet)
     common.write_output(output, result, sc)
     if plot:

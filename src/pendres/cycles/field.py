@@ -1,0 +1,68 @@
+"""The vector field of a slow-flow model as the plain callables the cycle code uses.
+
+The cycle, Hopf and continuation code is generic: it sees ``f(y, q) -> (..., n)``
+and ``J(y, q) -> (..., n, n)`` (numpy, vectorised over leading axes of ``y``, q the
+continued parameter as a scalar). This module is the only place that knows where
+those come from: the slow-flow model interface (:mod:`pendres.models`), so every
+model gets cycles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+
+
+@dataclass(frozen=True)
+class Field:
+    """A vector field ``f(y, q)``, its Jacobian ``J(y, q)`` and the name of q."""
+
+    f: Callable
+    J: Callable
+    parameter: str
+    state_names: tuple
+    amplitude_pairs: tuple = ((0, 1), (2, 3))   # a_k = hypot(y[i], y[j])
+    amplitude_names: tuple = ("a1", "a2")
+
+    def amplitudes(self, y) -> np.ndarray:
+        """(..., n) states -> (..., k) amplitudes."""
+        y = np.asarray(y, float)
+        return np.stack([np.hypot(y[..., i], y[..., j]) for i, j in self.amplitude_pairs], axis=-1)
+
+
+def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
+    """The Cartesian slow flow of ``model`` (default: the scene default, today (44)-(47))
+    at ``params`` with ``parameter`` free, through the model interface
+    (:mod:`pendres.models.base`: ``flow``, ``rhs``, ``jacobian``).
+
+    The flow for one value of q is built once and kept while it is in use (Newton
+    and the collocation evaluate many states at one q).
+    """
+    from .. import models
+    mdl = models.get(model)
+    if parameter not in mdl.parameters:
+        from ..errors import SceneError
+        raise SceneError("sweep.parameter", parameter, "one of " + ", ".join(mdl.parameters))
+    cache = {}
+
+    def flow(q):
+        q = float(q)
+        fl = cache.get(q)
+        if fl is None:
+            if len(cache) > 8:
+                cache.clear()
+            fl = cache[q] = mdl.flow(params, coefficients, **{parameter: q})
+        return fl
+
+    def f(y, q):
+        return mdl.rhs(y, flow(q))
+
+    def J(y, q):
+        return mdl.jacobian(y, flow(q))
+
+    pairs = tuple((2 * k, 2 * k + 1) for k in range(len(mdl.amplitudes)))
+    return Field(f=f, J=J, parameter=parameter, state_names=tuple(mdl.state_names),
+                 amplitude_pairs=pairs, amplitude_names=tuple(mdl.amplitudes))
