@@ -151,7 +151,9 @@ def sweep_checks() -> str:
 
 Target < 60 s for `--verify --verify-num 41`: {'met' if min(t_v1, t_v2) < 60 else 'NOT met'}
 ({min(t_v1, t_v2):.1f} s); speed-up of `--jobs 2` against `--jobs 1`: {speed:.2f}x (target >= 1.7x:
-{'met' if speed >= 1.7 else 'NOT met'} at this load). Adiabatic sweep of Fig. 4, both directions,
+{'met' if speed >= 1.7 else 'NOT met'} at this load; the verification alone, the time beyond the
+baseline sweep: {(t_v1 - t_plain) / max(t_v2 - t_plain, 1e-9):.2f}x; the pure-Python control above gives the
+most 2 processes gave at the time). Adiabatic sweep of Fig. 4, both directions,
 target < 60 s: {'met' if t_o < 60 else 'NOT met'} ({t_o:.1f} s).
 
 Jumps of the adiabatic sweep of Fig. 4 (sigma1 from {sc4.sweep.start:g} to {sc4.sweep.stop:g} and back;
