@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from . import common
+from . import checks, common
 
 
 @click.command("sweep", cls=common.OneLineCommand)
@@ -21,6 +21,7 @@ from . import common
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
 @click.option("--no-cycles", "no_cycles", is_flag=True,
               help="Skip the Hopf points' refinement and the cycle branches born there.")
+@checks.options
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
 @common.plot_option
@@ -29,7 +30,7 @@ from . import common
 @common.max_output_option
 @common.guarded
 def command(args, start, stop, num, family, no_family, no_cycles, overrides, output, plot, fmt,
-            quiet, max_output_gb):
+            quiet, max_output_gb, **check_options):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
@@ -39,6 +40,7 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     continued with their Floquet stability, unless --no-cycles.
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
+    check_opts = checks.parse(**check_options)
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
@@ -51,10 +53,14 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
                              max_output_gb, "--num" if num is not None else "sweep.num", axis.num)
+    checks.check_axis(check_opts, axis, fam)
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
         result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=not no_cycles)
+    result = checks.run(sc, result, check_opts, quiet)
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import plot_response
-        plot_response(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+        drawn, overlay = checks.for_plot(result)
+        plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
+                      overlay=overlay)
     common.echo_result(result, sc, fmt)
