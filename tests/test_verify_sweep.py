@@ -42,7 +42,9 @@ def run(*args):
 
 def test_sweep_values_spread_over_the_grid():
     s = sweeps.sweep_scene(load_scene(FIG5, ()), Axis("sigma2", -0.1, 0.04, 11))
-    assert vf.sweep_values(s, 3).tolist() == [s.values[0], s.values[5], s.values[10]]
+    grid = s.values[s.requested]          # the requested values (refinement inserts more)
+    assert grid.size == 11
+    assert vf.sweep_values(s, 3).tolist() == [grid[0], grid[5], grid[10]]
     assert vf.sweep_values(s, 50).size == 11
 
 
@@ -81,7 +83,7 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
         assert f["verify/sigma2"][()].tolist() == [p["value"] for p in v["points"]]
         assert f["verify/measured_class"][1, 0] == CLASSES.index("steady")
         assert f.attrs["verify_tol"] == 0.02
-        assert f["a1"].shape[0] == 41
+        assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's
     ds = xr.open_dataset(out, engine="h5netcdf", group="verify")
     assert ds["verdict"].dims == ("sigma2", "start")
     assert fig.stat().st_size > 0

@@ -258,12 +258,20 @@ def summary(result: Verification) -> str:
 # --------------------------------------------------------------------------- along a sweep
 
 def sweep_values(sweep, num: int) -> np.ndarray:
-    """``num`` of the swept values, evenly spread over the sweep's grid (both ends included)."""
-    n = sweep.values.size
+    """``num`` of the swept values, evenly spread over the requested grid (both ends included).
+
+    The points a refined sweep inserted (``sweep.requested`` False) are not chosen: they
+    crowd at folds, and the verification is about the grid the user asked for.
+    """
+    values = np.asarray(sweep.values)
+    requested = getattr(sweep, "requested", None)
+    if requested is not None:
+        values = values[np.asarray(requested, bool)]
+    n = values.size
     if not (isinstance(num, int) and num >= 1):
         raise ValueError(f"--verify-num: got {num!r}, expected a whole number >= 1")
     idx = np.unique(np.round(np.linspace(0, n - 1, min(num, n))).astype(int))
-    return np.asarray(sweep.values)[idx]
+    return values[idx]
 
 
 @dataclass(frozen=True)
