@@ -35,9 +35,11 @@ def machine() -> str:
         pass
     try:
         load = os.getloadavg()[0]
-        # a busy machine slows the compiled code less than scipy's Python loops: say so
+        # the benchmark itself keeps about one core busy; beyond one load unit per core other
+        # processes compete, which slows the compiled code less than scipy's Python loops
         busy = f"; load average {load:.1f} when written" + (
-            " (busy machine: times are inflated, ratios to scipy too high)" if load > 0.5 * (os.cpu_count() or 1) else "")
+            " (busy machine: times are inflated, ratios to scipy too high)"
+            if load > (os.cpu_count() or 1) else "")
     except OSError:  # pragma: no cover
         busy = ""
     return (f"{cpu}, {os.cpu_count()} cores; Python {platform.python_version()}, "

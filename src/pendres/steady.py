@@ -594,8 +594,12 @@ def _states_table(flat, Y, doubtful=None, tol=RESIDUAL_TOL):
     dup = (np.abs(Ysorted - prev) <= DEDUPE_RTOL * Ysorted) | ((Ysorted == 0) & (prev == 0))
     if doubtful is not None:
         doubtful |= dup.any(axis=1)
+        # a candidate that polishing brought near a root but not onto it is suspicious; one
+        # left far from any (residual >= FAILED_NEAR) is the expected fate of a near-real
+        # complex pair seeded as two real candidates, and says nothing about the count (a
+        # real root missed alone changes the parity, which is checked below)
         failed = np.zeros(N, bool)
-        failed[row[~ok]] = True
+        failed[row[~ok & (res < FAILED_NEAR)]] = True
         doubtful |= failed
         n = np.isfinite(table[..., 2]).sum(axis=1) - dup.sum(axis=1)
         doubtful |= (n % 2 == 0) & (flat.F2 != 0)
@@ -611,6 +615,10 @@ def _states_table(flat, Y, doubtful=None, tol=RESIDUAL_TOL):
         table = table[rows, order]
     return table
 
+
+#: A failed candidate makes its row doubtful when its polished residual is below this
+#: (see :func:`_states_table`).
+FAILED_NEAR = 1e-2
 
 #: Damping below this fraction of the size of the detunings and coefficients makes a row's
 #: count doubtful (see :func:`_states_table`).
