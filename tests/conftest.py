@@ -34,6 +34,17 @@ def full_ode_rhs(params):
     return rhs
 
 
+@pytest.fixture(scope="session")
+def derivation():
+    """scripts/derive_slowflow.py imported as a module (the symbolic derivation)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("derive_slowflow",
+                                                  ROOT / "scripts" / "derive_slowflow.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture
 def fig2_params():
     from pendres.config import load_scene

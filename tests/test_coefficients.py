@@ -6,7 +6,6 @@ Accuracy of the derived set against the full equations is in test_frequency_shif
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -17,15 +16,6 @@ from pendres import coefficients
 from pendres.errors import OutsideValidityError, PendresError, SceneError
 from pendres.params import COEFFICIENT_SETS
 
-SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "derive_slowflow.py"
-
-
-@pytest.fixture(scope="module")
-def derivation():
-    spec = importlib.util.spec_from_file_location("derive_slowflow", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 W_GRID = np.concatenate([np.linspace(0.01, 0.44, 44), np.linspace(0.56, 3.0, 25)])

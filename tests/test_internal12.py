@@ -24,7 +24,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -38,15 +37,6 @@ from pendres.models import internal12 as m
 from pendres.params import Initial, Outputs, Params, SolverOptions, TimeGrid
 
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "scripts" / "derive_slowflow.py"
-
-
-@pytest.fixture(scope="module")
-def derivation():
-    spec = importlib.util.spec_from_file_location("derive_slowflow", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 # --------------------------------------------------------------------------- derivation

@@ -3,7 +3,6 @@ distances are right, and `pendres resonances` reports them."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -17,17 +16,6 @@ from pendres import resonances
 from pendres.params import Params
 
 ROOT = Path(__file__).resolve().parent.parent
-SCRIPT = ROOT / "scripts" / "derive_slowflow.py"
-
-
-@pytest.fixture(scope="module")
-def derivation():
-    spec = importlib.util.spec_from_file_location("derive_slowflow", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 
 
 @pytest.mark.slow
