@@ -95,7 +95,12 @@ def yaml_load(text: str, where: str = "scene"):
     try:
         try:
             node = loader.get_single_node()
-        except RecursionError:
+        except RecursionError:      # the pure-Python parser
+            raise SceneError(where, Missing("collections nested too deeply to read"),
+                             f"at most {limits.MAX_YAML_DEPTH} levels (a scene needs 3)") from None
+        except yaml.YAMLError as exc:   # libyaml refuses beyond its own nesting limit
+            if "nesting depth" not in str(getattr(exc, "problem", "") or ""):
+                raise
             raise SceneError(where, Missing("collections nested too deeply to read"),
                              f"at most {limits.MAX_YAML_DEPTH} levels (a scene needs 3)") from None
         if node is None:

@@ -178,18 +178,22 @@ def test_huge_numbers_get_one_line(args, key):
 def test_deep_nesting_is_one_line(tmp_path):
     deep = tmp_path / "deep.yaml"
     deep.write_text("params: {w: 0.23}\nsweep: " + "[" * 5000 + "]" * 5000 + "\n")
-    # libyaml's parser composes it and the depth check names the key; the pure-Python
-    # parser runs out of stack first and the file is named
-    from pendres.config import _Loader
-    where = "sweep" + "[0]" * 20 if "CParser" in {b.__name__ for b in _Loader.__mro__} else str(deep)
-    line = assert_one_line_refusal(pendres("steady", deep), where)
+    # the parser gives up first (the pure-Python one out of stack, libyaml at its own nesting
+    # limit) and the file is named, or it composes the document and the depth check names
+    # the key: which one depends on the parser PyYAML was built with
+    proc = pendres("steady", deep)
+    first = proc.stderr.strip().splitlines()[0] if proc.stderr.strip() else ""
+    where = str(deep) if first.startswith(f"Error: {deep}: ") else "sweep" + "[0]" * 20
+    line = assert_one_line_refusal(proc, where)
     assert "nested" in line
     deep.write_text("params: {w: 0.23}\nsweep: " + "[" * 30 + "]" * 30 + "\n")   # composes, then refused
     line = assert_one_line_refusal(pendres("steady", deep), "sweep" + "[0]" * 20)
     assert f"at most {limits.MAX_YAML_DEPTH} levels" in line
     deep.write_text("params:\n" + "".join(" " * (i + 1) + f"k{i}:\n" for i in range(1000)) + "\n")
-    where = ("params." + ".".join(f"k{i}" for i in range(20)) if where != str(deep) else where)
-    assert_one_line_refusal(pendres("steady", deep), where)
+    proc = pendres("steady", deep)
+    first = proc.stderr.strip().splitlines()[0] if proc.stderr.strip() else ""
+    where = str(deep) if first.startswith(f"Error: {deep}: ") else "params." + ".".join(f"k{i}" for i in range(20))
+    assert_one_line_refusal(proc, where)
 
 
 #: The value of every number in a scene must stay in a documented range: one key per section.
