@@ -165,9 +165,15 @@ def forced_response(params: Params, t):
 
 
 def initial_slow_state(params: Params, initial: Initial, t0: float = 0.0,
-                       subtract_forced: bool = True) -> np.ndarray:
+                       subtract_forced: bool = True,
+                       swing_frequency: float | None = None) -> np.ndarray:
     """Cartesian slow state (u1, v1, u2, v2) = (a1 cos th1, a1 sin th1, a2 cos th2, a2 sin th2)
-    that matches the state ``initial`` at time ``t0`` (see the module doc)."""
+    that matches the state ``initial`` at time ``t0`` (see the module doc).
+
+    ``swing_frequency`` is the frequency the swing's phase theta2 is measured against:
+    p2 for (44)-(47) (the default), px / 2 for the internal resonance 1 = 2w.
+    """
+    p2 = params.p2 if swing_frequency is None else swing_frequency
     z, zd, ph, phd = initial.z, initial.zdot, initial.phi, initial.phidot
     if subtract_forced:
         fz, fzd, fph, fphd = (float(x) for x in forced_response(params, t0))
@@ -175,19 +181,22 @@ def initial_slow_state(params: Params, initial: Initial, t0: float = 0.0,
     a1, Phi1 = math.hypot(z, zd), math.atan2(-zd, z)
     a2, Phi2 = math.hypot(ph, phd / params.w), math.atan2(-phd / params.w, ph)
     th1 = params.px * t0 - Phi1
-    th2 = params.p2 * t0 - Phi2
+    th2 = p2 * t0 - Phi2
     return np.array([a1 * math.cos(th1), a1 * math.sin(th1), a2 * math.cos(th2), a2 * math.sin(th2)])
 
 
-def first_order_state(params: Params, slow, t, add_forced: bool = True):
+def first_order_state(params: Params, slow, t, add_forced: bool = True,
+                      swing_frequency: float | None = None):
     """The first-order motion (z, zdot, phi, phidot) described by slow states ``slow``
-    (..., 4) Cartesian at times ``t`` — the inverse of :func:`initial_slow_state`."""
+    (..., 4) Cartesian at times ``t`` — the inverse of :func:`initial_slow_state` (same
+    ``swing_frequency``)."""
+    p2 = params.p2 if swing_frequency is None else swing_frequency
     slow = np.asarray(slow, dtype=float)
     t = np.asarray(t, dtype=float)
     a1 = np.hypot(slow[..., 0], slow[..., 1])
     a2 = np.hypot(slow[..., 2], slow[..., 3])
     ph1 = params.px * t - np.arctan2(slow[..., 1], slow[..., 0])
-    ph2 = params.p2 * t - np.arctan2(slow[..., 3], slow[..., 2])
+    ph2 = p2 * t - np.arctan2(slow[..., 3], slow[..., 2])
     out = [a1 * np.cos(ph1), -a1 * np.sin(ph1), a2 * np.cos(ph2), -params.w * a2 * np.sin(ph2)]
     if add_forced:
         out = [x + f for x, f in zip(out, forced_response(params, t))]

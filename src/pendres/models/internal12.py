@@ -58,7 +58,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-import math
 
 import numpy as np
 from numba import njit
@@ -499,38 +498,20 @@ def threshold_forcing(fl: Flow):
 
 # --------------------------------------------------------------------------- first order
 
-def _forced(params, t):
-    from ..modulation import forced_response
-    return forced_response(params, t)
-
-
 def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True) -> np.ndarray:
     """Cartesian slow state at ``t0`` matching the state ``initial`` (z, zdot, phi, phidot)
     through z ~ a1 cos(px t - theta1), phi ~ a2 cos(px t/2 - theta2) (first order: zdot ~
-    -a1 sin, phidot ~ -w a2 sin), after the non-resonant responses to f1, ry are removed."""
-    z, zd, ph, phd = initial.z, initial.zdot, initial.phi, initial.phidot
-    if subtract_forced:
-        fz, fzd, fph, fphd = (float(x) for x in _forced(params, t0))
-        z, zd, ph, phd = z - fz, zd - fzd, ph - fph, phd - fphd
-    a1, P1 = math.hypot(z, zd), math.atan2(-zd, z)
-    a2, P2 = math.hypot(ph, phd / params.w), math.atan2(-phd / params.w, ph)
-    th1 = params.px * t0 - P1
-    th2 = 0.5 * params.px * t0 - P2
-    return np.array([a1 * math.cos(th1), a1 * math.sin(th1), a2 * math.cos(th2), a2 * math.sin(th2)])
+    -a1 sin, phidot ~ -w a2 sin), after the non-resonant responses to f1, ry are removed:
+    :func:`pendres.modulation.initial_slow_state` with the swing measured against px/2."""
+    from ..modulation import initial_slow_state
+    return initial_slow_state(params, initial, t0, subtract_forced, swing_frequency=0.5 * params.px)
 
 
 def reconstruct(params, slow, t, add_forced: bool = True):
-    """First-order motion (z, zdot, phi, phidot) of slow states ``slow`` (..., 4) at ``t``."""
-    slow = np.asarray(slow, dtype=float)
-    t = np.asarray(t, dtype=float)
-    a1 = np.hypot(slow[..., 0], slow[..., 1])
-    a2 = np.hypot(slow[..., 2], slow[..., 3])
-    ph1 = params.px * t - np.arctan2(slow[..., 1], slow[..., 0])
-    ph2 = 0.5 * params.px * t - np.arctan2(slow[..., 3], slow[..., 2])
-    out = [a1 * np.cos(ph1), -a1 * np.sin(ph1), a2 * np.cos(ph2), -params.w * a2 * np.sin(ph2)]
-    if add_forced:
-        out = [x + f for x, f in zip(out, _forced(params, t))]
-    return tuple(out)
+    """First-order motion (z, zdot, phi, phidot) of slow states ``slow`` (..., 4) at ``t``
+    (:func:`pendres.modulation.first_order_state` with the swing at px/2)."""
+    from ..modulation import first_order_state
+    return first_order_state(params, slow, t, add_forced, swing_frequency=0.5 * params.px)
 
 
 # --------------------------------------------------------------------------- model object
