@@ -674,6 +674,19 @@ def _certify(flat, table, rows) -> np.ndarray:
     return exact
 
 
+def stability_slots(shape, row, slot, st):
+    """The verdicts of ``st`` (a :class:`~pendres.stability.Stability` of the states found
+    at ``(row, slot)``) spread onto slots of ``shape`` (N, K): stable, marginal,
+    Routh-Hurwitz (False in empty slots) and eigenvalues (N, K, n) (NaN there). Shared by
+    every model's solver."""
+    stable = np.zeros(shape, bool)
+    marginal, rh = stable.copy(), stable.copy()
+    lam = np.full(tuple(shape) + (st.eigenvalues.shape[-1],), np.nan + 0j)
+    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
+        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
+    return stable, marginal, rh, lam
+
+
 def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     """Every steady state of ``flow`` with its stability, for every parameter point.
 
@@ -697,11 +710,7 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     row, slot = np.nonzero(found)
     at = _subset(flat, row)
     st = stability.of_states(slowflow.to_cartesian(table[row, slot, :4]), at)
-    stable = np.zeros((N, MAX_STATES), bool)
-    marginal, rh = stable.copy(), stable.copy()
-    lam = np.full((N, MAX_STATES, 4), np.nan + 0j)
-    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
-        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
+    stable, marginal, rh, lam = stability_slots((N, MAX_STATES), row, slot, st)
 
     def shaped(x):
         return x.reshape(S + x.shape[1:])

@@ -453,7 +453,7 @@ def solve(fl: Flow) -> SteadyStates:
     Candidates, polishing and ordering run in one compiled loop over the points
     (``_state_rows``); the eigenvalues and the Routh-Hurwitz test in one batched call.
     """
-    from ..steady import RESIDUAL_TOL, SteadyStates
+    from ..steady import RESIDUAL_TOL, SteadyStates, stability_slots
     cols, S = _flat(fl)
     N = cols[0].shape[0]
     cart = np.empty((N, MAX_STATES, 4))
@@ -465,11 +465,7 @@ def solve(fl: Flow) -> SteadyStates:
     th1, th2 = np.arctan2(cart[..., 1], cart[..., 0]), np.arctan2(cart[..., 3], cart[..., 2])
     r2, s2 = np.nonzero(found)
     st = stability.of_jacobian(jacobian(cart[r2, s2], Flow(*(c[r2] for c in cols))))
-    stable = np.zeros((N, MAX_STATES), bool)
-    marginal, rh = stable.copy(), stable.copy()
-    lam = np.full((N, MAX_STATES, 4), np.nan + 0j)
-    stable[r2, s2], marginal[r2, s2], rh[r2, s2], lam[r2, s2] = (
-        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
+    stable, marginal, rh, lam = stability_slots((N, MAX_STATES), r2, s2, st)
 
     def shaped(x):
         return x.reshape(S + x.shape[1:])
