@@ -56,6 +56,22 @@ def scene_argument(f):
     return click.argument("scene", metavar="SCENE", type=click.Path(dir_okay=True))(f)
 
 
+def axis_options(with_num: bool = True):
+    """``--x-from/--x-to[/--x-num]`` and the same for Y: the two axes of a map or a box
+    (defaults: the scene's ``map`` section)."""
+    def deco(f):
+        for axis in ("y", "x"):
+            if with_num:
+                f = click.option(f"--{axis}-num", f"{axis}_num", type=int, default=None,
+                                 help=f"Number of values of {axis.upper()} (default: map.{axis}.num).")(f)
+            f = click.option(f"--{axis}-to", f"{axis}_to", type=float, default=None,
+                             help=f"Last value of {axis.upper()} (default: map.{axis}.to).")(f)
+            f = click.option(f"--{axis}-from", f"{axis}_from", type=float, default=None,
+                             help=f"First value of {axis.upper()} (default: map.{axis}.from).")(f)
+        return f
+    return deco
+
+
 def set_option(f):
     return click.option(
         "--set", "overrides", multiple=True, metavar="KEY=VALUE",

@@ -7,18 +7,9 @@ import click
 from . import common
 
 
-def _box_options(f):
-    for axis in ("y", "x"):
-        f = click.option(f"--{axis}-to", f"{axis}_to", type=float, default=None,
-                         help=f"Last value of {axis.upper()} (default: map.{axis}.to).")(f)
-        f = click.option(f"--{axis}-from", f"{axis}_from", type=float, default=None,
-                         help=f"First value of {axis.upper()} (default: map.{axis}.from).")(f)
-    return f
-
-
 @click.command("curves", cls=common.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[X Y] SCENE")
-@_box_options
+@common.axis_options(with_num=False)
 @common.set_option
 @common.output_option(help_text="Write the curves and special points to this HDF5 file.")
 @common.plot_option

@@ -7,20 +7,9 @@ import click
 from . import common
 
 
-def _axis_options(f):
-    for axis in ("y", "x"):
-        f = click.option(f"--{axis}-num", f"{axis}_num", type=int, default=None,
-                         help=f"Number of values of {axis.upper()} (default: map.{axis}.num).")(f)
-        f = click.option(f"--{axis}-to", f"{axis}_to", type=float, default=None,
-                         help=f"Last value of {axis.upper()} (default: map.{axis}.to).")(f)
-        f = click.option(f"--{axis}-from", f"{axis}_from", type=float, default=None,
-                         help=f"First value of {axis.upper()} (default: map.{axis}.from).")(f)
-    return f
-
-
 @click.command("map", cls=common.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[X Y] SCENE")
-@_axis_options
+@common.axis_options(with_num=True)
 @click.option("--curves", "with_curves", is_flag=True,
               help="Also continue the fold and Hopf curves and their special points (cusp, "
                    "Bogdanov-Takens, ...) in the box and draw them over the counts.")
