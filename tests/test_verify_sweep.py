@@ -80,7 +80,7 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
     with h5py.File(out, "r") as f:
         assert f["verify/verdict"].shape == (3, 2)
         assert f["verify/verdict"][0, 1] == -1 and f["verify/branch"][0, 1] == -1     # padding
-        assert f["verify/sigma2"][()].tolist() == [p["value"] for p in v["points"]]
+        assert f["verify/verified_sigma2"][()].tolist() == [p["value"] for p in v["points"]]
         assert f["verify/measured_class"][1, 0] == CLASSES.index("steady")
         assert f.attrs["verify_tol"] == 0.02
         assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's

@@ -430,7 +430,13 @@ def write_collection(path, manifest: Manifest, records, command_line: str | None
         return a.reshape(shape)
 
     with io_hdf5.atomic_file(path) as f:
-        attrs = io_hdf5.standard_attrs(None, command_line)
+        # the parameters and coefficient set of the manifest's scene with its common
+        # overrides; those the points vary are coordinates or variables, not attributes
+        from .config import load_scene
+        scene = load_scene(str(manifest.scene), list(manifest.fixed))
+        attrs = io_hdf5.standard_attrs(scene, command_line,
+                                       coordinates=[k.split(".")[-1] for k in keys if k.startswith("params.")])
+        attrs.pop("scene_path", None)
         attrs.update({"kind": "batch_collection", "command": manifest.command,
                       "options": " ".join(manifest.options), "set": " ".join(manifest.fixed),
                       "manifest_yaml": manifest.source, "scene_path": str(manifest.scene),

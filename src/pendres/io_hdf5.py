@@ -50,8 +50,10 @@ def set_attrs(obj, attrs: dict) -> None:
         obj.attrs[k] = _attr_value(v)
 
 
-def standard_attrs(scene=None, command: str | None = None) -> dict:
-    """Provenance every pendres file carries."""
+def standard_attrs(scene=None, command: str | None = None, coordinates=()) -> dict:
+    """Provenance every pendres file carries. The scene's parameters are attributes
+    except those among ``coordinates`` (the file's own variables: a swept parameter varies
+    along its coordinate) and the parameter tied to one of them by eq. (35)."""
     attrs = {
         "pendres_version": __version__,
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -59,12 +61,140 @@ def standard_attrs(scene=None, command: str | None = None) -> dict:
     if command:
         attrs["command_line"] = command
     if scene is not None:
-        attrs.update(scene.params.attrs())
+        from .params import DEPENDENT
+        params = scene.params.attrs()
+        drop = set(coordinates) & set(params)
+        drop |= {q for pair in DEPENDENT if pair & drop for q in pair}
+        attrs.update({k: v for k, v in params.items() if k not in drop})
         attrs["coefficients"] = scene.coefficients
         attrs["scene_yaml"] = scene.source or ""
         if scene.path:
             attrs["scene_path"] = str(scene.path)
     return attrs
+
+
+# --------------------------------------------------------------------------- CF attributes
+
+#: ``units`` and ``long_name`` (CF conventions) of every variable a file can hold, by its name
+#: with prefixes and suffixes taken off (:func:`describe`). The equations are dimensionless:
+#: time is tau = omega1 t, lengths are in units of L, so every quantity but an angle is "1".
+VARIABLES = {
+    # time and the full equations' state (13)-(14)
+    "t": ("1", "dimensionless time tau"),
+    "z": ("1", "spring elongation z = (Z - delta_st) / L"),
+    "zdot": ("1", "rate of the spring elongation dz/dtau"),
+    "phi": ("rad", "swing angle phi"),
+    "phidot": ("rad", "swing rate dphi/dtau"),
+    # the slow flow's state
+    "a1": ("1", "amplitude a1 of the spring elongation z"),
+    "a2": ("rad", "amplitude a2 of the swing angle phi"),
+    "theta1": ("rad", "phase theta1 of the spring mode"),
+    "theta2": ("rad", "phase theta2 of the swing mode"),
+    # parameters (eqs. (11)-(14), (35)): coordinates of sweeps, maps and curves
+    "w": ("1", "ratio of natural frequencies w = omega2 / omega1"),
+    "c1": ("1", "damping of the spring c1"), "c2": ("1", "damping of the swing c2"),
+    "f1": ("1", "amplitude of the force along the pendulum f1"),
+    "f2": ("1", "amplitude of the moment f2"),
+    "p1": ("1", "frequency of the force p1"), "p2": ("1", "frequency of the moment p2"),
+    "rx": ("1", "amplitude of the vertical support motion rx"),
+    "px": ("1", "frequency of the vertical support motion px"),
+    "ry": ("1", "amplitude of the horizontal support motion ry"),
+    "py": ("1", "frequency of the horizontal support motion py"),
+    "sigma1": ("1", "detuning sigma1 = px - 1"), "sigma2": ("1", "detuning sigma2 = p2 - w"),
+    # steady states and their stability
+    "stable": ("1", "stable (1) or not"), "marginal": ("1", "marginal (1): largest Re lambda ~ 0"),
+    "routh_hurwitz": ("1", "Routh-Hurwitz test of section 6 passed (1)"),
+    "valid": ("1", "inside the validity range of the slow flow (1)"),
+    "residual": ("1", "scaled residual of the fixed-point equations"),
+    "max_real": ("1", "largest real part of the Jacobian's eigenvalues"),
+    "eigenvalue": ("1", "eigenvalue of the slow flow's Jacobian"),
+    "count": ("1", "number of steady states"), "n_states": ("1", "number of steady states"),
+    "n_stable": ("1", "number of stable steady states"),
+    "n_marginal": ("1", "number of marginal steady states"),
+    "n_invalid": ("1", "number of steady states outside the validity range"),
+    "requested": ("1", "value of the requested grid (1) or inserted by refinement (0)"),
+    "branch": ("1", "branch index"), "branch_curve": ("1", "curve of each branch"),
+    "member": ("1", "family member index"), "curve": ("1", "curve index"),
+    "curve_point": ("1", "point along the curves"), "point": ("1", "orbit index"),
+    "root": ("1", "steady state, by a2 ascending"), "state": ("1", "predicted steady state"),
+    "start": ("1", "start of a full-ODE run"), "fold": ("1", "fold index"),
+    "change": ("1", "stability change index"), "hopf": ("1", "Hopf point index"),
+    "special": ("1", "special point index"), "jump": ("1", "jump index"),
+    "window": ("1", "demodulation window"), "run": ("1", "batch run"),
+    "multiplier": ("1", "Floquet multiplier"),
+    # folds, stability changes, Hopf points, cycles, curves
+    "kind": ("1", "kind (flag codes)"), "side": ("1", "+1: branches exist above the value, -1: below"),
+    "converged": ("1", "Newton iteration converged (1)"),
+    "branch_0": ("1", "first branch meeting there"), "branch_1": ("1", "second branch meeting there"),
+    "lyapunov": ("1", "first Lyapunov coefficient l1 (< 0: supercritical)"),
+    "omega": ("1", "frequency of the critical eigenvalue pair"),
+    "period": ("1", "period in dimensionless time"),
+    "id": ("1", "curve of each point"), "length": ("1", "number of points of each curve"),
+    "closed": ("1", "closed curve (1)"), "coefficient": ("1", "normal-form coefficient"),
+    # verification against the full equations
+    "verdict": ("1", "verdict (flag codes)"),
+    "error": ("1", "relative amplitude error max_k |a_k - a_k,pred| / max(a_k, 1 % of the bound)"),
+    "class": ("1", "what the full-ODE run settled on (flag codes)"),
+    "t_end": ("1", "time at which the run was judged"),
+    "nfev": ("1", "evaluations of the right-hand side"),
+    "matches": ("1", "predicted state the start settled on (-1: none)"),
+    "difference": ("1", "relative difference of the amplitudes, full equations vs slow flow"),
+    "steady": ("1", "settled on a steady state (1)"),
+    "direction": ("1", "0: sweep up, 1: sweep down"), "distance": ("1", "jump value minus fold value"),
+    # batch collections
+    "exit_code": ("1", "exit code of the run"), "failed": ("1", "1 where the run failed"),
+    "complete": ("1", "run complete (1)"), "t_final": ("1", "time reached"),
+    "steps": ("1", "accepted steps"), "extrema_z": ("1", "number of extrema of z"),
+    "extrema_phi": ("1", "number of extrema of phi"),
+    "E1": ("1", "error E1 of section 4"), "E2": ("1", "error E2 of section 4"),
+    "E1_peaks": ("1", "error E1 over the half-cycle crests"), "E2_peaks": ("1", "error E2 over the half-cycle crests"),
+    "n1": ("1", "extrema of z in E1"), "n2": ("1", "extrema of phi in E2"),
+    "n_branches": ("1", "number of branches"), "n_folds": ("1", "number of folds"),
+    "n_hopf": ("1", "number of Hopf points"), "n_changes": ("1", "number of stability changes"),
+    "max_states": ("1", "largest number of steady states"), "max_count": ("1", "largest number of steady states"),
+    "max_stable": ("1", "largest number of stable states"),
+    "multistable_points": ("1", "grid points with more than one stable state"),
+    "n_curves": ("1", "number of curves"), "n_fold_curves": ("1", "number of fold curves"),
+    "n_hopf_curves": ("1", "number of Hopf curves"), "n_points": ("1", "number of special points"),
+    "ok": ("1", "every stable state inside the validity range confirmed (1)"),
+    "n_confirmed": ("1", "confirmed states"), "n_moved": ("1", "moved states"),
+    "n_modulated": ("1", "modulated states"), "n_escaped": ("1", "escaped states"),
+    "n_unsettled": ("1", "unsettled states"), "max_error": ("1", "largest verify error"),
+}
+
+#: Name prefixes (outermost first) and what they say about the variable.
+_PREFIXES = (("start_", "random start:"), ("measured_", "measured in the full equations:"),
+             ("initial_", "initial"), ("fold_", "at the fold:"), ("change_", "at the stability change:"),
+             ("hopf_", "at the Hopf point:"), ("special_", "at the special point:"),
+             ("curve_", "along the curve:"), ("jump_", "at the jump:"), ("up_", "sweep up:"),
+             ("down_", "sweep down:"), ("slow_", "slow flow:"), ("full_", "full equations:"),
+             ("params_", "scene key params."), ("verified_", "verified values of"))
+#: Name suffixes and what they say.
+_SUFFIXES = (("_extrema_t", "times of the extrema of"), ("_extrema", "extrema of"),
+             ("_min", "minimum over the orbit of"), ("_max_stable", "largest over the stable states of"),
+             ("_max", "maximum over the orbit of"), ("_real", "real part of"), ("_imag", "imaginary part of"),
+             ("_before", "before the jump:"), ("_after", "after the jump:"), ("_final", "final"))
+
+
+def describe(name: str) -> dict:
+    """``{"units", "long_name"}`` of a variable named ``name`` (CF conventions), from
+    :data:`VARIABLES` with the prefixes and suffixes of :data:`_PREFIXES`/``_SUFFIXES``
+    taken off; {} for a name the table does not know."""
+    base = name.rsplit("/", 1)[-1]
+    if base in VARIABLES:
+        units, long_name = VARIABLES[base]
+        return {"units": units, "long_name": long_name}
+    for prefix, words in _PREFIXES:
+        if base.startswith(prefix) and len(base) > len(prefix):
+            inner = describe(base[len(prefix):])
+            if inner:
+                return {"units": inner["units"], "long_name": f"{words} {inner['long_name']}"}
+    for suffix, words in _SUFFIXES:
+        if base.endswith(suffix) and len(base) > len(suffix):
+            inner = describe(base[:-len(suffix)])
+            if inner:
+                return {"units": inner["units"], "long_name": f"{words} {inner['long_name']}"}
+    return {}
 
 
 def add_scale(f, name: str, data, chunked: bool = False, attrs: dict | None = None):
@@ -83,6 +213,10 @@ def add_array(f, name: str, data, dims=(), chunked: bool = False, attrs: dict | 
     ds = f.create_dataset(name, data=data, **kw)
     for axis, dim in enumerate(dims):
         ds.dims[axis].attach_scale(f[dim])
+    # units from the one table; a layout's own long_name (more specific) is kept
+    attrs = {**describe(name), **(attrs or {})}
+    if "units" in describe(name):
+        attrs["units"] = describe(name)["units"]
     if attrs:
         set_attrs(ds, attrs)
     return ds
@@ -144,8 +278,9 @@ def write(path, result, scene=None, command: str | None = None, partial=None):
     except KeyError:
         raise TypeError(f"no HDF5 layout for a {kind}") from None
     scales, arrays, attrs = layout(result, scene)
+    names = [x[0] for x in scales] + [x[0] for x in arrays]
     with atomic_file(path) as f:
-        set_attrs(f, standard_attrs(scene, command))
+        set_attrs(f, standard_attrs(scene, command, coordinates=[n for n in names if "/" not in n]))
         set_attrs(f, attrs)
         for name, data, scale_attrs in scales:
             add_scale(f, name, data, attrs=scale_attrs)
@@ -167,8 +302,8 @@ def _steady_layout(states, scene=None):
              "valid_a1_max": valid["a1"], "valid_a2_max": valid["a2"]}
     scales = [("root", np.arange(n), {"long_name": "steady state, by a2 ascending"}),
               ("eigenvalue", np.arange(4), {"long_name": "by decreasing real part"})]
-    arrays = [(name, getattr(states, name)[:n], ("root",), {"units": units})
-              for name, units in (("a1", "1"), ("a2", "rad"), ("theta1", "rad"), ("theta2", "rad"))]
+    arrays = [(name, getattr(states, name)[:n], ("root",), None)
+              for name in ("a1", "a2", "theta1", "theta2")]
     arrays += [(name, getattr(states, name)[:n].astype(np.int8), ("root",), None)
                for name in ("stable", "marginal", "routh_hurwitz", "valid")]
     arrays += [("residual", states.residual[:n], ("root",), None),
@@ -460,7 +595,7 @@ def write_verify(path, result, scene, command: str | None = None) -> None:
 
 def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     """A :class:`pendres.verify.SweepVerification` in the group ``verify``: dimensions
-    ``verify/<parameter>`` (the verified values) and ``verify/start`` (the stable
+    ``verify/verified_<parameter>`` (the verified values) and ``verify/start`` (the stable
     states at a value, by a2 ascending; padded). Per (value, start): ``branch``
     (-1: no run), the prediction ``a1, a2, theta1, theta2``, ``valid``, ``verdict``
     (codes, -1: no run), ``error``, ``initial_<z|zdot|phi|phidot>``, ``measured_class``
@@ -469,7 +604,9 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     from .params import SERIES
     from .verify import VERDICTS
     m, w = len(vs.values), vs.width
-    dims = (f"{group}/{vs.parameter}", f"{group}/start")
+    # not ``verify/<parameter>``: a group's dimension named like one of the root's but of
+    # another length would not open as an xarray DataTree (groups align with their parents)
+    dims = (f"{group}/verified_{vs.parameter}", f"{group}/start")
     scales = [(dims[0], np.asarray(vs.values, float), {"long_name": f"verified values of {vs.parameter}"}),
               (dims[1], np.arange(w), {"long_name": "stable steady state at the value, by a2 ascending"})]
 

@@ -103,11 +103,24 @@ class Params:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     def attrs(self) -> dict[str, float]:
-        """Every parameter, detunings included (for output-file attributes)."""
+        """Every parameter, detunings included (for output-file attributes), as the scene
+        said them: the detunings are the shortest decimals that give px and p2 (a scene's
+        ``sigma1: -0.005`` is stored as -0.005, not px - 1 = -0.0050000000000000044)."""
         d = self.as_dict()
-        d["sigma1"] = self.sigma1
-        d["sigma2"] = self.sigma2
+        d["sigma1"] = _shortest_offset(self.px, 1.0)
+        d["sigma2"] = _shortest_offset(self.p2, self.w)
         return d
+
+
+def _shortest_offset(total: float, base: float) -> float:
+    """The shortest decimal d with ``base + d == total`` in floating point: the offset a
+    scene gave when it set ``total`` through it (eq. (35): px = 1 + sigma1, p2 = w + sigma2)."""
+    raw = total - base
+    for digits in range(1, 18):
+        d = float(f"{raw:.{digits}g}")
+        if base + d == total:
+            return d
+    return raw
 
 
 @dataclass(frozen=True)
