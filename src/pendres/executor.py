@@ -20,6 +20,7 @@ process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
 
 from __future__ import annotations
 
+import math
 import os
 from functools import partial
 from typing import Callable, Sequence
@@ -57,6 +58,58 @@ class _WarmPlugin:
         _call_warm(self.warm)
 
 
+#: Environment variable naming a Dask scheduler (Dask's own convention, as ``Client()`` reads it).
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+
+#: Scheduling and transfer cost of one Dask task (seconds; ~1 ms on a loopback cluster).
+DASK_TASK_OVERHEAD_S = 1e-3
+#: Largest share of a Dask task's time its overhead may take: tiny runs are chunked so that
+#: the work of one chunk is at least ``DASK_TASK_OVERHEAD_S / OVERHEAD_SHARE`` (20 ms).
+OVERHEAD_SHARE = 0.05
+
+
+def scheduler_address(scheduler: str | None = None, scheduler_file: str | None = None,
+                      jobs: int | None = None) -> str | None:
+    """The Dask scheduler to use, as Dask users expect: ``--scheduler ADDRESS``, else the
+    ``address`` in ``--scheduler-file`` (the JSON file ``dask scheduler --scheduler-file``
+    writes), else, unless ``--jobs`` was given, the environment's
+    ``DASK_SCHEDULER_ADDRESS``; None: local processes."""
+    if scheduler and scheduler_file:
+        raise SceneError("--scheduler-file", scheduler_file, "one of --scheduler, --scheduler-file")
+    if scheduler:
+        return scheduler
+    if scheduler_file:
+        import json
+        try:
+            with open(scheduler_file, encoding="utf-8") as f:
+                address = json.load(f).get("address")
+        except (OSError, ValueError, AttributeError) as exc:
+            raise SceneError("--scheduler-file", scheduler_file,
+                             f"a scheduler file written by `dask scheduler --scheduler-file` "
+                             f"({getattr(exc, 'strerror', None) or exc})") from None
+        if not isinstance(address, str) or "://" not in address:
+            raise SceneError("--scheduler-file", scheduler_file,
+                             "a scheduler file with an \"address\" such as tcp://10.0.0.1:8786")
+        return address
+    address = os.environ.get(SCHEDULER_ENV, "").strip()
+    if jobs is None and address:
+        if "://" not in address:
+            raise SceneError(SCHEDULER_ENV, address, "a Dask scheduler address such as tcp://127.0.0.1:8786")
+        return address
+    return None
+
+
+def chunk_size(n_tasks: int, slots: int, cap: int, task_seconds: float | None = None) -> int:
+    """Tasks per Dask task: about four chunks per worker thread (load balance), at most
+    ``cap``; and, for tasks of ``task_seconds`` each, at least enough that the per-task
+    overhead stays below :data:`OVERHEAD_SHARE` of a chunk's work."""
+    size = max(1, min(cap, -(-n_tasks // (4 * max(1, slots)))))
+    if task_seconds and task_seconds > 0:
+        need = math.ceil(DASK_TASK_OVERHEAD_S / (OVERHEAD_SHARE * task_seconds) - 1e-9)
+        size = max(size, min(need, n_tasks))
+    return size
+
+
 class Executor:
     """Runs ``fn`` over task records; see the module doc.
 
@@ -64,8 +117,13 @@ class Executor:
     process); ``scheduler`` a Dask scheduler address (``tcp://HOST:PORT``),
     which takes precedence over ``jobs``; ``warm`` a picklable top-level
     callable run once per worker process before its first task; ``chunk`` the
-    most tasks Dask sends as one (fewer round trips for many short runs).
+    most tasks Dask sends as one (fewer round trips for many short runs), raised for
+    runs of ``task_seconds`` each where the overhead would exceed :data:`OVERHEAD_SHARE`;
+    ``announce(line)`` is told the cluster's dashboard link once connected.
     """
+
+    task_seconds: float | None = None
+    announce: Callable[[str], None] | None = None
 
     def __init__(self, jobs: int | None = None, scheduler: str | None = None,
                  warm: Callable[[], None] | None = None, chunk: int = 16):
@@ -147,13 +205,15 @@ class Executor:
             raise SceneError("--scheduler", self.scheduler,
                              f"the address of a running Dask scheduler ({exc})") from None
         futures = []
+        if self.announce is not None:
+            self.announce(f"Dask cluster at {self.scheduler}: dashboard {_dashboard(client)}")
         try:
             if self.warm is not None:
                 _register(client, _WarmPlugin(self.warm))
             # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
             # scheduling and transfer, which a chunk pays once for all its runs
             slots = max(1, sum(client.nthreads().values()))
-            size = max(1, min(self.chunk, -(-len(tasks) // (4 * slots))))
+            size = chunk_size(len(tasks), slots, self.chunk, self.task_seconds)
             chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
             futures = client.map(partial(_apply_chunk, fn), chunks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
@@ -171,6 +231,14 @@ class Executor:
             raise
         finally:
             client.close()
+
+
+def _dashboard(client) -> str:
+    """The link to the cluster's dashboard, or why there is none."""
+    try:
+        return client.dashboard_link or "not served by this scheduler"
+    except Exception:   # noqa: BLE001 - no dashboard service: the scheduler says nothing more
+        return "not served by this scheduler"
 
 
 def _register(client, plugin):

@@ -98,12 +98,23 @@ MAX_OUTPUT_GB = 4.0
 _F8 = 8
 
 
-def estimate_output_bytes(scene, command: str) -> int:
+#: Columns of one verify run in a file (prediction, initial state, measurement, verdict, ...).
+_VERIFY_COLUMNS = 48
+#: Envelope samples a verify run keeps (t, a1, a2): at most one per period of the slower
+#: excitation over the default cap of 800 periods (``attractor.Settle``).
+_VERIFY_ENVELOPE = 800
+
+
+def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
     """Estimated size in bytes of what ``command`` stores for ``scene`` (an HDF5 file or,
     without one, memory), before any work is done.
 
     ``simulate``: the sampled series and t (extrema not counted: they are at most a
-    few per period and far fewer than samples). ``modulate``: t, a1, a2, theta1, theta2 on
+    few per period and far fewer than samples). ``verify``: one row per run (seven states,
+    rest and ``starts`` random starts) with the envelope each run keeps for the plot (one
+    sample per period over the default time cap). ``curves``: an upper
+    bound, one curve per seeding line (``curves.SEED_LINES``) and kind of curve, each of
+    ``curves.MAX_POINTS`` points in both directions. ``modulate``: t, a1, a2, theta1, theta2 on
     the thinned slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of
     four amplitudes/phases and two flags per point, per family member. ``map``: two
     small-integer counts per point. Within a factor of two of the real files for the
@@ -121,6 +132,12 @@ def estimate_output_bytes(scene, command: str) -> int:
         spacing = span / (n - 1) if time.samples is not None else time.dt
         stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))
         return (-(-n // stride) + 1) * 5 * _F8
+    if command == "verify":
+        runs = 7 + 1 + int(starts)
+        return runs * (_VERIFY_COLUMNS + 3 * _VERIFY_ENVELOPE) * _F8
+    if command == "curves":
+        from .curves import MAX_POINTS, SEED_LINES
+        return sum(SEED_LINES) * 2 * (2 * MAX_POINTS) * 9 * _F8
     if command == "steady":
         return 7 * (4 + 4 + 2 * 4) * _F8
     if command == "sweep":

@@ -127,12 +127,35 @@ def _progress(total: int, quiet: bool):
         yield advance
 
 
+#: Rough seconds of one point of a command whose points take milliseconds (the steady states
+#: at one point): on Dask such points are sent in chunks whose work dwarfs the per-task cost.
+TASK_SECONDS = {"steady": 0.005}
+
+
+def _check_batch_size(m, todo, max_gb: float) -> None:
+    """Every point gets ``--max-output-gb`` (each run refuses its own output above it), and
+    the batch as a whole is refused when its points together would exceed it: the number
+    of points times the estimate at the manifest's scene with its common overrides."""
+    for t in todo:
+        if t.output:
+            t.args += ["--max-output-gb", repr(float(max_gb))]
+    from ..config import load_scene
+    from ..errors import PendresError
+    from ..limits import estimate_output_bytes
+    try:
+        per_point = estimate_output_bytes(load_scene(str(m.scene), list(m.fixed)), m.command)
+    except PendresError:   # the scene is checked again, point by point, by each run
+        return
+    total = per_point * len(todo)
+    if total > max_gb * 1e9:
+        from ..errors import SceneError
+        raise SceneError("points", f"{len(todo)} points", f"a batch whose outputs total at most "
+                         f"--max-output-gb = {max_gb:g} GB (these are estimated at {total / 1e9:.3g} GB)")
+
+
 @click.command("batch", cls=common.OneLineCommand)
 @click.argument("manifest", metavar="MANIFEST", type=click.Path(dir_okay=False))
-@click.option("--jobs", "-j", "jobs", type=int, default=None,
-              help="Worker processes (default: the cores available; 1: in this process).")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786.")
+@common.executor_options("the points")
 @click.option("--folder", default=None, type=click.Path(file_okay=False),
               help="Folder of the outputs (default: the manifest's folder key, else batch-out).")
 @click.option("--collect", default=None, type=click.Path(dir_okay=False),
@@ -140,8 +163,9 @@ def _progress(total: int, quiet: bool):
 @click.option("--redo", is_flag=True, help="Recompute every point, even those already complete.")
 @common.format_option
 @common.quiet_option
+@common.max_output_option
 @common.guarded
-def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
+def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fmt, quiet, max_output_gb):
     """Run the manifest's command at every point of its grid or list.
 
     Outputs that exist and are complete are skipped (a re-run resumes an
@@ -153,16 +177,17 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     from pathlib import Path
     from .. import batch
     from ..errors import SceneError
-    from ..executor import Executor
     if collect:
         common.check_output_path(collect, "--collect", common.HDF5_SUFFIXES)
-    ex = Executor(jobs=jobs, scheduler=scheduler)
     m = batch.load_manifest(manifest, folder)
+    ex = common.make_executor(jobs, scheduler, scheduler_file, quiet,
+                              task_seconds=TASK_SECONDS.get(m.command))
     try:
         m.folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SceneError("folder", str(m.folder), f"a folder that can be created ({exc.strerror})") from None
     todo = batch.tasks(m)
+    _check_batch_size(m, todo, max_output_gb)
     for t in todo:
         if t.output:
             Path(t.output).parent.mkdir(parents=True, exist_ok=True)

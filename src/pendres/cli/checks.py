@@ -12,7 +12,9 @@ from ..errors import SceneError
 
 
 def options(f):
-    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler of `sweep`."""
+    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler(-file) of `sweep`."""
+    from .common import executor_options
+    f = executor_options("the runs of --verify")(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
@@ -24,25 +26,21 @@ def options(f):
                           "full equations: envelopes and jumps."),
         click.option("--rate", "rate", default=None, metavar="R",
                      help="Ramp rate of --ode-sweep, detuning per unit time (default 1e-6)."),
-        click.option("--jobs", "jobs", default=None, metavar="N",
-                     help="Local worker processes of --verify (default: the machine's cores; 1: serial)."),
-        click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
-                     help="Run the --verify runs on this Dask scheduler."),
     ]):
         f = opt(f)
     return f
 
 
-def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler) -> dict:
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
-    from .verify import _number
+    from .common import number as _number
     from ..ode_sweep import DEFAULT_RATE
     return {"verify": bool(verify),
             "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
             "ode_sweep": bool(ode_sweep),
             "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
-            "scheduler": scheduler}
+            "scheduler": scheduler, "scheduler_file": scheduler_file}
 
 
 def check_axis(opts: dict, axis, family) -> None:
@@ -68,11 +66,10 @@ def run(sc, result, opts: dict, quiet: bool):
     from .. import verify as vf
     verification = ode = None
     if opts["verify"]:
-        from ..executor import Executor
-        from .verify import _progress
-        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"],
-                            warm=partial(vf.warm, sc.params, sc.solver.method))
-        with _progress(quiet) as progress:
+        from .common import make_executor, runs_progress
+        executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
+                                 warm=partial(vf.warm, sc.params, sc.solver.method))
+        with runs_progress(quiet) as progress:
             verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),
                                            executor, progress=progress)
     if opts["ode_sweep"]:

@@ -99,6 +99,75 @@ def quiet_option(f):
     return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
 
 
+def number(key: str, text, kind, ok, expected: str):
+    """Parse an option value given as text; bad input is one line naming the option (exit 2)."""
+    if text is None:
+        return None
+    import math
+    try:
+        value = kind(text)
+    except ValueError:
+        raise SceneError(key, text, expected) from None
+    if kind is float and not math.isfinite(value) or not ok(value):
+        raise SceneError(key, text, expected)
+    return value
+
+
+def executor_options(what: str = "the runs"):
+    """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``: where the
+    independent runs of a command go (local processes or a Dask cluster; see
+    :func:`make_executor`)."""
+    def deco(f):
+        f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
+                         type=click.Path(dir_okay=False),
+                         help=f"Run {what} on the Dask scheduler named in this file "
+                              "(dask scheduler --scheduler-file FILE).")(f)
+        f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
+                         help=f"Run {what} on this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                              "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
+        f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
+                         help=f"Local worker processes for {what} (default: the cores available; "
+                              "1: in this process).")(f)
+        return f
+    return deco
+
+
+def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_seconds=None, **kwargs):
+    """The :class:`pendres.executor.Executor` the options of :func:`executor_options` ask
+    for; it prints the Dask dashboard's link on stderr when it connects (not with -q)."""
+    from ..executor import Executor, scheduler_address
+    jobs = number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
+    address = scheduler_address(scheduler, scheduler_file, jobs)
+    ex = Executor(jobs=jobs, scheduler=address, warm=warm, **kwargs)
+    ex.task_seconds = task_seconds
+    if not quiet:
+        ex.announce = lambda line: click.echo(line, err=True)
+    return ex
+
+
+@contextlib.contextmanager
+def runs_progress(quiet: bool, label: str = "verify: full-ODE runs"):
+    """``progress(done, total)`` drawing a bar on stderr when it is a terminal (the
+    bar opens at the first report, when the number of runs is known)."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    state = {"bar": None, "n": 0}
+
+    def progress(done, total):
+        if state["bar"] is None:
+            state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
+            state["bar"].__enter__()
+        state["bar"].update(done - state["n"])
+        state["n"] = done
+
+    try:
+        yield progress
+    finally:
+        if state["bar"] is not None:
+            state["bar"].__exit__(None, None, None)
+
+
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:
@@ -159,13 +228,13 @@ def max_output_option(f):
         help="Refuse a run whose estimated output (file or memory) is larger than this.")(f)
 
 
-def check_output_size(scene, command: str, output, max_gb: float, key: str, value) -> None:
+def check_output_size(scene, command: str, output, max_gb: float, key: str, value, **estimate) -> None:
     """Refuse, before any work, a run whose output (``limits.estimate_output_bytes``) exceeds
     ``max_gb`` gigabytes, or, with ``-o``, the free space of the target's file system.
     ``key`` and ``value`` name the scene key or option that sets the size (e.g.
     ``time.samples``, 1e12)."""
     from ..limits import estimate_output_bytes
-    est = estimate_output_bytes(scene, command)
+    est = estimate_output_bytes(scene, command, **estimate)
     if est > max_gb * 1e9:
         raise SceneError(key, value,
                          f"an output of at most --max-output-gb = {max_gb:g} GB "

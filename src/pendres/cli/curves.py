@@ -15,8 +15,9 @@ from . import common
 @common.plot_option
 @common.format_option
 @common.quiet_option
+@common.max_output_option
 @common.guarded
-def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quiet):
+def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quiet, max_output_gb):
     """Fold and Hopf curves of SCENE in the box X x Y, continued exactly, with their cusp,
     Bogdanov-Takens, zero-Hopf, Hopf-Hopf and generalised-Hopf points (AUTO's CP, BT, ZH,
     HH, GH).
@@ -37,6 +38,8 @@ def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quie
         return None if same else 2
 
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, num(sx, x)), (y_from, y_to, num(sy, y)))
+    common.check_output_size(sc, "curves", output, max_output_gb, "map",
+                             f"the box {ax.parameter} x {ay.parameter}")
     result = curves_scene(sc, ax, ay)
     common.write_output(output, result, sc)
     if plot:

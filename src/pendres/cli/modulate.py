@@ -53,6 +53,9 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
         else:
             figs.plot_modulation(mod, plot)
     if energy_plot:
+        if comparison is None and not quiet:
+            click.echo("Note: --energy-plot without --compare draws the slow flow's energies only; "
+                       "--compare integrates the full equations and adds theirs.", err=True)
         from ..plots.modulation import plot_energy
         plot_energy(mod, energy_plot, comparison.trajectory if comparison else None)
     if fmt == "json":

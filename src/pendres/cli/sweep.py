@@ -49,6 +49,10 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     family = one_family(family)
     axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
     fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
+    if fam is sc.family and fam and fam[0] == axis.parameter:
+        # the scene's family belongs to the scene's sweep: sweeping its parameter itself
+        # (`pendres sweep c2 SCENE`) leaves no family, as another parameter leaves no range
+        fam = None
     members = len(fam[1]) if fam else 1
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import math
-import sys
-
 import click
 
 from . import common as options
@@ -15,41 +11,9 @@ from ..errors import SceneError
 EXIT_NOT_CONFIRMED = 1
 
 
-def _number(key: str, text, kind, ok, expected: str):
-    """Parse an option value; bad input is one line naming the option (exit 2)."""
-    if text is None:
-        return None
-    try:
-        value = kind(text)
-    except ValueError:
-        raise SceneError(key, text, expected) from None
-    if kind is float and not math.isfinite(value) or not ok(value):
-        raise SceneError(key, text, expected)
-    return value
-
-
-@contextlib.contextmanager
-def _progress(quiet: bool):
-    """``progress(done, total)`` drawing a bar on stderr when it is a terminal (the
-    bar opens at the first report, when the number of runs is known)."""
-    if quiet or not sys.stderr.isatty():
-        yield None
-        return
-    state = {"bar": None, "n": 0}
-
-    def progress(done, total):
-        if state["bar"] is None:
-            state["bar"] = click.progressbar(length=total, label="verify: full-ODE runs",
-                                             file=sys.stderr)
-            state["bar"].__enter__()
-        state["bar"].update(done - state["n"])
-        state["n"] = done
-
-    try:
-        yield progress
-    finally:
-        if state["bar"] is not None:
-            state["bar"].__exit__(None, None, None)
+#: Kept for the modules that imported them from here.
+_number = options.number
+_progress = options.runs_progress
 
 
 @click.command("verify", cls=options.OneLineCommand)
@@ -63,18 +27,16 @@ def _progress(quiet: bool):
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
               help="Time cap of each run (default: 800 periods of the slower excitation).")
-@click.option("--jobs", "jobs", default=None, metavar="N",
-              help="Local worker processes (default: the machine's cores; 1: serial).")
-@click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
-              help="Run on this Dask scheduler instead of local processes.")
+@options.executor_options("the full-ODE runs")
 @options.set_option
 @options.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
 @options.plot_option
 @options.format_option
 @options.quiet_option
+@options.max_output_option
 @options.guarded
-def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrides, output, plot,
-            fmt, quiet):
+def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, scheduler_file, overrides,
+            output, plot, fmt, quiet, max_output_gb):
     """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
 
     Each run is integrated until it settles and classified; the verdict is
@@ -87,16 +49,16 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     tol_v = _number("--tol", tol, float, lambda v: 0 < v < 1, "a number in (0, 1)")
     seed_v = _number("--seed", seed, int, lambda v: v >= 0, "a whole number >= 0")
     cap = _number("--t-max", t_max, float, lambda v: v > 0, "a time > 0")
-    jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
     output = options.render_output(output, sc)
+    options.check_output_size(sc, "verify", output, max_output_gb, "--starts", n_starts, starts=n_starts)
     from functools import partial
 
     from .. import verify as vf
     from ..attractor import Settle
-    from ..executor import Executor
-    executor = Executor(jobs=jobs_v, scheduler=scheduler, warm=partial(vf.warm, sc.params, sc.solver.method))
+    executor = options.make_executor(jobs, scheduler, scheduler_file, quiet,
+                                     warm=partial(vf.warm, sc.params, sc.solver.method))
     with _progress(quiet) as progress:
         result = vf.verify_scene(sc, starts=n_starts, tol=tol_v, all_roots=all_roots, seed=seed_v,
                                  settle=Settle(t_max=cap), executor=executor,

@@ -87,5 +87,7 @@ def plot_energy(mod, path=None, trajectory=None):
     ax2.legend(loc="best", fontsize=7, ncol=2)
     for ax in (ax1, ax2):
         ax.grid(True, lw=0.3, alpha=0.6)
-    ax1.set_title("energy in each mode and exchange with the excitation", fontsize=9)
+    full = trajectory is not None and all(k in trajectory.series for k in ("z", "zdot", "phi", "phidot"))
+    ax1.set_title("energy in each mode and exchange with the excitation"
+                  + ("" if full else " (slow flow only: --compare adds the full equations)"), fontsize=9)
     return _finish(fig, path)
