@@ -228,3 +228,36 @@ def test_documented_command_runs(doc, workdir):
     for name in outputs:
         p = workdir / name
         assert p.is_file() and p.stat().st_size > 0, f"{doc.where}: {name} not written"
+
+
+# --------------------------------------------------------------------------- the options table
+
+def _options_table():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("options_table", ROOT / "scripts" / "options_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_readme_options_table_is_the_code():
+    ot = _options_table()
+    documented = ot.readme_table(README.read_text(encoding="utf-8"))
+    assert documented is not None, "README.md lost its options-table markers"
+    assert documented == ot.table(), "README options table is stale: python scripts/options_table.py --write"
+
+
+def test_an_option_has_one_spelling_and_type_everywhere():
+    """The same option name means the same flags, type and choices in every command (one
+    decorator in cli/common.py)."""
+    import click
+    seen = {}
+    for name, cmd in _options_table().commands().items():
+        for p in cmd.params:
+            if not isinstance(p, click.Option):
+                continue
+            key = max(p.opts, key=len)
+            shape = (tuple(sorted(p.opts)), p.is_flag, p.type.name, getattr(p.type, "choices", None), p.multiple)
+            seen.setdefault(key, {}).setdefault(shape, []).append(name)
+    differ = {k: v for k, v in seen.items() if len(v) > 1}
+    assert not differ, differ

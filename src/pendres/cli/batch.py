@@ -155,7 +155,7 @@ def _check_batch_size(m, todo, max_gb: float) -> None:
 
 @click.command("batch", cls=common.OneLineCommand)
 @click.argument("manifest", metavar="MANIFEST", type=click.Path(dir_okay=False))
-@common.executor_options("the points")
+@common.executor_options
 @click.option("--folder", default=None, type=click.Path(file_okay=False),
               help="Folder of the outputs (default: the manifest's folder key, else batch-out).")
 @click.option("--collect", default=None, type=click.Path(dir_okay=False),

@@ -14,7 +14,7 @@ from ..errors import SceneError
 def options(f):
     """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler(-file) of `sweep`."""
     from .common import executor_options
-    f = executor_options("the runs of --verify")(f)
+    f = executor_options(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "

@@ -78,10 +78,13 @@ def set_option(f):
         help="Override a scene key, e.g. --set params.c2=0.004 (repeatable).")(f)
 
 
-def output_option(required: bool = False, help_text: str = "Write the result to this HDF5 file."):
+def output_option(required: bool = False, help_text: str | None = None):
+    """``-o/--output FILE``: the one HDF5 output, with one meaning everywhere (``help_text``,
+    what a command puts in it, is kept for the reader of the code only)."""
     def deco(f):
         return click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
-                            required=required, help=help_text)(f)
+                            required=required, help="Write the result to this HDF5 file (the layout: "
+                            "the command's section of the README; may be templated from the scene).")(f)
     return deco
 
 
@@ -113,23 +116,22 @@ def number(key: str, text, kind, ok, expected: str):
     return value
 
 
-def executor_options(what: str = "the runs"):
+def executor_options(f):
     """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``: where the
     independent runs of a command go (local processes or a Dask cluster; see
-    :func:`make_executor`)."""
-    def deco(f):
-        f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
-                         type=click.Path(dir_okay=False),
-                         help=f"Run {what} on the Dask scheduler named in this file "
-                              "(dask scheduler --scheduler-file FILE).")(f)
-        f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
-                         help=f"Run {what} on this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
-                              "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
-        f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
-                         help=f"Local worker processes for {what} (default: the cores available; "
-                              "1: in this process).")(f)
-        return f
-    return deco
+    :func:`make_executor`). The same three options, with the same meaning, everywhere."""
+    what = "the full-ODE runs (batch: the points)"
+    f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
+                     type=click.Path(dir_okay=False),
+                     help=f"Run {what} on the Dask scheduler named in this file "
+                          "(dask scheduler --scheduler-file FILE).")(f)
+    f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
+                     help=f"Run {what} on this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                          "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
+    f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
+                     help=f"Local worker processes for {what} (default: the cores available; "
+                          "1: in this process).")(f)
+    return f
 
 
 def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_seconds=None, **kwargs):

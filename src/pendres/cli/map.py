@@ -16,7 +16,7 @@ from . import common
 @click.option("--verify", "verify", is_flag=True,
               help="Instead of the counts: the relative difference between the slow flow's answer "
                    "and the full equations' attractor from the scene's initial state, per grid point.")
-@common.executor_options("the runs of --verify")
+@common.executor_options
 @common.set_option
 @common.output_option(help_text="Write the counts (and the curves) to this HDF5 file.")
 @common.plot_option

@@ -27,7 +27,7 @@ _progress = options.runs_progress
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
               help="Time cap of each run (default: 800 periods of the slower excitation).")
-@options.executor_options("the full-ODE runs")
+@options.executor_options
 @options.set_option
 @options.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
 @options.plot_option
