@@ -261,3 +261,33 @@ def test_an_option_has_one_spelling_and_type_everywhere():
             seen.setdefault(key, {}).setdefault(shape, []).append(name)
     differ = {k: v for k, v in seen.items() if len(v) > 1}
     assert not differ, differ
+
+
+#: command -> a short run of it (the README: "every command that writes has the option")
+_WRITES = {
+    "simulate": ["configs/fig2.yaml"], "modulate": ["configs/fig2.yaml"],
+    "steady": ["configs/fig3.yaml"], "sweep": ["configs/fig4.yaml", "--num", "5"],
+    "map": ["configs/fig6.yaml"], "curves": ["configs/fig6.yaml"],
+    "verify": ["configs/fig4.yaml"], "batch": ["configs/batch.yaml"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(_WRITES))
+def test_every_writer_refuses_an_output_above_max_output_gb(name, tmp_path):
+    opts = {o for p in cli.get_command(None, name).params for o in getattr(p, "opts", ())}
+    assert "--max-output-gb" in opts
+    old = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        extra = ["--folder", str(tmp_path / "runs")] if name == "batch" else []
+        r = CliRunner().invoke(cli, [name, *_WRITES[name], *extra, "--max-output-gb", "1e-12", "-q"])
+    finally:
+        os.chdir(old)
+    assert r.exit_code == 2, r.output
+    assert "--max-output-gb = 1e-12 GB" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_writers_are_exactly_the_commands_with_an_output():
+    outputs = {n for n in COMMANDS
+               if {"-o", "--collect"} & {o for p in cli.get_command(None, n).params for o in getattr(p, "opts", ())}}
+    assert outputs == set(_WRITES)

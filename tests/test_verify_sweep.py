@@ -85,7 +85,7 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
         assert f.attrs["verify_tol"] == 0.02
         assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's
     ds = xr.open_dataset(out, engine="h5netcdf", group="verify")
-    assert ds["verdict"].dims == ("sigma2", "start")
+    assert ds["verdict"].dims == ("verified_sigma2", "start")
     assert fig.stat().st_size > 0
 
 

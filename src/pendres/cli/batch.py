@@ -182,12 +182,12 @@ def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fm
     m = batch.load_manifest(manifest, folder)
     ex = common.make_executor(jobs, scheduler, scheduler_file, quiet,
                               task_seconds=TASK_SECONDS.get(m.command))
+    todo = batch.tasks(m)
+    _check_batch_size(m, todo, max_output_gb)      # before anything is created
     try:
         m.folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SceneError("folder", str(m.folder), f"a folder that can be created ({exc.strerror})") from None
-    todo = batch.tasks(m)
-    _check_batch_size(m, todo, max_output_gb)
     for t in todo:
         if t.output:
             Path(t.output).parent.mkdir(parents=True, exist_ok=True)

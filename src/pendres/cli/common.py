@@ -170,6 +170,14 @@ def runs_progress(quiet: bool, label: str = "verify: full-ODE runs"):
             state["bar"].__exit__(None, None, None)
 
 
+def plot_title(scene, overrides=(), what: str | None = None) -> str:
+    """A figure's title: the scene file, every ``--set`` override (two figures of different
+    parameters never look the same) and the coefficient set; ``what`` first when given."""
+    head = f"{what}: " if what else ""
+    sets = "".join(f", {o}" for o in overrides or ())
+    return f"{head}{scene.path or 'scene'}{sets} ({scene.coefficients} coefficients)"
+
+
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:

@@ -44,5 +44,5 @@ def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quie
     common.write_output(output, result, sc)
     if plot:
         from ..plots.curves import plot_curves
-        plot_curves(result, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+        plot_curves(result, plot, title=common.plot_title(sc, overrides))
     common.echo_result(result, sc, fmt)

@@ -43,7 +43,8 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     if verify:
-        return _validity(sc, ax, ay, (jobs, scheduler, scheduler_file), output, plot, fmt, quiet)
+        return _validity(sc, ax, ay, (jobs, scheduler, scheduler_file), output, plot, fmt, quiet,
+                         common.plot_title(sc, overrides, "slow flow vs full equations"))
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, map=(ax, ay)), "map", output, max_output_gb,
                              "map", f"{ax.num} x {ay.num} points")
@@ -56,7 +57,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import plot_count_map
-        title = f"{sc.path or 'scene'} ({sc.coefficients} coefficients)"
+        title = common.plot_title(sc, overrides)
         if with_curves:
             plot_count_map(result.grid, plot, title=title, curves=result)
         else:
@@ -64,7 +65,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     common.echo_result(result, sc, fmt)
 
 
-def _validity(sc, ax, ay, where, output, plot, fmt, quiet):
+def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title):
     """``map --verify``: :func:`pendres.verify.validity_map` written, drawn and printed."""
     from functools import partial
 
@@ -75,6 +76,5 @@ def _validity(sc, ax, ay, where, output, plot, fmt, quiet):
     common.write_output(output, result, sc)
     if plot:
         from ..plots.verify import plot_validity_map
-        plot_validity_map(result, plot, title=f"{sc.path or 'scene'}: slow flow vs full equations "
-                                              f"({sc.coefficients} coefficients)")
+        plot_validity_map(result, plot, title=title)
     common.echo_result(result, sc, fmt)

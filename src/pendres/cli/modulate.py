@@ -49,15 +49,16 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
     if plot:
         from ..plots import modulation as figs
         if comparison is not None:
-            figs.plot_comparison(comparison, plot)
+            figs.plot_comparison(comparison, plot, scene_title=common.plot_title(sc, overrides))
         else:
-            figs.plot_modulation(mod, plot)
+            figs.plot_modulation(mod, plot, title=common.plot_title(sc, overrides, "slow flow (44)-(47)"))
     if energy_plot:
         if comparison is None and not quiet:
             click.echo("Note: --energy-plot without --compare draws the slow flow's energies only; "
                        "--compare integrates the full equations and adds theirs.", err=True)
         from ..plots.modulation import plot_energy
-        plot_energy(mod, energy_plot, comparison.trajectory if comparison else None)
+        plot_energy(mod, energy_plot, comparison.trajectory if comparison else None,
+                    scene_title=common.plot_title(sc, overrides))
     if fmt == "json":
         common.echo_result(result, sc, fmt)
     else:

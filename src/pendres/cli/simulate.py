@@ -42,7 +42,7 @@ def command(scene, output, plot, overrides, fmt, quiet, max_output_gb):
         traj = simulate_scene(sc)
     if plot:
         from ..plots.trajectory import plot_trajectory
-        plot_trajectory(traj, plot)
+        plot_trajectory(traj, plot, title=common.plot_title(sc, overrides, "full equations (13)-(14)"))
     wrote = common.written_path(output, traj.complete, partial)
     if fmt == "json":
         common.echo_result(traj, sc, fmt)

@@ -33,12 +33,12 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_o
     flow = model.flow(sc.params, sc.coefficients)
     states = model.solve(flow)
     common.write_output(output, states, sc)
-    if plot:
-        from ..plots.steady import plot_steady
-        plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
     found = None
     if cycles:
         from .. import cycles as _cycles
         found = _cycles.at_point(sc)
+    if plot:
+        from ..plots.steady import plot_steady
+        plot_steady(flow, states, plot, title=common.plot_title(sc, overrides), cycles=found)
     common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
                        only_stable=not all_roots, cycles=found)

@@ -65,6 +65,6 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     if plot:
         from ..plots.sweep import plot_response
         drawn, overlay = checks.for_plot(result)
-        plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
+        plot_response(drawn, plot, title=common.plot_title(sc, overrides),
                       overlay=overlay)
     common.echo_result(result, sc, fmt)

@@ -67,7 +67,22 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, schedul
         options.write_output(output, result, sc)
     if plot:
         from ..plots.verify import envelopes
-        envelopes(result, plot, title=f"{sc.path or 'scene'}: full equations vs slow flow")
+        envelopes(result, plot, title=options.plot_title(sc, overrides, "full equations vs slow flow"),
+                  cycles=_slow_cycles(sc, result))
     options.echo_result(result, sc, fmt, indent=1)
     if not result.ok:
         raise SystemExit(EXIT_NOT_CONFIRMED)
+
+
+def _slow_cycles(sc, result):
+    """The slow flow's periodic orbits at the scene's point, for the plot, where a run of the
+    full equations ended modulated (there the slow flow's answer is a limit cycle, when it
+    has one); None elsewhere (and for a model without cycles)."""
+    runs = [s["measured"] for s in result.states] + [s["measured"] for s in result.starts]
+    if not any(m.kind == "modulated" for m in runs):
+        return None
+    from .. import cycles as _cycles
+    try:
+        return _cycles.at_point(sc)
+    except (ValueError, NotImplementedError):   # pragma: no cover - a model without a cycle field
+        return None

@@ -220,6 +220,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     t_limit = period_limit * hopf.period
     history = []    # rms amplitude sqrt(A^2) of the points so far
     turns = []      # periods where the branch turned in q (folds of cycles)
+    turn_q = []     # and the parameter there
     last_dir = [np.sign(direction[-1]) or 1.0]
 
     def stop_on(x, t):
@@ -231,15 +232,20 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
         if d and d != last_dir[0]:
             last_dir[0] = d
             turns.append(T)
+            turn_q.append(q)
             # folds that accumulate while the period grows: the wiggles of a branch that
             # spirals onto a homoclinic orbit to a saddle-focus (Shil'nikov)
             # (the period at each fold exceeds the one two folds earlier)
             recent = np.asarray(turns[-wiggle_folds:])
             if (len(turns) >= wiggle_folds and np.all(recent[2:] > recent[:-2])
                     and turns[-1] > 2.0 * hopf.period):
+                # the folds alternate about the homoclinic orbit's parameter and close in on
+                # it: the last two bracket it
+                lo_q, hi_q = sorted(turn_q[-2:])
                 return (f"{len(turns)} folds of cycles with the period growing to {T:.6g} "
-                        f"({T / hopf.period:.3g} x the Hopf period) near {field.parameter} = "
-                        f"{q:.8g}: approaching a homoclinic orbit")
+                        f"({T / hopf.period:.3g} x the Hopf period), the last two at "
+                        f"{field.parameter} = {lo_q:.6g} and {hi_q:.6g}, closing in on a homoclinic "
+                        f"orbit between them (stopped at {q:.8g}): approaching a homoclinic orbit")
         a = np.sqrt(col.mean_square_deviation(Y, mesh)[0])
         history.append(a)
         if len(history) >= 3 and a < history[-2] and a < 0.25 * max(history):

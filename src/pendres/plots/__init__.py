@@ -17,12 +17,16 @@ def pyplot():
     return plt
 
 
+#: Resolution of raster figures (dots per inch); scripts/gallery.py lowers it for small PNGs.
+DPI = 150
+
+
 def save(fig, path) -> None:
     """Save ``fig`` to ``path`` (.png, .pdf, .svg) atomically (:func:`pendres.files.atomic_path`),
     then close it."""
     from ..files import atomic_path
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=150, bbox_inches="tight", format=Path(path).suffix.lstrip(".").lower())
+            fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format=Path(path).suffix.lstrip(".").lower())
     finally:
         pyplot().close(fig)

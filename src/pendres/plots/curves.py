@@ -23,7 +23,8 @@ def draw(ax, curves, legend: bool = True) -> None:
     ax.set_xlim(curves.box.lo[0], curves.box.hi[0])
     ax.set_ylim(curves.box.lo[1], curves.box.hi[1])
     if legend and seen:
-        ax.legend(loc="best", fontsize=8, framealpha=0.8)
+        # below the axes (the x label above it): a legend never covers a curve
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.14), fontsize=8, ncol=3, frameon=False)
 
 
 def plot_curves(curves, path, title: str | None = None) -> None:

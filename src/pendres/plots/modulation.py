@@ -35,19 +35,21 @@ def plot_modulation(mod, path=None, title: str | None = None):
     return _finish(fig, path)
 
 
-def plot_comparison(comparison, path=None):
+def plot_comparison(comparison, path=None, scene_title: str | None = None):
     """The paper's Fig. 2: z and phi of the full ODE with the envelopes +-a1, +-a2."""
     from .trajectory import plot_trajectory
     mod = comparison.modulation
     title = (f"full ODE (13)-(14) and slow flow ({mod.coefficients} coefficients): "
              f"E1 = {comparison.E1:.4g}, E2 = {comparison.E2:.4g}")
+    if scene_title:
+        title = f"{scene_title}\n{title}"
     fig = plot_trajectory(comparison.trajectory, None,
                           envelopes={"z": (mod.t, mod.a1), "phi": (mod.t, mod.a2)}, title=title)
     fig.axes[0].title.set_fontsize(9)
     return _finish(fig, path)
 
 
-def plot_energy(mod, path=None, trajectory=None):
+def plot_energy(mod, path=None, trajectory=None, scene_title: str | None = None):
     """Energy in each mode over tau, and the slow flow's power balance.
 
     Top: E_z, E_phi of the full motion (when ``trajectory`` holds all four
@@ -74,7 +76,7 @@ def plot_energy(mod, path=None, trajectory=None):
     ax1.plot(mod.t, e2, "--", color="C2", lw=1.0, label=r"$E_2 = w^2 a_2^2/2$")
     ax1.plot(mod.t, e1 + e2, ":", color="k", lw=1.0, label=r"$E_1 + E_2$")
     ax1.set_ylabel("energy")
-    ax1.legend(loc="best", fontsize=7, ncol=2)
+    ax1.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     flow = SlowFlow.from_params(mod.params, mod.coefficients)
     (in1, d1), (in2, d2) = slow_power(flow, w, mod.a1, mod.theta1, mod.a2, mod.theta2)
     ax2.plot(mod.t, in1, color="C3", lw=1.0, label="z: from the excitation")
@@ -84,10 +86,11 @@ def plot_energy(mod, path=None, trajectory=None):
     ax2.axhline(0.0, color="0.5", lw=0.5)
     ax2.set_ylabel("power (slow flow)")
     ax2.set_xlabel(r"$\tau$")
-    ax2.legend(loc="best", fontsize=7, ncol=2)
+    ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     for ax in (ax1, ax2):
         ax.grid(True, lw=0.3, alpha=0.6)
     full = trajectory is not None and all(k in trajectory.series for k in ("z", "zdot", "phi", "phidot"))
     ax1.set_title("energy in each mode and exchange with the excitation"
-                  + ("" if full else " (slow flow only: --compare adds the full equations)"), fontsize=9)
+                  + ("" if full else " (slow flow only: --compare adds the full equations)")
+                  + (f"\n{scene_title}" if scene_title else ""), fontsize=9)
     return _finish(fig, path)

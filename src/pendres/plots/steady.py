@@ -32,8 +32,10 @@ def implicit_curves(flow, a1, a2):
     return A1, A2, f48, f49
 
 
-def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> None:
-    """Draw Fig. 3 for one parameter point (``flow`` scalar, ``states`` of that point)."""
+def plot_steady(flow, states, path, title: str | None = None, n: int = 600, cycles=None) -> None:
+    """Draw Fig. 3 for one parameter point (``flow`` scalar, ``states`` of that point); with
+    ``cycles`` (:class:`pendres.cycles.PointCycles`) each periodic orbit of the slow flow as
+    its closed curve (a1(t), a2(t)), stable solid, unstable dashed."""
     plt = pyplot()
     a1 = np.linspace(0.0, _extent(flow, states, 1), n)
     a2 = np.linspace(0.0, _extent(flow, states, 2), n)
@@ -41,6 +43,14 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.contour(A1, A2, f48, levels=[0.0], colors="k", linestyles="dashed", linewidths=1.0)
     ax.contour(A1, A2, f49, levels=[0.0], colors="k", linestyles="solid", linewidths=1.0)
+    top1, top2 = a1[-1], a2[-1]
+    for o in (cycles.orbits if cycles is not None else ()):
+        _, Y = o.sample()
+        c1, c2 = np.hypot(Y[:, 0], Y[:, 1]), np.hypot(Y[:, 2], Y[:, 3])
+        c1, c2 = np.append(c1, c1[:1]), np.append(c2, c2[:1])
+        ax.plot(c1, c2, color="tab:orange", lw=1.4 if o.stable else 1.0, ls="-" if o.stable else "--",
+                label=f"{'stable' if o.stable else 'unstable'} limit cycle, period {o.period:.4g}")
+        top1, top2 = max(top1, 1.05 * c1.max()), max(top2, 1.05 * c2.max())
     found = np.isfinite(states.a2)
     st = found & states.stable
     un = found & ~states.stable
@@ -56,9 +66,9 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     ax.plot([], [], "k-", lw=1.0, label="(49)")
     ax.set_xlabel("$a_1$ (z)")
     ax.set_ylabel(r"$a_2$ ($\varphi$)")
-    ax.set_xlim(a1[0], a1[-1])
-    ax.set_ylim(a2[0], a2[-1])
-    ax.legend(loc="best", fontsize=8)
+    ax.set_xlim(a1[0], top1)
+    ax.set_ylim(a2[0], top2)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     if title:
         ax.set_title(title, fontsize=9)
     save(fig, path)

@@ -27,21 +27,31 @@ def _runs(stable: np.ndarray):
     return [(int(a), int(b), bool(stable[a])) for a, b in zip(starts, stops)]
 
 
+#: Drawing order: cycle bands under the branches, cycle markers above them, folds and Hopf
+#: points on top (a Hopf point is where a cycle branch starts: its marker must stay visible).
+Z_BAND, Z_BRANCH, Z_CYCLE_MARK, Z_FOLD, Z_HOPF = 1, 2, 3, 4, 5
+
+
 def _draw_sweep(axes, s, color, label=None):
     for v, a1, a2, st in s.polylines():
         for a, b, stable in _runs(st.astype(bool)):
             for ax, amp in zip(axes, (a1, a2)):
+                # unstable: dashes with white gaps, so that two unstable branches drawn
+                # nearly on top of each other still read as dashed, not as one solid line
                 ax.plot(v[a:b + 1], amp[a:b + 1], color=color, lw=1.4 if stable else 1.0,
-                        ls="-" if stable else "--", label=label)
+                        ls="-" if stable else (0, (4, 3)), gapcolor=None if stable else "white",
+                        label=label, zorder=Z_BRANCH)
             label = None
     if s.folds:
         fv = [f.value for f in s.folds]
         for ax, name in zip(axes, ("a1", "a2")):
-            ax.plot(fv, [getattr(f, name) for f in s.folds], "o", mfc="white", mec=color, ms=5)
+            ax.plot(fv, [getattr(f, name) for f in s.folds], "o", mfc="white", mec=color, ms=5,
+                    zorder=Z_FOLD)
     hopf = [c for c in s.changes if c.kind == "hopf"]
     if hopf:
         for ax, name in zip(axes, ("a1", "a2")):
-            ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=5)
+            ax.plot([c.value for c in hopf], [getattr(c, name) for c in hopf], "^", color=color, ms=6,
+                    mec="white", mew=0.6, zorder=Z_HOPF)
 
 
 #: Marker of each special point of a cycle branch (AUTO's LP, PD, TR; Hopf as on the branches).
@@ -55,17 +65,18 @@ def _draw_cycles(axes, s, color):
         st = np.asarray(br.stable, bool)
         for k, ax in enumerate(axes):
             lo, hi = br.a_min[:, k], br.a_max[:, k]
-            ax.fill_between(br.values, lo, hi, color="tab:orange", alpha=0.12, lw=0)
+            ax.fill_between(br.values, lo, hi, color="tab:orange", alpha=0.12, lw=0, zorder=Z_BAND)
             for a, b, stable in _runs(st):
                 for edge in (lo, hi):
                     ax.plot(br.values[a:b + 1], edge[a:b + 1], color="tab:orange",
-                            lw=1.3 if stable else 0.9, ls="-" if stable else "--")
+                            lw=1.3 if stable else 0.9, ls="-" if stable else (0, (4, 3)),
+                            gapcolor=None if stable else "white", zorder=Z_BRANCH)
             for sp in br.special:
                 if sp.kind == "hopf":
                     continue
                 m = _CYCLE_MARKERS[sp.kind]
                 ax.plot([sp.value, sp.value], [sp.a_min[k], sp.a_max[k]], m, color="tab:orange",
-                        mec=color, ms=5, ls="")
+                        mec=color, ms=4, ls="", zorder=Z_CYCLE_MARK)
 
 
 def plot_response(result, path, title: str | None = None, overlay=None) -> None:
@@ -79,8 +90,8 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for j, s in enumerate(sweeps):
         label = ", ".join(f"{_label(k)} = {v:g}" for k, v in s.fixed.items()) or None
-        _draw_sweep(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)], label)
         _draw_cycles(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)])
+        _draw_sweep(axes, s, "black" if len(sweeps) == 1 else colors[j % len(colors)], label)
     p = sweeps[0].parameter
     axes[0].set_ylabel("$a_1$ (z)")
     axes[1].set_ylabel(r"$a_2$ ($\varphi$)")
@@ -89,7 +100,7 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
         overlay(axes)
     from matplotlib.lines import Line2D
     keys = [Line2D([], [], color="gray", ls="-", label="stable"),
-            Line2D([], [], color="gray", ls="--", label="unstable"),
+            Line2D([], [], color="gray", ls=(0, (4, 3)), label="unstable"),
             Line2D([], [], color="gray", ls="", marker="o", mfc="white", label="fold"),
             Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
     if any(s.cycles for s in sweeps):
@@ -99,7 +110,9 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
                         label=f"cycle {k}") for k in ("fold", "period-doubling", "torus", "homoclinic")
                  if k in kinds]
     handles, labels = axes[0].get_legend_handles_labels()
-    axes[0].legend(handles=handles + keys, fontsize=8, loc="best")
+    # outside the axes: a legend never covers data
+    axes[0].legend(handles=handles + keys, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                   frameon=False)
     from ..models import get
     valid = get(sweeps[0].model).valid_max
     for ax, bound in zip(axes, (valid["a1"], valid["a2"])):

@@ -38,7 +38,7 @@ def plot_trajectory(traj, path=None, envelopes=None, title: str | None = None):
         ax.grid(True, lw=0.3, alpha=0.6)
     axes[-1].set_xlabel(r"$\tau$")
     if title:
-        axes[0].set_title(title)
+        axes[0].set_title(title, fontsize=9)
     if not traj.complete:
         axes[0].set_title((title + "\n" if title else "") + "incomplete: " + traj.message, fontsize=8)
     fig.tight_layout()

@@ -6,10 +6,19 @@ from __future__ import annotations
 from . import pyplot, save
 
 
-def envelopes(result, path, title: str | None = None) -> None:
-    """Two panels (a1, a2 against t): one line per run, predictions dashed."""
+def envelopes(result, path, title: str | None = None, cycles=None) -> None:
+    """Two panels (a1, a2 against t): one line per run, predictions dashed; with
+    ``cycles`` (:class:`pendres.cycles.PointCycles`) each stable limit cycle of the slow
+    flow as the band between the min and max of its amplitudes (the slow flow's answer where
+    the full equations are modulated)."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for i, o in enumerate(cycles.orbits if cycles is not None else ()):
+        if not o.stable:
+            continue
+        for k, ax in enumerate(axes):
+            ax.axhspan(cycles.a_min[i, k], cycles.a_max[i, k], color="tab:orange", alpha=0.18, lw=0,
+                       label=f"slow-flow limit cycle (period {o.period:.4g}): min..max" if k == 0 else None)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     runs = [(f"state {i + 1} ({s['verdict']})", s["measured"], s) for i, s in enumerate(result.states)]
     runs += [("rest" if i == 0 else f"start {i}", s["measured"], None)
@@ -23,12 +32,16 @@ def envelopes(result, path, title: str | None = None) -> None:
         if pred is not None:
             axes[0].axhline(pred["a1"], color=colour, ls="--", lw=0.8)
             axes[1].axhline(pred["a2"], color=colour, ls="--", lw=0.8)
-    axes[0].set_ylabel("a1 (amplitude of z at px)")
-    axes[1].set_ylabel("a2 (amplitude of phi at p2, rad)")
-    axes[1].set_xlabel("tau")
-    axes[0].legend(fontsize="x-small", ncol=2)
+    if result.states:
+        axes[0].plot([], [], "k--", lw=0.8, label="slow flow: predicted state")
+    axes[0].set_ylabel(r"$a_1$ (amplitude of $z$ at $p_x$)")
+    axes[1].set_ylabel(r"$a_2$ (amplitude of $\varphi$ at $p_2$, rad)")
+    axes[1].set_xlabel(r"$\tau$")
+    axes[0].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    for ax in axes:
+        ax.grid(alpha=0.3)
     if title:
-        axes[0].set_title(title)
+        axes[0].set_title(title, fontsize=9)
     save(fig, path)
 
 
@@ -88,13 +101,17 @@ def plot_validity_map(vm, path, title: str | None = None) -> None:
     hi = max(float(pos.max()), 0.1) if pos.size else 1.0
     mesh = ax.pcolormesh(vm.x_values, vm.y_values, np.ma.masked_invalid(np.maximum(d, lo)), shading="nearest",
                          norm=LogNorm(vmin=lo, vmax=hi), cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label="relative difference |a_slow - a_full| / a")
+    fig.colorbar(mesh, ax=ax, label=r"relative difference $|a_{\rm slow} - a_{\rm full}|\,/\,a$")
     if min(d.shape) >= 2 and np.isfinite(d).sum() >= 4:
         cs = ax.contour(vm.x_values, vm.y_values, np.nan_to_num(d, nan=np.nan), levels=[0.01, 0.05],
                         colors=["white", "red"], linewidths=1.2)
         ax.clabel(cs, fmt={0.01: "1 %", 0.05: "5 %"}, fontsize=8)
-    ax.set_xlabel(vm.x)
-    ax.set_ylabel(vm.y)
+    from matplotlib.ticker import MaxNLocator
+
+    from .sweep import _label
+    ax.xaxis.set_major_locator(MaxNLocator(5))      # detunings have long tick labels
+    ax.set_xlabel(_label(vm.x))
+    ax.set_ylabel(_label(vm.y))
     if title:
         ax.set_title(title, fontsize=9)
     save(fig, path)
