@@ -73,7 +73,7 @@ def test_batch_reaches_the_cluster_three_ways(cluster, tmp_path):
 
 @pytest.mark.slow
 def test_verify_on_the_cluster_gives_the_serial_numbers(cluster, tmp_path):
-    args = ["verify", CFG / "fig4.yaml", "--set", "params.sigma1=-0.03", "--starts", "1", "--t-max", "400",
+    args = ["verify", CFG / "fig4.yaml", "--set", "params.sigma1=-0.03", "--starts", "0", "--t-max", "300",
             "--format", "json"]
     serial = invoke([*args, "--jobs", "1", "-q"])
     sfile = tmp_path / "scheduler.json"

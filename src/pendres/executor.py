@@ -61,7 +61,10 @@ class _WarmPlugin:
 #: Environment variable naming a Dask scheduler (Dask's own convention, as ``Client()`` reads it).
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
 
-#: Scheduling and transfer cost of one Dask task (seconds; ~1 ms on a loopback cluster).
+#: Scheduling and transfer cost of one Dask task (seconds): the ~1 ms Dask's documentation
+#: ("Dask best practices: avoid very large graphs") gives per task on an idle scheduler; a
+#: busy machine costs more (26 ms per no-op task measured on a loopback cluster of 2
+#: workers at a load of 13 on 2 cores), which larger chunks absorb as well.
 DASK_TASK_OVERHEAD_S = 1e-3
 #: Largest share of a Dask task's time its overhead may take: tiny runs are chunked so that
 #: the work of one chunk is at least ``DASK_TASK_OVERHEAD_S / OVERHEAD_SHARE`` (20 ms).
