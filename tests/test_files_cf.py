@@ -74,6 +74,7 @@ def check_file(path, scene_params: dict | None = None):
         clash = root_vars & set(f.attrs)
         assert not clash, f"{path.name}: attributes named like variables: {clash}"
         if scene_params:
+            assert set(scene_params) & set(f.attrs), f"{path.name}: no parameter attributes"
             for k, v in scene_params.items():
                 if k in f.attrs:
                     assert f.attrs[k] == v, (k, f.attrs[k], v)   # as the scene wrote it, not px - 1
@@ -96,11 +97,14 @@ def test_the_table_knows_prefixed_names():
     assert describe("no_such_quantity") == {}
 
 
+#: sigma1 as each shipped scene writes it (px = 1 + sigma1 in the record; px - 1 would give
+#: e.g. -0.0050000000000000044 for fig3 and fig5)
+SIGMA1 = {"fig2": -0.02, "fig3": -0.005, "fig4": -0.005, "fig5": -0.005, "fig6": -0.01}
+
+
 @pytest.mark.parametrize("kind", sorted(FAST))
 def test_every_variable_is_described(kind, tmp_path):
-    # fig3/fig5/fig4 give sigma1 = -0.005 (px = 0.995: px - 1 = -0.0050000000000000044)
-    check_file(write(tmp_path, kind, FAST[kind]), {"sigma1": {"fig2": -0.02}.get(
-        FAST[kind][1].stem, -0.01 if "fig6" in str(FAST[kind][1]) else -0.005)})
+    check_file(write(tmp_path, kind, FAST[kind]), {"sigma1": SIGMA1[FAST[kind][1].stem]})
 
 
 @pytest.mark.slow
