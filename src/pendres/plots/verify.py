@@ -19,7 +19,10 @@ def envelopes(result, path, title: str | None = None, cycles=None) -> None:
         for k, ax in enumerate(axes):
             ax.axhspan(cycles.a_min[i, k], cycles.a_max[i, k], color="tab:orange", alpha=0.18, lw=0,
                        label=f"slow-flow limit cycle (period {o.period:.4g}): min..max" if k == 0 else None)
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    # orange is the slow flow's cycles in every figure: the runs take the other colours
+    from matplotlib.colors import to_hex
+    colours = [c for c in plt.rcParams["axes.prop_cycle"].by_key()["color"]
+               if to_hex(c) != to_hex("tab:orange")]
     runs = [(f"state {i + 1} ({s['verdict']})", s["measured"], s) for i, s in enumerate(result.states)]
     runs += [("rest" if i == 0 else f"start {i}", s["measured"], None)
              for i, s in enumerate(result.starts)]
