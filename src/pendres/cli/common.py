@@ -120,17 +120,16 @@ def executor_options(f):
     """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``: where the
     independent runs of a command go (local processes or a Dask cluster; see
     :func:`make_executor`). The same three options, with the same meaning, everywhere."""
-    what = "the full-ODE runs (batch: the points)"
     f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
                      type=click.Path(dir_okay=False),
-                     help=f"Run {what} on the Dask scheduler named in this file "
-                          "(dask scheduler --scheduler-file FILE).")(f)
+                     help="Send the runs to the Dask scheduler named in this file (written by "
+                          "dask scheduler --scheduler-file FILE).")(f)
     f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
-                     help=f"Run {what} on this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                     help="Send the runs to this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                           "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
     f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
-                     help=f"Local worker processes for {what} (default: the cores available; "
-                          "1: in this process).")(f)
+                     help="Local worker processes for the independent runs (full-ODE runs, batch "
+                          "points); default: the cores available, 1: in this process.")(f)
     return f
 
 
