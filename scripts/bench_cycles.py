@@ -24,12 +24,13 @@ from scipy.integrate import solve_ivp
 
 import benchlib
 
-from pendres import folds, steady
+from pendres import folds
+from pendres.models.primary import steady
 from pendres.config import load_scene
 from pendres.cycles import branch as cb
 from pendres.cycles import collocation as col
 from pendres.cycles.field import of_scene
-from pendres.slowflow import SlowFlow
+from pendres.models.primary.flow import SlowFlow
 
 ROOT = Path(__file__).resolve().parent.parent
 

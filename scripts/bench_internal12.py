@@ -18,9 +18,10 @@ from scipy.optimize import fsolve
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
-from pendres import slowflow, steady  # noqa: E402
+from pendres.models.primary import flow as slowflow  # noqa: E402
+from pendres.models.primary import steady  # noqa: E402
 from pendres.config import load_scene  # noqa: E402
-from pendres.models import internal12 as m  # noqa: E402
+from pendres.models.internal12 import steady as m  # noqa: E402
 from pendres.params import Params  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -29,11 +29,11 @@ def main() -> None:
     import numpy as np
     from scipy.integrate import solve_ivp
 
-    from pendres import coefficients
+    from pendres.models.primary import coefficients
     from pendres.config import load_scene
     from pendres.modulation import compare, modulate_scene
     from pendres.simulation import simulate
-    from pendres.slowflow import SlowFlow, rhs_cartesian, rhs_polar
+    from pendres.models.primary.flow import SlowFlow, rhs_cartesian, rhs_polar
 
     overrides = [] if "derived" in coefficients.SETS else ["coefficients=paper"]
     sc = load_scene(SCENE, overrides)

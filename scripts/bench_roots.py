@@ -20,7 +20,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchlib  # noqa: E402
 
-from pendres import certify, limits, slowflow, steady  # noqa: E402
+from pendres import certify, limits  # noqa: E402
+from pendres.models.primary import flow as slowflow  # noqa: E402
+from pendres.models.primary import steady  # noqa: E402
 from pendres.config import load_scene  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -33,7 +33,8 @@ def _peak_rss_child(kind: str, n: int) -> dict:
     code = f"""
 import json, resource, numpy as np
 from pendres.config import load_scene
-from pendres import sweeps as sw, steady
+from pendres import sweeps as sw
+from pendres.models.primary import steady
 sc = load_scene({str(FIG4)!r})
 steady.solve(sw.flow_along(sc.params, sc.coefficients, {{"sigma1": np.zeros(3)}}))
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -58,10 +59,10 @@ print(json.dumps({{"before": before / 1024, "peak": after / 1024, "output": out 
 
 
 def main() -> None:
-    from pendres import steady
+    from pendres.models.primary import steady
     from pendres import sweeps as sw
     from pendres.config import load_scene
-    from pendres.slowflow import SlowFlow
+    from pendres.models.primary.flow import SlowFlow
 
     sc = load_scene(FIG4)
     params, coef = sc.params, sc.coefficients

@@ -5,7 +5,7 @@ closed forms of the cubic coefficients alpha, beta, gamma (resonance set {px ~ 1
 primary model), and ``python scripts/derive_slowflow.py --set 1~2w,px~1 --write`` to derive the
 quadratic slow flow of the internal resonance 1 = 2w with px = 1 (model internal-1:2, orderings
 in the comment above ``INTERNAL12_SCALING``) and write its coefficients to
-src/pendres/models/internal12_coefficients.py.
+src/pendres/models/internal12/coefficients.py.
 
 Method (section 3 of the paper, with its orderings):
 
@@ -536,11 +536,11 @@ def derive_set(resonances) -> dict[str, sp.Expr]:
     raise ValueError(f"resonance set {sorted(resonances)}: expected one of {known}")
 
 
-GENERATED = Path(__file__).resolve().parent.parent / "src" / "pendres" / "models" / "internal12_coefficients.py"
+GENERATED = Path(__file__).resolve().parent.parent / "src" / "pendres" / "models" / "internal12" / "coefficients.py"
 
 
 def internal12_module() -> str:
-    """Text of src/pendres/models/internal12_coefficients.py (written with --write)."""
+    """Text of src/pendres/models/internal12/coefficients.py (written with --write)."""
     plain = {px: sp.Symbol("px"), rx: sp.Symbol("rx"), f2: sp.Symbol("f2"),
              c1: sp.Symbol("c1"), c2: sp.Symbol("c2")}
     c = {k: v.subs(plain) for k, v in internal12()["coefficients"].items()}
@@ -571,7 +571,7 @@ def main(argv=None) -> int:
     ap.add_argument("--set", default="px~1,p2~w",
                     help="resonance set, comma separated: px~1,p2~w (primary, default) or 1~2w,px~1")
     ap.add_argument("--write", action="store_true",
-                    help="for 1~2w,px~1: write src/pendres/models/internal12_coefficients.py")
+                    help="for 1~2w,px~1: write src/pendres/models/internal12/coefficients.py")
     args = ap.parse_args(argv)
     chosen = frozenset(x.strip() for x in args.set.split(","))
     try:

@@ -13,7 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from pendres import modulation, slowflow, steady
+from pendres import modulation
+from pendres.models.primary import flow as slowflow
+from pendres.models.primary import steady
 from pendres.attractor import CLASSES, Settle, fit_harmonic, harmonics, measure
 from pendres.config import load_scene
 from pendres.params import Params

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import batch, steady
+from pendres import batch
+from pendres.models.primary import steady
 from pendres.cli.main import cli
 from pendres.config import load_scene
 from pendres.errors import SceneError

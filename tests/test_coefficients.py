@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pendres import coefficients
+from pendres.models.primary import coefficients
 from pendres.errors import OutsideValidityError, PendresError, SceneError
-from pendres.params import COEFFICIENT_SETS
+from pendres.models import PRIMARY
 
 
 
@@ -145,7 +145,7 @@ def test_printed_48_follows_from_44_but_49_does_not_follow_from_46():
 
 def test_registry():
     assert list(coefficients.SETS)[0] == "derived"
-    assert COEFFICIENT_SETS == tuple(coefficients.SETS)
+    assert tuple(PRIMARY.coefficient_sets) == tuple(coefficients.SETS)   # what a scene accepts
     for name, cs in coefficients.SETS.items():
         assert coefficients.get(name) is cs and cs.name == name and cs.source
         al, be, ga = cs(np.array([0.1, 0.23]))

@@ -25,7 +25,7 @@ from numba import njit
 from pendres import integrate as ig
 from pendres import modulation as M
 from pendres.cli.main import cli
-from pendres.slowflow import SlowFlow
+from pendres.models.primary.flow import SlowFlow
 from pendres.status import MESSAGES, Status, describe
 from pendres.tableaus import DOP853, DOPRI5, ButcherTableau
 

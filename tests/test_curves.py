@@ -238,7 +238,7 @@ def test_fig6_curves_and_cusp(fig6):
     cusps = [p for p in curves.points if p.kind == "cusp"]
     assert len(cusps) == 1 and cusps[0].converged
     # the tip of the wedge of three states: above it the count map has one state only
-    from pendres.steady import solve
+    from pendres.models.primary.steady import solve
     from pendres.sweeps import flow_along
     sx, sy = cusps[0].q
     above = solve(flow_along(scene.params, scene.coefficients, {"sigma2": np.linspace(-0.1, 0, 401), "c2": sy + 1e-5}))
@@ -262,7 +262,7 @@ def test_fig6_sweep_folds_lie_on_the_curve(fig6):
         s = sweep(scene.params.replace(c2=c2), scene.coefficients, "sigma2", np.linspace(-0.1, 0, 401))
         for fold in s.folds:
             assert fold.converged
-            from pendres.slowflow import to_cartesian
+            from pendres.models.primary.flow import to_cartesian
             u = to_cartesian(np.array([fold.a1, fold.theta1, fold.a2, fold.theta2]))
             hits = [h for c in curves.curves if c.kind == "fold"
                     for h in C.crossings(field, curves.box, c, 1, c2)]
@@ -281,7 +281,7 @@ def test_fig6_paper_coefficients_all_boundaries_and_their_points():
     checked on the eigenvalues of the slow flow's Jacobian at it; the count map is checked
     against the fold curves as above."""
     from pendres.config import load_scene
-    from pendres.slowflow import jacobian_cartesian
+    from pendres.models.primary.flow import jacobian_cartesian
     from pendres.sweeps import count_map, flow_along
     from conftest import ROOT
     scene = load_scene(ROOT / "configs" / "fig6.yaml")

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from pendres.cli.main import cli
 from pendres.config import load_scene
-from pendres.slowflow import SlowFlow, jacobian_cartesian, rhs_cartesian, to_cartesian
+from pendres.models.primary.flow import SlowFlow, jacobian_cartesian, rhs_cartesian, to_cartesian
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG6 = str(ROOT / "configs" / "fig6.yaml")

@@ -22,12 +22,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from pendres import folds
-from pendres import steady
+from pendres.models.primary import steady
 from pendres.config import load_scene
 from pendres.cycles import branch as cb
 from pendres.cycles import collocation as col
 from pendres.cycles.field import Field, of_scene
-from pendres.slowflow import SlowFlow
+from pendres.models.primary.flow import SlowFlow
 
 from conftest import ROOT
 

@@ -40,7 +40,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, newton
 
-from pendres import coefficients
+from pendres.models.primary import coefficients
 
 W_VALUES = (0.15, 0.23, 0.3, 0.4)
 AMPLITUDES = np.array([0.02, 0.04, 0.06, 0.08])

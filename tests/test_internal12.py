@@ -33,7 +33,7 @@ from scipy.optimize import brentq, fsolve
 
 from pendres import resonances
 from pendres.errors import OutsideValidityError, SceneError
-from pendres.models import internal12 as m
+from pendres.models.internal12 import steady as m
 from pendres.params import Initial, Outputs, Params, SolverOptions, TimeGrid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.mark.slow
 def test_generated_coefficients_are_the_derivation(derivation):
     """The model's coefficient module is exactly what the script writes."""
-    text = (ROOT / "src" / "pendres" / "models" / "internal12_coefficients.py").read_text()
+    text = (ROOT / "src" / "pendres" / "models" / "internal12" / "coefficients.py").read_text()
     assert text == derivation.internal12_module()
 
 

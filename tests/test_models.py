@@ -14,7 +14,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pendres import models, stability, steady, sweeps
+from pendres import models, stability, sweeps
+from pendres.models.primary import steady
 from pendres.config import parse_scene
 from pendres.errors import OutsideValidityError, SceneError
 from pendres.models import PRIMARY

@@ -12,12 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from pendres import coefficients
+from pendres.models.primary import coefficients
 from pendres import modulation as M
 from pendres.config import load_scene
 from pendres.errors import OutsideValidityError
 from pendres.params import Initial, Params, TimeGrid
-from pendres.slowflow import SlowFlow, rhs_cartesian, rhs_polar, to_cartesian
+from pendres.models.primary.flow import SlowFlow, rhs_cartesian, rhs_polar, to_cartesian
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "configs" / "fig2.yaml"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import coefficients
+from pendres.models.primary import coefficients
 from pendres.cli.main import cli
 from pendres.config import load_scene
 from pendres.modulation import modulate_scene

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import steady
+from pendres.models.primary import steady
 from pendres.cli.main import COMMANDS, cli
 from pendres.config import load_scene
 

@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pendres import coefficients, slowflow, stability, steady
+from pendres import stability
+from pendres.models.primary import coefficients
+from pendres.models.primary import flow as slowflow
+from pendres.models.primary import steady
 from pendres.config import load_scene
 
 from conftest import ROOT

@@ -12,7 +12,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq, fsolve
 
-from pendres import coefficients, slowflow, steady
+from pendres.models.primary import coefficients
+from pendres.models.primary import flow as slowflow
+from pendres.models.primary import steady
 from pendres.config import load_scene
 
 from conftest import ROOT

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import coefficients, steady
+from pendres.models.primary import coefficients
+from pendres.models.primary import steady
 from pendres.cli.main import cli
 from pendres.config import load_scene
 

@@ -18,14 +18,15 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
 
-from pendres import coefficients, steady
+from pendres.models.primary import coefficients
+from pendres.models.primary import steady
 from pendres import branches, folds, io_hdf5, records
 from pendres import sweeps as sw
 from pendres.cli import axes
 from pendres.models import primary
 from pendres.errors import SceneError
 from pendres.params import Params
-from pendres.slowflow import SlowFlow, jacobian_cartesian, to_cartesian
+from pendres.models.primary.flow import SlowFlow, jacobian_cartesian, to_cartesian
 
 #: Every coefficient set that exists; the properties below hold for any of them.
 SETS = sorted(coefficients.SETS)

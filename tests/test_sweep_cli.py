@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import steady
+from pendres.models.primary import steady
 from pendres import sweeps as sw
 from pendres.cli.main import cli
 from pendres.config import load_scene
-from pendres.slowflow import SlowFlow
+from pendres.models.primary.flow import SlowFlow
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG4 = str(ROOT / "configs" / "fig4.yaml")

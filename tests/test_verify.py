@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from pendres import modulation, steady
+from pendres import modulation
+from pendres.models.primary import steady
 from pendres.attractor import Attractor, Settle
 from pendres.config import load_scene
 from pendres.params import Initial

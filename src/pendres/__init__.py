@@ -31,7 +31,7 @@ _EXPORTS = {
     "simulate_scene": "simulation",
     "Trajectory": "simulation",
     # slow flow (44)-(47)
-    "SlowFlow": "slowflow",
+    "SlowFlow": "models.primary.flow",
     "modulate": "modulation",
     "modulate_scene": "modulation",
     "compare": "modulation",
@@ -39,9 +39,9 @@ _EXPORTS = {
     "Modulation": "modulation",
     "modulation_error": "metrics",
     # steady states and stability
-    "solve_steady": ("steady", "solve"),
-    "steady_scene": "steady",
-    "SteadyStates": "steady",
+    "solve_steady": ("models.primary.steady", "solve"),
+    "steady_scene": "models.primary.steady",
+    "SteadyStates": "models.primary.steady",
     # sweeps and maps
     "sweep": "sweeps",
     "family_sweep": "sweeps",

@@ -48,11 +48,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from . import coefficients as _coefficients
 from . import integrate as _rk
 from .errors import OutsideValidityError
+from .models.primary import coefficients as _coefficients
+from .models.primary.flow import SlowFlow
 from .params import Initial, Params, SolverOptions, TimeGrid
-from .slowflow import SlowFlow
 from .status import Status, describe
 
 if TYPE_CHECKING:

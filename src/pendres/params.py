@@ -12,12 +12,10 @@ import math
 from dataclasses import dataclass, field, fields
 
 from . import limits as L
-from .coefficients import SETS as _COEFFICIENT_SETS
 from .errors import MISSING_SECTION, SceneError
 
 SERIES = ("z", "zdot", "phi", "phidot")
 EXTREMA_SERIES = ("z", "phi")
-COEFFICIENT_SETS = tuple(_COEFFICIENT_SETS)  # the names of pendres.coefficients.SETS
 METHODS = ("dop853", "dopri5")
 
 #: Sane ranges of the solver tolerances (inclusive).
@@ -241,8 +239,6 @@ class Scene:
     path: str | None = None
 
     def __post_init__(self):
-        _check("coefficients", self.coefficients, self.coefficients in COEFFICIENT_SETS,
-               "one of " + ", ".join(COEFFICIENT_SETS))
         if self.map is not None:
             x, y = self.map
             _check("map.y.num", y.num, x.num * y.num <= L.MAX_MAP_POINTS,
@@ -254,8 +250,12 @@ class Scene:
                    f"at most {L.MAX_FAMILY} values")
             for v in values:
                 _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
-        from .models import get as _model
-        _model(self.model)      # an unknown name: SceneError naming the key "model"
+        from .models import DEFAULT, get as _model
+        model = _model(self.model)      # an unknown name: SceneError naming the key "model"
+        # the coefficient sets are the model's (one source: its coefficient_sets)
+        sets = tuple(model.coefficient_sets)
+        _check("coefficients", self.coefficients, self.coefficients in sets,
+               "one of " + ", ".join(sets) + ("" if model.name == DEFAULT else f" for model {model.name}"))
 
     def require_time(self, command: str) -> "TimeGrid":
         """The time section, which ``command`` needs (the one check of its presence)."""

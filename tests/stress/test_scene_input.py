@@ -98,7 +98,7 @@ def test_simulate_integrates_the_full_ode_there():
 
 def test_the_edges_of_the_bands_are_accepted():
     """|w - 1/2| = 0.05 exactly (0.45 is 0.04999999999999999 away in binary) is the documented edge."""
-    from pendres import coefficients
+    from pendres.models.primary import coefficients
     coefficients.check_validity(0.45)
     coefficients.check_validity(0.55)
     coefficients.check_validity(0.23, py=0.28, ry=0.001, p1=1.05, f1=0.001)

@@ -16,7 +16,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
-from pendres import certify, coefficients, limits, slowflow, stability, steady
+from pendres import certify, limits, stability
+from pendres.models.primary import coefficients
+from pendres.models.primary import flow as slowflow
+from pendres.models.primary import steady
 from pendres.errors import OutsideValidityError, SceneError
 from pendres.params import Params
 

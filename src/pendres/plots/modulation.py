@@ -58,7 +58,7 @@ def plot_energy(mod, path=None, trajectory=None):
     Bottom: power drawn from the excitation and dissipated, per mode (slow flow).
     """
     from ..energy import modal_energy, slow_energy, slow_power
-    from ..slowflow import SlowFlow
+    from ..models.primary.flow import SlowFlow
     w = mod.params.w
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)

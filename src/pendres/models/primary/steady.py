@@ -52,8 +52,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-from . import slowflow, stability
-from .models.primary import VALID_MAX as _VALID_MAX
+from ... import stability
+from . import VALID_MAX as _VALID_MAX
+from . import flow as slowflow
 
 #: Field names of a SlowFlow, in order (the flat flows below are built from them).
 _FIELDS = tuple(f.name for f in fields(slowflow.SlowFlow))
@@ -648,7 +649,7 @@ def _certify(flat, table, rows) -> np.ndarray:
     Exact roots closer than DEDUPE_RTOL are one state, as everywhere in this module; the
     returned counts are those of the distinct exact roots.
     """
-    from . import certify
+    from ... import certify
     exact = np.empty(rows.size, np.int64)
     for i, r in enumerate(rows.tolist()):
         args = [float(getattr(flat, k)[r]) for k in ("c1", "c2", "sigma1", "sigma2", "F1", "F2",
@@ -728,6 +729,6 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
 
 def steady_scene(scene) -> SteadyStates:
     """Steady states of a :class:`~pendres.params.Scene` (its model, params and coefficient set)."""
-    from .models import get
+    from .. import get
     model = get(scene.model)
     return model.solve(model.flow(scene.params, scene.coefficients))

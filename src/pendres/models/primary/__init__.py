@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import coefficients as _coefficients
-from .. import slowflow as _slowflow
-from ..params import SWEEPABLE
-from .base import Model, Resonance
+from ...params import SWEEPABLE
+from ..base import Model, Resonance
+from . import coefficients as _coefficients
+from . import flow as _slowflow
 
 #: Scene parameters the slow flow (44)-(47), and so every steady state, does not depend on.
 IGNORED = {
@@ -42,38 +42,38 @@ def check(params) -> None:
     _coefficients.check_validity(params.w, py=params.py, ry=params.ry, p1=params.p1, f1=params.f1)
 
 
-def flow(params, coefficients: str = "derived", **overrides) -> _slowflow.SlowFlow:
+def slow_flow(params, coefficients: str = "derived", **overrides) -> _slowflow.SlowFlow:
     """The :class:`~pendres.slowflow.SlowFlow` of ``params``; overrides broadcast (S)."""
     return _slowflow.SlowFlow.from_params(params, coefficients, **overrides)
 
 
 def parameter_vector(flow: _slowflow.SlowFlow) -> np.ndarray:
     """``p`` (9,) = (c1, c2, sigma1, sigma2, F1, F2, alpha, beta, gamma) of one parameter point."""
-    from ..modulation import flow_vector
+    from ...modulation import flow_vector
     return flow_vector(flow)
 
 
 def solve(flow):
     """Every steady state of ``flow`` (:func:`pendres.steady.solve`)."""
-    from ..steady import solve as _solve
+    from .steady import solve as _solve
     return _solve(flow)
 
 
 def residual(y, flow):
     """Scaled residual of the four Cartesian fixed-point equations (:func:`pendres.steady.residual`)."""
-    from ..steady import residual as _residual
+    from .steady import residual as _residual
     return _residual(y, flow)
 
 
 def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True) -> np.ndarray:
     """Cartesian slow state (4,) matching the full state ``initial`` at ``t0`` (eq. (41))."""
-    from ..modulation import initial_slow_state
+    from ...modulation import initial_slow_state
     return initial_slow_state(params, initial, t0=t0, subtract_forced=subtract_forced)
 
 
 def reconstruct(params, slow, t, add_forced: bool = True):
     """(z, zdot, phi, phidot) of the first-order solution of slow states ``slow`` (..., 4) at ``t``."""
-    from ..modulation import first_order_state
+    from ...modulation import first_order_state
     return first_order_state(params, slow, t, add_forced=add_forced)
 
 
@@ -84,7 +84,7 @@ def _kernel():
     """``f(t, y, p, out)``: ``modulation.slow_rhs`` where it exists, else a wrapper of the
     compiled Cartesian slow flow ``modulation._rhs(p, y, out)`` with that signature."""
     if "f" not in _compiled:
-        from .. import modulation
+        from ... import modulation
         f = getattr(modulation, "slow_rhs", None)
         if f is None:
             from numba import njit
@@ -110,7 +110,7 @@ PRIMARY = Model(
     resonances=(Resonance("px = 1 + sigma1", "sigma1", "rx (vertical support motion)"),
                 Resonance("p2 = w + sigma2", "sigma2", "f2 (moment on the swing)")),
     check=check,
-    flow=flow,
+    flow=slow_flow,
     rhs=_slowflow.rhs_cartesian,
     jacobian=_slowflow.jacobian_cartesian,
     parameter_vector=parameter_vector,

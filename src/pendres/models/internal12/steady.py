@@ -62,10 +62,10 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-from .. import stability
-from ..errors import OutsideValidityError, SceneError
-from . import internal12_coefficients as _coef
-from .primary import VALID_MAX   # the amplitude bounds of the expansion, as for (44)-(47)
+from ... import stability
+from ...errors import OutsideValidityError, SceneError
+from ..primary import VALID_MAX   # the amplitude bounds of the expansion, as for (44)-(47)
+from . import coefficients as _coef
 
 # A polished candidate is a steady state when its scaled residual is at most
 # pendres.steady.RESIDUAL_TOL (imported in ``solve``, at call time, to keep imports acyclic).
@@ -95,7 +95,7 @@ class CoefficientSet:
 
 
 COEFFICIENT_SETS = {"derived": CoefficientSet(
-    "derived", "scripts/derive_slowflow.py --set 1~2w,px~1 (src/pendres/models/internal12_coefficients.py)")}
+    "derived", "scripts/derive_slowflow.py --set 1~2w,px~1 (src/pendres/models/internal12/coefficients.py)")}
 
 
 @dataclass(frozen=True)
@@ -453,7 +453,7 @@ def solve(fl: Flow) -> SteadyStates:
     Candidates, polishing and ordering run in one compiled loop over the points
     (``_state_rows``); the eigenvalues and the Routh-Hurwitz test in one batched call.
     """
-    from ..steady import RESIDUAL_TOL, SteadyStates, stability_slots
+    from ..primary.steady import RESIDUAL_TOL, SteadyStates, stability_slots
     cols, S = _flat(fl)
     N = cols[0].shape[0]
     cart = np.empty((N, MAX_STATES, 4))
@@ -499,14 +499,14 @@ def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True
     through z ~ a1 cos(px t - theta1), phi ~ a2 cos(px t/2 - theta2) (first order: zdot ~
     -a1 sin, phidot ~ -w a2 sin), after the non-resonant responses to f1, ry are removed:
     :func:`pendres.modulation.initial_slow_state` with the swing measured against px/2."""
-    from ..modulation import initial_slow_state
+    from ...modulation import initial_slow_state
     return initial_slow_state(params, initial, t0, subtract_forced, swing_frequency=0.5 * params.px)
 
 
 def reconstruct(params, slow, t, add_forced: bool = True):
     """First-order motion (z, zdot, phi, phidot) of slow states ``slow`` (..., 4) at ``t``
     (:func:`pendres.modulation.first_order_state` with the swing at px/2)."""
-    from ..modulation import first_order_state
+    from ...modulation import first_order_state
     return first_order_state(params, slow, t, add_forced, swing_frequency=0.5 * params.px)
 
 
@@ -533,7 +533,7 @@ RESONANCE_KEYS = ("1~2w", "px~1", "px~2w", "p2~w")
 
 
 def _model():
-    from .base import Model, Resonance
+    from ..base import Model, Resonance
     return Model(
         name=NAME,
         description="internal resonance 1 = 2w with the vertical support motion at px ~ 1 "
