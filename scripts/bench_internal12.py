@@ -1,4 +1,4 @@
-"""Benchmark of the internal-1:2 model's steady states (models/internal12.py): every state
+"""Benchmark of the internal-1:2 model's steady states (models/internal12/): every state
 with stability, one point and vectorised over 10,000 points, against the primary model's
 `steady.solve` and a many-start scipy fsolve timed in the same run.
 
@@ -21,7 +21,8 @@ import benchlib  # noqa: E402
 from pendres.models.primary import flow as slowflow  # noqa: E402
 from pendres.models.primary import steady  # noqa: E402
 from pendres.config import load_scene  # noqa: E402
-from pendres.models.internal12 import steady as m  # noqa: E402
+from pendres.models.internal12 import flow as flow12  # noqa: E402
+from pendres.models.internal12 import steady as steady12  # noqa: E402
 from pendres.params import Params  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,31 +35,31 @@ def fsolve_all(fl, rng):
     the Jacobian's eigenvalues at each root (what one would write without the model)."""
     roots = []
     for _ in range(N_STARTS):
-        y, info, ier, _ = fsolve(lambda y: m.rhs(y, fl), rng.uniform(-0.1, 0.1, 4), full_output=True)
+        y, info, ier, _ = fsolve(lambda y: flow12.rhs(y, fl), rng.uniform(-0.1, 0.1, 4), full_output=True)
         if ier == 1 and not any(np.allclose(y, r, rtol=1e-6, atol=1e-9) for r in roots):
             roots.append(y)
-    return [np.linalg.eigvals(m.jacobian(r, fl)) for r in roots]
+    return [np.linalg.eigvals(flow12.jacobian(r, fl)) for r in roots]
 
 
 def main():
     P = Params(w=0.5, c1=0.02, c2=0.01, rx=0.002, px=1.01, f2=2e-4, p2=0.505)
-    one = m.flow(P)
+    one = flow12.from_params(P)
     rng = np.random.default_rng(0)
-    many = m.flow(P, sigma1=rng.uniform(-0.06, 0.06, N_VECTOR), rx=rng.uniform(0, 0.004, N_VECTOR))
+    many = flow12.from_params(P, sigma1=rng.uniform(-0.06, 0.06, N_VECTOR), rx=rng.uniform(0, 0.004, N_VECTOR))
     primary = slowflow.SlowFlow.from_params(load_scene(ROOT / "configs" / "fig3.yaml").params, "derived")
     for _ in range(500):
-        m.solve(one)
+        steady12.solve(one)
         steady.solve(primary)
-    t_one = benchlib.best_of(lambda: [m.solve(one) for _ in range(200)], repeat=7) / 200
+    t_one = benchlib.best_of(lambda: [steady12.solve(one) for _ in range(200)], repeat=7) / 200
     t_prim = benchlib.best_of(lambda: [steady.solve(primary) for _ in range(200)], repeat=7) / 200
-    t_vec = benchlib.best_of(lambda: m.solve(many), repeat=3)
-    res = m.solve(many)
+    t_vec = benchlib.best_of(lambda: steady12.solve(many), repeat=3)
+    res = steady12.solve(many)
     counts = np.bincount(res.count.ravel())
     t_fs = benchlib.best_of(lambda: fsolve_all(one, np.random.default_rng(1)), repeat=3)
     body = f"""## internal12: steady states of the internal-1:2 model (`scripts/bench_internal12.py`)
 
 Scene w = 0.5, c1 = 0.02, c2 = 0.01, rx = 0.002, px = 1.01, f2 = 2e-4 at p2 = px/2
-({int(m.solve(one).count)} states); the vectorised run draws sigma1 in [-0.06, 0.06] and rx in
+({int(steady12.solve(one).count)} states); the vectorised run draws sigma1 in [-0.06, 0.06] and rx in
 [0, 0.004] ({N_VECTOR} points, states per point: {", ".join(f"{k}: {c}" for k, c in enumerate(counts) if c)}).
 Targets: under 1 ms per point with stability, {N_VECTOR} points under 1 s.
 

@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from pendres import modulation
+from pendres.models import PRIMARY, firstorder
+from pendres.models.integration import integrate as integrate_slow
 from pendres.models.primary import flow as slowflow
 from pendres.models.primary import steady
 from pendres.attractor import CLASSES, Settle, fit_harmonic, harmonics, measure
@@ -66,7 +67,8 @@ def test_limit_cycle_of_the_slow_flow_is_measured_as_modulated():
     states = steady.solve(flow)
     assert int(states.count) == 1 and not states.stable[0]
     t = np.arange(0.0, 60000.0, 0.5)
-    Y, status, *_ = modulation.integrate_slow_flow(flow, states.cartesian[0] * 1.01, t)
+    sol = integrate_slow(PRIMARY, flow, states.cartesian[0] * 1.01, t)
+    Y, status = sol.y, int(sol.status)
     assert status == 0
     late = t > 30000
     a1s, a2s = np.hypot(Y[late, 0], Y[late, 1]), np.hypot(Y[late, 2], Y[late, 3])
@@ -75,7 +77,7 @@ def test_limit_cycle_of_the_slow_flow_is_measured_as_modulated():
     period_slow = float(np.mean(np.diff(t[late][peaks])))
     assert np.ptp(a2s[peaks]) < 1e-6          # a limit cycle: every crest equal
 
-    y0 = modulation.first_order_state(sc.params, states.cartesian[0], 0.0)
+    y0 = firstorder.first_order_state(sc.params, states.cartesian[0], 0.0)
     r = measure(sc.params, np.array(y0))
     assert r.kind == "modulated", r.reason
     # the full equations follow the slow flow to within its asymptotic accuracy:

@@ -21,6 +21,7 @@ import pytest
 from click.testing import CliRunner
 
 from pendres import batch
+from pendres.models import steady_scene
 from pendres.models.primary import steady
 from pendres.cli.main import cli
 from pendres.config import load_scene
@@ -54,7 +55,7 @@ def run_batch(*args):
 def reference_counts(overrides: dict):
     """n_states, n_stable of one point, from the library directly."""
     sets = [batch.override_text(k, v) for k, v in overrides.items()]
-    st = steady.steady_scene(load_scene(FIG6, sets))
+    st = steady_scene(load_scene(FIG6, sets))
     n = int(st.count)
     return n, int(np.sum(np.asarray(st.stable)[:n]))
 

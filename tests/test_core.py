@@ -24,6 +24,9 @@ from numba import njit
 
 from pendres import integrate as ig
 from pendres import modulation as M
+from pendres.models import PRIMARY
+from pendres.models.integration import SLOW_METHOD, integrate as integrate_slow
+from pendres.models.primary.flow import slow_rhs
 from pendres.cli.main import cli
 from pendres.models.primary.flow import SlowFlow
 from pendres.status import MESSAGES, Status, describe
@@ -85,19 +88,20 @@ Y0 = np.array([0.01, -0.02, 0.0, 0.03])
 
 def test_slow_flow_statuses_are_the_shared_ones():
     t = np.linspace(0.0, 1000.0, 101)
-    sol = M.solve_slow_flow(FLOW, Y0, t, max_steps=5)
+    sol = integrate_slow(PRIMARY, FLOW, Y0, t, max_steps=5)
     assert sol.status == Status.MAX_STEPS == -3
     assert sol.nsteps == 5 and sol.message.startswith("max_steps = 5 steps taken")
     reached = t <= sol.t_final
     assert np.isfinite(sol.y[reached]).all() and np.isnan(sol.y[~reached]).all()
     # a non-finite start: NONFINITE (-2), not the slow flow's old -3
-    Y, status, _, _ = M.integrate_slow_flow(FLOW, np.array([np.nan, 0, 0, 0]), t)
+    sol = integrate_slow(PRIMARY, FLOW, np.array([np.nan, 0, 0, 0]), t)
+    Y, status = sol.y, int(sol.status)
     assert status == Status.NONFINITE == -2 and np.isnan(Y[1:]).all()
     # negative damping, linear flow: a1 = 0.0224 exp(1000 t), and the kernel's a1^2
     # overflows (1e308) at t = ln(sqrt(1.8e308) / 0.0224) / 1000 = 0.3587; no step avoids it
     blow = SlowFlow(c1=-2000.0, c2=0.0, sigma1=0.0, sigma2=0.0, F1=0.0, F2=0.0,
                     alpha=0.0, beta=0.0, gamma=0.0)
-    sol = M.solve_slow_flow(blow, Y0, t, max_steps=100_000)
+    sol = integrate_slow(PRIMARY, blow, Y0, t, max_steps=100_000)
     assert sol.status in (Status.NONFINITE, Status.STEP_TOO_SMALL), sol.message
     assert 0.355 < sol.t_final <= 0.3587
 
@@ -162,13 +166,15 @@ def test_fingerprints_separate_term_combinations():
     a = ig.fingerprint(ode.make_rhs((True,) * 6))
     b = ig.fingerprint(ode.make_rhs((False,) * 6))
     assert a != b and "make_rhs" in a
-    assert ig.fingerprint(M.slow_rhs) != a
+    assert ig.fingerprint(slow_rhs) != a
 
 
 # --- numba's on-disk cache ----------------------------------------------------------
 _PROBE = """
 import json, sys
 from pendres import integrate as ig, modulation as M, ode
+from pendres.models.integration import SLOW_METHOD
+from pendres.models.primary.flow import slow_rhs
 from pendres.config import load_scene
 from pendres.simulation import simulate_scene
 sc = load_scene(sys.argv[1], ["time.end=20"])
@@ -176,7 +182,7 @@ simulate_scene(sc)
 M.modulate_scene(sc)
 out = {}
 for name, k in (("full", ig.get_kernel("dop853", ode.term_flags(sc.params))),
-                ("slow", ig.make_stepper(M.slow_rhs, 4, M.SLOW_METHOD))):
+                ("slow", ig.make_stepper(slow_rhs, 4, SLOW_METHOD))):
     out[name] = [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
 print(json.dumps(out))
 """

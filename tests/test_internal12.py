@@ -33,7 +33,10 @@ from scipy.optimize import brentq, fsolve
 
 from pendres import resonances
 from pendres.errors import OutsideValidityError, SceneError
-from pendres.models.internal12 import steady as m
+from pendres.models import internal12 as model12
+from pendres.models.internal12 import coefficients as coef12
+from pendres.models.internal12 import flow as flow12
+from pendres.models.internal12 import steady as steady12
 from pendres.params import Initial, Outputs, Params, SolverOptions, TimeGrid
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,7 +64,7 @@ def test_derivation_structure_and_reciprocity(derivation):
     k12, k21 = t["A1"]["A2**2*Y**2/X"], t["A2"]["A1*B2*X/Y**2"]
     assert sp.simplify((k21 - 2 * k12).subs(w, sp.Rational(1, 2))) == 0
     c = derivation.derive_set({"1~2w", "px~1"})
-    for name, f in (("q", m._coef.q), ("kappa", m._coef.kappa)):
+    for name, f in (("q", coef12.q), ("kappa", coef12.kappa)):
         for wv in (0.4, 0.5, 0.6):
             assert float(c[name].subs(w, wv)) == pytest.approx(f(wv), rel=1e-15)
     with pytest.raises(ValueError, match="resonance set"):
@@ -111,8 +114,8 @@ def test_coefficients_against_the_full_equations_normal_modes():
             qs.append(-4 * sig * nu / (kap * abs(Phi)**2))
     kap0 = np.polyfit(xs, kaps, 2)[-1]
     q0 = np.polyfit(xs, qs, 2)[-1]
-    assert kap0 == pytest.approx(m._coef.kappa(w), rel=1e-3)
-    assert q0 == pytest.approx(m._coef.q(w), rel=1e-3)
+    assert kap0 == pytest.approx(coef12.kappa(w), rel=1e-3)
+    assert q0 == pytest.approx(coef12.q(w), rel=1e-3)
 
 
 # --------------------------------------------------------------------------- vector field
@@ -120,7 +123,7 @@ def test_coefficients_against_the_full_equations_normal_modes():
 def random_flow(rng, n=None):
     size = n
     P = Params(w=0.5)
-    return m.flow(P, w=rng.uniform(0.42, 0.58, size), c1=rng.uniform(0, 0.03, size),
+    return flow12.from_params(P, w=rng.uniform(0.42, 0.58, size), c1=rng.uniform(0, 0.03, size),
                   c2=rng.uniform(0, 0.03, size), sigma1=rng.uniform(-0.05, 0.05, size),
                   rx=rng.uniform(0, 3e-3, size),
                   f2=np.where(rng.uniform(size=size) < 0.5, 0.0, rng.uniform(0, 1e-3, size)))
@@ -130,41 +133,41 @@ def test_jacobian_kernel_and_rhs_agree():
     rng = np.random.default_rng(1)
     fl = random_flow(rng, 20).broadcast()
     y = rng.normal(scale=0.05, size=(20, 4))
-    J = m.jacobian(y, fl)
+    J = flow12.jacobian(y, fl)
     h = 1e-6
     for k in range(4):
         e = np.zeros(4)
         e[k] = h
-        fd = (m.rhs(y + e, fl) - m.rhs(y - e, fl)) / (2 * h)
+        fd = (flow12.rhs(y + e, fl) - flow12.rhs(y - e, fl)) / (2 * h)
         np.testing.assert_allclose(J[..., :, k], fd, rtol=1e-7, atol=1e-12)
     out = np.empty(4)
     for i in range(3):
         one = fl.take(i)
-        m.kernel(0.0, y[i], m.parameter_vector(one), out)
-        np.testing.assert_allclose(out, m.rhs(y[i], one), rtol=1e-14, atol=1e-18)
+        flow12.kernel(0.0, y[i], flow12.parameter_vector(one), out)
+        np.testing.assert_allclose(out, flow12.rhs(y[i], one), rtol=1e-14, atol=1e-18)
 
 
 def test_first_order_solution_round_trip():
     P = Params(w=0.5, c1=0.01, rx=1e-3, px=1.01, f1=1e-3, p1=1.7, ry=1e-3, py=3.0)
     ini = Initial(z=0.03, zdot=-0.01, phi=0.05, phidot=0.02)
     for t0 in (0.0, 3.7):
-        y = m.initial_state(P, ini, t0)
-        back = m.reconstruct(P, y, t0)
+        y = model12.initial_state(P, ini, t0)
+        back = model12.reconstruct(P, y, t0)
         np.testing.assert_allclose(back, [ini.z, ini.zdot, ini.phi, ini.phidot], atol=1e-14)
 
 
 def test_check_refuses_what_the_model_does_not_describe():
     with pytest.raises(OutsideValidityError, match=r"params.w: got 0.3"):
-        m.flow(Params(w=0.3))
+        flow12.from_params(Params(w=0.3))
     with pytest.raises(OutsideValidityError, match=r"params.p2: .*non-autonomous"):
-        m.flow(Params(w=0.5, f2=1e-3, p2=0.52, px=1.0))
-    m.flow(Params(w=0.5, f2=1e-3, p2=0.505, px=1.01))     # p2 = px/2: accepted
-    m.flow(Params(w=0.5, f2=0.0, p2=0.9, px=1.01))        # no moment: p2 irrelevant
-    m.flow(Params(w=0.5, f1=1e-3, p1=1.02))     # near p1 = 1: warned about, not refused
+        flow12.from_params(Params(w=0.5, f2=1e-3, p2=0.52, px=1.0))
+    flow12.from_params(Params(w=0.5, f2=1e-3, p2=0.505, px=1.01))     # p2 = px/2: accepted
+    flow12.from_params(Params(w=0.5, f2=0.0, p2=0.9, px=1.01))        # no moment: p2 irrelevant
+    flow12.from_params(Params(w=0.5, f1=1e-3, p1=1.02))     # near p1 = 1: warned about, not refused
     with pytest.raises(SceneError, match="coefficients"):
-        m.flow(Params(w=0.5), coefficients="paper")
+        flow12.from_params(Params(w=0.5), coefficients="paper")
     with pytest.raises(OutsideValidityError):
-        m.flow(Params(w=0.5), w=np.array([0.5, 0.7]))
+        flow12.from_params(Params(w=0.5), w=np.array([0.5, 0.7]))
 
 
 # --------------------------------------------------------------------------- steady states
@@ -173,8 +176,8 @@ def test_closed_form_states_at_f2_zero():
     """f2 = 0: the trivial-swing state a1 = F1/|D| and the saturated pair at
     a1 = sqrt(4 nu^2 + c2^2)/|kappa| (closed forms of the slow flow, by hand)."""
     P = Params(w=0.5, c1=0.01, c2=0.01, rx=2e-3, px=1.01)
-    fl = m.flow(P)
-    st = m.solve(fl)
+    fl = flow12.from_params(P)
+    st = steady12.solve(fl)
     assert int(st.count) == 2     # the coupled state's mirror image (theta2 + pi) not listed
     D = np.hypot(0.01, 0.005)
     assert st.a1[0] == pytest.approx(fl.F1 / D, rel=1e-12) and st.a2[0] == 0
@@ -183,7 +186,7 @@ def test_closed_form_states_at_f2_zero():
     assert abs(st.theta2[1]) <= np.pi / 2
     mirror = np.array([st.a1[1] * np.cos(st.theta1[1]), st.a1[1] * np.sin(st.theta1[1]),
                        -st.a2[1] * np.cos(st.theta2[1]), -st.a2[1] * np.sin(st.theta2[1])])
-    assert m.residual(mirror, fl) < 1e-12
+    assert flow12.residual(mirror, fl) < 1e-12
     assert st.stable[1] and not st.stable[0]
 
 
@@ -227,8 +230,8 @@ def fsolve_states(fl, rng, n_start=80):
     out = []
     for _ in range(n_start):
         y0 = rng.uniform(-0.5, 0.5, 4) * rng.choice([0.02, 0.1, 1.0])
-        y, info, ier, _ = fsolve(lambda y: m.rhs(y, fl), y0, xtol=1e-13, full_output=True)
-        if ier == 1 and m.residual(y, fl) < 1e-9:
+        y, info, ier, _ = fsolve(lambda y: flow12.rhs(y, fl), y0, xtol=1e-13, full_output=True)
+        if ier == 1 and flow12.residual(y, fl) < 1e-9:
             out.append(y)
     return out
 
@@ -243,7 +246,7 @@ def listed(st):
 def test_complete_against_dense_scan_and_many_start_fsolve():
     rng = np.random.default_rng(12)
     fl_all = random_flow(rng, 24).broadcast()
-    st_all = m.solve(fl_all)
+    st_all = steady12.solve(fl_all)
     worst = 0.0
     for i in range(24):
         fl, st = fl_all.take(i), st_all.take(i)
@@ -263,9 +266,9 @@ def test_complete_against_dense_scan_and_many_start_fsolve():
 def test_vectorised_equals_point_by_point():
     rng = np.random.default_rng(3)
     fl = random_flow(rng, 25).broadcast()
-    st = m.solve(fl)
+    st = steady12.solve(fl)
     for i in range(25):
-        one = m.solve(fl.take(i))
+        one = steady12.solve(fl.take(i))
         assert int(one.count) == int(st.count[i])
         n = int(one.count)
         np.testing.assert_allclose(one.a1[:n], st.a1[i, :n], rtol=1e-12)
@@ -275,34 +278,34 @@ def test_vectorised_equals_point_by_point():
 def test_stability_verdicts_agree_and_match_eigenvalues():
     rng = np.random.default_rng(5)
     fl = random_flow(rng, 60).broadcast()
-    st = m.solve(fl)
+    st = steady12.solve(fl)
     ok = np.isfinite(st.a1) & ~st.marginal
     assert np.array_equal(st.stable[ok], st.routh_hurwitz[ok])
     # eigenvalues recomputed from the Jacobian at the listed states
     y = np.stack([st.a1 * np.cos(st.theta1), st.a1 * np.sin(st.theta1),
                   st.a2 * np.cos(st.theta2), st.a2 * np.sin(st.theta2)], -1)
-    flb = m.Flow(*(np.broadcast_to(np.asarray(getattr(fl, k))[:, None], st.a1.shape)
-                   for k in m._FIELDS))
+    flb = flow12.Flow(*(np.broadcast_to(np.asarray(getattr(fl, k))[:, None], st.a1.shape)
+                   for k in flow12._FIELDS))
     r, s = np.nonzero(np.isfinite(st.a1))
-    lam = np.linalg.eigvals(m.jacobian(y[r, s], flb.take((r, s))))
+    lam = np.linalg.eigvals(flow12.jacobian(y[r, s], flb.take((r, s))))
     np.testing.assert_allclose(np.max(lam.real, -1), st.max_real[r, s], atol=1e-12)
 
 
 def test_degenerate_cases():
     # D = 0 (sigma1 = c1 = 0): Z2 = +-sqrt(F1/(2q))
-    st = m.solve(m.flow(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0)))
+    st = steady12.solve(flow12.from_params(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0)))
     assert int(st.count) == 1     # and its mirror image
     assert st.a2[0] == pytest.approx(2 * np.sqrt(0.5 * 1e-3 / 2 / (3 / 16)), rel=1e-12)
-    st = m.solve(m.flow(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0, f2=1e-4, p2=0.5)))
+    st = steady12.solve(flow12.from_params(Params(w=0.5, c2=0.01, rx=1e-3, px=1.0, f2=1e-4, p2=0.5)))
     assert int(st.count) == 2     # the moment breaks the mirror symmetry
     # no forcing, damped: only the rest state
-    st = m.solve(m.flow(Params(w=0.5, c1=0.01, c2=0.01, px=1.01)))
+    st = steady12.solve(flow12.from_params(Params(w=0.5, c1=0.01, c2=0.01, px=1.01)))
     assert int(st.count) == 1 and st.a1[0] == 0 and st.a2[0] == 0 and not st.continuum
     # no forcing or damping, sigma1 nu > 0: the circle of nonlinear normal modes
     # |Z2|^2 = -sigma1 nu / (kappa q), the swing's phase free
-    st = m.solve(m.flow(Params(w=0.5, px=1.02)))
+    st = steady12.solve(flow12.from_params(Params(w=0.5, px=1.02)))
     assert bool(st.continuum) and int(st.count) == 1 and st.a2[0] == 0
-    st = m.solve(m.flow(Params(w=0.5, c1=0.01, px=1.02)))
+    st = steady12.solve(flow12.from_params(Params(w=0.5, c1=0.01, px=1.02)))
     assert not st.continuum
 
 
@@ -341,13 +344,13 @@ THRESHOLD_CASES = [
 
 @pytest.mark.parametrize("base,tol", THRESHOLD_CASES)
 def test_instability_threshold_against_floquet(base, tol):
-    rx_slow = 2 * m.threshold_forcing(m.flow(Params(**base))) / base["px"]**2
+    rx_slow = 2 * steady12.threshold_forcing(flow12.from_params(Params(**base))) / base["px"]**2
     rx_full = brentq(lambda rx: floquet_radius(Params(**base, rx=rx)) - 1,
                      0.5 * rx_slow, 2 * rx_slow, xtol=1e-13)
     assert abs(rx_slow / rx_full - 1) <= tol
     # the slow flow's own verdict: trivial state stable just below, unstable just above
     for f, stable in ((0.98, True), (1.02, False)):
-        st = m.solve(m.flow(Params(**base, rx=f * rx_slow)))
+        st = steady12.solve(flow12.from_params(Params(**base, rx=f * rx_slow)))
         k = int(np.nonzero(st.a2 == 0)[0][0])
         assert bool(st.stable[k]) is stable
 
@@ -368,13 +371,13 @@ def test_saturation_on_the_full_equations():
     within 0.5 % from 2x to 8x the threshold forcing; measured 0.3 %) while the swing's grows;
     the slow flow's stable states agree with the full ODE to 1 % (measured 0.1 %)."""
     base = dict(w=0.5, c1=0.02, c2=0.01, px=1.0)
-    thr = 2 * m.threshold_forcing(m.flow(Params(**base)))
-    sat = float(m.saturation_amplitude(m.flow(Params(**base))))
+    thr = 2 * steady12.threshold_forcing(flow12.from_params(Params(**base)))
+    sat = float(steady12.saturation_amplitude(flow12.from_params(Params(**base))))
     a1s, a2s = [], []
     for mult in (0.5, 2.0, 4.0, 8.0):
         P = Params(**base, rx=mult * thr)
         A1, A2 = amplitudes_full(P)
-        st = m.solve(m.flow(P))
+        st = steady12.solve(flow12.from_params(P))
         k = int(np.nonzero(st.stable)[0][0])
         assert A1 == pytest.approx(st.a1[k], rel=1e-2)
         assert A2 == pytest.approx(st.a2[k], rel=1e-2, abs=1e-5)
@@ -395,11 +398,11 @@ def test_modulation_error_on_the_exchange_scene():
     from pendres.simulation import simulate
     sc = read_scene("internal12_exchange.yaml")
     P, T, ini = Params(**sc["params"]), sc["time"]["end"], Initial(**sc["initial"])
-    assert sc["model"] == m.NAME
+    assert sc["model"] == flow12.NAME
     tr = simulate(P, ini, TimeGrid(end=T, samples=2), SolverOptions(rtol=1e-10, atol=1e-12),
                   Outputs(series=(), extrema=("z", "phi")))
-    fl = m.flow(P)
-    s = solve_ivp(lambda t, y: m.rhs(y, fl), (0, T), m.initial_state(P, ini, 0.0),
+    fl = flow12.from_params(P)
+    s = solve_ivp(lambda t, y: flow12.rhs(y, fl), (0, T), model12.initial_state(P, ini, 0.0),
                   method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
     E = []
     for j, name in ((0, "z"), (2, "phi")):
@@ -422,10 +425,10 @@ def test_saturation_scene_shows_saturation():
     p = dict(sc["params"])
     sw = sc["sweep"]
     rx = np.linspace(sw["from"], sw["to"], sw["num"])
-    fl = m.flow(Params(**p), rx=rx)
-    st = m.solve(fl)
-    thr = 2 * m.threshold_forcing(fl.take(0)) / p["px"]**2
-    sat = m.saturation_amplitude(fl.take(0))
+    fl = flow12.from_params(Params(**p), rx=rx)
+    st = steady12.solve(fl)
+    thr = 2 * steady12.threshold_forcing(fl.take(0)) / p["px"]**2
+    sat = steady12.saturation_amplitude(fl.take(0))
     for i in (rx.size // 10, rx.size // 2, rx.size - 1):
         k = np.nonzero(st.stable[i])[0]
         assert k.size
@@ -442,8 +445,8 @@ def test_saturation_scene_shows_saturation():
 # --------------------------------------------------------------------------- resonances
 
 def test_model_lists_its_resonances():
-    assert set(m.RESONANCE_KEYS) <= set(resonances.BY_KEY)
-    assert set(m.RESONANCE_KEYS) == set(resonances.COVERED_BY[m.NAME])
+    assert set(model12.RESONANCE_KEYS) <= set(resonances.BY_KEY)
+    assert set(model12.RESONANCE_KEYS) == set(resonances.COVERED_BY[flow12.NAME])
 
 
 # --------------------------------------------------------------------------- through the CLI
@@ -464,8 +467,8 @@ def test_cli_steady_sweep_and_modulate_run_the_model():
     assert r.returncode == 0, r.stderr
     roots = json.loads(r.stdout)["roots"]
     assert {"a1", "a2", "theta1", "theta2", "stable"} <= set(roots[0])
-    fl = m.flow(Params(w=0.5, px=1.0, rx=0.001, c1=0.02, c2=0.01))
-    sat = float(m.saturation_amplitude(fl))
+    fl = flow12.from_params(Params(w=0.5, px=1.0, rx=0.001, c1=0.02, c2=0.01))
+    sat = float(steady12.saturation_amplitude(fl))
     assert [x["stable"] for x in roots] == [False, True]
     assert roots[1]["a1"] == pytest.approx(sat, rel=1e-12)
     r = _cli("sweep", "configs/internal12_sweep.yaml", "--num", "201", "--format", "json", "-q")

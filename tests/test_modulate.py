@@ -14,6 +14,8 @@ from scipy.integrate import solve_ivp
 
 from pendres.models.primary import coefficients
 from pendres import modulation as M
+from pendres.models import PRIMARY, firstorder
+from pendres.models.integration import SLOW_METHOD, integrate as integrate_slow
 from pendres.config import load_scene
 from pendres.errors import OutsideValidityError
 from pendres.params import Initial, Params, TimeGrid
@@ -34,7 +36,7 @@ def test_butcher_tables_are_scipys_rk45():
     from scipy.integrate import RK45
 
     from pendres.tableaus import TABLEAUS
-    tab = TABLEAUS[M.SLOW_METHOD]   # the tables the slow flow is integrated with
+    tab = TABLEAUS[SLOW_METHOD]   # the tables the slow flow is integrated with
     mine = {"A": tab.A, "B": tab.b, "C": tab.c, "E": tab.error, "P": tab.dense}
     for name in ("A", "B", "C", "E", "P"):
         np.testing.assert_allclose(mine[name], getattr(RK45, name), rtol=0, atol=1e-15)
@@ -46,7 +48,8 @@ def test_linear_slow_flow_matches_exact_solution():
                     alpha=0.0, beta=0.0, gamma=0.0)
     y0 = np.array([0.01, -0.02, 0.0, 0.03])
     t = np.linspace(0.0, 3000.0, 3001)
-    Y, status, _, _ = M.integrate_slow_flow(flow, y0, t, rtol=1e-10, atol=1e-14)
+    sol = integrate_slow(PRIMARY, flow, y0, t, rtol=1e-10, atol=1e-14)
+    Y, status = sol.y, int(sol.status)
     assert status == 0
     for (iu, iv), c, s, F in (((0, 1), 0.002, -0.02, 5e-4), ((2, 3), 0.004, 0.03, 1e-3)):
         lam = -c / 2 + 1j * s
@@ -114,8 +117,8 @@ def test_long_run_settles_on_a_steady_state(coeffs):
 def test_initial_mapping_round_trips(z, zdot, phi, phidot, t0, subtract):
     p = fig2().params
     ini = Initial(z=z, zdot=zdot, phi=phi, phidot=phidot)
-    y = M.initial_slow_state(p, ini, t0=t0, subtract_forced=subtract)
-    back = M.first_order_state(p, y, t0, add_forced=subtract)
+    y = firstorder.initial_slow_state(p, ini, t0=t0, subtract_forced=subtract)
+    back = firstorder.first_order_state(p, y, t0, add_forced=subtract)
     np.testing.assert_allclose(back, ini.as_array(), rtol=0, atol=1e-12)
 
 
@@ -125,18 +128,18 @@ def test_initial_mapping_follows_the_papers_phase_convention():
     a1, th1, a2, th2, t0 = 0.02, 0.7, 0.05, -2.0, 3.0
     ini = Initial(z=a1 * math.cos(p.px * t0 - th1), zdot=-a1 * math.sin(p.px * t0 - th1),
                   phi=a2 * math.cos(p.p2 * t0 - th2), phidot=-p.w * a2 * math.sin(p.p2 * t0 - th2))
-    np.testing.assert_allclose(M.initial_slow_state(p, ini, t0),
+    np.testing.assert_allclose(firstorder.initial_slow_state(p, ini, t0),
                                to_cartesian([a1, th1, a2, th2]), atol=1e-15)
     # at t0 = 0 from rest-free state: theta_i(0) = -psi_i(0)
     ini0 = Initial(z=a1 * math.cos(0.4), zdot=-a1 * math.sin(0.4))
-    u1, v1 = M.initial_slow_state(p, ini0)[:2]
+    u1, v1 = firstorder.initial_slow_state(p, ini0)[:2]
     assert math.atan2(v1, u1) == pytest.approx(-0.4)
 
 
 def test_forced_responses_solve_their_linear_equations():
     p = fig2().params
     t = np.linspace(0.0, 20.0, 20001)
-    z, zd, ph, phd = M.forced_response(p, t)
+    z, zd, ph, phd = firstorder.forced_response(p, t)
     np.testing.assert_allclose(np.gradient(z, t)[5:-5], zd[5:-5], atol=1e-8)
     zdd, phdd = np.gradient(zd, t), np.gradient(phd, t)
     s = slice(5, -5)

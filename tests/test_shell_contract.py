@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from pendres.models import steady_scene
 from pendres.models.primary import steady
 from pendres.cli.main import COMMANDS, cli
 from pendres.config import load_scene
@@ -199,7 +200,7 @@ def test_a_real_bash_loop_over_three_scenes(tmp_path):
             pos += 1
     assert len(docs) == 3
     for c2, doc in zip(values, docs):
-        ref = steady.steady_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
+        ref = steady_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
         n = int(ref.count)
         assert doc["parameters"]["c2"] == float(c2)
         assert len(doc["roots"]) == n

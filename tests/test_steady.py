@@ -14,6 +14,7 @@ from scipy.optimize import brentq, fsolve
 
 from pendres.models.primary import coefficients
 from pendres.models.primary import flow as slowflow
+from pendres.models import steady_scene
 from pendres.models.primary import steady
 from pendres.config import load_scene
 
@@ -442,7 +443,7 @@ def test_vectorised_equals_point_by_point(name):
 def test_solve_scene_uses_the_scene_coefficients():
     for name in SETS:
         scene = load_scene(FIG3, [f"coefficients={name}"])
-        a = steady.steady_scene(scene)
+        a = steady_scene(scene)
         b = steady.solve(slowflow.SlowFlow.from_params(scene.params, name))
         np.testing.assert_array_equal(a.a2, b.a2)
 
@@ -472,7 +473,7 @@ def test_stable_state_matches_the_full_ode(reference_rhs):
     from scipy.integrate import solve_ivp
     scene = load_scene(FIG3, ["coefficients=derived"])
     p = scene.params
-    s = steady.steady_scene(scene)
+    s = steady_scene(scene)
     k = [i for i in range(int(s.count)) if s.stable[i] and s.valid[i]]
     assert k, "no stable valid state at the Fig. 3 parameters"
     k = k[0]

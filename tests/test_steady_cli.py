@@ -9,6 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from pendres.models.primary import coefficients
+from pendres.models import steady_scene
 from pendres.models.primary import steady
 from pendres.cli.main import cli
 from pendres.config import load_scene
@@ -24,7 +25,7 @@ def run(*args):
 
 
 def reference(name):
-    return steady.steady_scene(load_scene(FIG3, [f"coefficients={name}"]))
+    return steady_scene(load_scene(FIG3, [f"coefficients={name}"]))
 
 
 @pytest.mark.parametrize("name", SETS)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from pendres import modulation
+from pendres.models import firstorder
 from pendres.models.primary import steady
 from pendres.attractor import Attractor, Settle
 from pendres.config import load_scene
@@ -92,9 +92,9 @@ def test_random_starts_are_seeded_and_inside_the_validity_range():
     assert a.shape == (50, 4)
     np.testing.assert_array_equal(a, random_starts(sc.params, 50, seed=3))
     assert not np.array_equal(a, random_starts(sc.params, 50, seed=4))
-    # the inverse mapping (modulation.initial_slow_state) recovers amplitudes in range
+    # the inverse mapping (firstorder.initial_slow_state) recovers amplitudes in range
     for y in a:
-        u = modulation.initial_slow_state(sc.params, Initial(*y), 0.0)
+        u = firstorder.initial_slow_state(sc.params, Initial(*y), 0.0)
         assert math.hypot(u[0], u[1]) <= steady.VALID_A1_MAX + 1e-12
         assert math.hypot(u[2], u[3]) <= steady.VALID_A2_MAX + 1e-12
 

@@ -40,8 +40,8 @@ _EXPORTS = {
     "modulation_error": "metrics",
     # steady states and stability
     "solve_steady": ("models.primary.steady", "solve"),
-    "steady_scene": "models.primary.steady",
-    "SteadyStates": "models.primary.steady",
+    "steady_scene": "models",
+    "SteadyStates": "models.base",
     # sweeps and maps
     "sweep": "sweeps",
     "family_sweep": "sweeps",

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from . import limits
+from . import limits, models
 from .errors import MISSING, UNKNOWN, Missing, SceneError
 from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
                      TimeGrid, SWEEPABLE)
@@ -229,7 +229,7 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
     family = _family(sweep["family"]) if "family" in sweep else None
     sweep_axis = {k: v for k, v in sweep.items() if k != "family"}
     m = data.get("map")
-    return Scene(
+    scene = Scene(
         params=_params(data["params"]),
         initial=Initial(**data.get("initial", {})),
         time=TimeGrid(**_ints(data["time"], "samples")) if "time" in data else None,
@@ -243,6 +243,8 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
         source=source,
         path=path,
     )
+    models.check_scene(scene)
+    return scene
 
 
 def _parse_value(text: str, key: str):

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from .limits import MAX_ECHO_CHARS
+
 
 def shorten(text: str) -> str:
     """``text`` cut to ``limits.MAX_ECHO_CHARS`` (a user's value echoed in a message)."""
-    from .limits import MAX_ECHO_CHARS
     if len(text) <= MAX_ECHO_CHARS:
         return text
     return text[: MAX_ECHO_CHARS - 25] + f"... ({len(text)} characters)"

@@ -13,7 +13,7 @@ initial step selection (Hairer, Norsett & Wanner, Sec. II.4):
 The right-hand side is a compiled function ``rhs(t, y, p, out)`` over an
 n-dimensional state (``y``, ``out`` shape (n,), ``p`` its parameter array):
 the full ODE (13)-(14) (``ode.make_rhs``, one specialisation per set of
-present terms) or the slow flow (44)-(47) (``modulation.slow_rhs``).
+present terms) or the slow flow (44)-(47) (``models.primary.flow.slow_rhs``).
 :func:`make_stepper` compiles one chunk kernel per (method, rhs, extrema
 scanning, domain test). The stepper is assembled from inline helpers -- stage
 input, error norm, dense output, extrema scanning -- so each piece is written

@@ -29,6 +29,14 @@ MAX_YAML_DEPTH = 20
 #: Longest rendering of a user's value echoed in a message (characters).
 MAX_ECHO_CHARS = 120
 
+#: Target spacing of the output grid of the slow flow (dimensionless time; ``modulate``
+#: thins the scene's grid to it, ``modulation.slow_times``).
+#: The fast periods are 2 pi and 2 pi / w; the envelopes change on the scale
+#: 1 / |nu_i| (~ 50 for the paper's scenes), so a spacing of 1 resolves them
+#: with cubic interpolation to ~1e-7 relative, at 1/20 of the samples of a
+#: full-ODE grid with dt = 0.05.
+SLOW_SPACING = 1.0
+
 # --------------------------------------------------------------------------- numbers
 
 #: Largest magnitude of any system parameter (frequencies, amplitudes, damping).
@@ -116,7 +124,6 @@ def estimate_output_bytes(scene, command: str) -> int:
         n = time.n_samples
         if command == "simulate":
             return (n * (len(scene.outputs.series) + 1)) * _F8
-        from .modulation import SLOW_SPACING
         span = time.end - time.start
         spacing = span / (n - 1) if time.samples is not None else time.dt
         stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))

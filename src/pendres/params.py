@@ -230,7 +230,7 @@ class Scene:
     time: TimeGrid | None = None
     solver: SolverOptions = field(default_factory=SolverOptions)
     coefficients: str = "derived"
-    model: str = "primary"      # the slow-flow model (pendres.models.MODELS)
+    model: str = "primary"      # the slow-flow model (pendres.models.MODELS; checked by config)
     outputs: Outputs = field(default_factory=Outputs)
     sweep: "Axis | None" = None
     family: "tuple[str, tuple[float, ...]] | None" = None
@@ -250,12 +250,6 @@ class Scene:
                    f"at most {L.MAX_FAMILY} values")
             for v in values:
                 _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
-        from .models import DEFAULT, get as _model
-        model = _model(self.model)      # an unknown name: SceneError naming the key "model"
-        # the coefficient sets are the model's (one source: its coefficient_sets)
-        sets = tuple(model.coefficient_sets)
-        _check("coefficients", self.coefficients, self.coefficients in sets,
-               "one of " + ", ".join(sets) + ("" if model.name == DEFAULT else f" for model {model.name}"))
 
     def require_time(self, command: str) -> "TimeGrid":
         """The time section, which ``command`` needs (the one check of its presence)."""

@@ -31,7 +31,7 @@ from .folds import Fold, StabilityChange, fold_end, gather, refine_folds, stabil
 from .params import DEPENDENT, SWEEPABLE, Params
 
 if TYPE_CHECKING:
-    from .models.primary.steady import SteadyStates
+    from .models.base import SteadyStates
 
 #: Grid points per solver call (keeps memory bounded and lets a progress bar advance).
 BLOCK = 4096

@@ -40,8 +40,9 @@ from functools import partial
 import numpy as np
 
 from . import models
+from .models.integration import integrate as integrate_slow
 from .attractor import Attractor, Settle, measure
-from .params import SERIES, Params, SolverOptions
+from .params import SERIES, Initial, Params, SolverOptions
 
 #: Verdicts of a predicted state, in the order used in output files.
 VERDICTS = ("confirmed", "moved", "modulated", "escaped", "unsettled")
@@ -425,18 +426,14 @@ def slow_answer(params: Params, coefficients: str, y0, t_end: float, window: flo
     """Where the slow flow goes from the full state ``y0`` (4,): (a1, a2, steady).
 
     The slow state of ``y0`` (the model's ``initial_state`` at t = 0) is integrated
-    to ``t_end`` with the model's compiled kernel (dopri5, rtol 1e-9); ``steady`` when
+    to ``t_end`` by the one slow-flow integration (``models.integration``, rtol 1e-9); ``steady`` when
     a1 and a2 at t_end - window and t_end agree to 0.1 % (of max(a, 1 % of the
     validity bound)).
     """
-    from . import integrate as _rk
-    from .params import Initial
     model = models.get(model)
     flow = model.flow(params, coefficients)
     s0 = np.asarray(model.initial_state(params, Initial(*(float(v) for v in y0)), 0.0), float)
-    kern = _rk.make_stepper(model.kernel, s0.size, "dopri5")
-    sol = _rk.solve(kern, model.parameter_vector(flow), s0,
-                    np.array([0.0, max(t_end - window, 0.5 * t_end), t_end]))
+    sol = integrate_slow(model, flow, s0, np.array([0.0, max(t_end - window, 0.5 * t_end), t_end]))
     if sol.status != 0 or not np.all(np.isfinite(sol.y[-1])):
         return math.nan, math.nan, False
     a = np.hypot(sol.y[:, 0], sol.y[:, 1]), np.hypot(sol.y[:, 2], sol.y[:, 3])

@@ -33,15 +33,56 @@ Methods (all pure: no I/O, no printing)
     scaled residual of the fixed-point equations.
 ``initial_state(params, initial, t0, subtract_forced=True) -> (n,)``,
 ``reconstruct(params, slow, t, add_forced=True) -> (z, zdot, phi, phidot)``
-    the first-order solution: full state -> slow state and back.
+    the first-order solution: full state -> slow state and back
+    (:mod:`pendres.models.firstorder` holds the mapping both models share).
+``figures``
+    optional model-specific figures (name -> ``draw(...)``, e.g. the energy balance of
+    (44)-(47)); a command asked for a figure the model lacks refuses before any work.
+
+The state dimension
+-------------------
+The generic analysis holds steady states as two amplitude-phase pairs: the columns
+``a1, theta1, a2, theta2`` of :class:`SteadyStates`, the branches of a sweep, the HDF5
+layouts (dimension ``eigenvalue`` of size n = 4) and the first-order mapping of the two
+modes z and phi are written for them. A model of another shape is refused when it is
+made (:class:`Model` checks ``state_names``, ``amplitudes``, ``phases``: n = 4, the
+amplitudes ``a1, a2`` and the phases ``theta1, theta2``), not computed with silently.
+The stability verdicts (:mod:`pendres.stability`) hold for any n: eigenvalues and the
+Hurwitz determinants of the characteristic polynomial (section 6's four conditions where
+n = 4).
+
+Generic pieces
+--------------
+:class:`FlowBase` (``broadcast``, ``take``, ``shape`` of a flow's parameter arrays),
+:class:`SteadyStates` (every model's ``solve`` returns one), :func:`stability_slots`,
+:data:`RESIDUAL_TOL`, and :func:`polar` / :func:`cartesian` of the state pairs; the
+first-order mapping is :mod:`pendres.models.firstorder`, the one time integration of a
+slow flow :mod:`pendres.models.integration`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Mapping
 
 import numpy as np
+
+
+#: The state dimension n, the amplitudes and the phases every model has (module doc).
+STATE_DIMENSION = 4
+AMPLITUDES = ("a1", "a2")
+PHASES = ("theta1", "theta2")
+
+#: Bounds of the asymptotic validity of the slow flows of (13)-(14): the expansions treat
+#: the amplitudes as small (for (44)-(47), the Taylor series of sin, cos to the cubic term:
+#: the neglected fifth-order terms are below a2^2/20 = 1.25 % of the kept cubic ones at
+#: a2 = 0.5 rad, and a1 <= 0.3 keeps the spring length 1 + z within 30 %). The models
+#: share them (``Model.valid_max``).
+VALID_MAX = {"a1": 0.3, "a2": 0.5}
+
+#: A polished candidate is a steady state when its scaled residual is at most this
+#: (every model's solver).
+RESIDUAL_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -80,18 +121,29 @@ class Model:
     initial_state: Callable
     reconstruct: Callable
     ignored: Mapping[str, str] = field(default_factory=dict)
+    figures: Mapping[str, Callable] = field(default_factory=dict)
     _kernel: Callable | None = None
-    _kernel_loader: Callable | None = None
+
+    def __post_init__(self):
+        # the one shape the generic analysis holds (module doc, "The state dimension")
+        if (len(self.state_names) != STATE_DIMENSION or tuple(self.amplitudes) != AMPLITUDES
+                or tuple(self.phases) != PHASES):
+            raise ValueError(
+                f"model {self.name!r}: state {tuple(self.state_names)}, amplitudes "
+                f"{tuple(self.amplitudes)}, phases {tuple(self.phases)}; the analysis holds "
+                f"n = {STATE_DIMENSION} states with amplitudes {AMPLITUDES} and phases {PHASES}")
+
+    def figure(self, name: str):
+        """The model's figure ``name``, or None where the model has none."""
+        return self.figures.get(name)
 
     def __repr__(self) -> str:
         return f"Model({self.name!r}: {self.description})"
 
     @property
     def kernel(self):
-        """The compiled ``f(t, y, p, out)``, loaded on first use (numba compiles lazily)."""
-        if self._kernel is not None:
-            return self._kernel
-        return self._kernel_loader()
+        """The compiled ``f(t, y, p, out)`` (numba compiles it on first call)."""
+        return self._kernel
 
 
 def polar(y) -> np.ndarray:
@@ -110,3 +162,74 @@ def cartesian(p) -> np.ndarray:
     out[..., 0::2] = p[..., 0::2] * np.cos(p[..., 1::2])
     out[..., 1::2] = p[..., 0::2] * np.sin(p[..., 1::2])
     return out
+
+
+class FlowBase:
+    """What every flow (a frozen dataclass of parameter arrays, shape S) can do."""
+
+    def broadcast(self):
+        """The same flow with every field broadcast to the common shape S."""
+        arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f.name), float) for f in fields(self)))
+        return type(self)(*arrays)
+
+    def take(self, index):
+        """The flow of one parameter point (or a sub-array) of S."""
+        b = self.broadcast()
+        return type(self)(*(getattr(b, f.name)[index] for f in fields(b)))
+
+    @property
+    def shape(self):
+        return np.broadcast_shapes(*(np.shape(getattr(self, f.name)) for f in fields(self)))
+
+
+@dataclass(frozen=True)
+class SteadyStates:
+    """All steady states of a slow flow, broadcast over its parameter shape S.
+
+    Per-state arrays have shape S + (K,) with K the model's number of root slots
+    (eigenvalues S + (K, n)), NaN / False padded, sorted by a2 ascending, then a1.
+    """
+
+    a1: np.ndarray
+    a2: np.ndarray
+    theta1: np.ndarray
+    theta2: np.ndarray
+    count: np.ndarray           # S: number of isolated states
+    stable: np.ndarray          # asymptotically stable (max Re lambda < -tol)
+    marginal: np.ndarray        # |max Re lambda| <= tol (see stability.MARGINAL_RTOL)
+    eigenvalues: np.ndarray     # S + (K, n) complex, by decreasing real part
+    routh_hurwitz: np.ndarray   # Routh-Hurwitz verdict of section 6
+    residual: np.ndarray        # scaled residual of the Cartesian equations
+    valid: np.ndarray           # a1, a2 within the model's valid_max
+    continuum: np.ndarray       # S: a continuum of fixed points exists besides the listed ones
+
+    @property
+    def shape(self):
+        return self.count.shape
+
+    @property
+    def max_real(self) -> np.ndarray:
+        """max Re lambda of every state (NaN in padding slots)."""
+        return self.eigenvalues[..., 0].real
+
+    @property
+    def cartesian(self) -> np.ndarray:
+        """States as (u1, v1, u2, v2), shape S + (K, 4)."""
+        return cartesian(np.stack([self.a1, self.theta1, self.a2, self.theta2], -1))
+
+    def take(self, index) -> "SteadyStates":
+        """The states of one parameter point (or a sub-array) of S."""
+        return SteadyStates(*(getattr(self, f.name)[index] for f in fields(self)))
+
+
+def stability_slots(shape, row, slot, st):
+    """The verdicts of ``st`` (a :class:`~pendres.stability.Stability` of the states found
+    at ``(row, slot)``) spread onto slots of ``shape`` (N, K): stable, marginal,
+    Routh-Hurwitz (False in empty slots) and eigenvalues (N, K, n) (NaN there). Shared by
+    every model's solver."""
+    stable = np.zeros(shape, bool)
+    marginal, rh = stable.copy(), stable.copy()
+    lam = np.full(tuple(shape) + (st.eigenvalues.shape[-1],), np.nan + 0j)
+    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
+        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
+    return stable, marginal, rh, lam

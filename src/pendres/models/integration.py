@@ -1,34 +1,35 @@
-"""Time integration of a slow-flow model given through the model interface.
+"""The one time integration of a slow flow, for every model.
 
-Used by ``pendres.modulation.modulate_scene`` for models other than the primary one: the
-model's compiled kernel ``f(t, y, p, out)`` is integrated by the one Runge-Kutta core
-(``integrate.make_stepper``, Dormand-Prince 5(4) as for the primary model) with the scene's
-tolerances, and the result is the same :class:`~pendres.modulation.Modulation` record, so
-plots, files, ``compare`` and E_j work unchanged.
+The model's compiled kernel ``f(t, y, p, out)`` (:attr:`~pendres.models.base.Model.kernel`)
+is integrated by the one Runge-Kutta core (``integrate.make_stepper``) with the
+Dormand-Prince 5(4) pair and its 4th-order dense output (the tables of Dormand & Prince
+1980 / Shampine 1986, the same as scipy's ``RK45``). The state moves on the slow time
+scale, so steps are of order one and a whole run of fig2.yaml (t in [0, 5000]) costs a
+few milliseconds. ``pendres.modulation`` (the ``modulate`` command), ``verify`` (the slow
+answer of a validity map) and the tests integrate through :func:`integrate`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .. import integrate as _rk
 
-def modulate(model, params, initial, time, coefficients: str = "derived", solver=None,
-             max_spacing: float | None = None, subtract_forced: bool = True):
-    """Integrate ``model``'s slow flow over ``time`` from the full state ``initial``.
+#: The Runge-Kutta method of the slow flows (a key of ``tableaus.TABLEAUS``).
+SLOW_METHOD = "dopri5"
 
-    Returns a :class:`~pendres.modulation.Modulation` sampled at the scene's times thinned to
-    a spacing of at most ``max_spacing`` (``modulation.SLOW_SPACING`` by default).
+
+def integrate(model, flow, y0, t, rtol: float = 1e-9, atol: float = 1e-12,
+              max_steps: int = 50_000_000) -> _rk.Solution:
+    """Integrate ``model``'s slow flow ``flow`` (one parameter point) from ``y0`` (n,) at
+    ``t[0]``, sampled at the increasing times ``t`` (m,).
+
+    Returns an ``integrate.Solution``: ``y`` (m, n), NaN after the last reached time on
+    failure, ``status`` a :class:`~pendres.status.Status`.
     """
-    from .. import integrate as _rk
-    from ..modulation import SLOW_METHOD, SLOW_SPACING, Modulation, slow_times
-    from ..params import SolverOptions
-    solver = solver or SolverOptions()
-    fl = model.flow(params, coefficients)
-    t = slow_times(time, SLOW_SPACING if max_spacing is None else max_spacing)
-    y0 = model.initial_state(params, initial, float(t[0]), subtract_forced=subtract_forced)
+    t = np.ascontiguousarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError("t must be an increasing 1-D array of at least two times")
     kernel = _rk.make_stepper(model.kernel, len(model.state_names), SLOW_METHOD)
-    sol = _rk.solve(kernel, model.parameter_vector(fl), np.asarray(y0, float), t,
-                    rtol=float(solver.rtol), atol=float(solver.atol), max_steps=int(solver.max_steps))
-    return Modulation(t=t, cartesian=sol.y, params=params, coefficients=coefficients,
-                      status=int(sol.status), nfev=int(sol.nfev), nsteps=int(sol.nsteps),
-                      subtract_forced=subtract_forced)
+    return _rk.solve(kernel, model.parameter_vector(flow), np.asarray(y0, float), t,
+                     rtol=float(rtol), atol=float(atol), max_steps=int(max_steps))

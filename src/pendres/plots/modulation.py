@@ -63,7 +63,7 @@ def plot_energy(mod, path=None, trajectory=None):
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     if trajectory is not None and all(k in trajectory.series for k in ("z", "zdot", "phi", "phidot")):
-        from ..modulation import forced_response
+        from ..models.firstorder import forced_response
         s = trajectory.series
         fz, fzd, fp, fpd = forced_response(mod.params, trajectory.t)
         ez, ep = modal_energy(w, s["z"] - fz, s["zdot"] - fzd, s["phi"] - fp, s["phidot"] - fpd)

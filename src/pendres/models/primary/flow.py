@@ -13,20 +13,24 @@ Two forms of the same system:
 
 with the forcing amplitudes F1 ~ rx px^2 / 2 and F2 ~ f2 / (2 w) of the chosen
 coefficient set (``coefficients.CoefficientSet.forcing``). All functions broadcast over
-leading array axes of the parameters, so one call serves many parameter points.
+leading array axes of the parameters, so one call serves many parameter points; the
+compiled kernel :func:`slow_rhs` is the same field for one parameter point, the
+right-hand side the Runge-Kutta core integrates.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from ..base import FlowBase
 from . import coefficients as _coefficients
 
 
 @dataclass(frozen=True)
-class SlowFlow:
+class SlowFlow(FlowBase):
     """Parameters of the slow flow; every field is a float or a broadcastable array."""
 
     c1: np.ndarray
@@ -69,13 +73,6 @@ class SlowFlow:
         return cls(c1=v["c1"], c2=v["c2"], sigma1=v["sigma1"], sigma2=v["sigma2"],
                    F1=F1, F2=F2, alpha=alpha, beta=beta, gamma=gamma)
 
-    def broadcast(self) -> "SlowFlow":
-        arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f.name), float) for f in fields(self)))
-        return SlowFlow(*arrays)
-
-    def take(self, index) -> "SlowFlow":
-        b = self.broadcast()
-        return SlowFlow(*(getattr(b, f.name)[index] for f in fields(b)))
 
 
 def detunings(flow: SlowFlow, a1sq, a2sq):
@@ -154,3 +151,41 @@ def to_cartesian(y):
     y = np.asarray(y, dtype=float)
     return np.stack([y[..., 0] * np.cos(y[..., 1]), y[..., 0] * np.sin(y[..., 1]),
                      y[..., 2] * np.cos(y[..., 3]), y[..., 2] * np.sin(y[..., 3])], axis=-1)
+
+
+# --------------------------------------------------------------------------- compiled kernel
+
+#: Order of the slow flow's parameter array ``p`` (the coefficients of (44)-(47)).
+SLOW_PARAM_ORDER = ("c1", "c2", "sigma1", "sigma2", "F1", "F2", "alpha", "beta", "gamma")
+S_C1, S_C2, S_SIGMA1, S_SIGMA2, S_F1, S_F2, S_ALPHA, S_BETA, S_GAMMA = range(len(SLOW_PARAM_ORDER))
+
+@njit(cache=True, inline="always")
+def slow_rhs(t, y, p, out):
+    """The compiled kernel of the Cartesian slow flow (44)-(47): dy/dt into ``out``.
+
+    This is the right-hand side that the Runge-Kutta core integrates
+    (``models.integration.integrate``) and that a slow-flow
+    model exposes as its ``kernel``. ``t`` float (unused: the flow is
+    autonomous), ``y`` (4,) = (u1, v1, u2, v2) = (a1 cos theta1, a1 sin theta1,
+    a2 cos theta2, a2 sin theta2), ``p`` (9,) in :data:`SLOW_PARAM_ORDER`,
+    ``out`` (4,), not aliasing ``y``. With nu1 = sigma1 + alpha a2^2 and
+    nu2 = sigma2 + beta a1^2 + gamma a2^2::
+
+        u1' = -c1/2 u1 - nu1 v1        v1' = -c1/2 v1 + nu1 u1 + F1
+        u2' = -c2/2 u2 - nu2 v2        v2' = -c2/2 v2 + nu2 u2 + F2
+    """
+    a1sq = y[0] * y[0] + y[1] * y[1]
+    a2sq = y[2] * y[2] + y[3] * y[3]
+    nu1 = p[S_SIGMA1] + p[S_ALPHA] * a2sq
+    nu2 = p[S_SIGMA2] + p[S_BETA] * a1sq + p[S_GAMMA] * a2sq
+    h1 = 0.5 * p[S_C1]
+    h2 = 0.5 * p[S_C2]
+    out[0] = -h1 * y[0] - nu1 * y[1]
+    out[1] = -h1 * y[1] + nu1 * y[0] + p[S_F1]
+    out[2] = -h2 * y[2] - nu2 * y[3]
+    out[3] = -h2 * y[3] + nu2 * y[2] + p[S_F2]
+
+
+def parameter_vector(flow: SlowFlow) -> np.ndarray:
+    """The kernel's parameter vector (:data:`SLOW_PARAM_ORDER`) of a scalar :class:`SlowFlow`."""
+    return np.array([float(np.asarray(getattr(flow, k)).reshape(())) for k in SLOW_PARAM_ORDER])

@@ -47,13 +47,13 @@ have at most 3 isolated ones, so every result has exactly 7 slots.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import fields
 
 import numpy as np
 from numba import njit
 
 from ... import stability
-from . import VALID_MAX as _VALID_MAX
+from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
 from . import flow as slowflow
 
 #: Field names of a SlowFlow, in order (the flat flows below are built from them).
@@ -67,8 +67,8 @@ def _subset(flow, index):
 #: Number of root slots (the degree of p; the degenerate cases need fewer).
 MAX_STATES = 7
 
-#: A candidate is a steady state when its scaled residual is at most this.
-RESIDUAL_TOL = 1e-10
+#: A candidate is a steady state when its scaled residual is at most RESIDUAL_TOL
+#: (``models.base``, the same for every model).
 
 #: Two polished roots whose Y = a2^2 agree to this relative distance are one
 #: state (a double root at a fold is only resolved to ~sqrt(eps) relative).
@@ -92,53 +92,13 @@ CERTIFY = "doubtful"
 #: Roots are searched for Y = a2^2 up to this value (a2 <= 100 rad).
 Y_CEILING = 1e4
 
-#: Bounds of the asymptotic validity of (44)-(47) (``models.primary.VALID_MAX``).
+#: Bounds of the asymptotic validity of (44)-(47) (``models.base.VALID_MAX``).
 VALID_A1_MAX = _VALID_MAX["a1"]
 VALID_A2_MAX = _VALID_MAX["a2"]
 
 #: Newton iterations in Y (on g) and then on the four Cartesian equations.
 NEWTON_STEPS_Y = 12
 NEWTON_STEPS = 4
-
-
-@dataclass(frozen=True)
-class SteadyStates:
-    """All steady states of a slow flow, broadcast over its parameter shape S.
-
-    Per-state arrays have shape S + (MAX_STATES,) (eigenvalues S + (7, 4)),
-    NaN / False padded, sorted by a2 ascending, then a1.
-    """
-
-    a1: np.ndarray
-    a2: np.ndarray
-    theta1: np.ndarray
-    theta2: np.ndarray
-    count: np.ndarray           # S: number of isolated states
-    stable: np.ndarray          # asymptotically stable (max Re lambda < -tol)
-    marginal: np.ndarray        # |max Re lambda| <= tol (see stability.MARGINAL_RTOL)
-    eigenvalues: np.ndarray     # S + (7, 4) complex, by decreasing real part
-    routh_hurwitz: np.ndarray   # Routh-Hurwitz verdict of section 6
-    residual: np.ndarray        # scaled residual of the Cartesian equations
-    valid: np.ndarray           # a1 <= VALID_A1_MAX and a2 <= VALID_A2_MAX
-    continuum: np.ndarray       # S: a continuum of fixed points exists besides the listed ones
-
-    @property
-    def shape(self):
-        return self.count.shape
-
-    @property
-    def max_real(self) -> np.ndarray:
-        """max Re lambda of every state (NaN in padding slots)."""
-        return self.eigenvalues[..., 0].real
-
-    @property
-    def cartesian(self) -> np.ndarray:
-        """States as (u1, v1, u2, v2), shape S + (7, 4)."""
-        return slowflow.to_cartesian(np.stack([self.a1, self.theta1, self.a2, self.theta2], -1))
-
-    def take(self, index) -> "SteadyStates":
-        """The states of one parameter point (or a sub-array) of S."""
-        return SteadyStates(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
 # --------------------------------------------------------------------------- polynomial
@@ -675,19 +635,6 @@ def _certify(flat, table, rows) -> np.ndarray:
     return exact
 
 
-def stability_slots(shape, row, slot, st):
-    """The verdicts of ``st`` (a :class:`~pendres.stability.Stability` of the states found
-    at ``(row, slot)``) spread onto slots of ``shape`` (N, K): stable, marginal,
-    Routh-Hurwitz (False in empty slots) and eigenvalues (N, K, n) (NaN there). Shared by
-    every model's solver."""
-    stable = np.zeros(shape, bool)
-    marginal, rh = stable.copy(), stable.copy()
-    lam = np.full(tuple(shape) + (st.eigenvalues.shape[-1],), np.nan + 0j)
-    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
-        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
-    return stable, marginal, rh, lam
-
-
 def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     """Every steady state of ``flow`` with its stability, for every parameter point.
 
@@ -725,10 +672,3 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
         valid=shaped(found & (a1 <= VALID_A1_MAX) & (a2 <= VALID_A2_MAX)),
         continuum=shaped(_continuum(flat)),
     )
-
-
-def steady_scene(scene) -> SteadyStates:
-    """Steady states of a :class:`~pendres.params.Scene` (its model, params and coefficient set)."""
-    from .. import get
-    model = get(scene.model)
-    return model.solve(model.flow(scene.params, scene.coefficients))
