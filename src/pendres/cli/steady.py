@@ -34,7 +34,7 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_o
     states = model.solve(flow)
     common.write_output(output, states, sc)
     if plot:
-        from ..plots.steady import plot_steady
+        from ..models.primary.figures import plot_steady
         plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
     found = None
     if cycles:

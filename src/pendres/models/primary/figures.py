@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import pyplot, save
+from ...plots import pyplot, save
 
 
 def _extent(flow, states, which):
@@ -46,7 +46,7 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     un = found & ~states.stable
     ax.plot(states.a1[st], states.a2[st], "o", color="k", ms=7, label="stable")
     ax.plot(states.a1[un], states.a2[un], "o", mfc="white", mec="k", ms=7, label="unstable")
-    from ..models.primary.steady import VALID_A1_MAX, VALID_A2_MAX
+    from .steady import VALID_A1_MAX, VALID_A2_MAX
     if a2[-1] > VALID_A2_MAX:
         ax.axhline(VALID_A2_MAX, color="0.6", ls=":", lw=1.0, label="validity bound")
     if a1[-1] > VALID_A1_MAX:
