@@ -16,9 +16,9 @@ and (45), (47) give their balance on the slow scale::
     dE_2/dt = w^2 (F2 a2 sin(theta2) - c2 a2^2 / 2)     (moment f2, minus damping)
 
 Applied to the full motion, E_z and E_phi are best taken of the state minus the
-non-resonant forced responses (``modulation.forced_response``), the part that
+non-resonant forced responses (``models.firstorder.forced_response``), the part that
 a1, a2 describe: the forced swing at py alone has phidot ~ ry py and would
-dominate E_phi (``plots.modulation.plot_energy`` does this).
+dominate E_phi (the energy figure of the primary model, ``models/primary/figures.py``, does this).
 
 In this slow flow the modes exchange no energy directly: the coupling
 (alpha, beta, gamma) moves the phases, and through sin(theta_i) the share each

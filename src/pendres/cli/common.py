@@ -235,6 +235,25 @@ def load(scene: str, overrides, warn_resonances: bool = False):
     return sc
 
 
+#: What each model figure (``Model.figures``) draws, for the refusal where a model has none.
+FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of (44)-(47))",
+               "energy": "energy-balance figure (the per-mode balance of (44)-(47))"}
+
+
+def model_figure(scene, name: str, key: str, path):
+    """The scene's model's figure ``name`` when ``path`` asks for one (None when not asked);
+    refuses in one line, before any work, where the model has none."""
+    if path is None:
+        return None
+    from ..models import get
+    model = get(scene.model)
+    draw = model.figure(name)
+    if draw is None:
+        raise SceneError(key, path, f"no {key} for model {model.name}: it has no "
+                                    f"{FIGURE_TEXT.get(name, name + ' figure')}")
+    return draw
+
+
 @contextlib.contextmanager
 def progress_bar(total: int, label: str, quiet: bool):
     """A progress callback ``advance(n)``: a bar on stderr when it is a terminal, else silent."""

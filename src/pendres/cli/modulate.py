@@ -35,6 +35,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
     output = common.render_output(output, sc)
     common.check_output_size(sc, "modulate", output, max_output_gb,
                              *common.time_size_key(sc))
+    draw_energy = common.model_figure(sc, "energy", "--energy-plot", energy_plot)
     from ..modulation import compare_scene, modulate_scene
 
     if compare:
@@ -52,9 +53,8 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
             figs.plot_comparison(comparison, plot)
         else:
             figs.plot_modulation(mod, plot)
-    if energy_plot:
-        from ..plots.modulation import plot_energy
-        plot_energy(mod, energy_plot, comparison.trajectory if comparison else None)
+    if draw_energy is not None:
+        draw_energy(mod, energy_plot, comparison.trajectory if comparison else None)
     if fmt == "json":
         common.echo_result(result, sc, fmt)
     else:

@@ -28,14 +28,14 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_o
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
+    draw = common.model_figure(sc, "steady", "--plot", plot)
     from ..models import get
     model = get(sc.model)
     flow = model.flow(sc.params, sc.coefficients)
     states = model.solve(flow)
     common.write_output(output, states, sc)
-    if plot:
-        from ..models.primary.figures import plot_steady
-        plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+    if draw is not None:
+        draw(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
     found = None
     if cycles:
         from .. import cycles as _cycles

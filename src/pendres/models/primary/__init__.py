@@ -15,6 +15,7 @@ from ...params import SWEEPABLE
 from ..base import VALID_MAX, Model, Resonance
 from ..firstorder import first_order_state, initial_slow_state
 from . import coefficients as _coefficients
+from . import figures as _figures
 from . import flow as _slowflow
 from . import steady as _steady
 
@@ -75,5 +76,6 @@ PRIMARY = Model(
     initial_state=initial_state,
     reconstruct=reconstruct,
     ignored=IGNORED,
+    figures=_figures.FIGURES,
     _kernel=_slowflow.slow_rhs,
 )

@@ -1,11 +1,24 @@
-"""Fig. 3: the curves (48) (dashed) and (49) (solid) in the (a1, a2) plane with
-their intersections, the steady states, filled when stable and open when not."""
+"""The figures of the primary model (44)-(47), its ``figures`` hook.
+
+* ``steady`` -- Fig. 3: the curves (48) (dashed) and (49) (solid) in the (a1, a2) plane with
+  their intersections, the steady states, filled when stable and open when not;
+* ``energy`` -- the energy in each mode and the power balance of the slow flow (each mode's
+  input from its own excitation and its damping: (44)-(47) exchange no energy between the
+  modes, so this is the whole balance).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...energy import modal_energy, slow_energy, slow_power
 from ...plots import pyplot, save
+from ..base import VALID_MAX
+from ..firstorder import forced_response
+from .flow import SlowFlow
+
+#: Bounds drawn on Fig. 3 (the model's valid_max).
+VALID_A1_MAX, VALID_A2_MAX = VALID_MAX["a1"], VALID_MAX["a2"]
 
 
 def _extent(flow, states, which):
@@ -46,7 +59,6 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     un = found & ~states.stable
     ax.plot(states.a1[st], states.a2[st], "o", color="k", ms=7, label="stable")
     ax.plot(states.a1[un], states.a2[un], "o", mfc="white", mec="k", ms=7, label="unstable")
-    from .steady import VALID_A1_MAX, VALID_A2_MAX
     if a2[-1] > VALID_A2_MAX:
         ax.axhline(VALID_A2_MAX, color="0.6", ls=":", lw=1.0, label="validity bound")
     if a1[-1] > VALID_A1_MAX:
@@ -62,3 +74,52 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     if title:
         ax.set_title(title, fontsize=9)
     save(fig, path)
+
+
+def plot_energy(mod, path=None, trajectory=None):
+    """Energy in each mode over tau, and the slow flow's power balance.
+
+    Top: E_z, E_phi of the full motion (when ``trajectory`` holds all four
+    series) with E_1 = a1^2/2, E_2 = w^2 a2^2/2 of the slow flow dashed. The
+    full-motion energies are those of the state minus the non-resonant forced
+    responses (``models.firstorder.forced_response``), the part a1, a2 describe;
+    otherwise the forced swing at py (phidot ~ ry py^3 / py^2) would dominate E_phi.
+    Bottom: power drawn from the excitation and dissipated, per mode (slow flow).
+    """
+    w = mod.params.w
+    plt = pyplot()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    if trajectory is not None and all(k in trajectory.series for k in ("z", "zdot", "phi", "phidot")):
+        s = trajectory.series
+        fz, fzd, fp, fpd = forced_response(mod.params, trajectory.t)
+        ez, ep = modal_energy(w, s["z"] - fz, s["zdot"] - fzd, s["phi"] - fp, s["phidot"] - fpd)
+        ax1.plot(trajectory.t, ez, lw=0.4, color="C0", alpha=0.7, label=r"$E_z$ full ODE")
+        ax1.plot(trajectory.t, ep, lw=0.4, color="C1", alpha=0.7, label=r"$E_\varphi$ full ODE")
+    e1, e2 = slow_energy(w, mod.a1, mod.a2)
+    ax1.plot(mod.t, e1, "--", color="C3", lw=1.0, label=r"$E_1 = a_1^2/2$")
+    ax1.plot(mod.t, e2, "--", color="C2", lw=1.0, label=r"$E_2 = w^2 a_2^2/2$")
+    ax1.plot(mod.t, e1 + e2, ":", color="k", lw=1.0, label=r"$E_1 + E_2$")
+    ax1.set_ylabel("energy")
+    ax1.legend(loc="best", fontsize=7, ncol=2)
+    flow = SlowFlow.from_params(mod.params, mod.coefficients)
+    (in1, d1), (in2, d2) = slow_power(flow, w, mod.a1, mod.theta1, mod.a2, mod.theta2)
+    ax2.plot(mod.t, in1, color="C3", lw=1.0, label="z: from the excitation")
+    ax2.plot(mod.t, -d1, ":", color="C3", lw=1.0, label="z: damping")
+    ax2.plot(mod.t, in2, color="C2", lw=1.0, label=r"$\varphi$: from the excitation")
+    ax2.plot(mod.t, -d2, ":", color="C2", lw=1.0, label=r"$\varphi$: damping")
+    ax2.axhline(0.0, color="0.5", lw=0.5)
+    ax2.set_ylabel("power (slow flow)")
+    ax2.set_xlabel(r"$\tau$")
+    ax2.legend(loc="best", fontsize=7, ncol=2)
+    for ax in (ax1, ax2):
+        ax.grid(True, lw=0.3, alpha=0.6)
+    ax1.set_title("energy in each mode and exchange with the excitation", fontsize=9)
+    fig.tight_layout()
+    if path is None:
+        return fig
+    save(fig, path)
+    return None
+
+
+#: name -> figure (``Model.figures``).
+FIGURES = {"steady": plot_steady, "energy": plot_energy}
