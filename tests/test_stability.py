@@ -249,3 +249,29 @@ def test_printed_gammas_are_the_polynomial_of_the_undivided_system_with_two_slip
         np.testing.assert_allclose(printed[:2], undivided[:2], rtol=1e-9, atol=1e-16)
         np.testing.assert_allclose(fixed, undivided, rtol=1e-9, atol=1e-16)
         assert not np.allclose(printed[2:], undivided[2:], rtol=1e-6, atol=0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
+def test_verdicts_hold_for_any_state_dimension(n):
+    """Jacobians of another size than 4: the Hurwitz minors against the eigenvalues (their
+    real parts decide), and the characteristic coefficients against numpy.poly."""
+    rng = np.random.default_rng(20 + n)
+    J = rng.normal(size=(400, n, n)) - 0.3 * np.eye(n)
+    st = stability.of_jacobian(J)
+    assert st.eigenvalues.shape == (400, n)
+    clear = ~st.marginal
+    np.testing.assert_array_equal(st.stable[clear], st.routh_hurwitz[clear])
+    assert 0 < st.stable.sum() < 400
+    ref = np.array([np.poly(j)[1:] for j in J[:50]])
+    np.testing.assert_allclose(stability.characteristic_coefficients(J[:50]), ref,
+                               rtol=1e-10, atol=1e-10)
+
+
+def test_a_stable_focus_in_two_dimensions_is_stable():
+    """lambda = -0.1 +- i: both verdicts say stable; mirrored (Re lambda = +0.1), both unstable."""
+    J = np.array([[-0.1, -1.0], [1.0, -0.1]])
+    st = stability.of_jacobian(J)
+    np.testing.assert_allclose(np.sort_complex(st.eigenvalues), [-0.1 - 1j, -0.1 + 1j], rtol=1e-14)
+    assert bool(st.stable) and bool(st.routh_hurwitz) and not bool(st.marginal)
+    st = stability.of_jacobian(-J)
+    assert not bool(st.stable) and not bool(st.routh_hurwitz)

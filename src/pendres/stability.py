@@ -1,14 +1,15 @@
 """Linear stability of steady states of the slow flow (section 6).
 
-Two independent verdicts for each fixed point of the Cartesian slow flow:
+Two independent verdicts for each fixed point of the Cartesian slow flow, for a
+Jacobian of any size n x n (the models have n = 4):
 
-* the eigenvalues of the 4x4 Jacobian (the model's ``jacobian``; for (44)-(47)
-  ``slowflow.jacobian_cartesian``);
-* the Routh-Hurwitz test of section 6 on the characteristic polynomial
-  ``lambda^4 + G1 lambda^3 + G2 lambda^2 + G3 lambda + G4`` whose coefficients are
-  computed from the same Jacobian (G1 = -trace, G2 = sum of principal 2x2
-  minors, G3 = -sum of principal 3x3 minors, G4 = det), i.e. the polynomial
-  the paper writes with Gamma_1..Gamma_4.
+* the eigenvalues of the Jacobian (the model's ``jacobian``; for (44)-(47)
+  ``models.primary.flow.jacobian_cartesian``);
+* the Routh-Hurwitz test on the characteristic polynomial
+  ``lambda^n + G1 lambda^(n-1) + ... + Gn`` whose coefficients are computed from the
+  same Jacobian (G1 = -trace, ..., Gn = (-1)^n det). For n = 4 this is section 6's
+  polynomial with Gamma_1..Gamma_4 and its four conditions; for other n the leading
+  principal minors of the Hurwitz matrix, all positive.
 
 The polar linearisation (51)-(54) is the same linear map in other coordinates
 wherever a_i > 0, so the characteristic polynomial does not depend on the
@@ -36,20 +37,23 @@ MARGINAL_RTOL = 1e-7
 
 @dataclass(frozen=True)
 class Stability:
-    eigenvalues: np.ndarray     # (..., 4) complex, sorted by decreasing real part
+    eigenvalues: np.ndarray     # (..., n) complex, sorted by decreasing real part
     max_real: np.ndarray        # (...,) max Re lambda
     stable: np.ndarray          # (...,) bool: max Re lambda < -tol
     marginal: np.ndarray        # (...,) bool: |max Re lambda| <= tol
-    routh_hurwitz: np.ndarray   # (...,) bool: all four Routh-Hurwitz conditions hold
+    routh_hurwitz: np.ndarray   # (...,) bool: all Routh-Hurwitz conditions hold
 
 
 def characteristic_coefficients(J):
-    """Gamma_1..Gamma_4 of det(lambda I - J) = lambda^4 + G1 l^3 + G2 l^2 + G3 l + G4.
+    """Gamma_1..Gamma_n of det(lambda I - J) = lambda^n + G1 lambda^(n-1) + ... + Gn.
 
-    From the power sums p_k = tr J^k by Newton's identities; G4 = det J directly.
-    ``J`` has shape ``(..., 4, 4)``; the result ``(..., 4)``.
+    From the power sums p_k = tr J^k by Newton's identities; Gn = (-1)^n det J directly.
+    ``J`` has shape ``(..., n, n)``; the result ``(..., n)``. For n = 4 (section 6):
+    lambda^4 + G1 l^3 + G2 l^2 + G3 l + G4.
     """
     J = np.asarray(J, dtype=float)
+    if J.shape[-1] != 4:
+        return _characteristic_coefficients_n(J)
     J2 = J @ J
     p1 = np.trace(J, axis1=-2, axis2=-1)
     p2 = np.trace(J2, axis1=-2, axis2=-1)
@@ -65,17 +69,59 @@ def characteristic_coefficients(J):
     return out
 
 
+def _characteristic_coefficients_n(J):
+    """:func:`characteristic_coefficients` for any n: e_k = (1/k) sum_i (-1)^(i-1) e_(k-i) p_i,
+    G_k = (-1)^k e_k, the last one from the determinant."""
+    n = J.shape[-1]
+    out = np.empty(J.shape[:-2] + (n,))
+    if n == 0:
+        return out
+    p = []
+    power = J
+    for _ in range(n):
+        p.append(np.trace(power, axis1=-2, axis2=-1))
+        power = power @ J
+    e = [np.ones(J.shape[:-2])]
+    for k in range(1, n + 1):
+        e.append(sum((-1) ** (i - 1) * e[k - i] * p[i - 1] for i in range(1, k + 1)) / k)
+    for k in range(1, n):
+        out[..., k - 1] = (-1) ** k * e[k]
+    out[..., n - 1] = (-1) ** n * np.linalg.det(J) if J.size else 0.0
+    return out
+
+
 def routh_hurwitz(gammas):
-    """Section 6: G1 > 0, G1 G2 - G3 > 0, G3 (G1 G2 - G3) - G4 G1^2 > 0, G4 > 0."""
+    """Whether every root of lambda^n + G1 lambda^(n-1) + ... + Gn has Re < 0 (``gammas``
+    (..., n)). n = 4, section 6: G1 > 0, G1 G2 - G3 > 0, G3 (G1 G2 - G3) - G4 G1^2 > 0,
+    G4 > 0; other n: the leading principal minors of the Hurwitz matrix H_ij = G_(2j-i)
+    (G_0 = 1, G_k = 0 outside 0..n) are all positive."""
     g = np.asarray(gammas, dtype=float)
+    if g.shape[-1] != 4:
+        return _hurwitz_minors_positive(g)
     g1, g2, g3, g4 = g[..., 0], g[..., 1], g[..., 2], g[..., 3]
     h2 = g1 * g2 - g3
     h3 = g3 * h2 - g4 * g1**2
     return (g1 > 0) & (h2 > 0) & (h3 > 0) & (g4 > 0)
 
 
+def _hurwitz_minors_positive(g):
+    """The Hurwitz test of ``g`` (..., n) for any n (see :func:`routh_hurwitz`)."""
+    n = g.shape[-1]
+    a = np.concatenate([np.ones(g.shape[:-1] + (1,)), g], axis=-1)   # a_0 .. a_n
+    H = np.zeros(g.shape[:-1] + (n, n))
+    for i in range(1, n + 1):
+        for j in range(1, n + 1):
+            k = 2 * j - i
+            if 0 <= k <= n:
+                H[..., i - 1, j - 1] = a[..., k]
+    ok = np.ones(g.shape[:-1], bool)
+    for m in range(1, n + 1):
+        ok &= np.linalg.det(H[..., :m, :m]) > 0
+    return ok
+
+
 def local_scale(J) -> np.ndarray:
-    """Scale of the leading eigenvalue of each J (M, 4, 4): the largest |J_ij| of each row,
+    """Scale of the leading eigenvalue of each J (M, n, n): the largest |J_ij| of each row,
     averaged with the weights |v_i| of the leading eigenvector (so a mode whose entries are
     tiny is measured against its own entries, not the other mode's)."""
     lam, V = np.linalg.eig(J)
@@ -86,7 +132,7 @@ def local_scale(J) -> np.ndarray:
 
 
 def of_jacobian(J) -> Stability:
-    """Both stability verdicts for a stack of Jacobians ``(..., 4, 4)``.
+    """Both stability verdicts for a stack of Jacobians ``(..., n, n)``.
 
     Jacobians containing NaN (padding slots) give NaN eigenvalues and False verdicts.
     """
@@ -106,7 +152,7 @@ def of_jacobian(J) -> Stability:
         max_real = lam[..., 0].real
         scale = np.max(np.abs(Jf), axis=(-2, -1))
     else:
-        lam = np.zeros(batch + (4,), complex)
+        lam = np.zeros(batch + (J.shape[-1],), complex)
         max_real = scale = np.zeros(batch)
     tol = MARGINAL_RTOL * scale
     gammas = characteristic_coefficients(Jf)
