@@ -104,11 +104,11 @@ def test_steady_cycles_json_and_text():
     (c,) = d["cycles"]                          # ... but one stable modulated response
     assert set(c) == CYCLE_KEYS and c["stable"]
     # the same orbit from the library directly
-    from pendres import cycles
     from pendres.config import load_scene
+    from pendres.cycles.point import at_point
     import dataclasses
     sc = load_scene(FIG5)
-    found = cycles.at_point(dataclasses.replace(sc, params=sc.params.replace(sigma2=0.004)))
+    found = at_point(dataclasses.replace(sc, params=sc.params.replace(sigma2=0.004)))
     assert abs(found.orbits[0].period - c["period"]) < 1e-8 * c["period"]
     t = run("steady", FIG5, "--set", "params.sigma2=0.004", "--cycles")
     assert t.exit_code == 0 and "stable periodic orbits of the slow flow" in t.stdout

@@ -42,7 +42,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .cli.common import EXIT_VERDICT
+from .exitcodes import EXIT_VERDICT
 from .errors import SceneError
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .models import MODELS
+
 #: A scene is *near* a resonance when |distance| is below this (the bands the models use).
 NEAR = 0.05
 
@@ -76,18 +78,13 @@ CONDITIONS = (
 
 BY_KEY = {c.key: c for c in CONDITIONS}
 
-#: The resonance conditions each slow-flow model is derived for (the model's ``resonances``
-#: attribute lists the same keys).  primary: (44)-(47); internal-1:2: models/internal12.py.
-#: For internal-1:2, px ~ 2w is the same condition as px ~ 1 there (1 = 2w), and p2 ~ w is
-#: covered with the moment at p2 = px/2.
-COVERED_BY = {
-    "primary": ("px~1", "p2~w"),
-    "internal-1:2": ("1~2w", "px~1", "px~2w", "p2~w"),
-}
+#: The resonance conditions each slow-flow model is derived for: its ``covers``.
+COVERED_BY = {name: model.covers for name, model in MODELS.items()}
 
-#: Which model to use for a condition when a scene sits near it.
-MODEL_FOR = {"px~1": "primary", "p2~w": "primary", "1~2w": "internal-1:2",
-             "px~2w": "internal-1:2"}
+#: Which model to use for a condition when a scene sits near it: the first model of the
+#: registry that covers it.
+MODEL_FOR = {c.key: next(n for n, keys in COVERED_BY.items() if c.key in keys)
+             for c in CONDITIONS if any(c.key in keys for keys in COVERED_BY.values())}
 
 
 def table(params, near: float = NEAR) -> list[dict]:

@@ -174,8 +174,7 @@ def of_jacobian(J) -> Stability:
                      marginal=marginal, routh_hurwitz=rh)
 
 
-def of_states(y, flow, model=None) -> Stability:
-    """Stability of Cartesian states ``y[..., n]`` of ``flow`` of ``model`` (default: the
-    primary model (44)-(47)), broadcasting; the Jacobian is the model's."""
-    from .models import get
-    return of_jacobian(get(model).jacobian(y, flow))
+def of_states(y, flow, model) -> Stability:
+    """Stability of Cartesian states ``y[..., n]`` of ``flow`` of ``model`` (a
+    :class:`~pendres.models.base.Model`), broadcasting; the Jacobian is the model's."""
+    return of_jacobian(model.jacobian(y, flow))

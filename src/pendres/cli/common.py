@@ -12,17 +12,9 @@ from pathlib import Path
 import click
 
 from ..errors import PendresError, SceneError
+from ..exitcodes import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT  # noqa: F401
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-#: Exit code of a failing verdict (``verify``: a state not confirmed; ``batch``: some runs failed).
-EXIT_VERDICT = 1
-#: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
-EXIT_USAGE = 2
-#: Exit code of a run that stopped before time.end (what was computed is still written).
-EXIT_INCOMPLETE = 3
-#: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
-EXIT_INTERRUPTED = 130
 
 
 class OneLineUsage:

@@ -38,7 +38,7 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_o
         draw(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
     found = None
     if cycles:
-        from .. import cycles as _cycles
-        found = _cycles.at_point(sc)
+        from ..cycles.point import at_point
+        found = at_point(sc)
     common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
                        only_stable=not all_roots, cycles=found)

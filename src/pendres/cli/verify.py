@@ -10,9 +10,10 @@ import click
 
 from . import common as options
 from ..errors import SceneError
+from ..exitcodes import EXIT_VERDICT
 
-#: Exit code when a stable state inside the validity range is not confirmed.
-EXIT_NOT_CONFIRMED = 1
+#: Exit code when a stable state inside the validity range is not confirmed (the verdict code).
+EXIT_NOT_CONFIRMED = EXIT_VERDICT
 
 
 def _number(key: str, text, kind, ok, expected: str):

@@ -7,7 +7,7 @@
 
 :func:`along_sweep` ties them to a sweep: it refines the sweep's Hopf points (with their first
 Lyapunov coefficient) and continues a cycle branch from each one that no earlier branch
-reached. :func:`at_point` gives the stable cycles at one parameter point (``steady --cycles``).
+reached. :func:`.point.at_point` gives the cycles at one parameter point (``steady --cycles``).
 """
 
 from __future__ import annotations
@@ -82,39 +82,6 @@ class PointCycles:
     a_min: np.ndarray           # (k, 2) envelope minima of a1, a2
     a_max: np.ndarray           # (k, 2)
     source: str                 # how they were found
-
-
-def at_point(scene, *, starts: int = 6, sweep_num: int = 301) -> PointCycles:
-    """The cycles at the scene's parameters.
-
-    When the scene has a ``sweep`` section whose range holds the scene's value of
-    that parameter, the cycle branches along it are continued and every orbit of a
-    branch at that value is solved for (stable and unstable). Otherwise (or when no
-    branch passes there) the slow flow is integrated from ``starts`` points -- the
-    unstable steady states, perturbed, and points on a ring of amplitudes -- and
-    every run that does not settle on a steady state seeds a collocation solve.
-    """
-    from . import branch as _branch
-    from .field import of_scene
-    model = _models.get(scene.model)
-    ax = scene.sweep
-    if ax is not None and ax.parameter in model.parameters:
-        value = float(getattr(scene.params, ax.parameter))
-        lo, hi = sorted((ax.start, ax.stop))
-        if lo <= value <= hi:
-            from .. import sweeps
-            values = np.linspace(ax.start, ax.stop, min(ax.num, sweep_num))
-            s = sweeps.sweep(scene.params, scene.coefficients, ax.parameter, values, model=model)
-            _, branches = along_sweep(s, scene.params, scene.coefficients, model, keep_orbits=True)
-            field = of_scene(scene.params, scene.coefficients, ax.parameter, model)
-            found = []
-            for br in branches:
-                for o in _branch.cycles_at(field, br, value):
-                    if not any(_branch._same_orbit(o, p) for p in found):
-                        found.append(o)
-            if found:
-                return _pack(field, found, f"cycle branches along {ax.parameter}")
-    return _by_integration(scene, model, starts)
 
 
 def _pack(field, orbits, source) -> PointCycles:

@@ -111,6 +111,7 @@ class Model:
     coefficient_sets: Mapping[str, Any]
     valid_max: Mapping[str, float]
     resonances: tuple[Resonance, ...]
+    covers: tuple[str, ...]     # keys of pendres.resonances.CONDITIONS the model is derived for
     check: Callable
     flow: Callable
     rhs: Callable

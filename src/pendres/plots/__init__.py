@@ -9,6 +9,15 @@ from __future__ import annotations
 from pathlib import Path
 
 
+_LABELS = {"sigma1": r"$\sigma_1$", "sigma2": r"$\sigma_2$", "c1": "$c_1$", "c2": "$c_2$",
+           "w": "$w$", "rx": "$r_x$", "f2": "$f_2$", "px": "$p_x$", "p2": "$p_2$"}
+
+
+def parameter_label(name: str) -> str:
+    """The axis label of a scene parameter (TeX for the paper's symbols)."""
+    return _LABELS.get(name, name)
+
+
 def pyplot():
     """matplotlib.pyplot on the non-interactive Agg backend."""
     import matplotlib

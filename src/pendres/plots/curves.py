@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from . import parameter_label as _label
 from . import pyplot, save
-from .sweep import _label
 
 _STYLE = {"fold": dict(color="crimson", lw=1.4, ls="-"), "hopf": dict(color="royalblue", lw=1.4, ls="--")}
 _MARK = {"cusp": "^", "bogdanov-takens": "s", "zero-hopf": "D", "hopf-hopf": "P", "generalised-hopf": "o"}

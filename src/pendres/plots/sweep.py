@@ -7,14 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import parameter_label as _label
 from . import pyplot, save
-
-_LABELS = {"sigma1": r"$\sigma_1$", "sigma2": r"$\sigma_2$", "c1": "$c_1$", "c2": "$c_2$",
-           "w": "$w$", "rx": "$r_x$", "f2": "$f_2$", "px": "$p_x$", "p2": "$p_2$"}
-
-
-def _label(name: str) -> str:
-    return _LABELS.get(name, name)
 
 
 def _runs(stable: np.ndarray):

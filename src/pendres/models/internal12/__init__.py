@@ -48,7 +48,8 @@ IGNORED = {
               "px, sigma1 or w",
 }
 
-#: Keys of pendres.resonances.CONDITIONS this model is derived for.
+#: Keys of pendres.resonances.CONDITIONS this model is derived for (px ~ 2w is the same
+#: condition as px ~ 1 where 1 = 2w; p2 ~ w is covered with the moment at p2 = px/2).
 RESONANCE_KEYS = ("1~2w", "px~1", "px~2w", "p2~w")
 
 
@@ -66,6 +67,7 @@ def _model():
         resonances=(Resonance("1 = 2w", "w", "internal: the spring mode excites the swing"),
                     Resonance("px = 1 + sigma1", "sigma1", "rx (vertical support motion)"),
                     Resonance("p2 = px/2", "px", "f2 (moment on the swing), at p2 = px/2 only")),
+        covers=RESONANCE_KEYS,
         check=_flow.check,
         flow=_flow.from_params,
         rhs=_flow.rhs,

@@ -66,6 +66,7 @@ PRIMARY = Model(
     valid_max=VALID_MAX,
     resonances=(Resonance("px = 1 + sigma1", "sigma1", "rx (vertical support motion)"),
                 Resonance("p2 = w + sigma2", "sigma2", "f2 (moment on the swing)")),
+    covers=("px~1", "p2~w"),
     check=check,
     flow=slow_flow,
     rhs=_slowflow.rhs_cartesian,

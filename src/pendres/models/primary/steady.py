@@ -657,7 +657,7 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     # stability of the found states only (compact stack of 4x4 Jacobians)
     row, slot = np.nonzero(found)
     at = _subset(flat, row)
-    st = stability.of_states(slowflow.to_cartesian(table[row, slot, :4]), at)
+    st = stability.of_jacobian(slowflow.jacobian_cartesian(slowflow.to_cartesian(table[row, slot, :4]), at))
     stable, marginal, rh, lam = stability_slots((N, MAX_STATES), row, slot, st)
 
     def shaped(x):
