@@ -64,3 +64,19 @@ def test_correct_refuses_a_point_with_no_curve_near():
     F = lambda x: np.array([x[0] ** 2 + x[1] ** 2 + 1.0])  # noqa: E731  (no real zero)
     with pytest.raises(ContinuationError):
         correct(F, [0.3, 0.2])
+
+
+def test_every_way_to_stop_has_its_reason():
+    from pendres.continuation import Stop
+    assert follow(circle, [1.0, 0.05], step=0.05, max_step=0.2).reason is Stop.CLOSED
+    box = follow(circle, [1.0, 0.0], direction=[0.0, 1.0], step=0.05,
+                 bounds=([np.nan, np.nan], [np.nan, 0.8]))
+    assert box.reason is Stop.LEFT_BOX and box.tag is None
+    short = follow(circle, [1.0, 0.0], direction=[0.0, 1.0], step=0.05, max_points=5)
+    assert short.reason is Stop.MAX_POINTS and len(short) == 5 and short.stop == "reached max_points = 5"
+    # the caller's stop: its tag and message are kept, where it asked
+    asked = follow(circle, [1.0, 0.0], direction=[0.0, 1.0], step=0.05,
+                   stop_on=lambda x, t: ("top", f"reached y = {x[1]:.3f}") if x[1] > 0.5 else None)
+    assert asked.reason is Stop.REQUESTED and asked.tag == "top"
+    assert asked.stop.startswith("reached y = ") and asked.points[-1, 1] > 0.5
+    assert np.all(asked.points[:-1, 1] <= 0.5)

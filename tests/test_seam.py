@@ -219,3 +219,65 @@ def test_commands_with_every_plot_option(model, command, tmp_path):
             assert len(lines) == 1 and lines[0].startswith(f"Error: {option}: ")
             assert model.name in lines[0]
             assert not png.exists() and not out.exists()
+
+
+# --------------------------------------------------------------------------- the import graph
+
+def _module_of(name: str):
+    """The package's source file a dotted name lives in (the longest prefix that is a module)."""
+    bits = name.split(".")
+    for k in range(len(bits), 1, -1):
+        base = SRC.parent.joinpath(*bits[:k])
+        if base.with_suffix(".py").is_file():
+            return base.with_suffix(".py")
+        if (base / "__init__.py").is_file():
+            return base / "__init__.py"
+    return None
+
+
+def import_graph():
+    """file -> files of the package it imports (module level and inside functions alike)."""
+    graph = {}
+    for path in sorted(SRC.rglob("*.py")):
+        targets = {_module_of(name) for _, name in imported_names(path) if name.startswith("pendres.")}
+        graph[path] = {t for t in targets if t is not None and t != path}
+    return graph
+
+
+def _cycle(graph):
+    """One cycle of ``graph`` as a list of files, or None."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state:
+                found = visit(nxt)
+                if found:
+                    return found
+        stack.pop()
+        state[node] = "done"
+        return None
+
+    for node in sorted(graph):
+        if node not in state:
+            found = visit(node)
+            if found:
+                return found
+    return None
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    a, b, c = Path("a"), Path("b"), Path("c")
+    assert _cycle({a: {b}, b: {c}, c: {a}}) == [a, b, c, a]
+    assert _cycle({a: {b}, b: {c}, c: set()}) is None
+
+
+def test_the_import_graph_has_no_cycles():
+    graph = import_graph()
+    assert sum(len(v) for v in graph.values()) > 100     # the graph was read
+    cycle = _cycle(graph)
+    assert cycle is None, " -> ".join(str(p.relative_to(SRC)) for p in cycle)

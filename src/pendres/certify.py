@@ -1,4 +1,4 @@
-"""Exact real-root counts of the eliminated polynomial p(Y) of :mod:`pendres.steady`.
+"""Exact real-root counts of the eliminated polynomial p(Y) of :mod:`pendres.models.primary.steady`.
 
 The floating-point route (expanded coefficients, companion eigenvalues, polishing)
 can lose a root where roots crowd or where the coefficients spread over many orders

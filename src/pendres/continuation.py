@@ -13,8 +13,10 @@ Method (Keller's pseudo-arclength, as in AUTO and BifurcationKit):
   whose tangent turns by more than ``max_turn`` radians, is halved; quick
   convergence (<= 3 iterations) lets the step grow by 1.5 up to ``max_step``;
 * the continuation stops when it leaves ``bounds`` (the boundary point itself is
-  solved for and kept), closes on itself, reaches ``max_points``, or when the step
-  falls below ``min_step``; ``Branch.stop`` says which.
+  solved for and kept), closes on itself, reaches ``max_points``, when the step
+  falls below ``min_step``, or when the caller's ``stop_on`` asks; ``Branch.reason`` says
+  which (a :class:`Stop`, a closed vocabulary to test against), ``Branch.stop`` is the
+  message with its numbers, ``Branch.tag`` what ``stop_on`` named.
 
 Test functions ``tests[name](x, t) -> float`` are evaluated at every point; a sign
 change between two points is an *event*, located by Newton on ``F(x) = 0,
@@ -29,6 +31,7 @@ given comparable weight in the arclength.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Callable, Mapping
 
 import warnings
@@ -47,6 +50,16 @@ class Event:
     residual: float         # max |F| at x
 
 
+class Stop(Enum):
+    """Why a continuation ended: the closed vocabulary of ``Branch.reason``."""
+
+    MAX_POINTS = "max_points"       # reached max_points
+    MIN_STEP = "min_step"           # the step fell below min_step (a singular point, or the end)
+    LEFT_BOX = "left_box"           # left ``bounds`` (the boundary point is kept)
+    CLOSED = "closed"               # closed on itself (the first point repeated last)
+    REQUESTED = "requested"         # the caller's ``stop_on`` (``Branch.tag`` names why)
+
+
 @dataclass
 class Branch:
     """The points of one continued curve, in order, with its events."""
@@ -54,8 +67,10 @@ class Branch:
     points: np.ndarray                      # (m, n+1), unscaled
     tangents: np.ndarray                    # (m, n+1), unit tangents in scaled coordinates
     events: list = field(default_factory=list)
-    stop: str = ""
+    stop: str = ""                          # the message of ``reason``, with its numbers
     newton_iterations: int = 0
+    reason: Stop = Stop.MAX_POINTS
+    tag: object = None                      # what ``stop_on`` named (with Stop.REQUESTED)
 
     def __len__(self) -> int:
         return self.points.shape[0]
@@ -220,8 +235,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     ``step``/``min_step``/``max_step`` are arclengths in scaled coordinates;
     ``bounds = (lo, hi)`` arrays of shape (n+1,) (NaN: unbounded) on the unscaled
     x; ``tests`` name -> ``f(x, t)`` (unscaled x, scaled tangent) whose sign
-    changes become events; ``stop_on(x, t) -> str | None`` ends the branch with that
-    reason when it returns a string (e.g. a period growing without bound).
+    changes become events; ``stop_on(x, t) -> (tag, message) | None`` ends the branch
+    (``reason`` :attr:`Stop.REQUESTED`, ``tag``, ``stop`` the message) when it returns a pair
+    (e.g. a period growing without bound).
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -240,7 +256,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     events: list[Event] = []
     h = float(step)
     iterations = 0
-    stop = f"reached max_points = {max_points}"
+    stop, reason, tag = f"reached max_points = {max_points}", Stop.MAX_POINTS, None
     while len(pts) < max_points:
         x_prev, t_prev = pts[-1], tans[-1]
         while True:
@@ -257,14 +273,14 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if h < min_step:
                 return Branch(np.array(pts) * scale, np.array(tans), events,
                               f"step size fell below min_step = {min_step:g} (a singular point, or "
-                              "the curve ends)", iterations)
+                              "the curve ends)", iterations, Stop.MIN_STEP)
         if bounds is not None and not _inside(bounds, x_new * scale):
             edge = _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton)
             if edge is not None:
                 pts.append(edge)
                 tans.append(t_new)
                 _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
-            stop = "left the box"
+            stop, reason = "left the box", Stop.LEFT_BOX
             break
         pts.append(x_new)
         tans.append(t_new)
@@ -272,18 +288,18 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
-            stop = "closed on itself"
+            stop, reason = "closed on itself", Stop.CLOSED
             break
         if stop_on is not None:
             why = stop_on(x_new * scale, t_new)
             if why:
-                stop = why
+                (tag, stop), reason = why, Stop.REQUESTED
                 break
         if k <= 3:
             h = min(1.5 * h, max_step)
         elif k >= 6:
             h = max(0.7 * h, min_step)
-    return Branch(np.array(pts) * scale, np.array(tans), events, stop, iterations)
+    return Branch(np.array(pts) * scale, np.array(tans), events, stop, iterations, reason, tag)
 
 
 def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):

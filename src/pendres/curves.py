@@ -63,10 +63,11 @@ from typing import Callable
 
 import numpy as np
 
-#: Kinds of curve and of special point, with their AUTO labels.
-CURVE_KINDS = ("fold", "hopf")
-POINT_KINDS = {"cusp": "CP", "bogdanov-takens": "BT", "zero-hopf": "ZH", "hopf-hopf": "HH",
-               "generalised-hopf": "GH"}
+from . import kinds
+
+#: Kinds of curve and of special point (``kinds``), the points with their AUTO labels.
+CURVE_KINDS = kinds.CURVE_KINDS
+POINT_KINDS = {k: kinds.LABELS[k] for k in kinds.POINT_KINDS}
 
 #: Continuation steps in the scaled coordinates (the box is the unit square).
 STEP, MIN_STEP, MAX_STEP = 0.01, 1e-6, 0.04
@@ -565,7 +566,8 @@ def _clip(ext: _Extended, pts):
 
 
 def _is_closed(branch) -> bool:
-    return "clos" in str(branch.stop).lower()
+    from .continuation import Stop
+    return branch.reason is Stop.CLOSED
 
 
 def _event_name(ev) -> str:

@@ -20,10 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .kinds import CHANGE_KINDS, HOPF_KINDS  # noqa: F401  (the kinds this module produces)
 from .models.base import cartesian, polar
-
-#: Kinds of stability change, with the integer codes used in output files.
-CHANGE_KINDS = ("fold", "hopf", "branch-point")
 
 #: Bisection steps that bracket a fold or a stability change before it is polished.
 BISECTION_STEPS = 24

@@ -123,7 +123,7 @@ def write(path, result, scene=None, command: str | None = None, partial=None):
     """Write ``result`` to the HDF5 file ``path`` atomically, with the provenance of ``scene``.
 
     The one writer of every result type (the layout of each is below):
-    :class:`~pendres.steady.SteadyStates` (one parameter point),
+    :class:`~pendres.models.base.SteadyStates` (one parameter point),
     :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``, :class:`~pendres.curves.Curves`,
     :class:`~pendres.modulation.Modulation` / ``Comparison``, the results of
     :mod:`pendres.verify` (``Verification``, ``SweepChecks``, ``ValidityMap``), and a
@@ -183,7 +183,7 @@ def _sweep_layout(result, scene=None):
     ``fold``, ``change`` and, for a family, the family parameter first. With a family the
     root attribute of the family parameter is the scene's value; the members' values
     are the family coordinate."""
-    from .folds import CHANGE_KINDS
+    from .kinds import CHANGE_KINDS
     fam = result if type(result).__name__ == "Family" else None
     sweeps = fam.sweeps if fam else (result,)
     s0 = sweeps[0]
@@ -258,14 +258,12 @@ def _sweep_layout(result, scene=None):
     return scales, arrays, attrs
 
 
-HOPF_KINDS = ("supercritical", "subcritical", "degenerate", "unknown")
-
-
 def _cycles_layout(sweeps, p):
     """Hopf points (root dimension ``hopf``) and the group ``cycles``: every orbit of every
     cycle branch (dimension ``cycles/point``, multipliers along ``cycles/multiplier``) and the
     branches' special points (``cycles/special``). For a family, ``member`` says which sweep."""
-    from .cycles.branch import SPECIAL_KINDS
+    from .kinds import CYCLE_KINDS as SPECIAL_KINDS
+    from .kinds import HOPF_KINDS
     hopf = [(j, h) for j, s in enumerate(sweeps) for h in s.hopf]
     pts = [(j, b, br, i) for j, s in enumerate(sweeps) for b, br in enumerate(s.cycles)
            for i in range(len(br))]
@@ -356,7 +354,9 @@ def _curves_layout(c, scene=None):
     the amplitudes and phases, ``special_curve``, ``special_coefficient``,
     ``special_converged``. With a grid, ``count`` and ``n_stable`` as in a map.
     """
-    from .curves import CURVE_KINDS, POINT_KINDS
+    from .kinds import CURVE_KINDS, LABELS
+    from .kinds import POINT_KINDS as _POINTS
+    POINT_KINDS = {k: LABELS[k] for k in _POINTS}
     x, y = c.parameters
     n_state = 2 * len(c.amplitudes)
     lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
@@ -451,11 +451,6 @@ def _verify_layout(result, scene=None):
     arrays += _runs("", [s["measured"] for s in states], [s["initial"] for s in states], "state")
     arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
     return scales, arrays, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
-
-
-def write_verify(path, result, scene, command: str | None = None) -> None:
-    """:func:`write` of a :class:`pendres.verify.Verification` (layout: ``_verify_layout``)."""
-    write(path, result, scene, command)
 
 
 def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:

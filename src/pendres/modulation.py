@@ -12,18 +12,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import models as _models
 from .limits import SLOW_SPACING
+from .metrics import half_cycle_peaks, modulation_error
 from .models.integration import integrate as _integrate
 from .params import Initial, Params, SolverOptions, TimeGrid
+from .simulation import Trajectory, simulate
 from .status import Status, describe
 
-if TYPE_CHECKING:
-    from .simulation import Trajectory
 
 
 # --------------------------------------------------------------------------- result
@@ -150,7 +149,6 @@ class Comparison:
 
 def compare(modulation: Modulation, trajectory) -> Comparison:
     """E_1 (z) and E_2 (phi) of ``modulation`` against the extrema of ``trajectory``."""
-    from .metrics import half_cycle_peaks, modulation_error
     t0, t1 = float(modulation.t[0]), float(modulation.t[-1])
     out = {}
     for j, name in ((1, "z"), (2, "phi")):
@@ -170,7 +168,6 @@ def compare_scene(scene, series=("z", "zdot", "phi", "phidot"), **kwargs) -> Com
     """Run the slow flow and the full ODE (``pendres.simulate``) on ``scene``; measure E_j."""
     from dataclasses import replace
 
-    from .simulation import simulate
     mod = modulate_scene(scene, **kwargs)
     outputs = replace(scene.outputs, series=tuple(series), extrema=("z", "phi"))
     traj = simulate(scene.params, scene.initial, _time_of(scene), scene.solver, outputs)

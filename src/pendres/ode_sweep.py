@@ -62,6 +62,7 @@ from . import models, ode
 from . import integrate as _rk
 from .errors import SceneError
 from .params import Params, SolverOptions
+from .status import Status
 
 #: The parameters an adiabatic sweep can ramp, and the frequency each one moves.
 RAMPED = {"sigma1": "px", "sigma2": "p2"}
@@ -231,7 +232,7 @@ class OdeSweep:
 
     @property
     def complete(self) -> bool:
-        return self.status == 0
+        return self.status == Status.SUCCESS
 
     @property
     def jumps(self) -> list[tuple[str, dict]]:

@@ -8,7 +8,7 @@ states, ``wrote`` to mention an output file).
 
 Result types: :class:`~pendres.simulation.Trajectory`,
 :class:`~pendres.modulation.Modulation`, :class:`~pendres.modulation.Comparison`,
-:class:`~pendres.steady.SteadyStates` (one parameter point),
+:class:`~pendres.models.base.SteadyStates` (one parameter point),
 :class:`~pendres.sweeps.Sweep`, :class:`~pendres.sweeps.Family`,
 :class:`~pendres.sweeps.CountMap`, :class:`~pendres.curves.Curves`, :class:`~pendres.verify.Verification`.
 """

@@ -43,6 +43,7 @@ from . import models
 from .models.integration import integrate as integrate_slow
 from .attractor import Attractor, Settle, measure
 from .params import SERIES, Initial, Params, SolverOptions
+from .status import Status
 
 #: Verdicts of a predicted state, in the order used in output files.
 VERDICTS = ("confirmed", "moved", "modulated", "escaped", "unsettled")
@@ -434,7 +435,7 @@ def slow_answer(params: Params, coefficients: str, y0, t_end: float, window: flo
     flow = model.flow(params, coefficients)
     s0 = np.asarray(model.initial_state(params, Initial(*(float(v) for v in y0)), 0.0), float)
     sol = integrate_slow(model, flow, s0, np.array([0.0, max(t_end - window, 0.5 * t_end), t_end]))
-    if sol.status != 0 or not np.all(np.isfinite(sol.y[-1])):
+    if sol.status != Status.SUCCESS or not np.all(np.isfinite(sol.y[-1])):
         return math.nan, math.nan, False
     a = np.hypot(sol.y[:, 0], sol.y[:, 1]), np.hypot(sol.y[:, 2], sol.y[:, 3])
     valid = model.valid_max

@@ -199,9 +199,10 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
         click.echo(batch.summary_table(records, seconds), err=True)
     counts = batch.summary_counts(records)
     if fmt == "json":
-        click.echo(json.dumps({"manifest": str(manifest), "command": m.command, "folder": str(m.folder),
-                               "counts": counts, "seconds": seconds, "collect": collect,
-                               "runs": records}))
+        from ..records import to_json   # the strict encoder every printed record goes through
+        click.echo(to_json({"manifest": str(manifest), "command": m.command, "folder": str(m.folder),
+                            "counts": counts, "seconds": seconds, "collect": collect,
+                            "runs": records}))
     verdicts = sum(r["status"] != batch.FAILED and r["exit_code"] == batch.EXIT_VERDICT for r in records)
     if counts[batch.FAILED] or verdicts:
         if quiet:

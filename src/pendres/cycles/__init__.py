@@ -92,7 +92,12 @@ def _pack(field, orbits, source) -> PointCycles:
 
 
 def _by_integration(scene, model, starts: int) -> PointCycles:
-    """Long slow-flow runs from a few starts; a run that keeps moving seeds a cycle."""
+    """Long slow-flow runs from a few starts; a run that keeps moving seeds a cycle.
+
+    The runs use scipy's DOP853 on the field ``f(y, q)`` of :mod:`.field` with its dense output
+    (to find the period from upward crossings), not the one compiled core: they only seed the
+    collocation solve, whose converged orbit does not depend on them (``collocation.orbit_from_state``
+    likewise)."""
     from scipy.integrate import solve_ivp
 
     from . import collocation as col

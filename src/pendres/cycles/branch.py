@@ -42,11 +42,13 @@ from dataclasses import dataclass, field as dc_field
 import numpy as np
 
 from .. import continuation
+from ..kinds import CYCLE_KINDS
 from ..folds import HopfPoint, refine_hopf
 from . import collocation as col
 from .field import Field
 
-SPECIAL_KINDS = ("hopf", "fold", "period-doubling", "torus", "homoclinic")
+#: The special points of a cycle branch (``kinds.CYCLE_KINDS``; AUTO labels in ``kinds.LABELS``).
+SPECIAL_KINDS = CYCLE_KINDS
 
 
 @dataclass(frozen=True)
@@ -225,8 +227,8 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     def stop_on(x, t):
         Y, T, q = problem.unpack(x)
         if T > t_limit:
-            return (f"period {T:.6g} exceeds {period_limit:g} x the Hopf period at "
-                    f"{field.parameter} = {q:.8g}: approaching a homoclinic orbit")
+            return ("homoclinic", f"period {T:.6g} exceeds {period_limit:g} x the Hopf period at "
+                                  f"{field.parameter} = {q:.8g}: approaching a homoclinic orbit")
         d = np.sign(t[-1])
         if d and d != last_dir[0]:
             last_dir[0] = d
@@ -237,7 +239,8 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
             recent = np.asarray(turns[-wiggle_folds:])
             if (len(turns) >= wiggle_folds and np.all(recent[2:] > recent[:-2])
                     and turns[-1] > 2.0 * hopf.period):
-                return (f"{len(turns)} folds of cycles with the period growing to {T:.6g} "
+                return ("homoclinic",
+                        f"{len(turns)} folds of cycles with the period growing to {T:.6g} "
                         f"({T / hopf.period:.3g} x the Hopf period) near {field.parameter} = "
                         f"{q:.8g}: approaching a homoclinic orbit")
         a = np.sqrt(col.mean_square_deviation(Y, mesh)[0])
@@ -246,7 +249,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
             # the amplitude falls linearly to zero at a Hopf point: stop before the step
             # would carry the branch through it (beyond, it retraces itself shifted by T/2)
             if a <= 1.5 * (history[-2] - a) or a < end_amplitude:
-                return f"amplitude falls to zero near {field.parameter} = {q:.8g}: a Hopf point"
+                return "hopf", f"amplitude falls to zero near {field.parameter} = {q:.8g}: a Hopf point"
         return None
 
     tests = {"fold": lambda x, t: float(t[-1]),
@@ -282,9 +285,9 @@ def _record(problem: Problem, field: Field, hopf: HopfPoint, br, keep_orbits: bo
             continue
         special.append(_special(problem, kind, ev.x, ev.converged, ev.index))
     stop = br.stop
-    if stop.endswith("approaching a homoclinic orbit"):
+    if br.reason is continuation.Stop.REQUESTED and br.tag == "homoclinic":
         special.append(_special(problem, "homoclinic", pts[-1], False, m - 1))
-    elif stop.startswith("amplitude falls"):
+    elif br.reason is continuation.Stop.REQUESTED and br.tag == "hopf":
         special.append(_end_hopf(problem, field, pts[-1], m - 1))
     special.sort(key=lambda s: s.index)
     orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()

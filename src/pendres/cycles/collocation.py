@@ -275,7 +275,10 @@ def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -
     """Orbit through an initial guess obtained by integrating from y0 over one T_guess.
 
     Helper for starting the solver from a trajectory (e.g. after a long run that
-    settled on the cycle). Uses scipy's DOP853 on ``y' = f(y, q)``.
+    settled on the cycle). Uses scipy's DOP853 on ``y' = f(y, q)``, not the one compiled
+    core (``models.integration``): the cycle code sees only the numpy field ``f(y, q)`` of
+    :mod:`.field` (any model, q the continued parameter), and the run only seeds Newton on
+    the collocation system, whose converged orbit does not depend on it.
     """
     from scipy.integrate import solve_ivp
     t = T_guess * mesh.times()

@@ -17,7 +17,7 @@ and the Cartesian state (u_j, v_j) = (a_j cos theta_j, a_j sin theta_j):
     u2' = -c2/2 u2 - nu v2 + kappa/2 (u1 v2 - v1 u2)             nu = px/2 - w
     v2' = nu u2 - c2/2 v2 + kappa/2 (u1 u2 + v1 v2) + F2         F2 = f2 / (2 w)
 
-with q = 3 w^2 / 4 and kappa = (w - 2)/2 (``internal12_coefficients``, generated; at
+with q = 3 w^2 / 4 and kappa = (w - 2)/2 (``internal12.coefficients``, generated; at
 w = 1/2: q = 3/16, kappa = -3/4).  nu is the swing's detuning from half the excitation
 frequency: 2 nu = sigma1 + (1 - 2w).
 

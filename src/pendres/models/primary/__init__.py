@@ -40,7 +40,7 @@ def check(params) -> None:
 
 
 def slow_flow(params, coefficients: str = "derived", **overrides) -> _slowflow.SlowFlow:
-    """The :class:`~pendres.slowflow.SlowFlow` of ``params``; overrides broadcast (S)."""
+    """The :class:`~pendres.models.primary.flow.SlowFlow` of ``params``; overrides broadcast (S)."""
     return _slowflow.SlowFlow.from_params(params, coefficients, **overrides)
 
 

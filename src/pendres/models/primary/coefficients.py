@@ -31,6 +31,8 @@ from typing import Callable
 
 import numpy as np
 
+from ...errors import OutsideValidityError, SceneError
+
 
 @dataclass(frozen=True)
 class CoefficientSet:
@@ -90,7 +92,6 @@ def get(name: str) -> CoefficientSet:
     try:
         return SETS[name]
     except KeyError:
-        from ...errors import SceneError
         raise SceneError("coefficients", name, "one of " + ", ".join(SETS)) from None
 
 
@@ -126,7 +127,6 @@ def check_validity(w, *, py=None, ry=None, p1=None, f1=None) -> None:
     are given: p1 near 1 while f1 > 0 (the force along the pendulum).  A value on a band's
     edge is accepted. Arguments broadcast; the first offending value is named.
     """
-    from ...errors import OutsideValidityError
     w = np.asarray(w, dtype=float)
     bad = np.atleast_1d(np.abs(2.0 * w - 1.0) < 2.0 * INTERNAL_RESONANCE_GAP * (1 - _EDGE_RTOL))
     if np.any(bad):

@@ -1,6 +1,6 @@
 """Every steady state of the slow flow (44)-(47) and its stability (sections 5-6).
 
-A fixed point of the Cartesian slow flow (see :mod:`pendres.slowflow`) solves,
+A fixed point of the Cartesian slow flow (see :mod:`pendres.models.primary.flow`) solves,
 with z_i = u_i + i v_i and h_i = c_i / 2,
 
     (-h_i + i nu_i) z_i + i F_i = 0,   so   z_i = F_i (-nu_i + i h_i) / (nu_i^2 + h_i^2),
@@ -52,7 +52,7 @@ from dataclasses import fields
 import numpy as np
 from numba import njit
 
-from ... import stability
+from ... import certify, stability
 from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
 from . import flow as slowflow
 
@@ -609,7 +609,6 @@ def _certify(flat, table, rows) -> np.ndarray:
     Exact roots closer than DEDUPE_RTOL are one state, as everywhere in this module; the
     returned counts are those of the distinct exact roots.
     """
-    from ... import certify
     exact = np.empty(rows.size, np.int64)
     for i, r in enumerate(rows.tolist()):
         args = [float(getattr(flat, k)[r]) for k in ("c1", "c2", "sigma1", "sigma2", "F1", "F2",

@@ -1,0 +1,35 @@
+"""The closed vocabularies of special points, one table for producers and writers.
+
+Every special point pendres reports, with its label in AUTO's vocabulary (AUTO-07P: LP limit
+point, BP branch point, HB Hopf bifurcation, PD period doubling, TR torus; the
+codimension-2 points CP cusp, BT Bogdanov-Takens, ZH zero-Hopf, HH double Hopf, GH
+generalised Hopf). The subsets below are what each producer emits, in the order of the
+integer codes the HDF5 files use (``flag_values`` / ``flag_meanings``): append, never
+reorder. A leaf module: folds, curves, cycles and io_hdf5 import from here.
+"""
+
+from __future__ import annotations
+
+#: kind -> AUTO label of every special point (a homoclinic approach has no AUTO label
+#: outside HomCont: "HC" here).
+LABELS = {
+    "fold": "LP", "branch-point": "BP", "hopf": "HB",
+    "period-doubling": "PD", "torus": "TR", "homoclinic": "HC",
+    "cusp": "CP", "bogdanov-takens": "BT", "zero-hopf": "ZH", "hopf-hopf": "HH",
+    "generalised-hopf": "GH",
+}
+
+#: Stability changes of steady states along one parameter (``folds``, sweeps).
+CHANGE_KINDS = ("fold", "hopf", "branch-point")
+
+#: Special points on a branch of periodic orbits (``cycles.branch``).
+CYCLE_KINDS = ("hopf", "fold", "period-doubling", "torus", "homoclinic")
+
+#: Curves in two parameters and their codimension-2 points (``curves``).
+CURVE_KINDS = ("fold", "hopf")
+POINT_KINDS = ("cusp", "bogdanov-takens", "zero-hopf", "hopf-hopf", "generalised-hopf")
+
+#: The criticality of a Hopf point from its first Lyapunov coefficient (``folds.HopfPoint``).
+HOPF_KINDS = ("supercritical", "subcritical", "degenerate", "unknown")
+
+assert set(CHANGE_KINDS + CYCLE_KINDS + CURVE_KINDS + POINT_KINDS) <= set(LABELS)
