@@ -12,12 +12,10 @@ import math
 from dataclasses import dataclass, field, fields
 
 from . import limits as L
-from .coefficients import SETS as _COEFFICIENT_SETS
 from .errors import MISSING_SECTION, SceneError
 
 SERIES = ("z", "zdot", "phi", "phidot")
 EXTREMA_SERIES = ("z", "phi")
-COEFFICIENT_SETS = tuple(_COEFFICIENT_SETS)  # the names of pendres.coefficients.SETS
 METHODS = ("dop853", "dopri5")
 
 #: Sane ranges of the solver tolerances (inclusive).
@@ -245,7 +243,7 @@ class Scene:
     time: TimeGrid | None = None
     solver: SolverOptions = field(default_factory=SolverOptions)
     coefficients: str = "derived"
-    model: str = "primary"      # the slow-flow model (pendres.models.MODELS)
+    model: str = "primary"      # the slow-flow model (pendres.models.MODELS; checked by config)
     outputs: Outputs = field(default_factory=Outputs)
     sweep: "Axis | None" = None
     family: "tuple[str, tuple[float, ...]] | None" = None
@@ -254,8 +252,6 @@ class Scene:
     path: str | None = None
 
     def __post_init__(self):
-        _check("coefficients", self.coefficients, self.coefficients in COEFFICIENT_SETS,
-               "one of " + ", ".join(COEFFICIENT_SETS))
         if self.map is not None:
             x, y = self.map
             _check("map.y.num", y.num, x.num * y.num <= L.MAX_MAP_POINTS,
@@ -267,8 +263,6 @@ class Scene:
                    f"at most {L.MAX_FAMILY} values")
             for v in values:
                 _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
-        from .models import get as _model
-        _model(self.model)      # an unknown name: SceneError naming the key "model"
 
     def require_time(self, command: str) -> "TimeGrid":
         """The time section, which ``command`` needs (the one check of its presence)."""

@@ -35,6 +35,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
     output = common.render_output(output, sc)
     common.check_output_size(sc, "modulate", output, max_output_gb,
                              *common.time_size_key(sc))
+    draw_energy = common.model_figure(sc, "energy", "--energy-plot", energy_plot)
     from ..modulation import compare_scene, modulate_scene
 
     if compare:
@@ -52,12 +53,11 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
             figs.plot_comparison(comparison, plot, scene_title=common.plot_title(sc, overrides))
         else:
             figs.plot_modulation(mod, plot, title=common.plot_title(sc, overrides, "slow flow (44)-(47)"))
-    if energy_plot:
+    if draw_energy is not None:
         if comparison is None and not quiet:
             click.echo("Note: --energy-plot without --compare draws the slow flow's energies only; "
                        "--compare integrates the full equations and adds theirs.", err=True)
-        from ..plots.modulation import plot_energy
-        plot_energy(mod, energy_plot, comparison.trajectory if comparison else None,
+        draw_energy(mod, energy_plot, comparison.trajectory if comparison else None,
                     scene_title=common.plot_title(sc, overrides))
     if fmt == "json":
         common.echo_result(result, sc, fmt)

@@ -6,9 +6,10 @@ import click
 
 from . import common as options
 from ..errors import SceneError
+from ..exitcodes import EXIT_VERDICT
 
-#: Exit code when a stable state inside the validity range is not confirmed.
-EXIT_NOT_CONFIRMED = 1
+#: Exit code when a stable state inside the validity range is not confirmed (the verdict code).
+EXIT_NOT_CONFIRMED = EXIT_VERDICT
 
 
 #: Kept for the modules that imported them from here.
@@ -81,8 +82,8 @@ def _slow_cycles(sc, result):
     runs = [s["measured"] for s in result.states] + [s["measured"] for s in result.starts]
     if not any(m.kind == "modulated" for m in runs):
         return None
-    from .. import cycles as _cycles
+    from ..cycles.point import at_point
     try:
-        return _cycles.at_point(sc)
+        return at_point(sc)
     except (ValueError, NotImplementedError):   # pragma: no cover - a model without a cycle field
         return None

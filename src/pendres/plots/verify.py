@@ -111,7 +111,7 @@ def plot_validity_map(vm, path, title: str | None = None) -> None:
         ax.clabel(cs, fmt={0.01: "1 %", 0.05: "5 %"}, fontsize=8)
     from matplotlib.ticker import MaxNLocator
 
-    from .sweep import _label
+    from . import parameter_label as _label
     ax.xaxis.set_major_locator(MaxNLocator(5))      # detunings have long tick labels
     ax.set_xlabel(_label(vm.x))
     ax.set_ylabel(_label(vm.y))
