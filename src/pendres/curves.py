@@ -64,6 +64,7 @@ from typing import Callable
 import numpy as np
 
 from . import kinds
+from .limits import CURVE_MAX_POINTS, CURVE_SEED_LINES
 
 #: Kinds of curve and of special point (``kinds``), the points with their AUTO labels.
 CURVE_KINDS = kinds.CURVE_KINDS
@@ -72,7 +73,7 @@ POINT_KINDS = {k: kinds.LABELS[k] for k in kinds.POINT_KINDS}
 #: Continuation steps in the scaled coordinates (the box is the unit square).
 STEP, MIN_STEP, MAX_STEP = 0.01, 1e-6, 0.04
 #: Points per direction of one curve before it is given up.
-MAX_POINTS = 2000
+MAX_POINTS = CURVE_MAX_POINTS
 #: Newton tolerance on the scaled extended system.
 TOL = 1e-11
 #: Two special points of one kind closer than this in scaled coordinates (state, unit box) are one
@@ -738,7 +739,7 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
 
 
 #: Seeding lines: how many lines along each axis, and points per line.
-SEED_LINES = (8, 8)
+SEED_LINES = CURVE_SEED_LINES
 SEED_NUM = 81
 
 

@@ -106,6 +106,11 @@ MAX_OUTPUT_GB = 4.0
 _F8 = 8
 
 
+#: Points per direction of one fold or Hopf curve before it is given up (``curves.MAX_POINTS``).
+CURVE_MAX_POINTS = 2000
+#: Seeding lines of the curves across the box, along each axis (``curves.SEED_LINES``).
+CURVE_SEED_LINES = (8, 8)
+
 #: Columns of one verify run in a file (prediction, initial state, measurement, verdict, ...).
 _VERIFY_COLUMNS = 48
 #: Envelope samples a verify run keeps (t, a1, a2): at most one per period of the slower
@@ -121,8 +126,8 @@ def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
     few per period and far fewer than samples). ``verify``: one row per run (seven states,
     rest and ``starts`` random starts) with the envelope each run keeps for the plot (one
     sample per period over the default time cap). ``curves``: an upper
-    bound, one curve per seeding line (``curves.SEED_LINES``) and kind of curve, each of
-    ``curves.MAX_POINTS`` points in both directions. ``modulate``: t, a1, a2, theta1, theta2 on
+    bound, one curve per seeding line (``CURVE_SEED_LINES``) and kind of curve, each of
+    ``CURVE_MAX_POINTS`` points in both directions. ``modulate``: t, a1, a2, theta1, theta2 on
     the thinned slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of
     four amplitudes/phases and two flags per point, per family member. ``map``: two
     small-integer counts per point. Within a factor of two of the real files for the
@@ -143,8 +148,7 @@ def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
         runs = 7 + 1 + int(starts)
         return runs * (_VERIFY_COLUMNS + 3 * _VERIFY_ENVELOPE) * _F8
     if command == "curves":
-        from .curves import MAX_POINTS, SEED_LINES
-        return sum(SEED_LINES) * 2 * (2 * MAX_POINTS) * 9 * _F8
+        return sum(CURVE_SEED_LINES) * 2 * (2 * CURVE_MAX_POINTS) * 9 * _F8
     if command == "steady":
         return 7 * (4 + 4 + 2 * 4) * _F8
     if command == "sweep":
