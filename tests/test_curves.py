@@ -292,18 +292,27 @@ def test_fig6_paper_coefficients_all_boundaries_and_their_points():
     for p in curves.points:                       # each point lies on the curve it names
         on = curves.curves[p.curve]
         assert np.min(np.linalg.norm(curves.box.to_unit(on.q) - curves.box.to_unit(p.q), axis=1)) < 0.05
+    # one point per place: a BT point fires the fold's zero-Hopf and cusp tests too
+    z = np.array([np.concatenate([p.y, curves.box.to_unit(p.q)]) for p in curves.points])
+    gaps = np.linalg.norm(z[:, None] - z[None], axis=-1) + np.eye(len(z))
+    assert gaps.min() > C.SAME
     for p in curves.points:
         J = jacobian_cartesian(p.y, flow_along(scene.params, "paper", {"sigma2": p.q[0], "c2": p.q[1]}))
         lam = np.linalg.eigvals(J)
         lam = lam[np.argsort(np.abs(lam))]
-        tol = 1e-6 * np.abs(J).max()
-        if p.kind == "bogdanov-takens":           # a double zero eigenvalue
-            assert np.abs(lam[1]) < 1e2 * tol
-        elif p.kind == "zero-hopf":               # zero and +-i omega
+        # tolerances from the conditioning: the point is located to C.TOL = 1e-11 (scaled), so a
+        # simple zero is ~1e-11 |J| (1e-6 |J| leaves 1e5), a double zero (a Jordan block) splits
+        # into +-sqrt(1e-11) |J| ~ 3e-6 |J| (1e-4 |J| leaves 30), real or imaginary by the CPU
+        norm = np.linalg.norm(J, 2)
+        simple, double = 1e-6 * norm, 1e-4 * norm
+        if p.kind == "bogdanov-takens":           # a double zero eigenvalue, the others not zero
+            assert np.abs(lam[1]) < double < np.abs(lam[2])
+        elif p.kind == "zero-hopf":               # a simple zero and +-i omega, omega not small
             pair = lam[1:][np.argsort(np.abs(lam[1:].real))][:2]
-            assert np.abs(lam[0]) < tol and np.all(np.abs(pair.real) < tol) and np.abs(pair[0].imag) > 1e3 * tol
+            assert np.abs(lam[0]) < simple and np.all(np.abs(pair.real) < simple)
+            assert np.all(np.abs(pair.imag) > 1e-2 * norm)
         else:                                     # cusp: a simple zero
-            assert np.abs(lam[0]) < tol < np.abs(lam[1])
+            assert np.abs(lam[0]) < simple and np.abs(lam[1]) > double
     m = count_map(scene.params, "paper", "sigma2", np.linspace(*box[0], 121), "c2", np.linspace(*box[1], 71))
     assert set(np.unique(m.count)) == {1, 3, 5, 7}
     n, worst = _count_changes_explained(curves, m)
@@ -353,3 +362,49 @@ def test_generalised_hopf_point_of_the_bautin_normal_form():
     gh = [p for p in res.points if p.kind == "generalised-hopf"]
     assert [p.kind for p in res.points] == ["generalised-hopf"] and gh[0].label == "GH"
     assert np.max(np.abs(gh[0].q)) < 1e-6 and abs(gh[0].coefficient) < 1e-5
+
+
+@pytest.mark.parametrize("split", [1e-19, -1e-19])
+def test_a_split_double_zero_is_a_bogdanov_takens_point_never_a_zero_hopf_point(split):
+    """The defect seen on an AVX2-only CPU, built on purpose: at a Bogdanov-Takens point the
+    Jordan block of the double zero splits, by rounding, into +-sqrt(split) -- real on one
+    CPU, imaginary on another. Either way the point is BT; ZH needs a simple zero and a pair
+    +-i omega with omega bounded away from 0 (here 4.7e-3: found; 1e-9: a split block, not)."""
+    Q = np.linalg.qr(np.random.default_rng(1).normal(size=(4, 4)))[0]   # non-diagonal J
+
+    def classify(block, name, curve_kind):
+        J = Q @ block @ Q.T
+        field = C.VectorField(lambda y, q: y @ J.T, lambda y, q: np.broadcast_to(J, np.shape(y)[:-1] + (4, 4)), 4)
+        box = C.Box(np.zeros(2), np.ones(2))
+        z = np.concatenate([np.zeros(4), [0.5, 0.5]])
+        return C._classify(C._Extended(field, box, curve_kind, z), curve_kind, name, z, True, 0, None)
+
+    bt = np.diag([0.0, 0.0, -0.0031, -0.017])
+    bt[0, 1], bt[1, 0] = 0.02, split / 0.02
+    for curve_kind in ("fold", "hopf"):
+        assert classify(bt, "zero-hopf", curve_kind) is None
+        assert classify(bt, "bogdanov-takens", curve_kind).kind == "bogdanov-takens"
+    for omega, found in ((4.7e-3, True), (1e-9, False)):
+        zh = np.diag([0.0, 0.0, 0.0, -0.016])
+        zh[1, 2], zh[2, 1] = omega, -omega
+        p = classify(zh, "zero-hopf", "fold")
+        assert (p is not None) == found
+        if found:
+            assert p.coefficient == pytest.approx(omega**2, rel=1e-9)
+            assert classify(zh, "bogdanov-takens", "fold") is None
+
+
+def test_undamped_flow_has_no_codim2_points_on_its_folds_and_no_warnings():
+    """With c1 = c2 = 0 the slow flow conserves phase volume (trace J = 0): the zero of a
+    fold is always double and c_3 vanishes identically, so its rounding changes sign at
+    random -- 9 'BT points' and a divide-by-zero warning before. The test functions have no
+    sign below their rounding level (C.SIGN_TOL), and nothing divides by trace J = 0."""
+    import warnings
+    from pendres.config import load_scene
+    from conftest import ROOT
+    scene = load_scene(ROOT / "configs" / "fig6.yaml", ["params.c1=0", "params.c2=0"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        curves = C.find_curves(scene.params, scene.coefficients, "sigma2", (-0.1, 0.0), "f2", (0.001, 0.01))
+    assert [c.kind for c in curves.curves].count("fold") == 1
+    assert not [p for p in curves.points if p.kind in ("bogdanov-takens", "zero-hopf", "cusp")]

@@ -106,3 +106,18 @@ def test_real_process(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pendres.cli.main", "curves", "f1", "c2", FIG6],
                          capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode == 2 and bad.stdout == "" and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_quiet_silences_floating_point_warnings():
+    """-q: no numpy RuntimeWarning reaches stderr (the computations avoid them where they
+    can; a NaN where no state exists is an answer, and -q does not report it)."""
+    import warnings
+    from pendres.cli import common
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        np.ones(1) / np.zeros(1)
+        assert [w.category for w in seen] == [RuntimeWarning]       # the filter is not stale
+        common._quiet(None, None, True)
+        np.ones(1) / np.zeros(1)
+        np.nanmax(np.full(2, np.nan))
+        assert len(seen) == 1

@@ -187,7 +187,8 @@ class SpecialPoint:
     y: np.ndarray       # (n,)
     curve: int          # index of the curve it was found on (-1: on a neutral-saddle part)
     converged: bool     # refined to TOL (else the bisection estimate)
-    coefficient: float  # cusp: normal-form c; generalised Hopf: l1 at the point (~0); else omega^2
+    coefficient: float  # cusp: normal-form c; generalised Hopf: l1 at the point (~0); BT: 0;
+                        # else omega^2 (Hopf-Hopf: of the faster pair)
     eigenvalues: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
 
     @property
@@ -356,6 +357,20 @@ def cusp_coefficient(f, y, J):
 
 # --------------------------------------------------------------------------- test functions
 
+#: A test function of degree d in J whose value is below SIGN_TOL |J|^d has no sign: it
+#: vanishes there to rounding (a few machine epsilons times |J|^d; SIGN_TOL leaves a
+#: factor ~1e4). Where a test vanishes identically -- the coefficient c_{n-1} on a fold
+#: of an undamped (conservative) slow flow, whose zero eigenvalue is always double -- its
+#: rounding would otherwise change sign at random and report points that are not there.
+SIGN_TOL = 1e-12
+
+
+def _signed(value, J, degree: int) -> float:
+    """``value`` where its sign is determined, else NaN (no sign change is seen across it)."""
+    value = float(np.real(value))
+    scale = float(np.linalg.norm(J, 2)) ** degree
+    return value if abs(value) > SIGN_TOL * scale else np.nan
+
 def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
     """Test functions (z, tangent) -> float along a curve of ``kind``."""
     field, n = ext.field, ext.n
@@ -376,26 +391,31 @@ def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
             return a * float(np.dot(w, v)) * float(np.dot(v, ty) / max(np.linalg.norm(ty), 1e-300))
 
         def bt(z, t):
-            return float(characteristic_polynomial(parts(z)[2])[n - 2]) if n >= 2 else 1.0
+            J = parts(z)[2]
+            return _signed(characteristic_polynomial(J)[n - 2], J, n - 1) if n >= 2 else 1.0
 
         def zh(z, t):
-            return float(hopf_function(parts(z)[2]))
+            J = parts(z)[2]
+            return _signed(hopf_function(J), J, n * (n - 1) // 2)
 
         return {"cusp": cusp, "bogdanov-takens": bt, "zero-hopf": zh}
 
     def omega2(z, t):
-        return _hopf_pair(parts(z)[2])[2]
+        J = parts(z)[2]
+        return _signed(_hopf_pair(J)[2], J, 2)
 
     def zh(z, t):
-        return float(np.linalg.det(parts(z)[2]))
+        J = parts(z)[2]
+        return _signed(np.linalg.det(J), J, n)
 
     tests = {"bogdanov-takens": omega2, "zero-hopf": zh}
     if n >= 4:
         def hh(z, t):
-            lam, (i, j), _ = _hopf_pair(parts(z)[2])
+            J = parts(z)[2]
+            lam, (i, j), _ = _hopf_pair(J)
             rest = np.delete(lam, [i, j])
-            return float(np.sum(rest).real) if rest.size == 2 else float(np.prod(
-                [(rest[a] + rest[b]).real for a in range(rest.size) for b in range(a + 1, rest.size)]))
+            sums = [(rest[a] + rest[b]).real for a in range(rest.size) for b in range(a + 1, rest.size)]
+            return _signed(np.prod(sums), J, len(sums))
         tests["hopf-hopf"] = hh
     if lyapunov is not None:
         def gh(z, t):
@@ -407,57 +427,90 @@ def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
     return tests
 
 
+#: Relative resolution of the spectrum at a located special point: eigenvalues within
+#: RESOLVE |J| of zero (or of each other) are not told apart. A point is located to TOL in
+#: scaled coordinates, which perturbs J by about TOL |J|; a simple eigenvalue then moves by
+#: its condition number times that, a defective double zero (a Bogdanov-Takens point: a
+#: 2x2 Jordan block) splits into +-sqrt(TOL) |J| ~ 3e-6 |J|, real or imaginary as the last
+#: bits fall. RESOLVE leaves a factor 30 above the split, so what defines each point (a
+#: simple or a double zero, a pair +-i omega with omega > 0) is decided by the matrix, not
+#: by the rounding of one CPU.
+RESOLVE = 1e-4
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """The eigenvalues at a point, read at the resolution RESOLVE |J| (see there)."""
+
+    lam: np.ndarray         # (n,) complex
+    scale: float            # |J|_2
+
+    @property
+    def tol(self) -> float:
+        return RESOLVE * self.scale
+
+    @property
+    def zeros(self) -> int:
+        """How many eigenvalues are zero at this resolution (1: simple, 2: double, ...)."""
+        return int(np.count_nonzero(np.abs(self.lam) <= self.tol))
+
+    def imaginary_pairs(self):
+        """omega > tol of every pair +-i omega (|Re| <= tol), among the nonzero eigenvalues,
+        largest first. A split Jordan block (|lambda| <= tol) is never such a pair."""
+        up = self.lam[(self.lam.imag > self.tol) & (np.abs(self.lam.real) <= self.tol)]
+        return sorted((float(z.imag) for z in up), reverse=True)
+
+
+def spectrum(J) -> Spectrum:
+    J = np.asarray(J, float)
+    return Spectrum(np.linalg.eigvals(J), max(float(np.linalg.norm(J, 2)), 1e-300))
+
+
 def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, curve: int,
               lyapunov: Callable | None):
-    """The special point of test ``name`` at z, or None where the zero is not one."""
+    """The special point of test ``name`` at z, or None where the zero is not one.
+
+    A test function vanishes at its point and elsewhere (the fold's zero-Hopf test at a
+    Bogdanov-Takens point, omega^2 at a neutral saddle, l1 through a pole): the point is
+    kept only where the spectrum at it (:class:`Spectrum`) has what defines it
+
+    * cusp: a simple zero (and a = <w, B(v, v)> = 0);
+    * Bogdanov-Takens: a double zero;
+    * zero-Hopf: a simple zero and a pair +-i omega;
+    * Hopf-Hopf: two pairs +-i omega_1, +-i omega_2 and no zero;
+    * generalised Hopf: one pair +-i omega, no zero, l1 = 0.
+    """
     y, q = ext.split(z)
     J = ext.field.jac(y, q)
-    lam, (i, j), w2 = _hopf_pair(J)
-    scale = max(float(np.max(np.abs(J))), 1e-300)
-    small = 1e-6 * scale
-    coefficient = w2
-    if curve_kind == "fold":
-        zero = int(np.argmin(np.abs(lam)))
-        others = np.delete(lam, zero)
-        if name == "cusp":
-            v, w = _null_vectors(J)
-            if abs(np.dot(w, v)) < 1e-4:        # the (w . v) factor: a Bogdanov-Takens point
-                return None
-            eps = 1e-4 * _scale(y)
-            fq = ext.field.at(q)
-            a = abs(np.dot(w, _second(fq, y, v, v, eps)))
-            bvv = np.linalg.norm(_second(fq, y, v, v, eps)) + np.linalg.norm(_second(fq, y, w, w, eps))
-            if a > 1e-4 * max(bvv, 1e-300):    # the (v . y') factor: no cusp
-                return None
-            coefficient = cusp_coefficient(fq, y, J)
-        elif name == "bogdanov-takens":
-            if np.min(np.abs(others)) > small * 1e2:
-                return None
-            coefficient = 0.0
-        elif name == "zero-hopf":
-            pair = [(a, b) for a in range(others.size) for b in range(a + 1, others.size)]
-            if not pair:
-                return None
-            a, b = min(pair, key=lambda ab: abs(others[ab[0]] + others[ab[1]]))
-            w2 = float((others[a] * others[b]).real)
-            if w2 <= small**2:
-                return None
-            coefficient = w2
-    else:
-        if name == "bogdanov-takens":
-            if np.sort(np.abs(lam))[1] > small * 1e2:
-                return None      # the critical pair switched, not a double zero
-            coefficient = 0.0
-        elif w2 <= small**2:
+    sp = spectrum(J)
+    lam, zeros, pairs = sp.lam, sp.zeros, sp.imaginary_pairs()
+    coefficient = 0.0
+    if name == "cusp":
+        if zeros != 1:
+            return None         # the (w . v) factor: a Bogdanov-Takens point
+        v, w = _null_vectors(J)
+        eps = 1e-4 * _scale(y)
+        fq = ext.field.at(q)
+        a = abs(np.dot(w, _second(fq, y, v, v, eps)))
+        bvv = np.linalg.norm(_second(fq, y, v, v, eps)) + np.linalg.norm(_second(fq, y, w, w, eps))
+        if a > 1e-4 * max(bvv, 1e-300):    # the (v . y') factor: no cusp
             return None
-        elif name == "hopf-hopf":
-            rest = np.delete(lam, [i, j])
-            if rest.size < 2 or float((rest[0] * rest[1]).real) <= small**2:
-                return None
-        elif name == "generalised-hopf":
-            if not converged or np.min(np.abs(lam)) <= 1e-6 * scale:
-                return None      # l1 changes sign through a pole at a zero-Hopf point, not a zero
-            coefficient = _l1(ext.field, y, q, J, lyapunov) if lyapunov else np.nan
+        coefficient = cusp_coefficient(fq, y, J)
+    elif name == "bogdanov-takens":
+        if zeros < 2:
+            return None         # on a Hopf curve: the critical pair switched, not a double zero
+    elif name == "zero-hopf":
+        if zeros != 1 or not pairs:
+            return None         # a double zero (BT) or a neutral saddle +-mu
+        coefficient = pairs[0] ** 2
+    elif name == "hopf-hopf":
+        if zeros or len(pairs) < 2:
+            return None
+        coefficient = pairs[0] ** 2
+    elif name == "generalised-hopf":
+        if not converged or zeros or not pairs:
+            return None         # l1 changes sign through a pole at a zero-Hopf point, not a zero
+        coefficient = _l1(ext.field, y, q, J, lyapunov) if lyapunov else np.nan
     return SpecialPoint(kind=name, q=q, y=y, curve=curve, converged=bool(converged),
                         coefficient=float(coefficient), eigenvalues=lam)
 
@@ -666,16 +719,24 @@ def _hopf_parts(curves, field: VectorField):
     return out
 
 
+#: Which of two coincident special points is kept (the more degenerate one: a
+#: Bogdanov-Takens point fires the cusp test through its (w . v) factor and the zero-Hopf
+#: tests through its second zero).
+_PRECEDENCE = ("bogdanov-takens", "zero-hopf", "hopf-hopf", "cusp", "generalised-hopf")
+
+
 def _unique(points, box: Box, n: int):
-    """One special point per place and kind (a BT or ZH point is found on two curves)."""
-    kept = []
-    for p in sorted(points, key=lambda p: not p.converged):
-        z = np.concatenate([p.y, box.to_unit(p.q)])
-        if any(k.kind == p.kind and np.linalg.norm(np.concatenate([k.y, box.to_unit(k.q)]) - z)
-               <= SAME for k in kept):
-            continue
-        kept.append(p)
-    return kept
+    """One special point per place: a BT or ZH point is found on two curves, and points
+    closer than SAME (scaled state and unit box) are one point, whatever their kinds."""
+    def at(p):
+        return np.concatenate([p.y, box.to_unit(p.q)])
+
+    kept = []       # (index in the order found, point)
+    for i in sorted(range(len(points)),
+                    key=lambda i: (not points[i].converged, _PRECEDENCE.index(points[i].kind))):
+        if not any(np.linalg.norm(at(k) - at(points[i])) <= SAME for _, k in kept):
+            kept.append((i, points[i]))
+    return [p for _, p in sorted(kept, key=lambda ip: ip[0])]
 
 
 def crossings(field: VectorField, box: Box, curve: Curve, axis: int, value: float):
@@ -814,7 +875,10 @@ def _line_hopf_seeds(field, box, U, count, q, axis):
     J = field.jac(np.where(ok[..., None], U, 0.0), q[:, None, :])
     H = np.where(ok, hopf_function(J), np.nan)
     c = characteristic_polynomial(J)
-    w2 = np.where(ok, c[..., 2] / c[..., 0], np.nan) if field.n == 4 else np.ones(ok.shape)
+    if field.n == 4:    # omega^2 = c_3 / c_1 on the Hopf curve; c_1 = -trace J = 0: no Hopf point
+        w2 = np.divide(c[..., 2], c[..., 0], out=np.full(ok.shape, np.nan), where=ok & (c[..., 0] != 0))
+    else:
+        w2 = np.ones(ok.shape)
     same = (count[:-1] == count[1:])[:, None] & ok[:-1] & ok[1:]
     ii, kk = np.nonzero(same & (np.sign(H[:-1]) != np.sign(H[1:])) & (w2[:-1] > 0) & (w2[1:] > 0))
     seeds = []

@@ -96,7 +96,17 @@ def format_option(f):
 
 
 def quiet_option(f):
-    return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
+    return click.option("-q", "--quiet", is_flag=True, callback=_quiet,
+                        help="No progress output and no numerical warnings.")(f)
+
+
+def _quiet(ctx, param, value):
+    """-q silences RuntimeWarnings (numpy's floating-point ones: a NaN where no state exists
+    is an answer, not news), in this process and in the pool workers forked from it."""
+    if value:
+        import warnings
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+    return value
 
 
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
