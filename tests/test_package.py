@@ -41,8 +41,12 @@ def _quick_start_commands():
 def test_ci_runs_exactly_the_readme_test_command():
     install_and_run, test = _quick_start_commands()
     assert "pendres simulate configs/fig2.yaml" in install_and_run
-    ci = (ROOT / ".ci" / "run").read_text().splitlines()
-    assert test.strip() in [line.strip() for line in ci]
+    ci = [line.strip() for line in (ROOT / ".ci" / "run").read_text().splitlines()]
+    assert test.strip() in ci
+    # every other test run of CI is documented too (README, Development)
+    runs = [line for line in ci if "pytest" in line and not line.startswith("#")]
+    assert len(runs) == 2 and all(line in README for line in runs)
+    assert any(line.startswith("NPY_DISABLE_CPU_FEATURES=X86_V4 ") for line in runs)
 
 
 def test_readme_documents_every_scene_key():
@@ -56,11 +60,14 @@ def test_readme_documents_every_scene_key():
         assert f"`{leaf}`" in README or f"`{dotted}`" in README, dotted
 
 
-def test_readme_library_example_runs(monkeypatch):
+def test_readme_library_example_runs(monkeypatch, tmp_path):
     block = README.split("## Library", 1)[1]
     code = re.search(r"```python\n(.*?)\n```", block, re.S).group(1)
-    monkeypatch.chdir(ROOT)
+    # run where its relative names work -- configs/ -- but write (fig3-sweep.h5) into tmp_path
+    (tmp_path / "configs").symlink_to(ROOT / "configs")
+    monkeypatch.chdir(tmp_path)
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert 0 < namespace["err"].E1 < 0.1 and int(namespace["states"].count) >= 1
     assert namespace["many"].count.shape == namespace["sigma1"].shape
+    assert (tmp_path / "fig3-sweep.h5").is_file()
