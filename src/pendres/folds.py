@@ -166,11 +166,11 @@ def extended_newton(model, flow_at, u, p, pscale, iterations=30):
     return u, p, converged, residual
 
 
-def bisect(solve_at, lo, hi, keep_lo):
-    """Vectorised bisection: ``keep_lo(states, index)`` says whether the midpoint is like lo."""
+def bisect(solve_at, lo, hi, keep_lo, steps: int = BISECTION_STEPS):
+    """Vectorised bisection: ``keep_lo(states)`` says whether each midpoint is like lo, like hi."""
     lo, hi = np.array(lo, float), np.array(hi, float)
     active = np.ones(lo.size, dtype=bool)
-    for _ in range(BISECTION_STEPS):
+    for _ in range(steps):
         if not active.any():
             break
         mid = 0.5 * (lo + hi)
@@ -239,6 +239,65 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
                           side=int(sign), interval=int(i), converged=bool(conv[j]),
                           residual=float(res[j])))
     return tuple(folds)
+
+
+# --------------------------------------------------------------------------- beside the folds
+
+#: Bisection steps that bracket a stability change between a fold and the grid value next to it
+#: (a Hopf point 2e-7 from a fold in an interval of 1e-3: 2^-40 of it is 1e-15).
+BESIDE_STEPS = 40
+
+
+def beside_folds(model, flow_at, values, view, pairs, folds, solver) -> np.ndarray:
+    """Values to add to the grid where a stability change lies between a fold and the
+    grid value next to it, on the side where its two branches exist.
+
+    The grid cannot show such a change (on fig4, Hopf points 2e-7 from the folds at
+    sigma1 = 0.1116, 0.1175: no grid value falls between them), but the fold can: there one
+    eigenvalue is zero and the two branches share the other n - 1, so next to the fold one
+    of them is stable exactly when those n - 1 have Re < 0. If the number of stable states
+    of the pair at the grid value differs, the stability changed in between. Bisection on
+    the pair (the two states nearest the fold, with the solver's stability) brackets the
+    change nearest the fold; the bracket's two values are returned (sorted, unique), so
+    that on the grid with them the change lies in an interval of its own and is located,
+    classified and refined as any other.
+    """
+    if not folds:
+        return np.zeros(0)
+    idx = np.array([i + side for i, side, _, _ in pairs])
+    k0 = np.array([k for _, _, k, _ in pairs])
+    k1 = np.array([k for _, _, _, k in pairs])
+    p_f = np.array([f.value for f in folds])
+    u_f = cartesian(np.array([[f.a1, f.theta1, f.a2, f.theta2] for f in folds]))
+    lam = np.linalg.eigvals(model.jacobian(u_f, flow_at(p_f)))
+    critical = np.argmin(np.abs(lam), axis=1)
+    others = np.where(np.arange(lam.shape[1])[None] == critical[:, None], -np.inf, lam.real)
+    near_fold = np.all(others < 0, axis=1).astype(int)          # stable states of the pair there
+    at_end = view.stable[idx, k0].astype(int) + view.stable[idx, k1].astype(int)
+    gap = np.flatnonzero((at_end != near_fold) & np.array([f.converged for f in folds]))
+    if gap.size == 0:
+        return np.zeros(0)
+    end_value = values[idx[gap]]
+    rows = np.arange(gap.size)[:, None]
+
+    def keep_lo(st):
+        a = np.stack([np.asarray(getattr(st, n), float) for n in ("a1", "theta1", "a2", "theta2")], -1)
+        d = np.linalg.norm(cartesian(a) - u_f[gap, None], axis=-1)      # (M, K)
+        d = np.where(np.isfinite(d), d, np.inf)
+        two = np.argsort(d, axis=1)[:, :2]
+        ok = np.all(np.isfinite(d[rows, two]), axis=1)
+        n_stable = np.sum(np.asarray(st.stable, bool)[rows, two], axis=1)
+        return ok & (n_stable == at_end[gap]), ok & (n_stable == near_fold[gap])
+
+    def solve_at(v):
+        return solver(flow_at(v))
+
+    lo, hi = bisect(solve_at, end_value, p_f[gap], keep_lo, steps=BESIDE_STEPS)
+    out = []
+    for a, b, e, f in zip(lo, hi, end_value, p_f[gap]):
+        inside = [v for v in (a, b) if min(e, f) < v < max(e, f)]
+        out += inside or [0.5 * (a + b)]     # no midpoint like either end: a start for the next pass
+    return np.unique(np.array(out, float))
 
 
 # --------------------------------------------------------------------------- stability changes

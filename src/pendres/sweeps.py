@@ -321,7 +321,45 @@ def refined_grid(params, coefficients, parameter, values, solver, progress, mode
         return solve_along(params, coefficients, parameter, v, solver=solver, model=model)
 
     grid, states = refine_values(values, states, solve)
+    for _ in range(BESIDE_PASSES):
+        extra = _beside_folds(params, coefficients, parameter, grid, states, solver, model)
+        extra = extra[~np.isin(extra, grid)]
+        if extra.size == 0:
+            break
+        grid, states = _insert(grid, states, extra, solve(extra))
     return grid, states, np.isin(grid, values)
+
+
+#: Passes of :func:`pendres.folds.beside_folds` (each brackets the change nearest each fold).
+BESIDE_PASSES = 3
+
+
+def _beside_folds(params, coefficients, parameter, values, states, solver, model):
+    """Values that put a stability change hidden between a fold and its grid neighbour
+    into an interval of its own (:func:`pendres.folds.beside_folds`)."""
+    from .folds import beside_folds
+
+    def flow_at(v):
+        return flow_along(params, coefficients, {parameter: v}, model)
+
+    slot = expand_slots(states)
+    view = gather(states, slot)
+    present = slot >= 0
+    connection = connect(view.a1, view.a2, present)
+    label = label_branches(present, connection)
+    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
+    return beside_folds(model, flow_at, values, view, connection.pairs, folds, solver)
+
+
+def _insert(values, states, extra, new):
+    """The grid ``values`` with ``extra`` added (its states ``new``), in the grid's order."""
+    from .refine import _concat, _take
+    v = np.concatenate([values, extra])
+    st = _concat([states, new])
+    order = np.argsort(v, kind="stable")
+    if values[-1] < values[0]:
+        order = order[::-1]
+    return v[order], _take(st, order)
 
 
 def _sweep(params, coefficients, parameter, values, solver, progress, fixed, model,

@@ -5,7 +5,10 @@ Reference values: the folds and Hopf points of 20001-point sweeps of fig4 and fi
 scenes' ranges), computed once with the unrefined sweep and quoted in ``pendres.refine``:
 fig4 folds 0.070291167, 0.075628479, 0.111603511, 0.117549766; fig5 folds -0.072888103,
 -0.007024448 and Hopf points 0.0026717, 0.0138763. A fresh 4001-point unrefined sweep is
-also computed here as an independent fine-grid reference.
+also computed here as an independent fine-grid reference. fig4's Hopf points: 0.0478175 (the
+20001-point sweep) and 0.1116033207, 0.1175495736, each 2e-7 from a fold, from unrefined
+4001-point sweeps over [0.1116, 0.111604] and [0.117546, 0.11755] (spacing 1e-9; Newton on
+f = 0, Re lambda = 0 from there gives 0.11160332073, 0.11754957357).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ FIG5 = load_scene(ROOT / "configs" / "fig5.yaml")
 FIG4_FOLDS = [0.070291167, 0.075628479, 0.111603511, 0.117549766]
 FIG5_FOLDS = [-0.072888103, -0.007024448]
 FIG5_HOPF = [0.0026717, 0.0138763]
+FIG4_HOPF = [0.0478175, 0.1116033207, 0.1175495736]
 
 
 def _run(scene, num, reverse=False, refine=True):
@@ -48,12 +52,18 @@ def test_fig5_folds_and_hopf_points_whatever_the_grid(num, reverse):
     assert s.requested.sum() == num and np.all(np.diff(s.values) * (-1 if reverse else 1) > 0)
 
 
-@pytest.mark.parametrize("num", [11, 21, 101])
+@pytest.mark.parametrize("num", [11, 101, 401])
 @pytest.mark.parametrize("reverse", [False, True])
-def test_fig4_folds_whatever_the_grid(num, reverse):
+def test_fig4_folds_and_hopf_points_whatever_the_grid(num, reverse):
+    """Two of the Hopf points lie 2e-7 from a fold, closer than any grid puts a value: the
+    fold's spectrum tells that the stability changed between it and its grid neighbour."""
     s = _run(FIG4, num, reverse)
     np.testing.assert_allclose(sorted(f.value for f in s.folds), FIG4_FOLDS, atol=2e-9)
     assert all(f.converged for f in s.folds)
+    np.testing.assert_allclose(_hopf(s), FIG4_HOPF, atol=1e-7)
+    # each of the two beside a fold: the stable branch born there meets the unstable one
+    at_fold = [c for c in s.changes if c.kind == "fold"]
+    assert sum(any(abs(c.value - h) < 3e-7 for c in at_fold) for h in FIG4_HOPF[1:]) == 2
 
 
 @pytest.mark.parametrize("scene", [FIG4, FIG5], ids=["fig4", "fig5"])
