@@ -480,3 +480,44 @@ def test_cli_steady_sweep_and_modulate_run_the_model():
              "--set", "params.p2=0.7")
     assert r.returncode == 2 and r.stderr.startswith("Error: params.p2")
     assert r.stderr.count("\n") == 1
+
+
+# --------------------------------------------------------------------------- branch points
+
+def _bp_threshold(w, c1, c2, px):
+    """rx where the trivial state a2 = 0 loses stability, from the Jacobian's swing block
+    there (module doc's equations at Z2 = 0): det = c2^2/4 + nu^2 - kappa^2 a1^2/4 with the
+    trivial a1 = F1 / |D|, F1 = rx px^2 / 2, |D| = sqrt(sigma1^2 + c1^2/4)."""
+    sigma1, nu, kappa = px - 1, px / 2 - w, (w - 2) / 2
+    a1 = np.sqrt(4 * nu**2 + c2**2) / abs(kappa)
+    return 2 * a1 * np.hypot(sigma1, c1 / 2) / px**2
+
+
+@pytest.mark.parametrize("base", [dict(w=0.5, c1=0.02, c2=0.01, px=1.0),
+                                  dict(w=0.49, c1=0.01, c2=0.01, px=0.99)])
+@pytest.mark.parametrize("num,reverse", [(401, False), (11, False), (41, True)])
+def test_sweep_finds_the_branch_point_where_the_swing_leaves_a2_zero(base, num, reverse):
+    """The coupled branch is born at the trivial one (a pitchfork whose mirror image is not
+    listed): one branch point (BP), refined to rounding at the closed-form threshold, the
+    trivial branch's stability change there, no folds, and the coupled branch's polyline
+    starting at it."""
+    from pendres import sweeps
+    thr = _bp_threshold(**base)
+    values = np.linspace(0.0, 7.5 * thr, num)
+    s = sweeps.sweep(Params(**base, rx=1e-4), "derived", "rx", values[::-1] if reverse else values,
+                     model="internal-1:2", refine=True)
+    assert s.folds == () and len(s.branch_points) == 1
+    bp = s.branch_points[0]
+    assert bp.converged and bp.label == "BP" and bp.side == 1 and bp.a2 == 0
+    assert bp.value == pytest.approx(thr, rel=1e-12)
+    changes = [c for c in s.changes]
+    assert [(c.kind, c.branch, c.other, c.stable_before, c.stable_after) for c in changes] == \
+        [("branch-point", bp.parent, bp.child, True, False)]
+    assert changes[0].value == bp.value
+    lines = {tuple(np.round(line[0][[0, -1]], 15)) for line in s.polylines()}
+    child = [line for line in s.polylines() if bp.value in (line[0][0], line[0][-1])
+             and np.nanmax(line[2]) > 0]
+    assert len(child) == 1 and len(lines) == 2
+    v, a1, a2, st = child[0]
+    end = 0 if v[0] == bp.value else -1
+    assert a2[end] == 0 and a1[end] == pytest.approx(bp.a1) and st.all()      # born stable

@@ -101,15 +101,40 @@ def test_align_finds_the_pair_that_vanished():
     # roots 1.00 and 1.02 meet between the two lists, the others move a little
     r = np.array([[0, 0.0], [0, 1.0], [0, 1.02], [0, 2.0]])
     s = np.array([[0, 0.01], [0, 2.01]])
-    matches, pr, ps, sr, ss = branches.align(r, s)
+    matches, pr, ps, sr, ss, _, _ = branches.align(r, s)
     assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [] and sr == [] and ss == []
 
 
 def test_align_pair_vanishing_and_another_appearing():
     r = np.array([[0, 0.0], [0, 0.50], [0, 0.51], [0, 2.0]])
     s = np.array([[0, 0.0], [0, 2.0], [0, 3.00], [0, 3.01]])
-    matches, pr, ps, sr, ss = branches.align(r, s)
+    matches, pr, ps, sr, ss, _, _ = branches.align(r, s)
     assert matches == [(0, 0), (3, 1)] and pr == [1] and ps == [2]
+
+
+def test_align_a_lone_root_born_at_a_root_that_goes_on_is_a_branch_point():
+    # a pitchfork whose mirror image is not listed: the parent (a2 = 0) goes on, the child
+    # (a2 ~ sqrt) starts next to it; both directions, and a lone end far from any root is not one
+    r = np.array([[0.50, 0.0], [0.9, 1.0]])
+    s = np.array([[0.51, 0.0], [0.50, 0.05], [0.9, 1.01]])
+    matches, pr, ps, sr, ss, br, bs = branches.align(r, s)
+    assert matches == [(0, 0), (1, 2)] and bs == [(0, 1)] and not (pr or ps or sr or ss or br)
+    matches, pr, ps, sr, ss, br, bs = branches.align(s, r)
+    assert matches == [(0, 0), (2, 1)] and br == [(0, 1)] and not (pr or ps or sr or ss or bs)
+
+
+def test_a_row_next_to_a_branch_point_holds_no_merged_double_root():
+    """Counts 1, 1, 2, 2 (a lone root born): no fold on a grid value, whatever the parity;
+    counts 3, 2, 1 (a fold on the middle value): its root nearest singular is listed twice."""
+    from types import SimpleNamespace
+    def states(count):
+        n = len(count)
+        ev = np.full((n, 3, 4), -1.0 + 0j)
+        ev[:, 1, 0] = -1e-9
+        a = np.where(np.arange(3)[None] < np.array(count)[:, None], 0.1, np.nan)
+        return SimpleNamespace(count=np.array(count), eigenvalues=ev, a1=a, a2=a)
+    assert not branches.merged_double_roots(states([1, 1, 2, 2])).any()
+    assert np.flatnonzero(branches.merged_double_roots(states([3, 2, 1])).any(axis=1)).tolist() == [1]
 
 
 def test_connect_flags_a_swap_hidden_by_equal_counts():

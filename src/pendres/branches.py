@@ -22,6 +22,12 @@ import numpy as np
 #: pairs are always preferred.
 _SINGLE_PENALTY = 1.0e3
 
+#: Cost of a lone root born at (or ending on) another root that continues: a branch point
+#: (a pitchfork whose mirror image is not listed, e.g. the swing leaving a2 = 0 in the
+#: internal-1:2 model). Above any squared distance of normalised amplitudes (<= 2), so a
+#: pair (a fold) is preferred where the count changes by two; far below a lone end.
+_BIRTH_PENALTY = 10.0
+
 #: Identity matching of an interval is re-examined when one root moves more than this
 #: many times its move on the neighbouring intervals (smooth curves: <= ~1, the square
 #: root behaviour next to a fold: <= 2.5).
@@ -43,6 +49,10 @@ class Connection:
     next_slot: np.ndarray
     pairs: tuple[tuple[int, int, int, int], ...]
     singles: tuple[tuple[int, int, int], ...]
+    #: lone roots born at a root that continues (branch points): ``(i, side, k_parent,
+    #: k_child)``, the child in slot k_child at value i + side, not at the other value, the
+    #: parent in slot k_parent at that same value
+    births: tuple[tuple[int, int, int, int], ...] = ()
 
 
 def align(r: np.ndarray, s: np.ndarray):
@@ -50,11 +60,15 @@ def align(r: np.ndarray, s: np.ndarray):
 
     Operations: match r[a] with s[b] (cost: squared distance), drop the adjacent
     pair r[a], r[a+1] or s[b], s[b+1] (cost: their squared distance, small near the
-    fold where they meet), or drop one root alone (a large penalty). Squared
+    fold where they meet), match one root with two adjacent ones, of which the other
+    is born there (a branch point: its squared distance to the parent plus
+    _BIRTH_PENALTY), or drop one root alone (a large penalty). Squared
     distances, because with plain ones the triangle inequality makes "drop both
     pairs" tie with "match" wherever two roots meet at a root listed twice (a fold
     on the grid) or at the last grid value before a fold. Returns (matches,
-    pairs_r, pairs_s, singles_r, singles_s).
+    pairs_r, pairs_s, singles_r, singles_s, births_r, births_s); a birth is
+    (parent, child), both indices into the list that has the child, the parent
+    matched.
     """
     n, m = len(r), len(s)
     cost = np.full((n + 1, m + 1), np.inf)
@@ -76,8 +90,14 @@ def align(r: np.ndarray, s: np.ndarray):
                 options.append((cost[a - 1, b] + _SINGLE_PENALTY, 4))
             if b:
                 options.append((cost[a, b - 1] + _SINGLE_PENALTY, 5))
+            if a and b >= 2:      # r[a-1] goes on as s[b-2] (6) or s[b-1] (7), the other is born
+                d2, d1 = dist(r[a - 1], s[b - 2]), dist(r[a - 1], s[b - 1])
+                options.append((cost[a - 1, b - 2] + d2 + d1 + _BIRTH_PENALTY, 6 if d2 <= d1 else 7))
+            if b and a >= 2:      # the same with the child in r (it ends at the parent)
+                d2, d1 = dist(r[a - 2], s[b - 1]), dist(r[a - 1], s[b - 1])
+                options.append((cost[a - 2, b - 1] + d2 + d1 + _BIRTH_PENALTY, 8 if d2 <= d1 else 9))
             cost[a, b], move[a, b] = min(options)
-    matches, pr, ps, sr, ss = [], [], [], [], []
+    matches, pr, ps, sr, ss, br, bs = [], [], [], [], [], [], []
     a, b = n, m
     while a or b:
         how = move[a, b]
@@ -89,9 +109,16 @@ def align(r: np.ndarray, s: np.ndarray):
             ps.append(b - 2); b -= 2
         elif how == 4:
             sr.append(a - 1); a -= 1
-        else:
+        elif how == 5:
             ss.append(b - 1); b -= 1
-    return matches[::-1], pr[::-1], ps[::-1], sr[::-1], ss[::-1]
+        elif how in (6, 7):
+            parent, child = (b - 2, b - 1) if how == 6 else (b - 1, b - 2)
+            matches.append((a - 1, parent)); bs.append((parent, child)); a -= 1; b -= 2
+        else:
+            parent, child = (a - 2, a - 1) if how == 8 else (a - 1, a - 2)
+            matches.append((parent, b - 1)); br.append((parent, child)); a -= 2; b -= 1
+    matches.sort()
+    return matches, pr[::-1], ps[::-1], sr[::-1], ss[::-1], br[::-1], bs[::-1]
 
 
 def amplitude_scales(a1: np.ndarray, a2: np.ndarray) -> tuple[float, float]:
@@ -133,17 +160,19 @@ def connect(a1: np.ndarray, a2: np.ndarray, present: np.ndarray | None = None) -
         suspicious = np.any(jump > _JUMP_RATIO * neighbour + 1e-12, axis=1)
     examine = np.flatnonzero(~same | suspicious)
 
-    pairs, singles = [], []
+    pairs, singles, births = [], [], []
     for i in examine:
         here, there = slots[present[i]], slots[present[i + 1]]
-        matches, pr, ps, sr, ss = align(x[i, here], x[i + 1, there])
+        matches, pr, ps, sr, ss, br, bs = align(x[i, here], x[i + 1, there])
         next_slot[i] = -1
         for p, q in matches:
             next_slot[i, here[p]] = there[q]
         pairs += [(int(i), 0, int(here[p]), int(here[p + 1])) for p in pr]
         pairs += [(int(i), 1, int(there[q]), int(there[q + 1])) for q in ps]
         singles += [(int(i), 0, int(here[p])) for p in sr] + [(int(i), 1, int(there[q])) for q in ss]
-    return Connection(next_slot, tuple(pairs), tuple(singles))
+        births += [(int(i), 0, int(here[p]), int(here[c])) for p, c in br]
+        births += [(int(i), 1, int(there[p]), int(there[c])) for p, c in bs]
+    return Connection(next_slot, tuple(pairs), tuple(singles), tuple(births))
 
 
 def label_branches(present: np.ndarray, connection: Connection) -> np.ndarray:
@@ -192,7 +221,11 @@ def merged_double_roots(states) -> np.ndarray:
     neighbour_odd = np.zeros_like(odd)
     neighbour_odd[1:] |= odd[:-1]
     neighbour_odd[:-1] |= odd[1:]
-    rows = np.flatnonzero(~odd & neighbour_odd & (count > 0))
+    # inside the grid a fold on a grid value has the pair on one side only: counts c + 1, c,
+    # c - 1 (a lone root born at a branch point gives c, c + 1, c + 1: no double root)
+    between = np.ones_like(odd)
+    between[1:-1] = (count[:-2] - count[1:-1]) * (count[1:-1] - count[2:]) == 1
+    rows = np.flatnonzero(~odd & neighbour_odd & between & (count > 0))
     if rows.size:
         ev = np.abs(np.asarray(states.eigenvalues)[rows])
         missing = np.isnan(ev)

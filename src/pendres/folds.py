@@ -16,7 +16,7 @@ the model's flow at an array of values of the swept parameter; they are pure.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -57,10 +57,33 @@ class StabilityChange:
     kind: str               # one of CHANGE_KINDS
     stable_before: bool     # hopf, branch-point: stability below the value; fold: of `branch`
     stable_after: bool      # hopf, branch-point: stability above the value; fold: of `other`
-    other: int              # fold: the unstable branch met there; else -1
+    other: int              # fold: the unstable branch met there; branch point: the branch
+                            # born there; else -1
     refined: bool           # located by bisection (hopf, branch-point) or Newton (fold)
 
 
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """A branch point (AUTO's BP): a branch is born at a state of another, which goes on
+    through it -- a pitchfork (symmetry breaking) whose mirror image is not listed, e.g.
+    the swing leaving a2 = 0 in the internal-1:2 model. An eigenvalue of the parent
+    crosses zero there without a fold."""
+
+    value: float            # swept parameter at the branch point
+    a1: float               # the state there (the parent's; the child's limit)
+    a2: float
+    theta1: float
+    theta2: float
+    parent: int             # the branch that goes on through the point
+    child: int              # the branch that starts (or ends) there
+    side: int               # +1: the child exists for values above `value`, -1: below
+    interval: int           # between values[interval] and values[interval + 1]
+    converged: bool         # bisection on the sign of det J along the parent reached rounding
+    residual: float         # max |f| at the reported point
+
+    label = "BP"
 
 
 def fold_end(fold: Fold, increasing: bool) -> str:
@@ -241,6 +264,88 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
     return tuple(folds)
 
 
+# --------------------------------------------------------------------------- branch points
+
+#: Bisection steps on det J along the parent of a branch point: from an interval of the
+#: refined grid (>= 2^-10 of a grid step) to rounding.
+BRANCH_POINT_STEPS = 60
+
+
+def refine_branch_points(model, flow_at, values, states, slot_map, label, births, solver):
+    """BranchPoint objects for the births ``(i, side, k_parent, k_child)`` of
+    :func:`pendres.branches.connect` (connection slots).
+
+    det J changes sign along the parent at a branch point (a simple real eigenvalue
+    through zero), so a bisection on that sign locates it to rounding. The parent at a
+    midpoint is the state nearest to the mean of its states at the bracket's ends: it
+    moves like the distance from the point, the child like its square root, so the two
+    are told apart down to the last bracket. A birth along which det J of the parent
+    keeps its sign is no branch point (a root leaving the solver's domain): it is left out.
+    """
+    if not births:
+        return ()
+    births = list(births)
+    i = np.array([b[0] for b in births])
+    side = np.array([b[1] for b in births])
+    parent_slot = np.array([b[2] for b in births])
+    child_slot = np.array([b[3] for b in births])
+    at = i + side                                  # where the child is
+    other = i + 1 - side
+    rows_ = np.arange(len(births))
+    k_parent = slot_map[at, parent_slot]           # solver slot of the parent beside the child
+    lo_v, hi_v = values[other].astype(float), values[at].astype(float)   # lo: no child
+    u_lo = _cartesian(states, (other, _parent_on_other(states, at, other, k_parent)))
+    u_hi = _cartesian(states, (at, k_parent))
+    det_lo = np.sign(_det(model, flow_at, u_lo, lo_v))
+    det_hi = np.sign(_det(model, flow_at, u_hi, hi_v))
+    real = (det_lo != det_hi) & (det_lo != 0) & (det_hi != 0)
+    for _ in range(BRANCH_POINT_STEPS):
+        mid = 0.5 * (lo_v + hi_v)
+        st = solver(flow_at(mid))
+        a = np.stack([np.asarray(getattr(st, n), float) for n in ("a1", "theta1", "a2", "theta2")], -1)
+        u = cartesian(a)                                                   # (M, K, n)
+        d = np.linalg.norm(u - 0.5 * (u_lo + u_hi)[:, None], axis=-1)
+        d = np.where(np.isfinite(d), d, np.inf)
+        k = np.argmin(d, axis=1)
+        um = u[rows_, k]
+        ok = np.isfinite(d[rows_, k]) & real
+        sm = np.sign(_det(model, flow_at, np.where(ok[:, None], um, u_lo), mid))
+        like_lo = ok & (sm == det_lo)
+        like_hi = ok & (sm == det_hi)
+        lo_v, u_lo = np.where(like_lo, mid, lo_v), np.where(like_lo[:, None], um, u_lo)
+        hi_v, u_hi = np.where(like_hi, mid, hi_v), np.where(like_hi[:, None], um, u_hi)
+        real &= like_lo | like_hi
+    value = 0.5 * (lo_v + hi_v)
+    u = 0.5 * (u_lo + u_hi)
+    span = np.abs(values[i + 1] - values[i])
+    converged = real & (np.abs(hi_v - lo_v) <= 1e-12 * np.maximum(span, np.abs(value)))
+    residual = np.max(np.abs(model.rhs(u, flow_at(value))), axis=1)
+    pol = polar(u)
+    direction = np.sign(values[-1] - values[0]) or 1.0
+    out = []
+    for j in np.flatnonzero(real):
+        out.append(BranchPoint(value=float(value[j]), a1=float(pol[j, 0]), a2=float(pol[j, 2]),
+                               theta1=float(pol[j, 1]), theta2=float(pol[j, 3]),
+                               parent=int(label[at[j], parent_slot[j]]),
+                               child=int(label[at[j], child_slot[j]]),
+                               side=int(direction if side[j] == 1 else -direction),
+                               interval=int(i[j]), converged=bool(converged[j]),
+                               residual=float(residual[j])))
+    return tuple(out)
+
+
+def _parent_on_other(states, at, other, k_at):
+    """Solver slot of the parent at the value without the child: the root nearest to it."""
+    u_at = _cartesian(states, (at, k_at))
+    a = np.stack([np.asarray(getattr(states, n), float)[other] for n in ("a1", "theta1", "a2", "theta2")], -1)
+    d = np.linalg.norm(cartesian(a) - u_at[:, None], axis=-1)
+    return np.argmin(np.where(np.isfinite(d), d, np.inf), axis=1)
+
+
+def _det(model, flow_at, u, p):
+    return np.linalg.det(model.jacobian(u, flow_at(np.asarray(p, float))))
+
+
 # --------------------------------------------------------------------------- beside the folds
 
 #: Bisection steps that bracket a stability change between a fold and the grid value next to it
@@ -302,8 +407,12 @@ def beside_folds(model, flow_at, values, view, pairs, folds, solver) -> np.ndarr
 
 # --------------------------------------------------------------------------- stability changes
 
-def stability_changes(values, view, slot_map, label, connection, folds, flow_at, solver):
-    """Every StabilityChange along the branches ``label`` (and at the folds), sorted by value."""
+def stability_changes(values, view, slot_map, label, connection, folds, flow_at, solver,
+                      branch_points=()):
+    """Every StabilityChange along the branches ``label`` (and at the folds), sorted by value.
+
+    A change of kind ``branch-point`` at one of ``branch_points`` (same parent, same
+    interval) takes its refined place and names its child as ``other``."""
     stable = np.asarray(view.stable, bool)
     increasing = values[-1] > values[0]
     det_sign = np.sign(determinant(view))
@@ -337,14 +446,20 @@ def stability_changes(values, view, slot_map, label, connection, folds, flow_at,
         okn = (np.asarray(near.count) == n_at) & same_slot
         a1 = np.where(okn, np.asarray(near.a1)[rows, orig], view.a1[ii, kk])
         a2 = np.where(okn, np.asarray(near.a2)[rows, orig], view.a2[ii, kk])
+        at_bp = {(bp.parent, bp.interval): bp for bp in branch_points}
         for j in range(ii.size):
             before, after = bool(stable[ii[j], kk[j]]), bool(stable[ii[j] + 1, k2[j]])
             if not increasing:
                 before, after = after, before
-            changes.append(StabilityChange(value=float(mid[j]), a1=float(a1[j]), a2=float(a2[j]),
-                                           branch=int(label[ii[j], kk[j]]), kind=str(kinds[j]),
-                                           stable_before=before, stable_after=after, other=-1,
-                                           refined=bool(okn[j])))
+            change = StabilityChange(value=float(mid[j]), a1=float(a1[j]), a2=float(a2[j]),
+                                     branch=int(label[ii[j], kk[j]]), kind=str(kinds[j]),
+                                     stable_before=before, stable_after=after, other=-1,
+                                     refined=bool(okn[j]))
+            bp = at_bp.get((change.branch, int(ii[j])))
+            if bp is not None and change.kind == "branch-point":
+                change = replace(change, value=bp.value, a1=bp.a1, a2=bp.a2, other=bp.child,
+                                 refined=bp.converged)
+            changes.append(change)
     ends = _branch_stability_at_ends(label, stable)
     increasing = values[-1] > values[0]
     for fold in folds:

@@ -192,9 +192,12 @@ def _sweep_layout(result, scene=None):
     nb = max(max(s.n_branches for s in sweeps), 0)
     nf = max(len(s.folds) for s in sweeps)
     nc = max(len(s.changes) for s in sweeps)
+    nbp = max(len(s.branch_points) for s in sweeps)
     scales = [(fam.parameter, fam.values, None)] if fam else []
     scales += [(p, s0.values, None), ("branch", np.arange(nb), None), ("fold", np.arange(nf), None),
                ("change", np.arange(nc), None)]
+    if nbp:
+        scales.append(("branch_point", np.arange(nbp), None))
 
     def stack(fn, shape, fill, dtype=float):
         out = np.full((len(sweeps),) + shape, fill, dtype=dtype)
@@ -232,6 +235,22 @@ def _sweep_layout(result, scene=None):
                    lead + ("fold",), {"long_name": "+1: the branches exist above the fold value, -1: below"}))
     arrays.append(("fold_converged", stack(lambda s: [f.converged for f in s.folds], (nf,), 0, np.int8),
                    lead + ("fold",), {**FLAG, "long_name": "Newton on (f = 0, det J = 0) converged"}))
+    if nbp:
+        for name in ("value", "a1", "a2", "theta1", "theta2"):
+            arrays.append((f"bp_{p}" if name == "value" else f"bp_{name}",
+                           stack(lambda s: [getattr(b, name) for b in s.branch_points], (nbp,), np.nan),
+                           lead + ("branch_point",), {"long_name": f"{name} at the branch point (BP)"}))
+        for name, desc in (("parent", "branch that goes on through the branch point"),
+                           ("child", "branch born at the branch point")):
+            arrays.append((f"bp_{name}", stack(lambda s: [getattr(b, name) for b in s.branch_points],
+                                               (nbp,), -1, np.int64), lead + ("branch_point",),
+                           {"long_name": desc}))
+        arrays.append(("bp_side", stack(lambda s: [b.side for b in s.branch_points], (nbp,), 0, np.int8),
+                       lead + ("branch_point",),
+                       {"long_name": "+1: the child exists above the branch point, -1: below"}))
+        arrays.append(("bp_converged", stack(lambda s: [b.converged for b in s.branch_points], (nbp,), 0,
+                                             np.int8), lead + ("branch_point",),
+                       {**FLAG, "long_name": "bisection on det J along the parent reached rounding"}))
     arrays.append((f"change_{p}", stack(lambda s: [c.value for c in s.changes], (nc,), np.nan),
                    lead + ("change",), {"long_name": "parameter value of a stability change"}))
     for name in ("a1", "a2"):

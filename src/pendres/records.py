@@ -210,6 +210,12 @@ def _change_record(c) -> dict:
             "stable_after": c.stable_after, "refined": c.refined}
 
 
+def _branch_point_record(b) -> dict:
+    return {"value": b.value, "a1": b.a1, "a2": b.a2, "theta1": b.theta1, "theta2": b.theta2,
+            "label": b.label, "parent": b.parent, "child": b.child, "side": b.side,
+            "converged": b.converged, "residual": b.residual}
+
+
 def _sweep_record(s, scene=None) -> dict:
     """Every requested point with its roots (the points a refined grid inserted are in the
     HDF5 file, flagged ``requested = 0``), folds and stability changes (found on the
@@ -231,6 +237,7 @@ def _sweep_record(s, scene=None) -> dict:
     out = {"parameter": s.parameter, **{k: v for k, v in s.fixed.items()},
            "n_branches": s.n_branches, "refined_points": int(np.sum(~requested)), "points": points,
            "folds": [_fold_record(f) for f in s.folds],
+           "branch_points": [_branch_point_record(b) for b in s.branch_points],
            "stability_changes": [_change_record(c) for c in s.changes]}
     if s.hopf is not None:
         out.update(_cycles_record(s))
@@ -303,10 +310,19 @@ def _sweep_summary(result, scene=None) -> str:
             lines.append(f"    {p} = {f.value:.10g}  a1 = {f.a1:.6g}  a2 = {f.a2:.6g}  "
                          f"branches {f.branches[0]}, {f.branches[1]} (exist {'above' if f.side > 0 else 'below'})"
                          + ("" if f.converged else "  [not refined]"))
+        if s.branch_points:
+            lines.append(f"  branch points (BP): {len(s.branch_points)}")
+        for b in s.branch_points:
+            lines.append(f"    {p} = {b.value:.10g}  a1 = {b.a1:.6g}  a2 = {b.a2:.6g}  branch {b.child} "
+                         f"leaves branch {b.parent} (exists {'above' if b.side > 0 else 'below'})"
+                         + ("" if b.converged else "  [not refined]"))
         lines.append(f"  stability changes: {len(s.changes)}")
         for c in s.changes:
             if c.kind == "fold":
                 what = f"stable branch {c.branch} meets unstable branch {c.other}"
+            elif c.kind == "branch-point" and c.other >= 0:
+                what = (f"branch {c.branch}: {'stable' if c.stable_before else 'unstable'} -> "
+                        f"{'stable' if c.stable_after else 'unstable'}; branch {c.other} branches off")
             else:
                 what = (f"branch {c.branch}: {'stable' if c.stable_before else 'unstable'} -> "
                         f"{'stable' if c.stable_after else 'unstable'}")

@@ -27,7 +27,8 @@ from . import interrupt
 from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
-from .folds import Fold, StabilityChange, fold_end, gather, refine_folds, stability_changes
+from .folds import (BranchPoint, Fold, StabilityChange, fold_end, gather, refine_branch_points,
+                    refine_folds, stability_changes)
 from .params import DEPENDENT, SWEEPABLE, Params
 
 if TYPE_CHECKING:
@@ -156,6 +157,7 @@ class Sweep:
     requested: np.ndarray | None = None  # (N,) bool: value asked for (False: inserted by refinement)
     hopf: tuple | None = None   # folds.HopfPoint, refined, with l1 (None: cycles not asked for)
     cycles: tuple | None = None  # cycles.branch.CycleBranch born at those Hopf points
+    branch_points: tuple[BranchPoint, ...] = ()   # where a branch is born at a state of another
 
     @property
     def n_branches(self) -> int:
@@ -201,9 +203,17 @@ class Sweep:
         """
         arrays = self.branch_arrays()
         by_end = _fold_ends(self)
+        born = _branch_point_ends(self)
         lines = []
         for curve in self.curves():
             v, a1, a2, st = [], [], [], []
+            b0, rev0 = curve[0]
+            bp = born.get((b0, "stop" if rev0 else "start"))
+            if bp is not None:      # a branch born at a branch point starts there
+                col = np.flatnonzero(np.isfinite(arrays["a1"][:, b0]))
+                first = col[-1] if rev0 else col[0]
+                v.append([bp.value]); a1.append([bp.a1]); a2.append([bp.a2])
+                st.append([bool(arrays["stable"][first, b0])])
             for pos, (b, rev) in enumerate(curve):
                 idx = np.flatnonzero(np.isfinite(arrays["a1"][:, b]))
                 if rev:
@@ -219,9 +229,20 @@ class Sweep:
                     st.append([st[-1][-1] if len(st[-1]) else False])
                 if closing:   # a closed curve (isola): back to its first point
                     v.append(v[0][:1]); a1.append(a1[0][:1]); a2.append(a2[0][:1]); st.append(st[0][:1])
+            b1, rev1 = curve[-1]
+            bp = born.get((b1, "start" if rev1 else "stop"))
+            if bp is not None and len(v[-1]):      # ... or ends there
+                v.append([bp.value]); a1.append([bp.a1]); a2.append([bp.a2]); st.append(st[-1][-1:])
             lines.append(tuple(np.concatenate(x) for x in (v, a1, a2, st)))
         return lines
 
+
+
+def _branch_point_ends(sweep: Sweep) -> dict:
+    """(child branch, 'start'|'stop') -> the BranchPoint at that end of it."""
+    increasing = sweep.values[-1] > sweep.values[0]
+    return {(b.child, "start" if (b.side > 0) == increasing else "stop"): b
+            for b in sweep.branch_points}
 
 
 def _fold_ends(sweep: Sweep) -> dict:
@@ -381,11 +402,12 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     connection = connect(view.a1, view.a2, present)
     label = label_branches(present, connection)
     folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
-    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver)
+    bps = refine_branch_points(model, flow_at, values, states, slot, label, connection.births, solver)
+    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver, bps)
     ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
                  folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
-                 model=model.name, requested=requested)
+                 model=model.name, requested=requested, branch_points=bps)
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,5 @@
 """Figs. 4-6: amplitudes a1 and a2 against the swept parameter (stable branches solid,
-unstable dashed, folds and Hopf points marked; cycle branches as the band between the
+unstable dashed, folds, branch points and Hopf points marked; cycle branches as the band between the
 min and max amplitude over the orbit, special points marked), families overlaid, and the
 two-parameter maps of the number of steady and stable states."""
 
@@ -38,6 +38,10 @@ def _draw_sweep(axes, s, color, label=None):
         fv = [f.value for f in s.folds]
         for ax, name in zip(axes, ("a1", "a2")):
             ax.plot(fv, [getattr(f, name) for f in s.folds], "o", mfc="white", mec=color, ms=5)
+    if s.branch_points:     # AUTO's BP, where a branch leaves its parent
+        for ax, name in zip(axes, ("a1", "a2")):
+            ax.plot([b.value for b in s.branch_points], [getattr(b, name) for b in s.branch_points],
+                    "v", mfc="white", mec=color, ms=6)
     hopf = [c for c in s.changes if c.kind == "hopf"]
     if hopf:
         for ax, name in zip(axes, ("a1", "a2")):
@@ -92,6 +96,8 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
             Line2D([], [], color="gray", ls="--", label="unstable"),
             Line2D([], [], color="gray", ls="", marker="o", mfc="white", label="fold"),
             Line2D([], [], color="gray", ls="", marker="^", label="Hopf")]
+    if any(s.branch_points for s in sweeps):
+        keys.append(Line2D([], [], color="gray", ls="", marker="v", mfc="white", label="branch point"))
     if any(s.cycles for s in sweeps):
         keys.append(Line2D([], [], color="tab:orange", ls="-", label="cycle: min/max amplitude"))
         kinds = {sp.kind for s in sweeps for br in s.cycles for sp in br.special} - {"hopf"}
