@@ -45,8 +45,13 @@ The sign of a = <w, B(v, v)> depends on the orientation of w, which no rule fixe
 curve; psi = a (w . v)(v . y') / |y'| with unit v, w and y' the state part of the curve's
 tangent is invariant under v -> -v and w -> -w and continuous. Its other zeros (w . v = 0
 at a Bogdanov-Takens point, v . y' = 0) are told apart at the located point. Every zero
-is classified on the eigenvalues there (a zero-Hopf test zero with a real pair is a neutral
-saddle, not a point; l1 through a pole at a zero-Hopf point is not a generalised Hopf point).
+is classified on what defines the point, read from the eigenvalues there at the resolution
+the location allows (:data:`RESOLVE`): a zero-Hopf point needs a simple zero and a pair
++-i omega with omega > RESOLVE |J| (the fold's zero-Hopf test also vanishes at a
+Bogdanov-Takens point, whose split double zero is no such pair, and at neutral saddles);
+l1 through a pole at a zero-Hopf point is not a generalised Hopf point; points of any
+kinds closer than SAME are one. A test function has no sign below its rounding level
+(:data:`SIGN_TOL`), so one that vanishes identically reports nothing.
 The cusp's normal-form coefficient c = <w, C(v,v,v) + 3 B(v, h)> / 6, J h = -B(v, v),
 <w, v> = 1 (Kuznetsov, Elements of Applied Bifurcation Theory, sec. 8.2) is reported.
 
