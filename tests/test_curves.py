@@ -397,8 +397,9 @@ def test_a_split_double_zero_is_a_bogdanov_takens_point_never_a_zero_hopf_point(
 def test_undamped_flow_has_no_codim2_points_on_its_folds_and_no_warnings():
     """With c1 = c2 = 0 the slow flow conserves phase volume (trace J = 0): the zero of a
     fold is always double and c_3 vanishes identically, so its rounding changes sign at
-    random -- 9 'BT points' and a divide-by-zero warning before. The test functions have no
-    sign below their rounding level (C.SIGN_TOL), and nothing divides by trace J = 0."""
+    random -- 9 'BT points', 5 ZH, 4 GH and 3 HH, and a divide-by-zero warning before. The test
+    functions have no sign below their rounding level (C.SIGN_TOL), and nothing divides by
+    trace J = 0."""
     import warnings
     from pendres.config import load_scene
     from conftest import ROOT
@@ -407,4 +408,5 @@ def test_undamped_flow_has_no_codim2_points_on_its_folds_and_no_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         curves = C.find_curves(scene.params, scene.coefficients, "sigma2", (-0.1, 0.0), "f2", (0.001, 0.01))
     assert [c.kind for c in curves.curves].count("fold") == 1
-    assert not [p for p in curves.points if p.kind in ("bogdanov-takens", "zero-hopf", "cusp")]
+    # l1 of its Hopf points is 1e-18 of the size of its terms: zero, not a sign change (GH)
+    assert curves.points == ()

@@ -427,7 +427,7 @@ def _tests(ext: _Extended, kind: str, lyapunov: Callable | None):
             y, q, J = parts(z)
             if _hopf_pair(J)[2] <= 0:
                 return np.nan
-            return _l1(field, y, q, J, lyapunov)
+            return _l1(field, y, q, J, lyapunov, signed=True)
         tests["generalised-hopf"] = gh
     return tests
 
@@ -522,14 +522,19 @@ def _classify(ext: _Extended, curve_kind: str, name: str, z, converged: bool, cu
 
 # --------------------------------------------------------------------------- continuation
 
-def _l1(field: VectorField, y, q, J, lyapunov) -> float:
+def _l1(field: VectorField, y, q, J, lyapunov, signed: bool = False) -> float:
     """First Lyapunov coefficient at (y, q); for a cubic field with the multilinear forms
-    of :mod:`pendres.normal_form` at one step (exact there), else as ``lyapunov`` chooses."""
+    of :mod:`pendres.normal_form` at one step (exact there), else as ``lyapunov`` chooses.
+    ``signed``: NaN where l1 is zero to rounding (below SIGN_TOL of the size of its terms)."""
     f = field.at(q)
-    from .normal_form import _bilinear, _trilinear, first_lyapunov
+    from .normal_form import _bilinear, _trilinear, first_lyapunov, lyapunov_scale
     if field.cubic and lyapunov is first_lyapunov:
         h = 1e-2 * max(1.0, float(np.max(np.abs(y))))
-        return float(lyapunov(f, y, J, h=h, B=_bilinear(f, y, h), C=_trilinear(f, y, h)))
+        B, C = _bilinear(f, y, h), _trilinear(f, y, h)
+        l1 = float(lyapunov(f, y, J, h=h, B=B, C=C))
+        if signed and abs(l1) <= SIGN_TOL * lyapunov_scale(f, y, J, h=h, B=B, C=C):
+            return np.nan
+        return l1
     return float(lyapunov(f, y, J))
 
 

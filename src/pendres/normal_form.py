@@ -104,8 +104,15 @@ def first_lyapunov(f: Callable, y0, J=None, *, h: float | None = None,
     return (4.0 * l_h - l_2h) / 3.0
 
 
+def lyapunov_scale(f: Callable, y0, J, *, h: float, B: Callable, C: Callable) -> float:
+    """The size l1 is made of: the sum of the magnitudes of the three terms of
+    :func:`_first_lyapunov` over 2 omega. l1 far below it is zero to rounding (an undamped
+    flow, whose Hopf points are all degenerate, has l1 ~ 1e-18 of it)."""
+    return _first_lyapunov(f, y0, J, h=h, B=B, C=C, scale=True)
+
+
 def _first_lyapunov(f: Callable, y0, J=None, *, h: float,
-                    B: Callable | None = None, C: Callable | None = None) -> float:
+                    B: Callable | None = None, C: Callable | None = None, scale: bool = False) -> float:
     """First Lyapunov coefficient l1 of y' = f(y) at the Hopf point y0.
 
     ``f(y) -> (n,)`` at the bifurcation parameter; ``J`` its Jacobian at y0 (by
@@ -137,10 +144,12 @@ def _first_lyapunov(f: Callable, y0, J=None, *, h: float,
     qb = np.conj(q)
     b_qqb = B(q, qb)
     b_qq = B(q, q)
-    term = (np.vdot(p, C(q, q, qb))
-            - 2.0 * np.vdot(p, B(q, np.linalg.solve(A, b_qqb)))
-            + np.vdot(p, B(qb, np.linalg.solve(2j * omega * np.eye(n) - A, b_qq))))
-    return float(term.real / (2.0 * omega))
+    terms = (np.vdot(p, C(q, q, qb)),
+             -2.0 * np.vdot(p, B(q, np.linalg.solve(A, b_qqb))),
+             np.vdot(p, B(qb, np.linalg.solve(2j * omega * np.eye(n) - A, b_qq))))
+    if scale:
+        return float(sum(abs(t) for t in terms) / (2.0 * omega))
+    return float(sum(terms).real / (2.0 * omega))
 
 
 def bialternate(J) -> np.ndarray:
