@@ -397,7 +397,7 @@ def test_a_split_double_zero_is_a_bogdanov_takens_point_never_a_zero_hopf_point(
 def test_undamped_flow_has_no_codim2_points_on_its_folds_and_no_warnings():
     """With c1 = c2 = 0 the slow flow conserves phase volume (trace J = 0): the zero of a
     fold is always double and c_3 vanishes identically, so its rounding changes sign at
-    random -- 9 'BT points', 5 ZH, 4 GH and 3 HH, and a divide-by-zero warning before. The test
+    random -- 9 'BT points', 3 ZH, 4 GH and 3 HH, and a divide-by-zero warning before. The test
     functions have no sign below their rounding level (C.SIGN_TOL), and nothing divides by
     trace J = 0."""
     import warnings
