@@ -299,6 +299,7 @@ def refine_branch_points(model, flow_at, values, states, slot_map, label, births
     det_lo = np.sign(_det(model, flow_at, u_lo, lo_v))
     det_hi = np.sign(_det(model, flow_at, u_hi, hi_v))
     real = (det_lo != det_hi) & (det_lo != 0) & (det_hi != 0)
+    active = real.copy()
     for _ in range(BRANCH_POINT_STEPS):
         mid = 0.5 * (lo_v + hi_v)
         st = solver(flow_at(mid))
@@ -308,17 +309,17 @@ def refine_branch_points(model, flow_at, values, states, slot_map, label, births
         d = np.where(np.isfinite(d), d, np.inf)
         k = np.argmin(d, axis=1)
         um = u[rows_, k]
-        ok = np.isfinite(d[rows_, k]) & real
+        ok = np.isfinite(d[rows_, k]) & active
         sm = np.sign(_det(model, flow_at, np.where(ok[:, None], um, u_lo), mid))
         like_lo = ok & (sm == det_lo)
         like_hi = ok & (sm == det_hi)
         lo_v, u_lo = np.where(like_lo, mid, lo_v), np.where(like_lo[:, None], um, u_lo)
         hi_v, u_hi = np.where(like_hi, mid, hi_v), np.where(like_hi[:, None], um, u_hi)
-        real &= like_lo | like_hi
+        active &= like_lo | like_hi          # a midpoint like neither: the bracket so far
     value = 0.5 * (lo_v + hi_v)
     u = 0.5 * (u_lo + u_hi)
     span = np.abs(values[i + 1] - values[i])
-    converged = real & (np.abs(hi_v - lo_v) <= 1e-12 * np.maximum(span, np.abs(value)))
+    converged = active & (np.abs(hi_v - lo_v) <= 1e-12 * np.maximum(span, np.abs(value)))
     residual = np.max(np.abs(model.rhs(u, flow_at(value))), axis=1)
     pol = polar(u)
     direction = np.sign(values[-1] - values[0]) or 1.0

@@ -404,7 +404,12 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
     bps = refine_branch_points(model, flow_at, values, states, slot, label, connection.births, solver)
     changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver, bps)
-    ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
+    # lone roots that end: the singles, and the births that are no branch point
+    ends = [(i + side, int(label[i + side, k])) for i, side, k in connection.singles]
+    at_bp = {(b.interval, b.child) for b in bps}
+    ends += [(i + side, int(label[i + side, k])) for i, side, _, k in connection.births
+             if (i, int(label[i + side, k])) not in at_bp]
+    ends = tuple(sorted(ends))
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
                  folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
                  model=model.name, requested=requested, branch_points=bps)
