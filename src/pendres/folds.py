@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .kinds import CHANGE_KINDS, HOPF_KINDS  # noqa: F401  (the kinds this module produces)
+from .kinds import CHANGE_KINDS, HOPF_KINDS, LABELS  # noqa: F401  (the kinds this module produces)
 from .models.base import cartesian, polar
 
 #: Bisection steps that bracket a fold or a stability change before it is polished.
@@ -81,7 +81,9 @@ class BranchPoint:
     converged: bool         # bisection on the sign of det J along the parent reached rounding
     residual: float         # max |f| at the reported point
 
-    label = "BP"
+    @property
+    def label(self) -> str:
+        return LABELS["branch-point"]
 
 
 def fold_end(fold: Fold, increasing: bool) -> str:
