@@ -35,6 +35,7 @@ FAST = {
     "map": ["map", CFG / "fig6.yaml", "--x-num", "4", "--y-num", "3"],
     "map-curves": ["map", CFG / "fig6.yaml", "--x-num", "4", "--y-num", "3", "--curves"],
     "curves": ["curves", CFG / "fig6.yaml"],
+    "internal12-sweep": ["sweep", CFG / "internal12_saturation.yaml", "--num", "11"],   # branch points
 }
 SLOW = {
     "compare": ["modulate", CFG / "fig2.yaml", "--set", "time.end=200", "--compare"],
@@ -99,7 +100,8 @@ def test_the_table_knows_prefixed_names():
 
 #: sigma1 as each shipped scene writes it (px = 1 + sigma1 in the record; px - 1 would give
 #: e.g. -0.0050000000000000044 for fig3 and fig5)
-SIGMA1 = {"fig2": -0.02, "fig3": -0.005, "fig4": -0.005, "fig5": -0.005, "fig6": -0.01}
+SIGMA1 = {"fig2": -0.02, "fig3": -0.005, "fig4": -0.005, "fig5": -0.005, "fig6": -0.01,
+          "internal12_saturation": 0.0}
 
 
 @pytest.mark.parametrize("kind", sorted(FAST))
