@@ -89,8 +89,11 @@ class Documented:
 
 
 def _steps(line: str) -> list[str]:
-    """``a && b`` -> the steps that are commands of the toolkit."""
-    return [s.strip() for s in line.split("&&") if s.strip() and not s.strip().startswith(_NOT_STEPS)]
+    """``a && b`` -> the steps that are commands of the toolkit (``VAR=value`` prefixes, an
+    environment for the step, do not change what it is)."""
+    def command(step):
+        return re.sub(r"^(\w+=\S*\s+)+", "", step.strip())
+    return [s.strip() for s in line.split("&&") if s.strip() and not command(s).startswith(_NOT_STEPS)]
 
 
 def documented_commands() -> list[Documented]:
