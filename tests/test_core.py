@@ -157,12 +157,12 @@ def test_make_stepper_refuses_bad_requests():
         ig.make_stepper(oscillator_rhs, 2, "dopri5", extrema=True)
 
 
-def test_fingerprints_separate_term_combinations():
-    from pendres import ode
-    a = ig.fingerprint(ode.make_rhs((True,) * 6))
-    b = ig.fingerprint(ode.make_rhs((False,) * 6))
-    assert a != b and "make_rhs" in a
-    assert ig.fingerprint(M.slow_rhs) != a
+def test_fingerprints_separate_right_hand_sides():
+    from pendres import ode, ode_sweep
+    a = ig.fingerprint(ode.rhs_kernel)
+    assert "rhs_kernel" in a
+    others = {ig.fingerprint(f) for f in (M.slow_rhs, ode_sweep.ramp_px_rhs, ode_sweep.ramp_p2_rhs)}
+    assert a not in others and len(others) == 3
 
 
 # --- numba's on-disk cache ----------------------------------------------------------
@@ -175,7 +175,7 @@ sc = load_scene(sys.argv[1], ["time.end=20"])
 simulate_scene(sc)
 M.modulate_scene(sc)
 out = {}
-for name, k in (("full", ig.get_kernel("dop853", ode.term_flags(sc.params))),
+for name, k in (("full", ig.get_kernel("dop853")),
                 ("slow", ig.make_stepper(M.slow_rhs, 4, M.SLOW_METHOD))):
     out[name] = [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
 print(json.dumps(out))

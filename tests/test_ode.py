@@ -1,28 +1,15 @@
 """The compiled right-hand side of eqs. (13)-(14) against an independent NumPy
-transcription (conftest.full_ode_rhs), and the compile-out of absent terms."""
+transcription (conftest.full_ode_rhs), and the skipping of absent terms."""
 
 from __future__ import annotations
 
-import functools
-import re
-from collections import Counter
-
 import numpy as np
 import pytest
-from numba import njit
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pendres import ode
 from pendres.params import Params
-
-@functools.lru_cache(maxsize=None)
-def uncached(flags):
-    """The same specialised kernel compiled afresh (cached code cannot be inspected)."""
-    kern = njit(ode.make_rhs(flags).py_func)
-    kern.compile("(float64, float64[::1], float64[::1], float64[::1])")
-    return kern
-
 
 finite = dict(allow_nan=False, allow_infinity=False)
 amp = st.one_of(st.just(0.0), st.floats(1e-4, 0.5, **finite))
@@ -61,45 +48,41 @@ def test_param_array_follows_param_order():
                ry=0.06, py=1.4)
     arr = ode.param_array(p)
     assert [arr[i] for i in range(11)] == [getattr(p, k) for k in ode.PARAM_ORDER]
-    assert ode.term_flags(p) == (True,) * 6
-    assert ode.term_flags(Params(w=0.3)) == (False,) * 6
+
+
+#: the frequency of each forcing term (dampings have none)
+_FREQUENCY = {"rx": "px", "ry": "py", "f1": "p1", "f2": "p2"}
 
 
 @pytest.mark.parametrize("term", ode.TERMS)
-def test_absent_terms_are_compiled_out(term):
-    """A kernel specialised without a term ignores that parameter's value, and
-    its machine code calls fewer trigonometric functions."""
-    flags_on = (True,) * 6
-    flags_off = tuple(name != term for name in ode.TERMS)
+def test_absent_terms_are_skipped(reference_rhs, term):
+    """A term with zero amplitude is not evaluated at all (its frequency may be NaN:
+    no trigonometric call is made) and changes nothing; with its amplitude it does
+    contribute. One compiled right-hand side serves every combination of terms."""
     p = np.array([0.23, 0.1, 0.2, 0.3, 1.7, 0.4, 0.3, 0.5, 0.9, 0.6, 7.3])
     y = np.array([0.1, 0.2, 0.3, 0.4])
     t = 1.234
-    full, reduced = np.empty(4), np.empty(4)
-    ode.make_rhs(flags_off)(t, y, p, reduced)
+    k = ode.PARAM_ORDER.index(term)
+    full, without, poisoned = np.empty(4), np.empty(4), np.empty(4)
+    ode.rhs_kernel(t, y, p, full)
     p_zero = p.copy()
-    p_zero[ode.PARAM_ORDER.index(term)] = 0.0
-    ode.make_rhs(flags_on)(t, y, p_zero, full)
-    np.testing.assert_allclose(reduced, full, rtol=1e-15, atol=1e-15)
-    ode.make_rhs(flags_on)(t, y, p, full)
-    assert not np.allclose(reduced, full)  # with its amplitude the term does contribute
-
-    def trig_calls(flags):
-        kern = uncached(flags)
-        ir = kern.inspect_llvm(kern.signatures[0])
-        return sum(1 for c in re.findall(r"call [^@\n]*@([\w.]+)\(", ir) if "sin" in c or "cos" in c)
-
-    # rx, ry, f1, f2 each bring one time-dependent trig call; damping brings none
-    expected_drop = 0 if term in ("c1", "c2") else 1
-    assert trig_calls(flags_on) - trig_calls(flags_off) == expected_drop
+    p_zero[k] = 0.0
+    ode.rhs_kernel(t, y, p_zero, without)
+    assert not np.allclose(without, full)   # with its amplitude the term does contribute
+    if term in _FREQUENCY:
+        p_nan = p_zero.copy()
+        p_nan[ode.PARAM_ORDER.index(_FREQUENCY[term])] = np.nan
+        ode.rhs_kernel(t, y, p_nan, poisoned)
+        np.testing.assert_array_equal(poisoned, without)   # bitwise: never evaluated
+    # the independent transcription without the term (conftest.full_ode_rhs)
+    params = Params(**{name: float(v) for name, v in zip(ode.PARAM_ORDER, p_zero)})
+    want = reference_rhs(params)(t, y)
+    np.testing.assert_allclose(without, want, rtol=1e-13, atol=1e-15)
 
 
-def test_all_terms_off_keeps_only_the_angle_trigonometry():
-    kern = uncached((False,) * 6)
+def test_all_terms_off_is_the_pendulum_equation():
     out = np.empty(4)
-    ir = kern.inspect_llvm(kern.signatures[0])
-    ode.make_rhs((False,) * 6)(0.0, np.array([0.0, 0.0, 0.5, 0.0]), ode.param_array(Params(w=0.5)), out)
-    calls = Counter(c for c in re.findall(r"call [^@\n]*@([\w.]+)\(", ir) if "sin" in c or "cos" in c)
-    assert sum(calls.values()) == 2  # sin(phi/2), cos(phi/2)
+    ode.rhs_kernel(0.0, np.array([0.0, 0.0, 0.5, 0.0]), ode.param_array(Params(w=0.5)), out)
     # pendulum equation alone: phi'' = -w^2 sin(phi), z'' = -w^2 (1 - cos phi)
     np.testing.assert_allclose(out, [0.0, -0.25 * (1 - np.cos(0.5)), 0.0, -0.25 * np.sin(0.5)],
                                rtol=1e-15)

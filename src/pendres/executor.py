@@ -8,11 +8,15 @@ the records, never from a worker's state).
 
 * ``jobs=1``: in this process, one after the other;
 * ``jobs=N`` (default: the machine's cores): a local pool of N worker
-  processes; each worker runs ``warm`` once when it starts (import pendres,
-  load the compiled kernels), not once per task;
+  processes; ``warm`` runs first in the calling process (so a kernel missing
+  from numba's cache is compiled once, not by every worker), then once in each
+  worker when it starts (import pendres, load the compiled kernels), never once
+  per task;
 * ``scheduler="tcp://HOST:PORT"``: the tasks go to a Dask distributed cluster
   (the optional extra ``cluster``: ``pip install '.[cluster]'``); ``warm`` is
-  registered as a worker plugin, so each Dask worker runs it once as well.
+  registered as a worker plugin, so each Dask worker runs it once as well (a
+  worker whose machine has no warm cache compiles once; ``pendres warmup`` on
+  the workers' machines or shared file system avoids even that).
 
 ``progress(done, total)`` is called after each finished task (in the calling
 process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
@@ -115,6 +119,9 @@ class Executor:
         from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         results = [None] * len(tasks)
+        # compile (or load) the kernels here first: the workers then load them from the
+        # disk cache (or inherit them when forked) instead of each compiling its own
+        _call_warm(self.warm)
         pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), initializer=_call_warm,
                                    initargs=(self.warm,))
         try:

@@ -12,8 +12,7 @@ initial step selection (Hairer, Norsett & Wanner, Sec. II.4):
 
 The right-hand side is a compiled function ``rhs(t, y, p, out)`` over an
 n-dimensional state (``y``, ``out`` shape (n,), ``p`` its parameter array):
-the full ODE (13)-(14) (``ode.make_rhs``, one specialisation per set of
-present terms) or the slow flow (44)-(47) (``modulation.slow_rhs``).
+the full ODE (13)-(14) (``ode.rhs_kernel``) or the slow flow (44)-(47) (``modulation.slow_rhs``).
 :func:`make_stepper` compiles one chunk kernel per (method, rhs, extrema
 scanning, domain test). The stepper is assembled from inline helpers -- stage
 input, error norm, dense output, extrema scanning -- so each piece is written
@@ -56,7 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 from . import ode
 from .status import Status, describe
@@ -586,9 +585,9 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
     return kern
 
 
-def get_kernel(method: str, flags: tuple):
-    """The full ODE's chunk kernel for ``method`` and the term flags (memoised)."""
-    return make_stepper(ode.make_rhs(flags), 4, method, extrema=True, inside=ode.inside)
+def get_kernel(method: str):
+    """The full ODE's chunk kernel for ``method`` (memoised; one for every scene)."""
+    return make_stepper(ode.rhs_kernel, 4, method, extrema=True, inside=ode.inside)
 
 
 class Stepper:
@@ -699,7 +698,7 @@ class Integrator(Stepper):
                  extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
         if method not in METHOD_IDS:
             raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
-        super().__init__(get_kernel(method, ode.term_flags(params)), ode.param_array(params), y0,
+        super().__init__(get_kernel(method), ode.param_array(params), y0,
                          t0, t_end, rtol=rtol, atol=atol, max_steps=max_steps, extrema=extrema,
                          extrema_buffer=extrema_buffer, steps_per_call=steps_per_call)
 

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 from . import coefficients as _coefficients
 from . import integrate as _rk

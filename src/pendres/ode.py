@@ -15,11 +15,15 @@ are singular where the spring length ``1 + z`` vanishes; the integrator stops
 there.
 
 Parameters travel as one float array ``p`` of shape ``(11,)`` in the order of
-:data:`PARAM_ORDER`. Terms whose amplitude is zero (rx, ry, f1, f2, c1, c2) are
-compiled out: the kernel takes one boolean per term, and the specialised
-kernels built by :func:`make_rhs` (the right-hand sides that the Runge-Kutta
-core in ``integrate.py`` integrates) pass them as compile-time constants, so the dead branches never reach the machine
-code. Each specialisation is cached on disk by numba.
+:data:`PARAM_ORDER`. A term whose amplitude is zero (rx, ry, f1, f2, c1, c2) is
+skipped at run time: its trigonometric call is never made, and the sums are the
+same, operation for operation, as without the term. One compiled right-hand side
+(:func:`rhs_kernel`, integrated by the Runge-Kutta core in ``integrate.py``) so
+serves every scene: one kernel per method to compile and cache, shared by every
+command. (The branches are taken the same way at every step and cost less than
+the timing noise next to the four sines and cosines; compiling one specialisation
+per combination of present terms cost a compile of several seconds per scene
+with another set of terms.)
 """
 
 from __future__ import annotations
@@ -27,11 +31,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 #: Order of the parameter array ``p`` used by every kernel.
 PARAM_ORDER = ("w", "c1", "c2", "f1", "p1", "f2", "p2", "rx", "px", "ry", "py")
-#: The terms that can be compiled out, in the order of the boolean flags.
+#: The terms skipped when their amplitude is zero.
 TERMS = ("rx", "ry", "f1", "f2", "c1", "c2")
 
 W, C1, C2, F1, P1, F2, P2, RX, PX, RY, PY = range(11)
@@ -42,17 +46,14 @@ def param_array(params) -> np.ndarray:
     return np.array([float(getattr(params, name)) for name in PARAM_ORDER])
 
 
-def term_flags(params) -> tuple[bool, ...]:
-    """Which of :data:`TERMS` are present (non-zero amplitude) in ``params``."""
-    return tuple(bool(getattr(params, name) != 0.0) for name in TERMS)
-
-
 @njit(cache=True, inline="always")
-def accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2):
+def accel(t, y, p, out, with_rx, with_f2):
     """Write dy/dt of eqs. (13)-(14) into ``out`` (shape (4,)).
 
-    ``t`` float, ``y`` (4,), ``p`` (11,) in PARAM_ORDER; the six flags say
-    which terms exist. Returns nothing; ``out`` may not alias ``y``.
+    ``t`` float, ``y`` (4,), ``p`` (11,) in PARAM_ORDER. Terms with a zero
+    amplitude are skipped; ``with_rx`` / ``with_f2`` False leave out the support
+    motion rx / the moment f2 whatever their amplitude (the ramped kernels of
+    ``ode_sweep`` put their own). Returns nothing; ``out`` may not alias ``y``.
     """
     z = y[0]
     zd = y[1]
@@ -72,21 +73,21 @@ def accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2):
     pl = -2.0 * zd * phid - w2 * s
     # phi'' * (1+z)^2: the terms of (14) without that factor
     pl2 = 0.0
-    if has_rx:
+    if with_rx and p[RX] != 0.0:
         ax = p[RX] * p[PX] * p[PX] * math.cos(p[PX] * t)
         zdd += ax * c
         pl -= ax * s
-    if has_ry:
+    if p[RY] != 0.0:
         ay = p[RY] * p[PY] * p[PY] * math.sin(p[PY] * t)
         zdd += ay * s
         pl += ay * c
-    if has_f1:
+    if p[F1] != 0.0:
         zdd += p[F1] * math.cos(p[P1] * t)
-    if has_c1:
+    if p[C1] != 0.0:
         zdd -= p[C1] * zd
-    if has_f2:
+    if with_f2 and p[F2] != 0.0:
         pl2 += p[F2] * math.cos(p[P2] * t)
-    if has_c2:
+    if p[C2] != 0.0:
         pl2 -= p[C2] * phid
     out[0] = zd
     out[1] = zdd
@@ -100,27 +101,11 @@ def inside(y):
     return 1.0 + y[0] > 0.0
 
 
-_RHS_CACHE: dict = {}
-
-
-def make_rhs(flags):
-    """A compiled ``rhs(t, y, p, out)`` with the terms in ``flags`` fixed.
-
-    ``flags`` is a 6-tuple of booleans in the order of :data:`TERMS` (see
-    :func:`term_flags`). The flags are closure constants, so the absent terms
-    are removed at compile time; numba caches each specialisation on disk.
-    """
-    key = tuple(bool(f) for f in flags)
-    if key in _RHS_CACHE:
-        return _RHS_CACHE[key]
-    has_rx, has_ry, has_f1, has_f2, has_c1, has_c2 = key
-
-    @njit(cache=True, inline="always")
-    def rhs(t, y, p, out):
-        accel(t, y, p, out, has_rx, has_ry, has_f1, has_f2, has_c1, has_c2)
-
-    _RHS_CACHE[key] = rhs
-    return rhs
+@njit(cache=True, inline="always")
+def rhs_kernel(t, y, p, out):
+    """The compiled right-hand side ``rhs(t, y, p, out)`` of eqs. (13)-(14) that the
+    Runge-Kutta core integrates: ``y``, ``out`` (4,), ``p`` (11,) in PARAM_ORDER."""
+    accel(t, y, p, out, True, True)
 
 
 def rhs(t, y, params) -> np.ndarray:
@@ -129,5 +114,5 @@ def rhs(t, y, params) -> np.ndarray:
     ``params`` is a ``Params``; ``y`` has shape (4,); returns shape (4,).
     """
     out = np.empty(4)
-    make_rhs(term_flags(params))(float(t), np.asarray(y, dtype=float), param_array(params), out)
+    rhs_kernel(float(t), np.asarray(y, dtype=float), param_array(params), out)
     return out

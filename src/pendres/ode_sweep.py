@@ -56,7 +56,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 from . import models, ode
 from . import integrate as _rk
@@ -87,7 +87,7 @@ def ramp_px_rhs(t, y, p, out):
     and t0. psi' = px(t) = p0 + slope (t - t0); the support acceleration
     rx px^2 cos(px t) of (13)-(14) becomes rx (psi'^2 cos psi + psi'' sin psi).
     """
-    ode.accel(t, y, p, out, False, True, True, True, True, True)
+    ode.accel(t, y, p, out, False, True)
     freq = p[R_P0] + p[R_SLOPE] * (t - p[R_T0])
     psi = y[4]
     ax = p[ode.RX] * (freq * freq * math.cos(psi) + p[R_SLOPE] * math.sin(psi))
@@ -104,7 +104,7 @@ def ramp_p2_rhs(t, y, p, out):
     ``p`` (14,) as in :func:`ramp_px_rhs`; f2 cos(p2 t) of (14) becomes f2 cos psi,
     psi' = p2(t) = p0 + slope (t - t0).
     """
-    ode.accel(t, y, p, out, True, True, True, False, True, True)
+    ode.accel(t, y, p, out, True, False)
     freq = p[R_P0] + p[R_SLOPE] * (t - p[R_T0])
     length = 1.0 + y[0]
     out[3] += p[ode.F2] * math.cos(y[4]) / (length * length)

@@ -50,7 +50,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
+from .jit import njit
 
 from . import slowflow, stability
 from .models.primary import VALID_MAX as _VALID_MAX

@@ -186,6 +186,10 @@ def time_size_key(scene) -> tuple[str, object]:
     return ("time.samples", t.samples) if t.samples is not None else ("time.dt", t.dt)
 
 
+def _say(line: str) -> None:
+    click.echo(line, err=True)
+
+
 def guarded(f):
     """Run a command with the signal handlers of :mod:`pendres.interrupt` installed; turn
     library errors into one line on stderr and exit code 2 (no traceback), and a signal
@@ -193,7 +197,9 @@ def guarded(f):
 
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
-        from .. import interrupt
+        from .. import interrupt, jit
+        # the one line before numba compiles a kernel that is not in its cache (not under -q)
+        jit.set_notifier(None if kwargs.get("quiet") else _say)
         try:
             with interrupt.handled():
                 try:

@@ -23,6 +23,7 @@ COMMANDS = {
     "curves": ("curves", "Fold and Hopf curves in two parameters with their cusp, BT, ... points."),
     "verify": ("verify", "Run the slow flow's steady states in the full equations; confirm or refute them."),
     "batch": ("batch", "Run a command over a grid of scenes (manifest), resumable, in parallel."),
+    "warmup": ("warmup", "Compile every kernel now, once per machine (CI images, clusters)."),
     "resonances": ("resonances", "Every resonance condition, the scene's distance from it, the model covering it."),
 }
 

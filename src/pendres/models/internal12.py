@@ -60,7 +60,7 @@ from dataclasses import dataclass, fields
 
 
 import numpy as np
-from numba import njit
+from ..jit import njit
 
 from .. import stability
 from ..errors import OutsideValidityError, SceneError

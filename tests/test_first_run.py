@@ -1,0 +1,87 @@
+"""The first run on a new machine: one line before numba compiles a kernel that is not in
+its disk cache (none when it is, none under -q), and ``pendres warmup``."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FIG3 = str(ROOT / "configs" / "fig3.yaml")
+
+_PROBE = """
+import numpy as np
+from pendres import jit
+jit.set_notifier(lambda line: print("NOTICE", line))
+from pendres import ode
+out = np.empty(4)
+ode.rhs_kernel(0.0, np.zeros(4), np.full(11, 0.1), out)
+print("compiled", len(jit.compiled))
+"""
+
+
+def _env(cache):
+    return dict(os.environ, NUMBA_CACHE_DIR=str(cache),
+                PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+
+
+def test_one_line_before_a_compile_and_none_from_the_cache(tmp_path):
+    """A fresh cache: numba compiles, the notifier gets one line first; a second process
+    loads the kernel from the cache and says nothing."""
+    runs = [subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                           env=_env(tmp_path / "cache"), timeout=600) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr
+    first, second = (r.stdout.splitlines() for r in runs)
+    notices = [line for line in first if line.startswith("NOTICE")]
+    assert notices == ["NOTICE compiling the integrator for this machine (once, about 6 s)…"]
+    assert first[-1] == "compiled 1"
+    assert second == ["compiled 0"]
+
+
+def test_messages_name_each_kind_of_kernel():
+    from pendres import jit
+    assert jit.message("pendres.integrate").startswith("compiling the integrator for this machine (once, about ")
+    assert "steady-state solver" in jit.message("pendres.steady")
+    assert jit.message("elsewhere").startswith("compiling pendres's compiled kernels")
+
+
+@pytest.mark.slow
+def test_cli_says_it_compiles_unless_quiet(tmp_path):
+    """`pendres steady` on a cold cache: the line on stderr; with -q (another cold cache)
+    stderr stays empty; warm, no line either."""
+    cmd = [sys.executable, "-m", "pendres.cli.main", "steady", FIG3]
+    loud = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
+    assert loud.returncode == 0, loud.stderr
+    assert "compiling the steady-state solver for this machine (once, about" in loud.stderr
+    assert len(loud.stderr.splitlines()) == 1, loud.stderr
+    quiet = subprocess.run(cmd + ["-q"], capture_output=True, text=True, env=_env(tmp_path / "b"),
+                           timeout=900)
+    assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
+    warm = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
+    assert warm.returncode == 0 and warm.stderr == "", warm.stderr
+    assert warm.stdout == loud.stdout
+
+
+@pytest.mark.slow
+def test_warmup_compiles_once_then_finds_everything_cached(tmp_path):
+    cmd = [sys.executable, "-m", "pendres.cli.main", "warmup"]
+    env = _env(tmp_path / "cache")
+    first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
+    assert first.returncode == 0, first.stderr
+    second = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
+    assert second.returncode == 0, second.stderr
+    from pendres import warmup
+    n = len(warmup.steps())
+    assert f"{n} groups of kernels ready" in second.stdout
+    assert f"(0 compiled, {n} already in the cache)" in second.stdout, second.stdout + second.stderr
+    assert "compiling" not in second.stderr
+    # then a command that integrates the full equations compiles nothing either
+    sim = subprocess.run([sys.executable, "-m", "pendres.cli.main", "simulate",
+                          str(ROOT / "configs" / "fig2.yaml"), "--set", "time.end=10"],
+                         capture_output=True, text=True, env=env, timeout=900)
+    assert sim.returncode == 0 and "compiling" not in sim.stderr, sim.stderr
