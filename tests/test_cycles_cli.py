@@ -29,7 +29,7 @@ def run(*args):
 @pytest.fixture(scope="module")
 def fig5_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("cycles") / "fig5.h5"
-    r = run("sweep", FIG5, "--num", "201", "--format", "json", "-q", "-o", str(out))
+    r = run("sweep", FIG5, "--num", "201", "--cycles", "--format", "json", "-q", "-o", str(out))
     assert r.exit_code == 0, r.output
     return json.loads(r.stdout), out
 
@@ -86,10 +86,22 @@ def test_sweep_no_cycles(tmp_path):
     assert "cycles" not in d and "hopf" not in d
 
 
+def test_sweep_default_skips_cycles_and_says_so():
+    """Cycles are opt-in: the default sweep is --no-cycles, and its summary counts the Hopf
+    points (the sweep's own stability changes) and names the option."""
+    r = run("sweep", FIG5, "--num", "101", "-q")
+    assert r.exit_code == 0, r.output
+    (line,) = [s for s in r.stdout.splitlines() if "Hopf points" in s]
+    assert line.strip() == "Hopf points: 2; the cycle branches born there were not computed (sweep --cycles)"
+    j = run("sweep", FIG5, "--num", "101", "-q", "--format", "json")
+    assert json.loads(j.stdout) == json.loads(run("sweep", FIG5, "--num", "101", "-q", "--format", "json",
+                                                  "--no-cycles").stdout)
+
+
 @pytest.mark.slow
 def test_sweep_plot_with_cycles(tmp_path):
     out = tmp_path / "fig5.png"
-    r = run("sweep", FIG5, "--num", "101", "-q", "--plot", str(out))
+    r = run("sweep", FIG5, "--num", "101", "--cycles", "-q", "--plot", str(out))
     assert r.exit_code == 0, r.output
     assert out.stat().st_size > 10_000
     assert "cycle branches" in r.stdout and "period-doubling" in r.stdout

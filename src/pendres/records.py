@@ -313,6 +313,11 @@ def _sweep_summary(result, scene=None) -> str:
             lines.append(f"    {p} = {c.value:.10g}  {c.kind:<12}  a1 = {c.a1:.6g}  a2 = {c.a2:.6g}  {what}")
         if s.hopf is not None:
             lines += _cycles_summary(s)
+        else:
+            n_hopf = sum(c.kind == "hopf" for c in s.changes)
+            if n_hopf:
+                lines.append(f"  Hopf points: {n_hopf}; the cycle branches born there were not "
+                             f"computed (sweep --cycles)")
     return "\n".join(lines)
 
 

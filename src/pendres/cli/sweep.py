@@ -19,8 +19,9 @@ from . import checks, common
               help="One curve per value of a second parameter (default: the scene's sweep.family); "
                    "at most once.")
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
-@click.option("--no-cycles", "no_cycles", is_flag=True,
-              help="Skip the Hopf points' refinement and the cycle branches born there.")
+@click.option("--cycles/--no-cycles", "cycles", default=False,
+              help="Also refine the Hopf points (with l1) and continue the branches of periodic "
+                   "orbits born there (default: not; the summary says when there are Hopf points).")
 @checks.options
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
@@ -29,15 +30,17 @@ from . import checks, common
 @common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, no_cycles, overrides, output, plot, fmt,
+def command(args, start, stop, num, family, no_family, cycles, overrides, output, plot, fmt,
             quiet, max_output_gb, **check_options):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
-    sweep section; `pendres sweep SCENE` sweeps what the scene says. Hopf points
-    are refined (with their first Lyapunov coefficient) and the branches of
-    periodic orbits of the slow flow born there (modulated responses) are
-    continued with their Floquet stability, unless --no-cycles.
+    sweep section; `pendres sweep SCENE` sweeps what the scene says. With
+    --cycles, Hopf points are refined (with their first Lyapunov coefficient)
+    and the branches of periodic orbits of the slow flow born there (modulated
+    responses) are continued with their Floquet stability; without it (the
+    default: they cost several times the sweep) the summary counts the Hopf
+    points and names the option.
     """
     (parameter,), scene = common.split_arguments(args, ("PARAM",), "[PARAM] SCENE")
     check_opts = checks.parse(**check_options)
@@ -55,7 +58,7 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
                              max_output_gb, "--num" if num is not None else "sweep.num", axis.num)
     checks.check_axis(check_opts, axis, fam)
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
-        result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=not no_cycles)
+        result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=cycles)
     result = checks.run(sc, result, check_opts, quiet)
     common.write_output(output, result, sc)
     if plot:
