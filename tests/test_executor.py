@@ -55,12 +55,14 @@ def test_pool_gives_the_serial_results_in_task_order():
 
 
 def test_pool_workers_warm_up_once(tmp_path):
+    """Once in the calling process first (a cold kernel cache is filled once, not by each
+    worker), then once per worker, never per task."""
     out = Executor(jobs=2, warm=partial(_record_warm, str(tmp_path))).run(range(20), _pid_task)
     assert [k for k, _ in out] == list(range(20))
     pids = {p for _, p in out}
-    for p in pids:
+    for p in pids | {os.getpid()}:
         assert (tmp_path / str(p)).read_text() == "warm\n"
-    assert len(list(tmp_path.iterdir())) <= 2
+    assert len(list(tmp_path.iterdir())) <= 3
 
 
 @pytest.mark.slow

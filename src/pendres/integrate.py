@@ -55,9 +55,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from .jit import njit
 
 from . import ode
+from .jit import njit, resolve
 from .status import Status, describe
 from .tableaus import DOP853, DOPRI5, TABLEAUS
 
@@ -575,6 +575,8 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
     kern = _STEPPERS.get(key)
     if kern is None:
         proto = _stepper_template(*key)
+        # numba is loaded here at the latest: the globals then hold dispatchers, not stand-ins
+        rhs, inside = resolve(rhs), resolve(inside)
         scope = dict(globals())
         scope["RHS"] = rhs
         scope["INSIDE"] = inside

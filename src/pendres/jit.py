@@ -9,8 +9,12 @@ hands one line per kind of kernel and process to the notifier that the command l
 installed with :func:`set_notifier` (none under ``-q``; none in library use unless
 asked). Compiles nested in another one (a helper of the integrator) say nothing more.
 
-Importing this module does not import numba: ``pendres steady`` and ``--help`` never
-load it unless a kernel is used.
+numba itself is imported only when a kernel is first called (or asked for its
+attributes): until then :func:`njit` hands out a stand-in that remembers the function and
+the options. The first use imports numba, turns every stand-in into its dispatcher and puts
+the dispatchers in place of the stand-ins in the globals of pendres's modules (where
+compiled code looks them up), so reading a scene, refusing bad input, ``--help`` and the
+commands without kernels never pay numba's import (about half a second).
 """
 
 from __future__ import annotations
@@ -80,8 +84,77 @@ def _install() -> None:
     _installed = True
 
 
-def njit(*args, **kwargs):
-    """``numba.njit``, with the compile notice installed first (same arguments)."""
+_pending: list = []
+_numba_njit = None
+
+
+class Deferred:
+    """A kernel before numba is imported: calls and attribute reads go to its dispatcher
+    (created, with every other pending one, on the first of them)."""
+
+    def __init__(self, fn, options):
+        self.py_func = fn
+        self.options = options
+        self.dispatcher = None
+        self.__wrapped__ = fn
+        self.__doc__ = fn.__doc__
+        self.__name__ = fn.__name__
+        self.__qualname__ = fn.__qualname__
+        self.__module__ = fn.__module__
+
+    def __call__(self, *args, **kwargs):
+        return resolve(self)(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(resolve(self), name)
+
+    def __repr__(self):
+        return f"<pendres kernel {self.__module__}.{self.__qualname__} (numba not loaded yet)>"
+
+
+def _load() -> None:
+    """Import numba, make every pending kernel's dispatcher, swap them into the modules."""
+    global _numba_njit
+    if _numba_njit is not None:
+        return
     _install()
     from numba import njit as _njit
-    return _njit(*args, **kwargs)
+    _numba_njit = _njit
+    for d in _pending:
+        d.dispatcher = _njit(**d.options)(d.py_func)
+    _pending.clear()
+    import sys
+    for name, module in list(sys.modules.items()):
+        if module is None or not (name == "pendres" or name.startswith("pendres.")):
+            continue
+        space = vars(module)
+        for key, value in list(space.items()):
+            if isinstance(value, Deferred):
+                space[key] = value.dispatcher
+
+
+def resolve(fn):
+    """The numba dispatcher of ``fn`` (a :class:`Deferred` or a dispatcher already)."""
+    if isinstance(fn, Deferred):
+        if fn.dispatcher is None:
+            _load()
+        return fn.dispatcher
+    return fn
+
+
+def njit(*args, **kwargs):
+    """``numba.njit`` (same arguments), deferred until a kernel is first used, with the
+    compile notice installed."""
+    if args and callable(args[0]) and len(args) == 1 and not kwargs:
+        return njit()(args[0])
+    if args:
+        raise TypeError("pendres.jit.njit takes keyword options only (no signatures)")
+
+    def decorate(fn):
+        if _numba_njit is not None:
+            return _numba_njit(**kwargs)(fn)
+        d = Deferred(fn, kwargs)
+        _pending.append(d)
+        return d
+
+    return decorate

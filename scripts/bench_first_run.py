@@ -1,0 +1,169 @@
+"""First run and start-up (writes the "first-run" section of docs/benchmarks.md).
+
+Every command of the table runs as a new process, the way a user meets it:
+
+1. first runs, in the order of the table, in a fresh numba cache (``NUMBA_CACHE_DIR`` a new
+   empty folder): each compiles what the commands before it did not (the kernels are
+   shared between commands); whether it printed the compile line is recorded;
+2. the same commands again, warm (best of ``--repeat``);
+3. in the same run, the cost of cycle branches: ``sweep`` of the Fig. 4 scene and a 401-point
+   ``sweep sigma1`` of the Fig. 3 parameter set at sigma2 = -0.01, each with and without
+   ``--cycles``, and the number of orbits, hence the cost per orbit;
+4. optionally (``--warmup``) ``pendres warmup`` in another fresh cache.
+
+Wall time and the CPU time of the process (user + system) are both given: on a shared machine
+the wall time also measures the other jobs, the CPU time much less so. Figures are the minimum
+over the runs.
+
+    python scripts/bench_first_run.py [--repeat 3] [--warmup]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import benchlib
+
+ROOT = Path(__file__).resolve().parent.parent
+CFG = ROOT / "configs"
+
+#: (label, arguments after `pendres`, previous first run s, previous warm s); previous figures
+#: as measured before the kernels were shared, cycles made opt-in and the compile line added
+COMMANDS = [
+    ("simulate fig2 -o", ["simulate", str(CFG / "fig2.yaml"), "-o", "{tmp}/a.h5"], 14.4, 1.7),
+    ("modulate fig2 -o", ["modulate", str(CFG / "fig2.yaml"), "-o", "{tmp}/m.h5"], 6.7, None),
+    ("steady fig3", ["steady", str(CFG / "fig3.yaml")], 7.4, 1.1),
+    ("sweep fig5", ["sweep", str(CFG / "fig5.yaml")], 4.9, None),
+    ("verify fig4 sigma1=0.03", ["verify", str(CFG / "fig4.yaml"), "--set", "params.sigma1=0.03"],
+     23.0, None),
+]
+
+#: (label, arguments, previous default s, previous --no-cycles s)
+SWEEPS = [
+    ("sweep fig4", ["sweep", str(CFG / "fig4.yaml")], "14.9-16.7", "2.0-2.3"),
+    ("sweep sigma1, 401 values, Fig. 3 set at sigma2 = -0.01",
+     ["sweep", "sigma1", str(CFG / "fig4.yaml"), "--set", "params.sigma2=-0.01", "--num", "401"],
+     "14.9", "2.5"),
+]
+
+COMPILE_LINE = "compiling "
+
+
+def run(args, cache, tmp):
+    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process."""
+    args = [a.format(tmp=tmp) for a in args]
+    for a in args:
+        if a.endswith(".h5") and os.path.exists(a):
+            os.remove(a)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
+                       text=True, env=env, cwd=tmp)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    ok = (0, 1) if args[0] == "verify" else (0,)   # verify: 1 is a verdict, not a failure
+    if r.returncode not in ok or "Traceback" in r.stderr:
+        raise SystemExit(f"pendres {' '.join(args)} failed ({r.returncode}): {r.stderr}")
+    return wall, cpu, r.stdout, r.stderr
+
+
+def best(args, cache, tmp, repeat):
+    rows = [run(args, cache, tmp) for _ in range(repeat)]
+    return min(r[0] for r in rows), min(r[1] for r in rows), rows[-1]
+
+
+def n_orbits(stdout: str) -> int:
+    d = json.loads(stdout)
+    members = d.get("members", [d])
+    return sum(len(m.get("cycles", [])) for m in members)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--warmup", action="store_true", help="also time `pendres warmup` on a cold cache")
+    opts = ap.parse_args()
+    loads = [os.getloadavg()[0]]
+    with tempfile.TemporaryDirectory(prefix="pendres-first-") as tmp:
+        cache = Path(tmp) / "numba-cache"
+        cache.mkdir()
+        first = []
+        for label, args, prev_cold, prev_warm in COMMANDS:
+            wall, cpu, out, err = run(args, cache, tmp)
+            said = any(line.startswith(COMPILE_LINE) for line in err.splitlines())
+            first.append((wall, cpu, said))
+            print(f"first {label}: {wall:.1f} s wall, {cpu:.1f} s cpu, compile line: {said}", flush=True)
+        loads.append(os.getloadavg()[0])
+        warm = []
+        for label, args, *_ in COMMANDS:
+            w, c, _ = best(args, cache, tmp, opts.repeat)
+            warm.append((w, c))
+            print(f"warm {label}: {w:.2f} s wall, {c:.2f} s cpu", flush=True)
+        loads.append(os.getloadavg()[0])
+        sweeps = []
+        for label, args, *_ in SWEEPS:
+            plain = best(args + ["-q"], cache, tmp, max(2, opts.repeat - 1))
+            with_cycles = best(args + ["--cycles", "-q", "--format", "json"], cache, tmp,
+                               max(2, opts.repeat - 1))
+            orbits = n_orbits(with_cycles[2][2])
+            sweeps.append((plain, with_cycles, orbits))
+            print(f"{label}: default {plain[0]:.2f} s, --cycles {with_cycles[0]:.2f} s, "
+                  f"{orbits} orbits", flush=True)
+        loads.append(os.getloadavg()[0])
+        warmup = None
+        if opts.warmup:
+            cache2 = Path(tmp) / "numba-cache-2"
+            cache2.mkdir()
+            cold = run(["warmup", "-q"], cache2, tmp)
+            again = run(["warmup", "-q"], cache2, tmp)
+            warmup = (cold, again)
+            loads.append(os.getloadavg()[0])
+
+    lines = ["## First run and start-up", "",
+             "Written by `python scripts/bench_first_run.py"
+             + (" --warmup" if opts.warmup else "") + "`: every figure is a whole `pendres` "
+             "process. *First run*: the commands in this order in a fresh numba cache "
+             "(`NUMBA_CACHE_DIR` an empty folder), so each compiles what the ones before it did "
+             "not; *warm*: the same again, best of "
+             f"{opts.repeat}. CPU = user + system time of the process. *Before*: the figures "
+             "measured before the full equations had one kernel per method for every scene, "
+             "before the compile line and before cycles became opt-in (a quieter machine).", "",
+             "| command | first run wall | first run CPU | compile line | warm wall | warm CPU "
+             "| before: first run | before: warm |", "|---|---|---|---|---|---|---|---|"]
+    for (label, args, prev_cold, prev_warm), (fw, fc, said), (ww, wc) in zip(COMMANDS, first, warm):
+        shown = " ".join(a.replace("{tmp}/", "") for a in args).replace(str(CFG) + "/", "configs/")
+        lines.append(f"| `pendres {shown}` | {fw:.1f} s | {fc:.1f} s | {'yes' if said else 'no'} | "
+                     f"{ww:.2f} s | {wc:.2f} s | {prev_cold:g} s | "
+                     + (f"{prev_warm:g} s |" if prev_warm is not None else "— |"))
+    lines += ["", "Cycle branches, warm, best of the runs: the sweep as it now runs by default "
+              "(no cycles), with `--cycles`, and the cost of one periodic orbit "
+              "((with − without) / orbits):", "",
+              "| sweep | default (no cycles) | `--cycles` | orbits | per orbit | ratio | "
+              "before: default (cycles) | before: `--no-cycles` |", "|---|---|---|---|---|---|---|---|"]
+    for (label, args, prev_def, prev_no), (plain, cyc, orbits) in zip(SWEEPS, sweeps):
+        per = (cyc[0] - plain[0]) / orbits * 1e3 if orbits else float("nan")
+        lines.append(f"| {label} | {plain[0]:.2f} s | {cyc[0]:.2f} s | {orbits} | {per:.1f} ms | "
+                     f"{cyc[0] / plain[0]:.1f}× | {prev_def} s | {prev_no} s |")
+    if warmup is not None:
+        (cw, cc, _, _), (aw, ac, _, _) = warmup
+        lines += ["", f"`pendres warmup` (every kernel) on a fresh cache: {cw:.1f} s wall, {cc:.1f} s "
+                  f"CPU; run again (everything in the cache): {aw:.1f} s wall, {ac:.1f} s CPU."]
+    lines += ["", f"Load average during the run: {min(loads):.1f} to {max(loads):.1f} on "
+              f"{os.cpu_count()} cores: the machine was shared with other jobs, so wall times "
+              "are inflated by about the load over the core count and vary between runs; "
+              "CPU times, and ratios within one run, are the figures to compare."]
+    benchlib.write_section("first-run", "\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
