@@ -158,6 +158,28 @@ def main() -> None:
         (cw, cc, _, _), (aw, ac, _, _) = warmup
         lines += ["", f"`pendres warmup` (every kernel) on a fresh cache: {cw:.1f} s wall, {cc:.1f} s "
                   f"CPU; run again (everything in the cache): {aw:.1f} s wall, {ac:.1f} s CPU."]
+    lines += ["", "Where the time goes. A cold first run is numba compiling: the Runge-Kutta kernel "
+              "of the full equations is one large function (the DOP853 step, dense output and "
+              "extrema scanning with the right-hand side inlined at each stage), and its "
+              "compile is numba's type inference and lowering, not LLVM (unchanged with "
+              "`NUMBA_OPT=0`). Compiling the helpers and the right-hand side as separate "
+              "functions instead of inlining them cut that compile by about a third but made "
+              "the warm integration about 30 % slower (Fig. 2 scene, both methods, measured "
+              "alternately with the inlined kernel), so the kernel stays inlined; what changed is that one kernel per method "
+              "now serves every scene and every command (the full equations skip absent terms "
+              "at run time, bitwise the same results), so a kernel compiles once per machine "
+              "instead of once per combination of terms, and `pendres warmup` compiles them "
+              "all ahead. A warm start is dominated by numba itself: importing it and "
+              "initialising its compiler to load a cached kernel costs about 1 s on this "
+              "machine even for a one-line function (and imports scipy.linalg for numba's "
+              "BLAS check), which is why `steady` and `simulate` stay above 0.5 s and 1 s "
+              "warm; commands and code paths without kernels no longer import numba.", "",
+              "Ahead-of-time compilation at install time is not done: numba's AOT module "
+              "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
+              "compiler on the installing machine (the package is pure Python, built by "
+              "setuptools, with no compiled extension), and compiles for a generic CPU "
+              "instead of the machine's own; `pendres warmup` is the install-time step "
+              "instead."]
     lines += ["", f"Load average during the run: {min(loads):.1f} to {max(loads):.1f} on "
               f"{os.cpu_count()} cores: the machine was shared with other jobs, so wall times "
               "are inflated by about the load over the core count and vary between runs; "

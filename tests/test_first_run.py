@@ -38,7 +38,9 @@ def test_one_line_before_a_compile_and_none_from_the_cache(tmp_path):
         assert r.returncode == 0, r.stderr
     first, second = (r.stdout.splitlines() for r in runs)
     notices = [line for line in first if line.startswith("NOTICE")]
-    assert notices == ["NOTICE compiling the integrator for this machine (once, about 6 s)…"]
+    from pendres import jit
+    assert notices == ["NOTICE " + jit.message("pendres.ode")]
+    assert notices[0].startswith("NOTICE compiling the integrator for this machine (once, about ")
     assert first[-1] == "compiled 1"
     assert second == ["compiled 0"]
 
@@ -68,9 +70,12 @@ def test_cli_says_it_compiles_unless_quiet(tmp_path):
 
 
 @pytest.mark.slow
-def test_warmup_compiles_once_then_finds_everything_cached(tmp_path):
+def test_warmup_then_nothing_compiles(tmp_path):
+    """After `pendres warmup` a second one finds every kernel in the cache, and a command
+    compiles nothing. (The suite's own cache, which the other tests have mostly filled: a
+    cold warm-up compiles every kernel, a minute or more.)"""
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = [sys.executable, "-m", "pendres.cli.main", "warmup"]
-    env = _env(tmp_path / "cache")
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
     assert first.returncode == 0, first.stderr
     second = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
@@ -79,9 +84,30 @@ def test_warmup_compiles_once_then_finds_everything_cached(tmp_path):
     n = len(warmup.steps())
     assert f"{n} groups of kernels ready" in second.stdout
     assert f"(0 compiled, {n} already in the cache)" in second.stdout, second.stdout + second.stderr
-    assert "compiling" not in second.stderr
-    # then a command that integrates the full equations compiles nothing either
+    assert second.stderr.count("in the cache") == n and "compiling" not in second.stderr
     sim = subprocess.run([sys.executable, "-m", "pendres.cli.main", "simulate",
                           str(ROOT / "configs" / "fig2.yaml"), "--set", "time.end=10"],
-                         capture_output=True, text=True, env=env, timeout=900)
+                         capture_output=True, text=True, env=env, timeout=900, cwd=tmp_path)
     assert sim.returncode == 0 and "compiling" not in sim.stderr, sim.stderr
+
+
+_NO_NUMBA = """
+import sys
+from click.testing import CliRunner
+from pendres.cli.main import cli
+bad = CliRunner().invoke(cli, ["steady", sys.argv[1], "--set", "params.c2=-1"])
+assert bad.exit_code == 2, bad.output
+ok = CliRunner().invoke(cli, ["resonances", sys.argv[1]])
+assert ok.exit_code == 0, ok.output
+from pendres import integrate, modulation, ode, ode_sweep, steady, models  # noqa: F401
+print("numba" in sys.modules)
+"""
+
+
+def test_numba_is_imported_only_when_a_kernel_runs(tmp_path):
+    """Reading a scene, refusing bad input, a command without kernels and importing the
+    modules that define kernels leave numba unloaded (it costs about half a second)."""
+    r = subprocess.run([sys.executable, "-c", _NO_NUMBA, FIG3], capture_output=True, text=True,
+                       env=_env(tmp_path / "cache"), timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"

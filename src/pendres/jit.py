@@ -1,9 +1,9 @@
 """The compiled kernels' one decorator, and the one line said before numba compiles.
 
-Every module with compiled kernels takes ``njit`` from here instead of from numba. The
-first such decoration imports numba and registers a listener for numba's
-``numba:compile`` event, which numba fires only when a kernel is not in its disk
-cache, just before it compiles it (``Dispatcher.compile``: the cache is tried first).
+Every module with compiled kernels takes ``njit`` from here instead of from numba. When
+numba is loaded (below), a listener is registered for numba's ``numba:compile`` event,
+which numba fires only when a kernel is not in its disk cache, just before it compiles
+it (``Dispatcher.compile``: the cache is tried first).
 So a first run on a new machine (or after an upgrade) is never silent: the listener
 hands one line per kind of kernel and process to the notifier that the command line
 installed with :func:`set_notifier` (none under ``-q``; none in library use unless
@@ -22,15 +22,15 @@ from __future__ import annotations
 import time
 
 #: Which kernels a top-level compile belongs to (module -> what the line calls them),
-#: and about how long that compile takes on one core of a 2-core x86-64 machine (s;
-#: ``scripts/bench_first_run.py`` measures it: the line is a forecast, not a promise).
+#: and about how long that compile takes on a quiet 2-core x86-64 machine (s; measured
+#: by ``scripts/bench_first_run.py``; the line is a forecast, not a promise).
 KINDS = {
-    "pendres.integrate": ("the integrator", 6),
-    "pendres.ode": ("the integrator", 6),
-    "pendres.modulation": ("the integrator", 6),
-    "pendres.ode_sweep": ("the integrator", 6),
-    "pendres.steady": ("the steady-state solver", 4),
-    "pendres.models.internal12": ("the 1:2 internal-resonance model", 4),
+    "pendres.integrate": ("the integrator", 10),
+    "pendres.ode": ("the integrator", 10),
+    "pendres.modulation": ("the integrator", 10),
+    "pendres.ode_sweep": ("the integrator", 10),
+    "pendres.steady": ("the steady-state solver", 6),
+    "pendres.models.internal12": ("the 1:2 internal-resonance model", 5),
 }
 OTHER = ("pendres's compiled kernels", 5)
 

@@ -46,14 +46,16 @@ def _model_steps(name: str, params) -> list:
     from .models import get
     model = get(name)
 
+    coefficients = next(iter(model.coefficient_sets))
+
     def slow_flow():
-        fl = model.flow(params, model.coefficient_sets[0])
+        fl = model.flow(params, coefficients)
         s0 = np.full(len(model.state_names), 0.01)
         integrate.solve(integrate.make_stepper(model.kernel, s0.size, "dopri5"),
                         model.parameter_vector(fl), s0, np.array([0.0, 0.5, 1.0]))
 
     def steady():
-        model.solve(model.flow(params, model.coefficient_sets[0]))
+        model.solve(model.flow(params, coefficients))
 
     return [(f"slow flow of the {name} model (integrator, dopri5)", slow_flow),
             (f"steady states of the {name} model", steady)]
