@@ -65,3 +65,12 @@ def write_scene(tmp_path):
 def reference_rhs():
     """The factory :func:`full_ode_rhs` (params -> rhs(t, y) for scipy)."""
     return full_ode_rhs
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Every kernel compiled (or loaded from numba's cache) once, before the first test:
+    no test then meets the compile line on stderr, whatever order the tests run in, and
+    subprocesses of the tests load the kernels from the same cache (``pendres.warmup``)."""
+    from pendres import warmup
+    warmup.run()
