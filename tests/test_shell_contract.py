@@ -60,7 +60,17 @@ def invoke(*args):
 
 
 def test_every_command_is_covered():
-    assert set(SUCCESS) == set(COMMANDS)
+    # warmup reads no scene: its contract below
+    assert set(SUCCESS) | {"warmup"} == set(COMMANDS)
+
+
+def test_warmup_json_quiet_and_bad_option():
+    r = invoke("warmup", "--format", "json", "-q")
+    assert r.exit_code == 0 and r.stderr == "", r.output
+    steps = json.loads(r.stdout)["steps"]
+    assert steps and all(set(s) == {"what", "seconds", "compiled"} for s in steps)
+    r = invoke("warmup", "--no-such-option")
+    assert r.exit_code == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("Error: ")
 
 
 @pytest.mark.parametrize("name", sorted(SUCCESS))

@@ -8,9 +8,10 @@ from . import common
 
 
 @click.command("warmup", cls=common.OneLineCommand)
+@common.format_option
 @common.quiet_option
 @common.guarded
-def command(quiet):
+def command(fmt, quiet):
     """Compile every kernel into numba's disk cache (or check that it is there).
 
     Afterwards no command compiles, and no pool or Dask worker either: run it once in a
@@ -30,7 +31,10 @@ def command(quiet):
             click.echo(f" {'compiled' if compiled else 'in the cache'} ({seconds:.1f} s)", err=True)
 
     rows = warmup.run(before, after)
-    if not quiet:
+    if fmt == "json":
+        from ..records import to_json
+        click.echo(to_json({"steps": [{"what": w, "seconds": s, "compiled": c} for w, s, c in rows]}))
+    elif not quiet:
         n = sum(c for _, _, c in rows)
         click.echo(f"{len(rows)} groups of kernels ready in {sum(s for _, s, _ in rows):.1f} s "
                    f"({n} compiled, {len(rows) - n} already in the cache)")
