@@ -48,7 +48,7 @@ def test_one_line_before_a_compile_and_none_from_the_cache(tmp_path):
 def test_messages_name_each_kind_of_kernel():
     from pendres import jit
     assert jit.message("pendres.integrate").startswith("compiling the integrator for this machine (once, about ")
-    assert "steady-state solver" in jit.message("pendres.steady")
+    assert "steady-state solver" in jit.message("pendres.models.primary.steady")
     assert jit.message("elsewhere").startswith("compiling pendres's compiled kernels")
 
 

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import coefficients, steady
+from pendres.models.primary import coefficients
+from pendres.models import steady_scene
+from pendres.models.primary import steady
 from pendres.cli.main import cli
 from pendres.config import load_scene
 
@@ -23,7 +25,7 @@ def run(*args):
 
 
 def reference(name):
-    return steady.steady_scene(load_scene(FIG3, [f"coefficients={name}"]))
+    return steady_scene(load_scene(FIG3, [f"coefficients={name}"]))
 
 
 @pytest.mark.parametrize("name", SETS)

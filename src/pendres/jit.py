@@ -27,10 +27,11 @@ import time
 KINDS = {
     "pendres.integrate": ("the integrator", 10),
     "pendres.ode": ("the integrator", 10),
-    "pendres.modulation": ("the integrator", 10),
     "pendres.ode_sweep": ("the integrator", 10),
-    "pendres.steady": ("the steady-state solver", 6),
-    "pendres.models.internal12": ("the 1:2 internal-resonance model", 5),
+    "pendres.models.primary.flow": ("the integrator", 10),
+    "pendres.models.primary.steady": ("the steady-state solver", 6),
+    "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
+    "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
 }
 OTHER = ("pendres's compiled kernels", 5)
 

@@ -12,17 +12,9 @@ from pathlib import Path
 import click
 
 from ..errors import PendresError, SceneError
+from ..exitcodes import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT  # noqa: F401
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-#: Exit code of a failing verdict (``verify``: a state not confirmed; ``batch``: some runs failed).
-EXIT_VERDICT = 1
-#: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
-EXIT_USAGE = 2
-#: Exit code of a run that stopped before time.end (what was computed is still written).
-EXIT_INCOMPLETE = 3
-#: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
-EXIT_INTERRUPTED = 130
 
 
 class OneLineUsage:
@@ -239,6 +231,25 @@ def load(scene: str, overrides, warn_resonances: bool = False):
         for line in warning_lines(sc.params, sc.model):
             click.echo(line, err=True)
     return sc
+
+
+#: What each model figure (``Model.figures``) draws, for the refusal where a model has none.
+FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of (44)-(47))",
+               "energy": "energy-balance figure (the per-mode balance of (44)-(47))"}
+
+
+def model_figure(scene, name: str, key: str, path):
+    """The scene's model's figure ``name`` when ``path`` asks for one (None when not asked);
+    refuses in one line, before any work, where the model has none."""
+    if path is None:
+        return None
+    from ..models import get
+    model = get(scene.model)
+    draw = model.figure(name)
+    if draw is None:
+        raise SceneError(key, path, f"no {key} for model {model.name}: it has no "
+                                    f"{FIGURE_TEXT.get(name, name + ' figure')}")
+    return draw
 
 
 @contextlib.contextmanager
