@@ -99,7 +99,9 @@ bad = CliRunner().invoke(cli, ["steady", sys.argv[1], "--set", "params.c2=-1"])
 assert bad.exit_code == 2, bad.output
 ok = CliRunner().invoke(cli, ["resonances", sys.argv[1]])
 assert ok.exit_code == 0, ok.output
-from pendres import integrate, modulation, ode, ode_sweep, steady, models  # noqa: F401
+from pendres import integrate, modulation, ode, ode_sweep, models  # noqa: F401
+from pendres.models.primary import flow, steady  # noqa: F401
+from pendres.models.internal12 import flow as flow12, steady as steady12  # noqa: F401
 print("numba" in sys.modules)
 """
 
