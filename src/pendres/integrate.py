@@ -12,8 +12,8 @@ initial step selection (Hairer, Norsett & Wanner, Sec. II.4):
 
 The right-hand side is a compiled function ``rhs(t, y, p, out)`` over an
 n-dimensional state (``y``, ``out`` shape (n,), ``p`` its parameter array):
-the full ODE (13)-(14) (``ode.make_rhs``, one specialisation per set of
-present terms) or the slow flow (44)-(47) (``models.primary.flow.slow_rhs``).
+the full ODE (13)-(14) (``ode.rhs_kernel``) or the slow flow (44)-(47)
+(``models.primary.flow.slow_rhs``).
 :func:`make_stepper` compiles one chunk kernel per (method, rhs, extrema
 scanning, domain test). The stepper is assembled from inline helpers -- stage
 input, error norm, dense output, extrema scanning -- so each piece is written
@@ -56,9 +56,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from . import ode
+from .jit import njit, resolve
 from .status import Status, describe
 from .tableaus import DOP853, DOPRI5, TABLEAUS
 
@@ -576,6 +576,8 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
     kern = _STEPPERS.get(key)
     if kern is None:
         proto = _stepper_template(*key)
+        # numba is loaded here at the latest: the globals then hold dispatchers, not stand-ins
+        rhs, inside = resolve(rhs), resolve(inside)
         scope = dict(globals())
         scope["RHS"] = rhs
         scope["INSIDE"] = inside
@@ -586,9 +588,9 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
     return kern
 
 
-def get_kernel(method: str, flags: tuple):
-    """The full ODE's chunk kernel for ``method`` and the term flags (memoised)."""
-    return make_stepper(ode.make_rhs(flags), 4, method, extrema=True, inside=ode.inside)
+def get_kernel(method: str):
+    """The full ODE's chunk kernel for ``method`` (memoised; one for every scene)."""
+    return make_stepper(ode.rhs_kernel, 4, method, extrema=True, inside=ode.inside)
 
 
 class Stepper:
@@ -699,7 +701,7 @@ class Integrator(Stepper):
                  extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
         if method not in METHOD_IDS:
             raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
-        super().__init__(get_kernel(method, ode.term_flags(params)), ode.param_array(params), y0,
+        super().__init__(get_kernel(method), ode.param_array(params), y0,
                          t0, t_end, rtol=rtol, atol=atol, max_steps=max_steps, extrema=extrema,
                          extrema_buffer=extrema_buffer, steps_per_call=steps_per_call)
 

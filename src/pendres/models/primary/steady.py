@@ -50,7 +50,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 import numpy as np
-from numba import njit
+from ...jit import njit
 
 from ... import certify, stability
 from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
