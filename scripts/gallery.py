@@ -27,10 +27,10 @@ FIGURES = {
     "fig2-compare.png": "modulate configs/fig2.yaml --compare --plot",
     "fig2-energy.png": "modulate configs/fig2.yaml --compare --set time.end=2000 --energy-plot",
     "fig3.png": "steady configs/fig3.yaml --all-roots --plot",
-    "fig4.png": "sweep configs/fig4.yaml --plot",
+    "fig4.png": "sweep configs/fig4.yaml --cycles --plot",
     "fig4-verify.png": "sweep configs/fig4.yaml --no-cycles --verify --verify-num 7 --plot",
     "fig4-map.png": "map configs/fig4.yaml --x-num 101 --y-num 71 --plot",
-    "fig5.png": "sweep configs/fig5.yaml --plot",
+    "fig5.png": "sweep configs/fig5.yaml --cycles --plot",
     "fig5-cycle.png": "steady configs/fig5.yaml --set params.sigma2=0.004 --cycles --all-roots --plot",
     "fig5-envelopes.png": "verify configs/fig5.yaml --set params.sigma2=0.004 --starts 2 --plot",
     "fig5-validity.png": ("map sigma2 f2 configs/fig5.yaml --set params.rx=0.0005 --x-from -0.012 "

@@ -30,7 +30,7 @@ FAST = {
     "simulate": ["simulate", CFG / "fig2.yaml", "--set", "time.end=20"],
     "modulate": ["modulate", CFG / "fig2.yaml", "--set", "time.end=200"],
     "steady": ["steady", CFG / "fig3.yaml", "--all-roots"],
-    "sweep-cycles": ["sweep", CFG / "fig5.yaml", "--from", "0.0", "--to", "0.008", "--num", "5"],
+    "sweep-cycles": ["sweep", CFG / "fig5.yaml", "--from", "0.0", "--to", "0.008", "--num", "5", "--cycles"],
     "family": ["sweep", CFG / "fig6.yaml", "--num", "6"],
     "map": ["map", CFG / "fig6.yaml", "--x-num", "4", "--y-num", "3"],
     "map-curves": ["map", CFG / "fig6.yaml", "--x-num", "4", "--y-num", "3", "--curves"],
