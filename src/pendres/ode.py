@@ -131,3 +131,51 @@ def rhs(t, y, params) -> np.ndarray:
     out = np.empty(4)
     make_rhs(term_flags(params))(float(t), np.asarray(y, dtype=float), param_array(params), out)
     return out
+
+
+@njit(cache=True, inline="always")
+def jacobian_at(y, ax, ay, g2, p, out):
+    """d(dy/dt)/dy of eqs. (13)-(14) into ``out`` (shape (4, 4)).
+
+    ``y`` (4,) the state; the excitations enter through their values at that
+    time: ``ax = rx px^2 cos(px t)``, ``ay = ry py^2 sin(py t)``,
+    ``g2 = f2 cos(p2 t)`` (f1 cos(p1 t) does not depend on the state); ``p``
+    (11,) in PARAM_ORDER for w, c1, c2. Rows are those of :func:`accel`:
+    (z', z'', phi', phi'').
+    """
+    z = y[0]
+    zd = y[1]
+    phi = y[2]
+    phid = y[3]
+    w2 = p[W] * p[W]
+    s = math.sin(phi)
+    c = math.cos(phi)
+    length = 1.0 + z
+    inv = 1.0 / length
+    # phi'' = pl / L + pl2 / L^2 with pl free of z (see accel)
+    pl = -2.0 * zd * phid - w2 * s - ax * s + ay * c
+    pl2 = g2 - p[C2] * phid
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 0.0
+    out[0, 1] = 1.0
+    out[1, 0] = phid * phid - 1.0
+    out[1, 1] = -p[C1]
+    out[1, 2] = -(w2 + ax) * s + ay * c
+    out[1, 3] = 2.0 * length * phid
+    out[2, 3] = 1.0
+    out[3, 0] = -(pl + 2.0 * pl2 * inv) * inv * inv
+    out[3, 1] = -2.0 * phid * inv
+    out[3, 2] = (-(w2 + ax) * c - ay * s) * inv
+    out[3, 3] = -2.0 * zd * inv - p[C2] * inv * inv
+
+
+def jacobian(t, y, params) -> np.ndarray:
+    """d(dy/dt)/dy of eqs. (13)-(14) at one point (plain-Python convenience): (4, 4)."""
+    p = param_array(params)
+    ax = p[RX] * p[PX] ** 2 * math.cos(p[PX] * t)
+    ay = p[RY] * p[PY] ** 2 * math.sin(p[PY] * t)
+    g2 = p[F2] * math.cos(p[P2] * t)
+    out = np.empty((4, 4))
+    jacobian_at(np.asarray(y, dtype=float), ax, ay, g2, p, out)
+    return out
