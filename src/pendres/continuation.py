@@ -178,11 +178,14 @@ def _newton(sys, x, extra, tol, max_newton):
     return x, False, max_newton, sys.J(x)
 
 
-def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None) -> np.ndarray:
+def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None,
+            normal=None) -> np.ndarray:
     """Put a point near the curve onto it: Newton with one extra equation.
 
     ``fix`` = index of a component held at its value (default: the minimum-norm
-    step, i.e. the extra equation is orthogonality to the null vector).
+    step, i.e. the extra equation is orthogonality to the null vector); ``normal``
+    (n+1,), in scaled coordinates: the step orthogonal to it instead (a known
+    approximate tangent: no SVD of the Jacobian).
     Raises :class:`ContinuationError` when Newton does not converge.
     """
     x0 = np.asarray(x0, float)
@@ -190,7 +193,7 @@ def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None) 
     sys = _Scaled(F, jac, scale)
     xs = x0 / scale
     if fix is None:
-        t = tangent(sys.J(xs))
+        t = tangent(sys.J(xs)) if normal is None else np.asarray(normal, float) / np.linalg.norm(normal)
         base = xs.copy()
         extra = lambda x: (float(np.dot(t, x - base)), t)  # noqa: E731
     else:
@@ -212,7 +215,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            min_step: float = 1e-9, max_step: float = 0.1, max_points: int = 2000,
            bounds=None, tests: Mapping[str, Callable] | None = None, scale=None,
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
-           stop_on: Callable | None = None) -> Branch:
+           stop_on: Callable | None = None, tangent0=None) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -221,7 +224,10 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     ``bounds = (lo, hi)`` arrays of shape (n+1,) (NaN: unbounded) on the unscaled
     x; ``tests`` name -> ``f(x, t)`` (unscaled x, scaled tangent) whose sign
     changes become events; ``stop_on(x, t) -> str | None`` ends the branch with that
-    reason when it returns a string (e.g. a period growing without bound).
+    reason when it returns a string (e.g. a period growing without bound);
+    ``tangent0`` (n+1,), unscaled: an approximate tangent at ``x0`` (e.g. where an
+    earlier branch stopped), which orients the first tangent and replaces the two SVDs
+    of the Jacobian at the start by bordered solves.
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -230,9 +236,13 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     if bounds is not None:
         bounds = (np.broadcast_to(np.asarray(bounds[0], float), x0.shape),
                   np.broadcast_to(np.asarray(bounds[1], float), x0.shape))
-    xs = correct(F, x0, jac=jac, scale=scale, tol=tol) / scale
+    t0 = None
+    if tangent0 is not None:
+        t0 = np.asarray(tangent0, float) / scale
+        t0 = t0 / np.linalg.norm(t0)
+    xs = correct(F, x0, jac=jac, scale=scale, tol=tol, normal=t0) / scale
     J = sys.J(xs)
-    t = tangent(J)
+    t = tangent(J, t0)
     if direction is not None and np.dot(t, np.asarray(direction, float) / scale) < 0:
         t = -t
     pts, tans = [xs], [t]

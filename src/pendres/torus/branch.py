@@ -1,0 +1,402 @@
+"""Branches of exact tori: pseudo-arclength continuation of the harmonic balance in one parameter.
+
+The curve ``F(X, lambda) = 0`` (F the HB residual of :mod:`pendres.torus.hb` on a fixed
+box, lambda any scene parameter the full equations depend on) is followed by
+:func:`pendres.continuation.follow` with the analytic Jacobian ``[dF/dX, dF/dlambda]``
+(the lambda column exact too: the scalars and frequencies are at most quadratic in the
+parameter, so a second-order one-sided difference of that scalar map is exact up to
+rounding). Folds are the sign changes of the lambda component of the tangent, located by
+follow's event search.
+
+Adaptive box along the branch: when the outer ring of a new point reaches the tolerance
+the point is re-solved on a larger box and the continuation restarts there (along the
+old tangent, resampled); when three rings in a direction carry less than a tenth of the
+tolerance the box shrinks. A point whose box stops converging ends the branch with that
+reason (:class:`~pendres.torus.solve.TorusError`).
+
+Seeds (:func:`exact_branches`): the small-amplitude forced response and every slow-flow
+steady state at the start value, plus the first state of every slow-flow curve that does
+not reach the start value (so that a curve living only inside the range is seeded too);
+each is corrected onto an exact torus, and continued both ways unless it lies on a
+branch already traced (coinciding branches are merged that way).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import interrupt
+from ..continuation import ContinuationError, follow
+from ..errors import SceneError
+from . import hb
+from .features import features
+from .pendulum import Pendulum, frame as _frame, scalars as _scalars
+from .solve import TOL, Problem, TorusError, converge, forced_seed, seed_from_slow, _shape3
+
+#: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
+AMPLITUDE_UNITS = (0.05, 0.5)
+#: Continuation steps (arclength in those units).
+STEP, MAX_STEP = 0.01, 0.03
+#: Points per direction of one branch (bounds the work and the memory).
+MAX_POINTS = 1500
+#: The spring length below which a branch stops (the equations are singular at 1 + z = 0).
+MIN_LENGTH = 0.02
+#: A seed lies on a traced branch when its slow-flow components differ by less than this
+#: (relative, against the branch interpolated at the seed's value).
+SAME = 5e-3
+
+_GROW, _SHRINK = "box: grow", "box: shrink"
+
+
+@dataclass(frozen=True)
+class ExactFold:
+    """A fold of an exact branch: ``value`` of the parameter, the torus there."""
+
+    value: float
+    index: int                  # between points index and index + 1 of the branch
+    torus: object
+    converged: bool
+
+
+@dataclass
+class ExactBranch:
+    """One continued branch of tori, in arclength order."""
+
+    parameter: str
+    values: np.ndarray          # (P,)
+    tori: tuple                 # P Tori
+    folds: tuple
+    stop: tuple                 # (reason at the first point's end, reason at the last point's end)
+    seed: str
+    stable: np.ndarray | None = None     # (P,) bool, from the torus stability when computed
+    leading: np.ndarray | None = None    # (P,) largest real part of the exponents
+    _table: dict | None = field(default=None, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.tori)
+
+    def table(self, fr) -> dict:
+        """Per point the :func:`~pendres.torus.features.features` as arrays (P,)."""
+        if self._table is None:
+            rows = [features(t, fr) for t in self.tori]
+            self._table = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
+        return self._table
+
+
+@dataclass(frozen=True)
+class ExactBranches:
+    """The exact branches of a scene along one parameter, and the seeds that gave none."""
+
+    parameter: str
+    start: float
+    stop: float
+    model: str
+    frame: object
+    branches: tuple
+    failures: tuple             # (seed description, reason)
+    tol: float
+
+
+class _Tracer:
+    """F, its Jacobian and the box checks of the continuation in ``parameter``."""
+
+    def __init__(self, params, model, parameter, lo, hi, tol, fr=None):
+        self.base, self.model, self.parameter = params, model, parameter
+        self.lo, self.hi, self.tol = float(lo), float(hi), float(tol)
+        self.frame = fr if fr is not None else _frame(params, model, varying=(parameter,))
+        self.eq = Pendulum(self.frame, _scalars(params))
+        self._params = {}
+
+    def params(self, lam):
+        key = float(lam)
+        p = self._params.get(key)
+        if p is None:
+            if len(self._params) > 16:
+                self._params.clear()
+            p = self._params[key] = self.base.replace(**{self.parameter: key})
+        return p
+
+    def _point(self, lam):
+        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+        try:
+            p = self.params(lam)
+        except SceneError:
+            return None
+        om = np.zeros(2)
+        om[:self.frame.m] = self.frame.omega(p)
+        return _scalars(p), om
+
+    def rates(self, lam):
+        """d(scalars)/dlambda, d(omega)/dlambda: second-order one-sided differences, exact
+        for the (at most quadratic) maps lambda -> scalars, frequencies."""
+        h = 1e-3 * (self.hi - self.lo) if self.hi > self.lo else 1e-6
+        for sign in (1.0, -1.0):
+            pts = [self._point(lam + sign * j * h) for j in range(3)]
+            if all(q is not None for q in pts):
+                (s0, o0), (s1, o1), (s2, o2) = pts
+                return ((-3 * s0 + 4 * s1 - s2) / (2 * sign * h),
+                        (-3 * o0 + 4 * o1 - o2) / (2 * sign * h))
+        raise ContinuationError(f"{self.parameter} = {lam:g}: no neighbourhood where the "
+                                "parameter is defined")
+
+    def system(self, shape3, lam):
+        q = self._point(lam)
+        if q is None:
+            return None
+        self.eq.s = q[0]
+        return hb.System(self.eq, shape3[1:], q[1])
+
+    def functions(self, shape3):
+        n = int(np.prod(shape3))
+
+        def F(x):
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return np.full(n, np.nan)
+            return sysm.residual(x[:-1].reshape(shape3)).reshape(-1)
+
+        def jac(x):
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return np.full((n, n + 1), np.nan)
+            X = x[:-1].reshape(shape3)
+            _, J = sysm.residual_and_jacobian(X)
+            ds, dw = self.rates(x[-1])
+            col = sysm.parameter_derivative(X, ds, dw).reshape(-1)
+            return np.hstack([J, col[:, None]])
+
+        return F, jac
+
+    def scale(self, shape3):
+        ng = np.sqrt(np.prod(shape3[1:]))
+        s = np.empty(int(np.prod(shape3)) + 1)
+        s[:-1] = (np.asarray(AMPLITUDE_UNITS)[:, None] * ng * np.ones((2, int(np.prod(shape3[1:]))))).reshape(-1)
+        s[-1] = max(self.hi - self.lo, 1e-12)
+        return s
+
+    def box_check(self, X):
+        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``."""
+        m = self.frame.m
+        est = hb.ring(X, X.shape)[:m]
+        if np.any(est >= self.tol):
+            return _GROW
+        if self.smaller(X) is not None:
+            return _SHRINK
+        return None
+
+    def smaller(self, X):
+        """A smaller box on which ``X`` still carries less than tol/10 in its outer ring."""
+        m = self.frame.m
+        H = [(n - 1) // 2 for n in X.shape[1:]]
+        new = list(H)
+        for j in range(m):
+            if H[j] - 3 < 2:
+                continue
+            trial = list(H)
+            trial[j] = H[j] - 3
+            Y = hb.resample_grid(X, tuple(2 * h + 1 for h in trial))
+            if hb.ring(Y, Y.shape)[j] < 0.1 * self.tol:
+                new[j] = H[j] - 3
+        return None if new == H else tuple(2 * h + 1 for h in new)
+
+    def solve_at(self, X, lam):
+        """The torus at lambda from grid values X (adaptive box): (X, info)."""
+        problem = Problem(self.params(lam), self.model, fr=self.frame)
+        return converge(problem, X, self.tol)
+
+    def torus(self, X, lam, info=None):
+        problem = Problem(self.params(lam), self.model, fr=self.frame)
+        if info is None:
+            system = problem.system(X.shape)
+            est = hb.ring(X, X.shape)[:self.frame.m]
+            info = {"residual": float(system.pointwise_residual(X).max()),
+                    "truncation": [float(e) for e in est],
+                    "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
+                    "converged": True, "tol": self.tol}
+        return problem.torus(X, info)
+
+
+def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
+    """Continue from the torus X0 at lam0 in the direction ``sign`` of lambda until the
+    branch leaves [lo, hi], stops, or uses ``budget`` points: (points [(X, lam)], folds
+    [(index, X, lam, converged)], stop reason)."""
+    pts = [(X0, float(lam0))]
+    folds = []
+    X, lam = X0, float(lam0)
+    t0 = np.zeros(X0.size + 1)
+    t0[-1] = sign
+    lo = np.full(X0.size + 1, np.nan)
+    hi = lo.copy()
+    while True:
+        interrupt.check()
+        shape3 = X.shape
+        F, jac = tr.functions(shape3)
+        scale = tr.scale(shape3)
+        lo = np.full(X.size + 1, np.nan)
+        hi = lo.copy()
+        lo[-1], hi[-1] = tr.lo, tr.hi
+
+        def stop_on(x, t, shape3=shape3):
+            Y = x[:-1].reshape(shape3)
+            if float(np.min(1.0 + Y[0])) < MIN_LENGTH:
+                return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
+            return tr.box_check(Y)
+
+        x0 = np.concatenate([X.reshape(-1), [lam]])
+        try:
+            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-7,
+                        max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
+                        tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on)
+        except ContinuationError as exc:
+            return pts, folds, f"continuation could not start: {exc}"
+        base = len(pts) - 1
+        for i in range(1, len(br)):
+            x = br.points[i]
+            pts.append((x[:-1].reshape(shape3).copy(), float(x[-1])))
+        for ev in br.events:
+            if ev.name == "fold":
+                folds.append((base + ev.index, ev.x[:-1].reshape(shape3).copy(), float(ev.x[-1]),
+                              bool(ev.converged)))
+        if br.stop not in (_GROW, _SHRINK) or len(pts) >= budget:
+            return pts, folds, br.stop if len(pts) < budget else f"reached {budget} points"
+        # re-solve the last point on the new box and restart along the old tangent
+        Xl, laml = pts[-1]
+        t_old = br.tangents[-1] * scale
+        if br.stop == _GROW:
+            target = None
+            Xs = Xl
+        else:
+            target = tr.smaller(Xl)
+            Xs = hb.resample_grid(Xl, target)
+        try:
+            Xn, _ = tr.solve_at(Xs, laml)
+        except TorusError as exc:
+            pts.pop()
+            return pts, folds, str(exc)
+        if br.stop == _GROW:
+            pts.pop()
+        else:
+            pts[-1] = (Xn, laml)
+        if br.stop == _GROW:
+            pts.append((Xn, laml))
+        tX = hb.resample_grid(t_old[:-1].reshape(shape3), Xn.shape[1:])
+        t0 = np.concatenate([tX.reshape(-1), [t_old[-1]]])
+        X, lam = Xn, laml
+
+
+def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: str = "primary",
+                   tol: float = TOL, seed: str = "", fr=None, max_points: int = MAX_POINTS) -> ExactBranch:
+    """The branch through ``torus`` (a solution at ``params``) in ``parameter`` over [lo, hi],
+    both ways, in arclength order."""
+    tr = _Tracer(params, model, parameter, lo, hi, tol, fr)
+    lam0 = float(getattr(params, parameter))
+    X0 = _shape3(torus.values)
+    back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
+    fwd, ff, stop_f = _trace(tr, X0, lam0, +1.0, max_points)
+    nb = len(back)
+    pts = back[::-1] + fwd[1:]
+    folds = [(nb - 2 - i, X, lam, ok) for i, X, lam, ok in fb] + [(nb - 1 + i, X, lam, ok)
+                                                                  for i, X, lam, ok in ff]
+    tori = tuple(tr.torus(X, lam) for X, lam in pts)
+    exfolds = tuple(ExactFold(lam, max(i, 0), tr.torus(X, lam), ok) for i, X, lam, ok in
+                    sorted(folds, key=lambda f: f[0]))
+    return ExactBranch(parameter, np.array([lam for _, lam in pts]), tori, exfolds,
+                       (stop_b, stop_f), seed)
+
+
+def _covered(branches, fr, lam, feats) -> bool:
+    """Whether a torus with ``feats`` at ``lam`` lies on one of ``branches``."""
+    keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
+    for b in branches:
+        tab = b.table(fr)
+        v = b.values
+        for i in range(len(v) - 1):
+            a, c = v[i], v[i + 1]
+            if not (min(a, c) <= lam <= max(a, c)):
+                continue
+            s = 0.0 if c == a else (lam - a) / (c - a)
+            ok = True
+            for k in keys:
+                ref = (1 - s) * tab[k][i] + s * tab[k][i + 1]
+                floor = 1e-3 if k != "z_mean" else 1e-4
+                if abs(feats[k] - ref) > SAME * (abs(ref) + floor):
+                    ok = False
+                    break
+            if ok:
+                return True
+    return False
+
+
+def slow_seeds(sweep, start):
+    """Seeds from a slow-flow :class:`~pendres.sweeps.Sweep`: (value, a1, theta1, a2, theta2,
+    description) for every state at the start value and the first state of every curve
+    that does not reach it."""
+    arrays = sweep.branch_arrays()
+    v = sweep.values
+    i0 = int(np.argmin(np.abs(v - start)))
+    out = []
+    for b in range(sweep.n_branches):
+        if np.isfinite(arrays["a1"][i0, b]):
+            out.append((float(v[i0]), *(float(arrays[k][i0, b]) for k in ("a1", "theta1", "a2", "theta2")),
+                        f"slow-flow branch {b} at {sweep.parameter} = {v[i0]:g}"))
+    reach = {b for b in range(sweep.n_branches) if np.isfinite(arrays["a1"][i0, b])}
+    for curve in sweep.curves():
+        if any(b in reach for b, _ in curve):
+            continue
+        b, rev = curve[0]
+        idx = np.flatnonzero(np.isfinite(arrays["a1"][:, b]))
+        if idx.size == 0:
+            continue
+        i = int(idx[len(idx) // 2])       # inside the branch: away from its fold ends
+        out.append((float(v[i]), *(float(arrays[k][i, b]) for k in ("a1", "theta1", "a2", "theta2")),
+                    f"slow-flow branch {b} at {sweep.parameter} = {v[i]:g}"))
+    return out
+
+
+def exact_branches(params, parameter: str, start: float, stop: float, model: str = "primary",
+                   sweep=None, tol: float = TOL, max_points: int = MAX_POINTS,
+                   progress=None) -> ExactBranches:
+    """Every exact branch over [start, stop] reached from the seeds (module doc).
+
+    ``sweep``: the slow-flow sweep over the same range (its states are the seeds; the
+    states at ``start`` are solved for when it is None).
+    """
+    lo, hi = min(start, stop), max(start, stop)
+    p0 = params.replace(**{parameter: float(start)})
+    fr = _frame(p0, model, varying=(parameter,))
+    seeds = []
+    problem0 = Problem(p0, model, fr=fr)
+    seeds.append((float(start), forced_seed(problem0), "small-amplitude forced response"))
+    if sweep is not None:
+        cands = slow_seeds(sweep, start)
+    else:
+        from ..models import get
+        m = get(model)
+        st = m.solve(m.flow(p0))
+        cands = [(float(start), float(st.a1[k]), float(st.theta1[k]), float(st.a2[k]),
+                  float(st.theta2[k]), f"slow-flow state {k} at {parameter} = {start:g}")
+                 for k in range(int(st.count))]
+    for lam, a1, th1, a2, th2, desc in cands:
+        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        seeds.append((lam, seed_from_slow(pr, a1, th1, a2, th2), desc))
+    branches, failures = [], []
+    for lam, seed, desc in seeds:
+        interrupt.check()
+        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        try:
+            X, info = converge(pr, _shape3(seed.values), tol)
+        except TorusError as exc:
+            failures.append((desc, str(exc)))
+            continue
+        torus = pr.torus(X, info)
+        if _covered(branches, fr, lam, features(torus, fr)):
+            continue
+        b = continue_torus(pr.params, torus, parameter, lo, hi, model, tol, seed=desc, fr=fr,
+                           max_points=max_points)
+        branches.append(b)
+        if progress:
+            progress(1)
+    return ExactBranches(parameter, float(start), float(stop), model, fr, tuple(branches),
+                         tuple(failures), float(tol))

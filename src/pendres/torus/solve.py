@@ -1,0 +1,226 @@
+"""One invariant torus of the full equations: Newton on the harmonic balance, adaptive box.
+
+:func:`solve_torus` corrects a seed (a :class:`~pendres.torus.fourier.Torus`, e.g. the
+slow flow's first-order motion from :func:`seed_from_slow`, or the small-amplitude
+forced response from :func:`forced_seed`) onto a torus of (13)-(14) and raises the
+box ``H_j`` per direction until
+
+* the outermost ring ``|k_j| = H_j`` carries less than ``tol`` relative to the largest
+  coefficient of its field (:func:`pendres.torus.hb.ring`), and
+* the pointwise residual of the interpolant on a grid twice finer than the AFT grid,
+  relative to the size of the equations' terms, is below ``tol``.
+
+A seed from which Newton does not converge, or a torus whose truncation does not
+converge as H grows up to :data:`H_MAX` (locking onto a resonance of high order, a
+torus breaking down, chaos), raises :class:`TorusError` with that reason: it is never
+returned as a state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+from . import hb
+from .fourier import Torus
+from .pendulum import Pendulum, frame as _frame, scalars as _scalars
+
+#: Default truncation tolerance (relative; module doc).
+TOL = 1e-8
+#: Largest box per direction, and largest number of grid values per field.
+H_MAX = (40, 80)
+N_MAX = 2401
+#: Box of a seed that does not bring its own, per number of base frequencies.
+H_START = {1: (8,), 2: (3, 8)}
+NEWTON_MAX = 30
+
+
+class TorusError(RuntimeError):
+    """No torus: Newton did not converge, or the truncation did not converge as H grew."""
+
+
+def _shape3(values) -> np.ndarray:
+    """Torus values (2, N1[, N2]) -> (2, N1, N2) with N2 = 1 for one base frequency."""
+    v = np.asarray(values, float)
+    return v[:, :, None] if v.ndim == 2 else v
+
+
+def _box(shape3) -> tuple:
+    return tuple((n - 1) // 2 for n in shape3[1:])
+
+
+def _grid_shape(H) -> tuple:
+    return tuple(2 * h + 1 for h in H)
+
+
+class Problem:
+    """The harmonic balance of one parameter point: frame, equation set and frequencies."""
+
+    def __init__(self, params, model: str = "primary", varying=(), fr=None):
+        self.params = params
+        self.model = model
+        self.frame = fr if fr is not None else _frame(params, model, varying)
+        self.eq = Pendulum(self.frame, _scalars(params))
+        self.omega = self.frame.omega(params)
+        self._systems: dict = {}
+
+    def system(self, shape3) -> hb.System:
+        key = tuple(shape3[1:])
+        s = self._systems.get(key)
+        if s is None:
+            s = self._systems[key] = hb.System(self.eq, key, self.omega)
+        return s
+
+    def torus(self, X, info=None) -> Torus:
+        X = np.asarray(X, float)
+        values = X[:, :, 0] if self.frame.m == 1 else X
+        return Torus(self.omega, values.copy(), self.params, info)
+
+
+def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12):
+    """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|)."""
+    shape = X.shape
+    x = X.reshape(-1).copy()
+    r = system.residual(x).reshape(-1)
+    rn = float(np.max(np.abs(r)))
+    for it in range(1, max_iter + 1):
+        r, J = system.residual_and_jacobian(x)
+        r = r.reshape(-1)
+        rn = float(np.max(np.abs(r)))
+        try:
+            lu = sla.lu_factor(J, check_finite=False)
+        except (ValueError, np.linalg.LinAlgError):
+            return x.reshape(shape), False, it, rn
+        dx = -sla.lu_solve(lu, r, check_finite=False)
+        if not np.all(np.isfinite(dx)):
+            return x.reshape(shape), False, it, rn
+        step = 1.0
+        for _ in range(8):                   # backtrack on a growing residual (far seeds)
+            trial = x + step * dx
+            rt = float(np.max(np.abs(system.residual(trial))))
+            if np.isfinite(rt) and (rt < rn or rt < 1e-13 or step < 0.02):
+                break
+            step *= 0.5
+        x = trial
+        small = np.max(np.abs(step * dx)) <= xtol * (1.0 + np.max(np.abs(x)))
+        if small and step == 1.0:
+            return x.reshape(shape), True, it, rt
+        rn = rt
+    return x.reshape(shape), False, max_iter, rn
+
+
+def _grow(H, need, m):
+    new = list(H)
+    for j in range(m):
+        if need[j]:
+            new[j] = H[j] + max(2, int(math.ceil(0.5 * H[j])))
+    return tuple(new)
+
+
+def _fits(H, m) -> bool:
+    return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
+
+
+def converge(problem: Problem, X, tol: float = TOL):
+    """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
+
+    Raises :class:`TorusError` (module doc)."""
+    m = problem.frame.m
+    total = 0
+    X = np.asarray(X, float)
+    while True:
+        system = problem.system(X.shape)
+        X, ok, its, rn = newton(system, X)
+        total += its
+        H = _box(X.shape)
+        if not ok:
+            raise TorusError(f"Newton did not converge on the box H = {H[:m]} ({its} iterations, "
+                             f"max |residual| {rn:.2e})")
+        est = hb.ring(X, X.shape)
+        need = est[:m] >= tol
+        res = system.pointwise_residual(X)
+        if not need.any() and float(res.max()) >= tol:
+            need = np.ones(m, bool)      # the residual beyond the box: refine every direction
+        if not need.any():
+            info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
+                    "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
+                    "tol": float(tol)}
+            return X, info
+        newH = _grow(H, list(need) + [False], m)
+        if not _fits(newH, m):
+            raise TorusError(f"the truncation does not converge as H grows (H = {H[:m]}: outer ring "
+                             f"{', '.join(f'{e:.1e}' for e in est[:m])}, residual {res.max():.1e}, "
+                             f"tolerance {tol:g}): locking, a torus breaking down, or chaos")
+        X = hb.resample_grid(X, _grid_shape(newH))
+
+
+def solve_torus(params, seed: Torus | None = None, model: str = "primary", tol: float = TOL,
+                varying=()) -> Torus:
+    """The torus of (13)-(14) at ``params`` nearest ``seed`` (default: the forced response).
+
+    ``model`` names the slow-flow model whose frame the response lives in
+    (:func:`pendres.torus.pendulum.frame`). The returned torus's ``info``: ``residual``
+    (pointwise, relative, on the twice finer grid), ``truncation`` (outer ring per
+    direction), ``H`` (per direction), ``converged``, ``iterations``, ``tol``.
+    Raises :class:`TorusError` when there is none to be had (module doc).
+    """
+    problem = Problem(params, model, varying)
+    if seed is None:
+        seed = forced_seed(problem)
+    X = _shape3(seed.values)
+    if seed.m != problem.frame.m or not np.allclose(seed.omega, problem.omega, rtol=1e-12, atol=0):
+        raise ValueError(f"the seed's base frequencies {seed.omega} are not those of the frame "
+                         f"{problem.frame.names} = {problem.omega}")
+    X, info = converge(problem, X, tol)
+    return problem.torus(X, info)
+
+
+# --------------------------------------------------------------------------- seeds
+
+def _angles(shape3):
+    n1, n2 = shape3[1:]
+    return np.meshgrid(2 * np.pi * np.arange(n1) / n1, 2 * np.pi * np.arange(n2) / n2, indexing="ij")
+
+
+def _phase(k, th):
+    k = tuple(k) + (0,) * (2 - len(k))
+    return k[0] * th[0] + k[1] * th[1]
+
+
+def seed_from_slow(problem: Problem, a1, theta1, a2, theta2, H=None) -> Torus:
+    """The first-order motion of a slow-flow state on the torus grid:
+    ``z = a1 cos(k_a1 . theta - theta1)``, ``phi = a2 cos(k_a2 . theta - theta2)``
+    (the model's ``reconstruct`` without forced responses, whose angles along the flow are
+    ``theta = omega t``)."""
+    m = problem.frame.m
+    H = tuple(H or H_START[m]) + (0,)
+    shape3 = (2,) + _grid_shape(H[:2]) if m == 2 else (2, 2 * H[0] + 1, 1)
+    th = _angles(shape3)
+    X = np.zeros(shape3)
+    (_, k1), (_, k2) = problem.frame.slow
+    if k1 is not None:
+        X[0] = a1 * np.cos(_phase(k1, th) - theta1)
+    if k2 is not None:
+        X[1] = a2 * np.cos(_phase(k2, th) - theta2)
+    return problem.torus(X)
+
+
+def forced_seed(problem: Problem, H=None) -> Torus:
+    """The linear response to the excitations (the small-amplitude forced response):
+    z at k_x with ``ax / (1 - px^2 + i c1 px)``, phi at k_2 with ``f2 / (w^2 - p2^2 + i c2 p2)``."""
+    p = problem.params
+    fr = problem.frame
+    m = fr.m
+    H = tuple(H or H_START[m]) + (0,)
+    shape3 = (2,) + _grid_shape(H[:2]) if m == 2 else (2, 2 * H[0] + 1, 1)
+    th = _angles(shape3)
+    X = np.zeros(shape3)
+    if fr.kx is not None:
+        amp = p.rx * p.px ** 2 / complex(1 - p.px ** 2, p.c1 * p.px)
+        X[0] = abs(amp) * np.cos(_phase(fr.kx, th) - np.angle(amp))
+    if fr.k2 is not None:
+        amp = p.f2 / complex(p.w ** 2 - p.p2 ** 2, p.c2 * p.p2)
+        X[1] = abs(amp) * np.cos(_phase(fr.k2, th) - np.angle(amp))
+    return problem.torus(X)
