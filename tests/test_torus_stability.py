@@ -57,6 +57,13 @@ def test_trivial_torus_has_the_closed_form_exponents(m):
     assert np.max(np.abs(np.sort_complex(st.exponents) - np.sort_complex(exact))) < 1e-12
     assert st.stable and abs(st.leading - (-0.005)) < 1e-12
     assert np.max(np.abs(st.centre)) < 1e-8 and abs(st.trace_defect) < 1e-12
+    # the period map: imaginary parts only modulo the lattice; RK4 error ~ (2 pi / 400)^4
+    mp = S.floquet(tor, method="map")
+    assert mp.method == "map"
+    assert np.max(np.abs(np.sort(mp.exponents.real) - np.sort(exact.real))) < 1e-8
+    mult = np.exp(2 * np.pi / tor.omega[0] * np.array([mp.exponents, exact]))
+    if m == 1:  # one base frequency: the multipliers themselves agree
+        assert np.max(np.abs(np.sort_complex(mult[0]) - np.sort_complex(mult[1]))) < 1e-7
 
 
 # --- the swing's parametric resonance px = 2w on the periodic spring motion ----------
@@ -103,11 +110,12 @@ def test_parametric_resonance_matches_the_monodromy_matrix(rx):
     ref = _monodromy_exponents(rx)
     for base, m in (("px", 1), ("half", 1), ("px", 2)):
         tor, _ = _mathieu(rx, base, m)
-        st = S.floquet(tor, grid=None)
-        got = np.sort(st.exponents.real)[::-1]
-        # reference error ~1e-7 / T absolute; the Hill answer is spectrally exact
-        assert np.max(np.abs(got - ref)) < 1e-6, (base, m, got, ref)
-        assert st.stable == bool(ref[0] < 0)
+        for method in ("hill", "map"):
+            st = S.floquet(tor, grid=None, method=method)
+            got = np.sort(st.exponents.real)[::-1]
+            # reference error ~1e-7 / T absolute; Hill spectrally exact, the map's RK4 ~1e-8
+            assert np.max(np.abs(got - ref)) < 1e-6, (base, m, method, got, ref)
+            assert st.stable == bool(ref[0] < 0)
     # the two sides of the tongue's edge: stable below, unstable above
     assert (ref[0] < 0) == (rx == 0.002)
 
@@ -201,6 +209,10 @@ def test_auto_grid_agrees_with_the_full_grid(fig4_torus):
     assert np.max(np.abs(auto.exponents - full.exponents)) < 1e-6 * abs(full.leading)
     assert full.stable and full.confidence > 1 - 1e-6
     assert abs(full.trace_defect) < 1e-6 * abs(np.sum(full.exponents.real))
+    # the period map (exact along theta_1, Hill in theta_2 alone) agrees in the real parts
+    mp = S.floquet(fig4_torus, method="map")
+    assert np.max(np.abs(np.sort(mp.exponents.real) - np.sort(full.exponents.real))) \
+        < 1e-6 * abs(full.leading)
 
 
 @pytest.mark.slow

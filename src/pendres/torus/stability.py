@@ -35,6 +35,14 @@ Lyapunov exponents (:func:`lyapunov`)
     linear systems of a smooth torus they are the real parts of the Floquet exponents
     (each of a complex pair twice).
 
+The cheaper variant (:func:`floquet` with ``method="map"``)
+    The fundamental matrices of (V) over one period ``T_1 = 2 pi / omega_1`` from the
+    angles ``(0, theta_2)`` of an odd grid (fixed-step RK4 on the torus's Fourier series,
+    :func:`period_map`) turn the problem into ``Phi(theta_2) v(theta_2) = mu v(theta_2 +
+    omega_2 T_1)``: a Hill problem in theta_2 alone, of size ``4 N_2`` instead of
+    ``4 N_1 N_2``, exact along theta_1, selected the same way; ``lambda = log(mu) / T_1``.
+    For one base frequency it is the monodromy matrix itself.
+
 Along a branch, :func:`classify_change` labels a change of stability between two
 neighbouring points: ``fold`` (a real exponent through zero), ``torus`` (a complex
 pair: Neimark-Sacker, the birth of a modulated response), ``doubling`` (an exponent
@@ -47,7 +55,8 @@ largest, plus one ring; the linearisation is evaluated on the torus's own grid a
 projected onto it, which resolves the exponents to ~1e-7 relative on the Fig. 4 states
 at a fraction of the cost of the torus's grid (measured in docs/benchmarks.md, section
 ``torus``). A selection whose eigenvectors reach the edge of that box, or that breaks
-Liouville's identity, is recomputed on the torus's own grid.
+Liouville's identity, is recomputed on the torus's own grid. ``method="map"`` costs
+a few tens of milliseconds whatever N_1 (the RK4 products and one eigenproblem of 4 N_2).
 """
 
 from __future__ import annotations
@@ -57,11 +66,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-from numba import njit
 
 from .. import integrate as _rk
 from .. import ode
 from . import fourier as F
+from . import variational as V
 
 #: Imaginary parts within this (times 1 + max omega) count as zero in :func:`classify_change`.
 IMAG_TOL = 1e-7
@@ -118,19 +127,6 @@ def _excitations(params, omega, angles):
     return out
 
 
-@njit(cache=True)
-def _jacobian_grid(Y, AX, AY, G2, p):
-    """``ode.jacobian_at`` at G points: ``Y`` (4, G), the excitations (G,) -> (G, 4, 4)."""
-    n = Y.shape[1]
-    out = np.empty((n, 4, 4))
-    y = np.empty(4)
-    for g in range(n):
-        for i in range(4):
-            y[i] = Y[i, g]
-        ode.jacobian_at(y, AX[g], AY[g], G2[g], p, out[g])
-    return out
-
-
 def torus_jacobian(torus, params=None, grid=None):
     """The linearisation (V) on the torus grid, or projected onto the odd ``grid``.
 
@@ -147,7 +143,7 @@ def torus_jacobian(torus, params=None, grid=None):
     dv = F.derivative(vals, torus.omega)
     Y = np.stack([vals[0], dv[0], vals[1], dv[1]]).reshape(4, -1)
     ax, ay, g2 = (a.ravel() for a in _excitations(params, torus.omega, _angles(full)))
-    J = _jacobian_grid(np.ascontiguousarray(Y), ax, ay, g2, ode.param_array(params))
+    J = V.jacobian_grid(np.ascontiguousarray(Y), ax, ay, g2, ode.param_array(params))
     if shape != full:
         J = _project(J, full, shape, torus.m)
     return J, shape
@@ -302,7 +298,7 @@ def auto_grid(J: np.ndarray, shape, tol: float = AUTO_TOL) -> tuple[int, ...]:
     return tuple(out)
 
 
-def floquet(torus, params=None, grid="auto") -> TorusStability:
+def floquet(torus, params=None, grid="auto", method: str = "hill") -> TorusStability:
     """The Floquet exponents of ``torus`` by the Hill method (module doc).
 
     ``params`` (default ``torus.params``) the scene's :class:`~pendres.params.Params`.
@@ -313,10 +309,29 @@ def floquet(torus, params=None, grid="auto") -> TorusStability:
     :data:`DEFECT_LIMIT`), the problem is solved again on the torus's own grid.
     ``None``: the torus's own grid. A tuple: that grid (the linearisation projected onto
     its box). The dense eigenproblem costs ~ (4 N_1 N_2)^3.
+
+    ``method="map"``: the cheaper variant. The fundamental matrices of (V) over one
+    period of omega_1 from each angle theta_2 of an odd grid (classical RK4 on the
+    torus's Fourier series, :func:`period_map`) give ``Phi(theta2) v(theta2) = mu
+    v(theta2 + omega_2 T_1)``: a Hill problem in theta_2 alone, of size 4 N_2 (``grid``:
+    its last entry is N_2; default the torus's), exact along theta_1; ``lambda = log(mu)
+    / T_1``. For a periodic torus (m = 1) it is the monodromy matrix. ``trace_defect``
+    is then the Liouville check against the period map (sum of log|det Phi| / T_1).
     """
     import time
     t0 = time.perf_counter()
     params = _params(torus, params)
+    if method == "map":
+        exps, tail, centre, modes, shape = _floquet_map(torus, params, grid)
+        J0, _ = torus_jacobian(torus, params)
+        trace = float(np.mean(np.trace(J0, axis1=1, axis2=2)))
+        leading = float(exps[0].real)
+        return TorusStability(exponents=exps, leading=leading, stable=bool(leading < 0.0),
+                              method="map", omega=torus.omega.copy(), grid=shape, tail=tail,
+                              centre=centre, trace_defect=float(np.sum(exps.real) - trace),
+                              modes=modes, seconds=time.perf_counter() - t0)
+    if method != "hill":
+        raise ValueError(f"method: got {method!r}, expected 'hill' or 'map'")
     J0, full = torus_jacobian(torus, params)
     if isinstance(grid, str):
         if grid != "auto":
@@ -356,6 +371,101 @@ def _solve(J0, full, shape, torus):
     modes = vecs[:, idx[order]][np.arange(4) * G]       # grid point 0 is theta = 0
     modes = modes / np.maximum(np.linalg.norm(modes, axis=0), 1e-300)
     return exps, float(np.sum(exps.real) - trace), tail[order], centre[order], modes
+
+
+# --------------------------------------------------------------------------- map
+#: Fixed RK4 steps per period of the fastest oscillation in the period map (error ~ (2 pi / n)^4).
+MAP_STEPS = 400
+
+
+def _torus_along(torus, t, theta2):
+    """z, z', phi, phi' at ``theta = (omega_1 t, theta2_j + omega_2 t)``: (4, T, J).
+
+    ``t`` (T,), ``theta2`` (J,); m = 1 tori: ``theta2`` is ignored (J = 1)."""
+    c = torus.coefficients()                                   # (2, N1[, N2])
+    w = torus.omega
+    k1 = F.wavenumbers(torus.shape[0])
+    E1 = np.exp(1j * np.outer(t, k1 * w[0]))                   # (T, N1)
+    if torus.m == 1:
+        u = np.einsum("tk,ck->ct", E1, c)[:, :, None]
+        du = np.einsum("tk,ck->ct", E1 * (1j * k1 * w[0]), c)[:, :, None]
+    else:
+        k2 = F.wavenumbers(torus.shape[1])
+        E2 = np.exp(1j * np.outer(t, k2 * w[1]))               # (T, N2)
+        P = np.exp(1j * np.outer(theta2, k2))                  # (J, N2)
+        fr = 1j * (k1[:, None] * w[0] + k2[None, :] * w[1])
+        A = np.einsum("tk,ckl->ctl", E1, c) * E2               # (2, T, N2)
+        Ad = np.einsum("tk,ckl->ctl", E1, c * fr) * E2
+        u = np.einsum("ctl,jl->ctj", A, P)
+        du = np.einsum("ctl,jl->ctj", Ad, P)
+    return np.stack([u[0].real, du[0].real, u[1].real, du[1].real])
+
+
+def _map_jacobians(torus, params, t, theta2):
+    """A at ``theta = (omega_1 t, theta2_j + omega_2 t)``: (T, J, 4, 4)."""
+    Y = _torus_along(torus, t, theta2)
+    T, J = Y.shape[1:]
+    th1 = np.broadcast_to((torus.omega[0] * t)[:, None], (T, J))
+    angles = [th1] if torus.m == 1 else [th1, theta2[None, :] + torus.omega[1] * t[:, None]]
+    ax, ay, g2 = (np.ascontiguousarray(a).ravel() for a in _excitations(params, torus.omega, angles))
+    Jm = V.jacobian_grid(np.ascontiguousarray(Y.reshape(4, -1)), ax, ay, g2, ode.param_array(params))
+    return Jm.reshape(T, J, 4, 4)
+
+
+def period_map(torus, params=None, n2=None, steps=None):
+    """The fundamental matrices of (V) over one period ``T_1 = 2 pi / omega_1`` from the
+    points ``theta = (0, theta2_j)`` of an odd grid of ``n2`` angles: (J, 4, 4).
+
+    Classical RK4 with ``steps`` fixed steps (default :data:`MAP_STEPS` per period of the
+    fastest of omega_1 and the linearised oscillations, |A|^(1/2)), A from the torus's
+    Fourier series at the stage times.
+    """
+    params = _params(torus, params)
+    n2 = 1 if torus.m == 1 else int(n2 or torus.shape[1])
+    theta2 = 2 * np.pi * np.arange(n2) / n2
+    T1 = 2 * np.pi / torus.omega[0]
+    if steps is None:
+        J0, _ = torus_jacobian(torus, params)
+        fast = max(torus.omega[0], float(np.sqrt(np.max(np.abs(J0)))))
+        steps = int(np.ceil(MAP_STEPS * fast / torus.omega[0]))
+    h = T1 / steps
+    t = np.linspace(0.0, T1, 2 * steps + 1)                   # stage times: step ends and midpoints
+    A = _map_jacobians(torus, params, t, theta2)               # (2 steps + 1, J, 4, 4)
+    return V.rk4_products(np.ascontiguousarray(A), h), theta2, T1
+
+
+def _floquet_map(torus, params, grid):
+    """Exponents from the period map: ``Phi(theta2) v(theta2) = mu v(theta2 + rho)``,
+    ``rho = omega_2 T_1``, on the odd grid of theta2 (a Hill problem in theta2 alone)."""
+    n2 = None
+    if grid is not None and not isinstance(grid, str):
+        n2 = int(tuple(grid)[-1])
+    Phi, theta2, T1 = period_map(torus, params, n2)
+    J = theta2.size
+    if torus.m == 1:
+        mu, vecs = np.linalg.eig(Phi[0])
+        lam = np.log(mu.astype(complex)) / T1
+        order = np.lexsort((-lam.imag, -lam.real))
+        return lam[order], np.zeros(4), np.zeros((4, 1)), vecs[:, order], (1,)
+    rho = torus.omega[1] * T1
+    k = F.wavenumbers(J)
+    Fm = np.fft.fft(np.eye(J), axis=0)
+    shift_back = np.real(np.fft.ifft(np.exp(-1j * k * rho)[:, None] * Fm, axis=0))  # v(th) <- v(th + rho)
+    B = np.zeros((4 * J, 4 * J))
+    idx = np.arange(J)
+    for a in range(4):
+        for b in range(4):
+            B[a * J + idx, b * J + idx] = Phi[:, a, b]
+    Sinv = np.kron(np.eye(4), shift_back)
+    mu, vecs = scipy.linalg.eig(Sinv @ B, overwrite_a=True, check_finite=False)
+    lam = np.log(mu.astype(complex)) / T1
+    # families: lambda - i k omega_2 (and mod i omega_1 from the logarithm)
+    idx_sel, centre, tail = select_representatives(lam, vecs, (J,), torus.omega[1:])
+    exps = lam[idx_sel]
+    order = np.lexsort((-exps.imag, -exps.real))
+    modes = vecs[:, idx_sel[order]][np.arange(4) * J]
+    modes = modes / np.maximum(np.linalg.norm(modes, axis=0), 1e-300)
+    return exps[order], tail[order], centre[order], modes, (J,)
 
 
 # --------------------------------------------------------------------------- changes
@@ -419,96 +529,6 @@ def classify_change(before: TorusStability, after: TorusStability,
 
 
 # --------------------------------------------------------------------------- Lyapunov
-# parameter array of the variational kernel: ode.PARAM_ORDER, then the torus
-V_H1, V_H2, V_W1, V_W2, V_COEF = 11, 12, 13, 14, 15
-
-
-@njit(cache=True, inline="always")
-def _torus_point(t, p, u):
-    """(z, z', phi, phi') of the torus stored in ``p`` at time ``t`` into ``u`` (4,).
-
-    ``p[V_COEF:]``: the weighted coefficients ``C_k`` of z then phi over
-    k1 = 0..H1, k2 = -H2..H2 (real, imaginary interleaved), u = Re sum C_k e^{i k.theta}.
-    """
-    h1 = int(p[V_H1])
-    h2 = int(p[V_H2])
-    w1 = p[V_W1]
-    w2 = p[V_W2]
-    n2 = 2 * h2 + 1
-    nk = (h1 + 1) * n2
-    e1 = complex(math.cos(w1 * t), math.sin(w1 * t))
-    e2 = complex(math.cos(w2 * t), math.sin(w2 * t))
-    start2 = 1.0 + 0.0j
-    for _ in range(h2):
-        start2 /= e2
-    z = 0.0
-    zd = 0.0
-    ph = 0.0
-    phd = 0.0
-    a1 = 1.0 + 0.0j
-    for k1 in range(h1 + 1):
-        b = a1 * start2
-        for j in range(n2):
-            q = V_COEF + 2 * (k1 * n2 + j)
-            fr = k1 * w1 + (j - h2) * w2
-            vz = complex(p[q], p[q + 1]) * b
-            vp = complex(p[q + 2 * nk], p[q + 2 * nk + 1]) * b
-            z += vz.real
-            zd -= fr * vz.imag
-            ph += vp.real
-            phd -= fr * vp.imag
-            b *= e2
-        a1 *= e1
-    u[0] = z
-    u[1] = zd
-    u[2] = ph
-    u[3] = phd
-
-
-@njit(cache=True)
-def variational_rhs(t, y, p, out):
-    """(V) for a 4 x 4 matrix ``Y`` (row-major in ``y``, (16,)): ``out = A(t) Y``.
-
-    ``p`` from :func:`variational_parameters`. One kernel for every scene: the
-    excitation terms are evaluated even when their amplitude is zero (three cosines
-    against the torus's sum over its box: not worth a specialisation, whose compile
-    costs seconds).
-    """
-    u = np.empty(4)
-    _torus_point(t, p, u)
-    ax = p[ode.RX] * p[ode.PX] * p[ode.PX] * math.cos(p[ode.PX] * t)
-    ay = p[ode.RY] * p[ode.PY] * p[ode.PY] * math.sin(p[ode.PY] * t)
-    g2 = p[ode.F2] * math.cos(p[ode.P2] * t)
-    A = np.empty((4, 4))
-    ode.jacobian_at(u, ax, ay, g2, p, A)
-    for i in range(4):
-        for j in range(4):
-            acc = 0.0
-            for k in range(4):
-                acc += A[i, k] * y[4 * k + j]
-            out[4 * i + j] = acc
-
-
-def variational_parameters(torus, params) -> np.ndarray:
-    """The parameter array of the variational kernel: (11 + 4 + 4 (H1+1)(2 H2+1),)."""
-    m = torus.m
-    c = torus.coefficients()  # (2, N1[, N2]) FFT order
-    if m == 1:
-        c = c[:, :, None]
-    h1 = (c.shape[1] - 1) // 2
-    h2 = (c.shape[2] - 1) // 2
-    k1 = np.arange(h1 + 1)
-    k2 = np.arange(-h2, h2 + 1)
-    C = c[:, np.mod(k1, c.shape[1])][:, :, np.mod(k2, c.shape[2])]  # (2, h1+1, 2 h2+1)
-    weight = np.full((h1 + 1, 2 * h2 + 1), 2.0)
-    weight[0, :h2] = 0.0
-    weight[0, h2] = 1.0
-    C = C * weight
-    omega = np.r_[torus.omega, 0.0][:2]
-    coef = np.stack([C.real, C.imag], axis=-1).reshape(2, -1).ravel()
-    return np.concatenate([ode.param_array(params), [h1, h2, omega[0], omega[1]], coef])
-
-
 def lyapunov(torus, t_end: float = 20000.0, params=None, interval: float | None = None,
              transient: float = 0.5, rtol: float = 1e-10, atol: float = 1e-12,
              method: str = "dop853", full: bool = False):
@@ -526,8 +546,8 @@ def lyapunov(torus, t_end: float = 20000.0, params=None, interval: float | None 
     the fitted span.
     """
     params = _params(torus, params)
-    kern = _rk.make_stepper(variational_rhs, 16, method)
-    p = variational_parameters(torus, params)
+    kern = _rk.make_stepper(V.variational_rhs, 16, method)
+    p = V.variational_parameters(torus, params)
     if interval is None:
         interval = 2 * np.pi / float(np.min(np.abs(torus.omega)))
     n = max(4, int(math.ceil(t_end / interval)))
