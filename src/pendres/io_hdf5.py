@@ -589,8 +589,121 @@ def _validity_layout(vm, scene=None):
 _LAYOUTS["ValidityMap"] = _validity_layout
 
 
+#: Columns of an exact state (pendres.torus.features), with their descriptions.
+_EXACT_LONG = {"a1": "amplitude of z at the slow flow's a1 frequency (full equations)",
+               "theta1": "phase of that component, rad",
+               "a2": "amplitude of phi at the slow flow's a2 frequency (full equations)",
+               "theta2": "phase of that component, rad",
+               "z_mean": "mean of z", "phi_mean": "mean of phi, rad",
+               "z_min": "minimum of z over the torus", "z_max": "maximum of z over the torus",
+               "phi_min": "minimum of phi over the torus, rad", "phi_max": "maximum of phi over the torus, rad",
+               "residual": "pointwise residual on a twice finer grid, relative to the equations' terms",
+               "truncation": "largest outer-ring coefficient relative to its field's largest",
+               "H1": "box size in the first base frequency", "H2": "box size in the second (0: one base frequency)",
+               "difference_a1": "relative difference of a1 to the slow flow's",
+               "difference_a2": "relative difference of a2 to the slow flow's",
+               "leading": "largest real part of the torus's exponents", "stable": "stable torus (1) or not"}
+
+
+def _exact_columns(rows, fr, dim: str) -> list:
+    """Per-row columns of exact states or branch points along ``dim`` (group of ``dim``)."""
+    group = dim.rsplit("/", 1)[0]
+    names = [f"{f}_{n}" for n in fr.named for f in ("z", "phi")] + list(_EXACT_LONG)
+    arrays = []
+    for name in names:
+        if not rows or name not in rows[0]:
+            continue
+        values = np.array([r[name] for r in rows])
+        dtype = np.int8 if name == "stable" else (np.int64 if name in ("H1", "H2") else float)
+        long = _EXACT_LONG.get(name) or f"amplitude of {name.replace('_', ' at ', 1)} (full equations)"
+        arrays.append((f"{group}/{name}", values.astype(dtype), (dim,),
+                       {**(FLAG if name == "stable" else {}), "long_name": long}))
+    return arrays
+
+
+def _exact_states_layout(result, scene=None):
+    """:class:`pendres.torus.exact.ExactStates`: the steady states' layout, plus the group
+    ``exact``: dimension ``exact/state`` with ``source`` (the slow-flow root, -1: the forced
+    response) and the columns of :func:`_exact_columns`, and the tori themselves,
+    ``exact/values`` (state, field z/phi, theta1[, theta2]: grid values on the largest box,
+    trigonometric interpolation; angles ``exact/angle<j>``), with root attributes ``exact_base_frequencies``,
+    ``exact_omega``, ``exact_tol``."""
+    from .torus.fourier import resample
+    scales, arrays, attrs = _steady_layout(result.states, scene)
+    rows = result.rows()
+    n = len(rows)
+    scales.append(("exact/state", np.arange(n), {"long_name": "exact state (torus of (13)-(14))"}))
+    arrays.append(("exact/source", np.array([r["source"] for r in rows], np.int64), ("exact/state",),
+                   {"long_name": "slow-flow root the seed came from (-1: the forced response)"}))
+    arrays += _exact_columns(rows, result.frame, "exact/state")
+    if n:
+        m = result.frame.m
+        shape = tuple(max(t.shape[j] for t in result.tori) for j in range(m))
+        values = np.stack([resample(t.values, m, shape) for t in result.tori])
+        scales.append(("exact/field", np.arange(2), {"long_name": "0: z, 1: phi"}))
+        dims = ["exact/state", "exact/field"]
+        for j in range(m):
+            name = f"exact/angle{j + 1}"
+            scales.append((name, 2 * np.pi * np.arange(shape[j]) / shape[j],
+                           {"long_name": f"torus angle of {result.frame.names[j]}", "units": "rad"}))
+            dims.append(name)
+        arrays.append(("exact/values", values, tuple(dims),
+                       {"long_name": "z and phi on the torus grid (angles omega_j t)"}))
+        attrs["exact_omega"] = [float(w) for w in result.tori[0].omega]
+    attrs["exact_base_frequencies"] = ",".join(result.frame.names)
+    attrs["exact_tol"] = result.tol
+    return scales, arrays, attrs
+
+
+_LAYOUTS["ExactStates"] = _exact_states_layout
+
+
+def _exact_sweep_layout(result, scene=None):
+    """:class:`pendres.torus.branch.ExactSweep`: the layout of its slow-flow sweep (with its
+    checks), plus the group ``exact``: every point of every exact branch along
+    ``exact/point`` (``branch``, the parameter, the columns of :func:`_exact_columns`),
+    the folds along ``exact/fold`` (``fold_branch``, ``fold_<parameter>``, ``fold_a1``,
+    ``fold_a2``, ``fold_converged``), root attributes ``exact_base_frequencies``, ``exact_tol``."""
+    from .torus.features import features
+    base = result.base
+    scales, arrays, attrs = _LAYOUTS[type(base).__name__](base, scene)
+    ex = result.exact
+    p = ex.parameter
+    rows, which, values = [], [], []
+    for k, (b, tab) in enumerate(zip(ex.branches, result.branch_rows())):
+        cols = dict(tab)
+        if b.stable is not None:
+            cols["stable"], cols["leading"] = np.asarray(b.stable, bool), np.asarray(b.leading, float)
+        for i in range(len(b)):
+            rows.append({name: v[i] for name, v in cols.items()})
+            which.append(k)
+            values.append(b.values[i])
+    scales.append(("exact/point", np.arange(len(rows)), {"long_name": "point of an exact branch"}))
+    arrays.append(("exact/branch", np.array(which, np.int64), ("exact/point",),
+                   {"long_name": "exact branch of the point (in arclength order within it)"}))
+    arrays.append((f"exact/{p}", np.array(values, float), ("exact/point",), None))
+    arrays += _exact_columns(rows, ex.frame, "exact/point")
+    folds = [(k, f) for k, b in enumerate(ex.branches) for f in b.folds]
+    scales.append(("exact/fold", np.arange(len(folds)), {"long_name": "fold of an exact branch"}))
+    ft = [features(f.torus, ex.frame) for _, f in folds]
+    F = ("exact/fold",)
+    arrays += [("exact/fold_branch", np.array([k for k, _ in folds], np.int64), F, None),
+               (f"exact/fold_{p}", np.array([f.value for _, f in folds], float), F, None),
+               ("exact/fold_a1", np.array([t["a1"] for t in ft], float), F, None),
+               ("exact/fold_a2", np.array([t["a2"] for t in ft], float), F, None),
+               ("exact/fold_converged", np.array([f.converged for _, f in folds], np.int8), F, FLAG)]
+    attrs["exact_base_frequencies"] = ",".join(ex.frame.names)
+    attrs["exact_tol"] = ex.tol
+    return scales, arrays, attrs
+
+
+_LAYOUTS["ExactSweep"] = _exact_sweep_layout
+
+
 def _complete(result) -> bool:
     """False for a Modulation or Comparison whose integrations stopped early."""
+    if type(result).__name__ == "ExactSweep":
+        return _complete(result.base)
     if type(result).__name__ == "Comparison":
         return bool(result.modulation.complete and result.trajectory.complete)
     return bool(getattr(result, "complete", True))

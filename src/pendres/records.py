@@ -485,3 +485,18 @@ def _validity_summary(vm, scene=None) -> str:
 
 
 _SUMMARIES["ValidityMap"] = _validity_summary
+
+
+# --------------------------------------------------------------------------- exact response
+
+def _exact_record(result, scene=None, **options) -> dict:
+    return result.record(scene, **options)      # pendres.torus: ExactStates, ExactSweep
+
+
+def _exact_summary(result, scene=None, **options) -> str:
+    return result.summary(scene, **options)
+
+
+for _kind_name in ("ExactStates", "ExactSweep"):
+    _RECORDS[_kind_name] = _exact_record
+    _SUMMARIES[_kind_name] = _exact_summary

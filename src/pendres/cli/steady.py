@@ -15,6 +15,10 @@ from . import common
 @click.option("--cycles", "cycles", is_flag=True,
               help="Also report the periodic orbits of the slow flow (modulated responses) at this "
                    "point, with their Floquet stability (only the stable ones without --all-roots).")
+@click.option("--exact", "exact", is_flag=True,
+              help="Also solve the full equations (13)-(14) for each state: its invariant torus by "
+                   "harmonic balance (amplitudes at each excitation frequency, means, extrema, "
+                   "truncation, difference to the slow flow).")
 @common.set_option
 @common.output_option()
 @common.plot_option
@@ -22,17 +26,28 @@ from . import common
 @common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_output_gb):
-    """Every steady state of the slow flow (48)-(49) for SCENE, with its stability."""
+def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet, max_output_gb):
+    """Every steady state of the slow flow (48)-(49) for SCENE, with its stability.
+
+    With --exact, each state is also solved in the full equations (13)-(14): the torus
+    of harmonic balance it leads to, truncated to a relative tolerance of 1e-8.
+    """
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
     from ..models import get
     model = get(sc.model)
+    if exact:       # what the harmonic balance cannot carry is refused before any work
+        from ..torus.pendulum import frame
+        frame(sc.params, sc.model)
     flow = model.flow(sc.params, sc.coefficients)
     states = model.solve(flow)
-    common.write_output(output, states, sc)
+    result = states
+    if exact:
+        from ..torus import exact_states
+        result = exact_states(sc.params, sc.model, states, sc.coefficients)
+    common.write_output(output, result, sc)
     if plot:
         from ..plots.steady import plot_steady
         plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
@@ -40,5 +55,5 @@ def command(scene, all_roots, cycles, overrides, output, plot, fmt, quiet, max_o
     if cycles:
         from .. import cycles as _cycles
         found = _cycles.at_point(sc)
-    common.echo_result(states, sc, fmt, indent=1 if fmt == "json" else None,
+    common.echo_result(result, sc, fmt, indent=1 if fmt == "json" else None,
                        only_stable=not all_roots, cycles=found)

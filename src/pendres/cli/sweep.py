@@ -21,6 +21,10 @@ from . import checks, common
 @click.option("--no-family", is_flag=True, help="Ignore the scene's sweep.family.")
 @click.option("--no-cycles", "no_cycles", is_flag=True,
               help="Skip the Hopf points' refinement and the cycle branches born there.")
+@click.option("--exact", "exact", is_flag=True,
+              help="Also continue the exact response of the full equations (13)-(14) over the "
+                   "range: invariant tori by harmonic balance, seeded by the slow flow's states, "
+                   "drawn over the slow-flow branches.")
 @checks.options
 @common.set_option
 @common.output_option(help_text="Write branches, stability and folds to this HDF5 file.")
@@ -29,8 +33,8 @@ from . import checks, common
 @common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(args, start, stop, num, family, no_family, no_cycles, overrides, output, plot, fmt,
-            quiet, max_output_gb, **check_options):
+def command(args, start, stop, num, family, no_family, no_cycles, exact, overrides, output, plot,
+            fmt, quiet, max_output_gb, **check_options):
     """Steady states of SCENE along PARAM: branches, stability, folds (Figs. 4-6).
 
     PARAM (e.g. sigma1, sigma2, c2, w) and its range default to the scene's
@@ -54,13 +58,27 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
                              max_output_gb, "--num" if num is not None else "sweep.num", axis.num)
     checks.check_axis(check_opts, axis, fam)
+    if exact:       # refused before any work where the harmonic balance does not apply
+        if fam:
+            from ..errors import SceneError
+            raise SceneError("--exact", f"a family over {fam[0]}", "a single curve (add --no-family)")
+        from ..torus.pendulum import frame
+        frame(sc.params, sc.model, varying=(axis.parameter,))
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
         result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=not no_cycles)
     result = checks.run(sc, result, check_opts, quiet)
+    if exact:
+        from ..torus.branch import ExactSweep, exact_branches
+        slow = result.sweep if type(result).__name__ == "SweepChecks" else result
+        values = axis.values()
+        result = ExactSweep(result, exact_branches(sc.params, axis.parameter, float(values[0]),
+                                                   float(values[-1]), model=sc.model, sweep=slow))
     common.write_output(output, result, sc)
     if plot:
-        from ..plots.sweep import plot_response
-        drawn, overlay = checks.for_plot(result)
+        from ..plots.sweep import exact_overlay, plot_response
+        drawn, overlay = checks.for_plot(result.base if exact else result)
+        if exact:
+            overlay = exact_overlay(result.exact, overlay)
         plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
                       overlay=overlay)
     common.echo_result(result, sc, fmt)

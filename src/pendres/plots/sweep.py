@@ -138,3 +138,40 @@ def plot_count_map(m, path, title: str | None = None, curves=None) -> None:
     if title:
         fig.suptitle(title, fontsize=9)
     save(fig, path)
+
+
+#: Style of the exact branches (full equations), distinct from the slow flow's black lines.
+EXACT_COLOR = "tab:red"
+
+
+def exact_overlay(exact, previous=None):
+    """``overlay(axes)`` drawing the exact branches (:class:`pendres.torus.ExactBranches`):
+    a1, a2 (the components the slow flow's amplitudes describe) in red, stable solid and
+    unstable dotted when their stability is known, else one thin solid style; their folds
+    as open red squares. ``previous``: an overlay drawn first (e.g. --verify's)."""
+    def draw(axes):
+        if previous is not None:
+            previous(axes)
+        seen = set()
+        for b in exact.branches:
+            tab = b.table(exact.frame)
+            runs = ([(0, len(b) - 1, None)] if b.stable is None
+                    else _runs(np.asarray(b.stable, bool)))
+            for a, c, stable in runs:
+                name = ("exact (stability not computed)" if stable is None
+                        else "exact: stable" if stable else "exact: unstable")
+                for ax, key in zip(axes, ("a1", "a2")):
+                    ax.plot(b.values[a:c + 1], tab[key][a:c + 1], color=EXACT_COLOR,
+                            lw=1.0 if stable is False else 1.5,
+                            ls=(0, (1.5, 1.5)) if stable is False else "-",
+                            label=None if name in seen or ax is not axes[0] else name)
+                seen.add(name)
+            if b.folds:
+                from ..torus.features import features
+                ft = [features(f.torus, exact.frame) for f in b.folds]
+                for ax, key in zip(axes, ("a1", "a2")):
+                    ax.plot([f.value for f in b.folds], [t[key] for t in ft], "s", mfc="white",
+                            mec=EXACT_COLOR, ms=5, ls="",
+                            label=None if "fold" in seen or ax is not axes[0] else "exact: fold")
+                seen.add("fold")
+    return draw

@@ -33,7 +33,7 @@ from ..errors import SceneError
 from . import hb
 from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
-from .solve import TOL, Problem, TorusError, converge, forced_seed, seed_from_slow, _shape3
+from .solve import COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, forced_seed, seed_from_slow, _shape3
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
@@ -48,6 +48,9 @@ MIN_LENGTH = 0.02
 SAME = 5e-3
 
 _GROW, _SHRINK = "box: grow", "box: shrink"
+#: Points after a restart on a new box before the box may shrink again.
+SETTLE = 8
+_DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -146,7 +149,7 @@ class _Tracer:
         if q is None:
             return None
         self.eq.s = q[0]
-        return hb.System(self.eq, shape3[1:], q[1])
+        return hb.System(self.eq, shape3[1:], q[1], COLLOCATION)
 
     def functions(self, shape3):
         n = int(np.prod(shape3))
@@ -176,18 +179,32 @@ class _Tracer:
         s[-1] = max(self.hi - self.lo, 1e-12)
         return s
 
-    def box_check(self, X):
+    def box_check(self, X, lam, shrink: bool = True):
         """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``."""
         m = self.frame.m
         est = hb.ring(X, X.shape)[:m]
         if np.any(est >= self.tol):
+            H = [(n - 1) // 2 for n in X.shape[1:]]
+            ahead = hb.needed_box(X, self.tol)[:m]
+            for j in range(m):
+                if H[j] >= H_STALL and ahead[j] > H_MAX[j]:
+                    return (f"the truncation does not converge: the spectrum along "
+                            f"{self.frame.names[j]} decays too slowly for a box within H = "
+                            f"{H_MAX[j]} (locking, a torus breaking down, or chaos)")
             return _GROW
-        if self.smaller(X) is not None:
+        if self.residual(X, lam) >= self.tol:
+            return _GROW
+        if shrink and self.smaller(X, lam) is not None:
             return _SHRINK
         return None
 
-    def smaller(self, X):
-        """A smaller box on which ``X`` still carries less than tol/10 in its outer ring."""
+    def residual(self, X, lam):
+        """The pointwise residual of ``X`` at ``lam`` on the twice finer grid."""
+        return float(self.system(X.shape, lam).pointwise_residual(X).max())
+
+    def smaller(self, X, lam):
+        """A smaller box on which ``X`` still carries less than tol/10 in its outer ring and
+        its residual (before re-solving), so that the shrunk box is not grown back at once."""
         m = self.frame.m
         H = [(n - 1) // 2 for n in X.shape[1:]]
         new = list(H)
@@ -199,7 +216,12 @@ class _Tracer:
             Y = hb.resample_grid(X, tuple(2 * h + 1 for h in trial))
             if hb.ring(Y, Y.shape)[j] < 0.1 * self.tol:
                 new[j] = H[j] - 3
-        return None if new == H else tuple(2 * h + 1 for h in new)
+        if new == H:
+            return None
+        shape = tuple(2 * h + 1 for h in new)
+        if self.residual(hb.resample_grid(X, shape), lam) >= 0.1 * self.tol:
+            return None
+        return shape
 
     def solve_at(self, X, lam):
         """The torus at lambda from grid values X (adaptive box): (X, info)."""
@@ -238,20 +260,27 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
         hi = lo.copy()
         lo[-1], hi[-1] = tr.lo, tr.hi
 
+        count = [0]
+
         def stop_on(x, t, shape3=shape3):
+            interrupt.check()       # a long segment stops cleanly on a signal
             Y = x[:-1].reshape(shape3)
+            count[0] += 1
             if float(np.min(1.0 + Y[0])) < MIN_LENGTH:
                 return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
-            return tr.box_check(Y)
+            # no shrinking right after a restart: a box just grown is not given back at once
+            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
 
         x0 = np.concatenate([X.reshape(-1), [lam]])
         try:
-            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-7,
+            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
+        if _DEBUG:
+            print("segment", shape3, len(br), br.stop, br.points[0, -1], br.points[-1, -1], br.newton_iterations, flush=True)
         for i in range(1, len(br)):
             x = br.points[i]
             pts.append((x[:-1].reshape(shape3).copy(), float(x[-1])))
@@ -268,7 +297,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             target = None
             Xs = Xl
         else:
-            target = tr.smaller(Xl)
+            target = tr.smaller(Xl, laml)
             Xs = hb.resample_grid(Xl, target)
         try:
             Xn, _ = tr.solve_at(Xs, laml)
@@ -400,3 +429,93 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
             progress(1)
     return ExactBranches(parameter, float(start), float(stop), model, fr, tuple(branches),
                          tuple(failures), float(tol))
+
+
+# --------------------------------------------------------------------------- beside a slow-flow sweep
+
+@dataclass(frozen=True)
+class ExactSweep:
+    """A slow-flow sweep (``base``: a Sweep, or the SweepChecks of --verify/--ode-sweep)
+    with the exact branches over its range (``exact``)."""
+
+    base: object
+    exact: ExactBranches
+
+    @property
+    def sweep(self):
+        return self.base.sweep if type(self.base).__name__ == "SweepChecks" else self.base
+
+    def branch_rows(self) -> list:
+        """Per branch the feature table (arrays over its points)."""
+        return [b.table(self.exact.frame) for b in self.exact.branches]
+
+    def record(self, scene=None) -> dict:
+        from ..records import record
+        out = record(self.base, scene)
+        out["exact"] = exact_record(self.exact)
+        return out
+
+    def summary(self, scene=None) -> str:
+        from ..records import summary
+        return summary(self.base, scene) + "\n" + exact_summary(self.exact)
+
+
+def _stability_columns(b):
+    if b.stable is None:
+        return {}
+    return {"stable": np.asarray(b.stable, bool), "leading": np.asarray(b.leading, float)}
+
+
+def exact_record(ex: ExactBranches) -> dict:
+    """The exact branches as JSON-ready data: per branch its seed, ends, points and folds."""
+    fr = ex.frame
+    branches = []
+    for k, b in enumerate(ex.branches):
+        tab = b.table(fr)
+        extra = _stability_columns(b)
+        points = []
+        for i in range(len(b)):
+            row = {"value": float(b.values[i]), "a1": float(tab["a1"][i]), "a2": float(tab["a2"][i]),
+                   "amplitudes": {n: {"z": float(tab[f"z_{n}"][i]), "phi": float(tab[f"phi_{n}"][i])}
+                                  for n in fr.named},
+                   "means": {"z": float(tab["z_mean"][i]), "phi": float(tab["phi_mean"][i])},
+                   "extrema": {k2: float(tab[k2][i]) for k2 in ("z_min", "z_max", "phi_min", "phi_max")},
+                   "H": [int(tab["H1"][i])] + ([int(tab["H2"][i])] if fr.m == 2 else []),
+                   "residual": float(tab["residual"][i])}
+            if extra:
+                row["stable"] = bool(extra["stable"][i])
+                row["leading_exponent"] = float(extra["leading"][i])
+            points.append(row)
+        folds = [{"value": f.value, "a1": features(f.torus, fr)["a1"], "a2": features(f.torus, fr)["a2"],
+                  "converged": f.converged} for f in b.folds]
+        branches.append({"branch": k, "seed": b.seed, "stop": list(b.stop), "points": points,
+                         "folds": folds})
+    return {"parameter": ex.parameter, "from": ex.start, "to": ex.stop, "model": ex.model,
+            "tol": ex.tol, "base_frequencies": list(fr.names), "branches": branches,
+            "failed": [{"seed": s, "reason": r} for s, r in ex.failures]}
+
+
+def exact_summary(ex: ExactBranches) -> str:
+    p = ex.parameter
+    lines = [f"  exact branches (full equations, harmonic balance on {', '.join(ex.frame.names)}, "
+             f"tolerance {ex.tol:g}): {len(ex.branches)}"]
+    for k, b in enumerate(ex.branches):
+        tab = b.table(ex.frame)
+        Hs = sorted(set(zip(tab["H1"].tolist(), tab["H2"].tolist())))
+        top = Hs[-1] if Hs else (0, 0)
+        lines.append(f"    branch {k} from the {b.seed}: {len(b)} points, {p} in "
+                     f"[{b.values.min():.6g}, {b.values.max():.6g}], a1 {tab['a1'].min():.4g}..{tab['a1'].max():.4g}, "
+                     f"a2 {tab['a2'].min():.4g}..{tab['a2'].max():.4g}, box up to H = "
+                     f"{top[0]}" + (f",{top[1]}" if ex.frame.m == 2 else "")
+                     + f", residual <= {tab['residual'].max():.1e}")
+        for f in b.folds:
+            ft = features(f.torus, ex.frame)
+            lines.append(f"      fold  {p} = {f.value:.10g}  a1 = {ft['a1']:.6g}  a2 = {ft['a2']:.6g}"
+                         + ("" if f.converged else "  [not refined]"))
+        if b.stable is not None:
+            st = np.asarray(b.stable, bool)
+            lines.append(f"      {int(st.sum())} of {len(st)} points stable")
+        lines.append(f"      ends: {b.stop[0]} / {b.stop[1]}")
+    for seed, why in ex.failures:
+        lines.append(f"    no exact branch from the {seed}: {why}")
+    return "\n".join(lines)

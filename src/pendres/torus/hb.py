@@ -29,6 +29,13 @@ of degree p needs ``M >= (p + 1) H + 1``); the equations of the pendulum are cub
 below the truncation tolerance on a converged torus. The projected residual is
 returned as values on the coarse grid (the box's coordinates).
 
+Collocation (``System(collocation=True)``, what the solver uses): the AFT grid is the
+box's own grid, the projection the identity; the residual vanishes at the grid points
+(the torus time-spectral method of He, Li and Ekici). Its aliasing error is of the size
+of the spectrum beyond the box, which the solver bounds by the residual on a twice finer
+grid; the Jacobian then has one dense separable term instead of six, and the grid is
+half as fine in each direction.
+
 Jacobian
 --------
 ``J = P diag(dR/du^(d)) B_d`` with ``P = P_1 (x) P_2`` the projection and ``B_d``
@@ -167,9 +174,9 @@ class System:
     ``n = nf N1 N2`` in C order of ``X``; ``omega`` (2,).
     """
 
-    def __init__(self, equations, shape, omega):
+    def __init__(self, equations, shape, omega, collocation: bool = False):
         self.eq = equations
-        self.g = grid(shape)
+        self.g = grid(shape, tuple(shape) if collocation else None)
         om = np.zeros(2)
         om[:np.size(omega)] = np.asarray(omega, float)
         self.omega = om
@@ -199,6 +206,8 @@ class System:
     def _assemble(self, Pd):
         """Dense ``J`` from the partials ``Pd (3, nf, nf, M1, M2)`` (module doc)."""
         g = self.g
+        if g.fine == g.shape:
+            return self._assemble_collocation(Pd)
         (E1, E2), (P1, P2) = g.E, g.P
         w1, w2 = self.omega
         nf, (N1, N2) = self.nf, g.shape
@@ -214,6 +223,29 @@ class System:
             # J[a, i1, i2, c, j1, j2] += sum_m2 P2[i2, m2] T[a, c, i1, j1, m2] E2^(b)[m2, j2]
             K = np.matmul(T[..., None, :] * P2, E2[b])          # (a, c, i1, j1, i2, j2)
             J += K.transpose(0, 2, 4, 1, 3, 5)
+        return J.reshape(self.n, self.n)
+
+    def _assemble_collocation(self, Pd):
+        """``J`` when the AFT grid is the box's own (collocation: P = E^(0) = I), so that
+        only the mixed term (first order in both angles) is dense; the others are
+        diagonal in one direction or in both."""
+        g = self.g
+        (E1, E2) = g.E
+        w1, w2 = self.omega
+        nf, (N1, N2) = self.nf, g.shape
+        I1, I2 = np.arange(N1), np.arange(N2)
+        J = np.zeros((nf, N1, N2, nf, N1, N2))
+        # (0, 0): diagonal in both directions
+        J[:, I1[:, None], I2[None, :], :, I1[:, None], I2[None, :]] += Pd[0].transpose(2, 3, 0, 1)
+        # (1, 0) + (2, 0): dense in theta_1, diagonal in theta_2
+        C = (np.einsum("acij,ik->jaick", w1 * Pd[1], E1[1])
+             + np.einsum("acij,ik->jaick", w1 * w1 * Pd[2], E1[2]))
+        J[:, :, I2, :, :, I2] += C
+        if N2 > 1:
+            D = (np.einsum("acij,jl->iajcl", w2 * Pd[1], E2[1])
+                 + np.einsum("acij,jl->iajcl", w2 * w2 * Pd[2], E2[2]))
+            J[:, I1, :, :, I1, :] += D
+            J += np.einsum("acij,ik,jl->aijckl", 2 * w1 * w2 * Pd[2], E1[1], E2[1], optimize=True)
         return J.reshape(self.n, self.n)
 
     def parameter_derivative(self, X, dscalars, domega) -> np.ndarray:
@@ -245,21 +277,38 @@ class System:
         return np.where(top > 0, res / np.where(top > 0, top, 1.0), res)
 
 
-def ring(X, m_shape) -> np.ndarray:
-    """Truncation estimate per direction: the largest |c_k| with ``|k_j| = H_j`` relative to
-    the largest |c_k| of the same field, maximised over the fields; ``(2,)`` (0 for a
-    frozen direction). ``X (nf, N1, N2)``."""
+def ring(X, m_shape=None, depth: int = 0) -> np.ndarray:
+    """Truncation estimate per direction: the largest |c_k| with ``|k_j| = H_j - depth``
+    relative to the largest |c_k| of the same field, maximised over the fields; ``(2,)``
+    (0 for a frozen direction). ``X (nf, N1, N2)``."""
     c = np.abs(np.fft.fft2(X, axes=(-2, -1))) / (X.shape[-1] * X.shape[-2])
     top = c.reshape(c.shape[0], -1).max(axis=1)
     out = np.zeros(2)
     for j, n in enumerate(X.shape[1:]):
         if n == 1:
             continue
-        h = (n - 1) // 2
-        edge = np.take(c, [h, n - h], axis=j + 1)     # wavenumbers +H and -H (FFT order)
+        h = (n - 1) // 2 - depth
+        if h < 1:
+            out[j] = 1.0
+            continue
+        edge = np.take(c, [h, n - h], axis=j + 1)     # wavenumbers +h and -h (FFT order)
         e = edge.reshape(c.shape[0], -1).max(axis=1)
         rel = np.where(top > 0, e / np.where(top > 0, top, 1.0), 0.0)
         out[j] = float(rel.max())
+    return out
+
+
+def needed_box(X, tol: float) -> np.ndarray:
+    """Per direction the box at which the outer ring would fall below ``tol``, extrapolated
+    from the decay of the last two rings (inf where the spectrum does not decay); ``(2,)``."""
+    H = np.array([(n - 1) // 2 for n in X.shape[1:]], float)
+    r0, r1 = ring(X), ring(X, depth=2)
+    out = H.copy()
+    for j in range(2):
+        if X.shape[1 + j] == 1 or r0[j] < tol:
+            continue
+        rho = (r0[j] / r1[j]) ** 0.5 if r1[j] > 0 else 0.0     # decay per harmonic
+        out[j] = np.inf if rho >= 0.99 else H[j] + np.ceil(np.log(tol / r0[j]) / np.log(rho))
     return out
 
 

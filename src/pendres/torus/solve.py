@@ -30,11 +30,20 @@ from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 #: Default truncation tolerance (relative; module doc).
 TOL = 1e-8
 #: Largest box per direction, and largest number of grid values per field.
-H_MAX = (40, 80)
-N_MAX = 2401
+H_MAX = (16, 32)
+N_MAX = 1200
+#: The spectrum is taken not to decay (the truncation not to converge) when growing a box
+#: of at least H_STALL harmonics lowers its outer ring by less than this factor.
+H_STALL, STALL = 8, 0.3
 #: Box of a seed that does not bring its own, per number of base frequencies.
 H_START = {1: (8,), 2: (3, 8)}
 NEWTON_MAX = 30
+#: Collocation on the box's own grid (the torus time-spectral method) rather than the
+#: oversampled Galerkin projection: the same tori to the truncation tolerance (the aliasing
+#: error is of the size of the truncated tail, which the residual check on the twice finer
+#: grid bounds), at a fraction of the Jacobian's cost. ``hb.System(collocation=False)``
+#: keeps the Galerkin form for checks.
+COLLOCATION = True
 
 
 class TorusError(RuntimeError):
@@ -70,7 +79,7 @@ class Problem:
         key = tuple(shape3[1:])
         s = self._systems.get(key)
         if s is None:
-            s = self._systems[key] = hb.System(self.eq, key, self.omega)
+            s = self._systems[key] = hb.System(self.eq, key, self.omega, COLLOCATION)
         return s
 
     def torus(self, X, info=None) -> Torus:
@@ -115,8 +124,16 @@ def _grow(H, need, m):
     new = list(H)
     for j in range(m):
         if need[j]:
-            new[j] = H[j] + max(2, int(math.ceil(0.5 * H[j])))
+            new[j] = H[j] + max(2, int(math.ceil(0.25 * H[j])))
     return tuple(new)
+
+
+def _tail(est, H, omega, m):
+    """The direction to refine when the rings pass but the residual beyond the box does not:
+    the one whose outer ring, weighted by the second derivative's factor (H_j omega_j)^2
+    (the equations hold z'' and phi''), is largest."""
+    w = np.array([est[j] * (H[j] * omega[j]) ** 2 for j in range(m)])
+    return w >= w.max()
 
 
 def _fits(H, m) -> bool:
@@ -130,6 +147,7 @@ def converge(problem: Problem, X, tol: float = TOL):
     m = problem.frame.m
     total = 0
     X = np.asarray(X, float)
+    previous = None                 # (H, ring) before the last growth
     while True:
         system = problem.system(X.shape)
         X, ok, its, rn = newton(system, X)
@@ -142,17 +160,23 @@ def converge(problem: Problem, X, tol: float = TOL):
         need = est[:m] >= tol
         res = system.pointwise_residual(X)
         if not need.any() and float(res.max()) >= tol:
-            need = np.ones(m, bool)      # the residual beyond the box: refine every direction
+            need = _tail(est, H, problem.omega, m)
         if not need.any():
             info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
                     "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
                     "tol": float(tol)}
             return X, info
+        stalled = previous is not None and any(
+            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] > STALL * previous[1][j]
+            for j in range(m))
         newH = _grow(H, list(need) + [False], m)
-        if not _fits(newH, m):
+        ahead = hb.needed_box(X, tol)[:m]
+        hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
+        if stalled or hopeless or not _fits(newH, m):
             raise TorusError(f"the truncation does not converge as H grows (H = {H[:m]}: outer ring "
                              f"{', '.join(f'{e:.1e}' for e in est[:m])}, residual {res.max():.1e}, "
                              f"tolerance {tol:g}): locking, a torus breaking down, or chaos")
+        previous = (H, est)
         X = hb.resample_grid(X, _grid_shape(newH))
 
 
