@@ -636,6 +636,12 @@ def _exact_states_layout(result, scene=None):
     arrays.append(("exact/source", np.array([r["source"] for r in rows], np.int64), ("exact/state",),
                    {"long_name": "slow-flow root the seed came from (-1: the forced response)"}))
     arrays += _exact_columns(rows, result.frame, "exact/state")
+    if result.stability is not None:
+        scales.append(("exact/exponent", np.arange(4), {"long_name": "Floquet exponent, by real part descending"}))
+        ex = np.array([s.exponents for s in result.stability], complex).reshape(n, 4)
+        for part, values in (("real", ex.real), ("imag", ex.imag)):
+            arrays.append((f"exact/exponent_{part}", values, ("exact/state", "exact/exponent"),
+                           {"long_name": f"{part} part of the torus's Floquet exponents (Hill method)"}))
     if n:
         m = result.frame.m
         shape = tuple(max(t.shape[j] for t in result.tori) for j in range(m))
@@ -692,6 +698,16 @@ def _exact_sweep_layout(result, scene=None):
                ("exact/fold_a1", np.array([t["a1"] for t in ft], float), F, None),
                ("exact/fold_a2", np.array([t["a2"] for t in ft], float), F, None),
                ("exact/fold_converged", np.array([f.converged for _, f in folds], np.int8), F, FLAG)]
+    changes = [(k, c) for k, b in enumerate(ex.branches) for c in b.changes]
+    kinds = ("fold", "torus", "doubling")
+    C = ("exact/change",)
+    scales.append(("exact/change", np.arange(len(changes)), {"long_name": "stability change of an exact branch"}))
+    arrays += [("exact/change_branch", np.array([k for k, _ in changes], np.int64), C, None),
+               (f"exact/change_{p}", np.array([c.value for _, c in changes], float), C, None),
+               ("exact/change_kind", np.array([kinds.index(c.kind) for _, c in changes], np.int8), C,
+                {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds)}),
+               ("exact/change_gained", np.array([c.gained for _, c in changes], np.int8), C,
+                {"long_name": "exponents that became unstable (negative: stabilised)"})]
     attrs["exact_base_frequencies"] = ",".join(ex.frame.names)
     attrs["exact_tol"] = ex.tol
     return scales, arrays, attrs

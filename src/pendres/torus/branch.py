@@ -63,6 +63,68 @@ class ExactFold:
     converged: bool
 
 
+@dataclass(frozen=True)
+class ExactChange:
+    """A change of stability between points ``index`` and ``index + 1`` of a branch:
+    ``kind`` fold, torus (Neimark-Sacker) or doubling (:func:`pendres.torus.stability.
+    classify_change`), ``value`` where the crossing exponent's real part vanishes (linear
+    interpolation), ``exponent`` the crossing one after the change."""
+
+    index: int
+    value: float
+    kind: str
+    exponent: complex
+    gained: int
+
+
+#: Stability along a branch: the Hill spectrum at every STABILITY_EVERY-th point, at both
+#: ends and beside every fold, then at every point between two of those that disagree
+#: (so each change is located between neighbouring points); the points in between two
+#: that agree inherit their verdict (their ``leading`` is NaN).
+STABILITY_EVERY = 4
+
+
+def stability_along(branch: "ExactBranch") -> "ExactBranch":
+    """``branch`` with ``stable``, ``leading`` and ``changes`` filled (rule above)."""
+    from .stability import classify_change, floquet
+    n = len(branch)
+    res: list = [None] * n
+
+    def at(i):
+        if res[i] is None:
+            interrupt.check()
+            res[i] = floquet(branch.tori[i])
+        return res[i]
+
+    idx = set(range(0, n, STABILITY_EVERY)) | {n - 1}
+    for f in branch.folds:
+        idx |= {min(f.index, n - 1), min(f.index + 1, n - 1)}
+    sampled = sorted(idx)
+    for i in sampled:
+        at(i)
+    for a, b in zip(sampled, sampled[1:]):
+        if at(a).stable != at(b).stable:
+            for i in range(a + 1, b):
+                at(i)
+    stable = np.zeros(n, bool)
+    leading = np.full(n, np.nan)
+    last = None
+    for i in range(n):
+        if res[i] is not None:
+            last = res[i]
+            leading[i] = res[i].leading
+        stable[i] = last.stable
+    changes = []
+    done = [i for i in range(n) if res[i] is not None]
+    for a, b in zip(done, done[1:]):
+        ch = classify_change(res[a], res[b])
+        if ch is not None:
+            v = branch.values[a] + ch.fraction * (branch.values[b] - branch.values[a])
+            changes.append(ExactChange(a, float(v), ch.kind, complex(ch.exponent), int(ch.gained)))
+    branch.stable, branch.leading, branch.changes = stable, leading, tuple(changes)
+    return branch
+
+
 @dataclass
 class ExactBranch:
     """One continued branch of tori, in arclength order."""
@@ -74,7 +136,8 @@ class ExactBranch:
     stop: tuple                 # (reason at the first point's end, reason at the last point's end)
     seed: str
     stable: np.ndarray | None = None     # (P,) bool, from the torus stability when computed
-    leading: np.ndarray | None = None    # (P,) largest real part of the exponents
+    leading: np.ndarray | None = None    # (P,) largest real part of the exponents (NaN: inferred)
+    changes: tuple = ()                  # ExactChange, in arclength order
     _table: dict | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
@@ -386,11 +449,12 @@ def slow_seeds(sweep, start):
 
 def exact_branches(params, parameter: str, start: float, stop: float, model: str = "primary",
                    sweep=None, tol: float = TOL, max_points: int = MAX_POINTS,
-                   progress=None) -> ExactBranches:
+                   progress=None, stability: bool = True) -> ExactBranches:
     """Every exact branch over [start, stop] reached from the seeds (module doc).
 
     ``sweep``: the slow-flow sweep over the same range (its states are the seeds; the
-    states at ``start`` are solved for when it is None).
+    states at ``start`` are solved for when it is None). ``stability``: each branch's
+    stability and its changes (:func:`stability_along`).
     """
     lo, hi = min(start, stop), max(start, stop)
     p0 = params.replace(**{parameter: float(start)})
@@ -424,6 +488,8 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
             continue
         b = continue_torus(pr.params, torus, parameter, lo, hi, model, tol, seed=desc, fr=fr,
                            max_points=max_points)
+        if stability:
+            stability_along(b)
         branches.append(b)
         if progress:
             progress(1)
@@ -484,12 +550,16 @@ def exact_record(ex: ExactBranches) -> dict:
                    "residual": float(tab["residual"][i])}
             if extra:
                 row["stable"] = bool(extra["stable"][i])
+                # NaN (null): the verdict inherited from agreeing neighbours (stability_along)
                 row["leading_exponent"] = float(extra["leading"][i])
             points.append(row)
         folds = [{"value": f.value, "a1": features(f.torus, fr)["a1"], "a2": features(f.torus, fr)["a2"],
                   "converged": f.converged} for f in b.folds]
+        changes = [{"value": c.value, "kind": c.kind, "between": [c.index, c.index + 1],
+                    "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained}
+                   for c in b.changes]
         branches.append({"branch": k, "seed": b.seed, "stop": list(b.stop), "points": points,
-                         "folds": folds})
+                         "folds": folds, "stability_changes": changes})
     return {"parameter": ex.parameter, "from": ex.start, "to": ex.stop, "model": ex.model,
             "tol": ex.tol, "base_frequencies": list(fr.names), "branches": branches,
             "failed": [{"seed": s, "reason": r} for s, r in ex.failures]}
@@ -512,6 +582,10 @@ def exact_summary(ex: ExactBranches) -> str:
             ft = features(f.torus, ex.frame)
             lines.append(f"      fold  {p} = {f.value:.10g}  a1 = {ft['a1']:.6g}  a2 = {ft['a2']:.6g}"
                          + ("" if f.converged else "  [not refined]"))
+        for c in b.changes:
+            lines.append(f"      stability change  {p} = {c.value:.8g}  {c.kind:<8}  exponent "
+                         f"{c.exponent.real:+.3e}{c.exponent.imag:+.4f}i  "
+                         f"({'loses' if c.gained > 0 else 'gains'} stability along the branch)")
         if b.stable is not None:
             st = np.asarray(b.stable, bool)
             lines.append(f"      {int(st.sum())} of {len(st)} points stable")

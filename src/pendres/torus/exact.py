@@ -62,6 +62,7 @@ class ExactStates:
                 s = self.stability[len(out)]
                 row["stable"] = bool(s.stable)
                 row["leading"] = float(s.leading)
+                row["exponents"] = [[float(e.real), float(e.imag)] for e in s.exponents]
             out.append(row)
         return out
 
@@ -126,6 +127,7 @@ def _state_record(row, fr) -> dict:
     if "stable" in row:
         out["stable"] = row["stable"]
         out["leading_exponent"] = row["leading"]
+        out["exponents"] = row["exponents"]
     out["amplitudes"] = {n: {"z": row[f"z_{n}"], "phi": row[f"phi_{n}"]} for n in fr.named}
     out["means"] = {"z": row["z_mean"], "phi": row["phi_mean"]}
     out["extrema"] = {k: row[k] for k in ("z_min", "z_max", "phi_min", "phi_max")}
@@ -139,11 +141,12 @@ def _state_record(row, fr) -> dict:
 
 
 def exact_states(params, model: str = "primary", states=None, coefficients: str = "derived",
-                 tol: float = TOL) -> ExactStates:
+                 tol: float = TOL, stability: bool = True) -> ExactStates:
     """Every exact state reached from the slow flow's states of ``params`` (module doc).
 
     ``states``: the slow flow's :class:`~pendres.steady.SteadyStates` of this point
-    (solved when None).
+    (solved when None); ``stability``: the Floquet exponents of each torus by the Hill
+    method (:func:`pendres.torus.stability.floquet`).
     """
     if states is None:
         from ..models import get
@@ -165,5 +168,9 @@ def exact_states(params, model: str = "primary", states=None, coefficients: str 
             continue
         tori.append(torus)
         sources.append(k)
+    stab = None
+    if stability:
+        from .stability import floquet
+        stab = tuple(floquet(t) for t in tori)
     return ExactStates(states, problem.frame, tuple(tori), tuple(sources), tuple(failures),
-                       model, float(tol))
+                       model, float(tol), stab)
