@@ -140,7 +140,7 @@ def test_fig4_large_swing_state_converges_in_the_box():
     0.0299 at px, 1.232 at p2, max z 0.0993, max phi 1.250)."""
     sc = load_scene(FIG4, ["params.sigma1=0.03"])
     from pendres.torus import exact_states
-    ex = exact_states(sc.params, sc.model)
+    ex = exact_states(sc.params, sc.model, stability=False)
     rows = [r for r in ex.rows() if r["phi_p2"] > 1.0]
     assert len(rows) == 1
     r = rows[0]
@@ -157,7 +157,7 @@ def test_fig4_large_swing_torus_against_dop853(reference_rhs):
     from scipy.integrate import solve_ivp
     sc = load_scene(FIG4, ["params.sigma1=0.03"])
     from pendres.torus import exact_states
-    ex = exact_states(sc.params, sc.model)
+    ex = exact_states(sc.params, sc.model, stability=False)
     torus = [t for t, r in zip(ex.tori, ex.rows()) if r["phi_p2"] > 1.0][0]
     T = 400.0
     t = np.linspace(0.0, T, 8001)
@@ -179,3 +179,13 @@ def test_fig4_large_swing_torus_against_dop853(reference_rhs):
         j = 1 + 2 * ks.index(k)
         measured = np.hypot(coef[j], coef[j + 1])
         assert abs(measured - abs(torus.harmonic(k)[c])) < 1e-6 * max(1.0, measured)
+
+
+def test_primary_without_moment_is_a_periodic_orbit_at_px(reference_rhs):
+    """f2 = 0 on Fig. 4: one base frequency px; the torus is the periodic orbit (shooting)."""
+    sc = load_scene(FIG4, ["params.sigma1=0.03", "params.f2=0"])
+    torus = solve_torus(sc.params)
+    assert torus.m == 1 and np.allclose(torus.omega, [sc.params.px])
+    y_torus = torus.state([0.0])[:, 0]
+    y = _shoot(sc.params, y_torus, 2 * np.pi / sc.params.px, reference_rhs)
+    np.testing.assert_allclose(y_torus, y, rtol=0, atol=1e-9 * np.max(np.abs(y)) + 1e-12)

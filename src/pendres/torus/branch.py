@@ -15,8 +15,9 @@ tolerance the box shrinks. A point whose box stops converging ends the branch wi
 reason (:class:`~pendres.torus.solve.TorusError`).
 
 Seeds (:func:`exact_branches`): the small-amplitude forced response and every slow-flow
-steady state at the start value, plus the first state of every slow-flow curve that does
-not reach the start value (so that a curve living only inside the range is seeded too);
+steady state at the start value, the same at the last value (a branch whose truncation
+stops converging inside the range is reached from the other side), and a state inside
+every slow-flow curve that reaches neither end (a curve living only inside the range);
 each is corrected onto an exact torus, and continued both ways unless it lies on a
 branch already traced (coinciding branches are merged that way).
 """
@@ -38,7 +39,7 @@ from .solve import COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, conver
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
 #: Continuation steps (arclength in those units).
-STEP, MAX_STEP = 0.01, 0.03
+STEP, MAX_STEP = 0.01, 0.05
 #: Points per direction of one branch (bounds the work and the memory).
 MAX_POINTS = 1500
 #: The spring length below which a branch stops (the equations are singular at 1 + z = 0).
@@ -174,6 +175,7 @@ class _Tracer:
         self.frame = fr if fr is not None else _frame(params, model, varying=(parameter,))
         self.eq = Pendulum(self.frame, _scalars(params))
         self._params = {}
+        self._rates = None
 
     def params(self, lam):
         key = float(lam)
@@ -197,13 +199,17 @@ class _Tracer:
     def rates(self, lam):
         """d(scalars)/dlambda, d(omega)/dlambda: second-order one-sided differences, exact
         for the (at most quadratic) maps lambda -> scalars, frequencies."""
+        key = float(lam)
+        if self._rates is not None and self._rates[0] == key:
+            return self._rates[1]
         h = 1e-3 * (self.hi - self.lo) if self.hi > self.lo else 1e-6
         for sign in (1.0, -1.0):
             pts = [self._point(lam + sign * j * h) for j in range(3)]
             if all(q is not None for q in pts):
                 (s0, o0), (s1, o1), (s2, o2) = pts
-                return ((-3 * s0 + 4 * s1 - s2) / (2 * sign * h),
-                        (-3 * o0 + 4 * o1 - o2) / (2 * sign * h))
+                out = ((-3 * s0 + 4 * s1 - s2) / (2 * sign * h), (-3 * o0 + 4 * o1 - o2) / (2 * sign * h))
+                self._rates = (key, out)
+                return out
         raise ContinuationError(f"{self.parameter} = {lam:g}: no neighbourhood where the "
                                 "parameter is defined")
 
@@ -227,11 +233,8 @@ class _Tracer:
             sysm = self.system(shape3, x[-1])
             if sysm is None:
                 return np.full((n, n + 1), np.nan)
-            X = x[:-1].reshape(shape3)
-            _, J = sysm.residual_and_jacobian(X)
             ds, dw = self.rates(x[-1])
-            col = sysm.parameter_derivative(X, ds, dw).reshape(-1)
-            return np.hstack([J, col[:, None]])
+            return sysm.extended_jacobian(x[:-1].reshape(shape3), ds, dw)
 
         return F, jac
 
@@ -421,19 +424,20 @@ def _covered(branches, fr, lam, feats) -> bool:
     return False
 
 
-def slow_seeds(sweep, start):
+def slow_seeds(sweep, ends):
     """Seeds from a slow-flow :class:`~pendres.sweeps.Sweep`: (value, a1, theta1, a2, theta2,
-    description) for every state at the start value and the first state of every curve
-    that does not reach it."""
+    description) for every state at each value of ``ends`` (the range's first and last) and
+    a state inside every curve that reaches none of them."""
     arrays = sweep.branch_arrays()
     v = sweep.values
-    i0 = int(np.argmin(np.abs(v - start)))
-    out = []
-    for b in range(sweep.n_branches):
-        if np.isfinite(arrays["a1"][i0, b]):
-            out.append((float(v[i0]), *(float(arrays[k][i0, b]) for k in ("a1", "theta1", "a2", "theta2")),
-                        f"slow-flow branch {b} at {sweep.parameter} = {v[i0]:g}"))
-    reach = {b for b in range(sweep.n_branches) if np.isfinite(arrays["a1"][i0, b])}
+    out, reach = [], set()
+    for end in ends:
+        i0 = int(np.argmin(np.abs(v - end)))
+        for b in range(sweep.n_branches):
+            if np.isfinite(arrays["a1"][i0, b]):
+                reach.add(b)
+                out.append((float(v[i0]), *(float(arrays[k][i0, b]) for k in ("a1", "theta1", "a2", "theta2")),
+                            f"slow-flow branch {b} at {sweep.parameter} = {v[i0]:g}"))
     for curve in sweep.curves():
         if any(b in reach for b, _ in curve):
             continue
@@ -445,6 +449,12 @@ def slow_seeds(sweep, start):
         out.append((float(v[i]), *(float(arrays[k][i, b]) for k in ("a1", "theta1", "a2", "theta2")),
                     f"slow-flow branch {b} at {sweep.parameter} = {v[i]:g}"))
     return out
+
+
+def _seed_tori(cands, params, parameter, model, fr):
+    for lam, a1, th1, a2, th2, desc in cands:
+        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        yield lam, seed_from_slow(pr, a1, th1, a2, th2), desc
 
 
 def exact_branches(params, parameter: str, start: float, stop: float, model: str = "primary",
@@ -460,20 +470,25 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
     p0 = params.replace(**{parameter: float(start)})
     fr = _frame(p0, model, varying=(parameter,))
     seeds = []
-    problem0 = Problem(p0, model, fr=fr)
-    seeds.append((float(start), forced_seed(problem0), "small-amplitude forced response"))
+    for end in (start, stop):
+        problem0 = Problem(params.replace(**{parameter: float(end)}), model, fr=fr)
+        seeds.append((float(end), forced_seed(problem0),
+                      f"small-amplitude forced response at {parameter} = {end:g}"))
     if sweep is not None:
-        cands = slow_seeds(sweep, start)
+        cands = slow_seeds(sweep, (start, stop))
     else:
         from ..models import get
         m = get(model)
-        st = m.solve(m.flow(p0))
-        cands = [(float(start), float(st.a1[k]), float(st.theta1[k]), float(st.a2[k]),
-                  float(st.theta2[k]), f"slow-flow state {k} at {parameter} = {start:g}")
-                 for k in range(int(st.count))]
-    for lam, a1, th1, a2, th2, desc in cands:
-        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
-        seeds.append((lam, seed_from_slow(pr, a1, th1, a2, th2), desc))
+        cands = []
+        for end in (start, stop):
+            st = m.solve(m.flow(params.replace(**{parameter: float(end)})))
+            cands += [(float(end), float(st.a1[k]), float(st.theta1[k]), float(st.a2[k]),
+                       float(st.theta2[k]), f"slow-flow state {k} at {parameter} = {end:g}")
+                      for k in range(int(st.count))]
+    # the forced responses first, then the slow flow's states, the start's before the stop's
+    seeds = [seeds[0]] + [c for c in _seed_tori(cands, params, parameter, model, fr)
+                          if c[0] == float(start)] + [seeds[1]] + [
+        c for c in _seed_tori(cands, params, parameter, model, fr) if c[0] != float(start)]
     branches, failures = [], []
     for lam, seed, desc in seeds:
         interrupt.check()

@@ -203,6 +203,18 @@ class System:
     def jacobian(self, X) -> np.ndarray:
         return self.residual_and_jacobian(X)[1]
 
+    def _partials(self, X):
+        u, du, ddu, d = self.fine(X)
+        R, Pd = self.eq.pointwise(u, du, ddu, self.g.theta, jacobian=True)
+        return u, du, ddu, d, Pd
+
+    def extended_jacobian(self, X, dscalars, domega) -> np.ndarray:
+        """``[dr/dX, dr/dlambda]`` (n, n + 1) from one evaluation of the partials."""
+        fine = self._partials(X)
+        J = self._assemble(fine[4])
+        col = self.parameter_derivative(X, dscalars, domega, fine).reshape(-1)
+        return np.hstack([J, col[:, None]])
+
     def _assemble(self, Pd):
         """Dense ``J`` from the partials ``Pd (3, nf, nf, M1, M2)`` (module doc)."""
         g = self.g
@@ -248,11 +260,10 @@ class System:
             J += np.einsum("acij,ik,jl->aijckl", 2 * w1 * w2 * Pd[2], E1[1], E2[1], optimize=True)
         return J.reshape(self.n, self.n)
 
-    def parameter_derivative(self, X, dscalars, domega) -> np.ndarray:
+    def parameter_derivative(self, X, dscalars, domega, _fine=None) -> np.ndarray:
         """d residual / d lambda for scalars and frequencies moving at rates ``dscalars`` (S,)
         and ``domega`` (2,) (the grid values held): the continuation's last column."""
-        u, du, ddu, d = self.fine(X)
-        R, Pd = self.eq.pointwise(u, du, ddu, self.g.theta, jacobian=True)
+        u, du, ddu, d, Pd = _fine if _fine is not None else self._partials(X)
         dR = np.tensordot(np.asarray(dscalars, float), self.eq.parameter_partials(u, du, ddu, self.g.theta),
                           axes=(0, 0))
         w1, w2 = self.omega

@@ -31,7 +31,7 @@ from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 TOL = 1e-8
 #: Largest box per direction, and largest number of grid values per field.
 H_MAX = (16, 32)
-N_MAX = 1200
+N_MAX = 1600
 #: The spectrum is taken not to decay (the truncation not to converge) when growing a box
 #: of at least H_STALL harmonics lowers its outer ring by less than this factor.
 H_STALL, STALL = 8, 0.3
