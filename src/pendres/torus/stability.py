@@ -518,10 +518,12 @@ def classify_change(before: TorusStability, after: TorusStability,
     frac = float(ra / (ra - rb)) if ra != rb else 0.5
     gained = after.unstable_count - before.unstable_count
     scale = imag_tol * (1.0 + np.max(np.abs(after.omega)))
+    pair = any(abs(b[j] - lam.conjugate()) <= scale + 1e-9 * abs(lam) for j in crossing if j != i)
     if abs(lam.imag) <= scale:
         kind = "fold"
-    elif _half_lattice(lam.imag, after.omega, 1e-6 * (1.0 + np.max(np.abs(after.omega)))):
-        kind = "doubling"
+    elif not pair and _half_lattice(lam.imag, after.omega,
+                                    1e-6 * (1.0 + np.max(np.abs(after.omega)))):
+        kind = "doubling"   # one family whose conjugate is itself: Im = (k . omega) / 2
     else:
         kind = "torus"
     return StabilityChange(kind=kind, fraction=min(1.0, max(0.0, frac)), exponent=complex(lam),
