@@ -34,7 +34,8 @@ from ..errors import SceneError
 from . import hb
 from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
-from .solve import COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, forced_seed, seed_from_slow, _shape3
+from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
+                    forced_seed, seed_from_slow, _shape3)
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
@@ -51,7 +52,6 @@ SAME = 5e-3
 _GROW, _SHRINK = "box: grow", "box: shrink"
 #: Points after a restart on a new box before the box may shrink again.
 SETTLE = 8
-_DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -345,8 +345,6 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
-        if _DEBUG:
-            print("segment", shape3, len(br), br.stop, br.points[0, -1], br.points[-1, -1], br.newton_iterations, flush=True)
         for i in range(1, len(br)):
             x = br.points[i]
             pts.append((x[:-1].reshape(shape3).copy(), float(x[-1])))
@@ -490,15 +488,18 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
                           if c[0] == float(start)] + [seeds[1]] + [
         c for c in _seed_tori(cands, params, parameter, model, fr) if c[0] != float(start)]
     branches, failures = [], []
+    solved: dict = {}                  # value -> [(seed, torus)] of the seeds solved there
     for lam, seed, desc in seeds:
         interrupt.check()
         pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        near = solved.get(lam, [])[::-1]
         try:
-            X, info = converge(pr, _shape3(seed.values), tol)
+            X, info = converge_near(pr, seed, near, tol)
         except TorusError as exc:
             failures.append((desc, str(exc)))
             continue
         torus = pr.torus(X, info)
+        solved.setdefault(lam, []).append((seed, torus))
         if _covered(branches, fr, lam, features(torus, fr)):
             continue
         b = continue_torus(pr.params, torus, parameter, lo, hi, model, tol, seed=desc, fr=fr,

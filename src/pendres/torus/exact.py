@@ -3,7 +3,10 @@
 :func:`exact_states` seeds the harmonic balance (:mod:`pendres.torus.solve`) with the
 first-order motion of every steady state of the slow flow, stable and unstable, and
 with the small-amplitude forced response; tori reached from several seeds are listed
-once. A seed that reaches no torus is kept with its reason (never as a state).
+once. A seed from which Newton does not converge is tried again shifted by the correction
+that took a neighbouring state's seed onto its torus
+(:func:`~pendres.torus.solve.converge_near`); one that reaches no torus is kept with its
+reason (never as a state).
 
 The result, :class:`ExactStates`, carries its record and text table (used by
 :mod:`pendres.records`) and its per-state columns (used by :mod:`pendres.io_hdf5`).
@@ -18,7 +21,7 @@ import numpy as np
 
 from .features import features
 from .fourier import resample
-from .solve import TOL, Problem, TorusError, converge, forced_seed, seed_from_slow, _shape3
+from .solve import TOL, Problem, TorusError, converge, converge_near, forced_seed, seed_from_slow, _shape3
 
 #: Two tori are one when their grid values differ by less than this (after resampling).
 SAME = 1e-6
@@ -157,13 +160,24 @@ def exact_states(params, model: str = "primary", states=None, coefficients: str 
                                 states.theta2[k])) for k in range(int(states.count))]
     seeds.append((-1, forced_seed(problem)))
     tori, sources, failures = [], [], []
+    solved, failed = [], []
     for k, seed in seeds:
         try:
             X, info = converge(problem, _shape3(seed.values), tol)
         except TorusError as exc:
-            failures.append((k, str(exc)))
+            failed.append((k, seed, str(exc)))
             continue
-        torus = problem.torus(X, info)
+        solved.append((k, seed, problem.torus(X, info)))
+    for k, seed, why in failed:      # again, from the corrections of the solved neighbours
+        near = sorted((s for s in solved if s[0] >= 0),
+                      key=lambda s: abs(float(states.a2[s[0]]) - float(states.a2[k])) if k >= 0 else 0)
+        try:
+            X, info = converge_near(problem, seed, [(sd, t) for _, sd, t in near], tol)
+        except TorusError:
+            failures.append((k, why))
+            continue
+        solved.append((k, seed, problem.torus(X, info)))
+    for k, _, torus in sorted(solved, key=lambda s: (s[0] < 0, s[0])):
         if any(same_torus(torus, t) for t in tori):
             continue
         tori.append(torus)

@@ -203,6 +203,30 @@ def solve_torus(params, seed: Torus | None = None, model: str = "primary", tol: 
 
 # --------------------------------------------------------------------------- seeds
 
+def converge_near(problem: Problem, seed: Torus, solved, tol: float = TOL):
+    """:func:`converge` from ``seed``; when Newton does not converge from it, from the seed
+    plus the correction that took a neighbouring seed onto its torus (``solved``: pairs of
+    (seed, torus) at the same point, nearest first): the first-order motion is off by much
+    the same harmonics on neighbouring states (the large-swing saddle of Fig. 4 is reached
+    that way from its stable neighbour). Returns (X, info); raises :class:`TorusError`
+    with the first reason when every start fails."""
+    X0 = _shape3(seed.values)
+    try:
+        return converge(problem, X0, tol)
+    except TorusError as exc:
+        first = exc
+    for other_seed, other in solved:
+        Y = _shape3(other.values)
+        shape = tuple(max(a, b) for a, b in zip(Y.shape[1:], X0.shape[1:]))
+        start = (hb.resample_grid(Y, shape) - hb.resample_grid(_shape3(other_seed.values), shape)
+                 + hb.resample_grid(X0, shape))
+        try:
+            return converge(problem, start, tol)
+        except TorusError:
+            continue
+    raise first
+
+
 def _angles(shape3):
     n1, n2 = shape3[1:]
     return np.meshgrid(2 * np.pi * np.arange(n1) / n1, 2 * np.pi * np.arange(n2) / n2, indexing="ij")
