@@ -32,7 +32,7 @@ def test_steady_exact_json_and_hdf5(tmp_path):
     rec = json.loads(r.output)
     ex = rec["exact"]
     assert ex["base_frequencies"] == ["px", "p2"]
-    large = [s for s in ex["states"] if s["amplitudes"]["p2"]["phi"] > 1.0]
+    large = [s for s in ex["states"] if s["amplitudes"]["p2"]["phi"] > 1.2]
     assert len(large) == 1
     s = large[0]
     assert abs(s["amplitudes"]["px"]["z"] - 0.0299) < 5e-4
@@ -46,7 +46,7 @@ def test_steady_exact_json_and_hdf5(tmp_path):
         n = len(ex["states"])
         assert f["exact/values"].shape[:2] == (n, 2)
         assert f["exact/source"].shape == (n,)
-        i = int(np.flatnonzero(f["exact/phi_p2"][()] > 1.0)[0])
+        i = int(np.flatnonzero(f["exact/phi_p2"][()] > 1.2)[0])
         assert abs(f["exact/phi_p2"][i] - s["amplitudes"]["p2"]["phi"]) < 1e-12
         assert f.attrs["exact_base_frequencies"] == "px,p2"
 

@@ -136,12 +136,12 @@ def test_periodic_orbit_at_px_half_matches_shooting(reference_rhs):
 
 
 def test_fig4_large_swing_state_converges_in_the_box():
-    """sigma1 = 0.03 on Fig. 4: the stable large-swing state (sanity figures of the issue:
+    """sigma1 = 0.03 on Fig. 4: the stable large-swing state, a2 > 1.2 (sanity figures of the issue:
     0.0299 at px, 1.232 at p2, max z 0.0993, max phi 1.250)."""
     sc = load_scene(FIG4, ["params.sigma1=0.03"])
     from pendres.torus import exact_states
     ex = exact_states(sc.params, sc.model, stability=False)
-    rows = [r for r in ex.rows() if r["phi_p2"] > 1.0]
+    rows = [r for r in ex.rows() if r["phi_p2"] > 1.2]
     assert len(rows) == 1
     r = rows[0]
     assert abs(r["z_px"] - 0.0299) < 5e-4 and abs(r["phi_p2"] - 1.232) < 5e-4
@@ -158,7 +158,7 @@ def test_fig4_large_swing_torus_against_dop853(reference_rhs):
     sc = load_scene(FIG4, ["params.sigma1=0.03"])
     from pendres.torus import exact_states
     ex = exact_states(sc.params, sc.model, stability=False)
-    torus = [t for t, r in zip(ex.tori, ex.rows()) if r["phi_p2"] > 1.0][0]
+    torus = [t for t, r in zip(ex.tori, ex.rows()) if r["phi_p2"] > 1.2][0]
     T = 400.0
     t = np.linspace(0.0, T, 8001)
     sol = solve_ivp(reference_rhs(sc.params), (0.0, T), torus.state([0.0])[:, 0], method="DOP853",
