@@ -176,6 +176,7 @@ class _Tracer:
         self.eq = Pendulum(self.frame, _scalars(params))
         self._params = {}
         self._rates = None
+        self.others = []            # branches traced before: (values, {a1, a2, z_mean})
 
     def params(self, lam):
         key = float(lam)
@@ -334,6 +335,8 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             count[0] += 1
             if float(np.min(1.0 + Y[0])) < MIN_LENGTH:
                 return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
+            if count[0] > SETTLE and tr.others and _covered(tr.others, tr.frame, x[-1], _key(Y, tr.frame)):
+                return "joins an exact branch already traced"
             # no shrinking right after a restart: a box just grown is not given back at once
             return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
 
@@ -380,10 +383,13 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
 
 
 def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: str = "primary",
-                   tol: float = TOL, seed: str = "", fr=None, max_points: int = MAX_POINTS) -> ExactBranch:
+                   tol: float = TOL, seed: str = "", fr=None, max_points: int = MAX_POINTS,
+                   others=()) -> ExactBranch:
     """The branch through ``torus`` (a solution at ``params``) in ``parameter`` over [lo, hi],
-    both ways, in arclength order."""
+    both ways, in arclength order; it stops where it joins one of ``others`` (branches
+    traced before), so that no branch is traced twice."""
     tr = _Tracer(params, model, parameter, lo, hi, tol, fr)
+    tr.others = [(b.values, {k: b.table(tr.frame)[k] for k in ("a1", "a2", "z_mean")}) for b in others]
     lam0 = float(getattr(params, parameter))
     X0 = _shape3(torus.values)
     back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
@@ -399,12 +405,25 @@ def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: s
                        (stop_b, stop_f), seed)
 
 
+def _key(X, fr) -> dict:
+    """a1, a2 (the slow flow's components) and z's mean of grid values ``X (2, N1, N2)``."""
+    c = np.fft.fft2(X, axes=(-2, -1)) / (X.shape[1] * X.shape[2])
+    out = {"z_mean": float(c[0, 0, 0].real)}
+    for name, (field_, k) in zip(("a1", "a2"), fr.slow):
+        if k is None:
+            out[name] = 0.0
+            continue
+        k = tuple(k) + (0,) * (2 - len(k))
+        out[name] = float(2 * abs(c[field_, k[0] % X.shape[1], k[1] % X.shape[2]]))
+    return out
+
+
 def _covered(branches, fr, lam, feats) -> bool:
-    """Whether a torus with ``feats`` at ``lam`` lies on one of ``branches``."""
+    """Whether a torus with ``feats`` (a1, a2, z_mean) at ``lam`` lies on one of ``branches``."""
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
-        tab = b.table(fr)
-        v = b.values
+        tab = b.table(fr) if isinstance(b, ExactBranch) else b[1]
+        v = b.values if isinstance(b, ExactBranch) else b[0]
         for i in range(len(v) - 1):
             a, c = v[i], v[i + 1]
             if not (min(a, c) <= lam <= max(a, c)):
@@ -489,21 +508,26 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
         c for c in _seed_tori(cands, params, parameter, model, fr) if c[0] != float(start)]
     branches, failures = [], []
     solved: dict = {}                  # value -> [(seed, torus)] of the seeds solved there
-    for lam, seed, desc in seeds:
+    queue = [(lam, seed, desc, False) for lam, seed, desc in seeds]
+    while queue:
+        lam, seed, desc, retry = queue.pop(0)
         interrupt.check()
         pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
         near = solved.get(lam, [])[::-1]
         try:
             X, info = converge_near(pr, seed, near, tol)
         except TorusError as exc:
-            failures.append((desc, str(exc)))
+            if retry:
+                failures.append((desc, str(exc)))
+            else:       # once more at the end, with every neighbour at that value solved
+                queue.append((lam, seed, desc, True))
             continue
         torus = pr.torus(X, info)
         solved.setdefault(lam, []).append((seed, torus))
-        if _covered(branches, fr, lam, features(torus, fr)):
+        if _covered(branches, fr, lam, _key(_shape3(torus.values), fr)):
             continue
         b = continue_torus(pr.params, torus, parameter, lo, hi, model, tol, seed=desc, fr=fr,
-                           max_points=max_points)
+                           max_points=max_points, others=branches)
         if stability:
             stability_along(b)
         branches.append(b)
