@@ -394,6 +394,16 @@ def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: s
     X0 = _shape3(torus.values)
     back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
     fwd, ff, stop_f = _trace(tr, X0, lam0, +1.0, max_points)
+    span = max(hi - lo, 1e-300)
+
+    def at_edge(stop, pts):
+        # a parameter that cannot go beyond its bound (rx >= 0) ends the curve there
+        lam = pts[-1][1]
+        if stop.startswith("step size") and min(abs(lam - lo), abs(lam - hi)) <= 1e-9 * span:
+            return "left the box"
+        return stop
+
+    stop_b, stop_f = at_edge(stop_b, back), at_edge(stop_f, fwd)
     nb = len(back)
     pts = back[::-1] + fwd[1:]
     folds = [(nb - 2 - i, X, lam, ok) for i, X, lam, ok in fb] + [(nb - 1 + i, X, lam, ok)
