@@ -1,0 +1,441 @@
+"""The exact response (invariant tori by harmonic balance) against the full equations.
+
+    python scripts/bench_torus.py            # writes the "torus" section of docs/benchmarks.md
+    python scripts/bench_torus.py --quick    # fewer points, shorter runs (a smoke test)
+
+Measured, each against an independent reference timed or computed in the same run:
+
+* states: every stable exact state of the Fig. 4 and Fig. 5 scenes at a few values of the
+  swept detuning (the exact branches of ``pendres.torus.branch.exact_branches``, each
+  torus re-solved at the value, stability by ``pendres.torus.stability.floquet``) against
+  a run of the full equations (13)-(14) started on the torus (the compiled DOP853 core,
+  rtol 1e-11), integrated ``SETTLE`` and then fitted over ``WINDOW`` (amplitudes at px
+  and p2 by least squares on the torus's box, ``pendres.torus.sampled``; extrema of z and
+  phi from the run's own extremum search): relative differences, and the slow flow's
+  nearest stable state beside them;
+* the Fig. 5 large branch below sigma2 = -0.04, each state checked the same way, and its
+  distance to the slow flow's large state;
+* spectral convergence: the amplitude and the grid values on a fixed box H against the
+  torus on the largest box, for one small and one large state;
+* Lyapunov exponents (``stability.lyapunov``) and the decay rate of a perturbation along
+  the leading Hill mode measured from a scipy DOP853 run (rtol 1e-10), against the Hill
+  exponents;
+* speed: the exact branches of Fig. 4 over the scene's whole sigma1 range (every branch),
+  and the Hill stability of every point of them, against the slow-flow sweep of the same
+  range (``sweeps.sweep_scene``), timed in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import benchlib  # noqa: E402
+
+from pendres import models  # noqa: E402
+from pendres.config import load_scene  # noqa: E402
+from pendres.integrate import Integrator  # noqa: E402
+from pendres.torus import Torus, sampled  # noqa: E402
+from pendres.torus import stability as S  # noqa: E402
+
+ROOT = HERE.parent
+#: (scene, swept parameter, values at which the stable exact states are checked)
+POINTS = [("fig4", "sigma1", (-0.005, 0.03, 0.09)),
+          ("fig5", "sigma2", (-0.05, -0.03, -0.01))]
+#: The Fig. 5 large branch below sigma2 = -0.04.
+LARGE5 = (-0.042, -0.05, -0.06, -0.07, -0.08)
+#: Full-ODE run started on a torus: integrated SETTLE, then fitted over WINDOW.
+SETTLE, WINDOW, DT = 4000.0, 4000.0, 0.25
+#: Length of the Lyapunov runs: the two pairs of the large state differ by ~1.3e-4 in real
+#: part, so the columns align over a few 1 / 1.3e-4 ~ 1e4 before the fitted second half.
+LYAPUNOV_T = 120000.0
+RTOL = 1e-11
+
+
+def run_on(torus, settle=SETTLE, window=WINDOW):
+    """The full equations started on ``torus`` at t = 0: (fitted torus over the window,
+    extrema {z_min, z_max, phi_min, phi_max} seen in the window, final status)."""
+    p = torus.params
+    tt = np.arange(settle, settle + window, DT)
+    run = Integrator(p, torus.state([0.0])[:, 0], 0.0, tt[-1], rtol=RTOL, atol=1e-13,
+                     extrema=(True, True), extrema_buffer=1 << 15)
+    Y, done = np.empty((tt.size, 4)), 0
+    ext = [[], []]
+    while not run.done:
+        s, e = run.run(tt[done:])
+        Y[done:done + len(s)] = s
+        done += len(s)
+        for k in range(2):
+            keep = e[k][0] >= settle
+            ext[k].append(e[k][1][keep])
+    if done < tt.size:
+        return None, None, run.message()
+    vals, _ = sampled.fit(tt, Y[:, [0, 2]].T, torus.omega, torus.shape)
+    fit = Torus(torus.omega, vals, p)
+    ez, ep = np.concatenate(ext[0]), np.concatenate(ext[1])
+    extrema = {"z_min": ez.min(), "z_max": ez.max(), "phi_min": ep.min(), "phi_max": ep.max()}
+    return fit, extrema, run.message()
+
+
+def describe(torus, fr):
+    """Amplitudes of z at px and of phi at p2, extrema (``pendres.torus.features.extrema``)."""
+    from pendres.torus.features import extrema
+    hx = torus.harmonic(fr.named["px"]) if "px" in fr.named else np.zeros(2)
+    h2 = torus.harmonic(fr.named["p2"]) if "p2" in fr.named else np.zeros(2)
+    out = {"z_px": abs(hx[0]), "phi_p2": abs(h2[1])}
+    out.update(extrema(torus))
+    return out
+
+
+def rel(a, b):
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+def at_value(ex, value):
+    """Every exact torus of the branches ``ex`` at ``value``: re-solved there from the
+    nearest point of each segment that brackets it."""
+    from pendres.torus.exact import same_torus
+    from pendres.torus.pendulum import frame
+    from pendres.torus.solve import TorusError, solve_torus
+    out = []
+    for b in ex.branches:
+        v = np.asarray(b.values)
+        for i in range(len(v) - 1):
+            if not (min(v[i], v[i + 1]) <= value <= max(v[i], v[i + 1])):
+                continue
+            j = i if abs(v[i] - value) <= abs(v[i + 1] - value) else i + 1
+            seed = b.tori[j]
+            params = seed.params.replace(**{ex.parameter: value})
+            omega = frame(params, ex.model, varying=(ex.parameter,)).omega(params)
+            try:
+                tor = solve_torus(params, Torus(omega, seed.values, params), ex.model,
+                                  varying=(ex.parameter,))
+            except TorusError:
+                continue
+            if not any(same_torus(tor, o) for o in out):
+                out.append(tor)
+    return out
+
+
+def slow_states(sc, parameter, value):
+    model = models.get(sc.model)
+    params = sc.params.replace(**{parameter: value})
+    st = model.solve(model.flow(params, sc.coefficients))
+    return [(float(st.a1[k]), float(st.a2[k])) for k in range(int(st.count)) if st.stable[k]]
+
+
+def nearest_slow(slow, a2):
+    if not slow:
+        return (float("nan"), float("nan"))
+    return min(slow, key=lambda s: abs(s[1] - a2))
+
+
+def branches_of(sc, parameter, quick):
+    from pendres.torus.branch import exact_branches
+    ax = sc.sweep
+    return exact_branches(sc.params, parameter, ax.start, ax.stop, sc.model)
+
+
+def states_section(exs, quick):
+    lines = []
+    worst = 0.0
+    for name, parameter, values in POINTS:
+        sc = load_scene(ROOT / "configs" / f"{name}.yaml")
+        ex = exs[name]
+        for v in values[:2] if quick else values:
+            slow = slow_states(sc, parameter, v)
+            for tor in at_value(ex, v):
+                st = S.floquet(tor)
+                if not st.stable:
+                    continue
+                d = describe(tor, ex.frame)
+                fit, ext, msg = run_on(tor, *( (1000.0, 1000.0) if quick else ()))
+                if fit is None:
+                    lines.append(f"| {name}, {parameter} = {v:g} | — | {d['z_px']:.5f} | "
+                                 f"{d['phi_p2']:.5f} | run failed: {msg} |")
+                    continue
+                o = describe(fit, ex.frame)
+                o.update(ext)
+                diffs = {k: rel(o[k], d[k]) for k in ("z_px", "phi_p2", "z_max", "z_min",
+                                                      "phi_max", "phi_min")}
+                worst = max(worst, max(diffs.values()))
+                a1s, a2s = nearest_slow(slow, d["phi_p2"])
+                lines.append(
+                    f"| {name}, {parameter} = {v:g} | {a1s:.5f}, {a2s:.5f} | "
+                    f"{d['z_px']:.5f}, {d['phi_p2']:.5f} | {o['z_px']:.5f}, {o['phi_p2']:.5f} | "
+                    f"{d['z_min']:.5f}…{d['z_max']:.5f} | {d['phi_min']:.4f}…{d['phi_max']:.4f} | "
+                    f"{st.leading:.3e} | {100 * max(diffs.values()):.4f} % |")
+    head = ("| point | slow flow a1, a2 | exact: z at px, phi at p2 | full ODE: z at px, phi at p2 "
+            "| exact z min…max | exact phi min…max | leading exponent | largest difference |\n"
+            "|---|---|---|---|---|---|---|---|\n")
+    return head + "\n".join(lines), worst
+
+
+def large5_section(ex, quick=False):
+    sc = load_scene(ROOT / "configs" / "fig5.yaml")
+    lines = []
+    for v in LARGE5[:2] if quick else LARGE5:
+        slow = slow_states(sc, "sigma2", v)
+        big = [s for s in slow if s[1] > 0.5]
+        for tor in at_value(ex, v):
+            d = describe(tor, ex.frame)
+            if d["phi_p2"] < 0.5:
+                continue
+            st = S.floquet(tor)
+            fit, ext, msg = run_on(tor, *((1000.0, 1000.0) if quick else ()))
+            if fit is None:
+                check = f"run failed: {msg}"
+            else:
+                o = describe(fit, ex.frame)
+                o.update(ext)
+                diff = max(rel(o[k], d[k]) for k in ("z_px", "phi_p2", "z_max", "phi_max"))
+                check = (f"stays: {o['z_px']:.5f}, {o['phi_p2']:.5f} ({100 * diff:.4f} %)"
+                         if diff < 1e-3 else f"leaves: {o['z_px']:.5f}, {o['phi_p2']:.5f}")
+            a1s, a2s = nearest_slow(big, d["phi_p2"])
+            away = (f"{100 * rel(d['phi_p2'], a2s):.1f} %" if np.isfinite(a2s) else "no large state")
+            lines.append(f"| {v:g} | {d['z_px']:.5f}, {d['phi_p2']:.5f} | {d['phi_max']:.4f} | "
+                         f"{'stable' if st.stable else 'unstable'} ({st.leading:.2e}) | {check} | "
+                         f"{a1s:.5f}, {a2s:.5f} | {away} |")
+    head = ("| sigma2 | exact: z at px, phi at p2 | max phi | Hill | full ODE started on the torus "
+            "| slow flow large state a1, a2 | phi at p2: exact vs slow |\n"
+            "|---|---|---|---|---|---|---|\n")
+    return head + "\n".join(lines)
+
+
+def convergence_section(exs):
+    from pendres.torus import hb
+    from pendres.torus.solve import Problem, newton, _shape3
+    sc = load_scene(ROOT / "configs" / "fig4.yaml")
+    ex = exs["fig4"]
+    tori = at_value(ex, -0.005)
+    small = min(tori, key=lambda t: describe(t, ex.frame)["phi_p2"])
+    large = max(tori, key=lambda t: describe(t, ex.frame)["phi_p2"])
+    lines = []
+    for label, tor in (("small", small), ("large", large)):
+        ref_shape = tuple(2 * n - 1 for n in tor.shape)       # about twice the converged box
+        pr = Problem(tor.params, sc.model)
+        X = hb.resample_grid(_shape3(tor.values), ref_shape)
+        Xr, ok, _, _ = newton(pr.system(X.shape), X)
+        ref = pr.torus(Xr)
+        dref = describe(ref, ex.frame)
+        H0 = [(n - 1) // 2 for n in ref_shape]
+        for frac in (0.2, 0.3, 0.4, 0.5, 0.6, 0.8):
+            H = [max(1, int(round(frac * h))) for h in H0]
+            shape = tuple(2 * h + 1 for h in H)
+            X = hb.resample_grid(Xr, shape)
+            Xh, ok, _, _ = newton(pr.system(X.shape), X)
+            t = pr.torus(Xh)
+            err = np.max(np.abs(hb.resample_grid(Xh, ref_shape) - Xr)) / np.max(np.abs(Xr))
+            d = describe(t, ex.frame)
+            lines.append(f"| {label} | ({H[0]}, {H[1]}) | {'yes' if ok else 'no'} | {err:.1e} | "
+                         f"{rel(d['z_px'], dref['z_px']):.1e} | {rel(d['phi_p2'], dref['phi_p2']):.1e} |")
+    head = ("| state | box (H1, H2) | Newton converged | max grid error / max | z at px | phi at p2 |\n"
+            "|---|---|---|---|---|---|\n")
+    return head + "\n".join(lines)
+
+
+def settled_tori(quick):
+    """The stable states of the Fig. 3 point (the scene point of Figs. 4 and 5) as tori
+    fitted to settled full-ODE runs (no harmonic balance involved): started on the slow
+    flow's first-order solution, integrated 20000 (transients ~ exp(-0.001 t)), fitted
+    over the next 6000 on the box |k1| <= 5, |k2| <= 10."""
+    sc = load_scene(ROOT / "configs" / "fig4.yaml")
+    p = sc.params
+    model = models.get(sc.model)
+    st = model.solve(model.flow(p, sc.coefficients))
+    omega = np.array([p.px, p.p2])
+    out = []
+    for k in range(int(st.count)):
+        if not st.stable[k]:
+            continue
+        y0 = np.array(model.reconstruct(p, st.cartesian[k], 0.0))
+        tt = np.arange(20000.0, 26000.0, DT)
+        run = Integrator(p, y0, 0.0, tt[-1], rtol=RTOL, atol=1e-13)
+        Y, done = np.empty((tt.size, 4)), 0
+        while not run.done:
+            s_, _ = run.run(tt[done:])
+            Y[done:done + len(s_)] = s_
+            done += len(s_)
+        vals, res = sampled.fit(tt, Y[:, [0, 2]].T, omega, (11, 21))
+        out.append((Torus(omega, vals, p), float(np.max(res))))
+    return out
+
+
+def lyapunov_section(quick):
+    from scipy.integrate import solve_ivp
+    sys.path.insert(0, str(ROOT / "tests"))
+    from conftest import full_ode_rhs
+    lines = []
+    tori = settled_tori(quick)
+    warm = tori[0][0]                    # compile (or load) every kernel before timing
+    S.floquet(warm), S.floquet(warm, method="map"), S.lyapunov(warm, t_end=200.0)
+    for tor, res in tori:
+        hill = S.floquet(tor)
+        hill_full = S.floquet(tor, grid=None)
+        mp = S.floquet(tor, method="map")
+        t0 = time.perf_counter()
+        ly = S.lyapunov(tor, t_end=LYAPUNOV_T / 10 if quick else LYAPUNOV_T)
+        t_ly = time.perf_counter() - t0
+        f = full_ode_rhs(tor.params)
+        y0 = tor.state([0.0])[:, 0]
+        mode = hill.modes[:, 0].real
+        dy = 1e-5 * mode / np.linalg.norm(mode)
+        T = 1500.0
+        t = np.linspace(0.0, T, 3001)
+        kw = dict(method="DOP853", rtol=1e-10, atol=1e-14, t_eval=t)
+        a = solve_ivp(f, (0, T), y0, **kw).y
+        b = solve_ivp(f, (0, T), y0 + dy, **kw).y
+        dist = np.linalg.norm(b - a, axis=0)
+        keep = t >= 0.2 * T
+        rate = np.polyfit(t[keep], np.log(dist[keep]), 1)[0]
+        re = np.sort(hill.exponents.real)[::-1]
+        rm = np.sort(mp.exponents.real)[::-1]
+        rf = np.sort(hill_full.exponents.real)[::-1]
+        hx, h2 = tor.harmonic((1, 0)), tor.harmonic((0, 1))
+        lines.append(
+            f"| {abs(hx[0]):.4f}, {abs(h2[1]):.4f} (fit residual {res:.0e}) | "
+            f"{', '.join(f'{x:.6f}' for x in re)} | {np.max(np.abs(rf / re - 1)):.0e} | "
+            f"{np.max(np.abs(rm / re - 1)):.0e} | {', '.join(f'{x:.6f}' for x in ly)} | "
+            f"{100 * np.max(np.abs(ly / re - 1)):.2f} % | {rate:.6f} | "
+            f"{100 * rel(rate, hill.leading):.2f} % | {1e3 * hill.seconds:.0f} ms {hill.grid} / "
+            f"{1e3 * hill_full.seconds:.0f} ms {hill_full.grid} / {1e3 * mp.seconds:.0f} ms | "
+            f"{t_ly:.1f} s |")
+    head = ("| state: z at px, phi at p2 | Hill real parts (automatic grid) | Hill on the full "
+            "grid vs automatic | period map vs Hill | Lyapunov exponents | Lyapunov vs Hill | "
+            "decay rate of a perturbed run | vs leading | time: Hill auto / Hill full / map | "
+            "Lyapunov time |\n|---|---|---|---|---|---|---|---|---|---|\n")
+    return head + "\n".join(lines)
+
+
+def speed_section():
+    from pendres.sweeps import sweep
+    from pendres.torus.branch import exact_branches, stability_along
+    sc = load_scene(ROOT / "configs" / "fig4.yaml")
+    ax = sc.sweep
+    values = np.linspace(ax.start, ax.stop, ax.num)
+    sweep(sc.params, sc.coefficients, ax.parameter, values, model=sc.model, refine=True)  # warm
+    t0 = time.perf_counter()
+    sweep(sc.params, sc.coefficients, ax.parameter, values, model=sc.model, refine=True)
+    t_slow = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ex = exact_branches(sc.params, ax.parameter, ax.start, ax.stop, sc.model, stability=False)
+    t_exact = time.perf_counter() - t0
+    n = sum(len(b) for b in ex.branches)
+    timings = {}
+    for method in ("map", "hill"):
+        t0 = time.perf_counter()
+        grids = []
+        for b in ex.branches:
+            for tor in b.tori:
+                grids.append(int(np.prod(S.floquet(tor, method=method).grid)))
+        timings[method] = (time.perf_counter() - t0, grids)
+    t0 = time.perf_counter()
+    for b in ex.branches:
+        stability_along(b)
+    t_along = time.perf_counter() - t0
+    return ex, t_slow, t_exact, timings, t_along, n
+
+
+def ex4_num() -> int:
+    return load_scene(ROOT / "configs" / "fig4.yaml").sweep.num
+
+
+def STABILITY_EVERY() -> int:  # noqa: N802  (pendres.torus.branch's constant, read at run time)
+    from pendres.torus.branch import STABILITY_EVERY as every
+    return every
+
+
+def note(text: str) -> None:
+    """Progress on stderr (the section itself is printed at the end)."""
+    print(f"[{time.strftime('%H:%M:%S')}] {text}", file=sys.stderr, flush=True)
+
+
+def guarded(fn, *args):
+    """``fn(*args)``, or the one-line reason it could not be measured (reported as such)."""
+    try:
+        return fn(*args), None
+    except Exception as exc:  # noqa: BLE001  (a benchmark reports what failed and goes on)
+        return None, f"not measured: {type(exc).__name__}: {exc}"
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer points, shorter runs")
+    ap.add_argument("--no-solver", action="store_true",
+                    help="only what needs no harmonic balance (the stability section)")
+    args = ap.parse_args()
+    quick = args.quick
+    load0 = os.getloadavg()[0]
+    note("stability of the settled tori")
+    lyap = lyapunov_section(quick)       # needs no harmonic balance: first
+    parts = ["## torus: the exact response against the full equations "
+             "(`python scripts/bench_torus.py`)\n",
+             "### Stability: Hill, period map, Lyapunov exponents, decay of a perturbed run\n\n"
+             "The stable states of the Fig. 3 point as tori fitted to settled full-ODE runs (no "
+             "harmonic balance: `settled_tori` in the script). Hill: `floquet` (automatic grid, and "
+             "the torus's whole 11 x 21 grid); map: `floquet(method=\"map\")`; Lyapunov: "
+             f"`lyapunov` (t_end {LYAPUNOV_T:g}, QR every period of p2, slopes fitted over the second half); "
+             "decay: a perturbation of 1e-5 along the leading Hill mode, scipy DOP853 rtol 1e-10 "
+             "over 1500 time units, slope of log |distance| after the first fifth.\n\n" + lyap]
+    if not args.no_solver:
+        parts += solver_parts(quick)
+    parts.append(f"Load average {load0:.1f} at the start of the run, {os.getloadavg()[0]:.1f} "
+                 "at its end.")
+    benchlib.write_section("torus", "\n\n".join(parts))
+
+
+def solver_parts(quick):
+    out = []
+    note("Fig. 4: slow-flow sweep, exact branches, stability")
+    speed, why = guarded(speed_section)
+    if speed is None:
+        return [f"### Exact branches\n\n{why}"]
+    ex4, t_slow, t_exact, timings, t_along, npts = speed
+    nbr = len(ex4.branches)
+    sc5 = load_scene(ROOT / "configs" / "fig5.yaml")
+    note("Fig. 5: exact branches")
+    ex5, why5 = guarded(branches_of, sc5, "sigma2", quick)
+    note("stable exact states against full-ODE runs")
+    exs = {"fig4": ex4, "fig5": ex5}
+    res, why = guarded(states_section, exs, quick) if ex5 is not None else (None, why5)
+    out.append("### Stable exact states of Figs. 4 and 5\n\n"
+               "Each started in the full equations (compiled DOP853, rtol 1e-11), integrated "
+               f"{SETTLE:g} and fitted over the next {WINDOW:g} (amplitudes by least squares on the "
+               "torus's box, extrema from the run's own extremum search); the largest relative "
+               "difference over amplitudes and extrema.\n\n"
+               + (why if res is None else
+                  f"Largest relative difference over every stable state: {100 * res[1]:.4f} %.\n\n"
+                  + res[0]))
+    large, why = guarded(large5_section, ex5) if ex5 is not None else (None, why5)
+    out.append("### The Fig. 5 large branch below sigma2 = -0.04\n\n" + (large or why))
+    note("spectral convergence")
+    conv, why = guarded(convergence_section, exs)
+    out.append("### Spectral convergence (Fig. 4, sigma1 = -0.005)\n\n"
+               "Newton on a fixed box against the torus on about twice the converged box.\n\n"
+               + (conv or why))
+    out.append(
+        "### Speed: the exact branches of Fig. 4 over the whole sigma1 range\n\n"
+        "| what | wall time | against the slow-flow sweep |\n|---|---|---|\n"
+        f"| slow-flow sweep (`sweeps.sweep`, {ex4_num()} values, refined; the baseline) | "
+        f"{t_slow:.2f} s | 1 |\n"
+        f"| exact branches without stability (`exact_branches(..., stability=False)`: {nbr} "
+        f"branches, {npts} points) | {t_exact:.2f} s | {t_exact / t_slow:.1f} |\n"
+        + "".join(
+            f"| `floquet(method=\"{m}\")` at every point (Hill grid: median {int(np.median(g))}, "
+            f"largest {max(g)} points) | {t:.2f} s ({1e3 * t / max(npts, 1):.0f} ms per point) | "
+            f"{t / t_slow:.1f} |\n" for m, (t, g) in timings.items())
+        + f"| `stability_along` of every branch (what `sweep --exact` does: Hill at every "
+        f"{STABILITY_EVERY()}th point, at folds and ends, every point between disagreeing ones) | "
+        f"{t_along:.2f} s | {t_along / t_slow:.1f} |")
+    return out
+
+
+if __name__ == "__main__":
+    main()
