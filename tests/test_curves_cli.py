@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from pendres.cli.main import cli
 from pendres.config import load_scene
-from pendres.slowflow import SlowFlow, jacobian_cartesian, rhs_cartesian, to_cartesian
+from pendres.models.primary.flow import SlowFlow, jacobian_cartesian, rhs_cartesian, to_cartesian
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG6 = str(ROOT / "configs" / "fig6.yaml")
@@ -106,3 +106,18 @@ def test_real_process(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "pendres.cli.main", "curves", "f1", "c2", FIG6],
                          capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode == 2 and bad.stdout == "" and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_quiet_silences_floating_point_warnings():
+    """-q: no numpy RuntimeWarning reaches stderr (the computations avoid them where they
+    can; a NaN where no state exists is an answer, and -q does not report it)."""
+    import warnings
+    from pendres.cli import common
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        np.ones(1) / np.zeros(1)
+        assert [w.category for w in seen] == [RuntimeWarning]       # the filter is not stale
+        common._quiet(None, None, True)
+        np.ones(1) / np.zeros(1)
+        np.nanmax(np.full(2, np.nan))
+        assert len(seen) == 1

@@ -27,11 +27,12 @@ from . import interrupt
 from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
-from .folds import Fold, StabilityChange, fold_end, gather, refine_folds, stability_changes
+from .folds import (BranchPoint, Fold, StabilityChange, fold_end, gather, refine_branch_points,
+                    refine_folds, stability_changes)
 from .params import DEPENDENT, SWEEPABLE, Params
 
 if TYPE_CHECKING:
-    from .steady import SteadyStates
+    from .models.base import SteadyStates
 
 #: Grid points per solver call (keeps memory bounded and lets a progress bar advance).
 BLOCK = 4096
@@ -156,6 +157,7 @@ class Sweep:
     requested: np.ndarray | None = None  # (N,) bool: value asked for (False: inserted by refinement)
     hopf: tuple | None = None   # folds.HopfPoint, refined, with l1 (None: cycles not asked for)
     cycles: tuple | None = None  # cycles.branch.CycleBranch born at those Hopf points
+    branch_points: tuple[BranchPoint, ...] = ()   # where a branch is born at a state of another
 
     @property
     def n_branches(self) -> int:
@@ -201,9 +203,17 @@ class Sweep:
         """
         arrays = self.branch_arrays()
         by_end = _fold_ends(self)
+        born = _branch_point_ends(self)
         lines = []
         for curve in self.curves():
             v, a1, a2, st = [], [], [], []
+            b0, rev0 = curve[0]
+            bp = born.get((b0, "stop" if rev0 else "start"))
+            if bp is not None:      # a branch born at a branch point starts there
+                col = np.flatnonzero(np.isfinite(arrays["a1"][:, b0]))
+                first = col[-1] if rev0 else col[0]
+                v.append([bp.value]); a1.append([bp.a1]); a2.append([bp.a2])
+                st.append([bool(arrays["stable"][first, b0])])
             for pos, (b, rev) in enumerate(curve):
                 idx = np.flatnonzero(np.isfinite(arrays["a1"][:, b]))
                 if rev:
@@ -219,9 +229,20 @@ class Sweep:
                     st.append([st[-1][-1] if len(st[-1]) else False])
                 if closing:   # a closed curve (isola): back to its first point
                     v.append(v[0][:1]); a1.append(a1[0][:1]); a2.append(a2[0][:1]); st.append(st[0][:1])
+            b1, rev1 = curve[-1]
+            bp = born.get((b1, "start" if rev1 else "stop"))
+            if bp is not None and len(v[-1]):      # ... or ends there
+                v.append([bp.value]); a1.append([bp.a1]); a2.append([bp.a2]); st.append(st[-1][-1:])
             lines.append(tuple(np.concatenate(x) for x in (v, a1, a2, st)))
         return lines
 
+
+
+def _branch_point_ends(sweep: Sweep) -> dict:
+    """(child branch, 'start'|'stop') -> the BranchPoint at that end of it."""
+    increasing = sweep.values[-1] > sweep.values[0]
+    return {(b.child, "start" if (b.side > 0) == increasing else "stop"): b
+            for b in sweep.branch_points}
 
 
 def _fold_ends(sweep: Sweep) -> dict:
@@ -321,7 +342,45 @@ def refined_grid(params, coefficients, parameter, values, solver, progress, mode
         return solve_along(params, coefficients, parameter, v, solver=solver, model=model)
 
     grid, states = refine_values(values, states, solve)
+    for _ in range(BESIDE_PASSES):
+        extra = _beside_folds(params, coefficients, parameter, grid, states, solver, model)
+        extra = extra[~np.isin(extra, grid)]
+        if extra.size == 0:
+            break
+        grid, states = _insert(grid, states, extra, solve(extra))
     return grid, states, np.isin(grid, values)
+
+
+#: Passes of :func:`pendres.folds.beside_folds` (each brackets the change nearest each fold).
+BESIDE_PASSES = 3
+
+
+def _beside_folds(params, coefficients, parameter, values, states, solver, model):
+    """Values that put a stability change hidden between a fold and its grid neighbour
+    into an interval of its own (:func:`pendres.folds.beside_folds`)."""
+    from .folds import beside_folds
+
+    def flow_at(v):
+        return flow_along(params, coefficients, {parameter: v}, model)
+
+    slot = expand_slots(states)
+    view = gather(states, slot)
+    present = slot >= 0
+    connection = connect(view.a1, view.a2, present)
+    label = label_branches(present, connection)
+    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
+    return beside_folds(model, flow_at, values, view, connection.pairs, folds, solver)
+
+
+def _insert(values, states, extra, new):
+    """The grid ``values`` with ``extra`` added (its states ``new``), in the grid's order."""
+    from .refine import _concat, _take
+    v = np.concatenate([values, extra])
+    st = _concat([states, new])
+    order = np.argsort(v, kind="stable")
+    if values[-1] < values[0]:
+        order = order[::-1]
+    return v[order], _take(st, order)
 
 
 def _sweep(params, coefficients, parameter, values, solver, progress, fixed, model,
@@ -343,11 +402,17 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     connection = connect(view.a1, view.a2, present)
     label = label_branches(present, connection)
     folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
-    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver)
-    ends = tuple((i + side, int(label[i + side, k])) for i, side, k in connection.singles)
+    bps = refine_branch_points(model, flow_at, values, states, slot, label, connection.births, solver)
+    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver, bps)
+    # lone roots that end: the singles, and the births that are no branch point
+    ends = [(i + side, int(label[i + side, k])) for i, side, k in connection.singles]
+    at_bp = {(b.interval, b.child) for b in bps}
+    ends += [(i + side, int(label[i + side, k])) for i, side, _, k in connection.births
+             if (i, int(label[i + side, k])) not in at_bp]
+    ends = tuple(sorted(ends))
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
                  folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
-                 model=model.name, requested=requested)
+                 model=model.name, requested=requested, branch_points=bps)
 
 
 @dataclass(frozen=True)

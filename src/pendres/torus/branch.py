@@ -329,7 +329,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
 
         count = [0]
 
-        def stop_on(x, t, shape3=shape3):
+        def why(x, shape3):
             interrupt.check()       # a long segment stops cleanly on a signal
             Y = x[:-1].reshape(shape3)
             count[0] += 1
@@ -339,6 +339,10 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                 return "joins an exact branch already traced"
             # no shrinking right after a restart: a box just grown is not given back at once
             return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
+
+        def stop_on(x, t, shape3=shape3):
+            reason = why(x, shape3)
+            return (reason, reason) if reason else None     # (tag, message) of follow
 
         x0 = np.concatenate([X.reshape(-1), [lam]])
         try:

@@ -1,6 +1,6 @@
 """Every steady state of the slow flow (44)-(47) and its stability (sections 5-6).
 
-A fixed point of the Cartesian slow flow (see :mod:`pendres.slowflow`) solves,
+A fixed point of the Cartesian slow flow (see :mod:`pendres.models.primary.flow`) solves,
 with z_i = u_i + i v_i and h_i = c_i / 2,
 
     (-h_i + i nu_i) z_i + i F_i = 0,   so   z_i = F_i (-nu_i + i h_i) / (nu_i^2 + h_i^2),
@@ -47,13 +47,14 @@ have at most 3 isolated ones, so every result has exactly 7 slots.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import fields
 
 import numpy as np
 from numba import njit
 
-from . import slowflow, stability
-from .models.primary import VALID_MAX as _VALID_MAX
+from ... import certify, stability
+from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
+from . import flow as slowflow
 
 #: Field names of a SlowFlow, in order (the flat flows below are built from them).
 _FIELDS = tuple(f.name for f in fields(slowflow.SlowFlow))
@@ -66,8 +67,8 @@ def _subset(flow, index):
 #: Number of root slots (the degree of p; the degenerate cases need fewer).
 MAX_STATES = 7
 
-#: A candidate is a steady state when its scaled residual is at most this.
-RESIDUAL_TOL = 1e-10
+#: A candidate is a steady state when its scaled residual is at most RESIDUAL_TOL
+#: (``models.base``, the same for every model).
 
 #: Two polished roots whose Y = a2^2 agree to this relative distance are one
 #: state (a double root at a fold is only resolved to ~sqrt(eps) relative).
@@ -91,53 +92,13 @@ CERTIFY = "doubtful"
 #: Roots are searched for Y = a2^2 up to this value (a2 <= 100 rad).
 Y_CEILING = 1e4
 
-#: Bounds of the asymptotic validity of (44)-(47) (``models.primary.VALID_MAX``).
+#: Bounds of the asymptotic validity of (44)-(47) (``models.base.VALID_MAX``).
 VALID_A1_MAX = _VALID_MAX["a1"]
 VALID_A2_MAX = _VALID_MAX["a2"]
 
 #: Newton iterations in Y (on g) and then on the four Cartesian equations.
 NEWTON_STEPS_Y = 12
 NEWTON_STEPS = 4
-
-
-@dataclass(frozen=True)
-class SteadyStates:
-    """All steady states of a slow flow, broadcast over its parameter shape S.
-
-    Per-state arrays have shape S + (MAX_STATES,) (eigenvalues S + (7, 4)),
-    NaN / False padded, sorted by a2 ascending, then a1.
-    """
-
-    a1: np.ndarray
-    a2: np.ndarray
-    theta1: np.ndarray
-    theta2: np.ndarray
-    count: np.ndarray           # S: number of isolated states
-    stable: np.ndarray          # asymptotically stable (max Re lambda < -tol)
-    marginal: np.ndarray        # |max Re lambda| <= tol (see stability.MARGINAL_RTOL)
-    eigenvalues: np.ndarray     # S + (7, 4) complex, by decreasing real part
-    routh_hurwitz: np.ndarray   # Routh-Hurwitz verdict of section 6
-    residual: np.ndarray        # scaled residual of the Cartesian equations
-    valid: np.ndarray           # a1 <= VALID_A1_MAX and a2 <= VALID_A2_MAX
-    continuum: np.ndarray       # S: a continuum of fixed points exists besides the listed ones
-
-    @property
-    def shape(self):
-        return self.count.shape
-
-    @property
-    def max_real(self) -> np.ndarray:
-        """max Re lambda of every state (NaN in padding slots)."""
-        return self.eigenvalues[..., 0].real
-
-    @property
-    def cartesian(self) -> np.ndarray:
-        """States as (u1, v1, u2, v2), shape S + (7, 4)."""
-        return slowflow.to_cartesian(np.stack([self.a1, self.theta1, self.a2, self.theta2], -1))
-
-    def take(self, index) -> "SteadyStates":
-        """The states of one parameter point (or a sub-array) of S."""
-        return SteadyStates(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
 # --------------------------------------------------------------------------- polynomial
@@ -648,7 +609,6 @@ def _certify(flat, table, rows) -> np.ndarray:
     Exact roots closer than DEDUPE_RTOL are one state, as everywhere in this module; the
     returned counts are those of the distinct exact roots.
     """
-    from . import certify
     exact = np.empty(rows.size, np.int64)
     for i, r in enumerate(rows.tolist()):
         args = [float(getattr(flat, k)[r]) for k in ("c1", "c2", "sigma1", "sigma2", "F1", "F2",
@@ -674,19 +634,6 @@ def _certify(flat, table, rows) -> np.ndarray:
     return exact
 
 
-def stability_slots(shape, row, slot, st):
-    """The verdicts of ``st`` (a :class:`~pendres.stability.Stability` of the states found
-    at ``(row, slot)``) spread onto slots of ``shape`` (N, K): stable, marginal,
-    Routh-Hurwitz (False in empty slots) and eigenvalues (N, K, n) (NaN there). Shared by
-    every model's solver."""
-    stable = np.zeros(shape, bool)
-    marginal, rh = stable.copy(), stable.copy()
-    lam = np.full(tuple(shape) + (st.eigenvalues.shape[-1],), np.nan + 0j)
-    stable[row, slot], marginal[row, slot], rh[row, slot], lam[row, slot] = (
-        st.stable, st.marginal, st.routh_hurwitz, st.eigenvalues)
-    return stable, marginal, rh, lam
-
-
 def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     """Every steady state of ``flow`` with its stability, for every parameter point.
 
@@ -709,7 +656,7 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     # stability of the found states only (compact stack of 4x4 Jacobians)
     row, slot = np.nonzero(found)
     at = _subset(flat, row)
-    st = stability.of_states(slowflow.to_cartesian(table[row, slot, :4]), at)
+    st = stability.of_jacobian(slowflow.jacobian_cartesian(slowflow.to_cartesian(table[row, slot, :4]), at))
     stable, marginal, rh, lam = stability_slots((N, MAX_STATES), row, slot, st)
 
     def shaped(x):
@@ -724,10 +671,3 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
         valid=shaped(found & (a1 <= VALID_A1_MAX) & (a2 <= VALID_A2_MAX)),
         continuum=shaped(_continuum(flat)),
     )
-
-
-def steady_scene(scene) -> SteadyStates:
-    """Steady states of a :class:`~pendres.params.Scene` (its model, params and coefficient set)."""
-    from .models import get
-    model = get(scene.model)
-    return model.solve(model.flow(scene.params, scene.coefficients))
