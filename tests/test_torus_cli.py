@@ -73,11 +73,11 @@ def test_sweep_exact_on_a_short_range(tmp_path):
         v = [p["value"] for p in b["points"]]
         assert min(v) >= 0.03 - 1e-12 and max(v) <= 0.034 + 1e-12
         assert all(p["residual"] < 1e-8 for p in b["points"])
-    big = [b for b in ex["branches"] if b["points"][0]["a2"] > 1.0]
-    assert big, "the large-swing branch"
-    first = min(big[0]["points"], key=lambda p: abs(p["value"] - 0.03))
-    assert abs(first["value"] - 0.03) < 1e-12
-    assert abs(first["amplitudes"]["p2"]["phi"] - 1.232) < 5e-4
+    at_start = [min(b["points"], key=lambda p: abs(p["value"] - 0.03)) for b in ex["branches"]]
+    big = [p for p in at_start if p["a2"] > 1.2]          # the stable large-swing branch
+    assert len(big) == 1 and abs(big[0]["value"] - 0.03) < 1e-12
+    assert abs(big[0]["amplitudes"]["p2"]["phi"] - 1.232) < 5e-4
+    assert big[0]["stable"] is True
     assert png.stat().st_size > 0
     with h5py.File(h5) as f:
         npts = sum(len(b["points"]) for b in ex["branches"])
