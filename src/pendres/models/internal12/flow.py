@@ -39,7 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import njit
+from ...jit import njit
 
 from ...errors import OutsideValidityError, SceneError
 from ..base import FlowBase

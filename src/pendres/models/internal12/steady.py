@@ -27,7 +27,7 @@ mode) is flagged.  Every state is polished by Newton on the Cartesian equations.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ...jit import njit
 
 from ... import stability
 from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, stability_slots

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ...jit import njit
 
 from ..base import FlowBase
 from . import coefficients as _coefficients
