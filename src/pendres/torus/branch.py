@@ -1,0 +1,649 @@
+"""Branches of exact tori: pseudo-arclength continuation of the harmonic balance in one parameter.
+
+The curve ``F(X, lambda) = 0`` (F the HB residual of :mod:`pendres.torus.hb` on a fixed
+box, lambda any scene parameter the full equations depend on) is followed by
+:func:`pendres.continuation.follow` with the analytic Jacobian ``[dF/dX, dF/dlambda]``
+(the lambda column exact too: the scalars and frequencies are at most quadratic in the
+parameter, so a second-order one-sided difference of that scalar map is exact up to
+rounding). Folds are the sign changes of the lambda component of the tangent, located by
+follow's event search.
+
+Adaptive box along the branch: when the outer ring of a new point reaches the tolerance
+the point is re-solved on a larger box and the continuation restarts there (along the
+old tangent, resampled); when three rings in a direction carry less than a tenth of the
+tolerance the box shrinks. A point whose box stops converging ends the branch with that
+reason (:class:`~pendres.torus.solve.TorusError`).
+
+Seeds (:func:`exact_branches`): the small-amplitude forced response and every slow-flow
+steady state at the start value, the same at the last value (a branch whose truncation
+stops converging inside the range is reached from the other side), and a state inside
+every slow-flow curve that reaches neither end (a curve living only inside the range);
+each is corrected onto an exact torus, and continued both ways unless it lies on a
+branch already traced (coinciding branches are merged that way).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import interrupt
+from ..continuation import ContinuationError, follow
+from ..errors import SceneError
+from . import hb
+from .features import features
+from .pendulum import Pendulum, frame as _frame, scalars as _scalars
+from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
+                    forced_seed, seed_from_slow, _shape3)
+
+#: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
+AMPLITUDE_UNITS = (0.05, 0.5)
+#: Continuation steps (arclength in those units).
+STEP, MAX_STEP = 0.01, 0.05
+#: Points per direction of one branch (bounds the work and the memory).
+MAX_POINTS = 1500
+#: The spring length below which a branch stops (the equations are singular at 1 + z = 0).
+MIN_LENGTH = 0.02
+#: A seed lies on a traced branch when its slow-flow components differ by less than this
+#: (relative, against the branch interpolated at the seed's value).
+SAME = 5e-3
+
+_GROW, _SHRINK = "box: grow", "box: shrink"
+#: Points after a restart on a new box before the box may shrink again.
+SETTLE = 8
+
+
+@dataclass(frozen=True)
+class ExactFold:
+    """A fold of an exact branch: ``value`` of the parameter, the torus there."""
+
+    value: float
+    index: int                  # between points index and index + 1 of the branch
+    torus: object
+    converged: bool
+
+
+@dataclass(frozen=True)
+class ExactChange:
+    """A change of stability between points ``index`` and ``index + 1`` of a branch:
+    ``kind`` fold, torus (Neimark-Sacker) or doubling (:func:`pendres.torus.stability.
+    classify_change`), ``value`` where the crossing exponent's real part vanishes (linear
+    interpolation), ``exponent`` the crossing one after the change."""
+
+    index: int
+    value: float
+    kind: str
+    exponent: complex
+    gained: int
+
+
+#: Stability along a branch: the Hill spectrum at every STABILITY_EVERY-th point, at both
+#: ends and beside every fold, then at every point between two of those that disagree
+#: (so each change is located between neighbouring points); the points in between two
+#: that agree inherit their verdict (their ``leading`` is NaN).
+STABILITY_EVERY = 4
+
+
+def stability_along(branch: "ExactBranch") -> "ExactBranch":
+    """``branch`` with ``stable``, ``leading`` and ``changes`` filled (rule above)."""
+    from .stability import classify_change, floquet
+    n = len(branch)
+    res: list = [None] * n
+
+    def at(i):
+        if res[i] is None:
+            interrupt.check()
+            res[i] = floquet(branch.tori[i])
+        return res[i]
+
+    idx = set(range(0, n, STABILITY_EVERY)) | {n - 1}
+    for f in branch.folds:
+        idx |= {min(f.index, n - 1), min(f.index + 1, n - 1)}
+    sampled = sorted(idx)
+    for i in sampled:
+        at(i)
+    for a, b in zip(sampled, sampled[1:]):
+        if at(a).stable != at(b).stable:
+            for i in range(a + 1, b):
+                at(i)
+    stable = np.zeros(n, bool)
+    leading = np.full(n, np.nan)
+    last = None
+    for i in range(n):
+        if res[i] is not None:
+            last = res[i]
+            leading[i] = res[i].leading
+        stable[i] = last.stable
+    changes = []
+    done = [i for i in range(n) if res[i] is not None]
+    for a, b in zip(done, done[1:]):
+        ch = classify_change(res[a], res[b])
+        if ch is not None:
+            v = branch.values[a] + ch.fraction * (branch.values[b] - branch.values[a])
+            changes.append(ExactChange(a, float(v), ch.kind, complex(ch.exponent), int(ch.gained)))
+    branch.stable, branch.leading, branch.changes = stable, leading, tuple(changes)
+    return branch
+
+
+@dataclass
+class ExactBranch:
+    """One continued branch of tori, in arclength order."""
+
+    parameter: str
+    values: np.ndarray          # (P,)
+    tori: tuple                 # P Tori
+    folds: tuple
+    stop: tuple                 # (reason at the first point's end, reason at the last point's end)
+    seed: str
+    stable: np.ndarray | None = None     # (P,) bool, from the torus stability when computed
+    leading: np.ndarray | None = None    # (P,) largest real part of the exponents (NaN: inferred)
+    changes: tuple = ()                  # ExactChange, in arclength order
+    _table: dict | None = field(default=None, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.tori)
+
+    def table(self, fr) -> dict:
+        """Per point the :func:`~pendres.torus.features.features` as arrays (P,)."""
+        if self._table is None:
+            rows = [features(t, fr) for t in self.tori]
+            self._table = {k: np.array([r[k] for r in rows]) for k in rows[0]} if rows else {}
+        return self._table
+
+
+@dataclass(frozen=True)
+class ExactBranches:
+    """The exact branches of a scene along one parameter, and the seeds that gave none."""
+
+    parameter: str
+    start: float
+    stop: float
+    model: str
+    frame: object
+    branches: tuple
+    failures: tuple             # (seed description, reason)
+    tol: float
+
+
+class _Tracer:
+    """F, its Jacobian and the box checks of the continuation in ``parameter``."""
+
+    def __init__(self, params, model, parameter, lo, hi, tol, fr=None):
+        self.base, self.model, self.parameter = params, model, parameter
+        self.lo, self.hi, self.tol = float(lo), float(hi), float(tol)
+        self.frame = fr if fr is not None else _frame(params, model, varying=(parameter,))
+        self.eq = Pendulum(self.frame, _scalars(params))
+        self._params = {}
+        self._rates = None
+        self.others = []            # branches traced before: (values, {a1, a2, z_mean})
+
+    def params(self, lam):
+        key = float(lam)
+        p = self._params.get(key)
+        if p is None:
+            if len(self._params) > 16:
+                self._params.clear()
+            p = self._params[key] = self.base.replace(**{self.parameter: key})
+        return p
+
+    def _point(self, lam):
+        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+        try:
+            p = self.params(lam)
+        except SceneError:
+            return None
+        om = np.zeros(2)
+        om[:self.frame.m] = self.frame.omega(p)
+        return _scalars(p), om
+
+    def rates(self, lam):
+        """d(scalars)/dlambda, d(omega)/dlambda: second-order one-sided differences, exact
+        for the (at most quadratic) maps lambda -> scalars, frequencies."""
+        key = float(lam)
+        if self._rates is not None and self._rates[0] == key:
+            return self._rates[1]
+        h = 1e-3 * (self.hi - self.lo) if self.hi > self.lo else 1e-6
+        for sign in (1.0, -1.0):
+            pts = [self._point(lam + sign * j * h) for j in range(3)]
+            if all(q is not None for q in pts):
+                (s0, o0), (s1, o1), (s2, o2) = pts
+                out = ((-3 * s0 + 4 * s1 - s2) / (2 * sign * h), (-3 * o0 + 4 * o1 - o2) / (2 * sign * h))
+                self._rates = (key, out)
+                return out
+        raise ContinuationError(f"{self.parameter} = {lam:g}: no neighbourhood where the "
+                                "parameter is defined")
+
+    def system(self, shape3, lam):
+        q = self._point(lam)
+        if q is None:
+            return None
+        self.eq.s = q[0]
+        return hb.System(self.eq, shape3[1:], q[1], COLLOCATION)
+
+    def functions(self, shape3):
+        n = int(np.prod(shape3))
+
+        def F(x):
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return np.full(n, np.nan)
+            return sysm.residual(x[:-1].reshape(shape3)).reshape(-1)
+
+        def jac(x):
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return np.full((n, n + 1), np.nan)
+            ds, dw = self.rates(x[-1])
+            return sysm.extended_jacobian(x[:-1].reshape(shape3), ds, dw)
+
+        return F, jac
+
+    def scale(self, shape3):
+        ng = np.sqrt(np.prod(shape3[1:]))
+        s = np.empty(int(np.prod(shape3)) + 1)
+        s[:-1] = (np.asarray(AMPLITUDE_UNITS)[:, None] * ng * np.ones((2, int(np.prod(shape3[1:]))))).reshape(-1)
+        s[-1] = max(self.hi - self.lo, 1e-12)
+        return s
+
+    def box_check(self, X, lam, shrink: bool = True):
+        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``."""
+        m = self.frame.m
+        est = hb.ring(X, X.shape)[:m]
+        if np.any(est >= self.tol):
+            H = [(n - 1) // 2 for n in X.shape[1:]]
+            ahead = hb.needed_box(X, self.tol)[:m]
+            for j in range(m):
+                if H[j] >= H_STALL and ahead[j] > H_MAX[j]:
+                    return (f"the truncation does not converge: the spectrum along "
+                            f"{self.frame.names[j]} decays too slowly for a box within H = "
+                            f"{H_MAX[j]} (locking, a torus breaking down, or chaos)")
+            return _GROW
+        if self.residual(X, lam) >= self.tol:
+            return _GROW
+        if shrink and self.smaller(X, lam) is not None:
+            return _SHRINK
+        return None
+
+    def residual(self, X, lam):
+        """The pointwise residual of ``X`` at ``lam`` on the twice finer grid."""
+        return float(self.system(X.shape, lam).pointwise_residual(X).max())
+
+    def smaller(self, X, lam):
+        """A smaller box on which ``X`` still carries less than tol/10 in its outer ring and
+        its residual (before re-solving), so that the shrunk box is not grown back at once."""
+        m = self.frame.m
+        H = [(n - 1) // 2 for n in X.shape[1:]]
+        new = list(H)
+        for j in range(m):
+            if H[j] - 3 < 2:
+                continue
+            trial = list(H)
+            trial[j] = H[j] - 3
+            Y = hb.resample_grid(X, tuple(2 * h + 1 for h in trial))
+            if hb.ring(Y, Y.shape)[j] < 0.1 * self.tol:
+                new[j] = H[j] - 3
+        if new == H:
+            return None
+        shape = tuple(2 * h + 1 for h in new)
+        if self.residual(hb.resample_grid(X, shape), lam) >= 0.1 * self.tol:
+            return None
+        return shape
+
+    def solve_at(self, X, lam):
+        """The torus at lambda from grid values X (adaptive box): (X, info)."""
+        problem = Problem(self.params(lam), self.model, fr=self.frame)
+        return converge(problem, X, self.tol)
+
+    def torus(self, X, lam, info=None):
+        problem = Problem(self.params(lam), self.model, fr=self.frame)
+        if info is None:
+            system = problem.system(X.shape)
+            est = hb.ring(X, X.shape)[:self.frame.m]
+            info = {"residual": float(system.pointwise_residual(X).max()),
+                    "truncation": [float(e) for e in est],
+                    "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
+                    "converged": True, "tol": self.tol}
+        return problem.torus(X, info)
+
+
+def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
+    """Continue from the torus X0 at lam0 in the direction ``sign`` of lambda until the
+    branch leaves [lo, hi], stops, or uses ``budget`` points: (points [(X, lam)], folds
+    [(index, X, lam, converged)], stop reason)."""
+    pts = [(X0, float(lam0))]
+    folds = []
+    X, lam = X0, float(lam0)
+    t0 = np.zeros(X0.size + 1)
+    t0[-1] = sign
+    lo = np.full(X0.size + 1, np.nan)
+    hi = lo.copy()
+    while True:
+        interrupt.check()
+        shape3 = X.shape
+        F, jac = tr.functions(shape3)
+        scale = tr.scale(shape3)
+        lo = np.full(X.size + 1, np.nan)
+        hi = lo.copy()
+        lo[-1], hi[-1] = tr.lo, tr.hi
+
+        count = [0]
+
+        def why(x, shape3):
+            interrupt.check()       # a long segment stops cleanly on a signal
+            Y = x[:-1].reshape(shape3)
+            count[0] += 1
+            if float(np.min(1.0 + Y[0])) < MIN_LENGTH:
+                return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
+            if count[0] > SETTLE and tr.others and _covered(tr.others, tr.frame, x[-1], _key(Y, tr.frame)):
+                return "joins an exact branch already traced"
+            # no shrinking right after a restart: a box just grown is not given back at once
+            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
+
+        def stop_on(x, t, shape3=shape3):
+            reason = why(x, shape3)
+            return (reason, reason) if reason else None     # (tag, message) of follow
+
+        x0 = np.concatenate([X.reshape(-1), [lam]])
+        try:
+            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-5,
+                        max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
+                        tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on)
+        except ContinuationError as exc:
+            return pts, folds, f"continuation could not start: {exc}"
+        base = len(pts) - 1
+        for i in range(1, len(br)):
+            x = br.points[i]
+            pts.append((x[:-1].reshape(shape3).copy(), float(x[-1])))
+        for ev in br.events:
+            if ev.name == "fold":
+                folds.append((base + ev.index, ev.x[:-1].reshape(shape3).copy(), float(ev.x[-1]),
+                              bool(ev.converged)))
+        if br.stop not in (_GROW, _SHRINK) or len(pts) >= budget:
+            return pts, folds, br.stop if len(pts) < budget else f"reached {budget} points"
+        # re-solve the last point on the new box and restart along the old tangent
+        Xl, laml = pts[-1]
+        t_old = br.tangents[-1] * scale
+        if br.stop == _GROW:
+            target = None
+            Xs = Xl
+        else:
+            target = tr.smaller(Xl, laml)
+            Xs = hb.resample_grid(Xl, target)
+        try:
+            Xn, _ = tr.solve_at(Xs, laml)
+        except TorusError as exc:
+            pts.pop()
+            return pts, folds, str(exc)
+        if br.stop == _GROW:
+            pts.pop()
+        else:
+            pts[-1] = (Xn, laml)
+        if br.stop == _GROW:
+            pts.append((Xn, laml))
+        tX = hb.resample_grid(t_old[:-1].reshape(shape3), Xn.shape[1:])
+        t0 = np.concatenate([tX.reshape(-1), [t_old[-1]]])
+        X, lam = Xn, laml
+
+
+def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: str = "primary",
+                   tol: float = TOL, seed: str = "", fr=None, max_points: int = MAX_POINTS,
+                   others=()) -> ExactBranch:
+    """The branch through ``torus`` (a solution at ``params``) in ``parameter`` over [lo, hi],
+    both ways, in arclength order; it stops where it joins one of ``others`` (branches
+    traced before), so that no branch is traced twice."""
+    tr = _Tracer(params, model, parameter, lo, hi, tol, fr)
+    tr.others = [(b.values, {k: b.table(tr.frame)[k] for k in ("a1", "a2", "z_mean")}) for b in others]
+    lam0 = float(getattr(params, parameter))
+    X0 = _shape3(torus.values)
+    back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
+    fwd, ff, stop_f = _trace(tr, X0, lam0, +1.0, max_points)
+    span = max(hi - lo, 1e-300)
+
+    def at_edge(stop, pts):
+        # a parameter that cannot go beyond its bound (rx >= 0) ends the curve there
+        lam = pts[-1][1]
+        if stop.startswith("step size") and min(abs(lam - lo), abs(lam - hi)) <= 1e-9 * span:
+            return "left the box"
+        return stop
+
+    stop_b, stop_f = at_edge(stop_b, back), at_edge(stop_f, fwd)
+    nb = len(back)
+    pts = back[::-1] + fwd[1:]
+    folds = [(nb - 2 - i, X, lam, ok) for i, X, lam, ok in fb] + [(nb - 1 + i, X, lam, ok)
+                                                                  for i, X, lam, ok in ff]
+    tori = tuple(tr.torus(X, lam) for X, lam in pts)
+    exfolds = tuple(ExactFold(lam, max(i, 0), tr.torus(X, lam), ok) for i, X, lam, ok in
+                    sorted(folds, key=lambda f: f[0]))
+    return ExactBranch(parameter, np.array([lam for _, lam in pts]), tori, exfolds,
+                       (stop_b, stop_f), seed)
+
+
+def _key(X, fr) -> dict:
+    """a1, a2 (the slow flow's components) and z's mean of grid values ``X (2, N1, N2)``."""
+    c = np.fft.fft2(X, axes=(-2, -1)) / (X.shape[1] * X.shape[2])
+    out = {"z_mean": float(c[0, 0, 0].real)}
+    for name, (field_, k) in zip(("a1", "a2"), fr.slow):
+        if k is None:
+            out[name] = 0.0
+            continue
+        k = tuple(k) + (0,) * (2 - len(k))
+        out[name] = float(2 * abs(c[field_, k[0] % X.shape[1], k[1] % X.shape[2]]))
+    return out
+
+
+def _covered(branches, fr, lam, feats) -> bool:
+    """Whether a torus with ``feats`` (a1, a2, z_mean) at ``lam`` lies on one of ``branches``."""
+    keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
+    for b in branches:
+        tab = b.table(fr) if isinstance(b, ExactBranch) else b[1]
+        v = b.values if isinstance(b, ExactBranch) else b[0]
+        for i in range(len(v) - 1):
+            a, c = v[i], v[i + 1]
+            if not (min(a, c) <= lam <= max(a, c)):
+                continue
+            s = 0.0 if c == a else (lam - a) / (c - a)
+            ok = True
+            for k in keys:
+                ref = (1 - s) * tab[k][i] + s * tab[k][i + 1]
+                floor = 1e-3 if k != "z_mean" else 1e-4
+                if abs(feats[k] - ref) > SAME * (abs(ref) + floor):
+                    ok = False
+                    break
+            if ok:
+                return True
+    return False
+
+
+def slow_seeds(sweep, ends):
+    """Seeds from a slow-flow :class:`~pendres.sweeps.Sweep`: (value, a1, theta1, a2, theta2,
+    description) for every state at each value of ``ends`` (the range's first and last) and
+    a state inside every curve that reaches none of them."""
+    arrays = sweep.branch_arrays()
+    v = sweep.values
+    out, reach = [], set()
+    for end in ends:
+        i0 = int(np.argmin(np.abs(v - end)))
+        for b in range(sweep.n_branches):
+            if np.isfinite(arrays["a1"][i0, b]):
+                reach.add(b)
+                out.append((float(v[i0]), *(float(arrays[k][i0, b]) for k in ("a1", "theta1", "a2", "theta2")),
+                            f"slow-flow branch {b} at {sweep.parameter} = {v[i0]:g}"))
+    for curve in sweep.curves():
+        if any(b in reach for b, _ in curve):
+            continue
+        b, rev = curve[0]
+        idx = np.flatnonzero(np.isfinite(arrays["a1"][:, b]))
+        if idx.size == 0:
+            continue
+        i = int(idx[len(idx) // 2])       # inside the branch: away from its fold ends
+        out.append((float(v[i]), *(float(arrays[k][i, b]) for k in ("a1", "theta1", "a2", "theta2")),
+                    f"slow-flow branch {b} at {sweep.parameter} = {v[i]:g}"))
+    return out
+
+
+def _seed_tori(cands, params, parameter, model, fr):
+    for lam, a1, th1, a2, th2, desc in cands:
+        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        yield lam, seed_from_slow(pr, a1, th1, a2, th2), desc
+
+
+def exact_branches(params, parameter: str, start: float, stop: float, model: str = "primary",
+                   sweep=None, tol: float = TOL, max_points: int = MAX_POINTS,
+                   progress=None, stability: bool = True) -> ExactBranches:
+    """Every exact branch over [start, stop] reached from the seeds (module doc).
+
+    ``sweep``: the slow-flow sweep over the same range (its states are the seeds; the
+    states at ``start`` are solved for when it is None). ``stability``: each branch's
+    stability and its changes (:func:`stability_along`).
+    """
+    lo, hi = min(start, stop), max(start, stop)
+    p0 = params.replace(**{parameter: float(start)})
+    fr = _frame(p0, model, varying=(parameter,))
+    seeds = []
+    for end in (start, stop):
+        problem0 = Problem(params.replace(**{parameter: float(end)}), model, fr=fr)
+        seeds.append((float(end), forced_seed(problem0),
+                      f"small-amplitude forced response at {parameter} = {end:g}"))
+    if sweep is not None:
+        cands = slow_seeds(sweep, (start, stop))
+    else:
+        from ..models import get
+        m = get(model)
+        cands = []
+        for end in (start, stop):
+            st = m.solve(m.flow(params.replace(**{parameter: float(end)})))
+            cands += [(float(end), float(st.a1[k]), float(st.theta1[k]), float(st.a2[k]),
+                       float(st.theta2[k]), f"slow-flow state {k} at {parameter} = {end:g}")
+                      for k in range(int(st.count))]
+    # the forced responses first, then the slow flow's states, the start's before the stop's
+    seeds = [seeds[0]] + [c for c in _seed_tori(cands, params, parameter, model, fr)
+                          if c[0] == float(start)] + [seeds[1]] + [
+        c for c in _seed_tori(cands, params, parameter, model, fr) if c[0] != float(start)]
+    branches, failures = [], []
+    solved: dict = {}                  # value -> [(seed, torus)] of the seeds solved there
+    queue = [(lam, seed, desc, False) for lam, seed, desc in seeds]
+    while queue:
+        lam, seed, desc, retry = queue.pop(0)
+        interrupt.check()
+        pr = Problem(params.replace(**{parameter: lam}), model, fr=fr)
+        near = solved.get(lam, [])[::-1]
+        try:
+            X, info = converge_near(pr, seed, near, tol)
+        except TorusError as exc:
+            if retry:
+                failures.append((desc, str(exc)))
+            else:       # once more at the end, with every neighbour at that value solved
+                queue.append((lam, seed, desc, True))
+            continue
+        torus = pr.torus(X, info)
+        solved.setdefault(lam, []).append((seed, torus))
+        if _covered(branches, fr, lam, _key(_shape3(torus.values), fr)):
+            continue
+        b = continue_torus(pr.params, torus, parameter, lo, hi, model, tol, seed=desc, fr=fr,
+                           max_points=max_points, others=branches)
+        if stability:
+            stability_along(b)
+        branches.append(b)
+        if progress:
+            progress(1)
+    return ExactBranches(parameter, float(start), float(stop), model, fr, tuple(branches),
+                         tuple(failures), float(tol))
+
+
+# --------------------------------------------------------------------------- beside a slow-flow sweep
+
+@dataclass(frozen=True)
+class ExactSweep:
+    """A slow-flow sweep (``base``: a Sweep, or the SweepChecks of --verify/--ode-sweep)
+    with the exact branches over its range (``exact``)."""
+
+    base: object
+    exact: ExactBranches
+
+    @property
+    def sweep(self):
+        return self.base.sweep if type(self.base).__name__ == "SweepChecks" else self.base
+
+    def branch_rows(self) -> list:
+        """Per branch the feature table (arrays over its points)."""
+        return [b.table(self.exact.frame) for b in self.exact.branches]
+
+    def record(self, scene=None) -> dict:
+        from ..records import record
+        out = record(self.base, scene)
+        out["exact"] = exact_record(self.exact)
+        return out
+
+    def summary(self, scene=None) -> str:
+        from ..records import summary
+        return summary(self.base, scene) + "\n" + exact_summary(self.exact)
+
+
+def _stability_columns(b):
+    if b.stable is None:
+        return {}
+    return {"stable": np.asarray(b.stable, bool), "leading": np.asarray(b.leading, float)}
+
+
+def exact_record(ex: ExactBranches) -> dict:
+    """The exact branches as JSON-ready data: per branch its seed, ends, points and folds."""
+    fr = ex.frame
+    branches = []
+    for k, b in enumerate(ex.branches):
+        tab = b.table(fr)
+        extra = _stability_columns(b)
+        points = []
+        for i in range(len(b)):
+            row = {"value": float(b.values[i]), "a1": float(tab["a1"][i]), "a2": float(tab["a2"][i]),
+                   "amplitudes": {n: {"z": float(tab[f"z_{n}"][i]), "phi": float(tab[f"phi_{n}"][i])}
+                                  for n in fr.named},
+                   "means": {"z": float(tab["z_mean"][i]), "phi": float(tab["phi_mean"][i])},
+                   "extrema": {k2: float(tab[k2][i]) for k2 in ("z_min", "z_max", "phi_min", "phi_max")},
+                   "H": [int(tab["H1"][i])] + ([int(tab["H2"][i])] if fr.m == 2 else []),
+                   "residual": float(tab["residual"][i])}
+            if extra:
+                row["stable"] = bool(extra["stable"][i])
+                # NaN (null): the verdict inherited from agreeing neighbours (stability_along)
+                row["leading_exponent"] = float(extra["leading"][i])
+            points.append(row)
+        folds = [{"value": f.value, "a1": features(f.torus, fr)["a1"], "a2": features(f.torus, fr)["a2"],
+                  "converged": f.converged} for f in b.folds]
+        changes = [{"value": c.value, "kind": c.kind, "between": [c.index, c.index + 1],
+                    "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained}
+                   for c in b.changes]
+        branches.append({"branch": k, "seed": b.seed, "stop": list(b.stop), "points": points,
+                         "folds": folds, "stability_changes": changes})
+    return {"parameter": ex.parameter, "from": ex.start, "to": ex.stop, "model": ex.model,
+            "tol": ex.tol, "base_frequencies": list(fr.names), "branches": branches,
+            "failed": [{"seed": s, "reason": r} for s, r in ex.failures]}
+
+
+def exact_summary(ex: ExactBranches) -> str:
+    p = ex.parameter
+    lines = [f"  exact branches (full equations, harmonic balance on {', '.join(ex.frame.names)}, "
+             f"tolerance {ex.tol:g}): {len(ex.branches)}"]
+    for k, b in enumerate(ex.branches):
+        tab = b.table(ex.frame)
+        Hs = sorted(set(zip(tab["H1"].tolist(), tab["H2"].tolist())))
+        top = Hs[-1] if Hs else (0, 0)
+        lines.append(f"    branch {k} from the {b.seed}: {len(b)} points, {p} in "
+                     f"[{b.values.min():.6g}, {b.values.max():.6g}], a1 {tab['a1'].min():.4g}..{tab['a1'].max():.4g}, "
+                     f"a2 {tab['a2'].min():.4g}..{tab['a2'].max():.4g}, box up to H = "
+                     f"{top[0]}" + (f",{top[1]}" if ex.frame.m == 2 else "")
+                     + f", residual <= {tab['residual'].max():.1e}")
+        for f in b.folds:
+            ft = features(f.torus, ex.frame)
+            lines.append(f"      fold  {p} = {f.value:.10g}  a1 = {ft['a1']:.6g}  a2 = {ft['a2']:.6g}"
+                         + ("" if f.converged else "  [not refined]"))
+        for c in b.changes:
+            lines.append(f"      stability change  {p} = {c.value:.8g}  {c.kind:<8}  exponent "
+                         f"{c.exponent.real:+.3e}{c.exponent.imag:+.4f}i  "
+                         f"({'loses' if c.gained > 0 else 'gains'} stability along the branch)")
+        if b.stable is not None:
+            st = np.asarray(b.stable, bool)
+            lines.append(f"      {int(st.sum())} of {len(st)} points stable")
+        lines.append(f"      ends: {b.stop[0]} / {b.stop[1]}")
+    for seed, why in ex.failures:
+        lines.append(f"    no exact branch from the {seed}: {why}")
+    return "\n".join(lines)
