@@ -384,7 +384,10 @@ def main():
              f"`lyapunov` (t_end {LYAPUNOV_T:g}, QR every period of p2, slopes fitted over the second half); "
              "decay: a perturbation of 1e-5 along the leading Hill mode, scipy DOP853 rtol 1e-10 "
              "over 1500 time units, slope of log |distance| after the first fifth.\n\n" + lyap]
-    if not args.no_solver:
+    if args.no_solver:
+        parts.append("The exact states, the Fig. 5 large branch, spectral convergence and speed: "
+                     "not measured in this run (`--no-solver`).")
+    else:
         parts += solver_parts(quick)
     parts.append(f"Load average {load0:.1f} at the start of the run, {os.getloadavg()[0]:.1f} "
                  "at its end.")
