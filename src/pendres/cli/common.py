@@ -12,17 +12,9 @@ from pathlib import Path
 import click
 
 from ..errors import PendresError, SceneError
+from ..exitcodes import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT  # noqa: F401
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-#: Exit code of a failing verdict (``verify``: a state not confirmed; ``batch``: some runs failed).
-EXIT_VERDICT = 1
-#: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
-EXIT_USAGE = 2
-#: Exit code of a run that stopped before time.end (what was computed is still written).
-EXIT_INCOMPLETE = 3
-#: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
-EXIT_INTERRUPTED = 130
 
 
 class OneLineUsage:
@@ -96,7 +88,17 @@ def format_option(f):
 
 
 def quiet_option(f):
-    return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
+    return click.option("-q", "--quiet", is_flag=True, callback=_quiet,
+                        help="No progress output and no numerical warnings.")(f)
+
+
+def _quiet(ctx, param, value):
+    """-q silences RuntimeWarnings (numpy's floating-point ones: a NaN where no state exists
+    is an answer, not news), in this process and in the pool workers forked from it."""
+    if value:
+        import warnings
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+    return value
 
 
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
@@ -233,6 +235,25 @@ def load(scene: str, overrides, warn_resonances: bool = False):
         for line in warning_lines(sc.params, sc.model):
             click.echo(line, err=True)
     return sc
+
+
+#: What each model figure (``Model.figures``) draws, for the refusal where a model has none.
+FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of (44)-(47))",
+               "energy": "energy-balance figure (the per-mode balance of (44)-(47))"}
+
+
+def model_figure(scene, name: str, key: str, path):
+    """The scene's model's figure ``name`` when ``path`` asks for one (None when not asked);
+    refuses in one line, before any work, where the model has none."""
+    if path is None:
+        return None
+    from ..models import get
+    model = get(scene.model)
+    draw = model.figure(name)
+    if draw is None:
+        raise SceneError(key, path, f"no {key} for model {model.name}: it has no "
+                                    f"{FIGURE_TEXT.get(name, name + ' figure')}")
+    return draw
 
 
 @contextlib.contextmanager

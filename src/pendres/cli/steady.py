@@ -36,6 +36,7 @@ def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
+    draw = common.model_figure(sc, "steady", "--plot", plot)
     from ..models import get
     model = get(sc.model)
     if exact:       # what the harmonic balance cannot carry is refused before any work
@@ -48,12 +49,11 @@ def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet
         from ..torus import exact_states
         result = exact_states(sc.params, sc.model, states, sc.coefficients)
     common.write_output(output, result, sc)
-    if plot:
-        from ..plots.steady import plot_steady
-        plot_steady(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
+    if draw is not None:
+        draw(flow, states, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)")
     found = None
     if cycles:
-        from .. import cycles as _cycles
-        found = _cycles.at_point(sc)
+        from ..cycles.point import at_point
+        found = at_point(sc)
     common.echo_result(result, sc, fmt, indent=1 if fmt == "json" else None,
                        only_stable=not all_roots, cycles=found)
