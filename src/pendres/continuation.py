@@ -240,10 +240,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     x; ``tests`` name -> ``f(x, t)`` (unscaled x, scaled tangent) whose sign
     changes become events; ``stop_on(x, t) -> (tag, message) | None`` ends the branch
     (``reason`` :attr:`Stop.REQUESTED`, ``tag``, ``stop`` the message) when it returns a pair
-    (e.g. a period growing without bound);
-    ``tangent0`` (n+1,), unscaled: an approximate tangent at ``x0`` (e.g. where an
-    earlier branch stopped), which orients the first tangent and replaces the two SVDs
-    of the Jacobian at the start by bordered solves.
+    (e.g. a period growing without bound); ``tangent0`` (n+1,), unscaled: an approximate
+    tangent at ``x0`` (e.g. where an earlier branch stopped), which orients the first
+    tangent and replaces the two SVDs of the Jacobian at the start by bordered solves.
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
