@@ -61,6 +61,14 @@ def _model_steps(name: str, params) -> list:
             (f"steady states of the {name} model", steady)]
 
 
+def _torus_stability(method: str) -> None:
+    from .torus import Torus
+    from .torus.stability import floquet
+    params = _params(w=0.23, c1=0.002, c2=0.003, f2=0.001, rx=0.002, px=1.03, p2=0.2)
+    torus = Torus(omega=[params.px, params.p2], values=np.zeros((2, 3, 3)), params=params)
+    floquet(torus, params, grid=None, method=method)
+
+
 def steps() -> list:
     """(what, callable) for every group of kernels, in the order :func:`run` takes them."""
     out = [("full equations (13)-(14), dop853", lambda: _full_ode("dop853")),
@@ -71,6 +79,9 @@ def steps() -> list:
         for method in ("dop853", "dopri5"):
             out.append((f"adiabatic sweep of {parameter} (full equations, {method})",
                         lambda p=parameter, m=method: _ramp(p, m)))
+    for method in ("hill", "map"):
+        out.append((f"stability of the exact response ({method})",
+                    lambda m=method: _torus_stability(m)))
     return out
 
 
