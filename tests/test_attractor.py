@@ -119,7 +119,10 @@ def test_time_cap_gives_unsettled_with_the_reason():
     sc = load_scene(FIG5)
     r = measure(sc.params, np.zeros(4), settle=Settle(window=200.0, t_max=400.0))
     assert r.kind == "unsettled" and "time cap" in r.reason
-    assert r.t_end == pytest.approx(400.0, rel=0.05)   # whole windows
+    # whole settling windows, each a whole number of periods of the slower excitation
+    period = 2 * math.pi / min(sc.params.px, sc.params.p2)
+    window = round(200.0 / period) * period
+    assert r.t_end == pytest.approx(math.floor(400.0 / window) * window, rel=1e-9)
     assert r.kind in CLASSES
 
 

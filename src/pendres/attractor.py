@@ -1,52 +1,102 @@
 """Where a run of the full equations (13)-(14) settles: attractor measurement.
 
 From parameters and an initial state, :func:`measure` integrates the full
-equations window by window until the motion has settled, and classifies it:
+equations window by window until the motion has settled, classifies it and
+measures it, every measured number with its estimated uncertainty:
 
 * ``steady`` -- constant amplitudes at the excitation frequencies: z ~ a1
   cos(px t - theta1), phi ~ a2 cos(p2 t - theta2) (the first-order solution
   (41) with constant a_i, theta_i);
 * ``modulated`` -- the envelope oscillates (a limit cycle of the slow flow,
   quasi-periodic motion of the full equations): min and max of a1 and a2 over
-  one modulation period, and that period;
+  whole modulation periods, and that period;
 * ``escaped`` -- the run left the physical domain (the spring length 1 + z
   reached 0, non-finite values, step-size underflow) or the pendulum went over
   the top (|phi| > ``phi_limit``, default pi: no longer a swing about the
   hanging position, so amplitudes at p2 mean nothing);
 * ``unsettled`` -- neither criterion was met before the time cap.
 
+For both settled classes the raw extrema of the motion, ``z_min, z_max,
+phi_min, phi_max`` (the spring's 2 p2 harmonic, the static shift and every
+other tone included: how far it swings), are the extreme values located by
+the integrator on its dense output (event location of z' = 0 and phi' = 0).
+
+The sampling grid
+-----------------
+Samples are dt = T_s / n_s apart, T_s = 2 pi / min(px, p2) the period of the
+slowest base frequency and n_s the smallest whole number that gives at least
+``samples_per_period`` samples per period of the fastest fitted tone. Every
+window below holds a whole number of periods T_s, so a fit over it sees whole
+periods of the slowest base frequency (and of its harmonics).
+
 The envelope (demodulation)
 ---------------------------
-Over short windows of length ``Tw`` (two periods of the slower excitation),
-sliding by ``Tw / 4``, z and phi are fitted by linear least squares to the
-harmonics the motion is made of (:func:`harmonics`): the combinations
-m px + n p2 up to third order, n even in z (the static shift w^2 a2^2 / 4 and
-the 2 p2 coupling through phi'^2 and 1 - cos phi, ...) and odd in phi (px +- p2
-from the parametric term rx px^2 cos(px t) sin phi, 3 p2 from sin phi, ...),
-and the non-resonant forced responses at p1 (f1) and py (ry) when present. The
-amplitudes at px and p2 of these fits are a1(t), a2(t). Fitting the
-neighbours instead of filtering them keeps a steady motion's envelope flat to
-rounding level and resolves a modulation whose period is a few Tw.
+The envelope of a base-frequency component at time t_c is the amplitude at px
+(of z) or at p2 (of phi) of the linear least-squares fit over the window of
+two periods T_s centred at t_c to the harmonics the motion is made of
+(:func:`harmonics`): the combinations m px + n p2 up to third order, n even in
+z (the static shift w^2 a2^2 / 4 and the 2 p2 coupling through phi'^2 and 1 -
+cos phi, ...) and odd in phi (px +- p2 from the parametric term rx px^2 cos(px
+t) sin phi, 3 p2 from sin phi, ...), and the non-resonant forced responses at
+p1 (f1) and py (ry) when present. The windows slide by T_s / 16, finely enough
+that a parabola through three envelope samples locates an extremum of a
+modulation a few T_s long to well below 0.1 %. Fitting the neighbours instead
+of filtering them keeps a steady motion's envelope flat to rounding level; the
+two-period window is the definition's own resolution: a modulation of period
+P is seen through a window 2 T_s long, which attenuates the oscillating part
+of the envelope (its half range) by about (4 pi T_s / P)^2 / 24 (1.4 % for
+the Fig. 5 cycle at sigma2 = 0.005, P ~ 22 T_s: 0.3 % of a2's maximum).
 
-The settling criterion
-----------------------
-The run is cut into windows of length ``W`` (default 20 periods of the slower
-excitation). It is ``steady`` when, in each of the last two windows, the
-envelope's spread (max - min) is at most ``flat`` (default 0.5 %) and the
-change of its mean from the previous window at most ``rtol`` (0.1 %) times the
-amplitude (amplitudes below ``amplitude_floor`` count as that floor). The
-spread may not be required to vanish: near a higher-order combination
-resonance (e.g. px ~ 4 p2) the full equations carry a small slow ripple that
-no fit over a short window can separate, a steady motion for the slow flow's
-purposes. Then a1, a2, theta1, theta2 are the
-least-squares fit over the whole last window. It is ``modulated`` when the
-envelope of the mode that oscillates more has at least four local maxima, its
-relative depth over the last cycle exceeds ``flat`` (a smaller ripple is left
-to the steady test), and the last two modulation cycles (maximum to maximum)
-agree: their min and max of a1 and a2 to ``mod_rtol`` times the cycle's depth
-plus ``rtol / 10`` times the amplitude (a decaying or growing oscillation fails
-this), their durations to ``mod_rtol`` relative. The min, max and period reported are those of the last
-cycle (extrema refined by a parabola through three envelope samples).
+Steady: settling and measurement
+--------------------------------
+The run is cut into settling windows of length ``W`` (default 20 periods
+T_s). It is ``steady`` when, in each of the last two windows, the envelope's
+spread (max - min) is at most ``flat`` (default 0.5 %) and the change of its
+mean from the previous window at most ``rtol`` (0.02 %) times the amplitude
+(amplitudes below ``amplitude_floor`` count as that floor). The spread may not
+be required to vanish: near a higher-order combination resonance (e.g. px ~ 4
+p2) the full equations carry a small slow ripple that no fit over a short
+window can separate, a steady motion for the slow flow's purposes. Then a1,
+a2, theta1, theta2 are the least-squares fit over the whole last window (a
+whole number of periods T_s), and the raw extrema those of that window. The
+uncertainty of each is the larger of its change from the window before (the
+transient still decaying: under a decay by at least half per window it bounds
+what is left) and, for the fitted amplitudes and phases, the fit's standard
+error from its residual.
+
+Modulated: detection and measurement
+------------------------------------
+A modulation is detected when the envelope of the mode that oscillates more
+(the leading one) has at least four local maxima, its relative depth over the
+last cycle exceeds ``flat`` (a smaller ripple is left to the steady test), and
+the last two cycles (maximum to maximum) agree: their min and max of a1 and a2
+to ``mod_rtol`` times the cycle's depth plus ``rtol`` times the amplitude (a
+decaying or growing oscillation fails this), their durations to ``mod_rtol``
+relative. From the start of those two cycles the run goes on for whole
+modulation cycles. The envelope is the slow motion seen at fixed forcing phase
+(an amplitude in the frame of the forcing), and a cycle is the time between
+two returns to a section of it: upward crossings of the leading envelope
+through its mid level (min + max) / 2, interpolated between envelope samples
+(with a hysteresis of a tenth of the depth). Over the last K cycles:
+
+* ``period`` = (t_K - t_0) / K;
+* ``a1_min, a1_max, a2_min, a2_max`` the extrema of the envelopes over the K
+  cycles (parabolic refinement);
+* ``z_min, z_max, phi_min, phi_max`` the extreme values of z and phi over them.
+
+The uncertainty of an extremum is the largest of how much it moved between
+the later ceil(K/2) cycles and all K (the change when the record is doubled:
+what is left of the transient), the gap between the two most extreme
+per-cycle values and their spread / K (an extremum of a quasi-periodic motion
+differs a little from cycle to cycle; the gap is the order-statistics
+estimate of how far the extremum of K cycles still is from the motion's own),
+plus its resolution (the parabola's correction); that of the period is its
+change between the later half and all K plus one envelope step / K.
+The run stops when K >= ``cycles`` and the uncertainties of the envelope
+extrema and the period are at most ``conv`` times their scales (the mode's
+largest amplitude, the period; the latest ``cycles``, 2 ``cycles``, ... cycles
+are tried), when K reaches ``max_cycles``, or at the time cap (the reason says which; the
+uncertainties say how far it got).
 """
 
 from __future__ import annotations
@@ -62,20 +112,31 @@ from .params import SolverOptions
 #: Classes of settled motion, in the order used in output files.
 CLASSES = ("steady", "modulated", "escaped", "unsettled")
 
+#: Measured quantities of an attractor (NaN where they do not apply); each has an
+#: estimated uncertainty ``<name>_unc`` in the same units.
+QUANTITIES = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
+              "z_min", "z_max", "phi_min", "phi_max")
+
 #: Integrator statuses that mean the run left the domain of eqs. (13)-(14).
 _ESCAPES = (DOMAIN, NONFINITE, STEP_TOO_SMALL)
+
+#: Envelope samples per period T_s of the slowest base frequency.
+_HOPS_PER_PERIOD = 16
 
 
 @dataclass(frozen=True)
 class Settle:
-    """How long to integrate and when the motion counts as settled.
+    """How long to integrate, when the motion counts as settled, how long to measure.
 
     ``window`` W and ``t_max`` (the cap) default to 20 and 800 periods of the
     slower excitation frequency min(px, p2) (for w = 0.23: W ~ 550,
-    t_max ~ 22000, i.e. 22 decay times 2/c1 of the paper's c1 = 0.002).
+    t_max ~ 22000, i.e. 22 decay times 2/c1 of the paper's c1 = 0.002); W is
+    rounded to whole periods. ``cycles`` (at least) and ``max_cycles`` (at
+    most) modulation cycles are measured, until every uncertainty is within
+    ``conv`` of its scale (see the module doc).
     """
 
-    rtol: float = 1e-3
+    rtol: float = 2e-4
     flat: float = 5e-3
     mod_rtol: float = 1e-2
     window: float | None = None
@@ -83,9 +144,12 @@ class Settle:
     amplitude_floor: float = 1e-5
     phi_limit: float = math.pi
     samples_per_period: int = 8
+    cycles: int = 8
+    max_cycles: int = 32
+    conv: float = 1e-3
 
     def __post_init__(self):
-        for key in ("rtol", "flat", "mod_rtol", "amplitude_floor", "phi_limit"):
+        for key in ("rtol", "flat", "mod_rtol", "amplitude_floor", "phi_limit", "conv"):
             v = getattr(self, key)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{key}: got {v!r}, expected a finite number > 0")
@@ -93,6 +157,11 @@ class Settle:
             v = getattr(self, key)
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{key}: got {v!r}, expected a finite number > 0 or None")
+        if not (isinstance(self.cycles, int) and self.cycles >= 2):
+            raise ValueError(f"cycles: got {self.cycles!r}, expected a whole number >= 2")
+        if not (isinstance(self.max_cycles, int) and self.max_cycles >= self.cycles):
+            raise ValueError(f"max_cycles: got {self.max_cycles!r}, expected a whole number >= "
+                             f"cycles ({self.cycles})")
 
 
 @dataclass(frozen=True)
@@ -101,7 +170,10 @@ class Attractor:
 
     ``kind`` one of :data:`CLASSES`; ``a1, a2, theta1, theta2`` (steady, else
     NaN); ``a1_min, a1_max, a2_min, a2_max, period`` (modulated, else NaN);
-    ``t_end`` the time integrated (from t0); ``reason`` one line; ``stats`` the
+    ``z_min, z_max, phi_min, phi_max`` the raw extrema (both settled classes);
+    ``uncertainty`` name -> estimated uncertainty of each of :data:`QUANTITIES`
+    that was measured; ``cycles`` the modulation cycles measured; ``t_end``
+    the time integrated (from t0); ``reason`` one line; ``stats`` the
     integrator's statistics (steps, rejected, nfev, status, message);
     ``envelope`` (t (m,), a1 (m,), a2 (m,)) the demodulated amplitudes of the
     whole run, for plots and checks.
@@ -120,17 +192,29 @@ class Attractor:
     a2_min: float = math.nan
     a2_max: float = math.nan
     period: float = math.nan
+    z_min: float = math.nan
+    z_max: float = math.nan
+    phi_min: float = math.nan
+    phi_max: float = math.nan
+    uncertainty: dict = field(default_factory=dict, compare=False)
+    cycles: int = 0
     envelope: tuple = field(default=(np.empty(0), np.empty(0), np.empty(0)), repr=False,
                             compare=False)
 
+    def unc(self, name: str) -> float:
+        """Estimated uncertainty of quantity ``name`` (NaN when not measured)."""
+        return float(self.uncertainty.get(name, math.nan))
+
     def as_dict(self) -> dict:
-        """JSON-ready record; amplitude keys that do not apply are None."""
+        """JSON-ready record: each of :data:`QUANTITIES` and its ``<name>_unc``; the
+        ones that do not apply are None."""
         def num(x):
             return None if not math.isfinite(x) else float(x)
         out = {"class": self.kind}
-        for k in ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max",
-                  "period"):
+        for k in QUANTITIES:
             out[k] = num(getattr(self, k))
+            out[f"{k}_unc"] = num(self.unc(k))
+        out["cycles"] = int(self.cycles)
         out["t_end"] = float(self.t_end)
         out["reason"] = self.reason
         out["stats"] = dict(self.stats)
@@ -194,14 +278,33 @@ def fit_harmonic(t, x, freqs):
     return local * np.exp(-1j * freqs[0] * tc[..., 0])
 
 
+def fit_with_error(t, x, freqs):
+    """:func:`fit_harmonic` of one record with its standard error.
+
+    ``t, x`` (m,); returns (A complex, se) with ``se`` the standard error of the
+    amplitude |A| from the fit's residual (the larger of the two quadrature
+    components' standard errors, sigma^2 (A^T A)^-1 with sigma^2 = |r|^2 / (m - k)).
+    """
+    tc = 0.5 * (t[0] + t[-1])
+    A = _design(freqs, t - tc)
+    coef, *_ = np.linalg.lstsq(A, x, rcond=None)
+    r = x - A @ coef
+    dof = max(len(x) - A.shape[1], 1)
+    cov = float(r @ r) / dof * np.linalg.inv(A.T @ A)
+    local = coef[0] - 1j * coef[1]
+    se = math.sqrt(max(cov[0, 0], cov[1, 1], 0.0))
+    return local * np.exp(-1j * freqs[0] * tc), se
+
+
 # --------------------------------------------------------------------------- measurement
 
 @dataclass
 class _Plan:
     dt: float
-    n_short: int      # samples per demodulation window Tw
+    n_period: int     # samples per period T_s of the slowest base frequency
+    n_short: int      # samples per demodulation window (two periods T_s)
     hop: int          # samples between demodulation windows
-    n_window: int     # samples per settling window W
+    n_window: int     # samples per settling window W (whole periods T_s)
     n_windows: int    # settling windows before the cap
     fz: list
     fp: list
@@ -221,20 +324,23 @@ def _plan(params, settle: Settle) -> _Plan:
     slow = min(px, p2)
     if not (slow > 0):
         raise ValueError(f"px and p2 must be > 0 to measure amplitudes at them, got {px}, {p2}")
-    # resolution of a two-period window of the slower excitation
-    tw = 2.0 * 2.0 * math.pi / slow
+    period = 2.0 * math.pi / slow
+    tw = 2.0 * period
+    # frequencies a two-period window resolves
     fz, fp = harmonics(params, 0.5 * 2.0 * math.pi / tw)
     fmax = max(fz + fp)
-    dt = 2.0 * math.pi / fmax / settle.samples_per_period
-    n_short = int(math.ceil(tw / dt)) + 1
-    hop = max(1, n_short // 4)
-    window = settle.window if settle.window is not None else 20.0 * 2.0 * math.pi / slow
-    n_window = max(int(math.ceil(window / dt / hop)) * hop, 2 * n_short)
-    t_max = settle.t_max if settle.t_max is not None else 800.0 * 2.0 * math.pi / slow
+    n_period = int(math.ceil(settle.samples_per_period * fmax / slow))
+    dt = period / n_period
+    n_short = 2 * n_period
+    hop = max(1, n_period // _HOPS_PER_PERIOD)
+    window = settle.window if settle.window is not None else 20.0 * period
+    n_window = max(int(round(window / period)), 2) * n_period
+    t_max = settle.t_max if settle.t_max is not None else 800.0 * period
     n_windows = max(2, int(t_max // (n_window * dt)))
     # every demodulation window has the same offsets from its centre: one projector each
     s = (np.arange(n_short) - 0.5 * (n_short - 1)) * dt
-    return _Plan(dt, n_short, hop, n_window, n_windows, fz, fp, _projector(fz, s), _projector(fp, s))
+    return _Plan(dt, n_period, n_short, hop, n_window, n_windows, fz, fp, _projector(fz, s),
+                 _projector(fp, s))
 
 
 def _envelope(t, z, phi, plan: _Plan):
@@ -274,7 +380,7 @@ def _cycle(tc, env, i0, i1):
 
 
 def _modulation(tc, a1, a2, settle: Settle):
-    """(a1_min, a1_max, a2_min, a2_max, period) when the envelope repeats, else None."""
+    """Start time of two agreeing modulation cycles when the envelope repeats, else None."""
     from scipy.signal import find_peaks
 
     scales = [max(float(np.max(a)), settle.amplitude_floor) for a in (a1, a2)]
@@ -295,32 +401,178 @@ def _modulation(tc, a1, a2, settle: Settle):
     if max((h1 - l1) / scales[0], (h2 - l2) / scales[1]) <= settle.flat:
         return None               # a ripple the steady test accepts: not a modulation
     for (lo0, hi0), (lo1, hi1), s in zip(c_prev, c_last, scales):
-        allowed = settle.mod_rtol * (hi1 - lo1) + 0.1 * settle.rtol * s
+        allowed = settle.mod_rtol * (hi1 - lo1) + settle.rtol * s
         if abs(lo1 - lo0) > allowed or abs(hi1 - hi0) > allowed:
             return None           # still growing or decaying
     p_prev, p_last = times[1] - times[0], times[2] - times[1]
     if abs(p_last - p_prev) > settle.mod_rtol * p_last:
         return None
-    return l1, h1, l2, h2, p_last
+    return float(tc[peaks[-3]])
+
+
+def _returns(t, lead):
+    """Times of the upward crossings of ``lead`` through its mid level, each after the
+    envelope has been below it by a tenth of its depth (linear interpolation)."""
+    lo, hi = float(np.min(lead)), float(np.max(lead))
+    level, below = 0.5 * (lo + hi), lead < 0.5 * (lo + hi) - 0.1 * (hi - lo)
+    up = np.flatnonzero((lead[:-1] < level) & (lead[1:] >= level))
+    nbelow = np.cumsum(below)
+    out, last = [], -1
+    for i in up:
+        if nbelow[i] > (nbelow[last] if last >= 0 else 0):
+            w = (level - lead[i]) / (lead[i + 1] - lead[i])
+            out.append(float(t[i] + w * (t[i + 1] - t[i])))
+            last = i
+    return np.array(out)
+
+
+def _extreme(t, x, lo, hi, sign):
+    """(value, parabola's correction) of the largest (sign +1) or smallest (-1) sample of the
+    envelope ``x`` on [lo, hi], refined by a parabola."""
+    i0, i1 = int(np.searchsorted(t, lo)), int(np.searchsorted(t, hi, side="right"))
+    if i1 <= i0:
+        return math.nan, math.nan
+    j = i0 + int(np.argmax(sign * x[i0:i1]))
+    v = _vertex(x, j)[1]
+    return v, abs(v - float(x[j]))
+
+
+def _raw_extreme(ext, lo, hi, sign):
+    """(value, 0) of the largest (sign +1) or smallest (-1) of the extreme values ``ext``
+    (times (k,), values (k,)) with times in [lo, hi] (NaN when none)."""
+    t, v = ext
+    v = v[(t >= lo) & (t <= hi)]
+    return (float(sign * np.max(sign * v)) if v.size else math.nan), 0.0
+
+
+def _raw(ext, lo, hi):
+    """(min, max) of the extreme values ``ext`` with times in [lo, hi]."""
+    return _raw_extreme(ext, lo, hi, -1.0)[0], _raw_extreme(ext, lo, hi, 1.0)[0]
+
+
+def _over_cycles(c, get, sign):
+    """An extremum over the cycles between the returns ``c`` (K + 1,) and its uncertainty.
+
+    ``get(lo, hi, sign)`` -> (value, resolution) over one span. The value is the
+    extremum of the per-cycle extrema e_1..e_K; its uncertainty the largest of how
+    much it moved from the later half of the cycles to all of them, the gap
+    between the two most extreme e_i (the order-statistics estimate of how far the
+    extremum of K cycles still is from the motion's own) and their spread / K,
+    plus the resolution.
+    """
+    K = c.size - 1
+    per = [get(c[i], c[i + 1], sign) for i in range(K)]
+    e = sign * np.array([p[0] for p in per])
+    if not np.all(np.isfinite(e)):
+        return math.nan, math.nan
+    order = np.argsort(e)[::-1]
+    h = (K + 1) // 2
+    best, best_half = e[order[0]], np.max(e[K - h:])
+    gap = e[order[0]] - e[order[1]] if K >= 2 else math.inf
+    return float(sign * best), float(max(best - best_half, gap, np.ptp(e) / K) + per[order[0]][1])
+
+
+def _cycles(tc, a1, a2, ez, ep, t_from, settle: Settle):
+    """The modulated measurement over the whole cycles since ``t_from`` (module doc):
+    (values, uncertainties, K, converged), or None before two cycles.
+
+    The latest ``cycles`` cycles are tried first, then twice, four times as many
+    (as far as they go, at most ``max_cycles``): the first set whose envelope
+    extrema and period have uncertainties within ``conv`` of their scales is
+    reported, else the one with the smallest largest relative uncertainty (the raw
+    extrema of z and phi, slower to converge, are reported with theirs but do not
+    decide).
+    """
+    sel = tc >= t_from
+    t, x1, x2 = tc[sel], a1[sel], a2[sel]
+    if t.size < 8:
+        return None
+    floor = settle.amplitude_floor
+    scales = (max(float(np.max(x1)), floor), max(float(np.max(x2)), floor))
+    lead = x1 if np.ptp(x1) / scales[0] >= np.ptp(x2) / scales[1] else x2
+    returns = _returns(t, lead)
+    available = min(returns.size - 1, settle.max_cycles)
+    if available < 2:
+        return None
+    tries, K = [], settle.cycles
+    while K < available:
+        tries.append(K)
+        K *= 2
+    tries.append(available)
+    out = None
+    for K in tries:
+        c = returns[-(K + 1):]
+        values, unc = {}, {}
+        for name, get in (("a1", lambda lo, hi, s: _extreme(t, x1, lo, hi, s)),
+                          ("a2", lambda lo, hi, s: _extreme(t, x2, lo, hi, s)),
+                          ("z", lambda lo, hi, s: _raw_extreme(ez, lo, hi, s)),
+                          ("phi", lambda lo, hi, s: _raw_extreme(ep, lo, hi, s))):
+            for suffix, sign in (("_min", -1.0), ("_max", 1.0)):
+                values[name + suffix], unc[name + suffix] = _over_cycles(c, get, sign)
+        h = (K + 1) // 2
+        period, period_half = (c[-1] - c[0]) / K, (c[-1] - c[-(h + 1)]) / h
+        values["period"] = float(period)
+        unc["period"] = float(abs(period - period_half) + (t[1] - t[0]) / K)
+        limits = {"a1_min": scales[0], "a1_max": scales[0], "a2_min": scales[1],
+                  "a2_max": scales[1], "period": period}
+        worst = max(unc[k] / s for k, s in limits.items())
+        converged = worst <= settle.conv
+        if out is None or worst < out[-1]:
+            out = (values, unc, K, converged, worst)
+        if converged:
+            break
+    return out[:4]
+
+
+def _window_fit(rec, ext, plan: _Plan) -> dict:
+    """Fits at px and p2 over one settling window ``rec`` (m, 5) and its raw extrema."""
+    t = rec[:, 0]
+    B1, s1 = fit_with_error(t, rec[:, 1], plan.fz)
+    B2, s2 = fit_with_error(t, rec[:, 3], plan.fp)
+    (zl, zh), (pl, ph) = (_raw(e, t[0], t[-1]) for e in ext)
+    return {"a1": float(abs(B1)), "a2": float(abs(B2)), "theta1": float(-np.angle(B1)),
+            "theta2": float(-np.angle(B2)), "se1": s1, "se2": s2,
+            "z_min": zl, "z_max": zh, "phi_min": pl, "phi_max": ph}
+
+
+def _steady_values(last: dict, prev: dict) -> tuple[dict, dict]:
+    """Values of the last settling window and their uncertainties (module doc)."""
+    values = {k: last[k] for k in ("a1", "a2", "theta1", "theta2", "z_min", "z_max", "phi_min",
+                                   "phi_max")}
+    unc = {}
+    for k in ("z_min", "z_max", "phi_min", "phi_max"):
+        unc[k] = abs(last[k] - prev[k])
+    for j in (1, 2):
+        a, se = last[f"a{j}"], last[f"se{j}"]
+        unc[f"a{j}"] = max(abs(a - prev[f"a{j}"]), se)
+        dth = math.remainder(last[f"theta{j}"] - prev[f"theta{j}"], 2.0 * math.pi)
+        unc[f"theta{j}"] = max(abs(dth), se / a) if a > 0 else math.pi
+    return values, unc
 
 
 def _sample(integ: Integrator, times):
-    """Samples (k, 4) of ``times`` (all of them unless the run ended first)."""
-    got = []
+    """Samples (k, 4) of ``times`` (all of them unless the run ended first) and the
+    extrema of z and phi found on the way [(times, values), (times, values)]."""
+    got, ext = [], ([], [], [], [])
     n = 0
     while n < len(times):
-        s, _ = integ.run(times[n:])
+        s, e = integ.run(times[n:])
         got.append(s)
+        for k in range(2):
+            ext[2 * k].append(e[k][0])
+            ext[2 * k + 1].append(e[k][1])
         n += len(s)
         if integ.done:
             break
-    return np.concatenate(got) if got else np.empty((0, 4))
+    samples = np.concatenate(got) if got else np.empty((0, 4))
+    cat = [np.concatenate(x) if x else np.empty(0) for x in ext]
+    return samples, [(cat[0], cat[1]), (cat[2], cat[3])]
 
 
 def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
             solver: SolverOptions = SolverOptions()) -> Attractor:
     """Integrate eqs. (13)-(14) from ``y0`` (4,) = (z, zdot, phi, phidot) at ``t0``
-    until the motion settles (see the module doc) and classify it.
+    until the motion settles (see the module doc), classify and measure it.
 
     ``params`` a ``Params``; ``solver`` tolerances, method and step budget of the
     integrator (``max_steps`` reached counts as ``unsettled``).
@@ -330,16 +582,20 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
     t_cap = plan.n_windows * plan.n_window * dt
     integ = Integrator(params, np.asarray(y0, dtype=float), float(t0), float(t0) + t_cap,
                        rtol=solver.rtol, atol=solver.atol, method=solver.method,
-                       max_steps=solver.max_steps)
+                       max_steps=solver.max_steps, extrema=(True, True))
     floor = settle.amplitude_floor
     tcs, A1s, A2s = [], [], []
     carry = np.empty((0, 5))          # the last n_short - hop samples, to overlap windows
     means = []                        # (mean a1, mean a2) per settling window
+    fits = []                         # _window_fit of the last two settling windows
     steady_windows = 0
+    t_mod = None                      # start of the measured modulation cycles
+    kept = ([], [], [], [])           # extrema of z and phi (times, values) of the run
+    measured = None
     for k in range(plan.n_windows):
         times = float(t0) + (k * plan.n_window + np.arange(plan.n_window)) * dt
         times = np.minimum(times, float(t0) + t_cap)
-        samples = _sample(integ, times)
+        samples, ext = _sample(integ, times)
         rec = np.concatenate([carry, np.column_stack([times[:len(samples)], samples])])
         if len(samples) and np.any(np.abs(samples[:, 2]) > settle.phi_limit):
             i = int(np.argmax(np.abs(samples[:, 2]) > settle.phi_limit))
@@ -365,29 +621,46 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
         still = bool(means) and all(abs(mk - pk) <= settle.rtol * sk
                                     for mk, pk, sk in zip(m, means[-1], s))
         means.append(m)
+        if t_mod is None and len(samples) == plan.n_window:
+            fits = (fits + [_window_fit(rec[-plan.n_window:], ext, plan)])[-2:]
         steady_windows = steady_windows + 1 if (flat and still) else 0
-        if steady_windows >= 2:
-            last = rec[-plan.n_window:] if len(rec) >= plan.n_window else rec
-            B1 = fit_harmonic(last[:, 0], last[:, 1], plan.fz)
-            B2 = fit_harmonic(last[:, 0], last[:, 3], plan.fp)
+        if t_mod is None and steady_windows >= 2 and len(fits) == 2:
+            values, unc = _steady_values(fits[1], fits[0])
             return _result("steady", integ.t - t0,
                            f"envelope flat to {settle.flat:g} and still to {settle.rtol:g} over two "
                            f"windows of {plan.n_window * dt:.4g}",
-                           integ, tcs, A1s, A2s,
-                           a1=float(abs(B1)), a2=float(abs(B2)),
-                           theta1=float(-np.angle(B1)), theta2=float(-np.angle(B2)))
-        if not (flat and still) and len(tcs) >= 2:
-            env_t = np.concatenate(tcs)
-            mod = _modulation(env_t, np.abs(np.concatenate(A1s)), np.abs(np.concatenate(A2s)),
-                              settle)
-            if mod is not None:
-                l1, h1, l2, h2, period = mod
-                return _result("modulated", integ.t - t0,
-                               f"envelope repeats to {settle.mod_rtol:g} over two cycles",
-                               integ, tcs, A1s, A2s, a1_min=l1, a1_max=h1, a2_min=l2,
-                               a2_max=h2, period=period)
+                           integ, tcs, A1s, A2s, uncertainty=unc, **values)
+        for j in range(2):
+            kept[2 * j].append(ext[j][0])
+            kept[2 * j + 1].append(ext[j][1])
+        env = None
+        if t_mod is None and not (flat and still) and len(tcs) >= 2:
+            env = (np.concatenate(tcs), np.abs(np.concatenate(A1s)), np.abs(np.concatenate(A2s)))
+            t_mod = _modulation(*env, settle)
+        if t_mod is not None:
+            env = env or (np.concatenate(tcs), np.abs(np.concatenate(A1s)),
+                          np.abs(np.concatenate(A2s)))
+            ez = (np.concatenate(kept[0]), np.concatenate(kept[1]))
+            ep = (np.concatenate(kept[2]), np.concatenate(kept[3]))
+            measured = _cycles(*env, ez, ep, t_mod, settle)
+            if measured is not None:
+                values, unc, K, converged = measured
+                if (K >= settle.cycles and converged) or K >= settle.max_cycles:
+                    how = (f"converged to {settle.conv:g}" if converged
+                           else f"NOT converged to {settle.conv:g} (max_cycles reached)")
+                    return _result("modulated", integ.t - t0,
+                                   f"envelope repeats to {settle.mod_rtol:g}; {K} whole "
+                                   f"modulation cycles measured, {how}",
+                                   integ, tcs, A1s, A2s, uncertainty=unc, cycles=K, **values)
         if integ.done:
             break
+    if measured is not None:
+        values, unc, K, converged = measured
+        return _result("modulated", integ.t - t0,
+                       f"envelope repeats to {settle.mod_rtol:g}; time cap t = {t_cap:.6g} reached "
+                       f"after {K} whole modulation cycles "
+                       + ("(converged)" if converged else f"(NOT converged to {settle.conv:g})"),
+                       integ, tcs, A1s, A2s, uncertainty=unc, cycles=K, **values)
     change = ""
     if len(means) >= 2:
         rel = max(abs(a - b) / max(a, floor) for a, b in zip(means[-1], means[-2]))
