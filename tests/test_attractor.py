@@ -122,7 +122,8 @@ def test_time_cap_gives_unsettled_with_the_reason():
     # whole settling windows, each a whole number of periods of the slower excitation
     period = 2 * math.pi / min(sc.params.px, sc.params.p2)
     window = round(200.0 / period) * period
-    assert r.t_end == pytest.approx(math.floor(400.0 / window) * window, rel=1e-9)
+    # (up to the last sample, less than period / 8 before the end)
+    assert r.t_end == pytest.approx(math.floor(400.0 / window) * window, abs=period / 8)
     assert r.kind in CLASSES
 
 
