@@ -296,13 +296,18 @@ def _sweep_member(doc: dict) -> dict:
 def _sweep(doc: dict, options) -> dict:
     members = doc.get("members")
     if members is None:
-        return _sweep_member(doc)
+        out = _sweep_member(doc)
+        if "verify" in doc:                      # sweep --verify: the verdicts too
+            out.update(ok=bool(doc["verify"].get("ok")), **_verdict_counts(doc["verify"]))
+        return out
     parts = [_sweep_member(m) for m in members]
     return {k: sum(p[k] or 0 for p in parts) if k != "max_states" else max(p[k] for p in parts)
             for k in parts[0]} if parts else {}
 
 
 def _map(doc: dict, options) -> dict:
+    if "verdict" in doc:                         # map --verify
+        return {"ok": bool(doc.get("ok")), **_verdict_counts(doc)}
     counts = [c for row in doc.get("count", []) for c in row]
     stable = [c for row in doc.get("stable", []) for c in row]
     return {"max_count": max(counts, default=None), "max_stable": max(stable, default=None),
@@ -327,15 +332,21 @@ def _modulate(doc: dict, options) -> dict:
     return out
 
 
+def _verdict_counts(doc: dict) -> dict:
+    """``n_<verdict>`` for every word of the one vocabulary (pendres.verify.VERDICTS)."""
+    from .verify import VERDICTS
+    counts = doc.get("counts") or {}
+    return {f"n_{v}": int(counts.get(v, 0)) for v in VERDICTS}
+
+
 def _verify(doc: dict, options) -> dict:
     states = doc.get("states", [])
-    verdicts = [s.get("verdict") for s in states]
     out = {"ok": bool(doc.get("ok")), "n_states": len(states),
            "n_stable": sum(bool(s.get("stable")) for s in states),
-           "n_starts": len(doc.get("starts", []))}
-    for v in ("confirmed", "moved", "modulated", "escaped", "unsettled"):
-        out[f"n_{v}"] = verdicts.count(v)
-    errors = [s["error"] for s in states if isinstance(s.get("error"), (int, float))]
+           "n_cycles": len(doc.get("cycles", [])), "n_starts": len(doc.get("starts", []))}
+    out.update(_verdict_counts(doc))
+    errors = [s["error"] for s in states + doc.get("cycles", [])
+              if isinstance(s.get("error"), (int, float))]
     out["max_error"] = max(errors, default=None)
     return out
 
@@ -371,6 +382,11 @@ def summary_table(records, seconds: float) -> str:
     if verdicts:
         lines[0] += f"; {len(verdicts)} with a failing verdict (exit code {EXIT_VERDICT}): runs " + \
             ", ".join(str(r["index"]) for r in verdicts)
+    judged = [r["results"] for r in records if "n_confirmed" in (r.get("results") or {})]
+    if judged:
+        from .verify import VERDICTS
+        lines.append(f"verdicts over {len(judged)} run(s): "
+                     + ", ".join(f"{sum(j.get(f'n_{v}', 0) for j in judged)} {v}" for v in VERDICTS))
     failed = [r for r in records if r["status"] == FAILED]
     if failed:
         lines.append(f"{'run':>5} {'exit':>4}  overrides -> message")

@@ -404,9 +404,21 @@ def _curves_layout(c, scene=None):
                ("special_converged", np.array([p.converged for p in c.points], np.int8), ("special",),
                 {**FLAG, "long_name": "refined (else the secant estimate)"})]
     return scales, arrays, attrs
-#: Measured quantities of an attractor stored per run (``measured_<name>``).
-_MEASURED = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
-             "t_end")
+def _measured_names() -> tuple:
+    """Measured quantities of an attractor stored per run (``measured_<name>``): each of
+    attractor.QUANTITIES and its uncertainty ``<name>_unc``, then ``t_end``."""
+    from .attractor import QUANTITIES
+    return tuple(n for q in QUANTITIES for n in (q, f"{q}_unc")) + ("t_end",)
+
+
+def _measured_value(m, name: str) -> float:
+    return m.unc(name[:-4]) if name.endswith("_unc") else getattr(m, name)
+
+
+def _measured_attrs(name: str):
+    if name.endswith("_unc"):
+        return {"long_name": f"estimated uncertainty of measured_{name[:-4]}"}
+    return None
 
 
 def _codes(name, values, names, dim):
@@ -421,8 +433,10 @@ def _runs(prefix: str, runs, initials, dim: str) -> list:
     arrays = [(f"{prefix}initial_{k}", np.array([y[k] for y in initials], dtype=float), (dim,), None)
               for k in SERIES]
     arrays.append(_codes(f"{prefix}measured_class", [m.kind for m in runs], CLASSES, dim))
-    arrays += [(f"{prefix}measured_{name}", np.array([getattr(m, name) for m in runs], dtype=float),
-                (dim,), None) for name in _MEASURED]
+    arrays += [(f"{prefix}measured_{name}", np.array([_measured_value(m, name) for m in runs], dtype=float),
+                (dim,), _measured_attrs(name)) for name in _measured_names()]
+    arrays.append((f"{prefix}measured_cycles", np.array([m.cycles for m in runs], dtype=np.int64),
+                   (dim,), {"long_name": "modulation cycles measured"}))
     arrays.append((f"{prefix}nfev", np.array([m.stats.get("nfev", 0) for m in runs], dtype=np.int64),
                    (dim,), None))
     return arrays
@@ -430,27 +444,44 @@ def _runs(prefix: str, runs, initials, dim: str) -> list:
 
 def _verify_layout(result, scene=None):
     """A :class:`pendres.verify.Verification`. Dimensions ``state`` (the predicted
-    states) and ``start`` (rest, then the random starts). Per state: ``a1, a2, theta1,
-    theta2`` (predicted), ``stable, valid``, ``verdict`` (codes, names in
-    ``flag_meanings``), ``error``; per start ``start_matches`` (-1: none); for both
-    ``[start_]initial_<z|zdot|phi|phidot>``, ``[start_]measured_class`` (codes) and
-    ``[start_]measured_<a1, a2, theta1, theta2, a1_min, ..., period, t_end>`` (NaN where
-    they do not apply) and ``[start_]nfev``. Root attributes ``tol``, ``seed``, ``ok``."""
-    from .verify import VERDICTS
-    states, starts = result.states, result.starts
+    states), ``cycle`` (the stable slow-flow cycles) and ``start`` (rest, then the
+    random starts). Per state: ``a1, a2, theta1, theta2`` (predicted), ``stable,
+    valid``, ``verdict`` (codes, names in ``flag_meanings``), ``error``, ``error_unc``;
+    per cycle ``cycle_period, cycle_a1_min, ... cycle_a2_max`` (predicted),
+    ``cycle_valid``, ``cycle_verdict``, ``cycle_error``, ``cycle_error_unc``; per start
+    ``start_matches``, ``start_matches_cycle`` (-1: none); for all three
+    ``[cycle_|start_]initial_<z|zdot|phi|phidot>``, ``[..._]measured_class`` (codes),
+    ``[..._]measured_<a1, a2, theta1, theta2, a1_min, ..., period, z_min, ..., phi_max>``
+    each with ``..._unc`` (its uncertainty; NaN where they do not apply),
+    ``[..._]measured_t_end``, ``[..._]measured_cycles`` and ``[..._]nfev``. Root
+    attributes ``tol``, ``seed``, ``ok`` and ``count_<verdict>``."""
+    from .verify import CYCLE_KEYS, VERDICTS
+    states, starts, cycles = result.states, result.starts, result.cycles
     scales = [("state", np.arange(len(states)), {"long_name": "predicted steady state"}),
+              ("cycle", np.arange(len(cycles)), {"long_name": "predicted stable slow-flow cycle"}),
               ("start", np.arange(len(starts)), {"long_name": "start: 0 = rest, then random"})]
     arrays = [(name, np.array([s[name] for s in states], dtype=float), ("state",), None)
-              for name in ("a1", "a2", "theta1", "theta2", "error")]
+              for name in ("a1", "a2", "theta1", "theta2", "error", "error_unc")]
     arrays += [(name, np.array([s[name] for s in states], dtype=np.int8), ("state",), FLAG)
                for name in ("stable", "valid")]
     arrays.append(_codes("verdict", [s["verdict"] for s in states], VERDICTS, "state"))
+    arrays += [(f"cycle_{name}", np.array([c[name] for c in cycles], dtype=float), ("cycle",), None)
+               for name in CYCLE_KEYS + ("error", "error_unc")]
+    arrays.append(("cycle_valid", np.array([c["valid"] for c in cycles], dtype=np.int8), ("cycle",), FLAG))
+    arrays.append(_codes("cycle_verdict", [c["verdict"] for c in cycles], VERDICTS, "cycle"))
     arrays.append(("start_matches",
                    np.array([-1 if s["matches"] is None else s["matches"] for s in starts], dtype=np.int64),
                    ("start",), {"long_name": "predicted state the start settled on (-1: none)"}))
+    arrays.append(("start_matches_cycle",
+                   np.array([-1 if s.get("matches_cycle") is None else s["matches_cycle"] for s in starts],
+                            dtype=np.int64),
+                   ("start",), {"long_name": "predicted cycle the start settled on (-1: none)"}))
     arrays += _runs("", [s["measured"] for s in states], [s["initial"] for s in states], "state")
+    arrays += _runs("cycle_", [c["measured"] for c in cycles], [c["initial"] for c in cycles], "cycle")
     arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
-    return scales, arrays, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
+    attrs = {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
+    attrs.update({f"count_{v}": n for v, n in result.counts.items()})
+    return scales, arrays, attrs
 
 
 def write_verify(path, result, scene, command: str | None = None) -> None:
@@ -496,10 +527,56 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
                for k in SERIES]
     arrays.append((f"{group}/measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
                    dims, codes(CLASSES)))
-    arrays += [(f"{group}/measured_{k}", grid(lambda r, k=k: getattr(r["measured"], k), np.nan), dims, None)
-               for k in _MEASURED]
+    arrays += [(f"{group}/measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
+                _measured_attrs(k)) for k in _measured_names()]
     arrays.append((f"{group}/nfev", grid(lambda r: r["measured"].stats.get("nfev", 0), 0, np.int64), dims,
                    None))
+    arrays.append((f"{group}/error_unc", grid(lambda r: r["error_unc"], np.nan), dims,
+                   {"long_name": "uncertainty of error"}))
+    if vs.cycle_width:
+        sc, ar = _sweep_cycle_arrays(vs, group)
+        scales, arrays = scales + sc, arrays + ar
+    return scales, arrays
+
+
+def _sweep_cycle_arrays(vs, group: str) -> tuple[list, list]:
+    """The cycle predictions of a SweepVerification: dimensions ``<group>/<parameter>`` and
+    ``<group>/cycle`` (padded); ``cycle_branch`` (-1: no run), ``cycle_<period, a1_min ...
+    a2_max>`` (predicted), ``cycle_valid``, ``cycle_verdict`` (codes, -1: no run),
+    ``cycle_error``, ``cycle_error_unc``, ``cycle_initial_*``, ``cycle_measured_*``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    from .verify import CYCLE_KEYS, VERDICTS
+    m, w = len(vs.values), vs.cycle_width
+    dims = (f"{group}/{vs.parameter}", f"{group}/cycle")
+    scales = [(dims[1], np.arange(w), {"long_name": "stable slow-flow cycle at the value"})]
+
+    def grid(get, fill, dtype=float):
+        out = np.full((m, w), fill, dtype=dtype)
+        for i, runs in enumerate(vs.cycle_runs):
+            for j, r in enumerate(runs):
+                out[i, j] = get(r)
+        return out
+
+    def codes(names):
+        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+
+    g = f"{group}/cycle_"
+    arrays = [(g + "branch", grid(lambda r: r["branch"], -1, np.int64), dims,
+               {"long_name": "cycle branch of the sweep (-1: no run)"})]
+    arrays += [(g + k, grid(lambda r, k=k: r[k], np.nan), dims, {"long_name": f"predicted {k}"})
+               for k in CYCLE_KEYS]
+    arrays += [(g + "valid", grid(lambda r: r["valid"], 0, np.int8), dims, FLAG),
+               (g + "verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
+                codes(VERDICTS)),
+               (g + "error", grid(lambda r: r["error"], np.nan), dims, None),
+               (g + "error_unc", grid(lambda r: r["error_unc"], np.nan), dims, None)]
+    arrays += [(g + f"initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
+               for k in SERIES]
+    arrays.append((g + "measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
+                   dims, codes(CLASSES)))
+    arrays += [(g + f"measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
+                _measured_attrs(k)) for k in _measured_names()]
     return scales, arrays
 
 
@@ -537,7 +614,27 @@ def _ode_sweep_arrays(o, folds, group: str = "ode_sweep") -> tuple[list, list, d
                    np.array([np.nan if n["fold"] is None else n["distance"] for n in near], float), (dim,),
                    {"long_name": "jump minus nearest refined fold"}))
     attrs = {"ode_sweep_rate": o.rate, "ode_sweep_from": o.start, "ode_sweep_to": o.stop,
-             "ode_sweep_status": o.status, "ode_sweep_message": o.message, "ode_sweep_nfev": o.nfev}
+             "ode_sweep_status": o.status, "ode_sweep_message": o.message, "ode_sweep_nfev": o.nfev,
+             "ode_sweep_resolution": o.resolution}
+    if o.half is not None:
+        conv = {(c["direction"], c["value"]): c for c in o.convergence}
+        rows = [conv.get((d, j["value"]), {}) for d, j in jumps]
+
+        def col(key):
+            return np.array([np.nan if r.get(key) is None else r[key] for r in rows], float)
+        arrays += [(f"{group}/jump_{p}_half", col("value_half"), (dim,),
+                    {"long_name": f"the jump at rate {o.half.rate:g} (NaN: no partner)"}),
+                   (f"{group}/jump_rate_difference", col("rate_difference"), (dim,),
+                    {"long_name": "jump at the rate minus jump at half the rate"}),
+                   (f"{group}/jump_quasi_static", col("quasi_static"), (dim,),
+                    {"long_name": "Richardson estimate of the quasi-static jump (delay ~ rate^(2/3))"}),
+                   (f"{group}/jump_quasi_static_unc", col("quasi_static_unc"), (dim,),
+                    {"long_name": "uncertainty of jump_quasi_static (location resolution)"}),
+                   (f"{group}/jump_flagged", np.array([bool(r.get("flagged", True)) for r in rows], np.int8),
+                    (dim,), {**FLAG, "long_name": "estimate moves more than jump_tol (or no partner)"})]
+        attrs.update({"ode_sweep_rate_half": o.half.rate, "ode_sweep_jump_tol": o.jump_tol,
+                      "ode_sweep_flagged": o.flagged, "ode_sweep_status_half": o.half.status,
+                      "ode_sweep_nfev_half": o.half.nfev})
     return scales, arrays, attrs
 
 
@@ -549,6 +646,8 @@ def _sweep_checks_layout(checks, scene=None):
         sc, ar = _sweep_verify_arrays(checks.verification)
         scales, arrays = scales + sc, arrays + ar
         attrs["verify_tol"] = checks.verification.tol
+        attrs["verify_ok"] = checks.verification.ok
+        attrs.update({f"verify_count_{v}": n for v, n in checks.verification.counts.items()})
     if checks.ode is not None:
         sc, ar, at = _ode_sweep_arrays(checks.ode, [f.value for f in checks.sweep.folds])
         scales, arrays = scales + sc, arrays + ar
@@ -566,9 +665,12 @@ def _validity_layout(vm, scene=None):
     """A :class:`pendres.verify.ValidityMap`, like the other maps: dimensions y, x (the two
     parameters); ``difference`` (relative, NaN where not both steady), ``slow_a1``,
     ``slow_a2``, ``slow_steady``, ``full_a1``, ``full_a2``, ``full_class`` (codes),
-    ``nfev``; root attributes ``kind`` = validity map, ``map_x``, ``map_y``, ``start_<z|...>``."""
+    ``nfev``, ``difference_unc``, ``valid``, ``verdict`` (codes, -1: no steady slow-flow
+    answer); root attributes ``kind`` = validity map, ``map_x``, ``map_y``, ``tol``, ``ok``,
+    ``count_<verdict>``, ``start_<z|...>``."""
     from .attractor import CLASSES
     from .params import SERIES
+    from .verify import VERDICTS
     dims = (vm.y, vm.x)
     scales = [(vm.y, vm.y_values, None), (vm.x, vm.x_values, None)]
     arrays = [("difference", vm.difference, dims,
@@ -580,8 +682,15 @@ def _validity_layout(vm, scene=None):
               ("full_a2", vm.full_a2, dims, {"long_name": "a2 of the full equations' attractor (steady)"}),
               ("full_class", vm.full_class, dims, {"flag_values": np.arange(len(CLASSES), dtype=np.int8),
                                                    "flag_meanings": " ".join(CLASSES)}),
-              ("nfev", vm.nfev, dims, None)]
-    attrs = {"kind": "validity map", "map_x": vm.x, "map_y": vm.y}
+              ("nfev", vm.nfev, dims, None),
+              ("difference_unc", vm.error_unc, dims, {"long_name": "uncertainty of difference"}),
+              ("valid", vm.valid.astype(np.int8), dims,
+               {**FLAG, "long_name": "slow-flow answer inside the validity range"}),
+              ("verdict", vm.verdict, dims, {"flag_values": np.arange(len(VERDICTS), dtype=np.int8),
+                                             "flag_meanings": " ".join(VERDICTS),
+                                             "long_name": "verdict of the slow-flow answer (-1: none)"})]
+    attrs = {"kind": "validity map", "map_x": vm.x, "map_y": vm.y, "tol": vm.tol, "ok": vm.ok}
+    attrs.update({f"count_{v}": n for v, n in vm.counts.items()})
     attrs.update({f"start_{k}": v for k, v in zip(SERIES, vm.start)})
     return scales, arrays, attrs
 

@@ -48,10 +48,24 @@ the next steepest step tried. A jump's value is the centre of its steepest
 step. At a finite rate it leaves later than the
 fold (slow passage through a saddle-node: the delay shrinks like rate^(2/3)),
 so the jump moves toward the fold as the rate decreases.
+
+Convergence to the quasi-static limit
+-------------------------------------
+The sweep is run at ``rate`` r and at r / 2 (:func:`ode_sweep`, ``two_rates``).
+The jumps of one direction are paired in order when both rates found as many,
+else each with the nearest one of the other rate (within span / 20). With the
+delay law q(r) = q* + C r^(2/3), Richardson's extrapolation of the pair gives
+the quasi-static value q* = q(r/2) + (q(r/2) - q(r)) / (2^(2/3) - 1); its
+uncertainty is the location resolution of the two jumps (half a window step
+in the parameter, r T_w / 2 and r T_w / 4) carried through the same formula. A
+jump is ``flagged`` when the estimate moves from the slower run by more than
+``jump_tol`` beyond that uncertainty (the slower run is not yet quasi-static to
+``jump_tol``), or when the other rate has no partner for it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -75,6 +89,12 @@ N_RAMP_PARAMS = 14
 
 #: Amplitude scales of the jump test, as fractions of the validity bounds (as in verify).
 FLOOR_FRACTION = 0.01
+
+#: The delay of a jump past its fold shrinks like rate^DELAY_EXPONENT (slow passage).
+DELAY_EXPONENT = 2.0 / 3.0
+
+#: Default tolerance of a jump's quasi-static estimate (detuning).
+DEFAULT_JUMP_TOL = 1e-4
 
 
 # --------------------------------------------------------------------------- kernels
@@ -215,7 +235,9 @@ class OdeSweep:
     ``value``, ``t``, ``a1``, ``a2`` (nw,) the envelopes at the window centres and
     ``jumps`` (list of dicts, :func:`find_jumps`); ``status``, ``message`` and
     ``nfev`` of the integration (both legs); ``complete`` True when both legs reached
-    their end.
+    their end; ``resolution`` the parameter step of one envelope window. With two
+    rates, ``half`` the same sweep at ``rate / 2`` and ``convergence`` one dict per
+    jump of this rate (:func:`convergence`), ``jump_tol``.
     """
 
     parameter: str
@@ -228,23 +250,108 @@ class OdeSweep:
     message: str
     nfev: int
     initial: tuple = field(default=())
+    resolution: float = math.nan
+    half: "OdeSweep | None" = None
+    convergence: tuple = ()
+    jump_tol: float = DEFAULT_JUMP_TOL
 
     @property
     def complete(self) -> bool:
-        return self.status == 0
+        return self.status == 0 and (self.half is None or self.half.status == 0)
 
     @property
     def jumps(self) -> list[tuple[str, dict]]:
         return [("up", j) for j in self.up["jumps"]] + [("down", j) for j in self.down["jumps"]]
 
+    @property
+    def flagged(self) -> int:
+        """Jumps not quasi-static to ``jump_tol`` (or without a partner at the other rate)."""
+        return sum(bool(c["flagged"]) for c in self.convergence)
+
     def record(self, folds=()) -> dict:
-        """JSON-ready; with ``folds`` (values) each jump names the nearest fold."""
+        """JSON-ready; with ``folds`` (values) each jump and estimate names the nearest fold."""
         def leg(d):
             return {"value": d["value"].tolist(), "a1": d["a1"].tolist(), "a2": d["a2"].tolist(),
                     "jumps": [{**j, **_nearest_fold(j["value"], folds)} for j in d["jumps"]]}
-        return {"parameter": self.parameter, "from": self.start, "to": self.stop,
-                "rate": self.rate, "status": self.status, "message": self.message,
-                "nfev": self.nfev, "up": leg(self.up), "down": leg(self.down)}
+        out = {"parameter": self.parameter, "from": self.start, "to": self.stop,
+               "rate": self.rate, "status": self.status, "message": self.message,
+               "nfev": self.nfev, "resolution": self.resolution, "up": leg(self.up),
+               "down": leg(self.down)}
+        if self.half is not None:
+            out["half"] = {"rate": self.half.rate, "status": self.half.status,
+                           "message": self.half.message, "nfev": self.half.nfev,
+                           "resolution": self.half.resolution,
+                           "up": {"jumps": self.half.up["jumps"]},
+                           "down": {"jumps": self.half.down["jumps"]}}
+            out["jump_tol"] = self.jump_tol
+            out["flagged"] = self.flagged
+            out["convergence"] = [{**c, **_nearest_fold(c["quasi_static"], folds)}
+                                  if c["quasi_static"] is not None else {**c, "fold": None,
+                                                                         "distance": None}
+                                  for c in self.convergence]
+        return out
+
+    def summary(self, folds=()) -> str:
+        """Text lines: the run(s), each jump with its convergence and nearest fold."""
+        folds = [float(f) for f in folds]
+        rates = f"{self.rate:g}" + (f" and {self.half.rate:g}" if self.half is not None else "")
+        lines = [f"ode sweep: {self.parameter} {self.start:g} -> {self.stop:g} -> {self.start:g} at "
+                 f"rate {rates} per unit time ({self.message}); {len(self.jumps)} jump(s)"
+                 + (f", {self.flagged} flagged (quasi-static estimate moves more than "
+                    f"{self.jump_tol:g})" if self.half is not None else "")]
+        conv = {(c["direction"], c["value"]): c for c in self.convergence}
+        for direction, j in self.jumps:
+            near = _nearest_fold(j["value"], folds)
+            where = (f"; nearest refined fold {near['fold']:.6g} (distance {near['distance']:+.2e})"
+                     if near["fold"] is not None else "")
+            lines.append(f"  {direction:>4}: jump at {self.parameter} = {j['value']:.6g}: a1 "
+                         f"{j['a1_before']:.4g} -> {j['a1_after']:.4g}, a2 {j['a2_before']:.4g} -> "
+                         f"{j['a2_after']:.4g}{where}")
+            c = conv.get((direction, j["value"]))
+            if c is None:
+                continue
+            if c["value_half"] is None:
+                lines.append(f"        no partner at rate {self.half.rate:g}: FLAGGED")
+                continue
+            near = _nearest_fold(c["quasi_static"], folds)
+            lines.append(f"        rate {self.half.rate:g}: {c['value_half']:.6g} (moved "
+                         f"{-c['rate_difference']:+.2e}); quasi-static estimate "
+                         f"{c['quasi_static']:.6g} +- {c['quasi_static_unc']:.1e}"
+                         + (f" (fold {near['fold']:.6g}: {near['distance']:+.2e})"
+                            if near["fold"] is not None else "")
+                         + (": FLAGGED" if c["flagged"] else ""))
+        return "\n".join(lines)
+
+
+def convergence(fast: OdeSweep, slow: OdeSweep, span: float, jump_tol: float) -> tuple:
+    """Each jump of ``fast`` (rate r) paired with ``slow`` (rate r / 2), with its quasi-static
+    estimate (module doc): dicts direction, value, value_half, rate_difference (value -
+    value_half), quasi_static, quasi_static_unc, correction (quasi_static - value_half),
+    flagged; the *_half keys None where no partner was found."""
+    c = 2.0 ** DELAY_EXPONENT - 1.0
+    out = []
+    for direction in ("up", "down"):
+        a = [j["value"] for j in getattr(fast, direction)["jumps"]]
+        b = [j["value"] for j in getattr(slow, direction)["jumps"]]
+        if len(a) == len(b):
+            pairs = list(zip(a, b))
+        else:
+            pairs = []
+            for v in a:
+                near = min(b, key=lambda w: abs(w - v), default=None)
+                pairs.append((v, near if near is not None and abs(near - v) <= span / 20 else None))
+        for v, w in pairs:
+            if w is None:
+                out.append({"direction": direction, "value": v, "value_half": None,
+                            "rate_difference": None, "quasi_static": None,
+                            "quasi_static_unc": None, "correction": None, "flagged": True})
+                continue
+            q = w + (w - v) / c
+            unc = 0.5 * slow.resolution * (1.0 + 1.0 / c) + 0.5 * fast.resolution / c
+            out.append({"direction": direction, "value": v, "value_half": w,
+                        "rate_difference": v - w, "quasi_static": q, "quasi_static_unc": unc,
+                        "correction": q - w, "flagged": bool(abs(q - w) - unc > jump_tol)})
+    return tuple(out)
 
 
 def _nearest_fold(value, folds) -> dict:
@@ -287,13 +394,31 @@ def _leg(params, parameter, v0, v1, rate, y0, t0, solver, samples_per_period, wi
 def ode_sweep(params: Params, parameter: str, start: float, stop: float, rate: float = DEFAULT_RATE,
               coefficients: str = "derived", model=None, solver: SolverOptions = SolverOptions(),
               y0=None, samples_per_period: int = 8, window_periods: float = 2.0,
-              jump_slope: float = 5.0, jump_size: float = 0.1) -> OdeSweep:
+              jump_slope: float = 5.0, jump_size: float = 0.1, two_rates: bool = True,
+              jump_tol: float = DEFAULT_JUMP_TOL) -> OdeSweep:
     """The full equations with ``parameter`` ramped from ``start`` to ``stop`` and back.
 
     ``rate`` > 0 detuning per unit time; ``y0`` (4,) the initial (z, z', phi, phi')
     at ``start`` (default: the first-order reconstruction of the slow flow's stable
     state of smallest a1 there, rest if it has none); the phase psi starts at 0.
+    With ``two_rates`` the sweep is run again at ``rate / 2`` and every jump gets its
+    quasi-static estimate (module doc), flagged beyond ``jump_tol``.
     """
+    if not (math.isfinite(jump_tol) and jump_tol > 0):
+        raise SceneError("--jump-tol", jump_tol, "a number > 0 (detuning)")
+    one = _one_rate(params, parameter, start, stop, rate, coefficients, model, solver, y0,
+                    samples_per_period, window_periods, jump_slope, jump_size)
+    if not two_rates:
+        return one
+    half = _one_rate(params, parameter, start, stop, 0.5 * rate, coefficients, model, solver,
+                     one.initial, samples_per_period, window_periods, jump_slope, jump_size)
+    conv = convergence(one, half, abs(stop - start), jump_tol)
+    return dataclasses.replace(one, half=half, convergence=conv, jump_tol=float(jump_tol))
+
+
+def _one_rate(params, parameter, start, stop, rate, coefficients, model, solver, y0,
+              samples_per_period, window_periods, jump_slope, jump_size) -> OdeSweep:
+    """:func:`ode_sweep` at one rate."""
     check_parameter(parameter)
     if not (math.isfinite(rate) and rate > 0):
         raise SceneError("--rate", rate, "a number > 0 (detuning per unit time)")
@@ -306,6 +431,8 @@ def ode_sweep(params: Params, parameter: str, start: float, stop: float, rate: f
     up, y_end, t_end, r1 = _leg(params, parameter, start, stop, rate, y, 0.0, solver,
                                 samples_per_period, window_periods)
     span = abs(stop - start)
+    resolution = (float(abs(up["value"][1] - up["value"][0])) if up["value"].size >= 2
+                  else math.nan)
     valid = models.get(model).valid_max
     floors = (FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"])
     up["jumps"] = find_jumps(up["value"], up["a1"], up["a2"], span, jump_slope, jump_size, floors)
@@ -314,7 +441,7 @@ def ode_sweep(params: Params, parameter: str, start: float, stop: float, rate: f
                 "jumps": []}
         return OdeSweep(parameter, float(start), float(stop), float(rate), up, down,
                         int(r1.status), "up: " + r1.message(), int(r1.cnt[_rk.CNT_NFEV]),
-                        tuple(float(v) for v in y[:4]))
+                        tuple(float(v) for v in y[:4]), resolution)
     down, _, _, r2 = _leg(params, parameter, stop, start, rate, y_end, t_end, solver,
                           samples_per_period, window_periods)
     down["jumps"] = find_jumps(down["value"], down["a1"], down["a2"], span, jump_slope, jump_size,
@@ -322,7 +449,7 @@ def ode_sweep(params: Params, parameter: str, start: float, stop: float, rate: f
     nfev = int(r1.cnt[_rk.CNT_NFEV] + r2.cnt[_rk.CNT_NFEV])
     return OdeSweep(parameter, float(start), float(stop), float(rate), up, down, int(r2.status),
                     ("" if r2.status == _rk.SUCCESS else "down: ") + r2.message(), nfev,
-                    tuple(float(v) for v in y[:4]))
+                    tuple(float(v) for v in y[:4]), resolution)
 
 
 def start_state(params: Params, parameter: str, value: float, coefficients: str = "derived",

@@ -1,28 +1,48 @@
-"""The full equations as the judge of the slow flow's steady states.
+"""The full equations as the judge of the slow flow's predictions.
 
 :func:`verify_scene` starts every stable steady state of a scene's slow flow
-(44)-(47) (with ``all_roots`` the unstable ones too) in the full equations
-(13)-(14) from its first-order reconstruction (the slow-flow model's
-``reconstruct`` at t = 0, :mod:`pendres.models`: z ~ a1 cos(px t - theta1), phi ~ a2 cos(p2 t - theta2), plus the
-non-resonant forced responses), measures where each run settles
-(:func:`pendres.attractor.measure`) and gives a verdict:
+(44)-(47) (with ``all_roots`` the unstable ones too) and every stable limit
+cycle of it (a modulated response, :func:`pendres.cycles.at_point`) in the
+full equations (13)-(14) from its first-order reconstruction (the slow-flow
+model's ``reconstruct`` at t = 0, :mod:`pendres.models`: z ~ a1 cos(px t -
+theta1), phi ~ a2 cos(p2 t - theta2), plus the non-resonant forced responses;
+for a cycle, from a point of the orbit), measures where each run settles
+(:func:`pendres.attractor.measure`, every number with its uncertainty) and
+gives a verdict.
 
-* ``confirmed`` -- settled steady with both amplitudes within ``tol`` of the
-  prediction: max_k |a_k,measured - a_k| / max(a_k, floor_k) <= tol, where
-  floor_k = 1 % of the validity bound of a_k (so that a state with a_k = 0 is
-  judged on an absolute scale);
-* ``moved`` -- settled steady elsewhere (another attractor, or the same state
-  displaced by more than ``tol``);
-* ``modulated``, ``escaped``, ``unsettled`` -- the class of the measured motion.
+Verdicts (:data:`VERDICTS`, one vocabulary for ``verify``, ``sweep --verify``,
+``map --verify`` and ``batch``; :data:`MEANINGS` says each in one line)
+-----------------------------------------------------------------------------
+The error of a steady prediction is max_k |a_k,measured - a_k| / max(a_k,
+floor_k), floor_k = 1 % of the validity bound of a_k (so that a state with a_k
+= 0 is judged on an absolute scale); that of a cycle is the largest of the
+relative error of its period and the errors of a1_min, a1_max, a2_min, a2_max,
+each relative to max(the predicted largest a_k, floor_k). Its uncertainty u
+is the measurement's, carried the same way. Then
+
+* ``confirmed`` -- the motion of the predicted kind, error + u <= ``tol``;
+* ``moved`` -- the motion of the predicted kind, error - u > ``tol``
+  (another attractor, or the same one displaced by more than ``tol``);
+* ``undecided`` -- the motion of the predicted kind, |error - tol| < u: the
+  measurement cannot tell (a verdict never rests on a difference smaller than
+  its uncertainty);
+* ``steady``, ``modulated`` -- the motion of the other kind (a cycle that
+  settled steady, a state that settled modulated);
+* ``escaped``, ``unsettled`` -- the class of the measured motion.
+
+A prediction *counts* when it is stable and inside the validity range; the
+result is ``ok`` (exit code 0) when every counting prediction is
+``confirmed``, else exit code 1 (:func:`passed`).
 
 Besides, the state of rest and ``starts`` random initial states are run, to
 find attractors the slow flow does not have. The random states are
 first-order motions with amplitudes drawn uniformly inside the validity range
 (0 <= a1 <= 0.3, 0 <= a2 <= 0.5) and phases uniformly in [-pi, pi), from
 ``numpy.random.default_rng(seed)``; each start reports the predicted stable
-state it settled on (``matches``), if any.
+state (``matches``) or cycle (``matches_cycle``) it settled on, if any.
 
-Along a sweep, :func:`verify_sweep` does the same for the stable states of a
+Along a sweep, :func:`verify_sweep` does the same for the stable states (and
+the stable cycles, where the sweep computed cycle branches) of a
 :class:`pendres.sweeps.Sweep` at some of its values (``sweep --verify``); over a
 grid, :func:`validity_map` compares where the slow flow and the full equations
 go from the same start (``map --verify``).
@@ -43,14 +63,59 @@ from . import models
 from .attractor import Attractor, Settle, measure
 from .params import SERIES, Params, SolverOptions
 
-#: Verdicts of a predicted state, in the order used in output files.
-VERDICTS = ("confirmed", "moved", "modulated", "escaped", "unsettled")
+#: Verdicts of a prediction, in the order used in output files (codes are indices).
+VERDICTS = ("confirmed", "moved", "undecided", "steady", "modulated", "escaped", "unsettled")
+
+#: What each verdict means, one line each (the README's table says the same).
+MEANINGS = {
+    "confirmed": "the full equations settled on the predicted kind of motion, within tol "
+                 "beyond the measurement's uncertainty",
+    "moved": "the predicted kind of motion, farther than tol beyond the uncertainty",
+    "undecided": "the predicted kind of motion; the error is within its uncertainty of tol",
+    "steady": "a predicted cycle that settled on a steady motion",
+    "modulated": "a predicted steady state that settled on a modulated motion",
+    "escaped": "the run left the domain of eqs. (13)-(14) or went over the top",
+    "unsettled": "the run did not settle before its time cap",
+}
 
 #: Default relative tolerance of ``confirmed``.
 DEFAULT_TOL = 0.02
 
 #: Amplitude floors of the relative error, as fractions of the validity bounds.
 FLOOR_FRACTION = 0.01
+
+
+def decide(error: float, uncertainty: float, tol: float) -> str:
+    """``confirmed``, ``moved`` or ``undecided`` from an error and its uncertainty."""
+    if not (math.isfinite(error) and math.isfinite(uncertainty)):
+        return "undecided"
+    if error - uncertainty > tol:
+        return "moved"
+    if error + uncertainty <= tol:
+        return "confirmed"
+    return "undecided"
+
+
+def count(verdicts) -> dict:
+    """{verdict: number} over :data:`VERDICTS` (every word, zeros included)."""
+    verdicts = list(verdicts)
+    return {v: verdicts.count(v) for v in VERDICTS}
+
+
+def passed(predictions) -> bool:
+    """The one exit rule: every prediction that counts (dicts with ``stable``,
+    ``valid``, ``verdict``) is confirmed."""
+    return all(p["verdict"] == "confirmed" for p in predictions if p["stable"] and p["valid"])
+
+
+def verdict_line(all_counts: dict, counting: dict | None = None) -> str:
+    """The summary line counting each verdict (and those that decide the exit code)."""
+    text = "verdicts: " + ", ".join(f"{n} {v}" for v, n in all_counts.items())
+    if counting is not None:
+        text += ("; stable inside the validity range (deciding the exit code): "
+                 + ", ".join(f"{n} {v}" for v, n in counting.items() if n) if sum(counting.values())
+                 else "; no stable prediction inside the validity range")
+    return text
 
 
 @dataclass(frozen=True)
@@ -81,12 +146,13 @@ class Verification:
     """What :func:`verify_scene` found.
 
     ``states`` one dict per predicted state (a1, a2, theta1, theta2, stable,
-    marginal, valid, initial, verdict, error, nearest: the index of the predicted
-    state closest to the measured steady state, which tells a state displaced
-    by more than ``tol`` from one that moved to another) with ``measured`` the
-    :class:`Attractor`; ``starts`` one dict per extra start (initial, matches,
-    measured); ``ok`` True when every stable state inside the validity range
-    is confirmed.
+    marginal, valid, initial, verdict, error, error_unc, nearest: the index of the
+    predicted state closest to the measured steady state, which tells a state
+    displaced by more than ``tol`` from one that moved to another) with
+    ``measured`` the :class:`Attractor`; ``cycles`` one dict per stable slow-flow
+    cycle (period, a1_min, a1_max, a2_min, a2_max, stable, valid, initial, verdict,
+    error, error_unc, measured); ``starts`` one dict per extra start (initial,
+    matches, matches_cycle, measured); ``ok`` :func:`passed` over states and cycles.
     """
 
     params: Params
@@ -96,39 +162,91 @@ class Verification:
     settle: Settle
     states: list = field(default_factory=list)
     starts: list = field(default_factory=list)
+    cycles: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
-        return all(s["verdict"] == "confirmed" for s in self.states if s["stable"] and s["valid"])
+        return passed(self.states + self.cycles)
+
+    @property
+    def counts(self) -> dict:
+        """Verdicts of every prediction (states and cycles)."""
+        return count(s["verdict"] for s in self.states + self.cycles)
+
+    @property
+    def counting(self) -> dict:
+        """Verdicts of the predictions that decide ``ok`` (stable, inside validity)."""
+        return count(s["verdict"] for s in self.states + self.cycles if s["stable"] and s["valid"])
 
     def record(self) -> dict:
-        """JSON-ready: ``{"parameters", "coefficients", "tol", "seed", "ok", "states", "starts"}``."""
-        def clean(x):
-            return None if (isinstance(x, float) and not math.isfinite(x)) else x
-        states = [{**{k: clean(v) for k, v in s.items() if k != "measured"},
-                   "measured": s["measured"].as_dict()} for s in self.states]
-        starts = [{**{k: v for k, v in s.items() if k != "measured"},
-                   "measured": s["measured"].as_dict()} for s in self.starts]
+        """JSON-ready: ``{"parameters", "coefficients", "tol", "seed", "ok", "counts",
+        "counting", "states", "cycles", "starts"}``."""
+        def rows(items):
+            return [{**{k: _clean(v) for k, v in s.items() if k != "measured"},
+                     "measured": s["measured"].as_dict()} for s in items]
         return {"parameters": self.params.attrs(), "coefficients": self.coefficients,
-                "tol": self.tol, "seed": self.seed, "ok": self.ok,
-                "states": states, "starts": starts}
+                "tol": self.tol, "seed": self.seed, "ok": self.ok, "counts": self.counts,
+                "counting": self.counting, "states": rows(self.states),
+                "cycles": rows(self.cycles), "starts": rows(self.starts)}
+
+
+def _clean(x):
+    return None if (isinstance(x, float) and not math.isfinite(x)) else x
+
+
+def _floors(model):
+    valid = models.get(model).valid_max
+    return FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"]
 
 
 def amplitude_error(predicted, measured, model=None) -> float:
     """max_k |m_k - p_k| / max(p_k, floor_k) over (a1, a2); NaN if not measured."""
-    valid = models.get(model).valid_max
-    floors = (FLOOR_FRACTION * valid["a1"], FLOOR_FRACTION * valid["a2"])
     if not all(math.isfinite(m) for m in measured):
         return math.nan
-    return max(abs(m - p) / max(p, f) for p, m, f in zip(predicted, measured, floors))
+    return max(abs(m - p) / max(p, f) for p, m, f in zip(predicted, measured, _floors(model)))
 
 
-def verdict(predicted, measured: Attractor, tol: float, model=None) -> tuple[str, float]:
-    """(verdict, error) of a predicted state (a1, a2) against what the full equations did."""
+def amplitude_error_unc(predicted, uncertainty, model=None) -> float:
+    """The uncertainty of :func:`amplitude_error`: max_k u_k / max(p_k, floor_k)."""
+    return max(u / max(p, f) for p, u, f in zip(predicted, uncertainty, _floors(model)))
+
+
+def verdict(predicted, measured: Attractor, tol: float, model=None) -> tuple[str, float, float]:
+    """(verdict, error, its uncertainty) of a predicted state (a1, a2) against what the
+    full equations did (module doc)."""
     if measured.kind != "steady":
-        return measured.kind, math.nan
+        return measured.kind, math.nan, math.nan
     err = amplitude_error(predicted, (measured.a1, measured.a2), model)
-    return ("confirmed" if err <= tol else "moved"), err
+    unc = amplitude_error_unc(predicted, (measured.unc("a1"), measured.unc("a2")), model)
+    return decide(err, unc, tol), err, unc
+
+
+#: The quantities of a cycle prediction compared with a modulated measurement.
+CYCLE_KEYS = ("period", "a1_min", "a1_max", "a2_min", "a2_max")
+
+
+def cycle_error(predicted: dict, measured: Attractor, model=None) -> tuple[float, float]:
+    """(error, uncertainty) of a cycle prediction (dict with :data:`CYCLE_KEYS`) against a
+    modulated measurement: the period relative to the predicted one, the envelope
+    extrema of a_k relative to max(predicted a_k_max, floor_k)."""
+    f1, f2 = _floors(model)
+    scales = {"period": predicted["period"],
+              "a1_min": max(predicted["a1_max"], f1), "a1_max": max(predicted["a1_max"], f1),
+              "a2_min": max(predicted["a2_max"], f2), "a2_max": max(predicted["a2_max"], f2)}
+    errs = [abs(getattr(measured, k) - predicted[k]) / scales[k] for k in CYCLE_KEYS]
+    uncs = [measured.unc(k) / scales[k] for k in CYCLE_KEYS]
+    if not all(math.isfinite(e) for e in errs):
+        return math.nan, math.nan
+    return max(errs), max(uncs)
+
+
+def cycle_verdict(predicted: dict, measured: Attractor, tol: float,
+                  model=None) -> tuple[str, float, float]:
+    """(verdict, error, its uncertainty) of a predicted cycle (module doc)."""
+    if measured.kind != "modulated":
+        return measured.kind, math.nan, math.nan
+    err, unc = cycle_error(predicted, measured, model)
+    return decide(err, unc, tol), err, unc
 
 
 def _nearest(states, m: Attractor, model=None):
@@ -155,15 +273,42 @@ def random_starts(params: Params, n: int, seed: int, model=None) -> np.ndarray:
     return np.stack(model.reconstruct(params, slow, np.zeros(n)), -1)
 
 
+def cycle_predictions(params: Params, orbits, envelopes, model=None) -> list[dict]:
+    """One prediction dict per stable slow-flow orbit: period, a1/a2 ranges, stable, valid
+    (the largest amplitudes inside the validity range) and the full initial state
+    (the first-order reconstruction of the orbit's first node at t = 0).
+
+    ``orbits`` :class:`pendres.cycles.collocation.Orbit` s, ``envelopes`` their
+    (a_min (2,), a_max (2,))."""
+    model = models.get(model)
+    valid = model.valid_max
+    out = []
+    for o, (lo, hi) in zip(orbits, envelopes):
+        if not (o.converged and o.stable):
+            continue
+        y = np.array(model.reconstruct(params, np.asarray(o.Y[0], float), 0.0), float)
+        out.append({"period": float(o.period), "a1_min": float(lo[0]), "a1_max": float(hi[0]),
+                    "a2_min": float(lo[1]), "a2_max": float(hi[1]), "stable": True,
+                    "valid": bool(hi[0] <= valid["a1"] and hi[1] <= valid["a2"]),
+                    "initial": _initial(y)})
+    return out
+
+
+def _y(initial: dict) -> tuple:
+    return tuple(float(initial[k]) for k in SERIES)
+
+
 def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: float = DEFAULT_TOL,
            all_roots: bool = False, seed: int = 0, settle: Settle = Settle(),
            solver: SolverOptions = SolverOptions(), executor=None, progress=None,
-           model=None) -> Verification:
-    """Judge the steady states of the slow flow at ``params`` by the full equations.
+           model=None, cycles=None) -> Verification:
+    """Judge the steady states (and ``cycles``) of the slow flow at ``params`` by the
+    full equations.
 
-    ``model`` a slow-flow model or its name (default ``primary``); ``executor`` a
-    :class:`pendres.executor.Executor` (default: serial); ``progress(done, total)``
-    is passed on to it.
+    ``model`` a slow-flow model or its name (default ``primary``); ``cycles`` a
+    :class:`pendres.cycles.PointCycles` of these parameters (None: none judged);
+    ``executor`` a :class:`pendres.executor.Executor` (default: serial);
+    ``progress(done, total)`` is passed on to it.
     """
     from .executor import Executor
     model = models.get(model)
@@ -177,82 +322,125 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
     chosen = [k for k in range(int(states.count)) if all_roots or bool(states.stable[k])]
     cart = states.cartesian
     y_states = [np.array(model.reconstruct(params, cart[k], 0.0)) for k in chosen]
+    cyc = ([] if cycles is None else
+           cycle_predictions(params, cycles.orbits, zip(cycles.a_min, cycles.a_max), model))
     y_starts = [np.zeros(4), *random_starts(params, starts, seed, model)]
-    tasks = [Task(params, tuple(float(v) for v in y), settle, solver) for y in y_states + y_starts]
+    ys = y_states + [np.array(_y(c["initial"])) for c in cyc] + y_starts
+    tasks = [Task(params, tuple(float(v) for v in y), settle, solver) for y in ys]
     executor = executor or Executor(jobs=1)
     measured = executor.run(tasks, run_task, progress)
+    m_states = measured[:len(chosen)]
+    m_cycles = measured[len(chosen):len(chosen) + len(cyc)]
+    m_starts = measured[len(chosen) + len(cyc):]
 
     out_states = []
-    for k, y, m in zip(chosen, y_states, measured[:len(chosen)]):
+    for k, y, m in zip(chosen, y_states, m_states):
         pred = (float(states.a1[k]), float(states.a2[k]))
-        v, err = verdict(pred, m, tol, model)
+        v, err, unc = verdict(pred, m, tol, model)
         out_states.append({
             "a1": pred[0], "a2": pred[1],
             "theta1": float(states.theta1[k]), "theta2": float(states.theta2[k]),
             "stable": bool(states.stable[k]), "marginal": bool(states.marginal[k]),
             "valid": bool(states.valid[k]), "initial": _initial(y),
-            "verdict": v, "error": err, "measured": m})
+            "verdict": v, "error": err, "error_unc": unc, "measured": m})
     for s in out_states:
         s["nearest"] = _nearest(out_states, s["measured"], model)
+    for c, m in zip(cyc, m_cycles):
+        c["verdict"], c["error"], c["error_unc"] = cycle_verdict(c, m, tol, model)
+        c["measured"] = m
     out_starts = []
-    for y, m in zip(y_starts, measured[len(chosen):]):
-        match = None
+    for y, m in zip(y_starts, m_starts):
+        match = match_cycle = None
         if m.kind == "steady":
             for i, s in enumerate(out_states):
-                if s["stable"] and amplitude_error((s["a1"], s["a2"]), (m.a1, m.a2), model) <= tol:
+                if s["stable"] and verdict((s["a1"], s["a2"]), m, tol, model)[0] == "confirmed":
                     match = i
                     break
-        out_starts.append({"initial": _initial(y), "matches": match, "measured": m})
+        elif m.kind == "modulated":
+            for i, c in enumerate(cyc):
+                if cycle_verdict(c, m, tol, model)[0] == "confirmed":
+                    match_cycle = i
+                    break
+        out_starts.append({"initial": _initial(y), "matches": match, "matches_cycle": match_cycle,
+                           "measured": m})
     return Verification(params=params, coefficients=coefficients, tol=float(tol), seed=int(seed),
-                        settle=settle, states=out_states, starts=out_starts)
+                        settle=settle, states=out_states, starts=out_starts, cycles=cyc)
 
 
-def verify_scene(scene, **kwargs) -> Verification:
-    """:func:`verify` on a :class:`~pendres.params.Scene` (its params, coefficients, solver)."""
+def verify_scene(scene, with_cycles: bool = True, **kwargs) -> Verification:
+    """:func:`verify` on a :class:`~pendres.params.Scene` (its params, coefficients, solver);
+    with ``with_cycles`` the stable cycles of :func:`pendres.cycles.at_point` are judged too."""
     kwargs.setdefault("solver", scene.solver)
     kwargs.setdefault("model", getattr(scene, "model", None))
+    if with_cycles and "cycles" not in kwargs:
+        from . import cycles as _cycles
+        kwargs["cycles"] = _cycles.at_point(scene)
     return verify(scene.params, scene.coefficients, **kwargs)
 
 
 # --------------------------------------------------------------------------- reporting
 
-def _fmt(x, spec="10.5g"):
-    return f"{'-':>{spec.split('.')[0]}}" if x is None or not math.isfinite(x) else format(x, spec)
+def _pm(m: Attractor, name: str, spec: str = ".5g") -> str:
+    """``value +- uncertainty`` of a measured quantity."""
+    u = m.unc(name)
+    return f"{format(getattr(m, name), spec)}" + (f" +- {u:.1g}" if math.isfinite(u) else "")
 
 
 def _measured_text(m: Attractor) -> str:
     if m.kind == "steady":
-        return f"steady a1 = {m.a1:.5g}, a2 = {m.a2:.5g}"
+        return (f"steady a1 = {_pm(m, 'a1')}, a2 = {_pm(m, 'a2')}; max z {_pm(m, 'z_max', '.4g')}, "
+                f"max phi {_pm(m, 'phi_max', '.4g')}")
     if m.kind == "modulated":
-        return (f"modulated a1 {m.a1_min:.4g}..{m.a1_max:.4g}, a2 {m.a2_min:.4g}..{m.a2_max:.4g}, "
-                f"period {m.period:.4g}")
+        return (f"modulated a1 {m.a1_min:.4g}..{_pm(m, 'a1_max', '.4g')}, "
+                f"a2 {m.a2_min:.4g}..{_pm(m, 'a2_max', '.4g')}, period {_pm(m, 'period', '.5g')} "
+                f"({m.cycles} cycles); max z {_pm(m, 'z_max', '.4g')}, "
+                f"max phi {_pm(m, 'phi_max', '.4g')}")
     return f"{m.kind}: {m.reason}"
 
 
 def summary(result: Verification) -> str:
-    """Plain-text report: one line per predicted state and per start."""
+    """Plain-text report: one line per predicted state, cycle and start, and the verdict counts."""
     p = result.params
-    lines = [f"verify: {len(result.states)} slow-flow state(s), {len(result.starts)} start(s) "
+    lines = [f"verify: {len(result.states)} slow-flow state(s), {len(result.cycles)} stable "
+             f"slow-flow cycle(s), {len(result.starts)} start(s) "
              f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
              f"tol = {result.tol:g})",
-             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>9} "
+             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
              f"{'t_end':>8}  measured"]
     for s in result.states:
         m = s["measured"]
         lines.append(f"{s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
                      f"{'yes' if s['valid'] else 'no':>5} {s['verdict']:>10} "
-                     f"{_fmt(s['error'], '9.2e')} {m.t_end:8.0f}  {_measured_text(m)}")
+                     f"{_err_text(s):>17} {m.t_end:8.0f}  {_measured_text(m)}")
+    if result.cycles:
+        lines.append("cycles (slow flow: period, a1 range, a2 range):")
+        for c in result.cycles:
+            m = c["measured"]
+            lines.append(f"  period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
+                         f"a2 {c['a2_min']:.4g}..{c['a2_max']:.4g}"
+                         f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
+                         f"error {_err_text(c)}; full equations: {_measured_text(m)} "
+                         f"(t_end {m.t_end:.0f})")
     lines.append("starts:")
     for i, s in enumerate(result.starts):
         m = s["measured"]
         y = s["initial"]
-        where = f" = state {s['matches'] + 1}" if s["matches"] is not None else ""
+        where = (f" = state {s['matches'] + 1}" if s["matches"] is not None else
+                 f" = cycle {s['matches_cycle'] + 1}" if s.get("matches_cycle") is not None else "")
         label = "rest" if i == 0 else f"random {i}"
         lines.append(f"  {label:>9} (z {y['z']:+.3g}, phi {y['phi']:+.3g}): "
                      f"{_measured_text(m)}{where} (t_end {m.t_end:.0f})")
-    lines.append("every stable state inside the validity range is confirmed" if result.ok
-                 else "NOT every stable state inside the validity range is confirmed")
+    lines.append(verdict_line(result.counts, result.counting))
+    lines.append("every stable prediction inside the validity range is confirmed" if result.ok
+                 else "NOT every stable prediction inside the validity range is confirmed")
     return "\n".join(lines)
+
+
+def _err_text(s) -> str:
+    e, u = s.get("error", math.nan), s.get("error_unc", math.nan)
+    if e is None or not math.isfinite(e):
+        return "-"
+    return f"{e:.2e} +- {u:.1e}" if u is not None and math.isfinite(u) else f"{e:.2e}"
 
 
 # --------------------------------------------------------------------------- along a sweep
@@ -279,9 +467,12 @@ class SweepVerification:
     """:func:`verify` of the stable states along a sweep, at some of its values.
 
     ``parameter``; ``values`` (M,) the swept values verified; ``runs`` one list per
-    value of dicts (branch, a1, a2, theta1, theta2, valid, initial, verdict, error,
-    measured: an :class:`Attractor`), one per stable steady state there, in the
-    solver's order (by a2 ascending); ``tol``.
+    value of dicts (branch, a1, a2, theta1, theta2, stable, valid, initial, verdict,
+    error, error_unc, measured: an :class:`Attractor`), one per stable steady state
+    there, in the solver's order (by a2 ascending); ``cycle_runs`` one list per value
+    of cycle predictions (branch: the cycle branch's index, period, a1_min, a1_max,
+    a2_min, a2_max, stable, valid, initial, verdict, error, error_unc, measured), one
+    per stable cycle there (empty without cycle branches); ``tol``.
     """
 
     parameter: str
@@ -289,6 +480,7 @@ class SweepVerification:
     runs: tuple
     tol: float
     coefficients: str = "derived"
+    cycle_runs: tuple = ()
 
     @property
     def width(self) -> int:
@@ -296,28 +488,70 @@ class SweepVerification:
         return max((len(r) for r in self.runs), default=0)
 
     @property
+    def cycle_width(self) -> int:
+        """The most cycle runs at one value (the ``cycle`` dimension of the files)."""
+        return max((len(r) for r in self.cycle_runs), default=0)
+
+    def _all(self):
+        return [r for runs in tuple(self.runs) + tuple(self.cycle_runs) for r in runs]
+
+    @property
     def counts(self) -> dict:
-        out = {v: 0 for v in VERDICTS}
-        for runs in self.runs:
-            for r in runs:
-                out[r["verdict"]] += 1
-        return out
+        return count(r["verdict"] for r in self._all())
+
+    @property
+    def counting(self) -> dict:
+        return count(r["verdict"] for r in self._all() if r["stable"] and r["valid"])
+
+    @property
+    def ok(self) -> bool:
+        return passed(self._all())
 
     def record(self) -> dict:
-        """JSON-ready: ``{"parameter", "tol", "counts", "points": [{"value", "runs": [...]}]}``."""
-        def clean(x):
-            return None if (isinstance(x, float) and not math.isfinite(x)) else x
-        points = [{"value": float(v),
-                   "runs": [{**{k: clean(x) for k, x in r.items() if k != "measured"},
-                             "measured": r["measured"].as_dict()} for r in runs]}
-                  for v, runs in zip(self.values, self.runs)]
-        return {"parameter": self.parameter, "tol": self.tol, "counts": self.counts,
-                "points": points}
+        """JSON-ready: ``{"parameter", "tol", "ok", "counts", "counting", "points":
+        [{"value", "runs": [...], "cycles": [...]}]}``."""
+        def rows(items):
+            return [{**{k: _clean(x) for k, x in r.items() if k != "measured"},
+                     "measured": r["measured"].as_dict()} for r in items]
+        cyc = self.cycle_runs or tuple([] for _ in self.runs)
+        points = [{"value": float(v), "runs": rows(runs), "cycles": rows(c)}
+                  for v, runs, c in zip(self.values, self.runs, cyc)]
+        return {"parameter": self.parameter, "tol": self.tol, "ok": self.ok,
+                "counts": self.counts, "counting": self.counting, "points": points}
+
+
+def _sweep_cycles(s, scene, model, grid, idx) -> list[list[dict]]:
+    """Stable cycle predictions at the grid values ``idx`` of a sweep with cycle branches.
+
+    The sweep's branches keep no orbits; they are continued again with their orbits
+    (:func:`pendres.cycles.along_sweep`, the same Hopf points and options) and the
+    orbits at each value solved for (:func:`pendres.cycles.branch.cycles_at`)."""
+    if not getattr(s, "cycles", None):
+        return [[] for _ in idx]
+    from . import cycles as _cycles
+    from .cycles import branch as _branch
+    from .cycles.field import of_scene
+    _, branches = _cycles.along_sweep(s, scene.params.replace(**s.fixed), scene.coefficients,
+                                      model, keep_orbits=True)
+    field = of_scene(scene.params.replace(**s.fixed), scene.coefficients, s.parameter, model)
+    out = []
+    for i in idx:
+        value = float(grid[i])
+        params = scene.params.replace(**{**s.fixed, s.parameter: value})
+        here = []
+        for b, br in enumerate(branches):
+            orbits = [o for o in _branch.cycles_at(field, br, value) if o.stable]
+            env = [_branch.envelope(field, o) for o in orbits]
+            for c in cycle_predictions(params, orbits, env, model):
+                here.append({"branch": b, **c})
+        out.append(here)
+    return out
 
 
 def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAULT_TOL,
                  settle: Settle = Settle(), progress=None) -> SweepVerification:
-    """Start every stable steady state of ``sweep_result`` at ``values`` in the full equations.
+    """Start every stable steady state of ``sweep_result`` at ``values`` in the full equations,
+    and every stable cycle where the sweep computed cycle branches.
 
     ``sweep_result`` a :class:`pendres.sweeps.Sweep` of ``scene``; ``values`` swept
     values (each is taken at the nearest grid value of the sweep); ``executor`` as in
@@ -342,19 +576,29 @@ def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAUL
             y = np.array(model.reconstruct(params, cart[i, k], 0.0))
             branch = (s.branches_of_root(i, int(k)) or [-1])[0]
             here.append({"branch": int(branch), "a1": float(a1[i, k]), "a2": float(a2[i, k]),
-                         "theta1": float(th1[i, k]), "theta2": float(th2[i, k]),
+                         "theta1": float(th1[i, k]), "theta2": float(th2[i, k]), "stable": True,
                          "valid": bool(valid[i, k]), "initial": _initial(y)})
             tasks.append(Task(params, tuple(float(v) for v in y), settle, solver))
         plan.append(here)
+    cyc = _sweep_cycles(s, scene, model, grid, idx)
+    for i, here in zip(idx, cyc):
+        params = scene.params.replace(**{**s.fixed, s.parameter: float(grid[i])})
+        tasks += [Task(params, _y(c["initial"]), settle, solver) for c in here]
     executor = executor or Executor(jobs=1)
     measured = iter(executor.run(tasks, run_task, progress))
     for here in plan:
         for r in here:
             m = next(measured)
-            r["verdict"], r["error"] = verdict((r["a1"], r["a2"]), m, tol, model)
+            r["verdict"], r["error"], r["error_unc"] = verdict((r["a1"], r["a2"]), m, tol, model)
             r["measured"] = m
+    for here in cyc:
+        for c in here:
+            m = next(measured)
+            c["verdict"], c["error"], c["error_unc"] = cycle_verdict(c, m, tol, model)
+            c["measured"] = m
     return SweepVerification(parameter=s.parameter, values=grid[idx], runs=tuple(plan),
-                             tol=float(tol), coefficients=scene.coefficients)
+                             tol=float(tol), coefficients=scene.coefficients,
+                             cycle_runs=tuple(cyc) if any(cyc) else ())
 
 
 @dataclass(frozen=True)
@@ -366,6 +610,11 @@ class SweepChecks:
     sweep: object
     verification: SweepVerification | None = None
     ode: object = None
+
+    @property
+    def ok(self) -> bool:
+        """The verification's verdict (True without one: the adiabatic sweep judges nothing)."""
+        return self.verification is None or self.verification.ok
 
     def record(self, base: dict) -> dict:
         out = dict(base)
@@ -381,29 +630,28 @@ def sweep_checks_summary(checks: SweepChecks) -> str:
     lines = []
     vs = checks.verification
     if vs is not None:
-        c = vs.counts
-        lines.append(f"verify: {sum(c.values())} stable state(s) at {vs.values.size} value(s) of "
-                     f"{vs.parameter} (tol = {vs.tol:g}): "
-                     + ", ".join(f"{n} {k}" for k, n in c.items() if n))
-        for v, runs in zip(vs.values, vs.runs):
+        n_cyc = sum(len(c) for c in vs.cycle_runs)
+        n_st = sum(len(r) for r in vs.runs)
+        lines.append(f"verify: {n_st} stable state(s) and {n_cyc} stable cycle(s) at "
+                     f"{vs.values.size} value(s) of {vs.parameter} (tol = {vs.tol:g})")
+        lines.append(verdict_line(vs.counts, vs.counting))
+        cyc = vs.cycle_runs or tuple([] for _ in vs.runs)
+        for v, runs, cycles in zip(vs.values, vs.runs, cyc):
             for r in runs:
                 if r["verdict"] != "confirmed":
                     lines.append(f"  {vs.parameter} = {v:.6g}: a1 = {r['a1']:.4g}, a2 = {r['a2']:.4g} "
                                  f"(branch {r['branch']}{'' if r['valid'] else ', outside validity'}): "
                                  f"{r['verdict']}, {_measured_text(r['measured'])}")
+            for c in cycles:
+                if c["verdict"] != "confirmed":
+                    lines.append(f"  {vs.parameter} = {v:.6g}: cycle period {c['period']:.5g}, a1 "
+                                 f"{c['a1_min']:.4g}..{c['a1_max']:.4g}, a2 {c['a2_min']:.4g}.."
+                                 f"{c['a2_max']:.4g} (cycle branch {c['branch']}"
+                                 f"{'' if c['valid'] else ', outside validity'}): {c['verdict']}, "
+                                 f"{_measured_text(c['measured'])}")
     o = checks.ode
     if o is not None:
-        folds = [f.value for f in checks.sweep.folds]
-        lines.append(f"ode sweep: {o.parameter} {o.start:g} -> {o.stop:g} -> {o.start:g} at rate "
-                     f"{o.rate:g} per unit time ({o.message}); {len(o.jumps)} jump(s)")
-        from .ode_sweep import _nearest_fold
-        for direction, j in o.jumps:
-            near = _nearest_fold(j["value"], folds)
-            where = (f"; nearest refined fold {near['fold']:.6g} (distance {near['distance']:+.2e})"
-                     if near["fold"] is not None else "")
-            lines.append(f"  {direction:>4}: jump at {o.parameter} = {j['value']:.6g}: a1 "
-                         f"{j['a1_before']:.4g} -> {j['a1_after']:.4g}, a2 {j['a2_before']:.4g} -> "
-                         f"{j['a2_after']:.4g}{where}")
+        lines.append(o.summary([f.value for f in checks.sweep.folds]))
     return "\n".join(lines)
 
 
@@ -465,7 +713,12 @@ class ValidityMap:
     full initial state (z, zdot, phi, phidot); arrays of shape (ny, nx):
     ``difference`` (the relative amplitude difference, :func:`amplitude_error`, NaN
     unless both settled steady), ``slow_a1, slow_a2, slow_steady``, ``full_a1, full_a2``
-    (NaN unless steady), ``full_class`` (indices into attractor.CLASSES), ``nfev``.
+    (NaN unless steady), ``full_class`` (indices into attractor.CLASSES), ``nfev``;
+    ``verdict`` (indices into :data:`VERDICTS`, -1 where the slow flow did not settle
+    steady: no prediction) of the slow flow's steady answer against the full
+    equations' attractor at ``tol``, ``error_unc`` the uncertainty of ``difference``
+    and ``valid`` whether the slow answer lies inside the validity range (the points
+    that count for ``ok``).
     """
 
     x: str
@@ -481,6 +734,27 @@ class ValidityMap:
     full_a2: np.ndarray
     full_class: np.ndarray
     nfev: np.ndarray
+    verdict: np.ndarray = None
+    error_unc: np.ndarray = None
+    valid: np.ndarray = None
+    tol: float = DEFAULT_TOL
+
+    def _judged(self):
+        v = np.asarray(self.verdict)
+        return [{"verdict": VERDICTS[k], "stable": True, "valid": bool(ok)}
+                for k, ok in zip(v.ravel(), np.asarray(self.valid).ravel()) if k >= 0]
+
+    @property
+    def counts(self) -> dict:
+        return count(p["verdict"] for p in self._judged())
+
+    @property
+    def counting(self) -> dict:
+        return count(p["verdict"] for p in self._judged() if p["valid"])
+
+    @property
+    def ok(self) -> bool:
+        return passed(self._judged())
 
     def record(self) -> dict:
         def grid(a):
@@ -493,7 +767,11 @@ class ValidityMap:
                 "difference": grid(self.difference), "slow_a1": grid(self.slow_a1),
                 "slow_a2": grid(self.slow_a2), "slow_steady": self.slow_steady.tolist(),
                 "full_a1": grid(self.full_a1), "full_a2": grid(self.full_a2),
-                "full_class": [[CLASSES[k] for k in row] for row in self.full_class.tolist()]}
+                "full_class": [[CLASSES[k] for k in row] for row in self.full_class.tolist()],
+                "difference_unc": grid(self.error_unc), "valid": self.valid.tolist(),
+                "verdict": [[VERDICTS[k] if k >= 0 else None for k in row]
+                            for row in self.verdict.tolist()],
+                "tol": self.tol, "ok": self.ok, "counts": self.counts, "counting": self.counting}
 
 
 def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settle = Settle(),
@@ -521,7 +799,10 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
     out = executor.run(tasks, run_validity_task, progress)
     from .attractor import CLASSES
     shape = (ys.size, xs.size)
-    diff, fa1, fa2 = (np.full(shape, np.nan) for _ in range(3))
+    diff, fa1, fa2, dunc = (np.full(shape, np.nan) for _ in range(4))
+    verdicts = np.full(shape, -1, np.int8)
+    inside = np.zeros(shape, bool)
+    bounds = model.valid_max
     sa1, sa2 = (np.full(shape, np.nan) for _ in range(2))
     ssteady = np.zeros(shape, bool)
     cls = np.zeros(shape, np.int8)
@@ -533,10 +814,12 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
         nfev[j, i] = m.stats.get("nfev", 0)
         if m.kind == "steady":
             fa1[j, i], fa2[j, i] = m.a1, m.a2
-            if steady:
-                diff[j, i] = amplitude_error((a1, a2), (m.a1, m.a2), model)
+        if steady:
+            v, diff[j, i], dunc[j, i] = verdict((a1, a2), m, DEFAULT_TOL, model)
+            verdicts[j, i] = VERDICTS.index(v)
+            inside[j, i] = a1 <= bounds["a1"] and a2 <= bounds["a2"]
     return ValidityMap(x_axis.parameter, xs, y_axis.parameter, ys, y0, diff, sa1, sa2, ssteady,
-                       fa1, fa2, cls, nfev)
+                       fa1, fa2, cls, nfev, verdicts, dunc, inside, DEFAULT_TOL)
 
 
 def validity_summary(vm: ValidityMap) -> str:
@@ -550,4 +833,6 @@ def validity_summary(vm: ValidityMap) -> str:
              f"not compared (not both steady): {int(np.sum(~ok))} grid points"]
     if ok.any():
         lines.append(f"  largest difference {np.nanmax(d):.3g}, median {np.nanmedian(d):.3g}")
+    lines.append(f"  {verdict_line(vm.counts, vm.counting)} (tol = {vm.tol:g}; "
+                 f"{int(np.sum(vm.verdict < 0))} grid point(s) without a steady slow-flow answer)")
     return "\n".join(lines)

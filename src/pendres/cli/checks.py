@@ -12,7 +12,7 @@ from ..errors import SceneError
 
 
 def options(f):
-    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler of `sweep`."""
+    """Options --verify, --verify-num, --ode-sweep, --rate, --jump-tol, --jobs, --scheduler of `sweep`."""
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
@@ -23,7 +23,11 @@ def options(f):
                      help="Also ramp the swept frequency (sigma1 or sigma2) slowly up and down in the "
                           "full equations: envelopes and jumps."),
         click.option("--rate", "rate", default=None, metavar="R",
-                     help="Ramp rate of --ode-sweep, detuning per unit time (default 1e-6)."),
+                     help="Ramp rate of --ode-sweep, detuning per unit time (default 1e-6); it is "
+                          "run at R and R/2 and each jump gets its quasi-static estimate."),
+        click.option("--jump-tol", "jump_tol", default=None, metavar="D",
+                     help="Flag a jump of --ode-sweep whose quasi-static estimate moves more than D "
+                          "from the R/2 run (default 1e-4)."),
         click.option("--jobs", "jobs", default=None, metavar="N",
                      help="Local worker processes of --verify (default: the machine's cores; 1: serial)."),
         click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -33,14 +37,16 @@ def options(f):
     return f
 
 
-def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler) -> dict:
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, jump_tol=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
     from .verify import _number
-    from ..ode_sweep import DEFAULT_RATE
+    from ..ode_sweep import DEFAULT_JUMP_TOL, DEFAULT_RATE
     return {"verify": bool(verify),
             "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
             "ode_sweep": bool(ode_sweep),
             "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
+            "jump_tol": _number("--jump-tol", jump_tol, float, lambda v: v > 0, "a number > 0")
+            or DEFAULT_JUMP_TOL,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
             "scheduler": scheduler}
 
@@ -78,7 +84,8 @@ def run(sc, result, opts: dict, quiet: bool):
     if opts["ode_sweep"]:
         from ..ode_sweep import ode_sweep_scene
         v = result.values
-        ode = ode_sweep_scene(sc, result.parameter, float(v[0]), float(v[-1]), opts["rate"])
+        ode = ode_sweep_scene(sc, result.parameter, float(v[0]), float(v[-1]), opts["rate"],
+                              jump_tol=opts["jump_tol"])
     return vf.SweepChecks(result, verification, ode)
 
 
@@ -88,3 +95,12 @@ def for_plot(result):
         return result, None
     from ..plots.verify import sweep_overlay
     return result.sweep, sweep_overlay(result)
+
+
+def exit_on_verdict(result) -> None:
+    """Exit code 1 when ``--verify`` found a stable prediction inside the validity range
+    not confirmed (the rule of ``pendres verify``)."""
+    verification = getattr(result, "verification", None)
+    if verification is not None:
+        from .verify import exit_on_verdict as _exit
+        _exit(verification)

@@ -84,3 +84,5 @@ def _validity(sc, ax, ay, jobs, scheduler, output, plot, fmt, quiet):
         plot_validity_map(result, plot, title=f"{sc.path or 'scene'}: slow flow vs full equations "
                                               f"({sc.coefficients} coefficients)")
     common.echo_result(result, sc, fmt)
+    from .verify import exit_on_verdict
+    exit_on_verdict(result)

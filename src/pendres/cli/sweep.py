@@ -64,3 +64,4 @@ def command(args, start, stop, num, family, no_family, no_cycles, overrides, out
         plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
                       overlay=overlay)
     common.echo_result(result, sc, fmt)
+    checks.exit_on_verdict(result)

@@ -11,8 +11,16 @@ import click
 from . import common as options
 from ..errors import SceneError
 
-#: Exit code when a stable state inside the validity range is not confirmed.
-EXIT_NOT_CONFIRMED = 1
+#: Exit code when a stable prediction inside the validity range is not confirmed.
+EXIT_NOT_CONFIRMED = options.EXIT_VERDICT
+
+
+def exit_on_verdict(result) -> None:
+    """The one exit rule of verify, sweep --verify and map --verify: exit code 1 when
+    the result is not ``ok`` (a stable prediction inside the validity range is not
+    confirmed, :func:`pendres.verify.passed`)."""
+    if getattr(result, "ok", True) is False:
+        raise SystemExit(EXIT_NOT_CONFIRMED)
 
 
 def _number(key: str, text, kind, ok, expected: str):
@@ -59,6 +67,8 @@ def _progress(quiet: bool):
 @click.option("--tol", "tol", default="0.02", show_default=True, metavar="T",
               help="Relative amplitude error up to which a state is confirmed.")
 @click.option("--all-roots", "all_roots", is_flag=True, help="Also start the unstable states.")
+@click.option("--no-cycles", "no_cycles", is_flag=True,
+              help="Do not look for the slow flow's stable cycles (modulated responses) nor judge them.")
 @click.option("--seed", "seed", default="0", show_default=True, metavar="S",
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
@@ -73,14 +83,15 @@ def _progress(quiet: bool):
 @options.format_option
 @options.quiet_option
 @options.guarded
-def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrides, output, plot,
-            fmt, quiet):
-    """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
+def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, scheduler, overrides, output,
+            plot, fmt, quiet):
+    """Start every stable steady state and cycle of SCENE's slow flow in the full equations (13)-(14).
 
-    Each run is integrated until it settles and classified; the verdict is
-    confirmed (within --tol), moved, modulated, escaped or unsettled. Rest and
-    --starts random states look for attractors the slow flow does not have.
-    Exit code 0 when every stable state inside the validity range is
+    Each run is integrated until it settles, classified and measured (with
+    uncertainties); the verdict is confirmed (within --tol beyond the
+    uncertainty), moved, undecided, steady, modulated, escaped or unsettled.
+    Rest and --starts random states look for attractors the slow flow does not
+    have. Exit code 0 when every stable prediction inside the validity range is
     confirmed, 1 otherwise.
     """
     n_starts = _number("--starts", starts, int, lambda v: v >= 0, "a whole number >= 0")
@@ -98,7 +109,8 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     from ..executor import Executor
     executor = Executor(jobs=jobs_v, scheduler=scheduler, warm=partial(vf.warm, sc.params, sc.solver.method))
     with _progress(quiet) as progress:
-        result = vf.verify_scene(sc, starts=n_starts, tol=tol_v, all_roots=all_roots, seed=seed_v,
+        result = vf.verify_scene(sc, with_cycles=not no_cycles, starts=n_starts, tol=tol_v,
+                                 all_roots=all_roots, seed=seed_v,
                                  settle=Settle(t_max=cap), executor=executor,
                                  progress=progress)
     if output:
@@ -107,5 +119,4 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
         from ..plots.verify import envelopes
         envelopes(result, plot, title=f"{sc.path or 'scene'}: full equations vs slow flow")
     options.echo_result(result, sc, fmt, indent=1)
-    if not result.ok:
-        raise SystemExit(EXIT_NOT_CONFIRMED)
+    exit_on_verdict(result)

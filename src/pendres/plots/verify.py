@@ -12,6 +12,8 @@ def envelopes(result, path, title: str | None = None) -> None:
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     runs = [(f"state {i + 1} ({s['verdict']})", s["measured"], s) for i, s in enumerate(result.states)]
+    runs += [(f"cycle {i + 1} ({c['verdict']})", c["measured"], c)
+             for i, c in enumerate(getattr(result, "cycles", []))]
     runs += [("rest" if i == 0 else f"start {i}", s["measured"], None)
              for i, s in enumerate(result.starts)]
     for k, (label, m, pred) in enumerate(runs):
@@ -20,9 +22,12 @@ def envelopes(result, path, title: str | None = None) -> None:
         style = "-" if pred is not None else ":"
         axes[0].plot(t, a1, style, color=colour, lw=1, label=f"{label}: {m.kind}")
         axes[1].plot(t, a2, style, color=colour, lw=1)
-        if pred is not None:
-            axes[0].axhline(pred["a1"], color=colour, ls="--", lw=0.8)
-            axes[1].axhline(pred["a2"], color=colour, ls="--", lw=0.8)
+        if pred is None:
+            continue
+        # a state's predicted amplitudes; a cycle's predicted range (min and max)
+        for ax, name in zip(axes, ("a1", "a2")):
+            for key in ((name,) if name in pred else (f"{name}_min", f"{name}_max")):
+                ax.axhline(pred[key], color=colour, ls="--", lw=0.8)
     axes[0].set_ylabel("a1 (amplitude of z at px)")
     axes[1].set_ylabel("a2 (amplitude of phi at p2, rad)")
     axes[1].set_xlabel("tau")
@@ -71,6 +76,19 @@ def sweep_overlay(checks):
                             ax.plot(v, y, "x", color="tab:red", ms=5,
                                     label="full ODE: not confirmed" if top and first["other"] else None)
                             first["other"] &= not top
+            first_cycle = True
+            for v, cycles in zip(vs.values, vs.cycle_runs):
+                for c in cycles:
+                    m = c["measured"]
+                    colour = "tab:green" if c["verdict"] == "confirmed" else "tab:red"
+                    for ax, k in zip(axes, ("a1", "a2")):
+                        top = ax is axes[0]
+                        ax.vlines(v, c[f"{k}_min"], c[f"{k}_max"], color="0.5", lw=3, alpha=0.4)
+                        if m.kind == "modulated":
+                            ax.vlines(v, getattr(m, f"{k}_min"), getattr(m, f"{k}_max"), color=colour,
+                                      lw=1.2, label=f"full ODE from a slow-flow cycle (grey: predicted)"
+                                      if top and first_cycle else None)
+                    first_cycle = False
     return overlay
 
 
