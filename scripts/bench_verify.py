@@ -14,7 +14,12 @@ Every figure is a ratio against a baseline timed in the same run:
   CPU time) with ``--jobs 1`` and ``--jobs 2``, against the plain sweep;
 * the adiabatic sweep (``--ode-sweep``) of Fig. 4 at the default rate, against the plain
   sweep, and how far its jumps move when the rate is halved (Fig. 4, and the phi
-  resonance alone, where the slow flow is valid).
+  resonance alone, where the slow flow is valid);
+* measurement precision against long scipy references (DOP853, rtol 1e-11, demodulated by
+  numpy's least squares written here): a steady state, a modulated response and a
+  large-swing state; the spread over nine starts on one modulated attractor (Fig. 5,
+  sigma2 = 0.005), and the cost of the measurement against the one before (``attractor.py``
+  at commit ``BEFORE``, loaded from git), settled runs per CPU second in the same run.
 """
 
 from __future__ import annotations
@@ -43,6 +48,233 @@ from pendres.verify import Task, random_starts, run_task, warm  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 N_RANDOM = 10
 REPEAT = 6
+#: The commit whose attractor measurement is "before" (sliding windows a quarter of two
+#: periods apart, the last modulation cycle only, no uncertainties).
+BEFORE = "8264d99"
+
+
+def measurement_before():
+    """``pendres.attractor`` as it was at ``BEFORE`` (a module), or None without git."""
+    import importlib.util
+    try:
+        text = subprocess.run(["git", "show", f"{BEFORE}:src/pendres/attractor.py"], cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    spec = importlib.util.spec_from_loader("pendres._attractor_before", loader=None)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "pendres"
+    sys.modules[spec.name] = module
+    exec(compile(text, f"attractor.py@{BEFORE}", "exec"), module.__dict__)
+    return module
+
+
+def reference_rhs(params):
+    """dy/dt of eqs. (13)-(14) for scipy, written from the paper (as tests/conftest.py)."""
+    w, c1, c2, f1, f2 = params.w, params.c1, params.c2, params.f1, params.f2
+    p1, p2, rx, px, ry, py = params.p1, params.p2, params.rx, params.px, params.ry, params.py
+
+    def rhs(t, y):
+        z, zd, ph, phd = y
+        L = 1.0 + z
+        zdd = (f1 * np.cos(p1 * t) - c1 * zd + L * phd ** 2 - z - w ** 2 * (1 - np.cos(ph))
+               + rx * px ** 2 * np.cos(px * t) * np.cos(ph) + ry * py ** 2 * np.sin(py * t) * np.sin(ph))
+        phdd = (f2 * np.cos(p2 * t) - (c2 + 2 * L * zd) * phd - w ** 2 * np.sin(ph) * L
+                + ry * py ** 2 * L * np.sin(py * t) * np.cos(ph)
+                - rx * px ** 2 * L * np.cos(px * t) * np.sin(ph)) / L ** 2
+        return np.array([zd, zdd, phd, phdd])
+    return rhs
+
+
+def tones(p):
+    """The fitted tones of z and phi (the envelope's definition, attractor module doc)."""
+    fz = [p.px, 0.0, 2 * p.p2, 2 * p.px, abs(p.px - 2 * p.p2), p.px + 2 * p.p2, 3 * p.px]
+    fp = [p.p2, abs(p.px - p.p2), p.px + p.p2, 3 * p.p2, abs(2 * p.px - p.p2), 2 * p.px + p.p2]
+    return fz, fp
+
+
+def lsq_amplitude(t, x, freqs):
+    """|A| of freqs[0] in x ~ Re(A e^{i f t}) + the other tones, by numpy's least squares."""
+    cols = []
+    for f in freqs:
+        cols += [np.ones_like(t)] if f == 0 else [np.cos(f * t), np.sin(f * t)]
+    c = np.linalg.lstsq(np.stack(cols, -1), x, rcond=None)[0]
+    return float(np.hypot(c[0], c[1]))
+
+
+def reference(params, y0, t_end):
+    from scipy.integrate import solve_ivp
+    t0 = time.process_time()
+    sol = solve_ivp(reference_rhs(params), (0.0, t_end), y0, method="DOP853", rtol=1e-11,
+                    atol=1e-13, dense_output=True)
+    assert sol.success, sol.message
+    return sol, time.process_time() - t0
+
+
+def steady_row(label, overrides, pick):
+    """One steady state: measured (with uncertainty) against the reference's fit over its last
+    40 periods of the slower excitation, the reference run 4000 time units longer."""
+    sc = load_scene(ROOT / "configs" / "fig4.yaml", overrides)
+    model = models.get(sc.model)
+    st = model.solve(model.flow(sc.params, sc.coefficients))
+    k = pick(st)
+    y0 = np.array(model.reconstruct(sc.params, st.cartesian[k], 0.0))
+    m = measure(sc.params, y0, solver=sc.solver)
+    assert m.kind == "steady", m.reason
+    sol, cpu = reference(sc.params, y0, m.t_end + 4000.0)
+    p = sc.params
+    period = 2 * np.pi / min(p.px, p.p2)
+    t = sol.t[-1] - 40 * period + np.arange(40 * 64) * (period / 64)
+    y = sol.sol(t)
+    fz, fp = tones(p)
+    ref = {"a1": lsq_amplitude(t, y[0], fz), "a2": lsq_amplitude(t, y[2], fp),
+           "z_max": float(y[0].max()), "phi_max": float(y[2].max())}
+    cells = [f"{k} {getattr(m, k):.5g}: {abs(getattr(m, k) / ref[k] - 1):.1e} "
+             f"(± {m.unc(k) / abs(ref[k]):.1e})" for k in ("a1", "a2", "z_max", "phi_max")]
+    return (f"| {label} (`fig4.yaml {' '.join('--set ' + o for o in overrides)}`, t_end "
+            f"{m.t_end:.0f}; reference to {sol.t[-1]:.0f}, {cpu:.0f} s) | " + " | ".join(cells) + " |")
+
+
+def modulated_rows():
+    """Fig. 5 at sigma2 = 0.005, started on the slow-flow cycle: the measurement against a
+    reference from the same start to 12000, demodulated over [5000, 12000] every T_s / 32."""
+    from pendres import cycles
+    sc = load_scene(ROOT / "configs" / "fig5.yaml", ("params.sigma2=0.005",))
+    p = sc.params
+    pc = cycles.at_point(sc)
+    o = [o for o in pc.orbits if o.stable][0]
+    y0 = np.array(models.get(sc.model).reconstruct(p, o.Y[0], 0.0))
+    m = measure(p, y0, solver=sc.solver)
+    assert m.kind == "modulated", m.reason
+    sol, cpu = reference(p, y0, 12000.0)
+    period = 2 * np.pi / min(p.px, p.p2)
+    fz, fp = tones(p)
+    s = (np.arange(128) + 0.5) / 128 * 2 * period - period
+    tc = np.arange(5000.0 + period, 12000.0 - period, period / 32)
+    a1 = np.array([lsq_amplitude(s, sol.sol(c + s)[0], fz) for c in tc])
+    a2 = np.array([lsq_amplitude(s, sol.sol(c + s)[2], fp) for c in tc])
+    lead = a2 - 0.5 * (a2.min() + a2.max())
+    up = np.flatnonzero((lead[:-1] < 0) & (lead[1:] >= 0))
+    cross = tc[up] - lead[up] / (lead[up + 1] - lead[up]) * (tc[up + 1] - tc[up])
+    yy = sol.sol(np.linspace(5000.0, 12000.0, 700001))
+    ref = {"a1_min": a1.min(), "a1_max": a1.max(), "a2_min": a2.min(), "a2_max": a2.max(),
+           "period": float(np.mean(np.diff(cross))), "z_max": yy[0].max(), "phi_max": yy[2].max()}
+    scale = {"a1_min": a1.max(), "a1_max": a1.max(), "a2_min": a2.max(), "a2_max": a2.max()}
+    rows = []
+    for k in ("a1_min", "a1_max", "a2_min", "a2_max", "period", "z_max", "phi_max"):
+        sc_k = scale.get(k, abs(ref[k]))
+        rows.append(f"| {k} | {ref[k]:.5g} | {getattr(m, k):.5g} ± {m.unc(k):.1g} | "
+                    f"{(getattr(m, k) - ref[k]) / sc_k:+.2e} | {m.unc(k) / sc_k:.1e} |")
+    head = (f"Modulated (Fig. 5, sigma2 = 0.005, started on the slow-flow cycle: {m.cycles} cycles "
+            f"measured, t_end {m.t_end:.0f}; reference {cpu:.0f} s of CPU, {len(cross)} crossings):\n\n"
+            "| quantity | reference | measured ± uncertainty | difference / scale | uncertainty / scale |\n"
+            "|---|---|---|---|---|\n")
+    return head + "\n".join(rows) + ("\n\n(scale: the mode's largest envelope amplitude for the "
+                                     "envelope extrema, the value itself otherwise)")
+
+
+def nine_starts():
+    """Rest and 8 random starts (seed 0) of the Fig. 5 sigma2 = 0.005 scene, measured now and
+    before: spread of each number, and settled runs per CPU second (same run)."""
+    sc = load_scene(ROOT / "configs" / "fig5.yaml", ("params.sigma2=0.005",))
+    ys = [np.zeros(4), *random_starts(sc.params, 8, 0)]
+    keys = ("a1_min", "a1_max", "a2_min", "a2_max", "period", "z_max", "phi_max")
+    out = {}
+    before = measurement_before()
+    kinds = [("now", measure, Settle())]
+    if before is not None:
+        kinds.append(("before", before.measure, before.Settle()))
+    for name, fn, settle in kinds:
+        fn(sc.params, ys[0], settle=settle, solver=sc.solver)      # warm
+        t0 = time.process_time()
+        runs = [fn(sc.params, y, settle=settle, solver=sc.solver) for y in ys]
+        out[name] = (runs, time.process_time() - t0)
+    rows = []
+    for k in keys:
+        cells = []
+        for name, (runs, _) in out.items():
+            v = np.array([getattr(r, k, np.nan) for r in runs])
+            if not np.all(np.isfinite(v)):
+                cells.append("-")
+                continue
+            scale = (max(r.a1_max for r in runs) if k.startswith("a1") else
+                     max(r.a2_max for r in runs) if k.startswith("a2") else abs(v.mean()))
+            cells.append(f"{np.ptp(v) / scale * 100:.3f} %")
+        unc = max(r.unc(k) for r in out["now"][0])
+        scale = (max(r.a1_max for r in out["now"][0]) if k.startswith("a1") else
+                 max(r.a2_max for r in out["now"][0]) if k.startswith("a2") else
+                 abs(np.mean([getattr(r, k) for r in out["now"][0]])))
+        rows.append(f"| {k} | {np.mean([getattr(r, k) for r in out['now'][0]]):.5g} | "
+                    + " | ".join(cells) + f" | {unc / scale * 100:.3f} % |")
+    classes = {n: sorted({r.kind for r in runs}) for n, (runs, _) in out.items()}
+    cost = " ".join(f"{n}: {len(runs) / cpu:.2f} settled runs per CPU second ({cpu:.1f} s, "
+                    f"{sum(r.t_end for r in runs):.0f} time units, classes {', '.join(classes[n])});"
+                    for n, (runs, cpu) in out.items())
+    names = " | ".join(f"spread ({n})" for n in out)
+    return (f"| quantity | mean (now) | {names} | largest uncertainty (now) |\n"
+            f"|---|---|{'---|' * len(out)}---|\n" + "\n".join(rows) + "\n\n" + cost)
+
+
+def cost_fig4(tasks):
+    """Settled runs per CPU second of the Fig. 4 task list, now and before (same run)."""
+    before = measurement_before()
+    if before is None:
+        return "the measurement before: not available (no git), not measured."
+    before.measure(tasks[0].params, np.asarray(tasks[0].y0), settle=before.Settle(), solver=tasks[0].solver)
+    t0 = time.process_time()
+    old = [before.measure(t.params, np.asarray(t.y0), settle=before.Settle(), solver=t.solver)
+           for t in tasks]
+    c_old = time.process_time() - t0
+    t0 = time.process_time()
+    new = [run_task(t) for t in tasks]
+    c_new = time.process_time() - t0
+
+    def kinds(runs):
+        return ", ".join(f"{sum(r.kind == k for r in runs)} {k}" for k in
+                         ("steady", "modulated", "escaped", "unsettled") if any(r.kind == k for r in runs))
+    return (f"the same {len(tasks)} Fig. 4 runs, measured now: {len(tasks) / c_new:.2f} settled runs per "
+            f"CPU second ({c_new:.1f} s; {kinds(new)}; {sum(r.t_end for r in new):.0f} time units); "
+            f"before ({BEFORE}): {len(tasks) / c_old:.2f} ({c_old:.1f} s; {kinds(old)}; "
+            f"{sum(r.t_end for r in old):.0f} time units): ratio now / before {c_old / c_new:.2f}.")
+
+
+def precision_text(tasks) -> str:
+    load0 = os.getloadavg()[0]
+    steady = [steady_row("steady, inside validity", ("params.sigma1=-0.03",),
+                         lambda st: next(k for k in range(int(st.count))
+                                         if st.stable[k] and st.valid[k])),
+              steady_row("large swing (a2 ~ 1.23 rad)", (),
+                         lambda st: max((k for k in range(int(st.count)) if st.stable[k]),
+                                        key=lambda k: float(st.a2[k])))]
+    mod = modulated_rows()
+    nine = nine_starts()
+    cost = cost_fig4(tasks)
+    load1 = os.getloadavg()[0]
+    return f"""### Measurement precision (1-minute load average {load0:.1f} before, {load1:.1f} after, {os.cpu_count()} cores)
+
+References: scipy DOP853 at rtol 1e-11, atol 1e-13 (the NumPy right-hand side of the paper's
+(13)-(14), as in the tests), from the same initial state, demodulated by numpy's least squares
+over windows of whole periods of the slower excitation T_s with the same tones (the envelope's
+definition: the amplitude at px of z, at p2 of phi, of a fit over two periods T_s).
+
+Steady states: |measured / reference - 1| (± the measurement's own uncertainty, relative);
+reference fitted over its last 40 periods T_s (target <= 5e-4):
+
+| state | a1 | a2 | max z | max phi |
+|---|---|---|---|---|
+""" + "\n".join(steady) + f"""
+
+{mod}
+
+Spread over nine starts on one attractor (Fig. 5, sigma2 = 0.005: rest and 8 random starts,
+seed 0; `pendres verify configs/fig5.yaml --set params.sigma2=0.005`), max - min over the starts
+relative to the mode's largest envelope amplitude (envelope extrema) or the value (period, raw
+extrema); target 0.3 %:
+
+{nine}
+
+Cost: {cost}
+"""
 
 
 def burn(n: int) -> int:
@@ -95,7 +327,7 @@ def run_cli(*args):
 
 def jumps_at(scene, parameter, start, stop, rate):
     from pendres.ode_sweep import ode_sweep_scene
-    r = ode_sweep_scene(scene, parameter, start, stop, rate)
+    r = ode_sweep_scene(scene, parameter, start, stop, rate, two_rates=False)
     return r, {d: [j["value"] for j in getattr(r, d)["jumps"]] for d in ("up", "down")}
 
 
@@ -108,7 +340,7 @@ def shift_text(a, b):
 
 def sweep_checks() -> str:
     from pendres import sweeps
-    from pendres.ode_sweep import DEFAULT_RATE
+    from pendres.ode_sweep import DEFAULT_RATE, DELAY_EXPONENT
     from pendres.params import Axis
     fig4 = str(ROOT / "configs" / "fig4.yaml")
     run_cli("sweep", fig4, "--verify", "--verify-num", "2", "--jobs", "1")       # compile caches warm
@@ -122,8 +354,11 @@ def sweep_checks() -> str:
     sc4 = load_scene(fig4)
     s4 = sweeps.sweep_scene(sc4, sc4.sweep)
     folds4 = ", ".join(f"{f.value:.5f}" for f in s4.folds)
-    _, j4a = jumps_at(sc4, "sigma1", sc4.sweep.start, sc4.sweep.stop, DEFAULT_RATE)
-    _, j4b = jumps_at(sc4, "sigma1", sc4.sweep.start, sc4.sweep.stop, DEFAULT_RATE / 2)
+    from pendres.ode_sweep import ode_sweep_scene
+    pair = ode_sweep_scene(sc4, "sigma1", sc4.sweep.start, sc4.sweep.stop, DEFAULT_RATE)
+    j4a = {d: [j["value"] for j in getattr(pair, d)["jumps"]] for d in ("up", "down")}
+    j4b = {d: [j["value"] for j in getattr(pair.half, d)["jumps"]] for d in ("up", "down")}
+    conv4 = pair.summary([f.value for f in s4.folds])
     phi = load_scene(ROOT / "configs" / "fig5.yaml", ("params.rx=0", "params.f2=0.0003"))
     s5 = sweeps.sweep_scene(phi, Axis("sigma2", -0.012, 0.004, 801))
     folds5 = sorted(f.value for f in s5.folds)
@@ -133,9 +368,16 @@ def sweep_checks() -> str:
         _, j = jumps_at(phi, "sigma2", -0.008, 0.0, rate)
         up = j["up"][0] - folds5[1] if j["up"] else float("nan")
         down = folds5[0] - j["down"][0] if j["down"] else float("nan")
+        rich = "-"
+        if prev and all(len(prev[d]) == len(j[d]) == 1 for d in ("up", "down")):
+            # Richardson from this rate and the one before (twice as fast): delay ~ rate^(2/3)
+            c = 2.0 ** DELAY_EXPONENT - 1.0
+            q_up = j["up"][0] + (j["up"][0] - prev["up"][0]) / c
+            q_down = j["down"][0] + (j["down"][0] - prev["down"][0]) / c
+            rich = f"{q_up - folds5[1]:+.1e} / {folds5[0] - q_down:+.1e}"
         rows5.append(f"| {rate:g} | {', '.join(f'{v:.5f}' for v in j['up']) or '-'} | {up:.2e} | "
                      f"{', '.join(f'{v:.5f}' for v in j['down']) or '-'} | {down:.2e} | "
-                     f"{shift_text(prev, j) if prev else '-'} |")
+                     f"{shift_text(prev, j) if prev else '-'} | {rich} |")
         prev = j
     fmt = lambda js: ", ".join(f"{v:.5f}" for v in js) or "-"  # noqa: E731
     speed = t_v1 / t_v2
@@ -147,7 +389,7 @@ def sweep_checks() -> str:
 | `pendres sweep configs/fig4.yaml` (baseline) | {t_plain:.2f} s | {c_plain:.2f} s | 1 |
 | `... --verify --verify-num 41 --jobs 1` | {t_v1:.2f} s | {c_v1:.2f} s | {t_v1 / t_plain:.2f} |
 | `... --verify --verify-num 41 --jobs 2` | {t_v2:.2f} s | {c_v2:.2f} s | {t_v2 / t_plain:.2f} |
-| `pendres sweep configs/fig4.yaml --ode-sweep` (rate {DEFAULT_RATE:g}, up and down) | {t_o:.2f} s | {c_o:.2f} s | {t_o / t_plain:.2f} |
+| `pendres sweep configs/fig4.yaml --ode-sweep` (rates {DEFAULT_RATE:g} and {DEFAULT_RATE / 2:g}, up and down) | {t_o:.2f} s | {c_o:.2f} s | {t_o / t_plain:.2f} |
 
 Target < 60 s for `--verify --verify-num 41`: {'met' if min(t_v1, t_v2) < 60 else 'NOT met'}
 ({min(t_v1, t_v2):.1f} s); speed-up of `--jobs 2` against `--jobs 1`: {speed:.2f}x (target >= 1.7x:
@@ -161,13 +403,19 @@ refined folds of the slow flow at {folds4}): rate {DEFAULT_RATE:g}: up {fmt(j4a[
 rate {DEFAULT_RATE / 2:g}: up {fmt(j4b['up'])}, down {fmt(j4b['down'])}; halving the rate moves them by at most
 {shift_text(j4a, j4b)}. (Fig. 4's resonance lies outside the slow flow's validity range, a2 > 0.5:
 the full equations' branches are not the slow flow's; see the verify counts of the same sweep.)
+What `sweep --ode-sweep` reports of its own convergence (rates {DEFAULT_RATE:g} and {DEFAULT_RATE / 2:g}, jump
+tolerance {pair.jump_tol:g}):
+
+```
+{conv4}
+```
 
 The phi resonance alone (configs/fig5.yaml with rx = 0, f2 = 0.0003: a2 <= 0.44), sigma2 from
 -0.008 to 0 and back; refined folds {folds5[0]:.5f} (upper branch ends) and {folds5[1]:.5f} (lower
 branch ends):
 
-| rate | jump up | minus fold {folds5[1]:.5f} | jump down | fold {folds5[0]:.5f} minus it | move from the rate before |
-|---|---|---|---|---|---|
+| rate | jump up | minus fold {folds5[1]:.5f} | jump down | fold {folds5[0]:.5f} minus it | move from the rate before | Richardson estimate from this rate and the one before, minus the fold (up / down) |
+|---|---|---|---|---|---|---|
 """ + "\n".join(rows5)
 
 
@@ -175,6 +423,7 @@ def main():
     checks_text = sweep_checks()
     sc, tasks = fig4_tasks()
     warm(sc.params)
+    precision = precision_text(tasks)
     t_serial, serial = timed(lambda: Executor(jobs=1).run(tasks, run_task))
     c_serial, _ = cpu_timed(lambda: Executor(jobs=1).run(tasks, run_task))
     t_int = sum(r.t_end for r in serial)
@@ -250,7 +499,7 @@ nothing shared, ran {t_burn1 / t_burn2:.2f}x faster on 2 processes than on 1 in 
 the most this machine gave at the time). Results identical to the serial
 run: {same_pool}. {dask_text}
 
-""" + "\n\n" + checks_text
+""" + "\n\n" + checks_text + "\n\n" + precision
     benchlib.write_section("verify", body)
 
 

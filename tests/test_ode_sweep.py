@@ -73,6 +73,34 @@ def test_other_parameters_are_refused_in_one_line():
     assert "sigma1, sigma2" in str(e.value) and "\n" not in str(e.value)
 
 
+def test_richardson_recovers_the_quasi_static_jump_of_the_delay_law():
+    # jumps placed by the delay law q(r) = q* + C r^(2/3) exactly: the estimate is q*
+    def sweep_at(rate, ups, downs, resolution):
+        def leg(vals):
+            return {"value": np.empty(0), "t": np.empty(0), "a1": np.empty(0), "a2": np.empty(0),
+                    "jumps": [{"value": v} for v in vals]}
+        return osw.OdeSweep("sigma2", -0.01, 0.0, rate, leg(ups), leg(downs), 0, "", 0,
+                            resolution=resolution)
+    q_up, q_down, C = -0.0037, -0.0049, 3.0
+    r = 2e-7
+    delay = [C * x ** (2 / 3) for x in (r, r / 2)]
+    fast = sweep_at(r, [q_up + delay[0]], [q_down - delay[0]], 1e-6)
+    slow = sweep_at(r / 2, [q_up + delay[1]], [q_down - delay[1]], 5e-7)
+    conv = {c["direction"]: c for c in osw.convergence(fast, slow, 0.01, 1e-4)}
+    assert conv["up"]["quasi_static"] == pytest.approx(q_up, abs=1e-12)
+    assert conv["down"]["quasi_static"] == pytest.approx(q_down, abs=1e-12)
+    assert conv["up"]["rate_difference"] == pytest.approx(delay[0] - delay[1])
+    c = 2 ** (2 / 3) - 1
+    assert conv["up"]["quasi_static_unc"] == pytest.approx(0.5 * 5e-7 * (1 + 1 / c) + 0.5e-6 / c)
+    # the correction from the slower run is C (r/2)^(2/3) = 3.2e-4 > 1e-4: flagged
+    assert conv["up"]["correction"] == pytest.approx(-delay[1])
+    assert conv["up"]["flagged"] and conv["down"]["flagged"]
+    assert not any(c["flagged"] for c in osw.convergence(fast, slow, 0.01, 1e-3))
+    # a jump without a partner at the other rate is flagged, with no estimate
+    lone = osw.convergence(sweep_at(r, [q_up], [], 1e-6), sweep_at(r / 2, [], [], 5e-7), 0.01, 1.0)
+    assert len(lone) == 1 and lone[0]["flagged"] and lone[0]["quasi_static"] is None
+
+
 @pytest.mark.slow
 def test_jumps_approach_the_refined_folds_as_the_rate_decreases():
     sc = load_scene(str(FIG5), PHI_ONLY)
@@ -80,15 +108,23 @@ def test_jumps_approach_the_refined_folds_as_the_rate_decreases():
     folds = sorted(f.value for f in s.folds)
     assert len(folds) == 2
     lower_end, upper_end = folds[1], folds[0]    # lower branch ends at the right, upper at the left
+    r = osw.ode_sweep_scene(sc, "sigma2", -0.008, 0.0, 2e-7)     # and at 1e-7 (two rates)
+    assert r.complete and r.half is not None and r.half.rate == pytest.approx(1e-7)
     dist = {}
-    for rate in (2e-7, 1e-7):
-        r = osw.ode_sweep_scene(sc, "sigma2", -0.008, 0.0, rate)
-        assert r.complete
-        up = [j["value"] for j in r.up["jumps"]]
-        down = [j["value"] for j in r.down["jumps"]]
-        assert len(up) == 1 and len(down) == 1, (rate, up, down)
+    for run in (r, r.half):
+        up = [j["value"] for j in run.up["jumps"]]
+        down = [j["value"] for j in run.down["jumps"]]
+        assert len(up) == 1 and len(down) == 1, (run.rate, up, down)
         assert up[0] > lower_end and down[0] < upper_end     # a jump lags behind its fold
-        dist[rate] = (up[0] - lower_end, upper_end - down[0])
+        dist[run.rate] = (up[0] - lower_end, upper_end - down[0])
     # the stated tolerance (README): at rate 1e-7 within 6e-4 of the refined fold
-    assert max(dist[1e-7]) < 6e-4
-    assert dist[1e-7][0] < dist[2e-7][0] and dist[1e-7][1] < dist[2e-7][1]
+    assert max(dist[r.half.rate]) < 6e-4
+    assert all(a < b for a, b in zip(dist[r.half.rate], dist[r.rate]))
+    # the quasi-static estimates: nearer the folds than the slower run's jumps
+    conv = {c["direction"]: c for c in r.convergence}
+    assert set(conv) == {"up", "down"}
+    for direction, fold in (("up", lower_end), ("down", upper_end)):
+        c = conv[direction]
+        assert abs(c["quasi_static"] - fold) < abs(c["value_half"] - fold)
+        assert c["flagged"] == (abs(c["correction"]) - c["quasi_static_unc"] > r.jump_tol)
+    assert r.flagged == sum(c["flagged"] for c in r.convergence)

@@ -93,10 +93,11 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
 def test_sweep_ode_sweep_reports_jumps_next_to_folds(tmp_path):
     out = tmp_path / "o.h5"
     r = run(FIG5, *PHI_ONLY, "--from", "-0.008", "--to", "0", "--num", "201", "--ode-sweep",
-            "--rate", "2e-7", "-o", str(out))
+            "--rate", "4e-7", "-o", str(out))
     assert r.exit_code == 0, r.output
-    assert "ode sweep: sigma2 -0.008 -> 0 -> -0.008 at rate 2e-07" in r.output
+    assert "ode sweep: sigma2 -0.008 -> 0 -> -0.008 at rate 4e-07 and 2e-07" in r.output
     assert r.output.count("nearest refined fold") == 2
+    assert r.output.count("quasi-static estimate") == 2
     with h5py.File(out, "r") as f:
         assert f["ode_sweep/jump_direction"][()].tolist() == [0, 1] or \
             sorted(f["ode_sweep/jump_direction"][()].tolist()) == [0, 1]
@@ -104,7 +105,13 @@ def test_sweep_ode_sweep_reports_jumps_next_to_folds(tmp_path):
         assert np.all(np.abs(dist) < 1.5e-3)
         n = f["ode_sweep/up_a2"].shape[0]
         assert n > 100 and f["ode_sweep/down_a2"].shape[0] == n
-        assert f.attrs["ode_sweep_rate"] == 2e-7 and f.attrs["ode_sweep_status"] == 0
+        assert f.attrs["ode_sweep_rate"] == 4e-7 and f.attrs["ode_sweep_status"] == 0
+        assert f.attrs["ode_sweep_rate_half"] == 2e-7 and f.attrs["ode_sweep_jump_tol"] == 1e-4
+        q, half = f["ode_sweep/jump_quasi_static"][()], f["ode_sweep/jump_sigma2_half"][()]
+        jump = f["ode_sweep/jump_sigma2"][()]
+        c = 2 ** (2 / 3) - 1
+        np.testing.assert_allclose(q, half + (half - jump) / c, rtol=1e-12)
+        assert int(f["ode_sweep/jump_flagged"][()].sum()) == f.attrs["ode_sweep_flagged"]
 
 
 @pytest.mark.parametrize("args, key", [
