@@ -300,3 +300,19 @@ output: "{coefficients}_c2={params.c2}.h5"
                 n, n_stable = reference_counts({"coefficients": name, "params.c2": c2})
                 at = {"coefficients": name.encode(), "c2": c2}
                 assert ds["n_states"].sel(at).item() == n and ds["n_stable"].sel(at).item() == n_stable
+
+
+def test_summary_counts_the_verdicts_of_verify_runs():
+    # digests of verify documents, and the summary line summing them over the runs
+    from pendres import batch
+    from pendres.verify import VERDICTS
+    doc = {"ok": False, "states": [{"stable": True, "verdict": "moved", "error": 0.05}],
+           "cycles": [{"verdict": "confirmed", "error": 0.01}], "starts": [],
+           "counts": {"moved": 1, "confirmed": 1}}
+    d = batch.digest("verify", doc)
+    assert {f"n_{v}" for v in VERDICTS} <= set(d) and d["n_moved"] == 1 and d["n_cycles"] == 1
+    assert d["max_error"] == 0.05
+    records = [{"index": i, "overrides": {}, "status": "done", "exit_code": 1, "results": d,
+                "message": ""} for i in range(2)]
+    text = batch.summary_table(records, 1.0)
+    assert "verdicts over 2 run(s): 2 confirmed, 2 moved, 0 undecided" in text

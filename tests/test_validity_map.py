@@ -18,6 +18,7 @@ from click.testing import CliRunner
 from pendres import models, verify as vf
 from pendres.attractor import CLASSES
 from pendres.cli.main import cli
+from pendres.verify import VERDICTS
 from pendres.config import load_scene
 from pendres.params import Axis
 
@@ -69,8 +70,14 @@ def test_map_verify_hdf5_json_plot(tmp_path):
     args = ["map", "sigma2", "f2", FIG5, "--set", SMALL[0], "--set", SMALL[1], *GRID, "--verify",
             "--jobs", "1"]
     r = CliRunner().invoke(cli, [*args, "--format", "json", "-o", str(out), "--plot", str(fig)])
-    assert r.exit_code == 0, r.output
     d = json.loads(r.output)
+    # one exit rule: 1 when a steady slow-flow answer inside the validity range is not confirmed
+    counting = [v for row, ok in zip(d["verdict"], d["valid"]) for v, o in zip(row, ok)
+                if v is not None and o]
+    assert r.exit_code == (0 if all(v == "confirmed" for v in counting) else 1), r.output
+    assert d["ok"] is (r.exit_code == 0)
+    flat = [v for row in d["verdict"] for v in row if v is not None]
+    assert d["counts"] == {v: flat.count(v) for v in VERDICTS}
     assert d["x"]["parameter"] == "sigma2" and len(d["difference"]) == 2 and len(d["difference"][0]) == 3
     assert d["start"] == {"z": 0.0, "zdot": 0.0, "phi": 0.0, "phidot": 0.0}
     with h5py.File(out, "r") as f:
@@ -78,6 +85,9 @@ def test_map_verify_hdf5_json_plot(tmp_path):
         assert f["difference"].shape == (2, 3)
         assert [f["difference"].dims[k].keys()[0] for k in (0, 1)] == ["f2", "sigma2"]
         got = f["difference"][()]
+        codes = f["verdict"][()]
+        assert f["verdict"].attrs["flag_meanings"] == " ".join(VERDICTS)
+        assert [[None if c < 0 else VERDICTS[c] for c in row] for row in codes.tolist()] == d["verdict"]
     ref = np.array([[np.nan if v is None else v for v in row] for row in d["difference"]])
     np.testing.assert_array_equal(np.isnan(got), np.isnan(ref))
     assert fig.stat().st_size > 0

@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from pendres.cli.main import cli
+from pendres.verify import VERDICTS
 
 from conftest import ROOT
 
@@ -55,8 +56,10 @@ def test_unconfirmed_state_exits_1_with_a_table():
     r = run(FIG4, "--starts", "0", "--jobs", "1")
     assert r.exit_code == 1, r.output
     lines = r.output.splitlines()
-    assert lines[0].startswith("verify: 2 slow-flow state(s), 1 start(s)")
-    assert "moved" in lines[2] and lines[-1].startswith("NOT every stable state")
+    assert lines[0].startswith("verify: 2 slow-flow state(s), 0 stable slow-flow cycle(s), 1 start(s)")
+    assert "moved" in lines[2] and lines[-1].startswith("NOT every stable prediction")
+    # the summary line counts every verdict of the one vocabulary
+    assert lines[-2].startswith("verdicts: ") and all(f" {v}" in lines[-2] for v in VERDICTS)
 
 
 @pytest.mark.parametrize("args, key", [

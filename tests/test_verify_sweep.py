@@ -69,20 +69,24 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
     out, fig = tmp_path / "s.h5", tmp_path / "s.png"
     r = run(FIG5, *PHI_SET, *SWEEP, "--verify", "--verify-num", "3", "--jobs", "1",
             "--format", "json", "-o", str(out), "--plot", str(fig))
-    assert r.exit_code == 0, r.output
+    # the upper state at -0.004 moved (5 %) inside the validity range: exit 1, as verify
+    assert r.exit_code == 1, r.output
     d = json.loads(r.output)
+    assert d["verify"]["ok"] is False and d["verify"]["counting"]["moved"] == 1
     assert d["parameter"] == "sigma2" and len(d["points"]) == 41        # the sweep's record is kept
     v = d["verify"]
     assert v["tol"] == 0.02 and [len(p["runs"]) for p in v["points"]] == [1, 2, 1]
     run0 = v["points"][1]["runs"][0]
-    assert set(run0) >= {"branch", "a1", "a2", "verdict", "error", "initial", "measured"}
-    assert run0["measured"]["class"] == "steady"
+    assert set(run0) >= {"branch", "a1", "a2", "verdict", "error", "error_unc", "initial", "measured"}
+    assert run0["measured"]["class"] == "steady" and run0["measured"]["a2_unc"] > 0
     with h5py.File(out, "r") as f:
         assert f["verify/verdict"].shape == (3, 2)
         assert f["verify/verdict"][0, 1] == -1 and f["verify/branch"][0, 1] == -1     # padding
         assert f["verify/sigma2"][()].tolist() == [p["value"] for p in v["points"]]
         assert f["verify/measured_class"][1, 0] == CLASSES.index("steady")
-        assert f.attrs["verify_tol"] == 0.02
+        assert f.attrs["verify_tol"] == 0.02 and f.attrs["verify_ok"] == 0
+        assert f.attrs["verify_count_moved"] == 1 and f.attrs["verify_count_confirmed"] == 3
+        assert f["verify/measured_a2_unc"][1, 0] == pytest.approx(run0["measured"]["a2_unc"])
         assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's
     ds = xr.open_dataset(out, engine="h5netcdf", group="verify")
     assert ds["verdict"].dims == ("sigma2", "start")
