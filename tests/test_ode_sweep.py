@@ -81,7 +81,7 @@ def test_richardson_recovers_the_quasi_static_jump_of_the_delay_law():
                     "jumps": [{"value": v} for v in vals]}
         return osw.OdeSweep("sigma2", -0.01, 0.0, rate, leg(ups), leg(downs), 0, "", 0,
                             resolution=resolution)
-    q_up, q_down, C = -0.0037, -0.0049, 3.0
+    q_up, q_down, C = -0.0037, -0.0049, 15.0
     r = 2e-7
     delay = [C * x ** (2 / 3) for x in (r, r / 2)]
     fast = sweep_at(r, [q_up + delay[0]], [q_down - delay[0]], 1e-6)

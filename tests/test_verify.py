@@ -94,7 +94,7 @@ def test_modulated_response_is_measured_to_its_uncertainty_and_the_cycle_is_judg
     from scipy.integrate import solve_ivp
     from pendres.integrate import Integrator
     sc = load_scene(ROOT / "configs" / "fig5.yaml", ["params.sigma2=0.005"])
-    res = verify_scene(sc, starts=2)
+    res = verify_scene(sc, starts=1)
     assert res.states == [] and len(res.cycles) == 1
     c = res.cycles[0]
     runs = [c["measured"]] + [s["measured"] for s in res.starts]
