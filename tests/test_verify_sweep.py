@@ -132,3 +132,30 @@ def test_bad_check_options_are_one_line_exit_2(args, key):
     assert r.exit_code == 2, r.output
     lines = r.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"Error: {key}: got "), r.output
+
+
+@pytest.mark.slow
+def test_sweep_verify_judges_the_cycles_of_its_cycle_branches():
+    # Fig. 5 between its Hopf points: at sigma2 = 0.005 the only stable motion of the slow
+    # flow is the limit cycle born at the Hopf point near 0.003; the sweep's cycle branch
+    # gives the same orbit as the point's own search (steady --cycles), and the full
+    # equations started on it are judged on its period and ranges
+    from pendres import cycles
+    sc = load_scene(FIG5, ())
+    s = sweeps.sweep_scene(sc, Axis("sigma2", 0.0, 0.008, 41), cycles=True)
+    assert s.cycles
+    res = vf.verify_sweep(s, sc, [0.005])
+    assert res.runs == ([],) and len(res.cycle_runs) == 1 and len(res.cycle_runs[0]) == 1
+    c = res.cycle_runs[0][0]
+    point = cycles.at_point(load_scene(FIG5, ("params.sigma2=0.005",)))
+    stable = [o for o in point.orbits if o.stable]
+    assert len(stable) == 1
+    assert c["period"] == pytest.approx(stable[0].period, rel=1e-6)
+    m = c["measured"]
+    assert m.kind == "modulated", m.reason
+    err, unc = vf.cycle_error(c, m)
+    assert (c["error"], c["error_unc"]) == (pytest.approx(err), pytest.approx(unc))
+    assert c["verdict"] == vf.decide(err, unc, res.tol)
+    assert res.counts[c["verdict"]] == 1 and res.ok == (c["verdict"] == "confirmed")
+    rec = res.record()
+    assert rec["points"][0]["cycles"][0]["measured"]["period_unc"] > 0
