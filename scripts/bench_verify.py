@@ -1,7 +1,8 @@
 """Benchmark of the full-ODE judge: settled runs per second, parallel speed-up of the
 process pool, and the overhead per task of a local Dask cluster.
 
-    python scripts/bench_verify.py          # writes the "verify" section of docs/benchmarks.md
+    python scripts/bench_verify.py              # writes the "verify" section of docs/benchmarks.md
+    python scripts/bench_verify.py --precision  # only its measurement-precision part
 
 Every figure is a ratio against a baseline timed in the same run:
 
@@ -419,7 +420,25 @@ branch ends):
 """ + "\n".join(rows5)
 
 
+def precision_only():
+    """``--precision``: re-measure only the measurement-precision part of the section (the rest
+    of the section stays as its last full run wrote it)."""
+    import re
+    sc, tasks = fig4_tasks()
+    warm(sc.params)
+    text = precision_text(tasks).rstrip() + f"\n\n(This part: `python scripts/bench_verify.py --precision`; machine: {benchlib.machine()}.)\n"
+    doc = benchlib.DOC.read_text()
+    section = re.search(r"<!-- bench:verify -->.*?<!-- /bench:verify -->", doc, re.S)
+    body = section.group(0)
+    body = re.sub(r"\n### Measurement precision.*?(?=\n<!-- /bench:verify -->)", "", body, flags=re.S)
+    body = body.replace("<!-- /bench:verify -->", text + "<!-- /bench:verify -->")
+    benchlib.DOC.write_text(doc[:section.start()] + body + doc[section.end():])
+    print(text)
+
+
 def main():
+    if "--precision" in sys.argv[1:]:
+        return precision_only()
     checks_text = sweep_checks()
     sc, tasks = fig4_tasks()
     warm(sc.params)
