@@ -287,10 +287,13 @@ def fit_with_error(t, x, freqs):
     """
     tc = 0.5 * (t[0] + t[-1])
     A = _design(freqs, t - tc)
-    coef, *_ = np.linalg.lstsq(A, x, rcond=None)
+    # normal equations: over whole periods the columns are nearly orthogonal (well
+    # conditioned), and a small solve is far cheaper than an SVD of the whole window
+    G_inv = np.linalg.inv(A.T @ A)
+    coef = G_inv @ (A.T @ x)
     r = x - A @ coef
     dof = max(len(x) - A.shape[1], 1)
-    cov = float(r @ r) / dof * np.linalg.inv(A.T @ A)
+    cov = float(r @ r) / dof * G_inv
     local = coef[0] - 1j * coef[1]
     se = math.sqrt(max(cov[0, 0], cov[1, 1], 0.0))
     return local * np.exp(-1j * freqs[0] * tc), se
