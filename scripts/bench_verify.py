@@ -139,10 +139,10 @@ def steady_row(label, overrides, pick):
 def modulated_rows():
     """Fig. 5 at sigma2 = 0.005, started on the slow-flow cycle: the measurement against a
     reference from the same start to 12000, demodulated over [5000, 12000] every T_s / 32."""
-    from pendres import cycles
+    from pendres.cycles.point import at_point
     sc = load_scene(ROOT / "configs" / "fig5.yaml", ("params.sigma2=0.005",))
     p = sc.params
-    pc = cycles.at_point(sc)
+    pc = at_point(sc)
     o = [o for o in pc.orbits if o.stable][0]
     y0 = np.array(models.get(sc.model).reconstruct(p, o.Y[0], 0.0))
     m = measure(p, y0, solver=sc.solver)

@@ -29,7 +29,7 @@ def run(*args):
 @pytest.fixture(scope="module")
 def fig5_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("cycles") / "fig5.h5"
-    r = run("sweep", FIG5, "--num", "201", "--format", "json", "-q", "-o", str(out))
+    r = run("sweep", FIG5, "--num", "201", "--cycles", "--format", "json", "-q", "-o", str(out))
     assert r.exit_code == 0, r.output
     return json.loads(r.stdout), out
 
@@ -86,10 +86,22 @@ def test_sweep_no_cycles(tmp_path):
     assert "cycles" not in d and "hopf" not in d
 
 
+def test_sweep_default_skips_cycles_and_says_so():
+    """Cycles are opt-in: the default sweep is --no-cycles, and its summary counts the Hopf
+    points (the sweep's own stability changes) and names the option."""
+    r = run("sweep", FIG5, "--num", "101", "-q")
+    assert r.exit_code == 0, r.output
+    (line,) = [s for s in r.stdout.splitlines() if "Hopf points" in s]
+    assert line.strip() == "Hopf points: 2; the cycle branches born there were not computed (sweep --cycles)"
+    j = run("sweep", FIG5, "--num", "101", "-q", "--format", "json")
+    assert json.loads(j.stdout) == json.loads(run("sweep", FIG5, "--num", "101", "-q", "--format", "json",
+                                                  "--no-cycles").stdout)
+
+
 @pytest.mark.slow
 def test_sweep_plot_with_cycles(tmp_path):
     out = tmp_path / "fig5.png"
-    r = run("sweep", FIG5, "--num", "101", "-q", "--plot", str(out))
+    r = run("sweep", FIG5, "--num", "101", "--cycles", "-q", "--plot", str(out))
     assert r.exit_code == 0, r.output
     assert out.stat().st_size > 10_000
     assert "cycle branches" in r.stdout and "period-doubling" in r.stdout
@@ -104,11 +116,11 @@ def test_steady_cycles_json_and_text():
     (c,) = d["cycles"]                          # ... but one stable modulated response
     assert set(c) == CYCLE_KEYS and c["stable"]
     # the same orbit from the library directly
-    from pendres import cycles
     from pendres.config import load_scene
+    from pendres.cycles.point import at_point
     import dataclasses
     sc = load_scene(FIG5)
-    found = cycles.at_point(dataclasses.replace(sc, params=sc.params.replace(sigma2=0.004)))
+    found = at_point(dataclasses.replace(sc, params=sc.params.replace(sigma2=0.004)))
     assert abs(found.orbits[0].period - c["period"]) < 1e-8 * c["period"]
     t = run("steady", FIG5, "--set", "params.sigma2=0.004", "--cycles")
     assert t.exit_code == 0 and "stable periodic orbits of the slow flow" in t.stdout

@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pendres import steady
+from pendres.models import steady_scene
+from pendres.models.primary import steady
 from pendres.cli.main import COMMANDS, cli
 from pendres.config import load_scene
 
@@ -60,7 +61,17 @@ def invoke(*args):
 
 
 def test_every_command_is_covered():
-    assert set(SUCCESS) == set(COMMANDS)
+    # warmup reads no scene: its contract below
+    assert set(SUCCESS) | {"warmup"} == set(COMMANDS)
+
+
+def test_warmup_json_quiet_and_bad_option():
+    r = invoke("warmup", "--format", "json", "-q")
+    assert r.exit_code == 0 and r.stderr == "", r.output
+    steps = json.loads(r.stdout)["steps"]
+    assert steps and all(set(s) == {"what", "seconds", "compiled"} for s in steps)
+    r = invoke("warmup", "--no-such-option")
+    assert r.exit_code == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("Error: ")
 
 
 @pytest.mark.parametrize("name", sorted(SUCCESS))
@@ -199,7 +210,7 @@ def test_a_real_bash_loop_over_three_scenes(tmp_path):
             pos += 1
     assert len(docs) == 3
     for c2, doc in zip(values, docs):
-        ref = steady.steady_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
+        ref = steady_scene(load_scene(CFG / "fig6.yaml", [f"params.c2={c2}"]))
         n = int(ref.count)
         assert doc["parameters"]["c2"] == float(c2)
         assert len(doc["roots"]) == n

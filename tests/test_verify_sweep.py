@@ -82,14 +82,14 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
     with h5py.File(out, "r") as f:
         assert f["verify/verdict"].shape == (3, 2)
         assert f["verify/verdict"][0, 1] == -1 and f["verify/branch"][0, 1] == -1     # padding
-        assert f["verify/sigma2"][()].tolist() == [p["value"] for p in v["points"]]
+        assert f["verify/verified_sigma2"][()].tolist() == [p["value"] for p in v["points"]]
         assert f["verify/measured_class"][1, 0] == CLASSES.index("steady")
         assert f.attrs["verify_tol"] == 0.02 and f.attrs["verify_ok"] == 0
         assert f.attrs["verify_count_moved"] == 1 and f.attrs["verify_count_confirmed"] == 3
         assert f["verify/measured_a2_unc"][1, 0] == pytest.approx(run0["measured"]["a2_unc"])
         assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's
     ds = xr.open_dataset(out, engine="h5netcdf", group="verify")
-    assert ds["verdict"].dims == ("sigma2", "start")
+    assert ds["verdict"].dims == ("verified_sigma2", "start")
     assert fig.stat().st_size > 0
 
 
@@ -140,14 +140,14 @@ def test_sweep_verify_judges_the_cycles_of_its_cycle_branches():
     # flow is the limit cycle born at the Hopf point near 0.003; the sweep's cycle branch
     # gives the same orbit as the point's own search (steady --cycles), and the full
     # equations started on it are judged on its period and ranges
-    from pendres import cycles
+    from pendres.cycles.point import at_point
     sc = load_scene(FIG5, ())
     s = sweeps.sweep_scene(sc, Axis("sigma2", 0.0, 0.008, 41), cycles=True)
     assert s.cycles
     res = vf.verify_sweep(s, sc, [0.005])
     assert res.runs == ([],) and len(res.cycle_runs) == 1 and len(res.cycle_runs[0]) == 1
     c = res.cycle_runs[0][0]
-    point = cycles.at_point(load_scene(FIG5, ("params.sigma2=0.005",)))
+    point = at_point(load_scene(FIG5, ("params.sigma2=0.005",)))
     stable = [o for o in point.orbits if o.stable]
     assert len(stable) == 1
     assert c["period"] == pytest.approx(stable[0].period, rel=1e-6)

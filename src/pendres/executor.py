@@ -8,11 +8,15 @@ the records, never from a worker's state).
 
 * ``jobs=1``: in this process, one after the other;
 * ``jobs=N`` (default: the machine's cores): a local pool of N worker
-  processes; each worker runs ``warm`` once when it starts (import pendres,
-  load the compiled kernels), not once per task;
+  processes; ``warm`` runs first in the calling process (so a kernel missing
+  from numba's cache is compiled once, not by every worker), then once in each
+  worker when it starts (import pendres, load the compiled kernels), never once
+  per task;
 * ``scheduler="tcp://HOST:PORT"``: the tasks go to a Dask distributed cluster
   (the optional extra ``cluster``: ``pip install '.[cluster]'``); ``warm`` is
-  registered as a worker plugin, so each Dask worker runs it once as well.
+  registered as a worker plugin, so each Dask worker runs it once as well (a
+  worker whose machine has no warm cache compiles once; ``pendres warmup`` on
+  the workers' machines or shared file system avoids even that).
 
 ``progress(done, total)`` is called after each finished task (in the calling
 process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
@@ -20,6 +24,7 @@ process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
 
 from __future__ import annotations
 
+import math
 import os
 from functools import partial
 from typing import Callable, Sequence
@@ -57,6 +62,61 @@ class _WarmPlugin:
         _call_warm(self.warm)
 
 
+#: Environment variable naming a Dask scheduler (Dask's own convention, as ``Client()`` reads it).
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+
+#: Scheduling and transfer cost of one Dask task (seconds): the ~1 ms Dask's documentation
+#: ("Dask best practices: avoid very large graphs") gives per task on an idle scheduler; a
+#: busy machine costs more (26 ms per no-op task measured on a loopback cluster of 2
+#: workers at a load of 13 on 2 cores), which larger chunks absorb as well.
+DASK_TASK_OVERHEAD_S = 1e-3
+#: Largest share of a Dask task's time its overhead may take: tiny runs are chunked so that
+#: the work of one chunk is at least ``DASK_TASK_OVERHEAD_S / OVERHEAD_SHARE`` (20 ms).
+OVERHEAD_SHARE = 0.05
+
+
+def scheduler_address(scheduler: str | None = None, scheduler_file: str | None = None,
+                      jobs: int | None = None) -> str | None:
+    """The Dask scheduler to use, as Dask users expect: ``--scheduler ADDRESS``, else the
+    ``address`` in ``--scheduler-file`` (the JSON file ``dask scheduler --scheduler-file``
+    writes), else, unless ``--jobs`` was given, the environment's
+    ``DASK_SCHEDULER_ADDRESS``; None: local processes."""
+    if scheduler and scheduler_file:
+        raise SceneError("--scheduler-file", scheduler_file, "one of --scheduler, --scheduler-file")
+    if scheduler:
+        return scheduler
+    if scheduler_file:
+        import json
+        try:
+            with open(scheduler_file, encoding="utf-8") as f:
+                address = json.load(f).get("address")
+        except (OSError, ValueError, AttributeError) as exc:
+            raise SceneError("--scheduler-file", scheduler_file,
+                             f"a scheduler file written by `dask scheduler --scheduler-file` "
+                             f"({getattr(exc, 'strerror', None) or exc})") from None
+        if not isinstance(address, str) or "://" not in address:
+            raise SceneError("--scheduler-file", scheduler_file,
+                             "a scheduler file with an \"address\" such as tcp://10.0.0.1:8786")
+        return address
+    address = os.environ.get(SCHEDULER_ENV, "").strip()
+    if jobs is None and address:
+        if "://" not in address:
+            raise SceneError(SCHEDULER_ENV, address, "a Dask scheduler address such as tcp://127.0.0.1:8786")
+        return address
+    return None
+
+
+def chunk_size(n_tasks: int, slots: int, cap: int, task_seconds: float | None = None) -> int:
+    """Tasks per Dask task: about four chunks per worker thread (load balance), at most
+    ``cap``; and, for tasks of ``task_seconds`` each, at least enough that the per-task
+    overhead stays below :data:`OVERHEAD_SHARE` of a chunk's work."""
+    size = max(1, min(cap, -(-n_tasks // (4 * max(1, slots)))))
+    if task_seconds and task_seconds > 0:
+        need = math.ceil(DASK_TASK_OVERHEAD_S / (OVERHEAD_SHARE * task_seconds) - 1e-9)
+        size = max(size, min(need, n_tasks))
+    return size
+
+
 class Executor:
     """Runs ``fn`` over task records; see the module doc.
 
@@ -64,8 +124,13 @@ class Executor:
     process); ``scheduler`` a Dask scheduler address (``tcp://HOST:PORT``),
     which takes precedence over ``jobs``; ``warm`` a picklable top-level
     callable run once per worker process before its first task; ``chunk`` the
-    most tasks Dask sends as one (fewer round trips for many short runs).
+    most tasks Dask sends as one (fewer round trips for many short runs), raised for
+    runs of ``task_seconds`` each where the overhead would exceed :data:`OVERHEAD_SHARE`;
+    ``announce(line)`` is told the cluster's dashboard link once connected.
     """
+
+    task_seconds: float | None = None
+    announce: Callable[[str], None] | None = None
 
     def __init__(self, jobs: int | None = None, scheduler: str | None = None,
                  warm: Callable[[], None] | None = None, chunk: int = 16):
@@ -115,6 +180,9 @@ class Executor:
         from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         results = [None] * len(tasks)
+        # compile (or load) the kernels here first: the workers then load them from the
+        # disk cache (or inherit them when forked) instead of each compiling its own
+        _call_warm(self.warm)
         pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), initializer=_call_warm,
                                    initargs=(self.warm,))
         try:
@@ -147,13 +215,15 @@ class Executor:
             raise SceneError("--scheduler", self.scheduler,
                              f"the address of a running Dask scheduler ({exc})") from None
         futures = []
+        if self.announce is not None:
+            self.announce(f"Dask cluster at {self.scheduler}: dashboard {_dashboard(client)}")
         try:
             if self.warm is not None:
                 _register(client, _WarmPlugin(self.warm))
             # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
             # scheduling and transfer, which a chunk pays once for all its runs
             slots = max(1, sum(client.nthreads().values()))
-            size = max(1, min(self.chunk, -(-len(tasks) // (4 * slots))))
+            size = chunk_size(len(tasks), slots, self.chunk, self.task_seconds)
             chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
             futures = client.map(partial(_apply_chunk, fn), chunks, pure=False)
             index = {f.key: i for i, f in enumerate(futures)}
@@ -171,6 +241,14 @@ class Executor:
             raise
         finally:
             client.close()
+
+
+def _dashboard(client) -> str:
+    """The link to the cluster's dashboard, or why there is none."""
+    try:
+        return client.dashboard_link or "not served by this scheduler"
+    except Exception:   # noqa: BLE001 - no dashboard service: the scheduler says nothing more
+        return "not served by this scheduler"
 
 
 def _register(client, plugin):

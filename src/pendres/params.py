@@ -12,12 +12,10 @@ import math
 from dataclasses import dataclass, field, fields
 
 from . import limits as L
-from .coefficients import SETS as _COEFFICIENT_SETS
 from .errors import MISSING_SECTION, SceneError
 
 SERIES = ("z", "zdot", "phi", "phidot")
 EXTREMA_SERIES = ("z", "phi")
-COEFFICIENT_SETS = tuple(_COEFFICIENT_SETS)  # the names of pendres.coefficients.SETS
 METHODS = ("dop853", "dopri5")
 
 #: Sane ranges of the solver tolerances (inclusive).
@@ -103,11 +101,24 @@ class Params:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     def attrs(self) -> dict[str, float]:
-        """Every parameter, detunings included (for output-file attributes)."""
+        """Every parameter, detunings included (for output-file attributes), as the scene
+        said them: the detunings are the shortest decimals that give px and p2 (a scene's
+        ``sigma1: -0.005`` is stored as -0.005, not px - 1 = -0.0050000000000000044)."""
         d = self.as_dict()
-        d["sigma1"] = self.sigma1
-        d["sigma2"] = self.sigma2
+        d["sigma1"] = _shortest_offset(self.px, 1.0)
+        d["sigma2"] = _shortest_offset(self.p2, self.w)
         return d
+
+
+def _shortest_offset(total: float, base: float) -> float:
+    """The shortest decimal d with ``base + d == total`` in floating point: the offset a
+    scene gave when it set ``total`` through it (eq. (35): px = 1 + sigma1, p2 = w + sigma2)."""
+    raw = total - base
+    for digits in range(1, 18):
+        d = float(f"{raw:.{digits}g}")
+        if base + d == total:
+            return d
+    return raw
 
 
 @dataclass(frozen=True)
@@ -232,7 +243,7 @@ class Scene:
     time: TimeGrid | None = None
     solver: SolverOptions = field(default_factory=SolverOptions)
     coefficients: str = "derived"
-    model: str = "primary"      # the slow-flow model (pendres.models.MODELS)
+    model: str = "primary"      # the slow-flow model (pendres.models.MODELS; checked by config)
     outputs: Outputs = field(default_factory=Outputs)
     sweep: "Axis | None" = None
     family: "tuple[str, tuple[float, ...]] | None" = None
@@ -241,8 +252,6 @@ class Scene:
     path: str | None = None
 
     def __post_init__(self):
-        _check("coefficients", self.coefficients, self.coefficients in COEFFICIENT_SETS,
-               "one of " + ", ".join(COEFFICIENT_SETS))
         if self.map is not None:
             x, y = self.map
             _check("map.y.num", y.num, x.num * y.num <= L.MAX_MAP_POINTS,
@@ -254,8 +263,6 @@ class Scene:
                    f"at most {L.MAX_FAMILY} values")
             for v in values:
                 _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
-        from .models import get as _model
-        _model(self.model)      # an unknown name: SceneError naming the key "model"
 
     def require_time(self, command: str) -> "TimeGrid":
         """The time section, which ``command`` needs (the one check of its presence)."""

@@ -12,7 +12,9 @@ from ..errors import SceneError
 
 
 def options(f):
-    """Options --verify, --verify-num, --ode-sweep, --rate, --jump-tol, --jobs, --scheduler of `sweep`."""
+    """Options --verify, --verify-num, --ode-sweep, --rate, --jump-tol, --jobs, --scheduler(-file) of `sweep`."""
+    from .common import executor_options
+    f = executor_options(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
@@ -28,18 +30,15 @@ def options(f):
         click.option("--jump-tol", "jump_tol", default=None, metavar="D",
                      help="Flag a jump of --ode-sweep whose quasi-static estimate moves more than D "
                           "from the R/2 run (default 1e-4)."),
-        click.option("--jobs", "jobs", default=None, metavar="N",
-                     help="Local worker processes of --verify (default: the machine's cores; 1: serial)."),
-        click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
-                     help="Run the --verify runs on this Dask scheduler."),
     ]):
         f = opt(f)
     return f
 
 
-def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, jump_tol=None) -> dict:
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=None,
+          jump_tol=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
-    from .verify import _number
+    from .common import number as _number
     from ..ode_sweep import DEFAULT_JUMP_TOL, DEFAULT_RATE
     return {"verify": bool(verify),
             "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
@@ -48,7 +47,7 @@ def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, jump_tol=None) -
             "jump_tol": _number("--jump-tol", jump_tol, float, lambda v: v > 0, "a number > 0")
             or DEFAULT_JUMP_TOL,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
-            "scheduler": scheduler}
+            "scheduler": scheduler, "scheduler_file": scheduler_file}
 
 
 def check_axis(opts: dict, axis, family) -> None:
@@ -74,11 +73,10 @@ def run(sc, result, opts: dict, quiet: bool):
     from .. import verify as vf
     verification = ode = None
     if opts["verify"]:
-        from ..executor import Executor
-        from .verify import _progress
-        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"],
-                            warm=partial(vf.warm, sc.params, sc.solver.method))
-        with _progress(quiet) as progress:
+        from .common import make_executor, runs_progress
+        executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
+                                 warm=partial(vf.warm, sc.params, sc.solver.method))
+        with runs_progress(quiet) as progress:
             verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),
                                            executor, progress=progress)
     if opts["ode_sweep"]:

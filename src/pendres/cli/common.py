@@ -12,17 +12,9 @@ from pathlib import Path
 import click
 
 from ..errors import PendresError, SceneError
+from ..exitcodes import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT  # noqa: F401
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
-
-#: Exit code of a failing verdict (``verify``: a state not confirmed; ``batch``: some runs failed).
-EXIT_VERDICT = 1
-#: Exit code of bad input (usage, scene keys, options, output paths): nothing was computed.
-EXIT_USAGE = 2
-#: Exit code of a run that stopped before time.end (what was computed is still written).
-EXIT_INCOMPLETE = 3
-#: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
-EXIT_INTERRUPTED = 130
 
 
 class OneLineUsage:
@@ -78,10 +70,13 @@ def set_option(f):
         help="Override a scene key, e.g. --set params.c2=0.004 (repeatable).")(f)
 
 
-def output_option(required: bool = False, help_text: str = "Write the result to this HDF5 file."):
+def output_option(required: bool = False, help_text: str | None = None):
+    """``-o/--output FILE``: the one HDF5 output, with one meaning everywhere (``help_text``,
+    what a command puts in it, is kept for the reader of the code only)."""
     def deco(f):
         return click.option("-o", "--output", "output", type=click.Path(dir_okay=False),
-                            required=required, help=help_text)(f)
+                            required=required, help="Write the result to this HDF5 file (the layout: "
+                            "the command's section of the README; may be templated from the scene).")(f)
     return deco
 
 
@@ -96,7 +91,92 @@ def format_option(f):
 
 
 def quiet_option(f):
-    return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
+    return click.option("-q", "--quiet", is_flag=True, callback=_quiet,
+                        help="No progress output and no numerical warnings.")(f)
+
+
+def _quiet(ctx, param, value):
+    """-q silences RuntimeWarnings (numpy's floating-point ones: a NaN where no state exists
+    is an answer, not news), in this process and in the pool workers forked from it."""
+    if value:
+        import warnings
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+    return value
+
+
+def number(key: str, text, kind, ok, expected: str):
+    """Parse an option value given as text; bad input is one line naming the option (exit 2)."""
+    if text is None:
+        return None
+    import math
+    try:
+        value = kind(text)
+    except ValueError:
+        raise SceneError(key, text, expected) from None
+    if kind is float and not math.isfinite(value) or not ok(value):
+        raise SceneError(key, text, expected)
+    return value
+
+
+def executor_options(f):
+    """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``: where the
+    independent runs of a command go (local processes or a Dask cluster; see
+    :func:`make_executor`). The same three options, with the same meaning, everywhere."""
+    f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
+                     type=click.Path(dir_okay=False),
+                     help="Send the runs to the Dask scheduler named in this file (written by "
+                          "dask scheduler --scheduler-file FILE).")(f)
+    f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
+                     help="Send the runs to this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
+                          "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
+    f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
+                     help="Local worker processes for the independent runs (full-ODE runs, batch "
+                          "points); default: the cores available, 1: in this process.")(f)
+    return f
+
+
+def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_seconds=None, **kwargs):
+    """The :class:`pendres.executor.Executor` the options of :func:`executor_options` ask
+    for; it prints the Dask dashboard's link on stderr when it connects (not with -q)."""
+    from ..executor import Executor, scheduler_address
+    jobs = number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
+    address = scheduler_address(scheduler, scheduler_file, jobs)
+    ex = Executor(jobs=jobs, scheduler=address, warm=warm, **kwargs)
+    ex.task_seconds = task_seconds
+    if not quiet:
+        ex.announce = lambda line: click.echo(line, err=True)
+    return ex
+
+
+@contextlib.contextmanager
+def runs_progress(quiet: bool, label: str = "verify: full-ODE runs"):
+    """``progress(done, total)`` drawing a bar on stderr when it is a terminal (the
+    bar opens at the first report, when the number of runs is known)."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    state = {"bar": None, "n": 0}
+
+    def progress(done, total):
+        if state["bar"] is None:
+            state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
+            state["bar"].__enter__()
+        state["bar"].update(done - state["n"])
+        state["n"] = done
+
+    try:
+        yield progress
+    finally:
+        if state["bar"] is not None:
+            state["bar"].__exit__(None, None, None)
+
+
+def plot_title(scene, overrides=(), what: str | None = None) -> str:
+    """A figure's title: the scene file, every ``--set`` override (two figures of different
+    parameters never look the same) and the coefficient set; ``what`` first when given."""
+    head = f"{what}: " if what else ""
+    sets = "".join(f", {o}" for o in overrides or ())
+    return f"{head}{scene.path or 'scene'}{sets} ({scene.coefficients} coefficients)"
 
 
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
@@ -159,13 +239,13 @@ def max_output_option(f):
         help="Refuse a run whose estimated output (file or memory) is larger than this.")(f)
 
 
-def check_output_size(scene, command: str, output, max_gb: float, key: str, value) -> None:
+def check_output_size(scene, command: str, output, max_gb: float, key: str, value, **estimate) -> None:
     """Refuse, before any work, a run whose output (``limits.estimate_output_bytes``) exceeds
     ``max_gb`` gigabytes, or, with ``-o``, the free space of the target's file system.
     ``key`` and ``value`` name the scene key or option that sets the size (e.g.
     ``time.samples``, 1e12)."""
     from ..limits import estimate_output_bytes
-    est = estimate_output_bytes(scene, command)
+    est = estimate_output_bytes(scene, command, **estimate)
     if est > max_gb * 1e9:
         raise SceneError(key, value,
                          f"an output of at most --max-output-gb = {max_gb:g} GB "
@@ -186,6 +266,10 @@ def time_size_key(scene) -> tuple[str, object]:
     return ("time.samples", t.samples) if t.samples is not None else ("time.dt", t.dt)
 
 
+def _say(line: str) -> None:
+    click.echo(line, err=True)
+
+
 def guarded(f):
     """Run a command with the signal handlers of :mod:`pendres.interrupt` installed; turn
     library errors into one line on stderr and exit code 2 (no traceback), and a signal
@@ -193,7 +277,9 @@ def guarded(f):
 
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
-        from .. import interrupt
+        from .. import interrupt, jit
+        # the one line before numba compiles a kernel that is not in its cache (not under -q)
+        jit.set_notifier(None if kwargs.get("quiet") else _say)
         try:
             with interrupt.handled():
                 try:
@@ -233,6 +319,25 @@ def load(scene: str, overrides, warn_resonances: bool = False):
         for line in warning_lines(sc.params, sc.model):
             click.echo(line, err=True)
     return sc
+
+
+#: What each model figure (``Model.figures``) draws, for the refusal where a model has none.
+FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of (44)-(47))",
+               "energy": "energy-balance figure (the per-mode balance of (44)-(47))"}
+
+
+def model_figure(scene, name: str, key: str, path):
+    """The scene's model's figure ``name`` when ``path`` asks for one (None when not asked);
+    refuses in one line, before any work, where the model has none."""
+    if path is None:
+        return None
+    from ..models import get
+    model = get(scene.model)
+    draw = model.figure(name)
+    if draw is None:
+        raise SceneError(key, path, f"no {key} for model {model.name}: it has no "
+                                    f"{FIGURE_TEXT.get(name, name + ' figure')}")
+    return draw
 
 
 @contextlib.contextmanager
