@@ -101,7 +101,7 @@ def test_sweep_ode_sweep_reports_jumps_next_to_folds(tmp_path):
     assert r.exit_code == 0, r.output
     assert "ode sweep: sigma2 -0.008 -> 0 -> -0.008 at rate 4e-07 and 2e-07" in r.output
     assert r.output.count("nearest refined fold") == 2
-    assert r.output.count("quasi-static estimate") == 2
+    assert r.output.count("); quasi-static estimate") == 2      # one per jump
     with h5py.File(out, "r") as f:
         assert f["ode_sweep/jump_direction"][()].tolist() == [0, 1] or \
             sorted(f["ode_sweep/jump_direction"][()].tolist()) == [0, 1]
