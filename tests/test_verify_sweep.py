@@ -69,20 +69,24 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
     out, fig = tmp_path / "s.h5", tmp_path / "s.png"
     r = run(FIG5, *PHI_SET, *SWEEP, "--verify", "--verify-num", "3", "--jobs", "1",
             "--format", "json", "-o", str(out), "--plot", str(fig))
-    assert r.exit_code == 0, r.output
+    # the upper state at -0.004 moved (5 %) inside the validity range: exit 1, as verify
+    assert r.exit_code == 1, r.output
     d = json.loads(r.output)
+    assert d["verify"]["ok"] is False and d["verify"]["counting"]["moved"] == 1
     assert d["parameter"] == "sigma2" and len(d["points"]) == 41        # the sweep's record is kept
     v = d["verify"]
     assert v["tol"] == 0.02 and [len(p["runs"]) for p in v["points"]] == [1, 2, 1]
     run0 = v["points"][1]["runs"][0]
-    assert set(run0) >= {"branch", "a1", "a2", "verdict", "error", "initial", "measured"}
-    assert run0["measured"]["class"] == "steady"
+    assert set(run0) >= {"branch", "a1", "a2", "verdict", "error", "error_unc", "initial", "measured"}
+    assert run0["measured"]["class"] == "steady" and run0["measured"]["a2_unc"] > 0
     with h5py.File(out, "r") as f:
         assert f["verify/verdict"].shape == (3, 2)
         assert f["verify/verdict"][0, 1] == -1 and f["verify/branch"][0, 1] == -1     # padding
         assert f["verify/verified_sigma2"][()].tolist() == [p["value"] for p in v["points"]]
         assert f["verify/measured_class"][1, 0] == CLASSES.index("steady")
-        assert f.attrs["verify_tol"] == 0.02
+        assert f.attrs["verify_tol"] == 0.02 and f.attrs["verify_ok"] == 0
+        assert f.attrs["verify_count_moved"] == 1 and f.attrs["verify_count_confirmed"] == 3
+        assert f["verify/measured_a2_unc"][1, 0] == pytest.approx(run0["measured"]["a2_unc"])
         assert int(f["requested"][()].sum()) == 41       # the requested values, + refinement's
     ds = xr.open_dataset(out, engine="h5netcdf", group="verify")
     assert ds["verdict"].dims == ("verified_sigma2", "start")
@@ -93,10 +97,11 @@ def test_sweep_verify_json_hdf5_and_plot(tmp_path):
 def test_sweep_ode_sweep_reports_jumps_next_to_folds(tmp_path):
     out = tmp_path / "o.h5"
     r = run(FIG5, *PHI_ONLY, "--from", "-0.008", "--to", "0", "--num", "201", "--ode-sweep",
-            "--rate", "2e-7", "-o", str(out))
+            "--rate", "4e-7", "-o", str(out))
     assert r.exit_code == 0, r.output
-    assert "ode sweep: sigma2 -0.008 -> 0 -> -0.008 at rate 2e-07" in r.output
+    assert "ode sweep: sigma2 -0.008 -> 0 -> -0.008 at rate 4e-07 and 2e-07" in r.output
     assert r.output.count("nearest refined fold") == 2
+    assert r.output.count("); quasi-static estimate") == 2      # one per jump
     with h5py.File(out, "r") as f:
         assert f["ode_sweep/jump_direction"][()].tolist() == [0, 1] or \
             sorted(f["ode_sweep/jump_direction"][()].tolist()) == [0, 1]
@@ -104,7 +109,13 @@ def test_sweep_ode_sweep_reports_jumps_next_to_folds(tmp_path):
         assert np.all(np.abs(dist) < 1.5e-3)
         n = f["ode_sweep/up_a2"].shape[0]
         assert n > 100 and f["ode_sweep/down_a2"].shape[0] == n
-        assert f.attrs["ode_sweep_rate"] == 2e-7 and f.attrs["ode_sweep_status"] == 0
+        assert f.attrs["ode_sweep_rate"] == 4e-7 and f.attrs["ode_sweep_status"] == 0
+        assert f.attrs["ode_sweep_rate_half"] == 2e-7 and f.attrs["ode_sweep_jump_tol"] == 1e-4
+        q, half = f["ode_sweep/jump_quasi_static"][()], f["ode_sweep/jump_sigma2_half"][()]
+        jump = f["ode_sweep/jump_sigma2"][()]
+        c = 2 ** (2 / 3) - 1
+        np.testing.assert_allclose(q, half + (half - jump) / c, rtol=1e-12)
+        assert int(f["ode_sweep/jump_flagged"][()].sum()) == f.attrs["ode_sweep_flagged"]
 
 
 @pytest.mark.parametrize("args, key", [
@@ -121,3 +132,30 @@ def test_bad_check_options_are_one_line_exit_2(args, key):
     assert r.exit_code == 2, r.output
     lines = r.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"Error: {key}: got "), r.output
+
+
+@pytest.mark.slow
+def test_sweep_verify_judges_the_cycles_of_its_cycle_branches():
+    # Fig. 5 between its Hopf points: at sigma2 = 0.005 the only stable motion of the slow
+    # flow is the limit cycle born at the Hopf point near 0.003; the sweep's cycle branch
+    # gives the same orbit as the point's own search (steady --cycles), and the full
+    # equations started on it are judged on its period and ranges
+    from pendres.cycles.point import at_point
+    sc = load_scene(FIG5, ())
+    s = sweeps.sweep_scene(sc, Axis("sigma2", 0.0, 0.008, 41), cycles=True)
+    assert s.cycles
+    res = vf.verify_sweep(s, sc, [0.005])
+    assert res.runs == ([],) and len(res.cycle_runs) == 1 and len(res.cycle_runs[0]) == 1
+    c = res.cycle_runs[0][0]
+    point = at_point(load_scene(FIG5, ("params.sigma2=0.005",)))
+    stable = [o for o in point.orbits if o.stable]
+    assert len(stable) == 1
+    assert c["period"] == pytest.approx(stable[0].period, rel=1e-6)
+    m = c["measured"]
+    assert m.kind == "modulated", m.reason
+    err, unc = vf.cycle_error(c, m)
+    assert (c["error"], c["error_unc"]) == (pytest.approx(err), pytest.approx(unc))
+    assert c["verdict"] == vf.decide(err, unc, res.tol)
+    assert res.counts[c["verdict"]] == 1 and res.ok == (c["verdict"] == "confirmed")
+    rec = res.record()
+    assert rec["points"][0]["cycles"][0]["measured"]["period_unc"] > 0

@@ -78,3 +78,5 @@ def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title):
         from ..plots.verify import plot_validity_map
         plot_validity_map(result, plot, title=title)
     common.echo_result(result, sc, fmt)
+    from .verify import exit_on_verdict
+    exit_on_verdict(result)

@@ -8,8 +8,16 @@ from . import common as options
 from ..errors import SceneError
 from ..exitcodes import EXIT_VERDICT
 
-#: Exit code when a stable state inside the validity range is not confirmed (the verdict code).
+#: Exit code when a stable prediction inside the validity range is not confirmed (the verdict code).
 EXIT_NOT_CONFIRMED = EXIT_VERDICT
+
+
+def exit_on_verdict(result) -> None:
+    """The one exit rule of verify, sweep --verify and map --verify: exit code 1 when
+    the result is not ``ok`` (a stable prediction inside the validity range is not
+    confirmed, :func:`pendres.verify.passed`)."""
+    if getattr(result, "ok", True) is False:
+        raise SystemExit(EXIT_NOT_CONFIRMED)
 
 
 #: Kept for the modules that imported them from here.
@@ -24,6 +32,8 @@ _progress = options.runs_progress
 @click.option("--tol", "tol", default="0.02", show_default=True, metavar="T",
               help="Relative amplitude error up to which a state is confirmed.")
 @click.option("--all-roots", "all_roots", is_flag=True, help="Also start the unstable states.")
+@click.option("--no-cycles", "no_cycles", is_flag=True,
+              help="Do not look for the slow flow's stable cycles (modulated responses) nor judge them.")
 @click.option("--seed", "seed", default="0", show_default=True, metavar="S",
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
@@ -36,14 +46,15 @@ _progress = options.runs_progress
 @options.quiet_option
 @options.max_output_option
 @options.guarded
-def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, scheduler_file, overrides,
-            output, plot, fmt, quiet, max_output_gb):
-    """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
+def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, scheduler, scheduler_file,
+            overrides, output, plot, fmt, quiet, max_output_gb):
+    """Start every stable steady state and cycle of SCENE's slow flow in the full equations (13)-(14).
 
-    Each run is integrated until it settles and classified; the verdict is
-    confirmed (within --tol), moved, modulated, escaped or unsettled. Rest and
-    --starts random states look for attractors the slow flow does not have.
-    Exit code 0 when every stable state inside the validity range is
+    Each run is integrated until it settles, classified and measured (with
+    uncertainties); the verdict is confirmed (within --tol beyond the
+    uncertainty), moved, undecided, steady, modulated, escaped or unsettled.
+    Rest and --starts random states look for attractors the slow flow does not
+    have. Exit code 0 when every stable prediction inside the validity range is
     confirmed, 1 otherwise.
     """
     n_starts = _number("--starts", starts, int, lambda v: v >= 0, "a whole number >= 0")
@@ -61,7 +72,8 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, schedul
     executor = options.make_executor(jobs, scheduler, scheduler_file, quiet,
                                      warm=partial(vf.warm, sc.params, sc.solver.method))
     with _progress(quiet) as progress:
-        result = vf.verify_scene(sc, starts=n_starts, tol=tol_v, all_roots=all_roots, seed=seed_v,
+        result = vf.verify_scene(sc, with_cycles=not no_cycles, starts=n_starts, tol=tol_v,
+                                 all_roots=all_roots, seed=seed_v,
                                  settle=Settle(t_max=cap), executor=executor,
                                  progress=progress)
     if output:
@@ -71,8 +83,7 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, schedul
         envelopes(result, plot, title=options.plot_title(sc, overrides, "full equations vs slow flow"),
                   cycles=_slow_cycles(sc, result))
     options.echo_result(result, sc, fmt, indent=1)
-    if not result.ok:
-        raise SystemExit(EXIT_NOT_CONFIRMED)
+    exit_on_verdict(result)
 
 
 def _slow_cycles(sc, result):
