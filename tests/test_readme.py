@@ -23,8 +23,8 @@ at 11 requested values (the refined grid still finds every fold and Hopf point),
 time spans, small maps, one local worker. The commands stay what the README says: the
 options, scenes and overrides given there are all kept.
 
-What passes: exit code 0 (``verify`` may also exit 1, its verdict "a state not
-confirmed"), and every file the command names (``-o``, ``--plot``, ``--energy-plot``,
+What passes: exit code 0 (``verify``, ``sweep --verify`` and ``map --verify`` may also
+exit 1, their verdict "a stable prediction not confirmed"), and every file the command names (``-o``, ``--plot``, ``--energy-plot``,
 ``--collect``) exists and is not empty.
 """
 
@@ -222,12 +222,18 @@ def run(doc: Documented, cwd: Path):
                                     else ""), named_outputs(args)
 
 
+def _judges(text: str) -> bool:
+    """verify, and sweep/map with --verify, exit 1 for their verdict (README shell contract)."""
+    return text.startswith("pendres verify") or (
+        text.startswith(("pendres sweep", "pendres map")) and " --verify" in text)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("doc", [c for c in DISTINCT if c.text not in NOT_RUN],
                          ids=lambda c: c.where)
 def test_documented_command_runs(doc, workdir):
     code, output, outputs = run(doc, workdir)
-    allowed = (0, 1) if doc.text.startswith("pendres verify") else (0,)
+    allowed = (0, 1) if _judges(doc.text) else (0,)
     assert code in allowed, f"{doc.where}: {doc.text}\nexit {code}\n{output[-2000:]}"
     for name in outputs:
         p = workdir / name
