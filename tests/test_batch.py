@@ -300,3 +300,69 @@ output: "{coefficients}_c2={params.c2}.h5"
                 n, n_stable = reference_counts({"coefficients": name, "params.c2": c2})
                 at = {"coefficients": name.encode(), "c2": c2}
                 assert ds["n_states"].sel(at).item() == n and ds["n_stable"].sel(at).item() == n_stable
+
+
+# ------------------------------------------------------------------ resume keyed on the point
+def _cube(path):
+    """Every variable of a collection, with its coordinates (the reference for a resume)."""
+    from pendres import io_hdf5
+    d = io_hdf5.read(path)
+    return {k: np.asarray(v).tolist() for k, v in d.items() if k != "attrs"}
+
+
+def test_resume_of_a_reordered_grid_equals_a_redo(tmp_path):
+    """A skipped point takes its labels from the manifest, never from its old record: the
+    grid [0.002, 0.016] run once, then reordered, resumed and collected, equals the
+    reordered grid recomputed with --redo (n_states [1, 3] over c2 [0.016, 0.002])."""
+    body = "command: steady\noptions: [--all-roots]\ngrid:\n  params.c2: {}\noutput: 'c2={{params.c2}}.h5'\n"
+    first = write_manifest(tmp_path, body.format("[0.002, 0.016]"), "a.yaml")
+    again = write_manifest(tmp_path, body.format("[0.016, 0.002]"), "b.yaml")
+    out = tmp_path / "out"
+    assert run_batch(first, "--folder", out, "-j", 1, "-q", "--collect", tmp_path / "a.h5").exit_code == 0
+    r = run_batch(again, "--folder", out, "-j", 1, "-q", "--collect", tmp_path / "b.h5", "--format", "json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["counts"] == {"done": 0, "skipped": 2, "failed": 0}
+    assert run_batch(again, "--folder", tmp_path / "redo", "-j", 1, "-q", "--redo",
+                     "--collect", tmp_path / "c.h5").exit_code == 0
+    resumed, redone = _cube(tmp_path / "b.h5"), _cube(tmp_path / "c.h5")
+    assert resumed == redone
+    assert resumed["c2"] == [0.016, 0.002]
+    assert resumed["n_states"] == [reference_counts({"params.c2": c})[0] for c in (0.016, 0.002)]
+
+
+def test_resume_keys_on_resolved_paths_and_content(tmp_path, monkeypatch):
+    """`out`, `./out`, an absolute path and a run from another folder resume the same points;
+    a changed scene text (same path) or a changed override redoes them."""
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(FIG6.read_text())
+    m = tmp_path / "m.yaml"
+    m.write_text("scene: scene.yaml\ncommand: steady\ngrid:\n  params.c2: [0.002, 0.016]\n"
+                 "output: 'c2={params.c2}.h5'\n")
+    monkeypatch.chdir(tmp_path)
+
+    def counts(*args, manifest="m.yaml"):
+        r = run_batch(manifest, *args, "-j", 1, "-q", "--format", "json")
+        assert r.exit_code == 0, r.output
+        return json.loads(r.stdout)["counts"]
+
+    assert counts("--folder", "out") == {"done": 2, "skipped": 0, "failed": 0}
+    assert counts("--folder", "./out")["skipped"] == 2
+    assert counts("--folder", str(tmp_path / "out") + "/")["skipped"] == 2
+    sub = tmp_path / "elsewhere"
+    sub.mkdir()
+    monkeypatch.chdir(sub)
+    assert counts("--folder", "../out", manifest="../m.yaml")["skipped"] == 2
+    scene.write_text(FIG6.read_text() + "\n# the same scene, another text\n")
+    assert counts("--folder", "../out", manifest="../m.yaml") == {"done": 2, "skipped": 0, "failed": 0}
+
+
+@pytest.mark.parametrize("record", ["[]", "3", '"done"', "null", '{"status": "done"}',
+                                    '{"status": "done", "key": 1, "results": []}', "[" * 100000])
+def test_a_record_that_is_not_a_record_is_redone(tmp_path, record):
+    m = write_manifest(tmp_path, "command: steady\ngrid:\n  params.c2: [0.002]\noutput: 'c2={params.c2}.h5'\n")
+    out = tmp_path / "out"
+    assert run_batch(m, "--folder", out, "-j", 1, "-q").exit_code == 0
+    (out / "c2=0.002.h5.json").write_text(record)
+    r = run_batch(m, "--folder", out, "-j", 1, "-q", "--format", "json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["counts"] == {"done": 1, "skipped": 0, "failed": 0}

@@ -43,7 +43,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .cli.common import EXIT_VERDICT
+from .config import finite
 from .errors import SceneError
+from .limits import MAX_BATCH_POINTS
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.
 COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "curves", "verify")
@@ -75,6 +77,7 @@ class Manifest:
     folder: Path
     source: str = ""
     path: str | None = None
+    scene_text: str = ""
 
 
 @dataclass
@@ -86,6 +89,7 @@ class Task:
     args: list[str]
     overrides: dict
     output: str | None
+    key: dict | None = None     # what the result depends on (point_key)
     message: str = ""           # set when the point is refused before running
 
 
@@ -108,22 +112,34 @@ def _axis_values(key: str, spec) -> tuple:
             raise SceneError(where, spec, "a list of values or a mapping with exactly from, to, num")
         a, b, n = spec["from"], spec["to"], spec["num"]
         for k, v in (("from", a), ("to", b)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not finite(v):
                 raise SceneError(f"{where}.{k}", v, "a finite number")
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise SceneError(f"{where}.num", n, "an integer >= 1")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_BATCH_POINTS:
+            raise SceneError(f"{where}.num", n, f"an integer in [1, {MAX_BATCH_POINTS}] "
+                             "(limits.MAX_BATCH_POINTS)")
         import numpy as np
         return tuple(np.linspace(float(a), float(b), n).tolist())
     raise SceneError(where, spec, "a list of values or {from, to, num}")
 
 
+def _too_many(count: int, key: str, value) -> None:
+    if count > MAX_BATCH_POINTS:
+        raise SceneError(key, value, f"at most {MAX_BATCH_POINTS} points (limits.MAX_BATCH_POINTS; "
+                         f"this one has {count})")
+
+
 def parse_manifest(text: str, path: str | None = None, folder: str | None = None) -> Manifest:
-    """Validate a manifest given as YAML text (``folder`` overrides the manifest's)."""
-    from .config import yaml_load
+    """Validate a manifest given as YAML text (``folder`` overrides the manifest's).
+
+    Its scene gets every check a scene file gets (:func:`pendres.config.read_text`: a
+    regular UTF-8 file of bounded size; a YAML mapping of the scene vocabulary); the
+    number of points is bounded (``limits.MAX_BATCH_POINTS``) before a grid is expanded.
+    """
+    from .config import SCHEMA, _check_types, read_text, scene_mapping, yaml_load
     import yaml
     where = path or "manifest"
     try:
-        data = yaml_load(text)
+        data = yaml_load(text, where)
     except yaml.YAMLError as exc:
         raise SceneError(where, "(broken YAML)", f"valid YAML: {getattr(exc, 'problem', exc)}") from None
     if not isinstance(data, dict):
@@ -139,8 +155,8 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
     base = Path(path).parent if path else Path(".")
     scene = Path(data["scene"])
     scene = scene if scene.is_absolute() else base / scene
-    if not scene.is_file():
-        raise SceneError("scene", data["scene"], f"an existing scene file ({str(scene)!r} is not one)")
+    scene_text = read_text(scene, "scene")
+    _check_types(scene_mapping(scene_text, f"scene {data['scene']}"), SCHEMA)
     options = _strings(data.get("options"), "options")
     for opt in options:
         if opt.split("=", 1)[0] in RESERVED_OPTIONS:
@@ -154,12 +170,15 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
         if not isinstance(g, dict) or not g:
             raise SceneError("grid", g, "a mapping scene key -> list of values or {from, to, num}")
         grid = tuple((str(k), _axis_values(str(k), v)) for k, v in g.items())
+        _too_many(math.prod(len(v) for _, v in grid), "grid", "a grid of " + " x ".join(
+            str(len(v)) for _, v in grid) + " values")
         keys = [k for k, _ in grid]
         points = tuple(dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in grid)))
     else:
         pts = data["points"]
         if not isinstance(pts, list) or not pts or not all(isinstance(p, dict) for p in pts):
             raise SceneError("points", pts, "a non-empty list of mappings scene key -> value")
+        _too_many(len(pts), "points", f"a list of {len(pts)} points")
         grid, points = None, tuple({str(k): v for k, v in p.items()} for p in pts)
     out_folder = folder if folder is not None else data.get("folder", "batch-out")
     if not isinstance(out_folder, str) or not out_folder:
@@ -167,16 +186,13 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
     return Manifest(scene=scene, command=data["command"],
                     arguments=_strings(data.get("arguments"), "arguments"), options=options,
                     fixed=fixed, points=points, grid=grid, output=data["output"],
-                    folder=Path(out_folder), source=text, path=path)
+                    folder=Path(out_folder), source=text, path=path, scene_text=scene_text)
 
 
 def load_manifest(path, folder: str | None = None) -> Manifest:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        raise SceneError("MANIFEST", str(path), "an existing, readable manifest file") from None
-    return parse_manifest(text, str(path), folder)
+    """Read (as a scene file is read: :func:`pendres.config.read_text`) and validate a manifest."""
+    from .config import read_text
+    return parse_manifest(read_text(path, "MANIFEST", "manifest file"), str(path), folder)
 
 
 def override_text(key: str, value) -> str:
@@ -190,21 +206,44 @@ def override_text(key: str, value) -> str:
     return f"{key}={text}"
 
 
+def _escape(name: str) -> str:
+    """A rendered name as ``-o`` takes it literally: the command renders ``-o`` itself, so a
+    brace in a rendered name (``{{`` in the template, a brace in the folder) is doubled."""
+    return name.replace("{", "{{").replace("}", "}}")
+
+
+def point_key(manifest: Manifest, sets, output: str | None) -> dict:
+    """What a run's result depends on, independent of how paths were spelled or where the
+    batch was started from: the command, its arguments and options, the point's overrides,
+    the scene's text (by its digest) and the output's resolved path. A record is reused
+    only when its key equals the point's (:func:`completed_record`)."""
+    import hashlib
+    return {"command": manifest.command, "arguments": list(manifest.arguments),
+            "options": list(manifest.options), "set": list(sets),
+            "scene_sha256": hashlib.sha256(manifest.scene_text.encode("utf-8")).hexdigest(),
+            "output": str(Path(output).resolve()) if output else None}
+
+
 def tasks(manifest: Manifest) -> list[Task]:
     """One :class:`Task` per point, its output name rendered from its own scene.
 
     Raises SceneError for what would fail at every point (an unknown scene key
-    in the grid, a broken template); a value refused at one point makes that
-    point's task carry the message instead (it fails, the others run).
+    in the grid, a broken template) and for outputs that are not each a file of
+    their own inside the folder (two points on one file after the paths are
+    resolved, a name leading out of the folder, a name too long); a value
+    refused at one point makes that point's task carry the message instead (it
+    fails, the others run).
     """
-    from .config import apply_overrides, build_scene, yaml_load
+    from .config import apply_overrides, build_scene, scene_mapping
     from .errors import PendresError
+    from .files import name_problem
     from .templates import render
-    text = manifest.scene.read_text(encoding="utf-8")
-    raw = yaml_load(text) or {}
+    text = manifest.scene_text or manifest.scene.read_text(encoding="utf-8")
+    raw = scene_mapping(text, str(manifest.scene))
     keys = {k for p in manifest.points for k in p}
     # key errors are the same at every point: refuse the manifest
     apply_overrides(raw, list(manifest.fixed) + [override_text(k, 0) for k in sorted(keys)])
+    folder = manifest.folder.resolve()
     out = []
     seen = {}
     for i, point in enumerate(manifest.points):
@@ -212,7 +251,8 @@ def tasks(manifest: Manifest) -> list[Task]:
         args = [*manifest.arguments, str(manifest.scene), *manifest.options]
         for s in sets:
             args += ["--set", s]
-        task = Task(index=i, command=manifest.command, args=args, overrides=dict(point), output=None)
+        task = Task(index=i, command=manifest.command, args=args, overrides=dict(point), output=None,
+                    key=point_key(manifest, sets, None))
         try:
             scene = build_scene(apply_overrides(raw, sets), source=text, path=str(manifest.scene))
         except PendresError as exc:
@@ -220,17 +260,34 @@ def tasks(manifest: Manifest) -> list[Task]:
             out.append(task)
             continue
         name = render(manifest.output, scene, "output")
+        problem = name_problem(name)
+        if problem:
+            raise SceneError("output", manifest.output, problem, hint=f"point {i} gives {name!r}")
         task.output = str(manifest.folder / name)
-        if task.output in seen:
+        resolved = Path(task.output).resolve()
+        if folder not in resolved.parents:
+            raise SceneError("output", manifest.output, f"a name inside the folder {str(manifest.folder)!r} "
+                             f"(point {i} gives {task.output!r})")
+        if resolved in seen:
             raise SceneError("output", manifest.output, "a template that gives every point its own file "
-                             f"(points {seen[task.output]} and {i} both give {task.output!r})")
-        seen[task.output] = i
-        task.args += ["-o", task.output, "--format", "json", "-q"]
+                             f"(points {seen[resolved]} and {i} both give {str(resolved)!r})")
+        seen[resolved] = i
+        task.key = point_key(manifest, sets, task.output)
+        task.args += ["-o", _escape(task.output), "--format", "json", "-q"]
         if manifest.command == "verify" and not {"--jobs", "--scheduler"} & {
                 o.split("=", 1)[0] for o in manifest.options}:
             task.args += ["--jobs", "1"]  # the batch's workers are the parallelism
         out.append(task)
     return out
+
+
+def check_collect_target(collect, todo) -> None:
+    """Refuse a ``--collect`` file that is one of the batch's own outputs or records."""
+    target = Path(collect).resolve()
+    for t in todo:
+        if t.output and target in (Path(t.output).resolve(), Path(record_path(t.output)).resolve()):
+            raise SceneError("--collect", str(collect), "a file other than the batch's own outputs "
+                             f"and records (point {t.index} writes it)")
 
 
 def record_path(output: str) -> str:
@@ -246,22 +303,32 @@ def write_record(output: str, record: dict) -> None:
 
 
 def completed_record(task: Task) -> dict | None:
-    """The stored record of ``task`` when its output is there and complete, else None."""
+    """The stored record of ``task`` when its output is there and complete, else None.
+
+    The record must be a record of this very point (its ``key``, :func:`point_key`): a
+    record that is not a JSON object, of another point or of an older format is treated
+    as missing, and the point is redone. What is returned carries the task's own index,
+    overrides and output, never the stored ones (a reordered grid keeps its labels).
+    """
     if not task.output:
         return None
     try:
         with open(record_path(task.output), encoding="utf-8") as f:
             rec = json.load(f)
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return None
-    if rec.get("status") != DONE or rec.get("args") != task.args or not os.path.isfile(task.output):
+    if not isinstance(rec, dict) or rec.get("status") != DONE or rec.get("key") != task.key \
+            or not isinstance(rec.get("results", {}), dict) or not os.path.isfile(task.output):
         return None
     from . import io_hdf5
     try:
         complete = io_hdf5.read_attr(task.output, "complete", default=1)
-    except OSError:  # not an HDF5 file (replaced by something else): redo
+    except (OSError, ValueError):  # not an HDF5 file (replaced by something else): redo
         return None
-    return rec if complete not in (0, False) else None
+    if complete in (0, False):
+        return None
+    return {**rec, "index": task.index, "overrides": task.overrides, "output": task.output,
+            "args": task.args, "key": task.key}
 
 
 def _scalar(v):

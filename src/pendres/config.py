@@ -14,6 +14,7 @@ import difflib
 import math
 import os
 import re
+import sys
 from pathlib import Path
 
 import yaml
@@ -69,6 +70,8 @@ def _check_nodes(root, where: str) -> None:
             raise SceneError(path or where, Missing(f"collections nested more than "
                              f"{limits.MAX_YAML_DEPTH} levels deep"),
                              f"at most {limits.MAX_YAML_DEPTH} levels (a scene needs 3)")
+        if isinstance(node, yaml.ScalarNode):
+            _check_number_text(node, path or where)
         size[id(node)] = 0   # being visited: a recursive alias counts as nothing more
         stack.append((node, path, depth, True))
         if isinstance(node, yaml.MappingNode):
@@ -89,6 +92,27 @@ def _check_nodes(root, where: str) -> None:
                 stack.append((v, f"{path}[{i}]", depth + 1, False))
 
 
+#: Plain scalars YAML 1.1 reads as numbers that nobody writing a scene means as such:
+#: base-60 (``1:30`` is 90), hexadecimal, octal (``017`` is 15) and binary integers.
+_SURPRISING_NUMBER = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?::[0-5]?[0-9])+(?:\.[0-9_]*)?"
+                                r"|0x[0-9a-fA-F_]+|0o?[0-7_]+|0b[01_]+)$")
+
+
+def _same_in_octal(text: str) -> bool:
+    """``0``, ``00``, ``07``: octal and decimal readings agree, nothing to refuse."""
+    digits = text.lstrip("+-").replace("_", "")
+    return digits.isdigit() and int(digits, 8 if len(digits) > 1 and set(digits) <= set("01234567")
+                                    else 10) == int(digits)
+
+
+def _check_number_text(node, where: str) -> None:
+    """Refuse a plain scalar that YAML 1.1 turns into a number the text does not show."""
+    if not node.style and node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float") \
+            and _SURPRISING_NUMBER.match(node.value) and not _same_in_octal(node.value):
+        raise SceneError(where, node.value, "a decimal number (YAML 1.1 reads this text as a "
+                         "base-60, hexadecimal, octal or binary number; quote it if it is a string)")
+
+
 def yaml_load(text: str, where: str = "scene"):
     """Parse YAML text with the checks of :func:`_check_nodes` applied before construction."""
     loader = _Loader(text)
@@ -106,7 +130,11 @@ def yaml_load(text: str, where: str = "scene"):
         if node is None:
             return None
         _check_nodes(node, where)
-        return loader.construct_document(node)
+        try:
+            return loader.construct_document(node)
+        except ValueError as exc:   # an integer beyond Python's digit limit for int(str)
+            raise SceneError(where, Missing("a number too long to read"),
+                             f"a number of at most {sys.get_int_max_str_digits() or 4300} digits") from exc
     finally:
         loader.dispose()
 
@@ -147,6 +175,11 @@ def _unknown(key: str, choices) -> SceneError:
                       _did_you_mean(leaf, choices))
 
 
+def finite(value) -> bool:
+    """A finite number, also for integers too large for a float (``math.isfinite`` raises)."""
+    return abs(value) <= 1e300 if isinstance(value, int) else math.isfinite(value)
+
+
 def _check_types(data, schema, prefix: str = "") -> None:
     if not isinstance(data, dict):
         raise SceneError(prefix.rstrip(".") or "scene", data, SECTION)
@@ -160,7 +193,7 @@ def _check_types(data, schema, prefix: str = "") -> None:
         elif kind == NUMBER:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise SceneError(dotted, value, NUMBER)
-            if not math.isfinite(value):
+            if not finite(value):
                 raise SceneError(dotted, value, "a finite number")
         elif kind == INT:
             if isinstance(value, float) and value.is_integer():
@@ -213,7 +246,7 @@ def _family(d: dict) -> tuple[str, tuple[float, ...]]:
         raise SceneError(f"sweep.family.{name}", UNKNOWN,
                          "one of " + ", ".join(SWEEPABLE), _did_you_mean(name, SWEEPABLE))
     if not isinstance(values, list) or not values or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):
+            isinstance(v, (int, float)) and not isinstance(v, bool) and finite(v) for v in values):
         raise SceneError(f"sweep.family.{name}", values, "a non-empty list of finite numbers")
     return name, tuple(float(v) for v in values)
 
@@ -288,9 +321,9 @@ def apply_overrides(data: dict, overrides) -> dict:
     return data
 
 
-def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
-    """Scene from YAML text, with optional ``dotted.key=VALUE`` overrides."""
-    where = path or "scene"
+def scene_mapping(text: str, where: str = "scene") -> dict:
+    """The mapping a scene's YAML text holds (empty for an empty file); broken YAML or a
+    document that is not a mapping is a :class:`SceneError` naming ``where``."""
     try:
         data = yaml_load(text, where)
     except yaml.YAMLError as exc:
@@ -300,12 +333,19 @@ def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
         raise SceneError(where, "(broken YAML)", f"valid YAML: {problem}{at}") from None
     if data is not None and not isinstance(data, dict):
         raise SceneError(where, data, "a YAML mapping with sections such as params, time")
-    data = apply_overrides(data or {}, overrides)
+    return data or {}
+
+
+def parse_scene(text: str, overrides=(), path: str | None = None) -> Scene:
+    """Scene from YAML text, with optional ``dotted.key=VALUE`` overrides."""
+    data = apply_overrides(scene_mapping(text, path or "scene"), overrides)
     return build_scene(data, source=text, path=path)
 
 
-def load_scene(path, overrides=()) -> Scene:
-    """Read and validate a scene file (a regular file of at most ``limits.MAX_SCENE_BYTES``)."""
+def read_text(path, key: str = "SCENE", what: str = "scene file") -> str:
+    """The text of a scene-like file (scenes, batch manifests): a regular file (a FIFO or a
+    device is refused before it is opened) of at most ``limits.MAX_SCENE_BYTES``, UTF-8.
+    Anything else is a :class:`SceneError` on ``key``."""
     import stat
     p = Path(path)
     cap = limits.MAX_SCENE_BYTES
@@ -314,17 +354,23 @@ def load_scene(path, overrides=()) -> Scene:
         if stat.S_ISDIR(mode):
             raise IsADirectoryError
         if not stat.S_ISREG(mode):
-            raise SceneError("SCENE", str(path), "a regular file (not a device, pipe or socket)")
+            raise SceneError(key, str(path), "a regular file (not a device, pipe or socket)")
         with open(p, "rb") as fh:
             raw = fh.read(cap + 1)
         if len(raw) > cap:
-            raise SceneError("SCENE", str(path), f"a scene file of at most {cap} bytes "
+            raise SceneError(key, str(path), f"a {what} of at most {cap} bytes "
                              "(pendres.limits.MAX_SCENE_BYTES)")
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except FileNotFoundError:
-        raise SceneError("SCENE", str(path), "an existing scene file") from None
+        raise SceneError(key, str(path), f"an existing {what}") from None
     except IsADirectoryError:
-        raise SceneError("SCENE", str(path), "a file, not a directory") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SceneError("SCENE", str(path), f"a readable UTF-8 file ({exc.__class__.__name__})") from None
-    return parse_scene(text, overrides, path=str(path))
+        raise SceneError(key, str(path), "a file, not a directory") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        if isinstance(exc, SceneError):
+            raise
+        raise SceneError(key, str(path), f"a readable UTF-8 file ({exc.__class__.__name__})") from None
+
+
+def load_scene(path, overrides=()) -> Scene:
+    """Read and validate a scene file (:func:`read_text`)."""
+    return parse_scene(read_text(path), overrides, path=str(path))

@@ -122,3 +122,25 @@ def _umask_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+def name_problem(path) -> str | None:
+    """Why ``path`` cannot name an output file here, or None: a component longer than
+    ``limits.MAX_NAME_BYTES`` or a path longer than ``limits.MAX_PATH_BYTES`` (UTF-8 bytes),
+    a name that is not UTF-8 (HDF5 stores names and attributes as UTF-8) or holds a NUL.
+    Checked before any work, so that a run never fails only when it writes."""
+    from . import limits
+    text = os.fspath(path)
+    if "\0" in text:
+        return "a name without NUL characters"
+    try:
+        data = text.encode("utf-8")
+    except UnicodeEncodeError:
+        return "a UTF-8 file name"
+    if len(data) > limits.MAX_PATH_BYTES:
+        return f"a path of at most {limits.MAX_PATH_BYTES} bytes (this one has {len(data)})"
+    longest = max((len(part.encode("utf-8")) for part in Path(text).parts), default=0)
+    if longest > limits.MAX_NAME_BYTES:
+        return (f"file and folder names of at most {limits.MAX_NAME_BYTES} bytes "
+                f"(one has {longest})")
+    return None

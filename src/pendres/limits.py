@@ -89,6 +89,34 @@ def param_ok(name: str, value: float) -> bool:
     return not (name in SMALL_OR_ZERO and 0 < value < PARAM_MIN_NONZERO)
 
 
+# --------------------------------------------------------------------------- names, batches, workers
+
+#: Longest file name (one path component, UTF-8 bytes) an output may have: the file
+#: systems' 255 less room for the temporary name ``.NAME.PID.RANDOM.part`` written first.
+MAX_NAME_BYTES = 200
+
+#: Longest output path (UTF-8 bytes), under Linux's PATH_MAX of 4096.
+MAX_PATH_BYTES = 4000
+
+#: Most points of one batch (grid or list), checked before the grid is expanded.
+MAX_BATCH_POINTS = 100_000
+
+#: Most worker processes per core available (``--jobs``): beyond it processes only compete.
+MAX_JOBS_PER_CORE = 4
+
+#: Default of ``--wait-workers``: seconds a run on a Dask cluster waits while the cluster
+#: has no worker (at the start, or after every worker left) before it gives up.
+WAIT_WORKERS_S = 60.0
+
+#: Seconds to reach a Dask scheduler before an address is refused.
+CONNECT_S = 3.0
+
+def max_jobs() -> int:
+    """The largest ``--jobs`` accepted here: :data:`MAX_JOBS_PER_CORE` per available core."""
+    from .executor import default_jobs
+    return MAX_JOBS_PER_CORE * default_jobs()
+
+
 # --------------------------------------------------------------------------- output size
 
 #: Default of ``--max-output-gb``: the largest estimated output (file, or memory without

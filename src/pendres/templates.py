@@ -10,16 +10,23 @@ their files the same way. Fields are the scene's vocabulary:
 - ``{scene}``, the scene file's name without its suffix (``scene`` when the
   scene was not read from a file).
 
-An unknown field, a broken template or a bad format spec is a usage error
+A width or precision beyond the longest file name (``limits.MAX_NAME_BYTES``), an
+unknown field, a broken template or a bad format spec is a usage error
 (:class:`~pendres.errors.SceneError`, one line, exit code 2).
 """
 
 from __future__ import annotations
 
+import re
 import string
 from pathlib import Path
 
 from .errors import SceneError
+from .limits import MAX_NAME_BYTES
+
+#: The numbers in a format spec (width, precision): bounded before formatting, since
+#: ``{params.c2:>999999999}`` would build a gigabyte-long string.
+_SPEC_NUMBERS = re.compile(r"\d+")
 
 
 def fields(scene) -> dict:
@@ -61,6 +68,10 @@ def render(template: str | None, scene, key: str = "--output") -> str | None:
         if name not in values or conversion:
             raise SceneError(key, template, expected, hint=f"unknown field {{{name}}}"
                              if name not in values else "no !conversion allowed")
+        wide = _SPEC_NUMBERS.findall(spec or "")
+        if any(len(n) > 3 or int(n) > MAX_NAME_BYTES for n in wide):
+            raise SceneError(key, template, f"a format for {{{name}}} whose width and precision are at "
+                             f"most {MAX_NAME_BYTES} (the longest file name, limits.MAX_NAME_BYTES)")
         try:
             out.append(format(values[name], spec or ""))
         except ValueError as exc:

@@ -80,7 +80,7 @@ def run_task(task) -> dict:
     from .. import batch
     t0 = time.perf_counter()
     record = {"index": task.index, "overrides": task.overrides, "output": task.output,
-              "args": task.args}
+              "args": task.args, "key": task.key}
     if task.message:  # refused before running (a value of this point)
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
@@ -163,6 +163,8 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     except OSError as exc:
         raise SceneError("folder", str(m.folder), f"a folder that can be created ({exc.strerror})") from None
     todo = batch.tasks(m)
+    if collect:
+        batch.check_collect_target(collect, todo)
     for t in todo:
         if t.output:
             Path(t.output).parent.mkdir(parents=True, exist_ok=True)
@@ -193,6 +195,7 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     seconds = time.perf_counter() - t0
     for r in records:
         r.pop("args", None)
+        r.pop("key", None)
     if collect:
         batch.write_collection(collect, m, records, common.command_line())
     if not quiet:

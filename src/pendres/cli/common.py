@@ -103,6 +103,10 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:
         return
+    from ..files import name_problem
+    problem = name_problem(path)
+    if problem:
+        raise SceneError(key, path, problem)
     p = Path(path)
     if suffixes and p.suffix.lower() not in suffixes:
         raise SceneError(key, path, "a file name ending in " + ", ".join(suffixes))
