@@ -15,7 +15,24 @@ the records, never from a worker's state).
   registered as a worker plugin, so each Dask worker runs it once as well.
 
 ``progress(done, total)`` is called after each finished task (in the calling
-process). Ctrl-C cancels what has not started and re-raises KeyboardInterrupt.
+process). Ctrl-C, SIGTERM or SIGHUP cancels what has not started, ends the local
+workers (those busy with a task included: SIGTERM, then SIGKILL after
+:data:`STOP_GRACE_S`) and re-raises KeyboardInterrupt, so that a command exits
+within a second of the signal.
+
+Local workers die with their parent: each asks the kernel for SIGTERM when its
+parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``) and checks before every task that
+its parent is the one that started it, so that a batch killed with SIGKILL leaves
+no worker writing outputs behind it. Workers ignore SIGINT themselves (a Ctrl-C
+at a terminal reaches the whole process group; the parent decides) and die
+silently on SIGTERM.
+
+On Dask a run waits at most ``wait_workers`` seconds (``--wait-workers``, default
+``limits.WAIT_WORKERS_S``) while the cluster has no worker, at the start or after
+every worker left, and then fails with one line; tasks lost with a worker are
+resubmitted by the scheduler, and reported (one line) when they killed
+workers repeatedly. A scheduler is reached within ``limits.CONNECT_S`` seconds or
+refused.
 """
 
 from __future__ import annotations
@@ -38,6 +55,82 @@ def default_jobs() -> int:
 def _apply_chunk(fn, chunk):
     """Run ``fn`` over one chunk of tasks (a Dask task: one round trip per chunk)."""
     return [fn(task) for task in chunk]
+
+
+#: Seconds between the SIGTERM that ends busy local workers and the SIGKILL of those left.
+STOP_GRACE_S = 0.4
+
+#: The PID of the process that started this worker (None outside a local pool's worker).
+_PARENT: int | None = None
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent: int) -> None:
+    """Ask for SIGTERM when the parent dies (Linux); exit at once if it is already gone."""
+    import signal
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux: the check per task remains
+        pass
+    if os.getppid() != parent:      # died before the request was made
+        os._exit(1)
+
+
+def in_worker() -> bool:
+    """True inside a local pool's worker process."""
+    return _PARENT is not None
+
+
+def _init_worker(warm, parent: int) -> None:
+    """Initializer of a local pool's worker: die with the parent, signals as a worker takes
+    them (SIGINT ignored, SIGTERM and SIGHUP fatal, the parent's handlers and record of a
+    signal, inherited by fork, dropped), then ``warm``."""
+    global _PARENT
+    import signal
+    from . import interrupt
+    _PARENT = parent
+    _die_with_parent(parent)
+    interrupt.reset()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
+    _call_warm(warm)
+
+
+def _in_worker(fn, task):
+    """Run one task in a local worker, unless the parent that started the worker is gone."""
+    if _PARENT is not None and os.getppid() != _PARENT:
+        os._exit(1)
+    return fn(task)
+
+
+def _stop_workers(pool) -> None:
+    """End a local pool's worker processes now, busy ones included (SIGTERM, then SIGKILL)."""
+    import time
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    for p in procs:
+        with _suppress():
+            p.terminate()
+    deadline = time.monotonic() + STOP_GRACE_S
+    for p in procs:
+        with _suppress():
+            p.join(max(0.0, deadline - time.monotonic()))
+    for p in procs:
+        with _suppress():
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+    with _suppress():
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _suppress():
+    import contextlib
+    return contextlib.suppress(Exception)
 
 
 def _call_warm(warm):
@@ -68,15 +161,23 @@ class Executor:
     """
 
     def __init__(self, jobs: int | None = None, scheduler: str | None = None,
-                 warm: Callable[[], None] | None = None, chunk: int = 16):
-        if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
-            raise SceneError("--jobs", jobs, "a whole number >= 1")
-        if scheduler is not None and "://" not in str(scheduler):
-            raise SceneError("--scheduler", scheduler, "a Dask scheduler address such as tcp://127.0.0.1:8786")
+                 warm: Callable[[], None] | None = None, chunk: int = 16,
+                 wait_workers: float | None = None):
+        from . import limits
+        most = limits.max_jobs()
+        if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= most):
+            raise SceneError("--jobs", jobs, f"a whole number in [1, {most}] ({limits.MAX_JOBS_PER_CORE} "
+                             f"per available core, limits.MAX_JOBS_PER_CORE)")
+        if scheduler is not None:
+            check_address(scheduler)
+        wait = limits.WAIT_WORKERS_S if wait_workers is None else wait_workers
+        if isinstance(wait, bool) or not isinstance(wait, (int, float)) or not 0 < wait <= 86400:
+            raise SceneError("--wait-workers", wait_workers, "a number of seconds in (0, 86400]")
         self.jobs = default_jobs() if jobs is None else jobs
         self.scheduler = scheduler
         self.warm = warm
         self.chunk = max(1, int(chunk))
+        self.wait_workers = float(wait)
 
     @property
     def kind(self) -> str:
@@ -115,62 +216,136 @@ class Executor:
         from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
         results = [None] * len(tasks)
-        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), initializer=_call_warm,
-                                   initargs=(self.warm,))
+        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), initializer=_init_worker,
+                                   initargs=(self.warm, os.getpid()))
         try:
-            futures = {pool.submit(fn, task): i for i, task in enumerate(tasks)}
+            futures = {pool.submit(_in_worker, fn, task): i for i, task in enumerate(tasks)}
             pending, done_n = set(futures), 0
             from . import interrupt
             while pending:
-                interrupt.check()
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                interrupt.check()   # a signal stops the run even if its exception was swallowed
+                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 for fut in done:
                     results[futures[fut]] = fut.result()
                     done_n += 1
                     if progress:
                         progress(done_n, len(tasks))
         except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
+            _stop_workers(pool)
             raise
         pool.shutdown(wait=True)
         return results
 
     def _run_dask(self, tasks, fn, progress):
         try:
-            from distributed import Client, as_completed
+            from distributed import Client
         except ImportError:
             raise SceneError("--scheduler", self.scheduler,
                              "no address: Dask is not installed (pip install 'pendres[cluster]')") from None
+        from . import limits
         try:
-            client = Client(self.scheduler, timeout="10s", set_as_default=False)
-        except OSError as exc:
+            client = Client(self.scheduler, timeout=f"{limits.CONNECT_S}s", set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
             raise SceneError("--scheduler", self.scheduler,
-                             f"the address of a running Dask scheduler ({exc})") from None
+                             f"the address of a running Dask scheduler, reached within {limits.CONNECT_S:g} s "
+                             f"({exc.__class__.__name__})") from None
         futures = []
         try:
             if self.warm is not None:
                 _register(client, _WarmPlugin(self.warm))
+            slots = self._wait_for_workers(client)
             # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
             # scheduling and transfer, which a chunk pays once for all its runs
-            slots = max(1, sum(client.nthreads().values()))
             size = max(1, min(self.chunk, -(-len(tasks) // (4 * slots))))
             chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
             futures = client.map(partial(_apply_chunk, fn), chunks, pure=False)
-            index = {f.key: i for i, f in enumerate(futures)}
-            parts = [None] * len(chunks)
-            done = 0
-            for fut in as_completed(futures, loop=client.loop):
-                parts[index[fut.key]] = fut.result()
-                done += len(parts[index[fut.key]])
-                if progress:
-                    progress(done, len(tasks))
+            parts = self._gather(client, futures, len(tasks), progress)
             return [r for part in parts for r in part]
         except BaseException:
             if futures:
-                client.cancel(futures)
+                with _suppress():
+                    client.cancel(futures)
             raise
         finally:
-            client.close()
+            with _suppress():
+                client.close(timeout=2)
+
+    def _wait_for_workers(self, client) -> int:
+        """Worker threads of the cluster, once it has a worker (at most ``wait_workers`` s)."""
+        import time
+        from . import interrupt
+        deadline = time.monotonic() + self.wait_workers
+        while True:
+            interrupt.check()
+            slots = sum(client.nthreads().values())
+            if slots:
+                return slots
+            if time.monotonic() > deadline:
+                raise NoWorkers(self.scheduler, self.wait_workers, "at the start")
+            time.sleep(0.1)
+
+    def _gather(self, client, futures, total, progress):
+        """The chunks' results in order; fails when the cluster stays without a worker for
+        ``wait_workers`` s, or when a task was lost with workers too often (KilledWorker)."""
+        import time
+        from distributed import wait as dask_wait
+        from . import interrupt
+        index = {f.key: i for i, f in enumerate(futures)}
+        parts, pending, done = [None] * len(futures), set(futures), 0
+        alone_since = None
+        while pending:
+            interrupt.check()
+            finished, pending = dask_wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED")
+            for fut in finished:
+                try:
+                    part = fut.result()
+                except Exception as exc:
+                    if exc.__class__.__name__ == "KilledWorker":
+                        raise LostTasks(self.scheduler, exc) from None
+                    raise
+                parts[index[fut.key]] = part
+                done += len(part)
+                if progress:
+                    progress(done, total)
+            pending = set(pending)
+            if not pending:
+                break
+            if client.nthreads():
+                alone_since = None
+            elif alone_since is None:
+                alone_since = time.monotonic()
+            elif time.monotonic() - alone_since > self.wait_workers:
+                raise NoWorkers(self.scheduler, self.wait_workers, f"after {done} of {total} runs")
+        return parts
+
+
+class ClusterError(SceneError):
+    """The Dask cluster cannot finish the runs (one line, like bad input: nothing is written)."""
+
+
+class NoWorkers(ClusterError):
+    def __init__(self, address, wait, when):
+        super().__init__("--scheduler", address, f"a cluster with at least one worker (none for "
+                         f"{wait:g} s {when}; --wait-workers sets how long to wait)")
+
+
+class LostTasks(ClusterError):
+    def __init__(self, address, exc):
+        super().__init__("--scheduler", address, "workers that finish their runs (a task was lost with "
+                         f"its worker several times: {str(exc).splitlines()[0][:200]})")
+
+
+def check_address(address) -> None:
+    """Refuse, without connecting, what cannot be a scheduler address: ``PROTOCOL://HOST:PORT``
+    with a port in 1..65535 (``tcp``, ``tls``, ``ws``, ``wss``, ``inproc``, ``ucx``)."""
+    import re
+    text = str(address)
+    expected = "a Dask scheduler address such as tcp://127.0.0.1:8786"
+    m = re.fullmatch(r"(tcp|tls|ws|wss|ucx)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):([0-9]{1,5})/?", text)
+    if text.startswith("inproc://"):
+        return
+    if not m or not 1 <= int(m.group(3)) <= 65535:
+        raise SceneError("--scheduler", address, expected)
 
 
 def _register(client, plugin):

@@ -86,3 +86,11 @@ def handled():
         for s, h in previous.items():
             signal.signal(s, h)
         _received = None
+
+
+def reset() -> None:
+    """Forget the handlers' state inherited from a parent (a worker process started by fork
+    while :func:`handled` was active in the parent)."""
+    global _received, _depth
+    _received = None
+    _depth = 0

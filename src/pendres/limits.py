@@ -104,6 +104,10 @@ MAX_BATCH_POINTS = 100_000
 #: Most worker processes per core available (``--jobs``): beyond it processes only compete.
 MAX_JOBS_PER_CORE = 4
 
+#: Most random starts of ``verify --starts`` and verified values of ``sweep --verify-num``
+#: (each one a full-ODE run of up to ``--t-max``).
+MAX_STARTS = 10_000
+
 #: Default of ``--wait-workers``: seconds a run on a Dask cluster waits while the cluster
 #: has no worker (at the start, or after every worker left) before it gives up.
 WAIT_WORKERS_S = 60.0

@@ -265,6 +265,13 @@ def _leg(params, parameter, v0, v1, rate, y0, t0, solver, samples_per_period, wi
     slow = min(float(lo.px), float(lo.p2))
     dt = 2.0 * math.pi / fast / samples_per_period
     m = max(8, int(math.ceil(window_periods * 2.0 * math.pi / slow / dt)))
+    from .limits import MAX_SAMPLES, TIME_MAX
+    if not (duration <= TIME_MAX and duration / dt < MAX_SAMPLES):
+        # before any allocation: the ramp's samples are held in memory
+        least = abs(v1 - v0) / min(TIME_MAX, MAX_SAMPLES * dt)
+        raise SceneError("--rate", rate, f"a rate >= {least:.3g} (a ramp over {abs(v1 - v0):g} may last at "
+                         f"most {min(TIME_MAX, MAX_SAMPLES * dt):.3g} time units: limits.TIME_MAX, "
+                         "limits.MAX_SAMPLES)")
     n = int(duration // dt) + 1
     times = t0 + np.arange(n) * dt
     p = ramp_parameters(params, parameter, v0, slope, t0)

@@ -15,6 +15,7 @@ import contextlib
 import functools
 import io
 import json
+import os
 import sys
 import time
 from importlib import import_module
@@ -85,8 +86,11 @@ def run_task(task) -> dict:
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
-    from ..interrupt import received
-    if code == common.EXIT_INTERRUPTED or received() is not None:
+    from ..interrupt import SIGNALS, received
+    if code in [128 + int(sig) for sig in SIGNALS] or received() is not None:
+        from ..executor import in_worker
+        if in_worker():   # ended by the parent (or by its death): the run cleaned up, so go
+            os._exit(code)
         raise KeyboardInterrupt  # Ctrl-C stops the batch, not only this run
     results, message = {}, _message(err)
     if out.strip():
@@ -133,6 +137,7 @@ def _progress(total: int, quiet: bool):
               help="Worker processes (default: the cores available; 1: in this process).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run on a Dask distributed cluster, e.g. tcp://127.0.0.1:8786.")
+@common.wait_workers_option
 @click.option("--folder", default=None, type=click.Path(file_okay=False),
               help="Folder of the outputs (default: the manifest's folder key, else batch-out).")
 @click.option("--collect", default=None, type=click.Path(dir_okay=False),
@@ -141,7 +146,7 @@ def _progress(total: int, quiet: bool):
 @common.format_option
 @common.quiet_option
 @common.guarded
-def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
+def command(manifest, jobs, scheduler, wait_workers, folder, collect, redo, fmt, quiet):
     """Run the manifest's command at every point of its grid or list.
 
     Outputs that exist and are complete are skipped (a re-run resumes an
@@ -156,7 +161,7 @@ def command(manifest, jobs, scheduler, folder, collect, redo, fmt, quiet):
     from ..executor import Executor
     if collect:
         common.check_output_path(collect, "--collect", common.HDF5_SUFFIXES)
-    ex = Executor(jobs=jobs, scheduler=scheduler)
+    ex = Executor(jobs=jobs, scheduler=scheduler, wait_workers=wait_workers)
     m = batch.load_manifest(manifest, folder)
     try:
         m.folder.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,8 @@ from ..errors import SceneError
 
 def options(f):
     """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler of `sweep`."""
+    from .common import wait_workers_option
+    f = wait_workers_option(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
@@ -33,16 +35,18 @@ def options(f):
     return f
 
 
-def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler) -> dict:
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, wait_workers=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
     from .verify import _number
+    from ..limits import MAX_STARTS
     from ..ode_sweep import DEFAULT_RATE
     return {"verify": bool(verify),
-            "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
+            "verify_num": _number("--verify-num", verify_num, int, lambda v: 1 <= v <= MAX_STARTS,
+                                  f"a whole number in [1, {MAX_STARTS}] (limits.MAX_STARTS)"),
             "ode_sweep": bool(ode_sweep),
             "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
-            "scheduler": scheduler}
+            "scheduler": scheduler, "wait_workers": wait_workers}
 
 
 def check_axis(opts: dict, axis, family) -> None:
@@ -57,6 +61,11 @@ def check_axis(opts: dict, axis, family) -> None:
         if axis.parameter not in RAMPED:
             raise SceneError("--ode-sweep", f"sweep of {axis.parameter}",
                              "a sweep of " + " or ".join(RAMPED) + " (a ramped excitation frequency)")
+        from ..limits import TIME_MAX
+        span = abs(axis.stop - axis.start)
+        if span / opts["rate"] > TIME_MAX:   # the samples are bounded again once dt is known
+            raise SceneError("--rate", opts["rate"], f"a rate >= {span / TIME_MAX:.3g} (a ramp over "
+                             f"{span:g} may last at most limits.TIME_MAX = {TIME_MAX:g})")
 
 
 def run(sc, result, opts: dict, quiet: bool):
@@ -70,7 +79,7 @@ def run(sc, result, opts: dict, quiet: bool):
     if opts["verify"]:
         from ..executor import Executor
         from .verify import _progress
-        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"],
+        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"], wait_workers=opts["wait_workers"],
                             warm=partial(vf.warm, sc.params, sc.solver.method))
         with _progress(quiet) as progress:
             verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),

@@ -99,6 +99,14 @@ def quiet_option(f):
     return click.option("-q", "--quiet", is_flag=True, help="No progress output.")(f)
 
 
+def wait_workers_option(f):
+    from ..limits import WAIT_WORKERS_S
+    return click.option(
+        "--wait-workers", "wait_workers", type=click.FloatRange(min=0, min_open=True, max=86400),
+        default=WAIT_WORKERS_S, show_default=True, metavar="SECONDS",
+        help="With --scheduler: give up when the cluster has had no worker for this long.")(f)
+
+
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:

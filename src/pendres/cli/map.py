@@ -20,6 +20,7 @@ from . import common
               help="Local worker processes of --verify (default: the machine's cores; 1: serial).")
 @click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
               help="Run the --verify runs on this Dask scheduler.")
+@common.wait_workers_option
 @common.set_option
 @common.output_option(help_text="Write the counts (and the curves) to this HDF5 file.")
 @common.plot_option
@@ -28,7 +29,7 @@ from . import common
 @common.max_output_option
 @common.guarded
 def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify, jobs, scheduler,
-            overrides, output, plot, fmt, quiet, max_output_gb):
+            wait_workers, overrides, output, plot, fmt, quiet, max_output_gb):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
     X, Y and their ranges default to the scene's map section. With --curves the exact
@@ -47,7 +48,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     if verify:
-        return _validity(sc, ax, ay, jobs_v, scheduler, output, plot, fmt, quiet)
+        return _validity(sc, ax, ay, jobs_v, scheduler, wait_workers, output, plot, fmt, quiet)
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, map=(ax, ay)), "map", output, max_output_gb,
                              "map", f"{ax.num} x {ay.num} points")
@@ -68,14 +69,15 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     common.echo_result(result, sc, fmt)
 
 
-def _validity(sc, ax, ay, jobs, scheduler, output, plot, fmt, quiet):
+def _validity(sc, ax, ay, jobs, scheduler, wait_workers, output, plot, fmt, quiet):
     """``map --verify``: :func:`pendres.verify.validity_map` written, drawn and printed."""
     from functools import partial
 
     from .. import verify as vf
     from ..executor import Executor
     from .verify import _progress
-    executor = Executor(jobs=jobs, scheduler=scheduler, warm=partial(vf.warm, sc.params, sc.solver.method))
+    executor = Executor(jobs=jobs, scheduler=scheduler, wait_workers=wait_workers,
+                        warm=partial(vf.warm, sc.params, sc.solver.method))
     with _progress(quiet) as progress:
         result = vf.validity_map(sc, ax, ay, executor, progress=progress)
     common.write_output(output, result, sc)

@@ -67,14 +67,15 @@ def _progress(quiet: bool):
               help="Local worker processes (default: the machine's cores; 1: serial).")
 @click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
               help="Run on this Dask scheduler instead of local processes.")
+@options.wait_workers_option
 @options.set_option
 @options.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
 @options.plot_option
 @options.format_option
 @options.quiet_option
 @options.guarded
-def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrides, output, plot,
-            fmt, quiet):
+def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, wait_workers, overrides, output,
+            plot, fmt, quiet):
     """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
 
     Each run is integrated until it settles and classified; the verdict is
@@ -83,10 +84,13 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     Exit code 0 when every stable state inside the validity range is
     confirmed, 1 otherwise.
     """
-    n_starts = _number("--starts", starts, int, lambda v: v >= 0, "a whole number >= 0")
+    from ..limits import MAX_STARTS, TIME_MAX
+    n_starts = _number("--starts", starts, int, lambda v: 0 <= v <= MAX_STARTS,
+                       f"a whole number in [0, {MAX_STARTS}] (limits.MAX_STARTS)")
     tol_v = _number("--tol", tol, float, lambda v: 0 < v < 1, "a number in (0, 1)")
     seed_v = _number("--seed", seed, int, lambda v: v >= 0, "a whole number >= 0")
-    cap = _number("--t-max", t_max, float, lambda v: v > 0, "a time > 0")
+    cap = _number("--t-max", t_max, float, lambda v: 0 < v <= TIME_MAX,
+                  f"a time in (0, {TIME_MAX:g}] (limits.TIME_MAX, as time.end)")
     jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
@@ -96,7 +100,8 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, overrid
     from .. import verify as vf
     from ..attractor import Settle
     from ..executor import Executor
-    executor = Executor(jobs=jobs_v, scheduler=scheduler, warm=partial(vf.warm, sc.params, sc.solver.method))
+    executor = Executor(jobs=jobs_v, scheduler=scheduler, wait_workers=wait_workers,
+                        warm=partial(vf.warm, sc.params, sc.solver.method))
     with _progress(quiet) as progress:
         result = vf.verify_scene(sc, starts=n_starts, tol=tol_v, all_roots=all_roots, seed=seed_v,
                                  settle=Settle(t_max=cap), executor=executor,
