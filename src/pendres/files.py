@@ -12,6 +12,7 @@ whose PID is no longer alive.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import stat
@@ -19,6 +20,7 @@ import tempfile
 from pathlib import Path
 
 from . import interrupt
+from .errors import PendresError, shorten
 
 
 def _folder(target: Path) -> Path:
@@ -80,9 +82,15 @@ def atomic_path(path, final=None):
     """
     target = Path(path)
     remove_stale_parts(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
-                               dir=_folder(target))
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
+                                   dir=_folder(target))
+    except OSError as exc:    # no room even for an empty file (inodes), a folder gone read-only
+        if exc.errno in WRITE_ERRNOS:
+            raise WriteError(target, exc) from None
+        raise
     os.close(fd)
+    dest = target
     try:
         os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600
         yield tmp
@@ -91,10 +99,30 @@ def atomic_path(path, final=None):
         if dest != target and dest.exists():   # else keep the target's mode (a private file's
             os.chmod(tmp, _mode_for(dest))      # partial result stays private)
         os.replace(tmp, dest)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:
+            raise WriteError(dest, exc) from None
+        if isinstance(exc, WriteError) and exc.path != str(dest):   # named after the temporary file
+            raise WriteError(dest, exc.os_error) from None
         raise
+
+
+#: Errors of writing a file that are the file system's, not the program's: full disk, quota,
+#: file too large, I/O error, read-only file system, a target that may not be replaced.
+WRITE_ERRNOS = frozenset(getattr(errno, n) for n in ("ENOSPC", "EDQUOT", "EFBIG", "EIO", "EROFS", "EPERM",
+                                                     "EACCES", "ENAMETOOLONG") if hasattr(errno, n))
+
+
+class WriteError(PendresError):
+    """An output could not be written (full disk, ...): one line; the target is as it was."""
+
+    def __init__(self, path, exc: OSError):
+        self.path, self.os_error = str(path), exc
+        reason = os.strerror(exc.errno) if exc.errno else str(exc).splitlines()[0]
+        super().__init__(f"{shorten(self.path)}: not written ({reason}); "
+                         "an existing file of that name was left as it was")
 
 
 def probe_writable(path) -> None:
@@ -110,6 +138,31 @@ def free_bytes(path) -> int:
     """Free bytes on the file system that would hold ``path``."""
     import shutil
     return int(shutil.disk_usage(_folder(Path(path))).free)
+
+
+#: Room kept free beside a file being written: what HDF5 writes when it closes the file
+#: (metadata, the chunk index), with a wide margin.
+RESERVE_BYTES = 1 << 20
+
+
+def ensure_room(path, nbytes: int, reserve: int = RESERVE_BYTES) -> None:
+    """Raise :class:`WriteError` (ENOSPC) unless the file system of ``path`` has room for
+    ``nbytes`` more and ``reserve`` besides (checked before writing, so that a full disk
+    is met here and not in the middle of a library's write)."""
+    try:
+        free = free_bytes(path)
+    except OSError:
+        return      # cannot tell: the write itself will say
+    if free < nbytes + reserve:
+        raise WriteError(path, OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
+
+
+def size_text(nbytes: int) -> str:
+    """``1536`` -> ``'1.5 kB'``: a size as a person reads it (powers of 10)."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{int(nbytes)} bytes"
 
 
 def partial_path(path) -> Path:
@@ -144,3 +197,25 @@ def name_problem(path) -> str | None:
         return (f"file and folder names of at most {limits.MAX_NAME_BYTES} bytes "
                 f"(one has {longest})")
     return None
+
+
+_FS_IOC_GETFLAGS = 0x80086601
+_FS_IMMUTABLE_FL, _FS_APPEND_FL = 0x10, 0x20
+
+
+def cannot_replace(path) -> bool:
+    """True when ``path`` is a file marked immutable or append-only (Linux ``chattr +i``/``+a``):
+    renaming onto it fails (EPERM) even for its owner, so the run is refused before any work."""
+    import fcntl
+    import struct
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:
+        return False
+    try:
+        flags = struct.unpack("i", fcntl.ioctl(fd, _FS_IOC_GETFLAGS, struct.pack("i", 0)))[0]
+    except OSError:   # a file system without these flags
+        return False
+    finally:
+        os.close(fd)
+    return bool(flags & (_FS_IMMUTABLE_FL | _FS_APPEND_FL))

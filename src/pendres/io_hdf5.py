@@ -11,26 +11,48 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import os
 
 import h5py
 import numpy as np
 
 from . import __version__
-from .files import atomic_path
+from .files import atomic_path, ensure_room
 
 
 @contextlib.contextmanager
-def atomic_file(path, final=None, **h5py_options):
+def atomic_file(path, final=None, in_memory: bool = True, **h5py_options):
     """Yield an open, writable ``h5py.File`` that becomes ``path`` on success
     (:func:`pendres.files.atomic_path`).
+
+    ``in_memory`` (the default, for results that are in memory anyway): the file is
+    built in memory and its bytes are then written by Python, so that a full disk or
+    another write error is one clean ``OSError`` (then :class:`pendres.files.WriteError`)
+    rather than a failure inside HDF5's own flushing, which leaves h5py's objects broken
+    (a flood of "Exception ignored" tracebacks, then a segmentation fault at exit).
+    Otherwise (a file streamed chunk by chunk, larger than memory) HDF5 writes the
+    temporary file itself; the command's free-space check before the run
+    (``limits.estimate_output_bytes``, an upper bound) is what keeps that from a full disk.
 
     ``h5py_options`` go to ``h5py.File`` (e.g. ``rdcc_nbytes=0`` for files
     that are only appended to, so the chunk cache does not grow with them).
     ``final`` as in :func:`~pendres.files.atomic_path` (the name chosen at the end).
     """
+    if not in_memory:
+        with atomic_path(path, final) as tmp:
+            with h5py.File(tmp, "w", **h5py_options) as f:
+                yield f
+        return
+    import io
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", **h5py_options) as f:
+        yield f
     with atomic_path(path, final) as tmp:
-        with h5py.File(tmp, "w", **h5py_options) as f:
-            yield f
+        ensure_room(tmp, buffer.getbuffer().nbytes, reserve=0)   # Python's write fails cleanly anyway
+        with open(tmp, "wb") as out:
+            out.write(buffer.getbuffer())
+            out.flush()
+            os.fsync(out.fileno())   # a delayed write error (NFS, quotas) shows here, not after the rename
 
 
 def _attr_value(v):
@@ -89,8 +111,11 @@ def add_array(f, name: str, data, dims=(), chunked: bool = False, attrs: dict | 
 
 
 def append(ds, values) -> None:
-    """Append along the first axis of a chunked dataset."""
+    """Append along the first axis of a chunked dataset, when the file system has room for
+    it and for what closing the file still writes (:func:`pendres.files.ensure_room`):
+    HDF5 must never meet a full disk itself."""
     values = np.asarray(values)
+    ensure_room(ds.file.filename, 2 * values.nbytes)
     n = ds.shape[0]
     ds.resize(n + values.shape[0], axis=0)
     ds[n:] = values
@@ -608,7 +633,7 @@ def _write_stream(path, stream, scene, command, partial=None):
     def final():
         return path if partial is None or done["traj"].complete else partial
 
-    with atomic_file(path, final=final, rdcc_nbytes=0) as f:
+    with atomic_file(path, final=final, in_memory=False, rdcc_nbytes=0) as f:
         attrs = standard_attrs(scene, command)
         attrs.update(stream.initial_attrs())
         set_attrs(f, attrs)

@@ -130,39 +130,53 @@ MAX_OUTPUT_GB = 4.0
 _F8 = 8
 
 
-def estimate_output_bytes(scene, command: str) -> int:
-    """Estimated size in bytes of what ``command`` stores for ``scene`` (an HDF5 file or,
-    without one, memory), before any work is done.
+#: What an HDF5 file holds besides its arrays, at most: superblock, groups, a header of a
+#: few hundred bytes per dataset and its attributes (a pendres file has a few dozen datasets
+#: and attributes; the scene's text, stored as an attribute, is counted separately).
+FILE_OVERHEAD_BYTES = 96 * 1024
 
-    ``simulate``: the sampled series and t (extrema not counted: they are at most a
-    few per period and far fewer than samples). ``modulate``: t, a1, a2, theta1, theta2 on
-    the thinned slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of
-    four amplitudes/phases and two flags per point, per family member. ``map``: two
-    small-integer counts per point. Within a factor of two of the real files for the
-    ordinary cases (the branch count of a sweep is what can exceed the estimate).
+#: Growth of a chunked (streamed) dataset over its data: the chunk index and the last,
+#: partly filled chunk (measured: 4.5 % for a 5e5-sample run; bounded here by 10 %).
+CHUNKED_FACTOR = 1.1
+
+
+def estimate_output_bytes(scene, command: str) -> int:
+    """An upper bound, in bytes, of what ``command`` stores for ``scene`` (an HDF5 file or,
+    without one, memory), before any work is done: the arrays plus
+    :data:`FILE_OVERHEAD_BYTES` and the scene's text.
+
+    ``simulate``: the sampled series and t, chunked (:data:`CHUNKED_FACTOR`); the extrema
+    are not known before the run (a few per period): the streaming writer checks the room
+    left before each chunk instead. ``modulate``: t, a1, a2, theta1, theta2 on the thinned
+    slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of four
+    amplitudes/phases and two flags per point of the requested grid, per family member
+    (refinement points, more branches and cycle branches are known only after the run; the
+    file is built in memory and its exact size is checked against the free space before
+    it is written). ``map``: two small-integer counts per point.
     """
+    extra = FILE_OVERHEAD_BYTES + 2 * len((getattr(scene, "source", "") or "").encode("utf-8"))
     if command in ("simulate", "modulate"):
         time = scene.time
         if time is None:
             return 0
         n = time.n_samples
         if command == "simulate":
-            return (n * (len(scene.outputs.series) + 1)) * _F8
+            return int(math.ceil(CHUNKED_FACTOR * n * (len(scene.outputs.series) + 1) * _F8)) + extra
         from .modulation import SLOW_SPACING
         span = time.end - time.start
         spacing = span / (n - 1) if time.samples is not None else time.dt
         stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))
-        return (-(-n // stride) + 1) * 5 * _F8
+        return (-(-n // stride) + 1) * 5 * _F8 + extra
     if command == "steady":
-        return 7 * (4 + 4 + 2 * 4) * _F8
+        return 7 * (4 + 4 + 2 * 4) * _F8 + extra
     if command == "sweep":
         if scene.sweep is None:
             return 0
         members = len(scene.family[1]) if scene.family else 1
         per_point = 7 * (4 * _F8 + 2) + 4
-        return members * scene.sweep.num * per_point
+        return members * scene.sweep.num * per_point + extra
     if command == "map":
         if scene.map is None:
             return 0
-        return scene.map[0].num * scene.map[1].num * 4
+        return scene.map[0].num * scene.map[1].num * 4 + extra
     raise ValueError(f"unknown command {command!r}")

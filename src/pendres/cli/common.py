@@ -21,6 +21,9 @@ EXIT_VERDICT = 1
 EXIT_USAGE = 2
 #: Exit code of a run that stopped before time.end (what was computed is still written).
 EXIT_INCOMPLETE = 3
+#: Exit code of an output that could not be written after the work (full disk, a target that
+#: may not be replaced): one line; the target is as it was and no temporary file is left.
+EXIT_WRITE = 4
 #: Exit code after Ctrl-C (128 + SIGINT); SIGTERM and SIGHUP give 128 + their number (143, 129).
 EXIT_INTERRUPTED = 130
 
@@ -125,7 +128,9 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, f"a file in a writable folder ({str(parent)!r} is not writable)")
     if p.is_dir():
         raise SceneError(key, path, "a file name, not a directory")
-    from ..files import probe_writable
+    from ..files import cannot_replace, probe_writable
+    if p.is_file() and cannot_replace(p):
+        raise SceneError(key, path, "a file that may be replaced (this one is immutable or append-only)")
     try:   # what the writer will do, done now: /proc, /sys, read-only mounts fail here
         probe_writable(p)
     except OSError as exc:
@@ -183,11 +188,11 @@ def check_output_size(scene, command: str, output, max_gb: float, key: str, valu
                          f"an output of at most --max-output-gb = {max_gb:g} GB "
                          f"(this one is estimated at {est / 1e9:.3g} GB)")
     if output:
-        from ..files import free_bytes
+        from ..files import free_bytes, size_text
         free = free_bytes(output)
         if est > free:
             raise SceneError("--output", output, f"a folder with room for the estimated "
-                             f"{est / 1e9:.3g} GB ({free / 1e9:.3g} GB free)")
+                             f"{size_text(est)} ({size_text(free)} free)")
 
 
 def time_size_key(scene) -> tuple[str, object]:
@@ -219,8 +224,9 @@ def guarded(f):
                 interrupt.check()
                 return out
         except PendresError as exc:
+            from ..files import WriteError
             click.echo(f"Error: {exc}", err=True)
-            raise SystemExit(EXIT_USAGE) from None
+            raise SystemExit(EXIT_WRITE if isinstance(exc, WriteError) else EXIT_USAGE) from None
         except KeyboardInterrupt as exc:
             code = getattr(exc, "exit_code", EXIT_INTERRUPTED)
             click.echo("Interrupted; no output file was written or replaced.", err=True)
