@@ -6,7 +6,35 @@ Heavy modules (numba kernels, h5py, matplotlib) are imported on first use.
 
 from __future__ import annotations
 
-from importlib import import_module
+import sys as _sys
+
+
+def _started_as_pendres() -> bool:
+    """The process is the ``pendres`` command (its script or ``python -m pendres.cli.main``)."""
+    if _sys.argv and _sys.argv[0].rsplit("/", 1)[-1] == "pendres":
+        return True
+    argv = getattr(_sys, "orig_argv", None) or _sys.argv
+    return "-m" in argv and argv.index("-m") + 1 < len(argv) and argv[argv.index("-m") + 1] == "pendres.cli.main"
+
+
+def _interrupted_while_loading(signum, frame):   # pragma: no cover - exercised in a subprocess
+    import os
+    os.write(2, b"Interrupted; no output file was written or replaced.\n")
+    os._exit(128 + signum)
+
+
+if _started_as_pendres():
+    # first thing, before any heavy import: a signal while the modules load is one line and
+    # exit code 128 + N, not a KeyboardInterrupt traceback or a silent death (pendres.interrupt
+    # takes over when the command runs)
+    import signal as _signal
+    for _name, _default in (("SIGINT", _signal.default_int_handler), ("SIGTERM", _signal.SIG_DFL),
+                            ("SIGHUP", _signal.SIG_DFL)):
+        _sig = getattr(_signal, _name, None)
+        if _sig is not None and _signal.getsignal(_sig) is _default:
+            _signal.signal(_sig, _interrupted_while_loading)
+
+from importlib import import_module  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -99,6 +99,7 @@ def atomic_path(path, final=None):
         if dest != target and dest.exists():   # else keep the target's mode (a private file's
             os.chmod(tmp, _mode_for(dest))      # partial result stays private)
         os.replace(tmp, dest)
+        interrupt.note_written(dest)
     except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)

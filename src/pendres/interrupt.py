@@ -17,6 +17,23 @@ as :class:`Interrupted` at once; the record stays, so that
 
 Further signals while the first is being handled are recorded but not raised
 again, so that cleanup (removing temporary files) is not itself interrupted.
+
+A signal that arrives while the interpreter is inside numba, llvmlite or h5py (a
+kernel being compiled or loaded, an LLVM or HDF5 object being disposed of) or inside
+a destructor is not raised there: an exception in the middle of such code leaves
+objects held in C half-disposed, and the process crashes later with SIGSEGV. It is
+recorded and delivered again every :data:`RETRY_S` seconds until it arrives in safe
+code (or :func:`check` raises it first).
+
+The files an atomic writer renamed into place during the run are noted
+(:func:`written`), so that the message of an interrupted command names those that
+are complete instead of claiming that nothing was written.
+
+In a process started as the ``pendres`` command (:func:`cli_process`), a Ctrl-C
+before the handlers are installed (while the modules are imported) ends the process
+at once with one line and exit code 130, and once a run is over (its exit code
+decided, its files written) a first signal is ignored (the exit code tells the truth
+about the files) and a second one of the same kind ends the process.
 """
 
 from __future__ import annotations
@@ -51,18 +68,94 @@ def received() -> int | None:
 
 def check() -> None:
     """Raise :class:`Interrupted` if a signal has been received."""
+    global _deferred
     if _received is not None:
+        _deferred = False
         raise Interrupted(_received)
 
 
+#: Modules inside which an exception raised by a signal handler corrupts state kept in C:
+#: llvmlite's objects (numba compiling or loading a kernel from its cache, or disposing of
+#: one in a destructor) are left half-disposed, and the process crashes later with SIGSEGV;
+#: h5py's objects likewise. A signal arriving there is deferred (see :func:`_handler`).
+UNSAFE_MODULES = ("numba", "llvmlite", "h5py")
+
+#: Seconds between re-deliveries of a deferred signal, until it lands in safe code.
+RETRY_S = 0.05
+
+_deferred = False
+
+
+def _unsafe(frame) -> bool:
+    """The interpreter is inside one of :data:`UNSAFE_MODULES` or inside a destructor (where
+    an exception is only printed, "Exception ignored in ...", and swallowed)."""
+    depth = 0
+    while frame is not None and depth < 500:
+        name = frame.f_globals.get("__name__", "") or ""
+        if name.split(".", 1)[0] in UNSAFE_MODULES or frame.f_code.co_name == "__del__":
+            return True
+        frame, depth = frame.f_back, depth + 1
+    return False
+
+
+def _redeliver(signum: int) -> None:
+    """Send ``signum`` again in a moment, while the run is still handled and the signal
+    still deferred (the main thread is then, most likely, out of the unsafe code)."""
+    def again():
+        if _deferred and _depth:
+            signal.pthread_kill(threading.main_thread().ident, signum)
+    timer = threading.Timer(RETRY_S, again)
+    timer.daemon = True
+    timer.start()
+
+
 def _handler(signum, frame):
-    global _received
-    if _received is None:
-        _received = signum
-        raise Interrupted(signum)
+    global _received, _deferred
+    if _received is None or _deferred:
+        _received = _received or signum
+        if _unsafe(frame):
+            # record it (check() raises it at the next chunk, task or rename) and try again
+            _deferred = True
+            _redeliver(_received)
+            return
+        _deferred = False
+        raise Interrupted(_received)
 
 
 _depth = 0
+_written: list[str] = []
+_cli = False
+
+
+def note_written(path) -> None:
+    """Record that ``path`` was renamed into place, complete, during the current run."""
+    if _depth:
+        _written.append(str(path))
+
+
+def written() -> list[str]:
+    """The files completed during the current run (in order, without repeats)."""
+    return list(dict.fromkeys(_written))
+
+
+_late: set[int] = set()
+
+
+def _after_run(signum, frame):   # pragma: no cover - exercised in a subprocess
+    """A signal once the run is over: its files are written and its exit code decided, so the
+    first one is ignored (exiting takes milliseconds); a second one ends the process."""
+    if signum in _late:
+        import os
+        os._exit(128 + signum)
+    _late.add(signum)
+
+
+def cli_process() -> None:
+    """Called when the process is the ``pendres`` command (never for a library use); the
+    handler for a SIGINT while the modules load is installed by ``pendres/__init__``."""
+    global _cli
+    if threading.current_thread() is threading.main_thread():
+        _cli = True
 
 
 @contextlib.contextmanager
@@ -76,21 +169,61 @@ def handled():
     if threading.current_thread() is not threading.main_thread() or _depth:
         yield
         return
+    global _deferred
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
     _received = None
+    _deferred = False
+    _written.clear()
     _depth += 1
     try:
         yield
     finally:
         _depth -= 1
         for s, h in previous.items():
-            signal.signal(s, h)
+            # the command's outcome is decided: in the pendres process nothing is left to stop
+            signal.signal(s, _after_run if _cli else h)
         _received = None
+        _deferred = False
 
 
 def reset() -> None:
     """Forget the handlers' state inherited from a parent (a worker process started by fork
     while :func:`handled` was active in the parent)."""
-    global _received, _depth
+    global _received, _depth, _cli
     _received = None
     _depth = 0
+    _cli = False
+    _written.clear()
+_written: list[str] = []
+_cli = False
+
+
+def note_written(path) -> None:
+    """Record that ``path`` was renamed into place, complete, during the current run."""
+    if _depth:
+        _written.append(str(path))
+
+
+def written() -> list[str]:
+    """The files completed during the current run (in order, without repeats)."""
+    return list(dict.fromkeys(_written))
+
+
+_late: set[int] = set()
+
+
+def _after_run(signum, frame):   # pragma: no cover - exercised in a subprocess
+    """A signal once the run is over: its files are written and its exit code decided, so the
+    first one is ignored (exiting takes milliseconds); a second one ends the process."""
+    if signum in _late:
+        import os
+        os._exit(128 + signum)
+    _late.add(signum)
+
+
+def cli_process() -> None:
+    """Called when the process is the ``pendres`` command (never for a library use); the
+    handler for a SIGINT while the modules load is installed by ``pendres/__init__``."""
+    global _cli
+    if threading.current_thread() is threading.main_thread():
+        _cli = True

@@ -157,3 +157,118 @@ def test_sigkill_leftover_is_removed_by_the_next_run(tmp_path):
                        env=_env(), capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert _parts(tmp_path, out.name) == [] and out.exists()
+
+
+# ------------------------------------------------------------------ second pass, items 5 and lower
+def test_a_signal_inside_numba_or_llvmlite_code_is_deferred_not_raised_there():
+    """The cause of the rare SIGSEGV on SIGTERM in `map`: the handler raised inside llvmlite's
+    ObjectRef.__del__ (a kernel being disposed of while numba loaded the cached kernels), leaving
+    an LLVM object half-disposed. A signal arriving in numba, llvmlite or h5py code, or in any
+    destructor, is recorded and delivered again once the interpreter is out of it."""
+    fake = {"__name__": "llvmlite.binding.ffi", "os": os, "signal": signal, "time": time}
+    exec("def dispose(seconds):\n"
+         "    os.kill(os.getpid(), signal.SIGTERM)\n"
+         "    t0 = time.monotonic()\n"
+         "    while time.monotonic() - t0 < seconds:\n"
+         "        pass\n"
+         "    return 'disposed'\n", fake)
+    with interrupt.handled():
+        assert fake["dispose"](0.3) == "disposed"           # not interrupted inside
+        assert interrupt.received() == signal.SIGTERM
+        t0 = time.monotonic()
+        with pytest.raises(interrupt.Interrupted) as info:
+            while time.monotonic() - t0 < 5:                 # safe code: delivered again here
+                time.sleep(0.01)
+        assert time.monotonic() - t0 < 1.0
+    assert info.value.exit_code == 128 + signal.SIGTERM
+
+
+def test_a_signal_inside_a_destructor_is_deferred_and_check_raises_it():
+    class Resource:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.1)
+
+    with interrupt.handled():
+        Resource()                      # the signal lands in __del__: not raised (it would be
+        assert interrupt.received() == signal.SIGINT   # printed as "Exception ignored" and lost)
+        with pytest.raises(interrupt.Interrupted):
+            interrupt.check()
+
+
+def _maps_numpy(pid: int) -> bool:
+    try:
+        return "_multiarray_umath" in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_while_the_modules_load_is_one_line(tmp_path, sig):
+    """A SIGINT in the first ~0.15 s gave a KeyboardInterrupt traceback (SIGTERM a silent
+    death): once pendres is loading its modules (numpy mapped), a signal is one line and
+    exit code 128 + N. (Before that, during the interpreter's own start-up, it is Python's.)"""
+    proc = subprocess.Popen([sys.executable, "-m", "pendres.cli.main", "steady", str(FIG3), "-q",
+                             "-o", str(tmp_path / "s.h5")], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not _maps_numpy(proc.pid) and proc.poll() is None and time.monotonic() - t0 < 60:
+            time.sleep(0.001)
+        proc.send_signal(sig)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + sig, stderr
+    assert stderr.strip().splitlines() == ["Interrupted; no output file was written or replaced."], stderr
+    assert not (tmp_path / "s.h5").exists()
+
+
+def test_a_signal_after_the_target_was_replaced_says_so(tmp_path):
+    """The exit code of an interrupted run is 128 + N; when the signal came after a file was
+    renamed into place, the message names it as complete instead of claiming nothing was written."""
+    from pendres.cli.common import guarded
+    out = tmp_path / "t.h5"
+
+    @guarded
+    def command():
+        with files.atomic_path(out) as tmp:
+            Path(tmp).write_bytes(b"complete result")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.5)
+
+    import click
+    from click.testing import CliRunner
+    r = CliRunner().invoke(click.command()(command))
+    assert r.exit_code == 143
+    assert r.output.strip() == (f"Interrupted; {out} had been written in full before the signal; "
+                                "nothing else was written or replaced.")
+    assert out.read_bytes() == b"complete result"
+
+
+@pytest.mark.slow
+def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
+    """The reproduction of item 5 (SIGSEGV once in 125 trials of SIGTERM at 2.0 s into `map`):
+    SIGTERM and SIGINT spread over start-up, kernel loading, the computation and the writing.
+    Every trial must exit 128 + N with at most the one message line, and no file."""
+    rng = random.Random(20261217)
+    crashes, trials = [], 10
+    for trial in range(trials):
+        out = tmp_path / f"t{trial}.h5"
+        sig = (signal.SIGTERM, signal.SIGINT)[trial % 2]
+        proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "pendres.cli.main", "map",
+                                 str(ROOT / "configs" / "fig6.yaml"), "--x-num", "401", "--y-num", "238",
+                                 "-o", str(out), "-q"], env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(rng.uniform(0.2, 3.0))
+        proc.send_signal(sig)
+        _, stderr = proc.communicate(timeout=120)
+        lines = stderr.strip().splitlines()
+        if proc.returncode not in (128 + sig, -sig) or len(lines) > 1 or "Traceback" in stderr:
+            crashes.append((trial, proc.returncode, stderr[-2000:]))
+        if proc.returncode == 128 + sig:
+            assert not out.exists()
+    assert crashes == []

@@ -229,7 +229,12 @@ def guarded(f):
             raise SystemExit(EXIT_WRITE if isinstance(exc, WriteError) else EXIT_USAGE) from None
         except KeyboardInterrupt as exc:
             code = getattr(exc, "exit_code", EXIT_INTERRUPTED)
-            click.echo("Interrupted; no output file was written or replaced.", err=True)
+            done = interrupt.written()
+            if done:   # the signal came after these were renamed into place: they are complete
+                click.echo(f"Interrupted; {', '.join(done)} had been written in full before the signal; "
+                           "nothing else was written or replaced.", err=True)
+            else:
+                click.echo("Interrupted; no output file was written or replaced.", err=True)
             raise SystemExit(code) from None
 
     return wrapper
