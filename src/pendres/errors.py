@@ -47,6 +47,7 @@ class SceneError(PendresError, ValueError):
     def __init__(self, key: str, value, expected: str, hint: str = ""):
         self.key, self.value, self.expected = key, value, expected
         shown = value if isinstance(value, Missing) else shorten(_bounded_repr(value))
+        key = shorten(str(key))    # a key can be the user's text too (--set KEY=...)
         text = f"{key}: got {shown}, expected {expected}"
         if hint:
             text += f" ({hint})"

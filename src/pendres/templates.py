@@ -38,13 +38,9 @@ def fields(scene) -> dict:
 
 
 def is_template(text: str | None) -> bool:
-    """True when ``text`` has a replacement field (``{...}``; ``{{`` is a literal brace)."""
-    if not text:
-        return False
-    try:
-        return any(name is not None for _, name, _, _ in string.Formatter().parse(text))
-    except ValueError:
-        return True  # a broken template is still a template: render() says what is wrong
+    """True when ``text`` has a brace: a replacement field (``{...}``) or an escaped brace
+    (``{{``, ``}}``), which :func:`render` turns into the literal one."""
+    return bool(text) and ("{" in text or "}" in text)
 
 
 def render(template: str | None, scene, key: str = "--output") -> str | None:

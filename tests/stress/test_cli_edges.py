@@ -58,7 +58,7 @@ def test_unwritable_targets_are_refused_before_any_work(args, key):
 def test_output_size_limit_names_key_estimate_and_limit(tmp_path):
     line = one_line(pendres("simulate", FIG2, "--set", "time.dt=null", "--set", "time.samples=1000000",
                             "--max-output-gb", "0.01", "-o", tmp_path / "t.h5"),
-                    "time.samples: got 1000000", "0.01 GB", "0.04 GB")
+                    "time.samples: got 1000000", "0.01 GB", "0.0441 GB")   # 1.1 x 5 x 8 x 1e6 + 0.1 MB
     assert "--max-output-gb" in line and not (tmp_path / "t.h5").exists()
     one_line(pendres("sweep", FIG4, "--num", "100000", "--max-output-gb", "0.001"), "--num: got 100000")
     one_line(pendres("map", FIG6, "--max-output-gb", "1e-6"), "map: got '201 x 119 points'")
@@ -70,7 +70,7 @@ def test_free_space_is_checked_for_the_output(tmp_path, monkeypatch):
     monkeypatch.setattr(files, "free_bytes", lambda path: 1000)
     r = CliRunner().invoke(cli, ["simulate", str(FIG2), "-o", str(tmp_path / "t.h5")])
     assert r.exit_code == 2
-    assert r.stderr.strip().startswith("Error: --output: got") and "1e-06 GB free" in r.stderr
+    assert r.stderr.strip().startswith("Error: --output: got") and "(1 kB free)" in r.stderr
     assert list(tmp_path.iterdir()) == []
 
 
