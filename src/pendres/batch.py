@@ -215,13 +215,23 @@ def _escape(name: str) -> str:
 def point_key(manifest: Manifest, sets, output: str | None) -> dict:
     """What a run's result depends on, independent of how paths were spelled or where the
     batch was started from: the command, its arguments and options, the point's overrides,
-    the scene's text (by its digest) and the output's resolved path. A record is reused
-    only when its key equals the point's (:func:`completed_record`)."""
-    import hashlib
+    the scene's text (by its digest) and the output's absolute, normalised path. A record
+    is reused only when its key equals the point's (:func:`completed_record`)."""
     return {"command": manifest.command, "arguments": list(manifest.arguments),
             "options": list(manifest.options), "set": list(sets),
-            "scene_sha256": hashlib.sha256(manifest.scene_text.encode("utf-8")).hexdigest(),
-            "output": str(Path(output).resolve()) if output else None}
+            "scene_sha256": _digest(manifest.scene_text),
+            "output": _absolute(output) if output else None}
+
+
+def _digest(text: str) -> str:
+    import hashlib
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _absolute(path) -> str:
+    """``path`` absolute and normalised (``out``, ``./out/``, ``/here/out`` agree), without a
+    system call per point; the folder itself is resolved once (:func:`tasks`)."""
+    return os.path.normpath(os.path.join(os.getcwd(), os.fspath(path)))
 
 
 def tasks(manifest: Manifest) -> list[Task]:
@@ -243,7 +253,7 @@ def tasks(manifest: Manifest) -> list[Task]:
     keys = {k for p in manifest.points for k in p}
     # key errors are the same at every point: refuse the manifest
     apply_overrides(raw, list(manifest.fixed) + [override_text(k, 0) for k in sorted(keys)])
-    folder = manifest.folder.resolve()
+    folder = _absolute(manifest.folder)
     out = []
     seen = {}
     for i, point in enumerate(manifest.points):
@@ -264,13 +274,13 @@ def tasks(manifest: Manifest) -> list[Task]:
         if problem:
             raise SceneError("output", manifest.output, problem, hint=f"point {i} gives {name!r}")
         task.output = str(manifest.folder / name)
-        resolved = Path(task.output).resolve()
-        if folder not in resolved.parents:
+        resolved = _absolute(task.output)
+        if not resolved.startswith(folder.rstrip(os.sep) + os.sep):
             raise SceneError("output", manifest.output, f"a name inside the folder {str(manifest.folder)!r} "
                              f"(point {i} gives {task.output!r})")
         if resolved in seen:
             raise SceneError("output", manifest.output, "a template that gives every point its own file "
-                             f"(points {seen[resolved]} and {i} both give {str(resolved)!r})")
+                             f"(points {seen[resolved]} and {i} both give {resolved!r})")
         seen[resolved] = i
         task.key = point_key(manifest, sets, task.output)
         task.args += ["-o", _escape(task.output), "--format", "json", "-q"]
@@ -283,9 +293,9 @@ def tasks(manifest: Manifest) -> list[Task]:
 
 def check_collect_target(collect, todo) -> None:
     """Refuse a ``--collect`` file that is one of the batch's own outputs or records."""
-    target = Path(collect).resolve()
+    target = _absolute(collect)
     for t in todo:
-        if t.output and target in (Path(t.output).resolve(), Path(record_path(t.output)).resolve()):
+        if t.output and target in (_absolute(t.output), _absolute(record_path(t.output))):
             raise SceneError("--collect", str(collect), "a file other than the batch's own outputs "
                              f"and records (point {t.index} writes it)")
 

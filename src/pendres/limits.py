@@ -98,8 +98,9 @@ MAX_NAME_BYTES = 200
 #: Longest output path (UTF-8 bytes), under Linux's PATH_MAX of 4096.
 MAX_PATH_BYTES = 4000
 
-#: Most points of one batch (grid or list), checked before the grid is expanded.
-MAX_BATCH_POINTS = 100_000
+#: Most points of one batch (grid or list), checked before the grid is expanded (preparing
+#: the points, each scene validated and its name rendered, takes about 0.5 ms per point).
+MAX_BATCH_POINTS = 50_000
 
 #: Most worker processes per core available (``--jobs``): beyond it processes only compete.
 MAX_JOBS_PER_CORE = 4
