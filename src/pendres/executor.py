@@ -277,7 +277,10 @@ class Executor:
         deadline = time.monotonic() + self.wait_workers
         while True:
             interrupt.check()
-            slots = sum(client.nthreads().values())
+            try:
+                slots = sum(client.nthreads().values())
+            except OSError:
+                raise SchedulerLost(self.scheduler) from None
             if slots:
                 return slots
             if time.monotonic() > deadline:
@@ -286,31 +289,43 @@ class Executor:
 
     def _gather(self, client, futures, total, progress):
         """The chunks' results in order; fails when the cluster stays without a worker for
-        ``wait_workers`` s, or when a task was lost with workers too often (KilledWorker)."""
+        ``wait_workers`` s, when the scheduler is lost, or when a task was lost with workers
+        too often (KilledWorker). Tasks lost with one worker are resubmitted by the scheduler."""
         import time
-        from distributed import wait as dask_wait
+        from concurrent.futures import CancelledError
+        from distributed import as_completed
         from . import interrupt
         index = {f.key: i for i, f in enumerate(futures)}
-        parts, pending, done = [None] * len(futures), set(futures), 0
+        parts, done, remaining = [None] * len(futures), 0, len(futures)
         alone_since = None
-        while pending:
+        ready = as_completed(futures, loop=client.loop)
+        while remaining:
             interrupt.check()
-            finished, pending = dask_wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED")
+            finished = ready.next_batch(block=False)
             for fut in finished:
                 try:
                     part = fut.result()
                 except Exception as exc:
                     if exc.__class__.__name__ == "KilledWorker":
                         raise LostTasks(self.scheduler, exc) from None
+                    if isinstance(exc, (OSError, CancelledError)):
+                        raise SchedulerLost(self.scheduler) from None   # the client gave up on it
                     raise
                 parts[index[fut.key]] = part
+                remaining -= 1
                 done += len(part)
                 if progress:
                     progress(done, total)
-            pending = set(pending)
-            if not pending:
+            if not remaining:
                 break
-            if client.nthreads():
+            if finished:
+                continue
+            time.sleep(0.2)
+            try:
+                workers = client.nthreads()
+            except (OSError, CancelledError):
+                raise SchedulerLost(self.scheduler) from None
+            if workers:
                 alone_since = None
             elif alone_since is None:
                 alone_since = time.monotonic()
@@ -327,6 +342,12 @@ class NoWorkers(ClusterError):
     def __init__(self, address, wait, when):
         super().__init__("--scheduler", address, f"a cluster with at least one worker (none for "
                          f"{wait:g} s {when}; --wait-workers sets how long to wait)")
+
+
+class SchedulerLost(ClusterError):
+    def __init__(self, address):
+        super().__init__("--scheduler", address, "a scheduler that stays reachable during the run "
+                         "(the connection was lost)")
 
 
 class LostTasks(ClusterError):
