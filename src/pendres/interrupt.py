@@ -22,8 +22,8 @@ A signal that arrives while the interpreter is inside numba, llvmlite or h5py (a
 kernel being compiled or loaded, an LLVM or HDF5 object being disposed of) or inside
 a destructor is not raised there: an exception in the middle of such code leaves
 objects held in C half-disposed, and the process crashes later with SIGSEGV. It is
-recorded and delivered again every :data:`RETRY_S` seconds until it arrives in safe
-code (or :func:`check` raises it first).
+recorded, and a timer (SIGALRM, every :data:`RETRY_S` seconds) raises it as soon as
+the interpreter is in safe code (or :func:`check` raises it first).
 
 The files an atomic writer renamed into place during the run are noted
 (:func:`written`), so that the message of an interrupted command names those that
@@ -92,21 +92,27 @@ def _unsafe(frame) -> bool:
     depth = 0
     while frame is not None and depth < 500:
         name = frame.f_globals.get("__name__", "") or ""
-        if name.split(".", 1)[0] in UNSAFE_MODULES or frame.f_code.co_name == "__del__":
+        code = frame.f_code.co_name
+        # a module's own top-level code (these libraries being imported) is not such a place:
+        # an import stopped half-way leaves no object behind, and deferring through a whole
+        # import of numba would delay the stop by seconds
+        if code == "__del__" or (code != "<module>" and name.split(".", 1)[0] in UNSAFE_MODULES):
             return True
         frame, depth = frame.f_back, depth + 1
     return False
 
 
-def _redeliver(signum: int) -> None:
-    """Send ``signum`` again in a moment, while the run is still handled and the signal
-    still deferred (the main thread is then, most likely, out of the unsafe code)."""
-    def again():
-        if _deferred and _depth:
-            signal.pthread_kill(threading.main_thread().ident, signum)
-    timer = threading.Timer(RETRY_S, again)
-    timer.daemon = True
-    timer.start()
+def _retry(signum, frame):
+    """SIGALRM after a deferral: raise the recorded signal here if this is safe code, else
+    look again in :data:`RETRY_S` seconds."""
+    global _deferred
+    if not (_deferred and _depth and _received is not None):
+        return
+    if _unsafe(frame):
+        signal.setitimer(signal.ITIMER_REAL, RETRY_S)
+        return
+    _deferred = False
+    raise Interrupted(_received)
 
 
 def _handler(signum, frame):
@@ -114,9 +120,10 @@ def _handler(signum, frame):
     if _received is None or _deferred:
         _received = _received or signum
         if _unsafe(frame):
-            # record it (check() raises it at the next chunk, task or rename) and try again
+            # record it (check() raises it at the next chunk, task or rename) and look again
+            # soon from a timer signal: no thread is started inside a signal handler
             _deferred = True
-            _redeliver(_received)
+            signal.setitimer(signal.ITIMER_REAL, RETRY_S)
             return
         _deferred = False
         raise Interrupted(_received)
@@ -171,6 +178,7 @@ def handled():
         return
     global _deferred
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
+    previous_alarm = signal.signal(signal.SIGALRM, _retry)
     _received = None
     _deferred = False
     _written.clear()
@@ -179,6 +187,8 @@ def handled():
         yield
     finally:
         _depth -= 1
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous_alarm)
         for s, h in previous.items():
             # the command's outcome is decided: in the pendres process nothing is left to stop
             signal.signal(s, _after_run if _cli else h)
