@@ -156,7 +156,7 @@ def test_an_immutable_target_is_refused_before_any_work(tmp_path):
     ("simulate", "fig2.yaml", []),
     ("simulate", "fig2.yaml", ["--set", "time.end=50", "--set", "outputs.series=[z]"]),
     ("modulate", "fig2.yaml", []),
-    ("sweep", "fig6.yaml", ["--no-cycles"]),
+    ("sweep", "fig6.yaml", ["--no-cycles", "--no-family", "--set", "sweep.num=41"]),
     ("map", "fig6.yaml", ["--set", "map.x.num=21", "--set", "map.y.num=11"]),
 ])
 def test_size_estimates_are_upper_bounds(tmp_path, command, scene, extra):

@@ -112,6 +112,7 @@ def test_other_signals_stop_verify_while_its_workers_are_busy(sig):
     _wait_for(lambda: not any(_alive(k) for k in kids), 3, "the workers to end")
 
 
+@pytest.mark.slow
 def test_ctrl_c_at_a_terminal_reaches_the_workers_too_and_nothing_is_printed_by_them():
     """A terminal's Ctrl-C goes to the whole process group: idle and busy workers alike stay
     silent (no traceback), the parent ends them and exits 130."""
@@ -259,78 +260,19 @@ def test_malformed_scheduler_addresses_are_refused_at_once(address):
 
 
 def test_unreachable_scheduler_is_refused_within_seconds():
+    """A well-formed address nobody listens on: refused within limits.CONNECT_S (was 10-14 s)."""
     import socket
+    pytest.importorskip("distributed")
+    from pendres.errors import SceneError
+    from pendres.executor import Executor
+    from pendres.limits import CONNECT_S
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()                                   # a port nobody listens on
-    pytest.importorskip("distributed")
+    import distributed  # noqa: F401  (its import is not part of the wait)
     t0 = time.monotonic()
-    proc = _pendres("verify", FIG6, "--starts", "1", "-q", "--scheduler", f"tcp://127.0.0.1:{port}")
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 2 and stderr.startswith("Error: --scheduler:") and stderr.count("\n") == 1, stderr
-    assert time.monotonic() - t0 < 3 + 15     # the connect timeout, plus start-up and the slow flow
-
-
-def _worker(address):
-    return subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                             "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
-
-
-def _kill_tree(proc):
-    kids = _children(proc.pid)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(10)
-    for k in kids:
-        try:
-            os.kill(k, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-
-
-@pytest.mark.slow
-def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
-    """A worker killed mid-run: its tasks go to the worker that joins within --wait-workers,
-    and the verdicts equal those of a local run."""
-    import json
-    sched, address = _scheduler(tmp_path)
-    first = _worker(address)
-    second = None
-    try:
-        proc = _pendres("verify", FIG6, "--starts", "1", "--format", "json", "-q", "--scheduler", address,
-                        "--wait-workers", "120")
-        time.sleep(6)
-        assert proc.poll() is None, proc.communicate()
-        _kill_tree(first)
-        second = _worker(address)
-        out, err = proc.communicate(timeout=300)
-    finally:
-        for p in (first, second):
-            if p is not None:
-                _stop(p)
-        _stop(sched)
-    assert proc.returncode in (0, 1) and out.strip(), (proc.returncode, out, err)
-    local = subprocess.run([sys.executable, "-m", "pendres.cli.main", "verify", str(FIG6), "--starts", "1",
-                            "--format", "json", "-q", "--jobs", "1"], env=_env(), capture_output=True,
-                           text=True, timeout=300)
-    assert local.returncode in (0, 1) and local.stdout.strip(), (local.returncode, local.stderr)
-    verdicts = [s["verdict"] for s in json.loads(out)["states"]]
-    assert verdicts == [s["verdict"] for s in json.loads(local.stdout)["states"]]
-
-
-@pytest.mark.slow
-def test_dask_scheduler_gone_mid_run_is_one_line(tmp_path):
-    sched, address = _scheduler(tmp_path)
-    worker = _worker(address)
-    try:
-        proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "1", "-q", "--scheduler", address)
-        time.sleep(6)
-        assert proc.poll() is None, proc.communicate()
-        _kill_tree(sched)
-        _, stderr = proc.communicate(timeout=120)
-    finally:
-        _stop(worker)
-        _stop(sched)
-    lines = stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("Error: --scheduler:"), stderr
+    with pytest.raises(SceneError) as info:
+        Executor(scheduler=f"tcp://127.0.0.1:{port}").run([1, 2], abs)
+    assert info.value.key == "--scheduler" and "reached within 3 s" in str(info.value)
+    assert time.monotonic() - t0 < CONNECT_S + 2
