@@ -91,6 +91,7 @@ def atomic_path(path, final=None):
         raise
     os.close(fd)
     dest = target
+    interrupt.temporary(tmp, True)
     try:
         os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600
         yield tmp
@@ -108,6 +109,8 @@ def atomic_path(path, final=None):
         if isinstance(exc, WriteError) and exc.path != str(dest):   # named after the temporary file
             raise WriteError(dest, exc.os_error) from None
         raise
+    finally:
+        interrupt.temporary(tmp, False)
 
 
 #: Errors of writing a file that are the file system's, not the program's: full disk, quota,

@@ -23,7 +23,9 @@ kernel being compiled or loaded, an LLVM or HDF5 object being disposed of) or in
 a destructor is not raised there: an exception in the middle of such code leaves
 objects held in C half-disposed, and the process crashes later with SIGSEGV. It is
 recorded, and a timer (SIGALRM, every :data:`RETRY_S` seconds) raises it as soon as
-the interpreter is in safe code (or :func:`check` raises it first).
+the interpreter is in safe code (or :func:`check` raises it first). In the pendres
+process, a signal still deferred after :data:`DEFER_MAX_S` ends the process at once
+(temporary files removed, the usual line, 128 + N, no destructor run).
 
 The files an atomic writer renamed into place during the run are noted
 (:func:`written`), so that the message of an interrupted command names those that
@@ -83,7 +85,44 @@ UNSAFE_MODULES = ("numba", "llvmlite", "h5py")
 #: Seconds between re-deliveries of a deferred signal, until it lands in safe code.
 RETRY_S = 0.05
 
+#: In the pendres process, the longest a deferred signal waits for safe code (numba loading
+#: its cached kernels stays in its own code for seconds): then the process ends at once,
+#: after removing its temporary files, without running a destructor (``os._exit``).
+DEFER_MAX_S = 0.3
+
 _deferred = False
+_deferred_at = 0.0
+_parts: set[str] = set()
+#: The line printed when the pendres process ends at once (a command may set its own).
+stop_message: str | None = None
+
+
+def temporary(path, active: bool) -> None:
+    """An atomic writer's temporary file, open (``active``) or gone: removed if the process
+    has to end at once."""
+    (_parts.add if active else _parts.discard)(str(path))
+
+
+def message() -> str:
+    """What an interrupted command says: nothing written, or the files that are complete."""
+    if stop_message:
+        return stop_message
+    done = written()
+    if done:   # the signal came after these were renamed into place: they are complete
+        return (f"Interrupted; {', '.join(done)} had been written in full before the signal; "
+                "nothing else was written or replaced.")
+    return "Interrupted; no output file was written or replaced."
+
+
+def _end_now(signum: int):   # pragma: no cover - exercised in a subprocess
+    import os
+    for part in list(_parts):
+        try:
+            os.unlink(part)
+        except OSError:
+            pass
+    os.write(2, (message() + "\n").encode("utf-8", "replace"))
+    os._exit(128 + signum)
 
 
 def _unsafe(frame) -> bool:
@@ -109,6 +148,9 @@ def _retry(signum, frame):
     if not (_deferred and _depth and _received is not None):
         return
     if _unsafe(frame):
+        import time
+        if _cli and time.monotonic() - _deferred_at > DEFER_MAX_S:
+            _end_now(_received)
         signal.setitimer(signal.ITIMER_REAL, RETRY_S)
         return
     _deferred = False
@@ -116,12 +158,15 @@ def _retry(signum, frame):
 
 
 def _handler(signum, frame):
-    global _received, _deferred
+    global _received, _deferred, _deferred_at
     if _received is None or _deferred:
         _received = _received or signum
         if _unsafe(frame):
             # record it (check() raises it at the next chunk, task or rename) and look again
             # soon from a timer signal: no thread is started inside a signal handler
+            if not _deferred:
+                import time
+                _deferred_at = time.monotonic()
             _deferred = True
             signal.setitimer(signal.ITIMER_REAL, RETRY_S)
             return
@@ -172,11 +217,10 @@ def handled():
     Nested uses share the outer one. On leaving the outermost block the record is cleared,
     so that a later run in the same process (tests, notebooks) is not stopped by it.
     """
-    global _received, _depth
+    global _received, _depth, _deferred, stop_message
     if threading.current_thread() is not threading.main_thread() or _depth:
         yield
         return
-    global _deferred
     previous = {s: signal.signal(s, _handler) for s in SIGNALS}
     previous_alarm = signal.signal(signal.SIGALRM, _retry)
     _received = None
@@ -187,6 +231,7 @@ def handled():
         yield
     finally:
         _depth -= 1
+        stop_message = None
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous_alarm)
         for s, h in previous.items():
@@ -199,11 +244,13 @@ def handled():
 def reset() -> None:
     """Forget the handlers' state inherited from a parent (a worker process started by fork
     while :func:`handled` was active in the parent)."""
-    global _received, _depth, _cli
+    global _received, _depth, _cli, stop_message
     _received = None
     _depth = 0
     _cli = False
+    stop_message = None
     _written.clear()
+    _parts.clear()
 _written: list[str] = []
 _cli = False
 

@@ -253,7 +253,7 @@ def test_a_signal_after_the_target_was_replaced_says_so(tmp_path):
 def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
     """The reproduction of item 5 (SIGSEGV once in 125 trials of SIGTERM at 2.0 s into `map`):
     SIGTERM and SIGINT spread over start-up, kernel loading, the computation and the writing.
-    Every trial must exit 128 + N with at most the one message line, and no file."""
+    Every trial must exit 128 + N with at most the one message line, soon, and no file."""
     rng = random.Random(20261217)
     crashes, trials = [], 10
     for trial in range(trials):
@@ -265,10 +265,13 @@ def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(rng.uniform(0.2, 3.0))
         proc.send_signal(sig)
+        t0 = time.monotonic()
         _, stderr = proc.communicate(timeout=120)
+        seconds = time.monotonic() - t0
         lines = stderr.strip().splitlines()
-        if proc.returncode not in (128 + sig, -sig) or len(lines) > 1 or "Traceback" in stderr:
-            crashes.append((trial, proc.returncode, stderr[-2000:]))
+        if proc.returncode not in (128 + sig, -sig) or len(lines) > 1 or "Traceback" in stderr \
+                or seconds > 5:   # about 0.3 s on an idle machine (interrupt.DEFER_MAX_S at most)
+            crashes.append((trial, proc.returncode, round(seconds, 2), stderr[-2000:]))
         if proc.returncode == 128 + sig:
             assert not out.exists()
     assert crashes == []

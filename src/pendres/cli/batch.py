@@ -117,6 +117,9 @@ def warm(command: str, scene: str) -> None:
     model.solve(model.flow(sc.params, sc.coefficients))
 
 
+RESUME_MESSAGE = "Interrupted; completed runs are kept, run the same command again to resume."
+
+
 @contextlib.contextmanager
 def _progress(total: int, quiet: bool):
     if quiet or not sys.stderr.isatty():
@@ -185,7 +188,9 @@ def command(manifest, jobs, scheduler, wait_workers, folder, collect, redo, fmt,
     if not quiet:
         click.echo(f"batch: {len(todo)} points of `pendres {m.command}`, {len(todo) - len(pending)} already "
                    f"complete; running {len(pending)} on {ex.describe()}", err=True)
+    from .. import interrupt
     from ..interrupt import handled, received
+    interrupt.stop_message = RESUME_MESSAGE   # also if the process must end at once
     try:
         # a signal is recorded even where its KeyboardInterrupt gets swallowed (h5py
         # callbacks): the batch then stops after the current run at the latest
@@ -193,7 +198,7 @@ def command(manifest, jobs, scheduler, wait_workers, folder, collect, redo, fmt,
             for rec in ex.run(pending, run_task, progress=advance):
                 records[rec["index"]] = rec
     except KeyboardInterrupt as exc:
-        click.echo("Interrupted; completed runs are kept, run the same command again to resume.", err=True)
+        click.echo(RESUME_MESSAGE, err=True)
         raise SystemExit(getattr(exc, "exit_code", common.EXIT_INTERRUPTED)) from None
     if received() is not None:  # pragma: no cover - the signal came after the last run
         raise SystemExit(128 + received())

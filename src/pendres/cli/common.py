@@ -229,12 +229,7 @@ def guarded(f):
             raise SystemExit(EXIT_WRITE if isinstance(exc, WriteError) else EXIT_USAGE) from None
         except KeyboardInterrupt as exc:
             code = getattr(exc, "exit_code", EXIT_INTERRUPTED)
-            done = interrupt.written()
-            if done:   # the signal came after these were renamed into place: they are complete
-                click.echo(f"Interrupted; {', '.join(done)} had been written in full before the signal; "
-                           "nothing else was written or replaced.", err=True)
-            else:
-                click.echo("Interrupted; no output file was written or replaced.", err=True)
+            click.echo(interrupt.message(), err=True)
             raise SystemExit(code) from None
 
     return wrapper
