@@ -1,4 +1,6 @@
-"""Ctrl-C (SIGINT), SIGTERM and SIGHUP stop a run cleanly.
+"""Ctrl-C (SIGINT), SIGTERM and SIGHUP stop a run cleanly (unless the process was started
+with the signal ignored, as ``nohup`` does for SIGHUP and a shell for the SIGINT of a
+background job: it then stays ignored).
 
 Python turns SIGINT into a KeyboardInterrupt raised wherever the interpreter
 happens to be. When that is inside a destructor or a weakref callback (h5py
@@ -221,7 +223,9 @@ def handled():
     if threading.current_thread() is not threading.main_thread() or _depth:
         yield
         return
-    previous = {s: signal.signal(s, _handler) for s in SIGNALS}
+    # a signal the process was started with ignored (nohup: SIGHUP; a background job of a
+    # script: SIGINT) stays ignored, as Python itself leaves it
+    previous = {s: signal.signal(s, _handler) for s in SIGNALS if signal.getsignal(s) != signal.SIG_IGN}
     previous_alarm = signal.signal(signal.SIGALRM, _retry)
     _received = None
     _deferred = False

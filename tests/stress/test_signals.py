@@ -33,9 +33,16 @@ def _env():
     return dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+def _signals_by_default():
+    """In the child: SIGINT and SIGHUP as an interactive shell leaves them. A test run in the
+    background of a script inherits them ignored, and pendres keeps an inherited ignore."""
+    for sig in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def _start(out: Path, *extra):
     return subprocess.Popen([sys.executable, "-m", "pendres.cli.main", "simulate", str(FIG2),
-                             "-o", str(out), "-q", *LONG, *extra], env=_env(),
+                             "-o", str(out), "-q", *LONG, *extra], env=_env(), preexec_fn=_signals_by_default,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
@@ -210,7 +217,7 @@ def test_a_signal_while_the_modules_load_is_one_line(tmp_path, sig):
     death): once pendres is loading its modules (numpy mapped), a signal is one line and
     exit code 128 + N. (Before that, during the interpreter's own start-up, it is Python's.)"""
     proc = subprocess.Popen([sys.executable, "-m", "pendres.cli.main", "steady", str(FIG3), "-q",
-                             "-o", str(tmp_path / "s.h5")], env=_env(),
+                             "-o", str(tmp_path / "s.h5")], env=_env(), preexec_fn=_signals_by_default,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         t0 = time.monotonic()
@@ -261,7 +268,7 @@ def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
         sig = (signal.SIGTERM, signal.SIGINT)[trial % 2]
         proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "pendres.cli.main", "map",
                                  str(ROOT / "configs" / "fig6.yaml"), "--x-num", "401", "--y-num", "238",
-                                 "-o", str(out), "-q"], env=_env(),
+                                 "-o", str(out), "-q"], env=_env(), preexec_fn=_signals_by_default,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(rng.uniform(0.2, 3.0))
         proc.send_signal(sig)
@@ -275,3 +282,26 @@ def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
         if proc.returncode == 128 + sig:
             assert not out.exists()
     assert crashes == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGHUP, pytest.param(signal.SIGINT, marks=pytest.mark.slow)],
+                         ids=["nohup-SIGHUP", "background-SIGINT"])
+def test_a_signal_the_process_was_started_with_ignored_stays_ignored(tmp_path, sig):
+    """`nohup pendres ...` ignores SIGHUP, a background job of a script SIGINT (the shells'
+    convention, which Python keeps): the run goes on and completes."""
+    def ignored():
+        signal.signal(sig, signal.SIG_IGN)
+    out = tmp_path / "s.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "pendres.cli.main", "simulate", str(FIG2), "-q",
+                             "--set", "time.end=60", "-o", str(out)], env=_env(), preexec_fn=ignored,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_part(proc, tmp_path, out.name)
+        proc.send_signal(sig)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and stderr == "", stderr
+    assert out.is_file()

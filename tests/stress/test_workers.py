@@ -27,9 +27,17 @@ def _env():
     return dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
 
 
+def _signals_by_default():
+    """In the child: SIGINT and SIGHUP as an interactive shell leaves them (a test run in the
+    background of a script inherits them ignored, and pendres keeps an inherited ignore)."""
+    for sig in (signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def _pendres(*args, **kw):
     return subprocess.Popen([sys.executable, "-m", "pendres.cli.main", *map(str, args)], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_signals_by_default, **kw)
 
 
 def _children(pid: int) -> list[int]:
