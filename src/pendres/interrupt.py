@@ -33,9 +33,9 @@ The files an atomic writer renamed into place during the run are noted
 (:func:`written`), so that the message of an interrupted command names those that
 are complete instead of claiming that nothing was written.
 
-In a process started as the ``pendres`` command (:func:`cli_process`), a Ctrl-C
+In a process started as the ``pendres`` command (:func:`cli_process`), a signal
 before the handlers are installed (while the modules are imported) ends the process
-at once with one line and exit code 130, and once a run is over (its exit code
+at once with one line and exit code 128 + N (``pendres/__init__``), and once a run is over (its exit code
 decided, its files written) a first signal is ignored (the exit code tells the truth
 about the files) and a second one of the same kind ends the process.
 """
