@@ -42,8 +42,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .cli.common import EXIT_VERDICT
 from .config import finite
+from .exitcodes import EXIT_VERDICT
 from .errors import SceneError
 from .limits import MAX_BATCH_POINTS
 

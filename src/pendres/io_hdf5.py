@@ -148,7 +148,7 @@ def write(path, result, scene=None, command: str | None = None, partial=None):
     """Write ``result`` to the HDF5 file ``path`` atomically, with the provenance of ``scene``.
 
     The one writer of every result type (the layout of each is below):
-    :class:`~pendres.steady.SteadyStates` (one parameter point),
+    :class:`~pendres.models.base.SteadyStates` (one parameter point),
     :class:`~pendres.sweeps.Sweep` / ``Family`` / ``CountMap``, :class:`~pendres.curves.Curves`,
     :class:`~pendres.modulation.Modulation` / ``Comparison``, the results of
     :mod:`pendres.verify` (``Verification``, ``SweepChecks``, ``ValidityMap``), and a
@@ -208,7 +208,7 @@ def _sweep_layout(result, scene=None):
     ``fold``, ``change`` and, for a family, the family parameter first. With a family the
     root attribute of the family parameter is the scene's value; the members' values
     are the family coordinate."""
-    from .folds import CHANGE_KINDS
+    from .kinds import CHANGE_KINDS
     fam = result if type(result).__name__ == "Family" else None
     sweeps = fam.sweeps if fam else (result,)
     s0 = sweeps[0]
@@ -217,9 +217,12 @@ def _sweep_layout(result, scene=None):
     nb = max(max(s.n_branches for s in sweeps), 0)
     nf = max(len(s.folds) for s in sweeps)
     nc = max(len(s.changes) for s in sweeps)
+    nbp = max(len(s.branch_points) for s in sweeps)
     scales = [(fam.parameter, fam.values, None)] if fam else []
     scales += [(p, s0.values, None), ("branch", np.arange(nb), None), ("fold", np.arange(nf), None),
                ("change", np.arange(nc), None)]
+    if nbp:
+        scales.append(("branch_point", np.arange(nbp), None))
 
     def stack(fn, shape, fill, dtype=float):
         out = np.full((len(sweeps),) + shape, fill, dtype=dtype)
@@ -257,6 +260,22 @@ def _sweep_layout(result, scene=None):
                    lead + ("fold",), {"long_name": "+1: the branches exist above the fold value, -1: below"}))
     arrays.append(("fold_converged", stack(lambda s: [f.converged for f in s.folds], (nf,), 0, np.int8),
                    lead + ("fold",), {**FLAG, "long_name": "Newton on (f = 0, det J = 0) converged"}))
+    if nbp:
+        for name in ("value", "a1", "a2", "theta1", "theta2"):
+            arrays.append((f"bp_{p}" if name == "value" else f"bp_{name}",
+                           stack(lambda s: [getattr(b, name) for b in s.branch_points], (nbp,), np.nan),
+                           lead + ("branch_point",), {"long_name": f"{name} at the branch point (BP)"}))
+        for name, desc in (("parent", "branch that goes on through the branch point"),
+                           ("child", "branch born at the branch point")):
+            arrays.append((f"bp_{name}", stack(lambda s: [getattr(b, name) for b in s.branch_points],
+                                               (nbp,), -1, np.int64), lead + ("branch_point",),
+                           {"long_name": desc}))
+        arrays.append(("bp_side", stack(lambda s: [b.side for b in s.branch_points], (nbp,), 0, np.int8),
+                       lead + ("branch_point",),
+                       {"long_name": "+1: the child exists above the branch point, -1: below"}))
+        arrays.append(("bp_converged", stack(lambda s: [b.converged for b in s.branch_points], (nbp,), 0,
+                                             np.int8), lead + ("branch_point",),
+                       {**FLAG, "long_name": "bisection on det J along the parent reached rounding"}))
     arrays.append((f"change_{p}", stack(lambda s: [c.value for c in s.changes], (nc,), np.nan),
                    lead + ("change",), {"long_name": "parameter value of a stability change"}))
     for name in ("a1", "a2"):
@@ -283,14 +302,12 @@ def _sweep_layout(result, scene=None):
     return scales, arrays, attrs
 
 
-HOPF_KINDS = ("supercritical", "subcritical", "degenerate", "unknown")
-
-
 def _cycles_layout(sweeps, p):
     """Hopf points (root dimension ``hopf``) and the group ``cycles``: every orbit of every
     cycle branch (dimension ``cycles/point``, multipliers along ``cycles/multiplier``) and the
     branches' special points (``cycles/special``). For a family, ``member`` says which sweep."""
-    from .cycles.branch import SPECIAL_KINDS
+    from .kinds import CYCLE_KINDS as SPECIAL_KINDS
+    from .kinds import HOPF_KINDS
     hopf = [(j, h) for j, s in enumerate(sweeps) for h in s.hopf]
     pts = [(j, b, br, i) for j, s in enumerate(sweeps) for b, br in enumerate(s.cycles)
            for i in range(len(br))]
@@ -381,7 +398,9 @@ def _curves_layout(c, scene=None):
     the amplitudes and phases, ``special_curve``, ``special_coefficient``,
     ``special_converged``. With a grid, ``count`` and ``n_stable`` as in a map.
     """
-    from .curves import CURVE_KINDS, POINT_KINDS
+    from .kinds import CURVE_KINDS, LABELS
+    from .kinds import POINT_KINDS as _POINTS
+    POINT_KINDS = {k: LABELS[k] for k in _POINTS}
     x, y = c.parameters
     n_state = 2 * len(c.amplitudes)
     lengths = np.array([len(cv.q) for cv in c.curves], np.int64)
@@ -476,11 +495,6 @@ def _verify_layout(result, scene=None):
     arrays += _runs("", [s["measured"] for s in states], [s["initial"] for s in states], "state")
     arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
     return scales, arrays, {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
-
-
-def write_verify(path, result, scene, command: str | None = None) -> None:
-    """:func:`write` of a :class:`pendres.verify.Verification` (layout: ``_verify_layout``)."""
-    write(path, result, scene, command)
 
 
 def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
