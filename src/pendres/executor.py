@@ -164,7 +164,7 @@ class Executor:
                  warm: Callable[[], None] | None = None, chunk: int = 16,
                  wait_workers: float | None = None):
         from . import limits
-        most = limits.max_jobs()
+        most = limits.MAX_JOBS_PER_CORE * default_jobs()
         if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= most):
             raise SceneError("--jobs", jobs, f"a whole number in [1, {most}] ({limits.MAX_JOBS_PER_CORE} "
                              f"per available core, limits.MAX_JOBS_PER_CORE)")

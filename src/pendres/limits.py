@@ -124,12 +124,6 @@ WAIT_WORKERS_S = 60.0
 #: Seconds to reach a Dask scheduler before an address is refused.
 CONNECT_S = 3.0
 
-def max_jobs() -> int:
-    """The largest ``--jobs`` accepted here: :data:`MAX_JOBS_PER_CORE` per available core."""
-    from .executor import default_jobs
-    return MAX_JOBS_PER_CORE * default_jobs()
-
-
 # --------------------------------------------------------------------------- output size
 
 #: Default of ``--max-output-gb``: the largest estimated output (file, or memory without
