@@ -242,6 +242,22 @@ class Executor:
         except ImportError:
             raise SceneError("--scheduler", self.scheduler,
                              "no address: Dask is not installed (pip install 'pendres[cluster]')") from None
+        import logging
+        from . import interrupt
+        # distributed logs a lost connection or worker on stderr (also while the client closes);
+        # the run reports it in one line. The pendres process keeps them quiet to its end.
+        handlers = logging.getLogger("distributed").handlers
+        levels = [h.level for h in handlers]
+        for h in handlers:
+            h.setLevel(logging.CRITICAL + 1)
+        try:
+            return self._on_cluster(Client, tasks, fn, progress)
+        finally:
+            if not interrupt.in_pendres_process():
+                for h, level in zip(handlers, levels):
+                    h.setLevel(level)
+
+    def _on_cluster(self, Client, tasks, fn, progress):
         from . import limits
         try:
             client = Client(self.scheduler, timeout=f"{limits.CONNECT_S}s", set_as_default=False)

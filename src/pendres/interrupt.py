@@ -204,6 +204,11 @@ def _after_run(signum, frame):   # pragma: no cover - exercised in a subprocess
     _late.add(signum)
 
 
+def in_pendres_process() -> bool:
+    """True in the process of the ``pendres`` command (:func:`cli_process`)."""
+    return _cli
+
+
 def cli_process() -> None:
     """Called when the process is the ``pendres`` command (never for a library use); the
     handler for a SIGINT while the modules load is installed by ``pendres/__init__``."""
@@ -280,6 +285,11 @@ def _after_run(signum, frame):   # pragma: no cover - exercised in a subprocess
         import os
         os._exit(128 + signum)
     _late.add(signum)
+
+
+def in_pendres_process() -> bool:
+    """True in the process of the ``pendres`` command (:func:`cli_process`)."""
+    return _cli
 
 
 def cli_process() -> None:

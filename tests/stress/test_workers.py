@@ -284,3 +284,67 @@ def test_unreachable_scheduler_is_refused_within_seconds():
         Executor(scheduler=f"tcp://127.0.0.1:{port}").run([1, 2], abs)
     assert info.value.key == "--scheduler" and "reached within 3 s" in str(info.value)
     assert time.monotonic() - t0 < CONNECT_S + 2
+
+
+def _worker(address):
+    return subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                             "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+
+
+def _kill_tree(proc):
+    kids = _children(proc.pid)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(10)
+    for k in kids:
+        try:
+            os.kill(k, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+@pytest.mark.slow
+def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
+    """A worker killed mid-run: its tasks go to the worker that joins within --wait-workers,
+    and the verdicts equal those of a local run."""
+    import json
+    sched, address = _scheduler(tmp_path)
+    first = _worker(address)
+    second = None
+    try:
+        proc = _pendres("verify", FIG6, "--starts", "1", "--format", "json", "-q", "--scheduler", address,
+                        "--wait-workers", "120")
+        time.sleep(6)
+        assert proc.poll() is None, proc.communicate()
+        _kill_tree(first)
+        second = _worker(address)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        for p in (first, second):
+            if p is not None:
+                _stop(p)
+        _stop(sched)
+    assert proc.returncode in (0, 1) and out.strip(), (proc.returncode, out, err)
+    local = subprocess.run([sys.executable, "-m", "pendres.cli.main", "verify", str(FIG6), "--starts", "1",
+                            "--format", "json", "-q", "--jobs", "1"], env=_env(), capture_output=True,
+                           text=True, timeout=300)
+    assert local.returncode in (0, 1) and local.stdout.strip(), (local.returncode, local.stderr)
+    verdicts = [s["verdict"] for s in json.loads(out)["states"]]
+    assert verdicts == [s["verdict"] for s in json.loads(local.stdout)["states"]]
+
+
+@pytest.mark.slow
+def test_dask_scheduler_gone_mid_run_is_one_line(tmp_path):
+    sched, address = _scheduler(tmp_path)
+    worker = _worker(address)
+    try:
+        proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "1", "-q", "--scheduler", address)
+        time.sleep(6)
+        assert proc.poll() is None, proc.communicate()
+        _kill_tree(sched)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        _stop(worker)
+        _stop(sched)
+    lines = stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("Error: --scheduler:"), stderr
