@@ -133,6 +133,18 @@ MAX_OUTPUT_GB = 4.0
 _F8 = 8
 
 
+#: Points per direction of one fold or Hopf curve before it is given up (``curves.MAX_POINTS``).
+CURVE_MAX_POINTS = 2000
+#: Seeding lines of the curves across the box, along each axis (``curves.SEED_LINES``).
+CURVE_SEED_LINES = (8, 8)
+
+#: Columns of one verify run in a file (prediction, initial state, measurement, verdict, ...).
+_VERIFY_COLUMNS = 48
+#: Envelope samples a verify run keeps (t, a1, a2): at most one per period of the slower
+#: excitation over the default cap of 800 periods (``attractor.Settle``).
+_VERIFY_ENVELOPE = 800
+
+
 #: What an HDF5 file holds besides its arrays, at most: superblock, groups, a header of a
 #: few hundred bytes per dataset and its attributes (a pendres file has a few dozen datasets
 #: and attributes; the scene's text, stored as an attribute, is counted separately).
@@ -143,7 +155,7 @@ FILE_OVERHEAD_BYTES = 96 * 1024
 CHUNKED_FACTOR = 1.1
 
 
-def estimate_output_bytes(scene, command: str) -> int:
+def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
     """An upper bound, in bytes, of what ``command`` stores for ``scene`` (an HDF5 file or,
     without one, memory), before any work is done: the arrays plus
     :data:`FILE_OVERHEAD_BYTES` and the scene's text.
@@ -151,7 +163,9 @@ def estimate_output_bytes(scene, command: str) -> int:
     ``simulate``: the sampled series and t, chunked (:data:`CHUNKED_FACTOR`); the extrema
     are not known before the run (a few per period): the streaming writer checks the room
     left before each chunk instead. ``modulate``: t, a1, a2, theta1, theta2 on the thinned
-    slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of four
+    slow-flow grid. ``verify``: one row per run (seven states, rest and ``starts`` random
+    starts) with the envelope each run keeps. ``curves``: one curve per seeding line and kind,
+    each of ``CURVE_MAX_POINTS`` points both ways. ``steady``: seven states. ``sweep``: seven branches of four
     amplitudes/phases and two flags per point of the requested grid, per family member
     (refinement points, more branches and cycle branches are known only after the run; the
     file is built in memory and its exact size is checked against the free space before
@@ -169,6 +183,11 @@ def estimate_output_bytes(scene, command: str) -> int:
         spacing = span / (n - 1) if time.samples is not None else time.dt
         stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))
         return (-(-n // stride) + 1) * 5 * _F8 + extra
+    if command == "verify":
+        runs = 7 + 1 + int(starts)
+        return runs * (_VERIFY_COLUMNS + 3 * _VERIFY_ENVELOPE) * _F8 + extra
+    if command == "curves":
+        return sum(CURVE_SEED_LINES) * 2 * (2 * CURVE_MAX_POINTS) * 9 * _F8 + extra
     if command == "steady":
         return 7 * (4 + 4 + 2 * 4) * _F8 + extra
     if command == "sweep":

@@ -12,9 +12,9 @@ from ..errors import SceneError
 
 
 def options(f):
-    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler of `sweep`."""
-    from .common import wait_workers_option
-    f = wait_workers_option(f)
+    """Options --verify, --verify-num, --ode-sweep, --rate, --jobs, --scheduler(-file) of `sweep`."""
+    from .common import executor_options
+    f = executor_options(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
@@ -26,18 +26,15 @@ def options(f):
                           "full equations: envelopes and jumps."),
         click.option("--rate", "rate", default=None, metavar="R",
                      help="Ramp rate of --ode-sweep, detuning per unit time (default 1e-6)."),
-        click.option("--jobs", "jobs", default=None, metavar="N",
-                     help="Local worker processes of --verify (default: the machine's cores; 1: serial)."),
-        click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
-                     help="Run the --verify runs on this Dask scheduler."),
     ]):
         f = opt(f)
     return f
 
 
-def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, wait_workers=None) -> dict:
+def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=None,
+          wait_workers=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
-    from .verify import _number
+    from .common import number as _number
     from ..limits import MAX_STARTS
     from ..ode_sweep import DEFAULT_RATE
     return {"verify": bool(verify),
@@ -46,7 +43,7 @@ def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, wait_workers=Non
             "ode_sweep": bool(ode_sweep),
             "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
-            "scheduler": scheduler, "wait_workers": wait_workers}
+            "scheduler": scheduler, "scheduler_file": scheduler_file, "wait_workers": wait_workers}
 
 
 def check_axis(opts: dict, axis, family) -> None:
@@ -77,11 +74,11 @@ def run(sc, result, opts: dict, quiet: bool):
     from .. import verify as vf
     verification = ode = None
     if opts["verify"]:
-        from ..executor import Executor
-        from .verify import _progress
-        executor = Executor(jobs=opts["jobs"], scheduler=opts["scheduler"], wait_workers=opts["wait_workers"],
-                            warm=partial(vf.warm, sc.params, sc.solver.method))
-        with _progress(quiet) as progress:
+        from .common import make_executor, runs_progress
+        executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
+                                 warm=partial(vf.warm, sc.params, sc.solver.method),
+                                 wait_workers=opts["wait_workers"])
+        with runs_progress(quiet) as progress:
             verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),
                                            executor, progress=progress)
     if opts["ode_sweep"]:

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import math
-import sys
-
 import click
 
 from . import common as options
@@ -16,41 +12,9 @@ from ..exitcodes import EXIT_VERDICT
 EXIT_NOT_CONFIRMED = EXIT_VERDICT
 
 
-def _number(key: str, text, kind, ok, expected: str):
-    """Parse an option value; bad input is one line naming the option (exit 2)."""
-    if text is None:
-        return None
-    try:
-        value = kind(text)
-    except ValueError:
-        raise SceneError(key, text, expected) from None
-    if kind is float and not math.isfinite(value) or not ok(value):
-        raise SceneError(key, text, expected)
-    return value
-
-
-@contextlib.contextmanager
-def _progress(quiet: bool):
-    """``progress(done, total)`` drawing a bar on stderr when it is a terminal (the
-    bar opens at the first report, when the number of runs is known)."""
-    if quiet or not sys.stderr.isatty():
-        yield None
-        return
-    state = {"bar": None, "n": 0}
-
-    def progress(done, total):
-        if state["bar"] is None:
-            state["bar"] = click.progressbar(length=total, label="verify: full-ODE runs",
-                                             file=sys.stderr)
-            state["bar"].__enter__()
-        state["bar"].update(done - state["n"])
-        state["n"] = done
-
-    try:
-        yield progress
-    finally:
-        if state["bar"] is not None:
-            state["bar"].__exit__(None, None, None)
+#: Kept for the modules that imported them from here.
+_number = options.number
+_progress = options.runs_progress
 
 
 @click.command("verify", cls=options.OneLineCommand)
@@ -64,19 +28,16 @@ def _progress(quiet: bool):
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
               help="Time cap of each run (default: 800 periods of the slower excitation).")
-@click.option("--jobs", "jobs", default=None, metavar="N",
-              help="Local worker processes (default: the machine's cores; 1: serial).")
-@click.option("--scheduler", "scheduler", default=None, metavar="tcp://HOST:PORT",
-              help="Run on this Dask scheduler instead of local processes.")
-@options.wait_workers_option
+@options.executor_options
 @options.set_option
 @options.output_option(help_text="Write predictions, measurements and verdicts to this HDF5 file.")
 @options.plot_option
 @options.format_option
 @options.quiet_option
+@options.max_output_option
 @options.guarded
-def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, wait_workers, overrides, output,
-            plot, fmt, quiet):
+def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, scheduler_file, wait_workers,
+            overrides, output, plot, fmt, quiet, max_output_gb):
     """Start every stable steady state of SCENE's slow flow in the full equations (13)-(14).
 
     Each run is integrated until it settles and classified; the verdict is
@@ -92,17 +53,17 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, wait_wo
     seed_v = _number("--seed", seed, int, lambda v: v >= 0, "a whole number >= 0")
     cap = _number("--t-max", t_max, float, lambda v: 0 < v <= TIME_MAX,
                   f"a time in (0, {TIME_MAX:g}] (limits.TIME_MAX, as time.end)")
-    jobs_v = _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
     output = options.render_output(output, sc)
+    options.check_output_size(sc, "verify", output, max_output_gb, "--starts", n_starts, starts=n_starts)
     from functools import partial
 
     from .. import verify as vf
     from ..attractor import Settle
-    from ..executor import Executor
-    executor = Executor(jobs=jobs_v, scheduler=scheduler, wait_workers=wait_workers,
-                        warm=partial(vf.warm, sc.params, sc.solver.method))
+    executor = options.make_executor(jobs, scheduler, scheduler_file, quiet,
+                                     warm=partial(vf.warm, sc.params, sc.solver.method),
+                                     wait_workers=wait_workers)
     with _progress(quiet) as progress:
         result = vf.verify_scene(sc, starts=n_starts, tol=tol_v, all_roots=all_roots, seed=seed_v,
                                  settle=Settle(t_max=cap), executor=executor,
@@ -111,7 +72,22 @@ def command(scene, starts, tol, all_roots, seed, t_max, jobs, scheduler, wait_wo
         options.write_output(output, result, sc)
     if plot:
         from ..plots.verify import envelopes
-        envelopes(result, plot, title=f"{sc.path or 'scene'}: full equations vs slow flow")
+        envelopes(result, plot, title=options.plot_title(sc, overrides, "full equations vs slow flow"),
+                  cycles=_slow_cycles(sc, result))
     options.echo_result(result, sc, fmt, indent=1)
     if not result.ok:
         raise SystemExit(EXIT_NOT_CONFIRMED)
+
+
+def _slow_cycles(sc, result):
+    """The slow flow's periodic orbits at the scene's point, for the plot, where a run of the
+    full equations ended modulated (there the slow flow's answer is a limit cycle, when it
+    has one); None elsewhere (and for a model without cycles)."""
+    runs = [s["measured"] for s in result.states] + [s["measured"] for s in result.starts]
+    if not any(m.kind == "modulated" for m in runs):
+        return None
+    from ..cycles.point import at_point
+    try:
+        return at_point(sc)
+    except (ValueError, NotImplementedError):   # pragma: no cover - a model without a cycle field
+        return None

@@ -37,12 +37,14 @@ def plot_modulation(mod, path=None, title: str | None = None):
     return _finish(fig, path)
 
 
-def plot_comparison(comparison, path=None):
+def plot_comparison(comparison, path=None, scene_title: str | None = None):
     """The paper's Fig. 2: z and phi of the full ODE with the envelopes +-a1, +-a2."""
     from .trajectory import plot_trajectory
     mod = comparison.modulation
     title = (f"full ODE (13)-(14) and slow flow ({mod.coefficients} coefficients): "
              f"E1 = {comparison.E1:.4g}, E2 = {comparison.E2:.4g}")
+    if scene_title:
+        title = f"{scene_title}\n{title}"
     fig = plot_trajectory(comparison.trajectory, None,
                           envelopes={"z": (mod.t, mod.a1), "phi": (mod.t, mod.a2)}, title=title)
     fig.axes[0].title.set_fontsize(9)

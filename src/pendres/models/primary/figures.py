@@ -45,8 +45,10 @@ def implicit_curves(flow, a1, a2):
     return A1, A2, f48, f49
 
 
-def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> None:
-    """Draw Fig. 3 for one parameter point (``flow`` scalar, ``states`` of that point)."""
+def plot_steady(flow, states, path, title: str | None = None, n: int = 600, cycles=None) -> None:
+    """Draw Fig. 3 for one parameter point (``flow`` scalar, ``states`` of that point); with
+    ``cycles`` (:class:`pendres.cycles.PointCycles`) each periodic orbit of the slow flow as
+    its closed curve (a1(t), a2(t)), stable solid, unstable dashed."""
     plt = pyplot()
     a1 = np.linspace(0.0, _extent(flow, states, 1), n)
     a2 = np.linspace(0.0, _extent(flow, states, 2), n)
@@ -54,6 +56,14 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.contour(A1, A2, f48, levels=[0.0], colors="k", linestyles="dashed", linewidths=1.0)
     ax.contour(A1, A2, f49, levels=[0.0], colors="k", linestyles="solid", linewidths=1.0)
+    top1, top2 = a1[-1], a2[-1]
+    for o in (cycles.orbits if cycles is not None else ()):
+        _, Y = o.sample()
+        c1, c2 = np.hypot(Y[:, 0], Y[:, 1]), np.hypot(Y[:, 2], Y[:, 3])
+        c1, c2 = np.append(c1, c1[:1]), np.append(c2, c2[:1])
+        ax.plot(c1, c2, color="tab:orange", lw=1.4 if o.stable else 1.0, ls="-" if o.stable else "--",
+                label=f"{'stable' if o.stable else 'unstable'} limit cycle, period {o.period:.4g}")
+        top1, top2 = max(top1, 1.05 * c1.max()), max(top2, 1.05 * c2.max())
     found = np.isfinite(states.a2)
     st = found & states.stable
     un = found & ~states.stable
@@ -68,15 +78,15 @@ def plot_steady(flow, states, path, title: str | None = None, n: int = 600) -> N
     ax.plot([], [], "k-", lw=1.0, label="(49)")
     ax.set_xlabel("$a_1$ (z)")
     ax.set_ylabel(r"$a_2$ ($\varphi$)")
-    ax.set_xlim(a1[0], a1[-1])
-    ax.set_ylim(a2[0], a2[-1])
-    ax.legend(loc="best", fontsize=8)
+    ax.set_xlim(a1[0], top1)
+    ax.set_ylim(a2[0], top2)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     if title:
         ax.set_title(title, fontsize=9)
     save(fig, path)
 
 
-def plot_energy(mod, path=None, trajectory=None):
+def plot_energy(mod, path=None, trajectory=None, scene_title: str | None = None):
     """Energy in each mode over tau, and the slow flow's power balance.
 
     Top: E_z, E_phi of the full motion (when ``trajectory`` holds all four
@@ -100,7 +110,7 @@ def plot_energy(mod, path=None, trajectory=None):
     ax1.plot(mod.t, e2, "--", color="C2", lw=1.0, label=r"$E_2 = w^2 a_2^2/2$")
     ax1.plot(mod.t, e1 + e2, ":", color="k", lw=1.0, label=r"$E_1 + E_2$")
     ax1.set_ylabel("energy")
-    ax1.legend(loc="best", fontsize=7, ncol=2)
+    ax1.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     flow = SlowFlow.from_params(mod.params, mod.coefficients)
     (in1, d1), (in2, d2) = slow_power(flow, w, mod.a1, mod.theta1, mod.a2, mod.theta2)
     ax2.plot(mod.t, in1, color="C3", lw=1.0, label="z: from the excitation")
@@ -110,10 +120,13 @@ def plot_energy(mod, path=None, trajectory=None):
     ax2.axhline(0.0, color="0.5", lw=0.5)
     ax2.set_ylabel("power (slow flow)")
     ax2.set_xlabel(r"$\tau$")
-    ax2.legend(loc="best", fontsize=7, ncol=2)
+    ax2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
     for ax in (ax1, ax2):
         ax.grid(True, lw=0.3, alpha=0.6)
-    ax1.set_title("energy in each mode and exchange with the excitation", fontsize=9)
+    full = trajectory is not None and all(k in trajectory.series for k in ("z", "zdot", "phi", "phidot"))
+    ax1.set_title("energy in each mode and exchange with the excitation"
+                  + ("" if full else " (slow flow only: --compare adds the full equations)")
+                  + (f"\n{scene_title}" if scene_title else ""), fontsize=9)
     fig.tight_layout()
     if path is None:
         return fig
