@@ -191,16 +191,21 @@ def test_a_signal_inside_numba_or_llvmlite_code_is_deferred_not_raised_there():
 
 
 def test_a_signal_inside_a_destructor_is_deferred_and_check_raises_it():
+    finished = []
+
     class Resource:
         def __del__(self):
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.1)
+            finished.append(True)       # not interrupted in here
 
     with interrupt.handled():
-        Resource()                      # the signal lands in __del__: not raised (it would be
-        assert interrupt.received() == signal.SIGINT   # printed as "Exception ignored" and lost)
         with pytest.raises(interrupt.Interrupted):
+            Resource()                  # the signal lands in __del__: not raised there (it would
+            assert finished == [True]   # be printed as "Exception ignored" and lost), but by the
+            assert interrupt.received() == signal.SIGINT   # timer in safe code or by check()
             interrupt.check()
+    assert finished == [True]
 
 
 def _maps_numpy(pid: int) -> bool:
