@@ -312,9 +312,10 @@ def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
     first = _worker(address)
     second = None
     try:
-        proc = _pendres("verify", FIG6, "--starts", "1", "--format", "json", "-q", "--scheduler", address,
+        # enough runs that the first worker cannot finish them all before it is killed
+        proc = _pendres("verify", FIG6, "--starts", "12", "--format", "json", "-q", "--scheduler", address,
                         "--wait-workers", "120")
-        time.sleep(6)
+        time.sleep(4)
         assert proc.poll() is None, proc.communicate()
         _kill_tree(first)
         second = _worker(address)
@@ -325,8 +326,8 @@ def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
                 _stop(p)
         _stop(sched)
     assert proc.returncode in (0, 1) and out.strip(), (proc.returncode, out, err)
-    local = subprocess.run([sys.executable, "-m", "pendres.cli.main", "verify", str(FIG6), "--starts", "1",
-                            "--format", "json", "-q", "--jobs", "1"], env=_env(), capture_output=True,
+    local = subprocess.run([sys.executable, "-m", "pendres.cli.main", "verify", str(FIG6), "--starts", "12",
+                            "--format", "json", "-q", "--jobs", "2"], env=_env(), capture_output=True,
                            text=True, timeout=300)
     assert local.returncode in (0, 1) and local.stdout.strip(), (local.returncode, local.stderr)
     verdicts = [s["verdict"] for s in json.loads(out)["states"]]
