@@ -97,6 +97,33 @@ def param_ok(name: str, value: float) -> bool:
     return not (name in SMALL_OR_ZERO and 0 < value < PARAM_MIN_NONZERO)
 
 
+# --------------------------------------------------------------------------- names, batches, workers
+
+#: Longest file name (one path component, UTF-8 bytes) an output may have: the file
+#: systems' 255 less room for the temporary name ``.NAME.PID.RANDOM.part`` written first.
+MAX_NAME_BYTES = 200
+
+#: Longest output path (UTF-8 bytes), under Linux's PATH_MAX of 4096.
+MAX_PATH_BYTES = 4000
+
+#: Most points of one batch (grid or list), checked before the grid is expanded (preparing
+#: the points, each scene validated and its name rendered, takes about 0.5 ms per point).
+MAX_BATCH_POINTS = 50_000
+
+#: Most worker processes per core available (``--jobs``): beyond it processes only compete.
+MAX_JOBS_PER_CORE = 4
+
+#: Most random starts of ``verify --starts`` and verified values of ``sweep --verify-num``
+#: (each one a full-ODE run of up to ``--t-max``).
+MAX_STARTS = 10_000
+
+#: Default of ``--wait-workers``: seconds a run on a Dask cluster waits while the cluster
+#: has no worker (at the start, or after every worker left) before it gives up.
+WAIT_WORKERS_S = 60.0
+
+#: Seconds to reach a Dask scheduler before an address is refused.
+CONNECT_S = 3.0
+
 # --------------------------------------------------------------------------- output size
 
 #: Default of ``--max-output-gb``: the largest estimated output (file, or memory without
@@ -118,47 +145,59 @@ _VERIFY_COLUMNS = 48
 _VERIFY_ENVELOPE = 800
 
 
-def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
-    """Estimated size in bytes of what ``command`` stores for ``scene`` (an HDF5 file or,
-    without one, memory), before any work is done.
+#: What an HDF5 file holds besides its arrays, at most: superblock, groups, a header of a
+#: few hundred bytes per dataset and its attributes (a pendres file has a few dozen datasets
+#: and attributes; the scene's text, stored as an attribute, is counted separately).
+FILE_OVERHEAD_BYTES = 96 * 1024
 
-    ``simulate``: the sampled series and t (extrema not counted: they are at most a
-    few per period and far fewer than samples). ``verify``: one row per run (seven states,
-    rest and ``starts`` random starts) with the envelope each run keeps for the plot (one
-    sample per period over the default time cap). ``curves``: an upper
-    bound, one curve per seeding line (``CURVE_SEED_LINES``) and kind of curve, each of
-    ``CURVE_MAX_POINTS`` points in both directions. ``modulate``: t, a1, a2, theta1, theta2 on
-    the thinned slow-flow grid. ``steady``: seven states. ``sweep``: seven branches of
-    four amplitudes/phases and two flags per point, per family member. ``map``: two
-    small-integer counts per point. Within a factor of two of the real files for the
-    ordinary cases (the branch count of a sweep is what can exceed the estimate).
+#: Growth of a chunked (streamed) dataset over its data: the chunk index and the last,
+#: partly filled chunk (measured: 4.5 % for a 5e5-sample run; bounded here by 10 %).
+CHUNKED_FACTOR = 1.1
+
+
+def estimate_output_bytes(scene, command: str, starts: int = 8) -> int:
+    """An upper bound, in bytes, of what ``command`` stores for ``scene`` (an HDF5 file or,
+    without one, memory), before any work is done: the arrays plus
+    :data:`FILE_OVERHEAD_BYTES` and the scene's text.
+
+    ``simulate``: the sampled series and t, chunked (:data:`CHUNKED_FACTOR`); the extrema
+    are not known before the run (a few per period): the streaming writer checks the room
+    left before each chunk instead. ``modulate``: t, a1, a2, theta1, theta2 on the thinned
+    slow-flow grid. ``verify``: one row per run (seven states, rest and ``starts`` random
+    starts) with the envelope each run keeps. ``curves``: one curve per seeding line and kind,
+    each of ``CURVE_MAX_POINTS`` points both ways. ``steady``: seven states. ``sweep``: seven branches of four
+    amplitudes/phases and two flags per point of the requested grid, per family member
+    (refinement points, more branches and cycle branches are known only after the run; the
+    file is built in memory and its exact size is checked against the free space before
+    it is written). ``map``: two small-integer counts per point.
     """
+    extra = FILE_OVERHEAD_BYTES + 2 * len((getattr(scene, "source", "") or "").encode("utf-8"))
     if command in ("simulate", "modulate"):
         time = scene.time
         if time is None:
             return 0
         n = time.n_samples
         if command == "simulate":
-            return (n * (len(scene.outputs.series) + 1)) * _F8
+            return int(math.ceil(CHUNKED_FACTOR * n * (len(scene.outputs.series) + 1) * _F8)) + extra
         span = time.end - time.start
         spacing = span / (n - 1) if time.samples is not None else time.dt
         stride = max(1, int(math.floor(SLOW_SPACING / spacing * (1 + 1e-12))))
-        return (-(-n // stride) + 1) * 5 * _F8
+        return (-(-n // stride) + 1) * 5 * _F8 + extra
     if command == "verify":
         runs = 7 + 1 + int(starts)
-        return runs * (_VERIFY_COLUMNS + 3 * _VERIFY_ENVELOPE) * _F8
+        return runs * (_VERIFY_COLUMNS + 3 * _VERIFY_ENVELOPE) * _F8 + extra
     if command == "curves":
-        return sum(CURVE_SEED_LINES) * 2 * (2 * CURVE_MAX_POINTS) * 9 * _F8
+        return sum(CURVE_SEED_LINES) * 2 * (2 * CURVE_MAX_POINTS) * 9 * _F8 + extra
     if command == "steady":
-        return 7 * (4 + 4 + 2 * 4) * _F8
+        return 7 * (4 + 4 + 2 * 4) * _F8 + extra
     if command == "sweep":
         if scene.sweep is None:
             return 0
         members = len(scene.family[1]) if scene.family else 1
         per_point = 7 * (4 * _F8 + 2) + 4
-        return members * scene.sweep.num * per_point
+        return members * scene.sweep.num * per_point + extra
     if command == "map":
         if scene.map is None:
             return 0
-        return scene.map[0].num * scene.map[1].num * 4
+        return scene.map[0].num * scene.map[1].num * 4 + extra
     raise ValueError(f"unknown command {command!r}")

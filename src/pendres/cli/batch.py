@@ -15,6 +15,7 @@ import contextlib
 import functools
 import io
 import json
+import os
 import sys
 import time
 from importlib import import_module
@@ -80,13 +81,16 @@ def run_task(task) -> dict:
     from .. import batch
     t0 = time.perf_counter()
     record = {"index": task.index, "overrides": task.overrides, "output": task.output,
-              "args": task.args}
+              "args": task.args, "key": task.key}
     if task.message:  # refused before running (a value of this point)
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
-    from ..interrupt import received
-    if code == common.EXIT_INTERRUPTED or received() is not None:
+    from ..interrupt import SIGNALS, received
+    if code in [128 + int(sig) for sig in SIGNALS] or received() is not None:
+        from ..executor import in_worker
+        if in_worker():   # ended by the parent (or by its death): the run cleaned up, so go
+            os._exit(code)
         raise KeyboardInterrupt  # Ctrl-C stops the batch, not only this run
     results, message = {}, _message(err)
     if out.strip():
@@ -111,6 +115,9 @@ def warm(command: str, scene: str) -> None:
     sc = load_scene(scene)
     model = get(sc.model)
     model.solve(model.flow(sc.params, sc.coefficients))
+
+
+RESUME_MESSAGE = "Interrupted; completed runs are kept, run the same command again to resume."
 
 
 @contextlib.contextmanager
@@ -165,7 +172,8 @@ def _check_batch_size(m, todo, max_gb: float) -> None:
 @common.quiet_option
 @common.max_output_option
 @common.guarded
-def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fmt, quiet, max_output_gb):
+def command(manifest, jobs, scheduler, scheduler_file, wait_workers, folder, collect, redo, fmt, quiet,
+            max_output_gb):
     """Run the manifest's command at every point of its grid or list.
 
     Outputs that exist and are complete are skipped (a re-run resumes an
@@ -181,13 +189,15 @@ def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fm
         common.check_output_path(collect, "--collect", common.HDF5_SUFFIXES)
     m = batch.load_manifest(manifest, folder)
     ex = common.make_executor(jobs, scheduler, scheduler_file, quiet,
-                              task_seconds=TASK_SECONDS.get(m.command))
+                              task_seconds=TASK_SECONDS.get(m.command), wait_workers=wait_workers)
     todo = batch.tasks(m)
     _check_batch_size(m, todo, max_output_gb)      # before anything is created
     try:
         m.folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise SceneError("folder", str(m.folder), f"a folder that can be created ({exc.strerror})") from None
+    if collect:
+        batch.check_collect_target(collect, todo)
     for t in todo:
         if t.output:
             Path(t.output).parent.mkdir(parents=True, exist_ok=True)
@@ -203,7 +213,9 @@ def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fm
     if not quiet:
         click.echo(f"batch: {len(todo)} points of `pendres {m.command}`, {len(todo) - len(pending)} already "
                    f"complete; running {len(pending)} on {ex.describe()}", err=True)
+    from .. import interrupt
     from ..interrupt import handled, received
+    interrupt.stop_message = RESUME_MESSAGE   # also if the process must end at once
     try:
         # a signal is recorded even where its KeyboardInterrupt gets swallowed (h5py
         # callbacks): the batch then stops after the current run at the latest
@@ -211,13 +223,14 @@ def command(manifest, jobs, scheduler, scheduler_file, folder, collect, redo, fm
             for rec in ex.run(pending, run_task, progress=advance):
                 records[rec["index"]] = rec
     except KeyboardInterrupt as exc:
-        click.echo("Interrupted; completed runs are kept, run the same command again to resume.", err=True)
+        click.echo(RESUME_MESSAGE, err=True)
         raise SystemExit(getattr(exc, "exit_code", common.EXIT_INTERRUPTED)) from None
     if received() is not None:  # pragma: no cover - the signal came after the last run
         raise SystemExit(128 + received())
     seconds = time.perf_counter() - t0
     for r in records:
         r.pop("args", None)
+        r.pop("key", None)
     if collect:
         batch.write_collection(collect, m, records, common.command_line())
     if not quiet:

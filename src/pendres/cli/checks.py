@@ -36,18 +36,20 @@ def options(f):
 
 
 def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=None,
-          jump_tol=None) -> dict:
+          jump_tol=None, wait_workers=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
     from .common import number as _number
+    from ..limits import MAX_STARTS
     from ..ode_sweep import DEFAULT_JUMP_TOL, DEFAULT_RATE
     return {"verify": bool(verify),
-            "verify_num": _number("--verify-num", verify_num, int, lambda v: v >= 1, "a whole number >= 1"),
+            "verify_num": _number("--verify-num", verify_num, int, lambda v: 1 <= v <= MAX_STARTS,
+                                  f"a whole number in [1, {MAX_STARTS}] (limits.MAX_STARTS)"),
             "ode_sweep": bool(ode_sweep),
             "rate": _number("--rate", rate, float, lambda v: 0 < v < 1, "a number in (0, 1)") or DEFAULT_RATE,
             "jump_tol": _number("--jump-tol", jump_tol, float, lambda v: v > 0, "a number > 0")
             or DEFAULT_JUMP_TOL,
             "jobs": _number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1"),
-            "scheduler": scheduler, "scheduler_file": scheduler_file}
+            "scheduler": scheduler, "scheduler_file": scheduler_file, "wait_workers": wait_workers}
 
 
 def check_axis(opts: dict, axis, family) -> None:
@@ -62,6 +64,11 @@ def check_axis(opts: dict, axis, family) -> None:
         if axis.parameter not in RAMPED:
             raise SceneError("--ode-sweep", f"sweep of {axis.parameter}",
                              "a sweep of " + " or ".join(RAMPED) + " (a ramped excitation frequency)")
+        from ..limits import TIME_MAX
+        span = abs(axis.stop - axis.start)
+        if span / opts["rate"] > TIME_MAX:   # the samples are bounded again once dt is known
+            raise SceneError("--rate", opts["rate"], f"a rate >= {span / TIME_MAX:.3g} (a ramp over "
+                             f"{span:g} may last at most limits.TIME_MAX = {TIME_MAX:g})")
 
 
 def run(sc, result, opts: dict, quiet: bool):
@@ -75,7 +82,8 @@ def run(sc, result, opts: dict, quiet: bool):
     if opts["verify"]:
         from .common import make_executor, runs_progress
         executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
-                                 warm=partial(vf.warm, sc.params, sc.solver.method))
+                                 warm=partial(vf.warm, sc.params, sc.solver.method),
+                                 wait_workers=opts["wait_workers"])
         with runs_progress(quiet) as progress:
             verification = vf.verify_sweep(result, sc, vf.sweep_values(result, opts["verify_num"]),
                                            executor, progress=progress)

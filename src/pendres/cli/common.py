@@ -12,7 +12,8 @@ from pathlib import Path
 import click
 
 from ..errors import PendresError, SceneError
-from ..exitcodes import EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT  # noqa: F401
+from ..exitcodes import (EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT,  # noqa: F401
+                         EXIT_WRITE)
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -119,7 +120,7 @@ def number(key: str, text, kind, ok, expected: str):
 
 
 def executor_options(f):
-    """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``: where the
+    """``--jobs/-j N``, ``--scheduler ADDRESS``, ``--scheduler-file FILE``, ``--wait-workers S``: where the
     independent runs of a command go (local processes or a Dask cluster; see
     :func:`make_executor`). The same three options, with the same meaning, everywhere."""
     f = click.option("--scheduler-file", "scheduler_file", default=None, metavar="FILE",
@@ -129,19 +130,25 @@ def executor_options(f):
     f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
                      help="Send the runs to this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                           "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
+    from ..limits import WAIT_WORKERS_S
+    f = click.option("--wait-workers", "wait_workers", type=click.FloatRange(min=0, min_open=True, max=86400),
+                     default=WAIT_WORKERS_S, show_default=True, metavar="SECONDS",
+                     help="With a Dask scheduler: give up when the cluster has had no worker for "
+                          "this long.")(f)
     f = click.option("--jobs", "-j", "jobs", default=None, metavar="N",
                      help="Local worker processes for the independent runs (full-ODE runs, batch "
                           "points); default: the cores available, 1: in this process.")(f)
     return f
 
 
-def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_seconds=None, **kwargs):
+def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_seconds=None,
+                  wait_workers=None, **kwargs):
     """The :class:`pendres.executor.Executor` the options of :func:`executor_options` ask
     for; it prints the Dask dashboard's link on stderr when it connects (not with -q)."""
     from ..executor import Executor, scheduler_address
     jobs = number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     address = scheduler_address(scheduler, scheduler_file, jobs)
-    ex = Executor(jobs=jobs, scheduler=address, warm=warm, **kwargs)
+    ex = Executor(jobs=jobs, scheduler=address, warm=warm, wait_workers=wait_workers, **kwargs)
     ex.task_seconds = task_seconds
     if not quiet:
         ex.announce = lambda line: click.echo(line, err=True)
@@ -183,6 +190,10 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:
         return
+    from ..files import name_problem
+    problem = name_problem(path)
+    if problem:
+        raise SceneError(key, path, problem)
     p = Path(path)
     if suffixes and p.suffix.lower() not in suffixes:
         raise SceneError(key, path, "a file name ending in " + ", ".join(suffixes))
@@ -193,7 +204,9 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, f"a file in a writable folder ({str(parent)!r} is not writable)")
     if p.is_dir():
         raise SceneError(key, path, "a file name, not a directory")
-    from ..files import probe_writable
+    from ..files import cannot_replace, probe_writable
+    if p.is_file() and cannot_replace(p):
+        raise SceneError(key, path, "a file that may be replaced (this one is immutable or append-only)")
     try:   # what the writer will do, done now: /proc, /sys, read-only mounts fail here
         probe_writable(p)
     except OSError as exc:
@@ -251,11 +264,11 @@ def check_output_size(scene, command: str, output, max_gb: float, key: str, valu
                          f"an output of at most --max-output-gb = {max_gb:g} GB "
                          f"(this one is estimated at {est / 1e9:.3g} GB)")
     if output:
-        from ..files import free_bytes
+        from ..files import free_bytes, size_text
         free = free_bytes(output)
         if est > free:
             raise SceneError("--output", output, f"a folder with room for the estimated "
-                             f"{est / 1e9:.3g} GB ({free / 1e9:.3g} GB free)")
+                             f"{size_text(est)} ({size_text(free)} free)")
 
 
 def time_size_key(scene) -> tuple[str, object]:
@@ -293,11 +306,12 @@ def guarded(f):
                 interrupt.check()
                 return out
         except PendresError as exc:
+            from ..files import WriteError
             click.echo(f"Error: {exc}", err=True)
-            raise SystemExit(EXIT_USAGE) from None
+            raise SystemExit(EXIT_WRITE if isinstance(exc, WriteError) else EXIT_USAGE) from None
         except KeyboardInterrupt as exc:
             code = getattr(exc, "exit_code", EXIT_INTERRUPTED)
-            click.echo("Interrupted; no output file was written or replaced.", err=True)
+            click.echo(interrupt.message(), err=True)
             raise SystemExit(code) from None
 
     return wrapper

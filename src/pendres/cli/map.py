@@ -25,7 +25,7 @@ from . import common
 @common.max_output_option
 @common.guarded
 def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify, jobs, scheduler,
-            scheduler_file, overrides, output, plot, fmt, quiet, max_output_gb):
+            scheduler_file, wait_workers, overrides, output, plot, fmt, quiet, max_output_gb):
     """Number of steady states and of stable ones of SCENE over the grid X x Y.
 
     X, Y and their ranges default to the scene's map section. With --curves the exact
@@ -44,7 +44,7 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
     if verify:
         return _validity(sc, ax, ay, (jobs, scheduler, scheduler_file), output, plot, fmt, quiet,
-                         common.plot_title(sc, overrides, "slow flow vs full equations"))
+                         common.plot_title(sc, overrides, "slow flow vs full equations"), wait_workers)
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, map=(ax, ay)), "map", output, max_output_gb,
                              "map", f"{ax.num} x {ay.num} points")
@@ -65,12 +65,13 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     common.echo_result(result, sc, fmt)
 
 
-def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title):
+def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title, wait_workers=None):
     """``map --verify``: :func:`pendres.verify.validity_map` written, drawn and printed."""
     from functools import partial
 
     from .. import verify as vf
-    executor = common.make_executor(*where, quiet, warm=partial(vf.warm, sc.params, sc.solver.method))
+    executor = common.make_executor(*where, quiet, warm=partial(vf.warm, sc.params, sc.solver.method),
+                                    wait_workers=wait_workers)
     with common.runs_progress(quiet) as progress:
         result = vf.validity_map(sc, ax, ay, executor, progress=progress)
     common.write_output(output, result, sc)

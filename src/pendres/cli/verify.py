@@ -47,7 +47,7 @@ _progress = options.runs_progress
 @options.max_output_option
 @options.guarded
 def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, scheduler, scheduler_file,
-            overrides, output, plot, fmt, quiet, max_output_gb):
+            wait_workers, overrides, output, plot, fmt, quiet, max_output_gb):
     """Start every stable steady state and cycle of SCENE's slow flow in the full equations (13)-(14).
 
     Each run is integrated until it settles, classified and measured (with
@@ -57,10 +57,13 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     have. Exit code 0 when every stable prediction inside the validity range is
     confirmed, 1 otherwise.
     """
-    n_starts = _number("--starts", starts, int, lambda v: v >= 0, "a whole number >= 0")
+    from ..limits import MAX_STARTS, TIME_MAX
+    n_starts = _number("--starts", starts, int, lambda v: 0 <= v <= MAX_STARTS,
+                       f"a whole number in [0, {MAX_STARTS}] (limits.MAX_STARTS)")
     tol_v = _number("--tol", tol, float, lambda v: 0 < v < 1, "a number in (0, 1)")
     seed_v = _number("--seed", seed, int, lambda v: v >= 0, "a whole number >= 0")
-    cap = _number("--t-max", t_max, float, lambda v: v > 0, "a time > 0")
+    cap = _number("--t-max", t_max, float, lambda v: 0 < v <= TIME_MAX,
+                  f"a time in (0, {TIME_MAX:g}] (limits.TIME_MAX, as time.end)")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
     output = options.render_output(output, sc)
@@ -70,7 +73,8 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     from .. import verify as vf
     from ..attractor import Settle
     executor = options.make_executor(jobs, scheduler, scheduler_file, quiet,
-                                     warm=partial(vf.warm, sc.params, sc.solver.method))
+                                     warm=partial(vf.warm, sc.params, sc.solver.method),
+                                     wait_workers=wait_workers)
     with _progress(quiet) as progress:
         result = vf.verify_scene(sc, with_cycles=not no_cycles, starts=n_starts, tol=tol_v,
                                  all_roots=all_roots, seed=seed_v,
