@@ -183,6 +183,12 @@ VARIABLES = {
     "n_confirmed": ("1", "confirmed states"), "n_moved": ("1", "moved states"),
     "n_modulated": ("1", "modulated states"), "n_escaped": ("1", "escaped states"),
     "n_unsettled": ("1", "unsettled states"), "max_error": ("1", "largest verify error"),
+    "cycle": ("1", "index of the slow-flow cycle"),
+    "cycles": ("1", "modulation cycles measured"),
+    "matches_cycle": ("1", "index of the slow-flow cycle the run settled on (-1: none)"),
+    "rate_difference": ("1", "difference of the swept value between the rates R and R/2"),
+    "flagged": ("1", "flag: quasi-static estimate moves more than --jump-tol"),
+    "quasi_static": ("1", "quasi-static (Richardson) estimate of the swept value"),
 }
 
 #: Name prefixes (outermost first) and what they say about the variable.
@@ -192,12 +198,13 @@ _PREFIXES = (("start_", "random start:"), ("measured_", "measured in the full eq
              ("curve_", "along the curve:"), ("jump_", "at the jump:"), ("up_", "sweep up:"),
              ("down_", "sweep down:"), ("slow_", "slow flow:"), ("full_", "full equations:"),
              ("params_", "scene key params."), ("verified_", "verified values of"),
-             ("bp_", "at the branch point:"))
+             ("bp_", "at the branch point:"), ("cycle_", "slow-flow cycle:"))
 #: Name suffixes and what they say.
 _SUFFIXES = (("_extrema_t", "times of the extrema of"), ("_extrema", "extrema of"),
              ("_min", "minimum over the orbit of"), ("_max_stable", "largest over the stable states of"),
              ("_max", "maximum over the orbit of"), ("_real", "real part of"), ("_imag", "imaginary part of"),
-             ("_before", "before the jump:"), ("_after", "after the jump:"), ("_final", "final"))
+             ("_before", "before the jump:"), ("_after", "after the jump:"), ("_final", "final"),
+             ("_unc", "uncertainty of"), ("_half", "at the rate R/2:"))
 
 
 def describe(name: str) -> dict:

@@ -150,7 +150,10 @@ def test_estimate_output_bytes_matches_the_files_written(tmp_path):
     assert pendres("modulate", FIG2, "-o", out, "--set", "time.end=20000").returncode == 0
     est, real = limits.estimate_output_bytes(sc, "modulate"), out.stat().st_size
     assert 0.5 < real / est < 2, (real, est)
-    assert limits.estimate_output_bytes(load_scene(FIG6), "map") == 201 * 119 * 4
+    fig6 = load_scene(FIG6)   # two 2-byte counts per point of the 201 x 119 map, plus the
+    # file's fixed overhead and the scene's text (stored twice) that every estimate adds
+    assert limits.estimate_output_bytes(fig6, "map") == (
+        201 * 119 * 4 + limits.FILE_OVERHEAD_BYTES + 2 * len(fig6.source.encode("utf-8")))
     with pytest.raises(ValueError):
         limits.estimate_output_bytes(sc, "plot")
 
