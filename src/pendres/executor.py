@@ -338,7 +338,10 @@ class Executor:
             self.announce(f"Dask cluster at {self.scheduler}: dashboard {_dashboard(client)}")
         try:
             if self.warm is not None:
-                _register(client, _WarmPlugin(self.warm))
+                try:   # the workers warm up while this waits: the scheduler may go meanwhile
+                    _register(client, _WarmPlugin(self.warm))
+                except OSError:
+                    raise SchedulerLost(self.scheduler) from None
             slots = self._wait_for_workers(client)
             # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
             # scheduling and transfer, which a chunk pays once for all its runs

@@ -9,7 +9,6 @@ folder first on PYTHONPATH).
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -257,15 +256,22 @@ def test_alias_bomb_is_refused_with_a_short_message_and_little_memory(tmp_path, 
     scene = tmp_path / "bomb.yaml"
     scene.write_text(_alias_bomb(levels))
     t0 = time.perf_counter()
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    proc = pendres("steady", scene, timeout=60)
+    # the command's own peak memory: RUSAGE_CHILDREN of a fresh parent that runs only it (this
+    # process's value is the largest of every child the suite started so far)
+    probe = ("import resource, subprocess, sys; "
+             "r = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+             "sys.stdout.write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
+             "sys.stderr.write(r.stderr); sys.exit(r.returncode)")
+    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", probe, sys.executable, "-m", "pendres.cli.main",
+                           "steady", str(scene)], capture_output=True, text=True, timeout=60, env=env)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr[-2000:]
     line = proc.stderr.strip()
     assert line.startswith("Error: params.w"), line   # the key whose value expands
     assert len(line) < 400
     assert str(limits.MAX_YAML_NODES) in line
     assert time.perf_counter() - t0 < 30
-    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss < max(before, 400_000)   # KiB
+    assert int(proc.stdout) < 400_000   # KiB
 
 
 def test_long_values_are_cut_in_messages():
