@@ -338,10 +338,13 @@ class Executor:
             self.announce(f"Dask cluster at {self.scheduler}: dashboard {_dashboard(client)}")
         try:
             if self.warm is not None:
-                try:   # the workers warm up while this waits: the scheduler may go meanwhile
+                try:   # the workers warm up while this waits: a worker or the scheduler may go
                     _register(client, _WarmPlugin(self.warm))
                 except OSError:
-                    raise SchedulerLost(self.scheduler) from None
+                    try:
+                        client.nthreads()   # the scheduler is there: a worker went while warming
+                    except OSError:
+                        raise SchedulerLost(self.scheduler) from None
             slots = self._wait_for_workers(client)
             # chunks of tasks, about 4 per worker thread: a Dask task costs a few ms of
             # scheduling and transfer, which a chunk pays once for all its runs
