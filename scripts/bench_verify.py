@@ -88,10 +88,10 @@ def reference_rhs(params):
 
 
 def tones(p):
-    """The fitted tones of z and phi (the envelope's definition, attractor module doc)."""
-    fz = [p.px, 0.0, 2 * p.p2, 2 * p.px, abs(p.px - 2 * p.p2), p.px + 2 * p.p2, 3 * p.px]
-    fp = [p.p2, abs(p.px - p.p2), p.px + p.p2, 3 * p.p2, abs(2 * p.px - p.p2), 2 * p.px + p.p2]
-    return fz, fp
+    """The tones of the envelope's definition (``attractor.harmonics`` at the resolution of
+    its two-period window; the least squares below are numpy's own)."""
+    from pendres.attractor import harmonics
+    return harmonics(p, 0.5 * min(p.px, p.p2) / 2)
 
 
 def lsq_amplitude(t, x, freqs):
@@ -101,6 +101,26 @@ def lsq_amplitude(t, x, freqs):
         cols += [np.ones_like(t)] if f == 0 else [np.cos(f * t), np.sin(f * t)]
     c = np.linalg.lstsq(np.stack(cols, -1), x, rcond=None)[0]
     return float(np.hypot(c[0], c[1]))
+
+
+def lattice_amplitude(t, x, p, target):
+    """|A| of the lattice vector ``target`` in x fitted on the lattice m px + n p2, 0 <= m <= 3,
+    |n| <= 12 (numpy's least squares; over a long window the tones are resolved)."""
+    ks = [(a, b) for a in range(0, 4) for b in range(-12, 13) if (a, b) > (0, 0) or (a == 0 and b > 0)]
+    cols = [np.ones_like(t)]
+    for a, b in ks:
+        cols += [np.cos((a * p.px + b * p.p2) * t), np.sin((a * p.px + b * p.p2) * t)]
+    c = np.linalg.lstsq(np.stack(cols, -1), x, rcond=None)[0]
+    j = 1 + 2 * ks.index(target)
+    return float(np.hypot(c[j], c[j + 1]))
+
+
+def vertex(x):
+    """The largest sample of x refined by the parabola through it and its neighbours."""
+    i = int(np.clip(np.argmax(x), 1, x.size - 2))
+    a, b, c = x[i - 1], x[i], x[i + 1]
+    d = 0.5 * (a - c) / (a - 2 * b + c)
+    return float(b - 0.25 * (a - c) * d)
 
 
 def reference(params, y0, t_end):
@@ -113,8 +133,10 @@ def reference(params, y0, t_end):
 
 
 def steady_row(label, overrides, pick):
-    """One steady state: measured (with uncertainty) against the reference's fit over its last
-    40 periods of the slower excitation, the reference run 4000 time units longer."""
+    """One steady state: measured (with uncertainty) against the reference run 4000 time units
+    longer: its amplitudes fitted on the lattice (m <= 3, |n| <= 12) over its last 40 periods of
+    the slower excitation, its extrema over its last 4000 time units (samples 0.01 apart,
+    parabola-refined)."""
     sc = load_scene(ROOT / "configs" / "fig4.yaml", overrides)
     model = models.get(sc.model)
     st = model.solve(model.flow(sc.params, sc.coefficients))
@@ -127,11 +149,14 @@ def steady_row(label, overrides, pick):
     period = 2 * np.pi / min(p.px, p.p2)
     t = sol.t[-1] - 40 * period + np.arange(40 * 64) * (period / 64)
     y = sol.sol(t)
-    fz, fp = tones(p)
-    ref = {"a1": lsq_amplitude(t, y[0], fz), "a2": lsq_amplitude(t, y[2], fp),
-           "z_max": float(y[0].max()), "phi_max": float(y[2].max())}
-    cells = [f"{k} {getattr(m, k):.5g}: {abs(getattr(m, k) / ref[k] - 1):.1e} "
-             f"(± {m.unc(k) / abs(ref[k]):.1e})" for k in ("a1", "a2", "z_max", "phi_max")]
+    yy = sol.sol(np.arange(sol.t[-1] - 4000.0, sol.t[-1], 0.01))
+    ref = {"a1": lattice_amplitude(t, y[0], p, (1, 0)), "a2": lattice_amplitude(t, y[2], p, (0, 1)),
+           "z_min": -vertex(-yy[0]), "z_max": vertex(yy[0]), "phi_min": -vertex(-yy[2]),
+           "phi_max": vertex(yy[2])}
+    keys = ("a1", "a2", "z_min", "z_max", "phi_min", "phi_max")
+    cells = [f"{k} {getattr(m, k):.6g}: {abs(getattr(m, k) / ref[k] - 1):.1e} "
+             f"(± {m.unc(k) / abs(ref[k]):.1e}{'' if abs(getattr(m, k) - ref[k]) <= m.unc(k) else ', NOT covered'})"
+             for k in keys]
     return (f"| {label} (`fig4.yaml {' '.join('--set ' + o for o in overrides)}`, t_end "
             f"{m.t_end:.0f}; reference to {sol.t[-1]:.0f}, {cpu:.0f} s) | " + " | ".join(cells) + " |")
 
@@ -258,11 +283,13 @@ References: scipy DOP853 at rtol 1e-11, atol 1e-13 (the NumPy right-hand side of
 over windows of whole periods of the slower excitation T_s with the same tones (the envelope's
 definition: the amplitude at px of z, at p2 of phi, of a fit over two periods T_s).
 
-Steady states: |measured / reference - 1| (± the measurement's own uncertainty, relative);
-reference fitted over its last 40 periods T_s (target <= 5e-4):
+Steady states: |measured / reference - 1| (± the measurement's own uncertainty, relative;
+"NOT covered" where the difference exceeds it); the reference's amplitudes fitted on the
+lattice m px + n p2 (m <= 3, |n| <= 12) over its last 40 periods T_s, its extrema the extreme
+samples (0.01 apart, parabola-refined) of its last 4000 time units (target <= 5e-4):
 
-| state | a1 | a2 | max z | max phi |
-|---|---|---|---|---|
+| state | a1 | a2 | min z | max z | min phi | max phi |
+|---|---|---|---|---|---|---|
 """ + "\n".join(steady) + f"""
 
 {mod}

@@ -18,8 +18,9 @@ measures it, every measured number with its estimated uncertainty:
 
 For both settled classes the raw extrema of the motion, ``z_min, z_max,
 phi_min, phi_max`` (the spring's 2 p2 harmonic, the static shift and every
-other tone included: how far it swings), are the extreme values located by
-the integrator on its dense output (event location of z' = 0 and phi' = 0).
+other tone included: how far it swings), are measured from the extreme values
+located by the integrator on its dense output (event location of z' = 0 and
+phi' = 0); a steady motion's, more precisely, from its fit (below).
 
 The sampling grid
 -----------------
@@ -37,8 +38,12 @@ two periods T_s centred at t_c to the harmonics the motion is made of
 (:func:`harmonics`): the combinations m px + n p2 up to third order, n even in
 z (the static shift w^2 a2^2 / 4 and the 2 p2 coupling through phi'^2 and 1 -
 cos phi, ...) and odd in phi (px +- p2 from the parametric term rx px^2 cos(px
-t) sin phi, 3 p2 from sin phi, ...), and the non-resonant forced responses at
-p1 (f1) and py (ry) when present. The windows slide by T_s / 16, finely enough
+t) sin phi, 3 p2 from sin phi, ...), the swing's harmonics counted at half
+weight (4 p2, 6 p2, px +- 4 p2 in z, 5 p2, px +- 3 p2 in phi: a swing of a
+radian carries them above the spring's own), each kept when it lies a window
+resolution from every earlier one (a whole one beyond the third order), and
+the non-resonant forced responses at p1 (f1) and py (ry) when present. The
+windows slide by T_s / 16, finely enough
 that a parabola through three envelope samples locates an extremum of a
 modulation a few T_s long to well below 0.1 %. Fitting the neighbours instead
 of filtering them keeps a steady motion's envelope flat to rounding level; the
@@ -58,11 +63,20 @@ be required to vanish: near a higher-order combination resonance (e.g. px ~ 4
 p2) the full equations carry a small slow ripple that no fit over a short
 window can separate, a steady motion for the slow flow's purposes. Then a1,
 a2, theta1, theta2 are the least-squares fit over the whole last window (a
-whole number of periods T_s), and the raw extrema those of that window. The
-uncertainty of each is the larger of its change from the window before (the
-transient still decaying: under a decay by at least half per window it bounds
-what is left) and, for the fitted amplitudes and phases, the fit's standard
-error from its residual.
+whole number of periods T_s) to the lattice m px + n p2, m <= 3, |n| <= 12 (the
+parities above; the long window resolves them). The fit is a trigonometric
+polynomial on the torus of the two base frequencies, and the extrema are its
+extrema over the torus (:mod:`pendres.trigpoly`): the values the motion comes
+arbitrarily close to, which the extreme values seen in one window approach
+from inside only slowly (a two-tone motion reaches near its crest only when
+both tones peak together). The uncertainty of each number is the larger of its
+change from the window before (the transient still decaying: under a decay by
+at least half per window it bounds what is left) and, for the fitted
+amplitudes and phases, the fit's standard error from its residual; for the
+extrema, the fit's largest residual (how far the polynomial is from the
+motion) and the gap to the window's own extreme value. (With f1 or ry, whose
+tones are not on the lattice, the extrema are the window's extreme values,
++- the difference between its two halves.)
 
 Modulated: detection and measurement
 ------------------------------------
@@ -103,6 +117,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -231,21 +246,70 @@ def _distinct(freqs, resolution):
     return out
 
 
+def _distinct_tones(tones, resolution):
+    """The (frequency, lattice vector) pairs of ``tones`` whose frequencies are not closer
+    than ``resolution`` to an earlier one; a tone beyond the third order (not in
+    :data:`THIRD_ORDER`) twice that: smaller than its neighbours, it would take part of
+    theirs rather than its own amplitude."""
+    out = []
+    for f, k in tones:
+        r = resolution if (k is None or k in THIRD_ORDER) else 2.0 * resolution
+        if f >= 0 and all(abs(f - g) > r for g, _ in out):
+            out.append((f, k))
+    return out
+
+
+#: The lattice tones (m, n) of m px + n p2 fitted besides the target, in the order they are
+#: kept (an earlier one wins over a later one closer than the resolution): m + n / 2 <= 3
+#: (third order, the swing's harmonics counted at half weight: on a large swing, phi
+#: carries 3 p2 and 5 p2 through sin phi and z the even harmonics of p2 through phi'^2 and
+#: 1 - cos phi, which outweigh the spring's own harmonics), n even in z and odd in phi.
+Z_TONES = ((0, 0), (0, 2), (2, 0), (1, -2), (1, 2), (3, 0), (0, 4), (1, -4), (1, 4), (2, -2),
+           (2, 2), (0, 6))
+PHI_TONES = ((1, -1), (1, 1), (0, 3), (2, -1), (2, 1), (1, -3), (1, 3), (0, 5))
+#: The tones up to third order, |m| + |n| <= 3 (the targets included).
+THIRD_ORDER = frozenset([(1, 0), (0, 1)] + list(Z_TONES[:6]) + list(PHI_TONES[:5])
+                        + [(-m, -n) for m, n in Z_TONES[:6] + PHI_TONES[:5]])
+
+
+#: The settling window's fit (long: fine resolution) goes further: every tone m px + n p2
+#: with m <= 3, |n| <= 12 (the parities as above) in the sampled band, by weighted order.
+WINDOW_M, WINDOW_N = 3, 12
+
+
+def _window_tones(parity):
+    tones = [(m, n) for m in range(WINDOW_M + 1) for n in range(-WINDOW_N, WINDOW_N + 1)
+             if n % 2 == parity and (m > 0 or n > 0 or (parity == 0 and n == 0))]
+    return sorted(tones, key=lambda k: (k[0] + 0.5 * abs(k[1]), k[0], -k[1]))
+
+
+def lattice(params, resolution: float, window: bool = False):
+    """The tones fitted in z and in phi: lists of (frequency, lattice vector (m, n) with
+    m px + n p2 = frequency, or None for p1 and py), the target first (see
+    :func:`harmonics`); with ``window`` those of the settling window's fit."""
+    px, p2 = float(params.px), float(params.p2)
+
+    def tone(m, n):
+        f = m * px + n * p2
+        return (f, (m, n)) if f >= 0 else (-f, (-m, -n))
+    # the linear forced responses first: they are larger than any combination tone
+    tz = [tone(1, 0)] + ([(float(params.p1), None)] if params.f1 else [])
+    tp = [tone(0, 1)] + ([(float(params.py), None)] if params.ry else [])
+    tz += [tone(m, n) for m, n in (_window_tones(0) if window else Z_TONES) if (m, n) != (1, 0)]
+    tp += [tone(m, n) for m, n in (_window_tones(1) if window else PHI_TONES) if (m, n) != (0, 1)]
+    return _distinct_tones(tz, resolution), _distinct_tones(tp, resolution)
+
+
 def harmonics(params, resolution: float):
     """Frequencies fitted in z and phi, the target (px, p2) first in each list.
 
-    The combinations |m px + n p2| with |m| + |n| <= 3 that the symmetry
-    phi -> -phi of eqs. (13)-(14) allows: n even in z (z is even in phi), n
-    odd in phi; after the target, p1 in z (f1) and py in phi (ry) when present.
-    Frequencies closer than ``resolution`` to an earlier one are dropped.
+    The combinations |m px + n p2| of :data:`Z_TONES` and :data:`PHI_TONES` (the symmetry
+    phi -> -phi of eqs. (13)-(14): n even in z, which is even in phi, and odd in phi);
+    after the target, p1 in z (f1) and py in phi (ry) when present. Frequencies closer
+    than ``resolution`` to an earlier one are dropped.
     """
-    px, p2 = float(params.px), float(params.p2)
-    # the linear forced responses first: they are larger than any combination tone
-    fz = [px] + ([float(params.p1)] if params.f1 else [])
-    fp = [p2] + ([float(params.py)] if params.ry else [])
-    fz += [0.0, 2.0 * p2, 2.0 * px, abs(px - 2.0 * p2), px + 2.0 * p2, 3.0 * px]
-    fp += [abs(px - p2), px + p2, 3.0 * p2, abs(2.0 * px - p2), 2.0 * px + p2]
-    return _distinct(fz, resolution), _distinct(fp, resolution)
+    tz, tp = lattice(params, resolution)
+    return [f for f, _ in tz], [f for f, _ in tp]
 
 
 def _design(freqs, s):
@@ -285,18 +349,44 @@ def fit_with_error(t, x, freqs):
     amplitude |A| from the fit's residual (the larger of the two quadrature
     components' standard errors, sigma^2 (A^T A)^-1 with sigma^2 = |r|^2 / (m - k)).
     """
+    A, se, _, _ = fit_tones(t, x, freqs)
+    return A, se
+
+
+def fit_tones(t, x, freqs):
+    """:func:`fit_with_error` and the whole fit: (A, se, amplitudes (k,) complex of every
+    tone referred to t = 0, x ~ Re sum_j amplitudes_j exp(i freqs_j t), max |residual|).
+
+    ``t`` uniformly spaced; the least-squares operator depends only on the offsets from
+    the window's centre, so it is computed once per (tones, length, step)."""
     tc = 0.5 * (t[0] + t[-1])
-    A = _design(freqs, t - tc)
+    dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
+    A, pinv, G_inv = _window_operator(tuple(float(f) for f in freqs), len(t), float(dt))
+    coef = pinv @ x
+    r = x - A @ coef
+    dof = max(len(x) - A.shape[1], 1)
+    var = float(r @ r) / dof
+    amps, j = [], 0
+    for f in freqs:
+        if f == 0.0:
+            amps.append(complex(coef[j]))
+            j += 1
+        else:
+            amps.append(complex(coef[j] - 1j * coef[j + 1]) * np.exp(-1j * f * tc))
+            j += 2
+    se = math.sqrt(max(var * G_inv[0, 0], var * G_inv[1, 1], 0.0))
+    return amps[0], se, np.array(amps), float(np.max(np.abs(r))) if r.size else 0.0
+
+
+@lru_cache(maxsize=16)
+def _window_operator(freqs: tuple, n: int, dt: float):
+    """(design (n, k), its pseudo-inverse (k, n), (A^T A)^-1 (k, k)) of a window of ``n``
+    samples ``dt`` apart, centred."""
+    A = _design(list(freqs), (np.arange(n) - 0.5 * (n - 1)) * dt)
     # normal equations: over whole periods the columns are nearly orthogonal (well
     # conditioned), and a small solve is far cheaper than an SVD of the whole window
     G_inv = np.linalg.inv(A.T @ A)
-    coef = G_inv @ (A.T @ x)
-    r = x - A @ coef
-    dof = max(len(x) - A.shape[1], 1)
-    cov = float(r @ r) / dof * G_inv
-    local = coef[0] - 1j * coef[1]
-    se = math.sqrt(max(cov[0, 0], cov[1, 1], 0.0))
-    return local * np.exp(-1j * freqs[0] * tc), se
+    return A, G_inv @ A.T, G_inv
 
 
 # --------------------------------------------------------------------------- measurement
@@ -313,6 +403,8 @@ class _Plan:
     fp: list
     qz: np.ndarray    # (n_short,) complex: least-squares projector onto px of a window of z
     qp: np.ndarray    # (n_short,) complex: the same onto p2 for phi
+    tz: list = None   # (frequency, lattice vector) of the settling-window fit of z
+    tp: list = None   # the same of phi
 
 
 def _projector(freqs, s):
@@ -342,8 +434,12 @@ def _plan(params, settle: Settle) -> _Plan:
     n_windows = max(2, int(t_max // (n_window * dt)))
     # every demodulation window has the same offsets from its centre: one projector each
     s = (np.arange(n_short) - 0.5 * (n_short - 1)) * dt
+    # the settling window resolves finer: the same tones, fewer of them merged (none above
+    # the sampled band)
+    tz, tp = lattice(params, 0.5 * 2.0 * math.pi / (n_window * dt), window=True)
+    tz, tp = ([x for x in tones if x[0] <= fmax] for tones in (tz, tp))
     return _Plan(dt, n_period, n_short, hop, n_window, n_windows, fz, fp, _projector(fz, s),
-                 _projector(fp, s))
+                 _projector(fp, s), tz, tp)
 
 
 def _envelope(t, z, phi, plan: _Plan):
@@ -527,15 +623,42 @@ def _cycles(tc, a1, a2, ez, ep, t_from, settle: Settle):
     return out[:4]
 
 
+def _sup(t, x, tones, ext):
+    """The settling-window fit of a steady motion over the tones (frequency, lattice
+    vector): (complex amplitude of the target, its standard error, (min, max), their
+    uncertainties (min_unc, max_unc)), with ``ext`` the extreme values the integrator
+    located in the window.
+
+    With every tone on the lattice of (px, p2), the extrema are those of the fitted
+    trigonometric polynomial over the torus (:func:`pendres.trigpoly.extrema`): the values
+    the motion comes arbitrarily close to, which a window's own extreme values approach
+    from inside. Their uncertainty is the larger of the gap to the window's extreme value
+    (how far the window still is from it) and the fit's largest residual (how far the
+    polynomial is from the motion). Otherwise the window's extreme values, each +- the gap
+    between the extreme values of the window's two halves.
+    """
+    from .trigpoly import extrema
+    lo, hi = _raw(ext, t[0], t[-1])
+    B, se, amps, res = fit_tones(t, x, [f for f, _ in tones])
+    if all(k is not None for _, k in tones):
+        fmin, fmax = extrema(np.array([k for _, k in tones], float), amps)
+        gaps = [abs(fmin - lo) if math.isfinite(lo) else 0.0,
+                abs(fmax - hi) if math.isfinite(hi) else 0.0]
+        return B, se, (fmin, fmax), (max(gaps[0], res), max(gaps[1], res))
+    mid = 0.5 * (t[0] + t[-1])
+    (l1, h1), (l2, h2) = _raw(ext, t[0], mid), _raw(ext, mid, t[-1])
+    return B, se, (lo, hi), (abs(l1 - l2), abs(h1 - h2))
+
+
 def _window_fit(rec, ext, plan: _Plan) -> dict:
-    """Fits at px and p2 over one settling window ``rec`` (m, 5) and its raw extrema."""
+    """Fits at px and p2 over one settling window ``rec`` (m, 5) and its extrema."""
     t = rec[:, 0]
-    B1, s1 = fit_with_error(t, rec[:, 1], plan.fz)
-    B2, s2 = fit_with_error(t, rec[:, 3], plan.fp)
-    (zl, zh), (pl, ph) = (_raw(e, t[0], t[-1]) for e in ext)
+    B1, s1, (zl, zh), (uzl, uzh) = _sup(t, rec[:, 1], plan.tz, ext[0])
+    B2, s2, (pl, ph), (upl, uph) = _sup(t, rec[:, 3], plan.tp, ext[1])
     return {"a1": float(abs(B1)), "a2": float(abs(B2)), "theta1": float(-np.angle(B1)),
             "theta2": float(-np.angle(B2)), "se1": s1, "se2": s2,
-            "z_min": zl, "z_max": zh, "phi_min": pl, "phi_max": ph}
+            "z_min": zl, "z_max": zh, "phi_min": pl, "phi_max": ph,
+            "z_min_se": uzl, "z_max_se": uzh, "phi_min_se": upl, "phi_max_se": uph}
 
 
 def _steady_values(last: dict, prev: dict) -> tuple[dict, dict]:
@@ -544,7 +667,7 @@ def _steady_values(last: dict, prev: dict) -> tuple[dict, dict]:
                                    "phi_max")}
     unc = {}
     for k in ("z_min", "z_max", "phi_min", "phi_max"):
-        unc[k] = abs(last[k] - prev[k])
+        unc[k] = max(abs(last[k] - prev[k]), last[f"{k}_se"])
     for j in (1, 2):
         a, se = last[f"a{j}"], last[f"se{j}"]
         unc[f"a{j}"] = max(abs(a - prev[f"a{j}"]), se)
@@ -590,7 +713,7 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
     tcs, A1s, A2s = [], [], []
     carry = np.empty((0, 5))          # the last n_short - hop samples, to overlap windows
     means = []                        # (mean a1, mean a2) per settling window
-    fits = []                         # _window_fit of the last two settling windows
+    fits = []                         # (record, extrema) of the last two settling windows
     steady_windows = 0
     t_mod = None                      # start of the measured modulation cycles
     kept = ([], [], [], [])           # extrema of z and phi (times, values) of the run
@@ -625,10 +748,11 @@ def measure(params, y0, t0: float = 0.0, settle: Settle = Settle(),
                                     for mk, pk, sk in zip(m, means[-1], s))
         means.append(m)
         if t_mod is None and len(samples) == plan.n_window:
-            fits = (fits + [_window_fit(rec[-plan.n_window:], ext, plan)])[-2:]
+            # fitted only once the motion is judged steady (the fit is the costly part)
+            fits = (fits + [(rec[-plan.n_window:], ext)])[-2:]
         steady_windows = steady_windows + 1 if (flat and still) else 0
         if t_mod is None and steady_windows >= 2 and len(fits) == 2:
-            values, unc = _steady_values(fits[1], fits[0])
+            values, unc = _steady_values(*(_window_fit(r, e, plan) for r, e in reversed(fits)))
             return _result("steady", integ.t - t0,
                            f"envelope flat to {settle.flat:g} and still to {settle.rtol:g} over two "
                            f"windows of {plan.n_window * dt:.4g}",

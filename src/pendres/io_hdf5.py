@@ -189,6 +189,9 @@ VARIABLES = {
     "rate_difference": ("1", "difference of the swept value between the rates R and R/2"),
     "flagged": ("1", "flag: quasi-static estimate moves more than --jump-tol"),
     "quasi_static": ("1", "quasi-static (Richardson) estimate of the swept value"),
+    "source": ("1", "slow-flow state the exact state was reached from (-1: the forced response)"),
+    "leading_exponent": ("1", "largest real part of the torus's Floquet exponents"),
+    "exact": ("1", "exact state judged (torus of (13)-(14))"),
 }
 
 #: Name prefixes (outermost first) and what they say about the variable.
@@ -198,7 +201,8 @@ _PREFIXES = (("start_", "random start:"), ("measured_", "measured in the full eq
              ("curve_", "along the curve:"), ("jump_", "at the jump:"), ("up_", "sweep up:"),
              ("down_", "sweep down:"), ("slow_", "slow flow:"), ("full_", "full equations:"),
              ("params_", "scene key params."), ("verified_", "verified values of"),
-             ("bp_", "at the branch point:"), ("cycle_", "slow-flow cycle:"))
+             ("bp_", "at the branch point:"), ("cycle_", "slow-flow cycle:"),
+             ("exact_", "exact state (torus of (13)-(14)):"))
 #: Name suffixes and what they say.
 _SUFFIXES = (("_extrema_t", "times of the extrema of"), ("_extrema", "extrema of"),
              ("_min", "minimum over the orbit of"), ("_max_stable", "largest over the stable states of"),
@@ -668,8 +672,37 @@ def _verify_layout(result, scene=None):
     arrays += _runs("cycle_", [c["measured"] for c in cycles], [c["initial"] for c in cycles], "cycle")
     arrays += _runs("start_", [s["measured"] for s in starts], [s["initial"] for s in starts], "start")
     attrs = {"kind": "verify", "tol": result.tol, "seed": result.seed, "ok": result.ok}
+    if getattr(result, "exact", None) is not None:
+        sc, ar = _verify_exact_arrays(result.exact)
+        scales, arrays = scales + sc, arrays + ar
+        attrs["exact_tol"] = result.exact_tol
     attrs.update({f"count_{v}": n for v, n in result.counts.items()})
     return scales, arrays, attrs
+
+
+def _verify_exact_arrays(exact) -> tuple[list, list]:
+    """The exact states judged by ``verify --exact``: dimension ``exact``; per state
+    ``exact_source`` (-1: the forced response), the prediction ``exact_a1, exact_a2,
+    exact_z_min ... exact_phi_max``, ``exact_truncation``, ``exact_stable``,
+    ``exact_leading_exponent``, ``exact_verdict`` (codes), ``exact_error``,
+    ``exact_error_unc`` and the runs with the prefix ``exact_``."""
+    from .verify import EXACT_KEYS, VERDICTS
+    scales = [("exact", np.arange(len(exact)), {"long_name": "exact state judged (torus of (13)-(14))"})]
+    arrays = [("exact_source", np.array([e["source"] for e in exact], np.int64), ("exact",), None)]
+    arrays += [(f"exact_{k}", np.array([e[k] for e in exact], float), ("exact",), None)
+               for k in EXACT_KEYS + ("leading_exponent",)]
+    arrays.append(("exact_truncation", np.array([e["truncation"] for e in exact], float), ("exact",),
+                   {"units": "1", "long_name": "exact state: largest outer-ring coefficient relative "
+                                               "to its field's largest"}))
+    arrays.append(("exact_stable", np.array([e["stable"] for e in exact], np.int8), ("exact",), FLAG))
+    arrays.append(_codes("exact_verdict", [e["verdict"] for e in exact], VERDICTS, "exact"))
+    arrays += [("exact_error", np.array([e["error"] for e in exact], float), ("exact",),
+                {"long_name": "exact state: largest relative difference of the amplitudes and "
+                              "extrema, full-ODE run vs torus"}),
+               ("exact_error_unc", np.array([e["error_unc"] for e in exact], float), ("exact",),
+                {"long_name": "exact state: uncertainty of exact_error"})]
+    arrays += _runs("exact_", [e["measured"] for e in exact], [e["initial"] for e in exact], "exact")
+    return scales, arrays
 
 
 def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:

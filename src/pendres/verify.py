@@ -83,6 +83,15 @@ MEANINGS = {
 #: Default relative tolerance of ``confirmed``.
 DEFAULT_TOL = 0.02
 
+#: Relative tolerance of ``confirmed`` for an exact state: a torus of the full equations is
+#: their own answer (truncated to 1e-8), so the run started on it must agree to the
+#: measurement's precision, not to the slow flow's.
+EXACT_TOL = 1e-3
+
+#: The quantities of an exact state compared with a steady measurement.
+EXACT_KEYS = ("a1", "a2", "z_min", "z_max", "phi_min", "phi_max")
+
+
 #: Amplitude floors of the relative error, as fractions of the validity bounds.
 FLOOR_FRACTION = 0.01
 
@@ -165,31 +174,42 @@ class Verification:
     states: list = field(default_factory=list)
     starts: list = field(default_factory=list)
     cycles: list = field(default_factory=list)
+    exact: list | None = None           # None: not asked for (--exact)
+    exact_tol: float = EXACT_TOL
+    exact_failed: tuple = ()            # (source, reason) of the seeds that gave no torus
+
+    def _predictions(self):
+        return self.states + self.cycles + (self.exact or [])
 
     @property
     def ok(self) -> bool:
-        return passed(self.states + self.cycles)
+        return passed(self._predictions())
 
     @property
     def counts(self) -> dict:
-        """Verdicts of every prediction (states and cycles)."""
-        return count(s["verdict"] for s in self.states + self.cycles)
+        """Verdicts of every prediction (states, cycles, exact states)."""
+        return count(s["verdict"] for s in self._predictions())
 
     @property
     def counting(self) -> dict:
         """Verdicts of the predictions that decide ``ok`` (stable, inside validity)."""
-        return count(s["verdict"] for s in self.states + self.cycles if s["stable"] and s["valid"])
+        return count(s["verdict"] for s in self._predictions() if s["stable"] and s["valid"])
 
     def record(self) -> dict:
         """JSON-ready: ``{"parameters", "coefficients", "tol", "seed", "ok", "counts",
-        "counting", "states", "cycles", "starts"}``."""
+        "counting", "states", "cycles", "starts"}`` and, with exact states, ``"exact":
+        {"tol", "states", "failed"}``."""
         def rows(items):
             return [{**{k: _clean(v) for k, v in s.items() if k != "measured"},
                      "measured": s["measured"].as_dict()} for s in items]
-        return {"parameters": self.params.attrs(), "coefficients": self.coefficients,
-                "tol": self.tol, "seed": self.seed, "ok": self.ok, "counts": self.counts,
-                "counting": self.counting, "states": rows(self.states),
-                "cycles": rows(self.cycles), "starts": rows(self.starts)}
+        out = {"parameters": self.params.attrs(), "coefficients": self.coefficients,
+               "tol": self.tol, "seed": self.seed, "ok": self.ok, "counts": self.counts,
+               "counting": self.counting, "states": rows(self.states),
+               "cycles": rows(self.cycles), "starts": rows(self.starts)}
+        if self.exact is not None:
+            out["exact"] = {"tol": self.exact_tol, "states": rows(self.exact),
+                            "failed": [{"source": int(k), "reason": why} for k, why in self.exact_failed]}
+        return out
 
 
 def _clean(x):
@@ -251,6 +271,54 @@ def cycle_verdict(predicted: dict, measured: Attractor, tol: float,
     return decide(err, unc, tol), err, unc
 
 
+def exact_error(predicted: dict, measured: Attractor, model=None) -> tuple[float, float]:
+    """(error, uncertainty) of an exact state (dict with :data:`EXACT_KEYS` and the torus's
+    ``truncation``) against a steady measurement: a_k relative to max(a_k, floor_k), the
+    extrema of z (phi) relative to max(the largest |z| (|phi|) of the torus, floor_1
+    (floor_2)); the uncertainty is the measurement's the same way, plus the torus's
+    truncation estimate."""
+    f1, f2 = _floors(model)
+    zs = max(abs(predicted["z_min"]), abs(predicted["z_max"]), f1)
+    ps = max(abs(predicted["phi_min"]), abs(predicted["phi_max"]), f2)
+    scales = {"a1": max(predicted["a1"], f1), "a2": max(predicted["a2"], f2),
+              "z_min": zs, "z_max": zs, "phi_min": ps, "phi_max": ps}
+    errs = [abs(getattr(measured, k) - predicted[k]) / scales[k] for k in EXACT_KEYS]
+    uncs = [measured.unc(k) / scales[k] for k in EXACT_KEYS]
+    if not all(math.isfinite(e) for e in errs):
+        return math.nan, math.nan
+    trunc = predicted.get("truncation", 0.0)
+    return max(errs), max(uncs) + (trunc if math.isfinite(trunc) else 0.0)
+
+
+def exact_verdict(predicted: dict, measured: Attractor, tol: float = EXACT_TOL,
+                  model=None) -> tuple[str, float, float]:
+    """(verdict, error, its uncertainty) of an exact state: the verdicts of a steady
+    prediction (module doc), at ``tol``."""
+    if measured.kind != "steady":
+        return measured.kind, math.nan, math.nan
+    err, unc = exact_error(predicted, measured, model)
+    return decide(err, unc, tol), err, unc
+
+
+def exact_predictions(ex, all_roots: bool = False) -> list[dict]:
+    """One prediction dict per exact state of ``ex`` (:class:`pendres.torus.ExactStates`), the
+    unstable ones only with ``all_roots``: source (slow-flow state, -1: the forced response),
+    :data:`EXACT_KEYS`, truncation, residual, stable, leading_exponent, valid (always: the
+    full equations' own answer has no validity range) and the initial state: the torus's
+    values at t = 0 (its angles are omega t), exact to its truncation."""
+    out = []
+    for torus, row in zip(ex.tori, ex.rows()):
+        stable = bool(row.get("stable", False))
+        if not (stable or all_roots):
+            continue
+        y = torus.state([0.0])[:, 0]
+        out.append({"source": int(row["source"]), **{k: float(row[k]) for k in EXACT_KEYS},
+                    "truncation": float(row["truncation"]), "residual": float(row["residual"]),
+                    "stable": stable, "leading_exponent": float(row.get("leading", math.nan)),
+                    "valid": True, "initial": _initial(y)})
+    return out
+
+
 def _nearest(states, m: Attractor, model=None):
     """Index of the predicted state closest (by :func:`amplitude_error`) to a steady measurement."""
     if m.kind != "steady" or not states:
@@ -303,12 +371,15 @@ def _y(initial: dict) -> tuple:
 def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: float = DEFAULT_TOL,
            all_roots: bool = False, seed: int = 0, settle: Settle = Settle(),
            solver: SolverOptions = SolverOptions(), executor=None, progress=None,
-           model=None, cycles=None) -> Verification:
-    """Judge the steady states (and ``cycles``) of the slow flow at ``params`` by the
-    full equations.
+           model=None, cycles=None, exact=None, exact_tol: float = EXACT_TOL) -> Verification:
+    """Judge the steady states (and ``cycles``, and ``exact`` states) of the slow flow at
+    ``params`` by the full equations.
 
     ``model`` a slow-flow model or its name (default ``primary``); ``cycles`` a
     :class:`pendres.cycles.PointCycles` of these parameters (None: none judged);
+    ``exact`` True (solve them here) or a :class:`pendres.torus.ExactStates` of these
+    parameters: every stable exact state (with ``all_roots`` the unstable ones too) is
+    started on its torus and judged at ``exact_tol`` (None, False: none judged);
     ``executor`` a :class:`pendres.executor.Executor` (default: serial);
     ``progress(done, total)`` is passed on to it.
     """
@@ -326,14 +397,27 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
     y_states = [np.array(model.reconstruct(params, cart[k], 0.0)) for k in chosen]
     cyc = ([] if cycles is None else
            cycle_predictions(params, cycles.orbits, zip(cycles.a_min, cycles.a_max), model))
+    if not (math.isfinite(exact_tol) and exact_tol > 0):
+        raise ValueError(f"exact_tol: got {exact_tol!r}, expected a number > 0")
+    ex = None
+    if exact is True:
+        from .torus import exact_states
+        ex = exact_states(params, model.name, states, coefficients)
+    elif exact:
+        ex = exact
+    exa = None if ex is None else exact_predictions(ex, all_roots)
     y_starts = [np.zeros(4), *random_starts(params, starts, seed, model)]
-    ys = y_states + [np.array(_y(c["initial"])) for c in cyc] + y_starts
+    ys = (y_states + [np.array(_y(c["initial"])) for c in cyc]
+          + [np.array(_y(e["initial"])) for e in exa or []] + y_starts)
     tasks = [Task(params, tuple(float(v) for v in y), settle, solver) for y in ys]
     executor = executor or Executor(jobs=1)
-    measured = executor.run(tasks, run_task, progress)
-    m_states = measured[:len(chosen)]
-    m_cycles = measured[len(chosen):len(chosen) + len(cyc)]
-    m_starts = measured[len(chosen) + len(cyc):]
+    measured = iter(executor.run(tasks, run_task, progress))
+    m_states = [next(measured) for _ in chosen]
+    m_cycles = [next(measured) for _ in cyc]
+    for e in exa or []:
+        e["measured"] = next(measured)
+        e["verdict"], e["error"], e["error_unc"] = exact_verdict(e, e["measured"], exact_tol, model)
+    m_starts = list(measured)
 
     out_states = []
     for k, y, m in zip(chosen, y_states, m_states):
@@ -366,7 +450,9 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
         out_starts.append({"initial": _initial(y), "matches": match, "matches_cycle": match_cycle,
                            "measured": m})
     return Verification(params=params, coefficients=coefficients, tol=float(tol), seed=int(seed),
-                        settle=settle, states=out_states, starts=out_starts, cycles=cyc)
+                        settle=settle, states=out_states, starts=out_starts, cycles=cyc,
+                        exact=exa, exact_tol=float(exact_tol),
+                        exact_failed=tuple(ex.failures) if ex is not None else ())
 
 
 def verify_scene(scene, with_cycles: bool = True, **kwargs) -> Verification:
@@ -403,8 +489,9 @@ def _measured_text(m: Attractor) -> str:
 def summary(result: Verification) -> str:
     """Plain-text report: one line per predicted state, cycle and start, and the verdict counts."""
     p = result.params
+    n_exact = "" if result.exact is None else f"{len(result.exact)} exact state(s), "
     lines = [f"verify: {len(result.states)} slow-flow state(s), {len(result.cycles)} stable "
-             f"slow-flow cycle(s), {len(result.starts)} start(s) "
+             f"slow-flow cycle(s), {n_exact}{len(result.starts)} start(s) "
              f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
              f"tol = {result.tol:g})",
              f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
@@ -423,6 +510,19 @@ def summary(result: Verification) -> str:
                          f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
                          f"error {_err_text(c)}; full equations: {_measured_text(m)} "
                          f"(t_end {m.t_end:.0f})")
+    if result.exact is not None:
+        lines.append(f"exact states (tori of the full equations, started on the torus at t = 0; "
+                     f"tol = {result.exact_tol:g}):")
+        lines.append(f"  {'from':>8} {'stable':>6} {'a1':>10} {'a2':>10} {'z max':>9} {'phi max':>9} "
+                     f"{'verdict':>10} {'error':>17}  measured")
+        for e in result.exact:
+            src = "forced" if e["source"] < 0 else f"slow {e['source']}"
+            lines.append(f"  {src:>8} {'yes' if e['stable'] else 'no':>6} {e['a1']:10.5g} "
+                         f"{e['a2']:10.5g} {e['z_max']:9.5g} {e['phi_max']:9.5g} {e['verdict']:>10} "
+                         f"{_err_text(e):>17}  {_measured_text(e['measured'])} "
+                         f"(t_end {e['measured'].t_end:.0f})")
+        for k, why in result.exact_failed:
+            lines.append(f"  no exact state from {'the forced response' if k < 0 else f'slow-flow state {k}'}: {why}")
     lines.append("starts:")
     for i, s in enumerate(result.starts):
         m = s["measured"]

@@ -34,6 +34,10 @@ _progress = options.runs_progress
 @click.option("--all-roots", "all_roots", is_flag=True, help="Also start the unstable states.")
 @click.option("--no-cycles", "no_cycles", is_flag=True,
               help="Do not look for the slow flow's stable cycles (modulated responses) nor judge them.")
+@click.option("--exact", "exact", is_flag=True,
+              help="Also judge the exact states (tori of the full equations by harmonic balance, as "
+                   "steady --exact finds them): each run is started on its torus and must confirm it "
+                   "to 0.1 %.")
 @click.option("--seed", "seed", default="0", show_default=True, metavar="S",
               help="Seed of the random starts.")
 @click.option("--t-max", "t_max", default=None, metavar="T",
@@ -46,7 +50,7 @@ _progress = options.runs_progress
 @options.quiet_option
 @options.max_output_option
 @options.guarded
-def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, scheduler, scheduler_file,
+def command(scene, starts, tol, all_roots, no_cycles, exact, seed, t_max, jobs, scheduler, scheduler_file,
             wait_workers, overrides, output, plot, fmt, quiet, max_output_gb):
     """Start every stable steady state and cycle of SCENE's slow flow in the full equations (13)-(14).
 
@@ -54,7 +58,9 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     uncertainties); the verdict is confirmed (within --tol beyond the
     uncertainty), moved, undecided, steady, modulated, escaped or unsettled.
     Rest and --starts random states look for attractors the slow flow does not
-    have. Exit code 0 when every stable prediction inside the validity range is
+    have. With --exact, every stable exact state (with --all-roots every one) is
+    started on its torus and judged the same way at 0.1 %. Exit code 0 when every
+    stable prediction inside the validity range (and every stable exact state) is
     confirmed, 1 otherwise.
     """
     from ..limits import MAX_STARTS, TIME_MAX
@@ -66,6 +72,9 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
                   f"a time in (0, {TIME_MAX:g}] (limits.TIME_MAX, as time.end)")
     options.check_outputs(output, plot)
     sc = options.load(scene, overrides)
+    if exact:       # what the harmonic balance cannot carry is refused before any work
+        from ..torus.pendulum import frame
+        frame(sc.params, sc.model)
     output = options.render_output(output, sc)
     options.check_output_size(sc, "verify", output, max_output_gb, "--starts", n_starts, starts=n_starts)
     from functools import partial
@@ -77,7 +86,7 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
                                      wait_workers=wait_workers)
     with _progress(quiet) as progress:
         result = vf.verify_scene(sc, with_cycles=not no_cycles, starts=n_starts, tol=tol_v,
-                                 all_roots=all_roots, seed=seed_v,
+                                 all_roots=all_roots, seed=seed_v, exact=exact or None,
                                  settle=Settle(t_max=cap), executor=executor,
                                  progress=progress)
     if output:

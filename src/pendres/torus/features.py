@@ -2,30 +2,30 @@
 
 All read off the torus's Fourier box (:meth:`pendres.torus.fourier.Torus.harmonic`):
 the amplitude of z at px is ``|2 c_k|`` at the frame's lattice vector of px, and so on;
-the means are ``c_0``; the extrema are those of the trigonometric interpolant on a grid
-four times finer than the box (the supremum over the torus, i.e. over the trajectory
-when the frequencies are incommensurate).
+the means are ``c_0``; the extrema are those of the trigonometric interpolant over the
+torus, located on a fine grid and refined by Newton (the supremum over the torus, i.e.
+over the trajectory when the frequencies are incommensurate).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .fourier import resample
+from ..trigpoly import extrema as trig_extrema
+from .fourier import wavenumbers
 
 FIELDS = ("z", "phi")
-#: Refinement of the grid on which the extrema are taken.
-EXTREMA_REFINE = 4
 
 
 def extrema(torus) -> dict:
-    """``{z_min, z_max, phi_min, phi_max}`` of the interpolant on a 4x finer grid."""
-    shape = tuple(EXTREMA_REFINE * n + 1 for n in torus.shape)
-    v = resample(torus.values, torus.m, shape)
+    """``{z_min, z_max, phi_min, phi_max}``: the extrema of the trigonometric interpolant over
+    the torus (:func:`pendres.trigpoly.extrema`: a fine grid, then Newton)."""
+    c = torus.coefficients()
+    ks = np.meshgrid(*[wavenumbers(n) for n in torus.shape], indexing="ij")
+    K = np.stack([k.ravel() for k in ks], axis=1)
     out = {}
-    for c, name in enumerate(FIELDS):
-        out[f"{name}_min"] = float(v[c].min())
-        out[f"{name}_max"] = float(v[c].max())
+    for i, name in enumerate(FIELDS):
+        out[f"{name}_min"], out[f"{name}_max"] = trig_extrema(K, c[i].ravel())
     return out
 
 
