@@ -210,15 +210,27 @@ def nine_starts():
     kinds = [("now", measure, Settle())]
     if before is not None:
         kinds.append(("before", before.measure, before.Settle()))
+    from pendres.cycles.point import at_point
+    from pendres.verify import summary, verify
+    cycles = at_point(sc)
+    verdicts = ""
     for name, fn, settle in kinds:
         fn(sc.params, ys[0], settle=settle, solver=sc.solver)      # warm
         t0 = time.process_time()
-        runs = [fn(sc.params, y, settle=settle, solver=sc.solver) for y in ys]
-        out[name] = (runs, time.process_time() - t0)
+        if name == "now":       # what `pendres verify` runs: the starts and the slow-flow cycle
+            result = verify(sc.params, sc.coefficients, starts=8, seed=0, solver=sc.solver,
+                            cycles=cycles)
+            runs = [r["measured"] for r in result.starts]
+            extra = [r["measured"] for r in result.states + result.cycles]
+            lines = summary(result).splitlines()
+            verdicts = "\n".join("    " + ln for ln in lines if ln.startswith(("  period", "verdicts")))
+        else:
+            runs, extra = [fn(sc.params, y, settle=settle, solver=sc.solver) for y in ys], []
+        out[name] = (runs, time.process_time() - t0, len(runs) + len(extra))
     rows = []
     for k in keys:
         cells = []
-        for name, (runs, _) in out.items():
+        for name, (runs, _, _) in out.items():
             v = np.array([getattr(r, k, np.nan) for r in runs])
             if not np.all(np.isfinite(v)):
                 cells.append("-")
@@ -232,13 +244,16 @@ def nine_starts():
                  abs(np.mean([getattr(r, k) for r in out["now"][0]])))
         rows.append(f"| {k} | {np.mean([getattr(r, k) for r in out['now'][0]]):.5g} | "
                     + " | ".join(cells) + f" | {unc / scale * 100:.3f} % |")
-    classes = {n: sorted({r.kind for r in runs}) for n, (runs, _) in out.items()}
-    cost = " ".join(f"{n}: {len(runs) / cpu:.2f} settled runs per CPU second ({cpu:.1f} s, "
-                    f"{sum(r.t_end for r in runs):.0f} time units, classes {', '.join(classes[n])});"
-                    for n, (runs, cpu) in out.items())
+    classes = {n: sorted({r.kind for r in runs}) for n, (runs, _, _) in out.items()}
+    cost = " ".join(f"{n}: {k / cpu:.2f} settled runs per CPU second ({k} runs, {cpu:.1f} s, "
+                    f"starts: {sum(r.t_end for r in runs):.0f} time units, classes {', '.join(classes[n])});"
+                    for n, (runs, cpu, k) in out.items())
     names = " | ".join(f"spread ({n})" for n in out)
+    z = [r.z_max for r in out["now"][0]]
     return (f"| quantity | mean (now) | {names} | largest uncertainty (now) |\n"
-            f"|---|---|{'---|' * len(out)}---|\n" + "\n".join(rows) + "\n\n" + cost)
+            f"|---|---|{'---|' * len(out)}---|\n" + "\n".join(rows) + "\n\n" + cost
+            + f"\n\nThe same run as `pendres verify` reports it (raw extrema of every start, e.g. max z "
+            f"{min(z):.5g}..{max(z):.5g}; the slow-flow cycle compared):\n\n" + verdicts)
 
 
 def cost_fig4(tasks):

@@ -195,3 +195,31 @@ def test_steady_extrema_uncertainty_covers_a_long_reference(reference_rhs):
     # the window (the fit's largest residual, ~1.6e-3 of z here), which the torus's do not
     assert max(m.unc("a1") / m.a1, m.unc("a2") / m.a2) <= 5e-4
     assert max(m.unc(k) / abs(ref[k]) for k in ("z_min", "z_max", "phi_min", "phi_max")) <= 3e-3
+
+
+@pytest.mark.slow
+def test_sweep_verify_exact_judges_the_exact_branches(tmp_path):
+    """sweep --verify --exact on a short range of Fig. 4 (sigma1 0.03 .. 0.034): at the
+    verified value the stable exact states (the small one and the large swing) are started on
+    their tori and confirmed; JSON and HDF5 carry them (units, long names)."""
+    import json
+
+    from click.testing import CliRunner
+
+    from pendres.cli.main import cli
+    out = tmp_path / "s.h5"
+    r = CliRunner().invoke(cli, ["sweep", "sigma1", str(FIG4), "--from", "0.03", "--to", "0.034",
+                                 "--num", "9", "--no-cycles", "--exact", "--verify", "--verify-num", "1",
+                                 "--jobs", "1", "--format", "json", "-q", "-o", str(out)])
+    assert r.exit_code in (0, 1), r.output
+    v = json.loads(r.output)["verify"]
+    exact = v["points"][0]["exact"]
+    assert v["exact_tol"] == EXACT_TOL
+    large = [e for e in exact if e["a2"] > 1.2]
+    assert len(large) == 1 and large[0]["stable"] and abs(large[0]["value"] - 0.03) < 1e-3
+    assert all(e["verdict"] == "confirmed" for e in exact), [(e["verdict"], e["error"]) for e in exact]
+    assert sum(v["counts"].values()) == len(exact) + sum(len(p["runs"]) for p in v["points"])
+    from test_files_cf import check_file
+    check_file(out)
+    with h5py.File(out, "r") as f:
+        assert f["verify/exact_verdict"].shape == (1, len(exact))

@@ -192,6 +192,15 @@ VARIABLES = {
     "source": ("1", "slow-flow state the exact state was reached from (-1: the forced response)"),
     "leading_exponent": ("1", "largest real part of the torus's Floquet exponents"),
     "exact": ("1", "exact state judged (torus of (13)-(14))"),
+    # columns of the exact tori (steady --exact, sweep --exact)
+    "H1": ("1", "box size in the first base frequency"),
+    "H2": ("1", "box size in the second base frequency (0: one base frequency)"),
+    "truncation": ("1", "largest outer-ring coefficient relative to its field's largest"),
+    "leading": ("1", "largest real part of the torus's exponents"),
+    "gained": ("1", "unstable exponents gained at the change (negative: lost)"),
+    "z_mean": ("1", "mean of z"), "phi_mean": ("rad", "mean of phi"),
+    "z_px": ("1", "amplitude of z at px"), "z_p2": ("1", "amplitude of z at p2"),
+    "phi_px": ("rad", "amplitude of phi at px"), "phi_p2": ("rad", "amplitude of phi at p2"),
 }
 
 #: Name prefixes (outermost first) and what they say about the variable.
@@ -754,6 +763,54 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     if vs.cycle_width:
         sc, ar = _sweep_cycle_arrays(vs, group)
         scales, arrays = scales + sc, arrays + ar
+    if vs.exact_width:
+        sc, ar = _sweep_exact_arrays(vs, group)
+        scales, arrays = scales + sc, arrays + ar
+    return scales, arrays
+
+
+def _sweep_exact_arrays(vs, group: str) -> tuple[list, list]:
+    """The exact states judged along a sweep (``sweep --verify --exact``): dimensions
+    ``<group>/verified_<parameter>`` and ``<group>/exact`` (padded); ``exact_branch`` (-1: no
+    run), ``exact_<parameter>`` (the state's own value), ``exact_a1 ... exact_phi_max``,
+    ``exact_verdict`` (codes, -1: no run), ``exact_error``, ``exact_error_unc``,
+    ``exact_initial_*``, ``exact_measured_*``."""
+    from .attractor import CLASSES
+    from .params import SERIES
+    from .verify import EXACT_KEYS, VERDICTS
+    m, w = len(vs.values), vs.exact_width
+    dims = (f"{group}/verified_{vs.parameter}", f"{group}/exact")
+    scales = [(dims[1], np.arange(w), {"long_name": "stable exact state at the value"})]
+
+    def grid(get, fill, dtype=float):
+        out = np.full((m, w), fill, dtype=dtype)
+        for i, runs in enumerate(vs.exact_runs):
+            for j, r in enumerate(runs):
+                out[i, j] = get(r)
+        return out
+
+    def codes(names):
+        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+
+    g = f"{group}/exact_"
+    arrays = [(g + "branch", grid(lambda r: r["branch"], -1, np.int64), dims,
+               {"long_name": "exact branch of the state (-1: no run)"}),
+              (g + vs.parameter, grid(lambda r: r["value"], np.nan), dims,
+               {"long_name": f"{vs.parameter} of the exact state (its branch point nearest the value)"})]
+    arrays += [(g + k, grid(lambda r, k=k: r[k], np.nan), dims, None) for k in EXACT_KEYS]
+    arrays += [(g + "verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
+                codes(VERDICTS)),
+               (g + "error", grid(lambda r: r["error"], np.nan), dims,
+                {"long_name": "exact state: largest relative difference of the amplitudes and "
+                              "extrema, full-ODE run vs torus"}),
+               (g + "error_unc", grid(lambda r: r["error_unc"], np.nan), dims,
+                {"long_name": "exact state: uncertainty of exact_error"})]
+    arrays += [(g + f"initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
+               for k in SERIES]
+    arrays.append((g + "measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
+                   dims, codes(CLASSES)))
+    arrays += [(g + f"measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
+                _measured_attrs(k)) for k in _measured_names()]
     return scales, arrays
 
 

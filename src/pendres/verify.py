@@ -583,6 +583,13 @@ class SweepVerification:
     tol: float
     coefficients: str = "derived"
     cycle_runs: tuple = ()
+    exact_runs: tuple = ()              # per value, the exact states there (--exact)
+    exact_tol: float = EXACT_TOL
+
+    @property
+    def exact_width(self) -> int:
+        """The most exact states at one value (the ``exact`` dimension of the files)."""
+        return max((len(r) for r in self.exact_runs), default=0)
 
     @property
     def width(self) -> int:
@@ -595,7 +602,8 @@ class SweepVerification:
         return max((len(r) for r in self.cycle_runs), default=0)
 
     def _all(self):
-        return [r for runs in tuple(self.runs) + tuple(self.cycle_runs) for r in runs]
+        return [r for runs in tuple(self.runs) + tuple(self.cycle_runs) + tuple(self.exact_runs)
+                for r in runs]
 
     @property
     def counts(self) -> dict:
@@ -618,8 +626,13 @@ class SweepVerification:
         cyc = self.cycle_runs or tuple([] for _ in self.runs)
         points = [{"value": float(v), "runs": rows(runs), "cycles": rows(c)}
                   for v, runs, c in zip(self.values, self.runs, cyc)]
-        return {"parameter": self.parameter, "tol": self.tol, "ok": self.ok,
-                "counts": self.counts, "counting": self.counting, "points": points}
+        out = {"parameter": self.parameter, "tol": self.tol, "ok": self.ok,
+               "counts": self.counts, "counting": self.counting, "points": points}
+        if self.exact_runs:
+            for p, ex in zip(points, self.exact_runs):
+                p["exact"] = rows(ex)
+            out["exact_tol"] = self.exact_tol
+        return out
 
 
 def _sweep_cycles(s, scene, model, grid, idx) -> list[list[dict]]:
@@ -703,6 +716,56 @@ def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAUL
                              cycle_runs=tuple(cyc) if any(cyc) else ())
 
 
+def exact_at(exact, value: float, all_roots: bool = False) -> list[dict]:
+    """The exact states of the branches ``exact`` (:class:`pendres.torus.ExactBranches`) at
+    ``value``: on each branch, at every crossing of the value, the point of the two around it
+    nearer to it (an exact state at its own parameter value, ``value`` in the dict); the
+    stable ones (every one with ``all_roots``), as :func:`exact_predictions` makes them."""
+    fr = exact.frame
+    out = []
+    for b_index, b in enumerate(exact.branches):
+        vals = np.asarray(b.values, float)
+        if vals.size == 0:
+            continue
+        d = vals - float(value)
+        picks = sorted({i if abs(d[i]) <= abs(d[i + 1]) else i + 1
+                        for i in np.flatnonzero(d[:-1] * d[1:] <= 0)})
+        tab = b.table(fr)
+        for i in picks:
+            stable = bool(b.stable[i]) if b.stable is not None else False
+            if not (stable or all_roots):
+                continue
+            torus = b.tori[i]
+            y = torus.state([0.0])[:, 0]
+            out.append({"branch": b_index, "value": float(vals[i]),
+                        **{k: float(tab[k][i]) for k in EXACT_KEYS},
+                        "truncation": float(tab["truncation"][i]), "residual": float(tab["residual"][i]),
+                        "stable": stable, "valid": True, "initial": _initial(y),
+                        "_params": torus.params})
+    return out
+
+
+def verify_exact_sweep(verification: SweepVerification, exact, scene, executor=None,
+                       settle: Settle = Settle(), progress=None) -> SweepVerification:
+    """``verification`` with the stable exact states at each of its values judged
+    (:func:`exact_at`; each run at the state's own parameter value, started on its torus)."""
+    from dataclasses import replace
+
+    from .executor import Executor
+    model = models.get(getattr(scene, "model", None))
+    plan = [exact_at(exact, v) for v in verification.values]
+    tasks = [Task(e["_params"], _y(e["initial"]), settle, scene.solver) for here in plan for e in here]
+    executor = executor or Executor(jobs=1)
+    measured = iter(executor.run(tasks, run_task, progress))
+    for here in plan:
+        for e in here:
+            del e["_params"]
+            e["measured"] = next(measured)
+            e["verdict"], e["error"], e["error_unc"] = exact_verdict(e, e["measured"],
+                                                                     verification.exact_tol, model)
+    return replace(verification, exact_runs=tuple(plan))
+
+
 @dataclass(frozen=True)
 class SweepChecks:
     """A sweep with what the full equations say about it: ``verification`` (a
@@ -734,16 +797,24 @@ def sweep_checks_summary(checks: SweepChecks) -> str:
     if vs is not None:
         n_cyc = sum(len(c) for c in vs.cycle_runs)
         n_st = sum(len(r) for r in vs.runs)
+        n_ex = sum(len(e) for e in vs.exact_runs)
         lines.append(f"verify: {n_st} stable state(s) and {n_cyc} stable cycle(s) at "
-                     f"{vs.values.size} value(s) of {vs.parameter} (tol = {vs.tol:g})")
+                     f"{vs.values.size} value(s) of {vs.parameter} (tol = {vs.tol:g})"
+                     + (f", {n_ex} stable exact state(s) (tol = {vs.exact_tol:g})" if vs.exact_runs else ""))
         lines.append(verdict_line(vs.counts, vs.counting))
         cyc = vs.cycle_runs or tuple([] for _ in vs.runs)
-        for v, runs, cycles in zip(vs.values, vs.runs, cyc):
+        exa = vs.exact_runs or tuple(() for _ in vs.runs)
+        for v, runs, cycles, exact in zip(vs.values, vs.runs, cyc, exa):
             for r in runs:
                 if r["verdict"] != "confirmed":
                     lines.append(f"  {vs.parameter} = {v:.6g}: a1 = {r['a1']:.4g}, a2 = {r['a2']:.4g} "
                                  f"(branch {r['branch']}{'' if r['valid'] else ', outside validity'}): "
                                  f"{r['verdict']}, {_measured_text(r['measured'])}")
+            for e in exact:
+                if e["verdict"] != "confirmed":
+                    lines.append(f"  {vs.parameter} = {e['value']:.6g}: exact state a1 = {e['a1']:.4g}, "
+                                 f"a2 = {e['a2']:.4g} (exact branch {e['branch']}): {e['verdict']}, "
+                                 f"{_measured_text(e['measured'])}")
             for c in cycles:
                 if c["verdict"] != "confirmed":
                     lines.append(f"  {vs.parameter} = {v:.6g}: cycle period {c['period']:.5g}, a1 "

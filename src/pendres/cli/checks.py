@@ -18,7 +18,8 @@ def options(f):
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
                      help="Start the stable states at --verify-num of the swept values in the full "
-                          "equations (13)-(14) and mark the verdicts on the plot."),
+                          "equations (13)-(14) (with --exact, the stable exact states there too) and "
+                          "mark the verdicts on the plot."),
         click.option("--verify-num", "verify_num", default="21", show_default=True, metavar="M",
                      help="Number of swept values verified (evenly spread)."),
         click.option("--ode-sweep", "ode_sweep", is_flag=True,
@@ -103,9 +104,28 @@ def for_plot(result):
     return result.sweep, sweep_overlay(result)
 
 
+def verify_exact(sc, result, exact, opts: dict, quiet: bool):
+    """``sweep --verify --exact``: the checks ``result`` (a SweepChecks) with the stable exact
+    states at the verified values judged too (:func:`pendres.verify.verify_exact_sweep`)."""
+    if getattr(result, "verification", None) is None:
+        return result
+    import dataclasses
+    from functools import partial
+
+    from .. import verify as vf
+    from .common import make_executor, runs_progress
+    executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
+                             warm=partial(vf.warm, sc.params, sc.solver.method),
+                             wait_workers=opts["wait_workers"])
+    with runs_progress(quiet) as progress:
+        v = vf.verify_exact_sweep(result.verification, exact, sc, executor, progress=progress)
+    return dataclasses.replace(result, verification=v)
+
+
 def exit_on_verdict(result) -> None:
     """Exit code 1 when ``--verify`` found a stable prediction inside the validity range
-    not confirmed (the rule of ``pendres verify``)."""
+    (or, with --exact, a stable exact state) not confirmed (the rule of ``pendres verify``)."""
+    result = getattr(result, "base", result)        # an ExactSweep holds the checks in base
     verification = getattr(result, "verification", None)
     if verification is not None:
         from .verify import exit_on_verdict as _exit

@@ -78,8 +78,11 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
         from ..torus.branch import ExactSweep, exact_branches
         slow = result.sweep if type(result).__name__ == "SweepChecks" else result
         values = axis.values()
-        result = ExactSweep(result, exact_branches(sc.params, axis.parameter, float(values[0]),
-                                                   float(values[-1]), model=sc.model, sweep=slow))
+        ex = exact_branches(sc.params, axis.parameter, float(values[0]), float(values[-1]),
+                            model=sc.model, sweep=slow)
+        if check_opts["verify"]:
+            result = checks.verify_exact(sc, result, ex, check_opts, quiet)
+        result = ExactSweep(result, ex)
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import exact_overlay, plot_response
