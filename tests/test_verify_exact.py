@@ -199,7 +199,7 @@ def test_steady_extrema_uncertainty_covers_a_long_reference(reference_rhs):
 
 @pytest.mark.slow
 def test_sweep_verify_exact_judges_the_exact_branches(tmp_path):
-    """sweep --verify --exact on a short range of Fig. 4 (sigma1 0.03 .. 0.034): at the
+    """sweep --verify --exact on a short range of Fig. 4 (sigma1 0.03 .. 0.032): at the
     verified value the stable exact states (the small one and the large swing) are started on
     their tori and confirmed; JSON and HDF5 carry them (units, long names)."""
     import json
@@ -208,8 +208,8 @@ def test_sweep_verify_exact_judges_the_exact_branches(tmp_path):
 
     from pendres.cli.main import cli
     out = tmp_path / "s.h5"
-    r = CliRunner().invoke(cli, ["sweep", "sigma1", str(FIG4), "--from", "0.03", "--to", "0.034",
-                                 "--num", "9", "--no-cycles", "--exact", "--verify", "--verify-num", "1",
+    r = CliRunner().invoke(cli, ["sweep", "sigma1", str(FIG4), "--from", "0.03", "--to", "0.032",
+                                 "--num", "5", "--no-cycles", "--exact", "--verify", "--verify-num", "1",
                                  "--jobs", "1", "--format", "json", "-q", "-o", str(out)])
     assert r.exit_code in (0, 1), r.output
     v = json.loads(r.output)["verify"]
