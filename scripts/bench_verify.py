@@ -199,6 +199,32 @@ def modulated_rows():
                                      "envelope extrema, the value itself otherwise)")
 
 
+def exact_rows():
+    """The exact states of Fig. 4 at sigma1 = 0.03 (pendres.torus), each started on its torus:
+    verify --exact's error and uncertainty, and the measured extrema against the torus's."""
+    from pendres.torus import exact_states
+    from pendres.verify import verify
+    sc = load_scene(ROOT / "configs" / "fig4.yaml", ("params.sigma1=0.03",))
+    ex = exact_states(sc.params, sc.model)
+    t0 = time.process_time()
+    r = verify(sc.params, sc.coefficients, starts=0, all_roots=True, solver=sc.solver, exact=ex)
+    cpu = time.process_time() - t0
+    rows = []
+    for e in r.exact:
+        m = e["measured"]
+        rows.append(f"| {'forced' if e['source'] < 0 else 'slow ' + str(e['source'])} | "
+                    f"{'yes' if e['stable'] else 'no'} | {e['a1']:.6g} | {e['a2']:.6g} | "
+                    f"{e['z_max']:.6g} / {m.z_max:.6g} ± {m.unc('z_max'):.1g} | "
+                    f"{e['phi_max']:.6g} / {m.phi_max:.6g} ± {m.unc('phi_max'):.1g} | "
+                    f"{e['verdict']} | {e['error']:.1e} ± {e['error_unc']:.1e} |")
+    slow = ", ".join(f"a2 = {s['a2']:.4g}: {s['verdict']}" for s in r.states)
+    return ("Exact states (`verify configs/fig4.yaml --set params.sigma1=0.03 --exact --all-roots`: "
+            f"every torus started on itself at t = 0, judged at {r.exact_tol:g}; the slow flow's "
+            f"states there: {slow}; {len(r.states) + len(r.exact)} runs in {cpu:.1f} s of CPU):\n\n"
+            "| from | stable | a1 | a2 | max z: torus / measured | max phi: torus / measured | verdict | error |\n"
+            "|---|---|---|---|---|---|---|---|\n" + "\n".join(rows))
+
+
 def nine_starts():
     """Rest and 8 random starts (seed 0) of the Fig. 5 sigma2 = 0.005 scene, measured now and
     before: spread of each number, and settled runs per CPU second (same run)."""
@@ -288,6 +314,7 @@ def precision_text(tasks) -> str:
                          lambda st: max((k for k in range(int(st.count)) if st.stable[k]),
                                         key=lambda k: float(st.a2[k])))]
     mod = modulated_rows()
+    exact = exact_rows()
     nine = nine_starts()
     cost = cost_fig4(tasks)
     load1 = os.getloadavg()[0]
@@ -306,6 +333,8 @@ samples (0.01 apart, parabola-refined) of its last 4000 time units (target <= 5e
 | state | a1 | a2 | min z | max z | min phi | max phi |
 |---|---|---|---|---|---|---|
 """ + "\n".join(steady) + f"""
+
+{exact}
 
 {mod}
 
