@@ -41,7 +41,7 @@ import benchlib  # noqa: E402
 
 from pendres import models  # noqa: E402
 from pendres.config import load_scene  # noqa: E402
-from pendres.integrate import Integrator  # noqa: E402
+from pendres.ode import Integrator  # noqa: E402
 from pendres.torus import Torus, sampled  # noqa: E402
 from pendres.torus import stability as S  # noqa: E402
 

@@ -181,7 +181,7 @@ sc = load_scene(sys.argv[1], ["time.end=20"])
 simulate_scene(sc)
 M.modulate_scene(sc)
 out = {}
-for name, k in (("full", ig.get_kernel("dop853")),
+for name, k in (("full", ode.get_kernel("dop853")),
                 ("slow", ig.make_stepper(slow_rhs, 4, SLOW_METHOD))):
     out[name] = [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
 print(json.dumps(out))

@@ -13,7 +13,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from pendres import integrate as ig
+from pendres import integrate as ig, ode
 from pendres import simulation as sim_mod
 from pendres.params import SERIES, Initial, Outputs, Params, SolverOptions, TimeGrid
 from pendres.simulation import simulate
@@ -186,13 +186,13 @@ def test_chunked_run_is_identical_to_one_chunk(monkeypatch, fig2_params):
     y0, end = (0.01, 0.0, 0.05, 0.0), 100.0
     whole = run(fig2_params, y0, end, dt=0.05, extrema=("z", "phi"))
     monkeypatch.setattr(sim_mod, "CHUNK", 37)
-    orig = ig.Integrator.__init__
+    orig = ode.Integrator.__init__
 
     def small(self, *a, **kw):
         kw.update(extrema_buffer=40, steps_per_call=11)
         orig(self, *a, **kw)
 
-    monkeypatch.setattr(ig.Integrator, "__init__", small)
+    monkeypatch.setattr(ode.Integrator, "__init__", small)
     parts = run(fig2_params, y0, end, dt=0.05, extrema=("z", "phi"))
     np.testing.assert_array_equal(parts.t, whole.t)
     for k in SERIES:
@@ -233,6 +233,6 @@ def test_max_steps_and_nonfinite_statuses():
                   SolverOptions(max_steps=10), Outputs())
     assert tr.stats["status"] == ig.MAX_STEPS and not tr.complete
     assert tr.stats["steps"] == 10 and tr.t[-1] <= tr.t_final < 100.0
-    integ = ig.Integrator(LIN, np.array([0.0, np.nan, 0.0, 0.0]), 0.0, 1.0)
+    integ = ode.Integrator(LIN, np.array([0.0, np.nan, 0.0, 0.0]), 0.0, 1.0)
     integ.run()
     assert integ.status == ig.NONFINITE and "non-finite" in integ.message()

@@ -165,12 +165,12 @@ def test_domain_stop_writes_incomplete_file(write_scene, tmp_path):
 
 
 def test_interrupt_leaves_previous_file(write_scene, tmp_path, monkeypatch):
-    from pendres import integrate
+    from pendres import ode
 
     out = tmp_path / "o.h5"
     out.write_bytes(b"previous result")
     calls = {"n": 0}
-    orig = integrate.Integrator.run
+    orig = ode.Integrator.run
 
     def interrupted(self, *a, **kw):
         calls["n"] += 1
@@ -178,7 +178,7 @@ def test_interrupt_leaves_previous_file(write_scene, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return orig(self, *a, **kw)
 
-    monkeypatch.setattr(integrate.Integrator, "run", interrupted)
+    monkeypatch.setattr(ode.Integrator, "run", interrupted)
     monkeypatch.setattr("pendres.simulation.CHUNK", 50)
     r = invoke(write_scene(SHORT), "-o", out)
     assert r.exit_code == 130 and calls["n"] == 2

@@ -179,7 +179,7 @@ def fig4_torus():
     slow flow's state and fitted on the box |k1| <= 5, |k2| <= 10."""
     from pendres import models
     from pendres.config import load_scene
-    from pendres.integrate import Integrator
+    from pendres.ode import Integrator
     sc = load_scene(ROOT / "configs" / "fig4.yaml")
     p = sc.params
     model = models.get(sc.model)

@@ -93,7 +93,7 @@ def test_modulated_response_is_measured_to_its_uncertainty_and_the_cycle_is_judg
     numpy's least squares, within 0.5 %; so do the raw extrema max z, max phi. (3) The
     slow-flow cycle is compared: its period and ranges against the run started on it."""
     from scipy.integrate import solve_ivp
-    from pendres.integrate import Integrator
+    from pendres.ode import Integrator
     sc = load_scene(ROOT / "configs" / "fig5.yaml", ["params.sigma2=0.005"])
     res = verify_scene(sc, starts=1)
     assert res.states == [] and len(res.cycles) == 1

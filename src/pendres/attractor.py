@@ -106,16 +106,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrate import DOMAIN, MAX_STEPS, NONFINITE, PAUSED, STEP_TOO_SMALL, SUCCESS, Integrator
+from .integrate import DOMAIN, MAX_STEPS, NONFINITE, PAUSED, STEP_TOO_SMALL, SUCCESS
+from .kinds import CLASSES, QUANTITIES  # noqa: F401  (attractor.CLASSES: the producer names its words)
+from .ode import Integrator
 from .params import SolverOptions
-
-#: Classes of settled motion, in the order used in output files.
-CLASSES = ("steady", "modulated", "escaped", "unsettled")
-
-#: Measured quantities of an attractor (NaN where they do not apply); each has an
-#: estimated uncertainty ``<name>_unc`` in the same units.
-QUANTITIES = ("a1", "a2", "theta1", "theta2", "a1_min", "a1_max", "a2_min", "a2_max", "period",
-              "z_min", "z_max", "phi_min", "phi_max")
 
 #: Integrator statuses that mean the run left the domain of eqs. (13)-(14).
 _ESCAPES = (DOMAIN, NONFINITE, STEP_TOO_SMALL)

@@ -26,11 +26,10 @@ whose file is not marked ``complete = 0``: atomic writes make that
 trustworthy, and a run killed half-way leaves neither.
 
 :func:`digest` reduces a command's JSON document to the scalar results kept
-in the record; :func:`write_collection` gathers them into one HDF5 file whose
+in the record; ``io_hdf5.write_collection`` gathers them into one HDF5 file whose
 dimensions are the grid's keys (xarray opens it as a labelled cube).
 
-No function here prints; only :func:`write_collection` (through io_hdf5)
-and :func:`write_record` write files.
+No function here prints; only :func:`write_record` writes files.
 """
 
 from __future__ import annotations
@@ -42,10 +41,15 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from .config import finite
+from .config import (
+    SCHEMA, _check_types, apply_overrides, build_scene, finite, load_scene, read_text,
+    scene_mapping, yaml_load)
 from .exitcodes import EXIT_VERDICT
-from .errors import SceneError
+from .errors import PendresError, SceneError
 from .limits import MAX_BATCH_POINTS
+from .files import atomic_path, name_problem
+from .kinds import DONE, FAILED, SKIPPED, VERDICTS  # noqa: F401  (the run statuses, batch.DONE ...)
+from .templates import render
 
 #: Commands a batch may run, with the positional arguments they take before SCENE.
 COMMANDS = ("steady", "simulate", "modulate", "sweep", "map", "curves", "verify")
@@ -56,8 +60,7 @@ RESERVED_OPTIONS = ("-o", "--output", "--format", "--set", "-q", "--quiet", "--p
                     "--energy-plot", "-h", "--help")
 MANIFEST_KEYS = ("scene", "command", "arguments", "options", "set", "grid", "points",
                  "output", "folder")
-#: Status of a run in its record.
-DONE, SKIPPED, FAILED = "done", "skipped", "failed"
+#: Status of a run in its record (``kinds.DONE``, ``SKIPPED``, ``FAILED``).
 RECORD_SUFFIX = ".json"
 
 
@@ -135,7 +138,6 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
     regular UTF-8 file of bounded size; a YAML mapping of the scene vocabulary); the
     number of points is bounded (``limits.MAX_BATCH_POINTS``) before a grid is expanded.
     """
-    from .config import SCHEMA, _check_types, read_text, scene_mapping, yaml_load
     import yaml
     where = path or "manifest"
     try:
@@ -191,7 +193,6 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
 
 def load_manifest(path, folder: str | None = None) -> Manifest:
     """Read (as a scene file is read: :func:`pendres.config.read_text`) and validate a manifest."""
-    from .config import read_text
     return parse_manifest(read_text(path, "MANIFEST", "manifest file"), str(path), folder)
 
 
@@ -244,10 +245,6 @@ def tasks(manifest: Manifest) -> list[Task]:
     refused at one point makes that point's task carry the message instead (it
     fails, the others run).
     """
-    from .config import apply_overrides, build_scene, scene_mapping
-    from .errors import PendresError
-    from .files import name_problem
-    from .templates import render
     text = manifest.scene_text or manifest.scene.read_text(encoding="utf-8")
     raw = scene_mapping(text, str(manifest.scene))
     keys = {k for p in manifest.points for k in p}
@@ -306,7 +303,6 @@ def record_path(output: str) -> str:
 
 def write_record(output: str, record: dict) -> None:
     """The run's record next to its output, atomically (:func:`pendres.files.atomic_path`)."""
-    from .files import atomic_path
     with atomic_path(record_path(output)) as tmp:
         with open(tmp, "w", encoding="utf-8") as f:
             json.dump(record, f)
@@ -330,6 +326,7 @@ def completed_record(task: Task) -> dict | None:
     if not isinstance(rec, dict) or rec.get("status") != DONE or rec.get("key") != task.key \
             or not isinstance(rec.get("results", {}), dict) or not os.path.isfile(task.output):
         return None
+    # imported on first use: h5py stays off the start-up path
     from . import io_hdf5
     try:
         complete = io_hdf5.read_attr(task.output, "complete", default=1)
@@ -410,8 +407,7 @@ def _modulate(doc: dict, options) -> dict:
 
 
 def _verdict_counts(doc: dict) -> dict:
-    """``n_<verdict>`` for every word of the one vocabulary (pendres.verify.VERDICTS)."""
-    from .verify import VERDICTS
+    """``n_<verdict>`` for every word of the one vocabulary (pendres.kinds.VERDICTS)."""
     counts = doc.get("counts") or {}
     return {f"n_{v}": int(counts.get(v, 0)) for v in VERDICTS}
 
@@ -461,7 +457,6 @@ def summary_table(records, seconds: float) -> str:
             ", ".join(str(r["index"]) for r in verdicts)
     judged = [r["results"] for r in records if "n_confirmed" in (r.get("results") or {})]
     if judged:
-        from .verify import VERDICTS
         lines.append(f"verdicts over {len(judged)} run(s): "
                      + ", ".join(f"{sum(j.get(f'n_{v}', 0) for j in judged)} {v}" for v in VERDICTS))
     failed = [r for r in records if r["status"] == FAILED]
@@ -473,85 +468,7 @@ def summary_table(records, seconds: float) -> str:
     return "\n".join(lines)
 
 
-def dimension_names(keys) -> list[str]:
-    """Grid keys -> dimension names: the last part (``params.c2`` -> ``c2``) unless two clash."""
-    short = [k.split(".")[-1] for k in keys]
-    return [s if short.count(s) == 1 else k.replace(".", "_") for s, k in zip(short, keys)]
-
-
-def _coordinate(values):
-    """Grid values as a coordinate: float64 for numbers, byte strings otherwise (coefficients)."""
-    import numpy as np
-    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-        return np.asarray(values, dtype=float)
-    return np.asarray([str(v).encode() for v in values])
-
-
-def write_collection(path, manifest: Manifest, records, command_line: str | None = None) -> None:
-    """Every run's scalar results in one HDF5 file (xarray-openable).
-
-    A grid gives one dimension per grid key (its values as the coordinate, in
-    the manifest's order), an explicit list one dimension ``run`` with every
-    override key as a variable along it. Each numeric result is one float64
-    variable (NaN where a run failed or did not report it; booleans as 0/1);
-    ``exit_code`` and ``failed`` say how each run went. Root attribute
-    ``complete`` is 1 when every run succeeded.
-    """
-    import numpy as np
-    from . import io_hdf5
-    recs = sorted(records, key=lambda r: r["index"])
-    names = []
-    for r in recs:
-        for k, v in (r.get("results") or {}).items():
-            if k not in names and (v is None or isinstance(v, (int, float, bool))):
-                names.append(k)
-    if manifest.grid is not None:
-        keys = [k for k, _ in manifest.grid]
-        dims = dimension_names(keys)
-        shape = tuple(len(v) for _, v in manifest.grid)
-        coords = {d: _coordinate(v) for d, (_, v) in zip(dims, manifest.grid)}
-    else:
-        keys = list(dict.fromkeys(k for p in manifest.points for k in p))
-        dims, shape = ["run"], (len(recs),)
-        coords = {"run": np.arange(len(recs))}
-
-    def cube(values, dtype=float, fill=np.nan):
-        a = np.full(len(recs), fill, dtype=dtype)
-        for i, v in enumerate(values):
-            if v is not None:
-                a[i] = v
-        return a.reshape(shape)
-
-    with io_hdf5.atomic_file(path) as f:
-        # the parameters and coefficient set of the manifest's scene with its common
-        # overrides; those the points vary are coordinates or variables, not attributes
-        from .config import load_scene
-        scene = load_scene(str(manifest.scene), list(manifest.fixed))
-        attrs = io_hdf5.standard_attrs(scene, command_line,
-                                       coordinates=[k.split(".")[-1] for k in keys if k.startswith("params.")])
-        attrs.pop("scene_path", None)
-        attrs.update({"kind": "batch_collection", "command": manifest.command,
-                      "options": " ".join(manifest.options), "set": " ".join(manifest.fixed),
-                      "manifest_yaml": manifest.source, "scene_path": str(manifest.scene),
-                      "scene_yaml": manifest.scene.read_text(encoding="utf-8"),
-                      "grid_keys": ",".join(keys),
-                      "complete": all(r["status"] != FAILED for r in recs)})
-        io_hdf5.set_attrs(f, attrs)
-        for d, c in coords.items():
-            io_hdf5.add_scale(f, d, c)
-        if manifest.grid is not None:
-            for d, k in zip(dims, keys):
-                f[d].attrs["scene_key"] = k
-        else:
-            for k in keys:
-                vals = [r["overrides"].get(k) for r in recs]
-                if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals if v is not None):
-                    io_hdf5.add_array(f, k.replace(".", "_"), cube(vals), dims=dims,
-                                      attrs={"scene_key": k})
-        for n in names:
-            vals = [(r.get("results") or {}).get(n) for r in recs]
-            vals = [float(v) if v is not None else None for v in vals]
-            io_hdf5.add_array(f, n, cube(vals), dims=dims)
-        io_hdf5.add_array(f, "exit_code", cube([r["exit_code"] for r in recs], np.int16, -1), dims=dims)
-        io_hdf5.add_array(f, "failed", cube([r["status"] == FAILED for r in recs], np.int8, 1), dims=dims,
-                          attrs={"long_name": "1 where the run failed (its results are NaN)"})
+def base_scene(manifest: Manifest):
+    """The manifest's scene with its common overrides (``set``): the parameters and
+    coefficient set the collection's attributes describe."""
+    return load_scene(str(manifest.scene), list(manifest.fixed))

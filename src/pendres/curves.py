@@ -68,8 +68,13 @@ from typing import Callable
 
 import numpy as np
 
-from . import kinds
+from . import kinds, models
 from .limits import CURVE_MAX_POINTS, CURVE_SEED_LINES
+from .continuation import Stop, follow
+from .errors import SceneError
+from .models.base import cartesian
+from .normal_form import _bilinear, _trilinear, first_lyapunov, hopf_test, lyapunov_scale
+from .sweeps import check_distinct, check_parameter, check_value, flow_along, map_scene
 
 #: Kinds of curve and of special point (``kinds``), the points with their AUTO labels.
 CURVE_KINDS = kinds.CURVE_KINDS
@@ -113,7 +118,6 @@ def characteristic_polynomial(J):
 def hopf_function(J):
     """det(2 J (.) I) = prod_{i<j} (lambda_i + lambda_j), (..., n, n) -> (...):
     :func:`pendres.normal_form.hopf_test`."""
-    from .normal_form import hopf_test
     return hopf_test(J)
 
 
@@ -325,13 +329,11 @@ def _newton(ext: _Extended, z0, axis: int, value: float, iterations: int = 30):
 
 def _second(f, y, a, b, eps):
     """B(a, b) = d^2 f(y)[a, b] for real a, b (:mod:`pendres.normal_form`'s differences)."""
-    from .normal_form import _bilinear
     return _bilinear(f, y, eps)(np.asarray(a, float), np.asarray(b, float)).real
 
 
 def _third(f, y, a, eps):
     """C(a, a, a) = d^3 f(y)[a, a, a] for real a (:mod:`pendres.normal_form`'s differences)."""
-    from .normal_form import _trilinear
     a = np.asarray(a, float)
     return _trilinear(f, y, eps)(a, a, a).real
 
@@ -529,7 +531,6 @@ def _l1(field: VectorField, y, q, J, lyapunov, signed: bool = False) -> float:
     of :mod:`pendres.normal_form` at one step (exact there), else as ``lyapunov`` chooses.
     ``signed``: NaN where l1 is zero to rounding (below SIGN_TOL of the size of its terms)."""
     f = field.at(q)
-    from .normal_form import _bilinear, _trilinear, first_lyapunov, lyapunov_scale
     if field.cubic and lyapunov is first_lyapunov:
         h = 1e-2 * max(1.0, float(np.max(np.abs(y))))
         B, C = _bilinear(f, y, h), _trilinear(f, y, h)
@@ -540,18 +541,8 @@ def _l1(field: VectorField, y, q, J, lyapunov, signed: bool = False) -> float:
     return float(lyapunov(f, y, J))
 
 
-def _lyapunov():
-    try:
-        from .normal_form import first_lyapunov
-    except ImportError:      # pragma: no cover - the module ships with pendres
-        return None
-    return first_lyapunov
-
-
 def _follow_both(ext: _Extended, z0, tests, *, step, max_step):
     """Continue from z0 in both directions; returns (points, tangents, events, stops, closed)."""
-    from .continuation import follow
-
     n = ext.n
     lo = np.concatenate([np.full(n, np.nan), np.zeros(2)])
     hi = np.concatenate([np.full(n, np.nan), np.ones(2)])
@@ -630,7 +621,6 @@ def _clip(ext: _Extended, pts):
 
 
 def _is_closed(branch) -> bool:
-    from .continuation import Stop
     return branch.reason is Stop.CLOSED
 
 
@@ -659,7 +649,7 @@ def follow_curves(field: VectorField, box: Box, seeds, *, step: float = STEP,
     ``seeds``: iterable of :class:`Seed`. ``lyapunov(f, y, J) -> l1`` (default
     :func:`pendres.normal_form.first_lyapunov`) is used for generalised Hopf points.
     """
-    lyapunov = lyapunov or (_lyapunov() if codim2 else None)
+    lyapunov = lyapunov or (first_lyapunov if codim2 else None)
     curves, points = [], []
     scaled = []     # per curve, its points in scaled coordinates
     n_seeds = 0
@@ -784,9 +774,6 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
     values. Every slow flow of pendres is a polynomial of degree <= 3 in the state
     (:mod:`pendres.normal_form`), hence ``cubic``.
     """
-    from . import models
-    from .sweeps import flow_along
-
     m = models.get(model)
     cache = {}
 
@@ -839,10 +826,6 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
     This is a one-parameter sweep without its branch bookkeeping: the curves need a
     point on each, not the sweep's branches.
     """
-    from . import models
-    from .models.base import cartesian
-    from .sweeps import flow_along
-
     m = models.get(model)
     solver = solver or m.solve
     field = model_field(params, coefficients, x, y, m)
@@ -910,10 +893,6 @@ def find_curves(params, coefficients: str, x: str, x_range, y: str, y_range, *,
     ``x_range``, ``y_range``: (from, to). Seeds come from :func:`line_seeds`; the
     curves do not depend on any map grid.
     """
-    from . import models
-    from .errors import SceneError
-    from .sweeps import check_distinct, check_parameter, check_value
-
     m = models.get(model)
     check_parameter(x, "map.x.parameter", model=m)
     check_parameter(y, "map.y.parameter", model=m)
@@ -938,6 +917,5 @@ def curves_scene(scene, x_axis, y_axis, *, grid: bool = False, solver=None, prog
     res = find_curves(scene.params, scene.coefficients, x_axis.parameter, (x_axis.start, x_axis.stop),
                       y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model)
     if grid:
-        from .sweeps import map_scene
         res = replace(res, grid=map_scene(scene, x_axis, y_axis, solver=solver, progress=progress))
     return res

@@ -47,6 +47,7 @@ from functools import partial
 from typing import Callable, Sequence
 
 from .errors import SceneError
+from . import interrupt, limits
 
 
 def default_jobs() -> int:
@@ -95,7 +96,6 @@ def _init_worker(warm, parent: int) -> None:
     signal, inherited by fork, dropped), then ``warm``."""
     global _PARENT
     import signal
-    from . import interrupt
     _PARENT = parent
     _die_with_parent(parent)
     interrupt.reset()
@@ -228,7 +228,6 @@ class Executor:
     def __init__(self, jobs: int | None = None, scheduler: str | None = None,
                  warm: Callable[[], None] | None = None, chunk: int = 16,
                  wait_workers: float | None = None):
-        from . import limits
         most = limits.MAX_JOBS_PER_CORE * default_jobs()
         if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= most):
             raise SceneError("--jobs", jobs, f"a whole number in [1, {most}] ({limits.MAX_JOBS_PER_CORE} "
@@ -269,7 +268,6 @@ class Executor:
     # -------------------------------------------------------------- backends
     def _run_serial(self, tasks, fn, progress):
         out = []
-        from . import interrupt
         for i, task in enumerate(tasks):
             interrupt.check()   # a signal stops the run between tasks, even if swallowed
             out.append(fn(task))
@@ -289,7 +287,6 @@ class Executor:
         try:
             futures = {pool.submit(_in_worker, fn, task): i for i, task in enumerate(tasks)}
             pending, done_n = set(futures), 0
-            from . import interrupt
             while pending:
                 interrupt.check()   # a signal stops the run even if its exception was swallowed
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -311,7 +308,6 @@ class Executor:
             raise SceneError("--scheduler", self.scheduler,
                              "no address: Dask is not installed (pip install 'pendres[cluster]')") from None
         import logging
-        from . import interrupt
         # distributed logs a lost connection or worker on stderr (also while the client closes);
         # the run reports it in one line. The pendres process keeps them quiet to its end.
         handlers = logging.getLogger("distributed").handlers
@@ -326,7 +322,6 @@ class Executor:
                     h.setLevel(level)
 
     def _on_cluster(self, Client, tasks, fn, progress):
-        from . import limits
         try:
             client = Client(self.scheduler, timeout=f"{limits.CONNECT_S}s", set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -365,7 +360,6 @@ class Executor:
     def _wait_for_workers(self, client) -> int:
         """Worker threads of the cluster, once it has a worker (at most ``wait_workers`` s)."""
         import time
-        from . import interrupt
         deadline = time.monotonic() + self.wait_workers
         while True:
             interrupt.check()
@@ -386,7 +380,6 @@ class Executor:
         import time
         from concurrent.futures import CancelledError
         from distributed import as_completed
-        from . import interrupt
         index = {f.key: i for i, f in enumerate(futures)}
         parts, done, remaining = [None] * len(futures), 0, len(futures)
         alone_since = None

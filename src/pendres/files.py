@@ -16,10 +16,9 @@ import errno
 import os
 import re
 import stat
-import tempfile
 from pathlib import Path
 
-from . import interrupt
+from . import interrupt, limits
 from .errors import PendresError, shorten
 
 
@@ -80,6 +79,7 @@ def atomic_path(path, final=None):
     during the block (:func:`pendres.interrupt.check`), even if its exception was
     swallowed somewhere inside.
     """
+    import tempfile   # (and random) only when a file is written: `--help` stays as light as click
     target = Path(path)
     remove_stale_parts(target)
     try:
@@ -131,6 +131,7 @@ class WriteError(PendresError):
 
 def probe_writable(path) -> None:
     """Create and remove a temporary file beside ``path``; raises OSError if that fails."""
+    import tempfile   # as in atomic_path
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
                                dir=_folder(target))
@@ -186,7 +187,6 @@ def name_problem(path) -> str | None:
     ``limits.MAX_NAME_BYTES`` or a path longer than ``limits.MAX_PATH_BYTES`` (UTF-8 bytes),
     a name that is not UTF-8 (HDF5 stores names and attributes as UTF-8) or holds a NUL.
     Checked before any work, so that a run never fails only when it writes."""
-    from . import limits
     text = os.fspath(path)
     if "\0" in text:
         return "a name without NUL characters"

@@ -22,6 +22,7 @@ import numpy as np
 
 from .kinds import CHANGE_KINDS, HOPF_KINDS, LABELS  # noqa: F401  (the kinds this module produces)
 from .models.base import cartesian, polar
+from . import normal_form
 
 #: Bisection steps that bracket a fold or a stability change before it is polished.
 BISECTION_STEPS = 24
@@ -43,7 +44,6 @@ class Fold:
     residual: float         # max |f| at the reported point
 
 
-
 @dataclass(frozen=True)
 class StabilityChange:
     """Where a branch (or a pair of branches through a fold) changes stability."""
@@ -58,8 +58,6 @@ class StabilityChange:
     other: int              # fold: the unstable branch met there; branch point: the branch
                             # born there; else -1
     refined: bool           # located by bisection (hopf, branch-point) or Newton (fold)
-
-
 
 
 @dataclass(frozen=True)
@@ -514,8 +512,6 @@ def _branch_stability_at_ends(label, stable):
 # critical eigenvector), i.e. a mean squared deviation from the mean state of 2 r^2.
 
 
-
-
 @dataclass(frozen=True)
 class HopfPoint:
     """A refined Hopf point."""
@@ -606,7 +602,6 @@ def refine_hopf(f, J, y0, q0, *, lyapunov=True, iterations=30, dq=None) -> HopfP
     trans = (mu[0] - mu[1]) / (2 * h)
     l1 = np.nan
     if lyapunov:
-        from . import normal_form
         l1 = float(normal_form.first_lyapunov(lambda z: f(z, q), y, J=Jy))
     return HopfPoint(q=q, y=y, omega=omega, eigenvector=v, transversality=float(trans),
                 lyapunov=l1, converged=bool(converged), residual=residual)

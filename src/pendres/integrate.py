@@ -41,8 +41,9 @@ keep memory flat: it returns when the sample buffer of the chunk is full, an
 extrema buffer is nearly full, a step budget is spent, the end time is
 reached, or the run fails (the domain test, non-finite values, step size
 underflow, max_steps); the codes are :class:`pendres.status.Status`.
-:class:`Stepper` is the Python driver, :class:`Integrator` that of the full
-ODE, :func:`solve` samples a whole interval in one call.
+:class:`Stepper` is the Python driver, :func:`solve` samples a whole interval in one
+call; the full ODE's driver (``ode.Integrator``, ``ode.get_kernel``) lives beside its
+right-hand side, so this module imports only the tableaus and the status table.
 """
 
 from __future__ import annotations
@@ -57,7 +58,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ode
 from .jit import njit, resolve
 from .status import Status, describe
 from .tableaus import DOP853, DOPRI5, TABLEAUS
@@ -588,11 +588,6 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
     return kern
 
 
-def get_kernel(method: str):
-    """The full ODE's chunk kernel for ``method`` (memoised; one for every scene)."""
-    return make_stepper(ode.rhs_kernel, 4, method, extrema=True, inside=ode.inside)
-
-
 class Stepper:
     """Resumable driver of a compiled chunk kernel (see :func:`make_stepper`).
 
@@ -684,32 +679,6 @@ class Stepper:
     def message(self) -> str:
         return describe(self.status, t=self.t, t_bad=self.t_bad, t_end=self.t_end,
                         max_steps=self.max_steps, note=self._note())
-
-
-class Integrator(Stepper):
-    """Resumable driver of the compiled kernel of the full ODE (13)-(14) for one
-    parameter set.
-
-    ``params`` a ``Params``; ``y0`` shape (4,) at ``t0``; integrates forward to
-    ``t_end``. Call :meth:`run` repeatedly with chunks of sample times; the
-    state (t, y, step size, counters) carries over between calls. Extrema are
-    those of z and phi.
-    """
-
-    def __init__(self, params, y0, t0: float, t_end: float, rtol: float = 1e-9,
-                 atol: float = 1e-12, method: str = "dop853", max_steps: int = 50_000_000,
-                 extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
-        if method not in METHOD_IDS:
-            raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
-        super().__init__(get_kernel(method), ode.param_array(params), y0,
-                         t0, t_end, rtol=rtol, atol=atol, max_steps=max_steps, extrema=extrema,
-                         extrema_buffer=extrema_buffer, steps_per_call=steps_per_call)
-
-    def _note(self) -> str:
-        if self.status == STEP_TOO_SMALL:
-            return (f", where the spring length 1 + z = {1.0 + self.st[ST_Y]:.3g} (eqs. (13)-(14) "
-                    f"are singular at 1 + z = 0)")
-        return ""
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,11 @@ import numpy as np
 
 from . import __version__
 from .files import atomic_path, ensure_room
+from .kinds import (
+    CHANGE_KINDS, CLASSES, FAILED, CURVE_KINDS, CYCLE_KEYS, CYCLE_KINDS as SPECIAL_KINDS, HOPF_KINDS,
+    LABELS, POINT_KINDS as _POINTS, QUANTITIES, VERDICTS)
+from .models import get
+from .params import DEPENDENT, SERIES
 
 
 @contextlib.contextmanager
@@ -83,7 +88,6 @@ def standard_attrs(scene=None, command: str | None = None, coordinates=()) -> di
     if command:
         attrs["command_line"] = command
     if scene is not None:
-        from .params import DEPENDENT
         params = scene.params.attrs()
         drop = set(coordinates) & set(params)
         drop |= {q for pair in DEPENDENT if pair & drop for q in pair}
@@ -329,7 +333,6 @@ FLAG = {"flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "no yes
 
 def _steady_layout(states, scene=None):
     """Every state of one parameter point: dimensions ``root`` (by a2 ascending), ``eigenvalue``."""
-    from .models import get
     n = int(states.count)
     valid = get(getattr(scene, "model", None)).valid_max
     attrs = {"kind": "steady_states", "continuum": bool(states.continuum),
@@ -352,7 +355,6 @@ def _sweep_layout(result, scene=None):
     ``fold``, ``change`` and, for a family, the family parameter first. With a family the
     root attribute of the family parameter is the scene's value; the members' values
     are the family coordinate."""
-    from .kinds import CHANGE_KINDS
     fam = result if type(result).__name__ == "Family" else None
     sweeps = fam.sweeps if fam else (result,)
     s0 = sweeps[0]
@@ -450,8 +452,6 @@ def _cycles_layout(sweeps, p):
     """Hopf points (root dimension ``hopf``) and the group ``cycles``: every orbit of every
     cycle branch (dimension ``cycles/point``, multipliers along ``cycles/multiplier``) and the
     branches' special points (``cycles/special``). For a family, ``member`` says which sweep."""
-    from .kinds import CYCLE_KINDS as SPECIAL_KINDS
-    from .kinds import HOPF_KINDS
     hopf = [(j, h) for j, s in enumerate(sweeps) for h in s.hopf]
     pts = [(j, b, br, i) for j, s in enumerate(sweeps) for b, br in enumerate(s.cycles)
            for i in range(len(br))]
@@ -542,8 +542,6 @@ def _curves_layout(c, scene=None):
     the amplitudes and phases, ``special_curve``, ``special_coefficient``,
     ``special_converged``. With a grid, ``count`` and ``n_stable`` as in a map.
     """
-    from .kinds import CURVE_KINDS, LABELS
-    from .kinds import POINT_KINDS as _POINTS
     POINT_KINDS = {k: LABELS[k] for k in _POINTS}
     x, y = c.parameters
     n_state = 2 * len(c.amplitudes)
@@ -595,7 +593,6 @@ def _curves_layout(c, scene=None):
 def _measured_names() -> tuple:
     """Measured quantities of an attractor stored per run (``measured_<name>``): each of
     attractor.QUANTITIES and its uncertainty ``<name>_unc``, then ``t_end``."""
-    from .attractor import QUANTITIES
     return tuple(n for q in QUANTITIES for n in (q, f"{q}_unc")) + ("t_end",)
 
 
@@ -616,8 +613,6 @@ def _codes(name, values, names, dim):
 
 def _runs(prefix: str, runs, initials, dim: str) -> list:
     """Initial states and measured attractors of full-ODE runs along ``dim``."""
-    from .attractor import CLASSES
-    from .params import SERIES
     arrays = [(f"{prefix}initial_{k}", np.array([y[k] for y in initials], dtype=float), (dim,), None)
               for k in SERIES]
     arrays.append(_codes(f"{prefix}measured_class", [m.kind for m in runs], CLASSES, dim))
@@ -643,7 +638,6 @@ def _verify_layout(result, scene=None):
     each with ``..._unc`` (its uncertainty; NaN where they do not apply),
     ``[..._]measured_t_end``, ``[..._]measured_cycles`` and ``[..._]nfev``. Root
     attributes ``tol``, ``seed``, ``ok`` and ``count_<verdict>``."""
-    from .verify import CYCLE_KEYS, VERDICTS
     states, starts, cycles = result.states, result.starts, result.cycles
     scales = [("state", np.arange(len(states)), {"long_name": "predicted steady state"}),
               ("cycle", np.arange(len(cycles)), {"long_name": "predicted stable slow-flow cycle"}),
@@ -679,9 +673,6 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     (-1: no run), the prediction ``a1, a2, theta1, theta2``, ``valid``, ``verdict``
     (codes, -1: no run), ``error``, ``initial_<z|zdot|phi|phidot>``, ``measured_class``
     (codes, -1: no run), ``measured_<a1 ... period, t_end>`` and ``nfev``."""
-    from .attractor import CLASSES
-    from .params import SERIES
-    from .verify import VERDICTS
     m, w = len(vs.values), vs.width
     # not ``verify/<parameter>``: a group's dimension named like one of the root's but of
     # another length would not open as an xarray DataTree (groups align with their parents)
@@ -729,9 +720,6 @@ def _sweep_cycle_arrays(vs, group: str) -> tuple[list, list]:
     ``<group>/cycle`` (padded); ``cycle_branch`` (-1: no run), ``cycle_<period, a1_min ...
     a2_max>`` (predicted), ``cycle_valid``, ``cycle_verdict`` (codes, -1: no run),
     ``cycle_error``, ``cycle_error_unc``, ``cycle_initial_*``, ``cycle_measured_*``."""
-    from .attractor import CLASSES
-    from .params import SERIES
-    from .verify import CYCLE_KEYS, VERDICTS
     m, w = len(vs.values), vs.cycle_width
     dims = (f"{group}/verified_{vs.parameter}", f"{group}/cycle")
     scales = [(dims[1], np.arange(w), {"long_name": "stable slow-flow cycle at the value"})]
@@ -773,7 +761,6 @@ def _ode_sweep_arrays(o, folds, group: str = "ode_sweep") -> tuple[list, list, d
     ``jump_a1_before`` ... ``jump_a2_after``, ``jump_fold`` (nearest refined fold, NaN:
     none) and ``jump_distance``. Root attributes ``ode_sweep_rate``, ``_status``,
     ``_message``, ``_nfev``."""
-    from .ode_sweep import _nearest_fold
     p = o.parameter
     scales, arrays = [], []
     for d in ("up", "down"):
@@ -787,7 +774,7 @@ def _ode_sweep_arrays(o, folds, group: str = "ode_sweep") -> tuple[list, list, d
     jumps = o.jumps
     dim = f"{group}/jump"
     scales.append((dim, np.arange(len(jumps)), {"long_name": "jump of the envelope"}))
-    near = [_nearest_fold(j["value"], folds) for _, j in jumps]
+    near = o.nearest_folds(folds)
     arrays.append((f"{group}/jump_direction", np.array([0 if d == "up" else 1 for d, _ in jumps], np.int8),
                    (dim,), {"flag_values": np.array([0, 1], np.int8), "flag_meanings": "up down"}))
     arrays.append((f"{group}/jump_{p}", np.array([j["value"] for _, j in jumps], float), (dim,), None))
@@ -853,9 +840,6 @@ def _validity_layout(vm, scene=None):
     ``nfev``, ``difference_unc``, ``valid``, ``verdict`` (codes, -1: no steady slow-flow
     answer); root attributes ``kind`` = validity map, ``map_x``, ``map_y``, ``tol``, ``ok``,
     ``count_<verdict>``, ``start_<z|...>``."""
-    from .attractor import CLASSES
-    from .params import SERIES
-    from .verify import VERDICTS
     dims = (vm.y, vm.x)
     scales = [(vm.y, vm.y_values, None), (vm.x, vm.x_values, None)]
     arrays = [("difference", vm.difference, dims,
@@ -922,6 +906,7 @@ def _exact_states_layout(result, scene=None):
     ``exact/values`` (state, field z/phi, theta1[, theta2]: grid values on the largest box,
     trigonometric interpolation; angles ``exact/angle<j>``), with root attributes ``exact_base_frequencies``,
     ``exact_omega``, ``exact_tol``."""
+    # imported on first use: scipy stays off the start-up path
     from .torus.fourier import resample
     scales, arrays, attrs = _steady_layout(result.states, scene)
     rows = result.rows()
@@ -964,6 +949,7 @@ def _exact_sweep_layout(result, scene=None):
     ``exact/point`` (``branch``, the parameter, the columns of :func:`_exact_columns`),
     the folds along ``exact/fold`` (``fold_branch``, ``fold_<parameter>``, ``fold_a1``,
     ``fold_a2``, ``fold_converged``), root attributes ``exact_base_frequencies``, ``exact_tol``."""
+    # imported on first use: scipy stays off the start-up path
     from .torus.features import features
     base = result.base
     scales, arrays, attrs = _LAYOUTS[type(base).__name__](base, scene)
@@ -1061,3 +1047,86 @@ def _write_stream(path, stream, scene, command, partial=None):
         traj = done["traj"] = stream.run(on_series, on_extrema)
         set_attrs(f, stream.run_attrs(traj))
     return traj
+
+
+# --------------------------------------------------------------------------- a batch's collection
+
+def batch_dimension_names(keys) -> list[str]:
+    """Grid keys -> dimension names: the last part (``params.c2`` -> ``c2``) unless two clash."""
+    short = [k.split(".")[-1] for k in keys]
+    return [s if short.count(s) == 1 else k.replace(".", "_") for s, k in zip(short, keys)]
+
+
+def _grid_coordinate(values):
+    """Grid values as a coordinate: float64 for numbers, byte strings otherwise (coefficients)."""
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return np.asarray(values, dtype=float)
+    return np.asarray([str(v).encode() for v in values])
+
+
+def write_collection(path, manifest, records, scene, command_line: str | None = None) -> None:
+    """Every run of a batch (``batch.Manifest``, the runs' records) with its scalar results in
+    one HDF5 file (xarray-openable); ``scene`` is the manifest's scene with its common
+    overrides (``batch.base_scene``).
+
+    A grid gives one dimension per grid key (its values as the coordinate, in
+    the manifest's order), an explicit list one dimension ``run`` with every
+    override key as a variable along it. Each numeric result is one float64
+    variable (NaN where a run failed or did not report it; booleans as 0/1);
+    ``exit_code`` and ``failed`` say how each run went. Root attribute
+    ``complete`` is 1 when every run succeeded.
+    """
+    recs = sorted(records, key=lambda r: r["index"])
+    names = []
+    for r in recs:
+        for k, v in (r.get("results") or {}).items():
+            if k not in names and (v is None or isinstance(v, (int, float, bool))):
+                names.append(k)
+    if manifest.grid is not None:
+        keys = [k for k, _ in manifest.grid]
+        dims = batch_dimension_names(keys)
+        shape = tuple(len(v) for _, v in manifest.grid)
+        coords = {d: _grid_coordinate(v) for d, (_, v) in zip(dims, manifest.grid)}
+    else:
+        keys = list(dict.fromkeys(k for p in manifest.points for k in p))
+        dims, shape = ["run"], (len(recs),)
+        coords = {"run": np.arange(len(recs))}
+
+    def cube(values, dtype=float, fill=np.nan):
+        a = np.full(len(recs), fill, dtype=dtype)
+        for i, v in enumerate(values):
+            if v is not None:
+                a[i] = v
+        return a.reshape(shape)
+
+    with atomic_file(path) as f:
+        # the parameters and coefficient set of the manifest's scene with its common
+        # overrides; those the points vary are coordinates or variables, not attributes
+        attrs = standard_attrs(scene, command_line,
+                                       coordinates=[k.split(".")[-1] for k in keys if k.startswith("params.")])
+        attrs.pop("scene_path", None)
+        attrs.update({"kind": "batch_collection", "command": manifest.command,
+                      "options": " ".join(manifest.options), "set": " ".join(manifest.fixed),
+                      "manifest_yaml": manifest.source, "scene_path": str(manifest.scene),
+                      "scene_yaml": manifest.scene.read_text(encoding="utf-8"),
+                      "grid_keys": ",".join(keys),
+                      "complete": all(r["status"] != FAILED for r in recs)})
+        set_attrs(f, attrs)
+        for d, c in coords.items():
+            add_scale(f, d, c)
+        if manifest.grid is not None:
+            for d, k in zip(dims, keys):
+                f[d].attrs["scene_key"] = k
+        else:
+            for k in keys:
+                vals = [r["overrides"].get(k) for r in recs]
+                if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals if v is not None):
+                    add_array(f, k.replace(".", "_"), cube(vals), dims=dims,
+                                      attrs={"scene_key": k})
+        for n in names:
+            vals = [(r.get("results") or {}).get(n) for r in recs]
+            vals = [float(v) if v is not None else None for v in vals]
+            add_array(f, n, cube(vals), dims=dims)
+        add_array(f, "exit_code", cube([r["exit_code"] for r in recs], np.int16, -1), dims=dims)
+        add_array(f, "failed", cube([r["status"] == FAILED for r in recs], np.int8, 1), dims=dims,
+                          attrs={"long_name": "1 where the run failed (its results are NaN)"})

@@ -23,7 +23,8 @@ serves every scene: one kernel per method to compile and cache, shared by every
 command. (The branches are taken the same way at every step and cost less than
 the timing noise next to the four sines and cosines; compiling one specialisation
 per combination of present terms cost a compile of several seconds per scene
-with another set of terms.)
+with another set of terms.) The full ODE's driver of that core, :class:`Integrator`
+(kernels from :func:`get_kernel`), is the last section here.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from .integrate import METHOD_IDS, ST_Y, STEP_TOO_SMALL, Stepper, make_stepper
 from .jit import njit
 
 #: Order of the parameter array ``p`` used by every kernel.
@@ -164,3 +167,36 @@ def jacobian(t, y, params) -> np.ndarray:
     out = np.empty((4, 4))
     jacobian_at(np.asarray(y, dtype=float), ax, ay, g2, p, out)
     return out
+
+
+# --------------------------------------------------------------------------- the integrator
+
+def get_kernel(method: str):
+    """The full ODE's chunk kernel for ``method`` (memoised; one for every scene)."""
+    return make_stepper(rhs_kernel, 4, method, extrema=True, inside=inside)
+
+
+class Integrator(Stepper):
+    """Resumable driver of the compiled kernel of the full ODE (13)-(14) for one
+    parameter set.
+
+    ``params`` a ``Params``; ``y0`` shape (4,) at ``t0``; integrates forward to
+    ``t_end``. Call :meth:`run` repeatedly with chunks of sample times; the
+    state (t, y, step size, counters) carries over between calls. Extrema are
+    those of z and phi.
+    """
+
+    def __init__(self, params, y0, t0: float, t_end: float, rtol: float = 1e-9,
+                 atol: float = 1e-12, method: str = "dop853", max_steps: int = 50_000_000,
+                 extrema=(False, False), extrema_buffer: int = 4096, steps_per_call: int = 200_000):
+        if method not in METHOD_IDS:
+            raise ValueError(f"method: got {method!r}, expected one of {', '.join(METHOD_IDS)}")
+        super().__init__(get_kernel(method), param_array(params), y0,
+                         t0, t_end, rtol=rtol, atol=atol, max_steps=max_steps, extrema=extrema,
+                         extrema_buffer=extrema_buffer, steps_per_call=steps_per_call)
+
+    def _note(self) -> str:
+        if self.status == STEP_TOO_SMALL:
+            return (f", where the spring length 1 + z = {1.0 + self.st[ST_Y]:.3g} (eqs. (13)-(14) "
+                    f"are singular at 1 + z = 0)")
+        return ""

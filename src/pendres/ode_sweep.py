@@ -70,6 +70,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from .jit import njit
 
 from . import models, ode
@@ -77,6 +78,7 @@ from . import integrate as _rk
 from .errors import SceneError
 from .params import Params, SolverOptions
 from .status import Status
+from .limits import MAX_SAMPLES, TIME_MAX
 
 #: The parameters an adiabatic sweep can ramp, and the frequency each one moves.
 RAMPED = {"sigma1": "px", "sigma2": "p2"}
@@ -270,6 +272,11 @@ class OdeSweep:
         """Jumps not quasi-static to ``jump_tol`` (or without a partner at the other rate)."""
         return sum(bool(c["flagged"]) for c in self.convergence)
 
+    def nearest_folds(self, folds=()) -> list[dict]:
+        """``{"fold", "distance"}`` of the nearest of ``folds`` (values) for each of :attr:`jumps`
+        (``None`` without folds)."""
+        return [_nearest_fold(j["value"], folds) for _, j in self.jumps]
+
     def record(self, folds=()) -> dict:
         """JSON-ready; with ``folds`` (values) each jump and estimate names the nearest fold."""
         def leg(d):
@@ -374,7 +381,6 @@ def _leg(params, parameter, v0, v1, rate, y0, t0, solver, samples_per_period, wi
     slow = min(float(lo.px), float(lo.p2))
     dt = 2.0 * math.pi / fast / samples_per_period
     m = max(8, int(math.ceil(window_periods * 2.0 * math.pi / slow / dt)))
-    from .limits import MAX_SAMPLES, TIME_MAX
     if not (duration <= TIME_MAX and duration / dt < MAX_SAMPLES):
         # before any allocation: the ramp's samples are held in memory
         least = abs(v1 - v0) / min(TIME_MAX, MAX_SAMPLES * dt)

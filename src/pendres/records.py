@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from .params import SERIES
+
 
 def _kind(result) -> str:
     """The result type's name, dispatched on without importing every result module."""
@@ -450,9 +452,129 @@ def _verify_record(result, scene=None) -> dict:
     return result.record()          # defined with the result (pendres.verify.Verification)
 
 
+# --------------------------------------------------------------------------- the judge's reports
+
+def _pm(m, name: str, spec: str = ".5g") -> str:
+    """``value +- uncertainty`` of a measured quantity."""
+    u = m.unc(name)
+    return f"{format(getattr(m, name), spec)}" + (f" +- {u:.1g}" if math.isfinite(u) else "")
+
+
+def _measured_text(m) -> str:
+    if m.kind == "steady":
+        return (f"steady a1 = {_pm(m, 'a1')}, a2 = {_pm(m, 'a2')}; max z {_pm(m, 'z_max', '.4g')}, "
+                f"max phi {_pm(m, 'phi_max', '.4g')}")
+    if m.kind == "modulated":
+        return (f"modulated a1 {m.a1_min:.4g}..{_pm(m, 'a1_max', '.4g')}, "
+                f"a2 {m.a2_min:.4g}..{_pm(m, 'a2_max', '.4g')}, period {_pm(m, 'period', '.5g')} "
+                f"({m.cycles} cycles); max z {_pm(m, 'z_max', '.4g')}, "
+                f"max phi {_pm(m, 'phi_max', '.4g')}")
+    return f"{m.kind}: {m.reason}"
+
+
+def _verify_text(result) -> str:
+    """Plain-text report: one line per predicted state, cycle and start, and the verdict counts."""
+    p = result.params
+    lines = [f"verify: {len(result.states)} slow-flow state(s), {len(result.cycles)} stable "
+             f"slow-flow cycle(s), {len(result.starts)} start(s) "
+             f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
+             f"tol = {result.tol:g})",
+             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
+             f"{'t_end':>8}  measured"]
+    for s in result.states:
+        m = s["measured"]
+        lines.append(f"{s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
+                     f"{'yes' if s['valid'] else 'no':>5} {s['verdict']:>10} "
+                     f"{_err_text(s):>17} {m.t_end:8.0f}  {_measured_text(m)}")
+    if result.cycles:
+        lines.append("cycles (slow flow: period, a1 range, a2 range):")
+        for c in result.cycles:
+            m = c["measured"]
+            lines.append(f"  period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
+                         f"a2 {c['a2_min']:.4g}..{c['a2_max']:.4g}"
+                         f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
+                         f"error {_err_text(c)}; full equations: {_measured_text(m)} "
+                         f"(t_end {m.t_end:.0f})")
+    lines.append("starts:")
+    for i, s in enumerate(result.starts):
+        m = s["measured"]
+        y = s["initial"]
+        where = (f" = state {s['matches'] + 1}" if s["matches"] is not None else
+                 f" = cycle {s['matches_cycle'] + 1}" if s.get("matches_cycle") is not None else "")
+        label = "rest" if i == 0 else f"random {i}"
+        lines.append(f"  {label:>9} (z {y['z']:+.3g}, phi {y['phi']:+.3g}): "
+                     f"{_measured_text(m)}{where} (t_end {m.t_end:.0f})")
+    lines.append(verdict_line(result.counts, result.counting))
+    lines.append("every stable prediction inside the validity range is confirmed" if result.ok
+                 else "NOT every stable prediction inside the validity range is confirmed")
+    return "\n".join(lines)
+
+
+def _err_text(s) -> str:
+    e, u = s.get("error", math.nan), s.get("error_unc", math.nan)
+    if e is None or not math.isfinite(e):
+        return "-"
+    return f"{e:.2e} +- {u:.1e}" if u is not None and math.isfinite(u) else f"{e:.2e}"
+
+
+def verdict_line(all_counts: dict, counting: dict | None = None) -> str:
+    """The summary line counting each verdict (and those that decide the exit code)."""
+    text = "verdicts: " + ", ".join(f"{n} {v}" for v, n in all_counts.items())
+    if counting is not None:
+        text += ("; stable inside the validity range (deciding the exit code): "
+                 + ", ".join(f"{n} {v}" for v, n in counting.items() if n) if sum(counting.values())
+                 else "; no stable prediction inside the validity range")
+    return text
+
+
+def _sweep_checks_text(checks) -> str:
+    """Text lines of the verification and the adiabatic sweep (after the sweep's summary)."""
+    lines = []
+    vs = checks.verification
+    if vs is not None:
+        n_cyc = sum(len(c) for c in vs.cycle_runs)
+        n_st = sum(len(r) for r in vs.runs)
+        lines.append(f"verify: {n_st} stable state(s) and {n_cyc} stable cycle(s) at "
+                     f"{vs.values.size} value(s) of {vs.parameter} (tol = {vs.tol:g})")
+        lines.append(verdict_line(vs.counts, vs.counting))
+        cyc = vs.cycle_runs or tuple([] for _ in vs.runs)
+        for v, runs, cycles in zip(vs.values, vs.runs, cyc):
+            for r in runs:
+                if r["verdict"] != "confirmed":
+                    lines.append(f"  {vs.parameter} = {v:.6g}: a1 = {r['a1']:.4g}, a2 = {r['a2']:.4g} "
+                                 f"(branch {r['branch']}{'' if r['valid'] else ', outside validity'}): "
+                                 f"{r['verdict']}, {_measured_text(r['measured'])}")
+            for c in cycles:
+                if c["verdict"] != "confirmed":
+                    lines.append(f"  {vs.parameter} = {v:.6g}: cycle period {c['period']:.5g}, a1 "
+                                 f"{c['a1_min']:.4g}..{c['a1_max']:.4g}, a2 {c['a2_min']:.4g}.."
+                                 f"{c['a2_max']:.4g} (cycle branch {c['branch']}"
+                                 f"{'' if c['valid'] else ', outside validity'}): {c['verdict']}, "
+                                 f"{_measured_text(c['measured'])}")
+    o = checks.ode
+    if o is not None:
+        lines.append(o.summary([f.value for f in checks.sweep.folds]))
+    return "\n".join(lines)
+
+
+def _validity_text(vm) -> str:
+    d = vm.difference
+    ok = np.isfinite(d)
+    lines = [f"validity map: {vm.x} from {vm.x_values[0]:g} to {vm.x_values[-1]:g} ({vm.x_values.size}) x "
+             f"{vm.y} from {vm.y_values[0]:g} to {vm.y_values[-1]:g} ({vm.y_values.size}), start "
+             + ", ".join(f"{k} = {v:g}" for k, v in zip(SERIES, vm.start)),
+             f"  relative difference slow flow vs full equations: < 1 %: {int(np.sum(d[ok] < 0.01))}, "
+             f"1-5 %: {int(np.sum((d[ok] >= 0.01) & (d[ok] < 0.05)))}, >= 5 %: {int(np.sum(d[ok] >= 0.05))}, "
+             f"not compared (not both steady): {int(np.sum(~ok))} grid points"]
+    if ok.any():
+        lines.append(f"  largest difference {np.nanmax(d):.3g}, median {np.nanmedian(d):.3g}")
+    lines.append(f"  {verdict_line(vm.counts, vm.counting)} (tol = {vm.tol:g}; "
+                 f"{int(np.sum(vm.verdict < 0))} grid point(s) without a steady slow-flow answer)")
+    return "\n".join(lines)
+
+
 def _verify_summary(result, scene=None) -> str:
-    from .verify import summary as _summary
-    return _summary(result)
+    return _verify_text(result)
 
 
 # --------------------------------------------------------------------------- resonances
@@ -481,8 +603,7 @@ def _sweep_checks_record(checks, scene=None) -> dict:
 
 
 def _sweep_checks_summary(checks, scene=None) -> str:
-    from .verify import sweep_checks_summary
-    return "\n".join(x for x in (_sweep_summary(checks.sweep, scene), sweep_checks_summary(checks)) if x)
+    return "\n".join(x for x in (_sweep_summary(checks.sweep, scene), _sweep_checks_text(checks)) if x)
 
 
 _RECORDS = {"Trajectory": _trajectory_record, "Modulation": _modulation_record,
@@ -501,8 +622,7 @@ _SUMMARIES["SweepChecks"] = _sweep_checks_summary
 
 
 def _validity_summary(vm, scene=None) -> str:
-    from .verify import validity_summary
-    return validity_summary(vm)
+    return _validity_text(vm)
 
 
 _SUMMARIES["ValidityMap"] = _validity_summary

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import interrupt
-from .integrate import SUCCESS, Integrator
+from .integrate import SUCCESS
+from .ode import Integrator
 from .params import SERIES, Initial, Outputs, Scene, SolverOptions, TimeGrid
 
 #: Samples evaluated per call of the compiled kernel (4 floats each).

@@ -23,13 +23,15 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
-from . import interrupt
+from . import cycles as _cycles, interrupt
 from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
-from .folds import (BranchPoint, Fold, StabilityChange, fold_end, gather, refine_branch_points,
-                    refine_folds, stability_changes)
+from .folds import (
+    BranchPoint, Fold, StabilityChange, beside_folds, fold_end, gather, refine_branch_points,
+    refine_folds, stability_changes)
 from .params import DEPENDENT, SWEEPABLE, Params
+from .refine import _concat, _take, refine_values
 
 if TYPE_CHECKING:
     from .models.base import SteadyStates
@@ -118,7 +120,6 @@ def concatenate_states(parts: Sequence, axis: int = 0):
             arrays.append(a)
         out[name] = np.concatenate(arrays, axis=axis)
     return type(first)(**out)
-
 
 
 def solve_along(params: Params, coefficients: str, parameter: str, values, *,
@@ -237,7 +238,6 @@ class Sweep:
         return lines
 
 
-
 def _branch_point_ends(sweep: Sweep) -> dict:
     """(child branch, 'start'|'stop') -> the BranchPoint at that end of it."""
     increasing = sweep.values[-1] > sweep.values[0]
@@ -325,7 +325,6 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     result = _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m,
                     refine)
     if cycles:
-        from . import cycles as _cycles
         hopf, branches = _cycles.along_sweep(result, params, coefficients, m)
         result = dataclasses.replace(result, hopf=hopf, cycles=branches)
     return result
@@ -333,7 +332,6 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
 
 def refined_grid(params, coefficients, parameter, values, solver, progress, model):
     """(values, states, requested) on the grid ``values`` refined by :func:`pendres.refine.refine_values`."""
-    from .refine import refine_values
     states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress,
                          model=model)
 
@@ -358,8 +356,6 @@ BESIDE_PASSES = 3
 def _beside_folds(params, coefficients, parameter, values, states, solver, model):
     """Values that put a stability change hidden between a fold and its grid neighbour
     into an interval of its own (:func:`pendres.folds.beside_folds`)."""
-    from .folds import beside_folds
-
     def flow_at(v):
         return flow_along(params, coefficients, {parameter: v}, model)
 
@@ -374,7 +370,6 @@ def _beside_folds(params, coefficients, parameter, values, states, solver, model
 
 def _insert(values, states, extra, new):
     """The grid ``values`` with ``extra`` added (its states ``new``), in the grid's order."""
-    from .refine import _concat, _take
     v = np.concatenate([values, extra])
     st = _concat([states, new])
     order = np.argsort(v, kind="stable")
@@ -424,7 +419,6 @@ class Family:
     sweeps: tuple[Sweep, ...]
 
 
-
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
                  family: str, family_values, *, solver=None, progress=None, model=None,
                  refine: bool = False, cycles: bool = False) -> Family:
@@ -469,7 +463,6 @@ class CountMap:
     y_values: np.ndarray        # (ny,)
     count: np.ndarray           # (ny, nx) int
     stable: np.ndarray          # (ny, nx) int
-
 
 
 def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_values, *,

@@ -59,14 +59,16 @@ from functools import partial
 
 import numpy as np
 
-from . import models
+from . import cycles as _cycles, models
 from .models.integration import integrate as integrate_slow
-from .attractor import Attractor, Settle, measure
+from .attractor import Attractor, Settle, _plan, measure
+from .kinds import CLASSES, CYCLE_KEYS, VERDICTS
 from .params import SERIES, Initial, Params, SolverOptions
 from .status import Status
+from .cycles.field import of_scene
+from .executor import Executor
+from .sweeps import check_distinct
 
-#: Verdicts of a prediction, in the order used in output files (codes are indices).
-VERDICTS = ("confirmed", "moved", "undecided", "steady", "modulated", "escaped", "unsettled")
 
 #: What each verdict means, one line each (the README's table says the same).
 MEANINGS = {
@@ -108,16 +110,6 @@ def passed(predictions) -> bool:
     """The one exit rule: every prediction that counts (dicts with ``stable``,
     ``valid``, ``verdict``) is confirmed."""
     return all(p["verdict"] == "confirmed" for p in predictions if p["stable"] and p["valid"])
-
-
-def verdict_line(all_counts: dict, counting: dict | None = None) -> str:
-    """The summary line counting each verdict (and those that decide the exit code)."""
-    text = "verdicts: " + ", ".join(f"{n} {v}" for v, n in all_counts.items())
-    if counting is not None:
-        text += ("; stable inside the validity range (deciding the exit code): "
-                 + ", ".join(f"{n} {v}" for v, n in counting.items() if n) if sum(counting.values())
-                 else "; no stable prediction inside the validity range")
-    return text
 
 
 @dataclass(frozen=True)
@@ -223,10 +215,6 @@ def verdict(predicted, measured: Attractor, tol: float, model=None) -> tuple[str
     return decide(err, unc, tol), err, unc
 
 
-#: The quantities of a cycle prediction compared with a modulated measurement.
-CYCLE_KEYS = ("period", "a1_min", "a1_max", "a2_min", "a2_max")
-
-
 def cycle_error(predicted: dict, measured: Attractor, model=None) -> tuple[float, float]:
     """(error, uncertainty) of a cycle prediction (dict with :data:`CYCLE_KEYS`) against a
     modulated measurement: the period relative to the predicted one, the envelope
@@ -312,7 +300,6 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
     ``executor`` a :class:`pendres.executor.Executor` (default: serial);
     ``progress(done, total)`` is passed on to it.
     """
-    from .executor import Executor
     model = models.get(model)
 
     if not (isinstance(starts, int) and starts >= 0):
@@ -375,74 +362,10 @@ def verify_scene(scene, with_cycles: bool = True, **kwargs) -> Verification:
     kwargs.setdefault("solver", scene.solver)
     kwargs.setdefault("model", getattr(scene, "model", None))
     if with_cycles and "cycles" not in kwargs:
+        # imported on first use: scipy stays off the start-up path
         from .cycles.point import at_point
         kwargs["cycles"] = at_point(scene)
     return verify(scene.params, scene.coefficients, **kwargs)
-
-
-# --------------------------------------------------------------------------- reporting
-
-def _pm(m: Attractor, name: str, spec: str = ".5g") -> str:
-    """``value +- uncertainty`` of a measured quantity."""
-    u = m.unc(name)
-    return f"{format(getattr(m, name), spec)}" + (f" +- {u:.1g}" if math.isfinite(u) else "")
-
-
-def _measured_text(m: Attractor) -> str:
-    if m.kind == "steady":
-        return (f"steady a1 = {_pm(m, 'a1')}, a2 = {_pm(m, 'a2')}; max z {_pm(m, 'z_max', '.4g')}, "
-                f"max phi {_pm(m, 'phi_max', '.4g')}")
-    if m.kind == "modulated":
-        return (f"modulated a1 {m.a1_min:.4g}..{_pm(m, 'a1_max', '.4g')}, "
-                f"a2 {m.a2_min:.4g}..{_pm(m, 'a2_max', '.4g')}, period {_pm(m, 'period', '.5g')} "
-                f"({m.cycles} cycles); max z {_pm(m, 'z_max', '.4g')}, "
-                f"max phi {_pm(m, 'phi_max', '.4g')}")
-    return f"{m.kind}: {m.reason}"
-
-
-def summary(result: Verification) -> str:
-    """Plain-text report: one line per predicted state, cycle and start, and the verdict counts."""
-    p = result.params
-    lines = [f"verify: {len(result.states)} slow-flow state(s), {len(result.cycles)} stable "
-             f"slow-flow cycle(s), {len(result.starts)} start(s) "
-             f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
-             f"tol = {result.tol:g})",
-             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
-             f"{'t_end':>8}  measured"]
-    for s in result.states:
-        m = s["measured"]
-        lines.append(f"{s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
-                     f"{'yes' if s['valid'] else 'no':>5} {s['verdict']:>10} "
-                     f"{_err_text(s):>17} {m.t_end:8.0f}  {_measured_text(m)}")
-    if result.cycles:
-        lines.append("cycles (slow flow: period, a1 range, a2 range):")
-        for c in result.cycles:
-            m = c["measured"]
-            lines.append(f"  period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
-                         f"a2 {c['a2_min']:.4g}..{c['a2_max']:.4g}"
-                         f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
-                         f"error {_err_text(c)}; full equations: {_measured_text(m)} "
-                         f"(t_end {m.t_end:.0f})")
-    lines.append("starts:")
-    for i, s in enumerate(result.starts):
-        m = s["measured"]
-        y = s["initial"]
-        where = (f" = state {s['matches'] + 1}" if s["matches"] is not None else
-                 f" = cycle {s['matches_cycle'] + 1}" if s.get("matches_cycle") is not None else "")
-        label = "rest" if i == 0 else f"random {i}"
-        lines.append(f"  {label:>9} (z {y['z']:+.3g}, phi {y['phi']:+.3g}): "
-                     f"{_measured_text(m)}{where} (t_end {m.t_end:.0f})")
-    lines.append(verdict_line(result.counts, result.counting))
-    lines.append("every stable prediction inside the validity range is confirmed" if result.ok
-                 else "NOT every stable prediction inside the validity range is confirmed")
-    return "\n".join(lines)
-
-
-def _err_text(s) -> str:
-    e, u = s.get("error", math.nan), s.get("error_unc", math.nan)
-    if e is None or not math.isfinite(e):
-        return "-"
-    return f"{e:.2e} +- {u:.1e}" if u is not None and math.isfinite(u) else f"{e:.2e}"
 
 
 # --------------------------------------------------------------------------- along a sweep
@@ -530,9 +453,8 @@ def _sweep_cycles(s, scene, model, grid, idx) -> list[list[dict]]:
     orbits at each value solved for (:func:`pendres.cycles.branch.cycles_at`)."""
     if not getattr(s, "cycles", None):
         return [[] for _ in idx]
-    from . import cycles as _cycles
+    # imported on first use: scipy stays off the start-up path
     from .cycles import branch as _branch
-    from .cycles.field import of_scene
     _, branches = _cycles.along_sweep(s, scene.params.replace(**s.fixed), scene.coefficients,
                                       model, keep_orbits=True)
     field = of_scene(scene.params.replace(**s.fixed), scene.coefficients, s.parameter, model)
@@ -559,7 +481,6 @@ def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAUL
     values (each is taken at the nearest grid value of the sweep); ``executor`` as in
     :func:`verify`. Verdicts as in :func:`verify` (the same tasks and tests).
     """
-    from .executor import Executor
     model = models.get(getattr(scene, "model", None))
     s = sweep_result
     grid = np.asarray(s.values)
@@ -627,36 +548,6 @@ class SweepChecks:
         return out
 
 
-def sweep_checks_summary(checks: SweepChecks) -> str:
-    """Text lines of the verification and the adiabatic sweep (after the sweep's summary)."""
-    lines = []
-    vs = checks.verification
-    if vs is not None:
-        n_cyc = sum(len(c) for c in vs.cycle_runs)
-        n_st = sum(len(r) for r in vs.runs)
-        lines.append(f"verify: {n_st} stable state(s) and {n_cyc} stable cycle(s) at "
-                     f"{vs.values.size} value(s) of {vs.parameter} (tol = {vs.tol:g})")
-        lines.append(verdict_line(vs.counts, vs.counting))
-        cyc = vs.cycle_runs or tuple([] for _ in vs.runs)
-        for v, runs, cycles in zip(vs.values, vs.runs, cyc):
-            for r in runs:
-                if r["verdict"] != "confirmed":
-                    lines.append(f"  {vs.parameter} = {v:.6g}: a1 = {r['a1']:.4g}, a2 = {r['a2']:.4g} "
-                                 f"(branch {r['branch']}{'' if r['valid'] else ', outside validity'}): "
-                                 f"{r['verdict']}, {_measured_text(r['measured'])}")
-            for c in cycles:
-                if c["verdict"] != "confirmed":
-                    lines.append(f"  {vs.parameter} = {v:.6g}: cycle period {c['period']:.5g}, a1 "
-                                 f"{c['a1_min']:.4g}..{c['a1_max']:.4g}, a2 {c['a2_min']:.4g}.."
-                                 f"{c['a2_max']:.4g} (cycle branch {c['branch']}"
-                                 f"{'' if c['valid'] else ', outside validity'}): {c['verdict']}, "
-                                 f"{_measured_text(c['measured'])}")
-    o = checks.ode
-    if o is not None:
-        lines.append(o.summary([f.value for f in checks.sweep.folds]))
-    return "\n".join(lines)
-
-
 # --------------------------------------------------------------------------- validity maps
 
 @dataclass(frozen=True)
@@ -694,7 +585,6 @@ def slow_answer(params: Params, coefficients: str, y0, t_end: float, window: flo
 
 def run_validity_task(task: ValidityTask):
     """(Attractor of the full equations, slow a1, slow a2, slow steady) of one grid point."""
-    from .attractor import _plan
     m = measure(task.params, np.asarray(task.y0, float), 0.0, task.settle, task.solver)
     plan = _plan(task.params, task.settle)
     t_end = plan.n_windows * plan.n_window * plan.dt
@@ -711,7 +601,7 @@ class ValidityMap:
     full initial state (z, zdot, phi, phidot); arrays of shape (ny, nx):
     ``difference`` (the relative amplitude difference, :func:`amplitude_error`, NaN
     unless both settled steady), ``slow_a1, slow_a2, slow_steady``, ``full_a1, full_a2``
-    (NaN unless steady), ``full_class`` (indices into attractor.CLASSES), ``nfev``;
+    (NaN unless steady), ``full_class`` (indices into kinds.CLASSES), ``nfev``;
     ``verdict`` (indices into :data:`VERDICTS`, -1 where the slow flow did not settle
     steady: no prediction) of the slow flow's steady answer against the full
     equations' attractor at ``tol``, ``error_unc`` the uncertainty of ``difference``
@@ -758,7 +648,6 @@ class ValidityMap:
         def grid(a):
             return [[None if isinstance(v, float) and not math.isfinite(v) else v for v in row]
                     for row in np.asarray(a).tolist()]
-        from .attractor import CLASSES
         return {"x": {"parameter": self.x, "values": self.x_values.tolist()},
                 "y": {"parameter": self.y, "values": self.y_values.tolist()},
                 "start": dict(zip(SERIES, self.start)),
@@ -780,8 +669,6 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
 
     Each grid point is one task (:func:`run_validity_task`) for ``executor``.
     """
-    from .executor import Executor
-    from .sweeps import check_distinct
     check_distinct(x_axis.parameter, y_axis.parameter)
     model = models.get(getattr(scene, "model", None))
     init = scene.initial
@@ -795,7 +682,6 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
         model.check(t.params)
     executor = executor or Executor(jobs=1)
     out = executor.run(tasks, run_validity_task, progress)
-    from .attractor import CLASSES
     shape = (ys.size, xs.size)
     diff, fa1, fa2, dunc = (np.full(shape, np.nan) for _ in range(4))
     verdicts = np.full(shape, -1, np.int8)
@@ -818,19 +704,3 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
             inside[j, i] = a1 <= bounds["a1"] and a2 <= bounds["a2"]
     return ValidityMap(x_axis.parameter, xs, y_axis.parameter, ys, y0, diff, sa1, sa2, ssteady,
                        fa1, fa2, cls, nfev, verdicts, dunc, inside, DEFAULT_TOL)
-
-
-def validity_summary(vm: ValidityMap) -> str:
-    d = vm.difference
-    ok = np.isfinite(d)
-    lines = [f"validity map: {vm.x} from {vm.x_values[0]:g} to {vm.x_values[-1]:g} ({vm.x_values.size}) x "
-             f"{vm.y} from {vm.y_values[0]:g} to {vm.y_values[-1]:g} ({vm.y_values.size}), start "
-             + ", ".join(f"{k} = {v:g}" for k, v in zip(SERIES, vm.start)),
-             f"  relative difference slow flow vs full equations: < 1 %: {int(np.sum(d[ok] < 0.01))}, "
-             f"1-5 %: {int(np.sum((d[ok] >= 0.01) & (d[ok] < 0.05)))}, >= 5 %: {int(np.sum(d[ok] >= 0.05))}, "
-             f"not compared (not both steady): {int(np.sum(~ok))} grid points"]
-    if ok.any():
-        lines.append(f"  largest difference {np.nanmax(d):.3g}, median {np.nanmedian(d):.3g}")
-    lines.append(f"  {verdict_line(vm.counts, vm.counting)} (tol = {vm.tol:g}; "
-                 f"{int(np.sum(vm.verdict < 0))} grid point(s) without a steady slow-flow answer)")
-    return "\n".join(lines)

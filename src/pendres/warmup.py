@@ -14,6 +14,11 @@ import time
 
 import numpy as np
 
+from . import integrate, jit, ode_sweep
+from .ode import Integrator
+from .models import get
+from .params import Params
+
 #: the full equations' parameters of a warm-up run: every term present (a kernel serves
 #: every scene: absent terms are skipped at run time, see ``ode.accel``)
 _FULL = dict(w=0.23, c1=0.002, c2=0.004, f1=0.001, p1=1.76, f2=0.0005, rx=0.001, px=0.98,
@@ -21,20 +26,17 @@ _FULL = dict(w=0.23, c1=0.002, c2=0.004, f1=0.001, p1=1.76, f2=0.0005, rx=0.001,
 
 
 def _params(**kw):
-    from .params import Params
     kw.setdefault("p2", kw["w"])
     return Params(**kw)
 
 
 def _full_ode(method: str) -> None:
-    from .integrate import Integrator
     integ = Integrator(_params(**_FULL), np.array([0.01, 0.0, 0.01, 0.0]), 0.0, 1.0,
                        method=method, extrema=(True, True))
     integ.run(np.array([0.0, 0.5]))
 
 
 def _ramp(parameter: str, method: str) -> None:
-    from . import integrate, ode_sweep
     k = ode_sweep.kernel(parameter, method)
     p = np.zeros(ode_sweep.N_RAMP_PARAMS)
     p[0] = 0.23
@@ -42,8 +44,6 @@ def _ramp(parameter: str, method: str) -> None:
 
 
 def _model_steps(name: str, params) -> list:
-    from . import integrate
-    from .models import get
     model = get(name)
 
     coefficients = next(iter(model.coefficient_sets))
@@ -62,6 +62,7 @@ def _model_steps(name: str, params) -> list:
 
 
 def _torus_stability(method: str) -> None:
+    # imported on first use: scipy stays off the start-up path
     from .torus import Torus
     from .torus.stability import floquet
     params = _params(w=0.23, c1=0.002, c2=0.003, f2=0.001, rx=0.002, px=1.03, p2=0.2)
@@ -89,7 +90,6 @@ def run(before=None, after=None) -> list:
     """Run every step; returns ``[(what, seconds, compiled)]`` where ``compiled`` says
     whether numba compiled anything in that step (False: all loaded from the cache).
     ``before(what)`` is called before each step, ``after(what, seconds, compiled)`` after it."""
-    from . import jit
     rows = []
     for what, fn in steps():
         if before:

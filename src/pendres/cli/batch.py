@@ -23,11 +23,15 @@ from importlib import import_module
 import click
 
 from . import common
-
+from .. import interrupt
+from .main import COMMANDS
+from ..errors import PendresError, SceneError
+from ..executor import in_worker
+from ..interrupt import SIGNALS, handled, received
+from ..limits import estimate_output_bytes
 
 
 def _command(name: str):
-    from .main import COMMANDS
     return getattr(import_module(f".{COMMANDS[name][0]}", __package__), "command")
 
 
@@ -78,6 +82,7 @@ def run_task(task) -> dict:
     to the output (:func:`pendres.batch.write_record`) so that a re-run of an
     interrupted batch skips it.
     """
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import batch
     t0 = time.perf_counter()
     record = {"index": task.index, "overrides": task.overrides, "output": task.output,
@@ -86,9 +91,7 @@ def run_task(task) -> dict:
         return {**record, "status": batch.FAILED, "exit_code": 2, "seconds": 0.0,
                 "results": {}, "message": task.message}
     code, out, err = invoke(task.command, task.args)
-    from ..interrupt import SIGNALS, received
     if code in [128 + int(sig) for sig in SIGNALS] or received() is not None:
-        from ..executor import in_worker
         if in_worker():   # ended by the parent (or by its death): the run cleaned up, so go
             os._exit(code)
         raise KeyboardInterrupt  # Ctrl-C stops the batch, not only this run
@@ -146,16 +149,14 @@ def _check_batch_size(m, todo, max_gb: float) -> None:
     for t in todo:
         if t.output:
             t.args += ["--max-output-gb", repr(float(max_gb))]
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..config import load_scene
-    from ..errors import PendresError
-    from ..limits import estimate_output_bytes
     try:
         per_point = estimate_output_bytes(load_scene(str(m.scene), list(m.fixed)), m.command)
     except PendresError:   # the scene is checked again, point by point, by each run
         return
     total = per_point * len(todo)
     if total > max_gb * 1e9:
-        from ..errors import SceneError
         raise SceneError("points", f"{len(todo)} points", f"a batch whose outputs total at most "
                          f"--max-output-gb = {max_gb:g} GB (these are estimated at {total / 1e9:.3g} GB)")
 
@@ -183,8 +184,8 @@ def command(manifest, jobs, scheduler, scheduler_file, wait_workers, folder, col
     gave a failing verdict).
     """
     from pathlib import Path
+    # imported when run: h5py (and numpy) stay off the start-up path
     from .. import batch
-    from ..errors import SceneError
     if collect:
         common.check_output_path(collect, "--collect", common.HDF5_SUFFIXES)
     m = batch.load_manifest(manifest, folder)
@@ -213,8 +214,6 @@ def command(manifest, jobs, scheduler, scheduler_file, wait_workers, folder, col
     if not quiet:
         click.echo(f"batch: {len(todo)} points of `pendres {m.command}`, {len(todo) - len(pending)} already "
                    f"complete; running {len(pending)} on {ex.describe()}", err=True)
-    from .. import interrupt
-    from ..interrupt import handled, received
     interrupt.stop_message = RESUME_MESSAGE   # also if the process must end at once
     try:
         # a signal is recorded even where its KeyboardInterrupt gets swallowed (h5py
@@ -232,7 +231,8 @@ def command(manifest, jobs, scheduler, scheduler_file, wait_workers, folder, col
         r.pop("args", None)
         r.pop("key", None)
     if collect:
-        batch.write_collection(collect, m, records, common.command_line())
+        from .. import io_hdf5   # h5py: only when a collection is written
+        io_hdf5.write_collection(collect, m, records, batch.base_scene(m), common.command_line())
     if not quiet:
         click.echo(batch.summary_table(records, seconds), err=True)
     counts = batch.summary_counts(records)

@@ -9,11 +9,14 @@ from __future__ import annotations
 import click
 
 from ..errors import SceneError
+from .common import executor_options, make_executor, number as _number, runs_progress
+from .verify import exit_on_verdict as _exit
+from ..limits import MAX_STARTS, TIME_MAX
+from ..plots.verify import sweep_overlay
 
 
 def options(f):
     """Options --verify, --verify-num, --ode-sweep, --rate, --jump-tol, --jobs, --scheduler(-file) of `sweep`."""
-    from .common import executor_options
     f = executor_options(f)
     for opt in reversed([
         click.option("--verify", "verify", is_flag=True,
@@ -38,8 +41,7 @@ def options(f):
 def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=None,
           jump_tol=None, wait_workers=None) -> dict:
     """Checked option values (bad input: one line, exit 2, before any work)."""
-    from .common import number as _number
-    from ..limits import MAX_STARTS
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..ode_sweep import DEFAULT_JUMP_TOL, DEFAULT_RATE
     return {"verify": bool(verify),
             "verify_num": _number("--verify-num", verify_num, int, lambda v: 1 <= v <= MAX_STARTS,
@@ -60,11 +62,11 @@ def check_axis(opts: dict, axis, family) -> None:
         raise SceneError("--verify/--ode-sweep", f"a family over {family[0]}",
                          "a single curve (add --no-family)")
     if opts["ode_sweep"]:
+        # imported when run: numpy stays off `--help` and the option parsing
         from ..ode_sweep import RAMPED
         if axis.parameter not in RAMPED:
             raise SceneError("--ode-sweep", f"sweep of {axis.parameter}",
                              "a sweep of " + " or ".join(RAMPED) + " (a ramped excitation frequency)")
-        from ..limits import TIME_MAX
         span = abs(axis.stop - axis.start)
         if span / opts["rate"] > TIME_MAX:   # the samples are bounded again once dt is known
             raise SceneError("--rate", opts["rate"], f"a rate >= {span / TIME_MAX:.3g} (a ramp over "
@@ -77,10 +79,10 @@ def run(sc, result, opts: dict, quiet: bool):
         return result
     from functools import partial
 
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import verify as vf
     verification = ode = None
     if opts["verify"]:
-        from .common import make_executor, runs_progress
         executor = make_executor(opts["jobs"], opts["scheduler"], opts["scheduler_file"], quiet,
                                  warm=partial(vf.warm, sc.params, sc.solver.method),
                                  wait_workers=opts["wait_workers"])
@@ -99,7 +101,6 @@ def for_plot(result):
     """(the sweep to draw, overlay or None)."""
     if type(result).__name__ != "SweepChecks":
         return result, None
-    from ..plots.verify import sweep_overlay
     return result.sweep, sweep_overlay(result)
 
 
@@ -108,5 +109,4 @@ def exit_on_verdict(result) -> None:
     not confirmed (the rule of ``pendres verify``)."""
     verification = getattr(result, "verification", None)
     if verification is not None:
-        from .verify import exit_on_verdict as _exit
         _exit(verification)

@@ -14,6 +14,11 @@ import click
 from ..errors import PendresError, SceneError
 from ..exitcodes import (EXIT_INCOMPLETE, EXIT_INTERRUPTED, EXIT_USAGE, EXIT_VERDICT,  # noqa: F401
                          EXIT_WRITE)
+from .. import files, interrupt, jit
+from ..executor import Executor, scheduler_address
+from ..files import WriteError, cannot_replace, name_problem, partial_path, probe_writable, size_text
+from ..limits import MAX_OUTPUT_GB, WAIT_WORKERS_S, estimate_output_bytes
+from ..templates import is_template, render
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
@@ -130,7 +135,6 @@ def executor_options(f):
     f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
                      help="Send the runs to this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                           "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
-    from ..limits import WAIT_WORKERS_S
     f = click.option("--wait-workers", "wait_workers", type=click.FloatRange(min=0, min_open=True, max=86400),
                      default=WAIT_WORKERS_S, show_default=True, metavar="SECONDS",
                      help="With a Dask scheduler: give up when the cluster has had no worker for "
@@ -145,7 +149,6 @@ def make_executor(jobs, scheduler, scheduler_file, quiet: bool, warm=None, task_
                   wait_workers=None, **kwargs):
     """The :class:`pendres.executor.Executor` the options of :func:`executor_options` ask
     for; it prints the Dask dashboard's link on stderr when it connects (not with -q)."""
-    from ..executor import Executor, scheduler_address
     jobs = number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     address = scheduler_address(scheduler, scheduler_file, jobs)
     ex = Executor(jobs=jobs, scheduler=address, warm=warm, wait_workers=wait_workers, **kwargs)
@@ -190,7 +193,6 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
     """Refuse an output path before any work is done (one line, exit 2)."""
     if path is None:
         return
-    from ..files import name_problem
     problem = name_problem(path)
     if problem:
         raise SceneError(key, path, problem)
@@ -204,7 +206,6 @@ def check_output_path(path: str | None, key: str, suffixes=None) -> None:
         raise SceneError(key, path, f"a file in a writable folder ({str(parent)!r} is not writable)")
     if p.is_dir():
         raise SceneError(key, path, "a file name, not a directory")
-    from ..files import cannot_replace, probe_writable
     if p.is_file() and cannot_replace(p):
         raise SceneError(key, path, "a file that may be replaced (this one is immutable or append-only)")
     try:   # what the writer will do, done now: /proc, /sys, read-only mounts fail here
@@ -222,7 +223,6 @@ def check_outputs(output=None, plot=None, **others):
     A templated -o (``{params.c2}``...) is checked by :func:`render_output`
     once the scene is read.
     """
-    from ..templates import is_template
     if not is_template(output):
         check_output_path(output, "--output", HDF5_SUFFIXES)
     check_output_path(plot, "--plot", PLOT_SUFFIXES)
@@ -232,7 +232,6 @@ def check_outputs(output=None, plot=None, **others):
 
 def render_output(output, scene):
     """-o with its template fields filled from ``scene``, then checked (one line, exit 2)."""
-    from ..templates import is_template, render
     if not is_template(output):
         return output
     output = render(output, scene, "--output")
@@ -245,7 +244,6 @@ def command_line() -> str:
 
 
 def max_output_option(f):
-    from ..limits import MAX_OUTPUT_GB
     return click.option(
         "--max-output-gb", "max_output_gb", type=click.FloatRange(min=0, min_open=True),
         default=MAX_OUTPUT_GB, show_default=True, metavar="GB",
@@ -257,15 +255,13 @@ def check_output_size(scene, command: str, output, max_gb: float, key: str, valu
     ``max_gb`` gigabytes, or, with ``-o``, the free space of the target's file system.
     ``key`` and ``value`` name the scene key or option that sets the size (e.g.
     ``time.samples``, 1e12)."""
-    from ..limits import estimate_output_bytes
     est = estimate_output_bytes(scene, command, **estimate)
     if est > max_gb * 1e9:
         raise SceneError(key, value,
                          f"an output of at most --max-output-gb = {max_gb:g} GB "
                          f"(this one is estimated at {est / 1e9:.3g} GB)")
     if output:
-        from ..files import free_bytes, size_text
-        free = free_bytes(output)
+        free = files.free_bytes(output)   # through the module: a stand-in full disk replaces it
         if est > free:
             raise SceneError("--output", output, f"a folder with room for the estimated "
                              f"{size_text(est)} ({size_text(free)} free)")
@@ -290,7 +286,6 @@ def guarded(f):
 
     @functools.wraps(f)
     def wrapper(*args, **kwargs):
-        from .. import interrupt, jit
         # the one line before numba compiles a kernel that is not in its cache (not under -q)
         jit.set_notifier(None if kwargs.get("quiet") else _say)
         try:
@@ -306,7 +301,6 @@ def guarded(f):
                 interrupt.check()
                 return out
         except PendresError as exc:
-            from ..files import WriteError
             click.echo(f"Error: {exc}", err=True)
             raise SystemExit(EXIT_WRITE if isinstance(exc, WriteError) else EXIT_USAGE) from None
         except KeyboardInterrupt as exc:
@@ -320,10 +314,10 @@ def guarded(f):
 def load(scene: str, overrides, warn_resonances: bool = False):
     """The scene; with ``warn_resonances`` one ``Warning:`` line on stderr per resonance the
     scene is near that its slow-flow model does not cover (``pendres.resonances``)."""
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..config import load_scene
     sc = load_scene(scene, overrides)
     if warn_resonances:
-        from ..errors import PendresError
         from ..models import get
         from ..resonances import warning_lines
         try:
@@ -345,6 +339,7 @@ def model_figure(scene, name: str, key: str, path):
     refuses in one line, before any work, where the model has none."""
     if path is None:
         return None
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..models import get
     model = get(scene.model)
     draw = model.figure(name)
@@ -375,6 +370,7 @@ def split_arguments(args, names: tuple[str, ...], usage: str):
 
 def echo_result(result, scene, fmt: str, indent=None, **options) -> None:
     """Print ``result`` as its JSON record or its text summary (:mod:`pendres.records`)."""
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import records
     if fmt == "json":
         click.echo(records.to_json(records.record(result, scene, **options), indent=indent))
@@ -389,7 +385,6 @@ def partial_target(path):
     itself). Decided before the run."""
     if not path or not Path(path).exists():
         return None
-    from ..files import partial_path
     return partial_path(path)
 
 
@@ -401,6 +396,7 @@ def write_output(path, result, scene, partial=_AUTO) -> object:
     an incomplete result goes to ``partial`` (default :func:`partial_target`)."""
     if not path:
         return None
+    # imported when run: h5py (and numpy) stay off the start-up path
     from .. import io_hdf5
     if partial is _AUTO:
         partial = partial_target(path)

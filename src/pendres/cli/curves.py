@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from . import common
+from ..plots.curves import plot_curves
 
 
 @click.command("curves", cls=common.OneLineCommand)
@@ -29,6 +30,7 @@ def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quie
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides)
     output = common.render_output(output, sc)
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..curves import curves_scene
     from .axes import resolve_map
     sx, sy = sc.map if sc.map else (None, None)
@@ -43,6 +45,5 @@ def command(args, x_from, x_to, y_from, y_to, overrides, output, plot, fmt, quie
     result = curves_scene(sc, ax, ay)
     common.write_output(output, result, sc)
     if plot:
-        from ..plots.curves import plot_curves
         plot_curves(result, plot, title=common.plot_title(sc, overrides))
     common.echo_result(result, sc, fmt)

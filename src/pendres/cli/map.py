@@ -5,6 +5,9 @@ from __future__ import annotations
 import click
 
 from . import common
+from .verify import exit_on_verdict
+from ..errors import SceneError
+from ..plots.verify import plot_validity_map
 
 
 @click.command("map", cls=common.OneLineCommand)
@@ -34,11 +37,11 @@ def command(args, x_from, x_to, x_num, y_from, y_to, y_num, with_curves, verify,
     (x, y), scene = common.split_arguments(args, ("X", "Y"), "[X Y] SCENE")
     common.number("--jobs", jobs, int, lambda v: v >= 1, "a whole number >= 1")
     if verify and with_curves:
-        from ..errors import SceneError
         raise SceneError("--verify", "with --curves", "one of --verify, --curves")
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import sweeps
     from .axes import resolve_map
     ax, ay = resolve_map(sc, x, y, (x_from, x_to, x_num), (y_from, y_to, y_num))
@@ -69,6 +72,7 @@ def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title, wait_workers=N
     """``map --verify``: :func:`pendres.verify.validity_map` written, drawn and printed."""
     from functools import partial
 
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import verify as vf
     executor = common.make_executor(*where, quiet, warm=partial(vf.warm, sc.params, sc.solver.method),
                                     wait_workers=wait_workers)
@@ -76,8 +80,6 @@ def _validity(sc, ax, ay, where, output, plot, fmt, quiet, title, wait_workers=N
         result = vf.validity_map(sc, ax, ay, executor, progress=progress)
     common.write_output(output, result, sc)
     if plot:
-        from ..plots.verify import plot_validity_map
         plot_validity_map(result, plot, title=title)
     common.echo_result(result, sc, fmt)
-    from .verify import exit_on_verdict
     exit_on_verdict(result)

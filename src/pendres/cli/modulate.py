@@ -36,6 +36,7 @@ def command(scene, output, plot, compare, energy_plot, overrides, fmt, quiet, ma
     common.check_output_size(sc, "modulate", output, max_output_gb,
                              *common.time_size_key(sc))
     draw_energy = common.model_figure(sc, "energy", "--energy-plot", energy_plot)
+    # imported when run: numpy stays off `--help` and the option parsing
     from ..modulation import compare_scene, modulate_scene
 
     if compare:

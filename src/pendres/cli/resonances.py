@@ -17,6 +17,7 @@ from . import common
 def command(scene, overrides, fmt, quiet):
     """Every resonance condition of eqs. (13)-(14) with SCENE's distance from it."""
     sc = common.load(scene, overrides)
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import resonances
     common.echo_result(resonances.resonance_table(sc.params, sc.model), sc, fmt,
                        indent=1 if fmt == "json" else None)

@@ -31,6 +31,7 @@ def command(scene, output, plot, overrides, fmt, quiet, max_output_gb):
     sc = common.load(scene, overrides)
     output = common.render_output(output, sc)
     common.check_output_size(sc, "simulate", output, max_output_gb, *common.time_size_key(sc))
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import records
     from ..simulation import TrajectoryStream, simulate_scene
 

@@ -37,6 +37,7 @@ def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet
     output = common.render_output(output, sc)
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
     draw = common.model_figure(sc, "steady", "--plot", plot)
+    # imported when run: scipy (and numpy) stay off the start-up path
     from ..models import get
     model = get(sc.model)
     if exact:       # what the harmonic balance cannot carry is refused before any work

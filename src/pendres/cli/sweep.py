@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from . import checks, common
+from ..errors import SceneError
 
 
 @click.command("sweep", cls=common.OneLineCommand)
@@ -51,6 +52,7 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
     common.check_outputs(output, plot)
     sc = common.load(scene, overrides, warn_resonances=True)
     output = common.render_output(output, sc)
+    # imported when run: scipy (and numpy) stay off the start-up path
     from .. import sweeps
     from .axes import one_family, parse_family, resolve_axis
     family = one_family(family)
@@ -67,7 +69,6 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
     checks.check_axis(check_opts, axis, fam)
     if exact:       # refused before any work where the harmonic balance does not apply
         if fam:
-            from ..errors import SceneError
             raise SceneError("--exact", f"a family over {fam[0]}", "a single curve (add --no-family)")
         from ..torus.pendulum import frame
         frame(sc.params, sc.model, varying=(axis.parameter,))

@@ -7,6 +7,8 @@ import click
 from . import common as options
 from ..errors import SceneError
 from ..exitcodes import EXIT_VERDICT
+from ..limits import MAX_STARTS, TIME_MAX
+from ..plots.verify import envelopes
 
 #: Exit code when a stable prediction inside the validity range is not confirmed (the verdict code).
 EXIT_NOT_CONFIRMED = EXIT_VERDICT
@@ -57,7 +59,6 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     have. Exit code 0 when every stable prediction inside the validity range is
     confirmed, 1 otherwise.
     """
-    from ..limits import MAX_STARTS, TIME_MAX
     n_starts = _number("--starts", starts, int, lambda v: 0 <= v <= MAX_STARTS,
                        f"a whole number in [0, {MAX_STARTS}] (limits.MAX_STARTS)")
     tol_v = _number("--tol", tol, float, lambda v: 0 < v < 1, "a number in (0, 1)")
@@ -70,6 +71,7 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     options.check_output_size(sc, "verify", output, max_output_gb, "--starts", n_starts, starts=n_starts)
     from functools import partial
 
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import verify as vf
     from ..attractor import Settle
     executor = options.make_executor(jobs, scheduler, scheduler_file, quiet,
@@ -83,7 +85,6 @@ def command(scene, starts, tol, all_roots, no_cycles, seed, t_max, jobs, schedul
     if output:
         options.write_output(output, result, sc)
     if plot:
-        from ..plots.verify import envelopes
         envelopes(result, plot, title=options.plot_title(sc, overrides, "full equations vs slow flow"),
                   cycles=_slow_cycles(sc, result))
     options.echo_result(result, sc, fmt, indent=1)
@@ -97,6 +98,7 @@ def _slow_cycles(sc, result):
     runs = [s["measured"] for s in result.states] + [s["measured"] for s in result.starts]
     if not any(m.kind == "modulated" for m in runs):
         return None
+    # imported when run: scipy (and numpy) stay off the start-up path
     from ..cycles.point import at_point
     try:
         return at_point(sc)

@@ -19,6 +19,7 @@ def command(fmt, quiet):
     installing. The cache is NUMBA_CACHE_DIR when set, else __pycache__ beside the
     installed sources.
     """
+    # imported when run: numpy stays off `--help` and the option parsing
     from .. import jit, warmup
     jit.set_notifier(None)   # each step says itself whether it compiled
 

@@ -18,6 +18,9 @@ import numpy as np
 
 from .. import folds as _folds
 from .. import models as _models
+from ..continuation import ContinuationError
+from .field import of_scene
+from ..models.base import cartesian
 
 
 def _hopf_guesses(sweep):
@@ -34,7 +37,6 @@ def _hopf_guesses(sweep):
         i = ok[np.argmin(np.abs(sweep.values[ok] - c.value))]
         polar = np.array([arrays["a1"][i, c.branch], arrays["theta1"][i, c.branch],
                           arrays["a2"][i, c.branch], arrays["theta2"][i, c.branch]])
-        from ..models.base import cartesian
         out.append((c.value, cartesian(polar)))
     return out
 
@@ -46,8 +48,8 @@ def along_sweep(sweep, params, coefficients: str, model=None, **options):
     ordered by value, and a tuple of :class:`~.branch.CycleBranch`, each continued
     within the sweep's range. ``options`` go to :func:`.branch.continue_from_hopf`.
     """
+    # imported on first use: scipy stays off the start-up path
     from . import branch as _branch
-    from .field import of_scene
     field = of_scene(params, coefficients, sweep.parameter, model)
     points = []
     for value, y in _hopf_guesses(sweep):
@@ -63,15 +65,12 @@ def along_sweep(sweep, params, coefficients: str, model=None, **options):
         try:
             br = _branch.continue_from_hopf(field, h, bounds=(lo, hi), **options)
         except Exception as exc:     # noqa: BLE001 -- one failed branch must not end the sweep
-            from ..continuation import ContinuationError
             if not isinstance(exc, (ContinuationError, np.linalg.LinAlgError)):
                 raise
             continue
         branches.append(br)
         reached += [s.value for s in br.special if s.kind == "hopf"]
     return tuple(points), tuple(branches)
-
-
 
 
 @dataclass(frozen=True)
@@ -85,6 +84,7 @@ class PointCycles:
 
 
 def _pack(field, orbits, source) -> PointCycles:
+    # imported on first use: scipy stays off the start-up path
     from . import branch as _branch
     env = [_branch.envelope(field, o) for o in orbits]
     return PointCycles(orbits=tuple(orbits), a_min=np.array([e[0] for e in env]).reshape(-1, 2),
@@ -100,8 +100,8 @@ def _by_integration(scene, model, starts: int) -> PointCycles:
     likewise)."""
     from scipy.integrate import solve_ivp
 
+    # imported on first use: scipy stays off the start-up path
     from . import collocation as col
-    from .field import of_scene
     name = model.parameters[0]
     field = of_scene(scene.params, scene.coefficients, name, model)
     q = float(getattr(scene.params, name))

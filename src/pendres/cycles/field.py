@@ -14,6 +14,8 @@ from typing import Callable
 
 import numpy as np
 
+from .. import models
+from ..errors import SceneError
 
 
 @dataclass(frozen=True)
@@ -41,10 +43,8 @@ def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
     The flow for one value of q is built once and kept while it is in use (Newton
     and the collocation evaluate many states at one q).
     """
-    from .. import models
     mdl = models.get(model)
     if parameter not in mdl.parameters:
-        from ..errors import SceneError
         raise SceneError("sweep.parameter", parameter, "one of " + ", ".join(mdl.parameters))
     cache = {}
 

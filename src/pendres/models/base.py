@@ -55,9 +55,10 @@ Generic pieces
 --------------
 :class:`FlowBase` (``broadcast``, ``take``, ``shape`` of a flow's parameter arrays),
 :class:`SteadyStates` (every model's ``solve`` returns one), :func:`stability_slots`,
-:data:`RESIDUAL_TOL`, and :func:`polar` / :func:`cartesian` of the state pairs; the
-first-order mapping is :mod:`pendres.models.firstorder`, the one time integration of a
-slow flow :mod:`pendres.models.integration`.
+:data:`RESIDUAL_TOL`, :class:`CoefficientSet` (the record of a named coefficient set), and
+:func:`polar` / :func:`cartesian` of the state pairs; the first-order mapping is
+:mod:`pendres.models.firstorder`, the one time integration of a slow flow
+:mod:`pendres.models.integration`.
 """
 
 from __future__ import annotations
@@ -83,6 +84,17 @@ VALID_MAX = {"a1": 0.3, "a2": 0.5}
 #: A polished candidate is a steady state when its scaled residual is at most this
 #: (every model's solver).
 RESIDUAL_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class CoefficientSet:
+    """One named set of a model's slow-flow coefficients (``Model.coefficient_sets``): its
+    name in scenes (``coefficients: <name>``) and where it comes from. A model whose sets
+    differ in more than their source adds its coefficients as fields of a subclass
+    (``models.primary.coefficients.Coefficients``: alpha, beta, gamma, F1, F2)."""
+
+    name: str
+    source: str
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..files import atomic_path
+
 
 _LABELS = {"sigma1": r"$\sigma_1$", "sigma2": r"$\sigma_2$", "c1": "$c_1$", "c2": "$c_2$",
            "w": "$w$", "rx": "$r_x$", "f2": "$f_2$", "px": "$p_x$", "p2": "$p_2$"}
@@ -33,7 +35,6 @@ DPI = 150
 def save(fig, path) -> None:
     """Save ``fig`` to ``path`` (.png, .pdf, .svg) atomically (:func:`pendres.files.atomic_path`),
     then close it."""
-    from ..files import atomic_path
     try:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format=Path(path).suffix.lstrip(".").lower())

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import pyplot, save
+from .trajectory import plot_trajectory
 
 
 def _finish(fig, path):
@@ -39,7 +40,6 @@ def plot_modulation(mod, path=None, title: str | None = None):
 
 def plot_comparison(comparison, path=None, scene_title: str | None = None):
     """The paper's Fig. 2: z and phi of the full ODE with the envelopes +-a1, +-a2."""
-    from .trajectory import plot_trajectory
     mod = comparison.modulation
     title = (f"full ODE (13)-(14) and slow flow ({mod.coefficients} coefficients): "
              f"E1 = {comparison.E1:.4g}, E2 = {comparison.E2:.4g}")

@@ -9,6 +9,9 @@ import numpy as np
 
 from . import parameter_label as _label
 from . import pyplot, save
+from ..models import get
+from .curves import draw
+from ..sweeps import Family
 
 
 def _runs(stable: np.ndarray):
@@ -81,7 +84,6 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
     """a1 (top) and a2 (bottom) against the swept parameter, for a Sweep or a Family.
 
     ``overlay(axes)`` draws more on the two axes (labelled artists join the legend)."""
-    from ..sweeps import Family
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 7.0), sharex=True)
     sweeps = result.sweeps if isinstance(result, Family) else (result,)
@@ -113,7 +115,6 @@ def plot_response(result, path, title: str | None = None, overlay=None) -> None:
     # outside the axes: a legend never covers data
     axes[0].legend(handles=handles + keys, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0),
                    frameon=False)
-    from ..models import get
     valid = get(sweeps[0].model).valid_max
     for ax, bound in zip(axes, (valid["a1"], valid["a2"])):
         ax.set_ylim(bottom=0)
@@ -144,7 +145,6 @@ def plot_count_map(m, path, title: str | None = None, curves=None) -> None:
                        colors="black", linewidths=0.6)
         fig.colorbar(mesh, ax=ax, ticks=range(top + 1), label=f"number of {name}")
         if curves is not None:
-            from .curves import draw
             draw(ax, curves, legend=ax is axes[0])
         ax.set_xlabel(_label(m.x))
     axes[0].set_ylabel(_label(m.y))
@@ -180,6 +180,7 @@ def exact_overlay(exact, previous=None):
                             label=None if name in seen or ax is not axes[0] else name)
                 seen.add(name)
             if b.folds:
+                # imported on first use: scipy stays off the start-up path
                 from ..torus.features import features
                 ft = [features(f.torus, exact.frame) for f in b.folds]
                 for ax, key in zip(axes, ("a1", "a2")):

@@ -3,7 +3,7 @@ slow flow's predicted amplitudes as dashed lines."""
 
 from __future__ import annotations
 
-from . import pyplot, save
+from . import parameter_label as _label, pyplot, save
 
 
 def envelopes(result, path, title: str | None = None, cycles=None) -> None:
@@ -126,7 +126,6 @@ def plot_validity_map(vm, path, title: str | None = None) -> None:
         ax.clabel(cs, fmt={0.01: "1 %", 0.05: "5 %"}, fontsize=8)
     from matplotlib.ticker import MaxNLocator
 
-    from . import parameter_label as _label
     ax.xaxis.set_major_locator(MaxNLocator(5))      # detunings have long tick labels
     ax.set_xlabel(_label(vm.x))
     ax.set_ylabel(_label(vm.y))

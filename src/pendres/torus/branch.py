@@ -36,6 +36,9 @@ from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
                     forced_seed, seed_from_slow, _shape3)
+from ..models import get
+from ..records import record, summary
+from .stability import classify_change, floquet
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
@@ -87,7 +90,6 @@ STABILITY_EVERY = 4
 
 def stability_along(branch: "ExactBranch") -> "ExactBranch":
     """``branch`` with ``stable``, ``leading`` and ``changes`` filled (rule above)."""
-    from .stability import classify_change, floquet
     n = len(branch)
     res: list = [None] * n
 
@@ -508,7 +510,6 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
     if sweep is not None:
         cands = slow_seeds(sweep, (start, stop))
     else:
-        from ..models import get
         m = get(model)
         cands = []
         for end in (start, stop):
@@ -570,13 +571,11 @@ class ExactSweep:
         return [b.table(self.exact.frame) for b in self.exact.branches]
 
     def record(self, scene=None) -> dict:
-        from ..records import record
         out = record(self.base, scene)
         out["exact"] = exact_record(self.exact)
         return out
 
     def summary(self, scene=None) -> str:
-        from ..records import summary
         return summary(self.base, scene) + "\n" + exact_summary(self.exact)
 
 

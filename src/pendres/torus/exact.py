@@ -22,6 +22,9 @@ import numpy as np
 from .features import features
 from .fourier import resample
 from .solve import TOL, Problem, TorusError, converge, converge_near, forced_seed, seed_from_slow, _shape3
+from ..models import get
+from ..records import record, summary
+from .stability import floquet
 
 #: Two tori are one when their grid values differ by less than this (after resampling).
 SAME = 1e-6
@@ -71,7 +74,6 @@ class ExactStates:
 
     def record(self, scene=None, only_stable: bool = False, cycles=None) -> dict:
         """The slow flow's record (``records``) with an ``exact`` list and the seeds that failed."""
-        from ..records import record
         out = record(self.states, scene, only_stable=only_stable, cycles=cycles)
         out["exact"] = {"model": self.model, "tol": self.tol,
                         "base_frequencies": list(self.frame.names),
@@ -80,7 +82,6 @@ class ExactStates:
         return out
 
     def summary(self, scene=None, only_stable: bool = False, cycles=None) -> str:
-        from ..records import summary
         return summary(self.states, scene, only_stable=only_stable, cycles=cycles) + "\n" + self.table()
 
     def table(self) -> str:
@@ -152,7 +153,6 @@ def exact_states(params, model: str = "primary", states=None, coefficients: str 
     method (:func:`pendres.torus.stability.floquet`).
     """
     if states is None:
-        from ..models import get
         m = get(model)
         states = m.solve(m.flow(params, coefficients))
     problem = Problem(params, model)
@@ -184,7 +184,6 @@ def exact_states(params, model: str = "primary", states=None, coefficients: str 
         sources.append(k)
     stab = None
     if stability:
-        from .stability import floquet
         stab = tuple(floquet(t) for t in tori)
     return ExactStates(states, problem.frame, tuple(tori), tuple(sources), tuple(failures),
                        model, float(tol), stab)

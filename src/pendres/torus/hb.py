@@ -54,7 +54,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .fourier import wavenumbers
+from .fourier import resample, wavenumbers
 
 
 class Equations(Protocol):
@@ -325,7 +325,6 @@ def needed_box(X, tol: float) -> np.ndarray:
 
 def resample_grid(X, shape) -> np.ndarray:
     """Grid values ``X (nf, N1, N2)`` on another odd box ``shape`` (zero padding or truncation)."""
-    from .fourier import resample
     if tuple(X.shape[1:]) == tuple(shape):
         return X
     return resample(X, 2, tuple(shape))

@@ -42,7 +42,7 @@ import numpy as np
 from ...jit import njit
 
 from ...errors import OutsideValidityError, SceneError
-from ..base import FlowBase
+from ..base import CoefficientSet, FlowBase
 from . import coefficients as _coef
 
 NAME = "internal-1:2"
@@ -53,12 +53,6 @@ W_GAP = 0.1
 
 #: p2 must equal px/2 to this absolute tolerance when f2 > 0 (autonomy).
 P2_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class CoefficientSet:
-    name: str
-    source: str
 
 
 COEFFICIENT_SETS = {"derived": CoefficientSet(

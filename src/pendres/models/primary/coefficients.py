@@ -32,12 +32,14 @@ from typing import Callable
 import numpy as np
 
 from ...errors import OutsideValidityError, SceneError
+from ..base import CoefficientSet
 
 
 @dataclass(frozen=True)
-class CoefficientSet:
-    name: str
-    source: str
+class Coefficients(CoefficientSet):
+    """A coefficient set of (44)-(47): the frequency shifts alpha, beta, gamma as functions
+    of w and the forcing amplitudes F1, F2."""
+
     alpha: Callable  # coefficient of a1 a2^2 in (44): z-mode frequency shift by the swing
     beta: Callable   # coefficient of a2 a1^2 in (46): swing frequency shift by the z-mode
     gamma: Callable  # coefficient of a2^3 in (46): swing frequency shift by itself
@@ -54,7 +56,7 @@ class CoefficientSet:
         return self.F1(rx, px), self.F2(f2, w, p2)
 
 
-DERIVED = CoefficientSet(
+DERIVED = Coefficients(
     name="derived",
     source="multiple-scale derivation from (13)-(14), scripts/derive_slowflow.py",
     alpha=lambda w: 3 * w**2 * (1 - w**2) / (4 * (4 * w**2 - 1)),
@@ -69,7 +71,7 @@ DERIVED = CoefficientSet(
     F2=lambda f2, w, p2: f2 / (w + p2),
 )
 
-PAPER = CoefficientSet(
+PAPER = Coefficients(
     name="paper",
     source="as printed in eqs. (44) and (46) of the paper",
     alpha=lambda w: (7 * w**2 - 1) * w**2 / (4 * (4 * w**2 - 1)),
@@ -77,7 +79,7 @@ PAPER = CoefficientSet(
     gamma=lambda w: (8 * w**4 + 5 * w**2 - 1) * w / (16 * (4 * w**2 - 1)),
 )
 
-PAPER49 = CoefficientSet(
+PAPER49 = Coefficients(
     name="paper49",
     source="alpha, beta as printed in (44), (46); gamma as implied by the printed (49)",
     alpha=PAPER.alpha,
@@ -88,7 +90,7 @@ PAPER49 = CoefficientSet(
 SETS = {"derived": DERIVED, "paper": PAPER, "paper49": PAPER49}
 
 
-def get(name: str) -> CoefficientSet:
+def get(name: str) -> Coefficients:
     try:
         return SETS[name]
     except KeyError:

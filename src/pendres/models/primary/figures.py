@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...energy import modal_energy, slow_energy, slow_power
+from .energy import modal_energy, slow_energy, slow_power
 from ...plots import pyplot, save
 from ..base import VALID_MAX
 from ..firstorder import forced_response

@@ -12,7 +12,7 @@ Two forms of the same system:
       v2' = -c2/2 v2 + nu2 u2 + F2
 
 with the forcing amplitudes F1 ~ rx px^2 / 2 and F2 ~ f2 / (2 w) of the chosen
-coefficient set (``coefficients.CoefficientSet.forcing``). All functions broadcast over
+coefficient set (``coefficients.Coefficients.forcing``). All functions broadcast over
 leading array axes of the parameters, so one call serves many parameter points; the
 compiled kernel :func:`slow_rhs` is the same field for one parameter point, the
 right-hand side the Runge-Kutta core integrates.
@@ -72,7 +72,6 @@ class SlowFlow(FlowBase):
         F1, F2 = cset.forcing(v["rx"], px, v["f2"], v["w"], p2)
         return cls(c1=v["c1"], c2=v["c2"], sigma1=v["sigma1"], sigma2=v["sigma2"],
                    F1=F1, F2=F2, alpha=alpha, beta=beta, gamma=gamma)
-
 
 
 def detunings(flow: SlowFlow, a1sq, a2sq):

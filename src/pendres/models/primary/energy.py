@@ -1,4 +1,4 @@
-"""Energy in each mode, from the full motion and from the slow flow.
+"""Energy in each mode, from the full motion and from the primary slow flow (44)-(47).
 
 Definitions (dimensionless, per m L^2 omega_1^2), those of the linearised modes
 of (13)-(14) — z'' + z = 0 and phi'' + w^2 phi = 0::
@@ -18,7 +18,7 @@ and (45), (47) give their balance on the slow scale::
 Applied to the full motion, E_z and E_phi are best taken of the state minus the
 non-resonant forced responses (``models.firstorder.forced_response``), the part that
 a1, a2 describe: the forced swing at py alone has phidot ~ ry py and would
-dominate E_phi (the energy figure of the primary model, ``models/primary/figures.py``, does this).
+dominate E_phi (the energy figure of this model, ``figures.py`` beside this file, does this).
 
 In this slow flow the modes exchange no energy directly: the coupling
 (alpha, beta, gamma) moves the phases, and through sin(theta_i) the share each
