@@ -237,7 +237,8 @@ def nine_starts():
     if before is not None:
         kinds.append(("before", before.measure, before.Settle()))
     from pendres.cycles.point import at_point
-    from pendres.verify import summary, verify
+    from pendres.records import summary
+    from pendres.verify import verify
     cycles = at_point(sc)
     verdicts = ""
     for name, fn, settle in kinds:

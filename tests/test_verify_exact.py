@@ -223,3 +223,12 @@ def test_sweep_verify_exact_judges_the_exact_branches(tmp_path):
     check_file(out)
     with h5py.File(out, "r") as f:
         assert f["verify/exact_verdict"].shape == (1, len(exact))
+
+
+def test_verify_exact_refuses_a_third_base_frequency_in_one_line():
+    from click.testing import CliRunner
+
+    from pendres.cli.main import cli
+    r = CliRunner().invoke(cli, ["verify", str(FIG4), "--set", "params.f1=0.01", "--exact", "-q"])
+    assert r.exit_code == 2
+    assert r.output.strip().splitlines() == [r.output.strip()] and "params.f1" in r.output

@@ -27,10 +27,8 @@ NEWTON_STEPS = 20
 def _eval(K, A, theta):
     """x, gradient (m,), Hessian (m, m) at ``theta`` (m,)."""
     e = A * np.exp(1j * (K @ theta))
-    x = float(np.sum(e).real)
-    g = np.real(1j * K.T @ e)
-    H = -np.real((K.T * e) @ K)
-    return x, g, H
+    re, im = e.real, e.imag            # real products: numpy's mixed complex-real ones are slow
+    return float(re.sum()), -(K.T @ im), -(K.T * re) @ K
 
 
 def _refine(K, A, theta, sign):
@@ -69,7 +67,8 @@ def extrema(K, A) -> tuple[float, float]:
     if m == 1:
         grid = np.real(A @ phase[0])
     else:
-        grid = np.real((A[:, None] * phase[0]).T @ phase[1])
+        # contiguous: numpy's complex product of a transposed operand bypasses BLAS (~1000x slower)
+        grid = np.real(np.ascontiguousarray((A[:, None] * phase[0]).T) @ phase[1])
     out = []
     for sign in (-1.0, 1.0):
         flat = sign * grid
