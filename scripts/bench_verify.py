@@ -62,6 +62,9 @@ def measurement_before():
                               capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
+    # the full ODE's driver has moved from integrate to ode since
+    text = text.replace("STEP_TOO_SMALL, SUCCESS, Integrator\n",
+                        "STEP_TOO_SMALL, SUCCESS\nfrom .ode import Integrator\n")
     spec = importlib.util.spec_from_loader("pendres._attractor_before", loader=None)
     module = importlib.util.module_from_spec(spec)
     module.__package__ = "pendres"
