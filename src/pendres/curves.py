@@ -936,7 +936,7 @@ def curves_scene(scene, x_axis, y_axis, *, grid: bool = False, solver=None, prog
     """The curves of a scene in the box of ``x_axis`` x ``y_axis`` (their ends; ``num`` is the
     grid's), with the count map on that grid under them when ``grid``."""
     res = find_curves(scene.params, scene.coefficients, x_axis.parameter, (x_axis.start, x_axis.stop),
-                      y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model)
+                      y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model_ref)
     if grid:
         from .sweeps import map_scene
         res = replace(res, grid=map_scene(scene, x_axis, y_axis, solver=solver, progress=progress))

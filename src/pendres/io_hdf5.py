@@ -127,6 +127,8 @@ VARIABLES = {
     "stable": ("1", "stable (1) or not"), "marginal": ("1", "marginal (1): largest Re lambda ~ 0"),
     "routh_hurwitz": ("1", "Routh-Hurwitz test of section 6 passed (1)"),
     "valid": ("1", "inside the validity range of the slow flow (1)"),
+    "correction": ("1", "second-order terms over first-order terms of the slow flow at the root"),
+    "spurious": ("1", "root an artefact of truncation (1): correction above the guard's ratio"),
     "residual": ("1", "scaled residual of the fixed-point equations"),
     "max_real": ("1", "largest real part of the Jacobian's eigenvalues"),
     "eigenvalue": ("1", "eigenvalue of the slow flow's Jacobian"),
@@ -331,7 +333,7 @@ def _steady_layout(states, scene=None):
     """Every state of one parameter point: dimensions ``root`` (by a2 ascending), ``eigenvalue``."""
     from .models import get
     n = int(states.count)
-    valid = get(getattr(scene, "model", None)).valid_max
+    valid = get(getattr(scene, "model_ref", None)).valid_max
     attrs = {"kind": "steady_states", "continuum": bool(states.continuum),
              "valid_a1_max": valid["a1"], "valid_a2_max": valid["a2"]}
     scales = [("root", np.arange(n), {"long_name": "steady state, by a2 ascending"}),
@@ -344,6 +346,10 @@ def _steady_layout(states, scene=None):
                ("max_real", states.max_real[:n], ("root",), None),
                ("eigenvalue_real", states.eigenvalues[:n].real, ("root", "eigenvalue"), None),
                ("eigenvalue_imag", states.eigenvalues[:n].imag, ("root", "eigenvalue"), None)]
+    if states.spurious is not None:   # second order: the guard's ratio and verdict per root
+        arrays += [("correction", states.correction[:n], ("root",), None),
+                   ("spurious", states.spurious[:n].astype(np.int8), ("root",), None)]
+        attrs["order"] = 2
     return scales, arrays, attrs
 
 

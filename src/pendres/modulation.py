@@ -116,7 +116,7 @@ def _time_of(scene) -> TimeGrid:
 def modulate_scene(scene, **kwargs) -> Modulation:
     """:func:`modulate` on a :class:`~pendres.params.Scene` (its model, coefficient set, solver)."""
     return modulate(scene.params, scene.initial, _time_of(scene), scene.coefficients,
-                    scene.solver, model=scene.model, **kwargs)
+                    scene.solver, model=scene.model_ref, **kwargs)
 
 
 # --------------------------------------------------------------------------- comparison

@@ -234,6 +234,23 @@ class Outputs:
             object.__setattr__(self, name, tuple(v))
 
 
+#: Orders of the expansion a scene may ask for (scene key ``order``).
+ORDERS = (1, 2)
+
+
+def model_ident(name: str, order: int = 1) -> str:
+    """The one spelling of a model variant: ``name`` at order 1, ``name@order`` otherwise."""
+    return name if order == 1 else f"{name}@{order}"
+
+
+def split_ident(ident: str) -> tuple[str, int]:
+    """(name, order) of a :func:`model_ident` (an unknown order suffix is kept in the name)."""
+    name, sep, order = str(ident).rpartition("@")
+    if sep and order.isdigit():
+        return name, int(order)
+    return str(ident), 1
+
+
 @dataclass(frozen=True)
 class Scene:
     """One validated scene: the parameters plus what the commands need."""
@@ -244,6 +261,7 @@ class Scene:
     solver: SolverOptions = field(default_factory=SolverOptions)
     coefficients: str = "derived"
     model: str = "primary"      # the slow-flow model (pendres.models.MODELS; checked by config)
+    order: int = 1              # order of the expansion (ORDERS; the variant is checked by config)
     outputs: Outputs = field(default_factory=Outputs)
     sweep: "Axis | None" = None
     family: "tuple[str, tuple[float, ...]] | None" = None
@@ -263,6 +281,11 @@ class Scene:
                    f"at most {L.MAX_FAMILY} values")
             for v in values:
                 _check(f"sweep.family.{name}", v, L.param_ok(name, v), L.param_expected(name))
+
+    @property
+    def model_ref(self) -> str:
+        """The scene's model variant (case and order) as ``pendres.models.get`` takes it."""
+        return model_ident(self.model, self.order)
 
     def require_time(self, command: str) -> "TimeGrid":
         """The time section, which ``command`` needs (the one check of its presence)."""

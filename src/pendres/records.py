@@ -158,6 +158,9 @@ def state_records(states, only_stable: bool = False) -> list[dict]:
             "eigenvalues": [[float(z.real), float(z.imag)] for z in states.eigenvalues[k]],
             "residual": float(states.residual[k]), "valid": bool(states.valid[k]),
         })
+        if states.spurious is not None:   # second order: the guard against truncation artefacts
+            out[-1]["correction"] = float(states.correction[k])
+            out[-1]["spurious"] = bool(states.spurious[k])
     return out
 
 
@@ -166,6 +169,10 @@ def _steady_record(states, scene, only_stable: bool = False, cycles=None) -> dic
     with ``cycles`` (a :class:`pendres.cycles.PointCycles`) also ``"cycles"``."""
     out = {"parameters": scene.params.attrs(), "coefficients": scene.coefficients,
            "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
+    if states.note:
+        out["note"] = states.note
+    if states.spurious is not None:
+        out["order"] = 2
     if cycles is not None:
         out["cycles"] = point_cycles_record(cycles, only_stable)
     return out
@@ -185,14 +192,21 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
     if bool(states.continuum):
         lines.append("note: a continuum of fixed points also exists (F_i = 0 and c_i = 0 "
                      "for an undamped, unforced mode); only isolated states are listed")
+    guarded = states.spurious is not None
     lines.append(f"{'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
-                 f"{'max Re lam':>12} {'residual':>10} {'valid':>6}")
+                 f"{'max Re lam':>12} {'residual':>10} {'valid':>6}"
+                 + (f" {'2nd/1st':>9}" if guarded else ""))
     for r in rows:
         verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
         lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
                      f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
-                     f"{'yes' if r['valid'] else 'no':>6}")
-    return "\n".join(lines)
+                     f"{'yes' if r['valid'] else 'no':>6}"
+                     + (f" {r['correction']:9.3f}" + ("  SPURIOUS: an artefact of truncation, "
+                                                     "not a state" if r["spurious"] else "")
+                        if guarded else ""))
+    if states.note:
+        lines.append(f"note: {states.note}")
+    return "\n".join(lines).rstrip()
 
 
 # --------------------------------------------------------------------------- sweeps and maps

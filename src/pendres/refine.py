@@ -46,6 +46,8 @@ def _concat(parts):
     k = max(np.shape(p.a1)[1] for p in parts)
     out = {}
     for f in fields(first):
+        if getattr(first, f.name) is None or isinstance(getattr(first, f.name), str):
+            continue   # the optional second-order fields where absent, the note
         arrays = []
         for p in parts:
             a = np.asarray(getattr(p, f.name))
@@ -56,11 +58,12 @@ def _concat(parts):
                 a = np.pad(a, pad, constant_values=fill)
             arrays.append(a)
         out[f.name] = np.concatenate(arrays, axis=0)
-    return type(first)(**out)
+    notes = dict.fromkeys(p.note for p in parts if getattr(p, "note", ""))
+    return type(first)(**out, **({"note": "; ".join(notes)} if notes else {}))
 
 
 def _take(states, index):
-    return type(states)(**{f.name: np.asarray(getattr(states, f.name))[index] for f in fields(states)})
+    return states.take(index)
 
 
 def unresolved(states, scales=None, move_tol: float = MOVE_TOL) -> np.ndarray:

@@ -90,7 +90,9 @@ def flow_along(params: Params, coefficients: str, overrides: dict, model=None):
 # --------------------------------------------------------------------------- solving
 
 def _state_fields(states) -> list[str]:
-    return [f.name for f in fields(states)]
+    """The array fields of ``states`` (the optional second-order ones only where present)."""
+    return [f.name for f in fields(states)
+            if not (getattr(states, f.name) is None or isinstance(getattr(states, f.name), str))]
 
 
 def _pad(a: np.ndarray, k: int, axis: int) -> np.ndarray:
@@ -117,7 +119,8 @@ def concatenate_states(parts: Sequence, axis: int = 0):
                 a = _pad(a, k, ndim)
             arrays.append(a)
         out[name] = np.concatenate(arrays, axis=axis)
-    return type(first)(**out)
+    notes = dict.fromkeys(p.note for p in parts if p.note)   # what each solve could not guarantee
+    return type(first)(**out, note="; ".join(notes))
 
 
 
@@ -412,7 +415,7 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     ends = tuple(sorted(ends))
     return Sweep(parameter=parameter, values=values, states=states, branch=label, slot=slot,
                  folds=folds, changes=changes, ends=ends, fixed=dict(fixed or {}),
-                 model=model.name, requested=requested, branch_points=bps)
+                 model=model.ident, requested=requested, branch_points=bps)
 
 
 @dataclass(frozen=True)
@@ -513,14 +516,14 @@ def sweep_scene(scene, axis, family=None, *, solver=None, progress=None, refine:
     if family:
         name, values = family
         return family_sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                            name, values, solver=solver, progress=progress, model=scene.model,
+                            name, values, solver=solver, progress=progress, model=scene.model_ref,
                             refine=refine, cycles=cycles)
     return sweep(scene.params, scene.coefficients, axis.parameter, axis.values(),
-                 solver=solver, progress=progress, model=scene.model, refine=refine, cycles=cycles)
+                 solver=solver, progress=progress, model=scene.model_ref, refine=refine, cycles=cycles)
 
 
 def map_scene(scene, x_axis, y_axis, *, solver=None, progress=None) -> CountMap:
     """The count map of a scene over ``x_axis`` x ``y_axis``."""
     return count_map(scene.params, scene.coefficients, x_axis.parameter, x_axis.values(),
                      y_axis.parameter, y_axis.values(), solver=solver, progress=progress,
-                     model=scene.model)
+                     model=scene.model_ref)

@@ -373,7 +373,7 @@ def verify_scene(scene, with_cycles: bool = True, **kwargs) -> Verification:
     """:func:`verify` on a :class:`~pendres.params.Scene` (its params, coefficients, solver);
     with ``with_cycles`` the stable cycles of :func:`pendres.cycles.at_point` are judged too."""
     kwargs.setdefault("solver", scene.solver)
-    kwargs.setdefault("model", getattr(scene, "model", None))
+    kwargs.setdefault("model", getattr(scene, "model_ref", None))
     if with_cycles and "cycles" not in kwargs:
         from .cycles.point import at_point
         kwargs["cycles"] = at_point(scene)
@@ -560,7 +560,7 @@ def verify_sweep(sweep_result, scene, values, executor=None, tol: float = DEFAUL
     :func:`verify`. Verdicts as in :func:`verify` (the same tasks and tests).
     """
     from .executor import Executor
-    model = models.get(getattr(scene, "model", None))
+    model = models.get(getattr(scene, "model_ref", None))
     s = sweep_result
     grid = np.asarray(s.values)
     idx = [int(np.argmin(np.abs(grid - float(v)))) for v in np.atleast_1d(values)]
@@ -783,13 +783,13 @@ def validity_map(scene, x_axis, y_axis, executor=None, start=None, settle: Settl
     from .executor import Executor
     from .sweeps import check_distinct
     check_distinct(x_axis.parameter, y_axis.parameter)
-    model = models.get(getattr(scene, "model", None))
+    model = models.get(getattr(scene, "model_ref", None))
     init = scene.initial
     y0 = tuple(float(v) for v in (start if start is not None else
                                   (init.z, init.zdot, init.phi, init.phidot)))
     xs, ys = np.asarray(x_axis.values(), float), np.asarray(y_axis.values(), float)
     tasks = [ValidityTask(scene.params.replace(**{x_axis.parameter: float(xv), y_axis.parameter: float(yv)}),
-                          y0, scene.coefficients, model.name, settle, scene.solver)
+                          y0, scene.coefficients, model.ident, settle, scene.solver)
              for yv in ys for xv in xs]
     for t in tasks:
         model.check(t.params)

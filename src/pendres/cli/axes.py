@@ -53,8 +53,8 @@ def resolve_map(scene, x=None, y=None, x_range=(None, None, None), y_range=(None
     y_name = y or (sy.parameter if sy else None)
     if x_name is not None:
         check_distinct(x_name, y_name)   # before the ranges: which section applies depends on it
-    ax = resolve_axis(sx, x, *x_range, key="map.x", option_prefix="--x-", model=scene.model)
-    ay = resolve_axis(sy, y, *y_range, key="map.y", option_prefix="--y-", model=scene.model)
+    ax = resolve_axis(sx, x, *x_range, key="map.x", option_prefix="--x-", model=scene.model_ref)
+    ay = resolve_axis(sy, y, *y_range, key="map.y", option_prefix="--y-", model=scene.model_ref)
     return ax, ay
 
 

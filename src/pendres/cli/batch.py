@@ -113,7 +113,7 @@ def warm(command: str, scene: str) -> None:
     from ..config import load_scene
     from ..models import get
     sc = load_scene(scene)
-    model = get(sc.model)
+    model = get(sc.model_ref)
     model.solve(model.flow(sc.params, sc.coefficients))
 
 

@@ -327,7 +327,7 @@ def load(scene: str, overrides, warn_resonances: bool = False):
         from ..models import get
         from ..resonances import warning_lines
         try:
-            get(sc.model).check(sc.params)
+            get(sc.model_ref).check(sc.params)
         except PendresError:
             return sc       # the command refuses the scene: its one error line, no warnings
         for line in warning_lines(sc.params, sc.model):
@@ -346,7 +346,7 @@ def model_figure(scene, name: str, key: str, path):
     if path is None:
         return None
     from ..models import get
-    model = get(scene.model)
+    model = get(scene.model_ref)
     draw = model.figure(name)
     if draw is None:
         raise SceneError(key, path, f"no {key} for model {model.name}: it has no "

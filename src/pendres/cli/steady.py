@@ -38,16 +38,16 @@ def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet
     common.check_output_size(sc, "steady", output, max_output_gb, "--output", output)
     draw = common.model_figure(sc, "steady", "--plot", plot)
     from ..models import get
-    model = get(sc.model)
+    model = get(sc.model_ref)
     if exact:       # what the harmonic balance cannot carry is refused before any work
         from ..torus.pendulum import frame
-        frame(sc.params, sc.model)
+        frame(sc.params, sc.model_ref)
     flow = model.flow(sc.params, sc.coefficients)
     states = model.solve(flow)
     result = states
     if exact:
         from ..torus import exact_states
-        result = exact_states(sc.params, sc.model, states, sc.coefficients)
+        result = exact_states(sc.params, sc.model_ref, states, sc.coefficients)
     common.write_output(output, result, sc)
     found = None
     if cycles:

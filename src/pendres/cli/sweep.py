@@ -54,8 +54,8 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
     from .. import sweeps
     from .axes import one_family, parse_family, resolve_axis
     family = one_family(family)
-    axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model)
-    fam = None if no_family else (parse_family(family, sc.model) if family else sc.family)
+    axis = resolve_axis(sc.sweep, parameter, start, stop, num, model=sc.model_ref)
+    fam = None if no_family else (parse_family(family, sc.model_ref) if family else sc.family)
     if fam is sc.family and fam and fam[0] == axis.parameter:
         # the scene's family belongs to the scene's sweep: sweeping its parameter itself
         # (`pendres sweep c2 SCENE`) leaves no family, as another parameter leaves no range
@@ -70,7 +70,7 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
             from ..errors import SceneError
             raise SceneError("--exact", f"a family over {fam[0]}", "a single curve (add --no-family)")
         from ..torus.pendulum import frame
-        frame(sc.params, sc.model, varying=(axis.parameter,))
+        frame(sc.params, sc.model_ref, varying=(axis.parameter,))
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
         result = sweeps.sweep_scene(sc, axis, fam, progress=advance, cycles=cycles)
     result = checks.run(sc, result, check_opts, quiet)
@@ -79,7 +79,7 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
         slow = result.sweep if type(result).__name__ == "SweepChecks" else result
         values = axis.values()
         result = ExactSweep(result, exact_branches(sc.params, axis.parameter, float(values[0]),
-                                                   float(values[-1]), model=sc.model, sweep=slow))
+                                                   float(values[-1]), model=sc.model_ref, sweep=slow))
     common.write_output(output, result, sc)
     if plot:
         from ..plots.sweep import exact_overlay, plot_response

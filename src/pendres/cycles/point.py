@@ -25,7 +25,7 @@ def at_point(scene, *, starts: int = 6, sweep_num: int = 301) -> PointCycles:
     unstable steady states, perturbed, and points on a ring of amplitudes -- and
     every run that does not settle on a steady state seeds a collocation solve.
     """
-    model = _models.get(scene.model)
+    model = _models.get(scene.model_ref)
     ax = scene.sweep
     if ax is not None and ax.parameter in model.parameters:
         value = float(getattr(scene.params, ax.parameter))

@@ -11,41 +11,64 @@ complete solver), added to :data:`MODELS`; the scene key ``model`` picks it (def
 from __future__ import annotations
 
 from ..errors import SceneError
+from ..params import ORDERS, split_ident
 from .base import Model, Resonance, SteadyStates
 from .internal12 import INTERNAL12
 from .primary import PRIMARY
 
-#: name -> model; the scene key ``model`` is one of these names.
+#: name -> model (order 1, the paper's method); the scene key ``model`` is one of these names.
 MODELS = {"primary": PRIMARY, "internal-1:2": INTERNAL12}
+
+#: (name, order) -> model: every variant of every case. A case declares its second order
+#: by adding ``(name, 2)`` here; the scene key ``order`` picks the variant (default 1).
+VARIANTS: dict[tuple[str, int], Model] = {(m.name, m.order): m for m in MODELS.values()}
 
 DEFAULT = "primary"
 
 
-def get(name: str | Model | None = None) -> Model:
-    """The model called ``name`` (a Model passes through; None: the default)."""
+def get(name: str | Model | None = None, order: int | None = None) -> Model:
+    """The model ``name`` at ``order`` (a Model passes through; None: the default case;
+    ``name`` may carry its order as a :attr:`Model.ident`, e.g. ``"primary@2"``)."""
     if isinstance(name, Model):
-        return name
+        if order is None or order == name.order:
+            return name
+        name = name.name
+    case, own = split_ident(DEFAULT if name is None else name)
+    if case not in MODELS:
+        raise SceneError("model", name, "one of " + ", ".join(MODELS))
+    order = own if order is None else order
+    if order == 1:
+        return MODELS[case]
     try:
-        return MODELS[DEFAULT if name is None else name]
+        return VARIANTS[case, order]
     except (KeyError, TypeError):
-        raise SceneError("model", name, "one of " + ", ".join(MODELS)) from None
+        raise SceneError("order", order, _orders_expected(case)) from None
+
+
+def _orders_expected(case: str) -> str:
+    have = sorted({1} | {o for (n, o) in VARIANTS if n == case})
+    return "one of " + ", ".join(map(str, have)) + (
+        f" for model {case}" if len(have) < len(ORDERS) else "")
 
 
 def check_scene(scene) -> None:
-    """Refuse a scene whose ``model`` is unknown or whose ``coefficients`` are not one of
-    that model's coefficient sets (SceneError naming the key)."""
-    model = get(scene.model)
+    """Refuse a scene whose ``model`` is unknown, whose ``order`` that model does not have,
+    or whose ``coefficients`` are not one of that variant's coefficient sets (SceneError
+    naming the key)."""
+    if isinstance(scene.order, bool) or scene.order not in ORDERS:
+        raise SceneError("order", scene.order, "one of " + ", ".join(map(str, ORDERS)))
+    model = get(scene.model, scene.order)
     sets = tuple(model.coefficient_sets)
     if scene.coefficients not in sets:
         raise SceneError("coefficients", scene.coefficients, "one of " + ", ".join(sets)
-                         + ("" if model.name == DEFAULT else f" for model {model.name}"))
+                         + ("" if model.ident == DEFAULT else f" for model {model.ident}"))
 
 
 def steady_scene(scene) -> SteadyStates:
     """Steady states of a :class:`~pendres.params.Scene` (its model, params and coefficient set)."""
-    model = get(scene.model)
+    model = get(scene.model_ref)
     return model.solve(model.flow(scene.params, scene.coefficients))
 
 
-__all__ = ["MODELS", "DEFAULT", "Model", "Resonance", "SteadyStates", "PRIMARY", "INTERNAL12",
+__all__ = ["MODELS", "VARIANTS", "DEFAULT", "Model", "Resonance", "SteadyStates", "PRIMARY", "INTERNAL12",
            "get", "check_scene", "steady_scene"]

@@ -51,6 +51,19 @@ The stability verdicts (:mod:`pendres.stability`) hold for any n: eigenvalues an
 Hurwitz determinants of the characteristic polynomial (section 6's four conditions where
 n = 4).
 
+Orders
+------
+A model is one resonance case at one order of the expansion (``order``; its
+``ident``, e.g. ``"primary"`` or ``"primary@2"``, is what the analysis passes around
+and :func:`pendres.models.get` resolves). Order 1 is the paper's method; order 2 carries
+the solvability conditions one nonzero order further (reconstituted: one set of
+modulation equations in the physical time) and reconstructs z, phi with the
+non-resonant harmonics. An order-2 model has the same interface; its ``solve`` also
+fills ``SteadyStates.correction`` and ``spurious`` (the guard against roots that are
+artefacts of truncation, :mod:`pendres.models.secondorder`), and a spurious root is never
+``valid``. A case declares its order-2 variant by adding it to
+:data:`pendres.models.VARIANTS` under ``(name, 2)``.
+
 Generic pieces
 --------------
 :class:`FlowBase` (``broadcast``, ``take``, ``shape`` of a flow's parameter arrays),
@@ -66,6 +79,8 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Callable, Mapping
 
 import numpy as np
+
+from ..params import model_ident
 
 
 #: The state dimension n, the amplitudes and the phases every model has (module doc).
@@ -124,6 +139,9 @@ class Model:
     ignored: Mapping[str, str] = field(default_factory=dict)
     figures: Mapping[str, Callable] = field(default_factory=dict)
     _kernel: Callable | None = None
+    #: order of the expansion: 1 the paper's method (the solvability conditions to the
+    #: first nonzero order), 2 one order further (module doc, "Orders")
+    order: int = 1
 
     def __post_init__(self):
         # the one shape the generic analysis holds (module doc, "The state dimension")
@@ -133,6 +151,11 @@ class Model:
                 f"model {self.name!r}: state {tuple(self.state_names)}, amplitudes "
                 f"{tuple(self.amplitudes)}, phases {tuple(self.phases)}; the analysis holds "
                 f"n = {STATE_DIMENSION} states with amplitudes {AMPLITUDES} and phases {PHASES}")
+
+    @property
+    def ident(self) -> str:
+        """The reference ``models.get`` resolves back to this model (name, and order if not 1)."""
+        return model_ident(self.name, self.order)
 
     def figure(self, name: str):
         """The model's figure ``name``, or None where the model has none."""
@@ -201,8 +224,16 @@ class SteadyStates:
     eigenvalues: np.ndarray     # S + (K, n) complex, by decreasing real part
     routh_hurwitz: np.ndarray   # Routh-Hurwitz verdict of section 6
     residual: np.ndarray        # scaled residual of the Cartesian equations
-    valid: np.ndarray           # a1, a2 within the model's valid_max
+    valid: np.ndarray           # a1, a2 within the model's valid_max (and not spurious)
     continuum: np.ndarray       # S: a continuum of fixed points exists besides the listed ones
+    # second order only (None at order 1): per state the ratio of the second-order terms
+    # to the first-order ones (``models.secondorder.correction_ratio``) and whether it
+    # exceeds ``SPURIOUS_RATIO``, i.e. the root is an artefact of truncation, not a state
+    correction: np.ndarray | None = None
+    spurious: np.ndarray | None = None
+    # what the solver could not guarantee (e.g. completeness of a continued order 2), said
+    # with every table of the states ("" where nothing needs saying)
+    note: str = ""
 
     @property
     def shape(self):
@@ -220,7 +251,9 @@ class SteadyStates:
 
     def take(self, index) -> "SteadyStates":
         """The states of one parameter point (or a sub-array) of S."""
-        return SteadyStates(*(getattr(self, f.name)[index] for f in fields(self)))
+        def part(v):
+            return v if v is None or isinstance(v, str) else v[index]
+        return SteadyStates(*(part(getattr(self, f.name)) for f in fields(self)))
 
 
 def stability_slots(shape, row, slot, st):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError
+from ..params import split_ident
 
 #: The scalars the residual depends on (besides the base frequencies), in order.
 SCALARS = ("w2", "c1", "c2", "ax", "f2")
@@ -78,6 +79,7 @@ def frame(params, model: str = "primary", varying=()) -> Frame:
     the start but swept is kept in the frame).
     """
     refuse(params, model)
+    model = split_ident(model)[0]   # the frame is the case's, at every order of its expansion
     has_x = params.rx > 0 or "rx" in varying
     has_2 = params.f2 > 0 or "f2" in varying
     if model == "internal-1:2":

@@ -1,0 +1,170 @@
+"""What every second-order model shares: states continued from the first order, the guard.
+
+A second-order slow flow is the first-order one plus the terms of the next nonzero order of
+the solvability conditions, ``rhs = rhs1 + lam * rhs2`` with ``lam = 1`` (a model's
+``rhs2``). Its steady states are not found by elimination to one polynomial (the
+second-order terms couple the phases of the two modes, e.g. the parametric term
+rx a1 a2 cos(theta1 - ...) of the primary model's swing equation), so they are the
+*first-order states continued*: every state of the complete first-order solver, stable
+and unstable, is followed by Newton's method in the homotopy parameter lam from 0 to 1
+(:func:`continue_states`). What that cannot guarantee is said with the states
+(``SteadyStates.note``): a second-order state not connected to a first-order one is not
+searched, and a first-order state whose path folds back in lam (it meets another and
+both vanish) is lost, counted in the note.
+
+The guard (Nayfeh 2005, Nonlinear Dyn. 40:61-102: second-order frequency responses have
+roots that are artefacts of truncation): at a root y, the ratio
+
+    correction = max_i |rhs2_i(y)| / S_i(y),   S_i = sum of |terms| of rhs1_i at y
+
+(the scale of the model's ``residual``) measures the second-order terms against the
+first-order ones they correct. A root with ``correction > SPURIOUS_RATIO`` is flagged
+``spurious``: it is listed, marked in every table, JSON and HDF5 output, and never
+``valid``. On a genuine small-amplitude state the ratio is of the size of the neglected
+amplitude powers (a^2 against 1); on a root created by the truncation it is of order one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+
+from .. import stability
+from .base import RESIDUAL_TOL, SteadyStates, cartesian, polar, stability_slots
+
+#: A root whose second-order terms exceed this fraction of the first-order ones is spurious.
+#: 0.25: the expansion's next term would be of relative size ~ 0.25^2 of the kept ones at
+#: best, i.e. the truncated series no longer decides the root (module doc).
+SPURIOUS_RATIO = 0.25
+
+#: Steps of lam from 0 to 1 (each halved up to HOMOTOPY_HALVINGS times where Newton fails).
+HOMOTOPY_STEPS = 8
+HOMOTOPY_HALVINGS = 6
+NEWTON_STEPS = 12
+
+#: Two continued states closer than this (relative, Cartesian) are one.
+SAME_RTOL = 1e-7
+
+NOTE = ("order 2: the states are the first-order states continued in the second-order "
+        "terms (scaled 0 -> 1); a second-order state not connected to a first-order one "
+        "is not searched")
+
+
+def rows(flow, index):
+    """The flat flow of the rows ``index`` of a flat flow (a FlowBase of (N,) arrays)."""
+    return type(flow)(*(np.asarray(getattr(flow, f.name))[index] for f in fields(flow)))
+
+
+def _newton(y, flow, lam, rhs, jacobian, residual):
+    """Newton on rhs(y, flow, lam) = 0 for each row; returns (y, residual)."""
+    res = residual(y, flow, lam)
+    for _ in range(NEWTON_STEPS):
+        live = res > RESIDUAL_TOL * 1e-3
+        if not live.any():
+            break
+        J = jacobian(y, flow, lam)
+        r = rhs(y, flow, lam)
+        with np.errstate(all="ignore"):
+            try:
+                step = np.linalg.solve(J, r[..., None])[..., 0]
+            except np.linalg.LinAlgError:
+                step = (np.linalg.pinv(J) @ r[..., None])[..., 0]
+        trial = np.where(live[:, None], y - step, y)
+        rt = residual(trial, flow, lam)
+        better = np.isfinite(rt) & (rt < res)
+        if not better.any():
+            break
+        y = np.where(better[:, None], trial, y)
+        res = np.where(better, rt, res)
+    return y, res
+
+
+def continue_states(y0, flow, rhs, jacobian, residual):
+    """Follow the roots ``y0`` (M, n) of ``rhs(., flow, 0)`` to roots of ``rhs(., flow, 1)``.
+
+    ``flow``: a flat flow of M rows (one per root); ``rhs``, ``jacobian``, ``residual``
+    take ``(y, flow, lam)``. Steps of lam are halved where Newton does not reach
+    ``RESIDUAL_TOL``; a row that fails even so is lost. Returns (y (M, n), residual (M,),
+    ok (M,)).
+    """
+    y = np.array(y0, dtype=float)
+    M = y.shape[0]
+    lam = np.zeros(M)
+    step = np.full(M, 1.0 / HOMOTOPY_STEPS)
+    ok = np.ones(M, bool)
+    res = np.zeros(M)
+    while True:
+        going = ok & (lam < 1.0)
+        if not going.any():
+            break
+        idx = np.nonzero(going)[0]
+        target = np.minimum(lam[idx] + step[idx], 1.0)
+        sub = rows(flow, idx)
+        yt, rt = _newton(y[idx], sub, target, rhs, jacobian, residual)
+        good = rt <= RESIDUAL_TOL
+        y[idx[good]], lam[idx[good]], res[idx[good]] = yt[good], target[good], rt[good]
+        bad = idx[~good]
+        step[bad] *= 0.5
+        ok[bad[step[bad] < 1.0 / (HOMOTOPY_STEPS * 2**HOMOTOPY_HALVINGS)]] = False
+    res[~ok] = np.nan
+    return y, res, ok
+
+
+def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, residual, ratio,
+                    valid_max, slots: int) -> SteadyStates:
+    """The second-order states continued from the complete first-order states ``first``.
+
+    ``flat``: the second-order flow flattened to N rows (parameter shape ``shape``);
+    ``first``: the first-order states of the same points (shape ``shape`` + (K,));
+    ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the number
+    of root slots of the result. Stability from the Jacobian at lam = 1, as at order 1.
+    """
+    N = int(np.prod(shape, dtype=int))
+    cart = first.cartesian.reshape(N, -1, first.cartesian.shape[-1])
+    n = cart.shape[-1]
+    row, slot = np.nonzero(np.isfinite(cart[..., 0]))
+    y, res, ok = continue_states(cart[row, slot], rows(flat, row), rhs, jacobian, residual)
+    # one table row per point: (polar state, residual, correction), NaN padded
+    table = np.full((N, slots, n + 2), np.nan)
+    lost = np.zeros(N, int)
+    filled = np.zeros(N, int)
+    corr = ratio(y, rows(flat, row), 1.0)
+    for i in range(row.size):
+        r = row[i]
+        if not ok[i]:
+            lost[r] += 1
+            continue
+        same = [k for k in range(filled[r])
+                if np.max(np.abs(cartesian(table[r, k, :n]) - y[i])) <= SAME_RTOL * (1 + np.max(np.abs(y[i])))]
+        if same or filled[r] >= slots:
+            continue
+        table[r, filled[r], :n] = polar(y[i])
+        table[r, filled[r], n], table[r, filled[r], n + 1] = res[i], corr[i]
+        filled[r] += 1
+    order = np.lexsort((table[..., 0], table[..., 2]), axis=-1)
+    table = table[np.arange(N)[:, None], order]
+    found = np.isfinite(table[..., 2])
+    r2, s2 = np.nonzero(found)
+    yc = cartesian(table[r2, s2, :n])
+    st = stability.of_jacobian(jacobian(yc, rows(flat, r2), 1.0))
+    stable, marginal, rh, lam = stability_slots((N, slots), r2, s2, st)
+    a1, th1, a2, th2 = (table[..., k] for k in range(4))
+    correction = table[..., n + 1]
+    spurious = found & ~(correction <= SPURIOUS_RATIO)
+    valid = found & (a1 <= valid_max["a1"]) & (a2 <= valid_max["a2"]) & ~spurious
+    note = NOTE
+    if lost.any():
+        note += (f"; {int(lost.sum())} first-order state(s) lost on the way (their path in the "
+                 "homotopy folds back: no second-order counterpart)")
+
+    def shaped(x):
+        return x.reshape(tuple(shape) + x.shape[1:])
+
+    return SteadyStates(
+        a1=shaped(a1), a2=shaped(a2), theta1=shaped(th1), theta2=shaped(th2),
+        count=shaped(found.sum(axis=1)), stable=shaped(stable), marginal=shaped(marginal),
+        eigenvalues=shaped(lam), routh_hurwitz=shaped(rh), residual=shaped(table[..., n]),
+        valid=shaped(valid), continuum=first.continuum,
+        correction=shaped(correction), spurious=shaped(spurious), note=note)
+
