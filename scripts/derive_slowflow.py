@@ -565,14 +565,428 @@ def internal12_module() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+
+# --------------------------------------------------------------------------- the second order
+#
+# The primary resonances carried to the next nonzero order: eps^4 and eps^5 solvability
+# conditions (D3 A_j, D4 A_j), same orderings as above (c, rx = eps^2, f2 = eps^3,
+# sigma_j = eps sigma~_j, amplitudes O(eps)), sin and cos to the fifth power, ry = f1 = 0 (the
+# primary model's slow flow does not depend on them). sympy's rational functions are far too
+# slow for this size, so the coefficients are flint polynomials: ``_Cx`` holds
+# (re + i im) / den with re, im in Q[w, px, sigma1, sigma2, c1, c2, rx, f2] and den in Q[w]
+# (a product of the small denominators natural^2 - frequency^2), combined without gcds except
+# where two denominators differ. The reconstitution (eps -> 1) is Nayfeh's: one complex
+# modulation equation per mode, dA_j/dtau = D1 A_j + ... + D4 A_j, written in the slow flow's
+# Cartesian variables Z_j = u_j + i v_j = a_j exp(i theta_j), A_j = conj(Z_j)/2 E_j:
+#
+#     dZ_j/dtau = i sigma_j Z_j + 2 conj(E_j^{-1} sum_k D_k A_j).
+
+import flint  # noqa: E402  (python-flint, a dependency of pendres)
+
+O2_VARS = ("w", "px", "sigma1", "sigma2", "c1", "c2", "rx", "f2")
+_CTX = flint.fmpq_mpoly_ctx.get(O2_VARS, "lex")
+_GW = _CTX.gens()
+_P1 = _CTX.from_dict({(0,) * len(O2_VARS): 1})
+_P0 = _P1 - _P1
+O2_GENS = ("eps", "X", "Y", "E1", "E2", "A1", "B1", "A2", "B2")
+O2_IDX = {g: i for i, g in enumerate(O2_GENS)}
+O2_CONJ = {"A1": "B1", "B1": "A1", "A2": "B2", "B2": "A2"}
+
+
+def _pvar(name):
+    return _GW[O2_VARS.index(name)]
+
+
+class _Cx:
+    """(re + i im) / den: re, im polynomials in O2_VARS, den a polynomial in w (flint)."""
+
+    __slots__ = ("re", "im", "den")
+
+    def __init__(self, re, im=None, den=None):
+        self.re, self.im = re, (_P0 if im is None else im)
+        self.den = _P1 if den is None else den
+
+    def is_zero(self):
+        return self.re == 0 and self.im == 0
+
+    def __add__(self, o):
+        if self.den == o.den:
+            return _Cx(self.re + o.re, self.im + o.im, self.den)
+        g = self.den.gcd(o.den)
+        a, b = o.den / g, self.den / g
+        return _Cx(self.re * a + o.re * b, self.im * a + o.im * b, self.den * a)
+
+    def __neg__(self):
+        return _Cx(-self.re, -self.im, self.den)
+
+    def __mul__(self, o):
+        return _Cx(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re,
+                   self.den * o.den)
+
+    def scale(self, p):
+        """times the real polynomial p"""
+        return _Cx(self.re * p, self.im * p, self.den)
+
+    def times_i(self):
+        return _Cx(-self.im, self.re, self.den)
+
+    def over(self, p):
+        """divided by the real polynomial p in w"""
+        return _Cx(self.re, self.im, self.den * p)
+
+    def conj(self):
+        return _Cx(self.re, -self.im, self.den)
+
+    def reduced(self):
+        g = self.den.gcd(self.re).gcd(self.im) if not self.is_zero() else self.den
+        out = _Cx(self.re / g, self.im / g, self.den / g)
+        lead = out.den.leading_coefficient() if hasattr(out.den, "leading_coefficient") else None
+        return out if lead in (None, 1) else _Cx(out.re / lead, out.im / lead, out.den / lead)
+
+    def sympy(self):
+        syms = {n: sp.Symbol(n, real=True) for n in O2_VARS}
+
+        def conv(p):
+            return sp.Add(*(sp.Rational(int(c.p), int(c.q)) * sp.Mul(*(syms[n]**e for n, e in zip(O2_VARS, m)))
+                            for m, c in p.to_dict().items()))
+        return (conv(self.re) + sp.I * conv(self.im)) / conv(self.den)
+
+
+def _cx(c):
+    """A rational (or Gaussian rational via sympy) constant as _Cx."""
+    c = sp.nsimplify(c)
+    re, im = sp.re(c), sp.im(c)
+    return _Cx(_P1 * flint.fmpq(int(sp.fraction(re)[0]), int(sp.fraction(re)[1])),
+               _P1 * flint.fmpq(int(sp.fraction(im)[0]), int(sp.fraction(im)[1])))
+
+
+class _L:
+    """Sparse Laurent polynomial over O2_GENS with _Cx coefficients, truncated in eps."""
+
+    __slots__ = ("t",)
+    order = 5
+
+    def __init__(self, t=None):
+        self.t = {k: v for k, v in (t or {}).items() if k[0] <= _L.order and not v.is_zero()}
+
+    @classmethod
+    def gen(cls, name, power=1, coeff=None):
+        k = [0] * len(O2_GENS)
+        k[O2_IDX[name]] = power
+        return cls({tuple(k): coeff or _Cx(_P1)})
+
+    @classmethod
+    def const(cls, c):
+        return cls({(0,) * len(O2_GENS): c if isinstance(c, _Cx) else _cx(c)})
+
+    def __add__(self, o):
+        o = o if isinstance(o, _L) else _L.const(o)
+        out = dict(self.t)
+        for k, v in o.t.items():
+            out[k] = out[k] + v if k in out else v
+        return _L(out)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return _L({k: -v for k, v in self.t.items()})
+
+    def __sub__(self, o):
+        return self + (-o)
+
+    def __rsub__(self, o):
+        return (-self) + o
+
+    def __mul__(self, o):
+        if not isinstance(o, _L):
+            o = _L.const(o)
+        out = {}
+        top = _L.order
+        for k1, v1 in self.t.items():
+            for k2, v2 in o.t.items():
+                if k1[0] + k2[0] > top:
+                    continue
+                k = tuple(a + b for a, b in zip(k1, k2))
+                p = v1 * v2
+                out[k] = out[k] + p if k in out else p
+        return _L(out)
+
+    __rmul__ = __mul__
+
+    def __pow__(self, n):
+        out = _L.const(1)
+        for _ in range(n):
+            out = out * self
+        return out
+
+    def map(self, f):
+        return _L({k: f(v) for k, v in self.t.items()})
+
+    def eps(self, n):
+        return _L({(0,) + k[1:]: v for k, v in self.t.items() if k[0] == n})
+
+    def conj(self):
+        out = {}
+        for k, v in self.t.items():
+            key = list(k)
+            for g in ("X", "Y", "E1", "E2"):
+                key[O2_IDX[g]] = -k[O2_IDX[g]]
+            for g, h in O2_CONJ.items():
+                key[O2_IDX[h]] = k[O2_IDX[g]]
+            out[tuple(key)] = v.conj()
+        return _L(out)
+
+    def derivation(self, images):
+        out = _L()
+        for k, v in self.t.items():
+            for g, img in images.items():
+                n = k[O2_IDX[g]]
+                if n:
+                    key = list(k)
+                    key[O2_IDX[g]] -= 1
+                    out = out + _L({tuple(key): v.scale(_P1 * n)}) * img
+        return out
+
+
+def _omega(k):
+    """fast frequency a + b w of a key (a polynomial)"""
+    return _P1 * k[O2_IDX["X"]] + _pvar("w") * k[O2_IDX["Y"]]
+
+
+def _o2_d0(u):
+    return _L({k: v.scale(_omega(k)).times_i() for k, v in u.t.items()})
+
+
+def _o2_time_derivative(Ds):
+    """d/dtau = D0 + sum_k eps^k D_k; Ds = {k: {generator: _L image}}."""
+    def d(u):
+        out = _o2_d0(u)
+        for k, img in Ds.items():
+            out = out + _L.gen("eps", k) * u.derivation(img)
+        return out
+    return d
+
+
+def _o2_residuals(z, phi, d):
+    """(13), (14) minus their right sides, sin/cos to phi^5, ry = f1 = 0 (see above)."""
+    G, eps = _L.gen, _L.gen("eps")
+    half = _cx(sp.Rational(1, 2))
+    w2 = _Cx(_pvar("w")**2)
+    p2_ = phi * phi
+    p3_ = p2_ * phi
+    sin_phi = phi - p3_ * _L.const(sp.Rational(1, 6)) + p3_ * p2_ * _L.const(sp.Rational(1, 120))
+    cos_phi = 1 - p2_ * _L.const(sp.Rational(1, 2)) + p2_ * p2_ * _L.const(sp.Rational(1, 24))
+    cos_px = (G("X") * G("E1") + G("X", -1) * G("E1", -1)) * _L.const(half)
+    cos_p2 = (G("Y") * G("E2") + G("Y", -1) * G("E2", -1)) * _L.const(half)
+    c1_, c2_ = _L.const(_Cx(_pvar("c1"))), _L.const(_Cx(_pvar("c2")))
+    rxpx2 = _L.const(_Cx(_pvar("rx") * _pvar("px")**2))
+    f2_ = _L.const(_Cx(_pvar("f2")))
+    W2 = _L.const(w2)
+    zd, phid = d(z), d(phi)
+    zdd, phidd = d(zd), d(phid)
+    one_z = 1 + z
+    e2, e3 = eps * eps, eps * eps * eps
+    rz = (zdd + e2 * c1_ * zd - one_z * phid * phid + z + W2 * (1 - cos_phi)
+          - e2 * rxpx2 * cos_px * cos_phi)
+    rphi = (one_z * one_z * phidd + (e2 * c2_ + 2 * one_z * zd) * phid + W2 * sin_phi * one_z
+            + e2 * rxpx2 * one_z * cos_px * sin_phi - e3 * f2_ * cos_p2)
+    return rz, rphi
+
+
+def _o2_split(res, natural2, secular):
+    """secular part (fast factor removed) and particular solution of D0^2 u + natural2 u + res = 0"""
+    sec, part = {}, {}
+    ix, iy = O2_IDX["X"], O2_IDX["Y"]
+    for k, v in res.t.items():
+        fk = (k[ix], k[iy])
+        if fk == secular:
+            key = list(k)
+            key[ix] = key[iy] = 0
+            sec[tuple(key)] = v
+        elif fk == (-secular[0], -secular[1]):
+            continue
+        else:
+            om = _omega(k)
+            part[k] = (-v).over(natural2 - om * om)
+    return _L(sec), _L(part)
+
+
+@functools.lru_cache(maxsize=None)
+def solvability2(top: int = 5) -> dict:
+    """The solvability conditions of the primary model through eps^top (D1 .. D_{top-1}) and
+    the particular solutions z_2 .. z_top, phi_2 .. phi_top (eps = 1 in neither)."""
+    G, eps = _L.gen, _L.gen("eps")
+    saved, _L.order = _L.order, top
+    try:
+        z = [None, G("A1") * G("X") + G("B1") * G("X", -1)]
+        phi = [None, G("A2") * G("Y") + G("B2") * G("Y", -1)]
+        phases = {"E1": G("E1", 1, _Cx(_pvar("sigma1")).times_i()),
+                  "E2": G("E2", 1, _Cx(_pvar("sigma2")).times_i())}
+        Ds = {}
+        w = _pvar("w")
+        for n in range(2, top + 1):
+            _L.order = n
+            Z = sum((eps ** k * z[k] for k in range(1, n)), _L())
+            PHI = sum((eps ** k * phi[k] for k in range(1, n)), _L())
+            rz, rphi = _o2_residuals(Z, PHI, _o2_time_derivative(Ds))
+            assert n > 2 or (not rz.eps(1).t and not rphi.eps(1).t)
+            sz, pz = _o2_split(rz.eps(n), _P1, (1, 0))
+            sp_, pp = _o2_split(rphi.eps(n), w * w, (0, 1))
+            # 2i D_{n-1}A1 + sz = 0,  2i w D_{n-1}A2 + sp = 0
+            dA1 = sz.map(lambda v: v.times_i().over(_P1 * 2))            # -sz/(2i) = i sz/2
+            dA2 = sp_.map(lambda v: v.times_i().over(2 * w))
+            dA1, dA2 = dA1.map(lambda v: v.reduced()), dA2.map(lambda v: v.reduced())
+            Ds[n - 1] = dict(phases if n == 2 else {}, A1=dA1, B1=dA1.conj(), A2=dA2, B2=dA2.conj())
+            z.append(pz.map(lambda v: v.reduced()))
+            phi.append(pp.map(lambda v: v.reduced()))
+        return {"D": {k: {"A1": v["A1"], "A2": v["A2"]} for k, v in Ds.items()},
+                "z": z, "phi": phi}
+    finally:
+        _L.order = saved
+
+
+def _power_of_two(n):
+    return _cx(sp.Rational(1, 2**n))
+
+
+@functools.lru_cache(maxsize=None)
+def modulation2(top: int = 5):
+    """The reconstituted Cartesian slow flow, as terms of dZ_j/dtau (module comment above).
+
+    Returns a list of (j, k, p1, q1, p2, q2, coefficient _Cx): the term
+    coefficient * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2 of dZ_j/dtau (j = 0: Z1, 1: Z2) from
+    D_k A_j (the i sigma_j Z_j of the phases is k = 1). Checks (assertions): no fast factor
+    remains, every term has the phase of its mode (the flow is autonomous).
+    """
+    s = solvability2(top)
+    out = []
+    ie = {"E1": O2_IDX["E1"], "E2": O2_IDX["E2"]}
+    for j, name, E in ((0, "A1", "E1"), (1, "A2", "E2")):
+        sig = _Cx(_pvar("sigma1" if j == 0 else "sigma2")).times_i()
+        out.append((j, 1, 1 - j, 0, j, 0, sig))
+        for k, D in s["D"].items():
+            for key, v in D[name].t.items():
+                assert key[O2_IDX["X"]] == key[O2_IDX["Y"]] == 0, key
+                n1, m1, n2, m2 = (key[O2_IDX[g]] for g in ("A1", "B1", "A2", "B2"))
+                e1 = key[ie["E1"]] + n1 - m1
+                e2 = key[ie["E2"]] + n2 - m2
+                assert (e1, e2) == ((1, 0) if j == 0 else (0, 1)), ("not autonomous", key)
+                c = (v * _power_of_two(n1 + m1 + n2 + m2)).conj().scale(_P1 * 2).reduced()
+                out.append((j, k, n1, m1, n2, m2, c))
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def harmonics2(top: int = 4):
+    """The reconstruction z = sum_k z_k, phi = sum_k phi_k (k = 2 .. top) in the slow variables:
+    a list of (field (0: z, 1: phi), k, a, b, p1, q1, p2, q2, coefficient _Cx), the term
+    coefficient * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2 exp(i (a px + b p2) tau)."""
+    s = solvability2(5)
+    out = []
+    for f, name in ((0, "z"), (1, "phi")):
+        for k in range(2, top + 1):
+            for key, v in s[name][k].t.items():
+                a, b = key[O2_IDX["X"]], key[O2_IDX["Y"]]
+                n1, m1, n2, m2 = (key[O2_IDX[g]] for g in ("A1", "B1", "A2", "B2"))
+                e1 = key[O2_IDX["E1"]] + n1 - m1
+                e2 = key[O2_IDX["E2"]] + n2 - m2
+                assert (e1, e2) == (a, b), ("not a harmonic of px, p2", key)
+                # A1 = conj(Z1)/2 E1, B1 = Z1/2 / E1: conj(Z1) carries A1's power
+                c = (v * _power_of_two(n1 + m1 + n2 + m2)).reduced()
+                out.append((f, k, a, b, m1, n1, m2, n2, c))
+    return out
+
+
+def _pyexpr(p):
+    text = str(p).replace("^", "**")
+    return "(" + text + ")"
+
+
+GENERATED2 = (Path(__file__).resolve().parent.parent / "src" / "pendres" / "models" / "primary"
+              / "coefficients2.py")
+
+
+def primary2_module(top: int = 5) -> str:
+    """Text of src/pendres/models/primary/coefficients2.py (written with --order 2 --write)."""
+    terms = modulation2(top)
+    harm = harmonics2(top - 1)
+    args = ", ".join(O2_VARS)
+    lines = [
+        '"""The second-order slow flow of the primary model and its reconstruction: term tables.',
+        "",
+        "GENERATED by `python scripts/derive_slowflow.py --order 2 --write`; do not edit.",
+        "The derivation and its checks are in that script (``solvability2``, ``modulation2``,",
+        "``harmonics2``): the eps^2 .. eps^5 solvability conditions of (13)-(14) with the paper's",
+        "orderings, reconstituted in the physical time. With Z_j = u_j + i v_j = a_j exp(i theta_j):",
+        "",
+        "    dZ_j/dtau = sum over FIELD_TERMS[m] = (j, k, p1, q1, p2, q2) of",
+        "                field_coefficients(...)[m] * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2",
+        "",
+        "where k is the order of the solvability condition the term comes from (D_k A_j; k <= 2:",
+        "the first-order slow flow (44)-(47), k = 3, 4: the second order). The motion is",
+        "",
+        "    z   = Re(conj(Z1) e^{i px tau}) + sum over HARMONIC_TERMS with field 0,",
+        "    phi = Re(conj(Z2) e^{i p2 tau}) + sum over HARMONIC_TERMS with field 1,",
+        "",
+        "a term (field, k, a, b, p1, q1, p2, q2) being",
+        "harmonic_coefficients(...)[m] * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2 e^{i (a px + b p2) tau}",
+        "(the conjugate terms are listed too, so the sum is real). Arguments broadcast (numpy).",
+        '"""',
+        "",
+        "from __future__ import annotations",
+        "",
+        "#: (j, k, p1, q1, p2, q2) of every term of dZ_j/dtau",
+        "FIELD_TERMS = (",
+    ]
+    lines += [f"    {t[:6]}," for t in terms]
+    lines += [")", "", "#: (field, k, a, b, p1, q1, p2, q2) of every term of the reconstruction",
+              "HARMONIC_TERMS = ("]
+    lines += [f"    {t[:8]}," for t in harm]
+    lines += [")", ""]
+    for fname, table, doc in (("field_coefficients", terms, "FIELD_TERMS"),
+                              ("harmonic_coefficients", harm, "HARMONIC_TERMS")):
+        lines += ["", f"def {fname}({args}):",
+                  f'    """Complex coefficient of each entry of {doc} (a tuple, same order)."""',
+                  "    return ("]
+        for t in table:
+            c = t[-1]
+            re, im, den = _pyexpr(c.re), _pyexpr(c.im), _pyexpr(c.den)
+            body = []
+            if c.re != 0:
+                body.append(f"{re}")
+            if c.im != 0:
+                body.append(f"1j * {im}")
+            num = " + ".join(body) if body else "0"
+            lines.append(f"        ({num}) / {den} + 0j," if str(c.den) != "1" else f"        ({num}) + 0j,")
+        lines += ["    )", ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
 def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="px~1,p2~w",
                     help="resonance set, comma separated: px~1,p2~w (primary, default) or 1~2w,px~1")
     ap.add_argument("--write", action="store_true",
-                    help="for 1~2w,px~1: write src/pendres/models/internal12/coefficients.py")
+                    help="for 1~2w,px~1: write src/pendres/models/internal12/coefficients.py; "
+                         "with --order 2: src/pendres/models/primary/coefficients2.py")
+    ap.add_argument("--order", type=int, default=1, choices=(1, 2),
+                    help="2: the primary model one order further (eps^4, eps^5 conditions)")
     args = ap.parse_args(argv)
+    if args.order == 2:
+        import time
+        t0 = time.perf_counter()
+        terms = modulation2(5)
+        print("Reconstituted Cartesian slow flow, second order (dZ_j/dtau, Z_j = a_j exp(i theta_j);")
+        print("term: coefficient * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2, from D_k A_j):")
+        for j, k, p1_, q1, p2_, q2, c in terms:
+            print(f"  dZ{j + 1}  k={k}  ({p1_},{q1},{p2_},{q2})  {sp.factor(c.sympy())}")
+        text = primary2_module(5)
+        print(f"\nderived in {time.perf_counter() - t0:.1f} s")
+        if args.write:
+            GENERATED2.write_text(text)
+            print(f"wrote {GENERATED2}")
+        return 0
     chosen = frozenset(x.strip() for x in args.set.split(","))
     try:
         coeffs = derive_set(chosen)
