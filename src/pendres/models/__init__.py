@@ -14,14 +14,14 @@ from ..errors import SceneError
 from ..params import ORDERS, split_ident
 from .base import Model, Resonance, SteadyStates
 from .internal12 import INTERNAL12
-from .primary import PRIMARY
+from .primary import PRIMARY, PRIMARY2
 
 #: name -> model (order 1, the paper's method); the scene key ``model`` is one of these names.
 MODELS = {"primary": PRIMARY, "internal-1:2": INTERNAL12}
 
 #: (name, order) -> model: every variant of every case. A case declares its second order
 #: by adding ``(name, 2)`` here; the scene key ``order`` picks the variant (default 1).
-VARIANTS: dict[tuple[str, int], Model] = {(m.name, m.order): m for m in MODELS.values()}
+VARIANTS: dict[tuple[str, int], Model] = {(m.name, m.order): m for m in (*MODELS.values(), PRIMARY2)}
 
 DEFAULT = "primary"
 
@@ -70,5 +70,5 @@ def steady_scene(scene) -> SteadyStates:
     return model.solve(model.flow(scene.params, scene.coefficients))
 
 
-__all__ = ["MODELS", "VARIANTS", "DEFAULT", "Model", "Resonance", "SteadyStates", "PRIMARY", "INTERNAL12",
+__all__ = ["MODELS", "VARIANTS", "DEFAULT", "Model", "Resonance", "SteadyStates", "PRIMARY", "PRIMARY2", "INTERNAL12",
            "get", "check_scene", "steady_scene"]

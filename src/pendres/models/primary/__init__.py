@@ -17,6 +17,7 @@ from ..firstorder import first_order_state, initial_slow_state
 from . import coefficients as _coefficients
 from . import figures as _figures
 from . import flow as _slowflow
+from . import second as _second
 from . import steady as _steady
 
 #: Scene parameters the slow flow (44)-(47), and so every steady state, does not depend on.
@@ -79,4 +80,39 @@ PRIMARY = Model(
     ignored=IGNORED,
     figures=_figures.FIGURES,
     _kernel=_slowflow.slow_rhs,
+)
+
+
+def second_order_flow(params, coefficients: str = "derived", **overrides) -> _second.SecondOrderFlow:
+    """The :class:`~pendres.models.primary.second.SecondOrderFlow` of ``params`` (overrides broadcast)."""
+    return _second.SecondOrderFlow.from_params(params, coefficients, **overrides)
+
+
+#: The primary model one order further (``order: 2``): :mod:`.second`.
+PRIMARY2 = Model(
+    name="primary",
+    description="primary resonances px ~ 1 (kinematic, rx) and p2 ~ w (moment, f2): "
+                "(44)-(47) with the eps^4, eps^5 solvability conditions (second order: quintic "
+                "amplitude terms, damping and detuning corrections, harmonics of the motion)",
+    state_names=("u1", "v1", "u2", "v2"),
+    amplitudes=("a1", "a2"),
+    phases=("theta1", "theta2"),
+    parameters=PARAMETERS,
+    coefficient_sets={"derived": _coefficients.DERIVED},
+    valid_max=VALID_MAX,
+    resonances=PRIMARY.resonances,
+    covers=PRIMARY.covers,
+    check=check,
+    flow=second_order_flow,
+    rhs=_second.rhs,
+    jacobian=_second.jacobian,
+    parameter_vector=_second.parameter_vector,
+    solve=_second.solve,
+    residual=_second.residual,
+    initial_state=_second.initial_state,
+    reconstruct=_second.reconstruct,
+    ignored=IGNORED,
+    figures={},
+    _kernel=_second.slow_rhs2,
+    order=2,
 )

@@ -1,0 +1,274 @@
+"""The primary model at second order: (44)-(47) with the eps^4, eps^5 solvability conditions.
+
+The slow flow is the reconstituted one of ``scripts/derive_slowflow.py --order 2`` (term
+tables in :mod:`.coefficients2`): with Z_j = u_j + i v_j = a_j exp(i theta_j),
+
+    dZ_j/dtau = sum_m K_m(w, px, sigma1, sigma2, c1, c2, rx, f2) Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2
+
+(the terms from D1, D2 are (44)-(47) with F1 = rx px^2 (1 - sigma1/2)/2, F2 = f2/(2w); those
+from D3, D4 add the quintic amplitude terms, damping and detuning corrections of the cubic
+ones, the forcing's corrections and couplings such as rx a1 a2 between the modes). The
+homotopy of :mod:`pendres.models.secondorder` runs from the first-order ``derived`` flow
+(lam = 0) to this one (lam = 1):  rhs(lam) = rhs1 + lam (rhs_series - rhs1).
+
+The motion adds the non-resonant harmonics z_2 .. z_4, phi_2 .. phi_4 (e.g. the mean
+w^2 a2^2/4-like shift and the 2 p2 component of z, the px +- p2 components of phi) to the
+first-order mapping (:func:`reconstruct`); :func:`initial_state` inverts it by fixed-point
+iteration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...jit import njit
+from ..base import FlowBase, VALID_MAX
+from ..firstorder import first_order_state, initial_slow_state
+from .. import secondorder
+from . import coefficients as _coefficients
+from . import coefficients2 as _c2
+from . import flow as _slowflow
+from . import steady as _steady
+
+_FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
+_HARM = np.array(_c2.HARMONIC_TERMS, dtype=np.int64)        # (H, 8): field, k, a, b, p1, q1, p2, q2
+
+
+@dataclass(frozen=True)
+class SecondOrderFlow(FlowBase):
+    """Parameters of the second-order slow flow (arrays broadcast to a common shape S)."""
+
+    w: np.ndarray
+    c1: np.ndarray
+    c2: np.ndarray
+    sigma1: np.ndarray
+    sigma2: np.ndarray
+    rx: np.ndarray
+    f2: np.ndarray
+
+    @classmethod
+    def from_params(cls, params, coefficients: str = "derived", **overrides) -> "SecondOrderFlow":
+        """As :meth:`pendres.models.primary.flow.SlowFlow.from_params` (same overrides and
+        validity checks); only the ``derived`` set has a second order."""
+        first = _slowflow.SlowFlow.from_params(params, coefficients, **dict(overrides))
+        v = {"w": params.w, "c1": params.c1, "c2": params.c2, "rx": params.rx, "f2": params.f2,
+             "sigma1": params.sigma1, "sigma2": params.sigma2}
+        o = dict(overrides)
+        if "px" in o:
+            o["sigma1"] = np.asarray(o.pop("px"), float) - 1.0
+        if "p2" in o:
+            o["sigma2"] = np.asarray(o.pop("p2"), float) - o.get("w", params.w)
+        v.update({k: np.asarray(x, float) for k, x in o.items()})
+        del first
+        return cls(**{k: np.asarray(x, float) for k, x in v.items()})
+
+    def first(self) -> _slowflow.SlowFlow:
+        """The first-order ``derived`` flow of the same parameters (lam = 0)."""
+        cset = _coefficients.DERIVED
+        alpha, beta, gamma = cset(self.w)
+        px = 1.0 + np.asarray(self.sigma1, float)
+        p2 = np.asarray(self.w, float) + np.asarray(self.sigma2, float)
+        F1, F2 = cset.forcing(self.rx, px, self.f2, self.w, p2)
+        return _slowflow.SlowFlow(self.c1, self.c2, self.sigma1, self.sigma2, F1, F2, alpha, beta, gamma)
+
+    def field_coefficients(self) -> np.ndarray:
+        """K_m of every term of the second-order field, shape S + (T,) complex."""
+        px = 1.0 + np.asarray(self.sigma1, float)
+        k = _c2.field_coefficients(self.w, px, self.sigma1, self.sigma2, self.c1, self.c2,
+                                   self.rx, self.f2)
+        return np.stack(np.broadcast_arrays(*(np.asarray(x, complex) for x in k)), axis=-1)
+
+
+def _monomials(y):
+    """Z1, conj Z1, Z2, conj Z2 of Cartesian states (..., 4)."""
+    y = np.asarray(y, float)
+    Z1 = y[..., 0] + 1j * y[..., 1]
+    Z2 = y[..., 2] + 1j * y[..., 3]
+    return Z1, Z1.conjugate(), Z2, Z2.conjugate()
+
+
+def _pow(x, n):
+    return np.ones_like(x) if n == 0 else x**n
+
+
+def _series(y, flow: SecondOrderFlow, jacobian: bool = False, orders=None):
+    """dZ_j of the series field (S+(...)), per equation; with ``jacobian`` also
+    d dZ_j / d(u1, v1, u2, v2) (..., 2, 4) complex; ``orders``: the k to include (all: None).
+    Also returns the per-equation sum of |terms| (..., 2)."""
+    K = flow.field_coefficients()
+    Z1, B1, Z2, B2 = _monomials(y)
+    shape = np.broadcast_shapes(Z1.shape, K.shape[:-1])
+    dZ = np.zeros(shape + (2,), complex)
+    size = np.zeros(shape + (2,))
+    J = np.zeros(shape + (2, 4), complex) if jacobian else None
+    for m, (j, k, p1, q1, p2, q2) in enumerate(_FIELD.tolist()):
+        if orders is not None and k not in orders:
+            continue
+        c = K[..., m]
+        M1, M2 = _pow(Z1, p1) * _pow(B1, q1), _pow(Z2, p2) * _pow(B2, q2)
+        term = c * M1 * M2
+        dZ[..., j] += term
+        size[..., j] += np.abs(term)
+        if jacobian:
+            dM1 = (p1 * _pow(Z1, p1 - 1) * _pow(B1, q1) if p1 else 0.0,
+                   q1 * _pow(Z1, p1) * _pow(B1, q1 - 1) if q1 else 0.0)
+            dM2 = (p2 * _pow(Z2, p2 - 1) * _pow(B2, q2) if p2 else 0.0,
+                   q2 * _pow(Z2, p2) * _pow(B2, q2 - 1) if q2 else 0.0)
+            # d/du = d/dZ + d/dZbar, d/dv = i (d/dZ - d/dZbar)
+            J[..., j, 0] += c * M2 * (dM1[0] + dM1[1])
+            J[..., j, 1] += c * M2 * 1j * (dM1[0] - dM1[1])
+            J[..., j, 2] += c * M1 * (dM2[0] + dM2[1])
+            J[..., j, 3] += c * M1 * 1j * (dM2[0] - dM2[1])
+    return dZ, J, size
+
+
+def _real(dZ):
+    return np.stack([dZ[..., 0].real, dZ[..., 0].imag, dZ[..., 1].real, dZ[..., 1].imag], axis=-1)
+
+
+def _real_jacobian(J):
+    out = np.empty(J.shape[:-2] + (4, 4))
+    out[..., 0, :], out[..., 1, :] = J[..., 0, :].real, J[..., 0, :].imag
+    out[..., 2, :], out[..., 3, :] = J[..., 1, :].real, J[..., 1, :].imag
+    return out
+
+
+def rhs(y, flow: SecondOrderFlow, lam=1.0):
+    """The second-order Cartesian field (..., 4); ``lam`` scales its difference from (44)-(47)."""
+    dZ, _, _ = _series(y, flow)
+    series = _real(dZ)
+    if np.all(np.asarray(lam) == 1.0):
+        return series
+    first = _slowflow.rhs_cartesian(y, flow.first())
+    lam = np.asarray(lam, float)[..., None]
+    return first + lam * (series - first)
+
+
+def jacobian(y, flow: SecondOrderFlow, lam=1.0):
+    """d rhs / d y, (..., 4, 4)."""
+    _, J, _ = _series(y, flow, jacobian=True)
+    series = _real_jacobian(J)
+    if np.all(np.asarray(lam) == 1.0):
+        return series
+    first = _slowflow.jacobian_cartesian(y, flow.first())
+    lam = np.asarray(lam, float)[..., None, None]
+    return first + lam * (series - first)
+
+
+def _scale1(y, first):
+    """Per component the sum of |terms| of the first-order field (the scale of its residual)."""
+    y = np.asarray(y, float)
+    u1, v1, u2, v2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]
+    nu1, nu2 = _slowflow.detunings(first, u1**2 + v1**2, u2**2 + v2**2)
+    h1, h2 = 0.5 * first.c1, 0.5 * first.c2
+    return np.stack(np.broadcast_arrays(np.abs(h1 * u1) + np.abs(nu1 * v1),
+                                        np.abs(h1 * v1) + np.abs(nu1 * u1) + np.abs(first.F1),
+                                        np.abs(h2 * u2) + np.abs(nu2 * v2),
+                                        np.abs(h2 * v2) + np.abs(nu2 * u2) + np.abs(first.F2)), axis=-1)
+
+
+def residual(y, flow: SecondOrderFlow, lam=1.0):
+    """Scaled residual: max over the equations of |rhs_i| / (sum of |terms| of equation i)."""
+    dZ, _, size = _series(y, flow)
+    first = flow.first()
+    r = np.abs(rhs(y, flow, lam))
+    scale = _scale1(y, first) + np.repeat(size, 2, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.divide(r, scale, out=r.copy(), where=scale > 0)
+    return rel.max(axis=-1)
+
+
+def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
+    """The guard's ratio (``secondorder``): per mode |second-order part of dZ_j| over the
+    first-order terms of mode j (sum of |terms| of its two equations); max over the modes."""
+    dZ, _, _ = _series(y, flow)
+    first = flow.first()
+    d2 = _real(dZ) - _slowflow.rhs_cartesian(y, first)
+    num = np.hypot(d2[..., 0::2], d2[..., 1::2])
+    s = _scale1(y, first)
+    den = s[..., 0::2] + s[..., 1::2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return rel.max(axis=-1)
+
+
+def solve(flow: SecondOrderFlow):
+    """The second-order states continued from the complete first-order ones (``secondorder``)."""
+    b = flow.broadcast()
+    S = b.shape
+    flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1)
+                             for f in ("w", "c1", "c2", "sigma1", "sigma2", "rx", "f2")))
+    first = _steady.solve(flat.first())
+    return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
+                                       correction_ratio, VALID_MAX, _steady.MAX_STATES)
+
+
+# --------------------------------------------------------------------------- compiled kernel
+
+@njit(cache=True)
+def slow_rhs2(t, y, p, out):
+    """The compiled second-order field: dy/dt into ``out`` (4,) for ``y`` (4,) = (u1, v1, u2,
+    v2); ``p`` (2T,) the real and imaginary parts of the K_m (:func:`parameter_vector`)."""
+    Z1 = complex(y[0], y[1])
+    Z2 = complex(y[2], y[3])
+    B1, B2 = Z1.conjugate(), Z2.conjugate()
+    d1 = 0j
+    d2 = 0j
+    for m in range(_FIELD.shape[0]):
+        c = complex(p[2 * m], p[2 * m + 1])
+        term = c * Z1 ** _FIELD[m, 2] * B1 ** _FIELD[m, 3] * Z2 ** _FIELD[m, 4] * B2 ** _FIELD[m, 5]
+        if _FIELD[m, 0] == 0:
+            d1 += term
+        else:
+            d2 += term
+    out[0], out[1], out[2], out[3] = d1.real, d1.imag, d2.real, d2.imag
+
+
+def parameter_vector(flow: SecondOrderFlow) -> np.ndarray:
+    """The kernel's parameters: real and imaginary parts of the K_m of a scalar flow, (2T,)."""
+    K = flow.field_coefficients().reshape(-1)
+    out = np.empty(2 * K.size)
+    out[0::2], out[1::2] = K.real, K.imag
+    return out
+
+
+# --------------------------------------------------------------------------- the motion
+
+def harmonics(params, slow, t):
+    """The second-order part of the motion: (z, zdot, phi, phidot) of the harmonics z_2 .. z_4,
+    phi_2 .. phi_4 of slow states ``slow`` (..., 4) at times ``t`` (broadcast)."""
+    px, p2 = params.px, params.p2
+    K = _c2.harmonic_coefficients(params.w, px, px - 1.0, p2 - params.w, params.c1, params.c2,
+                                  params.rx, params.f2)
+    Z1, B1, Z2, B2 = _monomials(slow)
+    t = np.asarray(t, float)
+    out = [np.zeros(np.broadcast_shapes(Z1.shape, t.shape), complex) for _ in range(4)]
+    for m, (f, k, a, b, p1, q1, q2p, q2) in enumerate(_HARM.tolist()):
+        om = a * px + b * p2
+        term = K[m] * _pow(Z1, p1) * _pow(B1, q1) * _pow(Z2, q2p) * _pow(B2, q2) * np.exp(1j * om * t)
+        out[2 * f] = out[2 * f] + term
+        out[2 * f + 1] = out[2 * f + 1] + 1j * om * term
+    return tuple(x.real for x in out)
+
+
+def reconstruct(params, slow, t, add_forced: bool = True):
+    """(z, zdot, phi, phidot) of the second-order solution of slow states ``slow`` at ``t``."""
+    first = first_order_state(params, slow, t, add_forced=add_forced)
+    return tuple(a + b for a, b in zip(first, harmonics(params, slow, t)))
+
+
+#: Fixed-point iterations of :func:`initial_state` (each gains a factor ~ a^2).
+INVERT_STEPS = 8
+
+
+def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True) -> np.ndarray:
+    """Cartesian slow state (4,) whose second-order motion matches ``initial`` at ``t0``."""
+    y = initial_slow_state(params, initial, t0=t0, subtract_forced=subtract_forced)
+    for _ in range(INVERT_STEPS):
+        hz, hzd, hp, hpd = (float(x) for x in harmonics(params, y, t0))
+        shifted = type(initial)(z=initial.z - hz, zdot=initial.zdot - hzd,
+                                phi=initial.phi - hp, phidot=initial.phidot - hpd)
+        y = initial_slow_state(params, shifted, t0=t0, subtract_forced=subtract_forced)
+    return y
