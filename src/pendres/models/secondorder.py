@@ -39,7 +39,7 @@ from .base import RESIDUAL_TOL, SteadyStates, cartesian, polar, stability_slots
 SPURIOUS_RATIO = 0.25
 
 #: Steps of lam from 0 to 1 (each halved up to HOMOTOPY_HALVINGS times where Newton fails).
-HOMOTOPY_STEPS = 8
+HOMOTOPY_STEPS = 4
 HOMOTOPY_HALVINGS = 6
 NEWTON_STEPS = 12
 
@@ -53,7 +53,8 @@ NOTE = ("order 2: the states are the first-order states continued in the second-
 
 def rows(flow, index):
     """The flat flow of the rows ``index`` of a flat flow (a FlowBase of (N,) arrays)."""
-    return type(flow)(*(np.asarray(getattr(flow, f.name))[index] for f in fields(flow)))
+    return type(flow)(*(None if getattr(flow, f.name) is None
+                        else np.asarray(getattr(flow, f.name))[index] for f in fields(flow)))
 
 
 def _newton(y, flow, lam, rhs, jacobian, residual):

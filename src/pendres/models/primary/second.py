@@ -47,6 +47,9 @@ class SecondOrderFlow(FlowBase):
     sigma2: np.ndarray
     rx: np.ndarray
     f2: np.ndarray
+    #: the K_m of :meth:`field_coefficients` of a flat flow (N, T), computed once by
+    #: :func:`solve` (None: evaluated when needed)
+    K: np.ndarray | None = None
 
     @classmethod
     def from_params(cls, params, coefficients: str = "derived", **overrides) -> "SecondOrderFlow":
@@ -64,6 +67,19 @@ class SecondOrderFlow(FlowBase):
         del first
         return cls(**{k: np.asarray(x, float) for k, x in v.items()})
 
+    # the parameter arrays only: K is a cache of a flat flow, rebuilt where needed
+    def broadcast(self):
+        arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f), float) for f in _PARAMS))
+        return SecondOrderFlow(*arrays)
+
+    def take(self, index):
+        b = self.broadcast()
+        return SecondOrderFlow(*(getattr(b, f)[index] for f in _PARAMS))
+
+    @property
+    def shape(self):
+        return np.broadcast_shapes(*(np.shape(getattr(self, f)) for f in _PARAMS))
+
     def first(self) -> _slowflow.SlowFlow:
         """The first-order ``derived`` flow of the same parameters (lam = 0)."""
         cset = _coefficients.DERIVED
@@ -75,10 +91,15 @@ class SecondOrderFlow(FlowBase):
 
     def field_coefficients(self) -> np.ndarray:
         """K_m of every term of the second-order field, shape S + (T,) complex."""
+        if self.K is not None:
+            return self.K
         px = 1.0 + np.asarray(self.sigma1, float)
         k = _c2.field_coefficients(self.w, px, self.sigma1, self.sigma2, self.c1, self.c2,
                                    self.rx, self.f2)
         return np.stack(np.broadcast_arrays(*(np.asarray(x, complex) for x in k)), axis=-1)
+
+
+_PARAMS = ("w", "c1", "c2", "sigma1", "sigma2", "rx", "f2")
 
 
 def _monomials(y):
@@ -135,9 +156,9 @@ def _real_jacobian(J):
     return out
 
 
-def rhs(y, flow: SecondOrderFlow, lam=1.0):
+def rhs(y, flow: SecondOrderFlow, lam=1.0, _dZ=None):
     """The second-order Cartesian field (..., 4); ``lam`` scales its difference from (44)-(47)."""
-    dZ, _, _ = _series(y, flow)
+    dZ = _series(y, flow)[0] if _dZ is None else _dZ
     series = _real(dZ)
     if np.all(np.asarray(lam) == 1.0):
         return series
@@ -173,7 +194,7 @@ def residual(y, flow: SecondOrderFlow, lam=1.0):
     """Scaled residual: max over the equations of |rhs_i| / (sum of |terms| of equation i)."""
     dZ, _, size = _series(y, flow)
     first = flow.first()
-    r = np.abs(rhs(y, flow, lam))
+    r = np.abs(rhs(y, flow, lam, _dZ=dZ))
     scale = _scale1(y, first) + np.repeat(size, 2, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.divide(r, scale, out=r.copy(), where=scale > 0)
@@ -196,10 +217,10 @@ def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
 
 def solve(flow: SecondOrderFlow):
     """The second-order states continued from the complete first-order ones (``secondorder``)."""
-    b = flow.broadcast()
+    b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
-    flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1)
-                             for f in ("w", "c1", "c2", "sigma1", "sigma2", "rx", "f2")))
+    flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1) for f in _PARAMS))
+    flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
                                        correction_ratio, VALID_MAX, _steady.MAX_STATES)
@@ -259,8 +280,9 @@ def reconstruct(params, slow, t, add_forced: bool = True):
     return tuple(a + b for a, b in zip(first, harmonics(params, slow, t)))
 
 
-#: Fixed-point iterations of :func:`initial_state` (each gains a factor ~ a^2).
-INVERT_STEPS = 8
+#: Most fixed-point iterations of :func:`initial_state` (each gains a factor of the size of
+#: the harmonics' slope, ~ a1 a2 |coefficient|; it stops at rounding level).
+INVERT_STEPS = 60
 
 
 def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True) -> np.ndarray:
@@ -270,5 +292,7 @@ def initial_state(params, initial, t0: float = 0.0, subtract_forced: bool = True
         hz, hzd, hp, hpd = (float(x) for x in harmonics(params, y, t0))
         shifted = type(initial)(z=initial.z - hz, zdot=initial.zdot - hzd,
                                 phi=initial.phi - hp, phidot=initial.phidot - hpd)
-        y = initial_slow_state(params, shifted, t0=t0, subtract_forced=subtract_forced)
+        y, prev = initial_slow_state(params, shifted, t0=t0, subtract_forced=subtract_forced), y
+        if np.max(np.abs(y - prev)) <= 1e-15 * (1.0 + np.max(np.abs(y))):
+            break
     return y

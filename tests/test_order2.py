@@ -1,0 +1,169 @@
+"""The primary model at second order (``order: 2``): coefficients against the full equations,
+the field's consistency, the continued steady states, the guard and the scene key.
+
+The quintic coefficients are checked as the cubic ones are in ``test_frequency_shifts.py``:
+against frequencies of free vibrations of the full equations (13)-(14), integrated by scipy's
+DOP853 at rtol 1e-12 from the right-hand side written there (independent of pendres):
+
+* the swing's periodic orbit (z slaved): its frequency against its *fundamental* amplitude
+  (the slow flow's a2 is the amplitude of the p2 component, not the turning point), by a
+  Fourier projection of the orbit sampled on 4096 points;
+* a vanishing swing while z = a1 cos(tau) (an exact solution): its Floquet frequency.
+
+The second order must leave an error that is much smaller than the first order's and that
+scales with the next power of the amplitude (a^6 for the frequency, against a^4 at order 1).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from scipy.integrate import solve_ivp
+
+from pendres import models
+from pendres.cli.main import cli
+from pendres.config import load_scene
+from pendres.models import secondorder
+from pendres.models.primary import coefficients2 as c2
+from pendres.models.primary import second
+from pendres.params import Initial, Params
+
+from conftest import ROOT
+from test_frequency_shifts import ATOL, RTOL, free_rhs, swing_floquet_frequency, swing_orbit
+
+FIG3 = str(ROOT / "configs" / "fig3.yaml")
+
+
+def _coefficient(j, k, exps, w):
+    """Imaginary part of the field coefficient of the term (j, k, exps) at w (a frequency shift)."""
+    K = c2.field_coefficients(w, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for m, t in enumerate(c2.FIELD_TERMS):
+        if t[0] == j and t[1] == k and tuple(t[2:]) == exps:
+            return complex(K[m]).imag
+    raise KeyError((j, k, exps))
+
+
+def _fundamental(a, w):
+    """(fundamental amplitude of phi, frequency) of the swing's periodic orbit of turning point a."""
+    z0, T = swing_orbit(a, w)
+    sol = solve_ivp(free_rhs, (0, T), [z0, 0, a, 0], method="DOP853", rtol=RTOL, atol=ATOL,
+                    args=(w,), dense_output=True)
+    t = np.linspace(0, T, 4097)[:-1]
+    return 2 * abs(np.mean(sol.sol(t)[2] * np.exp(-2j * np.pi * t / T))), 2 * np.pi / T
+
+
+@pytest.mark.parametrize("w", (0.23, 0.4))
+def test_swing_frequency_error_drops_to_the_next_order(w):
+    gamma = _coefficient(1, 2, (0, 0, 2, 1), w)
+    gamma2 = _coefficient(1, 4, (0, 0, 3, 2), w)
+    errors = []
+    for A in (0.1, 0.2):
+        a, exact = _fundamental(A, w)
+        e1 = abs(w - gamma * a**2 - exact)
+        e2 = abs(w - gamma * a**2 - gamma2 * a**4 - exact)
+        assert e2 < 0.2 * e1, (A, e1, e2)
+        errors.append((a, e1, e2))
+    (a, e1, e2), (b, f1, f2) = errors
+    # measured: order 1 ~ a^4 (factor 16 for twice the amplitude), order 2 ~ a^6 (64)
+    assert 10 < f1 / e1 < 24
+    assert 35 < f2 / e2 < 110
+
+
+def test_swing_frequency_under_the_z_mode_drops_to_the_next_order():
+    w = 0.3
+    beta = _coefficient(1, 2, (1, 1, 1, 0), w)
+    beta2 = _coefficient(1, 4, (2, 2, 1, 0), w)
+    out = []
+    for a1 in (0.05, 0.1):
+        exact = swing_floquet_frequency(a1, w)
+        e1 = abs(w - beta * a1**2 - exact)
+        e2 = abs(w - beta * a1**2 - beta2 * a1**4 - exact)
+        assert e2 < 0.1 * e1, (a1, e1, e2)
+        out.append((e1, e2))
+    assert 10 < out[1][0] / out[0][0] < 24 and 35 < out[1][1] / out[0][1] < 110
+
+
+def _flow(**over):
+    p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002, px=0.995, p2=0.2)
+    return p, models.get("primary", 2).flow(p, "derived", **over)
+
+
+def test_kernel_and_jacobian_are_the_field():
+    p, fl = _flow()
+    rng = np.random.default_rng(1)
+    y = rng.normal(scale=0.2, size=(5, 4))
+    f = second.rhs(y, fl)
+    out = np.empty(4)
+    pv = second.parameter_vector(fl)
+    for k in range(5):
+        second.slow_rhs2(0.0, y[k], pv, out)
+        np.testing.assert_allclose(out, f[k], rtol=1e-12, atol=1e-15)
+    # Jacobian against central differences (step 1e-6: truncation ~1e-12, rounding ~1e-10)
+    J = second.jacobian(y, fl)
+    h = 1e-6
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        fd = (second.rhs(y + e, fl) - second.rhs(y - e, fl)) / (2 * h)
+        np.testing.assert_allclose(J[..., i], fd, rtol=1e-6, atol=1e-9)
+
+
+def test_first_order_part_of_the_series_is_44_47():
+    """The k <= 2 terms are (44)-(47) with F1 = rx px^2 (1 - sigma1/2)/2, F2 = f2/(2w)."""
+    p, fl = _flow()
+    y = np.array([0.1, -0.05, 0.2, 0.03])
+    dZ, _, _ = second._series(y, fl, orders=(1, 2))
+    first = fl.first()
+    px = 1 + float(fl.sigma1)
+    ref = second._slowflow.rhs_cartesian(y, first)
+    ref[1] += float(fl.rx) * px**2 * (1 - float(fl.sigma1) / 2) / 2 - float(first.F1)
+    ref[3] += float(fl.f2) / (2 * float(fl.w)) - float(first.F2)
+    np.testing.assert_allclose(second._real(dZ), ref, rtol=1e-12, atol=1e-16)
+
+
+def test_continued_states_are_roots_and_the_guard_flags_the_large_one():
+    p, fl = _flow()
+    st = models.get("primary", 2).solve(fl)
+    n = int(st.count)
+    assert n >= 2
+    y = st.cartesian[:n]
+    assert np.all(second.residual(y, fl) <= 1e-10)
+    # the state of Fig. 3 (a2 ~ 0.06): second-order terms ~1 % of the first-order ones
+    assert st.correction[0] < 0.05 and not st.spurious[0] and st.valid[0]
+    # the large-swing state (a2 ~ 1.3 rad): the quintic terms are as large as the cubic ones
+    big = np.nonzero(st.a2[:n] > 1.0)[0]
+    assert big.size and np.all(st.spurious[big]) and not np.any(st.valid[big])
+    assert np.all(st.correction[big] > secondorder.SPURIOUS_RATIO)
+    assert "continued" in st.note
+
+
+def test_reconstruct_and_initial_state_invert_each_other():
+    p, fl = _flow()
+    m = models.get("primary", 2)
+    y = np.array([0.15, 0.02, 0.05, -0.01])
+    z, zd, ph, phd = (float(x) for x in m.reconstruct(p, y, 3.0))
+    back = m.initial_state(p, Initial(z=z, zdot=zd, phi=ph, phidot=phd), t0=3.0)
+    np.testing.assert_allclose(back, y, rtol=0, atol=1e-10)
+    # and the harmonics are second order: small against the first-order motion
+    h = second.harmonics(p, y, 3.0)
+    assert abs(h[0]) < 0.02 * np.hypot(y[0], y[1]) + 0.01 and abs(h[2]) < 0.01
+
+
+def test_scene_key_order():
+    r = CliRunner().invoke(cli, ["steady", FIG3, "--set", "order=2", "--all-roots", "--format", "json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert d["order"] == 2 and "continued" in d["note"]
+    assert all("spurious" in x and "correction" in x for x in d["roots"])
+    assert any(x["spurious"] for x in d["roots"])
+    for bad, word in (("order=3", "order: got 3"), ("order=two", "order: got 'two'"),
+                      ("order=true", "order: got True")):
+        r = CliRunner().invoke(cli, ["steady", FIG3, "--set", bad])
+        assert r.exit_code == 2 and "Traceback" not in r.output, r.output
+        assert len(r.output.strip().splitlines()) == 1 and word in r.output, r.output
+    r = CliRunner().invoke(cli, ["steady", FIG3, "--set", "order=2", "--set", "coefficients=paper"])
+    assert r.exit_code == 2 and "coefficients: got 'paper'" in r.output, r.output
+    assert load_scene(FIG3).order == 1   # default: the paper's method
