@@ -40,8 +40,8 @@ SPURIOUS_RATIO = 0.25
 
 #: Steps of lam from 0 to 1 (each halved up to HOMOTOPY_HALVINGS times where Newton fails).
 HOMOTOPY_STEPS = 4
-HOMOTOPY_HALVINGS = 6
-NEWTON_STEPS = 12
+HOMOTOPY_HALVINGS = 4
+NEWTON_STEPS = 10
 
 #: Two continued states closer than this (relative, Cartesian) are one.
 SAME_RTOL = 1e-7

@@ -114,34 +114,48 @@ def _pow(x, n):
     return np.ones_like(x) if n == 0 else x**n
 
 
+_TOP = int(_FIELD[:, 2:].max())
+_EQ0 = _FIELD[:, 0] == 0
+
+
+def _powers(x):
+    """x^0 .. x^_TOP and their derivatives p x^(p-1), stacked on a last axis (..., _TOP + 1)."""
+    P = np.empty(x.shape + (_TOP + 1,), complex)
+    dP = np.zeros_like(P)
+    P[..., 0] = 1.0
+    for p in range(1, _TOP + 1):
+        P[..., p] = P[..., p - 1] * x
+        dP[..., p] = p * P[..., p - 1]
+    return P, dP
+
+
 def _series(y, flow: SecondOrderFlow, jacobian: bool = False, orders=None):
-    """dZ_j of the series field (S+(...)), per equation; with ``jacobian`` also
+    """dZ_j of the series field, (..., 2) complex; with ``jacobian`` also
     d dZ_j / d(u1, v1, u2, v2) (..., 2, 4) complex; ``orders``: the k to include (all: None).
-    Also returns the per-equation sum of |terms| (..., 2)."""
+    Also returns the per-equation sum of |terms| (..., 2). Vectorised over the terms."""
     K = flow.field_coefficients()
+    if orders is not None:
+        K = np.where(np.isin(_FIELD[:, 1], orders), K, 0.0)
     Z1, B1, Z2, B2 = _monomials(y)
-    shape = np.broadcast_shapes(Z1.shape, K.shape[:-1])
-    dZ = np.zeros(shape + (2,), complex)
-    size = np.zeros(shape + (2,))
-    J = np.zeros(shape + (2, 4), complex) if jacobian else None
-    for m, (j, k, p1, q1, p2, q2) in enumerate(_FIELD.tolist()):
-        if orders is not None and k not in orders:
-            continue
-        c = K[..., m]
-        M1, M2 = _pow(Z1, p1) * _pow(B1, q1), _pow(Z2, p2) * _pow(B2, q2)
-        term = c * M1 * M2
-        dZ[..., j] += term
-        size[..., j] += np.abs(term)
-        if jacobian:
-            dM1 = (p1 * _pow(Z1, p1 - 1) * _pow(B1, q1) if p1 else 0.0,
-                   q1 * _pow(Z1, p1) * _pow(B1, q1 - 1) if q1 else 0.0)
-            dM2 = (p2 * _pow(Z2, p2 - 1) * _pow(B2, q2) if p2 else 0.0,
-                   q2 * _pow(Z2, p2) * _pow(B2, q2 - 1) if q2 else 0.0)
-            # d/du = d/dZ + d/dZbar, d/dv = i (d/dZ - d/dZbar)
-            J[..., j, 0] += c * M2 * (dM1[0] + dM1[1])
-            J[..., j, 1] += c * M2 * 1j * (dM1[0] - dM1[1])
-            J[..., j, 2] += c * M1 * (dM2[0] + dM2[1])
-            J[..., j, 3] += c * M1 * 1j * (dM2[0] - dM2[1])
+    (P1, dP1), (Q1, dQ1), (P2, dP2), (Q2, dQ2) = (_powers(x) for x in (Z1, B1, Z2, B2))
+    p1, q1, p2, q2 = (_FIELD[:, c] for c in (2, 3, 4, 5))
+    M1 = P1[..., p1] * Q1[..., q1]
+    M2 = P2[..., p2] * Q2[..., q2]
+    term = K * M1 * M2                                        # (..., T)
+    dZ = np.stack([term[..., _EQ0].sum(-1), term[..., ~_EQ0].sum(-1)], axis=-1)
+    a = np.abs(term)
+    size = np.stack([a[..., _EQ0].sum(-1), a[..., ~_EQ0].sum(-1)], axis=-1)
+    J = None
+    if jacobian:
+        dZ1 = dP1[..., p1] * Q1[..., q1]          # d M1 / d Z1
+        dB1 = P1[..., p1] * dQ1[..., q1]          # d M1 / d conj Z1
+        dZ2 = dP2[..., p2] * Q2[..., q2]
+        dB2 = P2[..., p2] * dQ2[..., q2]
+        # d/du = d/dZ + d/dZbar, d/dv = i (d/dZ - d/dZbar)
+        cols = [K * M2 * (dZ1 + dB1), K * M2 * 1j * (dZ1 - dB1),
+                K * M1 * (dZ2 + dB2), K * M1 * 1j * (dZ2 - dB2)]
+        J = np.stack([np.stack([c[..., _EQ0].sum(-1), c[..., ~_EQ0].sum(-1)], axis=-1)
+                      for c in cols], axis=-1)            # (..., 2, 4)
     return dZ, J, size
 
 

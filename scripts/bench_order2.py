@@ -1,0 +1,142 @@
+"""Benchmark of the second order (``order: 2``) of the primary model: its error against the
+exact response, and its cost.
+
+    python scripts/bench_order2.py            # writes the "order2" section of docs/benchmarks.md
+    python scripts/bench_order2.py --num 5    # fewer points per figure (quicker, coarser)
+
+Error map: over the ranges of Fig. 4 (sigma1 in [-0.05, 0.15], sigma2 = -0.03) and Fig. 5
+(sigma2 in [-0.1, 0.04], sigma1 = -0.005), at ``--num`` equally spaced points each, every
+state of the first-order slow flow seeds the exact response of the full equations
+(13)-(14) (``pendres.torus.exact_states``: invariant tori by harmonic balance, truncation
+tolerance 1e-8, Floquet stability by the Hill method). For every exact state that is
+stable, the amplitudes a1, a2 (its components at px and p2) are compared with the
+first-order state it came from and with the nearest second-order state; the error of a
+state is max(|a1 - a1_exact| / a1_exact, |a2 - a2_exact| / a2_exact). "Inside validity":
+exact a1 <= 0.3 and a2 <= 0.5 (``models.base.VALID_MAX``).
+
+Cost: steady states of the Fig. 5 sweep grid (2001 values of sigma2), order 2 against
+order 1, best of three, same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import benchlib  # noqa: E402
+
+from pendres import models  # noqa: E402
+from pendres.models.base import VALID_MAX  # noqa: E402
+from pendres.params import Params  # noqa: E402
+from pendres.torus.exact import exact_states  # noqa: E402
+
+BASE = dict(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002)
+FIGS = {"Fig. 4": ("sigma1", (-0.05, 0.15), {"sigma2": -0.03}),
+        "Fig. 5": ("sigma2", (-0.1, 0.04), {"sigma1": -0.005})}
+
+
+def params_at(fixed, name, value):
+    d = dict(BASE, **fixed)
+    d[name] = value
+    return Params(w=d["w"], f2=d["f2"], c1=d["c1"], c2=d["c2"], rx=d["rx"],
+                  px=1.0 + d["sigma1"], p2=d["w"] + d["sigma2"])
+
+
+def error(a1, a2, e1, e2):
+    return max(abs(a1 - e1) / e1, abs(a2 - e2) / e2)
+
+
+def error_map(num: int):
+    m1, m2 = models.get("primary", 1), models.get("primary", 2)
+    rows = []
+    for fig, (name, (lo, hi), fixed) in FIGS.items():
+        for value in np.linspace(lo, hi, num):
+            p = params_at(fixed, name, float(value))
+            s1 = m1.solve(m1.flow(p, "derived"))
+            s2 = m2.solve(m2.flow(p, "derived"))
+            ex = exact_states(p, "primary", s1, "derived")
+            n2 = int(s2.count)
+            for r in ex.rows():
+                if not r.get("stable", False) or r["a1"] <= 0 or r["a2"] <= 0:
+                    continue
+                e1, e2 = r["a1"], r["a2"]
+                err1 = (error(r["slow_a1"], r["slow_a2"], e1, e2) if r["source"] >= 0 else math.nan)
+                if n2:
+                    d = [error(s2.a1[k], s2.a2[k], e1, e2) for k in range(n2)]
+                    k = int(np.argmin(d))
+                    err2, spur = d[k], bool(s2.spurious[k])
+                else:
+                    err2, spur = math.nan, False
+                rows.append(dict(fig=fig, name=name, value=float(value), a1=e1, a2=e2,
+                                 err1=err1, err2=err2, spurious=spur,
+                                 valid=e1 <= VALID_MAX["a1"] and e2 <= VALID_MAX["a2"]))
+            print(f"{fig} {name} = {value:+.4f}: {len(ex.tori)} exact states", flush=True)
+    return rows
+
+
+def cost():
+    p = params_at({"sigma1": -0.005}, "sigma2", -0.03)
+    grid = np.linspace(-0.1, 0.04, 2001)
+    out = {}
+    for order in (1, 2):
+        m = models.get("primary", order)
+        fl = m.flow(p, "derived", sigma2=grid)
+        m.solve(fl)   # compile
+        t = benchlib.best_of(lambda: m.solve(fl), 3)
+        out[order] = (t, int(m.solve(fl).count.sum()))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--num", type=int, default=9, help="points per figure (default 9)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    rows = error_map(args.num)
+    c = cost()
+    lines = ["## order2: the second order against the exact response (`python scripts/bench_order2.py`)", "",
+             "Stable exact states (tori of (13)-(14), `pendres.torus`, Floquet-stable) over the ranges "
+             f"of Figs. 4 and 5 ({args.num} points each, w = 0.23, f2 = 0.001, c1 = 0.002, c2 = 0.003, "
+             "rx = 0.002); error = max over a1, a2 of the relative difference to the slow flow's "
+             "state (order 1: the state that seeded the torus; order 2: the nearest continued state).",
+             "", "| figure | parameter | exact a1 | exact a2 | inside validity | order 1 | order 2 | order-2 root flagged |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['fig']} | {r['name']} = {r['value']:+.4f} | {r['a1']:.4g} | {r['a2']:.4g} | "
+                     f"{'yes' if r['valid'] else 'no'} | {100 * r['err1']:.2f} % | {100 * r['err2']:.2f} % | "
+                     f"{'yes' if r['spurious'] else 'no'} |")
+    inside = [r for r in rows if r["valid"]]
+    beyond = [r for r in rows if not r["valid"]]
+
+    def stats(rs, key, tol):
+        v = np.array([r[key] for r in rs], float)
+        v = v[np.isfinite(v)]
+        return (f"{(v <= tol).sum()} of {v.size} within {100 * tol:g} %, worst {100 * v.max():.2f} %"
+                if v.size else "none")
+    lines += ["", f"Inside validity ({len(inside)} stable states): order 1 {stats(inside, 'err1', 0.01)}; "
+              f"order 2 {stats(inside, 'err2', 0.01)}.",
+              f"Beyond validity ({len(beyond)} stable states): order 1 {stats(beyond, 'err1', 0.02)}; "
+              f"order 2 {stats(beyond, 'err2', 0.02)}."]
+    if beyond:
+        ok = [r for r in beyond if r["err2"] <= 0.02]
+        if ok:
+            lines.append(f"Largest exact a2 with order 2 within 2 %: {max(r['a2'] for r in ok):.3g} rad; "
+                         f"largest a1: {max(r['a1'] for r in ok):.3g}.")
+    (t1, n1), (t2, n2) = c[1], c[2]
+    lines += ["", f"Cost (the 2001 values of Fig. 5's sweep, one solve each, best of 3): order 1 "
+              f"{n1 / t1:,.0f} states/s ({n1} states in {t1:.3f} s), order 2 {n2 / t2:,.0f} states/s "
+              f"({n2} states in {t2:.3f} s): order 2 is {t2 / t1:.0f} times slower (the complete "
+              "first-order solve plus the homotopy's Newton steps).",
+              f"Whole run: {time.perf_counter() - t0:.0f} s."]
+    benchlib.write_section("order2", "\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
