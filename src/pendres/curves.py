@@ -781,8 +781,8 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
 
     The one place where this module meets a model: ``f(u, q) = model.rhs(u, flow)``,
     ``jac(u, q) = model.jacobian(u, flow)`` with the model's flow at q (..., 2) = (x, y)
-    values. Every slow flow of pendres is a polynomial of degree <= 3 in the state
-    (:mod:`pendres.normal_form`), hence ``cubic``.
+    values. A slow flow is a polynomial in the state of degree ``model.degree`` (3 at
+    order 1, :mod:`pendres.normal_form`: then ``cubic``).
     """
     from . import models
     from .sweeps import flow_along
@@ -806,7 +806,7 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
         return lambda u: m.rhs(u, fl)
 
     return VectorField(f=lambda u, q: m.rhs(u, flow(q)), jac=lambda u, q: m.jacobian(u, flow(q)),
-                       n=len(m.state_names), parameters=(x, y), cubic=True, frozen=frozen)
+                       n=len(m.state_names), parameters=(x, y), cubic=m.degree <= 3, frozen=frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.

@@ -89,6 +89,7 @@ def standard_attrs(scene=None, command: str | None = None, coordinates=()) -> di
         drop |= {q for pair in DEPENDENT if pair & drop for q in pair}
         attrs.update({k: v for k, v in params.items() if k not in drop})
         attrs["coefficients"] = scene.coefficients
+        attrs["order"] = int(getattr(scene, "order", 1))   # of the slow flow's expansion
         attrs["scene_yaml"] = scene.source or ""
         if scene.path:
             attrs["scene_path"] = str(scene.path)
@@ -349,7 +350,6 @@ def _steady_layout(states, scene=None):
     if states.spurious is not None:   # second order: the guard's ratio and verdict per root
         arrays += [("correction", states.correction[:n], ("root",), None),
                    ("spurious", states.spurious[:n].astype(np.int8), ("root",), None)]
-        attrs["order"] = 2
     return scales, arrays, attrs
 
 

@@ -171,8 +171,7 @@ def _steady_record(states, scene, only_stable: bool = False, cycles=None) -> dic
            "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
     if states.note:
         out["note"] = states.note
-    if states.spurious is not None:
-        out["order"] = 2
+    out["order"] = int(getattr(scene, "order", 1))
     if cycles is not None:
         out["cycles"] = point_cycles_record(cycles, only_stable)
     return out

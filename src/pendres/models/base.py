@@ -142,6 +142,9 @@ class Model:
     #: order of the expansion: 1 the paper's method (the solvability conditions to the
     #: first nonzero order), 2 one order further (module doc, "Orders")
     order: int = 1
+    #: degree of the vector field as a polynomial in the state (3 for (44)-(47); the
+    #: difference formulas of :mod:`pendres.normal_form` are exact up to 3)
+    degree: int = 3
 
     def __post_init__(self):
         # the one shape the generic analysis holds (module doc, "The state dimension")

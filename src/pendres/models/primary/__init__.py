@@ -115,4 +115,5 @@ PRIMARY2 = Model(
     figures={},
     _kernel=_second.slow_rhs2,
     order=2,
+    degree=5,
 )
