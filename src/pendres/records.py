@@ -200,8 +200,8 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
                      f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
                      f"{'yes' if r['valid'] else 'no':>6}"
-                     + (f" {r['correction']:9.3f}" + ("  SPURIOUS: an artefact of truncation, "
-                                                     "not a state" if r["spurious"] else "")
+                     + (f" {r['correction']:9.3f}" + ("  SPURIOUS: second-order terms not small, "
+                                                     "the truncated expansion does not decide this root" if r["spurious"] else "")
                         if guarded else ""))
     if states.note:
         lines.append(f"note: {states.note}")

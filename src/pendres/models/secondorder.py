@@ -22,6 +22,10 @@ first-order ones they correct. A root with ``correction > SPURIOUS_RATIO`` is fl
 ``spurious``: it is listed, marked in every table, JSON and HDF5 output, and never
 ``valid``. On a genuine small-amplitude state the ratio is of the size of the neglected
 amplitude powers (a^2 against 1); on a root created by the truncation it is of order one.
+A flag says that the truncated expansion does not decide the root, not that the full
+equations have no state near it: over Figs. 4-5 the large-swing roots (a2 ~ 1.2 rad) are
+flagged (ratio ~ 0.5) and the full equations do have stable tori there, 11-41 % away
+(docs/benchmarks.md, order2).
 """
 
 from __future__ import annotations
