@@ -23,13 +23,15 @@ from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 
-from . import interrupt
+from . import cycles as _cycles, interrupt
 from . import models as _models
 from .branches import connect, expand_slots, label_branches
 from .errors import SceneError
-from .folds import (BranchPoint, Fold, StabilityChange, fold_end, gather, refine_branch_points,
-                    refine_folds, stability_changes)
+from .folds import (
+    BranchPoint, Fold, StabilityChange, beside_folds, fold_end, gather, refine_branch_points,
+    refine_folds, stability_changes)
 from .params import DEPENDENT, SWEEPABLE, Params
+from .refine import _concat, _take, refine_values
 
 if TYPE_CHECKING:
     from .models.base import SteadyStates
@@ -121,7 +123,6 @@ def concatenate_states(parts: Sequence, axis: int = 0):
         out[name] = np.concatenate(arrays, axis=axis)
     notes = dict.fromkeys(p.note for p in parts if p.note)   # what each solve could not guarantee
     return type(first)(**out, note="; ".join(notes))
-
 
 
 def solve_along(params: Params, coefficients: str, parameter: str, values, *,
@@ -240,7 +241,6 @@ class Sweep:
         return lines
 
 
-
 def _branch_point_ends(sweep: Sweep) -> dict:
     """(child branch, 'start'|'stop') -> the BranchPoint at that end of it."""
     increasing = sweep.values[-1] > sweep.values[0]
@@ -328,7 +328,6 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
     result = _sweep(params, coefficients, parameter, values, solver or m.solve, progress, fixed, m,
                     refine)
     if cycles:
-        from . import cycles as _cycles
         hopf, branches = _cycles.along_sweep(result, params, coefficients, m)
         result = dataclasses.replace(result, hopf=hopf, cycles=branches)
     return result
@@ -336,7 +335,6 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
 
 def refined_grid(params, coefficients, parameter, values, solver, progress, model):
     """(values, states, requested) on the grid ``values`` refined by :func:`pendres.refine.refine_values`."""
-    from .refine import refine_values
     states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress,
                          model=model)
 
@@ -361,8 +359,6 @@ BESIDE_PASSES = 3
 def _beside_folds(params, coefficients, parameter, values, states, solver, model):
     """Values that put a stability change hidden between a fold and its grid neighbour
     into an interval of its own (:func:`pendres.folds.beside_folds`)."""
-    from .folds import beside_folds
-
     def flow_at(v):
         return flow_along(params, coefficients, {parameter: v}, model)
 
@@ -377,7 +373,6 @@ def _beside_folds(params, coefficients, parameter, values, states, solver, model
 
 def _insert(values, states, extra, new):
     """The grid ``values`` with ``extra`` added (its states ``new``), in the grid's order."""
-    from .refine import _concat, _take
     v = np.concatenate([values, extra])
     st = _concat([states, new])
     order = np.argsort(v, kind="stable")
@@ -427,7 +422,6 @@ class Family:
     sweeps: tuple[Sweep, ...]
 
 
-
 def family_sweep(params: Params, coefficients: str, parameter: str, values,
                  family: str, family_values, *, solver=None, progress=None, model=None,
                  refine: bool = False, cycles: bool = False) -> Family:
@@ -472,7 +466,6 @@ class CountMap:
     y_values: np.ndarray        # (ny,)
     count: np.ndarray           # (ny, nx) int
     stable: np.ndarray          # (ny, nx) int
-
 
 
 def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_values, *,
