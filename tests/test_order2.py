@@ -167,3 +167,17 @@ def test_scene_key_order():
     r = CliRunner().invoke(cli, ["steady", FIG3, "--set", "order=2", "--set", "coefficients=paper"])
     assert r.exit_code == 2 and "coefficients: got 'paper'" in r.output, r.output
     assert load_scene(FIG3).order == 1   # default: the paper's method
+
+
+def test_hdf5_carries_the_guard(tmp_path):
+    from pendres import io_hdf5
+    out = tmp_path / "s.h5"
+    r = CliRunner().invoke(cli, ["steady", FIG3, "--set", "order=2", "--all-roots", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "SPURIOUS" in r.output and "continued" in r.output
+    d = io_hdf5.read(out)
+    st = models.get("primary", 2).solve(models.get("primary", 2).flow(load_scene(FIG3).params))
+    n = int(st.count)
+    np.testing.assert_array_equal(np.asarray(d["spurious"]), st.spurious[:n].astype(np.int8))
+    np.testing.assert_allclose(np.asarray(d["correction"]), st.correction[:n], rtol=1e-12)
+    assert d["attrs"]["order"] == 2

@@ -100,6 +100,7 @@ def _modulation_record(result, scene) -> dict:
     last = _last_reached(mod)
     out = {
         "coefficients": mod.coefficients,
+        "order": int(getattr(scene, "order", 1)),
         "parameters": mod.params.attrs(),
         "initial": {"z": scene.initial.z, "zdot": scene.initial.zdot, "phi": scene.initial.phi,
                     "phidot": scene.initial.phidot},
@@ -129,7 +130,9 @@ def _last_reached(mod) -> int:
 def _modulation_summary(result, scene, wrote=None) -> str:
     comparison = result if _kind(result) == "Comparison" else None
     mod = comparison.modulation if comparison is not None else result
-    lines = [f"slow flow ({mod.coefficients} coefficients), t = {mod.t[0]:g}..{mod.t[-1]:g}: "
+    order = int(getattr(scene, "order", 1))
+    lines = [f"slow flow ({mod.coefficients} coefficients{', order 2' if order == 2 else ''}), "
+             f"t = {mod.t[0]:g}..{mod.t[-1]:g}: "
              f"a1 {mod.a1[0]:.6g} -> {mod.a1[_last_reached(mod)]:.6g}, "
              f"a2 {mod.a2[0]:.6g} -> {mod.a2[_last_reached(mod)]:.6g}; "
              f"{mod.nsteps} steps" + (f"; wrote {wrote}" if wrote else "")]
