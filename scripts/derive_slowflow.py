@@ -5,7 +5,9 @@ closed forms of the cubic coefficients alpha, beta, gamma (resonance set {px ~ 1
 primary model), and ``python scripts/derive_slowflow.py --set 1~2w,px~1 --write`` to derive the
 quadratic slow flow of the internal resonance 1 = 2w with px = 1 (model internal-1:2, orderings
 in the comment above ``INTERNAL12_SCALING``) and write its coefficients to
-src/pendres/models/internal12/coefficients.py.
+src/pendres/models/internal12/coefficients.py; ``--order 2 --write`` carries the primary
+model to the eps^4, eps^5 solvability conditions (section "the second order" below, about
+5 s) and writes src/pendres/models/primary/coefficients2.py.
 
 Method (section 3 of the paper, with its orderings):
 

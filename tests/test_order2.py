@@ -181,3 +181,11 @@ def test_hdf5_carries_the_guard(tmp_path):
     np.testing.assert_array_equal(np.asarray(d["spurious"]), st.spurious[:n].astype(np.int8))
     np.testing.assert_allclose(np.asarray(d["correction"]), st.correction[:n], rtol=1e-12)
     assert d["attrs"]["order"] == 2
+
+
+@pytest.mark.slow
+def test_generated_module_is_the_derivation(derivation):
+    """models/primary/coefficients2.py is exactly what ``derive_slowflow.py --order 2 --write``
+    writes (the derivation takes about 5 s)."""
+    text = (ROOT / "src" / "pendres" / "models" / "primary" / "coefficients2.py").read_text()
+    assert text == derivation.primary2_module(5)
