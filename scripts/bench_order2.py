@@ -14,6 +14,11 @@ first-order state it came from and with the nearest second-order state; the erro
 state is max(|a1 - a1_exact| / a1_exact, |a2 - a2_exact| / a2_exact). "Inside validity":
 exact a1 <= 0.3 and a2 <= 0.5 (``models.base.VALID_MAX``).
 
+Beyond validity (``--beyond``, section "order2-beyond"): the swing alone (rx = 0, so a1 = 0;
+f2 = 0.001, c2 = 0.003, w = 0.23) at sigma2 = -gamma a^2 for a = 0.3 .. 1.1, where the stable
+state rides the backbone with a2 ~ a: error of a2 at orders 1 and 2 against the exact
+periodic response, i.e. how far past a2 = 0.5 each order stays within 2 %.
+
 Cost: steady states of the Fig. 5 sweep grid (2001 values of sigma2), order 2 against
 order 1, best of three, same run.
 """
@@ -93,10 +98,55 @@ def cost():
     return out
 
 
+def scan_beyond():
+    from pendres.models.primary.coefficients import DERIVED
+    m1, m2 = models.get("primary", 1), models.get("primary", 2)
+    w = 0.23
+    gamma = float(DERIVED(w)[2])
+    rows = []
+    for a in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1):
+        s2 = -gamma * a * a
+        p = Params(w=w, f2=0.001, c1=0.002, c2=0.003, rx=0.0, px=1.0, p2=w + s2)
+        st1 = m1.solve(m1.flow(p, "derived"))
+        st2 = m2.solve(m2.flow(p, "derived"))
+        ex = exact_states(p, "primary", st1, "derived")
+        for r in ex.rows():
+            if not r.get("stable", False) or r["a2"] < 0.2:
+                continue
+            e = r["a2"]
+            n1, n2 = int(st1.count), int(st2.count)
+            err1 = min(abs(st1.a2[k] - e) / e for k in range(n1)) if n1 else math.nan
+            d = [abs(st2.a2[k] - e) / e for k in range(n2)]
+            k = int(np.argmin(d)) if d else -1
+            rows.append(dict(sigma2=s2, a2=e, err1=err1, err2=d[k] if d else math.nan,
+                             spurious=bool(st2.spurious[k]) if d else False,
+                             corr=float(st2.correction[k]) if d else math.nan))
+        print(f"beyond: a = {a}: {len(ex.tori)} exact states", flush=True)
+    lines = ["## order2-beyond: how far past a2 = 0.5 each order holds (`python scripts/bench_order2.py --beyond`)", "",
+             "The swing alone (rx = 0, a1 = 0; w = 0.23, f2 = 0.001, c2 = 0.003) at sigma2 = -gamma a^2, "
+             "stable states of large swing against the exact periodic response (`pendres.torus`, "
+             "Floquet-stable); relative error of a2.", "",
+             "| sigma2 | exact a2 | order 1 | order 2 | order-2 correction ratio | flagged |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['sigma2']:+.5f} | {r['a2']:.4f} | {100 * r['err1']:.2f} % | {100 * r['err2']:.2f} % | "
+                     f"{r['corr']:.3f} | {'yes' if r['spurious'] else 'no'} |")
+    for key, name in (("err1", "order 1"), ("err2", "order 2")):
+        ok = [r["a2"] for r in rows if r[key] <= 0.02]
+        bad = [r["a2"] for r in rows if not r[key] <= 0.02]
+        lines.append("" if key == "err2" else "")
+        lines.append(f"{name}: within 2 % up to exact a2 = {max(ok) if ok else float('nan'):.3g} rad"
+                     + (f" (first beyond 2 %: a2 = {min(bad):.3g})" if bad else ""))
+    benchlib.write_section("order2-beyond", "\n".join(x for x in lines))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num", type=int, default=9, help="points per figure (default 9)")
+    ap.add_argument("--beyond", action="store_true", help="only the beyond-validity scan")
     args = ap.parse_args(argv)
+    if args.beyond:
+        return scan_beyond()
     t0 = time.perf_counter()
     rows = error_map(args.num)
     c = cost()

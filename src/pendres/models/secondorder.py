@@ -39,7 +39,9 @@ from .base import RESIDUAL_TOL, SteadyStates, cartesian, polar, stability_slots
 
 #: A root whose second-order terms exceed this fraction of the first-order ones is spurious.
 #: 0.25: the expansion's next term would be of relative size ~ 0.25^2 of the kept ones at
-#: best, i.e. the truncated series no longer decides the root (module doc).
+#: best, i.e. the truncated series no longer decides the root (module doc). Measured on the
+#: primary model's swing backbone: ratio 0.21 at 1.0 % error of a2 against the exact
+#: response, 0.30 at 1.7 %, 0.40 at 2.9 % (docs/benchmarks.md, order2-beyond).
 SPURIOUS_RATIO = 0.25
 
 #: Steps of lam from 0 to 1 (each halved up to HOMOTOPY_HALVINGS times where Newton fails).

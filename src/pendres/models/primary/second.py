@@ -32,6 +32,12 @@ from . import coefficients2 as _c2
 from . import flow as _slowflow
 from . import steady as _steady
 
+#: Validity bounds of the second order: a2 to 0.9 rad, where the swing's stable state on its
+#: backbone is within about 1 % of the exact response (2 % to a2 = 1.0; order 1: 2 % to 0.63,
+#: docs/benchmarks.md, order2-beyond; the neglected terms are now of relative size a2^4/... of
+#: the kept quintic ones); a1 as at order 1 (the spring's length within 30 %).
+VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.9}
+
 _FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
 _HARM = np.array(_c2.HARMONIC_TERMS, dtype=np.int64)        # (H, 8): field, k, a, b, p1, q1, p2, q2
 
@@ -237,7 +243,7 @@ def solve(flow: SecondOrderFlow):
     flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
-                                       correction_ratio, VALID_MAX, _steady.MAX_STATES)
+                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES)
 
 
 # --------------------------------------------------------------------------- compiled kernel
