@@ -34,8 +34,7 @@ from . import steady as _steady
 
 #: Validity bounds of the second order: a2 to 0.9 rad, where the swing's stable state on its
 #: backbone is within about 1 % of the exact response (2 % to a2 = 1.0; order 1: 2 % to 0.63,
-#: docs/benchmarks.md, order2-beyond; the neglected terms are now of relative size a2^4/... of
-#: the kept quintic ones); a1 as at order 1 (the spring's length within 30 %).
+#: docs/benchmarks.md, order2-beyond); a1 as at order 1 (the spring's length within 30 %).
 VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.9}
 
 _FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
