@@ -93,12 +93,23 @@ def _fd_jacobian(F, x, f0=None, rel=1e-7):
 
 
 def _issparse(J) -> bool:
-    """A scipy.sparse matrix (tested without importing scipy on the start-up path)."""
-    return hasattr(J, "tocsc") and hasattr(J, "nnz")
+    """A scipy.sparse matrix (tested without importing scipy on the start-up path) or a
+    structured operator (:func:`_isoperator`): never densified."""
+    return _isoperator(J) or (hasattr(J, "tocsc") and hasattr(J, "nnz"))
+
+
+def _isoperator(J) -> bool:
+    """A Jacobian that solves its own bordered systems: ``J.bordered_solve(row, rhs)``,
+    ``J.scaled(s)`` (columns times s), ``J.shape``, ``J.toarray()`` (e.g. the condensed
+    collocation Jacobian of ``cycles.compiled``)."""
+    return hasattr(J, "bordered_solve")
 
 
 def _bordered_solve(J, row, rhs):
-    """Solve [J; row] x = rhs; J (n, n+1) dense or scipy.sparse (then a sparse LU)."""
+    """Solve [J; row] x = rhs; J (n, n+1) dense, scipy.sparse (then a sparse LU) or an
+    operator with its own solve."""
+    if _isoperator(J):
+        return J.bordered_solve(row, rhs)
     if _issparse(J):
         import scipy.sparse as _sparse
         import scipy.sparse.linalg as spla
@@ -161,6 +172,8 @@ class _Scaled:
     def J(self, xs, f0=None):
         if self.jac0 is not None:
             J = self.jac0(xs * self.scale)
+            if _isoperator(J):
+                return J.scaled(self.scale)
             if _issparse(J):     # kept sparse: the cycle collocation systems
                 J = J.tocsr(copy=True)
                 J.data *= self.scale[J.indices]
@@ -169,14 +182,24 @@ class _Scaled:
         return _fd_jacobian(self.F, xs, f0)
 
 
-def _newton(sys, x, extra, tol, max_newton):
+def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
     """Newton on [F(x); extra(x)] = 0. ``extra(x) -> (value, gradient (n+1,))``.
 
+    ``J0``: a Jacobian near x (the one at the previous point of the branch) used for the
+    first step instead of a new one: the predictor's error is O(h^2) and J0's O(h), so the
+    first step leaves an O(h^3) error either way. ``reuse``: the Jacobian of the last step
+    is returned as the one at the converged x (they differ by the last correction, at most
+    ``tol``), instead of a new evaluation, and the iteration also stops when the
+    contraction of the steps says the next one would be below ``tol`` (|dx_k| theta / (1 -
+    theta), theta = |dx_k| / |dx_{k-1}|, the usual a-posteriori bound). Together they save
+    about two factorisations per point; the result differs from plain Newton within the
+    tolerance.
     Returns (x, converged, iterations, J at x).
     """
+    last = None
     for k in range(1, max_newton + 1):
         f = sys.F(x)
-        J = sys.J(x, f)
+        J = J0 if (k == 1 and J0 is not None) else sys.J(x, f)
         g, dg = extra(x)
         r = np.concatenate([f, [g]])
         try:
@@ -186,11 +209,19 @@ def _newton(sys, x, extra, tol, max_newton):
         if not np.all(np.isfinite(dx)):
             return x, False, k, J
         x = x + dx
-        if np.linalg.norm(dx) <= tol * (1.0 + np.linalg.norm(x)):
+        size = np.linalg.norm(dx)
+        small = size <= tol * (1.0 + np.linalg.norm(x))
+        if reuse and not small and last is not None and size < last:
+            theta = size / last
+            small = size * theta / (1.0 - theta) <= tol * (1.0 + np.linalg.norm(x))
+        last = size
+        if small:
             f = sys.F(x)
             if np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x))):
+                if reuse and not (k == 1 and J0 is not None):
+                    return x, True, k, J
                 return x, True, k, sys.J(x, f)
-    return x, False, max_newton, sys.J(x)
+    return x, False, max_newton, (J if reuse else sys.J(x))
 
 
 def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None,
@@ -230,7 +261,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            min_step: float = 1e-9, max_step: float = 0.1, max_points: int = 2000,
            bounds=None, tests: Mapping[str, Callable] | None = None, scale=None,
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
-           stop_on: Callable | None = None, tangent0=None) -> Branch:
+           stop_on: Callable | None = None, tangent0=None,
+           reuse_jacobian: bool = False) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -243,6 +275,11 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     (e.g. a period growing without bound); ``tangent0`` (n+1,), unscaled: an approximate
     tangent at ``x0`` (e.g. where an earlier branch stopped), which orients the first
     tangent and replaces the two SVDs of the Jacobian at the start by bordered solves.
+    ``reuse_jacobian``: each corrector starts from the Jacobian of the previous point and
+    keeps its last step's Jacobian as the one at the new point (:func:`_newton`'s ``J0`` and
+    ``reuse``): two factorisations fewer per point, for systems whose factorisation is
+    most of the cost (the cycle collocation systems); the points agree with plain Newton
+    within ``tol``.
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -256,7 +293,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         t0 = np.asarray(tangent0, float) / scale
         t0 = t0 / np.linalg.norm(t0)
     xs = correct(F, x0, jac=jac, scale=scale, tol=tol, normal=t0) / scale
-    J = sys.J(xs)
+    J = J_last = sys.J(xs)
     t = tangent(J, t0)
     if direction is not None and np.dot(t, np.asarray(direction, float) / scale) < 0:
         t = -t
@@ -271,7 +308,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         while True:
             pred = x_prev + h * t_prev
             extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
-            x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton)
+            x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton,
+                                      J0=J_last if reuse_jacobian else None, reuse=reuse_jacobian)
             iterations += k
             if ok:
                 t_new = tangent(J, t_prev)
@@ -288,12 +326,13 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if edge is not None:
                 pts.append(edge)
                 tans.append(t_new)
-                _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+                _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         pts.append(x_new)
         tans.append(t_new)
-        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+        J_last = J
+        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -304,6 +343,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if why:
                 (tag, stop), reason = why, Stop.REQUESTED
                 break
+        if reuse_jacobian:
+            k -= 1          # the first step, on the previous point's Jacobian, counts as the predictor's
         if k <= 3:
             h = min(1.5 * h, max_step)
         elif k >= 6:
@@ -335,7 +376,7 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
     return x if ok else guess
 
 
-def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton):
+def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
@@ -355,13 +396,13 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton):
         values[name] = v1
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
-        x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton)
+        x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, reuse=reuse)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
 
 
-def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40):
+def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, reuse=False):
     """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
@@ -375,7 +416,7 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
             s = 0.5 * (a + b)
         guess = x0 + (s / s1) * (x1 - x0)
         extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
-        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton)
+        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, reuse=reuse)
         if not ok:
             return guess, False
         g = fn(x * scale, tangent(J, t0))

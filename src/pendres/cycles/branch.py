@@ -100,13 +100,18 @@ class CycleBranch:
 
 
 class Problem:
-    """The extended collocation system of one field on one mesh, packed for ``follow``."""
+    """The extended collocation system of one field on one mesh, packed for ``follow``.
 
-    def __init__(self, field: Field, mesh: col.Mesh, phase_index: int, n: int):
+    ``system``: the compiled :class:`~.compiled.System` (q free) that evaluates and solves
+    it; None: the numpy reference (:func:`.collocation.residual`, sparse
+    :func:`.collocation.jacobian`, :func:`.collocation.monodromy`).
+    """
+
+    def __init__(self, field: Field, mesh: col.Mesh, phase_index: int, n: int, system=None):
         self.field, self.mesh, self.phase_index, self.n = field, mesh, phase_index, n
         self.M = mesh.nodes * n
-        self._cache_x = None
-        self._cache_mu = None
+        self.system = system
+        self._mu = {}       # multipliers by point: the tests' values serve the record again
 
     def pack(self, Y, T, q) -> np.ndarray:
         return np.concatenate([np.asarray(Y, float).ravel(), [T, q]])
@@ -116,19 +121,29 @@ class Problem:
 
     def F(self, x):
         Y, T, q = self.unpack(x)
+        if self.system is not None:
+            return self.system.residual(Y, T, q)
         return col.residual(Y, T, q, self.field.f, self.mesh, self.phase_index)
 
     def jac(self, x):
         Y, T, q = self.unpack(x)
+        if self.system is not None:
+            return self.system.jacobian(Y, T, q)
         return col.jacobian(Y, T, q, self.field.f, self.field.J, self.mesh, self.phase_index,
                             with_q=True)
 
     def multipliers(self, x) -> np.ndarray:
-        if self._cache_x is None or not np.array_equal(self._cache_x, x):
+        key = np.asarray(x, float).tobytes()
+        mu = self._mu.get(key)
+        if mu is None:
             Y, T, q = self.unpack(x)
-            mu = np.linalg.eigvals(col.monodromy(Y, T, q, self.field.J, self.mesh))
-            self._cache_x, self._cache_mu = np.array(x), col.sort_multipliers(mu)
-        return self._cache_mu
+            if self.system is not None:
+                mono = self.system.jacobian(Y, T, q).monodromy()
+            else:
+                mono = col.monodromy(Y, T, q, self.field.J, self.mesh)
+            mu = np.linalg.eigvals(mono)
+            mu = self._mu[key] = col.sort_multipliers(mu)
+        return mu
 
     def orbit(self, x, converged=True) -> col.Orbit:
         Y, T, q = self.unpack(x)
@@ -171,18 +186,26 @@ def _is_torus(mu, tol=1e-3):
     return pair is not None and abs(pair[0].imag) > tol and abs(abs(pair[0]) - 1.0) < 1e-2
 
 
-def start_orbit(field: Field, hopf: HopfPoint, mesh: col.Mesh, eps: float):
+def phase_component(hopf: HopfPoint) -> int:
+    """The component with the largest share of the critical eigenvector: the phase
+    condition's (t = 0 at its extremum)."""
+    return int(np.argmax(np.abs(hopf.eigenvector)))
+
+
+def start_orbit(field: Field, hopf: HopfPoint, mesh: col.Mesh, eps: float, system=None):
     """The small cycle at amplitude eps from the normal form, corrected (see module doc).
 
-    Returns ``(Orbit, phase_index)``; t = 0 at the extremum of the component with the
-    largest share of the critical eigenvector.
+    Returns ``(Orbit, phase_index)``; t = 0 at the extremum of the component
+    :func:`phase_component`. ``system``: the compiled :class:`~.compiled.System` (q free,
+    that phase) to correct it with (None: the numpy reference).
     """
     v = hopf.eigenvector
-    k = int(np.argmax(np.abs(v)))
+    k = phase_component(hopf)
     v = v * np.exp(-1j * np.angle(v[k]))        # component k: a cosine, extremum at t = 0
     s = 2 * np.pi * mesh.times()
     Y = hopf.y + 2 * eps * np.real(v[None, :] * np.exp(1j * s)[:, None])
-    orbit = col.solve_at_amplitude(field.f, field.J, Y, hopf.period, hopf.q, mesh, k, 2 * eps ** 2)
+    orbit = col.solve_at_amplitude(field.f, field.J, Y, hopf.period, hopf.q, mesh, k, 2 * eps ** 2,
+                                   system=system)
     return orbit, k
 
 
@@ -191,7 +214,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
                        max_points: int = 400, period_limit: float = 20.0,
                        parameter_scale: float = 0.01, end_amplitude: float | None = None,
                        wiggle_folds: int = 4,
-                       keep_orbits: bool = False) -> CycleBranch:
+                       keep_orbits: bool = False, compiled: bool = True) -> CycleBranch:
     """The cycle branch born at ``hopf``, continued in ``field.parameter``.
 
     ``bounds = (lo, hi)`` limits the parameter; ``eps`` the starting amplitude
@@ -199,17 +222,26 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     back below ``end_amplitude``, default eps / 2), at the bounds, at
     ``period_limit`` x the Hopf period or after ``wiggle_folds`` folds with the period
     growing (both: the approach to a homoclinic orbit), or at ``max_points``.
+    ``compiled`` False: the numpy reference path (see :class:`Problem`) throughout.
     """
     mesh = mesh or col.Mesh.uniform(24, 4)
     n = hopf.y.size
     yscale = max(float(np.max(np.abs(hopf.y))), 1e-3)
     eps = eps or 1e-3 * yscale
     end_amplitude = end_amplitude or 0.5 * eps
-    orbit, k = start_orbit(field, hopf, mesh, eps)
+    system = None
+    if compiled:
+        # checked against the numpy field on the unperturbed Hopf state (any state would do)
+        from . import compiled as _compiled
+        system = _compiled.system(field, mesh, phase_component(hopf), n, True, bounds=bounds,
+                                  check=(np.broadcast_to(hopf.y, (mesh.nodes, n)) + 1e-3 * yscale
+                                         * np.sin(2 * np.pi * mesh.times())[:, None],
+                                         hopf.period, hopf.q))
+    orbit, k = start_orbit(field, hopf, mesh, eps, system)
     if not orbit.converged:
         raise continuation.ContinuationError(
             f"no small cycle near the Hopf point at {field.parameter} = {hopf.q:.10g}")
-    problem = Problem(field, mesh, k, n)
+    problem = Problem(field, mesh, k, n, system)
     x0 = problem.pack(orbit.Y, orbit.period, orbit.q)
     scale = np.concatenate([np.full(problem.M, np.sqrt(mesh.nodes)),
                             [hopf.period, parameter_scale]])
@@ -263,7 +295,8 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
              "torus": _test_torus(problem)}
     br = continuation.follow(problem.F, x0, jac=problem.jac, direction=direction, step=step,
                              max_step=max_step, max_points=max_points, bounds=(lo, hi),
-                             tests=tests, scale=scale, stop_on=stop_on)
+                             tests=tests, scale=scale, stop_on=stop_on,
+                             reuse_jacobian=system is not None)
     return _record(problem, field, hopf, br, keep_orbits)
 
 
@@ -325,7 +358,7 @@ def _end_hopf(problem, field, x, index) -> SpecialPoint:
                         multipliers=problem.multipliers(x), converged=True, index=int(index))
 
 
-def cycles_at(field: Field, br: CycleBranch, value: float) -> list:
+def cycles_at(field: Field, br: CycleBranch, value: float, compiled: bool = True) -> list:
     """Every orbit of the branch at parameter ``value`` (the branch may fold: several).
 
     Each is a fixed-q collocation solve started from the nearer of the two branch
@@ -333,6 +366,12 @@ def cycles_at(field: Field, br: CycleBranch, value: float) -> list:
     """
     if not br.orbits:
         raise ValueError("the branch was computed without keep_orbits=True")
+    system = None
+    if compiled and br.orbits:
+        from . import compiled as _compiled
+        o = br.orbits[0]
+        system = _compiled.system(field, o.mesh, br.phase_index, o.Y.shape[1], False,
+                                  check=(o.Y, o.period, o.q))
     out = []
     for i in br.contains(value):
         v0, v1 = br.values[i], br.values[i + 1]
@@ -341,7 +380,7 @@ def cycles_at(field: Field, br: CycleBranch, value: float) -> list:
         w = 0.0 if v1 == v0 else (value - v0) / (v1 - v0)
         Y = (1 - w) * br.orbits[i].Y + w * br.orbits[i + 1].Y
         T = (1 - w) * br.orbits[i].period + w * br.orbits[i + 1].period
-        orbit = col.solve(field.f, field.J, Y, T, value, o.mesh, br.phase_index)
+        orbit = col.solve(field.f, field.J, Y, T, value, o.mesh, br.phase_index, system=system)
         if orbit.converged and not any(_same_orbit(orbit, p) for p in out):
             out.append(orbit)
     return out
@@ -354,5 +393,4 @@ def _same_orbit(a: col.Orbit, b: col.Orbit) -> bool:
 
 def envelope(field: Field, orbit: col.Orbit, per_interval: int = 8):
     """(a_min (k,), a_max (k,)) of the amplitudes over one orbit."""
-    ext = [col.pair_extrema(orbit, i, j, per_interval) for i, j in field.amplitude_pairs]
-    return np.array([e[0] for e in ext]), np.array([e[1] for e in ext])
+    return col.envelope_extrema(orbit, field.amplitude_pairs, per_interval)

@@ -246,17 +246,25 @@ def sort_multipliers(mu: np.ndarray) -> np.ndarray:
 
 
 def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
-          max_iter: int = 30) -> Orbit:
-    """Newton on the collocation equations at fixed q from the guess (Y, T)."""
+          max_iter: int = 30, system=None) -> Orbit:
+    """Newton on the collocation equations at fixed q from the guess (Y, T).
+
+    ``system``: a compiled :class:`~.compiled.System` of the same field, mesh and phase
+    (q fixed) that evaluates and solves instead of the numpy field and SuperLU (the same
+    equations; :func:`residual`, :func:`jacobian` and :func:`monodromy` stay the reference).
+    """
     Y = np.array(Y, float)
     T = float(T)
-    n = Y.shape[1]
     converged, it, res = False, 0, np.inf
     scale = max(1.0, float(np.max(np.abs(Y))))
     for it in range(1, max_iter + 1):
-        R = residual(Y, T, q, f, mesh, phase_index)
-        A = jacobian(Y, T, q, f, J, mesh, phase_index)
-        d = spla.spsolve(A, -R)
+        if system is not None:
+            R, A = system.evaluate(Y, T, q)
+            d = A.solve(-R)
+        else:
+            R = residual(Y, T, q, f, mesh, phase_index)
+            A = jacobian(Y, T, q, f, J, mesh, phase_index)
+            d = spla.spsolve(A, -R)
         Y = Y + d[:-1].reshape(Y.shape)
         T = T + d[-1]
         step = float(np.max(np.abs(d[:-1])))
@@ -265,10 +273,19 @@ def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
         if step <= tol * scale and abs(d[-1]) <= tol * max(1.0, abs(T)):
             converged = True
             break
-    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
-    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    res, mono = _final(Y, T, q, f, J, mesh, phase_index, system)
+    mu = sort_multipliers(np.linalg.eigvals(mono))
     return Orbit(Y=Y, period=T, q=float(q), mesh=mesh, multipliers=mu, residual=res,
                  converged=converged and np.isfinite(res), iterations=it)
+
+
+def _final(Y, T, q, f, J, mesh, phase_index, system):
+    """max |residual| and the monodromy matrix at a converged (Y, T, q)."""
+    if system is not None and np.all(np.isfinite(Y)) and np.isfinite(T):
+        R, A = system.evaluate(Y, T, q)
+        return float(np.max(np.abs(R))), A.monodromy()
+    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
+    return res, monodromy(Y, T, q, J, mesh)
 
 
 def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -> Orbit:
@@ -303,23 +320,28 @@ def mean_square_deviation(Y, mesh: Mesh):
 
 
 def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: float, *,
-                       tol: float = 1e-11, max_iter: int = 40):
+                       tol: float = 1e-11, max_iter: int = 40, system=None):
     """Newton on collocation + phase + ``A^2(Y) = amplitude2`` for (Y, T, q).
 
     Used to start a cycle branch at a Hopf point without knowing on which side of
-    it the cycles lie: the amplitude is fixed, the parameter is found.
-    Returns ``(Orbit, converged)``.
+    it the cycles lie: the amplitude is fixed, the parameter is found. ``system``: a
+    compiled :class:`~.compiled.System` with q free (as in :func:`solve`).
+    Returns the :class:`Orbit` (``converged`` says whether Newton converged).
     """
     Y, T, q = np.array(Y, float), float(T), float(q)
     scale = max(1.0, float(np.max(np.abs(Y))))
     converged = False
     for it in range(1, max_iter + 1):
-        R = residual(Y, T, q, f, mesh, phase_index)
-        A = jacobian(Y, T, q, f, J, mesh, phase_index, with_q=True)
         a2, G = mean_square_deviation(Y, mesh)
-        row = sp.csr_matrix(np.concatenate([G.ravel(), [0.0, 0.0]])[None, :])
-        K = sp.vstack([A, row]).tocsc()
-        d = spla.spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
+        row = np.concatenate([G.ravel(), [0.0, 0.0]])
+        if system is not None:
+            R, A = system.evaluate(Y, T, q)
+            d = A.bordered_solve(row, -np.concatenate([R, [a2 - amplitude2]]))
+        else:
+            R = residual(Y, T, q, f, mesh, phase_index)
+            A = jacobian(Y, T, q, f, J, mesh, phase_index, with_q=True)
+            K = sp.vstack([A, sp.csr_matrix(row[None, :])]).tocsc()
+            d = spla.spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
         if not np.all(np.isfinite(d)):
             break
         Y = Y + d[:-2].reshape(Y.shape)
@@ -328,8 +350,8 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
                 and abs(d[-1]) <= tol * max(1.0, abs(q))):
             converged = True
             break
-    res = float(np.max(np.abs(residual(Y, T, q, f, mesh, phase_index))))
-    mu = sort_multipliers(np.linalg.eigvals(monodromy(Y, T, q, J, mesh)))
+    res, mono = _final(Y, T, q, f, J, mesh, phase_index, system)
+    mu = sort_multipliers(np.linalg.eigvals(mono))
     return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
                  converged=converged, iterations=it)
 
@@ -375,3 +397,60 @@ def pair_extrema(orbit: Orbit, i: int, j: int, per_interval: int = 8) -> tuple[f
             best = min(best, vals.min()) if sgn > 0 else max(best, vals.max())
         out.append(np.sqrt(max(best, 0.0)))
     return out[0], out[1]
+
+
+def envelope_extrema(orbit: Orbit, pairs, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_extrema` of every pair in ``pairs`` at once: (min (k,), max (k,)).
+
+    The same candidates (the real roots in [0, 1] of d(a^2)/ds on the three intervals around
+    each sampled extremum, and the interval ends) and the same companion matrices as
+    ``numpy.polynomial.polynomial.polyroots``, with all of them in one batched eigenvalue
+    call and array arithmetic instead of one ``numpy.polynomial`` call per interval (which
+    cost more than the orbit itself). A polynomial whose leading coefficient vanishes (e.g.
+    a mode at rest) goes through ``polyroots`` as in :func:`pair_extrema`.
+    """
+    P = np.polynomial.polynomial
+    m = orbit.mesh.m
+    C = _basis_coefficients(m)
+    X = orbit.Y[orbit.mesh.node_index()]                    # (N, m+1, n)
+    _, Z = orbit.sample(per_interval)
+    N = orbit.mesh.intervals
+    pairs = np.asarray(pairs, int).reshape(-1, 2)
+    k = pairs.shape[0]
+    a2 = Z[:, pairs[:, 0]] ** 2 + Z[:, pairs[:, 1]] ** 2    # (K, k)
+    at = np.stack([np.argmin(a2, axis=0), np.argmax(a2, axis=0)], axis=1) // per_interval  # (k, 2)
+    sampled = np.stack([a2.min(axis=0), a2.max(axis=0)], axis=1)                         # (k, 2)
+    jj = (at[:, :, None] + np.arange(-1, 2)) % N                                         # (k, 2, 3)
+    U = np.einsum("jic,ik->jkc", X, C)                      # (N, m+1, n) power series per interval
+    u = U[jj, :, pairs[:, 0][:, None, None]]                # (k, 2, 3, m+1)
+    v = U[jj, :, pairs[:, 1][:, None, None]]
+    Q = np.zeros(u.shape[:-1] + (2 * m + 1,))
+    for a in range(m + 1):
+        Q[..., a:a + m + 1] += u[..., a:a + 1] * u + v[..., a:a + 1] * v
+    Q = Q.reshape(-1, 2 * m + 1)                            # (B, 2m + 1)
+    dQ = Q[:, 1:] * np.arange(1, 2 * m + 1)                 # derivative, degree 2m - 1
+    d = dQ.shape[1] - 1
+    lead = dQ[:, -1]
+    regular = (lead != 0.0) & np.any(Q[:, 1:], axis=1)
+    R = np.full((Q.shape[0], d + 2), np.nan)                # candidates: roots, then 0 and 1
+    R[:, d] = 0.0
+    R[:, d + 1] = 1.0
+    if np.any(regular):
+        # numpy's polycompanion, reversed as polyroots does
+        comp = np.zeros((int(np.sum(regular)), d, d))
+        comp[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+        comp[:, :, -1] -= dQ[regular, :-1] / lead[regular, None]
+        r = np.linalg.eigvals(comp[:, ::-1, ::-1])
+        ok = (np.abs(r.imag) < 1e-9) & (r.real >= 0) & (r.real <= 1)
+        R[np.flatnonzero(regular)[:, None], np.arange(d)] = np.where(ok, r.real, np.nan)
+    for b in np.flatnonzero(~regular):
+        r = P.polyroots(P.polyder(Q[b])) if np.any(Q[b, 1:]) else np.array([])
+        r = r[(np.abs(r.imag) < 1e-9) & (r.real >= 0) & (r.real <= 1)].real
+        R[b, :r.size] = r
+    vals = np.zeros_like(R) + Q[:, -1:]                     # Horner, as polyval
+    for i in range(2, Q.shape[1] + 1):
+        vals = Q[:, -i:-i + 1 if -i + 1 < 0 else None] + vals * R
+    vals = vals.reshape(k, 2, 3 * (d + 2))
+    lo = np.minimum(sampled[:, 0], np.nanmin(vals[:, 0], axis=1))
+    hi = np.maximum(sampled[:, 1], np.nanmax(vals[:, 1], axis=1))
+    return np.sqrt(np.maximum(lo, 0.0)), np.sqrt(np.maximum(hi, 0.0))

@@ -26,6 +26,10 @@ class Field:
     state_names: tuple
     amplitude_pairs: tuple = ((0, 1), (2, 3))   # a_k = hypot(y[i], y[j])
     amplitude_names: tuple = ("a1", "a2")
+    #: the model's compiled ``rhs(t, y, p, out)`` and ``parameters(qs (K,)) -> (K, k)``, its
+    #: parameter vectors at the values qs of q (both None: only the numpy path of the cycles)
+    kernel: Callable | None = None
+    parameters: Callable | None = None
 
     def amplitudes(self, y) -> np.ndarray:
         """(..., n) states -> (..., k) amplitudes."""
@@ -63,6 +67,12 @@ def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
     def J(y, q):
         return mdl.jacobian(y, flow(q))
 
+    def parameters(qs):
+        qs = np.atleast_1d(np.asarray(qs, float))
+        fl = mdl.flow(params, coefficients, **{parameter: qs})
+        return np.array([mdl.parameter_vector(fl.take(i)) for i in range(qs.size)])
+
     pairs = tuple((2 * k, 2 * k + 1) for k in range(len(mdl.amplitudes)))
     return Field(f=f, J=J, parameter=parameter, state_names=tuple(mdl.state_names),
-                 amplitude_pairs=pairs, amplitude_names=tuple(mdl.amplitudes))
+                 amplitude_pairs=pairs, amplitude_names=tuple(mdl.amplitudes),
+                 kernel=mdl.kernel, parameters=parameters)
