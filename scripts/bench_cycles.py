@@ -6,7 +6,11 @@
 * one collocation solve (Newton at a fixed parameter value from a neighbouring orbit);
 * the baseline: the same envelope and period from a long slow-flow run (scipy DOP853,
   rtol 1e-10, 40 periods, envelope from the last 4) at each of a few parameter values on
-  the stable part of the branch, against the branch's cost per orbit.
+  the stable part of the branch, against the branch's cost per orbit;
+* the compiled collocation path (``cycles.compiled``, the default) against the numpy/SuperLU
+  reference (``compiled=False``), in the same run: the Fig. 5 branch and every branch of the
+  401-point sweep in sigma1 of the Fig. 3 parameter set at sigma2 = -0.01 (library calls),
+  and that sweep as a command with and without ``--cycles`` (warm processes).
 
 Wall times are best of a few runs; the CPU time of the process is given as well, since on
 a shared machine the wall time also measures the other jobs.
@@ -16,6 +20,10 @@ a shared machine the wall time also measures the other jobs.
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -24,7 +32,7 @@ from scipy.integrate import solve_ivp
 
 import benchlib
 
-from pendres import folds
+from pendres import cycles, folds, sweeps
 from pendres.models.primary import steady
 from pendres.config import load_scene
 from pendres.cycles import branch as cb
@@ -43,6 +51,12 @@ def timed(fn, repeat=3):
         best_wall = min(best_wall, time.perf_counter() - w)
         best_cpu = min(best_cpu, time.process_time() - c)
     return best_wall, best_cpu, out
+
+
+def _wall(args) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(args, capture_output=True, check=True)
+    return time.perf_counter() - t0
 
 
 def long_run(field, q, y0, period, periods=40):
@@ -65,6 +79,7 @@ def main() -> None:
     cb.continue_from_hopf(field, h, bounds=(-0.1, 0.04), max_points=3)      # warm-up (imports)
     w_b, c_b, br = timed(run, 2)
     n = len(br)
+    w_r, c_r, ref = timed(lambda: cb.continue_from_hopf(field, h, bounds=(-0.1, 0.04), compiled=False), 1)
     # one collocation solve at a fixed value, from the neighbouring branch orbit
     i = int(np.argmin(np.abs(br.values - 0.004)))
     o = br.orbits[i]
@@ -86,6 +101,28 @@ def main() -> None:
     w_l /= picks.size
     c_l /= picks.size
     kinds = ", ".join(f"{s.kind} at {s.value:.6g}" for s in br.special)
+    same = [s.kind for s in br.special] == [s.kind for s in ref.special]
+    dv = max(abs(a.value - b.value) for a, b in zip(br.special, ref.special)) if same else float("nan")
+    # the Fig. 3 set at sigma2 = -0.01, 401 values of sigma1 (library calls, same run)
+    sc4 = load_scene(str(ROOT / "configs" / "fig4.yaml"))
+    p3 = dataclasses.replace(sc4.params, p2=sc4.params.w - 0.01)
+    values = np.linspace(sc4.sweep.start, sc4.sweep.stop, 401)
+    sw = sweeps.sweep(p3, sc4.coefficients, "sigma1", values)
+    w_sf, c_sf, (_, bf) = timed(lambda: cycles.along_sweep(sw, p3, sc4.coefficients), 2)
+    w_sr, c_sr, (_, bref) = timed(lambda: cycles.along_sweep(sw, p3, sc4.coefficients, compiled=False), 1)
+    nf, nr = sum(len(b) for b in bf), sum(len(b) for b in bref)
+    kinds_f = [[s.kind for s in b.special] for b in bf]
+    kinds_r = [[s.kind for s in b.special] for b in bref]
+    dv3 = max((abs(a.value - b.value) for x, y in zip(bf, bref) for a, b in zip(x.special, y.special)
+               if a.kind != "homoclinic"), default=float("nan"))
+    # the same sweep as a command, warm (the kernels in numba's cache), with and without --cycles
+    args = [sys.executable, "-m", "pendres.cli.main", "sweep", "sigma1", str(ROOT / "configs" / "fig4.yaml"),
+            "--set", "params.sigma2=-0.01", "--num", "401", "-q"]
+    subprocess.run(args + ["--cycles"], capture_output=True, check=True)
+    cli = {}
+    for label, extra in (("plain", []), ("cycles", ["--cycles"])):
+        cli[label] = min(_wall(args + extra) for _ in range(2))
+    load = os.getloadavg()[0]
     lines = [
         "## cycles (`scripts/bench_cycles.py`)",
         "",
@@ -106,6 +143,32 @@ def main() -> None:
         f"the collocation envelopes to {max(errs):.1e} (relative, 4 values).",
         f"Target: the whole branch in under 5 s: {'met' if min(w_b, c_b) < 5 else 'NOT met'} "
         f"(CPU {c_b:.2f} s; wall {w_b:.2f} s on this machine at the time).",
+        "",
+        "### The compiled collocation path against the numpy reference (same run)",
+        "",
+        "Default path: `cycles.compiled` (compiled residual and Jacobian blocks, per-interval "
+        "condensation, banded solve, the previous point's Jacobian reused by each corrector). "
+        "Reference: the same code with `compiled=False` (numpy field, a flow object per "
+        "parameter value, SuperLU on the whole sparse Jacobian, plain Newton). Orbits: points "
+        "of the branches (the compiled path's step control takes fewer of them for the same "
+        "curve).",
+        "",
+        "| what | reference: orbits, CPU s | compiled: orbits, CPU s | speed-up (whole) | special points |",
+        "|---|---|---|---|---|",
+        f"| Fig. 5 branch (sigma2) | {len(ref)}, {c_r:.3f} | {n}, {c_b:.3f} | {c_r / c_b:.1f}x | "
+        f"{'same kinds' if same else 'DIFFERENT kinds'}, values within {dv:.1e} |",
+        f"| sweep sigma1, 401 values, Fig. 3 set at sigma2 = -0.01: {len(bf)} branches | {nr}, {c_sr:.2f} | "
+        f"{nf}, {c_sf:.2f} | {c_sr / c_sf:.1f}x | "
+        f"{'same kinds' if kinds_f == kinds_r else 'DIFFERENT kinds'}, values within {dv3:.1e} "
+        "(homoclinic stops excepted: where a branch is stopped) |",
+        "",
+        f"Per orbit of that sweep: reference {c_sr / nr * 1e3:.1f} ms (CPU), compiled "
+        f"{c_sf / nf * 1e3:.1f} ms; per orbit of the reference's {nr}, compiled {c_sf / nr * 1e3:.2f} ms "
+        f"(target 3 ms: {'met' if c_sf / nr * 1e3 <= 3 else 'NOT met'}).",
+        f"The command, warm, best of 2 (wall): `pendres sweep sigma1 configs/fig4.yaml --set "
+        f"params.sigma2=-0.01 --num 401 -q` {cli['plain']:.2f} s, with `--cycles` {cli['cycles']:.2f} s "
+        f"({cli['cycles'] / cli['plain']:.2f}x; before: 14.9 s against 2.5 s, 6x). Load average "
+        f"{load:.1f} on {os.cpu_count()} cores during the run.",
     ]
     benchlib.write_section("cycles", "\n".join(lines))
 

@@ -408,6 +408,7 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
     xa, xb = x0, x1
     best = xb if abs(gb) < abs(ga) else xa
     side = 0
+    J = None
     for _ in range(iterations):
         if abs(b - a) <= 1e-13 * max(abs(s1), 1e-300):
             return best, True
@@ -416,7 +417,9 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
             s = 0.5 * (a + b)
         guess = x0 + (s / s1) * (x1 - x0)
         extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
-        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, reuse=reuse)
+        # with ``reuse``, each correction starts from the previous one's Jacobian (nearby)
+        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, J0=J if reuse else None,
+                              reuse=reuse)
         if not ok:
             return guess, False
         g = fn(x * scale, tangent(J, t0))

@@ -61,6 +61,33 @@ def _model_steps(name: str, params) -> list:
             (f"steady states of the {name} model", steady)]
 
 
+def _cycles(name: str, params) -> None:
+    """The collocation kernels of the model's periodic orbits (``cycles.compiled``): the
+    evaluation (with and without the Jacobian), the condensation, both solves, the
+    monodromy and the parameter interpolant, on a small mesh (the kernels do not depend on
+    its size)."""
+    from .cycles import collocation as col
+    from .cycles import compiled as cc
+    from .cycles.field import of_scene
+    from .models import get
+    model = get(name)
+    coefficients = next(iter(model.coefficient_sets))
+    q = params.sigma1
+    field = of_scene(params, coefficients, "sigma1", name)
+    mesh = col.Mesh.uniform(4, 4)
+    s = np.sin(2 * np.pi * mesh.times())
+    Y = 0.01 + 0.01 * np.stack([s, np.roll(s, 1), np.roll(s, 2), np.roll(s, 3)], axis=-1)
+    for with_q in (True, False):
+        system = cc.System(field, mesh, 0, 4, with_q, bounds=(q - 0.01, q + 0.01))
+        R, jac = system.evaluate(Y, 1.0, q)
+        system.residual(1.01 * Y, 1.0, q)
+        if with_q:
+            jac.scaled(np.ones(jac.shape[1])).bordered_solve(np.ones(jac.shape[1]), np.ones(jac.shape[1]))
+        else:
+            jac.solve(np.ones(jac.shape[0]))
+        jac.monodromy()
+
+
 def _torus_stability(method: str) -> None:
     from .torus import Torus
     from .torus.stability import floquet
@@ -75,6 +102,10 @@ def steps() -> list:
            ("full equations (13)-(14), dopri5", lambda: _full_ode("dopri5"))]
     out += _model_steps("primary", _params(**_FULL))
     out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
+    out.append(("periodic orbits of the primary model (collocation)",
+                lambda: _cycles("primary", _params(**_FULL))))
+    out.append(("periodic orbits of the internal-1:2 model (collocation)",
+                lambda: _cycles("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))))
     for parameter in ("sigma1", "sigma2"):
         for method in ("dop853", "dopri5"):
             out.append((f"adiabatic sweep of {parameter} (full equations, {method})",

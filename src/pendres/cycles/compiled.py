@@ -158,11 +158,11 @@ def evaluator(rhs):
         fn = types.FunctionType(proto.__code__, scope, proto.__name__, None, proto.__closure__)
         fn.__qualname__ = proto.__qualname__
         fn.__doc__ = proto.__doc__
-        kern = _EVALUATORS[key] = njit(cache=True)(fn)
+        kern = _EVALUATORS[key] = njit(cache=True, error_model="numpy")(fn)
     return kern
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu(a, piv):
     """LU with partial pivoting of the square ``a`` in place (L unit lower, U upper); ``piv``
     the row swaps. Small dense blocks: plain loops, no LAPACK call (whose fixed cost per call
@@ -192,7 +192,7 @@ def _lu(a, piv):
                     a[i, t] -= f * a[c, t]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _lu_solve(a, piv, b):
     """Solve with the factors of :func:`_lu`, ``b`` (k, r) in place."""
     k = a.shape[0]
@@ -221,7 +221,7 @@ def _lu_solve(a, piv, b):
                     b[i, t] -= f * b[c, t]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def condense(A, cT, cq, e):
     """Per-interval condensation (module doc).
 
@@ -255,17 +255,27 @@ def condense(A, cT, cq, e):
     return LU, piv, S, U
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def monodromy(S, n):
-    """S'_{N-1} ... S'_0 (n, n), S'_j the last n rows of S[j] (module doc)."""
+    """S'_{N-1} ... S'_0 (n, n), S'_j the last n rows of S[j] (module doc). Plain loops: a
+    matrix product would compile numba's BLAS bindings for 4 x 4 matrices."""
     N, mn, _ = S.shape
-    out = np.eye(n)
+    out = np.zeros((n, n))
+    tmp = np.empty((n, n))
+    for a in range(n):
+        out[a, a] = 1.0
     for j in range(N):
-        out = np.ascontiguousarray(S[j, mn - n:, :]) @ out
+        for a in range(n):
+            for b in range(n):
+                acc = 0.0
+                for c in range(n):
+                    acc += S[j, mn - n + a, c] * out[c, b]
+                tmp[a, b] = acc
+        out[:, :] = tmp
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _reduced_solve(S, U, W, Brow, beta):
     """The condensed cyclic system with its border (module doc), by banded elimination.
 
@@ -409,7 +419,7 @@ def _reduced_solve(S, U, W, Brow, beta):
     return x, z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bordered_solve(LU, piv, S, U, rows, rhs, m):
     """Solve the collocation system bordered by ``rows`` (module doc).
 
@@ -473,7 +483,7 @@ def bordered_solve(LU, piv, S, U, rows, rhs, m):
 
 # --------------------------------------------------------------------------- Python side
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clenshaw(t, coef):
     """sum_i coef[i] T_i(t) for coef (d + 1, k): (k,)."""
     d, k = coef.shape
