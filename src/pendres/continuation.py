@@ -218,7 +218,10 @@ def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
         if small:
             f = sys.F(x)
             if np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x))):
-                if reuse and not (k == 1 and J0 is not None):
+                # the last step's Jacobian stands for the one at x only if that step was below
+                # tol (a stop on the contraction estimate may follow a larger last step)
+                if (reuse and not (k == 1 and J0 is not None)
+                        and size <= tol * (1.0 + np.linalg.norm(x))):
                     return x, True, k, J
                 return x, True, k, sys.J(x, f)
     return x, False, max_newton, (J if reuse else sys.J(x))

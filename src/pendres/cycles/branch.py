@@ -305,13 +305,9 @@ def _record(problem: Problem, field: Field, hopf: HopfPoint, br, keep_orbits: bo
     m = pts.shape[0]
     values = pts[:, -1].copy()
     period = pts[:, -2].copy()
-    mins, maxs, mus = [], [], []
-    for x in pts:
-        lo, hi = problem.envelope(x)
-        mins.append(lo)
-        maxs.append(hi)
-        mus.append(problem.multipliers(x))
-    mus = np.array(mus)
+    # every envelope in one batched computation (collocation.envelopes)
+    mins, maxs = col.envelopes([problem.orbit(x) for x in pts], field.amplitude_pairs)
+    mus = np.array([problem.multipliers(x) for x in pts])
     stable = np.all(np.abs(mus[:, 1:]) < 1.0 - 1e-6, axis=1)
     special = [_special(problem, "hopf", pts[0], True, 0)]
     special[0] = SpecialPoint(kind="hopf", value=hopf.q, period=hopf.period,

@@ -400,7 +400,14 @@ def pair_extrema(orbit: Orbit, i: int, j: int, per_interval: int = 8) -> tuple[f
 
 
 def envelope_extrema(orbit: Orbit, pairs, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`pair_extrema` of every pair in ``pairs`` at once: (min (k,), max (k,)).
+    """:func:`pair_extrema` of every pair in ``pairs`` at once: (min (k,), max (k,))."""
+    lo, hi = envelopes([orbit], pairs, per_interval)
+    return lo[0], hi[0]
+
+
+def envelopes(orbits, pairs, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pair_extrema` of every pair in ``pairs`` for every orbit (one mesh): (min (K, k),
+    max (K, k)).
 
     The same candidates (the real roots in [0, 1] of d(a^2)/ds on the three intervals around
     each sampled extremum, and the interval ends) and the same companion matrices as
@@ -410,24 +417,28 @@ def envelope_extrema(orbit: Orbit, pairs, per_interval: int = 8) -> tuple[np.nda
     a mode at rest) goes through ``polyroots`` as in :func:`pair_extrema`.
     """
     P = np.polynomial.polynomial
-    m = orbit.mesh.m
+    mesh = orbits[0].mesh
+    m, N = mesh.m, mesh.intervals
     C = _basis_coefficients(m)
-    X = orbit.Y[orbit.mesh.node_index()]                    # (N, m+1, n)
-    _, Z = orbit.sample(per_interval)
-    N = orbit.mesh.intervals
+    idx = mesh.node_index()
+    B = _sample_basis(m, per_interval)
+    Ys = np.stack([o.Y for o in orbits])                     # (K, N m, n)
+    X = Ys[:, idx]                                          # (K, N, m+1, n)
+    Z = np.einsum("si,kjin->kjsn", B, X).reshape(len(orbits), -1, Ys.shape[-1])   # as Orbit.sample
     pairs = np.asarray(pairs, int).reshape(-1, 2)
     k = pairs.shape[0]
-    a2 = Z[:, pairs[:, 0]] ** 2 + Z[:, pairs[:, 1]] ** 2    # (K, k)
-    at = np.stack([np.argmin(a2, axis=0), np.argmax(a2, axis=0)], axis=1) // per_interval  # (k, 2)
-    sampled = np.stack([a2.min(axis=0), a2.max(axis=0)], axis=1)                         # (k, 2)
-    jj = (at[:, :, None] + np.arange(-1, 2)) % N                                         # (k, 2, 3)
-    U = np.einsum("jic,ik->jkc", X, C)                      # (N, m+1, n) power series per interval
-    u = U[jj, :, pairs[:, 0][:, None, None]]                # (k, 2, 3, m+1)
-    v = U[jj, :, pairs[:, 1][:, None, None]]
+    a2 = Z[:, :, pairs[:, 0]] ** 2 + Z[:, :, pairs[:, 1]] ** 2                      # (K, S, k)
+    at = np.stack([np.argmin(a2, axis=1), np.argmax(a2, axis=1)], axis=2) // per_interval  # (K, k, 2)
+    sampled = np.stack([a2.min(axis=1), a2.max(axis=1)], axis=2)                    # (K, k, 2)
+    jj = (at[..., None] + np.arange(-1, 2)) % N                                     # (K, k, 2, 3)
+    U = np.einsum("ojic,ik->ojkc", X, C)                    # (K, N, m+1, n) power series
+    o_ = np.arange(len(orbits))[:, None, None, None]
+    u = U[o_, jj, :, pairs[:, 0][None, :, None, None]]      # (K, k, 2, 3, m+1)
+    v = U[o_, jj, :, pairs[:, 1][None, :, None, None]]
     Q = np.zeros(u.shape[:-1] + (2 * m + 1,))
     for a in range(m + 1):
         Q[..., a:a + m + 1] += u[..., a:a + 1] * u + v[..., a:a + 1] * v
-    Q = Q.reshape(-1, 2 * m + 1)                            # (B, 2m + 1)
+    Q = Q.reshape(-1, 2 * m + 1)                            # (batch, 2m + 1)
     dQ = Q[:, 1:] * np.arange(1, 2 * m + 1)                 # derivative, degree 2m - 1
     d = dQ.shape[1] - 1
     lead = dQ[:, -1]
@@ -449,8 +460,8 @@ def envelope_extrema(orbit: Orbit, pairs, per_interval: int = 8) -> tuple[np.nda
         R[b, :r.size] = r
     vals = np.zeros_like(R) + Q[:, -1:]                     # Horner, as polyval
     for i in range(2, Q.shape[1] + 1):
-        vals = Q[:, -i:-i + 1 if -i + 1 < 0 else None] + vals * R
-    vals = vals.reshape(k, 2, 3 * (d + 2))
-    lo = np.minimum(sampled[:, 0], np.nanmin(vals[:, 0], axis=1))
-    hi = np.maximum(sampled[:, 1], np.nanmax(vals[:, 1], axis=1))
+        vals = Q[:, -i:-i + 1] + vals * R
+    vals = vals.reshape(len(orbits), k, 2, 3 * (d + 2))
+    lo = np.minimum(sampled[..., 0], np.nanmin(vals[:, :, 0], axis=2))
+    hi = np.maximum(sampled[..., 1], np.nanmax(vals[:, :, 1], axis=2))
     return np.sqrt(np.maximum(lo, 0.0)), np.sqrt(np.maximum(hi, 0.0))
