@@ -42,6 +42,7 @@ COMMANDS = [
     ("modulate fig2 -o", ["modulate", str(CFG / "fig2.yaml"), "-o", "{tmp}/m.h5"], 6.7, None),
     ("steady fig3", ["steady", str(CFG / "fig3.yaml")], 7.4, 1.1),
     ("sweep fig5", ["sweep", str(CFG / "fig5.yaml")], 4.9, None),
+    ("sweep fig5 --cycles", ["sweep", str(CFG / "fig5.yaml"), "--cycles"], None, None),
     ("verify fig4 sigma1=0.03", ["verify", str(CFG / "fig4.yaml"), "--set", "params.sigma1=0.03"],
      23.0, None),
 ]
@@ -143,7 +144,8 @@ def main() -> None:
     for (label, args, prev_cold, prev_warm), (fw, fc, said), (ww, wc) in zip(COMMANDS, first, warm):
         shown = " ".join(a.replace("{tmp}/", "") for a in args).replace(str(CFG) + "/", "configs/")
         lines.append(f"| `pendres {shown}` | {fw:.1f} s | {fc:.1f} s | {'yes' if said else 'no'} | "
-                     f"{ww:.2f} s | {wc:.2f} s | {prev_cold:g} s | "
+                     f"{ww:.2f} s | {wc:.2f} s | "
+                     + (f"{prev_cold:g} s | " if prev_cold is not None else "— | ")
                      + (f"{prev_warm:g} s |" if prev_warm is not None else "— |"))
     lines += ["", "Cycle branches, warm, best of the runs: the sweep as it now runs by default "
               "(no cycles), with `--cycles`, and the cost of one periodic orbit "
@@ -174,6 +176,7 @@ def main() -> None:
               "machine even for a one-line function (and imports scipy.linalg for numba's "
               "BLAS check), which is why `steady` and `simulate` stay above 0.5 s and 1 s "
               "warm; commands and code paths without kernels no longer import numba.", "",
+              "The compiled cycle solver (`cycles.compiled`: the collocation residual and Jacobian blocks on the model's kernel, the condensation and the banded solve) compiles once per machine on the first `--cycles` (the `sweep configs/fig5.yaml --cycles` row: about 30 s CPU on this loaded machine, most of it LLVM optimising the loop nests of the banded elimination, which is linked into its caller and optimised again there; about half with `NUMBA_OPT=0`, which would slow every warm run). Before it the cycles were numpy and compiled nothing, but cost 6-10x the sweep on every run; now a warm `--cycles` costs little more than the sweep (rows above, and `scripts/bench_cycles.py` for the same-run comparison with the numpy reference). `pendres warmup` compiles it with the rest; `verify`, which looks for cycles at its point, compiles it when the scene's sweep has Hopf points (it continues their branches).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
               "compiler on the installing machine (the package is pure Python, built by "

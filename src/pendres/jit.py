@@ -33,7 +33,7 @@ KINDS = {
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
     "pendres.torus.variational": ("the stability of the exact response", 10),
-    "pendres.cycles.compiled": ("the periodic-orbit solver", 10),
+    "pendres.cycles.compiled": ("the periodic-orbit solver", 20),
 }
 OTHER = ("pendres's compiled kernels", 5)
 

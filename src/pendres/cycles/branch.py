@@ -31,8 +31,11 @@ is not meant to be followed far into that regime.
 
 Scaling of the arclength (``follow``'s ``scale``): node values by sqrt(N m) (so the
 state part measures the L2 change of the orbit), the period by the Hopf period, the
-parameter by ``parameter_scale``. The Jacobian handed to ``follow`` is sparse (CSR):
-the bordered Newton systems are solved by sparse LU, which is where the time goes.
+parameter by ``parameter_scale``. The Jacobian handed to ``follow`` is the condensed
+operator of :mod:`.compiled` (the model's compiled kernel; each corrector starts from the
+previous point's Jacobian, ``follow``'s ``reuse_jacobian``), or with ``compiled=False`` (and
+for a field without a kernel) the sparse CSR matrix of :func:`.collocation.jacobian`, solved
+by SuperLU: the reference the compiled path is tested against.
 """
 
 from __future__ import annotations
