@@ -66,10 +66,10 @@ def _cycles(name: str, params) -> None:
     evaluation (with and without the Jacobian), the condensation, both solves, the
     monodromy and the parameter interpolant, on a small mesh (the kernels do not depend on
     its size)."""
+    # imported on first use: scipy stays off the start-up path
     from .cycles import collocation as col
     from .cycles import compiled as cc
     from .cycles.field import of_scene
-    from .models import get
     model = get(name)
     coefficients = next(iter(model.coefficient_sets))
     q = params.sigma1

@@ -48,6 +48,7 @@ from .. import continuation
 from ..kinds import CYCLE_KINDS
 from ..folds import HopfPoint, refine_hopf
 from . import collocation as col
+from . import compiled as _compiled
 from .field import Field
 
 #: The special points of a cycle branch (``kinds.CYCLE_KINDS``; AUTO labels in ``kinds.LABELS``).
@@ -234,8 +235,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     end_amplitude = end_amplitude or 0.5 * eps
     system = None
     if compiled:
-        # checked against the numpy field on the unperturbed Hopf state (any state would do)
-        from . import compiled as _compiled
+        # checked against the numpy field near the Hopf state (any state would do)
         system = _compiled.system(field, mesh, phase_component(hopf), n, True, bounds=bounds,
                                   check=(np.broadcast_to(hopf.y, (mesh.nodes, n)) + 1e-3 * yscale
                                          * np.sin(2 * np.pi * mesh.times())[:, None],
@@ -367,7 +367,6 @@ def cycles_at(field: Field, br: CycleBranch, value: float, compiled: bool = True
         raise ValueError("the branch was computed without keep_orbits=True")
     system = None
     if compiled and br.orbits:
-        from . import compiled as _compiled
         o = br.orbits[0]
         system = _compiled.system(field, o.mesh, br.phase_index, o.Y.shape[1], False,
                                   check=(o.Y, o.period, o.q))

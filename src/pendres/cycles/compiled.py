@@ -45,7 +45,9 @@ import types
 
 import numpy as np
 
+from ..integrate import fingerprint
 from ..jit import njit, resolve
+from . import collocation as col
 
 #: Step of the complex-step derivatives (any tiny number: no subtraction, no cancellation).
 EPS = 1e-30
@@ -148,13 +150,13 @@ _EVALUATORS: dict = {}
 
 def evaluator(rhs):
     """The compiled :func:`_evaluate_template` of the right-hand side ``rhs`` (memoised)."""
-    from ..integrate import fingerprint
     key = fingerprint(rhs)
     kern = _EVALUATORS.get(key)
     if kern is None:
         proto = _evaluate_template(key)
+        rhs = resolve(rhs)      # numba loaded: the globals then hold dispatchers, not stand-ins
         scope = dict(globals())
-        scope["RHS"] = resolve(rhs)
+        scope["RHS"] = rhs
         fn = types.FunctionType(proto.__code__, scope, proto.__name__, None, proto.__closure__)
         fn.__qualname__ = proto.__qualname__
         fn.__doc__ = proto.__doc__
@@ -641,11 +643,10 @@ class System:
 
     def __init__(self, field, mesh, phase_index: int, n: int, with_q: bool, bounds=None,
                  curve=None):
-        from .collocation import _basis
         self.field, self.mesh, self.phase_index, self.n = field, mesh, int(phase_index), int(n)
         self.e = 2 if with_q else 1
         self.M = mesh.nodes * n
-        L, D, _, _ = _basis(mesh.m)
+        L, D, _, _ = col._basis(mesh.m)
         self.L, self.D = np.ascontiguousarray(L), np.ascontiguousarray(D)
         self.h = np.ascontiguousarray(mesh.h, float)
         self.kernel = evaluator(field.kernel)
@@ -703,7 +704,6 @@ class System:
 
     def agrees(self, Y, T, q, rtol: float = 1e-8) -> bool:
         """The compiled residual and Jacobian equal the reference ones (numpy field) at (Y, T, q)."""
-        from . import collocation as col
         f, J = self.field.f, self.field.J
         R0 = col.residual(Y, T, q, f, self.mesh, self.phase_index)
         A0 = col.jacobian(Y, T, q, f, J, self.mesh, self.phase_index, with_q=self.e == 2).toarray()
