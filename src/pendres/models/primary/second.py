@@ -250,20 +250,31 @@ def solve(flow: SecondOrderFlow):
 @njit(cache=True)
 def slow_rhs2(t, y, p, out):
     """The compiled second-order field: dy/dt into ``out`` (4,) for ``y`` (4,) = (u1, v1, u2,
-    v2); ``p`` (2T,) the real and imaginary parts of the K_m (:func:`parameter_vector`)."""
-    Z1 = complex(y[0], y[1])
-    Z2 = complex(y[2], y[3])
-    B1, B2 = Z1.conjugate(), Z2.conjugate()
-    d1 = 0j
-    d2 = 0j
+    v2); ``p`` (2T,) the real and imaginary parts of the K_m (:func:`parameter_vector`).
+
+    Written in real arithmetic on (re, im) pairs, so that complex arguments (the complex-step
+    derivatives of the compiled cycles) pass through analytically."""
+    u1, v1, u2, v2 = y[0], y[1], y[2], y[3]
+    zero = 0.0 * u1
+    d1r, d1i, d2r, d2i = zero, zero, zero, zero
     for m in range(_FIELD.shape[0]):
-        c = complex(p[2 * m], p[2 * m + 1])
-        term = c * Z1 ** _FIELD[m, 2] * B1 ** _FIELD[m, 3] * Z2 ** _FIELD[m, 4] * B2 ** _FIELD[m, 5]
+        tr = p[2 * m] + zero
+        ti = p[2 * m + 1] + zero
+        for _ in range(_FIELD[m, 2]):            # times Z1
+            tr, ti = tr * u1 - ti * v1, tr * v1 + ti * u1
+        for _ in range(_FIELD[m, 3]):            # times conj Z1
+            tr, ti = tr * u1 + ti * v1, ti * u1 - tr * v1
+        for _ in range(_FIELD[m, 4]):            # times Z2
+            tr, ti = tr * u2 - ti * v2, tr * v2 + ti * u2
+        for _ in range(_FIELD[m, 5]):            # times conj Z2
+            tr, ti = tr * u2 + ti * v2, ti * u2 - tr * v2
         if _FIELD[m, 0] == 0:
-            d1 += term
+            d1r += tr
+            d1i += ti
         else:
-            d2 += term
-    out[0], out[1], out[2], out[3] = d1.real, d1.imag, d2.real, d2.imag
+            d2r += tr
+            d2i += ti
+    out[0], out[1], out[2], out[3] = d1r, d1i, d2r, d2i
 
 
 def parameter_vector(flow: SecondOrderFlow) -> np.ndarray:
