@@ -565,13 +565,258 @@ def internal12_module() -> str:
     return "\n".join(lines).rstrip() + "\n"
 
 
+# --------------------------------------------------------------------------- internal 1:2, order 2
+#
+# The internal resonance 1 = 2w, px = 1 one order further (``--set 1~2w,px~1 --order 2``).
+# Same orderings as ``INTERNAL12_SCALING`` (amplitudes, damping O(eps); rx, f2 O(eps^2)),
+# expansion to eps^3: z = eps z1 + eps^2 z2, phi = eps phi1 + eps^2 phi2 and
+#
+#     dA_j/dtau = eps F1_j(A, tau) + eps^2 F2_j(A, tau)
+#
+# in the physical time (Nayfeh's reconstitution done during the expansion: one set of
+# modulation equations, no hierarchy D1, D2).  Every exponential keeps its exact frequency:
+# X = e^{i tau}, Y = e^{i w tau}, P = e^{i px tau}, S = e^{i p2 tau}, and d/dtau acts on a
+# monomial as i (its exact frequency) plus the derivation A_j -> dA_j/dtau.  A monomial of
+# the eps^n residual is near-resonant with the z-mode when its frequency at 1 = 2w, px = 1,
+# p2 = px/2 is 1 (with the swing: 1/2); such a monomial m of exact frequency Omega_m goes
+# into F(n-1) with the fast factor of the mode removed, from
+#
+#     residual_m + i (Omega_m + omega) F_m = 0      (omega = 1 for z, w for phi),
+#
+# the linear part of d^2/dtau^2 (A e^{i omega tau}) acting on it; every other monomial
+# goes into the particular solution z_{n-1}, phi_{n-1} (denominator omega^2 - Omega_m^2).  The
+# near-resonant exponentials (e.g. X^-1 Y^2 = e^{i (2w - 1) tau}) are thereby never
+# expanded, the detunings 1 - 2w, px - 1 need no ordering of their own, and at exact
+# resonance the factor i (Omega_m + omega) is the 2 i omega of the textbook expansion.
+# The eps^3 residual contains F1 through d/dtau of z1, phi1, z2, phi2 (A'' terms, damping
+# and nonlinearities acting on A'), and the cubic terms of (13)-(14): the swing's backbone
+# bending phi^3, the spring's response z2 fed back through the quadratic couplings, and the
+# parametric term rx px^2 cos(px tau) sin(phi) of (14) that the first order leaves out.
+# ry, f1 stay non-resonant forced responses (their first secular terms are O(eps^4)).
+
+INTERNAL12_2_SCALING = {"c": 1, "rx": 2, "ry": 9, "f1": 9, "f2": 2}
+
+#: frequency of each fast generator at the resonance 1 = 2w, px = 1, p2 = px/2
+_AT_RESONANCE = {"X": sp.Integer(1), "Y": sp.Rational(1, 2), "P": sp.Integer(1),
+                 "S": sp.Rational(1, 2)}
+
+
+def _split_exact(residual: Laurent, natural2, omega, mode: str, target):
+    """(F, u): the near-resonant part of ``residual`` solved for the amplitude's derivative
+    F (fast factor ``mode`` removed) and the particular solution u of
+    D0^2 u + natural2 u + (the rest) = 0 (comment above ``INTERNAL12_2_SCALING``)."""
+    F, part = {}, {}
+    for k, v in residual.terms.items():
+        assert not (k[IDX["Q"]] or k[IDX["R"]] or k[IDX["E1"]] or k[IDX["E2"]]), k
+        f_at = sum(k[IDX[g]] * r for g, r in _AT_RESONANCE.items())
+        om = residual.fast_frequency(k)
+        if f_at == target:
+            key = list(k)
+            key[IDX[mode]] -= 1
+            key = tuple(key)
+            F[key] = F.get(key, 0) - v / (I * (om + omega))
+        elif f_at == -target:
+            continue   # the conjugate of a near-resonant term: solved with it
+        else:
+            part[k] = part.get(k, 0) - v / (natural2 - om**2)
+    return (Laurent(F).map_coeffs(lambda e: sp.factor(sp.cancel(e))),
+            Laurent(part).map_coeffs(lambda e: sp.factor(sp.cancel(e))))
+
+
+def _physical_time_derivative(images: dict):
+    """d/dtau = i (exact frequency) + the derivation A_j -> images[A_j] (B_j -> conjugates)."""
+    full = {}
+    for a, b in (("A1", "B1"), ("A2", "B2")):
+        if a in images:
+            full[a], full[b] = images[a], images[a].conj()
+
+    def d(u):
+        return _d0(u) + (u.derivation(full) if full else Laurent())
+    return d
+
+
+@functools.lru_cache(maxsize=None)
+def solvability_internal12_order2() -> dict:
+    """dA_j/dtau near 1 = 2w, px = 1 to eps^2 (comment above ``INTERNAL12_2_SCALING``).
+
+    Returns {"F1": {"A1", "A2"}, "F2": {"A1", "A2"}} (Laurent, eps-free; eps = 1 recovers
+    the physical amplitudes) and the second-order parts of the motion "z2", "phi2".
+    """
+    G = Laurent.gen
+    eps = G("eps")
+    saved, Laurent.order = Laurent.order, 3
+    gens = {"px_gens": ("P", None), "p2_gens": ("S", None)}
+    try:
+        z1 = G("A1") * G("X") + G("B1") * G("X", -1)
+        phi1 = G("A2") * G("Y") + G("B2") * G("Y", -1)
+        rz, rphi = _residuals(eps * z1, eps * phi1, _physical_time_derivative({}),
+                              INTERNAL12_2_SCALING, **gens)
+        assert not rz.eps_coeff(1).map_coeffs(sp.cancel).terms
+        assert not rphi.eps_coeff(1).map_coeffs(sp.cancel).terms
+        F1z, z2 = _split_exact(rz.eps_coeff(2), 1, 1, "X", 1)
+        F1p, phi2 = _split_exact(rphi.eps_coeff(2), w**2, w, "Y", sp.Rational(1, 2))
+        d = _physical_time_derivative({"A1": eps * F1z, "A2": eps * F1p})
+        rz, rphi = _residuals(eps * z1 + eps**2 * z2, eps * phi1 + eps**2 * phi2, d,
+                              INTERNAL12_2_SCALING, **gens)
+        # F1 removes the near-resonant part of the eps^2 residual exactly, z2, phi2 the rest
+        for r in (rz, rphi):
+            assert not r.eps_coeff(2).map_coeffs(sp.cancel).terms
+        F2z, _ = _split_exact(rz.eps_coeff(3), 1, 1, "X", 1)
+        F2p, _ = _split_exact(rphi.eps_coeff(3), w**2, w, "Y", sp.Rational(1, 2))
+    finally:
+        Laurent.order = saved
+    return {"F1": {"A1": F1z, "A2": F1p}, "F2": {"A1": F2z, "A2": F2p}, "z2": z2, "phi2": phi2}
+
+
+#: exponents (k1, l1, k2, l2) of Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2
+_AMP_GENS = ("A1", "B1", "A2", "B2")
+
+
+@functools.lru_cache(maxsize=None)
+def internal12_order2() -> dict:
+    """The complex slow flow of the 1:2 model at second order, autonomous form.
+
+    With A1 = Z1 e^{i (px - 1) tau}, A2 = Z2 e^{i (px/2 - w) tau} (so z ~ Z1 e^{i px tau} +
+    c.c., phi ~ Z2 e^{i px tau/2} + c.c.; Z_j = (u_j - i v_j)/2 as at first order) and
+    p2 = px/2, every explicit time dependence cancels (checked here, monomial by monomial):
+
+        dZ_j/dtau = sum over terms  coefficient * Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2
+
+    Returns {"terms": {(j, k1, l1, k2, l2): (order, coefficient)}} with j = 1, 2 the equation
+    and order 1 or 2 the eps power the term first appears at (a term that appears at both
+    carries the sum and order 1), plus "z2", "phi2": the second-order motion as
+    {(n_px_half, k1, l1, k2, l2): coefficient} of e^{i n px tau / 2} Z1^k1 ... (real part
+    taken twice where n > 0; the n = 0 term as it stands).
+    """
+    s = solvability_internal12_order2()
+    rate = {"A1": px - 1, "B1": -(px - 1), "A2": px / 2 - w, "B2": -(px / 2 - w)}
+    fast = {"X": sp.Integer(1), "Y": w, "P": px, "S": px / 2}
+    terms = {}
+    for j, name, mode_rate in ((1, "A1", px - 1), (2, "A2", px / 2 - w)):
+        for order in (1, 2):
+            for k, v in s[f"F{order}"][name].terms.items():
+                phase = sum(k[IDX[g]] * r for g, r in fast.items())
+                phase += sum(k[IDX[g]] * rate[g] for g in _AMP_GENS) - mode_rate
+                assert sp.expand(phase) == 0, ("not autonomous", name, k, phase)
+                key = (j,) + tuple(k[IDX[g]] for g in _AMP_GENS)
+                prev = terms.get(key, (order, 0))
+                terms[key] = (prev[0], prev[1] + v.subs(p2, px / 2))
+        key = (j,) + tuple(int(g == name) for g in _AMP_GENS)
+        prev = terms.get(key, (1, 0))
+        terms[key] = (1, prev[1] - I * mode_rate)    # Z' = A' e^{-i rate tau} - i rate Z
+    terms = {k: (o, sp.factor(sp.cancel(v))) for k, (o, v) in terms.items()}
+    terms = {k: ov for k, ov in terms.items() if ov[1] != 0}
+    motion = {}
+    for name, part in (("z2", s["z2"]), ("phi2", s["phi2"])):
+        out = {}
+        for k, v in part.terms.items():
+            phase = sum(k[IDX[g]] * r for g, r in fast.items())
+            phase += sum(k[IDX[g]] * rate[g] for g in _AMP_GENS)
+            n = sp.expand(2 * phase / px)
+            assert n.is_integer, ("second-order motion not at a multiple of px/2", name, k)
+            if n < 0:
+                continue   # the conjugate of the n > 0 term
+            key = (int(n),) + tuple(k[IDX[g]] for g in _AMP_GENS)
+            out[key] = sp.factor(sp.cancel(out.get(key, 0) + v.subs(p2, px / 2)))
+        motion[name] = out
+    return {"terms": terms, "z2": motion["z2"], "phi2": motion["phi2"]}
+
+
+GENERATED2 = GENERATED.parent / "coefficients2.py"
+
+
+def _pycode_complex(expr, plain) -> str:
+    """Python text of a coefficient, split as real + 1j * imaginary (all symbols real), in
+    the plain names ``plain``."""
+    re_, im_ = (sp.factor(sp.cancel(x)).subs(plain)
+                for x in sp.expand_complex(expr).as_real_imag())
+    parts = []
+    if re_ != 0:
+        parts.append(f"({sp.pycode(re_)})")
+    if im_ != 0:
+        parts.append(f"1j * ({sp.pycode(im_)})")
+    return (" + ".join(parts) or "0.0").replace("math.", "")
+
+
+def internal12_order2_module() -> str:
+    """Text of src/pendres/models/internal12/coefficients2.py (written with --order 2 --write)."""
+    plain = {px: sp.Symbol("px"), rx: sp.Symbol("rx"), f2: sp.Symbol("f2"),
+             c1: sp.Symbol("c1"), c2: sp.Symbol("c2")}
+    r = internal12_order2()
+    terms = sorted(r["terms"].items())
+    lines = [
+        '"""Coefficients of the internal-resonance slow flow at second order (1 = 2w, px = 1).',
+        "",
+        "GENERATED by `python scripts/derive_slowflow.py --set 1~2w,px~1 --order 2 --write`; do not",
+        "edit.  The derivation and its checks are in that script (``internal12_order2``).  With",
+        "Z_j = (u_j - i v_j)/2 (z ~ Z1 e^{i px tau} + c.c., phi ~ Z2 e^{i px tau/2} + c.c.):",
+        "",
+        "    dZ_j/dtau = sum over TERMS (j, k1, l1, k2, l2) of",
+        "                coefficient * Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2",
+        "",
+        "and the second-order motion z2, phi2 (the non-resonant harmonics, Z2_TERMS, PHI2_TERMS",
+        "(n, k1, l1, k2, l2): the term coefficient * Z-monomial * e^{i n px tau/2}, plus its",
+        "conjugate where n > 0).  Terms (eps order in brackets; [1] also carries the eps^2",
+        "corrections of the same monomial):",
+        "",
+    ]
+    for (j, *e), (o, v) in terms:
+        lines.append(f"    Z{j}' += [{o}] ({sp.factor(v.subs(plain))}) * Z1^{e[0]} Z1b^{e[1]} Z2^{e[2]} Z2b^{e[3]}")
+    lines += ['"""', "", "from __future__ import annotations", "", "import numpy as np", ""]
+    lines += ["#: (equation, k1, l1, k2, l2) of every term of dZ_j/dtau",
+              "TERMS = (" + "".join(f"\n    {k}," for k, _ in terms) + "\n)", "",
+              "#: eps order at which each term first appears",
+              "ORDERS = (" + ", ".join(str(o) for _, (o, _) in terms) + ",)", ""]
+    lines += ["", "def coefficients(w, px, c1, c2, rx, f2):",
+              '    """Complex coefficients of TERMS, shape broadcast(arguments) + (len(TERMS),)."""',
+              "    shape = np.broadcast(w, px, c1, c2, rx, f2).shape",
+              "    return np.stack([np.broadcast_to(np.asarray(x, complex), shape) for x in ("]
+    for _, (o, v) in terms:
+        lines.append(f"        {_pycode_complex(v, plain)},")
+    lines += ["    )], axis=-1)", ""]
+    for name, label in (("z2", "Z2_TERMS"), ("phi2", "PHI2_TERMS")):
+        items = sorted(r[name].items())
+        lines += ["", f"#: (n, k1, l1, k2, l2) of every term of {name}",
+                  f"{label} = (" + "".join(f"\n    {k}," for k, _ in items) + "\n)", "",
+                  "", f"def {name}_coefficients(w, px):",
+                  f'    """Coefficients of {label}, shape broadcast(w, px) + (len({label}),)."""',
+                  "    shape = np.broadcast(w, px).shape",
+                  "    return np.stack([np.broadcast_to(np.asarray(x, complex), shape) for x in ("]
+        for _, v in items:
+            lines.append(f"        {_pycode_complex(v, plain)},")
+        lines += ["    )], axis=-1)", ""]
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _main_internal12_order2(write: bool) -> int:
+    """Print (and with ``write`` write) the second-order 1:2 slow flow."""
+    import time
+    t0 = time.perf_counter()
+    r = internal12_order2()
+    print(f"Second-order slow flow near 1 = 2w, px = 1 (derived in {time.perf_counter() - t0:.1f} s);")
+    print("dZ_j/dtau = sum of coefficient * Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2, [eps order]:")
+    for (j, *e), (o, v) in sorted(r["terms"].items()):
+        print(f"  Z{j}' [{o}] (k1, l1, k2, l2) = {tuple(e)}:  {v}")
+    for name in ("z2", "phi2"):
+        print(f"\nSecond-order motion {name} (n: at e^(i n px tau/2), + c.c. for n > 0):")
+        for (n, *e), v in sorted(r[name].items()):
+            print(f"  n = {n}, (k1, l1, k2, l2) = {tuple(e)}:  {v}")
+    if write:
+        GENERATED2.write_text(internal12_order2_module())
+        print(f"\nwrote {GENERATED2}")
+    return 0
+
+
 def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="px~1,p2~w",
                     help="resonance set, comma separated: px~1,p2~w (primary, default) or 1~2w,px~1")
     ap.add_argument("--write", action="store_true",
-                    help="for 1~2w,px~1: write src/pendres/models/internal12/coefficients.py")
+                    help="for 1~2w,px~1: write src/pendres/models/internal12/coefficients.py "
+                         "(coefficients2.py with --order 2)")
+    ap.add_argument("--order", type=int, choices=(1, 2), default=1,
+                    help="order of the expansion (2: for 1~2w,px~1, the eps^3 terms)")
     args = ap.parse_args(argv)
     chosen = frozenset(x.strip() for x in args.set.split(","))
     try:
@@ -579,6 +824,8 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"Error: --set: {exc}", file=sys.stderr)
         return 2
+    if args.order == 2 and RESONANCE_SETS[chosen] == "internal-1:2":
+        return _main_internal12_order2(args.write)
     if RESONANCE_SETS[chosen] == "internal-1:2":
         print("Complex modulation equations near 1 = 2w, px = 1 (eps = 1; X = exp(i tau),")
         print("Y = exp(i w tau), E1 = exp(i sigma1 tau), E2 = exp(i (p2 - w) tau)):")
