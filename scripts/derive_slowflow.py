@@ -682,9 +682,10 @@ def internal12_order2() -> dict:
 
         dZ_j/dtau = sum over terms  coefficient * Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2
 
-    Returns {"terms": {(j, k1, l1, k2, l2): (order, coefficient)}} with j = 1, 2 the equation
-    and order 1 or 2 the eps power the term first appears at (a term that appears at both
-    carries the sum and order 1), plus "z2", "phi2": the second-order motion as
+    Returns {"terms": {(j, k1, l1, k2, l2, order): coefficient}} with j = 1, 2 the equation
+    and order 1 or 2 the eps power of the term (eps F1 or eps^2 F2: a monomial may appear
+    at both; the rotation -i rate Z belongs to order 1), plus "z2", "phi2": the second-order
+    motion as
     {(n_px_half, k1, l1, k2, l2): coefficient} of e^{i n px tau / 2} Z1^k1 ... (real part
     taken twice where n > 0; the n = 0 term as it stands).
     """
@@ -698,14 +699,12 @@ def internal12_order2() -> dict:
                 phase = sum(k[IDX[g]] * r for g, r in fast.items())
                 phase += sum(k[IDX[g]] * rate[g] for g in _AMP_GENS) - mode_rate
                 assert sp.expand(phase) == 0, ("not autonomous", name, k, phase)
-                key = (j,) + tuple(k[IDX[g]] for g in _AMP_GENS)
-                prev = terms.get(key, (order, 0))
-                terms[key] = (prev[0], prev[1] + v.subs(p2, px / 2))
-        key = (j,) + tuple(int(g == name) for g in _AMP_GENS)
-        prev = terms.get(key, (1, 0))
-        terms[key] = (1, prev[1] - I * mode_rate)    # Z' = A' e^{-i rate tau} - i rate Z
-    terms = {k: (o, sp.factor(sp.cancel(v))) for k, (o, v) in terms.items()}
-    terms = {k: ov for k, ov in terms.items() if ov[1] != 0}
+                key = (j,) + tuple(k[IDX[g]] for g in _AMP_GENS) + (order,)
+                terms[key] = terms.get(key, 0) + v.subs(p2, px / 2)
+        key = (j,) + tuple(int(g == name) for g in _AMP_GENS) + (1,)
+        terms[key] = terms.get(key, 0) - I * mode_rate    # Z' = A' e^{-i rate tau} - i rate Z
+    terms = {k: sp.factor(sp.cancel(v)) for k, v in terms.items()}
+    terms = {k: v for k, v in terms.items() if v != 0}
     motion = {}
     for name, part in (("z2", s["z2"]), ("phi2", s["phi2"])):
         out = {}
@@ -756,22 +755,22 @@ def internal12_order2_module() -> str:
         "",
         "and the second-order motion z2, phi2 (the non-resonant harmonics, Z2_TERMS, PHI2_TERMS",
         "(n, k1, l1, k2, l2): the term coefficient * Z-monomial * e^{i n px tau/2}, plus its",
-        "conjugate where n > 0).  Terms (eps order in brackets; [1] also carries the eps^2",
-        "corrections of the same monomial):",
+        "conjugate where n > 0).  Terms, [eps order] (order 1: eps F1, the first order in",
+        "the physical time with exact frequencies; order 2: eps^2 F2, the corrections):",
         "",
     ]
-    for (j, *e), (o, v) in terms:
+    for (j, *e, o), v in terms:
         lines.append(f"    Z{j}' += [{o}] ({sp.factor(v.subs(plain))}) * Z1^{e[0]} Z1b^{e[1]} Z2^{e[2]} Z2b^{e[3]}")
     lines += ['"""', "", "from __future__ import annotations", "", "import numpy as np", ""]
     lines += ["#: (equation, k1, l1, k2, l2) of every term of dZ_j/dtau",
-              "TERMS = (" + "".join(f"\n    {k}," for k, _ in terms) + "\n)", "",
-              "#: eps order at which each term first appears",
-              "ORDERS = (" + ", ".join(str(o) for _, (o, _) in terms) + ",)", ""]
+              "TERMS = (" + "".join(f"\n    {k[:5]}," for k, _ in terms) + "\n)", "",
+              "#: eps order of each term (1: first order, 2: the second-order correction)",
+              "ORDERS = (" + ", ".join(str(k[5]) for k, _ in terms) + ",)", ""]
     lines += ["", "def coefficients(w, px, c1, c2, rx, f2):",
               '    """Complex coefficients of TERMS, shape broadcast(arguments) + (len(TERMS),)."""',
               "    shape = np.broadcast(w, px, c1, c2, rx, f2).shape",
               "    return np.stack([np.broadcast_to(np.asarray(x, complex), shape) for x in ("]
-    for _, (o, v) in terms:
+    for _, v in terms:
         lines.append(f"        {_pycode_complex(v, plain)},")
     lines += ["    )], axis=-1)", ""]
     for name, label in (("z2", "Z2_TERMS"), ("phi2", "PHI2_TERMS")):
@@ -795,7 +794,7 @@ def _main_internal12_order2(write: bool) -> int:
     r = internal12_order2()
     print(f"Second-order slow flow near 1 = 2w, px = 1 (derived in {time.perf_counter() - t0:.1f} s);")
     print("dZ_j/dtau = sum of coefficient * Z1^k1 conj(Z1)^l1 Z2^k2 conj(Z2)^l2, [eps order]:")
-    for (j, *e), (o, v) in sorted(r["terms"].items()):
+    for (j, *e, o), v in sorted(r["terms"].items()):
         print(f"  Z{j}' [{o}] (k1, l1, k2, l2) = {tuple(e)}:  {v}")
     for name in ("z2", "phi2"):
         print(f"\nSecond-order motion {name} (n: at e^(i n px tau/2), + c.c. for n > 0):")

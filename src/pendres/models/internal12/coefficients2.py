@@ -9,20 +9,26 @@ Z_j = (u_j - i v_j)/2 (z ~ Z1 e^{i px tau} + c.c., phi ~ Z2 e^{i px tau/2} + c.c
 
 and the second-order motion z2, phi2 (the non-resonant harmonics, Z2_TERMS, PHI2_TERMS
 (n, k1, l1, k2, l2): the term coefficient * Z-monomial * e^{i n px tau/2}, plus its
-conjugate where n > 0).  Terms (eps order in brackets; [1] also carries the eps^2
-corrections of the same monomial):
+conjugate where n > 0).  Terms, [eps order] (order 1: eps F1, the first order in
+the physical time with exact frequencies; order 2: eps^2 F2, the corrections):
 
-    Z1' += [1] (px**2*rx*(c1 - 2*I*px - 2*I)/(4*(px + 1)**2)) * Z1^0 Z1b^0 Z2^0 Z2b^0
+    Z1' += [1] (-I*px**2*rx/(2*(px + 1))) * Z1^0 Z1b^0 Z2^0 Z2b^0
+    Z1' += [2] (c1*px**2*rx/(4*(px + 1)**2)) * Z1^0 Z1b^0 Z2^0 Z2b^0
     Z1' += [2] (-2*I*f2*w*(w + 2)/((px + 2*w)*(2*w + 1)*(px + 2*w + 2))) * Z1^0 Z1b^0 Z2^1 Z2b^0
-    Z1' += [1] (I*w*(3*I*c1*w + 2*I*c2*w + 4*I*c2 + 12*w**2 + 6*w)/(4*(2*w + 1)**2)) * Z1^0 Z1b^0 Z2^2 Z2b^0
-    Z1' += [1] (-I*(c1**2 - 4*I*c1 + 8*px - 8)/8) * Z1^1 Z1b^0 Z2^0 Z2b^0
+    Z1' += [1] (3*I*w**2/(2*(2*w + 1))) * Z1^0 Z1b^0 Z2^2 Z2b^0
+    Z1' += [2] (-w*(3*c1*w + 2*c2*w + 4*c2)/(4*(2*w + 1)**2)) * Z1^0 Z1b^0 Z2^2 Z2b^0
+    Z1' += [1] (-(c1 + 2*I*px - 2*I)/2) * Z1^1 Z1b^0 Z2^0 Z2b^0
+    Z1' += [2] (-I*c1**2/8) * Z1^1 Z1b^0 Z2^0 Z2b^0
     Z1' += [2] (3*I*w**2/(2*w + 1)) * Z1^1 Z1b^0 Z2^1 Z2b^1
-    Z2' += [1] (-I*f2*(I*c2 + px + 2*w)/(px + 2*w)**2) * Z1^0 Z1b^0 Z2^0 Z2b^0
+    Z2' += [1] (-I*f2/(px + 2*w)) * Z1^0 Z1b^0 Z2^0 Z2b^0
+    Z2' += [2] (c2*f2/(px + 2*w)**2) * Z1^0 Z1b^0 Z2^0 Z2b^0
     Z2' += [2] (-I*px*rx*(-px + w**2 - 1)/(2*(px + 1))) * Z1^0 Z1b^0 Z2^0 Z2b^1
-    Z2' += [1] (I*(-c2**2 + 4*I*c2*w - 4*px*w + 8*w**2)/(8*w)) * Z1^0 Z1b^0 Z2^1 Z2b^0
+    Z2' += [1] (I*(I*c2 - px + 2*w)/2) * Z1^0 Z1b^0 Z2^1 Z2b^0
+    Z2' += [2] (-I*c2**2/(8*w)) * Z1^0 Z1b^0 Z2^1 Z2b^0
     Z2' += [2] (-I*w*(4*w**3 - w**2 + 2*w + 1)/(4*(2*w + 1))) * Z1^0 Z1b^0 Z2^2 Z2b^1
     Z2' += [2] (2*I*f2*(px + w**2 - 2)/((px + 2*w)*(-px + 2*w + 2))) * Z1^1 Z1b^0 Z2^0 Z2b^0
-    Z2' += [1] (-(c1*w**2 + 4*c2*w - 2*c2 + 2*I*w**2 - 4*I*w)/2) * Z1^1 Z1b^0 Z2^0 Z2b^1
+    Z2' += [1] (-I*w*(w - 2)) * Z1^1 Z1b^0 Z2^0 Z2b^1
+    Z2' += [2] (-(c1*w**2 + 4*c2*w - 2*c2)/2) * Z1^1 Z1b^0 Z2^0 Z2b^1
     Z2' += [2] (I*w*(w**3 - 3*w**2 + 2*w + 3)/(2*w + 1)) * Z1^1 Z1b^1 Z2^1 Z2b^0
 """
 
@@ -33,38 +39,50 @@ import numpy as np
 #: (equation, k1, l1, k2, l2) of every term of dZ_j/dtau
 TERMS = (
     (1, 0, 0, 0, 0),
+    (1, 0, 0, 0, 0),
     (1, 0, 0, 1, 0),
     (1, 0, 0, 2, 0),
+    (1, 0, 0, 2, 0),
+    (1, 1, 0, 0, 0),
     (1, 1, 0, 0, 0),
     (1, 1, 0, 1, 1),
     (2, 0, 0, 0, 0),
+    (2, 0, 0, 0, 0),
     (2, 0, 0, 0, 1),
+    (2, 0, 0, 1, 0),
     (2, 0, 0, 1, 0),
     (2, 0, 0, 2, 1),
     (2, 1, 0, 0, 0),
     (2, 1, 0, 0, 1),
+    (2, 1, 0, 0, 1),
     (2, 1, 1, 1, 0),
 )
 
-#: eps order at which each term first appears
-ORDERS = (1, 2, 1, 1, 2, 1, 2, 1, 2, 2, 1, 2,)
+#: eps order of each term (1: first order, 2: the second-order correction)
+ORDERS = (1, 2, 2, 1, 2, 1, 2, 2, 1, 2, 2, 1, 2, 2, 2, 1, 2, 2,)
 
 
 def coefficients(w, px, c1, c2, rx, f2):
     """Complex coefficients of TERMS, shape broadcast(arguments) + (len(TERMS),)."""
     shape = np.broadcast(w, px, c1, c2, rx, f2).shape
     return np.stack([np.broadcast_to(np.asarray(x, complex), shape) for x in (
-        ((1/4)*c1*px**2*rx/(px + 1)**2) + 1j * (-1/2*px**2*rx/(px + 1)),
+        1j * (-1/2*px**2*rx/(px + 1)),
+        ((1/4)*c1*px**2*rx/(px + 1)**2),
         1j * (-2*f2*w*(w + 2)/((px + 2*w)*(2*w + 1)*(px + 2*w + 2))),
-        (-1/4*w*(3*c1*w + 2*c2*w + 4*c2)/(2*w + 1)**2) + 1j * ((3/2)*w**2/(2*w + 1)),
-        (-1/2*c1) + 1j * (-1/8*c1**2 - px + 1),
+        1j * ((3/2)*w**2/(2*w + 1)),
+        (-1/4*w*(3*c1*w + 2*c2*w + 4*c2)/(2*w + 1)**2),
+        (-1/2*c1) + 1j * (1 - px),
+        1j * (-1/8*c1**2),
         1j * (3*w**2/(2*w + 1)),
-        (c2*f2/(px + 2*w)**2) + 1j * (-f2/(px + 2*w)),
+        1j * (-f2/(px + 2*w)),
+        (c2*f2/(px + 2*w)**2),
         1j * (-1/2*px*rx*(-px + w**2 - 1)/(px + 1)),
-        (-1/2*c2) + 1j * ((1/8)*(-c2**2 - 4*px*w + 8*w**2)/w),
+        (-1/2*c2) + 1j * (-1/2*px + w),
+        1j * (-1/8*c2**2/w),
         1j * (-1/4*w*(4*w**3 - w**2 + 2*w + 1)/(2*w + 1)),
         1j * (2*f2*(px + w**2 - 2)/((px + 2*w)*(-px + 2*w + 2))),
-        (-1/2*c1*w**2 - 2*c2*w + c2) + 1j * (-w*(w - 2)),
+        1j * (-w*(w - 2)),
+        (-1/2*c1*w**2 - 2*c2*w + c2),
         1j * (w*(w**3 - 3*w**2 + 2*w + 3)/(2*w + 1)),
     )], axis=-1)
 

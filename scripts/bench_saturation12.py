@@ -1,0 +1,108 @@
+"""The saturated spring amplitude of the internal resonance 1 = 2w: first order, second order,
+full equations (docs/benchmarks.md, "internal12 at second order").
+
+Case: w = 0.49, px = 1, c1 = c2 = 0.004, f2 = 0, rx = 0.0005 .. 0.004 (above the swing's
+threshold, rx ~ 1.1e-4: the spring's amplitude a1 saturates while the swing's grows).
+
+* Full equations (13)-(14), right-hand side written here (independent of pendres.ode),
+  scipy DOP853 rtol 1e-11, atol 1e-13, from z = 0, phi = 0.01 at rest, to t = 40000 (80
+  damping times 2/c); a1, a2 are the Fourier amplitudes of z at px and of phi at px/2 over
+  the last 20 whole periods 4 pi/px (256 samples per period of the dense output, exact for
+  the harmonics of px/2), and the same over the 20 periods ending 4000 earlier: their
+  difference says whether the run has settled.
+* First order: the stable state of ``pendres.models.internal12`` (complete solver).
+* Second order: the stable state of ``pendres.models.internal12.steady2`` (seeded from
+  the first order, Newton on the second-order equations).
+
+    python scripts/bench_saturation12.py [--rx 0.001,0.002,0.004]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from pendres.models.internal12 import flow as flow1
+from pendres.models.internal12 import flow2
+from pendres.models.internal12 import steady as steady1
+from pendres.models.internal12 import steady2
+from pendres.params import Params
+
+BASE = dict(w=0.49, px=1.0, c1=0.004, c2=0.004)
+T_END = 40000.0
+PERIODS = 20
+
+
+def full_rhs(w, px, rx, c1, c2):
+    """(13)-(14) with f1 = f2 = ry = 0, solved for z'' and phi''."""
+    def rhs(t, y):
+        z, zd, ph, phd = y
+        L = 1.0 + z
+        cp = np.cos(px * t)
+        zdd = (-c1 * zd + L * phd ** 2 - z - w ** 2 * (1 - np.cos(ph))
+               + rx * px ** 2 * cp * np.cos(ph))
+        phdd = (-(c2 + 2 * L * zd) * phd - w ** 2 * np.sin(ph) * L
+                - rx * px ** 2 * L * cp * np.sin(ph)) / L ** 2
+        return [zd, zdd, phd, phdd]
+    return rhs
+
+
+def fourier_amplitudes(sol, px, t_end, periods=PERIODS):
+    """|2 mean(z e^{-i px t})|, |2 mean(phi e^{-i px t/2})| over whole periods 4 pi / px."""
+    T = 4 * np.pi / px
+    t = t_end - periods * T + np.arange(periods * 256) * (T / 256)
+    y = sol.sol(t)
+    return (2 * abs(np.mean(y[0] * np.exp(-1j * px * t))),
+            2 * abs(np.mean(y[2] * np.exp(-0.5j * px * t))))
+
+
+def full_equations(rx):
+    """Settled a1, a2 of the full equations and the change over the last 4000 time units."""
+    P = dict(BASE, rx=rx)
+    sol = solve_ivp(full_rhs(P["w"], P["px"], rx, P["c1"], P["c2"]), (0.0, T_END),
+                    [0.0, 0.0, 0.01, 0.0], method="DOP853", rtol=1e-11, atol=1e-13,
+                    dense_output=True)
+    if sol.status != 0:
+        raise RuntimeError(sol.message)
+    late = fourier_amplitudes(sol, P["px"], T_END)
+    early = fourier_amplitudes(sol, P["px"], T_END - 4000.0)
+    return late, max(abs(a - b) for a, b in zip(late, early))
+
+
+def stable_state(st):
+    k = np.nonzero(st.stable)[0]
+    if len(k) != 1:
+        raise RuntimeError(f"expected one stable state, got {len(k)}")
+    return float(st.a1[k[0]]), float(st.a2[k[0]])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rx", default="0.0005,0.001,0.002,0.004")
+    args = ap.parse_args(argv)
+    print(f"case {BASE}, f2 = 0")
+    print(f"{'rx':>7} {'a1 full':>9} {'a1 ord1':>9} {'err1':>7} {'a1 ord2':>9} {'err2':>7}"
+          f" {'a2 full':>8} {'err1':>7} {'err2':>7} {'ratio2':>7} {'settled':>8} {'t (s)':>6}")
+    for rx in (float(x) for x in args.rx.split(",")):
+        P = Params(**BASE, rx=rx)
+        t0 = time.perf_counter()
+        (A1, A2), drift = full_equations(rx)
+        dt = time.perf_counter() - t0
+        a1_1, a2_1 = stable_state(steady1.solve(flow1.from_params(P)))
+        fl2 = flow2.from_params(P)
+        st2 = steady2.solve(fl2)
+        a1_2, a2_2 = stable_state(st2)
+        k = int(np.nonzero(st2.stable)[0][0])
+        ratio = float(steady2.corrections(fl2, st2)[k])
+        print(f"{rx:7.4f} {A1:9.6f} {a1_1:9.6f} {100 * (a1_1 / A1 - 1):+6.2f}% {a1_2:9.6f}"
+              f" {100 * (a1_2 / A1 - 1):+6.2f}% {A2:8.5f} {100 * (a2_1 / A2 - 1):+6.2f}%"
+              f" {100 * (a2_2 / A2 - 1):+6.2f}% {ratio:7.3f} {drift:8.1e} {dt:6.0f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
