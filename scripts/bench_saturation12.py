@@ -5,11 +5,12 @@ Case: w = 0.49, px = 1, c1 = c2 = 0.004, f2 = 0, rx = 0.0005 .. 0.004 (above the
 threshold, rx ~ 1.1e-4: the spring's amplitude a1 saturates while the swing's grows).
 
 * Full equations (13)-(14), right-hand side written here (independent of pendres.ode),
-  scipy DOP853 rtol 1e-11, atol 1e-13, from z = 0, phi = 0.01 at rest, to t = 40000 (80
-  damping times 2/c); a1, a2 are the Fourier amplitudes of z at px and of phi at px/2 over
-  the last 20 whole periods 4 pi/px (256 samples per period of the dense output, exact for
-  the harmonics of px/2), and the same over the 20 periods ending 4000 earlier: their
-  difference says whether the run has settled.
+  scipy DOP853 rtol 1e-11, atol 1e-13, from z = 0, phi = 0.01 at rest, in segments of
+  10000 (20 damping times 2/c) until a1, a2 change by less than 1e-9 from one segment's end
+  to the next's (the approach to the saturated state is slow near rx = 0.004: 1e-5 over the
+  segment ending at t = 40000); a1, a2 are the Fourier amplitudes of z at px and of phi at
+  px/2 over the last 20 whole periods 4 pi/px (256 samples per period of the dense output,
+  exact for the harmonics of px/2).
 * First order: the stable state of ``pendres.models.internal12`` (complete solver).
 * Second order: the stable state of ``pendres.models.internal12.steady2`` (seeded from
   the first order, Newton on the second-order equations).
@@ -33,7 +34,9 @@ from pendres.models.internal12 import steady2
 from pendres.params import Params
 
 BASE = dict(w=0.49, px=1.0, c1=0.004, c2=0.004)
-T_END = 40000.0
+SEGMENT = 10000.0     # 20 damping times 2/c
+T_MAX = 200000.0
+SETTLED = 1e-9        # absolute change of a1, a2 over one segment
 PERIODS = 20
 
 
@@ -61,16 +64,24 @@ def fourier_amplitudes(sol, px, t_end, periods=PERIODS):
 
 
 def full_equations(rx):
-    """Settled a1, a2 of the full equations and the change over the last 4000 time units."""
+    """Settled a1, a2 of the full equations, the time it took and the change of the
+    amplitudes over the last SEGMENT (integrated in segments of SEGMENT until that change
+    is below SETTLED, at most T_MAX)."""
     P = dict(BASE, rx=rx)
-    sol = solve_ivp(full_rhs(P["w"], P["px"], rx, P["c1"], P["c2"]), (0.0, T_END),
-                    [0.0, 0.0, 0.01, 0.0], method="DOP853", rtol=1e-11, atol=1e-13,
-                    dense_output=True)
-    if sol.status != 0:
-        raise RuntimeError(sol.message)
-    late = fourier_amplitudes(sol, P["px"], T_END)
-    early = fourier_amplitudes(sol, P["px"], T_END - 4000.0)
-    return late, max(abs(a - b) for a, b in zip(late, early))
+    rhs = full_rhs(P["w"], P["px"], rx, P["c1"], P["c2"])
+    y, t, prev = [0.0, 0.0, 0.01, 0.0], 0.0, None
+    while True:
+        sol = solve_ivp(rhs, (t, t + SEGMENT), y, method="DOP853", rtol=1e-11, atol=1e-13,
+                        dense_output=True)
+        if sol.status != 0:
+            raise RuntimeError(sol.message)
+        t, y = sol.t[-1], sol.y[:, -1]
+        amps = fourier_amplitudes(sol, P["px"], t)
+        if prev is not None:
+            drift = max(abs(a - b) for a, b in zip(amps, prev))
+            if drift <= SETTLED or t >= T_MAX:
+                return amps, t, drift
+        prev = amps
 
 
 def stable_state(st):
@@ -86,21 +97,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     print(f"case {BASE}, f2 = 0")
     print(f"{'rx':>7} {'a1 full':>9} {'a1 ord1':>9} {'err1':>7} {'a1 ord2':>9} {'err2':>7}"
-          f" {'a2 full':>8} {'err1':>7} {'err2':>7} {'ratio2':>7} {'settled':>8} {'t (s)':>6}")
+          f" {'a2 full':>8} {'err1':>7} {'err2':>7} {'2nd/1st':>7} {'t end':>7} {'change':>8} {'s':>5}")
     for rx in (float(x) for x in args.rx.split(",")):
         P = Params(**BASE, rx=rx)
         t0 = time.perf_counter()
-        (A1, A2), drift = full_equations(rx)
+        (A1, A2), t_end, drift = full_equations(rx)
         dt = time.perf_counter() - t0
         a1_1, a2_1 = stable_state(steady1.solve(flow1.from_params(P)))
         fl2 = flow2.from_params(P)
         st2 = steady2.solve(fl2)
         a1_2, a2_2 = stable_state(st2)
         k = int(np.nonzero(st2.stable)[0][0])
-        ratio = float(steady2.corrections(fl2, st2)[k])
+        ratio = float(st2.correction[k])
         print(f"{rx:7.4f} {A1:9.6f} {a1_1:9.6f} {100 * (a1_1 / A1 - 1):+6.2f}% {a1_2:9.6f}"
               f" {100 * (a1_2 / A1 - 1):+6.2f}% {A2:8.5f} {100 * (a2_1 / A2 - 1):+6.2f}%"
-              f" {100 * (a2_2 / A2 - 1):+6.2f}% {ratio:7.3f} {drift:8.1e} {dt:6.0f}", flush=True)
+              f" {100 * (a2_2 / A2 - 1):+6.2f}% {ratio:7.3f} {t_end:7.0f} {drift:8.1e} {dt:5.0f}", flush=True)
     return 0
 
 

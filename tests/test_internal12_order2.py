@@ -172,8 +172,11 @@ def test_second_order_states_are_near_the_first_order_ones():
     assert st2.count == st1.count == 2
     np.testing.assert_allclose(st2.a1[:2], st1.a1[:2], rtol=0.1)
     np.testing.assert_allclose(st2.a2[:2], st1.a2[:2], rtol=0.1, atol=1e-12)
-    r = steady2.corrections(fl, st2)
+    r = st2.correction
     assert np.all(r[:2] < 0.1) and np.all(np.isnan(r[2:]))
+    assert not st2.spurious.any() and "order 2" in st2.note
+    # valid: the coupled state; the trivial-swing one has a1 = 0.5 > VALID_MAX["a1"]
+    assert list(st2.valid[:2]) == [False, True] and st2.a1[0] > 0.3
 
 
 @pytest.mark.slow
@@ -194,3 +197,49 @@ def test_saturation_against_the_full_equations():
     k2, k1 = int(np.nonzero(st2.stable)[0][0]), int(np.nonzero(st1.stable)[0][0])
     assert st2.a1[k2] == pytest.approx(A1, rel=5e-3)
     assert abs(st1.a1[k1] / A1 - 1) > 0.05
+
+
+# --------------------------------------------------------------------------- through the commands
+
+def _cli(tmp_path, *args):
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
+                          text=True, env=env, cwd=tmp_path)
+
+
+SATURATION = """model: internal-1:2
+order: {order}
+params: {{w: 0.49, px: 1.0, rx: 0.004, c1: 0.004, c2: 0.004}}
+sweep: {{parameter: rx, from: 0.0, to: 0.004, num: 41}}
+"""
+
+
+@pytest.mark.slow
+def test_order_2_through_steady_sweep_and_modulate(tmp_path, write_scene):
+    import json
+    scene = write_scene(SATURATION.format(order=2), "sat2.yaml")
+    r = _cli(tmp_path, "steady", str(scene), "--all-roots", "--format", "json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    st = steady2.solve(flow2.from_params(Params(w=0.49, px=1.0, rx=0.004, c1=0.004, c2=0.004)))
+    assert out["order"] == 2 and "order 2" in out["note"]
+    assert [x["a1"] for x in out["roots"]] == pytest.approx(list(st.a1[:st.count]), rel=1e-12)
+    assert all("correction" in x and x["spurious"] is False for x in out["roots"])
+    r = _cli(tmp_path, "sweep", str(scene), "--format", "json", "-q")
+    assert r.returncode == 0, r.stderr
+    assert len(json.loads(r.stdout)["points"]) == 41
+    # the exchange scene (w = 1/2): the second order follows the swing's envelope closer
+    text = (ROOT / "configs" / "internal12_exchange.yaml").read_text()
+    E = {}
+    for order in (1, 2):
+        ex = write_scene(text + f"order: {order}\n", f"exchange{order}.yaml")
+        r = _cli(tmp_path, "modulate", str(ex), "--compare", "--format", "json")
+        assert r.returncode == 0, r.stderr
+        E[order] = json.loads(r.stdout)
+    assert E[2]["E2"] < 0.5 * E[1]["E2"] and E[2]["E1"] <= 0.02
+    bad = write_scene(SATURATION.format(order=3), "bad.yaml")
+    r = _cli(tmp_path, "steady", str(bad))
+    assert r.returncode == 2 and r.stderr.startswith("Error: order") and r.stderr.count("\n") == 1

@@ -75,6 +75,7 @@ def steps() -> list:
            ("full equations (13)-(14), dopri5", lambda: _full_ode("dopri5"))]
     out += _model_steps("primary", _params(**_FULL))
     out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
+    out += _model_steps("internal-1:2@2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
     for parameter in ("sigma1", "sigma2"):
         for method in ("dop853", "dopri5"):
             out.append((f"adiabatic sweep of {parameter} (full equations, {method})",

@@ -13,7 +13,7 @@ from __future__ import annotations
 from ..errors import SceneError
 from ..params import ORDERS, split_ident
 from .base import Model, Resonance, SteadyStates
-from .internal12 import INTERNAL12
+from .internal12 import INTERNAL12, INTERNAL12_2
 from .primary import PRIMARY, PRIMARY2
 
 #: name -> model (order 1, the paper's method); the scene key ``model`` is one of these names.
@@ -21,7 +21,8 @@ MODELS = {"primary": PRIMARY, "internal-1:2": INTERNAL12}
 
 #: (name, order) -> model: every variant of every case. A case declares its second order
 #: by adding ``(name, 2)`` here; the scene key ``order`` picks the variant (default 1).
-VARIANTS: dict[tuple[str, int], Model] = {(m.name, m.order): m for m in (*MODELS.values(), PRIMARY2)}
+VARIANTS: dict[tuple[str, int], Model] = {(m.name, m.order): m
+                                          for m in (*MODELS.values(), PRIMARY2, INTERNAL12_2)}
 
 DEFAULT = "primary"
 
@@ -71,4 +72,5 @@ def steady_scene(scene) -> SteadyStates:
 
 
 __all__ = ["MODELS", "VARIANTS", "DEFAULT", "Model", "Resonance", "SteadyStates", "PRIMARY", "PRIMARY2", "INTERNAL12",
+           "INTERNAL12_2",
            "get", "check_scene", "steady_scene"]

@@ -4,7 +4,9 @@ The slow flow and its compiled kernel are :mod:`.flow` (with the physics of the 
 docstring), the generated coefficients :mod:`.coefficients` (``scripts/derive_slowflow.py
 --set 1~2w,px~1 --write``), the complete steady-state solver :mod:`.steady`; this module
 holds the :class:`~pendres.models.base.Model` and the first-order mapping with the swing
-measured against px/2. docs/internal12.md describes the case.
+measured against px/2. The second order (``order: 2``, :data:`INTERNAL12_2`): :mod:`.flow2`,
+:mod:`.coefficients2` (``--order 2 --write``), :mod:`.steady2`. docs/internal12.md
+describes the case.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import numpy as np
 from ..base import VALID_MAX, Model, Resonance
 from ..firstorder import first_order_state, initial_slow_state
 from . import flow as _flow
+from . import flow2 as _flow2
 from . import steady as _steady
+from . import steady2 as _steady2
 from .flow import COEFFICIENT_SETS, NAME, PARAMETERS
 
 
@@ -83,3 +87,33 @@ def _model():
 
 
 INTERNAL12 = _model()
+
+
+#: The internal-1:2 model one order further (``order: 2``): :mod:`.flow2`, :mod:`.steady2`.
+INTERNAL12_2 = Model(
+    name=NAME,
+    description="internal resonance 1 = 2w with the vertical support motion at px ~ 1: "
+                "the quadratic slow flow with the eps^3 terms (second order: cubic terms, "
+                "the parametric rx term, damping and detuning corrections, harmonics of the "
+                "motion)",
+    state_names=INTERNAL12.state_names,
+    amplitudes=INTERNAL12.amplitudes,
+    phases=INTERNAL12.phases,
+    parameters=PARAMETERS,
+    coefficient_sets=_flow2.COEFFICIENT_SETS2,
+    valid_max=VALID_MAX,
+    resonances=INTERNAL12.resonances,
+    covers=RESONANCE_KEYS,
+    check=_flow.check,
+    flow=_flow2.from_params,
+    rhs=_flow2.rhs,
+    jacobian=_flow2.jacobian,
+    parameter_vector=_flow2.parameter_vector,
+    solve=_steady2.solve,
+    residual=_flow2.residual,
+    initial_state=_flow2.initial_state,
+    reconstruct=_flow2.reconstruct,
+    ignored=IGNORED,
+    _kernel=_flow2.kernel,
+    order=2,
+)

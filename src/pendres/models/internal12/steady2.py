@@ -1,15 +1,26 @@
-"""Steady states of the second-order 1:2 slow flow (:mod:`.flow2`), seeded from the first order.
+"""Steady states of the second-order 1:2 slow flow (:mod:`.flow2`), with the guard.
 
 The second-order fixed-point equations are cubic in (Z1, Z2, conjugates); unlike the first
-order's (:mod:`.steady`: one polynomial of degree 5 in |Z2|^2) no elimination is done here,
-so completeness is not guaranteed.  Every first-order state (complete by construction) is
-continued to the second order along the homotopy (1 - lam) (first-order field) + lam
-(second-order field), lam = 1/8, 2/8, .. 1, with Newton's method at each step; the converged
-points (scaled residual at most RESIDUAL_TOL), without duplicates, are the states, with
-stability from the second-order Jacobian.  Limitation (``SEEDED``): a second-order state
-with no first-order counterpart (between the thresholds or folds of the two orders, or an
-artefact of the truncation far from the first-order states) is not found.  With f2 = 0 the mirror image
-Z2 -> -Z2 is listed once, |theta2| <= pi/2, as at first order.
+order's (:mod:`.steady`: one polynomial of degree 5 in |Z2|^2) they are not eliminated to
+one polynomial here, so completeness is not certified.  The candidates:
+
+* every first-order state (complete by construction) continued to the second order along
+  the homotopy (1 - lam) (first-order field) + lam (second-order field), lam = 1/8, 2/8,
+  .. 1, Newton's method at each step;
+* a scan of the swing's plane for states with no first-order counterpart (between the
+  thresholds or folds of the two orders): the spring's equation is linear in Z1 (its terms
+  are Z1 or free of Z1), so Z1 is eliminated exactly and the swing's equation is sampled on
+  a polar grid of Z2 (SCAN_RADII x SCAN_ANGLES); every cell where both its real and its
+  imaginary part change sign seeds Newton's method.
+
+The converged points (scaled residual at most RESIDUAL_TOL), without duplicates, are the
+states, with stability from the second-order Jacobian and the guard of
+:mod:`pendres.models.secondorder`: ``correction`` is :func:`.flow2.correction_ratio` (the
+order-2 terms of each complex equation against the sum of its order-1 terms), a state
+with ``correction > SPURIOUS_RATIO`` is ``spurious`` and never ``valid``.  Checked against
+many-start fsolve on random scenes (tests/test_internal12_order2.py); the limitation is in
+``SteadyStates.note``.  With f2 = 0 the mirror image Z2 -> -Z2 is listed once,
+|theta2| <= pi/2, as at first order.
 """
 
 from __future__ import annotations
@@ -21,6 +32,7 @@ import numpy as np
 from ... import stability
 from ...jit import njit
 from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, stability_slots
+from ..secondorder import SPURIOUS_RATIO
 from . import flow as flow1
 from . import steady as _steady1
 from . import flow2
@@ -33,10 +45,10 @@ MAX_STATES = 9
 NEWTON_STEPS = 30
 HOMOTOPY_STEPS = 8
 
-#: How the states are found (for the output's record).
-SEEDED = ("continued from the first-order states (homotopy from the first-order to the "
-          "second-order equations, Newton at each step): a second-order state with no "
-          "first-order counterpart is not found")
+#: How the states are found (``SteadyStates.note``).
+NOTE = ("order 2: the first-order states continued in the second-order terms, and the "
+        "states a scan of the swing's amplitude plane (a2 from 0.002 to 0.6) finds; "
+        "completeness is not certified")
 
 
 def _take(fl, idx):
@@ -219,6 +231,9 @@ def solve(fl: Flow2) -> SteadyStates:
     a1, a2 = np.hypot(cart[..., 0], cart[..., 1]), np.hypot(cart[..., 2], cart[..., 3])
     th1, th2 = np.arctan2(cart[..., 1], cart[..., 0]), np.arctan2(cart[..., 3], cart[..., 2])
     r2, s2 = np.nonzero(found)
+    correction = np.full((N, MAX_STATES), np.nan)
+    correction[r2, s2] = correction_ratio(cart[r2, s2], _take(flat, r2))
+    spurious = found & ~(correction <= SPURIOUS_RATIO)
     fl_found = Flow2(*(getattr(flat, k)[r2] for k in ("w", "px", "c1", "c2", "rx", "f2")))
     st = stability.of_jacobian(jacobian(cart[r2, s2], fl_found))
     stable, marginal, rh, lam = stability_slots((N, MAX_STATES), r2, s2, st)
@@ -230,15 +245,6 @@ def solve(fl: Flow2) -> SteadyStates:
         a1=shaped(a1), a2=shaped(a2), theta1=shaped(th1), theta2=shaped(th2),
         count=shaped(found.sum(axis=1)), stable=shaped(stable), marginal=shaped(marginal),
         eigenvalues=shaped(lam), routh_hurwitz=shaped(rh), residual=shaped(resid),
-        valid=shaped(found & (a1 <= VALID_MAX["a1"]) & (a2 <= VALID_MAX["a2"])),
-        continuum=shaped(first.continuum.reshape(-1)))
-
-
-def corrections(fl: Flow2, st: SteadyStates) -> np.ndarray:
-    """:func:`.flow2.correction_ratio` of every listed state (NaN in empty slots)."""
-    b = fl.broadcast()
-    K = st.a1.shape[-1]
-    fl_k = Flow2(*(np.asarray(getattr(b, k), float)[..., None] for k in ("w", "px", "c1", "c2", "rx", "f2")))
-    y = st.cartesian
-    r = correction_ratio(np.where(np.isfinite(y), y, 0.0), fl_k)
-    return np.where(np.isfinite(st.a1), r, np.nan) * np.ones(st.a1.shape[:-1] + (K,))
+        valid=shaped(found & (a1 <= VALID_MAX["a1"]) & (a2 <= VALID_MAX["a2"]) & ~spurious),
+        continuum=shaped(first.continuum.reshape(-1)),
+        correction=shaped(correction), spurious=shaped(spurious), note=NOTE)
