@@ -15,7 +15,11 @@ threshold, rx ~ 1.1e-4: the spring's amplitude a1 saturates while the swing's gr
 * Second order: the stable state of ``pendres.models.internal12.steady2`` (seeded from
   the first order, Newton on the second-order equations).
 
-    python scripts/bench_saturation12.py [--rx 0.001,0.002,0.004]
+* Cost: steady states with stability per second, first order (complete solver) against
+  second order (continuation + scan), one point and a sweep of 2001 points in sigma1, same
+  run (``--cost``; ``--rx ''`` skips the full equations).
+
+    python scripts/bench_saturation12.py [--rx 0.001,0.002,0.004] [--cost]
 """
 
 from __future__ import annotations
@@ -91,14 +95,43 @@ def stable_state(st):
     return float(st.a1[k[0]]), float(st.a2[k[0]])
 
 
+def _best(f, repeat):
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def cost():
+    """Time per point of the two solvers, one point and vectorised (best of a few)."""
+    import os
+    P = Params(**BASE, rx=0.002)
+    sig = np.linspace(-0.05, 0.05, 2001)
+    f1, f2 = flow1.from_params(P), flow2.from_params(P)
+    s1, s2 = flow1.from_params(P, sigma1=sig), flow2.from_params(P, sigma1=sig)
+    steady1.solve(f1), steady2.solve(f2)                  # compile / load the kernels
+    rows = [("order 1, one point", _best(lambda: steady1.solve(f1), 20), 1),
+            ("order 2, one point", _best(lambda: steady2.solve(f2), 5), 1),
+            ("order 1, 2001 points", _best(lambda: steady1.solve(s1), 3), len(sig)),
+            ("order 2, 2001 points", _best(lambda: steady2.solve(s2), 1), len(sig))]
+    print(f"cost (load average {os.getloadavg()[0]:.1f}):")
+    for what, t, n in rows:
+        print(f"  {what:22s} {1e3 * t:9.1f} ms  {1e6 * t / n:9.0f} us/point  {n / t:9.0f} points/s")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rx", default="0.0005,0.001,0.002,0.004")
+    ap.add_argument("--cost", action="store_true")
     args = ap.parse_args(argv)
+    if args.cost:
+        cost()
     print(f"case {BASE}, f2 = 0")
     print(f"{'rx':>7} {'a1 full':>9} {'a1 ord1':>9} {'err1':>7} {'a1 ord2':>9} {'err2':>7}"
           f" {'a2 full':>8} {'err1':>7} {'err2':>7} {'2nd/1st':>7} {'t end':>7} {'change':>8} {'s':>5}")
-    for rx in (float(x) for x in args.rx.split(",")):
+    for rx in (float(x) for x in args.rx.split(",") if x):
         P = Params(**BASE, rx=rx)
         t0 = time.perf_counter()
         (A1, A2), t_end, drift = full_equations(rx)

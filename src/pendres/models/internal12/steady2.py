@@ -55,49 +55,85 @@ def _take(fl, idx):
     return type(fl)(*(np.asarray(getattr(fl, f.name))[idx] for f in fields(fl)))
 
 
-def _newton(y, field, steps):
-    """Newton on field(y, idx) = (f, J) = 0 (rows idx of the flows) from every row of y
-    (N, 4); a row leaves when its step is below rounding or it is no longer finite or
-    beyond 10 (far outside the models' validity); the residual decides afterwards."""
+_TERMS_K = flow2.TERMS.copy()
+
+
+@njit(cache=True)
+def _ipow(z, n):
+    out = 1.0 + 0j
+    for _ in range(n):
+        out *= z
+    return out
+
+
+@njit(cache=True)
+def _jacobian2(y, p, J):
+    """d rhs / d y of the second-order field at one point (as :func:`.flow2.jacobian`);
+    ``p`` = ``flow2.parameter_vector``."""
+    b = np.empty(4, np.complex128)
+    b[0] = 0.5 * (y[0] - 1j * y[1])
+    b[2] = 0.5 * (y[2] - 1j * y[3])
+    b[1], b[3] = np.conj(b[0]), np.conj(b[2])
+    D = np.zeros((2, 4), np.complex128)      # d(dZ_j/dtau) / d(Z1, conj Z1, Z2, conj Z2)
+    for m in range(_TERMS_K.shape[0]):
+        c = p[2 * m] + 1j * p[2 * m + 1]
+        j = _TERMS_K[m, 0] - 1
+        for g in range(4):
+            e = _TERMS_K[m, 1 + g]
+            if e == 0:
+                continue
+            d = c * e * _ipow(b[g], e - 1)
+            for h in range(4):
+                if h != g:
+                    d *= _ipow(b[h], _TERMS_K[m, 1 + h])
+            D[j, g] += d
+    for j in range(2):
+        for k in range(2):
+            du = 0.5 * (D[j, 2 * k] + D[j, 2 * k + 1])
+            dv = -0.5j * (D[j, 2 * k] - D[j, 2 * k + 1])
+            J[2 * j, 2 * k], J[2 * j + 1, 2 * k] = 2 * du.real, -2 * du.imag
+            J[2 * j, 2 * k + 1], J[2 * j + 1, 2 * k + 1] = 2 * dv.real, -2 * dv.imag
+
+
+@njit(cache=True)
+def _newton_point(y, p, p1, lam, steps):
+    """Newton on (1 - lam) (first-order field, parameters p1) + lam (second-order field, p)
+    from y (4,); stops when the step is below rounding, or the iterate is no longer finite,
+    beyond 10, or the Jacobian singular (the residual decides afterwards)."""
     y = y.copy()
-    active = np.arange(len(y))
+    f, f1 = np.empty(4), np.empty(4)
+    J, J1 = np.empty((4, 4)), np.empty((4, 4))
     for _ in range(steps):
-        if not len(active):
+        kernel(0.0, y, p, f)
+        _jacobian2(y, p, J)
+        if lam < 1.0:
+            flow1.kernel(0.0, y, p1, f1)
+            _steady1._jacobian1(y, p1, J1)
+            f = (1.0 - lam) * f1 + lam * f
+            J = (1.0 - lam) * J1 + lam * J
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(J))):
             break
-        f, J = field(y[active], active)
-        ok = np.isfinite(f).all(-1) & np.isfinite(J).all((-1, -2))
-        ok &= np.abs(np.linalg.det(np.where(ok[:, None, None], J, np.eye(4)))) > 0
-        dy = np.zeros((len(active), 4))
-        if ok.any():
-            dy[ok] = np.linalg.solve(J[ok], f[ok][..., None])[..., 0]
-        new = y[active] - dy
-        y[active] = new
-        moving = ok & (np.abs(dy) > 1e-15 * (1 + np.abs(new))).any(-1)
-        moving &= np.isfinite(new).all(-1) & (np.abs(new) < 10).all(-1)
-        active = active[moving]
+        if abs(np.linalg.det(J)) < 1e-300:
+            break
+        dy = np.linalg.solve(J, f)
+        y = y - dy
+        if not (np.all(np.isfinite(y)) and np.max(np.abs(y)) < 10.0):
+            break
+        if np.all(np.abs(dy) <= 1e-15 * (1.0 + np.abs(y))):
+            break
     return y
 
 
-def _field(fl, fl1=None, lam=1.0):
-    """(f, J) of (1 - lam) (first-order field fl1) + lam (second-order field fl), by rows."""
-    def f(y, idx):
-        a = _take(fl, idx)
-        if fl1 is None or lam == 1.0:
-            return rhs(y, a), jacobian(y, a)
-        b = _take(fl1, idx)
-        return ((1 - lam) * flow1.rhs(y, b) + lam * rhs(y, a),
-                (1 - lam) * flow1.jacobian(y, b) + lam * jacobian(y, a))
-    return f
-
-
-def _continued(seeds, fl_rows, fl1_rows):
-    """Every first-order state continued to the second order along the homotopy
-    (1 - lam) first-order field + lam second-order field, lam = 1/HOMOTOPY_STEPS .. 1,
-    Newton at each step, polished at lam = 1."""
-    y = seeds
-    for lam in np.arange(1, HOMOTOPY_STEPS) / HOMOTOPY_STEPS:
-        y = _newton(y, _field(fl_rows, fl1_rows, lam), 6)
-    return _newton(y, _field(fl_rows), NEWTON_STEPS)
+@njit(cache=True)
+def _continue_rows(y0, P, P1, homotopy_steps, newton_steps, out):
+    """Every row of y0 (R, 4) continued from the first-order field (P1 rows) to the second
+    (P rows) in homotopy_steps steps of lam (6 Newton iterations each), then polished;
+    homotopy_steps = 0: Newton on the second-order field only."""
+    for r in range(y0.shape[0]):
+        y = y0[r]
+        for k in range(1, homotopy_steps):
+            y = _newton_point(y, P[r], P1[r], k / homotopy_steps, 6)
+        out[r] = _newton_point(y, P[r], P1[r], 1.0, newton_steps)
 
 
 #: The scan of the swing's plane (``_scan_seeds``): radii |Z2| (geometric, a2 = 2 |Z2| from
@@ -115,13 +151,40 @@ assert np.all(_EQ1[:, 2] == 0) and np.all(_EQ1[:, 1] <= 1)
 SCAN_MAX_SEEDS = 64
 
 
+_EQ1_K = np.ascontiguousarray(np.nonzero(flow2.TERMS[:, 0] == 1)[0])
+_EQ2_K = np.ascontiguousarray(np.nonzero(flow2.TERMS[:, 0] == 2)[0])
+
+
 @njit(cache=True)
-def _eq(Z1, Z2, p, out):
-    """(dZ1/dtau, dZ2/dtau) of the compiled field at (Z1, Z2)."""
-    y = np.empty(4)
-    y[0], y[1], y[2], y[3] = 2 * Z1.real, -2 * Z1.imag, 2 * Z2.real, -2 * Z2.imag
-    kernel(0.0, y, p, out)
-    return 0.5 * (out[0] - 1j * out[1]), 0.5 * (out[2] - 1j * out[3])
+def _reduced(Z2, c):
+    """(Z1, dZ2/dtau) at the swing's Z2 with Z1 from the spring's equation, linear in Z1:
+    Z1 M(Z2) + C(Z2) = 0 (NaN where M = 0); ``c`` the complex coefficients of TERMS."""
+    B2 = Z2.conjugate()
+    pz = np.empty((2, 4), np.complex128)       # powers 0..3 of Z2, conj Z2
+    pz[0, 0] = pz[1, 0] = 1.0
+    for e in range(1, 4):
+        pz[0, e], pz[1, e] = pz[0, e - 1] * Z2, pz[1, e - 1] * B2
+    C = 0j
+    M = 0j
+    for m in _EQ1_K:
+        v = c[m] * pz[0, _TERMS_K[m, 3]] * pz[1, _TERMS_K[m, 4]]
+        if _TERMS_K[m, 1] == 0:
+            C += v
+        else:
+            M += v
+    if M == 0:
+        return complex(np.nan, np.nan), complex(np.nan, np.nan)
+    Z1 = -C / M
+    B1 = Z1.conjugate()
+    g = 0j
+    for m in _EQ2_K:
+        v = c[m] * pz[0, _TERMS_K[m, 3]] * pz[1, _TERMS_K[m, 4]]
+        for _ in range(_TERMS_K[m, 1]):
+            v *= Z1
+        for _ in range(_TERMS_K[m, 2]):
+            v *= B1
+        g += v
+    return Z1, g
 
 
 @njit(cache=True)
@@ -129,50 +192,39 @@ def _scan_point(p, radii, n_angles, seeds):
     """Seeds of one parameter point (``_scan_seeds``) into ``seeds`` (K, 4); returns their
     number.  Z1 from the spring's equation, linear in Z1: Z1 M(Z2) + C(Z2) = 0."""
     R = radii.shape[0]
+    c = np.empty(p.shape[0] // 2, np.complex128)
+    for m in range(c.shape[0]):
+        c[m] = p[2 * m] + 1j * p[2 * m + 1]
     gr = np.empty((R, n_angles + 1))
     gi = np.empty((R, n_angles + 1))
-    z1s = np.empty((R, n_angles + 1), np.complex128)
-    out = np.empty(4)
     for i in range(R):
         for j in range(n_angles + 1):
-            Z2 = radii[i] * np.exp(1j * 2 * np.pi * j / n_angles)
-            C = _eq(0j, Z2, p, out)[0]
-            M = _eq(1.0 + 0j, Z2, p, out)[0] - C
-            if M == 0:
-                gr[i, j] = np.nan
-                gi[i, j] = np.nan
-                continue
-            Z1 = -C / M
-            g = _eq(Z1, Z2, p, out)[1]
-            gr[i, j], gi[i, j], z1s[i, j] = g.real, g.imag, Z1
+            Z1, g = _reduced(radii[i] * np.exp(1j * 2 * np.pi * j / n_angles), c)
+            gr[i, j], gi[i, j] = g.real, g.imag
     k = 0
     for i in range(R - 1):
         for j in range(n_angles):
             ok = True
             for g in (gr, gi):
-                a, b, c, d = g[i, j], g[i + 1, j], g[i, j + 1], g[i + 1, j + 1]
-                hi = max(max(a, b), max(c, d))
-                lo = min(min(a, b), min(c, d))
+                g00, g10, g01, g11 = g[i, j], g[i + 1, j], g[i, j + 1], g[i + 1, j + 1]
+                hi = max(max(g00, g10), max(g01, g11))
+                lo = min(min(g00, g10), min(g01, g11))
                 if not (hi > 0 and lo < 0):
                     ok = False
             if ok and k < seeds.shape[0]:
                 Z2 = np.sqrt(radii[i] * radii[i + 1]) * np.exp(1j * np.pi * (2 * j + 1) / n_angles)
-                C = _eq(0j, Z2, p, out)[0]
-                M = _eq(1.0 + 0j, Z2, p, out)[0] - C
-                Z1 = -C / M
+                Z1 = _reduced(Z2, c)[0]
                 seeds[k, 0], seeds[k, 1] = 2 * Z1.real, -2 * Z1.imag
                 seeds[k, 2], seeds[k, 3] = 2 * Z2.real, -2 * Z2.imag
                 k += 1
     return k
 
 
-def _scan_seeds(flat: Flow2):
+def _scan_seeds(flat: Flow2, P):
     """Seeds (rows, y) from a polar scan of the swing's plane Z2 (SCAN_RADII x SCAN_ANGLES):
     with Z1 eliminated (the spring's equation is linear in it), the cells where both the
     real and the imaginary part of the swing's equation change sign."""
     N = flat.w.shape[0]
-    c = flat.coefficients().reshape(N, -1)
-    P = np.ascontiguousarray(np.stack([c.real, c.imag], -1).reshape(N, -1))
     rows, ys = [], []
     buf = np.empty((SCAN_MAX_SEEDS, 4))
     for n in range(N):
@@ -196,14 +248,18 @@ def solve(fl: Flow2) -> SteadyStates:
     rows = np.repeat(np.arange(N), _steady1.MAX_STATES)
     have = np.isfinite(seeds).all(-1)
     seeds, rows = seeds[have], rows[have]
-    fl_rows = Flow2(*(getattr(flat, k)[rows] for k in ("w", "px", "c1", "c2", "rx", "f2")))
-    fl1 = first_order_flow(flat).broadcast()
-    fl1_rows = _take(fl1, rows)
-    y = _continued(seeds, fl_rows, fl1_rows)
-    srows, sy = _scan_seeds(flat)
-    fl_s = Flow2(*(getattr(flat, k)[srows] for k in ("w", "px", "c1", "c2", "rx", "f2")))
-    sy = _newton(sy, _field(fl_s), NEWTON_STEPS)
-    y, rows = np.concatenate([y, sy]), np.concatenate([rows, srows])
+    fl1 = first_order_flow(flat)
+    c = flat.coefficients().reshape(N, -1)
+    P = np.ascontiguousarray(np.stack([c.real, c.imag], -1).reshape(N, -1))
+    P1 = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(getattr(fl1, f.name), float), (N,))
+                                        for f in fields(fl1)], -1))
+    y = np.empty_like(seeds)
+    _continue_rows(np.ascontiguousarray(seeds), P[rows], P1[rows], HOMOTOPY_STEPS,
+                   NEWTON_STEPS, y)
+    srows, sy = _scan_seeds(flat, P)
+    ys = np.empty_like(sy)
+    _continue_rows(np.ascontiguousarray(sy), P[srows], P1[srows], 0, NEWTON_STEPS, ys)
+    y, rows = np.concatenate([y, ys]), np.concatenate([rows, srows])
     fl_rows = Flow2(*(getattr(flat, k)[rows] for k in ("w", "px", "c1", "c2", "rx", "f2")))
     res = residual(y, fl_rows)
     good = np.isfinite(res) & (res <= RESIDUAL_TOL)
