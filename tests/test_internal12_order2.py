@@ -11,8 +11,8 @@
   a2^2, the second order's as a2^3 (measured exponents 2.00 and 3.0), and the second
   order's is below 1/10 of the first order's at a2 <= 0.04 (measured 1/30 .. 1/460).
 * Saturation: the spring's amplitude on the coupled branch against a settled run of the
-  full equations (pendres' compiled integrator, rtol 1e-10): second order within 0.5 %
-  (measured 0.2 %), first order 10 % off.
+  full equations (pendres' compiled integrator, rtol 1e-10, to t = 30000): second order
+  within 0.5 % (measured 0.24 %), first order 10 % off.
 """
 
 from __future__ import annotations
@@ -182,12 +182,12 @@ def test_second_order_states_are_near_the_first_order_ones():
 @pytest.mark.slow
 def test_saturation_against_the_full_equations():
     """w = 0.49, px = 1, c1 = c2 = 0.004, rx = 0.004 (scripts/bench_saturation12.py has the
-    scipy runs: a1 = 0.02451): a settled run of the full equations, Fourier amplitude at px
+    scipy runs: a1 = 0.024485): a settled run of the full equations, Fourier amplitude at px
     over whole periods."""
     from pendres.params import SolverOptions, TimeGrid
     from pendres.simulation import simulate
     P = Params(w=0.49, px=1.0, c1=0.004, c2=0.004, rx=0.004)
-    T = 16000.0
+    T = 30000.0   # settled: a1 within 1e-5 relative of the scipy run to 130000
     tr = simulate(P, Initial(z=0.0, phi=0.01), TimeGrid(end=T, dt=4 * np.pi / 64),
                   SolverOptions(rtol=1e-10, atol=1e-12))
     n = 20 * 64
