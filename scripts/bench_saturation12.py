@@ -25,6 +25,7 @@ threshold, rx ~ 1.1e-4: the spring's amplitude a1 saturates while the swing's gr
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 
@@ -106,7 +107,6 @@ def _best(f, repeat):
 
 def cost():
     """Time per point of the two solvers, one point and vectorised (best of a few)."""
-    import os
     P = Params(**BASE, rx=0.002)
     sig = np.linspace(-0.05, 0.05, 2001)
     f1, f2 = flow1.from_params(P), flow2.from_params(P)

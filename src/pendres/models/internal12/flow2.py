@@ -36,8 +36,9 @@ from ...errors import OutsideValidityError, SceneError
 from ...jit import njit
 from ..base import FlowBase
 from ..firstorder import forced_response, initial_slow_state
+from . import coefficients as _coef1
 from . import coefficients2 as _coef2
-from .flow import COEFFICIENT_SETS, NAME, PARAMETERS, W_GAP, check
+from .flow import COEFFICIENT_SETS, NAME, PARAMETERS, W_GAP, Flow, check
 
 #: (equation 1 or 2, k1, l1, k2, l2) of every term, and its eps order (1 or 2)
 TERMS = np.array(_coef2.TERMS, dtype=np.int64)
@@ -97,12 +98,10 @@ def from_params(params, coefficients: str = "derived", **overrides) -> Flow2:
 def first_order_flow(fl: Flow2):
     """The first-order flow (:mod:`.flow`) of the same parameters (seeds of the steady
     states, and the order-1 answer to compare with)."""
-    from . import coefficients as c1m
-    from .flow import Flow
     w, px = np.asarray(fl.w, float), np.asarray(fl.px, float)
     return Flow(c1=np.asarray(fl.c1, float), c2=np.asarray(fl.c2, float), sigma1=px - 1.0,
-                nu=px / 2 - w, F1=c1m.F1(np.asarray(fl.rx, float), px),
-                F2=c1m.F2(np.asarray(fl.f2, float), w), q=c1m.q(w), kappa=c1m.kappa(w))
+                nu=px / 2 - w, F1=_coef1.F1(np.asarray(fl.rx, float), px),
+                F2=_coef1.F2(np.asarray(fl.f2, float), w), q=_coef1.q(w), kappa=_coef1.kappa(w))
 
 
 # --------------------------------------------------------------------------- vector field
