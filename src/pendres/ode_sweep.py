@@ -485,4 +485,4 @@ def ode_sweep_scene(scene, parameter: str, start: float, stop: float, rate: floa
     """:func:`ode_sweep` on a scene (its params, coefficients, model, solver)."""
     kwargs.setdefault("solver", scene.solver)
     return ode_sweep(scene.params, parameter, start, stop, rate, coefficients=scene.coefficients,
-                     model=getattr(scene, "model", None), **kwargs)
+                     model=getattr(scene, "model_ref", None), **kwargs)

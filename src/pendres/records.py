@@ -100,6 +100,7 @@ def _modulation_record(result, scene) -> dict:
     last = _last_reached(mod)
     out = {
         "coefficients": mod.coefficients,
+        "order": int(getattr(scene, "order", 1)),
         "parameters": mod.params.attrs(),
         "initial": {"z": scene.initial.z, "zdot": scene.initial.zdot, "phi": scene.initial.phi,
                     "phidot": scene.initial.phidot},
@@ -129,7 +130,9 @@ def _last_reached(mod) -> int:
 def _modulation_summary(result, scene, wrote=None) -> str:
     comparison = result if _kind(result) == "Comparison" else None
     mod = comparison.modulation if comparison is not None else result
-    lines = [f"slow flow ({mod.coefficients} coefficients), t = {mod.t[0]:g}..{mod.t[-1]:g}: "
+    order = int(getattr(scene, "order", 1))
+    lines = [f"slow flow ({mod.coefficients} coefficients{', order 2' if order == 2 else ''}), "
+             f"t = {mod.t[0]:g}..{mod.t[-1]:g}: "
              f"a1 {mod.a1[0]:.6g} -> {mod.a1[_last_reached(mod)]:.6g}, "
              f"a2 {mod.a2[0]:.6g} -> {mod.a2[_last_reached(mod)]:.6g}; "
              f"{mod.nsteps} steps" + (f"; wrote {wrote}" if wrote else "")]
@@ -173,8 +176,7 @@ def _steady_record(states, scene, only_stable: bool = False, cycles=None) -> dic
            "continuum": bool(states.continuum), "roots": state_records(states, only_stable)}
     if states.note:
         out["note"] = states.note
-    if states.spurious is not None:
-        out["order"] = 2
+    out["order"] = int(getattr(scene, "order", 1))
     if cycles is not None:
         out["cycles"] = point_cycles_record(cycles, only_stable)
     return out
@@ -203,8 +205,8 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
                      f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
                      f"{'yes' if r['valid'] else 'no':>6}"
-                     + (f" {r['correction']:9.3f}" + ("  SPURIOUS: an artefact of truncation, "
-                                                     "not a state" if r["spurious"] else "")
+                     + (f" {r['correction']:9.3f}" + ("  SPURIOUS: second-order terms not small, "
+                                                     "the truncated expansion does not decide this root" if r["spurious"] else "")
                         if guarded else ""))
     if states.note:
         lines.append(f"note: {states.note}")

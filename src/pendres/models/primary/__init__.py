@@ -99,7 +99,7 @@ PRIMARY2 = Model(
     phases=("theta1", "theta2"),
     parameters=PARAMETERS,
     coefficient_sets={"derived": _coefficients.DERIVED},
-    valid_max=VALID_MAX,
+    valid_max=_second.VALID_MAX2,
     resonances=PRIMARY.resonances,
     covers=PRIMARY.covers,
     check=check,
@@ -115,4 +115,5 @@ PRIMARY2 = Model(
     figures={},
     _kernel=_second.slow_rhs2,
     order=2,
+    degree=5,
 )
