@@ -7,7 +7,9 @@ quadratic slow flow of the internal resonance 1 = 2w with px = 1 (model internal
 in the comment above ``INTERNAL12_SCALING``) and write its coefficients to
 src/pendres/models/internal12/coefficients.py; ``--order 2 --write`` carries the primary
 model to the eps^4, eps^5 solvability conditions (section "the second order" below, about
-5 s) and writes src/pendres/models/primary/coefficients2.py.
+5 s) and writes src/pendres/models/primary/coefficients2.py; ``--set 1~2w,px~1 --order 2
+--write`` carries the internal resonance to eps^3 in the physical time (section "internal 1:2,
+order 2", about 3-7 s) and writes src/pendres/models/internal12/coefficients2.py.
 
 Method (section 3 of the paper, with its orderings):
 
