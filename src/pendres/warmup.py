@@ -103,6 +103,7 @@ def steps() -> list:
            ("full equations (13)-(14), dopri5", lambda: _full_ode("dopri5"))]
     out += _model_steps("primary", _params(**_FULL))
     out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
+    out += _model_steps("internal-1:2@2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
     out.append(("periodic orbits of the primary model (collocation)",
                 lambda: _cycles("primary", _params(**_FULL))))
     out.append(("periodic orbits of the internal-1:2 model (collocation)",
