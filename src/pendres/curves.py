@@ -73,6 +73,7 @@ from .limits import CURVE_MAX_POINTS, CURVE_SEED_LINES
 from .continuation import Stop, follow
 from .errors import SceneError
 from .models.base import cartesian
+from .models.field import ModelField
 from .normal_form import _bilinear, _trilinear, first_lyapunov, hopf_test, lyapunov_scale
 from .sweeps import check_distinct, check_parameter, check_value, flow_along, map_scene
 
@@ -775,25 +776,10 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
     order 1, :mod:`pendres.normal_form`: then ``cubic``).
     """
     m = models.get(model)
-    cache = {}
-
-    def flow(q):
-        # f and J are asked at the same parameters in turn: build each flow once
-        q = np.asarray(q, float)
-        key = (q.shape, q.tobytes())
-        hit = cache.get(key)
-        if hit is None:
-            if len(cache) > 8:
-                cache.clear()
-            hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]}, m)
-        return hit
-
-    def frozen(q):
-        fl = flow(q)
-        return lambda u: m.rhs(u, fl)
-
-    return VectorField(f=lambda u, q: m.rhs(u, flow(q)), jac=lambda u, q: m.jacobian(u, flow(q)),
-                       n=len(m.state_names), parameters=(x, y), cubic=m.degree <= 3, frozen=frozen)
+    mf = ModelField(m, params, coefficients, (x, y))
+    return VectorField(f=mf.f, jac=mf.jac,
+                       n=len(m.state_names), parameters=(x, y), cubic=m.degree <= 3,
+                       frozen=mf.frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from .. import models
+from ..models.field import ModelField
 from ..errors import SceneError
 
 
@@ -44,28 +45,13 @@ def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
     at ``params`` with ``parameter`` free, through the model interface
     (:mod:`pendres.models.base`: ``flow``, ``rhs``, ``jacobian``).
 
-    The flow for one value of q is built once and kept while it is in use (Newton
-    and the collocation evaluate many states at one q).
+    The field is the one model adapter, :class:`~pendres.models.field.ModelField` (the flow
+    for one value of q built once and kept while it is in use).
     """
     mdl = models.get(model)
     if parameter not in mdl.parameters:
         raise SceneError("sweep.parameter", parameter, "one of " + ", ".join(mdl.parameters))
-    cache = {}
-
-    def flow(q):
-        q = float(q)
-        fl = cache.get(q)
-        if fl is None:
-            if len(cache) > 8:
-                cache.clear()
-            fl = cache[q] = mdl.flow(params, coefficients, **{parameter: q})
-        return fl
-
-    def f(y, q):
-        return mdl.rhs(y, flow(q))
-
-    def J(y, q):
-        return mdl.jacobian(y, flow(q))
+    mf = ModelField(mdl, params, coefficients, (parameter,))
 
     def parameters(qs):
         qs = np.atleast_1d(np.asarray(qs, float))
@@ -73,6 +59,6 @@ def of_scene(params, coefficients: str, parameter: str, model=None) -> Field:
         return np.array([mdl.parameter_vector(fl.take(i)) for i in range(qs.size)])
 
     pairs = tuple((2 * k, 2 * k + 1) for k in range(len(mdl.amplitudes)))
-    return Field(f=f, J=J, parameter=parameter, state_names=tuple(mdl.state_names),
+    return Field(f=mf.f, J=mf.jac, parameter=parameter, state_names=tuple(mdl.state_names),
                  amplitude_pairs=pairs, amplitude_names=tuple(mdl.amplitudes),
                  kernel=mdl.kernel, parameters=parameters)
