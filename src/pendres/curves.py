@@ -73,6 +73,7 @@ from .limits import CURVE_MAX_POINTS, CURVE_SEED_LINES
 from .continuation import Stop, follow
 from .errors import SceneError
 from .models.base import cartesian
+from .models.field import ModelField
 from .normal_form import _bilinear, _trilinear, first_lyapunov, hopf_test, lyapunov_scale
 from .sweeps import check_distinct, check_parameter, check_value, flow_along, map_scene
 
@@ -771,29 +772,14 @@ def model_field(params, coefficients: str, x: str, y: str, model=None) -> Vector
 
     The one place where this module meets a model: ``f(u, q) = model.rhs(u, flow)``,
     ``jac(u, q) = model.jacobian(u, flow)`` with the model's flow at q (..., 2) = (x, y)
-    values. Every slow flow of pendres is a polynomial of degree <= 3 in the state
-    (:mod:`pendres.normal_form`), hence ``cubic``.
+    values. A slow flow is a polynomial in the state of degree ``model.degree`` (3 at
+    order 1, :mod:`pendres.normal_form`: then ``cubic``).
     """
     m = models.get(model)
-    cache = {}
-
-    def flow(q):
-        # f and J are asked at the same parameters in turn: build each flow once
-        q = np.asarray(q, float)
-        key = (q.shape, q.tobytes())
-        hit = cache.get(key)
-        if hit is None:
-            if len(cache) > 8:
-                cache.clear()
-            hit = cache[key] = flow_along(params, coefficients, {x: q[..., 0], y: q[..., 1]}, m)
-        return hit
-
-    def frozen(q):
-        fl = flow(q)
-        return lambda u: m.rhs(u, fl)
-
-    return VectorField(f=lambda u, q: m.rhs(u, flow(q)), jac=lambda u, q: m.jacobian(u, flow(q)),
-                       n=len(m.state_names), parameters=(x, y), cubic=True, frozen=frozen)
+    mf = ModelField(m, params, coefficients, (x, y))
+    return VectorField(f=mf.f, jac=mf.jac,
+                       n=len(m.state_names), parameters=(x, y), cubic=m.degree <= 3,
+                       frozen=mf.frozen)
 
 
 #: Seeding lines: how many lines along each axis, and points per line.
@@ -915,7 +901,7 @@ def curves_scene(scene, x_axis, y_axis, *, grid: bool = False, solver=None, prog
     """The curves of a scene in the box of ``x_axis`` x ``y_axis`` (their ends; ``num`` is the
     grid's), with the count map on that grid under them when ``grid``."""
     res = find_curves(scene.params, scene.coefficients, x_axis.parameter, (x_axis.start, x_axis.stop),
-                      y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model)
+                      y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model_ref)
     if grid:
         res = replace(res, grid=map_scene(scene, x_axis, y_axis, solver=solver, progress=progress))
     return res

@@ -75,7 +75,7 @@ def command(scene, starts, tol, all_roots, no_cycles, exact, seed, t_max, jobs, 
     sc = options.load(scene, overrides)
     if exact:       # what the harmonic balance cannot carry is refused before any work
         from ..torus.pendulum import frame
-        frame(sc.params, sc.model)
+        frame(sc.params, sc.model_ref)
     output = options.render_output(output, sc)
     options.check_output_size(sc, "verify", output, max_output_gb, "--starts", n_starts, starts=n_starts)
     from functools import partial
