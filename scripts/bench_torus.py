@@ -33,7 +33,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# One BLAS thread unless the caller says otherwise (before numpy loads it): the dense
+# factorisations of the harmonic balance are a few hundred unknowns, where OpenBLAS's
+# threads gain little on an idle machine and lose up to 20x on a shared one (threads
+# spinning against other processes); the slow-flow baseline runs under the same setting.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
@@ -329,12 +335,13 @@ def speed_section():
     t_exact = time.perf_counter() - t0
     n = sum(len(b) for b in ex.branches)
     timings = {}
-    for method in ("map", "hill"):
+    every = [tor for b in ex.branches for tor in b.tori]
+    # the map at every point; the full Hill problem at every 10th (it costs ~10x more)
+    for method, tori in (("map", every), ("hill", every[::10])):
         t0 = time.perf_counter()
         grids = []
-        for b in ex.branches:
-            for tor in b.tori:
-                grids.append(int(np.prod(S.floquet(tor, method=method).grid)))
+        for tor in tori:
+            grids.append(int(np.prod(S.floquet(tor, method=method).grid)))
         timings[method] = (time.perf_counter() - t0, grids)
     t0 = time.perf_counter()
     for b in ex.branches:
@@ -431,12 +438,16 @@ def solver_parts(quick):
         f"| exact branches without stability (`exact_branches(..., stability=False)`: {nbr} "
         f"branches, {npts} points) | {t_exact:.2f} s | {t_exact / t_slow:.1f} |\n"
         + "".join(
-            f"| `floquet(method=\"{m}\")` at every point (Hill grid: median {int(np.median(g))}, "
-            f"largest {max(g)} points) | {t:.2f} s ({1e3 * t / max(npts, 1):.0f} ms per point) | "
+            f"| `floquet(method=\"{m}\")` at {'every' if m == 'map' else 'every 10th'} point "
+            f"({len(g)}; Hill grid: median {int(np.median(g))}, largest {max(g)} points) | "
+            f"{t:.2f} s ({1e3 * t / max(len(g), 1):.0f} ms per point) | "
             f"{t / t_slow:.1f} |\n" for m, (t, g) in timings.items())
-        + f"| `stability_along` of every branch (what `sweep --exact` does: Hill at every "
-        f"{STABILITY_EVERY()}th point, at folds and ends, every point between disagreeing ones) | "
-        f"{t_along:.2f} s | {t_along / t_slow:.1f} |")
+        + f"| `stability_along` of every branch (what `sweep --exact` does: the period map at "
+        f"every {STABILITY_EVERY()}th point, at folds and ends, at every point between disagreeing "
+        f"ones, the Hill problem beside each change) | "
+        f"{t_along:.2f} s | {t_along / t_slow:.1f} |\n\n"
+        f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (the "
+        "script's default; both the baseline and the exact branches run under it).")
     return out
 
 

@@ -113,8 +113,12 @@ def _shoot(params, y0, period, reference_rhs):
         sol = solve_ivp(rhs, (0.0, period), y, method="DOP853", rtol=1e-12, atol=1e-14)
         return sol.y[:, -1] - y
 
-    y, info, ok, msg = fsolve(gap, y0, full_output=True, xtol=1e-13)
-    assert ok == 1, msg
+    # started off the torus's point (1e-5), so that the reference is the shooting's own; its
+    # check is the gap it reaches (fsolve's "no good progress" at the integrator's
+    # precision floor is success)
+    start = np.asarray(y0, float) + 1e-5 * np.array([1.0, -0.5, 0.7, 0.3])
+    y, info, ok, msg = fsolve(gap, start, full_output=True, xtol=1e-13)
+    assert np.max(np.abs(gap(y))) < 1e-11 * (1.0 + np.max(np.abs(y))), msg
     return y
 
 

@@ -125,7 +125,7 @@ def test_classify_change_on_the_parametric_resonance():
     above = {b: S.floquet(_mathieu(0.02, b)[0], grid=None) for b in ("px", "half")}
     # base frequency px: the swing answers at px/2, half the base frequency: doubling
     ch = S.classify_change(below["px"], above["px"])
-    assert ch is not None and ch.kind == "doubling" and ch.gained == 1
+    assert ch is not None and ch.kind == "period-doubling" and ch.gained == 1
     # base frequency px/2 (the internal-1:2 convention): a real exponent through zero
     ch = S.classify_change(below["half"], above["half"])
     assert ch is not None and ch.kind == "fold" and ch.gained == 1

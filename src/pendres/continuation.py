@@ -12,6 +12,12 @@ Method (Keller's pseudo-arclength, as in AUTO and BifurcationKit):
 * step control: a step that does not converge within ``max_newton`` iterations, or
   whose tangent turns by more than ``max_turn`` radians, is halved; quick
   convergence (<= 3 iterations) lets the step grow by 1.5 up to ``max_step``;
+* ``chord=True`` (dense Jacobians): modified Newton. The bordered matrix ``[F_x; t]``
+  factored at each accepted point for its tangent is reused by the corrector of the next
+  point (chord iterations, linear convergence at a rate of the order of the step), and a
+  full Newton is run only where those stall: one Jacobian and one factorisation per
+  point instead of one per iteration, for systems whose factorisation dominates (the
+  dense harmonic balance of :mod:`pendres.torus`);
 * the continuation stops when it leaves ``bounds`` (the boundary point itself is
   solved for and kept), closes on itself, reaches ``max_points``, when the step
   falls below ``min_step``, or when the caller's ``stop_on`` asks; ``Branch.reason`` says
@@ -193,6 +199,50 @@ def _newton(sys, x, extra, tol, max_newton):
     return x, False, max_newton, sys.J(x)
 
 
+#: Chord iterations before a full Newton takes over, and the contraction per iteration
+#: below which they continue (a slower one means the old factor no longer fits the point).
+CHORD_MAX, CHORD_RATE = 12, 0.5
+
+
+def _chord(sys, x, extra, lu, tol):
+    """Chord iterations on [F(x); extra(x)] = 0 with the fixed factor ``lu`` of an earlier
+    bordered matrix. Returns (x, converged, iterations)."""
+    from scipy.linalg import lu_solve   # only on this path (the start-up path imports no scipy)
+    previous = np.inf
+    for k in range(1, CHORD_MAX + 1):
+        f = sys.F(x)
+        r = np.concatenate([f, [extra(x)[0]]])
+        dx = lu_solve(lu, -r, check_finite=False)
+        step = float(np.linalg.norm(dx))
+        if not np.isfinite(step) or step > CHORD_RATE * previous:
+            return x, False, k
+        x = x + dx
+        previous = step
+        if step <= tol * (1.0 + np.linalg.norm(x)):
+            f = sys.F(x)
+            ok = np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x)))
+            return x, bool(ok), k
+    return x, False, CHORD_MAX
+
+
+def _tangent_factor(J, previous):
+    """The unit tangent at a point (oriented along ``previous``) and the LU factor of the
+    bordered matrix [J; previous] it was solved with (None when that is singular: the
+    tangent then comes from :func:`tangent`)."""
+    from scipy.linalg import lu_factor, lu_solve
+    e = np.zeros(J.shape[0] + 1)
+    e[-1] = 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # a singular factor shows as non-finite t
+        lu = lu_factor(np.vstack([J, previous[None, :]]), check_finite=False)
+        t = lu_solve(lu, e, check_finite=False)
+    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(lu[0])):
+        return tangent(J, previous), None
+    if np.dot(t, previous) < 0:
+        t = -t
+    return t / np.linalg.norm(t), lu
+
+
 def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None,
             normal=None) -> np.ndarray:
     """Put a point near the curve onto it: Newton with one extra equation.
@@ -230,7 +280,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            min_step: float = 1e-9, max_step: float = 0.1, max_points: int = 2000,
            bounds=None, tests: Mapping[str, Callable] | None = None, scale=None,
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
-           stop_on: Callable | None = None, tangent0=None) -> Branch:
+           stop_on: Callable | None = None, tangent0=None, chord: bool = False,
+           event_tol: float = 1e-13) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -243,6 +294,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     (e.g. a period growing without bound); ``tangent0`` (n+1,), unscaled: an approximate
     tangent at ``x0`` (e.g. where an earlier branch stopped), which orients the first
     tangent and replaces the two SVDs of the Jacobian at the start by bordered solves.
+    ``chord``: modified Newton reusing each point's factor at the next (module doc; a
+    sparse Jacobian keeps the full Newton). ``event_tol``: an event is located to this
+    fraction of the step that brackets it (at a fold the parameter's error is its square).
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -260,6 +314,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     t = tangent(J, t0)
     if direction is not None and np.dot(t, np.asarray(direction, float) / scale) < 0:
         t = -t
+    chord = bool(chord) and not _issparse(J)
+    lu = _tangent_factor(J, t)[1] if chord else None
     pts, tans = [xs], [t]
     values = {name: fn(xs * scale, t) for name, fn in tests.items()}
     events: list[Event] = []
@@ -271,12 +327,26 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         while True:
             pred = x_prev + h * t_prev
             extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
-            x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton)
-            iterations += k
+            ok, quick = False, False
+            if lu is not None:
+                x_new, ok, k = _chord(sys, pred, extra, lu, tol)
+                iterations += k
+                if ok:
+                    J = sys.J(x_new)
+                    quick, slow = k <= 6, k >= 10
+            if not ok:
+                x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton)
+                iterations += k
+                quick, slow = k <= 3, k >= 6
             if ok:
-                t_new = tangent(J, t_prev)
+                if chord:
+                    t_new, lu_new = _tangent_factor(J, t_prev)
+                else:
+                    t_new = tangent(J, t_prev)
                 turn = np.arccos(np.clip(np.dot(t_new, t_prev), -1.0, 1.0))
                 if turn <= max_turn and np.linalg.norm(x_new - x_prev) <= 2.0 * h:
+                    if chord:
+                        lu = lu_new
                     break
             h *= 0.5
             if h < min_step:
@@ -288,12 +358,12 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if edge is not None:
                 pts.append(edge)
                 tans.append(t_new)
-                _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+                _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, event_tol)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         pts.append(x_new)
         tans.append(t_new)
-        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton)
+        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, event_tol)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -304,9 +374,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if why:
                 (tag, stop), reason = why, Stop.REQUESTED
                 break
-        if k <= 3:
+        if quick:
             h = min(1.5 * h, max_step)
-        elif k >= 6:
+        elif slow:
             h = max(0.7 * h, min_step)
     return Branch(np.array(pts) * scale, np.array(tans), events, stop, iterations, reason, tag)
 
@@ -335,7 +405,7 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
     return x if ok else guess
 
 
-def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton):
+def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, event_tol=1e-13):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
@@ -355,20 +425,20 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton):
         values[name] = v1
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
-        x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton)
+        x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, xtol=event_tol)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
 
 
-def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40):
+def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, xtol=1e-13):
     """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
     best = xb if abs(gb) < abs(ga) else xa
     side = 0
     for _ in range(iterations):
-        if abs(b - a) <= 1e-13 * max(abs(s1), 1e-300):
+        if abs(b - a) <= xtol * max(abs(s1), 1e-300):
             return best, True
         s = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (min(a, b) < s < max(a, b)):

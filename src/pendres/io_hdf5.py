@@ -993,7 +993,7 @@ def _exact_sweep_layout(result, scene=None):
                ("exact/fold_a2", np.array([t["a2"] for t in ft], float), F, None),
                ("exact/fold_converged", np.array([f.converged for _, f in folds], np.int8), F, FLAG)]
     changes = [(k, c) for k, b in enumerate(ex.branches) for c in b.changes]
-    kinds = ("fold", "torus", "doubling")
+    from .kinds import TORUS_KINDS as kinds
     C = ("exact/change",)
     scales.append(("exact/change", np.arange(len(changes)), {"long_name": "stability change of an exact branch"}))
     arrays += [("exact/change_branch", np.array([k for k, _ in changes], np.int64), C, None),

@@ -25,6 +25,12 @@ CHANGE_KINDS = ("fold", "hopf", "branch-point")
 #: Special points on a branch of periodic orbits (``cycles.branch``).
 CYCLE_KINDS = ("hopf", "fold", "period-doubling", "torus", "homoclinic")
 
+#: Stability changes along a branch of exact tori (``torus.branch``): a real exponent through
+#: zero where the branch folds, a complex pair (Neimark-Sacker), an exponent at half a lattice
+#: frequency, a real exponent through zero where the branch does not fold (a branch point:
+#: the symmetry-breaking bifurcations of the symmetric tori).
+TORUS_KINDS = ("fold", "torus", "period-doubling", "branch-point")
+
 #: Curves in two parameters and their codimension-2 points (``curves``).
 CURVE_KINDS = ("fold", "hopf")
 POINT_KINDS = ("cusp", "bogdanov-takens", "zero-hopf", "hopf-hopf", "generalised-hopf")
@@ -32,4 +38,4 @@ POINT_KINDS = ("cusp", "bogdanov-takens", "zero-hopf", "hopf-hopf", "generalised
 #: The criticality of a Hopf point from its first Lyapunov coefficient (``folds.HopfPoint``).
 HOPF_KINDS = ("supercritical", "subcritical", "degenerate", "unknown")
 
-assert set(CHANGE_KINDS + CYCLE_KINDS + CURVE_KINDS + POINT_KINDS) <= set(LABELS)
+assert set(CHANGE_KINDS + CYCLE_KINDS + TORUS_KINDS + CURVE_KINDS + POINT_KINDS) <= set(LABELS)

@@ -187,14 +187,17 @@ def exact_overlay(exact, previous=None):
                             mec=EXACT_COLOR, ms=5, ls="",
                             label=None if "fold" in seen or ax is not axes[0] else "exact: fold")
                 seen.add("fold")
-            torus = [c for c in b.changes if c.kind != "fold"]
-            if torus:
+            for marker, name, kinds in (("^", "exact: torus / doubling bifurcation",
+                                         ("torus", "period-doubling")),
+                                        ("D", "exact: branch point", ("branch-point",))):
+                pts = [c for c in b.changes if c.kind in kinds]
+                if not pts:
+                    continue
                 for ax, key in zip(axes, ("a1", "a2")):
                     ys = [np.interp(c.value, sorted(b.values[c.index:c.index + 2]),
                                     tab[key][c.index:c.index + 2] if b.values[c.index] <= b.values[c.index + 1]
-                                    else tab[key][c.index:c.index + 2][::-1]) for c in torus]
-                    ax.plot([c.value for c in torus], ys, "^", color=EXACT_COLOR, ms=5, ls="",
-                            label=None if "torus" in seen or ax is not axes[0]
-                            else "exact: torus / doubling bifurcation")
-                seen.add("torus")
+                                    else tab[key][c.index:c.index + 2][::-1]) for c in pts]
+                    ax.plot([c.value for c in pts], ys, marker, color=EXACT_COLOR, ms=5, ls="",
+                            label=None if name in seen or ax is not axes[0] else name)
+                seen.add(name)
     return draw

@@ -34,13 +34,17 @@ from ..errors import SceneError
 from . import hb
 from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
+from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
                     forced_seed, seed_from_slow, _shape3)
+from .symmetry import SYMMETRIC, Reduced, half_shift
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
 #: Continuation steps (arclength in those units).
 STEP, MAX_STEP = 0.01, 0.05
+#: A fold is located to this fraction of its bracketing step (its parameter to the square).
+EVENT_TOL = 1e-7
 #: Points per direction of one branch (bounds the work and the memory).
 MAX_POINTS = 1500
 #: The spring length below which a branch stops (the equations are singular at 1 + z = 0).
@@ -67,8 +71,7 @@ class ExactFold:
 @dataclass(frozen=True)
 class ExactChange:
     """A change of stability between points ``index`` and ``index + 1`` of a branch:
-    ``kind`` fold, torus (Neimark-Sacker) or doubling (:func:`pendres.torus.stability.
-    classify_change`), ``value`` where the crossing exponent's real part vanishes (linear
+    ``kind`` one of :data:`pendres.kinds.TORUS_KINDS` (:func:`stability_along`), ``value`` where the crossing exponent's real part vanishes (linear
     interpolation), ``exponent`` the crossing one after the change."""
 
     index: int
@@ -78,23 +81,33 @@ class ExactChange:
     gained: int
 
 
-#: Stability along a branch: the Hill spectrum at every STABILITY_EVERY-th point, at both
-#: ends and beside every fold, then at every point between two of those that disagree
-#: (so each change is located between neighbouring points); the points in between two
-#: that agree inherit their verdict (their ``leading`` is NaN).
+#: Stability along a branch: the exponents by the period map (``floquet(method="map")``, a
+#: Hill problem in theta_2 alone) at every STABILITY_EVERY-th point, at both ends and beside
+#: every fold, then at every point between two of those whose counts of unstable exponents
+#: differ (so each change is located between neighbouring points), and by the full Hill
+#: problem at the two points beside each change (its reference verdict and the exponents
+#: that classify it); the points in between two that agree inherit their verdict (their
+#: ``leading`` is NaN).
 STABILITY_EVERY = 4
+#: The method of the sampled points (``"hill"`` computes every one by the Hill problem).
+STABILITY_METHOD = "map"
 
 
-def stability_along(branch: "ExactBranch") -> "ExactBranch":
-    """``branch`` with ``stable``, ``leading`` and ``changes`` filled (rule above)."""
+def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "ExactBranch":
+    """``branch`` with ``stable``, ``leading`` and ``changes`` filled (rule above).
+
+    A real exponent through zero is a fold where the branch folds between the two points
+    (its tangent's parameter component changes sign there) and a branch point where it does
+    not (a symmetric torus meeting the branch that breaks its symmetry: the internal-1:2
+    swing's onset, AUTO's BP)."""
     from .stability import classify_change, floquet
     n = len(branch)
     res: list = [None] * n
 
-    def at(i):
-        if res[i] is None:
+    def at(i, how=method):
+        if res[i] is None or (how == "hill" and res[i].method != "hill"):
             interrupt.check()
-            res[i] = floquet(branch.tori[i])
+            res[i] = floquet(branch.tori[i], method=how)
         return res[i]
 
     idx = set(range(0, n, STABILITY_EVERY)) | {n - 1}
@@ -104,9 +117,15 @@ def stability_along(branch: "ExactBranch") -> "ExactBranch":
     for i in sampled:
         at(i)
     for a, b in zip(sampled, sampled[1:]):
-        if at(a).stable != at(b).stable:
+        if at(a).unstable_count != at(b).unstable_count:
             for i in range(a + 1, b):
                 at(i)
+    done = [i for i in range(n) if res[i] is not None]
+    if method != "hill":
+        for a, b in zip(done, done[1:]):
+            if res[a].unstable_count != res[b].unstable_count:
+                at(a, "hill")
+                at(b, "hill")
     stable = np.zeros(n, bool)
     leading = np.full(n, np.nan)
     last = None
@@ -116,12 +135,15 @@ def stability_along(branch: "ExactBranch") -> "ExactBranch":
             leading[i] = res[i].leading
         stable[i] = last.stable
     changes = []
-    done = [i for i in range(n) if res[i] is not None]
     for a, b in zip(done, done[1:]):
         ch = classify_change(res[a], res[b])
-        if ch is not None:
-            v = branch.values[a] + ch.fraction * (branch.values[b] - branch.values[a])
-            changes.append(ExactChange(a, float(v), ch.kind, complex(ch.exponent), int(ch.gained)))
+        if ch is None:
+            continue
+        kind = ch.kind
+        if kind == "fold" and not any(a <= f.index < b for f in branch.folds):
+            kind = "branch-point"
+        v = branch.values[a] + ch.fraction * (branch.values[b] - branch.values[a])
+        changes.append(ExactChange(a, float(v), kind, complex(ch.exponent), int(ch.gained)))
     branch.stable, branch.leading, branch.changes = stable, leading, tuple(changes)
     return branch
 
@@ -177,6 +199,26 @@ class _Tracer:
         self._params = {}
         self._rates = None
         self.others = []            # branches traced before: (values, {a1, a2, z_mean})
+        # the half-shift symmetry, used by a trace whose start lies in its subspace
+        self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
+        self.sym = None
+
+    # -- coordinates of the continuation: grid values, or the symmetric subspace's -----
+    def use_symmetry(self, X) -> None:
+        """Continue in the symmetric subspace when X lies in it (module doc of symmetry)."""
+        self.sym = (self.symmetry if self.symmetry is not None
+                    and self.symmetry.asymmetry(X) <= SYMMETRIC else None)
+
+    def coords(self, X) -> np.ndarray:
+        """Flat coordinates of grid values ``X (2, N1, N2)`` (a linear map: tangents too)."""
+        return self.sym.restrict(X) if self.sym is not None else np.asarray(X, float).reshape(-1)
+
+    def values(self, x, shape3) -> np.ndarray:
+        """Grid values ``(2, N1, N2)`` of flat coordinates ``x``."""
+        return self.sym.lift(x, shape3[1:]) if self.sym is not None else np.asarray(x).reshape(shape3)
+
+    def size(self, shape3) -> int:
+        return int(np.prod(shape3[1:])) if self.sym is not None else int(np.prod(shape3))
 
     def params(self, lam):
         key = float(lam)
@@ -214,35 +256,44 @@ class _Tracer:
         raise ContinuationError(f"{self.parameter} = {lam:g}: no neighbourhood where the "
                                 "parameter is defined")
 
-    def system(self, shape3, lam):
+    def system(self, shape3, lam, full: bool = False):
+        """The harmonic balance at lambda on the box of ``shape3``, in the continuation's
+        coordinates (the symmetric subspace's unless ``full``); None off the parameter's range."""
         q = self._point(lam)
         if q is None:
             return None
         self.eq.s = q[0]
-        return hb.System(self.eq, shape3[1:], q[1], COLLOCATION)
+        sysm = hb.System(self.eq, shape3[1:], q[1], COLLOCATION)
+        return Reduced(sysm, self.sym) if self.sym is not None and not full else sysm
 
     def functions(self, shape3):
-        n = int(np.prod(shape3))
+        n = self.size(shape3)
 
         def F(x):
             sysm = self.system(shape3, x[-1])
             if sysm is None:
                 return np.full(n, np.nan)
-            return sysm.residual(x[:-1].reshape(shape3)).reshape(-1)
+            y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
+            return sysm.residual(y).reshape(-1)
 
         def jac(x):
             sysm = self.system(shape3, x[-1])
             if sysm is None:
                 return np.full((n, n + 1), np.nan)
             ds, dw = self.rates(x[-1])
-            return sysm.extended_jacobian(x[:-1].reshape(shape3), ds, dw)
+            y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
+            return sysm.extended_jacobian(y, ds, dw)
 
         return F, jac
 
     def scale(self, shape3):
+        """Per coordinate the amplitude unit of its field (orthonormal coordinates of the
+        subspace keep the norm of the grid values), lambda's the range."""
         ng = np.sqrt(np.prod(shape3[1:]))
-        s = np.empty(int(np.prod(shape3)) + 1)
-        s[:-1] = (np.asarray(AMPLITUDE_UNITS)[:, None] * ng * np.ones((2, int(np.prod(shape3[1:]))))).reshape(-1)
+        sizes = (self.sym.sizes(shape3[1:]) if self.sym is not None
+                 else (int(np.prod(shape3[1:])),) * 2)
+        s = np.empty(sum(sizes) + 1)
+        s[:-1] = np.concatenate([np.full(k, u * ng) for k, u in zip(sizes, AMPLITUDE_UNITS)])
         s[-1] = max(self.hi - self.lo, 1e-12)
         return s
 
@@ -267,7 +318,7 @@ class _Tracer:
 
     def residual(self, X, lam):
         """The pointwise residual of ``X`` at ``lam`` on the twice finer grid."""
-        return float(self.system(X.shape, lam).pointwise_residual(X).max())
+        return float(self.system(X.shape, lam, full=True).pointwise_residual(X).max())
 
     def smaller(self, X, lam):
         """A smaller box on which ``X`` still carries less than tol/10 in its outer ring and
@@ -314,16 +365,15 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     pts = [(X0, float(lam0))]
     folds = []
     X, lam = X0, float(lam0)
-    t0 = np.zeros(X0.size + 1)
+    tr.use_symmetry(X0)
+    t0 = np.zeros(tr.size(X0.shape) + 1)
     t0[-1] = sign
-    lo = np.full(X0.size + 1, np.nan)
-    hi = lo.copy()
     while True:
         interrupt.check()
         shape3 = X.shape
         F, jac = tr.functions(shape3)
         scale = tr.scale(shape3)
-        lo = np.full(X.size + 1, np.nan)
+        lo = np.full(tr.size(shape3) + 1, np.nan)
         hi = lo.copy()
         lo[-1], hi[-1] = tr.lo, tr.hi
 
@@ -331,7 +381,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
 
         def why(x, shape3):
             interrupt.check()       # a long segment stops cleanly on a signal
-            Y = x[:-1].reshape(shape3)
+            Y = tr.values(x[:-1], shape3)
             count[0] += 1
             if float(np.min(1.0 + Y[0])) < MIN_LENGTH:
                 return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
@@ -344,20 +394,21 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             reason = why(x, shape3)
             return (reason, reason) if reason else None     # (tag, message) of follow
 
-        x0 = np.concatenate([X.reshape(-1), [lam]])
+        x0 = np.concatenate([tr.coords(X), [lam]])
         try:
             br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
-                        tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on)
+                        tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
+                        chord=True, event_tol=EVENT_TOL)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
         for i in range(1, len(br)):
             x = br.points[i]
-            pts.append((x[:-1].reshape(shape3).copy(), float(x[-1])))
+            pts.append((tr.values(x[:-1], shape3).copy(), float(x[-1])))
         for ev in br.events:
             if ev.name == "fold":
-                folds.append((base + ev.index, ev.x[:-1].reshape(shape3).copy(), float(ev.x[-1]),
+                folds.append((base + ev.index, tr.values(ev.x[:-1], shape3).copy(), float(ev.x[-1]),
                               bool(ev.converged)))
         if br.stop not in (_GROW, _SHRINK) or len(pts) >= budget:
             return pts, folds, br.stop if len(pts) < budget else f"reached {budget} points"
@@ -381,8 +432,8 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             pts[-1] = (Xn, laml)
         if br.stop == _GROW:
             pts.append((Xn, laml))
-        tX = hb.resample_grid(t_old[:-1].reshape(shape3), Xn.shape[1:])
-        t0 = np.concatenate([tX.reshape(-1), [t_old[-1]]])
+        tX = hb.resample_grid(tr.values(t_old[:-1], shape3), Xn.shape[1:])
+        t0 = np.concatenate([tr.coords(tX), [t_old[-1]]])
         X, lam = Xn, laml
 
 

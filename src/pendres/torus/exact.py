@@ -88,9 +88,14 @@ class ExactStates:
         fr = self.frame
         names = list(fr.named)
         stab = self.stability is not None
+        count = int(self.states.count)
+        missed = sorted(i for i, _ in self.failures if i >= 0)
+        reached = (f"{count - len(missed)} of the {count} slow-flow states reached"
+                   + (f"; not found: {', '.join(f'slow {i}' for i in missed)} (reasons below)"
+                      if missed else ""))
         lines = [f"exact states of the full equations (13)-(14): {len(rows)} (harmonic balance on the "
                  f"base frequencies {', '.join(fr.names)}, truncation tolerance {self.tol:g}; "
-                 "from every slow-flow state and the forced response)"]
+                 f"from every slow-flow state and the forced response; {reached})"]
         head = f"{'from':>8}"
         for n in names:
             head += f" {'z@' + n:>10} {'phi@' + n:>10}"

@@ -26,6 +26,7 @@ import scipy.linalg as sla
 from . import hb
 from .fourier import Torus
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
+from .symmetry import SYMMETRIC, Reduced, half_shift
 
 #: Default truncation tolerance (relative; module doc).
 TOL = 1e-8
@@ -33,8 +34,10 @@ TOL = 1e-8
 H_MAX = (16, 32)
 N_MAX = 1600
 #: The spectrum is taken not to decay (the truncation not to converge) when growing a box
-#: of at least H_STALL harmonics lowers its outer ring by less than this factor.
-H_STALL, STALL = 8, 0.3
+#: of at least H_STALL harmonics lowers its outer ring by less than this factor per harmonic
+#: added (a large swing's spectrum in k_2 decays by ~0.5 per harmonic before it falls fast:
+#: a factor per growth step would end such a torus as not converging).
+H_STALL, STALL = 8, 0.8
 #: Box of a seed that does not bring its own, per number of base frequencies.
 H_START = {1: (8,), 2: (3, 8)}
 NEWTON_MAX = 30
@@ -44,6 +47,10 @@ NEWTON_MAX = 30
 #: grid bounds), at a fraction of the Jacobian's cost. ``hb.System(collocation=False)``
 #: keeps the Galerkin form for checks.
 COLLOCATION = True
+#: Newton in the invariant subspace of the half-shift symmetry when the start lies in it
+#: (:mod:`pendres.torus.symmetry`: half the unknowns, an eighth of the factorisation);
+#: False solves every torus in the full space (for checks).
+SYMMETRY = True
 
 
 class TorusError(RuntimeError):
@@ -73,6 +80,7 @@ class Problem:
         self.frame = fr if fr is not None else _frame(params, model, varying)
         self.eq = Pendulum(self.frame, _scalars(params))
         self.omega = self.frame.omega(params)
+        self.symmetry = half_shift(self.frame) if SYMMETRY else None
         self._systems: dict = {}
 
     def system(self, shape3) -> hb.System:
@@ -81,6 +89,21 @@ class Problem:
         if s is None:
             s = self._systems[key] = hb.System(self.eq, key, self.omega, COLLOCATION)
         return s
+
+    def symmetric(self, X) -> bool:
+        """Whether grid values ``X (2, N1, N2)`` lie in the symmetric subspace (to
+        :data:`~pendres.torus.symmetry.SYMMETRIC`), so that Newton may stay in it."""
+        return self.symmetry is not None and self.symmetry.asymmetry(X) <= SYMMETRIC
+
+    def solve_on_box(self, X, max_iter: int = NEWTON_MAX):
+        """Newton on the box of ``X (2, N1, N2)``, in the symmetric subspace when X lies in
+        it: (X, converged, iterations, max |r|)."""
+        system = self.system(X.shape)
+        if self.symmetric(X):
+            red = Reduced(system, self.symmetry)
+            y, ok, its, rn = newton(red, red.restrict(X), max_iter)
+            return red.lift(y), ok, its, rn
+        return newton(system, X, max_iter)
 
     def torus(self, X, info=None) -> Torus:
         X = np.asarray(X, float)
@@ -150,7 +173,7 @@ def converge(problem: Problem, X, tol: float = TOL):
     previous = None                 # (H, ring) before the last growth
     while True:
         system = problem.system(X.shape)
-        X, ok, its, rn = newton(system, X)
+        X, ok, its, rn = problem.solve_on_box(X)
         total += its
         H = _box(X.shape)
         if not ok:
@@ -167,7 +190,8 @@ def converge(problem: Problem, X, tol: float = TOL):
                     "tol": float(tol)}
             return X, info
         stalled = previous is not None and any(
-            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] > STALL * previous[1][j]
+            H[j] > previous[0][j] and previous[0][j] >= H_STALL
+            and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
             for j in range(m))
         newH = _grow(H, list(need) + [False], m)
         ahead = hb.needed_box(X, tol)[:m]
@@ -205,6 +229,7 @@ def solve_torus(params, seed: Torus | None = None, model: str = "primary", tol: 
 
 def converge_near(problem: Problem, seed: Torus, solved, tol: float = TOL):
     """:func:`converge` from ``seed``; when Newton does not converge from it, from the seed
+    with the spring's response to its swing (:func:`spring_response`), then from the seed
     plus the correction that took a neighbouring seed onto its torus (``solved``: pairs of
     (seed, torus) at the same point, nearest first): the first-order motion is off by much
     the same harmonics on neighbouring states (the large-swing saddle of Fig. 4 is reached
@@ -215,6 +240,10 @@ def converge_near(problem: Problem, seed: Torus, solved, tol: float = TOL):
         return converge(problem, X0, tol)
     except TorusError as exc:
         first = exc
+    try:
+        return converge(problem, spring_response(problem, X0), tol)
+    except TorusError:
+        pass
     for other_seed, other in solved:
         Y = _shape3(other.values)
         shape = tuple(max(a, b) for a, b in zip(Y.shape[1:], X0.shape[1:]))
@@ -225,6 +254,40 @@ def converge_near(problem: Problem, seed: Torus, solved, tol: float = TOL):
         except TorusError:
             continue
     raise first
+
+
+def spring_response(problem: Problem, X) -> np.ndarray:
+    """Grid values ``X (2, N1, N2)`` with z replaced, away from the support motion's own
+    component, by the spring's linear response to the swing of X.
+
+    Eq. (13) read as a forced linear oscillator, ``z'' + c1 z' + (1 - <phi'^2>) z = phi'^2
+    - w^2 (1 - cos phi) + ax cos(k_x . theta) cos phi`` (the term ``z phi'^2`` by its mean),
+    solved harmonic by harmonic: the spring's mean stretch and its response at 2 p2 that
+    the centrifugal term drives, which the first-order motion leaves out and which are large
+    on the large-swing states (their spring maximum is several times its px component). The
+    component at ``k_x`` (the slow flow's a1, nonlinear in the coupling) is kept.
+    """
+    X = np.array(X, float)
+    system = problem.system(X.shape)
+    u, du, _, _ = system.fine(X)
+    w2, c1, _, ax, _ = problem.eq.s
+    cx, _ = problem.eq._forcing(system.g.theta)
+    phi, phid = u[1], du[1]
+    rhs = phid * phid - w2 * 2.0 * np.sin(0.5 * phi) ** 2 + ax * cx * np.cos(phi)
+    om = system.omega
+    k1 = hb.wavenumbers(X.shape[1])[:, None] * om[0]
+    k2 = (hb.wavenumbers(X.shape[2])[None, :] * om[1]) if X.shape[2] > 1 else 0.0
+    freq = k1 + k2
+    den = -freq * freq + 1j * c1 * freq + (1.0 - float(np.mean(phid * phid)))
+    c = np.fft.fft2(rhs) / np.where(np.abs(den) > 1e-12, den, np.inf)
+    if problem.frame.kx is not None:
+        k = tuple(problem.frame.kx) + (0,) * (2 - len(problem.frame.kx))
+        keep = np.fft.fft2(X[0])
+        for sgn in (1, -1):
+            idx = (sgn * k[0] % X.shape[1], sgn * k[1] % X.shape[2])
+            c[idx] = keep[idx]
+    X[0] = np.fft.ifft2(c).real
+    return X
 
 
 def _angles(shape3):

@@ -45,8 +45,9 @@ The cheaper variant (:func:`floquet` with ``method="map"``)
 
 Along a branch, :func:`classify_change` labels a change of stability between two
 neighbouring points: ``fold`` (a real exponent through zero), ``torus`` (a complex
-pair: Neimark-Sacker, the birth of a modulated response), ``doubling`` (an exponent
-with imaginary part half a lattice frequency: period doubling of the torus).
+pair: Neimark-Sacker, the birth of a modulated response), ``period-doubling`` (an exponent
+with imaginary part half a lattice frequency: period doubling of the torus); the branch
+tells a fold from a branch point (:func:`pendres.torus.branch.stability_along`).
 
 Cost of :func:`floquet`: a dense eigenproblem of ``n = 4 G`` with eigenvectors (G the
 points of the Hill grid), ~ n^3. By default (``grid="auto"``, :func:`auto_grid`) the
@@ -474,8 +475,8 @@ class StabilityChange:
     """A change of stability between two neighbouring points of a branch.
 
     ``kind``: ``fold`` (a real exponent through zero), ``torus`` (a complex pair through
-    zero real part: Neimark-Sacker), ``doubling`` (an exponent with imaginary part half a
-    lattice frequency); ``fraction`` in [0, 1]: where between the two points the
+    zero real part: Neimark-Sacker), ``period-doubling`` (an exponent with imaginary part half
+    a lattice frequency); ``fraction`` in [0, 1]: where between the two points the
     crossing real part is zero by linear interpolation; ``exponent`` the crossing
     exponent at the second point; ``gained`` how many exponents became unstable
     (negative: stabilised).
@@ -500,9 +501,10 @@ def classify_change(before: TorusStability, after: TorusStability,
     """The stability change between two neighbouring points of a branch, or None.
 
     The exponents of the two points are matched by nearest real part in sorted order;
-    those whose real part changes sign cross. One real crossing exponent -> ``fold``;
-    a crossing with imaginary part half a lattice frequency (its conjugate is then a
-    member of its own family) -> ``doubling``; a complex pair -> ``torus``.
+    those whose real part changes sign cross. One real crossing exponent -> ``fold`` (or a
+    branch point: the exponents alone cannot tell, the branch's tangent can); a crossing
+    with imaginary part half a lattice frequency (its conjugate is then a member of its
+    own family) -> ``period-doubling``; a complex pair -> ``torus``.
     """
     a, b = before.exponents, after.exponents
     if before.unstable_count == after.unstable_count and not (
@@ -523,7 +525,7 @@ def classify_change(before: TorusStability, after: TorusStability,
         kind = "fold"
     elif not pair and _half_lattice(lam.imag, after.omega,
                                     1e-6 * (1.0 + np.max(np.abs(after.omega)))):
-        kind = "doubling"   # one family whose conjugate is itself: Im = (k . omega) / 2
+        kind = "period-doubling"   # one family whose conjugate is itself: Im = (k . omega) / 2
     else:
         kind = "torus"
     return StabilityChange(kind=kind, fraction=min(1.0, max(0.0, frac)), exponent=complex(lam),

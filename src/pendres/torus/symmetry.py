@@ -1,0 +1,247 @@
+"""The half-shift symmetry of (13)-(14) and the harmonic balance in its invariant subspace.
+
+Shifting one torus angle by pi and reversing the swing, ``theta_j -> theta_j + pi``,
+``phi -> -phi``, maps solutions of (13)-(14) onto solutions when the support motion's
+lattice vector ``k_x`` has an even j-th entry (its cosine is unchanged) and the moment's
+``k_2`` an odd one (its cosine changes sign, as eq. (14), odd in phi, does): (13) is even
+in phi, (14) odd. On the primary scenes with both excitations that is ``theta_2`` (the
+swing forcing at p2); on the internal-1:2 scenes (``omega = px / 2``, ``k_x = 2``) the
+only angle. The tori fixed by it,
+
+    z(theta + pi e_j) = z(theta),   phi(theta + pi e_j) = -phi(theta),
+
+have z on the even and phi on the odd harmonics ``k_j`` only: every seed pendres uses
+(the slow flow's first-order motion, the forced response) lies in that subspace, and so
+do the branches continued from them until a symmetry-breaking bifurcation. Solving there
+takes half the unknowns (an eighth of the dense factorisation): :class:`HalfShift` maps
+grid values ``X (2, N1, N2)`` to coordinates ``y`` on an orthonormal real Fourier basis
+of the subspace (``restrict``, ``lift``) and the harmonic balance's residual and Jacobian
+with them (``Q^T R(Q y)``, ``Q^T J Q``: a Galerkin projection of the collocation
+residual onto the subspace's harmonics; on the odd grid the collocation equations are
+equivariant only up to aliasing, so the subspace's torus and the full collocation's
+differ by the size of the truncated tail, which the residual check on the twice finer
+grid bounds).
+
+The complementary (antisymmetric) block of the Jacobian, ``Q_perp^T J Q_perp``, is the
+linearisation in the directions that break the symmetry: its determinant changes sign
+where a symmetric branch meets a symmetry-breaking branch point (:meth:`HalfShift.
+antisymmetric`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+#: A torus counts as symmetric when its antisymmetric part is below this (relative, max norm).
+SYMMETRIC = 1e-7
+
+
+@lru_cache(maxsize=64)
+def _basis(n: int, parity: int) -> np.ndarray:
+    """Orthonormal real basis (n, d) of the grid values of trigonometric polynomials of the
+    odd grid of n points whose wavenumbers have the given parity (0 even, 1 odd)."""
+    theta = 2 * np.pi * np.arange(n) / n
+    cols = []
+    for k in range((n - 1) // 2 + 1):
+        if k % 2 != parity:
+            continue
+        if k == 0:
+            cols.append(np.full(n, 1.0 / np.sqrt(n)))
+            continue
+        cols.append(np.cos(k * theta) * np.sqrt(2.0 / n))
+        cols.append(np.sin(k * theta) * np.sqrt(2.0 / n))
+    out = np.array(cols).T if cols else np.zeros((n, 0))
+    out.setflags(write=False)
+    return out
+
+
+def _parity_ok(k, axis, want) -> bool:
+    return k is None or int(k[axis]) % 2 == want
+
+
+def half_shift(fr) -> "HalfShift | None":
+    """The half-shift symmetry of frame ``fr`` (module doc), or None when it has none."""
+    for axis in range(fr.m):
+        if _parity_ok(fr.kx, axis, 0) and _parity_ok(fr.k2, axis, 1):
+            return HalfShift(axis)
+    return None
+
+
+class HalfShift:
+    """``theta_axis -> theta_axis + pi``, ``phi -> -phi`` on grid values ``(2, N1, N2)``.
+
+    Coordinates ``y``: z's coefficients on the even basis of ``axis`` then phi's on the odd
+    one (the other grid direction kept as values), flattened; ``y`` of size ``N1 N2``.
+    """
+
+    def __init__(self, axis: int):
+        self.axis = int(axis)
+
+    def __repr__(self) -> str:
+        return f"HalfShift(axis={self.axis})"
+
+    # -- bases -------------------------------------------------------------------------
+    def bases(self, shape, anti: bool = False):
+        """The 1-D bases ``(Q_z, Q_phi)`` along the axis for grid ``shape (N1, N2)``; with
+        ``anti`` those of the complementary subspace (z odd, phi even)."""
+        n = shape[self.axis]
+        return (_basis(n, 1), _basis(n, 0)) if anti else (_basis(n, 0), _basis(n, 1))
+
+    def _apply(self, A, Q, transpose: bool):
+        """Contract the axis of ``A (N1, N2)`` with ``Q (n, d)`` (or Q^T)."""
+        A = np.moveaxis(A, self.axis, -1)
+        out = A @ (Q if transpose else Q.T)
+        return np.moveaxis(out, -1, self.axis)
+
+    def restrict(self, X, anti: bool = False) -> np.ndarray:
+        """Coordinates of the grid values ``X (2, N1, N2)`` (their projection onto the
+        subspace): flat (N1 N2,)."""
+        X = np.asarray(X, float)
+        Q = self.bases(X.shape[1:], anti)
+        return np.concatenate([self._apply(X[c], Q[c], True).reshape(-1) for c in range(2)])
+
+    def sizes(self, shape, anti: bool = False):
+        Q = self.bases(shape, anti)
+        other = shape[1 - self.axis]
+        return tuple(other * q.shape[1] for q in Q)
+
+    def lift(self, y, shape, anti: bool = False) -> np.ndarray:
+        """Grid values ``(2, N1, N2)`` of the coordinates ``y``."""
+        shape = tuple(shape)
+        Q = self.bases(shape, anti)
+        other = shape[1 - self.axis]
+        nz = other * Q[0].shape[1]
+        out = np.empty((2,) + shape)
+        for c, part in enumerate((y[:nz], y[nz:])):
+            d = Q[c].shape[1]
+            A = part.reshape((other, d) if self.axis == 1 else (d, other))
+            out[c] = self._apply(A, Q[c], False)
+        return out
+
+    def asymmetry(self, X) -> float:
+        """max |X - its projection onto the subspace| / max |X|."""
+        X = np.asarray(X, float)
+        P = self.lift(self.restrict(X), X.shape[1:])
+        top = float(np.max(np.abs(X)))
+        return float(np.max(np.abs(X - P))) / top if top > 0 else 0.0
+
+    # -- operators ---------------------------------------------------------------------
+    def reduce(self, J, shape, anti: bool = False) -> np.ndarray:
+        """``Q^T J Q`` of a dense Jacobian ``J (n, n)`` in C order of ``(2, N1, N2)``."""
+        shape = tuple(shape)
+        N1, N2 = shape
+        Q = self.bases(shape, anti)
+        J6 = J.reshape(2, N1, N2, 2, N1, N2)
+        rows = []
+        for a in range(2):
+            row = []
+            for c in range(2):
+                B = J6[a, :, :, c, :, :]
+                if self.axis == 1:      # B[i1, p, j1, q] -> sum Q_a[p, r] B Q_c[q, s]
+                    T = B @ Q[c]                                        # (N1, N2, N1, dc)
+                    T = np.moveaxis(T, 1, -1) @ Q[a]                    # (N1, N1, dc, da)
+                    row.append(T.transpose(0, 3, 1, 2).reshape(N1 * Q[a].shape[1], -1))
+                else:                   # B[p, i2, q, j2]
+                    T = np.tensordot(Q[a], B, axes=([0], [0]))         # (da, N2, N1, N2)
+                    T = np.tensordot(T, Q[c], axes=([2], [0]))         # (da, N2, N2, dc)
+                    row.append(T.transpose(0, 1, 3, 2).reshape(Q[a].shape[1] * N2, -1))
+            rows.append(row)
+        return np.block(rows)
+
+    def collocation_jacobian(self, g, omega, Pd) -> np.ndarray:
+        """``Q^T J Q`` of the collocation Jacobian assembled in the subspace directly, from the
+        partials ``Pd (3, 2, 2, N1, N2)`` on the box's own grid ``g`` (``hb.System``'s
+        collocation form; the symmetry along theta_2, ``axis`` 1).
+
+        Every term of J is ``G(theta) K_1 (x) K_2`` with ``K_j`` the identity or a derivative
+        matrix along theta_j (:meth:`pendres.torus.hb.System._assemble_collocation`); in the
+        subspace it is ``K_1[i1, j1] (Q_a^T diag(G[i1, :]) K_2 Q_c)``: a small matrix per
+        row of theta_1, never the full J (a few per cent of the cost of J and its reduction).
+        """
+        (E1, E2) = g.E
+        w1, w2 = float(omega[0]), float(omega[1])
+        N1, N2 = g.shape
+        Q = self.bases(g.shape)
+        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity)
+        groups = {None: [(Pd[0], None), (w2 * Pd[1], E2[1]), (w2 * w2 * Pd[2], E2[2])],
+                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], E2[1])],
+                  2: [(w1 * w1 * Pd[2], None)]}
+        QK = [np.ascontiguousarray(q) for q in Q]
+        QT = [np.ascontiguousarray(q.T) for q in Q]
+        offs = [0, N1 * Q[0].shape[1], N1 * (Q[0].shape[1] + Q[1].shape[1])]
+        J = np.empty((offs[2], offs[2]))
+        for a in range(2):
+            for c in range(2):
+                da, dc = Q[a].shape[1], Q[c].shape[1]
+                out = np.zeros((N1, da, N1, dc))
+                for k1, terms in groups.items():
+                    T = np.zeros((N1, N2, dc))
+                    for G, K2 in terms:
+                        T += G[a, c][:, :, None] * (QK[c] if K2 is None else K2 @ QK[c])
+                    M = np.matmul(QT[a], T)                                    # (N1, da, dc)
+                    if k1 is None:
+                        out[np.arange(N1), :, np.arange(N1), :] += M
+                    else:
+                        out += E1[k1][:, None, :, None] * M[:, :, None, :]
+                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = out.reshape(N1 * da, N1 * dc)
+        return J
+
+    def antisymmetric(self, J, shape) -> np.ndarray:
+        """The block of ``J`` on the complementary subspace (module doc)."""
+        return self.reduce(J, shape, anti=True)
+
+
+class Reduced:
+    """A :class:`pendres.torus.hb.System` seen in the coordinates of ``sym`` (same methods
+    on flat coordinate vectors; ``n`` their size)."""
+
+    def __init__(self, system, sym: HalfShift):
+        self.system, self.sym = system, sym
+        self.shape = tuple(system.g.shape)
+
+    @property
+    def n(self) -> int:
+        return int(np.prod(self.shape))
+
+    @property
+    def g(self):
+        return self.system.g
+
+    def lift(self, y) -> np.ndarray:
+        return self.sym.lift(np.asarray(y, float), self.shape)
+
+    def restrict(self, X) -> np.ndarray:
+        return self.sym.restrict(np.asarray(X, float).reshape((2,) + self.shape))
+
+    def residual(self, y) -> np.ndarray:
+        return self.restrict(self.system.residual(self.lift(y)))
+
+    @property
+    def _direct(self) -> bool:
+        """The reduced Jacobian assembled directly (collocation, symmetry along theta_2)."""
+        return self.sym.axis == 1 and self.system.g.fine == self.system.g.shape
+
+    def residual_and_jacobian(self, y):
+        X = self.lift(y)
+        if self._direct:
+            u, du, ddu, _ = self.system.fine(X)
+            R, Pd = self.system.eq.pointwise(u, du, ddu, self.system.g.theta, jacobian=True)
+            return (self.restrict(R),
+                    self.sym.collocation_jacobian(self.system.g, self.system.omega, Pd))
+        R, J = self.system.residual_and_jacobian(X)
+        return self.restrict(R), self.sym.reduce(J, self.shape)
+
+    def jacobian(self, y) -> np.ndarray:
+        return self.residual_and_jacobian(y)[1]
+
+    def extended_jacobian(self, y, dscalars, domega) -> np.ndarray:
+        X = self.lift(y)
+        if self._direct:
+            fine = self.system._partials(X)
+            J = self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4])
+            col = self.system.parameter_derivative(X, dscalars, domega, fine)
+            return np.hstack([J, self.restrict(col)[:, None]])
+        E = self.system.extended_jacobian(X, dscalars, domega)
+        return np.hstack([self.sym.reduce(E[:, :-1], self.shape), self.restrict(E[:, -1])[:, None]])
