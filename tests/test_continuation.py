@@ -80,3 +80,41 @@ def test_every_way_to_stop_has_its_reason():
     assert asked.reason is Stop.REQUESTED and asked.tag == "top"
     assert asked.stop.startswith("reached y = ") and asked.points[-1, 1] > 0.5
     assert np.all(asked.points[:-1, 1] <= 0.5)
+
+
+def _cubic_system(x):
+    """u1^3 - u1 - lam = 0, u2 = u1^2 (a 2 x 3 system: the chord's factor is a real matrix
+    the corrector reuses); folds in lam at u1 = +-1/sqrt(3), lam = -+2/(3 sqrt(3))."""
+    return np.array([x[0] ** 3 - x[0] - x[2], x[1] - x[0] ** 2])
+
+
+def _cubic_jac(x):
+    return np.array([[3 * x[0] ** 2 - 1.0, 0.0, -1.0], [-2 * x[0], 1.0, 0.0]])
+
+
+def test_chord_follows_the_same_curve_and_finds_the_same_folds():
+    kw = dict(jac=_cubic_jac, direction=[1.0, 0.0, 0.0], step=0.05, max_step=0.1, max_points=400,
+              bounds=([-1.5, np.nan, np.nan], [1.5, np.nan, np.nan]), tol=1e-11,
+              tests={"fold": lambda x, t: t[2]})
+    calls = {"plain": 0, "chord": 0}
+
+    def counted(name):
+        def jac(x):
+            calls[name] += 1
+            return _cubic_jac(x)
+        return jac
+
+    x0 = [-1.4, 1.96, -1.4 ** 3 + 1.4]
+    plain = follow(_cubic_system, x0, **{**kw, "jac": counted("plain")})
+    chord = follow(_cubic_system, x0, chord=True, **{**kw, "jac": counted("chord")})
+    # the chord evaluates the Jacobian about once per point, Newton once per iteration
+    assert calls["chord"] < 0.7 * calls["plain"], calls
+    assert plain.stop == chord.stop == "left the box"
+    assert np.max(np.abs(_cubic_system(chord.points.T))) < 1e-9     # every point on the curve
+    folds = [e.x for e in chord.events if e.name == "fold"]
+    exact = [[1 / np.sqrt(3), 1 / 3, -2 / (3 * np.sqrt(3))], [-1 / np.sqrt(3), 1 / 3, 2 / (3 * np.sqrt(3))]]
+    assert len(folds) == 2
+    for f in folds:      # closed form, in either order
+        assert min(np.max(np.abs(f - np.array(e))) for e in exact) < 1e-8
+    assert chord.points[-1, 0] > 1.4     # through both folds to the far end, as plain does
+    np.testing.assert_allclose(chord.points[-1], plain.points[-1], atol=1e-9)

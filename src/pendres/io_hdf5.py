@@ -963,7 +963,7 @@ def _exact_sweep_layout(result, scene=None):
     checks), plus the group ``exact``: every point of every exact branch along
     ``exact/point`` (``branch``, the parameter, the columns of :func:`_exact_columns`),
     the folds along ``exact/fold`` (``fold_branch``, ``fold_<parameter>``, ``fold_a1``,
-    ``fold_a2``, ``fold_converged``), root attributes ``exact_base_frequencies``, ``exact_tol``."""
+    ``fold_a2``, ``fold_converged``, ``fold_kind``), root attributes ``exact_base_frequencies``, ``exact_tol``."""
     from .torus.features import features
     base = result.base
     scales, arrays, attrs = _LAYOUTS[type(base).__name__](base, scene)
@@ -992,8 +992,11 @@ def _exact_sweep_layout(result, scene=None):
                ("exact/fold_a1", np.array([t["a1"] for t in ft], float), F, None),
                ("exact/fold_a2", np.array([t["a2"] for t in ft], float), F, None),
                ("exact/fold_converged", np.array([f.converged for _, f in folds], np.int8), F, FLAG)]
-    changes = [(k, c) for k, b in enumerate(ex.branches) for c in b.changes]
     from .kinds import TORUS_KINDS as kinds
+    arrays.append(("exact/fold_kind", np.array([kinds.index(f.kind) for _, f in folds], np.int8), F,
+                   {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds),
+                    "long_name": "fold, or a branch point where the turn lies on another branch"}))
+    changes = [(k, c) for k, b in enumerate(ex.branches) for c in b.changes]
     C = ("exact/change",)
     scales.append(("exact/change", np.arange(len(changes)), {"long_name": "stability change of an exact branch"}))
     arrays += [("exact/change_branch", np.array([k for k, _ in changes], np.int64), C, None),

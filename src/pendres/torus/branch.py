@@ -53,6 +53,10 @@ MIN_LENGTH = 0.02
 #: (relative, against the branch interpolated at the seed's value).
 SAME = 5e-3
 
+#: A fold lies on another branch (a branch point) within these (relative; absolute floors
+#: times BP_FLOOR, i.e. 1e-3 of the amplitude units).
+BP_SAME, BP_FLOOR = 2e-2, 25.0
+
 _GROW, _SHRINK = "box: grow", "box: shrink"
 #: Points after a restart on a new box before the box may shrink again.
 SETTLE = 8
@@ -60,12 +64,17 @@ SETTLE = 8
 
 @dataclass(frozen=True)
 class ExactFold:
-    """A fold of an exact branch: ``value`` of the parameter, the torus there."""
+    """A fold of an exact branch: ``value`` of the parameter, the torus there. ``kind``
+    ``"branch-point"`` where the turn lies on another branch (a branch bifurcating from a
+    symmetric one turns there in the parameter: the pitchfork's other half), with
+    ``meets`` that branch's index."""
 
     value: float
     index: int                  # between points index and index + 1 of the branch
     torus: object
     converged: bool
+    kind: str = "fold"
+    meets: int | None = None
 
 
 @dataclass(frozen=True)
@@ -483,8 +492,9 @@ def _key(X, fr) -> dict:
     return out
 
 
-def _covered(branches, fr, lam, feats) -> bool:
-    """Whether a torus with ``feats`` (a1, a2, z_mean) at ``lam`` lies on one of ``branches``."""
+def _covered(branches, fr, lam, feats, same: float = SAME, floor: float = 1.0) -> bool:
+    """Whether a torus with ``feats`` (a1, a2, z_mean) at ``lam`` lies on one of ``branches``
+    (relative difference below ``same`` above ``floor`` times the absolute floors)."""
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
         tab = b.table(fr) if isinstance(b, ExactBranch) else b[1]
@@ -497,8 +507,8 @@ def _covered(branches, fr, lam, feats) -> bool:
             ok = True
             for k in keys:
                 ref = (1 - s) * tab[k][i] + s * tab[k][i + 1]
-                floor = 1e-3 if k != "z_mean" else 1e-4
-                if abs(feats[k] - ref) > SAME * (abs(ref) + floor):
+                low = floor * (1e-3 if k != "z_mean" else 1e-4)
+                if abs(feats[k] - ref) > same * (abs(ref) + low):
                     ok = False
                     break
             if ok:
@@ -598,8 +608,24 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
         branches.append(b)
         if progress:
             progress(1)
+    _label_branch_points(branches, fr)
     return ExactBranches(parameter, float(start), float(stop), model, fr, tuple(branches),
                          tuple(failures), float(tol))
+
+
+def _label_branch_points(branches, fr) -> None:
+    """Folds that lie on another branch are branch points of the two (:class:`ExactFold`)."""
+    from dataclasses import replace
+    for k, b in enumerate(branches):
+        out = []
+        for f in b.folds:
+            feats = _key(_shape3(f.torus.values), fr)
+            # a fold at a branch point is not refined (the extended system is singular
+            # there): compared as loosely as its secant estimate allows
+            meets = next((j for j, o in enumerate(branches) if j != k
+                          and _covered([o], fr, f.value, feats, BP_SAME, BP_FLOOR)), None)
+            out.append(f if meets is None else replace(f, kind="branch-point", meets=meets))
+        b.folds = tuple(out)
 
 
 # --------------------------------------------------------------------------- beside a slow-flow sweep
@@ -659,7 +685,7 @@ def exact_record(ex: ExactBranches) -> dict:
                 row["leading_exponent"] = float(extra["leading"][i])
             points.append(row)
         folds = [{"value": f.value, "a1": features(f.torus, fr)["a1"], "a2": features(f.torus, fr)["a2"],
-                  "converged": f.converged} for f in b.folds]
+                  "converged": f.converged, "kind": f.kind, "meets_branch": f.meets} for f in b.folds]
         changes = [{"value": c.value, "kind": c.kind, "between": [c.index, c.index + 1],
                     "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained}
                    for c in b.changes]
@@ -685,7 +711,8 @@ def exact_summary(ex: ExactBranches) -> str:
                      + f", residual <= {tab['residual'].max():.1e}")
         for f in b.folds:
             ft = features(f.torus, ex.frame)
-            lines.append(f"      fold  {p} = {f.value:.10g}  a1 = {ft['a1']:.6g}  a2 = {ft['a2']:.6g}"
+            what = "fold" if f.kind == "fold" else f"branch point (meets branch {f.meets})"
+            lines.append(f"      {what}  {p} = {f.value:.10g}  a1 = {ft['a1']:.6g}  a2 = {ft['a2']:.6g}"
                          + ("" if f.converged else "  [not refined]"))
         for c in b.changes:
             lines.append(f"      stability change  {p} = {c.value:.8g}  {c.kind:<8}  exponent "
