@@ -42,7 +42,7 @@ from .symmetry import SYMMETRIC, Reduced, half_shift
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
 #: Continuation steps (arclength in those units).
-STEP, MAX_STEP = 0.01, 0.05
+STEP, MAX_STEP = 0.01, 0.1
 #: A fold is located to this fraction of its bracketing step (its parameter to the square).
 EVENT_TOL = 1e-7
 #: Points per direction of one branch (bounds the work and the memory).

@@ -128,6 +128,11 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
         dx = -sla.lu_solve(lu, r, check_finite=False)
         if not np.all(np.isfinite(dx)):
             return x.reshape(shape), False, it, rn
+        if np.max(np.abs(dx)) <= xtol * (1.0 + np.max(np.abs(x))):
+            # converged: at the rounding floor the residual no longer decreases, and the
+            # backtracking below would never take a full step
+            x = x + dx
+            return x.reshape(shape), True, it, float(np.max(np.abs(system.residual(x))))
         step = 1.0
         for _ in range(8):                   # backtrack on a growing residual (far seeds)
             trial = x + step * dx
