@@ -38,6 +38,9 @@ from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
                     forced_seed, seed_from_slow, _shape3)
 from .symmetry import SYMMETRIC, Reduced, half_shift
+from ..models import get
+from ..records import record, summary
+from .stability import classify_change, floquet
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
@@ -109,7 +112,6 @@ def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "E
     (its tangent's parameter component changes sign there) and a branch point where it does
     not (a symmetric torus meeting the branch that breaks its symmetry: the internal-1:2
     swing's onset, AUTO's BP)."""
-    from .stability import classify_change, floquet
     n = len(branch)
     res: list = [None] * n
 
@@ -569,7 +571,6 @@ def exact_branches(params, parameter: str, start: float, stop: float, model: str
     if sweep is not None:
         cands = slow_seeds(sweep, (start, stop))
     else:
-        from ..models import get
         m = get(model)
         cands = []
         for end in (start, stop):
@@ -647,13 +648,11 @@ class ExactSweep:
         return [b.table(self.exact.frame) for b in self.exact.branches]
 
     def record(self, scene=None) -> dict:
-        from ..records import record
         out = record(self.base, scene)
         out["exact"] = exact_record(self.exact)
         return out
 
     def summary(self, scene=None) -> str:
-        from ..records import summary
         return summary(self.base, scene) + "\n" + exact_summary(self.exact)
 
 
