@@ -39,16 +39,16 @@ def command(scene, all_roots, cycles, exact, overrides, output, plot, fmt, quiet
     draw = common.model_figure(sc, "steady", "--plot", plot)
     # imported when run: scipy (and numpy) stay off the start-up path
     from ..models import get
-    model = get(sc.model)
+    model = get(sc.model_ref)
     if exact:       # what the harmonic balance cannot carry is refused before any work
         from ..torus.pendulum import frame
-        frame(sc.params, sc.model)
+        frame(sc.params, sc.model_ref)
     flow = model.flow(sc.params, sc.coefficients)
     states = model.solve(flow)
     result = states
     if exact:
         from ..torus import exact_states
-        result = exact_states(sc.params, sc.model, states, sc.coefficients)
+        result = exact_states(sc.params, sc.model_ref, states, sc.coefficients)
     common.write_output(output, result, sc)
     found = None
     if cycles:
