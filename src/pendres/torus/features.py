@@ -18,8 +18,12 @@ FIELDS = ("z", "phi")
 
 
 def extrema(torus) -> dict:
-    """``{z_min, z_max, phi_min, phi_max}``: the extrema of the trigonometric interpolant over
-    the torus (:func:`pendres.trigpoly.extrema`: a fine grid, then Newton)."""
+    """``{z_min, z_max, phi_min, phi_max}``: the supremum and infimum of the trigonometric
+    interpolant over the torus (over the trajectory, when the frequencies are
+    incommensurate), by :func:`pendres.trigpoly.extrema`: a fine grid, then Newton (a grid's
+    own maximum falls short of the supremum by about ``A (pi / M)^2 / 2`` for a component of
+    amplitude A on M points: 0.2 % for a spring dominated by its px component on the 45
+    points of a box H1 = 5)."""
     c = torus.coefficients()
     ks = np.meshgrid(*[wavenumbers(n) for n in torus.shape], indexing="ij")
     K = np.stack([k.ravel() for k in ks], axis=1)
