@@ -14,6 +14,8 @@ import datetime as _dt
 import os
 
 import h5py
+from functools import partial
+
 import numpy as np
 
 from . import __version__
@@ -713,6 +715,33 @@ def _verify_exact_arrays(exact) -> tuple[list, list]:
     return scales, arrays
 
 
+def _run_grid(runs, shape, get, fill, dtype=float) -> np.ndarray:
+    """``shape`` (values, width) array of ``get(run)`` over the judged runs ``runs[i][j]``
+    (a list of runs per verified value), ``fill`` where a value has fewer runs."""
+    out = np.full(shape, fill, dtype=dtype)
+    for i, at in enumerate(runs):
+        for j, r in enumerate(at):
+            out[i, j] = get(r)
+    return out
+
+
+def _flags(names) -> dict:
+    """CF flag attributes of an int8 code array indexing ``names``."""
+    return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+
+
+def _judged_run_arrays(prefix: str, grid, dims) -> list:
+    """What every judged full-ODE run of a sweep's verification carries: ``<prefix>initial_*``
+    (its start), ``<prefix>measured_class`` (codes) and ``<prefix>measured_*``."""
+    arrays = [(prefix + f"initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
+              for k in SERIES]
+    arrays.append((prefix + "measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
+                   dims, _flags(CLASSES)))
+    arrays += [(prefix + f"measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan),
+                dims, _measured_attrs(k)) for k in _measured_names()]
+    return arrays
+
+
 def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     """A :class:`pendres.verify.SweepVerification` in the group ``verify``: dimensions
     ``verify/verified_<parameter>`` (the verified values) and ``verify/start`` (the stable
@@ -727,15 +756,7 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
     scales = [(dims[0], np.asarray(vs.values, float), {"long_name": f"verified values of {vs.parameter}"}),
               (dims[1], np.arange(w), {"long_name": "stable steady state at the value, by a2 ascending"})]
 
-    def grid(get, fill, dtype=float):
-        out = np.full((m, w), fill, dtype=dtype)
-        for i, runs in enumerate(vs.runs):
-            for j, r in enumerate(runs):
-                out[i, j] = get(r)
-        return out
-
-    def codes(names):
-        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+    grid = partial(_run_grid, vs.runs, (m, w))
 
     arrays = [(f"{group}/branch", grid(lambda r: r["branch"], -1, np.int64), dims,
                {"long_name": "branch of the sweep (-1: no run)"})]
@@ -743,15 +764,10 @@ def _sweep_verify_arrays(vs, group: str = "verify") -> tuple[list, list]:
                for k in ("a1", "a2", "theta1", "theta2")]
     arrays += [(f"{group}/valid", grid(lambda r: r["valid"], 0, np.int8), dims, FLAG),
                (f"{group}/verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
-                codes(VERDICTS)),
+                _flags(VERDICTS)),
                (f"{group}/error", grid(lambda r: r["error"], np.nan), dims,
                 {"long_name": "relative amplitude error (steady runs)"})]
-    arrays += [(f"{group}/initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
-               for k in SERIES]
-    arrays.append((f"{group}/measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
-                   dims, codes(CLASSES)))
-    arrays += [(f"{group}/measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
-                _measured_attrs(k)) for k in _measured_names()]
+    arrays += _judged_run_arrays(f"{group}/", grid, dims)
     arrays.append((f"{group}/nfev", grid(lambda r: r["measured"].stats.get("nfev", 0), 0, np.int64), dims,
                    None))
     arrays.append((f"{group}/error_unc", grid(lambda r: r["error_unc"], np.nan), dims,
@@ -775,15 +791,7 @@ def _sweep_exact_arrays(vs, group: str) -> tuple[list, list]:
     dims = (f"{group}/verified_{vs.parameter}", f"{group}/exact")
     scales = [(dims[1], np.arange(w), {"long_name": "stable exact state at the value"})]
 
-    def grid(get, fill, dtype=float):
-        out = np.full((m, w), fill, dtype=dtype)
-        for i, runs in enumerate(vs.exact_runs):
-            for j, r in enumerate(runs):
-                out[i, j] = get(r)
-        return out
-
-    def codes(names):
-        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+    grid = partial(_run_grid, vs.exact_runs, (m, w))
 
     g = f"{group}/exact_"
     arrays = [(g + "branch", grid(lambda r: r["branch"], -1, np.int64), dims,
@@ -792,18 +800,13 @@ def _sweep_exact_arrays(vs, group: str) -> tuple[list, list]:
                {"long_name": f"{vs.parameter} of the exact state (its branch point nearest the value)"})]
     arrays += [(g + k, grid(lambda r, k=k: r[k], np.nan), dims, None) for k in EXACT_KEYS]
     arrays += [(g + "verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
-                codes(VERDICTS)),
+                _flags(VERDICTS)),
                (g + "error", grid(lambda r: r["error"], np.nan), dims,
                 {"long_name": "exact state: largest relative difference of the amplitudes and "
                               "extrema, full-ODE run vs torus"}),
                (g + "error_unc", grid(lambda r: r["error_unc"], np.nan), dims,
                 {"long_name": "exact state: uncertainty of exact_error"})]
-    arrays += [(g + f"initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
-               for k in SERIES]
-    arrays.append((g + "measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
-                   dims, codes(CLASSES)))
-    arrays += [(g + f"measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
-                _measured_attrs(k)) for k in _measured_names()]
+    arrays += _judged_run_arrays(g, grid, dims)
     return scales, arrays
 
 
@@ -816,15 +819,7 @@ def _sweep_cycle_arrays(vs, group: str) -> tuple[list, list]:
     dims = (f"{group}/verified_{vs.parameter}", f"{group}/cycle")
     scales = [(dims[1], np.arange(w), {"long_name": "stable slow-flow cycle at the value"})]
 
-    def grid(get, fill, dtype=float):
-        out = np.full((m, w), fill, dtype=dtype)
-        for i, runs in enumerate(vs.cycle_runs):
-            for j, r in enumerate(runs):
-                out[i, j] = get(r)
-        return out
-
-    def codes(names):
-        return {"flag_values": np.arange(len(names), dtype=np.int8), "flag_meanings": " ".join(names)}
+    grid = partial(_run_grid, vs.cycle_runs, (m, w))
 
     g = f"{group}/cycle_"
     arrays = [(g + "branch", grid(lambda r: r["branch"], -1, np.int64), dims,
@@ -833,15 +828,10 @@ def _sweep_cycle_arrays(vs, group: str) -> tuple[list, list]:
                for k in CYCLE_KEYS]
     arrays += [(g + "valid", grid(lambda r: r["valid"], 0, np.int8), dims, FLAG),
                (g + "verdict", grid(lambda r: VERDICTS.index(r["verdict"]), -1, np.int8), dims,
-                codes(VERDICTS)),
+                _flags(VERDICTS)),
                (g + "error", grid(lambda r: r["error"], np.nan), dims, None),
                (g + "error_unc", grid(lambda r: r["error_unc"], np.nan), dims, None)]
-    arrays += [(g + f"initial_{k}", grid(lambda r, k=k: r["initial"][k], np.nan), dims, None)
-               for k in SERIES]
-    arrays.append((g + "measured_class", grid(lambda r: CLASSES.index(r["measured"].kind), -1, np.int8),
-                   dims, codes(CLASSES)))
-    arrays += [(g + f"measured_{k}", grid(lambda r, k=k: _measured_value(r["measured"], k), np.nan), dims,
-                _measured_attrs(k)) for k in _measured_names()]
+    arrays += _judged_run_arrays(g, grid, dims)
     return scales, arrays
 
 
