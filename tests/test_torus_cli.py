@@ -51,6 +51,23 @@ def test_steady_exact_json_and_hdf5(tmp_path):
         assert f.attrs["exact_base_frequencies"] == "px,p2"
 
 
+def test_steady_exact_hdf5_of_a_subharmonic_frame(tmp_path):
+    """internal-1:2 names its base frequency "px/2": the slash must not make an HDF5 group.
+    The written amplitude is the one the JSON record reports (same run)."""
+    out = tmp_path / "i.h5"
+    r = run("steady", str(ROOT / "configs" / "internal12_saturation.yaml"), "--exact",
+            "--format", "json", "-o", str(out))
+    assert r.exit_code == 0, r.output
+    ex = json.loads(r.output)["exact"]
+    assert ex["base_frequencies"] == ["px/2"]
+    with h5py.File(out) as f:
+        phi = f["exact/phi_px_over_2"]
+        assert isinstance(phi, h5py.Dataset) and "px/2" in phi.attrs["long_name"]
+        assert phi.attrs["units"] == "rad"
+        want = [s["amplitudes"]["px/2"]["phi"] for s in ex["states"]]
+        assert np.array_equal(phi[()], np.array(want))
+
+
 def test_exact_refused_in_one_line_before_any_work(tmp_path):
     r = run("steady", FIG4, "--set", "params.f1=0.01", "--set", "params.p1=0.5", "--exact")
     assert r.exit_code == 2

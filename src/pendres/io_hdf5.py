@@ -210,6 +210,7 @@ VARIABLES = {
     "z_mean": ("1", "mean of z"), "phi_mean": ("rad", "mean of phi"),
     "z_px": ("1", "amplitude of z at px"), "z_p2": ("1", "amplitude of z at p2"),
     "phi_px": ("rad", "amplitude of phi at px"), "phi_p2": ("rad", "amplitude of phi at p2"),
+    "z_px_over_2": ("1", "amplitude of z at px/2"), "phi_px_over_2": ("rad", "amplitude of phi at px/2"),
 }
 
 #: Name prefixes (outermost first) and what they say about the variable.
@@ -976,7 +977,9 @@ def _exact_columns(rows, fr, dim: str) -> list:
         values = np.array([r[name] for r in rows])
         dtype = np.int8 if name == "stable" else (np.int64 if name in ("H1", "H2") else float)
         long = _EXACT_LONG.get(name) or f"amplitude of {name.replace('_', ' at ', 1)} (full equations)"
-        arrays.append((f"{group}/{name}", values.astype(dtype), (dim,),
+        # a frequency's name may hold a slash (internal-1:2's "px/2"), which HDF5 would read as
+        # a group: the variable is named z_px_over_2, its long_name keeps "px/2"
+        arrays.append((f"{group}/{name.replace('/', '_over_')}", values.astype(dtype), (dim,),
                        {**(FLAG if name == "stable" else {}), "long_name": long}))
     return arrays
 
