@@ -189,3 +189,15 @@ def test_generated_module_is_the_derivation(derivation):
     writes (the derivation takes about 5 s)."""
     text = (ROOT / "src" / "pendres" / "models" / "primary" / "coefficients2.py").read_text()
     assert text == derivation.primary2_module(5)
+
+
+def test_figure_titles_and_refusals_name_the_order():
+    """A figure of an order-2 scene says so in its title; a figure the order-2 model lacks is
+    refused naming the order (the Fig. 3 curves are the first order's)."""
+    from pendres.cli.common import model_figure, plot_title
+    from pendres.errors import SceneError
+    fig5 = str(ROOT / "configs" / "fig5.yaml")
+    assert plot_title(load_scene(fig5, ["order=2"])).endswith("(derived coefficients, order 2)")
+    assert plot_title(load_scene(fig5)).endswith("(derived coefficients)")
+    with pytest.raises(SceneError, match="primary at order 2"):
+        model_figure(load_scene(fig5, ["order=2"]), "steady", "--plot", "x.png")

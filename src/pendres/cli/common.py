@@ -183,10 +183,13 @@ def runs_progress(quiet: bool, label: str = "verify: full-ODE runs"):
 
 def plot_title(scene, overrides=(), what: str | None = None) -> str:
     """A figure's title: the scene file, every ``--set`` override (two figures of different
-    parameters never look the same) and the coefficient set; ``what`` first when given."""
+    parameters never look the same), the coefficient set and the order of the slow flow
+    when it is not the first; ``what`` first when given."""
     head = f"{what}: " if what else ""
     sets = "".join(f", {o}" for o in overrides or ())
-    return f"{head}{scene.path or 'scene'}{sets} ({scene.coefficients} coefficients)"
+    said = any(str(o).replace(" ", "").startswith("order=") for o in overrides or ())
+    order = "" if scene.order == 1 or said else f", order {scene.order}"
+    return f"{head}{scene.path or 'scene'}{sets} ({scene.coefficients} coefficients{order})"
 
 
 def check_output_path(path: str | None, key: str, suffixes=None) -> None:
@@ -330,7 +333,7 @@ def load(scene: str, overrides, warn_resonances: bool = False):
 
 
 #: What each model figure (``Model.figures``) draws, for the refusal where a model has none.
-FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of (44)-(47))",
+FIGURE_TEXT = {"steady": "steady-state figure (Fig. 3: the curves (48)-(49) of the first-order (44)-(47))",
                "energy": "energy-balance figure (the per-mode balance of (44)-(47))"}
 
 
@@ -344,7 +347,8 @@ def model_figure(scene, name: str, key: str, path):
     model = get(scene.model_ref)
     draw = model.figure(name)
     if draw is None:
-        raise SceneError(key, path, f"no {key} for model {model.name}: it has no "
+        which = model.name if model.order == 1 else f"{model.name} at order {model.order}"
+        raise SceneError(key, path, f"no {key} for model {which}: it has no "
                                     f"{FIGURE_TEXT.get(name, name + ' figure')}")
     return draw
 

@@ -90,7 +90,7 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
         drawn, overlay = checks.for_plot(result.base if exact else result)
         if exact:
             overlay = exact_overlay(result.exact, overlay)
-        plot_response(drawn, plot, title=f"{sc.path or 'scene'} ({sc.coefficients} coefficients)",
+        plot_response(drawn, plot, title=common.plot_title(sc, overrides),
                       overlay=overlay)
     common.echo_result(result, sc, fmt)
     checks.exit_on_verdict(result)
