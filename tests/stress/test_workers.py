@@ -21,6 +21,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "configs" / "fig6.yaml"
+#: verify's runs that stay busy for minutes: with damping 1e-6 the transients of Fig. 6's
+#: scene decay over ~2e6 time units, so no run settles before the --t-max cap (the scene's own
+#: damping lets the runs settle within seconds, too soon to interrupt them mid-run).
+LONG_RUNS = ("--set", "params.c1=1e-6", "--set", "params.c2=1e-6", "--t-max", "1e7")
 
 
 def _env():
@@ -82,7 +86,7 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="ne
 
 def _interrupt_busy_verify(sig):
     """verify --jobs 2 with runs that would take hours; the signal once both workers compute."""
-    proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "2", "-q", "--jobs", "2")
+    proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "2", "-q", "--jobs", "2")
     try:
         _wait_for(lambda: len(_children(proc.pid)) == 2 or proc.poll() is not None, 120, "two workers")
         kids = _children(proc.pid)
@@ -124,7 +128,7 @@ def test_other_signals_stop_verify_while_its_workers_are_busy(sig):
 def test_ctrl_c_at_a_terminal_reaches_the_workers_too_and_nothing_is_printed_by_them():
     """A terminal's Ctrl-C goes to the whole process group: idle and busy workers alike stay
     silent (no traceback), the parent ends them and exits 130."""
-    proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "3", "-q", "--jobs", "2",
+    proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "3", "-q", "--jobs", "2",
                     start_new_session=True)
     try:
         _wait_for(lambda: len(_children(proc.pid)) == 2 or proc.poll() is not None, 120, "two workers")
@@ -236,7 +240,7 @@ def test_dask_workers_gone_mid_run_gives_up_after_the_wait(tmp_path):
                                "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=_env())
     try:
-        proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "1", "-q", "--scheduler", address,
+        proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "1", "-q", "--scheduler", address,
                         "--wait-workers", "3")
         # until the runs are on the worker (its warm-up done), then end the launcher
         time.sleep(8)
@@ -339,7 +343,7 @@ def test_dask_scheduler_gone_mid_run_is_one_line(tmp_path):
     sched, address = _scheduler(tmp_path)
     worker = _worker(address)
     try:
-        proc = _pendres("verify", FIG6, "--t-max", "1e7", "--starts", "1", "-q", "--scheduler", address)
+        proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "1", "-q", "--scheduler", address)
         time.sleep(6)
         assert proc.poll() is None, proc.communicate()
         _kill_tree(sched)
