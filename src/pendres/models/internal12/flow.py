@@ -104,6 +104,13 @@ def from_params(params, coefficients: str = "derived", **overrides) -> Flow:
         raise SceneError("coefficients", coefficients,
                          "one of " + ", ".join(COEFFICIENT_SETS) + f" for model {NAME}")
     check(params)
+    return flow_of_values(parameter_values(params, overrides))
+
+
+def parameter_values(params, overrides: dict) -> dict:
+    """The parameters w, c1, c2, rx, f2, px of the model as float arrays: the scene's, with
+    ``overrides`` (sigma1 or px, w, c1, c2, rx, f2) by arrays; refuses w outside the band
+    |w - 1/2| <= W_GAP (the flows of both orders are built from these)."""
     unknown = set(overrides) - set(PARAMETERS)
     if unknown:
         raise ValueError(f"the {NAME} slow flow does not depend on {sorted(unknown)}")
@@ -113,17 +120,21 @@ def from_params(params, coefficients: str = "derived", **overrides) -> Flow:
          "px": params.px}
     if "sigma1" in overrides:
         overrides["px"] = 1.0 + np.asarray(overrides.pop("sigma1"), float)
-    v.update({k: np.asarray(x, dtype=float) for k, x in overrides.items()})
-    w = np.asarray(v["w"], float)
-    bad = np.atleast_1d(np.abs(w - 0.5) > W_GAP)
+    v.update(overrides)
+    v = {k: np.asarray(x, dtype=float) for k, x in v.items()}
+    bad = np.atleast_1d(np.abs(v["w"] - 0.5) > W_GAP)
     if bad.any():
         raise OutsideValidityError(
-            f"params.w: got {np.atleast_1d(w)[bad][0]:g}, expected |w - 1/2| <= {W_GAP:g} for "
+            f"params.w: got {np.atleast_1d(v['w'])[bad][0]:g}, expected |w - 1/2| <= {W_GAP:g} for "
             f"model {NAME}")
-    px = np.asarray(v["px"], float)
-    return Flow(c1=np.asarray(v["c1"], float), c2=np.asarray(v["c2"], float),
-                sigma1=px - 1.0, nu=px / 2 - w, F1=_coef.F1(np.asarray(v["rx"], float), px),
-                F2=_coef.F2(np.asarray(v["f2"], float), w), q=_coef.q(w), kappa=_coef.kappa(w))
+    return v
+
+
+def flow_of_values(v: dict) -> Flow:
+    """The first-order :class:`Flow` of the parameter values ``v`` (:func:`parameter_values`)."""
+    w, px = v["w"], v["px"]
+    return Flow(c1=v["c1"], c2=v["c2"], sigma1=px - 1.0, nu=px / 2 - w, F1=_coef.F1(v["rx"], px),
+                F2=_coef.F2(v["f2"], w), q=_coef.q(w), kappa=_coef.kappa(w))
 
 
 # --------------------------------------------------------------------------- vector field

@@ -32,13 +32,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ...errors import OutsideValidityError, SceneError
+from ...errors import SceneError
 from ...jit import njit
 from ..base import FlowBase
 from ..firstorder import forced_response, initial_slow_state
-from . import coefficients as _coef1
 from . import coefficients2 as _coef2
-from .flow import COEFFICIENT_SETS, NAME, PARAMETERS, W_GAP, Flow, check
+from .flow import COEFFICIENT_SETS, NAME, PARAMETERS, check, flow_of_values, parameter_values
 
 #: (equation 1 or 2, k1, l1, k2, l2) of every term, and its eps order (1 or 2)
 TERMS = np.array(_coef2.TERMS, dtype=np.int64)
@@ -76,32 +75,14 @@ def from_params(params, coefficients: str = "derived", **overrides) -> Flow2:
         raise SceneError("coefficients", coefficients,
                          "one of " + ", ".join(COEFFICIENT_SETS2) + f" for model {NAME}")
     check(params)
-    unknown = set(overrides) - set(PARAMETERS)
-    if unknown:
-        raise ValueError(f"the {NAME} slow flow does not depend on {sorted(unknown)}")
-    if "px" in overrides and "sigma1" in overrides:
-        raise ValueError("give px or sigma1, not both")
-    v = {"w": params.w, "c1": params.c1, "c2": params.c2, "rx": params.rx, "f2": params.f2,
-         "px": params.px}
-    if "sigma1" in overrides:
-        overrides["px"] = 1.0 + np.asarray(overrides.pop("sigma1"), float)
-    v.update(overrides)
-    v = {k: np.asarray(x, dtype=float) for k, x in v.items()}
-    bad = np.atleast_1d(np.abs(v["w"] - 0.5) > W_GAP)
-    if bad.any():
-        raise OutsideValidityError(
-            f"params.w: got {np.atleast_1d(v['w'])[bad][0]:g}, expected |w - 1/2| <= "
-            f"{W_GAP:g} for model {NAME}")
+    v = parameter_values(params, overrides)
     return Flow2(**{k: v[k] for k in _FIELDS})
 
 
 def first_order_flow(fl: Flow2):
     """The first-order flow (:mod:`.flow`) of the same parameters (seeds of the steady
     states, and the order-1 answer to compare with)."""
-    w, px = np.asarray(fl.w, float), np.asarray(fl.px, float)
-    return Flow(c1=np.asarray(fl.c1, float), c2=np.asarray(fl.c2, float), sigma1=px - 1.0,
-                nu=px / 2 - w, F1=_coef1.F1(np.asarray(fl.rx, float), px),
-                F2=_coef1.F2(np.asarray(fl.f2, float), w), q=_coef1.q(w), kappa=_coef1.kappa(w))
+    return flow_of_values({k: np.asarray(getattr(fl, k), float) for k in ("w", "c1", "c2", "rx", "f2", "px")})
 
 
 # --------------------------------------------------------------------------- vector field
