@@ -3,13 +3,29 @@ independent NumPy right-hand side of eqs. (13)-(14) for reference solutions."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import pendres
+
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = ROOT / "configs" / "fig2.yaml"
+
+#: the folder holding the pendres under test: the checkout's src/ with an editable install,
+#: the environment's site-packages after ``pip install '.[test]'`` (as in CI). numba keeps
+#: one disk cache per copy of the sources, so a subprocess must run this same copy to load
+#: the kernels the warm-up compiled (another copy compiles every kernel again).
+PENDRES_PATH = Path(pendres.__file__).resolve().parent.parent
+
+
+def subprocess_env(**overrides) -> dict:
+    """``os.environ`` with :data:`PENDRES_PATH` first on PYTHONPATH, for subprocesses
+    that run pendres (``python -m pendres.cli.main ...``), plus ``overrides``."""
+    path = os.pathsep.join(p for p in (str(PENDRES_PATH), os.environ.get("PYTHONPATH")) if p)
+    return {**os.environ, "PYTHONPATH": path, **overrides}
 
 
 def full_ode_rhs(params):
@@ -71,6 +87,50 @@ def reference_rhs():
 def compiled_kernels():
     """Every kernel compiled (or loaded from numba's cache) once, before the first test:
     no test then meets the compile line on stderr, whatever order the tests run in, and
-    subprocesses of the tests load the kernels from the same cache (``pendres.warmup``)."""
+    subprocesses of the tests load the kernels from the same cache (``pendres.warmup``).
+    On xdist's workers the kernels are already in the cache (:func:`pytest_sessionstart`):
+    each worker only loads them."""
     from pendres import warmup
     warmup.run()
+
+
+# --------------------------------------------------------------------------- parallel runs
+# The suite runs on pytest-xdist's workers (pyproject's addopts: ``-n 2 --dist loadgroup``).
+# Tests that must share one process go to one worker by an ``xdist_group`` mark, given here
+# from the rules below rather than in each module.
+
+#: modules whose tests run on one worker, one after the other: README order in one shared
+#: folder (test_readme), and the tests that time signals, process pools and Dask clusters
+#: (a second such test at the same moment would double their load; each still runs beside
+#: one other worker's test, as it would beside any other work on a 2-core machine)
+_ONE_WORKER = {
+    "test_readme.py": "readme",
+    "stress/test_signals.py": "processes",
+    "stress/test_workers.py": "processes",
+    "test_cluster.py": "processes",
+    "test_executor.py": "processes",
+}
+
+
+def pytest_sessionstart(session):
+    """With workers, the controlling process compiles every kernel into the cache before
+    they start: a cold cache is compiled once, not once per worker (each worker's
+    ``compiled_kernels`` then only loads them)."""
+    config = session.config
+    if getattr(config, "workerinput", None) is None and getattr(config.option, "numprocesses", None):
+        from pendres import warmup
+        warmup.run()
+
+
+def pytest_collection_modifyitems(config, items):
+    """The ``xdist_group`` of each test: its module's entry in :data:`_ONE_WORKER`, else its
+    module when it uses a module-scoped fixture (computed once, on that module's worker)."""
+    tests = Path(__file__).resolve().parent
+    for item in items:
+        module = item.path.resolve().relative_to(tests).as_posix()
+        group = _ONE_WORKER.get(module)
+        if group is None and any(defs[-1].scope == "module"
+                                 for defs in item._fixtureinfo.name2fixturedefs.values()):
+            group = module
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))

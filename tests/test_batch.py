@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -27,10 +26,10 @@ from pendres.cli.main import cli
 from pendres.config import load_scene
 from pendres.errors import SceneError
 
-from conftest import ROOT
+from conftest import ROOT, subprocess_env
 
 FIG6 = ROOT / "configs" / "fig6.yaml"
-ENV = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+ENV = subprocess_env()
 
 
 def write_manifest(tmp_path, body: str, name="m.yaml") -> Path:

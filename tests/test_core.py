@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import re
 import subprocess
 import sys
@@ -31,6 +30,7 @@ from pendres.cli.main import cli
 from pendres.models.primary.flow import SlowFlow
 from pendres.status import MESSAGES, Status, describe
 from pendres.tableaus import DOP853, DOPRI5, ButcherTableau
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = str(ROOT / "configs" / "fig2.yaml")
@@ -191,7 +191,7 @@ print(json.dumps(out))
 @pytest.mark.slow
 def test_kernels_load_from_the_disk_cache_in_a_new_process():
     """Two fresh processes: the second (at the latest) loads both kernels from the cache."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     for _ in range(2):
         r = subprocess.run([sys.executable, "-c", _PROBE, FIG2], capture_output=True, text=True,
                            env=env, timeout=600)

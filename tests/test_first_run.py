@@ -3,12 +3,12 @@ its disk cache (none when it is, none under -q), and ``pendres warmup``."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG3 = str(ROOT / "configs" / "fig3.yaml")
@@ -25,8 +25,7 @@ print("compiled", len(jit.compiled))
 
 
 def _env(cache):
-    return dict(os.environ, NUMBA_CACHE_DIR=str(cache),
-                PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess_env(NUMBA_CACHE_DIR=str(cache))
 
 
 def test_one_line_before_a_compile_and_none_from_the_cache(tmp_path):
@@ -74,7 +73,7 @@ def test_warmup_then_nothing_compiles(tmp_path):
     """After `pendres warmup` a second one finds every kernel in the cache, and a command
     compiles nothing. (The suite's own cache, which the other tests have mostly filled: a
     cold warm-up compiles every kernel, a minute or more.)"""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     cmd = [sys.executable, "-m", "pendres.cli.main", "warmup"]
     first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1800)
     assert first.returncode == 0, first.stderr

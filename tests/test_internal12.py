@@ -38,6 +38,7 @@ from pendres.models.internal12 import coefficients as coef12
 from pendres.models.internal12 import flow as flow12
 from pendres.models.internal12 import steady as steady12
 from pendres.params import Initial, Outputs, Params, SolverOptions, TimeGrid
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -452,10 +453,9 @@ def test_model_lists_its_resonances():
 # --------------------------------------------------------------------------- through the CLI
 
 def _cli(*args):
-    import os
     import subprocess
     import sys
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
                           text=True, env=env, cwd=ROOT)
 

@@ -30,6 +30,7 @@ from pendres.models.internal12 import steady2
 from pendres.params import Initial, Params
 
 from test_internal12 import normal_mode
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -202,10 +203,9 @@ def test_saturation_against_the_full_equations():
 # --------------------------------------------------------------------------- through the commands
 
 def _cli(tmp_path, *args):
-    import os
     import subprocess
     import sys
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
                           text=True, env=env, cwd=tmp_path)
 

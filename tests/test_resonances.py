@@ -4,7 +4,6 @@ distances are right, and `pendres resonances` reports them."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +13,7 @@ import sympy as sp
 
 from pendres import resonances
 from pendres.params import Params
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -60,7 +60,7 @@ def test_distances_near_and_coverage():
 
 
 def _run(*args):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
                           text=True, env=env, cwd=ROOT)
 

@@ -26,10 +26,10 @@ from pendres.models.primary import steady
 from pendres.cli.main import COMMANDS, cli
 from pendres.config import load_scene
 
-from conftest import ROOT
+from conftest import ROOT, subprocess_env
 
 CFG = ROOT / "configs"
-ENV = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+ENV = subprocess_env()
 
 
 def manifest(tmp_path, points="[{params.c2: 0.002}, {params.c2: 0.02}]"):

@@ -4,7 +4,6 @@ dependent axis pairs and a repeated --family refused -- one line, exit code 2.""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -14,14 +13,14 @@ import pytest
 from click.testing import CliRunner
 
 from pendres.cli.main import cli
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
-SRC = ROOT / "src"
 FIG2, FIG3, FIG4, FIG6 = (ROOT / "configs" / f"fig{k}.yaml" for k in (2, 3, 4, 6))
 
 
 def pendres(*args, timeout=120):
-    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, env=env)
 

@@ -21,6 +21,7 @@ import pytest
 from click.testing import CliRunner
 
 from pendres.cli.main import cli
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "configs"
@@ -195,7 +196,7 @@ def _fill(mnt: Path, leave: int):
 
 
 def _pendres(*args):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-X", "faulthandler", "-m", "pendres.cli.main", *map(str, args)],
                           capture_output=True, text=True, timeout=300, env=env)
 

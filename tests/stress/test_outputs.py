@@ -13,14 +13,14 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
-SRC = ROOT / "src"
 CONFIGS = ROOT / "configs"
 
 
 def pendres(*args, timeout=300):
-    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, env=env)
 

@@ -21,9 +21,9 @@ from pendres import limits
 from pendres.config import load_scene, parse_scene
 from pendres.errors import OutsideValidityError, SceneError
 from pendres.params import Params
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
-SRC = ROOT / "src"
 FIG2 = ROOT / "configs" / "fig2.yaml"
 FIG3 = ROOT / "configs" / "fig3.yaml"
 FIG4 = ROOT / "configs" / "fig4.yaml"
@@ -31,7 +31,7 @@ FIG6 = ROOT / "configs" / "fig6.yaml"
 
 
 def pendres(*args, timeout=120):
-    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     return subprocess.run([sys.executable, "-m", "pendres.cli.main", *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, env=env)
 
@@ -262,7 +262,7 @@ def test_alias_bomb_is_refused_with_a_short_message_and_little_memory(tmp_path, 
              "r = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
              "sys.stdout.write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
              "sys.stderr.write(r.stderr); sys.exit(r.returncode)")
-    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
     proc = subprocess.run([sys.executable, "-c", probe, sys.executable, "-m", "pendres.cli.main",
                            "steady", str(scene)], capture_output=True, text=True, timeout=60, env=env)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr[-2000:]

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 from pendres import files, interrupt
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
-SRC = ROOT / "src"
 FIG2 = ROOT / "configs" / "fig2.yaml"
 FIG3 = ROOT / "configs" / "fig3.yaml"
 PREVIOUS = b"previous result, not HDF5"
@@ -30,7 +30,7 @@ LONG = ("--set", "time.end=400000")   # 8e6 samples: minutes of work, far beyond
 
 
 def _env():
-    return dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess_env()
 
 
 def _signals_by_default():

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "configs" / "fig6.yaml"
@@ -28,7 +29,7 @@ LONG_RUNS = ("--set", "params.c1=1e-6", "--set", "params.c2=1e-6", "--t-max", "1
 
 
 def _env():
-    return dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess_env()
 
 
 def _signals_by_default():
