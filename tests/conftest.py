@@ -109,17 +109,33 @@ _ONE_WORKER = {
     "stress/test_workers.py": "processes",
     "test_cluster.py": "processes",
     "test_executor.py": "processes",
+    "test_shell_contract.py": "processes",
+    "test_batch.py": "processes",
 }
 
 
+#: one share of ``pendres.warmup``'s steps, run in a process of its own
+_WARM_SHARE = "import sys; from pendres import warmup; [f() for _, f in warmup.steps()[int(sys.argv[1])::int(sys.argv[2])]]"
+
+
 def pytest_sessionstart(session):
-    """With workers, the controlling process compiles every kernel into the cache before
+    """With workers, the controlling process has every kernel compiled into the cache before
     they start: a cold cache is compiled once, not once per worker (each worker's
-    ``compiled_kernels`` then only loads them)."""
+    ``compiled_kernels`` then only loads them). numba compiles in one thread, so the steps
+    of ``pendres.warmup`` are shared out between one process per worker (every other step:
+    the two full-equation integrators go to different processes)."""
     config = session.config
-    if getattr(config, "workerinput", None) is None and getattr(config.option, "numprocesses", None):
-        from pendres import warmup
-        warmup.run()
+    n = getattr(config.option, "numprocesses", None)
+    if getattr(config, "workerinput", None) is not None or not n:
+        return
+    import subprocess
+    import sys
+    procs = [subprocess.Popen([sys.executable, "-c", _WARM_SHARE, str(k), str(n)], env=subprocess_env(),
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for k in range(n)]
+    failed = [out for out, code in ((p.communicate()[0], p.wait()) for p in procs) if code != 0]
+    if failed:
+        raise pytest.UsageError("the warm-up of the compiled kernels failed:\n" + failed[0][-3000:])
 
 
 def pytest_collection_modifyitems(config, items):
