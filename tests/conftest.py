@@ -114,8 +114,16 @@ _ONE_WORKER = {
 }
 
 
-#: one share of ``pendres.warmup``'s steps, run in a process of its own
-_WARM_SHARE = "import sys; from pendres import warmup; [f() for _, f in warmup.steps()[int(sys.argv[1])::int(sys.argv[2])]]"
+#: share k of n of ``pendres.warmup``'s steps (every n-th from the k-th), run in a process
+#: of its own through ``warmup.run`` (which prepares what the steps need, e.g. numba loaded)
+_WARM_SHARE = """
+import sys
+from pendres import warmup
+k, n = int(sys.argv[1]), int(sys.argv[2])
+share = warmup.steps()[k::n]
+warmup.steps = lambda: share
+warmup.run()
+"""
 
 
 def pytest_sessionstart(session):
