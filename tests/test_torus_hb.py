@@ -94,7 +94,7 @@ def test_pendulum_jacobians_match_central_differences(collocation):
     # the continuation column: d r / d sigma1 through px (frequency and rx px^2)
     from pendres.torus.branch import _Tracer
     tr = _Tracer(p, "primary", "sigma1", -0.05, 0.15, 1e-8)
-    F, jac = tr.functions((2, 5, 7))
+    F, jac, _ = tr.functions((2, 5, 7))
     x = np.concatenate([X.reshape(-1), [p.sigma1]])
     col = jac(x)[:, -1]
     e = np.zeros_like(x)

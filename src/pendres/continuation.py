@@ -18,6 +18,11 @@ Method (Keller's pseudo-arclength, as in AUTO and BifurcationKit):
   full Newton is run only where those stall: one Jacobian and one factorisation per
   point instead of one per iteration, for systems whose factorisation dominates (the
   dense harmonic balance of :mod:`pendres.torus`);
+* ``chord=True`` with ``jvp`` (the Jacobian's product with a vector, without the matrix):
+  the factor is kept across points. The tangent at a new point comes from iterative
+  refinement of its bordered system with the kept factor (a few products), and a new
+  Jacobian and factorisation are made only where the chord iterations or that refinement
+  contract slowly: one factorisation per several points;
 * the continuation stops when it leaves ``bounds`` (the boundary point itself is
   solved for and kept), closes on itself, reaches ``max_points``, when the step
   falls below ``min_step``, or when the caller's ``stop_on`` asks; ``Branch.reason`` says
@@ -167,9 +172,14 @@ def tangent(J, previous=None) -> np.ndarray:
 class _Scaled:
     """F and its Jacobian in the coordinates xs = x / scale."""
 
-    def __init__(self, F, jac, scale):
-        self.F0, self.jac0, self.scale = F, jac, scale
+    def __init__(self, F, jac, scale, jvp=None):
+        self.F0, self.jac0, self.scale, self.jvp0 = F, jac, scale, jvp
         self.nfev = 0
+
+    def linear(self, xs):
+        """``v -> J(xs) v`` in scaled coordinates (``jvp`` evaluated once at xs)."""
+        apply = self.jvp0(xs * self.scale)
+        return lambda v: np.asarray(apply(v * self.scale), float)
 
     def F(self, xs):
         self.nfev += 1
@@ -236,17 +246,48 @@ def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
 #: Chord iterations before a full Newton takes over, and the contraction per iteration
 #: below which they continue (a slower one means the old factor no longer fits the point).
 CHORD_MAX, CHORD_RATE = 12, 0.5
+#: With a kept factor (``jvp``): chord iterations allowed on a factor made at an earlier
+#: point (the iterations cost a residual and two triangular solves, a factorisation some
+#: hundred of them), the count above which the factor is renewed at the new point, and the
+#: tolerance of the tangent's refinement (relative; the tangent orients the predictor and
+#: the fold test, whose sign it must get right).
+KEEP_MAX, KEEP_RENEW, TANGENT_TOL = 24, 8, 1e-10
+#: Step control with a kept factor: the chord's iteration count measures the factor's age as
+#: much as the curve, so the step grows where the corrector moved the predictor by at most
+#: KEEP_QUICK (scaled) and shrinks where it moved it by KEEP_SLOW or more (the distances at
+#: which a fresh factor takes 6 and 10 iterations on the harmonic balance of Fig. 4: the
+#: thresholds of the count rule).
+KEEP_QUICK, KEEP_SLOW = 1e-3, 3e-3
 
 
-def _chord(sys, x, extra, lu, tol):
+def _solve(lu, r):
+    """``lu_solve`` in the factor's own precision (a float32 factor is not cast up to float64
+    at every solve), the result in float64."""
+    from scipy.linalg import lu_solve   # only on these paths (the start-up path imports no scipy)
+    return np.asarray(lu_solve(lu, r.astype(lu[0].dtype, copy=False), check_finite=False), float)
+
+
+def _kept_factor(J, row):
+    """The LU factor of the bordered matrix [J; row] in single precision, or None where it is
+    singular. The kept factor only preconditions iterations whose residuals are evaluated in
+    double precision (chord corrections, the tangent's refinement), which therefore converge
+    to double precision; single precision halves the factorisation and the memory each
+    solve reads (mixed-precision iterative refinement)."""
+    from scipy.linalg import lu_factor
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # a singular factor shows as non-finite
+        lu = lu_factor(np.vstack([J, row[None, :]]).astype(np.float32), check_finite=False)
+    return lu if np.all(np.isfinite(lu[0])) else None
+
+
+def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX):
     """Chord iterations on [F(x); extra(x)] = 0 with the fixed factor ``lu`` of an earlier
     bordered matrix. Returns (x, converged, iterations)."""
-    from scipy.linalg import lu_solve   # only on this path (the start-up path imports no scipy)
     previous = np.inf
-    for k in range(1, CHORD_MAX + 1):
+    for k in range(1, limit + 1):
         f = sys.F(x)
         r = np.concatenate([f, [extra(x)[0]]])
-        dx = lu_solve(lu, -r, check_finite=False)
+        dx = _solve(lu, -r)
         step = float(np.linalg.norm(dx))
         if not np.isfinite(step) or step > CHORD_RATE * previous:
             return x, False, k
@@ -256,7 +297,33 @@ def _chord(sys, x, extra, lu, tol):
             f = sys.F(x)
             ok = np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x)))
             return x, bool(ok), k
-    return x, False, CHORD_MAX
+    return x, False, limit
+
+
+def _refined_tangent(sys, x, previous, lu, tol=TANGENT_TOL):
+    """The unit tangent at x (oriented along ``previous``): the solution of the bordered
+    system [J(x); previous] t = e_{n+1} of :func:`_tangent_factor`, by iterative refinement
+    preconditioned with the factor ``lu`` of an earlier bordered matrix (one product with
+    J(x) per iteration: ``sys.linear``). Returns (t, iterations), t None where the
+    refinement contracts slowly (the factor no longer fits)."""
+    apply = sys.linear(x)
+    t = np.array(previous, float)
+    last = np.inf
+    for k in range(1, KEEP_MAX + 1):
+        r = np.concatenate([-apply(t), [1.0 - float(np.dot(previous, t))]])
+        dt = _solve(lu, r)
+        size = float(np.linalg.norm(dt))
+        if not np.isfinite(size) or size > CHORD_RATE * last:
+            return None, k
+        t = t + dt
+        last = size
+        if size <= tol * np.linalg.norm(t):
+            break
+    else:
+        return None, KEEP_MAX
+    if np.dot(t, previous) < 0:
+        t = -t
+    return t / np.linalg.norm(t), k
 
 
 def _tangent_factor(J, previous):
@@ -275,6 +342,26 @@ def _tangent_factor(J, previous):
     if np.dot(t, previous) < 0:
         t = -t
     return t / np.linalg.norm(t), lu
+
+
+def _kept_start(sys, xs, t0, tol):
+    """The start of a continuation with a kept factor (``jvp``) from ``xs`` (scaled) along the
+    approximate tangent ``t0``: one Jacobian and one factorisation, of [J; t0], serve the
+    correction onto the curve (chord iterations orthogonal to t0), the tangent there
+    (refined) and the next points. Returns (x, t, lu), or None where any of it fails (the
+    caller then starts as without ``jvp``)."""
+    try:
+        lu = _kept_factor(sys.J(xs), t0)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+    if lu is None:
+        return None
+    base = xs.copy()
+    x, ok, _ = _chord(sys, xs, lambda x: (float(np.dot(t0, x - base)), t0), lu, tol, KEEP_MAX)
+    if not ok:
+        return None
+    t1 = _refined_tangent(sys, x, t0, lu)[0]
+    return None if t1 is None else (x, t1, lu)
 
 
 def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None,
@@ -315,7 +402,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            bounds=None, tests: Mapping[str, Callable] | None = None, scale=None,
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
            stop_on: Callable | None = None, tangent0=None,
-           reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13) -> Branch:
+           reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13,
+           jvp: Callable | None = None) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -335,11 +423,12 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     within ``tol``. ``chord``: modified Newton reusing each point's factor at the next (module
     doc; a sparse Jacobian keeps the full Newton); its fallback is the Newton above.
     ``event_tol``: an event is located to this fraction of the step that brackets it (at a
-    fold the parameter's error is its square).
+    fold the parameter's error is its square). ``jvp(x) -> (v -> J(x) v)`` (unscaled x and v):
+    with ``chord``, the factor is kept across points (module doc).
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
-    sys = _Scaled(F, jac, scale)
+    sys = _Scaled(F, jac, scale, jvp)
     tests = dict(tests or {})
     if bounds is not None:
         bounds = (np.broadcast_to(np.asarray(bounds[0], float), x0.shape),
@@ -348,13 +437,21 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     if tangent0 is not None:
         t0 = np.asarray(tangent0, float) / scale
         t0 = t0 / np.linalg.norm(t0)
-    xs = correct(F, x0, jac=jac, scale=scale, tol=tol, normal=t0) / scale
-    J = J_last = sys.J(xs)
-    t = tangent(J, t0)
+    keep = bool(chord) and jvp is not None
+    start = _kept_start(sys, x0 / scale, t0, tol) if keep and t0 is not None else None
+    if start is not None:
+        xs, t, lu = start
+        J = J_last = None
+    else:
+        xs = correct(F, x0, jac=jac, scale=scale, tol=tol, normal=t0) / scale
+        J = J_last = sys.J(xs)
+        t = tangent(J, t0)
     if direction is not None and np.dot(t, np.asarray(direction, float) / scale) < 0:
         t = -t
-    chord = bool(chord) and not _issparse(J)
-    lu = _tangent_factor(J, t)[1] if chord else None
+    chord = bool(chord) and (J is None or not _issparse(J))
+    keep = keep and chord
+    if start is None:
+        lu = _tangent_factor(J, t)[1] if chord else None
     pts, tans = [xs], [t]
     values = {name: fn(xs * scale, t) for name, fn in tests.items()}
     events: list[Event] = []
@@ -368,18 +465,37 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
             ok, used_chord = False, False
             if lu is not None:
-                x_new, ok, k = _chord(sys, pred, extra, lu, tol)
+                x_new, ok, k = _chord(sys, pred, extra, lu, tol, KEEP_MAX if keep else CHORD_MAX)
                 iterations += k
+                if not ok and keep:
+                    # a factor from some points back: renewed at the predictor before Newton
+                    lu_p = _kept_factor(sys.J(pred), t_prev)
+                    if lu_p is not None:
+                        lu = lu_p
+                        x_new, ok, k = _chord(sys, pred, extra, lu, tol, KEEP_MAX)
+                        iterations += k
                 if ok:
-                    J, used_chord = sys.J(x_new), True
+                    used_chord = True
+                    if not keep:
+                        J = sys.J(x_new)
             if not ok:
                 x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton,
                                           J0=J_last if reuse_jacobian else None, reuse=reuse_jacobian)
                 iterations += k
             if ok:
-                if chord:
+                t_new = None
+                if keep and used_chord and k <= KEEP_RENEW:
+                    t_new = _refined_tangent(sys, x_new, t_prev, lu)[0]
+                    lu_new = lu
+                if t_new is None and keep and used_chord:
+                    # renewed at the new point: a slow chord, or a tangent it did not refine
+                    J = sys.J(x_new)
+                    lu_new = _kept_factor(J, t_prev)
+                    if lu_new is not None:
+                        t_new = _refined_tangent(sys, x_new, t_prev, lu_new)[0]
+                if t_new is None and chord:
                     t_new, lu_new = _tangent_factor(J, t_prev)
-                else:
+                elif t_new is None:
                     t_new = tangent(J, t_prev)
                 turn = np.arccos(np.clip(np.dot(t_new, t_prev), -1.0, 1.0))
                 if turn <= max_turn and np.linalg.norm(x_new - x_prev) <= 2.0 * h:
@@ -397,13 +513,14 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 pts.append(edge)
                 tans.append(t_new)
                 _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian,
-                      event_tol)
+                      event_tol, lu if keep else None)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         pts.append(x_new)
         tans.append(t_new)
         J_last = J
-        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol)
+        _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol,
+              lu if keep else None)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -414,7 +531,10 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             if why:
                 (tag, stop), reason = why, Stop.REQUESTED
                 break
-        if used_chord:
+        if keep and used_chord:
+            moved = float(np.linalg.norm(x_new - pred))
+            quick, slow = moved <= KEEP_QUICK, moved >= KEEP_SLOW
+        elif used_chord:
             quick, slow = k <= 6, k >= 10      # linear convergence: more, cheaper iterations
         else:
             if reuse_jacobian:
@@ -451,14 +571,16 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
     return x if ok else guess
 
 
-def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False, event_tol=1e-13):
+def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False, event_tol=1e-13,
+          lu=None):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
     x(s) solves F = 0 with t0 . (x - x0) = s, and the test (with the tangent at x(s))
     is a function of s alone, whose zero in (0, s1) is found by Illinois regula
     falsi. Each evaluation costs one short Newton correction, whatever the size of
-    the system.
+    the system; with a kept factor ``lu`` (``follow``'s ``jvp``), chord iterations on it and
+    the tangent refined with it.
     """
     if not tests:
         return
@@ -472,14 +594,14 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
         x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, reuse=reuse,
-                        xtol=event_tol)
+                        xtol=event_tol, lu=lu)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
 
 
 def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, reuse=False,
-            xtol=1e-13):
+            xtol=1e-13, lu=None):
     """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
@@ -494,12 +616,23 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
             s = 0.5 * (a + b)
         guess = x0 + (s / s1) * (x1 - x0)
         extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
-        # with ``reuse``, each correction starts from the previous one's Jacobian (nearby)
-        x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, J0=J if reuse else None,
-                              reuse=reuse)
-        if not ok:
-            return guess, False
-        g = fn(x * scale, tangent(J, t0))
+        t = None
+        if lu is not None:
+            x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
+            if not ok:          # renewed at the guess
+                lu = _kept_factor(sys.J(guess), t0)
+                if lu is not None:
+                    x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
+            if ok:
+                t = _refined_tangent(sys, x, t0, lu)[0]
+        if t is None:
+            # with ``reuse``, each correction starts from the previous one's Jacobian (nearby)
+            x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, J0=J if reuse else None,
+                                  reuse=reuse)
+            if not ok:
+                return guess, False
+            t = tangent(J, t0)
+        g = fn(x * scale, t)
         best = x
         if g == 0.0:
             return x, True

@@ -6,7 +6,7 @@ harmonics comes arbitrarily close to (over the trajectory, when the base frequen
 incommensurate): how far it swings in the long run.
 
 :func:`extrema` samples x on a grid of :data:`SAMPLES` points per period of
-the highest harmonic in each direction, then refines the best local maxima (and minima)
+the highest harmonic in each direction (an inverse FFT of the coefficients), then refines the best local maxima (and minima)
 of the grid by Newton's method on the gradient (analytic gradient and Hessian). A grid
 alone is off by up to x'' h^2 / 8 (h the grid step): 3e-4 of the amplitude of a
 harmonic sampled 8 times per period (enough to tell the basins apart); the refinement
@@ -52,6 +52,23 @@ def _refine(K, A, theta, sign):
     return best[0]
 
 
+def _grid(K, A, n, axes) -> np.ndarray:
+    """x on the grid of ``n`` (m,) points per direction: for integer K an inverse FFT of the
+    coefficients placed at ``k mod n`` (exact: every ``n_j >= 2 max |k_j| + 1``, no aliasing),
+    else the separable sum ``sum_k A_k prod_j exp(i k_j theta_j)``."""
+    m = K.shape[1]
+    Ki = np.rint(K).astype(np.int64)
+    if np.array_equal(Ki, K):
+        C = np.zeros(tuple(n), complex)
+        np.add.at(C, tuple(Ki[:, j] % n[j] for j in range(m)), A)
+        return np.fft.ifftn(C).real * float(np.prod(n))
+    phase = [np.exp(1j * np.outer(K[:, j], axes[j])) for j in range(m)]     # (T, n_j)
+    if m == 1:
+        return np.real(A @ phase[0])
+    # contiguous: numpy's complex product of a transposed operand bypasses BLAS (~1000x slower)
+    return np.real(np.ascontiguousarray((A[:, None] * phase[0]).T) @ phase[1])
+
+
 def extrema(K, A) -> tuple[float, float]:
     """(min, max) over the torus of x(theta) = Re sum_k A_k exp(i k . theta).
 
@@ -62,13 +79,7 @@ def extrema(K, A) -> tuple[float, float]:
     m = K.shape[1]
     n = [max(SAMPLES * int(np.max(np.abs(K[:, j]))), 8) for j in range(m)]
     axes = [2 * np.pi * np.arange(nj) / nj for nj in n]
-    # x on the grid, separably: sum_k A_k prod_j exp(i k_j theta_j)
-    phase = [np.exp(1j * np.outer(K[:, j], axes[j])) for j in range(m)]     # (T, n_j)
-    if m == 1:
-        grid = np.real(A @ phase[0])
-    else:
-        # contiguous: numpy's complex product of a transposed operand bypasses BLAS (~1000x slower)
-        grid = np.real(np.ascontiguousarray((A[:, None] * phase[0]).T) @ phase[1])
+    grid = _grid(K, A, n, axes)
     out = []
     for sign in (-1.0, 1.0):
         flat = sign * grid

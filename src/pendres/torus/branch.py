@@ -61,6 +61,9 @@ SAME = 5e-3
 BP_SAME, BP_FLOOR = 2e-2, 25.0
 
 _GROW, _SHRINK = "box: grow", "box: shrink"
+#: Continue with the bordered factor kept across points (``follow``'s ``jvp``: a new
+#: factorisation only where the old one stops contracting); False factors at every point.
+KEEP_FACTOR = True
 #: Points after a restart on a new box before the box may shrink again.
 SETTLE = 8
 
@@ -173,9 +176,21 @@ class ExactBranch:
     leading: np.ndarray | None = None    # (P,) largest real part of the exponents (NaN: inferred)
     changes: tuple = ()                  # ExactChange, in arclength order
     _table: dict | None = field(default=None, repr=False)
+    _keys: dict | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.tori)
+
+    def keys(self, fr) -> dict:
+        """Per point a1, a2 and z's mean (:func:`_key`) as arrays (P,): what tells branches
+        apart (:func:`_covered`), without the extremum searches of the full :meth:`table`."""
+        if self._keys is None:
+            if self._table is not None:
+                self._keys = {k: self._table[k] for k in ("a1", "a2", "z_mean")}
+            else:
+                rows = [_key(_shape3(t.values), fr) for t in self.tori]
+                self._keys = {k: np.array([r[k] for r in rows]) for k in ("a1", "a2", "z_mean")}
+        return self._keys
 
     def table(self, fr) -> dict:
         """Per point the :func:`~pendres.torus.features.features` as arrays (P,)."""
@@ -295,7 +310,19 @@ class _Tracer:
             y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
             return sysm.extended_jacobian(y, ds, dw)
 
-        return F, jac
+        def jvp(x):
+            # v -> [dF/dX, dF/dlambda] v at x, without the matrix (follow's kept factor)
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return lambda v: np.full(n, np.nan)
+            ds, dw = self.rates(x[-1])
+            y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
+            apply = sysm.linearisation(y, ds, dw)
+            if self.sym is not None:
+                return lambda v: apply(v[:-1], v[-1])
+            return lambda v: apply(v[:-1].reshape(shape3), v[-1]).reshape(-1)
+
+        return F, jac, jvp
 
     def scale(self, shape3):
         """Per coordinate the amplitude unit of its field (orthonormal coordinates of the
@@ -352,10 +379,11 @@ class _Tracer:
             return None
         return shape
 
-    def solve_at(self, X, lam):
-        """The torus at lambda from grid values X (adaptive box): (X, info)."""
+    def solve_at(self, X, lam, solved: bool = False):
+        """The torus at lambda from grid values X (adaptive box): (X, info). ``solved``: X is
+        a point of the continuation on its box (:func:`~pendres.torus.solve.converge`)."""
         problem = Problem(self.params(lam), self.model, fr=self.frame)
-        return converge(problem, X, self.tol)
+        return converge(problem, X, self.tol, solved)
 
     def torus(self, X, lam, info=None):
         problem = Problem(self.params(lam), self.model, fr=self.frame)
@@ -379,10 +407,11 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     tr.use_symmetry(X0)
     t0 = np.zeros(tr.size(X0.shape) + 1)
     t0[-1] = sign
+    h = STEP
     while True:
         interrupt.check()
         shape3 = X.shape
-        F, jac = tr.functions(shape3)
+        F, jac, jvp = tr.functions(shape3)
         scale = tr.scale(shape3)
         lo = np.full(tr.size(shape3) + 1, np.nan)
         hi = lo.copy()
@@ -407,13 +436,17 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
 
         x0 = np.concatenate([tr.coords(X), [lam]])
         try:
-            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-5,
+            br = follow(F, x0, jac=jac, tangent0=t0, step=h, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
-                        chord=True, event_tol=EVENT_TOL)
+                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
+        if len(br) > 1:
+            # a restart on a new box goes on with the step the segment had reached (from STEP
+            # again, the steps after every box change were a ramp of short ones)
+            h = float(np.clip(np.linalg.norm((br.points[-1] - br.points[-2]) / scale), STEP, MAX_STEP))
         for i in range(1, len(br)):
             x = br.points[i]
             pts.append((tr.values(x[:-1], shape3).copy(), float(x[-1])))
@@ -433,7 +466,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             target = tr.smaller(Xl, laml)
             Xs = hb.resample_grid(Xl, target)
         try:
-            Xn, _ = tr.solve_at(Xs, laml)
+            Xn, _ = tr.solve_at(Xs, laml, solved=br.stop == _GROW)
         except TorusError as exc:
             pts.pop()
             return pts, folds, str(exc)
@@ -455,7 +488,7 @@ def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: s
     both ways, in arclength order; it stops where it joins one of ``others`` (branches
     traced before), so that no branch is traced twice."""
     tr = _Tracer(params, model, parameter, lo, hi, tol, fr)
-    tr.others = [(b.values, {k: b.table(tr.frame)[k] for k in ("a1", "a2", "z_mean")}) for b in others]
+    tr.others = [(b.values, b.keys(tr.frame)) for b in others]
     lam0 = float(getattr(params, parameter))
     X0 = _shape3(torus.values)
     back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
@@ -499,7 +532,7 @@ def _covered(branches, fr, lam, feats, same: float = SAME, floor: float = 1.0) -
     (relative difference below ``same`` above ``floor`` times the absolute floors)."""
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
-        tab = b.table(fr) if isinstance(b, ExactBranch) else b[1]
+        tab = b.keys(fr) if isinstance(b, ExactBranch) else b[1]
         v = b.values if isinstance(b, ExactBranch) else b[0]
         for i in range(len(v) - 1):
             a, c = v[i], v[i + 1]

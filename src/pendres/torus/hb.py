@@ -149,12 +149,22 @@ def fields_on_fine(g: Grid, X, omega):
     """
     (E1, E2) = g.E
     w1, w2 = float(omega[0]), float(omega[1])
-    d = {(0, 0): _two(E1[0], E2[0], X), (1, 0): _two(E1[1], E2[0], X), (2, 0): _two(E1[2], E2[0], X)}
-    if g.shape[1] > 1:
-        d[(0, 1)] = _two(E1[0], E2[1], X)
-        d[(1, 1)] = _two(E1[1], E2[1], X)
-        d[(0, 2)] = _two(E1[0], E2[2], X)
+    if g.fine == g.shape:
+        # collocation: E^(0) is the identity, so that each derivative is one product
+        X = np.asarray(X, float)
+        d = {(0, 0): X, (1, 0): np.matmul(E1[1], X), (2, 0): np.matmul(E1[2], X)}
+        if g.shape[1] > 1:
+            d[(0, 1)] = np.matmul(X, E2[1].T)
+            d[(1, 1)] = np.matmul(d[(1, 0)], E2[1].T)
+            d[(0, 2)] = np.matmul(X, E2[2].T)
     else:
+        d = {(0, 0): _two(E1[0], E2[0], X), (1, 0): _two(E1[1], E2[0], X),
+             (2, 0): _two(E1[2], E2[0], X)}
+        if g.shape[1] > 1:
+            d[(0, 1)] = _two(E1[0], E2[1], X)
+            d[(1, 1)] = _two(E1[1], E2[1], X)
+            d[(0, 2)] = _two(E1[0], E2[2], X)
+    if g.shape[1] == 1:
         z = np.zeros_like(d[(0, 0)])
         d[(0, 1)] = d[(1, 1)] = d[(0, 2)] = z
     du = w1 * d[(1, 0)] + w2 * d[(0, 1)]
@@ -163,7 +173,10 @@ def fields_on_fine(g: Grid, X, omega):
 
 
 def project(g: Grid, R):
-    """Galerkin projection of fine-grid values ``R (..., M1, M2)`` onto the box (coarse values)."""
+    """Galerkin projection of fine-grid values ``R (..., M1, M2)`` onto the box (coarse values;
+    the identity under collocation)."""
+    if g.fine == g.shape:
+        return R
     return _two(g.P[0], g.P[1], R)
 
 
@@ -259,6 +272,23 @@ class System:
             J[:, I1, :, :, I1, :] += D
             J += np.einsum("acij,ik,jl->aijckl", 2 * w1 * w2 * Pd[2], E1[1], E2[1], optimize=True)
         return J.reshape(self.n, self.n)
+
+    def linearisation(self, X, dscalars, domega):
+        """``(V, v_lambda) -> dr/dX V + dr/dlambda v_lambda`` at ``X`` (the extended Jacobian's
+        product with a vector, ``V (nf, N1, N2)``): the same partials as
+        :meth:`extended_jacobian`, evaluated once, without assembling the matrix (a product
+        costs about a residual evaluation)."""
+        fine = self._partials(X)
+        Pd = fine[4]
+        col = self.parameter_derivative(X, dscalars, domega, fine)
+
+        def apply(V, v_lambda: float) -> np.ndarray:
+            v, dv, ddv, _ = self.fine(V)
+            dR = (np.einsum("abmq,bmq->amq", Pd[0], v) + np.einsum("abmq,bmq->amq", Pd[1], dv)
+                  + np.einsum("abmq,bmq->amq", Pd[2], ddv))
+            return project(self.g, dR) + float(v_lambda) * col
+
+        return apply
 
     def parameter_derivative(self, X, dscalars, domega, _fine=None) -> np.ndarray:
         """d residual / d lambda for scalars and frequencies moving at rates ``dscalars`` (S,)

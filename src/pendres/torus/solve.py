@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg as sla
 
 from . import hb
 from .fourier import Torus
@@ -111,24 +110,46 @@ class Problem:
         return Torus(self.omega, values.copy(), self.params, info)
 
 
+#: A factorisation is reused for the next Newton step when the full step it gave shrank the
+#: step before it by at least this factor (then the old factor's error, of the size of the
+#: last step, contracts the iteration as fast): near the solution one factorisation serves
+#: the last steps, whose Jacobians differ by less than the tolerance.
+REUSE_RATE = 0.25
+
+
 def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12):
-    """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|)."""
+    """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|).
+
+    ``max_iter`` bounds the factorisations; a step on the previous factor (:data:`REUSE_RATE`)
+    counts as an iteration too, up to four times as many."""
+    from scipy.linalg import lu_factor, lu_solve
     shape = X.shape
     x = X.reshape(-1).copy()
     r = system.residual(x).reshape(-1)
     rn = float(np.max(np.abs(r)))
-    for it in range(1, max_iter + 1):
-        r, J = system.residual_and_jacobian(x)
-        r = r.reshape(-1)
-        rn = float(np.max(np.abs(r)))
-        try:
-            lu = sla.lu_factor(J, check_finite=False)
-        except (ValueError, np.linalg.LinAlgError):
-            return x.reshape(shape), False, it, rn
-        dx = -sla.lu_solve(lu, r, check_finite=False)
+    lu, reuse, last, factored = None, False, np.inf, 0
+    for it in range(1, 4 * max_iter + 1):
+        dx = None
+        if reuse:
+            dx = -lu_solve(lu, r, check_finite=False)
+            if not (np.all(np.isfinite(dx)) and np.max(np.abs(dx)) <= REUSE_RATE * last):
+                dx = None                   # the old factor no longer contracts: a new one
+        if dx is None:
+            if factored >= max_iter:
+                return x.reshape(shape), False, it, rn
+            r, J = system.residual_and_jacobian(x)
+            r = r.reshape(-1)
+            rn = float(np.max(np.abs(r)))
+            try:
+                lu = lu_factor(J, check_finite=False)
+            except (ValueError, np.linalg.LinAlgError):
+                return x.reshape(shape), False, it, rn
+            factored += 1
+            dx = -lu_solve(lu, r, check_finite=False)
         if not np.all(np.isfinite(dx)):
             return x.reshape(shape), False, it, rn
-        if np.max(np.abs(dx)) <= xtol * (1.0 + np.max(np.abs(x))):
+        size = float(np.max(np.abs(dx)))
+        if size <= xtol * (1.0 + np.max(np.abs(x))):
             # converged: at the rounding floor the residual no longer decreases, and the
             # backtracking below would never take a full step
             x = x + dx
@@ -136,7 +157,8 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
         step = 1.0
         for _ in range(8):                   # backtrack on a growing residual (far seeds)
             trial = x + step * dx
-            rt = float(np.max(np.abs(system.residual(trial))))
+            r_trial = system.residual(trial).reshape(-1)
+            rt = float(np.max(np.abs(r_trial)))
             if np.isfinite(rt) and (rt < rn or rt < 1e-13 or step < 0.02):
                 break
             step *= 0.5
@@ -144,8 +166,9 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
         small = np.max(np.abs(step * dx)) <= xtol * (1.0 + np.max(np.abs(x)))
         if small and step == 1.0:
             return x.reshape(shape), True, it, rt
-        rn = rt
-    return x.reshape(shape), False, max_iter, rn
+        rn, r = rt, r_trial
+        reuse, last = step == 1.0, size
+    return x.reshape(shape), False, 4 * max_iter, rn
 
 
 def _grow(H, need, m):
@@ -168,9 +191,11 @@ def _fits(H, m) -> bool:
     return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
 
 
-def converge(problem: Problem, X, tol: float = TOL):
+def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
     """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
 
+    ``solved``: X already solves the harmonic balance on its own box (a continuation's point):
+    its truncation is judged without a Newton there first.
     Raises :class:`TorusError` (module doc)."""
     m = problem.frame.m
     total = 0
@@ -178,7 +203,10 @@ def converge(problem: Problem, X, tol: float = TOL):
     previous = None                 # (H, ring) before the last growth
     while True:
         system = problem.system(X.shape)
-        X, ok, its, rn = problem.solve_on_box(X)
+        if solved:
+            ok, its, rn, solved = True, 0, 0.0, False
+        else:
+            X, ok, its, rn = problem.solve_on_box(X)
         total += its
         H = _box(X.shape)
         if not ok:

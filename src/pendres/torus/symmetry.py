@@ -91,6 +91,8 @@ class HalfShift:
 
     def _apply(self, A, Q, transpose: bool):
         """Contract the axis of ``A (N1, N2)`` with ``Q (n, d)`` (or Q^T)."""
+        if self.axis == A.ndim - 1:          # the usual case: no axes to move
+            return A @ (Q if transpose else Q.T)
         A = np.moveaxis(A, self.axis, -1)
         out = A @ (Q if transpose else Q.T)
         return np.moveaxis(out, -1, self.axis)
@@ -235,6 +237,12 @@ class Reduced:
 
     def jacobian(self, y) -> np.ndarray:
         return self.residual_and_jacobian(y)[1]
+
+    def linearisation(self, y, dscalars, domega):
+        """``(v, v_lambda) -> `` the extended Jacobian's product in these coordinates
+        (:meth:`pendres.torus.hb.System.linearisation`; the subspace is invariant under it)."""
+        apply = self.system.linearisation(self.lift(y), dscalars, domega)
+        return lambda v, v_lambda: self.restrict(apply(self.lift(v), v_lambda))
 
     def extended_jacobian(self, y, dscalars, domega) -> np.ndarray:
         X = self.lift(y)
