@@ -251,7 +251,9 @@ CHORD_MAX, CHORD_RATE = 12, 0.5
 #: hundred of them), the count above which the factor is renewed at the new point, and the
 #: tolerance of the tangent's refinement (relative; the tangent orients the predictor and
 #: the fold test, whose sign it must get right).
-KEEP_MAX, KEEP_RENEW, TANGENT_TOL = 24, 8, 1e-10
+KEEP_MAX, KEEP_RENEW, TANGENT_TOL = 30, 14, 1e-8
+#: The tangent's tolerance where a fold is located (the zero of its parameter component).
+EVENT_TANGENT_TOL = 1e-12
 #: Step control with a kept factor: the chord's iteration count measures the factor's age as
 #: much as the curve, so the step grows where the corrector moved the predictor by at most
 #: KEEP_QUICK (scaled) and shrinks where it moved it by KEEP_SLOW or more (the distances at
@@ -300,12 +302,13 @@ def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX):
     return x, False, limit
 
 
-def _refined_tangent(sys, x, previous, lu, tol=TANGENT_TOL):
+def _refined_tangent(sys, x, previous, lu, tol=None):
     """The unit tangent at x (oriented along ``previous``): the solution of the bordered
     system [J(x); previous] t = e_{n+1} of :func:`_tangent_factor`, by iterative refinement
     preconditioned with the factor ``lu`` of an earlier bordered matrix (one product with
-    J(x) per iteration: ``sys.linear``). Returns (t, iterations), t None where the
-    refinement contracts slowly (the factor no longer fits)."""
+    J(x) per iteration: ``sys.linear``), from ``previous``. Returns (t, iterations), t None
+    where the refinement contracts slowly (the factor no longer fits)."""
+    tol = TANGENT_TOL if tol is None else tol
     apply = sys.linear(x)
     t = np.array(previous, float)
     last = np.inf
@@ -313,7 +316,8 @@ def _refined_tangent(sys, x, previous, lu, tol=TANGENT_TOL):
         r = np.concatenate([-apply(t), [1.0 - float(np.dot(previous, t))]])
         dt = _solve(lu, r)
         size = float(np.linalg.norm(dt))
-        if not np.isfinite(size) or size > CHORD_RATE * last:
+        # the first corrections need not shrink at the asymptotic rate
+        if not np.isfinite(size) or size > (CHORD_RATE if k > 2 else 1.0) * last:
             return None, k
         t = t + dt
         last = size
@@ -624,7 +628,7 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
                 if lu is not None:
                     x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
             if ok:
-                t = _refined_tangent(sys, x, t0, lu)[0]
+                t = _refined_tangent(sys, x, t0, lu, EVENT_TANGENT_TOL)[0]
         if t is None:
             # with ``reuse``, each correction starts from the previous one's Jacobian (nearby)
             x, ok, _, J = _newton(sys, guess, extra, tol, max_newton, J0=J if reuse else None,
