@@ -2,6 +2,7 @@
 
     python scripts/bench_torus.py            # writes the "torus" section of docs/benchmarks.md
     python scripts/bench_torus.py --quick    # fewer points, shorter runs (a smoke test)
+    python scripts/bench_torus.py --speed    # only the speed subsection (the others' text kept)
 
 Measured, each against an independent reference timed or computed in the same run:
 
@@ -320,34 +321,92 @@ def lyapunov_section(quick):
     return head + "\n".join(lines)
 
 
+def _timed(fn, *args, **kw):
+    """(result, wall seconds, CPU seconds of this process)."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn(*args, **kw)
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
 def speed_section():
+    """Fig. 4 over its whole sigma1 range: (exact branches, timings {row: (wall, cpu)}, Hill
+    grids {method: sizes}, points). The slow-flow sweep is warmed first (its compiled kernels
+    loaded), then timed as the baseline."""
     from pendres.sweeps import sweep
     from pendres.torus.branch import exact_branches, stability_along
     sc = load_scene(ROOT / "configs" / "fig4.yaml")
     ax = sc.sweep
     values = np.linspace(ax.start, ax.stop, ax.num)
     sweep(sc.params, sc.coefficients, ax.parameter, values, model=sc.model, refine=True)  # warm
-    t0 = time.perf_counter()
-    sweep(sc.params, sc.coefficients, ax.parameter, values, model=sc.model, refine=True)
-    t_slow = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    ex = exact_branches(sc.params, ax.parameter, ax.start, ax.stop, sc.model, stability=False)
-    t_exact = time.perf_counter() - t0
+    t = {}
+    _, *t["slow"] = _timed(sweep, sc.params, sc.coefficients, ax.parameter, values, model=sc.model,
+                           refine=True)
+    ex, *t["exact"] = _timed(exact_branches, sc.params, ax.parameter, ax.start, ax.stop, sc.model,
+                             stability=False)
     n = sum(len(b) for b in ex.branches)
-    timings = {}
+    _, *t["table"] = _timed(lambda: [b.table(ex.frame) for b in ex.branches])
+    grids = {}
     every = [tor for b in ex.branches for tor in b.tori]
     # the map at every point; the full Hill problem at every 10th (it costs ~10x more)
     for method, tori in (("map", every), ("hill", every[::10])):
-        t0 = time.perf_counter()
-        grids = []
-        for tor in tori:
-            grids.append(int(np.prod(S.floquet(tor, method=method).grid)))
-        timings[method] = (time.perf_counter() - t0, grids)
-    t0 = time.perf_counter()
-    for b in ex.branches:
-        stability_along(b)
-    t_along = time.perf_counter() - t0
-    return ex, t_slow, t_exact, timings, t_along, n
+        grids[method], *t[method] = _timed(
+            lambda tori=tori, method=method: [int(np.prod(S.floquet(tor, method=method).grid))
+                                              for tor in tori])
+    _, *t["along"] = _timed(lambda: [stability_along(b) for b in ex.branches])
+    return ex, t, grids, n
+
+
+def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
+    """The speed subsection (markdown) from :func:`speed_section`'s results."""
+    nbr = len(ex4.branches)
+    slow = t["slow"][0]
+
+    def row(what, key, extra=""):
+        wall, cpu = t[key]
+        return f"| {what} | {wall:.2f} s{extra} | {cpu:.2f} s | {wall / slow:.1f} |\n"
+
+    per = {m: f" ({1e3 * t[m][0] / max(len(g), 1):.0f} ms per point)" for m, g in grids.items()}
+    return (
+        "### Speed: the exact branches of Fig. 4 over the whole sigma1 range\n\n"
+        "| what | wall time | CPU time | wall against the slow-flow sweep |\n|---|---|---|---|\n"
+        + row(f"slow-flow sweep (`sweeps.sweep`, {ex4_num()} values, refined; the baseline)", "slow")
+        + row(f"exact branches without stability (`exact_branches(..., stability=False)`: {nbr} "
+              f"branches, {npts} points)", "exact")
+        + row("the feature table of every point (`ExactBranch.table`: amplitudes, means, extrema; "
+              "what the record and the figure read)", "table")
+        + "".join(row(f"`floquet(method=\"{m}\")` at {'every' if m == 'map' else 'every 10th'} point "
+                      f"({len(g)}; Hill grid: median {int(np.median(g))}, largest {max(g)} points)",
+                      m, per[m]) for m, g in grids.items())
+        + row(f"`stability_along` of every branch (what `sweep --exact` does: the period map at "
+              f"every {STABILITY_EVERY()}th point, at folds and ends, at every point between "
+              "disagreeing ones, the Hill problem beside each change)", "along")
+        + "\n"
+        "The exact branches: pseudo-arclength continuation with the bordered factor kept across "
+        "points (`continuation.follow(jvp=...)`: single precision, renewed only where the chord "
+        "corrections or the tangent's refinement stop contracting), every point checked against "
+        "the truncation tolerance (outer ring and residual on the twice finer grid).\n\n"
+        f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (the "
+        "script's default; both the baseline and the exact branches run under it). "
+        + ("Measured on its own (`--speed`, the other subsections from an earlier run). " if alone else "")
+        + f"Load average {load0:.1f} at the start of these timings, {load1:.1f} at their end (2 cores: above 2 "
+        "other processes compete and the wall times are inflated; the CPU times less so).")
+
+
+def speed_only():
+    """``--speed``: measure the speed subsection and put it in place of the one in
+    docs/benchmarks.md, every other part of the torus section kept as it was."""
+    import re
+    load0 = os.getloadavg()[0]
+    note("Fig. 4: slow-flow sweep, exact branches, stability")
+    ex4, t, grids, npts = speed_section()
+    text = speed_text(ex4, t, grids, npts, load0, os.getloadavg()[0], alone=True)
+    doc = benchlib.DOC.read_text() if benchlib.DOC.exists() else ""
+    m = re.search(r"<!-- bench:torus -->\n(.*?)\n\nMachine: [^\n]*\n<!-- /bench:torus -->", doc, re.S)
+    body = m.group(1) if m else "## torus: the exact response against the full equations " \
+        "(`python scripts/bench_torus.py`)"
+    pat = re.compile(r"### Speed: .*?(?=\n\n(?:### |Load average )|\Z)", re.S)
+    body = pat.sub(lambda _: text, body) if pat.search(body) else body + "\n\n" + text
+    benchlib.write_section("torus", body)
 
 
 def ex4_num() -> int:
@@ -377,7 +436,12 @@ def main():
     ap.add_argument("--quick", action="store_true", help="fewer points, shorter runs")
     ap.add_argument("--no-solver", action="store_true",
                     help="only what needs no harmonic balance (the stability section)")
+    ap.add_argument("--speed", action="store_true",
+                    help="only the speed subsection (the rest of the section kept as written)")
     args = ap.parse_args()
+    if args.speed:
+        speed_only()
+        return
     quick = args.quick
     load0 = os.getloadavg()[0]
     note("stability of the settled tori")
@@ -404,11 +468,12 @@ def main():
 def solver_parts(quick):
     out = []
     note("Fig. 4: slow-flow sweep, exact branches, stability")
+    load0 = os.getloadavg()[0]
     speed, why = guarded(speed_section)
     if speed is None:
         return [f"### Exact branches\n\n{why}"]
-    ex4, t_slow, t_exact, timings, t_along, npts = speed
-    nbr = len(ex4.branches)
+    ex4, timings, grids, npts = speed
+    load1 = os.getloadavg()[0]
     sc5 = load_scene(ROOT / "configs" / "fig5.yaml")
     note("Fig. 5: exact branches")
     ex5, why5 = guarded(branches_of, sc5, "sigma2", quick)
@@ -430,24 +495,7 @@ def solver_parts(quick):
     out.append("### Spectral convergence (Fig. 4, sigma1 = -0.005)\n\n"
                "Newton on a fixed box against the torus on about twice the converged box.\n\n"
                + (conv or why))
-    out.append(
-        "### Speed: the exact branches of Fig. 4 over the whole sigma1 range\n\n"
-        "| what | wall time | against the slow-flow sweep |\n|---|---|---|\n"
-        f"| slow-flow sweep (`sweeps.sweep`, {ex4_num()} values, refined; the baseline) | "
-        f"{t_slow:.2f} s | 1 |\n"
-        f"| exact branches without stability (`exact_branches(..., stability=False)`: {nbr} "
-        f"branches, {npts} points) | {t_exact:.2f} s | {t_exact / t_slow:.1f} |\n"
-        + "".join(
-            f"| `floquet(method=\"{m}\")` at {'every' if m == 'map' else 'every 10th'} point "
-            f"({len(g)}; Hill grid: median {int(np.median(g))}, largest {max(g)} points) | "
-            f"{t:.2f} s ({1e3 * t / max(len(g), 1):.0f} ms per point) | "
-            f"{t / t_slow:.1f} |\n" for m, (t, g) in timings.items())
-        + f"| `stability_along` of every branch (what `sweep --exact` does: the period map at "
-        f"every {STABILITY_EVERY()}th point, at folds and ends, at every point between disagreeing "
-        f"ones, the Hill problem beside each change) | "
-        f"{t_along:.2f} s | {t_along / t_slow:.1f} |\n\n"
-        f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (the "
-        "script's default; both the baseline and the exact branches run under it).")
+    out.append(speed_text(ex4, timings, grids, npts, load0, load1))
     return out
 
 

@@ -72,9 +72,9 @@ def test_kept_factor_branches_are_the_refactored_ones(monkeypatch):
     factors = [0]
     kept = continuation._kept_factor
 
-    def counting(J, row):
+    def counting(*args):
         factors[0] += 1
-        return kept(J, row)
+        return kept(*args)
 
     monkeypatch.setattr(continuation, "_kept_factor", counting)
     fast = B.exact_branches(sc.params, ax.parameter, ax.start, ax.stop, sc.model, stability=False)

@@ -269,16 +269,24 @@ def _solve(lu, r):
     return np.asarray(lu_solve(lu, r.astype(lu[0].dtype, copy=False), check_finite=False), float)
 
 
-def _kept_factor(J, row):
-    """The LU factor of the bordered matrix [J; row] in single precision, or None where it is
-    singular. The kept factor only preconditions iterations whose residuals are evaluated in
-    double precision (chord corrections, the tangent's refinement), which therefore converge
-    to double precision; single precision halves the factorisation and the memory each
-    solve reads (mixed-precision iterative refinement)."""
+def _kept_factor(sys, xs, row):
+    """The LU factor of the bordered matrix [J(xs); row] (scaled) in single precision, or None
+    where it is singular or J is not dense. The kept factor only preconditions iterations
+    whose residuals are evaluated in double precision (chord corrections, the tangent's
+    refinement), which therefore converge to double precision; single precision halves the
+    factorisation and the memory each solve reads (mixed-precision iterative refinement).
+    The matrix is scaled, bordered and rounded in one pass over the Jacobian."""
     from scipy.linalg import lu_factor
+    J = sys.jac0(xs * sys.scale) if sys.jac0 is not None else None
+    if not isinstance(J, np.ndarray) or J.ndim != 2:
+        return None
+    n = J.shape[0]
+    A = np.empty((n + 1, J.shape[1]), np.float32)
+    np.multiply(J, sys.scale[None, :], out=A[:n], casting="same_kind")
+    A[n] = row
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # a singular factor shows as non-finite
-        lu = lu_factor(np.vstack([J, row[None, :]]).astype(np.float32), check_finite=False)
+        lu = lu_factor(A, overwrite_a=True, check_finite=False)
     return lu if np.all(np.isfinite(lu[0])) else None
 
 
@@ -355,7 +363,7 @@ def _kept_start(sys, xs, t0, tol):
     (refined) and the next points. Returns (x, t, lu), or None where any of it fails (the
     caller then starts as without ``jvp``)."""
     try:
-        lu = _kept_factor(sys.J(xs), t0)
+        lu = _kept_factor(sys, xs, t0)
     except (ValueError, np.linalg.LinAlgError):
         return None
     if lu is None:
@@ -473,7 +481,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 iterations += k
                 if not ok and keep:
                     # a factor from some points back: renewed at the predictor before Newton
-                    lu_p = _kept_factor(sys.J(pred), t_prev)
+                    lu_p = _kept_factor(sys, pred, t_prev)
                     if lu_p is not None:
                         lu = lu_p
                         x_new, ok, k = _chord(sys, pred, extra, lu, tol, KEEP_MAX)
@@ -493,10 +501,11 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                     lu_new = lu
                 if t_new is None and keep and used_chord:
                     # renewed at the new point: a slow chord, or a tangent it did not refine
-                    J = sys.J(x_new)
-                    lu_new = _kept_factor(J, t_prev)
+                    lu_new = _kept_factor(sys, x_new, t_prev)
                     if lu_new is not None:
                         t_new = _refined_tangent(sys, x_new, t_prev, lu_new)[0]
+                    if t_new is None:
+                        J = sys.J(x_new)
                 if t_new is None and chord:
                     t_new, lu_new = _tangent_factor(J, t_prev)
                 elif t_new is None:
@@ -624,7 +633,7 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
         if lu is not None:
             x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
             if not ok:          # renewed at the guess
-                lu = _kept_factor(sys.J(guess), t0)
+                lu = _kept_factor(sys, guess, t0)
                 if lu is not None:
                     x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
             if ok:

@@ -152,7 +152,7 @@ class HalfShift:
             rows.append(row)
         return np.block(rows)
 
-    def collocation_jacobian(self, g, omega, Pd) -> np.ndarray:
+    def collocation_jacobian(self, g, omega, Pd, into=None) -> np.ndarray:
         """``Q^T J Q`` of the collocation Jacobian assembled in the subspace directly, from the
         partials ``Pd (3, 2, 2, N1, N2)`` on the box's own grid ``g`` (``hb.System``'s
         collocation form; the symmetry along theta_2, ``axis`` 1).
@@ -161,6 +161,8 @@ class HalfShift:
         matrix along theta_j (:meth:`pendres.torus.hb.System._assemble_collocation`); in the
         subspace it is ``K_1[i1, j1] (Q_a^T diag(G[i1, :]) K_2 Q_c)``: a small matrix per
         row of theta_1, never the full J (a few per cent of the cost of J and its reduction).
+        ``into``: an (n, n) array (a view, e.g. the first columns of the extended Jacobian) to
+        write J into.
         """
         (E1, E2) = g.E
         w1, w2 = float(omega[0]), float(omega[1])
@@ -173,7 +175,7 @@ class HalfShift:
         QK = [np.ascontiguousarray(q) for q in Q]
         QT = [np.ascontiguousarray(q.T) for q in Q]
         offs = [0, N1 * Q[0].shape[1], N1 * (Q[0].shape[1] + Q[1].shape[1])]
-        J = np.empty((offs[2], offs[2]))
+        J = np.empty((offs[2], offs[2])) if into is None else into
         for a in range(2):
             for c in range(2):
                 da, dc = Q[a].shape[1], Q[c].shape[1]
@@ -248,8 +250,9 @@ class Reduced:
         X = self.lift(y)
         if self._direct:
             fine = self.system._partials(X)
-            J = self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4])
-            col = self.system.parameter_derivative(X, dscalars, domega, fine)
-            return np.hstack([J, self.restrict(col)[:, None]])
+            E = np.empty((self.n, self.n + 1))
+            self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4], into=E[:, :-1])
+            E[:, -1] = self.restrict(self.system.parameter_derivative(X, dscalars, domega, fine))
+            return E
         E = self.system.extended_jacobian(X, dscalars, domega)
         return np.hstack([self.sym.reduce(E[:, :-1], self.shape), self.restrict(E[:, -1])[:, None]])
