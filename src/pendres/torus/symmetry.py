@@ -168,28 +168,34 @@ class HalfShift:
         w1, w2 = float(omega[0]), float(omega[1])
         N1, N2 = g.shape
         Q = self.bases(g.shape)
-        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity)
-        groups = {None: [(Pd[0], None), (w2 * Pd[1], E2[1]), (w2 * w2 * Pd[2], E2[2])],
-                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], E2[1])],
+        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity; an order: E^(order))
+        groups = {None: [(Pd[0], None), (w2 * Pd[1], 1), (w2 * w2 * Pd[2], 2)],
+                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], 1)],
                   2: [(w1 * w1 * Pd[2], None)]}
-        QK = [np.ascontiguousarray(q) for q in Q]
         QT = [np.ascontiguousarray(q.T) for q in Q]
+        # K_2 Q_c for K_2 = identity, E2^(1), E2^(2)
+        KQ = [{None: np.ascontiguousarray(q), 1: E2[1] @ q, 2: E2[2] @ q} for q in Q]
         offs = [0, N1 * Q[0].shape[1], N1 * (Q[0].shape[1] + Q[1].shape[1])]
         J = np.empty((offs[2], offs[2])) if into is None else into
+        # theta_1's derivative matrices side by side: B[i1, k, j1] = E1^(k)[i1, j1], k = 1, 2
+        B = np.ascontiguousarray(np.stack([E1[1], E1[2]], axis=1))
+        rows = np.arange(N1)
         for a in range(2):
             for c in range(2):
                 da, dc = Q[a].shape[1], Q[c].shape[1]
-                out = np.zeros((N1, da, N1, dc))
+                M = {}
                 for k1, terms in groups.items():
                     T = np.zeros((N1, N2, dc))
                     for G, K2 in terms:
-                        T += G[a, c][:, :, None] * (QK[c] if K2 is None else K2 @ QK[c])
-                    M = np.matmul(QT[a], T)                                    # (N1, da, dc)
-                    if k1 is None:
-                        out[np.arange(N1), :, np.arange(N1), :] += M
-                    else:
-                        out += E1[k1][:, None, :, None] * M[:, :, None, :]
-                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = out.reshape(N1 * da, N1 * dc)
+                        T += G[a, c][:, :, None] * KQ[c][K2]
+                    M[k1] = np.matmul(QT[a], T)                                 # (N1, da, dc)
+                # out[i1, :, j1, :] = delta_{i1 j1} M0[i1] + sum_k E1^(k)[i1, j1] Mk[i1]: the
+                # sum over k as one batched product (N1, da dc, 2) (N1, 2, N1)
+                A = np.stack([M[1], M[2]], axis=-1).reshape(N1, da * dc, 2)
+                R = np.matmul(A, B).reshape(N1, da, dc, N1)
+                R[rows, :, :, rows] += M[None]
+                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = (
+                    R.transpose(0, 1, 3, 2).reshape(N1 * da, N1 * dc))
         return J
 
     def antisymmetric(self, J, shape) -> np.ndarray:
