@@ -224,6 +224,7 @@ class _Tracer:
         self.eq = Pendulum(self.frame, _scalars(params))
         self._params = {}
         self._rates = None
+        self._quad = None
         self.others = []            # branches traced before: (values, {a1, a2, z_mean})
         # the half-shift symmetry, used by a trace whose start lies in its subspace
         self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
@@ -255,8 +256,7 @@ class _Tracer:
             p = self._params[key] = self.base.replace(**{self.parameter: key})
         return p
 
-    def _point(self, lam):
-        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+    def _exact_point(self, lam):
         try:
             p = self.params(lam)
         except SceneError:
@@ -264,6 +264,35 @@ class _Tracer:
         om = np.zeros(2)
         om[:self.frame.m] = self.frame.omega(p)
         return _scalars(p), om
+
+    def _quadratic(self):
+        """(nodes, values (3, 7)) of the Lagrange quadratic through lo, the middle and hi of
+        (scalars, omega), when it reproduces them at two more values to rounding (the maps are
+        at most quadratic: :meth:`rates`), else False: the corrector's iterates then need no
+        parameter point of their own (a Params and its checks per residual)."""
+        if self._quad is None:
+            self._quad = False
+            span = self.hi - self.lo
+            nodes = np.array([self.lo, self.lo + 0.5 * span, self.hi])
+            pts = [self._exact_point(v) for v in nodes] if span > 0 else [None]
+            if all(q is not None for q in pts):
+                quad = (nodes, np.array([np.concatenate(q) for q in pts]))
+                for f in (0.3, 0.8):
+                    q = self._exact_point(self.lo + f * span)
+                    want = None if q is None else np.concatenate(q)
+                    if want is None or np.max(np.abs(_lagrange(quad, self.lo + f * span) - want)) > (
+                            1e-14 * (1.0 + np.max(np.abs(want)))):
+                        return False
+                self._quad = quad
+        return self._quad
+
+    def _point(self, lam):
+        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+        quad = self._quadratic()
+        if quad is not False and self.lo <= lam <= self.hi:
+            v = _lagrange(quad, float(lam))
+            return v[:-2], v[-2:]
+        return self._exact_point(lam)
 
     def rates(self, lam):
         """d(scalars)/dlambda, d(omega)/dlambda: second-order one-sided differences, exact
@@ -395,6 +424,15 @@ class _Tracer:
                     "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
                     "converged": True, "tol": self.tol}
         return problem.torus(X, info)
+
+
+def _lagrange(quad, lam) -> np.ndarray:
+    """The quadratic through ``quad = (nodes (3,), values (3, k))`` at ``lam``: (k,)."""
+    x, y = quad
+    w = [((lam - x[1]) * (lam - x[2])) / ((x[0] - x[1]) * (x[0] - x[2])),
+         ((lam - x[0]) * (lam - x[2])) / ((x[1] - x[0]) * (x[1] - x[2])),
+         ((lam - x[0]) * (lam - x[1])) / ((x[2] - x[0]) * (x[2] - x[1]))]
+    return w[0] * y[0] + w[1] * y[1] + w[2] * y[2]
 
 
 def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
