@@ -359,16 +359,18 @@ def speed_section():
 def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
     """The speed subsection (markdown) from :func:`speed_section`'s results."""
     nbr = len(ex4.branches)
-    slow = t["slow"][0]
+    slow, slow_cpu = t["slow"]
 
     def row(what, key, extra=""):
         wall, cpu = t[key]
-        return f"| {what} | {wall:.2f} s{extra} | {cpu:.2f} s | {wall / slow:.1f} |\n"
+        return (f"| {what} | {wall:.2f} s{extra} | {cpu:.2f} s | {wall / slow:.1f} | "
+                f"{cpu / slow_cpu:.1f} |\n")
 
     per = {m: f" ({1e3 * t[m][0] / max(len(g), 1):.0f} ms per point)" for m, g in grids.items()}
     return (
         "### Speed: the exact branches of Fig. 4 over the whole sigma1 range\n\n"
-        "| what | wall time | CPU time | wall against the slow-flow sweep |\n|---|---|---|---|\n"
+        "| what | wall time | CPU time | against the slow-flow sweep: wall | CPU |\n"
+        "|---|---|---|---|---|\n"
         + row(f"slow-flow sweep (`sweeps.sweep`, {ex4_num()} values, refined; the baseline)", "slow")
         + row(f"exact branches without stability (`exact_branches(..., stability=False)`: {nbr} "
               f"branches, {npts} points)", "exact")
