@@ -12,6 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG3 = str(ROOT / "configs" / "fig3.yaml")
+FIG5 = str(ROOT / "configs" / "fig5.yaml")
 
 _PROBE = """
 import numpy as np
@@ -54,9 +55,10 @@ def test_messages_name_each_kind_of_kernel():
 
 @pytest.mark.slow
 def test_cli_says_it_compiles_unless_quiet(tmp_path):
-    """`pendres steady` on a cold cache: the line on stderr; with -q (another cold cache)
-    stderr stays empty; warm, no line either."""
-    cmd = [sys.executable, "-m", "pendres.cli.main", "steady", FIG3]
+    """`pendres sweep` on a cold cache: the line on stderr; with -q (another cold cache)
+    stderr stays empty; warm, no line either. (`pendres steady` of one scene compiles
+    nothing: its kernels run as Python, ``tests/test_startup.py``.)"""
+    cmd = [sys.executable, "-m", "pendres.cli.main", "sweep", FIG5]
     loud = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
     assert loud.returncode == 0, loud.stderr
     assert "compiling the steady-state solver for this machine (once, about" in loud.stderr

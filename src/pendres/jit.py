@@ -11,15 +11,31 @@ asked). Compiles nested in another one (a helper of the integrator) say nothing 
 
 numba itself is imported only when a kernel is first called (or asked for its
 attributes): until then :func:`njit` hands out a stand-in that remembers the function and
-the options. The first use imports numba, turns every stand-in into its dispatcher and puts
-the dispatchers in place of the stand-ins in the globals of pendres's modules (where
-compiled code looks them up), so reading a scene, refusing bad input, ``--help`` and the
-commands without kernels never pay numba's import (about half a second).
+the options. A kernel's first use imports numba, makes that kernel's dispatcher and puts it
+in place of the stand-in in the globals of pendres's modules; before numba compiles
+anything, every remaining stand-in is turned into its dispatcher the same way (compiled
+code looks its callees up in those globals). So reading a scene, refusing bad input,
+``--help`` and the commands without kernels never pay numba's import (about half a
+second), and a command that finds its kernels in the cache makes only their dispatchers.
+
+Loading numba costs about a second even when every kernel is in the cache (importing it,
+then its compiler's registries, which import scipy.linalg for a BLAS check), far more
+than a slow flow's steady states of one parameter point cost in plain Python. So a
+kernel declared ``interpretable=True`` (its Python function computes bitwise what its
+compiled code does: squares written as products, no calls whose compiled form rounds
+differently; ``tests/test_jit.py`` holds each such kernel to it) runs as that Python
+function inside an :func:`interpreted` block while numba is not loaded, for a batch of at
+most :data:`INTERPRET_ROWS` rows and until the process has interpreted
+:data:`INTERPRET_BUDGET` rows in all; past either, and whenever numba is loaded anyway,
+the compiled kernel runs. One source for both: the compiled kernel is numba's
+compilation of the same function.
 """
 
 from __future__ import annotations
 
+import threading
 import time
+from contextlib import contextmanager
 
 #: Which kernels a top-level compile belongs to (module -> what the line calls them),
 #: and about how long that compile takes on a quiet 2-core x86-64 machine (s; measured
@@ -67,6 +83,7 @@ def _install() -> None:
 
         def on_start(self, ev):
             if self.depth == 0:
+                _load()     # every kernel a dispatcher before the compiler reads globals
                 self.t0 = time.perf_counter()
                 module = getattr(getattr(ev.data.get("dispatcher"), "py_func", None), "__module__", "")
                 self.module = module
@@ -84,20 +101,90 @@ def _install() -> None:
                                  time.perf_counter() - self.t0))
 
     event.register("numba:compile", _Listener())
+    _load_cached_without_refresh()
     _installed = True
+
+
+def _load_cached_without_refresh() -> None:
+    """Load kernels from numba's disk cache without first refreshing its compiler.
+
+    Before each load from the cache numba "refreshes" its target context: it imports every
+    module of its compiler's implementations (numpy's arrays, random numbers, typed
+    containers, ...; ``numba.np.arraymath`` imports scipy.linalg for a BLAS check) and
+    installs their registries, about a third of a second on a 2-core machine, although a
+    cached kernel is machine code that needs none of them: only numba's runtime (the
+    memory allocator that ``NRT`` initialises), which is what is done here instead. A
+    compile still refreshes first (numba's compiler does so itself). Where numba's cache
+    class does not have the expected shape (another numba version), numba is left as it is.
+    """
+    from numba.core import caching
+    from numba.core.runtime import rtsys
+
+    cache = getattr(caching, "Cache", None)
+    if cache is None or not all(hasattr(cache, a) for a in (
+            "load_overload", "_load_overload", "_guard_against_spurious_io_errors")):
+        return
+
+    def load_overload(self, sig, target_context):
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+        # None returned if the `with` block swallows an exception (as numba's own)
+
+    load_overload.__doc__ = cache.load_overload.__doc__
+    cache.load_overload = load_overload
 
 
 _pending: list = []
 _numba_njit = None
 
 
+#: The largest batch (rows of the kernel's work, as the caller counts them) that an
+#: :func:`interpreted` block runs as Python while numba is not loaded. A point of a slow
+#: flow's steady states takes ~5 ms in Python, loading numba ~1 s.
+INTERPRET_ROWS = 8
+
+#: Rows a process interprets in all before it loads numba instead (a library loop over
+#: single points then pays numba's load once rather than Python's pace for ever).
+INTERPRET_BUDGET = 64
+
+_local = threading.local()
+_interpreted_rows = 0
+
+
+@contextmanager
+def interpreted(rows: int):
+    """Within: ``interpretable`` kernels run as Python while numba is not loaded, if
+    ``rows`` (the size of the batch the block works on) is at most :data:`INTERPRET_ROWS`
+    and the process's budget (:data:`INTERPRET_BUDGET`) lasts (module doc). Results are
+    the same either way, bitwise; only the time differs."""
+    global _interpreted_rows
+    on = (_numba_njit is None and rows <= INTERPRET_ROWS
+          and _interpreted_rows + rows <= INTERPRET_BUDGET)
+    if on:
+        _interpreted_rows += rows
+    before = getattr(_local, "on", False)
+    _local.on = on
+    try:
+        yield on
+    finally:
+        _local.on = before
+
+
+def loaded() -> bool:
+    """Whether numba is loaded in this process (kernels are then numba's dispatchers)."""
+    return _numba_njit is not None
+
+
 class Deferred:
     """A kernel before numba is imported: calls and attribute reads go to its dispatcher
-    (created, with every other pending one, on the first of them)."""
+    (created on the first of them); inside an :func:`interpreted` block an interpretable
+    kernel's call runs its Python function."""
 
-    def __init__(self, fn, options):
+    def __init__(self, fn, options, interpretable=False):
         self.py_func = fn
         self.options = options
+        self.interpretable = interpretable
         self.dispatcher = None
         self.__wrapped__ = fn
         self.__doc__ = fn.__doc__
@@ -106,57 +193,98 @@ class Deferred:
         self.__module__ = fn.__module__
 
     def __call__(self, *args, **kwargs):
+        if self.interpretable and _numba_njit is None and getattr(_local, "on", False):
+            if self.options.get("error_model") == "numpy":
+                # numba's numpy error model: a division by zero is inf or nan, silently
+                import numpy as np   # imported here: jit stays importable without numpy
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    return self.py_func(*args, **kwargs)
+            return self.py_func(*args, **kwargs)
         return resolve(self)(*args, **kwargs)
 
     def __getattr__(self, name):
+        # numba reads a global kernel's attributes when it compiles a caller (its type,
+        # ``targetoptions`` for inlining): they are the dispatcher's. Python's own special
+        # names are not forwarded (copying or pickling a stand-in must not load numba).
+        if name.startswith("__") and name.endswith("__"):
+            raise AttributeError(name)
         return getattr(resolve(self), name)
 
     def __repr__(self):
         return f"<pendres kernel {self.__module__}.{self.__qualname__} (numba not loaded yet)>"
 
 
-def _load() -> None:
-    """Import numba, make every pending kernel's dispatcher, swap them into the modules."""
+def _numba_njit_loaded():
+    """numba's ``njit``, numba imported (once) with the compile notice and the cache loads
+    of :func:`_load_cached_without_refresh` installed."""
     global _numba_njit
-    if _numba_njit is not None:
-        return
-    _install()
-    from numba import njit as _njit
-    _numba_njit = _njit
-    for d in _pending:
-        d.dispatcher = _njit(**d.options)(d.py_func)
-    _pending.clear()
+    if _numba_njit is None:
+        _install()
+        from numba import njit as _njit
+        _numba_njit = _njit
+    return _numba_njit
+
+
+def _swap(done) -> None:
+    """Put the dispatchers of the stand-ins ``done`` in their place in pendres's modules
+    (where Python callers and compiled code look them up)."""
     import sys
+    ids = {id(d) for d in done}
     for name, module in list(sys.modules.items()):
         if module is None or not (name == "pendres" or name.startswith("pendres.")):
             continue
         space = vars(module)
         for key, value in list(space.items()):
-            if isinstance(value, Deferred):
+            if id(value) in ids and isinstance(value, Deferred):
                 space[key] = value.dispatcher
+
+
+def _make(d) -> None:
+    """The dispatcher of one stand-in, swapped into the modules."""
+    d.dispatcher = _numba_njit_loaded()(**d.options)(d.py_func)
+    if d in _pending:
+        _pending.remove(d)
+    _swap([d])
+
+
+def _load() -> None:
+    """Import numba, make every pending kernel's dispatcher, swap them into the modules.
+
+    Done before numba compiles anything (the compile notice's listener calls it), so that
+    the compiler finds dispatchers in every module; a kernel loaded from the cache needs
+    only its own (:func:`resolve`), and making all ~40 costs about 0.07 s."""
+    _numba_njit_loaded()
+    done = list(_pending)
+    for d in done:
+        if d.dispatcher is None:
+            d.dispatcher = _numba_njit(**d.options)(d.py_func)
+    _pending.clear()
+    _swap(done)
 
 
 def resolve(fn):
     """The numba dispatcher of ``fn`` (a :class:`Deferred` or a dispatcher already)."""
     if isinstance(fn, Deferred):
         if fn.dispatcher is None:
-            _load()
+            _make(fn)
         return fn.dispatcher
     return fn
 
 
-def njit(*args, **kwargs):
+def njit(*args, interpretable: bool = False, **kwargs):
     """``numba.njit`` (same arguments), deferred until a kernel is first used, with the
-    compile notice installed."""
+    compile notice installed. ``interpretable=True`` declares that the Python function
+    computes bitwise what the compiled kernel does, so that an :func:`interpreted` block
+    may run it without numba (module doc)."""
     if args and callable(args[0]) and len(args) == 1 and not kwargs:
-        return njit()(args[0])
+        return njit(interpretable=interpretable)(args[0])
     if args:
         raise TypeError("pendres.jit.njit takes keyword options only (no signatures)")
 
     def decorate(fn):
         if _numba_njit is not None:
             return _numba_njit(**kwargs)(fn)
-        d = Deferred(fn, kwargs)
+        d = Deferred(fn, kwargs, interpretable)
         _pending.append(d)
         return d
 

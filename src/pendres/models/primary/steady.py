@@ -50,9 +50,9 @@ from __future__ import annotations
 from dataclasses import fields
 
 import numpy as np
-from ...jit import njit
 
-from ... import certify, stability
+from ... import certify, jit, stability
+from ...jit import njit
 from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
 from . import flow as slowflow
 
@@ -103,7 +103,11 @@ NEWTON_STEPS = 4
 
 # --------------------------------------------------------------------------- polynomial
 
-@njit(cache=True)
+# The kernels below are ``interpretable`` (``pendres.jit``): one parameter point runs them as
+# Python without loading numba, with the same results bitwise, so squares are written as
+# products (numba compiles x**2 to x * x; Python's pow can round differently).
+
+@njit(cache=True, interpretable=True)
 def _polymul_into(a, b, out):
     """out = a * b for polynomials stored lowest degree first (1-D, out zeroed here)."""
     out[:] = 0.0
@@ -112,30 +116,30 @@ def _polymul_into(a, b, out):
             out[i + j] += a[i] * b[j]
 
 
-@njit(cache=True)
+@njit(cache=True, interpretable=True)
 def _polynomial_rows(c1, c2, s1, s2, F1, F2, al, be, ga, out):
     """Coefficients of p (or its degenerate variants) for flat parameter arrays into out (N, 8)."""
     D, P, E, Q, DD = np.empty(3), np.empty(2), np.empty(4), np.empty(7), np.empty(5)
     for r in range(out.shape[0]):
         h1, h2 = 0.5 * c1[r], 0.5 * c2[r]
-        F2sq = F2[r] ** 2
+        F2sq = F2[r] * F2[r]
         out[r, :] = 0.0
         if F2[r] == 0:                      # the state a2 = 0: the monomial Y
             out[r, 1] = 1.0
         elif F1[r] == 0:                    # Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2
             out[r, 0] = -F2sq
-            out[r, 1] = s2[r] ** 2 + h2**2
+            out[r, 1] = s2[r] * s2[r] + h2 * h2
             out[r, 2] = 2 * s2[r] * ga[r]
-            out[r, 3] = ga[r] ** 2
+            out[r, 3] = ga[r] * ga[r]
         else:
-            D[0], D[1], D[2] = s1[r] ** 2 + h1**2, 2 * al[r] * s1[r], al[r] ** 2
+            D[0], D[1], D[2] = s1[r] * s1[r] + h1 * h1, 2 * al[r] * s1[r], al[r] * al[r]
             P[0], P[1] = s2[r], ga[r]
             _polymul_into(P, D, E)
-            E[0] += be[r] * F1[r] ** 2
+            E[0] += be[r] * (F1[r] * F1[r])
             _polymul_into(E, E, Q)
             _polymul_into(D, D, DD)
             for k in range(5):
-                Q[k] += h2**2 * DD[k]
+                Q[k] += (h2 * h2) * DD[k]
             for k in range(7):
                 out[r, k + 1] = Q[k]
             for k in range(5):
@@ -235,7 +239,7 @@ def _aberth(z, flow):
 _POWERS = Y_CEILING ** np.arange(8)
 
 
-@njit(cache=True)
+@njit(cache=True, interpretable=True)
 def _degrees(coef, powers):
     """Degree of each row of ``coef`` (N, 8) once coefficients negligible for Y <= Y_CEILING are dropped."""
     N = coef.shape[0]
@@ -256,7 +260,7 @@ def _degrees(coef, powers):
     return degree
 
 
-@njit(cache=True)
+@njit(cache=True, interpretable=True)
 def _companions(coef, rows, n):
     """Companion matrices (len(rows), n, n) of the rows of degree n, scaled by Fujiwara's bound s."""
     comp = np.zeros((rows.shape[0], n, n))
@@ -280,7 +284,7 @@ def _companions(coef, rows, n):
     return comp, scale
 
 
-@njit(cache=True)
+@njit(cache=True, interpretable=True)
 def _crowded(t, gap_max):
     """Rows of roots t (rows, n) in the unit disc with two within gap_max, one near the positive real axis."""
     m, n = t.shape
@@ -294,7 +298,7 @@ def _crowded(t, gap_max):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, interpretable=True)
 def _seeds(t, scale, rows, out):
     """Real candidates Y from the roots t (rows, n) into out[rows, :n] (NaN where not real)."""
     m, n = t.shape
@@ -343,17 +347,17 @@ def _real_roots(coef, flow):
 
 # --------------------------------------------------------------------------- states
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", interpretable=True)
 def _from_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
     out = np.empty((Y.shape[0], 4))
     for m in range(Y.shape[0]):
         h1, h2 = 0.5 * c1[m], 0.5 * c2[m]
         nu1 = s1[m] + al[m] * Y[m]
-        d1 = nu1**2 + h1**2
+        d1 = nu1 * nu1 + h1 * h1
         u1, v1 = (0.0, 0.0) if F1[m] == 0 else (-F1[m] * nu1 / d1, F1[m] * h1 / d1)
-        X = u1**2 + v1**2
+        X = u1 * u1 + v1 * v1
         nu2 = s2[m] + be[m] * X + ga[m] * Y[m]
-        d2 = nu2**2 + h2**2
+        d2 = nu2 * nu2 + h2 * h2
         u2, v2 = (0.0, 0.0) if F2[m] == 0 else (-F2[m] * nu2 / d2, F2[m] * h2 / d2)
         out[m, 0], out[m, 1], out[m, 2], out[m, 3] = u1, v1, u2, v2
     return out
@@ -388,22 +392,23 @@ def residual(y, flow: slowflow.SlowFlow):
     return rel.max(axis=-1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", interpretable=True)
 def _g_and_slope(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
     """g(Y), g'(Y) and |g| relative to the size of its terms, for one candidate."""
-    h1sq, h2sq = (0.5 * c1) ** 2, (0.5 * c2) ** 2
-    F2sq = F2**2
+    h1, h2 = 0.5 * c1, 0.5 * c2
+    h1sq, h2sq = h1 * h1, h2 * h2
+    F2sq = F2 * F2
     nu1 = s1 + al * Y
-    d1 = nu1**2 + h1sq
-    X = F1**2 / d1
+    d1 = nu1 * nu1 + h1sq
+    X = F1 * F1 / d1
     nu2 = s2 + be * X + ga * Y
-    q = nu2**2 + h2sq
+    q = nu2 * nu2 + h2sq
     g = Y * q - F2sq
     slope = q + 2 * Y * nu2 * (ga - 2 * be * al * nu1 * X / d1)
     return g, slope, np.abs(g) / (Y * q + F2sq)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", interpretable=True)
 def _newton_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga, steps):
     """Newton in Y on all candidates together (see :func:`_newton_Y`); Y is updated in place."""
     M = Y.shape[0]
@@ -640,13 +645,16 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
     Vectorised: the parameters of ``flow`` may be arrays of any common shape S;
     the heavy parts (companion eigenvalues, Newton, Jacobian eigenvalues) are
     batched calls over all points (numpy, and small numba kernels that loop over
-    the rows), so one point and many points run the same code.
+    the rows), so one point and many points run the same code (a few points run the
+    kernels' Python functions while numba is not loaded: the same code, not compiled).
     """
     flat, S = _flat_flow(flow)
     N = flat.c1.shape[0]
     doubtful = np.zeros(N, bool)
-    Y = _real_roots(_polynomial_flat(flat), flat)
-    table = _states_table(flat, Y, doubtful)
+    # a few points: the kernels run as Python unless numba is loaded (``jit.interpreted``)
+    with jit.interpreted(N):
+        Y = _real_roots(_polynomial_flat(flat), flat)
+        table = _states_table(flat, Y, doubtful)
     if CERTIFY == "all":
         doubtful[:] = True
     if CERTIFY != "off" and doubtful.any():
