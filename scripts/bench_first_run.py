@@ -57,6 +57,94 @@ SWEEPS = [
 
 COMPILE_LINE = "compiling "
 
+#: The warm start-up targets (issue 20 item 3): label of COMMANDS -> wall seconds.
+STARTUP_TARGETS = {"steady fig3": 0.5, "simulate fig2 -o": 1.0}
+
+#: Where a warm start of ``simulate fig2 -o`` goes, measured inside one process (CPU s of
+#: each step, in the order the command meets them); and what ``steady fig3`` loads.
+_PHASES = r"""
+import json, sys, time
+marks = [("start", time.process_time())]
+def mark(name):
+    marks.append((name, time.process_time()))
+import click, yaml; mark("click, yaml")
+import numpy as np; mark("numpy")
+from pendres import config, jit, simulation, records; from pendres.cli import common; mark("pendres's modules")
+scene = config.load_scene(sys.argv[1]); mark("reading the scene")
+jit._numba_njit_loaded(); mark("import numba")
+from pendres import ode
+from pendres.integrate import Stepper
+kernel = ode.get_kernel(scene.solver.method)
+Stepper(kernel, ode.param_array(scene.params), np.full(4, 0.01), 0.0, 1e-3).run(np.array([1e-3]))
+mark("the kernel from numba's cache (runtime set-up, object code)")
+simulation.simulate_scene(scene); mark("the integration itself")
+import h5py; from pendres import io_hdf5; mark("h5py (for -o)")
+print(json.dumps([(b[0], b[1] - a[1]) for a, b in zip(marks, marks[1:])]))
+"""
+
+_STEADY_LOADS = r"""
+import json, sys
+from click.testing import CliRunner
+from pendres.cli.main import cli
+r = CliRunner().invoke(cli, ["steady", sys.argv[1]])
+assert r.exit_code == 0, r.output
+print(json.dumps({m: m in sys.modules for m in ("numba", "scipy", "scipy.linalg", "h5py", "matplotlib")}))
+"""
+
+
+def startup(cache, tmp, warm) -> list:
+    """The warm start-up section's lines: the two targets against the warm rows, the
+    floors of a process (python alone, with numpy), where a warm `simulate -o` spends its
+    CPU, and what `steady` loads."""
+    env = _env(cache, tmp)
+    py = [sys.executable, "-c"]
+
+    def floor(code):
+        rows = []
+        for _ in range(5):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run(py + [code], check=True, env=env, cwd=tmp)
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            rows.append((wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)))
+        return min(r[0] for r in rows), min(r[1] for r in rows)
+
+    floors = [("`python -c pass`", floor("pass")), ("`python -c 'import numpy'`", floor("import numpy")),
+              ("`python -c 'import numba'`", floor("import numba"))]
+    phases = json.loads(subprocess.run(py + [_PHASES, str(CFG / "fig2.yaml")], check=True, env=env,
+                                       cwd=tmp, capture_output=True, text=True).stdout)
+    loads = json.loads(subprocess.run(py + [_STEADY_LOADS, str(CFG / "fig3.yaml")], check=True,
+                                      env=env, cwd=tmp, capture_output=True, text=True).stdout)
+    by_label = {label: w for (label, *_), w in zip(COMMANDS, warm)}
+    lines = ["", "Warm start-up against its targets (the warm rows above, best of the runs) and the "
+             "floors of any process on this machine:", "",
+             "| | warm wall | warm CPU | target (wall, quiet machine) |", "|---|---|---|---|"]
+    for label, target in STARTUP_TARGETS.items():
+        w, c = by_label[label]
+        lines.append(f"| `{label}` | {w:.2f} s | {c:.2f} s | ≤ {target:g} s |")
+    for label, (w, c) in floors:
+        lines.append(f"| {label} | {w:.2f} s | {c:.2f} s | |")
+    total = sum(t for _, t in phases)
+    lines += ["", "Where a warm `simulate configs/fig2.yaml -o` spends its CPU, step by step in one "
+              f"process ({total:.2f} s in all, besides starting Python and writing the file): "
+              + "; ".join(f"{name} {t:.3f} s" for name, t in phases) + ". "
+              "`steady configs/fig3.yaml` of one scene loads "
+              + (", ".join(m for m, on in loads.items() if on) or "none") + " of "
+              + ", ".join(loads) + ": its kernels run as Python for one point (`jit.interpreted`, bitwise the "
+              "compiled results), since importing numba and loading cached kernels costs about "
+              "three times the whole command."]
+    return lines
+
+
+def _env(cache, tmp):
+    """The processes' environment: the fresh numba cache, and Python's bytecode cached (in
+    the temporary folder, as an installed package has it; an environment that forbids
+    writing bytecode would otherwise recompile every module of pendres in every process)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
 
 def run(args, cache, tmp):
     """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process."""
@@ -64,7 +152,7 @@ def run(args, cache, tmp):
     for a in args:
         if a.endswith(".h5") and os.path.exists(a):
             os.remove(a)
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env = _env(cache, tmp)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
@@ -111,6 +199,7 @@ def main() -> None:
             warm.append((w, c))
             print(f"warm {label}: {w:.2f} s wall, {c:.2f} s cpu", flush=True)
         loads.append(os.getloadavg()[0])
+        started = startup(cache, tmp, warm)
         sweeps = []
         for label, args, *_ in SWEEPS:
             plain = best(args + ["-q"], cache, tmp, max(2, opts.repeat - 1))
@@ -147,6 +236,7 @@ def main() -> None:
                      f"{ww:.2f} s | {wc:.2f} s | "
                      + (f"{prev_cold:g} s | " if prev_cold is not None else "— | ")
                      + (f"{prev_warm:g} s |" if prev_warm is not None else "— |"))
+    lines += started
     lines += ["", "Cycle branches, warm, best of the runs: the sweep as it now runs by default "
               "(no cycles), with `--cycles`, and the cost of one periodic orbit "
               "((with − without) / orbits):", "",
@@ -171,11 +261,15 @@ def main() -> None:
               "now serves every scene and every command (the full equations skip absent terms "
               "at run time, bitwise the same results), so a kernel compiles once per machine "
               "instead of once per combination of terms, and `pendres warmup` compiles them "
-              "all ahead. A warm start is dominated by numba itself: importing it and "
-              "initialising its compiler to load a cached kernel costs about 1 s on this "
-              "machine even for a one-line function (and imports scipy.linalg for numba's "
-              "BLAS check), which is why `steady` and `simulate` stay above 0.5 s and 1 s "
-              "warm; commands and code paths without kernels no longer import numba.", "",
+              "all ahead. A warm start that runs a kernel is numba's import and the kernel's "
+              "load from the cache (numba's runtime set-up, the object code), the table "
+              "above; numba itself would first set up its whole compiler before loading a "
+              "cached kernel (importing its implementation library, and scipy.linalg for a "
+              "BLAS check: about 0.4 s of CPU on this machine), which pendres skips "
+              "(`jit._load_cached_without_refresh`; a compile still sets it up), and makes "
+              "the dispatchers of the kernels it uses only. Commands and code paths without "
+              "kernels do not import numba, and `steady` of one scene runs its kernels as "
+              "Python.", "",
               "The compiled cycle solver (`cycles.compiled`: the collocation residual and Jacobian blocks on the model's kernel, the condensation and the banded solve) compiles once per machine on the first `--cycles` (the `sweep configs/fig5.yaml --cycles` row: about 30 s CPU on this loaded machine, most of it LLVM optimising the loop nests of the banded elimination, which is linked into its caller and optimised again there; about half with `NUMBA_OPT=0`, which would slow every warm run). Before it the cycles were numpy and compiled nothing, but cost 6-10x the sweep on every run; now a warm `--cycles` costs little more than the sweep (rows above, and `scripts/bench_cycles.py` for the same-run comparison with the numpy reference). `pendres warmup` compiles it with the rest; `verify`, which looks for cycles at its point, compiles it when the scene's sweep has Hopf points (it continues their branches).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "

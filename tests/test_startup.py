@@ -131,3 +131,30 @@ def test_cached_kernels_load_without_numba_compiler_setup_same_numbers():
     if light[-1] == "0":                       # nothing compiled: a pure cache load
         assert light[0:2] == ["False", "False"]
     assert light[2:4] == plain[2:4]
+
+
+def test_a_command_process_ends_with_its_code_and_all_its_output(tmp_path):
+    """A `pendres` process ends by ``cli.main.exit_now`` (no finalisation of the modules):
+    the exit status is the command's, stdout arrives whole through a pipe, and the HDF5
+    file is complete."""
+    import json
+
+    import h5py
+
+    def pendres(*args):
+        return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
+                              text=True, cwd=tmp_path, timeout=300,
+                              env=dict(os.environ, PYTHONPATH=str(ROOT / "src")))
+
+    ok = pendres("steady", FIG3, "--all-roots", "--format", "json", "-o", "s.h5")
+    assert ok.returncode == 0, ok.stderr
+    assert len(json.loads(ok.stdout)["roots"]) == 3
+    with h5py.File(tmp_path / "s.h5") as f:
+        assert f.attrs["kind"] == "steady_states" and f["a2"].shape == (3,)
+    bad = pendres("steady", FIG3, "--set", "params.c2=-1")
+    assert bad.returncode == 2 and bad.stderr.startswith("Error: params.c2") and bad.stdout == ""
+    stopped = pendres("simulate", FIG2, "--set", "solver.max_steps=50", "-o", "t.h5")
+    assert stopped.returncode == 3, stopped.stderr
+    assert "integration stopped" in stopped.stderr and "t_final" in stopped.stdout
+    with h5py.File(tmp_path / "t.h5") as f:
+        assert f.attrs["complete"] == 0 and f["t"].shape[0] >= 1

@@ -23,7 +23,11 @@ def _interrupted_while_loading(signum, frame):   # pragma: no cover - exercised 
     os._exit(128 + signum)
 
 
-if _started_as_pendres():
+#: Whether this process is the ``pendres`` command, decided once when the package is first
+#: imported (tests and batch runs set ``sys.argv`` to a command line later).
+_COMMAND_PROCESS = _started_as_pendres()
+
+if _COMMAND_PROCESS:
     # first thing, before any heavy import: a signal while the modules load is one line and
     # exit code 128 + N, not a KeyboardInterrupt traceback or a silent death (pendres.interrupt
     # takes over when the command runs)

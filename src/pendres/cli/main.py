@@ -6,11 +6,15 @@ the start-up path keeps ``pendres --help`` fast.
 
 from __future__ import annotations
 
+import atexit
+import os
+import sys
+import threading
 from importlib import import_module
 
 import click
 
-from .. import __version__
+from .. import _COMMAND_PROCESS, __version__
 from .common import OneLineUsage
 
 #: command name -> (module in pendres.cli, one-line summary shown by --help)
@@ -28,7 +32,46 @@ COMMANDS = {
 }
 
 
+def exit_now(code) -> None:
+    """End a ``pendres`` process with exit status ``code`` (a ``SystemExit`` code) without
+    Python's finalisation.
+
+    Python's own exit clears every module and collects what they hold, which for numba's
+    and LLVM's objects costs 0.1-0.25 s of CPU in a process about to end (half as much
+    again as the kernel's whole load from the cache). Everything an exit must do is done
+    first: the exit handlers run (``atexit``: h5py closing its files, multiprocessing
+    joining its children, temporary folders removed) and stdout and stderr are flushed; a
+    pipe closed by its reader gives exit status 120 as in Python. Where another thread
+    still runs, the ordinary exit, which waits for it, is kept.
+    """
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):
+        print(code, file=sys.stderr)
+        code = 1
+    if threading.active_count() > 1:
+        raise SystemExit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):   # the reader closed the pipe (or the stream is closed)
+            code = code or 120
+    os._exit(code)
+
+
 class LazyGroup(OneLineUsage, click.Group):
+    def main(self, *args, **kwargs):
+        """click's ``main``; in a ``pendres`` process (not a library call, a test's runner or
+        a batch run), the process then ends by :func:`exit_now`."""
+        if not _COMMAND_PROCESS or kwargs.get("standalone_mode", True) is False:
+            return super().main(*args, **kwargs)
+        try:
+            super().main(*args, **kwargs)
+        except SystemExit as exc:
+            exit_now(exc.code)
+        exit_now(0)
+
     def list_commands(self, ctx):
         return list(COMMANDS)
 
