@@ -262,6 +262,12 @@ def _load() -> None:
     _swap(done)
 
 
+def load() -> None:
+    """numba loaded and every kernel's dispatcher made now, so that no kernel runs as Python
+    (``pendres warmup`` compiles through the library paths of one point each)."""
+    _load()
+
+
 def resolve(fn):
     """The numba dispatcher of ``fn`` (a :class:`Deferred` or a dispatcher already)."""
     if isinstance(fn, Deferred):

@@ -123,6 +123,7 @@ def run(before=None, after=None) -> list:
     whether numba compiled anything in that step (False: all loaded from the cache).
     ``before(what)`` is called before each step, ``after(what, seconds, compiled)`` after it."""
     rows = []
+    jit.load()      # compiled kernels throughout: one point would run the steady ones as Python
     for what, fn in steps():
         if before:
             before(what)
