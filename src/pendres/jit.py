@@ -18,12 +18,13 @@ code looks its callees up in those globals). So reading a scene, refusing bad in
 ``--help`` and the commands without kernels never pay numba's import (about half a
 second), and a command that finds its kernels in the cache makes only their dispatchers.
 
-Loading numba costs about a second even when every kernel is in the cache (importing it,
-then its compiler's registries, which import scipy.linalg for a BLAS check), far more
-than a slow flow's steady states of one parameter point cost in plain Python. So a
-kernel declared ``interpretable=True`` (its Python function computes bitwise what its
-compiled code does: squares written as products, no calls whose compiled form rounds
-differently; ``tests/test_jit.py`` holds each such kernel to it) runs as that Python
+Even with every kernel in the cache, and loaded without numba's compiler set-up
+(:func:`_load_cached_without_refresh`), numba costs a third of a second or more of CPU
+(its import, its runtime, the object code), far more than a slow flow's steady states of
+one parameter point cost in plain Python (a few ms). So a kernel declared
+``interpretable=True`` (its Python function computes bitwise what its compiled code does:
+squares written as products, no calls whose compiled form rounds differently;
+``tests/test_startup.py`` holds the steady-state solver to it) runs as that Python
 function inside an :func:`interpreted` block while numba is not loaded, for a batch of at
 most :data:`INTERPRET_ROWS` rows and until the process has interpreted
 :data:`INTERPRET_BUDGET` rows in all; past either, and whenever numba is loaded anyway,
@@ -169,11 +170,6 @@ def interpreted(rows: int):
         yield on
     finally:
         _local.on = before
-
-
-def loaded() -> bool:
-    """Whether numba is loaded in this process (kernels are then numba's dispatchers)."""
-    return _numba_njit is not None
 
 
 class Deferred:
