@@ -36,7 +36,7 @@ from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
-                    forced_seed, seed_from_slow, _shape3)
+                    forced_seed, seed_from_slow, truncation_failure, _shape3)
 from .symmetry import SYMMETRIC, Reduced, half_shift
 from ..models import get
 from ..records import record, summary
@@ -84,7 +84,7 @@ class ExactFold:
 class ExactChange:
     """A change of stability between points ``index`` and ``index + 1`` of a branch:
     ``kind`` one of :data:`pendres.kinds.TORUS_KINDS` (:func:`stability_along`), ``value`` where the crossing exponent's real part vanishes (linear
-    interpolation), ``exponent`` the crossing one after the change."""
+    interpolation), ``exponent`` the crossing one on the unstable side of the change."""
 
     index: int
     value: float
@@ -95,14 +95,30 @@ class ExactChange:
 
 #: Stability along a branch: the exponents by the period map (``floquet(method="map")``, a
 #: Hill problem in theta_2 alone) at every STABILITY_EVERY-th point, at both ends and beside
-#: every fold, then at every point between two of those whose counts of unstable exponents
-#: differ (so each change is located between neighbouring points), and by the full Hill
-#: problem at the two points beside each change (its reference verdict and the exponents
-#: that classify it); the points in between two that agree inherit their verdict (their
-#: ``leading`` is NaN).
-STABILITY_EVERY = 4
+#: every fold; then, by bisection, between two evaluated points whose counts of unstable
+#: exponents differ (down to neighbouring points: each change is located between two) or
+#: where the exponents do not keep a margin from the imaginary axis (:func:`_quiet`: some real
+#: part that moves between the two by more than MARGIN times its distance from zero could
+#: cross and come back in between); and by the full Hill problem at the two points beside each
+#: change (its reference verdict and the exponents that classify it). The points in between
+#: two evaluated ones inherit their verdict (their ``leading`` is NaN).
+STABILITY_EVERY = 8
+#: The margin of :func:`_quiet` (a real part may move by at most 1/MARGIN of its distance from zero).
+MARGIN = 2.0
 #: The method of the sampled points (``"hill"`` computes every one by the Hill problem).
 STABILITY_METHOD = "map"
+
+
+def _quiet(a, b, margin: float = MARGIN) -> bool:
+    """Whether no stability change is to be looked for between two evaluated points: the same
+    count of unstable exponents, and every real part (matched in sorted order) at a distance
+    from zero of more than ``margin`` times its change between the two (then a crossing and
+    back in between would need a turn sharper than the branch's own steps, which the
+    continuation's step control keeps small)."""
+    if a.unstable_count != b.unstable_count:
+        return False
+    ra, rb = np.sort(a.exponents.real), np.sort(b.exponents.real)
+    return bool(np.all(np.minimum(np.abs(ra), np.abs(rb)) > margin * np.abs(ra - rb)))
 
 
 def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "ExactBranch":
@@ -127,10 +143,13 @@ def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "E
     sampled = sorted(idx)
     for i in sampled:
         at(i)
-    for a, b in zip(sampled, sampled[1:]):
-        if at(a).unstable_count != at(b).unstable_count:
-            for i in range(a + 1, b):
-                at(i)
+    work = list(zip(sampled, sampled[1:]))
+    while work:
+        a, b = work.pop()
+        if b - a > 1 and not _quiet(at(a), at(b)):
+            c = (a + b) // 2
+            at(c)
+            work += [(a, c), (c, b)]
     done = [i for i in range(n) if res[i] is not None]
     if method != "hill":
         for a, b in zip(done, done[1:]):
@@ -317,9 +336,8 @@ class _Tracer:
             ahead = hb.needed_box(X, self.tol)[:m]
             for j in range(m):
                 if H[j] >= H_STALL and ahead[j] > H_MAX[j]:
-                    return (f"the truncation does not converge: the spectrum along "
-                            f"{self.frame.names[j]} decays too slowly for a box within H = "
-                            f"{H_MAX[j]} (locking, a torus breaking down, or chaos)")
+                    return truncation_failure(self.frame, self.frame.omega(self.params(lam)), X,
+                                              self.residual(X, lam), self.tol)
             return _GROW
         if self.residual(X, lam) >= self.tol:
             return _GROW

@@ -30,8 +30,13 @@ from .symmetry import SYMMETRIC, Reduced, half_shift
 
 #: Default truncation tolerance (relative; module doc).
 TOL = 1e-8
-#: Largest box per direction, and largest number of grid values per field.
-H_MAX = (16, 32)
+#: Largest box per direction, and largest number of grid values per field (N_MAX bounds the
+#: cost: the dense factorisation grows like its cube). Along the first base frequency the
+#: box may be long: near the spring's resonance (Fig. 4, sigma1 ~ 0) the swing's coefficients
+#: carry the harmonics of 1 / (1 + z), which decay like r^|k_1|, r = a1 / (1 + sqrt(1 - a1^2)),
+#: slowly as the spring's amplitude a1 approaches its length (r = 0.2 at a1 = 0.39, 0.4 at
+#: a1 = 0.69), while its box along p2 stays small.
+H_MAX = (64, 32)
 N_MAX = 1600
 #: The spectrum is taken not to decay (the truncation not to converge) when growing a box
 #: of at least H_STALL harmonics lowers its outer ring by less than this factor per harmonic
@@ -194,19 +199,69 @@ def converge(problem: Problem, X, tol: float = TOL):
                     "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
                     "tol": float(tol)}
             return X, info
+        # a ring that does not fall is a failure only while it is above the tolerance (growth
+        # asked for by the residual alone finds the rings at the rounding floor, which stays)
         stalled = previous is not None and any(
-            H[j] > previous[0][j] and previous[0][j] >= H_STALL
+            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
             and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
             for j in range(m))
         newH = _grow(H, list(need) + [False], m)
         ahead = hb.needed_box(X, tol)[:m]
         hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
         if stalled or hopeless or not _fits(newH, m):
-            raise TorusError(f"the truncation does not converge as H grows (H = {H[:m]}: outer ring "
-                             f"{', '.join(f'{e:.1e}' for e in est[:m])}, residual {res.max():.1e}, "
-                             f"tolerance {tol:g}): locking, a torus breaking down, or chaos")
+            raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
+                                                previous if stalled else None, newH))
         previous = (H, est)
         X = hb.resample_grid(X, _grid_shape(newH))
+
+
+def truncation_failure(fr, omega, X, residual: float, tol: float, previous=None, newH=None) -> str:
+    """Why the box of grid values ``X (2, N1, N2)`` cannot be brought to ``tol``, in words and
+    numbers: per direction the outer ring, its decay per harmonic (from the last rings) and the
+    component that carries it (its lattice vector and frequency ``k . omega``), then the verdict.
+
+    ``previous``: (H, rings) before a growth that did not lower the rings (the spectrum stops
+    decaying: locking onto that combination tone, a torus breaking down, or chaos); else the
+    spectrum still decays and the box it asks for (``newH``, or the extrapolation of
+    :func:`pendres.torus.hb.needed_box` beyond :data:`H_MAX`) exceeds the limits :data:`H_MAX`
+    and :data:`N_MAX`: the torus is there, the truncation is not allowed to resolve it.
+    """
+    m = fr.m
+    H = _box(X.shape)
+    est, deeper = hb.ring(X, X.shape), hb.ring(X, X.shape, depth=2)
+    ahead = hb.needed_box(X, tol)
+    c = np.abs(np.fft.fft2(X, axes=(-2, -1))) / (X.shape[1] * X.shape[2])
+    top = c.reshape(2, -1).max(axis=1)[:, None, None]
+    rel = c / np.where(top > 0, top, 1.0)
+    parts = []
+    for j in range(m):
+        rho = (est[j] / deeper[j]) ** 0.5 if deeper[j] > 0 else 0.0
+        edge = np.zeros(rel.shape, bool)
+        n = X.shape[1 + j]
+        sl = [slice(None)] * 3
+        sl[1 + j] = [H[j], n - H[j]]
+        edge[tuple(sl)] = True
+        f, i1, i2 = np.unravel_index(np.argmax(np.where(edge, rel, -1.0)), rel.shape)
+        k = (int(hb.wavenumbers(X.shape[1])[i1]), int(hb.wavenumbers(X.shape[2])[i2]))[:m]
+        freq = float(np.dot(k, np.asarray(omega, float)[:m]))
+        parts.append(f"along {fr.names[j]} outer ring {est[j]:.1e} (largest at k = {k}, "
+                     f"{('z', 'phi')[f]} at {freq:.6g}), decay {rho:.2f} per harmonic")
+    where = (f"H = {H[:m]}: {'; '.join(parts)}; residual {residual:.1e} on the twice finer grid, "
+             f"tolerance {tol:g}")
+    if previous is not None:
+        grown = [j for j in range(m) if H[j] > previous[0][j]]
+        j = grown[0] if grown else 0
+        return (f"the truncation does not converge as H grows ({where}): growing H along "
+                f"{fr.names[j]} from {previous[0][j]} to {H[j]} lowered its outer ring only from "
+                f"{previous[1][j]:.1e} to {est[j]:.1e}: locking, a torus breaking down, or chaos")
+    over = [j for j in range(m) if ahead[j] > H_MAX[j]]
+    if any(not np.isfinite(ahead[j]) for j in over):
+        return (f"the truncation does not converge as H grows ({where}): the spectrum along "
+                f"{fr.names[over[0]]} does not decay: locking, a torus breaking down, or chaos")
+    want = tuple(int(max(a, h)) for a, h in zip(ahead[:m], (newH or H)[:m])) if over else tuple(newH[:m])
+    return (f"the box the truncation needs exceeds the limits ({where}): it asks for H = {want}, "
+            f"beyond H_max = {H_MAX[:m]} or {N_MAX} grid values per field; the spectrum still "
+            "decays (not a loss of the torus: pendres.torus.solve.H_MAX, N_MAX bound the cost)")
 
 
 def solve_torus(params, seed: Torus | None = None, model: str = "primary", tol: float = TOL,

@@ -318,14 +318,23 @@ def floquet(torus, params=None, grid="auto", method: str = "hill") -> TorusStabi
     its last entry is N_2; default the torus's), exact along theta_1; ``lambda = log(mu)
     / T_1``. For a periodic torus (m = 1) it is the monodromy matrix. ``trace_defect``
     is then the Liouville check against the period map (sum of log|det Phi| / T_1).
+    With ``grid="auto"`` a selection that fails the checks of the Hill problem (``tail``,
+    ``trace_defect``) is recomputed on a theta_2 grid twice as fine: on the torus's own
+    grid a member of a family beyond the box can be picked in place of its central one
+    (an unstable count that changes at one point of a branch and back at the next).
     """
     import time
     t0 = time.perf_counter()
     params = _params(torus, params)
     if method == "map":
-        exps, tail, centre, modes, shape = _floquet_map(torus, params, grid)
         J0, _ = torus_jacobian(torus, params)
         trace = float(np.mean(np.trace(J0, axis1=1, axis2=2)))
+        exps, tail, centre, modes, shape = _floquet_map(torus, params, grid)
+        if isinstance(grid, str) and torus.m == 2 and _suspect(exps, tail, trace):
+            # a selected eigenvector at the edge of the theta_2 grid (a member of a family
+            # beyond the box picked in place of its central one): the same problem on a
+            # grid twice as fine, where the family's members are resolved
+            exps, tail, centre, modes, shape = _floquet_map(torus, params, (2 * torus.shape[1] + 1,))
         leading = float(exps[0].real)
         return TorusStability(exponents=exps, leading=leading, stable=bool(leading < 0.0),
                               method="map", omega=torus.omega.copy(), grid=shape, tail=tail,
@@ -355,6 +364,14 @@ def floquet(torus, params=None, grid="auto", method: str = "hill") -> TorusStabi
                           method="hill", omega=torus.omega.copy(), grid=shape, tail=tail,
                           centre=centre, trace_defect=defect, modes=modes,
                           seconds=time.perf_counter() - t0)
+
+
+def _suspect(exps, tail, trace) -> bool:
+    """A selection whose eigenvectors reach the edge of its grid (``tail`` above
+    :data:`TAIL_LIMIT`) or whose real parts break Liouville's identity (their sum against
+    the torus average ``trace`` of trace A, relative, above :data:`DEFECT_LIMIT`)."""
+    defect = abs(float(np.sum(np.real(exps))) - trace)
+    return bool(np.max(tail) > TAIL_LIMIT or defect > DEFECT_LIMIT * abs(trace))
 
 
 def _solve(J0, full, shape, torus):
@@ -478,7 +495,7 @@ class StabilityChange:
     zero real part: Neimark-Sacker), ``period-doubling`` (an exponent with imaginary part half
     a lattice frequency); ``fraction`` in [0, 1]: where between the two points the
     crossing real part is zero by linear interpolation; ``exponent`` the crossing
-    exponent at the second point; ``gained`` how many exponents became unstable
+    exponent on the unstable side of the change; ``gained`` how many exponents became unstable
     (negative: stabilised).
     """
 
@@ -515,12 +532,16 @@ def classify_change(before: TorusStability, after: TorusStability,
     if not crossing:
         return None
     i = crossing[0]
-    lam = b[i]
+    # the crossing exponent is told by its unstable side: on the stable one, matching by
+    # sorted real part can pair it with another exponent (one that moved far down the
+    # spectrum: the two of a period doubling split, one up, one down)
+    side = b if b[i].real > 0.0 else a
+    lam = side[i]
     ra, rb = a[i].real, b[i].real
     frac = float(ra / (ra - rb)) if ra != rb else 0.5
     gained = after.unstable_count - before.unstable_count
     scale = imag_tol * (1.0 + np.max(np.abs(after.omega)))
-    pair = any(abs(b[j] - lam.conjugate()) <= scale + 1e-9 * abs(lam) for j in crossing if j != i)
+    pair = any(abs(side[j] - lam.conjugate()) <= scale + 1e-9 * abs(lam) for j in crossing if j != i)
     if abs(lam.imag) <= scale:
         kind = "fold"
     elif not pair and _half_lattice(lam.imag, after.omega,
