@@ -35,8 +35,9 @@ TOL = 1e-8
 #: box may be long: near the spring's resonance (Fig. 4, sigma1 ~ 0) the swing's coefficients
 #: carry the harmonics of 1 / (1 + z), which decay like r^|k_1|, r = a1 / (1 + sqrt(1 - a1^2)),
 #: slowly as the spring's amplitude a1 approaches its length (r = 0.2 at a1 = 0.39, 0.4 at
-#: a1 = 0.69), while its box along p2 stays small.
-H_MAX = (64, 32)
+#: a1 = 0.69), while its box along p2 stays small; along p2 a swing of 1.5 rad and more (Fig. 5
+#: below sigma2 = -0.05) needs more than 32 harmonics, with few along px.
+H_MAX = (64, 64)
 N_MAX = 1600
 #: The spectrum is taken not to decay (the truncation not to converge) when growing a box
 #: of at least H_STALL harmonics lowers its outer ring by less than this factor per harmonic
