@@ -78,10 +78,13 @@ def _fake(exps, omega):
 def test_period_doubling_is_told_on_its_unstable_side():
     # measured on Fig. 4's branch from sigma1 = 0.15 (Hill): the pair at px/2 splits, one up
     # one down; on the stable side sorting pairs the crossing one with a member near px
-    om = (1.001175, 0.2)
+    # (the two points' px differ by the branch's step, 1.7e-5: more than the half-lattice test's
+    # tolerance, so each exponent is read against its own point's frequencies)
+    om = (1.0011577, 0.2)
     h = 0.5j * om[0]
     unstable = _fake([0.01789 - h, -0.001 + 0.99999j, -0.001 - 0.99999j, -0.02497 - h], om)
-    stable = _fake([-0.001 + 0.99999j, -0.001 - 0.99999j, -0.003476 + 0.46335j, -0.003476 - 0.46335j], om)
+    stable = _fake([-0.001 + 0.99999j, -0.001 - 0.99999j, -0.003476 + 0.46335j, -0.003476 - 0.46335j],
+                   (om[0] + 1.7e-5, 0.2))
     for a, b, gained in ((unstable, stable, -1), (stable, unstable, 1)):
         ch = St.classify_change(a, b)
         assert ch.kind == "period-doubling" and ch.gained == gained

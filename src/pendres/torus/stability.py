@@ -535,7 +535,7 @@ def classify_change(before: TorusStability, after: TorusStability,
     # the crossing exponent is told by its unstable side: on the stable one, matching by
     # sorted real part can pair it with another exponent (one that moved far down the
     # spectrum: the two of a period doubling split, one up, one down)
-    side = b if b[i].real > 0.0 else a
+    side, at = (b, after) if b[i].real > 0.0 else (a, before)
     lam = side[i]
     ra, rb = a[i].real, b[i].real
     frac = float(ra / (ra - rb)) if ra != rb else 0.5
@@ -544,8 +544,8 @@ def classify_change(before: TorusStability, after: TorusStability,
     pair = any(abs(side[j] - lam.conjugate()) <= scale + 1e-9 * abs(lam) for j in crossing if j != i)
     if abs(lam.imag) <= scale:
         kind = "fold"
-    elif not pair and _half_lattice(lam.imag, after.omega,
-                                    1e-6 * (1.0 + np.max(np.abs(after.omega)))):
+    elif not pair and _half_lattice(lam.imag, at.omega,     # its own point's frequencies
+                                    1e-6 * (1.0 + np.max(np.abs(at.omega)))):
         kind = "period-doubling"   # one family whose conjugate is itself: Im = (k . omega) / 2
     else:
         kind = "torus"
