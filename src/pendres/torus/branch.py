@@ -112,9 +112,10 @@ STABILITY_METHOD = "map"
 def _quiet(a, b, margin: float = MARGIN) -> bool:
     """Whether no stability change is to be looked for between two evaluated points: the same
     count of unstable exponents, and every real part (matched in sorted order) at a distance
-    from zero of more than ``margin`` times its change between the two (then a crossing and
-    back in between would need a turn sharper than the branch's own steps, which the
-    continuation's step control keeps small)."""
+    from zero of more than ``margin`` times its change between the two. The exponents vary
+    smoothly along the branch on the scale of its steps: one that keeps that distance is taken
+    not to cross in between (a crossing and back within one interval, with both ends far from
+    the axis, is what this cannot see, as the fixed sampling could not)."""
     if a.unstable_count != b.unstable_count:
         return False
     ra, rb = np.sort(a.exponents.real), np.sort(b.exponents.real)
