@@ -443,9 +443,8 @@ def solver_parts(quick):
             f"{t:.2f} s ({1e3 * t / max(len(g), 1):.0f} ms per point) | "
             f"{t / t_slow:.1f} |\n" for m, (t, g) in timings.items())
         + f"| `stability_along` of every branch (what `sweep --exact` does: the period map at "
-        f"every {STABILITY_EVERY()}th point, at folds and ends, bisected down to neighbours between "
-        f"disagreeing ones and where an exponent nears the imaginary axis, the Hill problem "
-        f"beside each change) | "
+        f"every {STABILITY_EVERY()}th point, at folds and ends, at every point between disagreeing "
+        f"ones, the Hill problem beside each change) | "
         f"{t_along:.2f} s | {t_along / t_slow:.1f} |\n\n"
         f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (the "
         "script's default; both the baseline and the exact branches run under it).")
