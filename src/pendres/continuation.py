@@ -252,6 +252,7 @@ CHORD_MAX, CHORD_RATE = 12, 0.5
 #: tolerance of the tangent's refinement (relative; the tangent orients the predictor and
 #: the fold test, whose sign it must get right).
 KEEP_MAX, KEEP_RENEW, TANGENT_TOL = 30, 14, 1e-8
+KEEP_TOL = 0.1
 #: The tangent's tolerance where a fold is located (the zero of its parameter component).
 EVENT_TANGENT_TOL = 1e-12
 #: Step control with a kept factor: the chord's iteration count measures the factor's age as
@@ -462,6 +463,10 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         t = -t
     chord = bool(chord) and (J is None or not _issparse(J))
     keep = keep and chord
+    # a kept factor contracts at up to CHORD_RATE: its last step is about the remaining error,
+    # so it stops at KEEP_TOL of the tolerance (a fresh factor's last step is several times
+    # the error left)
+    ctol = tol * KEEP_TOL if keep else tol
     if start is None:
         lu = _tangent_factor(J, t)[1] if chord else None
     pts, tans = [xs], [t]
@@ -477,14 +482,14 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
             ok, used_chord = False, False
             if lu is not None:
-                x_new, ok, k = _chord(sys, pred, extra, lu, tol, KEEP_MAX if keep else CHORD_MAX)
+                x_new, ok, k = _chord(sys, pred, extra, lu, ctol, KEEP_MAX if keep else CHORD_MAX)
                 iterations += k
                 if not ok and keep:
                     # a factor from some points back: renewed at the predictor before Newton
                     lu_p = _kept_factor(sys, pred, t_prev)
                     if lu_p is not None:
                         lu = lu_p
-                        x_new, ok, k = _chord(sys, pred, extra, lu, tol, KEEP_MAX)
+                        x_new, ok, k = _chord(sys, pred, extra, lu, ctol, KEEP_MAX)
                         iterations += k
                 if ok:
                     used_chord = True
