@@ -353,7 +353,35 @@ def speed_section():
             lambda tori=tori, method=method: [int(np.prod(S.floquet(tor, method=method).grid))
                                               for tor in tori])
     _, *t["along"] = _timed(lambda: [stability_along(b) for b in ex.branches])
+    t["profile"] = exact_profile(sc, ax)
     return ex, t, grids, n
+
+
+#: The parts of exact_branches' time named in the speed subsection: (label, function).
+PARTS = (("new factorisations of the bordered Jacobian (and the Jacobian)", "continuation.py", "_kept_factor"),
+         ("chord corrections on the kept factor", "continuation.py", "_chord"),
+         ("the tangent's refinement", "continuation.py", "_refined_tangent"),
+         ("Newton on a new box at a box change", "branch.py", "solve_at"),
+         ("the truncation checks of every point", "branch.py", "box_check"))
+
+
+def exact_profile(sc, ax):
+    """Where exact_branches' time goes: a second run under cProfile (its own, inflated
+    timing is not reported), each part's share of the whole and its number of calls."""
+    import cProfile
+    import pstats
+    from pendres.torus.branch import exact_branches
+    prof = cProfile.Profile()
+    prof.runcall(exact_branches, sc.params, ax.parameter, ax.start, ax.stop, sc.model,
+                 stability=False)
+    stats = pstats.Stats(prof).stats
+    total = next(v[3] for k, v in stats.items() if k[2] == "exact_branches")
+    out = []
+    for label, fname, func in PARTS:
+        hit = [v for k, v in stats.items() if k[0].endswith(fname) and k[2] == func]
+        calls = sum(v[1] for v in hit)
+        out.append((label, sum(v[3] for v in hit) / total, calls))
+    return out
 
 
 def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
@@ -367,6 +395,12 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
                 f"{cpu / slow_cpu:.1f} |\n")
 
     per = {m: f" ({1e3 * t[m][0] / max(len(g), 1):.0f} ms per point)" for m, g in grids.items()}
+    cpu = t["exact"][1]
+    boxes = {tuple(tor.info["H"]) for b in ex4.branches for tor in b.tori}
+    big = max(((H, int(np.prod([2 * h + 1 for h in H]))) for H in boxes), key=lambda x: x[1])
+    big = (", ".join(str(h) for h in big[0]).join("()"), big[1])
+    parts = "; ".join(f"{label} {100 * share:.0f} % ({calls} calls)"
+                      for label, share, calls in t["profile"])
     return (
         "### Speed: the exact branches of Fig. 4 over the whole sigma1 range\n\n"
         "| what | wall time | CPU time | against the slow-flow sweep: wall | CPU |\n"
@@ -387,6 +421,12 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
         "points (`continuation.follow(jvp=...)`: single precision, renewed only where the chord "
         "corrections or the tangent's refinement stop contracting), every point checked against "
         "the truncation tolerance (outer ring and residual on the twice finer grid).\n\n"
+        f"Target: at most 5 s on this machine. Here {cpu:.1f} s CPU ({t['exact'][0]:.1f} s wall): "
+        + ("reached. " if max(cpu, t["exact"][0]) <= 5.0 else "not reached. ")
+        + f"Where the time of the exact branches goes (a second run under cProfile, shares of its "
+        f"total): {parts}; the rest is the seeds and the bookkeeping. The dense systems are "
+        f"of up to {big[1]} unknowns in the symmetric subspace (the largest box H = "
+        f"{big[0]}).\n\n"
         f"BLAS threads: OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')} (the "
         "script's default; both the baseline and the exact branches run under it). "
         + ("Measured on its own (`--speed`, the other subsections from an earlier run). " if alone else "")
