@@ -31,6 +31,10 @@ import time
 from pathlib import Path
 
 import benchlib
+from pendres.cycles.compiled import FALLBACK
+
+#: the commands (labels) whose periodic orbits left the compiled path for the numpy one
+FELL_BACK: set = set()
 
 ROOT = Path(__file__).resolve().parent.parent
 CFG = ROOT / "configs"
@@ -59,7 +63,8 @@ COMPILE_LINE = "compiling "
 
 
 def run(args, cache, tmp):
-    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process."""
+    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process; a fallback of the cycles
+    to the numpy path (the line ``FALLBACK`` on stderr) is recorded in :data:`FELL_BACK`."""
     args = [a.format(tmp=tmp) for a in args]
     for a in args:
         if a.endswith(".h5") and os.path.exists(a):
@@ -75,6 +80,8 @@ def run(args, cache, tmp):
     ok = (0, 1) if args[0] == "verify" else (0,)   # verify: 1 is a verdict, not a failure
     if r.returncode not in ok or "Traceback" in r.stderr:
         raise SystemExit(f"pendres {' '.join(args)} failed ({r.returncode}): {r.stderr}")
+    if FALLBACK in r.stderr:
+        FELL_BACK.add(" ".join(args))
     return wall, cpu, r.stdout, r.stderr
 
 
@@ -113,8 +120,9 @@ def main() -> None:
         loads.append(os.getloadavg()[0])
         sweeps = []
         for label, args, *_ in SWEEPS:
-            plain = best(args + ["-q"], cache, tmp, max(2, opts.repeat - 1))
-            with_cycles = best(args + ["--cycles", "-q", "--format", "json"], cache, tmp,
+            # not -q: it would silence the line of a fallback to the numpy path
+            plain = best(args, cache, tmp, max(2, opts.repeat - 1))
+            with_cycles = best(args + ["--cycles", "--format", "json"], cache, tmp,
                                max(2, opts.repeat - 1))
             orbits = n_orbits(with_cycles[2][2])
             sweeps.append((plain, with_cycles, orbits))
@@ -156,6 +164,11 @@ def main() -> None:
         per = (cyc[0] - plain[0]) / orbits * 1e3 if orbits else float("nan")
         lines.append(f"| {label} | {plain[0]:.2f} s | {cyc[0]:.2f} s | {orbits} | {per:.1f} ms | "
                      f"{cyc[0] / plain[0]:.1f}× | {prev_def} s | {prev_no} s |")
+    lines += ["", "Compiled periodic-orbit solver: "
+              + ("**fell back to the numpy path** (its check against the model's field failed) in "
+                 + "; ".join(f"`pendres {a.replace(str(CFG) + '/', 'configs/')}`" for a in sorted(FELL_BACK))
+                 + ": the cycle figures above are the numpy path's."
+                 if FELL_BACK else "used in every run above (no fallback to the numpy path).")]
     if warmup is not None:
         (cw, cc, _, _), (aw, ac, _, _) = warmup
         lines += ["", f"`pendres warmup` (every kernel) on a fresh cache: {cw:.1f} s wall, {cc:.1f} s "

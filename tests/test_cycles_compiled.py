@@ -157,13 +157,24 @@ def test_envelope_extrema_equal_pair_extrema(fig5_both):
             assert abs(lo[k] - ref[0]) <= 1e-12 * ref[1] and abs(hi[k] - ref[1]) <= 1e-12 * ref[1]
 
 
-def test_a_kernel_that_disagrees_is_not_used(fig5_both):
+def test_a_kernel_that_disagrees_is_not_used(fig5_both, monkeypatch):
     """A field whose compiled kernel is not its numpy field (here: parameters 1 % off) falls
-    back to the reference path instead of computing a wrong branch."""
+    back to the reference path instead of computing a wrong branch, and says so: one line to
+    the command line's notifier (once per process), none without a notifier (``-q``)."""
     import dataclasses
+    from pendres import jit
     field, o, _ = _system_and_orbit(fig5_both)
     wrong = dataclasses.replace(field, parameters=lambda qs: 1.01 * field.parameters(qs))
+    said = []
+    monkeypatch.setattr(jit, "_said", set())
+    monkeypatch.setattr(jit, "_notify", None)
     assert cc.system(wrong, o.mesh, 0, 4, True, bounds=(-0.1, 0.04),
                      check=(o.Y, o.period, o.q)) is None
+    jit.set_notifier(said.append)
     assert cc.system(field, o.mesh, 0, 4, True, bounds=(-0.1, 0.04),
                      check=(o.Y, o.period, o.q)) is not None
+    assert said == []
+    for _ in range(2):
+        assert cc.system(wrong, o.mesh, 0, 4, True, bounds=(-0.1, 0.04),
+                         check=(o.Y, o.period, o.q)) is None
+    assert said == [cc.FALLBACK]

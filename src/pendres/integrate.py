@@ -15,9 +15,20 @@ n-dimensional state (``y``, ``out`` shape (n,), ``p`` its parameter array):
 the full ODE (13)-(14) (``ode.rhs_kernel``) or the slow flow (44)-(47)
 (``models.primary.flow.slow_rhs``).
 :func:`make_stepper` compiles one chunk kernel per (method, rhs, extrema
-scanning, domain test). The stepper is assembled from inline helpers -- stage
+scanning, domain test). The stepper is assembled from helpers -- stage
 input, error norm, dense output, extrema scanning -- so each piece is written
 once for both methods and every right-hand side.
+
+What is inlined and what is not is set by the compile time, which is numba's
+(type inference, lowering and its own inlining, which copies the callee's IR
+at each call site), not LLVM's: the helpers of every step are inlined
+(``inline="always"``), those of the first step and of a located extremum
+(:func:`_initial_h0`, :func:`_initial_h`, :func:`_root`) are compiled once on
+their own, and so is a right-hand side that is not inlined itself (the full
+ODE's ``ode.rhs_kernel``, called at five places of the kernel: inlined, it
+made up a third of the kernel's compile; called, the warm integration is as
+fast within the timing noise, see ``docs/benchmarks.md``, "First run and
+start-up").
 
 Why the right-hand side is a global of the kernel and not an argument or a
 closure variable: numba keys its on-disk cache on the kernel's signature and
@@ -112,21 +123,19 @@ def _dense_comp(method, F, Q, y0, i, x):
     (n, 4) holds h * K.T @ P, polynomial in x without constant term.
     """
     if method == 0:
+        # scipy's Dop853DenseOutput: rows 6, 4, 2, 0 times x, rows 5, 3, 1 times (1 - x)
         v = 0.0
-        for k in range(6, -1, -1):
-            v += F[k, i]
-            if (6 - k) % 2 == 0:
-                v *= x
-            else:
-                v *= 1.0 - x
-        return v + y0[i]
+        for k in range(6, 0, -2):
+            v = (v + F[k, i]) * x
+            v = (v + F[k - 1, i]) * (1.0 - x)
+        return (v + F[0, i]) * x + y0[i]
     v = 0.0
     for k in range(3, -1, -1):
         v = (v + Q[i, k]) * x
     return v + y0[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _root(method, F, Q, y0, i, a, b, ga, gb):
     """Zero of component ``i`` of the interpolant in [a, b] (x units).
 
@@ -179,7 +188,7 @@ def _stage_input(A, s, h, y, K, out, n):
         out[i] = y[i] + h * acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _initial_h0(t_span, y, f, rtol, atol, scale, tmp, err, n):
     """First guess of the initial step (scipy ``_ivp.common.select_initial_step``).
 
@@ -202,7 +211,7 @@ def _initial_h0(t_span, y, f, rtol, atol, scale, tmp, err, n):
     return h0, d1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _initial_h(t_span, h0, d1, f, f1, scale, err, est_order, n):
     """The initial step from the probe ``f1 = f(t + h0, y + h0 f)``."""
     for i in range(n):
@@ -426,7 +435,7 @@ def _stepper_template(METHOD, N, EXTREMA, KEY):
             if cnt[CNT_STEPS] >= max_steps:
                 status = _MAX_STEPS
                 break
-            min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+            min_step = 10.0 * abs(math.nextafter(t, math.inf) - t)
             if h_abs < min_step:
                 h_abs = min_step
             rejected = False

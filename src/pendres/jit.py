@@ -161,3 +161,12 @@ def njit(*args, **kwargs):
         return d
 
     return decorate
+
+
+def say(line: str) -> None:
+    """Hand ``line`` to the notifier of :func:`set_notifier` (once per process; nothing
+    under ``-q`` or in library use): for what a run must not do silently, such as leaving
+    a compiled path for a slower one."""
+    if _notify is not None and line not in _said:
+        _said.add(line)
+        _notify(line)

@@ -104,10 +104,14 @@ def inside(y):
     return 1.0 + y[0] > 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs_kernel(t, y, p, out):
     """The compiled right-hand side ``rhs(t, y, p, out)`` of eqs. (13)-(14) that the
-    Runge-Kutta core integrates: ``y``, ``out`` (4,), ``p`` (11,) in PARAM_ORDER."""
+    Runge-Kutta core integrates: ``y``, ``out`` (4,), ``p`` (11,) in PARAM_ORDER.
+
+    Not inlined into the integrator's kernels: compiled once and called (see
+    ``integrate``'s module doc: inlined at each of its five call sites it was a third of
+    the kernel's compile, for no measurable gain in speed)."""
     accel(t, y, p, out, True, True)
 
 

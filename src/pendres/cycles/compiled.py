@@ -46,7 +46,7 @@ import types
 import numpy as np
 
 from ..integrate import fingerprint
-from ..jit import njit, resolve
+from ..jit import njit, resolve, say
 from . import collocation as col
 
 #: Step of the complex-step derivatives (any tiny number: no subtraction, no cancellation).
@@ -260,7 +260,8 @@ def condense(A, cT, cq, e):
 @njit(cache=True, error_model="numpy")
 def monodromy(S, n):
     """S'_{N-1} ... S'_0 (n, n), S'_j the last n rows of S[j] (module doc). Plain loops: a
-    matrix product would compile numba's BLAS bindings for 4 x 4 matrices."""
+    matrix product would compile numba's BLAS bindings for 4 x 4 matrices, and a slice
+    assignment numba's slicing machinery (seconds of compile for four lines)."""
     N, mn, _ = S.shape
     out = np.zeros((n, n))
     tmp = np.empty((n, n))
@@ -273,7 +274,9 @@ def monodromy(S, n):
                 for c in range(n):
                     acc += S[j, mn - n + a, c] * out[c, b]
                 tmp[a, b] = acc
-        out[:, :] = tmp
+        for a in range(n):
+            for b in range(n):
+                out[a, b] = tmp[a, b]
     return out
 
 
@@ -296,7 +299,10 @@ def _reduced_solve(S, U, W, Brow, beta):
     carry = np.zeros((n, wdt))
     panel = np.zeros((2 * n, wdt))
     Bw = np.zeros((e, n + nb + 1))   # border rows: current chain col | border | rhs
-    Bfull = Brow.copy()
+    Bfull = np.empty(Brow.shape)
+    for r in range(e):
+        for t in range(Brow.shape[1]):
+            Bfull[r, t] = Brow[r, t]
     cur = 0
     nxt = n
     bc = 2 * n
@@ -394,13 +400,18 @@ def _reduced_solve(S, U, W, Brow, beta):
     gp = np.empty(nb, np.int64)
     _lu(G, gp)
     gg = np.empty((nb, 1))
-    gg[:, 0] = g
+    for t in range(nb):
+        gg[t, 0] = g[t]
     _lu_solve(G, gp, gg)
-    xb = gg[:, 0]
+    xb = np.empty(nb)
+    for t in range(nb):
+        xb[t] = gg[t, 0]
     x = np.zeros((N, n))
     for b in range(n):
         x[0, b] = xb[b]
-    z = xb[n:].copy()
+    z = np.empty(e)
+    for c in range(e):
+        z[c] = xb[n + c]
     # back-substitution: pivot rows of step s: U x_{s+1} + V x_{s+2} + B (x_0, z) = r
     for step in range(N - 2, -1, -1):
         j = step + 1
@@ -421,14 +432,28 @@ def _reduced_solve(S, U, W, Brow, beta):
     return x, z
 
 
-@njit(cache=True, error_model="numpy")
 def bordered_solve(LU, piv, S, U, rows, rhs, m):
     """Solve the collocation system bordered by ``rows`` (module doc).
 
     Unknowns (N m n + e,): the node values Y (row-major (N m, n)), then z (e,). ``rows``
     (e, N m n + e) the border rows (the phase row first), ``rhs`` (N m n + e,): the
     collocation rows' right-hand side, then the border rows'. Returns the solution.
+
+    Three kernels called in turn (the interior nodes eliminated from the right-hand side
+    and the border, the condensed system, the interior nodes recovered) rather than one:
+    numba links a called kernel into its caller and LLVM optimises it again there, which
+    for the banded elimination doubled the compile of the whole solve.
     """
+    W, Brow, beta = _condensed_border(LU, piv, S, U, rows, rhs, m)
+    x, z = _reduced_solve(S, U, W, Brow, beta)
+    return _expand(S, U, W, x, z, m)
+
+
+@njit(cache=True, error_model="numpy")
+def _condensed_border(LU, piv, S, U, rows, rhs, m):
+    """The condensed right-hand side ``W`` (N, m n) = Ar^{-1} b_j and the border ``rows``
+    reduced to (x_0 ... x_{N-1}, z): ``Brow`` (e, N n + e), ``beta`` (e,) (see
+    :func:`bordered_solve`)."""
     N, mn, n = S.shape
     e = U.shape[2]
     Nm = N * m
@@ -464,7 +489,16 @@ def bordered_solve(LU, piv, S, U, rows, rhs, m):
                         Brow[r, N * n + c] += cg * U[j, off + a, c]
                     acc -= cg * W[j, off + a]
         beta[r] = acc
-    x, z = _reduced_solve(S, U, W, Brow, beta)
+    return W, Brow, beta
+
+
+@njit(cache=True, error_model="numpy")
+def _expand(S, U, W, x, z, m):
+    """The full solution (N m n + e,) from the mesh nodes ``x`` (N, n) and ``z`` (e,): the
+    interior nodes by the relations of :func:`condense` (see :func:`bordered_solve`)."""
+    N, mn, n = S.shape
+    e = U.shape[2]
+    M = N * m * n
     out = np.empty(M + e)
     for c in range(e):
         out[M + c] = z[c]
@@ -489,13 +523,17 @@ def bordered_solve(LU, piv, S, U, rows, rhs, m):
 def _clenshaw(t, coef):
     """sum_i coef[i] T_i(t) for coef (d + 1, k): (k,)."""
     d, k = coef.shape
-    b1 = np.zeros(k)
-    b2 = np.zeros(k)
-    for i in range(d - 1, 0, -1):
-        b0 = 2.0 * t * b1 - b2 + coef[i]
-        b2 = b1
-        b1 = b0
-    return t * b1 - b2 + coef[0]
+    out = np.empty(k)
+    # per component, plain loops: numba's array expressions cost a second of compile
+    for c in range(k):
+        b1 = 0.0
+        b2 = 0.0
+        for i in range(d - 1, 0, -1):
+            b0 = 2.0 * t * b1 - b2 + coef[i, c]
+            b2 = b1
+            b1 = b0
+        out[c] = t * b1 - b2 + coef[0, c]
+    return out
 
 
 class ParameterCurve:
@@ -719,12 +757,21 @@ class System:
                     and np.max(np.abs(A - A0)) <= rtol * max(1.0, float(np.max(np.abs(A0)))))
 
 
+#: The line said (once per process, see ``jit.say``) when the compiled system disagrees with
+#: the model's own field and the cycles fall back to the numpy reference path.
+FALLBACK = ("the compiled periodic-orbit solver disagrees with the model's numpy field at its "
+            "check point; cycles use the numpy reference path (same equations, several times "
+            "slower)")
+
+
 def system(field, mesh, phase_index: int, n: int, with_q: bool, bounds=None, check=None):
     """A compiled :class:`System`, or None where the field has no compiled kernel or the kernel
-    disagrees with the field at the check point ``check = (Y, T, q)``."""
+    disagrees with the field at the check point ``check = (Y, T, q)``; the latter is said on
+    stderr (:data:`FALLBACK`, through ``jit.say``: nothing under ``-q``), never silent."""
     if getattr(field, "kernel", None) is None or getattr(field, "parameters", None) is None:
         return None
     s = System(field, mesh, phase_index, n, with_q, bounds)
     if check is not None and not s.agrees(*check):
+        say(FALLBACK)
         return None
     return s
