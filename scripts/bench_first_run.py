@@ -85,6 +85,50 @@ def run(args, cache, tmp):
     return wall, cpu, r.stdout, r.stderr
 
 
+#: the compile of the first commands' kernels, piece by piece, in one process on a fresh cache
+#: (prints one JSON object): numba's set-up (its first compile, of a one-line function), the
+#: full ODE's right-hand side, the dop853 kernel (with numba's passes' shares of its compile),
+#: the collocation kernels of the cycles (warm-up's step for the primary model)
+BREAKDOWN = r"""
+import json, time
+import numpy as np
+out = {}
+t = time.process_time()
+import numba
+numba.njit(lambda a: a[0] + 1.0)(np.ones(2))
+out["numba set-up"] = time.process_time() - t
+from pendres import jit, ode, warmup
+t = time.process_time()
+ode.rhs_kernel(0.0, np.zeros(4), np.zeros(11), np.zeros(4))
+out["right-hand side"] = time.process_time() - t
+t = time.process_time()
+warmup._full_ode("dop853")
+out["dop853 kernel"] = time.process_time() - t
+k = ode.get_kernel("dop853")
+times = k.get_metadata(k.signatures[0])["pipeline_times"]["nopython"]
+total = sum(v.init + v.run + v.finalize for v in times.values())
+out["passes"] = sorted(((name.split("_", 1)[1], (v.init + v.run + v.finalize) / total)
+                        for name, v in times.items()), key=lambda r: -r[1])[:5]
+n0 = len(jit.compiled)
+t = time.process_time()
+warmup._cycles("primary", warmup._params(**warmup._FULL))
+out["cycles"] = time.process_time() - t
+wall = jit.compiled[n0:]
+out["cycle kernels"] = [(q.split(".")[-1], s / sum(w for _, _, w in wall)) for _, q, s in wall]
+print(json.dumps(out))
+"""
+
+
+def breakdown(tmp):
+    cache = Path(tmp) / "numba-cache-breakdown"
+    cache.mkdir()
+    r = subprocess.run([sys.executable, "-c", BREAKDOWN], capture_output=True, text=True,
+                       env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)), cwd=tmp)
+    if r.returncode != 0:
+        raise SystemExit(f"compile breakdown failed: {r.stderr}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
 def best(args, cache, tmp, repeat):
     rows = [run(args, cache, tmp) for _ in range(repeat)]
     return min(r[0] for r in rows), min(r[1] for r in rows), rows[-1]
@@ -129,6 +173,8 @@ def main() -> None:
             print(f"{label}: default {plain[0]:.2f} s, --cycles {with_cycles[0]:.2f} s, "
                   f"{orbits} orbits", flush=True)
         loads.append(os.getloadavg()[0])
+        parts = breakdown(tmp)
+        print(f"compile breakdown: {parts}", flush=True)
         warmup = None
         if opts.warmup:
             cache2 = Path(tmp) / "numba-cache-2"
@@ -173,23 +219,49 @@ def main() -> None:
         (cw, cc, _, _), (aw, ac, _, _) = warmup
         lines += ["", f"`pendres warmup` (every kernel) on a fresh cache: {cw:.1f} s wall, {cc:.1f} s "
                   f"CPU; run again (everything in the cache): {aw:.1f} s wall, {ac:.1f} s CPU."]
-    lines += ["", "Where the time goes. A cold first run is numba compiling: the Runge-Kutta kernel "
-              "of the full equations is one large function (the DOP853 step, dense output and "
-              "extrema scanning with the right-hand side inlined at each stage), and its "
-              "compile is numba's type inference and lowering, not LLVM (unchanged with "
-              "`NUMBA_OPT=0`). Compiling the helpers and the right-hand side as separate "
-              "functions instead of inlining them cut that compile by about a third but made "
-              "the warm integration about 30 % slower (Fig. 2 scene, both methods, measured "
-              "alternately with the inlined kernel), so the kernel stays inlined; what changed is that one kernel per method "
-              "now serves every scene and every command (the full equations skip absent terms "
-              "at run time, bitwise the same results), so a kernel compiles once per machine "
-              "instead of once per combination of terms, and `pendres warmup` compiles them "
-              "all ahead. A warm start is dominated by numba itself: importing it and "
+    shares = ", ".join(f"{name.replace('_', ' ')} {share:.0%}" for name, share in parts["passes"])
+    kernels = ", ".join(f"`{name}` {share:.0%}" for name, share in parts["cycle kernels"])
+    lines += ["", "Where the time goes. A cold first run is numba compiling, and the compile is "
+              "numba's own work (type inference, lowering to LLVM IR, and its inlining, which "
+              "copies the callee's IR into every call site), little of it LLVM's. Measured piece "
+              "by piece in one process on another fresh cache (same run, CPU): numba's set-up, "
+              f"i.e. its first compile of anything, {parts['numba set-up']:.1f} s; the full "
+              f"equations' right-hand side {parts['right-hand side']:.1f} s; the dop853 kernel "
+              f"{parts['dop853 kernel']:.1f} s (numba's passes: {shares}); that is the whole "
+              "compile of `simulate`. The kernel is one function: the step with its rejection "
+              "loop (the 12 stages are a loop whose body is one stage input and one call of the "
+              "right-hand side, not unrolled), the dense output and sampling, the extrema "
+              "scanning; its helpers of every step are inlined, while the right-hand side "
+              "(called at five places) and the helpers of the first step and of a located "
+              "extremum are compiled once and called. Inlined, the right-hand side was about a "
+              "third of the kernel's compile; called, the warm Fig. 2 run is the same within the "
+              "noise of this machine (a few per cent; same-run alternation), and so is a warm "
+              "`verify`. Compiling every helper separately as well cut little more (each "
+              "compiled function has its own fixed cost) and made the warm run 5-10 % slower, so "
+              "the helpers of every step stay inlined. One kernel per method serves every "
+              "scene and every command (absent terms are skipped at run time), and `pendres "
+              "warmup` compiles them all ahead. The previous run of this script, before the "
+              "right-hand side was called instead of inlined and before the cycle solve was split "
+              "(load 7.8 to 11.7), had these first runs at 18.8 s CPU (`simulate`) and 30.0 s "
+              "CPU (`sweep configs/fig5.yaml --cycles`); CPU times under such loads do not "
+              "compare across runs, but alternating the old and the new code in one run (the "
+              "dop853 kernel's compile alone, fresh caches, load 5 to 9) gave 10.3-13.3 s "
+              "against 6.6-8.3 s CPU, and the cycle kernels 23.1 s against 14.1 s.", "",
+              "A warm start is dominated by numba itself: importing it and "
               "initialising its compiler to load a cached kernel costs about 1 s on this "
               "machine even for a one-line function (and imports scipy.linalg for numba's "
               "BLAS check), which is why `steady` and `simulate` stay above 0.5 s and 1 s "
               "warm; commands and code paths without kernels no longer import numba.", "",
-              "The compiled cycle solver (`cycles.compiled`: the collocation residual and Jacobian blocks on the model's kernel, the condensation and the banded solve) compiles once per machine on the first `--cycles` (the `sweep configs/fig5.yaml --cycles` row: about 30 s CPU on this loaded machine, most of it LLVM optimising the loop nests of the banded elimination, which is linked into its caller and optimised again there; about half with `NUMBA_OPT=0`, which would slow every warm run). Before it the cycles were numpy and compiled nothing, but cost 6-10x the sweep on every run; now a warm `--cycles` costs little more than the sweep (rows above, and `scripts/bench_cycles.py` for the same-run comparison with the numpy reference). `pendres warmup` compiles it with the rest; `verify`, which looks for cycles at its point, compiles it when the scene's sweep has Hopf points (it continues their branches).", "",
+              "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
+              "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
+              f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "
+              f"{kernels} (of their wall time). The banded elimination (`_reduced_solve`) is a "
+              "kernel of its own called from Python, no longer linked into the bordered solve and "
+              "optimised a second time there; what remains of it is LLVM optimising its loop "
+              "nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
+              "(complex-step derivatives), inlined at its four call sites. `pendres warmup` "
+              "compiles it with the rest; `verify` compiles it when the scene's sweep has Hopf "
+              "points (it continues their branches).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
               "compiler on the installing machine (the package is pure Python, built by "
