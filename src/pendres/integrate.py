@@ -26,9 +26,9 @@ at each call site), not LLVM's: the helpers of every step are inlined
 (:func:`_initial_h0`, :func:`_initial_h`, :func:`_root`) are compiled once on
 their own, and so is a right-hand side that is not inlined itself (the full
 ODE's ``ode.rhs_kernel``, called at five places of the kernel: inlined, it
-made up a third of the kernel's compile; called, the warm integration is as
-fast within the timing noise, see ``docs/benchmarks.md``, "First run and
-start-up").
+made up a fifth to a third of the kernel's compile; called, the warm
+integration is as fast within the timing noise, see ``docs/benchmarks.md``,
+"First run and start-up").
 
 Why the right-hand side is a global of the kernel and not an argument or a
 closure variable: numba keys its on-disk cache on the kernel's signature and

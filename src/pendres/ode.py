@@ -110,8 +110,8 @@ def rhs_kernel(t, y, p, out):
     Runge-Kutta core integrates: ``y``, ``out`` (4,), ``p`` (11,) in PARAM_ORDER.
 
     Not inlined into the integrator's kernels: compiled once and called (see
-    ``integrate``'s module doc: inlined at each of its five call sites it was a third of
-    the kernel's compile, for no measurable gain in speed)."""
+    ``integrate``'s module doc: inlined at each of its five call sites it was a fifth to a
+    third of the kernel's compile, for a warm run within the timing noise of this one)."""
     accel(t, y, p, out, True, True)
 
 
