@@ -142,12 +142,22 @@ def startup(cache, tmp, warm) -> list:
 
 
 def _env(cache, tmp):
-    """The processes' environment: the fresh numba cache, and Python's bytecode cached (in
-    the temporary folder, as an installed package has it; an environment that forbids
-    writing bytecode would otherwise recompile every module of pendres in every process)."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPYCACHEPREFIX=str(Path(tmp) / "pyc"))
+    """The processes' environment: the fresh numba cache, and Python's bytecode cached beside
+    the sources, as an installed package has it (an environment that forbids writing bytecode
+    would otherwise recompile every module of pendres in every process; a separate bytecode
+    folder, ``PYTHONPYCACHEPREFIX``, would make the first process byte-compile numba, numpy,
+    scipy and the rest again, seconds that no first run after ``pip install`` pays)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
     env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.pop("PYTHONPYCACHEPREFIX", None)
     return env
+
+
+def byte_compile() -> None:
+    """pendres's own modules byte-compiled ahead, as ``pip install`` leaves them."""
+    import compileall
+    import pendres
+    compileall.compile_dir(str(Path(pendres.__file__).parent), quiet=1)
 
 
 def run(args, cache, tmp):
@@ -237,6 +247,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="pendres-first-") as tmp:
         cache = Path(tmp) / "numba-cache"
         cache.mkdir()
+        byte_compile()
         first = []
         for label, args, prev_cold, prev_warm in COMMANDS:
             wall, cpu, out, err = run(args, cache, tmp)
@@ -338,11 +349,12 @@ def main() -> None:
               "dop853 kernel's compile alone, fresh caches, load 5 to 9) gave 10.3-13.3 s "
               "against 6.6-8.3 s CPU, and the cycle kernels 23.1 s against 14.1 s.", "",
               f"The 5 s target of a first run is not reached on this machine: `simulate` took "
-              f"{first[0][1]:.1f} s CPU, of which the compile above ({parts['numba set-up']:.1f} + "
-              f"{parts['right-hand side']:.1f} + {parts['dop853 kernel']:.1f} s), the rest "
-              f"importing, the run and the file; `sweep configs/fig5.yaml --cycles` "
-              f"{first[4][1]:.1f} s CPU, of which the cycle kernels below "
-              f"({parts['cycles']:.1f} s). The dop853 kernel's compile is now numba's typing "
+              f"{first[0][1]:.1f} s CPU, against {parts['numba set-up']:.1f} + "
+              f"{parts['right-hand side']:.1f} + {parts['dop853 kernel']:.1f} s of compile "
+              f"measured above in another process (the rest: importing, the run, the file); "
+              f"`sweep configs/fig5.yaml --cycles` {first[4][1]:.1f} s CPU, against "
+              f"{parts['cycles']:.1f} s for the cycle kernels alone in that measurement (below; "
+              "the steady-state kernels compiled in the `sweep` before it). The dop853 kernel's compile is now numba's typing "
               "and lowering of one function of about 1700 IR statements after inlining (its "
               "step, dense output and extrema scanning); a shorter compile needs fewer of "
               "them, not fewer specialisations (one per method already).", "",
