@@ -27,8 +27,8 @@ at each call site), not LLVM's: the helpers of every step are inlined
 their own, and so is a right-hand side that is not inlined itself (the full
 ODE's ``ode.rhs_kernel``, called at five places of the kernel: inlined, it
 made up a fifth to a third of the kernel's compile; called, the warm
-integration is as fast within the timing noise, see ``docs/benchmarks.md``,
-"First run and start-up").
+integration is about 3 % slower, see ``docs/benchmarks.md``, "First run and
+start-up").
 
 Why the right-hand side is a global of the kernel and not an argument or a
 closure variable: numba keys its on-disk cache on the kernel's signature and

@@ -111,7 +111,7 @@ def rhs_kernel(t, y, p, out):
 
     Not inlined into the integrator's kernels: compiled once and called (see
     ``integrate``'s module doc: inlined at each of its five call sites it was a fifth to a
-    third of the kernel's compile, for a warm run within the timing noise of this one)."""
+    third of the kernel's compile, for a warm integration about 3 % faster)."""
     accel(t, y, p, out, True, True)
 
 
