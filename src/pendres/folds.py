@@ -10,8 +10,14 @@
 * every **Hopf point** polished by Newton on ``f = 0, Re lambda_c = 0`` with its first
   Lyapunov coefficient (:func:`refine_hopf`, :func:`hopf_points`).
 
-The functions take the slow-flow model (:mod:`pendres.models`) and ``flow_at(p)``,
-the model's flow at an array of values of the swept parameter; they are pure.
+The functions take the slow-flow model (:mod:`pendres.models`), ``flow_at(p)``, the
+model's flow at an array of values of the swept parameter, and ``solve_at(p, seeds)``, its
+steady states there (:func:`pendres.sweeps.solve_at`): ``seeds`` (M, J, n) are states at
+nearby values that a solver not certified complete (``Model.complete`` False: the second
+orders) continues to ``p``. Every bisection seeds its midpoints with the states at its
+bracket's two ends, so that what it counts is the model's own steady states, not only
+those its solver finds unaided (a second order's states continued from the first order
+end at the *first* order's folds). They are pure.
 """
 
 from __future__ import annotations
@@ -187,23 +193,45 @@ def extended_newton(model, flow_at, u, p, pscale, iterations=30):
     return u, p, converged, residual
 
 
-def bisect(solve_at, lo, hi, keep_lo, steps: int = BISECTION_STEPS):
-    """Vectorised bisection: ``keep_lo(states)`` says whether each midpoint is like lo, like hi."""
+def seeds_of(*parts) -> np.ndarray:
+    """Cartesian states (M, J_i, n) (or (M, n): one each) joined into seeds (M, sum J_i, n)."""
+    parts = [np.asarray(p, float) for p in parts]
+    return np.concatenate([p[:, None] if p.ndim == 2 else p for p in parts], axis=1)
+
+
+def bisect(solve_at, lo, hi, keep_lo, steps: int = BISECTION_STEPS, ends=None):
+    """Vectorised bisection: ``keep_lo(states)`` says whether each midpoint is like lo, like hi.
+
+    ``ends``: (states at lo, states at hi), Cartesian (M, J, n) NaN padded: each midpoint's
+    solve is seeded with the states at the bracket's current ends, and a midpoint's states
+    become those of the end it replaces (module doc). Returns (lo, hi, ends at lo and hi
+    (None without ``ends``))."""
     lo, hi = np.array(lo, float), np.array(hi, float)
     active = np.ones(lo.size, dtype=bool)
+    y_lo, y_hi = (None, None) if ends is None else (np.asarray(e, float) for e in ends)
     for _ in range(steps):
         if not active.any():
             break
         mid = 0.5 * (lo + hi)
-        states = solve_at(mid)
+        states = solve_at(mid, None if ends is None else seeds_of(y_lo, y_hi))
         like_lo, like_hi = keep_lo(states)
         lo = np.where(active & like_lo, mid, lo)
         hi = np.where(active & like_hi, mid, hi)
+        if ends is not None:
+            y = states.cartesian
+            y_lo, y_hi = (_replace_rows(e, y, active & like) for e, like in ((y_lo, like_lo), (y_hi, like_hi)))
         active &= like_lo | like_hi
-    return lo, hi
+    return lo, hi, (None if ends is None else (y_lo, y_hi))
 
 
-def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, solver):
+def _replace_rows(old, new, which):
+    """``old`` (M, J, n) with the rows ``which`` replaced by those of ``new`` (M, K, n)."""
+    k = max(old.shape[1], new.shape[1])
+    pad = [np.pad(a, ((0, 0), (0, k - a.shape[1]), (0, 0)), constant_values=np.nan) for a in (old, new)]
+    return np.where(which[:, None, None], pad[1], pad[0])
+
+
+def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, solve_at):
     """Fold objects for the (interval, side, slot, slot) pairs found by :func:`pendres.branches.connect`."""
     if not pairs:
         return ()
@@ -219,15 +247,14 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
     pscale = float(np.max(np.abs(values)) or 1.0)
     pscale = max(pscale, float(np.ptp(values)))
 
-    def solve_at(v):
-        return solver(flow_at(v))
-
     def keep_lo(st):
         c = np.asarray(st.count)
         return c == n_in, c == n_in - 2
 
-    p_in, _ = bisect(solve_at, values[idx], np.where(on_grid, values[idx], values[other]), keep_lo)
-    near = solve_at(p_in)
+    far = np.where(on_grid, idx, other)
+    ends = (states.cartesian[idx], states.cartesian[far])
+    p_in, _, ends = bisect(solve_at, values[idx], values[far], keep_lo, ends=ends)
+    near = solve_at(p_in, seeds_of(*ends))
     rows = np.arange(len(pairs))
     ok = np.asarray(near.count) == n_in
     u_pair = np.where(ok[:, None, None],
@@ -269,7 +296,7 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
 BRANCH_POINT_STEPS = 60
 
 
-def refine_branch_points(model, flow_at, values, states, slot_map, label, births, solver):
+def refine_branch_points(model, flow_at, values, states, slot_map, label, births, solve_at):
     """BranchPoint objects for the births ``(i, side, k_parent, k_child)`` of
     :func:`pendres.branches.connect` (connection slots).
 
@@ -300,7 +327,7 @@ def refine_branch_points(model, flow_at, values, states, slot_map, label, births
     active = real.copy()
     for _ in range(BRANCH_POINT_STEPS):
         mid = 0.5 * (lo_v + hi_v)
-        st = solver(flow_at(mid))
+        st = solve_at(mid, seeds_of(u_lo, u_hi))
         a = np.stack([np.asarray(getattr(st, n), float) for n in ("a1", "theta1", "a2", "theta2")], -1)
         u = cartesian(a)                                                   # (M, K, n)
         d = np.linalg.norm(u - 0.5 * (u_lo + u_hi)[:, None], axis=-1)
@@ -352,7 +379,7 @@ def _det(model, flow_at, u, p):
 BESIDE_STEPS = 40
 
 
-def beside_folds(model, flow_at, values, view, pairs, folds, solver) -> np.ndarray:
+def beside_folds(model, flow_at, values, view, pairs, folds, solve_at) -> np.ndarray:
     """Values to add to the grid where a stability change lies between a fold and the
     grid value next to it, on the side where its two branches exist.
 
@@ -393,10 +420,9 @@ def beside_folds(model, flow_at, values, view, pairs, folds, solver) -> np.ndarr
         n_stable = np.sum(np.asarray(st.stable, bool)[rows, two], axis=1)
         return ok & (n_stable == at_end[gap]), ok & (n_stable == near_fold[gap])
 
-    def solve_at(v):
-        return solver(flow_at(v))
-
-    lo, hi = bisect(solve_at, end_value, p_f[gap], keep_lo, steps=BESIDE_STEPS)
+    pair = seeds_of(_cartesian(view, (idx[gap], k0[gap])), _cartesian(view, (idx[gap], k1[gap])))
+    lo, hi, _ = bisect(solve_at, end_value, p_f[gap], keep_lo, steps=BESIDE_STEPS,
+                       ends=(pair, u_f[gap][:, None]))
     out = []
     for a, b, e, f in zip(lo, hi, end_value, p_f[gap]):
         inside = [v for v in (a, b) if min(e, f) < v < max(e, f)]
@@ -406,7 +432,7 @@ def beside_folds(model, flow_at, values, view, pairs, folds, solver) -> np.ndarr
 
 # --------------------------------------------------------------------------- stability changes
 
-def stability_changes(values, view, slot_map, label, connection, folds, flow_at, solver,
+def stability_changes(values, view, slot_map, label, connection, folds, flow_at, solve_at,
                       branch_points=()):
     """Every StabilityChange along the branches ``label`` (and at the folds), sorted by value.
 
@@ -427,10 +453,6 @@ def stability_changes(values, view, slot_map, label, connection, folds, flow_at,
         n_at = np.count_nonzero(slot_map[ii] >= 0, axis=1)
         orig = np.maximum(slot_map[ii, kk], 0)
         st_lo = stable[ii, kk]
-
-        def solve_at(v):
-            return solver(flow_at(v))
-
         rows = np.arange(ii.size)
 
         def keep_lo(st):
@@ -439,9 +461,10 @@ def stability_changes(values, view, slot_map, label, connection, folds, flow_at,
             s = np.asarray(st.stable, bool)[rows, orig]
             return ok & (s == st_lo), ok & (s != st_lo)
 
-        lo, hi = bisect(solve_at, values[ii], values[ii + 1], keep_lo)
+        ends = tuple(_cartesian(view, (r[:, None], np.arange(view.a1.shape[1])[None])) for r in (ii, ii + 1))
+        lo, hi, ends = bisect(solve_at, values[ii], values[ii + 1], keep_lo, ends=ends)
         mid = 0.5 * (lo + hi)
-        near = solve_at(lo)
+        near = solve_at(lo, seeds_of(*ends))
         okn = (np.asarray(near.count) == n_at) & same_slot
         a1 = np.where(okn, np.asarray(near.a1)[rows, orig], view.a1[ii, kk])
         a2 = np.where(okn, np.asarray(near.a2)[rows, orig], view.a2[ii, kk])

@@ -257,6 +257,8 @@ def _sweep_record(s, scene=None) -> dict:
            "folds": [_fold_record(f) for f in s.folds],
            "branch_points": [_branch_point_record(b) for b in s.branch_points],
            "stability_changes": [_change_record(c) for c in s.changes]}
+    if s.states.note:       # what the solver could not guarantee (order 2: completeness)
+        out["note"] = s.states.note
     if s.hopf is not None:
         out.update(_cycles_record(s))
     return out
@@ -352,6 +354,8 @@ def _sweep_summary(result, scene=None) -> str:
             if n_hopf:
                 lines.append(f"  Hopf points: {n_hopf}; the cycle branches born there were not "
                              f"computed (sweep --cycles)")
+        if s.states.note:
+            lines.append(f"  note: {s.states.note}")
     return "\n".join(lines)
 
 

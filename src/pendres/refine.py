@@ -33,6 +33,8 @@ from typing import Callable
 
 import numpy as np
 
+from .models.base import join_notes
+
 #: Halvings of an interval of the requested grid at most.
 MAX_DEPTH = 10
 
@@ -58,8 +60,8 @@ def _concat(parts):
                 a = np.pad(a, pad, constant_values=fill)
             arrays.append(a)
         out[f.name] = np.concatenate(arrays, axis=0)
-    notes = dict.fromkeys(p.note for p in parts if getattr(p, "note", ""))
-    return type(first)(**out, **({"note": "; ".join(notes)} if notes else {}))
+    notes = join_notes(getattr(p, "note", "") for p in parts)
+    return type(first)(**out, **({"note": notes} if notes else {}))
 
 
 def _take(states, index):
@@ -92,8 +94,11 @@ def refine_values(values, states, solve: Callable, *, max_depth: int = MAX_DEPTH
                   move_tol: float = MOVE_TOL, max_points: int | None = None):
     """The grid ``values`` (N,) with midpoints inserted where it is unresolved.
 
-    ``states`` are the solver's results at ``values`` (shape (N, K)); ``solve(v)``
-    returns them for a 1-D array of values. Returns ``(values, states)`` on the
+    ``states`` are the solver's results at ``values`` (shape (N, K)); ``solve(v, seeds)``
+    returns them for a 1-D array of values, ``seeds`` (M, J, n) the Cartesian states at the
+    two ends of each midpoint's interval (for a solver that continues them, e.g. a second
+    order's, :func:`pendres.sweeps.solve_at`; a complete one ignores them). Returns
+    ``(values, states)`` on the
     refined grid, in the order of the input (increasing or decreasing).
     ``max_points`` bounds the inserted points (default 20 N + 2000).
     """
@@ -113,7 +118,8 @@ def refine_values(values, states, solve: Callable, *, max_depth: int = MAX_DEPTH
             break
         bad = bad[:budget]
         mid = 0.5 * (v[bad] + v[bad + 1])
-        new = solve(mid)
+        y = st.cartesian
+        new = solve(mid, np.concatenate([y[bad], y[bad + 1]], axis=1))
         budget -= mid.size
         v = np.concatenate([v, mid])
         st = _concat([st, new])

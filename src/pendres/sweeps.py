@@ -6,6 +6,18 @@ connects the roots at neighbouring values into **branches** and the branches int
 **curves** that turn at folds (:mod:`pendres.branches`), and locates every **fold**
 and **stability change** (:mod:`pendres.folds`).
 
+Where the model's solver is not certified complete (``Model.complete`` False: the second
+orders, whose states are the first-order ones continued into the second-order terms) a
+value can lack a state its neighbours have: past a *first-order* fold the first-order pair
+is gone, and with it the second-order pair it would continue to, although the second
+order's own fold lies further on. So the sweep also **continues the states along its
+parameter** (:func:`continue_along`): each value is solved again with its neighbours'
+states as seeds (Newton's method on the model's equations) until no value gains a state,
+and every later solve -- the refinement's midpoints, the bisections that bracket folds,
+branch points and stability changes -- is seeded with the states at its interval's ends
+(:func:`solve_at`). The folds found are then the model's own; completeness is still not
+certified (the states' ``note`` says so, and the sweep's output repeats it).
+
 A map counts the steady states and the stable ones over a two-parameter grid,
 computed in blocks so that memory grows with the output only.
 
@@ -30,8 +42,9 @@ from .errors import SceneError
 from .folds import (
     BranchPoint, Fold, StabilityChange, beside_folds, fold_end, gather, refine_branch_points,
     refine_folds, stability_changes)
+from .models.base import join_notes
 from .params import DEPENDENT, SWEEPABLE, Params
-from .refine import _concat, _take, refine_values
+from .refine import _concat, _scales, _take, refine_values
 
 if TYPE_CHECKING:
     from .models.base import SteadyStates
@@ -121,14 +134,17 @@ def concatenate_states(parts: Sequence, axis: int = 0):
                 a = _pad(a, k, ndim)
             arrays.append(a)
         out[name] = np.concatenate(arrays, axis=axis)
-    notes = dict.fromkeys(p.note for p in parts if p.note)   # what each solve could not guarantee
-    return type(first)(**out, note="; ".join(notes))
+    # what each solve could not guarantee
+    return type(first)(**out, note=join_notes(p.note for p in parts))
 
 
 def solve_along(params: Params, coefficients: str, parameter: str, values, *,
                 solver: Callable | None = None, progress: Callable | None = None,
-                block: int = BLOCK, model=None):
-    """All steady states at every value of one parameter: SteadyStates of shape (N, K)."""
+                block: int = BLOCK, model=None, seeds=None):
+    """All steady states at every value of one parameter: SteadyStates of shape (N, K).
+
+    ``seeds`` (N, J, n), Cartesian: candidate states at each value, passed to the solver of
+    a model that is not certified complete (``Model.complete`` False; ignored otherwise)."""
     m = _models.get(model)
     solver = solver or m.solve
     values = np.asarray(values, dtype=float)
@@ -136,10 +152,86 @@ def solve_along(params: Params, coefficients: str, parameter: str, values, *,
     for start in range(0, values.size, block):
         interrupt.check()
         chunk = values[start:start + block]
-        parts.append(solver(flow_along(params, coefficients, {parameter: chunk}, m)))
+        flow = flow_along(params, coefficients, {parameter: chunk}, m)
+        if m.complete or seeds is None:
+            parts.append(solver(flow))
+        else:
+            parts.append(solver(flow, seeds=np.asarray(seeds)[start:start + block]))
         if progress:
             progress(chunk.size)
     return concatenate_states(parts)
+
+
+def solve_at(params: Params, coefficients: str, parameter: str, solver=None, model=None):
+    """``f(values, seeds=None)``: the steady states at a 1-D array of values of ``parameter``
+    (:func:`solve_along`), ``seeds`` (M, J, n) the states at nearby values that a solver not
+    certified complete continues (module doc). A ``solver`` given for such a model takes
+    ``seeds`` as the model's ``solve`` does."""
+    def f(values, seeds=None):
+        interrupt.check()
+        return solve_along(params, coefficients, parameter, values, solver=solver, model=model,
+                           seeds=seeds)
+    return f
+
+
+#: What a sweep adds to the states' note where the solver is not certified complete.
+CONTINUED = ("along the sweep each value's states also continued from its neighbours' "
+             "(Newton's method), and the folds located on the states so continued; "
+             "completeness is not certified")
+
+#: Two states at neighbouring values are the same state continued when their amplitudes
+#: differ by at most this, relative to the sweep's largest a1 and a2 (:func:`continue_along`).
+CONTINUE_TOL = 0.01
+
+
+def _lacking(states, scales, rows=None) -> np.ndarray:
+    """Which of ``rows`` (default: all) lack a state one of their grid neighbours has: fewer
+    states than a neighbour, or a neighbour's state with none within CONTINUE_TOL here."""
+    a1, a2 = np.asarray(states.a1, float), np.asarray(states.a2, float)
+    count = np.asarray(states.count)
+    N = count.size
+    rows = np.arange(N) if rows is None else np.asarray(rows, int)
+    out = np.zeros(rows.size, bool)
+    for d in (-1, 1):
+        nb = np.clip(rows + d, 0, N - 1)
+        with np.errstate(invalid="ignore"):
+            dist = np.hypot((a1[nb][:, :, None] - a1[rows][:, None, :]) / scales[0],
+                            (a2[nb][:, :, None] - a2[rows][:, None, :]) / scales[1])
+        dist = np.where(np.isfinite(dist), dist, np.inf).min(axis=-1, initial=np.inf)
+        has = np.isfinite(a1[nb])
+        out |= (count[nb] > count[rows]) | np.any(has & (dist > CONTINUE_TOL), axis=-1)
+    return out
+
+
+def continue_along(values, states, solve) -> "SteadyStates":
+    """The states ``states`` (N, K) at ``values`` continued along the parameter: every value
+    that lacks a state of a neighbour (:func:`_lacking`) is solved again with its own and its
+    two neighbours' states as seeds (``solve(values, seeds)``, :func:`solve_at`), and so on
+    from the values that gained a state, until none does. Each pass carries a state one grid
+    step further (a state is never lost: a value's own states are among its seeds), so at
+    most N passes."""
+    values = np.asarray(values, float)
+    N = values.size
+    if N < 2:
+        return states
+    scales = _scales(np.asarray(states.a1, float), np.asarray(states.a2, float))
+    todo = np.flatnonzero(_lacking(states, scales))
+    for _ in range(N):
+        if todo.size == 0:
+            break
+        y = states.cartesian
+        seeds = np.concatenate([y[todo], y[np.maximum(todo - 1, 0)], y[np.minimum(todo + 1, N - 1)]],
+                               axis=1)
+        new = solve(values[todo], seeds)
+        gained = np.flatnonzero(np.asarray(new.count) > np.asarray(states.count)[todo])
+        if gained.size == 0:
+            break
+        index = np.arange(N)
+        index[todo[gained]] = N + np.arange(gained.size)
+        states = _take(_concat([states, new.take(gained)]), index)
+        nxt = np.unique(np.clip(np.concatenate([todo[gained] - 1, todo[gained] + 1]), 0, N - 1))
+        todo = nxt[_lacking(states, scales, nxt)]
+    return states
 
 
 # --------------------------------------------------------------------------- results
@@ -334,23 +426,40 @@ def sweep(params: Params, coefficients: str, parameter: str, values, *,
 
 
 def refined_grid(params, coefficients, parameter, values, solver, progress, model):
-    """(values, states, requested) on the grid ``values`` refined by :func:`pendres.refine.refine_values`."""
-    states = solve_along(params, coefficients, parameter, values, solver=solver, progress=progress,
-                         model=model)
-
-    def solve(v):
-        interrupt.check()
-        return solve_along(params, coefficients, parameter, v, solver=solver, model=model)
-
+    """(values, states, requested) on the grid ``values`` refined by
+    :func:`pendres.refine.refine_values` (states continued along it where the model's solver
+    is not certified complete, :func:`continue_along`)."""
+    solve = solve_at(params, coefficients, parameter, solver, model)
+    states = _continued(model, values, solve_along(params, coefficients, parameter, values,
+                                                   solver=solver, progress=progress, model=model),
+                        solve)
     grid, states = refine_values(values, states, solve)
+    for _ in range(0 if model.complete else REFINE_PASSES):
+        # a state continued along the refined grid can change the counts there: refine again
+        count = np.asarray(states.count)
+        states = _continued(model, grid, states, solve)
+        if np.array_equal(np.asarray(states.count), count):
+            break
+        grid, states = refine_values(grid, states, solve)
     for _ in range(BESIDE_PASSES):
         extra = _beside_folds(params, coefficients, parameter, grid, states, solver, model)
         extra = extra[~np.isin(extra, grid)]
         if extra.size == 0:
             break
         grid, states = _insert(grid, states, extra, solve(extra))
+        states = _continued(model, grid, states, solve)
     return grid, states, np.isin(grid, values)
 
+
+def _continued(model, values, states, solve):
+    """:func:`continue_along` where the model's solver is not certified complete."""
+    return states if model.complete else continue_along(values, states, solve)
+
+
+#: Rounds of continuation along the refined grid and refinement again, where the model's
+#: solver is not certified complete (each round carries a state up to a fold the previous
+#: grid did not resolve).
+REFINE_PASSES = 2
 
 #: Passes of :func:`pendres.folds.beside_folds` (each brackets the change nearest each fold).
 BESIDE_PASSES = 3
@@ -362,13 +471,14 @@ def _beside_folds(params, coefficients, parameter, values, states, solver, model
     def flow_at(v):
         return flow_along(params, coefficients, {parameter: v}, model)
 
+    solve = solve_at(params, coefficients, parameter, solver, model)
     slot = expand_slots(states)
     view = gather(states, slot)
     present = slot >= 0
     connection = connect(view.a1, view.a2, present)
     label = label_branches(present, connection)
-    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
-    return beside_folds(model, flow_at, values, view, connection.pairs, folds, solver)
+    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solve)
+    return beside_folds(model, flow_at, values, view, connection.pairs, folds, solve)
 
 
 def _insert(values, states, extra, new):
@@ -387,21 +497,25 @@ def _sweep(params, coefficients, parameter, values, solver, progress, fixed, mod
     def flow_at(v):
         return flow_along(params, coefficients, {parameter: v}, model)
 
+    solve = solve_at(params, coefficients, parameter, solver, model)
     if refine:
         values, states, requested = refined_grid(params, coefficients, parameter, values, solver,
                                                  progress, model)
     else:
-        states = solve_along(params, coefficients, parameter, values, solver=solver,
-                             progress=progress, model=model)
+        states = _continued(model, values, solve_along(params, coefficients, parameter, values,
+                                                       solver=solver, progress=progress,
+                                                       model=model), solve)
         requested = np.ones(values.size, bool)
+    if not model.complete:
+        states = dataclasses.replace(states, note=join_notes([states.note, CONTINUED]))
     slot = expand_slots(states)
     view = gather(states, slot)
     present = slot >= 0
     connection = connect(view.a1, view.a2, present)
     label = label_branches(present, connection)
-    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solver)
-    bps = refine_branch_points(model, flow_at, values, states, slot, label, connection.births, solver)
-    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solver, bps)
+    folds = refine_folds(model, flow_at, values, states, view, slot, label, connection.pairs, solve)
+    bps = refine_branch_points(model, flow_at, values, states, slot, label, connection.births, solve)
+    changes = stability_changes(values, view, slot, label, connection, folds, flow_at, solve, bps)
     # lone roots that end: the singles, and the births that are no branch point
     ends = [(i + side, int(label[i + side, k])) for i, side, k in connection.singles]
     at_bp = {(b.interval, b.child) for b in bps}

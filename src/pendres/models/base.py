@@ -28,7 +28,8 @@ Methods (all pure: no I/O, no printing)
     a numba ``@njit`` function ``f(t, y, p, out)`` writing dy/dt for one parameter
     point ``p = parameter_vector(flow)`` (the slow flow is autonomous; t is unused).
 ``solve(flow) -> SteadyStates``
-    every steady state (complete), NaN-padded slots, broadcast over S, with stability.
+    every steady state (complete), NaN-padded slots, broadcast over S, with stability
+    (a model with ``complete`` False: ``solve(flow, seeds=None)``, see "Orders").
 ``residual(y, flow) -> (...)``
     scaled residual of the fixed-point equations.
 ``initial_state(params, initial, t0, subtract_forced=True) -> (n,)``,
@@ -61,7 +62,11 @@ modulation equations in the physical time) and reconstructs z, phi with the
 non-resonant harmonics. An order-2 model has the same interface; its ``solve`` also
 fills ``SteadyStates.correction`` and ``spurious`` (the guard against roots that are
 artefacts of truncation, :mod:`pendres.models.secondorder`), and a spurious root is never
-``valid``. A case declares its order-2 variant by adding it to
+``valid``. Its states are not certified complete (``Model.complete`` False): they are the
+first-order states continued into the second-order terms (and, for some cases, a scan), and
+``solve`` takes ``seeds``, candidate states it polishes and adds, so that a sweep continues
+every state along its parameter from the neighbouring values
+(:func:`pendres.sweeps.continue_along`) and its folds are the second order's own. A case declares its order-2 variant by adding it to
 :data:`pendres.models.VARIANTS` under ``(name, 2)``.
 
 Generic pieces
@@ -157,6 +162,12 @@ class Model:
     #: degree of the vector field as a polynomial in the state (3 for (44)-(47); the
     #: difference formulas of :mod:`pendres.normal_form` are exact up to 3)
     degree: int = 3
+    #: ``solve`` lists every steady state (certified, e.g. by elimination to one
+    #: polynomial). Where False (the second orders) ``solve(flow, seeds=None)`` also takes
+    #: candidate states, S + (M, n) Cartesian, polished by Newton's method and listed where
+    #: they converge: a sweep seeds each value with its neighbours' states (module doc,
+    #: "Orders")
+    complete: bool = True
 
     def __post_init__(self):
         # the one shape the generic analysis holds (module doc, "The state dimension")
@@ -269,6 +280,11 @@ class SteadyStates:
         def part(v):
             return v if v is None or isinstance(v, str) else v[index]
         return SteadyStates(*(part(getattr(self, f.name)) for f in fields(self)))
+
+
+def join_notes(notes) -> str:
+    """The notes of several solves as one: each clause (``"; "``-separated) once, in order."""
+    return "; ".join(dict.fromkeys(c for n in notes if n for c in n.split("; ") if c))
 
 
 def stability_slots(shape, row, slot, st):

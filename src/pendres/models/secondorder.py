@@ -10,7 +10,10 @@ and unstable, is followed by Newton's method in the homotopy parameter lam from 
 (:func:`continue_states`). What that cannot guarantee is said with the states
 (``SteadyStates.note``): a second-order state not connected to a first-order one is not
 searched, and a first-order state whose path folds back in lam (it meets another and
-both vanish) is lost, counted in the note.
+both vanish) is lost, counted in the note. Such states are reached by *seeds*: candidate
+states (e.g. the states of a neighbouring parameter value, which is how a sweep continues
+the states along its parameter, :func:`pendres.sweeps.continue_along`) polished by Newton's
+method on the second-order equations (lam = 1) and listed with the continued ones.
 
 The guard (Nayfeh 2005, Nonlinear Dyn. 40:61-102: second-order frequency responses have
 roots that are artefacts of truncation): at a root y, the ratio
@@ -63,8 +66,12 @@ def rows(flow, index):
                         else np.asarray(getattr(flow, f.name))[index] for f in fields(flow)))
 
 
-def _newton(y, flow, lam, rhs, jacobian, residual):
-    """Newton on rhs(y, flow, lam) = 0 for each row; returns (y, residual)."""
+def _newton(y, flow, lam, rhs, jacobian, residual, monotone: bool = True):
+    """Newton on rhs(y, flow, lam) = 0 for each row; returns (y, residual). ``monotone``: a
+    step is taken only where it lowers the scaled residual (the homotopy's guard against
+    leaving its path); else every finite step is taken (a seed near a root: the scaled
+    residual is no merit function of Newton's method, and a first step can raise it on the
+    way to the root next to the seed), the residual judging the result."""
     res = residual(y, flow, lam)
     for _ in range(NEWTON_STEPS):
         live = res > RESIDUAL_TOL * 1e-3
@@ -79,7 +86,7 @@ def _newton(y, flow, lam, rhs, jacobian, residual):
                 step = (np.linalg.pinv(J) @ r[..., None])[..., 0]
         trial = np.where(live[:, None], y - step, y)
         rt = residual(trial, flow, lam)
-        better = np.isfinite(rt) & (rt < res)
+        better = np.isfinite(rt) & ((rt < res) if monotone else live)
         if not better.any():
             break
         y = np.where(better[:, None], trial, y)
@@ -118,22 +125,44 @@ def continue_states(y0, flow, rhs, jacobian, residual):
     return y, res, ok
 
 
+def seed_rows(seeds, N: int, n: int):
+    """(row, state) of the finite seeds: ``seeds`` (N, M, n) (or None), rows 0 .. N-1."""
+    if seeds is None:
+        return np.zeros(0, int), np.zeros((0, n))
+    seeds = np.asarray(seeds, float).reshape(N, -1, n)
+    row, k = np.nonzero(np.all(np.isfinite(seeds), axis=-1))
+    return row, seeds[row, k]
+
+
 def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, residual, ratio,
-                    valid_max, slots: int) -> SteadyStates:
+                    valid_max, slots: int, seeds=None) -> SteadyStates:
     """The second-order states continued from the complete first-order states ``first``.
 
     ``flat``: the second-order flow flattened to N rows (parameter shape ``shape``);
     ``first``: the first-order states of the same points (shape ``shape`` + (K,));
-    ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the number
-    of root slots of the result. Stability from the Jacobian at lam = 1, as at order 1.
+    ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the least
+    number of root slots of the result (more where more states are found). ``seeds``
+    (shape ``shape`` + (M, n), NaN rows ignored): candidates polished by Newton at lam = 1
+    and listed where they converge (module doc). Stability from the Jacobian at lam = 1, as
+    at order 1.
     """
     N = int(np.prod(shape, dtype=int))
     cart = first.cartesian.reshape(N, -1, first.cartesian.shape[-1])
     n = cart.shape[-1]
     row, slot = np.nonzero(np.isfinite(cart[..., 0]))
     y, res, ok = continue_states(cart[row, slot], rows(flat, row), rhs, jacobian, residual)
+    srow, sy = seed_rows(seeds, N, n)
+    if srow.size:
+        ys, rs = _newton(sy, rows(flat, srow), np.ones(srow.size), rhs, jacobian, residual,
+                         monotone=False)
+        good = np.isfinite(rs) & (rs <= RESIDUAL_TOL)
+        # seeds after the continued states: a state both find keeps the continued one
+        row = np.concatenate([row, srow[good]])
+        y, res = np.concatenate([y, ys[good]]), np.concatenate([res, rs[good]])
+        ok = np.concatenate([ok, np.ones(int(good.sum()), bool)])
     # one table row per point: (polar state, residual, correction), NaN padded
-    table = np.full((N, slots, n + 2), np.nan)
+    width = max(slots, int(np.bincount(row[ok], minlength=N).max(initial=0)))
+    table = np.full((N, width, n + 2), np.nan)
     lost = np.zeros(N, int)
     filled = np.zeros(N, int)
     corr = ratio(y, rows(flat, row), 1.0)
@@ -144,26 +173,30 @@ def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, resid
             continue
         same = [k for k in range(filled[r])
                 if np.max(np.abs(cartesian(table[r, k, :n]) - y[i])) <= SAME_RTOL * (1 + np.max(np.abs(y[i])))]
-        if same or filled[r] >= slots:
+        if same:
             continue
         table[r, filled[r], :n] = polar(y[i])
         table[r, filled[r], n], table[r, filled[r], n + 1] = res[i], corr[i]
         filled[r] += 1
     order = np.lexsort((table[..., 0], table[..., 2]), axis=-1)
-    table = table[np.arange(N)[:, None], order]
+    table = table[np.arange(N)[:, None], order][:, :max(slots, int(filled.max(initial=0)))]
     found = np.isfinite(table[..., 2])
     r2, s2 = np.nonzero(found)
     yc = cartesian(table[r2, s2, :n])
     st = stability.of_jacobian(jacobian(yc, rows(flat, r2), 1.0))
-    stable, marginal, rh, lam = stability_slots((N, slots), r2, s2, st)
+    stable, marginal, rh, lam = stability_slots(table.shape[:2], r2, s2, st)
     a1, th1, a2, th2 = (table[..., k] for k in range(4))
     correction = table[..., n + 1]
     spurious = found & ~(correction <= SPURIOUS_RATIO)
     valid = found & (a1 <= valid_max["a1"]) & (a2 <= valid_max["a2"]) & ~spurious
     note = NOTE
     if lost.any():
-        note += (f"; {int(lost.sum())} first-order state(s) lost on the way (their path in the "
-                 "homotopy folds back: no second-order counterpart)")
+        # the number at one parameter point; over many, one clause whatever the numbers (the
+        # notes of several solves are joined clause by clause, base.join_notes)
+        one = len(shape) == 0
+        many = "" if one else " at some parameter values"
+        note += (f"; {int(lost.sum()) if one else 'some'} first-order state(s) lost on the way"
+                 f"{many} (their path in the homotopy folds back: no second-order counterpart)")
 
     def shaped(x):
         return x.reshape(tuple(shape) + x.shape[1:])

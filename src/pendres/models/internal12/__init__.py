@@ -116,4 +116,5 @@ INTERNAL12_2 = Model(
     ignored=IGNORED,
     _kernel=_flow2.kernel,
     order=2,
+    complete=False,
 )

@@ -32,6 +32,7 @@ import numpy as np
 from ... import stability
 from ...jit import njit
 from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, stability_slots
+from .. import secondorder
 from ..secondorder import SPURIOUS_RATIO
 from . import flow as flow1
 from . import steady as _steady1
@@ -234,32 +235,40 @@ def _scan_seeds(flat: Flow2, P):
     return np.concatenate(rows), np.concatenate(ys).reshape(-1, 4)
 
 
-def solve(fl: Flow2) -> SteadyStates:
+def solve(fl: Flow2, seeds=None) -> SteadyStates:
     """The second-order steady states with their stability for every parameter point (shape
     S of the flow); slots S + (MAX_STATES,), NaN padded, sorted by a2 then a1 (module doc:
-    seeded from the first order, not complete)."""
+    seeded from the first order, not complete). ``seeds`` (S + (M, 4), Cartesian, NaN rows
+    ignored): further candidates polished by Newton's method on the second-order equations,
+    e.g. a neighbouring parameter value's states (how a sweep continues the states along
+    its parameter, :func:`pendres.sweeps.continue_along`)."""
     b = fl.broadcast()
     S = b.w.shape
     flat = Flow2(*(np.ascontiguousarray(getattr(b, k), float).reshape(-1)
                    for k in ("w", "px", "c1", "c2", "rx", "f2")))
     N = flat.w.shape[0]
     first = _steady1.solve(first_order_flow(flat))
-    seeds = first.cartesian.reshape(N * _steady1.MAX_STATES, 4)
+    starts = first.cartesian.reshape(N * _steady1.MAX_STATES, 4)
     rows = np.repeat(np.arange(N), _steady1.MAX_STATES)
-    have = np.isfinite(seeds).all(-1)
-    seeds, rows = seeds[have], rows[have]
+    have = np.isfinite(starts).all(-1)
+    starts, rows = starts[have], rows[have]
     fl1 = first_order_flow(flat)
     c = flat.coefficients().reshape(N, -1)
     P = np.ascontiguousarray(np.stack([c.real, c.imag], -1).reshape(N, -1))
     P1 = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(getattr(fl1, f.name), float), (N,))
                                         for f in fields(fl1)], -1))
-    y = np.empty_like(seeds)
-    _continue_rows(np.ascontiguousarray(seeds), P[rows], P1[rows], HOMOTOPY_STEPS,
+    y = np.empty_like(starts)
+    _continue_rows(np.ascontiguousarray(starts), P[rows], P1[rows], HOMOTOPY_STEPS,
                    NEWTON_STEPS, y)
     srows, sy = _scan_seeds(flat, P)
     ys = np.empty_like(sy)
     _continue_rows(np.ascontiguousarray(sy), P[srows], P1[srows], 0, NEWTON_STEPS, ys)
     y, rows = np.concatenate([y, ys]), np.concatenate([rows, srows])
+    crow, cy = secondorder.seed_rows(seeds, N, 4)
+    if crow.size:
+        yc = np.empty_like(cy)
+        _continue_rows(np.ascontiguousarray(cy), P[crow], P1[crow], 0, NEWTON_STEPS, yc)
+        y, rows = np.concatenate([y, yc]), np.concatenate([rows, crow])
     fl_rows = Flow2(*(getattr(flat, k)[rows] for k in ("w", "px", "c1", "c2", "rx", "f2")))
     res = residual(y, fl_rows)
     good = np.isfinite(res) & (res <= RESIDUAL_TOL)

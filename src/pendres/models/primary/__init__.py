@@ -115,5 +115,6 @@ PRIMARY2 = Model(
     figures={},
     _kernel=_second.slow_rhs2,
     order=2,
+    complete=False,
     degree=5,
 )

@@ -234,15 +234,16 @@ def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
     return rel.max(axis=-1)
 
 
-def solve(flow: SecondOrderFlow):
-    """The second-order states continued from the complete first-order ones (``secondorder``)."""
+def solve(flow: SecondOrderFlow, seeds=None):
+    """The second-order states continued from the complete first-order ones, and those
+    Newton's method reaches from ``seeds`` (shape S + (M, 4), Cartesian; ``secondorder``)."""
     b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
     flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1) for f in _PARAMS))
     flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
-                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES)
+                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES, seeds)
 
 
 # --------------------------------------------------------------------------- compiled kernel
