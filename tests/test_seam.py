@@ -2,7 +2,8 @@
 
 * The import rule: nothing outside ``pendres.models`` imports a specific model (read from
   the source files' import statements, module level and inside functions alike).
-* The model contract, for every model in ``models.MODELS``: the compiled kernel against the
+* The model contract, for every model in ``models.VARIANTS`` (each case at each order): the
+  compiled kernel against the
   numpy vector field (two implementations), the Jacobian against central finite
   differences, the steady states against the fixed-point equations and against a
   many-start scipy ``fsolve`` on the vector field (an independent root finder: every root it
@@ -107,9 +108,9 @@ def test_every_model_is_covered_here():
     assert set(POINTS) == set(models.MODELS) == set(SCENES)
 
 
-@pytest.fixture(params=sorted(models.MODELS))
+@pytest.fixture(params=sorted(models.VARIANTS), ids=lambda k: f"{k[0]}@{k[1]}")
 def model(request):
-    return models.MODELS[request.param]
+    return models.VARIANTS[request.param]
 
 
 def _states(model, rng, n):
@@ -183,6 +184,40 @@ def test_solve_is_complete_and_its_states_solve_the_equations(model):
     np.testing.assert_allclose(np.hypot(y[:, 0], y[:, 1]), st.a1[:n], rtol=1e-14)
 
 
+#: The variants whose solver is not certified complete (they take seeds: models.base, "Orders").
+INCOMPLETE = sorted(k for k, m in models.VARIANTS.items() if not m.complete)
+
+
+def test_the_second_orders_are_the_solvers_not_certified_complete():
+    assert INCOMPLETE and INCOMPLETE == sorted(k for k in models.VARIANTS if k[1] == 2)
+
+
+@pytest.mark.parametrize("key", INCOMPLETE, ids=lambda k: f"{k[0]}@{k[1]}")
+def test_seeds_add_roots_and_nothing_else(key):
+    """``solve(flow, seeds)``: over a flow of shape S = (2,), seeds S + (M, n) -- the listed
+    states moved by 1e-6, random points, a NaN row -- keep every listed state and add only
+    states that solve the equations (the field against its size at the origin)."""
+    model = models.VARIANTS[key]
+    params = POINTS[model.name]
+    flow = model.flow(params, "derived", px=np.array([params.px, params.px + 0.002]))
+    st = model.solve(flow)
+    y = st.cartesian                                               # (2, K, 4)
+    rng = np.random.default_rng(8)
+    seeds = np.concatenate([y + 1e-6 * rng.normal(size=y.shape),
+                            rng.uniform(-0.3, 0.3, (2, 6, 4)), np.full((2, 1, 4), np.nan)], axis=1)
+    more = model.solve(flow, seeds=seeds)
+    assert np.all(np.asarray(more.count) >= np.asarray(st.count))
+    for i in range(2):
+        n, m = int(st.count[i]), int(more.count[i])
+        fl = flow.take(i)
+        got = more.cartesian[i, :m]
+        for state in y[i, :n]:
+            assert np.min(np.max(np.abs(got - state), axis=-1)) <= 1e-12
+        size = np.max(np.abs(model.rhs(np.zeros(4), fl)))
+        assert np.all(more.residual[i, :m] <= RESIDUAL_TOL)
+        assert np.max(np.abs(model.rhs(got, fl))) <= 1e-10 * size
+
+
 def test_reconstruct_inverts_initial_state(model):
     params = POINTS[model.name].replace(**FORCED)
     model.check(params)
@@ -204,6 +239,7 @@ PLOTS = {"steady": [("--plot", "steady")], "sweep": [("--plot", None)],
 @pytest.mark.parametrize("command", sorted(PLOTS))
 def test_commands_with_every_plot_option(model, command, tmp_path):
     name, overrides = SCENES[model.name][command]
+    overrides = overrides + ([f"order={model.order}"] if model.order != 1 else [])
     sets = [a for o in overrides for a in ("--set", o)]
     for option, figure in PLOTS[command]:
         png, out = tmp_path / f"{command}{option}.png", tmp_path / f"{command}{option}.h5"

@@ -254,11 +254,11 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
     far = np.where(on_grid, idx, other)
     ends = (states.cartesian[idx], states.cartesian[far])
     p_in, _, ends = bisect(solve_at, values[idx], values[far], keep_lo, ends=ends)
-    near = solve_at(p_in, seeds_of(*ends))
+    near = ends[0]              # the states at p_in, the last value with the pair
     rows = np.arange(len(pairs))
-    ok = np.asarray(near.count) == n_in
+    ok = np.sum(np.isfinite(near[..., 0]), axis=1) == n_in
     u_pair = np.where(ok[:, None, None],
-                      np.stack([_cartesian(near, (rows, orig)), _cartesian(near, (rows, orig2))], 1),
+                      np.stack([near[rows, orig], near[rows, orig2]], 1),
                       np.stack([_cartesian(view, (idx, slot)), _cartesian(view, (idx, slot2))], 1))
     guess = u_pair.mean(axis=1)
     p_guess = np.where(ok, p_in, values[idx])
@@ -268,7 +268,11 @@ def refine_folds(model, flow_at, values, states, view, slot_map, label, pairs, s
     spread = np.linalg.norm(u_pair[:, 0] - u_pair[:, 1], axis=1)
     amp = np.linalg.norm(guess, axis=1)
     step = hi - lo
-    conv &= (p >= lo - 1e-9 * step) & (p <= hi + 1e-9 * step)
+    # inside its interval, to the fold's own precision: next to a fold the refined grid gets
+    # within ~1e-13 of it (beside_folds), and a grid value there that a continued solver
+    # (order 2) sees on the wrong side can put the fold a rounding-level step outside
+    slack = 1e-9 * step + 1e-11 * pscale
+    conv &= (p >= lo - slack) & (p <= hi + slack)
     conv &= np.linalg.norm(u - guess, axis=1) <= 10 * spread + 1e-6 * amp
     conv &= np.isfinite(p) & np.all(np.isfinite(u), axis=1)
     u = np.where(conv[:, None], u, guess)

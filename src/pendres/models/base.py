@@ -282,6 +282,15 @@ class SteadyStates:
         return SteadyStates(*(part(getattr(self, f.name)) for f in fields(self)))
 
 
+def flat_array(a) -> np.ndarray:
+    """``a`` flattened to (N,) floats in memory of its own (contiguous, writeable). A field of
+    a broadcast flow is a read-only view (stride 0 where broadcast), and
+    ``np.ascontiguousarray`` hands such a view back unchanged where it has one element;
+    passed to a compiled kernel it makes numba warn (FutureWarning: broadcast arrays will
+    not be writeable). The solvers flatten their flows with this."""
+    return np.array(a, dtype=float).reshape(-1)
+
+
 def join_notes(notes) -> str:
     """The notes of several solves as one: each clause (``"; "``-separated) once, in order."""
     return "; ".join(dict.fromkeys(c for n in notes if n for c in n.split("; ") if c))

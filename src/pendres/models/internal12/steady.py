@@ -30,7 +30,7 @@ import numpy as np
 from ...jit import njit
 
 from ... import stability
-from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, stability_slots
+from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, flat_array, stability_slots
 from .flow import _FIELDS, Flow, jacobian, kernel
 
 #: Root slots: 5 roots of P (generic), or 1 + 2 (F2 = 0, mirror images not listed), or 2 (D = 0).
@@ -45,7 +45,7 @@ NEWTON_STEPS = 6
 def _flat(fl: Flow):
     b = fl.broadcast()
     S = b.c1.shape
-    return [np.ascontiguousarray(getattr(b, k).reshape(-1), dtype=float) for k in _FIELDS], S
+    return [flat_array(getattr(b, k)) for k in _FIELDS], S
 
 
 @njit(cache=True)

@@ -31,7 +31,7 @@ import numpy as np
 
 from ... import stability
 from ...jit import njit
-from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, stability_slots
+from ..base import RESIDUAL_TOL, VALID_MAX, SteadyStates, flat_array, stability_slots
 from .. import secondorder
 from ..secondorder import SPURIOUS_RATIO
 from . import flow as flow1
@@ -244,7 +244,7 @@ def solve(fl: Flow2, seeds=None) -> SteadyStates:
     its parameter, :func:`pendres.sweeps.continue_along`)."""
     b = fl.broadcast()
     S = b.w.shape
-    flat = Flow2(*(np.ascontiguousarray(getattr(b, k), float).reshape(-1)
+    flat = Flow2(*(flat_array(getattr(b, k))
                    for k in ("w", "px", "c1", "c2", "rx", "f2")))
     N = flat.w.shape[0]
     first = _steady1.solve(first_order_flow(flat))

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...jit import njit
-from ..base import FlowBase, VALID_MAX
+from ..base import FlowBase, VALID_MAX, flat_array
 from ..firstorder import first_order_state, initial_slow_state
 from .. import secondorder
 from . import coefficients as _coefficients
@@ -239,7 +239,7 @@ def solve(flow: SecondOrderFlow, seeds=None):
     Newton's method reaches from ``seeds`` (shape S + (M, 4), Cartesian; ``secondorder``)."""
     b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
-    flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1) for f in _PARAMS))
+    flat = SecondOrderFlow(*(flat_array(getattr(b, f)) for f in _PARAMS))
     flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,

@@ -53,7 +53,7 @@ import numpy as np
 from ...jit import njit
 
 from ... import certify, stability
-from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, stability_slots
+from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, flat_array, stability_slots
 from . import flow as slowflow
 
 #: Field names of a SlowFlow, in order (the flat flows below are built from them).
@@ -479,7 +479,7 @@ def _flat_flow(flow):
     """The flow broadcast and flattened to shape (N,), and its parameter shape S."""
     arrays = np.broadcast_arrays(*(np.asarray(getattr(flow, k), float) for k in _FIELDS))
     S = arrays[0].shape
-    return slowflow.SlowFlow(*(np.ascontiguousarray(a).reshape(-1) for a in arrays)), S
+    return slowflow.SlowFlow(*(flat_array(a) for a in arrays)), S
 
 
 def _continuum(flow) -> np.ndarray:
