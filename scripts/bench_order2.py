@@ -19,6 +19,12 @@ f2 = 0.001, c2 = 0.003, w = 0.23) at sigma2 = -gamma a^2 for a = 0.3 .. 1.1, whe
 state rides the backbone with a2 ~ a: error of a2 at orders 1 and 2 against the exact
 periodic response, i.e. how far past a2 = 0.5 each order stays within 2 %.
 
+In a1 (``--a1``, section "order2-a1"): the spring's amplitude raised by the support motion,
+rx = 0.001 .. 0.005 at sigma1 = -0.005 and sigma2 = -0.1, +0.04 (Fig. 5's ends, where the
+swing is small), stable exact states against the nearest state of each order: how far in
+a1 the second order stays within 2 %, and how the error scales with the forcing (the
+residual error of order k should grow like the next power of the amplitudes).
+
 Cost: steady states of the Fig. 5 sweep grid (2001 values of sigma2), order 2 against
 order 1, best of three, same run.
 """
@@ -140,13 +146,77 @@ def scan_beyond():
     return 0
 
 
+#: The a1 scan: forcing levels and the two values of sigma2 (sigma1 = -0.005).
+A1_RX = (0.001, 0.002, 0.003, 0.004, 0.005)
+A1_SIGMA2 = (-0.1, 0.04)
+
+
+def scan_a1():
+    m1, m2 = models.get("primary", 1), models.get("primary", 2)
+    rows = []
+    for s2v in A1_SIGMA2:
+        for rx in A1_RX:
+            p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=rx, px=0.995, p2=0.23 + s2v)
+            st1 = m1.solve(m1.flow(p, "derived"))
+            st2 = m2.solve(m2.flow(p, "derived"))
+            ex = exact_states(p, "primary", st1, "derived")
+            for r in ex.rows():
+                if not r.get("stable", False) or r["a1"] <= 0 or r["a2"] <= 0 or r["a2"] > 0.5:
+                    continue
+                e1, e2 = r["a1"], r["a2"]
+                row = dict(sigma2=s2v, rx=rx, a1=e1, a2=e2)
+                for order, st in ((1, st1), (2, st2)):
+                    n = int(st.count)
+                    d = [error(st.a1[k], st.a2[k], e1, e2) for k in range(n)]
+                    k = int(np.argmin(d))
+                    row[f"d1_{order}"] = abs(st.a1[k] - e1) / e1
+                    row[f"d2_{order}"] = abs(st.a2[k] - e2) / e2
+                    row[f"err{order}"] = d[k]
+                    if order == 2:
+                        row["corr"], row["spurious"] = float(st.correction[k]), bool(st.spurious[k])
+                rows.append(row)
+            print(f"a1 scan: sigma2 = {s2v}, rx = {rx}: {len(ex.tori)} exact states", flush=True)
+    lines = ["## order2-a1: how far in a1 each order holds (`python scripts/bench_order2.py --a1`)", "",
+             "The spring's amplitude raised by the support motion rx at sigma1 = -0.005 (w = 0.23, "
+             "f2 = 0.001, c1 = 0.002, c2 = 0.003), at Fig. 5's ends sigma2 = -0.1 and +0.04 (small "
+             "swing); stable exact states (`pendres.torus`, Floquet-stable, a2 <= 0.5) against the "
+             "nearest state of each order; relative errors of a1 and a2, and their maximum.", "",
+             "| sigma2 | rx | exact a1 | exact a2 | order 1: a1, a2 | order 1 | order 2: a1, a2 | order 2 "
+             "| correction ratio | flagged |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['sigma2']:+.2f} | {r['rx']:.3f} | {r['a1']:.4f} | {r['a2']:.4f} | "
+                     f"{100 * r['d1_1']:.2f} %, {100 * r['d2_1']:.2f} % | {100 * r['err1']:.2f} % | "
+                     f"{100 * r['d1_2']:.2f} %, {100 * r['d2_2']:.2f} % | {100 * r['err2']:.2f} % | "
+                     f"{r['corr']:.3f} | {'yes' if r['spurious'] else 'no'} |")
+    lines.append("")
+    for s2v in A1_SIGMA2:
+        rs = [r for r in rows if r["sigma2"] == s2v]
+        for key, name in (("err1", "order 1"), ("err2", "order 2")):
+            ok = [r["a1"] for r in rs if r[key] <= 0.02]
+            bad = [r["a1"] for r in rs if not r[key] <= 0.02]
+            lines.append(f"sigma2 = {s2v:+.2f}, {name}: within 2 % up to exact a1 = "
+                         f"{max(ok) if ok else float('nan'):.3g}"
+                         + (f" (first beyond 2 %: a1 = {min(bad):.3g})" if bad else "") + "  ")
+        lo = [r for r in rs if r["rx"] == A1_RX[0]]
+        hi = [r for r in rs if r["rx"] == A1_RX[1]]
+        if lo and hi:
+            lines.append(f"sigma2 = {s2v:+.2f}, error at rx = {A1_RX[1]} over rx = {A1_RX[0]} (a1 "
+                         f"{hi[0]['a1'] / lo[0]['a1']:.2f} times): order 1 {hi[0]['err1'] / lo[0]['err1']:.2f}, "
+                         f"order 2 {hi[0]['err2'] / lo[0]['err2']:.2f}  ")
+    benchlib.write_section("order2-a1", "\n".join(lines))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--num", type=int, default=9, help="points per figure (default 9)")
     ap.add_argument("--beyond", action="store_true", help="only the beyond-validity scan")
+    ap.add_argument("--a1", action="store_true", help="only the scan in a1 (the forcing rx)")
     args = ap.parse_args(argv)
     if args.beyond:
         return scan_beyond()
+    if args.a1:
+        return scan_a1()
     t0 = time.perf_counter()
     rows = error_map(args.num)
     c = cost()
