@@ -203,6 +203,22 @@ def scan_a1():
             lines.append(f"sigma2 = {s2v:+.2f}, error at rx = {A1_RX[1]} over rx = {A1_RX[0]} (a1 "
                          f"{hi[0]['a1'] / lo[0]['a1']:.2f} times): order 1 {hi[0]['err1'] / lo[0]['err1']:.2f}, "
                          f"order 2 {hi[0]['err2'] / lo[0]['err2']:.2f}  ")
+    # the swing alone off resonance (rx = 0): its linear forced response, at two moments f2
+    lines += ["", "The swing alone (rx = 0), its forced response to f2 off resonance: error of a2 "
+              "against the exact response, and (sigma2 / 2w)^3, the remainder of a series in the "
+              "detuning truncated after its square.", "",
+              "| sigma2 | f2 | exact a2 | order 1 | order 2 | (sigma2/2w)^3 |", "|---|---|---|---|---|---|"]
+    for s2v, f2 in ((-0.1, 0.001), (-0.1, 0.0005), (-0.05, 0.001)):
+        p = Params(w=0.23, f2=f2, c1=0.002, c2=0.003, rx=0.0, px=0.995, p2=0.23 + s2v)
+        st1, st2 = m1.solve(m1.flow(p, "derived")), m2.solve(m2.flow(p, "derived"))
+        for r in exact_states(p, "primary", st1, "derived").rows():
+            if not r.get("stable", False) or not 0 < r["a2"] <= 0.5:
+                continue
+            e = r["a2"]
+            d1 = min(abs(st1.a2[k] - e) / e for k in range(int(st1.count)))
+            d2 = min(abs(st2.a2[k] - e) / e for k in range(int(st2.count)))
+            lines.append(f"| {s2v:+.2f} | {f2:g} | {e:.5f} | {100 * d1:.3f} % | {100 * d2:.3f} % | "
+                         f"{100 * abs(s2v / (2 * 0.23)) ** 3:.3f} % |")
     benchlib.write_section("order2-a1", "\n".join(lines))
     return 0
 

@@ -76,15 +76,21 @@ def _fold_by_fsolve(y0, p0):
 
 
 @pytest.fixture(scope="module")
+def roots_between():
+    """The roots fsolve finds at sigma2 = -0.0068, between the first order's fold (-0.00702)
+    and the second's, from starts around the small-swing pair."""
+    return _fsolve_roots(-0.0068, (0.1, 0.13), (0.23, 0.3), phases=3)
+
+
+@pytest.fixture(scope="module")
 def small_fold_sweep():
     """Fig. 5 at order 2 over a range holding the first order's fold and the second order's."""
     return sweeps.sweep(FIG5.params, "derived", "sigma2", np.linspace(-0.0072, -0.0064, 17),
                         model=FIG5.model_ref, refine=True)
 
 
-def test_seeded_solve_finds_the_pair_past_the_first_order_fold():
-    # sigma2 = -0.0068 lies between the first order's fold (-0.00702) and the second's
-    ref = _fsolve_roots(-0.0068, (0.1, 0.13), (0.23, 0.3))
+def test_seeded_solve_finds_the_pair_past_the_first_order_fold(roots_between):
+    ref = roots_between
     assert len(ref) >= 2        # the pair of the second order (and maybe the large swing)
     alone = M2.solve(_flow(-0.0068))
     # continued by hand from -0.0071, where the first order still has the pair
@@ -104,14 +110,13 @@ def test_seeded_solve_finds_the_pair_past_the_first_order_fold():
     np.testing.assert_allclose(again.cartesian[: int(again.count)], y, rtol=0, atol=1e-12)
 
 
-def test_order2_sweep_folds_where_the_second_order_folds(small_fold_sweep):
+def test_order2_sweep_folds_where_the_second_order_folds(small_fold_sweep, roots_between):
     s = small_fold_sweep
     assert len(s.folds) == 1
     f = s.folds[0]
     assert f.converged and f.side < 0            # the pair exists below the fold
     # reference: the extended system by fsolve from the pair fsolve finds at -0.0068
-    pair = _fsolve_roots(-0.0068, (0.1, 0.13), (0.23, 0.3))
-    pair = [r for r in pair if 0.2 < np.hypot(r[2], r[3]) < 0.32]
+    pair = [r for r in roots_between if 0.2 < np.hypot(r[2], r[3]) < 0.32]
     assert len(pair) == 2
     y, p = _fold_by_fsolve(0.5 * (pair[0] + pair[1]), -0.0068)
     # the fold is a simple quadratic turning point: value to ~1e-12, state to ~1e-6 (sqrt)

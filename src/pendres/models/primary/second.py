@@ -34,7 +34,10 @@ from . import steady as _steady
 
 #: Validity bounds of the second order: a2 to 0.9 rad, where the swing's stable state on its
 #: backbone is within about 1 % of the exact response (2 % to a2 = 1.0; order 1: 2 % to 0.63,
-#: docs/benchmarks.md, order2-beyond); a1 as at order 1 (the spring's length within 30 %).
+#: docs/benchmarks.md, order2-beyond); a1 to 0.3, measured (section order2-a1: the spring's
+#: amplitude raised by rx at Fig. 5's ends, a1 within 0.5 % up to a1 = 0.29 and 1.2 % at 0.31,
+#: the largest state within 2 % at a1 = 0.31; at a1 = 0.39 the swing's small a2 is 4.7 % off),
+#: the bound the first order has from the spring's length (within 30 %).
 VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.9}
 
 _FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
