@@ -42,15 +42,15 @@ from contextlib import contextmanager
 #: and about how long that compile takes on a quiet 2-core x86-64 machine (s; measured
 #: by ``scripts/bench_first_run.py``; the line is a forecast, not a promise).
 KINDS = {
-    "pendres.integrate": ("the integrator", 10),
-    "pendres.ode": ("the integrator", 10),
-    "pendres.ode_sweep": ("the integrator", 10),
-    "pendres.models.primary.flow": ("the integrator", 10),
+    "pendres.integrate": ("the integrator", 6),
+    "pendres.ode": ("the integrator", 6),
+    "pendres.ode_sweep": ("the integrator", 6),
+    "pendres.models.primary.flow": ("the integrator", 6),
     "pendres.models.primary.steady": ("the steady-state solver", 6),
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
     "pendres.torus.variational": ("the stability of the exact response", 10),
-    "pendres.cycles.compiled": ("the periodic-orbit solver", 20),
+    "pendres.cycles.compiled": ("the periodic-orbit solver", 11),
 }
 OTHER = ("pendres's compiled kernels", 5)
 
