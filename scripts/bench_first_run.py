@@ -31,6 +31,10 @@ import time
 from pathlib import Path
 
 import benchlib
+from pendres.cycles.compiled import FALLBACK
+
+#: the commands (labels) whose periodic orbits left the compiled path for the numpy one
+FELL_BACK: set = set()
 
 ROOT = Path(__file__).resolve().parent.parent
 CFG = ROOT / "configs"
@@ -57,14 +61,113 @@ SWEEPS = [
 
 COMPILE_LINE = "compiling "
 
+#: The warm start-up targets (issue 20 item 3): label of COMMANDS -> wall seconds.
+STARTUP_TARGETS = {"steady fig3": 0.5, "simulate fig2 -o": 1.0}
+
+#: Where a warm start of ``simulate fig2 -o`` goes, measured inside one process (CPU s of
+#: each step, in the order the command meets them); and what ``steady fig3`` loads.
+_PHASES = r"""
+import json, sys, time
+marks = [("start", time.process_time())]
+def mark(name):
+    marks.append((name, time.process_time()))
+import click, yaml; mark("click, yaml")
+import numpy as np; mark("numpy")
+from pendres import config, jit, simulation, records; from pendres.cli import common; mark("pendres's modules")
+scene = config.load_scene(sys.argv[1]); mark("reading the scene")
+jit._numba_njit_loaded(); mark("import numba")
+from pendres import ode
+from pendres.integrate import Stepper
+kernel = ode.get_kernel(scene.solver.method)
+Stepper(kernel, ode.param_array(scene.params), np.full(4, 0.01), 0.0, 1e-3).run(np.array([1e-3]))
+mark("the kernel from numba's cache (runtime set-up, object code)")
+simulation.simulate_scene(scene); mark("the integration itself")
+import h5py; from pendres import io_hdf5; mark("h5py (for -o)")
+print(json.dumps([(b[0], b[1] - a[1]) for a, b in zip(marks, marks[1:])]))
+"""
+
+_STEADY_LOADS = r"""
+import json, sys
+from click.testing import CliRunner
+from pendres.cli.main import cli
+r = CliRunner().invoke(cli, ["steady", sys.argv[1]])
+assert r.exit_code == 0, r.output
+print(json.dumps({m: m in sys.modules for m in ("numba", "scipy", "scipy.linalg", "h5py", "matplotlib")}))
+"""
+
+
+def startup(cache, tmp, warm) -> list:
+    """The warm start-up section's lines: the two targets against the warm rows, the
+    floors of a process (python alone, with numpy), where a warm `simulate -o` spends its
+    CPU, and what `steady` loads."""
+    env = _env(cache, tmp)
+    py = [sys.executable, "-c"]
+
+    def floor(code):
+        rows = []
+        for _ in range(5):
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run(py + [code], check=True, env=env, cwd=tmp)
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            rows.append((wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)))
+        return min(r[0] for r in rows), min(r[1] for r in rows)
+
+    floors = [("`python -c pass`", floor("pass")), ("`python -c 'import numpy'`", floor("import numpy")),
+              ("`python -c 'import numba'`", floor("import numba"))]
+    phases = json.loads(subprocess.run(py + [_PHASES, str(CFG / "fig2.yaml")], check=True, env=env,
+                                       cwd=tmp, capture_output=True, text=True).stdout)
+    loads = json.loads(subprocess.run(py + [_STEADY_LOADS, str(CFG / "fig3.yaml")], check=True,
+                                      env=env, cwd=tmp, capture_output=True, text=True).stdout)
+    by_label = {label: w for (label, *_), w in zip(COMMANDS, warm)}
+    lines = ["", "Warm start-up against its targets (the warm rows above, best of the runs) and the "
+             "floors of any process on this machine:", "",
+             "| | warm wall | warm CPU | target (wall, quiet machine) |", "|---|---|---|---|"]
+    for label, target in STARTUP_TARGETS.items():
+        w, c = by_label[label]
+        lines.append(f"| `{label}` | {w:.2f} s | {c:.2f} s | ≤ {target:g} s |")
+    for label, (w, c) in floors:
+        lines.append(f"| {label} | {w:.2f} s | {c:.2f} s | |")
+    total = sum(t for _, t in phases)
+    lines += ["", "Where a warm `simulate configs/fig2.yaml -o` spends its CPU, step by step in one "
+              f"process ({total:.2f} s in all, besides starting Python and writing the file): "
+              + "; ".join(f"{name} {t:.3f} s" for name, t in phases) + ". "
+              "`steady configs/fig3.yaml` of one scene loads "
+              + (", ".join(m for m, on in loads.items() if on) or "none") + " of "
+              + ", ".join(loads) + ": its kernels run as Python for one point (`jit.interpreted`, bitwise the "
+              "compiled results), since importing numba and loading cached kernels costs about "
+              "three times the whole command."]
+    return lines
+
+
+def _env(cache, tmp):
+    """The processes' environment: the fresh numba cache, and Python's bytecode cached beside
+    the sources, as an installed package has it (an environment that forbids writing bytecode
+    would otherwise recompile every module of pendres in every process; a separate bytecode
+    folder, ``PYTHONPYCACHEPREFIX``, would make the first process byte-compile numba, numpy,
+    scipy and the rest again, seconds that no first run after ``pip install`` pays)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.pop("PYTHONPYCACHEPREFIX", None)
+    return env
+
+
+def byte_compile() -> None:
+    """pendres's own modules byte-compiled ahead, as ``pip install`` leaves them."""
+    import compileall
+    import pendres
+    compileall.compile_dir(str(Path(pendres.__file__).parent), quiet=1)
+
 
 def run(args, cache, tmp):
-    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process."""
+    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process; a fallback of the cycles
+    to the numpy path (the line ``FALLBACK`` on stderr) is recorded in :data:`FELL_BACK`."""
     args = [a.format(tmp=tmp) for a in args]
     for a in args:
         if a.endswith(".h5") and os.path.exists(a):
             os.remove(a)
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env = _env(cache, tmp)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
@@ -75,7 +178,53 @@ def run(args, cache, tmp):
     ok = (0, 1) if args[0] == "verify" else (0,)   # verify: 1 is a verdict, not a failure
     if r.returncode not in ok or "Traceback" in r.stderr:
         raise SystemExit(f"pendres {' '.join(args)} failed ({r.returncode}): {r.stderr}")
+    if FALLBACK in r.stderr:
+        FELL_BACK.add(" ".join(args))
     return wall, cpu, r.stdout, r.stderr
+
+
+#: the compile of the first commands' kernels, piece by piece, in one process on a fresh cache
+#: (prints one JSON object): numba's set-up (its first compile, of a one-line function), the
+#: full ODE's right-hand side, the dop853 kernel (with numba's passes' shares of its compile),
+#: the collocation kernels of the cycles (warm-up's step for the primary model)
+BREAKDOWN = r"""
+import json, time
+import numpy as np
+out = {}
+t = time.process_time()
+import numba
+numba.njit(lambda a: a[0] + 1.0)(np.ones(2))
+out["numba set-up"] = time.process_time() - t
+from pendres import jit, ode, warmup
+t = time.process_time()
+ode.rhs_kernel(0.0, np.zeros(4), np.zeros(11), np.zeros(4))
+out["right-hand side"] = time.process_time() - t
+t = time.process_time()
+warmup._full_ode("dop853")
+out["dop853 kernel"] = time.process_time() - t
+k = ode.get_kernel("dop853")
+times = k.get_metadata(k.signatures[0])["pipeline_times"]["nopython"]
+total = sum(v.init + v.run + v.finalize for v in times.values())
+out["passes"] = sorted(((name.split("_", 1)[1], (v.init + v.run + v.finalize) / total)
+                        for name, v in times.items()), key=lambda r: -r[1])[:5]
+n0 = len(jit.compiled)
+t = time.process_time()
+warmup._cycles("primary", warmup._params(**warmup._FULL))
+out["cycles"] = time.process_time() - t
+wall = jit.compiled[n0:]
+out["cycle kernels"] = [(q.split(".")[-1], s / sum(w for _, _, w in wall)) for _, q, s in wall]
+print(json.dumps(out))
+"""
+
+
+def breakdown(tmp):
+    cache = Path(tmp) / "numba-cache-breakdown"
+    cache.mkdir()
+    r = subprocess.run([sys.executable, "-c", BREAKDOWN], capture_output=True, text=True,
+                       env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)), cwd=tmp)
+    if r.returncode != 0:
+        raise SystemExit(f"compile breakdown failed: {r.stderr}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
 
 
 def best(args, cache, tmp, repeat):
@@ -98,6 +247,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="pendres-first-") as tmp:
         cache = Path(tmp) / "numba-cache"
         cache.mkdir()
+        byte_compile()
         first = []
         for label, args, prev_cold, prev_warm in COMMANDS:
             wall, cpu, out, err = run(args, cache, tmp)
@@ -111,16 +261,20 @@ def main() -> None:
             warm.append((w, c))
             print(f"warm {label}: {w:.2f} s wall, {c:.2f} s cpu", flush=True)
         loads.append(os.getloadavg()[0])
+        started = startup(cache, tmp, warm)
         sweeps = []
         for label, args, *_ in SWEEPS:
-            plain = best(args + ["-q"], cache, tmp, max(2, opts.repeat - 1))
-            with_cycles = best(args + ["--cycles", "-q", "--format", "json"], cache, tmp,
+            # not -q: it would silence the line of a fallback to the numpy path
+            plain = best(args, cache, tmp, max(2, opts.repeat - 1))
+            with_cycles = best(args + ["--cycles", "--format", "json"], cache, tmp,
                                max(2, opts.repeat - 1))
             orbits = n_orbits(with_cycles[2][2])
             sweeps.append((plain, with_cycles, orbits))
             print(f"{label}: default {plain[0]:.2f} s, --cycles {with_cycles[0]:.2f} s, "
                   f"{orbits} orbits", flush=True)
         loads.append(os.getloadavg()[0])
+        parts = breakdown(tmp)
+        print(f"compile breakdown: {parts}", flush=True)
         warmup = None
         if opts.warmup:
             cache2 = Path(tmp) / "numba-cache-2"
@@ -147,6 +301,7 @@ def main() -> None:
                      f"{ww:.2f} s | {wc:.2f} s | "
                      + (f"{prev_cold:g} s | " if prev_cold is not None else "— | ")
                      + (f"{prev_warm:g} s |" if prev_warm is not None else "— |"))
+    lines += started
     lines += ["", "Cycle branches, warm, best of the runs: the sweep as it now runs by default "
               "(no cycles), with `--cycles`, and the cost of one periodic orbit "
               "((with − without) / orbits):", "",
@@ -156,27 +311,73 @@ def main() -> None:
         per = (cyc[0] - plain[0]) / orbits * 1e3 if orbits else float("nan")
         lines.append(f"| {label} | {plain[0]:.2f} s | {cyc[0]:.2f} s | {orbits} | {per:.1f} ms | "
                      f"{cyc[0] / plain[0]:.1f}× | {prev_def} s | {prev_no} s |")
+    lines += ["", "Compiled periodic-orbit solver: "
+              + ("**fell back to the numpy path** (its check against the model's field failed) in "
+                 + "; ".join(f"`pendres {a.replace(str(CFG) + '/', 'configs/')}`" for a in sorted(FELL_BACK))
+                 + ": the cycle figures above are the numpy path's."
+                 if FELL_BACK else "used in every run above (no fallback to the numpy path).")]
     if warmup is not None:
         (cw, cc, _, _), (aw, ac, _, _) = warmup
         lines += ["", f"`pendres warmup` (every kernel) on a fresh cache: {cw:.1f} s wall, {cc:.1f} s "
                   f"CPU; run again (everything in the cache): {aw:.1f} s wall, {ac:.1f} s CPU."]
-    lines += ["", "Where the time goes. A cold first run is numba compiling: the Runge-Kutta kernel "
-              "of the full equations is one large function (the DOP853 step, dense output and "
-              "extrema scanning with the right-hand side inlined at each stage), and its "
-              "compile is numba's type inference and lowering, not LLVM (unchanged with "
-              "`NUMBA_OPT=0`). Compiling the helpers and the right-hand side as separate "
-              "functions instead of inlining them cut that compile by about a third but made "
-              "the warm integration about 30 % slower (Fig. 2 scene, both methods, measured "
-              "alternately with the inlined kernel), so the kernel stays inlined; what changed is that one kernel per method "
-              "now serves every scene and every command (the full equations skip absent terms "
-              "at run time, bitwise the same results), so a kernel compiles once per machine "
-              "instead of once per combination of terms, and `pendres warmup` compiles them "
-              "all ahead. A warm start is dominated by numba itself: importing it and "
-              "initialising its compiler to load a cached kernel costs about 1 s on this "
-              "machine even for a one-line function (and imports scipy.linalg for numba's "
-              "BLAS check), which is why `steady` and `simulate` stay above 0.5 s and 1 s "
-              "warm; commands and code paths without kernels no longer import numba.", "",
-              "The compiled cycle solver (`cycles.compiled`: the collocation residual and Jacobian blocks on the model's kernel, the condensation and the banded solve) compiles once per machine on the first `--cycles` (the `sweep configs/fig5.yaml --cycles` row: about 30 s CPU on this loaded machine, most of it LLVM optimising the loop nests of the banded elimination, which is linked into its caller and optimised again there; about half with `NUMBA_OPT=0`, which would slow every warm run). Before it the cycles were numpy and compiled nothing, but cost 6-10x the sweep on every run; now a warm `--cycles` costs little more than the sweep (rows above, and `scripts/bench_cycles.py` for the same-run comparison with the numpy reference). `pendres warmup` compiles it with the rest; `verify`, which looks for cycles at its point, compiles it when the scene's sweep has Hopf points (it continues their branches).", "",
+    shares = ", ".join(f"{name.replace('_', ' ')} {share:.0%}" for name, share in parts["passes"])
+    kernels = ", ".join(f"`{name}` {share:.0%}" for name, share in parts["cycle kernels"])
+    lines += ["", "Where the time goes. A cold first run is numba compiling, and the compile is "
+              "numba's own work (type inference, lowering to LLVM IR, and its inlining, which "
+              "copies the callee's IR into every call site), little of it LLVM's. Measured piece "
+              "by piece in one process on another fresh cache (same run, CPU): numba's set-up, "
+              f"i.e. its first compile of anything, {parts['numba set-up']:.1f} s; the full "
+              f"equations' right-hand side {parts['right-hand side']:.1f} s; the dop853 kernel "
+              f"{parts['dop853 kernel']:.1f} s (numba's passes: {shares}); that is the whole "
+              "compile of `simulate`. The kernel is one function: the step with its rejection "
+              "loop (the 12 stages are a loop whose body is one stage input and one call of the "
+              "right-hand side, not unrolled), the dense output and sampling, the extrema "
+              "scanning; its helpers of every step are inlined, while the right-hand side "
+              "(called at five places) and the helpers of the first step and of a located "
+              "extremum are compiled once and called. Inlined, the right-hand side was a fifth to a "
+              "third of the kernel's compile; called, the integration of the Fig. 2 scene is about "
+              "3 % slower (0.136 s against 0.133 s in one process, best of 5, alternating the "
+              "two codes; 4 ms of the warm command), a warm `verify` the same within the noise. "
+              "Compiling every helper separately as well cut little more (each "
+              "compiled function has its own fixed cost) and made the warm run 5-10 % slower, so "
+              "the helpers of every step stay inlined. One kernel per method serves every "
+              "scene and every command (absent terms are skipped at run time), and `pendres "
+              "warmup` compiles them all ahead. The previous run of this script, before the "
+              "right-hand side was called instead of inlined and before the cycle solve was split "
+              "(load 7.8 to 11.7), had these first runs at 18.8 s CPU (`simulate`) and 30.0 s "
+              "CPU (`sweep configs/fig5.yaml --cycles`); CPU times under such loads do not "
+              "compare across runs, but alternating the old and the new code in one run (the "
+              "dop853 kernel's compile alone, fresh caches, load 5 to 9) gave 10.3-13.3 s "
+              "against 6.6-8.3 s CPU, and the cycle kernels 23.1 s against 14.1 s.", "",
+              f"The 5 s target of a first run is not reached on this machine: `simulate` took "
+              f"{first[0][1]:.1f} s CPU, against {parts['numba set-up']:.1f} + "
+              f"{parts['right-hand side']:.1f} + {parts['dop853 kernel']:.1f} s of compile "
+              f"measured above in another process (the rest: importing, the run, the file); "
+              f"`sweep configs/fig5.yaml --cycles` {first[4][1]:.1f} s CPU, against "
+              f"{parts['cycles']:.1f} s for the cycle kernels alone in that measurement (below; "
+              "the steady-state kernels compiled in the `sweep` before it). The dop853 kernel's compile is now numba's typing "
+              "and lowering of one function of about 1700 IR statements after inlining (its "
+              "step, dense output and extrema scanning); a shorter compile needs fewer of "
+              "them, not fewer specialisations (one per method already).", "",
+              "A warm start that runs a kernel is numba's import and the kernel's "
+              "load from the cache (numba's runtime set-up, the object code), the table "
+              "above; numba itself would first set up its whole compiler before loading a "
+              "cached kernel (importing its implementation library, and scipy.linalg for a "
+              "BLAS check: about 0.4 s of CPU on this machine), which pendres skips "
+              "(`jit._load_cached_without_refresh`; a compile still sets it up), and makes "
+              "the dispatchers of the kernels it uses only. Commands and code paths without "
+              "kernels do not import numba, and `steady` of one scene runs its kernels as "
+              "Python.", "",
+              "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
+              "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
+              f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "
+              f"{kernels} (of their wall time). The banded elimination (`_reduced_solve`) is a "
+              "kernel of its own called from Python, no longer linked into the bordered solve and "
+              "optimised a second time there; what remains of it is mostly numba's lowering and "
+              "LLVM's optimisation of its loop nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
+              "(complex-step derivatives), inlined at its four call sites. `pendres warmup` "
+              "compiles it with the rest; `verify` compiles it when the scene's sweep has Hopf "
+              "points (it continues their branches).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
               "compiler on the installing machine (the package is pure Python, built by "

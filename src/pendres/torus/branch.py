@@ -36,7 +36,7 @@ from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
-                    forced_seed, seed_from_slow, _shape3)
+                    forced_seed, seed_from_slow, truncation_failure, _shape3)
 from .symmetry import SYMMETRIC, Reduced, half_shift
 from ..models import get
 from ..records import record, summary
@@ -61,6 +61,9 @@ SAME = 5e-3
 BP_SAME, BP_FLOOR = 2e-2, 25.0
 
 _GROW, _SHRINK = "box: grow", "box: shrink"
+#: Continue with the bordered factor kept across points (``follow``'s ``jvp``: a new
+#: factorisation only where the old one stops contracting); False factors at every point.
+KEEP_FACTOR = True
 #: Points after a restart on a new box before the box may shrink again.
 SETTLE = 8
 
@@ -84,7 +87,7 @@ class ExactFold:
 class ExactChange:
     """A change of stability between points ``index`` and ``index + 1`` of a branch:
     ``kind`` one of :data:`pendres.kinds.TORUS_KINDS` (:func:`stability_along`), ``value`` where the crossing exponent's real part vanishes (linear
-    interpolation), ``exponent`` the crossing one after the change."""
+    interpolation), ``exponent`` the crossing one on the unstable side of the change."""
 
     index: int
     value: float
@@ -95,14 +98,31 @@ class ExactChange:
 
 #: Stability along a branch: the exponents by the period map (``floquet(method="map")``, a
 #: Hill problem in theta_2 alone) at every STABILITY_EVERY-th point, at both ends and beside
-#: every fold, then at every point between two of those whose counts of unstable exponents
-#: differ (so each change is located between neighbouring points), and by the full Hill
-#: problem at the two points beside each change (its reference verdict and the exponents
-#: that classify it); the points in between two that agree inherit their verdict (their
-#: ``leading`` is NaN).
-STABILITY_EVERY = 4
+#: every fold; then, by bisection, between two evaluated points whose counts of unstable
+#: exponents differ (down to neighbouring points: each change is located between two) or
+#: where the exponents do not keep a margin from the imaginary axis (:func:`_quiet`: some real
+#: part that moves between the two by more than MARGIN times its distance from zero could
+#: cross and come back in between); and by the full Hill problem at the two points beside each
+#: change (its reference verdict and the exponents that classify it). The points in between
+#: two evaluated ones inherit their verdict (their ``leading`` is NaN).
+STABILITY_EVERY = 8
+#: The margin of :func:`_quiet` (a real part may move by at most 1/MARGIN of its distance from zero).
+MARGIN = 2.0
 #: The method of the sampled points (``"hill"`` computes every one by the Hill problem).
 STABILITY_METHOD = "map"
+
+
+def _quiet(a, b, margin: float = MARGIN) -> bool:
+    """Whether no stability change is to be looked for between two evaluated points: the same
+    count of unstable exponents, and every real part (matched in sorted order) at a distance
+    from zero of more than ``margin`` times its change between the two. The exponents vary
+    smoothly along the branch on the scale of its steps: one that keeps that distance is taken
+    not to cross in between (a crossing and back within one interval, with both ends far from
+    the axis, is what this cannot see, as the fixed sampling could not)."""
+    if a.unstable_count != b.unstable_count:
+        return False
+    ra, rb = np.sort(a.exponents.real), np.sort(b.exponents.real)
+    return bool(np.all(np.minimum(np.abs(ra), np.abs(rb)) > margin * np.abs(ra - rb)))
 
 
 def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "ExactBranch":
@@ -127,10 +147,13 @@ def stability_along(branch: "ExactBranch", method: str = STABILITY_METHOD) -> "E
     sampled = sorted(idx)
     for i in sampled:
         at(i)
-    for a, b in zip(sampled, sampled[1:]):
-        if at(a).unstable_count != at(b).unstable_count:
-            for i in range(a + 1, b):
-                at(i)
+    work = list(zip(sampled, sampled[1:]))
+    while work:
+        a, b = work.pop()
+        if b - a > 1 and not _quiet(at(a), at(b)):
+            c = (a + b) // 2
+            at(c)
+            work += [(a, c), (c, b)]
     done = [i for i in range(n) if res[i] is not None]
     if method != "hill":
         for a, b in zip(done, done[1:]):
@@ -173,9 +196,21 @@ class ExactBranch:
     leading: np.ndarray | None = None    # (P,) largest real part of the exponents (NaN: inferred)
     changes: tuple = ()                  # ExactChange, in arclength order
     _table: dict | None = field(default=None, repr=False)
+    _keys: dict | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return len(self.tori)
+
+    def keys(self, fr) -> dict:
+        """Per point a1, a2 and z's mean (:func:`_key`) as arrays (P,): what tells branches
+        apart (:func:`_covered`), without the extremum searches of the full :meth:`table`."""
+        if self._keys is None:
+            if self._table is not None:
+                self._keys = {k: self._table[k] for k in ("a1", "a2", "z_mean")}
+            else:
+                rows = [_key(_shape3(t.values), fr) for t in self.tori]
+                self._keys = {k: np.array([r[k] for r in rows]) for k in ("a1", "a2", "z_mean")}
+        return self._keys
 
     def table(self, fr) -> dict:
         """Per point the :func:`~pendres.torus.features.features` as arrays (P,)."""
@@ -209,6 +244,7 @@ class _Tracer:
         self.eq = Pendulum(self.frame, _scalars(params))
         self._params = {}
         self._rates = None
+        self._quad = None
         self.others = []            # branches traced before: (values, {a1, a2, z_mean})
         # the half-shift symmetry, used by a trace whose start lies in its subspace
         self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
@@ -240,8 +276,7 @@ class _Tracer:
             p = self._params[key] = self.base.replace(**{self.parameter: key})
         return p
 
-    def _point(self, lam):
-        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+    def _exact_point(self, lam):
         try:
             p = self.params(lam)
         except SceneError:
@@ -249,6 +284,35 @@ class _Tracer:
         om = np.zeros(2)
         om[:self.frame.m] = self.frame.omega(p)
         return _scalars(p), om
+
+    def _quadratic(self):
+        """(nodes, values (3, 7)) of the Lagrange quadratic through lo, the middle and hi of
+        (scalars, omega), when it reproduces them at two more values to rounding (the maps are
+        at most quadratic: :meth:`rates`), else False: the corrector's iterates then need no
+        parameter point of their own (a Params and its checks per residual)."""
+        if self._quad is None:
+            self._quad = False
+            span = self.hi - self.lo
+            nodes = np.array([self.lo, self.lo + 0.5 * span, self.hi])
+            pts = [self._exact_point(v) for v in nodes] if span > 0 else [None]
+            if all(q is not None for q in pts):
+                quad = (nodes, np.array([np.concatenate(q) for q in pts]))
+                for f in (0.3, 0.8):
+                    q = self._exact_point(self.lo + f * span)
+                    want = None if q is None else np.concatenate(q)
+                    if want is None or np.max(np.abs(_lagrange(quad, self.lo + f * span) - want)) > (
+                            1e-14 * (1.0 + np.max(np.abs(want)))):
+                        return False
+                self._quad = quad
+        return self._quad
+
+    def _point(self, lam):
+        """(scalars, omega) at lambda, or None where the parameter cannot take that value."""
+        quad = self._quadratic()
+        if quad is not False and self.lo <= lam <= self.hi:
+            v = _lagrange(quad, float(lam))
+            return v[:-2], v[-2:]
+        return self._exact_point(lam)
 
     def rates(self, lam):
         """d(scalars)/dlambda, d(omega)/dlambda: second-order one-sided differences, exact
@@ -295,7 +359,19 @@ class _Tracer:
             y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
             return sysm.extended_jacobian(y, ds, dw)
 
-        return F, jac
+        def jvp(x):
+            # v -> [dF/dX, dF/dlambda] v at x, without the matrix (follow's kept factor)
+            sysm = self.system(shape3, x[-1])
+            if sysm is None:
+                return lambda v: np.full(n, np.nan)
+            ds, dw = self.rates(x[-1])
+            y = x[:-1] if self.sym is not None else x[:-1].reshape(shape3)
+            apply = sysm.linearisation(y, ds, dw)
+            if self.sym is not None:
+                return lambda v: apply(v[:-1], v[-1])
+            return lambda v: apply(v[:-1].reshape(shape3), v[-1]).reshape(-1)
+
+        return F, jac, jvp
 
     def scale(self, shape3):
         """Per coordinate the amplitude unit of its field (orthonormal coordinates of the
@@ -317,9 +393,8 @@ class _Tracer:
             ahead = hb.needed_box(X, self.tol)[:m]
             for j in range(m):
                 if H[j] >= H_STALL and ahead[j] > H_MAX[j]:
-                    return (f"the truncation does not converge: the spectrum along "
-                            f"{self.frame.names[j]} decays too slowly for a box within H = "
-                            f"{H_MAX[j]} (locking, a torus breaking down, or chaos)")
+                    return truncation_failure(self.frame, self.frame.omega(self.params(lam)), X,
+                                              self.residual(X, lam), self.tol)
             return _GROW
         if self.residual(X, lam) >= self.tol:
             return _GROW
@@ -352,10 +427,11 @@ class _Tracer:
             return None
         return shape
 
-    def solve_at(self, X, lam):
-        """The torus at lambda from grid values X (adaptive box): (X, info)."""
+    def solve_at(self, X, lam, solved: bool = False):
+        """The torus at lambda from grid values X (adaptive box): (X, info). ``solved``: X is
+        a point of the continuation on its box (:func:`~pendres.torus.solve.converge`)."""
         problem = Problem(self.params(lam), self.model, fr=self.frame)
-        return converge(problem, X, self.tol)
+        return converge(problem, X, self.tol, solved)
 
     def torus(self, X, lam, info=None):
         problem = Problem(self.params(lam), self.model, fr=self.frame)
@@ -369,6 +445,15 @@ class _Tracer:
         return problem.torus(X, info)
 
 
+def _lagrange(quad, lam) -> np.ndarray:
+    """The quadratic through ``quad = (nodes (3,), values (3, k))`` at ``lam``: (k,)."""
+    x, y = quad
+    w = [((lam - x[1]) * (lam - x[2])) / ((x[0] - x[1]) * (x[0] - x[2])),
+         ((lam - x[0]) * (lam - x[2])) / ((x[1] - x[0]) * (x[1] - x[2])),
+         ((lam - x[0]) * (lam - x[1])) / ((x[2] - x[0]) * (x[2] - x[1]))]
+    return w[0] * y[0] + w[1] * y[1] + w[2] * y[2]
+
+
 def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     """Continue from the torus X0 at lam0 in the direction ``sign`` of lambda until the
     branch leaves [lo, hi], stops, or uses ``budget`` points: (points [(X, lam)], folds
@@ -379,10 +464,11 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     tr.use_symmetry(X0)
     t0 = np.zeros(tr.size(X0.shape) + 1)
     t0[-1] = sign
+    h = STEP
     while True:
         interrupt.check()
         shape3 = X.shape
-        F, jac = tr.functions(shape3)
+        F, jac, jvp = tr.functions(shape3)
         scale = tr.scale(shape3)
         lo = np.full(tr.size(shape3) + 1, np.nan)
         hi = lo.copy()
@@ -407,13 +493,17 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
 
         x0 = np.concatenate([tr.coords(X), [lam]])
         try:
-            br = follow(F, x0, jac=jac, tangent0=t0, step=STEP, max_step=MAX_STEP, min_step=1e-5,
+            br = follow(F, x0, jac=jac, tangent0=t0, step=h, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
-                        chord=True, event_tol=EVENT_TOL)
+                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
+        if len(br) > 1:
+            # a restart on a new box goes on with the step the segment had reached (from STEP
+            # again, the steps after every box change were a ramp of short ones)
+            h = float(np.clip(np.linalg.norm((br.points[-1] - br.points[-2]) / scale), STEP, MAX_STEP))
         for i in range(1, len(br)):
             x = br.points[i]
             pts.append((tr.values(x[:-1], shape3).copy(), float(x[-1])))
@@ -433,7 +523,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             target = tr.smaller(Xl, laml)
             Xs = hb.resample_grid(Xl, target)
         try:
-            Xn, _ = tr.solve_at(Xs, laml)
+            Xn, _ = tr.solve_at(Xs, laml, solved=br.stop == _GROW)
         except TorusError as exc:
             pts.pop()
             return pts, folds, str(exc)
@@ -455,7 +545,7 @@ def continue_torus(params, torus, parameter: str, lo: float, hi: float, model: s
     both ways, in arclength order; it stops where it joins one of ``others`` (branches
     traced before), so that no branch is traced twice."""
     tr = _Tracer(params, model, parameter, lo, hi, tol, fr)
-    tr.others = [(b.values, {k: b.table(tr.frame)[k] for k in ("a1", "a2", "z_mean")}) for b in others]
+    tr.others = [(b.values, b.keys(tr.frame)) for b in others]
     lam0 = float(getattr(params, parameter))
     X0 = _shape3(torus.values)
     back, fb, stop_b = _trace(tr, X0, lam0, -1.0, max_points)
@@ -499,7 +589,7 @@ def _covered(branches, fr, lam, feats, same: float = SAME, floor: float = 1.0) -
     (relative difference below ``same`` above ``floor`` times the absolute floors)."""
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
-        tab = b.table(fr) if isinstance(b, ExactBranch) else b[1]
+        tab = b.keys(fr) if isinstance(b, ExactBranch) else b[1]
         v = b.values if isinstance(b, ExactBranch) else b[0]
         for i in range(len(v) - 1):
             a, c = v[i], v[i + 1]

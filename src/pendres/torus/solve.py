@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg as sla
 
 from . import hb
 from .fourier import Torus
@@ -30,8 +29,14 @@ from .symmetry import SYMMETRIC, Reduced, half_shift
 
 #: Default truncation tolerance (relative; module doc).
 TOL = 1e-8
-#: Largest box per direction, and largest number of grid values per field.
-H_MAX = (16, 32)
+#: Largest box per direction, and largest number of grid values per field (N_MAX bounds the
+#: cost: the dense factorisation grows like its cube). Along the first base frequency the
+#: box may be long: near the spring's resonance (Fig. 4, sigma1 ~ 0) the swing's coefficients
+#: carry the harmonics of 1 / (1 + z), which decay like r^|k_1|, r = a1 / (1 + sqrt(1 - a1^2)),
+#: slowly as the spring's amplitude a1 approaches its length (r = 0.2 at a1 = 0.39, 0.4 at
+#: a1 = 0.69), while its box along p2 stays small; along p2 a swing of 1.5 rad and more (Fig. 5
+#: below sigma2 = -0.05) needs more than 32 harmonics, with few along px.
+H_MAX = (64, 64)
 N_MAX = 1600
 #: The spectrum is taken not to decay (the truncation not to converge) when growing a box
 #: of at least H_STALL harmonics lowers its outer ring by less than this factor per harmonic
@@ -111,24 +116,46 @@ class Problem:
         return Torus(self.omega, values.copy(), self.params, info)
 
 
+#: A factorisation is reused for the next Newton step when the full step it gave shrank the
+#: step before it by at least this factor (then the old factor's error, of the size of the
+#: last step, contracts the iteration as fast): near the solution one factorisation serves
+#: the last steps, whose Jacobians differ by less than the tolerance.
+REUSE_RATE = 0.25
+
+
 def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12):
-    """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|)."""
+    """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|).
+
+    ``max_iter`` bounds the factorisations; a step on the previous factor (:data:`REUSE_RATE`)
+    counts as an iteration too, up to four times as many."""
+    from scipy.linalg import lu_factor, lu_solve
     shape = X.shape
     x = X.reshape(-1).copy()
     r = system.residual(x).reshape(-1)
     rn = float(np.max(np.abs(r)))
-    for it in range(1, max_iter + 1):
-        r, J = system.residual_and_jacobian(x)
-        r = r.reshape(-1)
-        rn = float(np.max(np.abs(r)))
-        try:
-            lu = sla.lu_factor(J, check_finite=False)
-        except (ValueError, np.linalg.LinAlgError):
-            return x.reshape(shape), False, it, rn
-        dx = -sla.lu_solve(lu, r, check_finite=False)
+    lu, reuse, last, factored = None, False, np.inf, 0
+    for it in range(1, 4 * max_iter + 1):
+        dx = None
+        if reuse:
+            dx = -lu_solve(lu, r, check_finite=False)
+            if not (np.all(np.isfinite(dx)) and np.max(np.abs(dx)) <= REUSE_RATE * last):
+                dx = None                   # the old factor no longer contracts: a new one
+        if dx is None:
+            if factored >= max_iter:
+                return x.reshape(shape), False, it, rn
+            r, J = system.residual_and_jacobian(x)
+            r = r.reshape(-1)
+            rn = float(np.max(np.abs(r)))
+            try:
+                lu = lu_factor(J, check_finite=False)
+            except (ValueError, np.linalg.LinAlgError):
+                return x.reshape(shape), False, it, rn
+            factored += 1
+            dx = -lu_solve(lu, r, check_finite=False)
         if not np.all(np.isfinite(dx)):
             return x.reshape(shape), False, it, rn
-        if np.max(np.abs(dx)) <= xtol * (1.0 + np.max(np.abs(x))):
+        size = float(np.max(np.abs(dx)))
+        if size <= xtol * (1.0 + np.max(np.abs(x))):
             # converged: at the rounding floor the residual no longer decreases, and the
             # backtracking below would never take a full step
             x = x + dx
@@ -136,7 +163,8 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
         step = 1.0
         for _ in range(8):                   # backtrack on a growing residual (far seeds)
             trial = x + step * dx
-            rt = float(np.max(np.abs(system.residual(trial))))
+            r_trial = system.residual(trial).reshape(-1)
+            rt = float(np.max(np.abs(r_trial)))
             if np.isfinite(rt) and (rt < rn or rt < 1e-13 or step < 0.02):
                 break
             step *= 0.5
@@ -144,8 +172,9 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
         small = np.max(np.abs(step * dx)) <= xtol * (1.0 + np.max(np.abs(x)))
         if small and step == 1.0:
             return x.reshape(shape), True, it, rt
-        rn = rt
-    return x.reshape(shape), False, max_iter, rn
+        rn, r = rt, r_trial
+        reuse, last = step == 1.0, size
+    return x.reshape(shape), False, 4 * max_iter, rn
 
 
 def _grow(H, need, m):
@@ -168,9 +197,11 @@ def _fits(H, m) -> bool:
     return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
 
 
-def converge(problem: Problem, X, tol: float = TOL):
+def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
     """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
 
+    ``solved``: X already solves the harmonic balance on its own box (a continuation's point):
+    its truncation is judged without a Newton there first.
     Raises :class:`TorusError` (module doc)."""
     m = problem.frame.m
     total = 0
@@ -178,7 +209,10 @@ def converge(problem: Problem, X, tol: float = TOL):
     previous = None                 # (H, ring) before the last growth
     while True:
         system = problem.system(X.shape)
-        X, ok, its, rn = problem.solve_on_box(X)
+        if solved:
+            ok, its, rn, solved = True, 0, 0.0, False
+        else:
+            X, ok, its, rn = problem.solve_on_box(X)
         total += its
         H = _box(X.shape)
         if not ok:
@@ -194,19 +228,69 @@ def converge(problem: Problem, X, tol: float = TOL):
                     "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
                     "tol": float(tol)}
             return X, info
+        # a ring that does not fall is a failure only while it is above the tolerance (growth
+        # asked for by the residual alone finds the rings at the rounding floor, which stays)
         stalled = previous is not None and any(
-            H[j] > previous[0][j] and previous[0][j] >= H_STALL
+            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
             and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
             for j in range(m))
         newH = _grow(H, list(need) + [False], m)
         ahead = hb.needed_box(X, tol)[:m]
         hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
         if stalled or hopeless or not _fits(newH, m):
-            raise TorusError(f"the truncation does not converge as H grows (H = {H[:m]}: outer ring "
-                             f"{', '.join(f'{e:.1e}' for e in est[:m])}, residual {res.max():.1e}, "
-                             f"tolerance {tol:g}): locking, a torus breaking down, or chaos")
+            raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
+                                                previous if stalled else None, newH))
         previous = (H, est)
         X = hb.resample_grid(X, _grid_shape(newH))
+
+
+def truncation_failure(fr, omega, X, residual: float, tol: float, previous=None, newH=None) -> str:
+    """Why the box of grid values ``X (2, N1, N2)`` cannot be brought to ``tol``, in words and
+    numbers: per direction the outer ring, its decay per harmonic (from the last rings) and the
+    component that carries it (its lattice vector and frequency ``k . omega``), then the verdict.
+
+    ``previous``: (H, rings) before a growth that did not lower the rings (the spectrum stops
+    decaying: locking onto that combination tone, a torus breaking down, or chaos); else the
+    spectrum still decays and the box it asks for (``newH``, or the extrapolation of
+    :func:`pendres.torus.hb.needed_box` beyond :data:`H_MAX`) exceeds the limits :data:`H_MAX`
+    and :data:`N_MAX`: the torus is there, the truncation is not allowed to resolve it.
+    """
+    m = fr.m
+    H = _box(X.shape)
+    est, deeper = hb.ring(X, X.shape), hb.ring(X, X.shape, depth=2)
+    ahead = hb.needed_box(X, tol)
+    c = np.abs(np.fft.fft2(X, axes=(-2, -1))) / (X.shape[1] * X.shape[2])
+    top = c.reshape(2, -1).max(axis=1)[:, None, None]
+    rel = c / np.where(top > 0, top, 1.0)
+    parts = []
+    for j in range(m):
+        rho = (est[j] / deeper[j]) ** 0.5 if deeper[j] > 0 else 0.0
+        edge = np.zeros(rel.shape, bool)
+        n = X.shape[1 + j]
+        sl = [slice(None)] * 3
+        sl[1 + j] = [H[j], n - H[j]]
+        edge[tuple(sl)] = True
+        f, i1, i2 = np.unravel_index(np.argmax(np.where(edge, rel, -1.0)), rel.shape)
+        k = (int(hb.wavenumbers(X.shape[1])[i1]), int(hb.wavenumbers(X.shape[2])[i2]))[:m]
+        freq = float(np.dot(k, np.asarray(omega, float)[:m]))
+        parts.append(f"along {fr.names[j]} outer ring {est[j]:.1e} (largest at k = {k}, "
+                     f"{('z', 'phi')[f]} at {freq:.6g}), decay {rho:.2f} per harmonic")
+    where = (f"H = {H[:m]}: {'; '.join(parts)}; residual {residual:.1e} on the twice finer grid, "
+             f"tolerance {tol:g}")
+    if previous is not None:
+        grown = [j for j in range(m) if H[j] > previous[0][j]]
+        j = grown[0] if grown else 0
+        return (f"the truncation does not converge as H grows ({where}): growing H along "
+                f"{fr.names[j]} from {previous[0][j]} to {H[j]} lowered its outer ring only from "
+                f"{previous[1][j]:.1e} to {est[j]:.1e}: locking, a torus breaking down, or chaos")
+    over = [j for j in range(m) if ahead[j] > H_MAX[j]]
+    if any(not np.isfinite(ahead[j]) for j in over):
+        return (f"the truncation does not converge as H grows ({where}): the spectrum along "
+                f"{fr.names[over[0]]} does not decay: locking, a torus breaking down, or chaos")
+    want = tuple(int(max(a, h)) for a, h in zip(ahead[:m], (newH or H)[:m])) if over else tuple(newH[:m])
+    return (f"the box the truncation needs exceeds the limits ({where}): it asks for H = {want}, "
+            f"beyond H_max = {H_MAX[:m]} or {N_MAX} grid values per field; the spectrum still "
+            "decays (not a loss of the torus: pendres.torus.solve.H_MAX, N_MAX bound the cost)")
 
 
 def solve_torus(params, seed: Torus | None = None, model: str = "primary", tol: float = TOL,

@@ -91,6 +91,8 @@ class HalfShift:
 
     def _apply(self, A, Q, transpose: bool):
         """Contract the axis of ``A (N1, N2)`` with ``Q (n, d)`` (or Q^T)."""
+        if self.axis == A.ndim - 1:          # the usual case: no axes to move
+            return A @ (Q if transpose else Q.T)
         A = np.moveaxis(A, self.axis, -1)
         out = A @ (Q if transpose else Q.T)
         return np.moveaxis(out, -1, self.axis)
@@ -150,7 +152,7 @@ class HalfShift:
             rows.append(row)
         return np.block(rows)
 
-    def collocation_jacobian(self, g, omega, Pd) -> np.ndarray:
+    def collocation_jacobian(self, g, omega, Pd, into=None) -> np.ndarray:
         """``Q^T J Q`` of the collocation Jacobian assembled in the subspace directly, from the
         partials ``Pd (3, 2, 2, N1, N2)`` on the box's own grid ``g`` (``hb.System``'s
         collocation form; the symmetry along theta_2, ``axis`` 1).
@@ -159,33 +161,41 @@ class HalfShift:
         matrix along theta_j (:meth:`pendres.torus.hb.System._assemble_collocation`); in the
         subspace it is ``K_1[i1, j1] (Q_a^T diag(G[i1, :]) K_2 Q_c)``: a small matrix per
         row of theta_1, never the full J (a few per cent of the cost of J and its reduction).
+        ``into``: an (n, n) array (a view, e.g. the first columns of the extended Jacobian) to
+        write J into.
         """
         (E1, E2) = g.E
         w1, w2 = float(omega[0]), float(omega[1])
         N1, N2 = g.shape
         Q = self.bases(g.shape)
-        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity)
-        groups = {None: [(Pd[0], None), (w2 * Pd[1], E2[1]), (w2 * w2 * Pd[2], E2[2])],
-                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], E2[1])],
+        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity; an order: E^(order))
+        groups = {None: [(Pd[0], None), (w2 * Pd[1], 1), (w2 * w2 * Pd[2], 2)],
+                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], 1)],
                   2: [(w1 * w1 * Pd[2], None)]}
-        QK = [np.ascontiguousarray(q) for q in Q]
         QT = [np.ascontiguousarray(q.T) for q in Q]
+        # K_2 Q_c for K_2 = identity, E2^(1), E2^(2)
+        KQ = [{None: np.ascontiguousarray(q), 1: E2[1] @ q, 2: E2[2] @ q} for q in Q]
         offs = [0, N1 * Q[0].shape[1], N1 * (Q[0].shape[1] + Q[1].shape[1])]
-        J = np.empty((offs[2], offs[2]))
+        J = np.empty((offs[2], offs[2])) if into is None else into
+        # theta_1's derivative matrices side by side: B[i1, k, j1] = E1^(k)[i1, j1], k = 1, 2
+        B = np.ascontiguousarray(np.stack([E1[1], E1[2]], axis=1))
+        rows = np.arange(N1)
         for a in range(2):
             for c in range(2):
                 da, dc = Q[a].shape[1], Q[c].shape[1]
-                out = np.zeros((N1, da, N1, dc))
+                M = {}
                 for k1, terms in groups.items():
                     T = np.zeros((N1, N2, dc))
                     for G, K2 in terms:
-                        T += G[a, c][:, :, None] * (QK[c] if K2 is None else K2 @ QK[c])
-                    M = np.matmul(QT[a], T)                                    # (N1, da, dc)
-                    if k1 is None:
-                        out[np.arange(N1), :, np.arange(N1), :] += M
-                    else:
-                        out += E1[k1][:, None, :, None] * M[:, :, None, :]
-                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = out.reshape(N1 * da, N1 * dc)
+                        T += G[a, c][:, :, None] * KQ[c][K2]
+                    M[k1] = np.matmul(QT[a], T)                                 # (N1, da, dc)
+                # out[i1, :, j1, :] = delta_{i1 j1} M0[i1] + sum_k E1^(k)[i1, j1] Mk[i1]: the
+                # sum over k as one batched product (N1, da dc, 2) (N1, 2, N1)
+                A = np.stack([M[1], M[2]], axis=-1).reshape(N1, da * dc, 2)
+                R = np.matmul(A, B).reshape(N1, da, dc, N1)
+                R[rows, :, :, rows] += M[None]
+                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = (
+                    R.transpose(0, 1, 3, 2).reshape(N1 * da, N1 * dc))
         return J
 
     def antisymmetric(self, J, shape) -> np.ndarray:
@@ -236,12 +246,19 @@ class Reduced:
     def jacobian(self, y) -> np.ndarray:
         return self.residual_and_jacobian(y)[1]
 
+    def linearisation(self, y, dscalars, domega):
+        """``(v, v_lambda) -> `` the extended Jacobian's product in these coordinates
+        (:meth:`pendres.torus.hb.System.linearisation`; the subspace is invariant under it)."""
+        apply = self.system.linearisation(self.lift(y), dscalars, domega)
+        return lambda v, v_lambda: self.restrict(apply(self.lift(v), v_lambda))
+
     def extended_jacobian(self, y, dscalars, domega) -> np.ndarray:
         X = self.lift(y)
         if self._direct:
             fine = self.system._partials(X)
-            J = self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4])
-            col = self.system.parameter_derivative(X, dscalars, domega, fine)
-            return np.hstack([J, self.restrict(col)[:, None]])
+            E = np.empty((self.n, self.n + 1))
+            self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4], into=E[:, :-1])
+            E[:, -1] = self.restrict(self.system.parameter_derivative(X, dscalars, domega, fine))
+            return E
         E = self.system.extended_jacobian(X, dscalars, domega)
         return np.hstack([self.sym.reduce(E[:, :-1], self.shape), self.restrict(E[:, -1])[:, None]])

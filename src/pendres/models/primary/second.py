@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...jit import njit
-from ..base import FlowBase, VALID_MAX
+from ..base import FlowBase, VALID_MAX, flat_array
 from ..firstorder import first_order_state, initial_slow_state
 from .. import secondorder
 from . import coefficients as _coefficients
@@ -34,7 +34,10 @@ from . import steady as _steady
 
 #: Validity bounds of the second order: a2 to 0.9 rad, where the swing's stable state on its
 #: backbone is within about 1 % of the exact response (2 % to a2 = 1.0; order 1: 2 % to 0.63,
-#: docs/benchmarks.md, order2-beyond); a1 as at order 1 (the spring's length within 30 %).
+#: docs/benchmarks.md, order2-beyond); a1 to 0.3, measured (section order2-a1: the spring's
+#: amplitude raised by rx at Fig. 5's ends, a1 within 0.5 % up to a1 = 0.29 and 1.2 % at 0.31,
+#: the largest state within 2 % at a1 = 0.31; at a1 = 0.39 the swing's small a2 is 4.7 % off),
+#: the bound the first order has from the spring's length (within 30 %).
 VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.9}
 
 _FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
@@ -234,15 +237,16 @@ def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
     return rel.max(axis=-1)
 
 
-def solve(flow: SecondOrderFlow):
-    """The second-order states continued from the complete first-order ones (``secondorder``)."""
+def solve(flow: SecondOrderFlow, seeds=None):
+    """The second-order states continued from the complete first-order ones, and those
+    Newton's method reaches from ``seeds`` (shape S + (M, 4), Cartesian; ``secondorder``)."""
     b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
-    flat = SecondOrderFlow(*(np.ascontiguousarray(getattr(b, f)).reshape(-1) for f in _PARAMS))
+    flat = SecondOrderFlow(*(flat_array(getattr(b, f)) for f in _PARAMS))
     flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
-                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES)
+                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES, seeds)
 
 
 # --------------------------------------------------------------------------- compiled kernel
