@@ -9,14 +9,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+from conftest import subprocess_env
+
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = str(ROOT / "configs" / "fig2.yaml")
 FIG3 = str(ROOT / "configs" / "fig3.yaml")
 
 
 def _run(code, *args, timeout=600):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src") + os.pathsep + str(ROOT / "tests")
-               + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = subprocess_env()
+    env["PYTHONPATH"] += os.pathsep + str(ROOT / "tests")
     r = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                        env=env, timeout=timeout)
     assert r.returncode == 0, r.stdout + r.stderr
@@ -144,7 +146,7 @@ def test_a_command_process_ends_with_its_code_and_all_its_output(tmp_path):
     def pendres(*args):
         return subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
                               text=True, cwd=tmp_path, timeout=300,
-                              env=dict(os.environ, PYTHONPATH=str(ROOT / "src")))
+                              env=subprocess_env())
 
     ok = pendres("steady", FIG3, "--all-roots", "--format", "json", "-o", "s.h5")
     assert ok.returncode == 0, ok.stderr
