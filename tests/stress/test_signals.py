@@ -267,12 +267,14 @@ def test_signals_at_many_moments_of_a_map_never_crash(tmp_path):
     SIGTERM and SIGINT spread over start-up, kernel loading, the computation and the writing.
     Every trial must exit 128 + N with at most the one message line, soon, and no file."""
     rng = random.Random(20261217)
+    # 401 x 476 points: the map outlasts the latest signal (3 s) on an idle machine (401 x 238
+    # took 2.7 s there, so a late signal could find it already done)
     crashes, trials = [], 10
     for trial in range(trials):
         out = tmp_path / f"t{trial}.h5"
         sig = (signal.SIGTERM, signal.SIGINT)[trial % 2]
         proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "pendres.cli.main", "map",
-                                 str(ROOT / "configs" / "fig6.yaml"), "--x-num", "401", "--y-num", "238",
+                                 str(ROOT / "configs" / "fig6.yaml"), "--x-num", "401", "--y-num", "476",
                                  "-o", str(out), "-q"], env=_env(), preexec_fn=_signals_by_default,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(rng.uniform(0.2, 3.0))
