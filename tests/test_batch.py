@@ -93,6 +93,25 @@ def test_bad_manifests_are_refused_with_the_key(tmp_path, body, key):
     assert exc.value.key == key
 
 
+def test_a_scene_given_as_manifest_is_named_as_such():
+    """`pendres batch SCENE`: the line says what the file is, not a quoted 'an unknown key'."""
+    with pytest.raises(SceneError) as exc:
+        batch.load_manifest(FIG6)
+    msg = str(exc.value)
+    assert exc.value.key == "params"
+    assert msg.startswith("params: got an unknown key, expected one of scene, command")
+    assert "looks like a scene, not a manifest" in msg and "'an unknown key'" not in msg
+
+
+def test_a_misspelt_or_missing_manifest_key_is_named(tmp_path):
+    with pytest.raises(SceneError) as exc:
+        batch.load_manifest(write_manifest(tmp_path, "command: steady\ngrid: {params.c2: [1]}\noutpt: a.h5\n"))
+    assert str(exc.value).endswith("(did you mean 'output'?)")
+    with pytest.raises(SceneError) as exc:
+        batch.load_manifest(write_manifest(tmp_path, "command: steady\ngrid: {params.c2: [1]}\n", "m2.yaml"))
+    assert str(exc.value).startswith("output: got nothing (the key is missing)")
+
+
 def test_manifest_errors_are_one_line_exit_2(tmp_path):
     cases = [
         "command: steady\ngrid: {params.cc: [1, 2]}\noutput: 'x{params.c2}.h5'\n",   # unknown scene key

@@ -42,10 +42,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .config import (
-    SCHEMA, _check_types, apply_overrides, build_scene, finite, load_scene, read_text,
-    scene_mapping, yaml_load)
+    SCHEMA, _check_types, _did_you_mean, apply_overrides, build_scene, finite, load_scene,
+    read_text, scene_mapping, yaml_load)
 from .exitcodes import EXIT_VERDICT
-from .errors import PendresError, SceneError
+from .errors import MISSING, UNKNOWN, PendresError, SceneError
 from .limits import MAX_BATCH_POINTS
 from .files import atomic_path, name_problem
 from .kinds import DONE, FAILED, SKIPPED, VERDICTS  # noqa: F401  (the run statuses, batch.DONE ...)
@@ -148,10 +148,14 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
         raise SceneError(where, data, "a YAML mapping with scene, command, grid or points, output")
     for k in data:
         if k not in MANIFEST_KEYS:
-            raise SceneError(str(k), "an unknown key", "one of " + ", ".join(MANIFEST_KEYS))
+            # a scene given where a manifest belongs is the likely mistake: say so
+            hint = ("this looks like a scene, not a manifest: run `pendres COMMAND SCENE`, "
+                    "or name it in a manifest's scene key" if k in SCHEMA
+                    else _did_you_mean(str(k), MANIFEST_KEYS))
+            raise SceneError(str(k), UNKNOWN, "one of " + ", ".join(MANIFEST_KEYS), hint)
     for k in ("scene", "command", "output"):
         if not isinstance(data.get(k), str) or not data[k]:
-            raise SceneError(k, data.get(k, "nothing"), "a string" if k in data else "this key")
+            raise SceneError(k, data.get(k, MISSING), "a string" if k in data else "this key")
     if data["command"] not in COMMANDS:
         raise SceneError("command", data["command"], "one of " + ", ".join(COMMANDS))
     base = Path(path).parent if path else Path(".")
