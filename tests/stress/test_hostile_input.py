@@ -158,7 +158,7 @@ def test_output_names_are_checked_before_any_work(tmp_path, name, fragment):
     (["verify", FIG6, "--scheduler", "tcp://127.0.0.1:abc"], "--scheduler"),
     (["verify", FIG6, "--scheduler", "tcp://127.0.0.1:99999"], "--scheduler"),
     (["batch", ROOT / "configs" / "batch.yaml", "--scheduler", "127.0.0.1:8786"], "--scheduler"),
-    (["verify", FIG6, "--wait-workers", "0"], "Invalid value for '--wait-workers'"),
+    (["verify", FIG6, "--wait-workers", "0"], "--wait-workers: got '0'"),
 ])
 def test_option_values_are_bounded(args, key):
     refused(args, key, seconds=15)

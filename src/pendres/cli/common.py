@@ -46,6 +46,58 @@ class OneLineUsage:
             raise
 
 
+def _option_name(param) -> str:
+    """The name an option is known by in messages: its long form (``--jobs``, not ``-j``)."""
+    opts = list(getattr(param, "opts", None) or ())
+    longs = [o for o in opts if o.startswith("--")]
+    return (longs or opts or [getattr(param, "name", None) or "value"])[0]
+
+
+class _OneLineType:
+    """Mixin for click's parameter types: a value they refuse is the one line of every other
+    bad input (``--num: got 'abc', expected a whole number``), not click's own sentence."""
+
+    def expected(self) -> str:
+        raise NotImplementedError
+
+    def convert(self, value, param, ctx):
+        try:
+            return super().convert(value, param, ctx)
+        except click.BadParameter:
+            # raised while click parses the command line, before any handler of ours: a
+            # UsageError (one line, exit code 2) carrying the SceneError's wording
+            raise click.UsageError(str(SceneError(_option_name(param), value, self.expected()))) from None
+
+
+class _Int(_OneLineType, click.types.IntParamType):
+    def expected(self):
+        return "a whole number"
+
+
+class _Float(_OneLineType, click.types.FloatParamType):
+    def expected(self):
+        return "a number"
+
+
+class Choice(_OneLineType, click.Choice):
+    def expected(self):
+        return "one of " + ", ".join(map(str, self.choices))
+
+
+class FloatRange(_OneLineType, click.FloatRange):
+    def expected(self):
+        lo = "" if self.min is None else f"{'(' if self.min_open else '['}{self.min:g}, "
+        hi = "" if self.max is None else f"{self.max:g}{')' if self.max_open else ']'}"
+        if lo and hi:
+            return f"a number in {lo}{hi}"
+        if lo:
+            return f"a number {'>' if self.min_open else '>='} {self.min:g}"
+        return f"a number {'<' if self.max_open else '<='} {self.max:g}" if hi else "a number"
+
+
+INT, FLOAT = _Int(), _Float()
+
+
 class OneLineCommand(OneLineUsage, click.Command):
     """A click command with one-line usage errors."""
 
@@ -60,11 +112,11 @@ def axis_options(with_num: bool = True):
     def deco(f):
         for axis in ("y", "x"):
             if with_num:
-                f = click.option(f"--{axis}-num", f"{axis}_num", type=int, default=None,
+                f = click.option(f"--{axis}-num", f"{axis}_num", type=INT, default=None,
                                  help=f"Number of values of {axis.upper()} (default: map.{axis}.num).")(f)
-            f = click.option(f"--{axis}-to", f"{axis}_to", type=float, default=None,
+            f = click.option(f"--{axis}-to", f"{axis}_to", type=FLOAT, default=None,
                              help=f"Last value of {axis.upper()} (default: map.{axis}.to).")(f)
-            f = click.option(f"--{axis}-from", f"{axis}_from", type=float, default=None,
+            f = click.option(f"--{axis}-from", f"{axis}_from", type=FLOAT, default=None,
                              help=f"First value of {axis.upper()} (default: map.{axis}.from).")(f)
         return f
     return deco
@@ -92,7 +144,7 @@ def plot_option(f):
 
 
 def format_option(f):
-    return click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+    return click.option("--format", "fmt", type=Choice(["text", "json"]), default="text",
                         show_default=True, help="How to print the result on stdout.")(f)
 
 
@@ -135,7 +187,7 @@ def executor_options(f):
     f = click.option("--scheduler", "scheduler", default=None, metavar="ADDRESS",
                      help="Send the runs to this Dask scheduler, e.g. tcp://127.0.0.1:8786 "
                           "(default: $DASK_SCHEDULER_ADDRESS unless --jobs is given).")(f)
-    f = click.option("--wait-workers", "wait_workers", type=click.FloatRange(min=0, min_open=True, max=86400),
+    f = click.option("--wait-workers", "wait_workers", type=FloatRange(min=0, min_open=True, max=86400),
                      default=WAIT_WORKERS_S, show_default=True, metavar="SECONDS",
                      help="With a Dask scheduler: give up when the cluster has had no worker for "
                           "this long.")(f)
@@ -248,7 +300,7 @@ def command_line() -> str:
 
 def max_output_option(f):
     return click.option(
-        "--max-output-gb", "max_output_gb", type=click.FloatRange(min=0, min_open=True),
+        "--max-output-gb", "max_output_gb", type=FloatRange(min=0, min_open=True),
         default=MAX_OUTPUT_GB, show_default=True, metavar="GB",
         help="Refuse a run whose estimated output (file or memory) is larger than this.")(f)
 

@@ -10,11 +10,11 @@ from ..errors import SceneError
 
 @click.command("sweep", cls=common.OneLineCommand)
 @click.argument("args", nargs=-1, metavar="[PARAM] SCENE")
-@click.option("--from", "start", type=float, default=None,
+@click.option("--from", "start", type=common.FLOAT, default=None,
               help="First value of PARAM (default: the scene's sweep.from).")
-@click.option("--to", "stop", type=float, default=None,
+@click.option("--to", "stop", type=common.FLOAT, default=None,
               help="Last value of PARAM (default: the scene's sweep.to).")
-@click.option("--num", "num", type=int, default=None,
+@click.option("--num", "num", type=common.INT, default=None,
               help="Number of values (default: the scene's sweep.num).")
 @click.option("--family", "family", multiple=True, metavar="PARAM=v1,v2,...",
               help="One curve per value of a second parameter (default: the scene's sweep.family); "
