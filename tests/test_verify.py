@@ -239,8 +239,8 @@ def test_record_has_the_documented_keys():
     keys |= {f"{k}_unc" for k in ("a1", "a2", "theta1", "theta2", "a1_min", "a2_max", "period",
                                   "z_max", "phi_min")}
     for s in rec["states"]:
-        assert {"a1", "a2", "theta1", "theta2", "stable", "valid", "verdict", "error", "error_unc",
-                "measured"} <= set(s)
+        assert {"root", "a1", "a2", "theta1", "theta2", "stable", "valid", "verdict", "error",
+                "error_unc", "measured"} <= set(s)
         assert keys <= set(s["measured"])
         m = s["measured"]
         if m["class"] == "steady":

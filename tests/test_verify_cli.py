@@ -58,6 +58,14 @@ def test_unconfirmed_state_exits_1_with_a_table():
     lines = r.output.splitlines()
     assert lines[0].startswith("verify: 2 slow-flow state(s), 0 stable slow-flow cycle(s), 1 start(s)")
     assert "moved" in lines[2] and lines[-1].startswith("NOT every stable prediction")
+    # each row is named by the state's index among all the slow flow's states (as `steady
+    # --all-roots` lists them, the index `--exact`'s "slow k" uses): the stable ones, 0 and 2
+    from pendres.config import load_scene
+    from pendres.models import steady_scene
+    st = steady_scene(load_scene(FIG4))
+    stable = [k for k in range(int(st.count)) if st.stable[k]]
+    assert lines[1].split()[:3] == ["state", "a1", "a2"]
+    assert [int(line.split()[0]) for line in lines[2:2 + len(stable)]] == stable == [0, 2]
     # the summary line counts every verdict of the one vocabulary
     assert lines[-2].startswith("verdicts: ") and all(f" {v}" in lines[-2] for v in VERDICTS)
 

@@ -500,18 +500,20 @@ def _verify_text(result) -> str:
              f"slow-flow cycle(s), {n_exact}{len(result.starts)} start(s) "
              f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
              f"tol = {result.tol:g})",
-             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
-             f"{'t_end':>8}  measured"]
+             f"{'state':>5} {'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} "
+             f"{'error':>17} {'t_end':>8}  measured"]
+    # a state is named by its index among all the slow flow's states (by a2 ascending, as
+    # in `steady`'s output), the index the exact states' "slow k" and the starts refer to
     for s in result.states:
         m = s["measured"]
-        lines.append(f"{s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
+        lines.append(f"{s['root']:>5} {s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
                      f"{'yes' if s['valid'] else 'no':>5} {s['verdict']:>10} "
                      f"{_err_text(s):>17} {m.t_end:8.0f}  {_measured_text(m)}")
     if result.cycles:
         lines.append("cycles (slow flow: period, a1 range, a2 range):")
-        for c in result.cycles:
+        for i, c in enumerate(result.cycles):
             m = c["measured"]
-            lines.append(f"  period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
+            lines.append(f"  cycle {i}: period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
                          f"a2 {c['a2_min']:.4g}..{c['a2_max']:.4g}"
                          f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
                          f"error {_err_text(c)}; full equations: {_measured_text(m)} "
@@ -533,8 +535,8 @@ def _verify_text(result) -> str:
     for i, s in enumerate(result.starts):
         m = s["measured"]
         y = s["initial"]
-        where = (f" = state {s['matches'] + 1}" if s["matches"] is not None else
-                 f" = cycle {s['matches_cycle'] + 1}" if s.get("matches_cycle") is not None else "")
+        where = (f" = state {result.states[s['matches']]['root']}" if s["matches"] is not None else
+                 f" = cycle {s['matches_cycle']}" if s.get("matches_cycle") is not None else "")
         label = "rest" if i == 0 else f"random {i}"
         lines.append(f"  {label:>9} (z {y['z']:+.3g}, phi {y['phi']:+.3g}): "
                      f"{_measured_text(m)}{where} (t_end {m.t_end:.0f})")

@@ -408,7 +408,7 @@ def verify(params: Params, coefficients: str = "derived", starts: int = 8, tol: 
         pred = (float(states.a1[k]), float(states.a2[k]))
         v, err, unc = verdict(pred, m, tol, model)
         out_states.append({
-            "a1": pred[0], "a2": pred[1],
+            "root": int(k), "a1": pred[0], "a2": pred[1],
             "theta1": float(states.theta1[k]), "theta2": float(states.theta2[k]),
             "stable": bool(states.stable[k]), "marginal": bool(states.marginal[k]),
             "valid": bool(states.valid[k]), "initial": _initial(y),
