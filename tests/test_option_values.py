@@ -44,3 +44,20 @@ def test_good_typed_values_still_convert(tmp_path):
     import json
     doc = json.loads(r.output)
     assert [p["value"] for p in doc["points"]] == [-0.01, -0.005, 0.0]
+
+
+@pytest.mark.parametrize("extra, line", [
+    (["--verify-num", "3"],
+     "Error: --verify-num: got '3', expected --verify with it (--verify-num applies only to --verify)"),
+    (["--verify-num", "21"],    # the default value, given: still a sign of a missing --verify
+     "Error: --verify-num: got '21', expected --verify with it (--verify-num applies only to --verify)"),
+    (["--rate", "1e-6"],
+     "Error: --rate: got '1e-6', expected --ode-sweep with it (--rate applies only to --ode-sweep)"),
+    (["--verify", "--jump-tol", "1e-3"],
+     "Error: --jump-tol: got '1e-3', expected --ode-sweep with it (--jump-tol applies only to --ode-sweep)"),
+])
+def test_an_option_of_a_check_not_asked_for_is_refused_not_ignored(extra, line):
+    """`sweep --verify-num 3` without --verify used to run the plain sweep without a word."""
+    r = CliRunner().invoke(cli, ["sweep", "sigma1", FIG3, "--num", "3", *extra])
+    assert r.exit_code == 2, r.output
+    assert r.output == line + "\n"

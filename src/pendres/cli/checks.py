@@ -44,6 +44,16 @@ def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=N
     """Checked option values (bad input: one line, exit 2, before any work)."""
     # imported when run: numpy stays off `--help` and the option parsing
     from ..ode_sweep import DEFAULT_JUMP_TOL, DEFAULT_RATE
+    # an option of a check that was not asked for would be ignored without a word: the
+    # likely mistake is the missing --verify or --ode-sweep, so say so before any work
+    ctx = click.get_current_context(silent=True)
+    given_num = (ctx is not None and ctx.get_parameter_source("verify_num")
+                 is click.core.ParameterSource.COMMANDLINE)
+    for key, value, needs, flag in (("--verify-num", verify_num if given_num else None, "--verify", verify),
+                                    ("--rate", rate, "--ode-sweep", ode_sweep),
+                                    ("--jump-tol", jump_tol, "--ode-sweep", ode_sweep)):
+        if value is not None and not flag:
+            raise SceneError(key, value, f"{needs} with it ({key} applies only to {needs})")
     return {"verify": bool(verify),
             "verify_num": _number("--verify-num", verify_num, int, lambda v: 1 <= v <= MAX_STARTS,
                                   f"a whole number in [1, {MAX_STARTS}] (limits.MAX_STARTS)"),
