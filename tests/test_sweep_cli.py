@@ -208,3 +208,23 @@ def test_progress_bar_only_on_a_terminal(monkeypatch):
     monkeypatch.setattr(sys, "stderr", io.StringIO())    # not a terminal
     with progress_bar(10, "sweep sigma1", quiet=False) as advance:
         assert advance is None
+
+
+
+@pytest.mark.parametrize("scene, param, lo, hi, num, sets", [
+    (FIG5, "sigma2", -0.1, 0.04, 5, []),                                              # 3 in 1
+    (str(ROOT / "configs" / "internal12_saturation.yaml"), "sigma1", 0.1, 0.2, 3, ["params.rx=0"]),  # 1 in 1
+])
+def test_summary_counts_branches_and_curves_in_good_english(scene, param, lo, hi, num, sets):
+    """'3 branches in 1 curve', '1 branch in 1 curve' (not '1 curves'), the counts the library's
+    sweep of the same grid has."""
+    args = [param, scene, "--from", str(lo), "--to", str(hi), "--num", str(num)]
+    r = run("sweep", *args, *[a for s_ in sets for a in ("--set", s_)])
+    assert r.exit_code == 0, r.output
+    sc = load_scene(scene, sets)
+    res = sw.sweep(sc.params, sc.coefficients, param, np.linspace(lo, hi, num), model=sc.model_ref,
+                   refine=True)
+    nb, nc = res.n_branches, len(res.curves())
+    want = f"{nb} branch{'es' if nb != 1 else ''} in {nc} curve{'s' if nc != 1 else ''}"
+    assert r.output.splitlines()[1].endswith("; " + want), (r.output, want)
+    assert nc == 1

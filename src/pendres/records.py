@@ -324,7 +324,8 @@ def _sweep_summary(result, scene=None) -> str:
             head = ", ".join(f"{k} = {v:g}" for k, v in s.fixed.items()) + ": " + head
         lines.append(head)
         lines.append(f"  steady states per value: {count.min()} to {count.max()}; "
-                     f"{s.n_branches} branches in {len(s.curves())} curves")
+                     f"{s.n_branches} branch{'es' if s.n_branches != 1 else ''} in "
+                     f"{len(s.curves())} curve{'s' if len(s.curves()) != 1 else ''}")
         lines.append(f"  folds: {len(s.folds)}")
         for f in s.folds:
             lines.append(f"    {p} = {f.value:.10g}  a1 = {f.a1:.6g}  a2 = {f.a2:.6g}  "
