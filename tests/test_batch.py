@@ -112,6 +112,14 @@ def test_a_misspelt_or_missing_manifest_key_is_named(tmp_path):
     assert str(exc.value).startswith("output: got nothing (the key is missing)")
 
 
+def test_broken_manifest_yaml_is_named_in_words(tmp_path):
+    p = tmp_path / "m.yaml"
+    p.write_text("command: [steady\n", encoding="utf-8")
+    with pytest.raises(SceneError) as exc:
+        batch.load_manifest(p)
+    assert ": got broken YAML, expected valid YAML: " in str(exc.value), str(exc.value)
+
+
 def test_manifest_errors_are_one_line_exit_2(tmp_path):
     cases = [
         "command: steady\ngrid: {params.cc: [1, 2]}\noutput: 'x{params.c2}.h5'\n",   # unknown scene key

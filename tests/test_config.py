@@ -122,6 +122,8 @@ def test_unknown_keys_at_any_level_suggest_the_right_one(text, key, suggestion):
 def test_broken_yaml_names_line():
     msg = error_of("params: {w: 0.2\ntime: [")
     assert "broken YAML" in msg and "line" in msg
+    # the placeholder reads as words, as "got an unknown key" does, not as a quoted value
+    assert ": got broken YAML, expected valid YAML: " in msg and "'(broken YAML)'" not in msg
 
 
 def test_missing_and_unreadable_files(tmp_path):

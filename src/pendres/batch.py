@@ -45,7 +45,7 @@ from .config import (
     SCHEMA, _check_types, _did_you_mean, apply_overrides, build_scene, finite, load_scene,
     read_text, scene_mapping, yaml_load)
 from .exitcodes import EXIT_VERDICT
-from .errors import MISSING, UNKNOWN, PendresError, SceneError
+from .errors import BROKEN_YAML, MISSING, UNKNOWN, PendresError, SceneError
 from .limits import MAX_BATCH_POINTS
 from .files import atomic_path, name_problem
 from .kinds import DONE, FAILED, SKIPPED, VERDICTS  # noqa: F401  (the run statuses, batch.DONE ...)
@@ -143,7 +143,7 @@ def parse_manifest(text: str, path: str | None = None, folder: str | None = None
     try:
         data = yaml_load(text, where)
     except yaml.YAMLError as exc:
-        raise SceneError(where, "(broken YAML)", f"valid YAML: {getattr(exc, 'problem', exc)}") from None
+        raise SceneError(where, BROKEN_YAML, f"valid YAML: {getattr(exc, 'problem', exc)}") from None
     if not isinstance(data, dict):
         raise SceneError(where, data, "a YAML mapping with scene, command, grid or points, output")
     for k in data:

@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from . import limits, models
-from .errors import MISSING, UNKNOWN, Missing, SceneError
+from .errors import BROKEN_YAML, MISSING, UNKNOWN, Missing, SceneError
 from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
                      TimeGrid, SWEEPABLE)
 
@@ -334,7 +334,7 @@ def scene_mapping(text: str, where: str = "scene") -> dict:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise SceneError(where, "(broken YAML)", f"valid YAML: {problem}{at}") from None
+        raise SceneError(where, BROKEN_YAML, f"valid YAML: {problem}{at}") from None
     if data is not None and not isinstance(data, dict):
         raise SceneError(where, data, "a YAML mapping with sections such as params, time")
     return data or {}

@@ -37,6 +37,7 @@ class Missing(str):
 MISSING = Missing("nothing (the key is missing)")
 UNKNOWN = Missing("an unknown key")
 MISSING_SECTION = Missing("nothing (the section is missing)")
+BROKEN_YAML = Missing("broken YAML")
 
 
 class SceneError(PendresError, ValueError):
