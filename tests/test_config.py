@@ -178,3 +178,14 @@ def test_help_imports_no_heavy_module():
     assert heavy == ""
     for name in ("simulate", "modulate", "steady", "sweep", "map"):
         assert f"  {name} " in helptext
+
+
+@pytest.mark.parametrize("text, overrides", [
+    ("params: {w: 0.23}\ntime: {dt: 0.1}\n", ()),
+    ("params: {w: 0.23}\ntime: {}\n", ()),
+    ("params: {w: 0.23}\ntime: {end: 10}\n", ("time.end=null",)),   # --set time.end=null
+])
+def test_a_time_section_without_its_end_names_the_key(text, overrides):
+    """TimeGrid's one required field: a line naming time.end, not a TypeError's traceback."""
+    msg = error_of(text, overrides)
+    assert msg == "time.end: got nothing (the key is missing), expected a final time > time.start (the key is required)"

@@ -263,6 +263,9 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
     family = _family(sweep["family"]) if "family" in sweep else None
     sweep_axis = {k: v for k, v in sweep.items() if k != "family"}
     m = data.get("map")
+    if "time" in data and "end" not in data["time"]:
+        # TimeGrid's one required field: named here, as params.w is, not a TypeError
+        raise SceneError("time.end", MISSING, "a final time > time.start (the key is required)")
     scene = Scene(
         params=_params(data["params"]),
         initial=Initial(**data.get("initial", {})),
