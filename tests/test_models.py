@@ -166,3 +166,15 @@ def test_a_second_model_plugs_into_sweeps(monkeypatch):
     np.testing.assert_array_equal(sweeps.count_map(FIG4, "derived", "sigma1", xs, "sigma2", ys,
                                                    model="twin").count,
                                   sweeps.count_map(FIG4, "derived", "sigma1", xs, "sigma2", ys).count)
+
+
+def test_w_near_one_half_points_to_the_model_that_covers_it():
+    """The primary model's refusal names the model that describes 1 = 2w, and that model
+    (with its own conditions: here the resonance 1 = 2w at px = 1, no moment) accepts it."""
+    text = "params: {w: 0.52, c1: 0.002, c2: 0.003, rx: 0.002}\n"
+    with pytest.raises(OutsideValidityError) as exc:
+        models.get("primary").check(parse_scene(text).params)
+    assert str(exc.value).startswith("params.w: got 0.52, expected |w - 1/2| >= 0.05")
+    assert "--set model=internal-1:2" in str(exc.value)
+    sc = parse_scene(text, ["model=internal-1:2"])
+    models.get(sc.model_ref).check(sc.params)      # no error: the hint leads somewhere

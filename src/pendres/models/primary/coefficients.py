@@ -136,7 +136,7 @@ def check_validity(w, *, py=None, ry=None, p1=None, f1=None) -> None:
             f"params.w: got {_first(np.atleast_1d(w), bad):g}, expected |w - 1/2| >= "
             f"{INTERNAL_RESONANCE_GAP:g}: near the internal resonance 1 = 2w the scene is "
             "outside the validity of the slow flow (44)-(47) (its coefficients are singular "
-            "at w = 1/2)")
+            "at w = 1/2; model internal-1:2 describes this resonance: --set model=internal-1:2)")
     g = EXTERNAL_RESONANCE_GAP * (1 - _EDGE_RTOL)
     if py is not None and ry is not None:
         py_, ry_, w_ = np.broadcast_arrays(*(np.atleast_1d(np.asarray(x, float)) for x in (py, ry, w)))
