@@ -36,11 +36,13 @@ def test_table_lists_every_root_with_all_roots(name):
     n = int(ref.count)
     lines = r.output.strip().splitlines()
     assert lines[0].startswith(f"{n} steady states of {n} (coefficients: {name}")
-    assert lines[1].split() == ["a1", "a2", "theta1", "theta2", "stable", "max", "Re", "lam", "residual", "valid"]
+    assert lines[1].split() == ["state", "a1", "a2", "theta1", "theta2", "stable", "max", "Re", "lam",
+                                "residual", "valid"]
     rows = [ln.split() for ln in lines[2:]]
     assert len(rows) == n
-    np.testing.assert_allclose([float(x[1]) for x in rows], ref.a2[:n], rtol=1e-5)
-    assert [x[4] for x in rows] == ["marginal" if m else "yes" if s else "no"
+    assert [int(x[0]) for x in rows] == list(range(n))
+    np.testing.assert_allclose([float(x[2]) for x in rows], ref.a2[:n], rtol=1e-5)
+    assert [x[5] for x in rows] == ["marginal" if m else "yes" if s else "no"
                                     for s, m in zip(ref.stable[:n], ref.marginal[:n])]
 
 
@@ -52,6 +54,9 @@ def test_without_all_roots_only_stable_states_are_printed():
     assert 0 < k < int(ref.count)
     assert r.output.splitlines()[0].startswith(f"{k} stable steady states of {int(ref.count)}")
     assert len(r.output.strip().splitlines()) == 2 + k
+    # the stable states keep their index among all the states (as --all-roots and --exact name them)
+    rows = r.output.strip().splitlines()[2:]
+    assert [int(x.split()[0]) for x in rows] == [i for i in range(int(ref.count)) if ref.stable[i]]
 
 
 @pytest.mark.parametrize("name", SETS)

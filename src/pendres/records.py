@@ -188,6 +188,9 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         return (_steady_summary(states, scene, only_stable) + "\n"
                 + point_cycles_summary(cycles, only_stable))
     rows = state_records(states, only_stable)
+    # each state is named by its index among all the states (by a2 ascending), also when only
+    # the stable ones are printed: the index `--exact`'s "slow k", `verify` and -o use
+    index = [k for k in range(int(states.count)) if not only_stable or states.stable[k]]
     which = "stable steady states" if only_stable else "steady states"
     head = (f"{len(rows)} {which} of {int(states.count)} "
             f"(coefficients: {scene.coefficients}; sigma1 = {scene.params.sigma1:g}, "
@@ -197,12 +200,12 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         lines.append("note: a continuum of fixed points also exists (F_i = 0 and c_i = 0 "
                      "for an undamped, unforced mode); only isolated states are listed")
     guarded = states.spurious is not None
-    lines.append(f"{'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
+    lines.append(f"{'state':>5} {'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
                  f"{'max Re lam':>12} {'residual':>10} {'valid':>6}"
                  + (f" {'2nd/1st':>9}" if guarded else ""))
-    for r in rows:
+    for k, r in zip(index, rows):
         verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
-        lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
+        lines.append(f"{k:>5} {r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
                      f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
                      f"{'yes' if r['valid'] else 'no':>6}"
                      + (f" {r['correction']:9.3f}" + ("  SPURIOUS: second-order terms not small, "
