@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from . import limits, models
-from .errors import MISSING, UNKNOWN, Missing, SceneError
+from .errors import BROKEN_YAML, MISSING, UNKNOWN, Missing, SceneError
 from .params import (Axis, Initial, Outputs, Params, Scene, SolverOptions,
                      TimeGrid, SWEEPABLE)
 
@@ -263,6 +263,9 @@ def build_scene(data: dict, source: str = "", path: str | None = None) -> Scene:
     family = _family(sweep["family"]) if "family" in sweep else None
     sweep_axis = {k: v for k, v in sweep.items() if k != "family"}
     m = data.get("map")
+    if "time" in data and "end" not in data["time"]:
+        # TimeGrid's one required field: named here, as params.w is, not a TypeError
+        raise SceneError("time.end", MISSING, "a final time > time.start (the key is required)")
     scene = Scene(
         params=_params(data["params"]),
         initial=Initial(**data.get("initial", {})),
@@ -334,7 +337,7 @@ def scene_mapping(text: str, where: str = "scene") -> dict:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise SceneError(where, "(broken YAML)", f"valid YAML: {problem}{at}") from None
+        raise SceneError(where, BROKEN_YAML, f"valid YAML: {problem}{at}") from None
     if data is not None and not isinstance(data, dict):
         raise SceneError(where, data, "a YAML mapping with sections such as params, time")
     return data or {}

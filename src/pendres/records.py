@@ -188,6 +188,9 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         return (_steady_summary(states, scene, only_stable) + "\n"
                 + point_cycles_summary(cycles, only_stable))
     rows = state_records(states, only_stable)
+    # each state is named by its index among all the states (by a2 ascending), also when only
+    # the stable ones are printed: the index `--exact`'s "slow k", `verify` and -o use
+    index = [k for k in range(int(states.count)) if not only_stable or states.stable[k]]
     which = "stable steady states" if only_stable else "steady states"
     head = (f"{len(rows)} {which} of {int(states.count)} "
             f"(coefficients: {scene.coefficients}; sigma1 = {scene.params.sigma1:g}, "
@@ -197,12 +200,12 @@ def _steady_summary(states, scene, only_stable: bool = False, cycles=None) -> st
         lines.append("note: a continuum of fixed points also exists (F_i = 0 and c_i = 0 "
                      "for an undamped, unforced mode); only isolated states are listed")
     guarded = states.spurious is not None
-    lines.append(f"{'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
+    lines.append(f"{'state':>5} {'a1':>12} {'a2':>12} {'theta1':>10} {'theta2':>10} {'stable':>8} "
                  f"{'max Re lam':>12} {'residual':>10} {'valid':>6}"
                  + (f" {'2nd/1st':>9}" if guarded else ""))
-    for r in rows:
+    for k, r in zip(index, rows):
         verdict = "marginal" if r["marginal"] else ("yes" if r["stable"] else "no")
-        lines.append(f"{r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
+        lines.append(f"{k:>5} {r['a1']:12.6g} {r['a2']:12.6g} {r['theta1']:10.5f} {r['theta2']:10.5f} "
                      f"{verdict:>8} {r['max_real'] + 0.0:12.4e} {r['residual']:10.2e} "
                      f"{'yes' if r['valid'] else 'no':>6}"
                      + (f" {r['correction']:9.3f}" + ("  SPURIOUS: second-order terms not small, "
@@ -324,7 +327,8 @@ def _sweep_summary(result, scene=None) -> str:
             head = ", ".join(f"{k} = {v:g}" for k, v in s.fixed.items()) + ": " + head
         lines.append(head)
         lines.append(f"  steady states per value: {count.min()} to {count.max()}; "
-                     f"{s.n_branches} branches in {len(s.curves())} curves")
+                     f"{s.n_branches} branch{'es' if s.n_branches != 1 else ''} in "
+                     f"{len(s.curves())} curve{'s' if len(s.curves()) != 1 else ''}")
         lines.append(f"  folds: {len(s.folds)}")
         for f in s.folds:
             lines.append(f"    {p} = {f.value:.10g}  a1 = {f.a1:.6g}  a2 = {f.a2:.6g}  "
@@ -500,18 +504,20 @@ def _verify_text(result) -> str:
              f"slow-flow cycle(s), {n_exact}{len(result.starts)} start(s) "
              f"(coefficients: {result.coefficients}; sigma1 = {p.sigma1:g}, sigma2 = {p.sigma2:g}; "
              f"tol = {result.tol:g})",
-             f"{'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} {'error':>17} "
-             f"{'t_end':>8}  measured"]
+             f"{'state':>5} {'a1':>10} {'a2':>10} {'stable':>6} {'valid':>5} {'verdict':>10} "
+             f"{'error':>17} {'t_end':>8}  measured"]
+    # a state is named by its index among all the slow flow's states (by a2 ascending, as
+    # in `steady`'s output), the index the exact states' "slow k" and the starts refer to
     for s in result.states:
         m = s["measured"]
-        lines.append(f"{s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
+        lines.append(f"{s['root']:>5} {s['a1']:10.5g} {s['a2']:10.5g} {'yes' if s['stable'] else 'no':>6} "
                      f"{'yes' if s['valid'] else 'no':>5} {s['verdict']:>10} "
                      f"{_err_text(s):>17} {m.t_end:8.0f}  {_measured_text(m)}")
     if result.cycles:
         lines.append("cycles (slow flow: period, a1 range, a2 range):")
-        for c in result.cycles:
+        for i, c in enumerate(result.cycles):
             m = c["measured"]
-            lines.append(f"  period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
+            lines.append(f"  cycle {i}: period {c['period']:.5g}, a1 {c['a1_min']:.4g}..{c['a1_max']:.4g}, "
                          f"a2 {c['a2_min']:.4g}..{c['a2_max']:.4g}"
                          f"{'' if c['valid'] else ' (outside validity)'}: {c['verdict']}, "
                          f"error {_err_text(c)}; full equations: {_measured_text(m)} "
@@ -533,8 +539,8 @@ def _verify_text(result) -> str:
     for i, s in enumerate(result.starts):
         m = s["measured"]
         y = s["initial"]
-        where = (f" = state {s['matches'] + 1}" if s["matches"] is not None else
-                 f" = cycle {s['matches_cycle'] + 1}" if s.get("matches_cycle") is not None else "")
+        where = (f" = state {result.states[s['matches']]['root']}" if s["matches"] is not None else
+                 f" = cycle {s['matches_cycle']}" if s.get("matches_cycle") is not None else "")
         label = "rest" if i == 0 else f"random {i}"
         lines.append(f"  {label:>9} (z {y['z']:+.3g}, phi {y['phi']:+.3g}): "
                      f"{_measured_text(m)}{where} (t_end {m.t_end:.0f})")
