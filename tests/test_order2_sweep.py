@@ -165,8 +165,9 @@ def test_internal12_order2_sweep_refines_both_branch_points():
 
     def det_at_rest(sigma1):
         fl = m.flow(sc.params, "derived", sigma1=np.float64(sigma1))
-        y = fsolve(lambda v: m.rhs(np.array([v[0], v[1], 0.0, 0.0]), fl)[:2], [0.03, 0.0],
-                   xtol=1e-14)
+        y, info, _, _ = fsolve(lambda v: m.rhs(np.array([v[0], v[1], 0.0, 0.0]), fl)[:2],
+                               [0.03, 0.0], xtol=1e-12, full_output=True)
+        assert np.max(np.abs(info["fvec"])) < 1e-13   # the state a2 = 0 itself, to rounding
         y = np.array([y[0], y[1], 0.0, 0.0])
         h = 1e-7
         J = np.stack([(m.rhs(y + h * e, fl) - m.rhs(y - h * e, fl)) / (2 * h) for e in np.eye(4)], -1)
