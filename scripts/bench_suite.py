@@ -66,7 +66,10 @@ def main() -> int:
         venv = Path(tmp) / "venv"
         env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
         rows = []
-        w, c, _ = timed(f"python3 -m venv {venv} && python3 -m pip install -q '.[test]'", clone, env)
+        # the venv first, in a process of its own: a later `python3` must be looked up anew on PATH
+        w0, c0, _ = timed(f"python3 -m venv {venv}", clone, env)
+        w, c, _ = timed("python3 -m pip install -q '.[test]'", clone, env)
+        w, c = w + w0, c + c0
         rows.append(("install: `python3 -m venv` and `python3 -m pip install '.[test]'`", w, c, ""))
         loads.append(os.getloadavg()[0])
         w, c, out = timed("python3 -m pytest -q", clone, env)
