@@ -3,6 +3,8 @@
     python scripts/bench_torus.py            # writes the "torus" section of docs/benchmarks.md
     python scripts/bench_torus.py --quick    # fewer points, shorter runs (a smoke test)
     python scripts/bench_torus.py --speed    # only the speed subsection (the others' text kept)
+    python scripts/bench_torus.py --gaps     # only the subsection on where the branches give no
+                                             # stable state (the others' text kept)
 
 Measured, each against an independent reference timed or computed in the same run:
 
@@ -21,6 +23,10 @@ Measured, each against an independent reference timed or computed in the same ru
 * Lyapunov exponents (``stability.lyapunov``) and the decay rate of a perturbation along
   the leading Hill mode measured from a scipy DOP853 run (rtol 1e-10), against the Hill
   exponents;
+* gaps: where the exact branches give no stable state (past Fig. 4's period doublings, at
+  the branches' ends), the full equations probed (``pendres.torus.beyond``: section fits
+  and the largest Lyapunov exponent), the period-doubled tori by harmonic balance on
+  (px/2, p2) against full-ODE runs started on them;
 * speed: the exact branches of Fig. 4 over the scene's whole sigma1 range (every branch),
   and the Hill stability of every point of them, against the slow-flow sweep of the same
   range (``sweeps.sweep_scene``), timed in the same run.
@@ -451,6 +457,164 @@ def speed_only():
     benchlib.write_section("torus", body)
 
 
+
+# --------------------------------------------------------------------------- --gaps
+#: Fig. 4: values of sigma1 probed on the small branches' unstable stretches and beyond their
+#: ends (started from the nearest point of the branch: the end torus beyond the ends).
+GAPS4 = (-0.00125, -0.00114, -0.0011, -0.001, -0.0009, -0.0008, -0.0005, 0.0, 0.0005, 0.0008,
+         0.0009, 0.001, 0.0011, 0.00115, 0.00125)
+#: The longer probe of the weakest case (just past the left doubling).
+GAPS4_LONG, GAPS4_LONG_SPAN = -0.00114, 200000.0
+#: Doubled tori solved by harmonic balance on (px/2, p2).
+GAPS4_DOUBLED = (0.0009, 0.0011)
+#: Fig. 5: the large-swing branch continued from sigma2 = -0.05 downwards, probed at its end
+#: and, started from its end torus, further down.
+GAPS5_FROM, GAPS5_BEYOND = -0.05, (-0.065, -0.07)
+GAPS_HEAD = "### Where the exact branches give no stable state (`python scripts/bench_torus.py --gaps`)"
+
+
+def _small_branches(sc):
+    """Fig. 4's small branches around the spring's resonance: from the forced response at
+    sigma1 = -+0.0026 towards zero (each ends on the box limits near -+0.00077)."""
+    from pendres.torus.branch import continue_torus, stability_along
+    from pendres.torus.solve import solve_torus
+    out = []
+    for a, lo, hi in ((-0.0026, -0.0026, -0.0007), (0.0026, 0.0007, 0.0026)):
+        p = sc.params.replace(sigma1=a)
+        b = continue_torus(p, solve_torus(p, model=sc.model, varying=("sigma1",)), "sigma1", lo, hi,
+                           sc.model)
+        out.append(stability_along(b))
+    return out
+
+
+def _probe_row(pr, start_value, start_stable):
+    fits = ", ".join(f"{v:.0e}" for v in pr.fits.values())
+    return (f"| {pr.value:+.5f} | {start_value:+.5f} ({'stable' if start_stable else 'unstable'}) | "
+            f"{fits} | {pr.lyapunov:+.2e} +- {pr.uncertainty:.0e} | {pr.verdict} |")
+
+
+def gaps_section(quick=False):
+    from pendres.torus import beyond as B
+    from pendres.torus.exact import exact_states
+    from pendres.torus.branch import continue_torus
+    from pendres.torus.pendulum import frame
+    t_start = time.time()
+    sc = load_scene(ROOT / "configs" / "fig4.yaml")
+    fr = frame(sc.params, sc.model, varying=("sigma1",))
+    note("gaps: Fig. 4 small branches")
+    left, right = _small_branches(sc)
+    out = [GAPS_HEAD, ""]
+    ch = [(b, c) for b in (left, right) for c in b.changes]
+    out.append("Fig. 4's small branches near the spring's resonance, continued from the forced response at "
+               "sigma1 = -+0.0026 (`continue_torus`, `stability_along`): "
+               + "; ".join(f"{c.kind} at sigma1 = {c.value:+.7f} (exponent {c.exponent.real:+.3e}"
+                           f"{c.exponent.imag:+.4f}i, px/2 = {0.5 * b.tori[c.index].omega[0]:.4f})"
+                           for b, c in ch)
+               + f"; the branches end on the box limits at sigma1 = {left.values.max():+.6f} and "
+               f"{right.values.min():+.6f}.")
+    out.append("")
+    out.append("The full equations at each value (`pendres.torus.beyond.probe`: compiled DOP853 rtol 1e-11, "
+               f"started on the branch's torus nearest the value with a kick of {B.KICK:g} rad in phi, settled "
+               f"{B.SETTLE:g}, then {B.SPAN:g} beside a neighbour {B.D0:g} away for the largest Lyapunov exponent; "
+               "the crossings of the section every 2 pi / px fitted as one curve, the torus of (px, p2), and as "
+               "two, the even and the odd crossings, the torus of (px/2, p2); relative rms residuals; a torus "
+               f"below {B.FIT_TOL:g}):")
+    out.append("")
+    out.append("| sigma1 | started from (its stability by the period map) | section fit: (px, p2), (px/2, p2) "
+               "| largest Lyapunov exponent | verdict |")
+    out.append("|---|---|---|---|---|")
+    note("gaps: Fig. 4 probes")
+    for v in GAPS4[::3] if quick else GAPS4:
+        b = left if v < 0 else right
+        i = int(np.argmin(np.abs(b.values - v)))
+        pr = B.probe(b.tori[i], "sigma1", v, 0, fr)
+        out.append(_probe_row(pr, float(b.values[i]), bool(b.stable[i])))
+    i = int(np.argmin(np.abs(left.values - GAPS4_LONG)))
+    span = 20000.0 if quick else GAPS4_LONG_SPAN
+    pr = B.probe(left.tori[i], "sigma1", GAPS4_LONG, 0, fr, span=span)
+    out.append("")
+    out.append(f"The weakest case again with a span of {span:g}: sigma1 = {GAPS4_LONG:+.5f}: largest Lyapunov "
+               f"exponent {pr.lyapunov:+.2e} +- {pr.uncertainty:.0e}, section fits "
+               + ", ".join(f"({k}) {v:.0e}" for k, v in pr.fits.items()) + f": {pr.verdict}.")
+    out.append("")
+    note("gaps: doubled tori")
+    out.append("The period-doubled tori by harmonic balance on (px/2, p2) (`beyond.doubled_torus`: seeded by a "
+               "least-squares fit to the probe's run, Newton with the adaptive box, up to "
+               f"{B.DOUBLED_N_MAX} grid values per field), each against a full-ODE run started on it (compiled "
+               "DOP853 rtol 1e-11, 2000 time units, largest deviation relative to the largest value):")
+    out.append("")
+    out.append("| sigma1 | box H | residual | phi at px/2 | z at px | phi at p2 | period map: leading exponent "
+               "| full ODE deviation | time |")
+    out.append("|---|---|---|---|---|---|---|---|---|")
+    for v in GAPS4_DOUBLED[:1] if quick else GAPS4_DOUBLED:
+        i = int(np.argmin(np.abs(right.values - v)))
+        pr = B.probe(right.tori[i], "sigma1", v, 0, fr)
+        t0 = time.process_time()
+        T = B.doubled_torus(pr, right.tori[i].params, fr, 0)
+        el = time.process_time() - t0
+        st = S.floquet(T, method="map")
+        tt = np.arange(0.0, 2000.0, 0.5)
+        run = Integrator(T.params, T.state([0.0])[:, 0], 0.0, tt[-1], rtol=RTOL, atol=1e-13)
+        Y, done = np.empty((tt.size, 4)), 0
+        while not run.done:
+            s_, _ = run.run(tt[done:])
+            Y[done:done + len(s_)] = s_
+            done += len(s_)
+        dev = float(np.max(np.abs(Y[:done].T - T.state(tt[:done]))) / np.max(np.abs(Y[:done])))
+        out.append(f"| {v:+.5f} | {tuple(T.info['H'])} | {T.info['residual']:.1e} | "
+                   f"{abs(T.harmonic((1, 0))[1]):.5f} | {abs(T.harmonic((2, 0))[0]):.5f} | "
+                   f"{abs(T.harmonic((0, 1))[1]):.5f} | {st.leading:+.3e} | {dev:.1e} | {el:.1f} s CPU |")
+    out.append("")
+    note("gaps: Fig. 5 large branch")
+    sc5 = load_scene(ROOT / "configs" / "fig5.yaml")
+    p5 = sc5.params.replace(sigma2=GAPS5_FROM)
+    ex5 = exact_states(p5, sc5.model)
+    big = [t for t, st in zip(ex5.tori, ex5.stability) if st.stable and abs(t.harmonic((0, 1))[1]) > 1]
+    fr5 = ex5.frame
+    if not big:
+        out.append(f"Fig. 5: no stable large-swing torus at sigma2 = {GAPS5_FROM:g} to start from.")
+    else:
+        b5 = continue_torus(p5, big[0], "sigma2", -0.08, GAPS5_FROM, sc5.model)
+        i = int(np.argmin(b5.values))
+        end = b5.stop[0] if b5.values[0] <= b5.values[-1] else b5.stop[1]
+        rows = [B.probe(b5.tori[i], "sigma2", float(b5.values[i]), None, fr5)]
+        rows += [B.probe(b5.tori[i], "sigma2", v, None, fr5) for v in GAPS5_BEYOND]
+        out.append(f"Fig. 5's stable large-swing branch, continued from sigma2 = {GAPS5_FROM:g} downwards, "
+                   f"ends at sigma2 = {b5.values[i]:.6f}: {end.split(': it asks')[0]}). The full "
+                   "equations started on its end torus, at its end and further down:")
+        out.append("")
+        out.append("| sigma2 | section fit (px, p2) | distance from the start torus | largest Lyapunov exponent "
+                   "| verdict |")
+        out.append("|---|---|---|---|---|")
+        for pr in rows:
+            out.append(f"| {pr.value:.5f} | {next(iter(pr.fits.values())):.0e} | {pr.distance:.1e} | "
+                       f"{pr.lyapunov:+.2e} +- {pr.uncertainty:.0e} | {pr.describe().split(' (')[0]} |")
+    out.append("")
+    out.append(f"Whole subsection: {time.time() - t_start:.0f} s wall. `pendres sweep SCENE --exact` runs the "
+               "same probes on the unstable side of every period-doubling and torus change (the point nearest "
+               "the change and the far end of the unstable stretch) and at every end where the truncation "
+               "failed, and prints the verdicts under the change and after the end reason.")
+    return "\n".join(out)
+
+
+def gaps_only(quick=False):
+    """``--gaps``: measure the gaps subsection and put it in place of the one in
+    docs/benchmarks.md (or after the last subsection), the rest of the section kept."""
+    import re
+    text = gaps_section(quick)
+    doc = benchlib.DOC.read_text() if benchlib.DOC.exists() else ""
+    m = re.search(r"<!-- bench:torus -->\n(.*?)\n\nMachine: [^\n]*\n<!-- /bench:torus -->", doc, re.S)
+    body = m.group(1) if m else "## torus: the exact response against the full equations " \
+        "(`python scripts/bench_torus.py`)"
+    pat = re.compile(re.escape(GAPS_HEAD) + r".*?(?=\n\n(?:### |Load average )|\Z)", re.S)
+    if pat.search(body):
+        body = pat.sub(lambda _: text, body)
+    else:
+        load = re.search(r"\n\nLoad average [^\n]* at the start of the run", body)
+        body = body[:load.start()] + "\n\n" + text + body[load.start():] if load else body + "\n\n" + text
+    benchlib.write_section("torus", body)
+
+
 def ex4_num() -> int:
     return load_scene(ROOT / "configs" / "fig4.yaml").sweep.num
 
@@ -480,9 +644,15 @@ def main():
                     help="only what needs no harmonic balance (the stability section)")
     ap.add_argument("--speed", action="store_true",
                     help="only the speed subsection (the rest of the section kept as written)")
+    ap.add_argument("--gaps", action="store_true",
+                    help="only the subsection on where the exact branches give no stable state "
+                         "(full-ODE probes, doubled tori; the rest of the section kept as written)")
     args = ap.parse_args()
     if args.speed:
         speed_only()
+        return
+    if args.gaps:
+        gaps_only(args.quick)
         return
     quick = args.quick
     load0 = os.getloadavg()[0]
@@ -502,6 +672,9 @@ def main():
                      "not measured in this run (`--no-solver`).")
     else:
         parts += solver_parts(quick)
+        note("where the exact branches give no stable state")
+        gaps, why = guarded(gaps_section, quick)
+        parts.append(gaps or f"{GAPS_HEAD}\n\n{why}")
     parts.append(f"Load average {load0:.1f} at the start of the run, {os.getloadavg()[0]:.1f} "
                  "at its end.")
     benchlib.write_section("torus", "\n\n".join(parts))

@@ -1076,6 +1076,19 @@ def _exact_sweep_layout(result, scene=None):
                 {"flag_values": np.arange(len(kinds), dtype=np.int8), "flag_meanings": " ".join(kinds)}),
                ("exact/change_gained", np.array([c.gained for _, c in changes], np.int8), C,
                 {"long_name": "exponents that became unstable (negative: stabilised)"})]
+    from .torus.beyond import VERDICTS
+    for w, j in (("near", 0), ("far", -1)):     # the full equations on the unstable side
+        got = [c.beyond[j] if c.beyond else None for _, c in changes]
+        what = f"the full equations on the unstable side, {'nearest the change' if j == 0 else 'at the far end of the stretch'}"
+        arrays += [(f"exact/change_beyond_{w}_verdict",
+                    np.array([VERDICTS.index(g.verdict) if g else -1 for g in got], np.int8), C,
+                    {"flag_values": np.arange(len(VERDICTS), dtype=np.int8),
+                     "flag_meanings": " ".join(v.replace(" ", "_") for v in VERDICTS),
+                     "long_name": f"{what}: verdict (-1: not probed)"}),
+                   (f"exact/change_beyond_{w}_{p}", np.array([g.value if g else np.nan for g in got], float), C,
+                    {"long_name": f"{what}: parameter value"}),
+                   (f"exact/change_beyond_{w}_lyapunov", np.array([g.lyapunov if g else np.nan for g in got], float),
+                    C, {"long_name": f"{what}: largest Lyapunov exponent"})]
     attrs["exact_base_frequencies"] = ",".join(ex.frame.names)
     attrs["exact_tol"] = ex.tol
     return scales, arrays, attrs

@@ -81,6 +81,8 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
         values = axis.values()
         ex = exact_branches(sc.params, axis.parameter, float(values[0]), float(values[-1]),
                             model=sc.model_ref, sweep=slow)
+        from ..torus.beyond import probe_branches
+        probe_branches(ex)      # the full equations past the changes and at the failed ends
         if check_opts["verify"]:
             result = checks.verify_exact(sc, result, ex, check_opts, quiet)
         result = ExactSweep(result, ex)

@@ -87,13 +87,16 @@ class ExactFold:
 class ExactChange:
     """A change of stability between points ``index`` and ``index + 1`` of a branch:
     ``kind`` one of :data:`pendres.kinds.TORUS_KINDS` (:func:`stability_along`), ``value`` where the crossing exponent's real part vanishes (linear
-    interpolation), ``exponent`` the crossing one on the unstable side of the change."""
+    interpolation), ``exponent`` the crossing one on the unstable side of the change;
+    ``beyond``: what the full equations do on its unstable side (``pendres.torus.beyond``
+    probes, when asked for)."""
 
     index: int
     value: float
     kind: str
     exponent: complex
     gained: int
+    beyond: tuple = ()
 
 
 #: Stability along a branch: the exponents by the period map (``floquet(method="map")``, a
@@ -776,7 +779,8 @@ def exact_record(ex: ExactBranches) -> dict:
         folds = [{"value": f.value, "a1": features(f.torus, fr)["a1"], "a2": features(f.torus, fr)["a2"],
                   "converged": f.converged, "kind": f.kind, "meets_branch": f.meets} for f in b.folds]
         changes = [{"value": c.value, "kind": c.kind, "between": [c.index, c.index + 1],
-                    "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained}
+                    "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained,
+                    "beyond": [pr.record() for pr in c.beyond]}
                    for c in b.changes]
         branches.append({"branch": k, "seed": b.seed, "stop": list(b.stop), "points": points,
                          "folds": folds, "stability_changes": changes})
@@ -807,6 +811,11 @@ def exact_summary(ex: ExactBranches) -> str:
             lines.append(f"      stability change  {p} = {c.value:.8g}  {c.kind:<8}  exponent "
                          f"{c.exponent.real:+.3e}{c.exponent.imag:+.4f}i  "
                          f"({'loses' if c.gained > 0 else 'gains'} stability along the branch)")
+            for pr in c.beyond:
+                lines.append(f"        beyond it: {pr.describe()}")
+            if c.beyond:
+                lines.append("        on that side no exact state is continued (the branch's torus there is "
+                             "unstable; a period-doubled torus is solved by pendres.torus.beyond.doubled_torus)")
         if b.stable is not None:
             st = np.asarray(b.stable, bool)
             lines.append(f"      {int(st.sum())} of {len(st)} points stable")

@@ -193,15 +193,16 @@ def _tail(est, H, omega, m):
     return w >= w.max()
 
 
-def _fits(H, m) -> bool:
-    return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
+def _fits(H, m, n_max=None) -> bool:
+    return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= (n_max or N_MAX)
 
 
-def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
+def converge(problem: Problem, X, tol: float = TOL, solved: bool = False, n_max: int | None = None):
     """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
 
     ``solved``: X already solves the harmonic balance on its own box (a continuation's point):
-    its truncation is judged without a Newton there first.
+    its truncation is judged without a Newton there first. ``n_max``: the grid values per
+    field allowed (default :data:`N_MAX`).
     Raises :class:`TorusError` (module doc)."""
     m = problem.frame.m
     total = 0
@@ -237,7 +238,7 @@ def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
         newH = _grow(H, list(need) + [False], m)
         ahead = hb.needed_box(X, tol)[:m]
         hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
-        if stalled or hopeless or not _fits(newH, m):
+        if stalled or hopeless or not _fits(newH, m, n_max):
             raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
                                                 previous if stalled else None, newH))
         previous = (H, est)
