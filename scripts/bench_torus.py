@@ -580,15 +580,19 @@ def gaps_section(quick=False):
         rows = [B.probe(b5.tori[i], "sigma2", float(b5.values[i]), None, fr5)]
         rows += [B.probe(b5.tori[i], "sigma2", v, None, fr5) for v in GAPS5_BEYOND]
         out.append(f"Fig. 5's stable large-swing branch, continued from sigma2 = {GAPS5_FROM:g} downwards, "
-                   f"ends at sigma2 = {b5.values[i]:.6f}: {end.split(': it asks')[0]}). The full "
-                   "equations started on its end torus, at its end and further down:")
+                   f"ends at sigma2 = {b5.values[i]:.6f}: {end.split(': it asks')[0]}. Its end torus: "
+                   f"phi at p2 {abs(b5.tori[i].harmonic((0, 1))[1]):.4f} rad. The full equations started "
+                   "on it, at its end and further down (largest |phi| at the section's crossings: which "
+                   "state they settle on):")
         out.append("")
-        out.append("| sigma2 | section fit (px, p2) | distance from the start torus | largest Lyapunov exponent "
-                   "| verdict |")
-        out.append("|---|---|---|---|---|")
+        out.append("| sigma2 | section fit (px, p2) | distance from the start torus | largest |phi| at the "
+                   "crossings | largest Lyapunov exponent | verdict |")
+        out.append("|---|---|---|---|---|---|")
         for pr in rows:
+            what = pr.verdict + (" (its start torus)" if pr.verdict == "torus" and pr.distance <= B.SAME
+                                 else " (another)" if pr.verdict == "torus" else "")
             out.append(f"| {pr.value:.5f} | {next(iter(pr.fits.values())):.0e} | {pr.distance:.1e} | "
-                       f"{pr.lyapunov:+.2e} +- {pr.uncertainty:.0e} | {pr.describe().split(' (')[0]} |")
+                       f"{pr.crossings['phi']:.4f} | {pr.lyapunov:+.2e} +- {pr.uncertainty:.0e} | {what} |")
     out.append("")
     out.append(f"Whole subsection: {time.time() - t_start:.0f} s wall. `pendres sweep SCENE --exact` runs the "
                "same probes on the unstable side of every period-doubling and torus change (the point nearest "

@@ -151,3 +151,24 @@ def test_fig4_left_of_the_doubling_chaos(reference_rhs):
     psi = 2 * np.pi * q.p2 / q.px * np.arange(t.size)
     assert B._circle_residual(psi, a, 8) > 1e-2
     assert max(B._circle_residual(psi[r::2], a[:, r::2], 8) for r in (0, 1)) > 1e-2
+
+
+def test_an_end_where_the_truncation_failed_gets_the_full_equations_verdict():
+    # the plumbing of probe_branches at an end, on Fig. 4's stable small torus at sigma1 =
+    # -0.005 given a failed truncation as its end: the Hill exponents say stable, so the run
+    # started on it must stay on it (two independent methods that must agree)
+    from pendres.torus.branch import ExactBranch, ExactBranches, exact_record
+    sc = load_scene(FIG4, [])
+    p = sc.params
+    fr = frame(p, sc.model, varying=("sigma1",))
+    tor = S.solve_torus(p, model=sc.model, varying=("sigma1",))
+    assert St.floquet(tor).stable
+    why = "the truncation does not converge as H grows (made up for the test)"
+    b = ExactBranch("sigma1", np.array([p.sigma1]), (tor,), (), ("left the box", why), "test",
+                    stable=np.array([True]), leading=np.array([-1e-3]))
+    ex = ExactBranches("sigma1", p.sigma1, p.sigma1, sc.model, fr, (b,), (), S.TOL)
+    B.probe_branches(ex, span=4000.0)
+    assert b.stop[0] == "left the box"
+    assert b.stop[1].startswith(why + "; there the full equations at sigma1 = -0.005 stay on the "
+                                "torus they start on")
+    assert exact_record(ex)["branches"][0]["stop"][1] == b.stop[1]

@@ -9,7 +9,8 @@ spectral operations on it; :mod:`~pendres.torus.hb` the generic harmonic balance
 :mod:`~pendres.torus.pendulum` the equations (13)-(14) in it, :mod:`~pendres.torus.solve`
 one torus (:func:`solve_torus`), :mod:`~pendres.torus.exact` the exact states of one
 point (:func:`exact_states`), :mod:`~pendres.torus.branch` their branches
-(:func:`exact_branches`).
+(:func:`exact_branches`), :mod:`~pendres.torus.beyond` what the full equations do where a
+branch has no stable state (period-doubled tori, chaos).
 """
 
 from .branch import ExactBranch, ExactBranches, continue_torus, exact_branches

@@ -76,6 +76,7 @@ class Probe:
     lattices: dict              # lattice name -> base frequencies
     message: str = ""
     distance: float = float("nan")   # from the start's torus over the section, relative
+    crossings: dict = field(default_factory=dict)   # largest |z|, |phi| at the section's crossings
     settled: tuple | None = field(default=None, repr=False, compare=False)   # (t, state (4,))
 
     def describe(self) -> str:
@@ -232,7 +233,9 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
     else:
         verdict = "unresolved"
     return Probe(parameter, float(value), verdict, le, float(unc), fits, lattices,
-                 distance=dist, settled=(settle, settled))
+                 distance=dist, crossings={"z": float(np.max(np.abs(sec[0]))),
+                                           "phi": float(np.max(np.abs(sec[2])))},
+                 settled=(settle, settled))
 
 
 def doubled_torus(pr: Probe, params, fr: Frame, axis: int, tol: float | None = None,
