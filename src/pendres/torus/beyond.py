@@ -20,9 +20,11 @@ crossings, each fitted on its own. The verdict, only what the run establishes:
 * ``period-doubled torus``: the even and the odd crossings each fit a curve and all of them
   do not: a torus of (omega_j / 2, omega_2); :func:`doubled_torus` solves it by harmonic
   balance on that lattice (:func:`doubled_frame`) from a fit to the run;
-* ``chaotic``: neither fits and the largest Lyapunov exponent is positive by more than three
+* ``chaotic``: neither fits, the largest Lyapunov exponent is positive by more than three
   times its uncertainty (the difference of its slopes over the two halves of the span plus
-  1 / span): no torus and no periodic motion has a positive exponent;
+  1 / span), and the slope over the second half exceeds ``POLY`` ln 2 / (span / 2), faster
+  than the polynomial separation a torus of three frequencies shears neighbours apart by: no
+  torus and no periodic motion has a positive exponent;
 * ``unresolved``: neither fits and the exponent is not positive beyond its uncertainty (a
   third frequency, weak chaos, a slow transient: not established);
 * ``failed``: the run did not reach its end (the spring's length through zero, ...).
@@ -44,6 +46,10 @@ from .pendulum import Frame
 #: The run: settled for SETTLE, then the two neighbours over SPAN; the fits over the first
 #: WINDOW of the span, sampled every DT.
 SETTLE, SPAN = 40000.0, 20000.0
+#: Growth faster than t^POLY over the span's second half is asked of a chaotic verdict (a
+#: torus of three frequencies separates neighbours polynomially, by its shear: by at most 2^p
+#: over the second half for growth like t^p, a slope of p ln 2 / (span / 2)).
+POLY = 4
 #: The kick of the start (phi, rad) and the neighbour's distance.
 KICK, D0 = 1e-4, 1e-8
 RTOL, ATOL = 1e-11, 1e-13
@@ -228,7 +234,7 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
         verdict = "torus"
     elif len(keys) > 1 and fits[keys[1]] <= FIT_TOL:
         verdict = "period-doubled torus"
-    elif le - 3.0 * unc > 0.0:
+    elif le - 3.0 * unc > 0.0 and s2 > POLY * np.log(2.0) / (T[-1] - T[half]):
         verdict = "chaotic"
     else:
         verdict = "unresolved"
