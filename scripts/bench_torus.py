@@ -467,6 +467,10 @@ GAPS4 = (-0.00125, -0.00114, -0.0011, -0.001, -0.0009, -0.0008, -0.0005, 0.0, 0.
 GAPS4_LONG, GAPS4_LONG_SPAN = -0.00114, 200000.0
 #: Doubled tori solved by harmonic balance on (px/2, p2).
 GAPS4_DOUBLED = (0.0009, 0.0011)
+#: The doubled branch by harmonic balance, from the torus at GAPS4_DOUBLED[0] up and down.
+GAPS4_UP = (0.001, 0.0011, 0.0012, 0.0013, 0.0015, 0.0018, 0.0022, 0.0027, 0.0035, 0.005, 0.0065,
+            0.008, 0.01, 0.0125, 0.015)
+GAPS4_DOWN = (0.0008, 0.0007, 0.0006, 0.0005, 0.0004, 0.0003, 0.00025, 0.0002, 0.0001)
 #: Fig. 5: the large-swing branch continued from sigma2 = -0.05 downwards, probed at its end
 #: and, started from its end torus, further down.
 GAPS5_FROM, GAPS5_BEYOND = -0.05, (-0.065, -0.07)
@@ -546,12 +550,14 @@ def gaps_section(quick=False):
     out.append("| sigma1 | box H | residual | phi at px/2 | z at px | phi at p2 | period map: leading exponent "
                "| full ODE deviation | time |")
     out.append("|---|---|---|---|---|---|---|---|---|")
+    doubled = []
     for v in GAPS4_DOUBLED[:1] if quick else GAPS4_DOUBLED:
         i = int(np.argmin(np.abs(right.values - v)))
         pr = B.probe(right.tori[i], "sigma1", v, 0, fr)
         t0 = time.process_time()
         T = B.doubled_torus(pr, right.tori[i].params, fr, 0)
         el = time.process_time() - t0
+        doubled.append((v, T))
         st = S.floquet(T, method="map")
         tt = np.arange(0.0, 2000.0, 0.5)
         run = Integrator(T.params, T.state([0.0])[:, 0], 0.0, tt[-1], rtol=RTOL, atol=1e-13)
@@ -564,6 +570,33 @@ def gaps_section(quick=False):
         out.append(f"| {v:+.5f} | {tuple(T.info['H'])} | {T.info['residual']:.1e} | "
                    f"{abs(T.harmonic((1, 0))[1]):.5f} | {abs(T.harmonic((2, 0))[0]):.5f} | "
                    f"{abs(T.harmonic((0, 1))[1]):.5f} | {st.leading:+.3e} | {dev:.1e} | {el:.1f} s CPU |")
+    out.append("")
+    note("gaps: the doubled branch")
+    out.append(f"The period-doubled branch by harmonic balance on (px/2, p2) (`beyond.doubled_steps`: "
+               f"natural-parameter steps, Newton from the torus of the step before), from the torus at "
+               f"sigma1 = {doubled[0][0]:+.4f} up and down; stability by the period map; beside it, past the "
+               "doubling, the small branch's torus of (px, p2) at the nearest point (its stability):")
+    out.append("")
+    out.append("| sigma1 | box H | residual | phi at px/2 | z at px | leading exponent | doubled torus "
+               "| small torus of (px, p2) |")
+    out.append("|---|---|---|---|---|---|---|---|")
+    T0 = doubled[0][1]
+    rows = []
+    for vals in (GAPS4_UP[:3] if quick else GAPS4_UP, GAPS4_DOWN[:3] if quick else GAPS4_DOWN):
+        rows += B.doubled_steps(T0, "sigma1", vals, fr, 0)
+    for v, r in sorted(rows, key=lambda x: x[0]):
+        if isinstance(r, str):
+            out.append(f"| {v:+.5f} | not solved: {r.split(':')[0]} | | | | | | |")
+            continue
+        st = S.floquet(r, method="map")
+        small = ""
+        if v > right.values.min():
+            i = int(np.argmin(np.abs(right.values - v)))
+            if abs(right.values[i] - v) < 2e-4:
+                small = f"{right.values[i]:+.5f}: {'stable' if right.stable[i] else 'unstable'}"
+        out.append(f"| {v:+.5f} | {tuple(r.info['H'])} | {r.info['residual']:.1e} | "
+                   f"{abs(r.harmonic((1, 0))[1]):.4f} | {abs(r.harmonic((2, 0))[0]):.4f} | {st.leading:+.2e} | "
+                   f"{'stable' if st.stable else 'unstable'} | {small} |")
     out.append("")
     note("gaps: Fig. 5 large branch")
     sc5 = load_scene(ROOT / "configs" / "fig5.yaml")

@@ -106,6 +106,22 @@ def test_fig4_right_of_the_doubling_a_period_doubled_torus(reference_rhs):
     text = exact_summary(ex)
     assert "beyond it: the full equations at sigma1 = " in text
     assert "settle on a period-doubled torus of (px/2, p2)" in text
+    # the doubled torus outlasts the change: on the stable side, beside the branch's stable
+    # torus (Floquet), a run from the doubled torus's state swings at px/2 (scipy: phi's
+    # component at px/2 over 600 time units, none on a torus of (px, p2))
+    side = ch.stable_side
+    assert side.verdict == "period-doubled torus" and "two stable motions there" in text
+    j = int(np.argmin(np.abs(b.values - side.value)))
+    assert St.floquet(b.tori[j], method="map").stable
+    q = b.tori[j].params
+    t0, y0 = side.settled                       # the state it settled on at side.value
+    t = t0 + np.linspace(0.0, 600.0, 2401)
+    run = solve_ivp(reference_rhs(q), (t0, t[-1]), y0, t_eval=t, **KW).y
+    w = np.hanning(t.size)
+
+    def at_half(phi):
+        return 2 * abs(np.mean(phi * np.exp(-0.5j * q.px * t) * w)) / np.mean(w)
+    assert at_half(run[2]) > 0.05 and at_half(b.tori[j].state(t)[2]) < 1e-3
     far = ch.beyond[-1]
     i = int(np.argmin(np.abs(b.values - far.value)))
     assert not St.floquet(b.tori[i], method="map").stable        # the start is unstable there
@@ -119,6 +135,14 @@ def test_fig4_right_of_the_doubling_a_period_doubled_torus(reference_rhs):
     t = np.linspace(0.0, 300.0, 301)
     run = solve_ivp(reference_rhs(T.params), (0, t[-1]), T.state([0.0])[:, 0], t_eval=t, **KW).y
     assert np.max(np.abs(run - T.state(t))) < 1e-6 * np.max(np.abs(run))
+    # followed in steps past the doubling: at sigma1 = 0.0013 a stable doubled torus beside the
+    # branch's stable torus of (px, p2)
+    steps = B.doubled_steps(T, "sigma1", (0.0013,), fr, 0)
+    v, T13 = steps[-1]
+    assert v == 0.0013 and not isinstance(T13, str) and T13.info["residual"] < S.TOL
+    assert St.floquet(T13, method="map").stable
+    k = int(np.argmin(np.abs(b.values - 0.0013)))
+    assert abs(b.values[k] - 0.0013) < 1e-4 and St.floquet(b.tori[k], method="map").stable
 
 
 @pytest.mark.slow

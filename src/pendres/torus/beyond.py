@@ -83,6 +83,7 @@ class Probe:
     message: str = ""
     distance: float = float("nan")   # from the start's torus over the section, relative
     crossings: dict = field(default_factory=dict)   # largest |z|, |phi| at the section's crossings
+    from_torus: bool = True          # started on the torus (False: from another run's state)
     settled: tuple | None = field(default=None, repr=False, compare=False)   # (t, state (4,))
 
     def describe(self) -> str:
@@ -92,7 +93,8 @@ class Probe:
         lat = " or ".join(f"({k})" for k in self.fits)
         fits = ", ".join(f"({k}) {v:.0e}" for k, v in self.fits.items())
         facts = f"section fit residual {fits}; largest Lyapunov exponent {self.lyapunov:+.1e} +- {self.uncertainty:.0e}"
-        what = {"torus": ("stay on the torus they start on" if self.distance <= SAME else
+        on = "stay on the torus they start on" if self.from_torus else "settle on the branch's torus there"
+        what = {"torus": (on if self.distance <= SAME else
                           f"settle on another torus of ({next(iter(self.fits))})"),
                 "period-doubled torus": f"settle on a period-doubled torus of ({list(self.fits)[-1]})",
                 "chaotic": f"settle on a chaotic motion (no torus of {lat})",
@@ -169,23 +171,26 @@ def _run(p, y0, t0, t1, times=None):
 
 
 def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Frame | None = None,
-          settle: float = SETTLE, span: float = SPAN) -> Probe:
+          settle: float = SETTLE, span: float = SPAN, start=None) -> Probe:
     """The full equations at ``parameter = value`` started on ``torus`` (module doc).
     ``axis``: the base frequency halved for the doubled lattice (None: no doubled fit);
-    ``fr``: the torus's frame (its names label the lattices)."""
+    ``fr``: the torus's frame (its names label the lattices); ``start``: (t0, state (4,)) to
+    start from instead (another probe's settled state; the settling then runs from t0)."""
     p = torus.params.replace(**{parameter: float(value)})
     om = np.array(fr.omega(p) if fr is not None else torus.omega, float)
     names = list(fr.names) if fr is not None else [f"w{j + 1}" for j in range(om.size)]
     j = 0 if axis is None else int(axis)
     strobe = 2 * np.pi / om[j]                   # the section: every period of omega_j
     turn = 2 * np.pi * np.delete(om, j) / om[j]  # the other angles' advance per section
-    y0 = torus.state([0.0])[:, 0] + np.array([0.0, 0.0, KICK, 0.0])
+    t_0, y0 = (0.0, torus.state([0.0])[:, 0] + np.array([0.0, 0.0, KICK, 0.0])) if start is None \
+        else (float(start[0]), np.asarray(start[1], float))
+    settle = t_0 + settle
     tau = 2 * np.pi / float(np.min(np.abs(om)))
     n = max(4, int(np.ceil(span / tau)))
     ts = settle + strobe * np.arange(1, int((n * tau) // strobe) + 1)
     lattices = {", ".join(names): om.tolist()}
     try:
-        y = _run(p, y0, 0.0, settle)[-1]
+        y = _run(p, y0, t_0, settle)[-1]
         settled = y.copy()
         t, got = settle, 0
         sec = np.empty((ts.size, 4))
@@ -239,7 +244,7 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
     else:
         verdict = "unresolved"
     return Probe(parameter, float(value), verdict, le, float(unc), fits, lattices,
-                 distance=dist, crossings={"z": float(np.max(np.abs(sec[0]))),
+                 distance=dist, from_torus=start is None, crossings={"z": float(np.max(np.abs(sec[0]))),
                                            "phi": float(np.max(np.abs(sec[2])))},
                  settled=(settle, settled))
 
@@ -265,6 +270,30 @@ def doubled_torus(pr: Probe, params, fr: Frame, axis: int, tol: float | None = N
     return problem.torus(X, info)
 
 
+def doubled_steps(torus, parameter: str, values, fr: Frame, axis: int, tol: float | None = None):
+    """A period-doubled torus (base frequencies ``doubled_frame(fr, axis).omega``) followed in
+    natural-parameter steps through ``values``: at each value Newton with the adaptive box from
+    the torus of the step before. Returns [(value, Torus or the reason of the first failure)];
+    stops at the first failure (a fold or a loss of the torus, or a step too long for Newton:
+    not told apart)."""
+    from . import solve as S
+    dfr = doubled_frame(fr, axis)
+    out = []
+    X = S._shape3(torus.values)
+    kw = {} if tol is None else {"tol": tol}
+    for v in values:
+        interrupt.check()
+        p = torus.params.replace(**{parameter: float(v)})
+        problem = S.Problem(p, fr=dfr)
+        try:
+            X, info = S.converge(problem, X, n_max=DOUBLED_N_MAX, **kw)
+        except S.TorusError as exc:
+            out.append((float(v), str(exc)))
+            break
+        out.append((float(v), problem.torus(X, info)))
+    return out
+
+
 # --------------------------------------------------------------------------- along branches
 
 #: End reasons of a branch that a probe explains (the truncation's failures).
@@ -287,7 +316,9 @@ def probe_branches(ex, kinds=("period-doubling", "torus"), **kw):
     ``kinds`` where a branch loses stability (at the unstable point nearest the change and at
     the far end of the unstable stretch), and at every end where the truncation failed. Sets
     each such change's ``beyond`` (a tuple of :class:`Probe`) and appends the finding to the end
-    reason; returns ``ex``."""
+    reason; where a period-doubled torus is found, also the change's ``stable_side``: a probe at
+    the stable point nearest the change started from that torus's settled state (whether the
+    doubled torus coexists there with the branch's stable torus); returns ``ex``."""
     fr = ex.frame
     for b in ex.branches:
         done = {}
@@ -307,7 +338,17 @@ def probe_branches(ex, kinds=("period-doubling", "torus"), **kw):
             if axis is not None and fr.names[axis] != "px":
                 axis = None
             picks = [near] + ([far] if far != near else [])
-            out.append(replace(c, beyond=tuple(at(i, axis) for i in picks)))
+            found = tuple(at(i, axis) for i in picks)
+            dbl = next((pr for pr in found if pr.verdict == "period-doubled torus"), None)
+            if dbl is not None:
+                # does the doubled torus outlast the change? From its settled state, at the
+                # stable point nearest the change
+                i = c.index if c.gained > 0 else c.index + 1
+                side = probe(b.tori[i], ex.parameter, float(b.values[i]), axis, fr,
+                             start=dbl.settled, **kw)
+                out.append(replace(c, beyond=found, stable_side=side))
+            else:
+                out.append(replace(c, beyond=found))
         b.changes = tuple(out)
         stop = list(b.stop)
         for end, i in ((0, 0), (1, len(b) - 1)):

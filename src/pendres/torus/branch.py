@@ -89,7 +89,8 @@ class ExactChange:
     ``kind`` one of :data:`pendres.kinds.TORUS_KINDS` (:func:`stability_along`), ``value`` where the crossing exponent's real part vanishes (linear
     interpolation), ``exponent`` the crossing one on the unstable side of the change;
     ``beyond``: what the full equations do on its unstable side (``pendres.torus.beyond``
-    probes, when asked for)."""
+    probes, when asked for); ``stable_side``: a probe on its stable side started from a
+    period-doubled torus found beyond it."""
 
     index: int
     value: float
@@ -97,6 +98,7 @@ class ExactChange:
     exponent: complex
     gained: int
     beyond: tuple = ()
+    stable_side: object = None
 
 
 #: Stability along a branch: the exponents by the period map (``floquet(method="map")``, a
@@ -780,7 +782,8 @@ def exact_record(ex: ExactBranches) -> dict:
                   "converged": f.converged, "kind": f.kind, "meets_branch": f.meets} for f in b.folds]
         changes = [{"value": c.value, "kind": c.kind, "between": [c.index, c.index + 1],
                     "exponent": [c.exponent.real, c.exponent.imag], "gained": c.gained,
-                    "beyond": [pr.record() for pr in c.beyond]}
+                    "beyond": [pr.record() for pr in c.beyond],
+                    "stable_side": c.stable_side.record() if c.stable_side is not None else None}
                    for c in b.changes]
         branches.append({"branch": k, "seed": b.seed, "stop": list(b.stop), "points": points,
                          "folds": folds, "stability_changes": changes})
@@ -813,6 +816,12 @@ def exact_summary(ex: ExactBranches) -> str:
                          f"({'loses' if c.gained > 0 else 'gains'} stability along the branch)")
             for pr in c.beyond:
                 lines.append(f"        beyond it: {pr.describe()}")
+            if c.stable_side is not None:
+                pr = c.stable_side
+                both = (" beside the branch's stable torus: two stable motions there"
+                        if pr.verdict == "period-doubled torus" else "")
+                lines.append(f"        on the stable side, started from that period-doubled torus: "
+                             f"{pr.describe()}{both}")
             if c.beyond:
                 lines.append("        on that side no exact state is continued (the branch's torus there is "
                              "unstable; a period-doubled torus is solved by pendres.torus.beyond.doubled_torus)")
