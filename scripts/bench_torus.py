@@ -502,7 +502,7 @@ def gaps_section(quick=False):
     from pendres.torus.exact import exact_states
     from pendres.torus.branch import continue_torus
     from pendres.torus.pendulum import frame
-    t_start = time.time()
+    t_start, load0 = time.time(), os.getloadavg()[0]
     sc = load_scene(ROOT / "configs" / "fig4.yaml")
     fr = frame(sc.params, sc.model, varying=("sigma1",))
     note("gaps: Fig. 4 small branches")
@@ -627,7 +627,8 @@ def gaps_section(quick=False):
             out.append(f"| {pr.value:.5f} | {next(iter(pr.fits.values())):.0e} | {pr.distance:.1e} | "
                        f"{pr.crossings['phi']:.4f} | {pr.lyapunov:+.2e} +- {pr.uncertainty:.0e} | {what} |")
     out.append("")
-    out.append(f"Whole subsection: {time.time() - t_start:.0f} s wall. `pendres sweep SCENE --exact` runs the "
+    out.append(f"Whole subsection: {time.time() - t_start:.0f} s wall (load average {load0:.1f} at its start, "
+               f"{os.getloadavg()[0]:.1f} at its end; 2 cores). `pendres sweep SCENE --exact` runs the "
                "same probes on the unstable side of every period-doubling and torus change (the point nearest "
                "the change and the far end of the unstable stretch) and at every end where the truncation "
                "failed, and prints the verdicts under the change and after the end reason.")
