@@ -1084,17 +1084,17 @@ def _exact_sweep_layout(result, scene=None):
                     np.array([VERDICTS.index(g.verdict) if g else -1 for g in got], np.int8), C,
                     {"flag_values": np.arange(len(VERDICTS), dtype=np.int8),
                      "flag_meanings": " ".join(v.replace(" ", "_") for v in VERDICTS),
-                     "long_name": f"{what}: verdict (-1: not probed)"}),
+                     "units": "1", "long_name": f"{what}: verdict (-1: not probed)"}),
                    (f"exact/change_beyond_{w}_{p}", np.array([g.value if g else np.nan for g in got], float), C,
-                    {"long_name": f"{what}: parameter value"}),
+                    {"units": "1", "long_name": f"{what}: parameter value"}),
                    (f"exact/change_beyond_{w}_lyapunov", np.array([g.lyapunov if g else np.nan for g in got], float),
-                    C, {"long_name": f"{what}: largest Lyapunov exponent"})]
+                    C, {"units": "1", "long_name": f"{what}: largest Lyapunov exponent (per unit time)"})]
     arrays.append(("exact/change_stable_side_verdict",
                    np.array([VERDICTS.index(c.stable_side.verdict) if c.stable_side is not None else -1
                              for _, c in changes], np.int8), C,
                    {"flag_values": np.arange(len(VERDICTS), dtype=np.int8),
                     "flag_meanings": " ".join(v.replace(" ", "_") for v in VERDICTS),
-                    "long_name": "the full equations on the stable side, started from the period-doubled "
+                    "units": "1", "long_name": "the full equations on the stable side, started from the period-doubled "
                                  "torus found beyond the change: verdict (-1: not probed)"}))
     attrs["exact_base_frequencies"] = ",".join(ex.frame.names)
     attrs["exact_tol"] = ex.tol
