@@ -104,6 +104,20 @@ def cost():
     return out
 
 
+def held(rows, amplitude, key, tol=0.02):
+    """(largest amplitude up to which every row is within ``tol``, the first one beyond it or
+    None): a row within tol past a failing one (a chance crossing of the exact value by a
+    state the guard flags) does not extend the range."""
+    rs = sorted(rows, key=lambda r: r[amplitude])
+    ok, bad = math.nan, None
+    for r in rs:
+        if not r[key] <= tol:
+            bad = r[amplitude]
+            break
+        ok = r[amplitude]
+    return ok, bad
+
+
 def scan_beyond():
     from pendres.models.primary.coefficients import DERIVED
     m1, m2 = models.get("primary", 1), models.get("primary", 2)
@@ -137,11 +151,10 @@ def scan_beyond():
         lines.append(f"| {r['sigma2']:+.5f} | {r['a2']:.4f} | {100 * r['err1']:.2f} % | {100 * r['err2']:.2f} % | "
                      f"{r['corr']:.3f} | {'yes' if r['spurious'] else 'no'} |")
     for key, name in (("err1", "order 1"), ("err2", "order 2")):
-        ok = [r["a2"] for r in rows if r[key] <= 0.02]
-        bad = [r["a2"] for r in rows if not r[key] <= 0.02]
-        lines.append("" if key == "err2" else "")
-        lines.append(f"{name}: within 2 % up to exact a2 = {max(ok) if ok else float('nan'):.3g} rad"
-                     + (f" (first beyond 2 %: a2 = {min(bad):.3g})" if bad else ""))
+        ok, bad = held(rows, "a2", key)
+        lines.append("")
+        lines.append(f"{name}: within 2 % up to exact a2 = {ok:.3g} rad"
+                     + (f" (first beyond 2 %: a2 = {bad:.3g})" if bad else ""))
     benchlib.write_section("order2-beyond", "\n".join(x for x in lines))
     return 0
 
@@ -192,11 +205,9 @@ def scan_a1():
     for s2v in A1_SIGMA2:
         rs = [r for r in rows if r["sigma2"] == s2v]
         for key, name in (("err1", "order 1"), ("err2", "order 2")):
-            ok = [r["a1"] for r in rs if r[key] <= 0.02]
-            bad = [r["a1"] for r in rs if not r[key] <= 0.02]
-            lines.append(f"sigma2 = {s2v:+.2f}, {name}: within 2 % up to exact a1 = "
-                         f"{max(ok) if ok else float('nan'):.3g}"
-                         + (f" (first beyond 2 %: a1 = {min(bad):.3g})" if bad else "") + "  ")
+            ok, bad = held(rs, "a1", key)
+            lines.append(f"sigma2 = {s2v:+.2f}, {name}: within 2 % up to exact a1 = {ok:.3g}"
+                         + (f" (first beyond 2 %: a1 = {bad:.3g})" if bad else "") + "  ")
         lo = [r for r in rs if r["rx"] == A1_RX[0]]
         hi = [r for r in rs if r["rx"] == A1_RX[1]]
         if lo and hi:
@@ -236,7 +247,8 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     rows = error_map(args.num)
     c = cost()
-    lines = ["## order2: the second order against the exact response (`python scripts/bench_order2.py`)", "",
+    command = "python scripts/bench_order2.py" + (f" --num {args.num}" if args.num != 9 else "")
+    lines = [f"## order2: the second order against the exact response (`{command}`)", "",
              "Stable exact states (tori of (13)-(14), `pendres.torus`, Floquet-stable) over the ranges "
              f"of Figs. 4 and 5 ({args.num} points each, w = 0.23, f2 = 0.001, c1 = 0.002, c2 = 0.003, "
              "rx = 0.002); error = max over a1, a2 of the relative difference to the slow flow's "

@@ -7,7 +7,8 @@ quadratic slow flow of the internal resonance 1 = 2w with px = 1 (model internal
 in the comment above ``INTERNAL12_SCALING``) and write its coefficients to
 src/pendres/models/internal12/coefficients.py; ``--order 2 --write`` carries the primary
 model to the eps^4, eps^5 solvability conditions (section "the second order" below, about
-5 s) and writes src/pendres/models/primary/coefficients2.py; ``--set 1~2w,px~1 --order 2
+5 s; the forcing's series in the detunings summed to its closed form, ``forcing2``) and
+writes src/pendres/models/primary/coefficients2.py; ``--set 1~2w,px~1 --order 2
 --write`` carries the internal resonance to eps^3 in the physical time (section "internal 1:2,
 order 2", about 3-7 s) and writes src/pendres/models/internal12/coefficients2.py.
 
@@ -1121,6 +1122,81 @@ def modulation2(top: int = 5):
     return out
 
 
+def _undamped(p):
+    """the monomials of the polynomial p free of c1 and c2"""
+    ic1, ic2 = O2_VARS.index("c1"), O2_VARS.index("c2")
+    return _CTX.from_dict({m: c for m, c in p.to_dict().items() if m[ic1] == 0 and m[ic2] == 0})
+
+
+def _lowest_degree(p, name):
+    """the lowest power of the variable ``name`` in the polynomial p (None for p = 0)"""
+    i = O2_VARS.index(name)
+    degrees = [m[i] for m in p.to_dict()]
+    return min(degrees) if degrees else None
+
+
+#: The forcing's exact frequency dependence, kept unexpanded at second order (``forcing2``):
+#: for each equation j, (sigma the series runs in, its first dropped power, the first-order
+#: term k that carries the closed form, i (forcing amplitude) as (numerator, denominator)).
+#: rx px^2 / (1 + px) and f2 / (w + p2) = f2 / (2w + sigma2) are the first order's F1, F2
+#: (models/primary/coefficients.py, DERIVED): the amplitudes that make the linear response
+#: of z'' + z = rx px^2 cos(px tau) and phi'' + w^2 phi = f2 cos(p2 tau) exact.
+def _exact_forcing():
+    w, px, s2, rx, f2 = (_pvar(n) for n in ("w", "px", "sigma2", "rx", "f2"))
+    s1 = _pvar("sigma1")
+    return {0: ("sigma1", 4, 1, rx * px**2, 1 + px, 2 + s1),
+            1: ("sigma2", 3, 2, f2, 2 * w + s2, 2 * w + s2)}
+
+
+@functools.lru_cache(maxsize=None)
+def forcing2(top: int = 5):
+    """The second-order field of ``modulation2`` with the forcing's exact frequency dependence.
+
+    The eps expansion (sigma_j = eps sigma~_j) turns the forcing's amplitude into a series in
+    the detuning: the amplitude-free, undamped terms of dZ_1/dtau sum to
+    i rx px^2 (1/2 - sigma1/4 + sigma1^2/8 - sigma1^3/16), the Taylor series of
+    i rx px^2 / (1 + px) = i rx px^2 / (2 + sigma1) truncated after sigma1^3, and those of
+    dZ_2/dtau to i f2 (1/(2w) - sigma2/(4w^2) + sigma2^2/(8w^3)), that of i f2 / (2w + sigma2)
+    truncated after sigma2^2.  The truncation is a choice of the reconstitution (eps -> 1),
+    not of the expansion: its remainder (sigma2 / 2w)^3 is 1 % of the swing's forced
+    amplitude at sigma2 = -0.1, w = 0.23, larger than the second order's amplitude
+    corrections there.  The series is replaced by its closed form, the first order's F1, F2
+    (checked here: the series is that Taylor expansion, exactly to its order), carried by the
+    first-order term; the damped parts (c rx, c f2: the linear response's damping
+    corrections) stay as derived.  Same layout as ``modulation2``.
+    """
+    terms = modulation2(top)
+    exact = _exact_forcing()
+    out, seen = [], set()
+    for j, (var, first_dropped, k_exact, num, den, den_check) in exact.items():
+        free = [t for t in terms if t[0] == j and t[2:6] == (0, 0, 0, 0)]
+        assert free and all(t[6].den.degrees()[O2_VARS.index(var)] == 0 for t in free), free
+        series = _Cx(_P0)
+        for t in free:
+            c = t[6]
+            series = series + _Cx(_undamped(c.re), _undamped(c.im), c.den)
+        assert series.re == 0, ("forcing series not in quadrature", j)
+        # series * den_check - i num = O(var^first_dropped): the Taylor expansion to its order
+        rest = series.im * den_check - num * series.den
+        assert _lowest_degree(rest, var) == first_dropped, ("not the Taylor series", j, rest)
+        seen.add(j)
+    for t in terms:
+        j, k = t[0], t[1]
+        if j in exact and t[2:6] == (0, 0, 0, 0):
+            c = t[6]
+            damped = _Cx(c.re - _undamped(c.re), c.im - _undamped(c.im), c.den)
+            if k == exact[j][2]:
+                closed = _Cx(_P0, exact[j][3], exact[j][4])
+                t = t[:6] + (closed if damped.is_zero() else (damped + closed).reduced(),)
+            elif damped.is_zero():
+                continue
+            else:
+                t = t[:6] + (damped.reduced(),)
+        out.append(t)
+    assert seen == set(exact)
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def harmonics2(top: int = 4):
     """The reconstruction z = sum_k z_k, phi = sum_k phi_k (k = 2 .. top) in the slow variables:
@@ -1153,7 +1229,7 @@ GENERATED2 = (Path(__file__).resolve().parent.parent / "src" / "pendres" / "mode
 
 def primary2_module(top: int = 5) -> str:
     """Text of src/pendres/models/primary/coefficients2.py (written with --order 2 --write)."""
-    terms = modulation2(top)
+    terms = forcing2(top)
     harm = harmonics2(top - 1)
     args = ", ".join(O2_VARS)
     lines = [
@@ -1168,7 +1244,10 @@ def primary2_module(top: int = 5) -> str:
         "                field_coefficients(...)[m] * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2",
         "",
         "where k is the order of the solvability condition the term comes from (D_k A_j; k <= 2:",
-        "the first-order slow flow (44)-(47), k = 3, 4: the second order). The motion is",
+        "the first-order slow flow (44)-(47), k = 3, 4: the second order). The forcing keeps its",
+        "exact frequency dependence (``forcing2``): its series in the detunings is summed to the",
+        "first order's F1 = rx px^2 / (1 + px), F2 = f2 / (w + p2), carried by the k = 1, 2",
+        "terms, so that k <= 2 is (44)-(47) of the derived set. The motion is",
         "",
         "    z   = Re(conj(Z1) e^{i px tau}) + sum over HARMONIC_TERMS with field 0,",
         "    phi = Re(conj(Z2) e^{i p2 tau}) + sum over HARMONIC_TERMS with field 1,",
@@ -1226,7 +1305,7 @@ def main(argv=None) -> int:
     if args.order == 2:
         import time
         t0 = time.perf_counter()
-        terms = modulation2(5)
+        terms = forcing2(5)
         print("Reconstituted Cartesian slow flow, second order (dZ_j/dtau, Z_j = a_j exp(i theta_j);")
         print("term: coefficient * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2, from D_k A_j):")
         for j, k, p1_, q1, p2_, q2, c in terms:

@@ -112,16 +112,40 @@ def test_kernel_and_jacobian_are_the_field():
 
 
 def test_first_order_part_of_the_series_is_44_47():
-    """The k <= 2 terms are (44)-(47) with F1 = rx px^2 (1 - sigma1/2)/2, F2 = f2/(2w)."""
+    """The k <= 2 terms are (44)-(47) of the ``derived`` set, with its F1 = rx px^2/(1 + px),
+    F2 = f2/(w + p2): the forcing's exact frequency dependence (``derive_slowflow.forcing2``)."""
     p, fl = _flow()
     y = np.array([0.1, -0.05, 0.2, 0.03])
     dZ, _, _ = second._series(y, fl, orders=(1, 2))
-    first = fl.first()
-    px = 1 + float(fl.sigma1)
-    ref = second._slowflow.rhs_cartesian(y, first)
-    ref[1] += float(fl.rx) * px**2 * (1 - float(fl.sigma1) / 2) / 2 - float(first.F1)
-    ref[3] += float(fl.f2) / (2 * float(fl.w)) - float(first.F2)
+    ref = second._slowflow.rhs_cartesian(y, fl.first())
     np.testing.assert_allclose(second._real(dZ), ref, rtol=1e-12, atol=1e-16)
+
+
+@pytest.mark.parametrize("sigma", (-0.1, -0.05, 0.04, 0.1))
+def test_linear_forced_response_is_exact_to_the_damping_squared(sigma):
+    """Tiny forcing (nonlinear terms below 1e-9 relative): the second-order state against the
+    closed-form response of the linear oscillators phi'' + c2 phi' + w^2 phi = f2 cos(p2 tau)
+    and z'' + c1 z' + z = rx px^2 cos(px tau).  The flow carries the damping's corrections to
+    c^2, so what remains is of higher order in c (checked: ten times c, a hundred times the
+    error); a forcing amplitude expanded in the detuning would leave (sigma/2w)^3 (1e-2 for
+    the swing at sigma = -0.1), (sigma1/2)^4 (6e-6 for the spring at sigma1 = 0.1)."""
+    m2 = models.get("primary", 2)
+    w, c1 = 0.23, 0.002
+    errors = {}
+    for c2 in (0.003, 0.03):
+        p2 = w + sigma
+        p = Params(w=w, f2=1e-6, c1=c1, c2=c2, rx=0.0, px=0.995, p2=p2)
+        st = m2.solve(m2.flow(p, "derived"))
+        assert int(st.count) == 1
+        exact = 1e-6 / abs(w * w - p2 * p2 + 1j * c2 * p2)
+        errors[c2] = abs(st.a2[0] - exact) / exact
+    assert errors[0.003] < (0.003 / w) ** 2, errors
+    assert 60 < errors[0.03] / errors[0.003] < 180, errors
+    px = 1.0 + sigma
+    p = Params(w=w, f2=0.0, c1=c1, c2=0.003, rx=1e-6, px=px, p2=w - 0.05)
+    st = m2.solve(m2.flow(p, "derived"))
+    exact = 1e-6 * px**2 / abs(1 - px**2 + 1j * c1 * px)
+    assert abs(st.a1[0] - exact) / exact < c1**2, (st.a1[0], exact)
 
 
 def test_continued_states_are_roots_and_the_guard_flags_the_large_one():

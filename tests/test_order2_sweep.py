@@ -67,11 +67,12 @@ def _fold_by_fsolve(y0, p0):
         return np.concatenate([M2.rhs(x[:4], _flow(x[4])) * 1e3, [det(x[:4], x[4]) * 1e9]])
 
     x, _, ier, _ = fsolve(F, np.concatenate([y0, [p0]]), xtol=1e-13, full_output=True)
-    # converged (ier 5, "slow progress", is fsolve at rounding): the field vanishes to
-    # rounding, det J to 1e-18 (1e-6 of its size ~ (1e-3)^4 away from the fold; the central
-    # differences of J carry ~1e-9 relative rounding)
+    # converged (ier 5, "slow progress", is fsolve at rounding): the field vanishes to 1e-13
+    # (3e-10 of its terms ~ c a ~ 3e-4: fsolve's difference Jacobian of det J, itself of
+    # central differences, stalls there, measured 1e-14), det J to 1e-18 (1e-6 of its size
+    # ~ (1e-3)^4 away from the fold; the central differences of J carry ~1e-9 relative rounding)
     r = F(x)
-    assert ier in (1, 5) and np.max(np.abs(r[:4])) <= 1e-12 and abs(r[4]) <= 1e-9, (ier, r)
+    assert ier in (1, 5) and np.max(np.abs(r[:4])) <= 1e-10 and abs(r[4]) <= 1e-9, (ier, r)
     return x[:4], x[4]
 
 

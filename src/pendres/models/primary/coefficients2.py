@@ -9,7 +9,10 @@ orderings, reconstituted in the physical time. With Z_j = u_j + i v_j = a_j exp(
                 field_coefficients(...)[m] * Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2
 
 where k is the order of the solvability condition the term comes from (D_k A_j; k <= 2:
-the first-order slow flow (44)-(47), k = 3, 4: the second order). The motion is
+the first-order slow flow (44)-(47), k = 3, 4: the second order). The forcing keeps its
+exact frequency dependence (``forcing2``): its series in the detunings is summed to the
+first order's F1 = rx px^2 / (1 + px), F2 = f2 / (w + p2), carried by the k = 1, 2
+terms, so that k <= 2 is (44)-(47) of the derived set. The motion is
 
     z   = Re(conj(Z1) e^{i px tau}) + sum over HARMONIC_TERMS with field 0,
     phi = Re(conj(Z2) e^{i p2 tau}) + sum over HARMONIC_TERMS with field 1,
@@ -25,7 +28,6 @@ from __future__ import annotations
 FIELD_TERMS = (
     (0, 1, 1, 0, 0, 0),
     (0, 1, 0, 0, 0, 0),
-    (0, 2, 0, 0, 0, 0),
     (0, 2, 1, 0, 0, 0),
     (0, 2, 1, 0, 1, 1),
     (0, 3, 0, 0, 0, 0),
@@ -45,7 +47,6 @@ FIELD_TERMS = (
     (1, 2, 0, 0, 0, 0),
     (1, 3, 1, 0, 1, 0),
     (1, 3, 0, 1, 1, 0),
-    (1, 3, 0, 0, 0, 0),
     (1, 4, 2, 2, 1, 0),
     (1, 4, 1, 1, 2, 1),
     (1, 4, 1, 1, 1, 0),
@@ -146,13 +147,12 @@ def field_coefficients(w, px, sigma1, sigma2, c1, c2, rx, f2):
     """Complex coefficient of each entry of FIELD_TERMS (a tuple, same order)."""
     return (
         (1j * (sigma1)) + 0j,
-        (1j * (1/2*px**2*rx)) + 0j,
-        (1j * (-1/4*px**2*sigma1*rx)) + 0j,
+        (1j * (px**2*rx)) / (px + 1) + 0j,
         ((-1/2*c1)) + 0j,
         (1j * (-3/16*w**4 + 3/16*w**2)) / (w**2 - 1/4) + 0j,
-        ((1/8*px**2*c1*rx) + 1j * (1/8*px**2*sigma1**2*rx)) + 0j,
+        ((1/8*px**2*c1*rx)) + 0j,
         (1j * (-3/64*w**6*px**2*rx - 5/256*w**4*px**2*rx + 1/256*w**2*px**2*rx - 1/128*px**2*rx)) / (w**4 - 1/2*w**2 + 1/16) + 0j,
-        ((-1/8*px**2*sigma1*c1*rx) + 1j * (-1/16*px**2*sigma1**3*rx)) + 0j,
+        ((-1/8*px**2*sigma1*c1*rx)) + 0j,
         (1j * (3/64*w**8*px**2*sigma1*rx - 1/32*w**6*px**2*sigma1*rx + 33/1024*w**4*px**2*sigma1*rx - 21/1024*w**2*px**2*sigma1*rx - 1/1024*px**2*sigma1*rx)) / (w**6 - 3/4*w**4 + 3/16*w**2 - 1/64) + 0j,
         (1j * (1/8*c1**2)) + 0j,
         ((-5/32*w**6*c2 + 9/64*w**4*c1 + 25/128*w**4*c2 - 5/128*w**2*c2)) / (w**4 - 1/2*w**2 + 1/16) + 0j,
@@ -164,10 +164,9 @@ def field_coefficients(w, px, sigma1, sigma2, c1, c2, rx, f2):
         (1j * (-3/16*w**3 + 3/16*w)) / (w**2 - 1/4) + 0j,
         (1j * (1/8*w**5 - 7/64*w**3 - 1/64*w)) / (w**2 - 1/4) + 0j,
         ((-1/2*c2)) + 0j,
-        (1j * (1/2*f2)) / (w) + 0j,
+        (1j * (f2)) / (2*w + sigma2) + 0j,
         (1j * (1/32*w**6*px**2*rx - 1/64*w**5*px**2*rx - 7/32*w**4*px**2*rx + 13/128*w**3*px**2*rx + 1/64*w**2*px**2*rx + 1/128*w*px**2*rx - 1/64*px**2*rx)) / (w**4 - 1/2*w**3 - 1/4*w**2 + 1/8*w) + 0j,
         (1j * (-1/32*w**6*px**2*rx - 1/64*w**5*px**2*rx + 7/32*w**4*px**2*rx + 13/128*w**3*px**2*rx - 1/64*w**2*px**2*rx + 1/128*w*px**2*rx + 1/64*px**2*rx)) / (w**4 + 1/2*w**3 - 1/4*w**2 - 1/8*w) + 0j,
-        (1j * (-1/4*sigma2*f2)) / (w**2) + 0j,
         (1j * (-105/1024*w**7 + 585/4096*w**5 - 207/4096*w**3 + 21/2048*w)) / (w**6 - 3/4*w**4 + 3/16*w**2 - 1/64) + 0j,
         (1j * (1/64*w**11 + 55/512*w**9 - 441/2048*w**7 + 563/4096*w**5 - 91/2048*w**3 - 3/4096*w)) / (w**6 - 3/4*w**4 + 3/16*w**2 - 1/64) + 0j,
         ((1/16*w**6*c1 - 29/64*w**4*c1 - 3/4*w**4*c2 + 17/128*w**2*c1 + 3/8*w**2*c2 - 3/128*c1 - 3/64*c2)) / (w**4 - 1/2*w**2 + 1/16) + 0j,
@@ -179,7 +178,7 @@ def field_coefficients(w, px, sigma1, sigma2, c1, c2, rx, f2):
         (1j * (-1/32*w**4*f2 + 7/256*w**2*f2 + 1/256*f2)) / (w**3 - 1/4*w) + 0j,
         (1j * (-7/16*w**6*f2 + 29/128*w**4*f2 - 37/512*w**2*f2 + 1/512*f2)) / (w**5 - 1/2*w**3 + 1/16*w) + 0j,
         (1j * (-3/64*w**6*px**4*rx**2 + 23/256*w**4*px**4*rx**2 + 1/8*w**4*c2**2 - 19/512*w**2*px**4*rx**2 - 1/16*w**2*c2**2 - 3/512*px**4*rx**2 + 1/128*c2**2)) / (w**5 - 1/2*w**3 + 1/16*w) + 0j,
-        ((1/8*w*c2*f2) + 1j * (1/8*sigma2**2*f2)) / (w**3) + 0j,
+        ((1/8*c2*f2)) / (w**2) + 0j,
     )
 
 

@@ -5,9 +5,11 @@ tables in :mod:`.coefficients2`): with Z_j = u_j + i v_j = a_j exp(i theta_j),
 
     dZ_j/dtau = sum_m K_m(w, px, sigma1, sigma2, c1, c2, rx, f2) Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2
 
-(the terms from D1, D2 are (44)-(47) with F1 = rx px^2 (1 - sigma1/2)/2, F2 = f2/(2w); those
-from D3, D4 add the quintic amplitude terms, damping and detuning corrections of the cubic
-ones, the forcing's corrections and couplings such as rx a1 a2 between the modes). The
+(the terms from D1, D2 are (44)-(47) of the ``derived`` set, F1 = rx px^2/(1 + px),
+F2 = f2/(w + p2): the forcing's series in the detunings is summed to these closed forms,
+``derive_slowflow.forcing2``; those from D3, D4 add the quintic amplitude terms, damping and
+detuning corrections of the cubic ones, the forcing's damping corrections and couplings such
+as rx a1 a2 between the modes). The
 homotopy of :mod:`pendres.models.secondorder` runs from the first-order ``derived`` flow
 (lam = 0) to this one (lam = 1):  rhs(lam) = rhs1 + lam (rhs_series - rhs1).
 
@@ -32,12 +34,12 @@ from . import coefficients2 as _c2
 from . import flow as _slowflow
 from . import steady as _steady
 
-#: Validity bounds of the second order: a2 to 0.9 rad, where the swing's stable state on its
-#: backbone is within about 1 % of the exact response (2 % to a2 = 1.0; order 1: 2 % to 0.63,
-#: docs/benchmarks.md, order2-beyond); a1 to 0.3, measured (section order2-a1: the spring's
-#: amplitude raised by rx at Fig. 5's ends, a1 within 0.5 % up to a1 = 0.29 and 1.2 % at 0.31,
-#: the largest state within 2 % at a1 = 0.31; at a1 = 0.39 the swing's small a2 is 4.7 % off),
-#: the bound the first order has from the spring's length (within 30 %).
+#: Validity bounds of the second order, measured against the exact response (tori of
+#: (13)-(14), docs/benchmarks.md): a2 to 0.9 rad, where the swing's stable state on its
+#: backbone is within about 1 % (2 % to a2 = 1.0; order 1: 2 % to 0.63; section
+#: order2-beyond); a1 to 0.3 (section order2-a1: the spring's amplitude raised by rx at
+#: Fig. 5's ends, every stable state within 2 % up to a1 = 0.29 at sigma2 = -0.1 and 0.31 at
+#: +0.04, 3.8 % at a1 = 0.39; the same bound the first order has from the spring's length).
 VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.9}
 
 _FIELD = np.array(_c2.FIELD_TERMS, dtype=np.int64)          # (T, 6): j, k, p1, q1, p2, q2
