@@ -75,7 +75,9 @@ from .errors import SceneError
 from .models.base import cartesian
 from .models.field import ModelField
 from .normal_form import _bilinear, _trilinear, first_lyapunov, hopf_test, lyapunov_scale
-from .sweeps import check_distinct, check_parameter, check_value, flow_along, map_scene
+from .sweeps import (
+    check_distinct, check_map_size, check_parameter, check_value, continue_on, flow_along,
+    line_neighbours, map_scene, reshape_states, solve_points)
 
 #: Kinds of curve and of special point (``kinds``), the points with their AUTO labels.
 CURVE_KINDS = kinds.CURVE_KINDS
@@ -797,7 +799,10 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
 
     ``lines[0]`` lines along x at fixed y values, ``lines[1]`` along y at fixed x,
     ``num`` points each, all solved in one vectorised call of the model's complete
-    steady-state solver (``model.solve``). The states are sorted by a2 and real roots
+    steady-state solver (``model.solve``; where it is not certified complete, the second
+    orders, the states are then continued along each line as a sweep continues them,
+    :func:`pendres.sweeps.continue_on`, so that a fold's pair is the model's own, not the
+    first order's). The states are sorted by a2 and real roots
     appear or vanish in adjacent pairs (see :mod:`pendres.sweeps`), so
 
     * where the count drops by two between neighbours, the closest adjacent pair on the
@@ -823,7 +828,14 @@ def line_seeds(params, coefficients: str, x: str, y: str, box: Box, *,
             q[:, axis], q[:, 1 - axis] = run, fixed
             qs.append((axis, q))
     Q = np.stack([q for _, q in qs])                                   # (L, num, 2)
-    states = solver(flow_along(params, coefficients, {x: Q[..., 0], y: Q[..., 1]}, m))
+    if m.complete:
+        states = solver(flow_along(params, coefficients, {x: Q[..., 0], y: Q[..., 1]}, m))
+    else:
+        # states continued along each line (as a sweep continues them): past a fold of the
+        # first order the solver alone lacks the pair that ends at the model's own fold
+        solve = solve_points(params, coefficients, (x, y), Q.reshape(-1, 2), solver, m)
+        flat = continue_on(line_neighbours(num, len(qs)), solve(np.arange(Q.shape[0] * num)), solve)
+        states = reshape_states(flat, Q.shape[:2])
     names = [n for pair in zip(m.amplitudes, m.phases) for n in pair]   # a1, theta1, a2, theta2
     U = cartesian(np.stack([np.asarray(getattr(states, k), float) for k in names], -1))   # (L, num, K, n)
     count = np.asarray(states.count)
@@ -900,6 +912,8 @@ def find_curves(params, coefficients: str, x: str, x_range, y: str, y_range, *,
 def curves_scene(scene, x_axis, y_axis, *, grid: bool = False, solver=None, progress=None) -> Curves:
     """The curves of a scene in the box of ``x_axis`` x ``y_axis`` (their ends; ``num`` is the
     grid's), with the count map on that grid under them when ``grid``."""
+    if grid:
+        check_map_size(scene.model_ref, x_axis.num, y_axis.num)
     res = find_curves(scene.params, scene.coefficients, x_axis.parameter, (x_axis.start, x_axis.stop),
                       y_axis.parameter, (y_axis.start, y_axis.stop), solver=solver, model=scene.model_ref)
     if grid:

@@ -66,6 +66,12 @@ MAX_STEPS = 10_000_000_000
 #: Largest number of points of one sweep axis, of a whole map, and of a family.
 MAX_AXIS_NUM = 1_000_000
 MAX_MAP_POINTS = 4_000_000
+
+#: Largest map of a model whose solver is not certified complete (the second orders): its
+#: states are continued over the whole grid (``sweeps.count_map``), so they are held for
+#: every point, about 0.5 kB each (some 50 MB here; the solve itself, a few ms per point,
+#: takes minutes).
+MAX_CONTINUED_MAP_POINTS = 100_000
 MAX_FAMILY = 1_000
 
 #: Amplitudes and damping (the keys for which PARAM_MIN_NONZERO holds).

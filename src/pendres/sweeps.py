@@ -19,7 +19,12 @@ branch points and stability changes -- is seeded with the states at its interval
 certified (the states' ``note`` says so, and the sweep's output repeats it).
 
 A map counts the steady states and the stable ones over a two-parameter grid,
-computed in blocks so that memory grows with the output only.
+computed in blocks so that memory grows with the output only. Where the solver is not
+certified complete the map continues the states over the grid as a sweep does along its
+parameter (:func:`continue_on` with each point's neighbours along x and along y), so that a
+state past a first-order fold is counted wherever a neighbouring point has it; its states
+are then held for the whole grid (light, without eigenvalues), which bounds such a map at
+:data:`pendres.limits.MAX_CONTINUED_MAP_POINTS` points.
 
 Entry points on plain data: :func:`sweep`, :func:`family_sweep`, :func:`count_map`;
 on a scene: :func:`sweep_scene`, :func:`map_scene`. Each validates its input once,
@@ -42,6 +47,7 @@ from .errors import SceneError
 from .folds import (
     BranchPoint, Fold, StabilityChange, beside_folds, fold_end, gather, refine_branch_points,
     refine_folds, stability_changes)
+from .limits import MAX_CONTINUED_MAP_POINTS
 from .models.base import join_notes
 from .params import DEPENDENT, SWEEPABLE, Params
 from .refine import _concat, _scales, _take, refine_values
@@ -184,16 +190,18 @@ CONTINUED = ("along the sweep each value's states also continued from its neighb
 CONTINUE_TOL = 0.01
 
 
-def _lacking(states, scales, rows=None) -> np.ndarray:
+def _lacking(states, scales, neighbours, rows=None) -> np.ndarray:
     """Which of ``rows`` (default: all) lack a state one of their grid neighbours has: fewer
-    states than a neighbour, or a neighbour's state with none within CONTINUE_TOL here."""
+    states than a neighbour, or a neighbour's state with none within CONTINUE_TOL here.
+    ``neighbours`` (N, D): the indices of each row's neighbours (a row itself where it has
+    fewer than D)."""
     a1, a2 = np.asarray(states.a1, float), np.asarray(states.a2, float)
     count = np.asarray(states.count)
     N = count.size
     rows = np.arange(N) if rows is None else np.asarray(rows, int)
     out = np.zeros(rows.size, bool)
-    for d in (-1, 1):
-        nb = np.clip(rows + d, 0, N - 1)
+    for d in range(neighbours.shape[1]):
+        nb = neighbours[rows, d]
         with np.errstate(invalid="ignore"):
             dist = np.hypot((a1[nb][:, :, None] - a1[rows][:, None, :]) / scales[0],
                             (a2[nb][:, :, None] - a2[rows][:, None, :]) / scales[1])
@@ -203,35 +211,61 @@ def _lacking(states, scales, rows=None) -> np.ndarray:
     return out
 
 
-def continue_along(values, states, solve) -> "SteadyStates":
-    """The states ``states`` (N, K) at ``values`` continued along the parameter: every value
-    that lacks a state of a neighbour (:func:`_lacking`) is solved again with its own and its
-    two neighbours' states as seeds (``solve(values, seeds)``, :func:`solve_at`), and so on
-    from the values that gained a state, until none does. Each pass carries a state one grid
-    step further (a state is never lost: a value's own states are among its seeds), so at
-    most N passes."""
-    values = np.asarray(values, float)
-    N = values.size
+def continue_on(neighbours, states, solve) -> "SteadyStates":
+    """The states ``states`` (N, K) of N points continued over a grid whose point i has the
+    neighbours ``neighbours[i]`` (N, D): every point that lacks a state of a neighbour
+    (:func:`_lacking`) is solved again with its own and its neighbours' states as seeds
+    (``solve(points, seeds)``, seeds (M, (D + 1) K, n)), and so on from the neighbours of
+    the points that gained a state, until none does. Each pass carries a state one grid step
+    further (a state is never lost: a point's own states are among its seeds), so at most N
+    passes."""
+    neighbours = np.asarray(neighbours, int)
+    N = neighbours.shape[0]
     if N < 2:
         return states
     scales = _scales(np.asarray(states.a1, float), np.asarray(states.a2, float))
-    todo = np.flatnonzero(_lacking(states, scales))
+    todo = np.flatnonzero(_lacking(states, scales, neighbours))
     for _ in range(N):
         if todo.size == 0:
             break
         y = states.cartesian
-        seeds = np.concatenate([y[todo], y[np.maximum(todo - 1, 0)], y[np.minimum(todo + 1, N - 1)]],
+        seeds = np.concatenate([y[todo]] + [y[neighbours[todo, d]] for d in range(neighbours.shape[1])],
                                axis=1)
-        new = solve(values[todo], seeds)
+        new = solve(todo, seeds)
         gained = np.flatnonzero(np.asarray(new.count) > np.asarray(states.count)[todo])
         if gained.size == 0:
             break
         index = np.arange(N)
         index[todo[gained]] = N + np.arange(gained.size)
         states = _take(_concat([states, new.take(gained)]), index)
-        nxt = np.unique(np.clip(np.concatenate([todo[gained] - 1, todo[gained] + 1]), 0, N - 1))
-        todo = nxt[_lacking(states, scales, nxt)]
+        nxt = np.unique(neighbours[todo[gained]])
+        todo = nxt[_lacking(states, scales, neighbours, nxt)]
     return states
+
+
+def line_neighbours(n: int, lines: int = 1) -> np.ndarray:
+    """(lines n, 2): the neighbours i - 1, i + 1 of the points of ``lines`` lines of n points
+    each, flattened line by line (clipped at each line's ends)."""
+    line, i = np.divmod(np.arange(lines * n), n)
+    return np.stack([line * n + np.maximum(i - 1, 0), line * n + np.minimum(i + 1, n - 1)], axis=1)
+
+
+def grid_neighbours(ny: int, nx: int) -> np.ndarray:
+    """(ny nx, 4): the neighbours along x and along y of the points of a (ny, nx) grid
+    flattened row by row (clipped at its edges)."""
+    iy, ix = np.divmod(np.arange(ny * nx), nx)
+    return np.stack([iy * nx + np.maximum(ix - 1, 0), iy * nx + np.minimum(ix + 1, nx - 1),
+                     np.maximum(iy - 1, 0) * nx + ix, np.minimum(iy + 1, ny - 1) * nx + ix], axis=1)
+
+
+def continue_along(values, states, solve) -> "SteadyStates":
+    """The states ``states`` (N, K) at ``values`` continued along the parameter
+    (:func:`continue_on` on the line of values): ``solve(values, seeds)``, :func:`solve_at`."""
+    values = np.asarray(values, float)
+    if values.size < 2:
+        return states
+    return continue_on(line_neighbours(values.size), states,
+                       lambda points, seeds: solve(values[points], seeds))
 
 
 # --------------------------------------------------------------------------- results
@@ -599,6 +633,9 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
     yv = np.asarray(y_values, float)
     check_range(params, x, xv, "map.x")
     check_range(params, y, yv, "map.y")
+    check_map_size(m, xv.size, yv.size)
+    if not m.complete:
+        return _continued_map(params, coefficients, x, xv, y, yv, solver, progress, block, m)
     count = np.zeros((yv.size, xv.size), dtype=np.int16)
     stable = np.zeros((yv.size, xv.size), dtype=np.int16)
     rows = max(1, block // max(xv.size, 1))
@@ -610,6 +647,74 @@ def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_val
         stable[start:start + ys.size] = np.sum(np.asarray(states.stable, bool), axis=-1)
         if progress:
             progress(ys.size * xv.size)
+    return CountMap(x=x, y=y, x_values=xv, y_values=yv, count=count, stable=stable)
+
+
+def check_map_size(model, nx: int, ny: int) -> None:
+    """Refuse a map larger than :data:`pendres.limits.MAX_CONTINUED_MAP_POINTS` for a model
+    whose solver is not certified complete (its states are held over the whole grid)."""
+    m = _models.get(model)
+    if not m.complete and nx * ny > MAX_CONTINUED_MAP_POINTS:
+        raise SceneError("map.y.num", ny, f"map.x.num * map.y.num <= {MAX_CONTINUED_MAP_POINTS} "
+                         f"for model {m.ident} (its states are continued over the whole grid; "
+                         f"got {nx} * {ny} = {nx * ny} points)")
+
+
+def light_states(states):
+    """``states`` without their eigenvalues (an axis of length 0): what a continuation over a
+    grid needs to hold for every point (amplitudes, phases, verdicts)."""
+    return dataclasses.replace(states, eigenvalues=np.asarray(states.eigenvalues)[..., :0])
+
+
+def reshape_states(states, shape):
+    """``states`` of a flat list of points (P, K) as states of shape ``shape`` (prod = P)."""
+    shape = tuple(shape)
+
+    def part(v):
+        if v is None or isinstance(v, str):
+            return v
+        v = np.asarray(v)
+        return v.reshape(shape + v.shape[1:])
+    return type(states)(**{f.name: part(getattr(states, f.name)) for f in fields(states)})
+
+
+def solve_points(params: Params, coefficients: str, names, values, solver, model,
+                 block: int = BLOCK, progress: Callable | None = None):
+    """``f(points, seeds=None)``: the steady states (light, :func:`light_states`) at the
+    points ``points`` of a list of parameter points, ``values`` (P, len(names)) the values of
+    the parameters ``names`` there; ``seeds`` (M, J, n) as for :func:`solve_at` (a model
+    whose solver is not certified complete)."""
+    values = np.asarray(values, float)
+
+    def f(points, seeds=None):
+        points = np.asarray(points, int)
+        parts = []
+        for start in range(0, points.size, block):
+            interrupt.check()
+            idx = points[start:start + block]
+            flow = flow_along(params, coefficients,
+                              {n: values[idx, k] for k, n in enumerate(names)}, model)
+            st = solver(flow) if seeds is None else solver(flow, seeds=np.asarray(seeds)[start:start + block])
+            parts.append(light_states(st))
+            if progress:
+                progress(idx.size)
+        return concatenate_states(parts)
+    return f
+
+
+def _continued_map(params, coefficients, x, xv, y, yv, solver, progress, block, model) -> CountMap:
+    """:func:`count_map` for a model whose solver is not certified complete: every point
+    solved, then the states continued over the grid (:func:`continue_on` with the neighbours
+    along x and along y), so that a state past a fold of the first order is found where a
+    neighbouring point has it."""
+    ny, nx = yv.size, xv.size
+    XY = np.stack([np.broadcast_to(xv[None, :], (ny, nx)).reshape(-1),
+                   np.broadcast_to(yv[:, None], (ny, nx)).reshape(-1)], axis=1)
+    first = solve_points(params, coefficients, (x, y), XY, solver, model, block, progress)
+    again = solve_points(params, coefficients, (x, y), XY, solver, model, block)
+    states = continue_on(grid_neighbours(ny, nx), first(np.arange(nx * ny)), again)
+    count = np.asarray(states.count).reshape(ny, nx).astype(np.int16)
+    stable = np.sum(np.asarray(states.stable, bool), axis=-1).reshape(ny, nx).astype(np.int16)
     return CountMap(x=x, y=y, x_values=xv, y_values=yv, count=count, stable=stable)
 
 
