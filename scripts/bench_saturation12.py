@@ -19,7 +19,12 @@ threshold, rx ~ 1.1e-4: the spring's amplitude a1 saturates while the swing's gr
   second order (continuation + scan), one point and a sweep of 2001 points in sigma1, same
   run (``--cost``; ``--rx ''`` skips the full equations).
 
-    python scripts/bench_saturation12.py [--rx 0.001,0.002,0.004] [--cost]
+* Another case (``--case w,c1,c2``): how far in a2 the second order holds; with
+  c1 = c2 = 0.02, w = 0.48 the saturated state stays stable to a2 ~ 0.45 (the segments of
+  the full-ODE runs scale with the damping, 40 / min(c1, c2)). A row whose full equations do
+  not settle, or where an order has no stable state with the swing excited, says so.
+
+    python scripts/bench_saturation12.py [--rx 0.001,0.002,0.004] [--cost] [--case 0.48,0.02,0.02]
 """
 
 from __future__ import annotations
@@ -39,8 +44,8 @@ from pendres.models.internal12 import steady2
 from pendres.params import Params
 
 BASE = dict(w=0.49, px=1.0, c1=0.004, c2=0.004)
-SEGMENT = 10000.0     # 20 damping times 2/c
-T_MAX = 200000.0
+SEGMENT = 10000.0     # 20 damping times 2/c (scaled with the damping: ``--c``)
+T_MAX = 200000.0      # 20 segments
 SETTLED = 1e-9        # absolute change of a1, a2 over one segment
 PERIODS = 20
 
@@ -74,9 +79,11 @@ def full_equations(rx):
     is below SETTLED, at most T_MAX)."""
     P = dict(BASE, rx=rx)
     rhs = full_rhs(P["w"], P["px"], rx, P["c1"], P["c2"])
+    segment = 40.0 / min(P["c1"], P["c2"])
+    t_max = 20 * segment
     y, t, prev = [0.0, 0.0, 0.01, 0.0], 0.0, None
     while True:
-        sol = solve_ivp(rhs, (t, t + SEGMENT), y, method="DOP853", rtol=1e-11, atol=1e-13,
+        sol = solve_ivp(rhs, (t, t + segment), y, method="DOP853", rtol=1e-11, atol=1e-13,
                         dense_output=True)
         if sol.status != 0:
             raise RuntimeError(sol.message)
@@ -84,16 +91,17 @@ def full_equations(rx):
         amps = fourier_amplitudes(sol, P["px"], t)
         if prev is not None:
             drift = max(abs(a - b) for a, b in zip(amps, prev))
-            if drift <= SETTLED or t >= T_MAX:
+            if drift <= SETTLED or t >= t_max:
                 return amps, t, drift
         prev = amps
 
 
 def stable_state(st):
-    k = np.nonzero(st.stable)[0]
+    """(a1, a2, slot) of the one stable state with the swing excited (a2 > 0), or None."""
+    k = np.nonzero(np.asarray(st.stable) & (np.nan_to_num(np.asarray(st.a2, float)) > 0))[0]
     if len(k) != 1:
-        raise RuntimeError(f"expected one stable state, got {len(k)}")
-    return float(st.a1[k[0]]), float(st.a2[k[0]])
+        return None
+    return float(st.a1[k[0]]), float(st.a2[k[0]]), int(k[0])
 
 
 def _best(f, repeat):
@@ -125,7 +133,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rx", default="0.0005,0.001,0.002,0.004")
     ap.add_argument("--cost", action="store_true")
+    ap.add_argument("--case", default="",
+                    help="w,c1,c2 of another case (default 0.49,0.004,0.004); the full equations' "
+                         "segments scale as 40 / min(c1, c2)")
     args = ap.parse_args(argv)
+    if args.case:
+        w, c1, c2 = (float(x) for x in args.case.split(","))
+        BASE.update(w=w, c1=c1, c2=c2)
     if args.cost:
         cost()
     print(f"case {BASE}, f2 = 0")
@@ -136,15 +150,21 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         (A1, A2), t_end, drift = full_equations(rx)
         dt = time.perf_counter() - t0
-        a1_1, a2_1 = stable_state(steady1.solve(flow1.from_params(P)))
+        s1 = stable_state(steady1.solve(flow1.from_params(P)))
         fl2 = flow2.from_params(P)
         st2 = steady2.solve(fl2)
-        a1_2, a2_2 = stable_state(st2)
-        k = int(np.nonzero(st2.stable)[0][0])
+        s2 = stable_state(st2)
+        settled = "" if drift <= SETTLED else "  (not settled by the time cap)"
+        if s1 is None or s2 is None:
+            print(f"{rx:7.4f} {A1:9.6f} {A2:8.5f} stable coupled state at order 1: {s1 is not None},"
+                  f" order 2: {s2 is not None}; t {t_end:.0f}, change {drift:.1e}{settled}", flush=True)
+            continue
+        (a1_1, a2_1, _), (a1_2, a2_2, k) = s1, s2
         ratio = float(st2.correction[k])
         print(f"{rx:7.4f} {A1:9.6f} {a1_1:9.6f} {100 * (a1_1 / A1 - 1):+6.2f}% {a1_2:9.6f}"
               f" {100 * (a1_2 / A1 - 1):+6.2f}% {A2:8.5f} {100 * (a2_1 / A2 - 1):+6.2f}%"
-              f" {100 * (a2_2 / A2 - 1):+6.2f}% {ratio:7.3f} {t_end:7.0f} {drift:8.1e} {dt:5.0f}", flush=True)
+              f" {100 * (a2_2 / A2 - 1):+6.2f}% {ratio:7.3f} {t_end:7.0f} {drift:8.1e} {dt:5.0f}"
+              f"{settled}", flush=True)
     return 0
 
 

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from pendres import models
 from pendres.models.internal12 import flow as flow1
 from pendres.models.internal12 import flow2
 from pendres.models.internal12 import steady as steady1
@@ -178,6 +179,20 @@ def test_second_order_states_are_near_the_first_order_ones():
     assert not st2.spurious.any() and "order 2" in st2.note
     # valid: the coupled state; the trivial-swing one has a1 = 0.5 > VALID_MAX["a1"]
     assert list(st2.valid[:2]) == [False, True] and st2.a1[0] > 0.3
+
+
+def test_validity_bound_is_the_measured_one():
+    """``valid`` at order 2 ends at a2 = 0.4, the bound measured against the full equations
+    (docs/benchmarks.md, saturation12: within 2 % to a2 = 0.40, 2.3 % at 0.46): on the saturated
+    state of w = 0.48, c1 = c2 = 0.02 a root of a2 = 0.33 is valid, one of a2 = 0.42 (stable,
+    not flagged by the guard) is not; the model's ``valid_max`` says the same."""
+    m = models.get("internal-1:2", 2)
+    assert m.valid_max == steady2.VALID_MAX2 and m.valid_max["a2"] == 0.4
+    for rx, a2_range, valid in ((0.02, (0.3, 0.35), True), (0.033, (0.41, 0.45), False)):
+        st = m.solve(m.flow(Params(w=0.48, px=1.0, c1=0.02, c2=0.02, rx=rx)))
+        k = [i for i in range(int(st.count)) if a2_range[0] < st.a2[i] < a2_range[1]]
+        assert len(k) == 1 and st.stable[k[0]] and not st.spurious[k[0]], (rx, st.a2)
+        assert bool(st.valid[k[0]]) is valid
 
 
 @pytest.mark.slow

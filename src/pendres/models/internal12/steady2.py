@@ -39,6 +39,15 @@ from . import steady as _steady1
 from . import flow2
 from .flow2 import Flow2, correction_ratio, first_order_flow, jacobian, kernel, residual, rhs
 
+#: Validity bounds of the second order, measured against settled runs of the full equations
+#: (``scripts/bench_saturation12.py``, docs/benchmarks.md section saturation12): the saturated
+#: state of w = 0.48, c1 = c2 = 0.02 has its a1, a2 within 1.2 % of the full equations' at
+#: a2 = 0.32, 1.8 % at a2 = 0.40 and 2.3 % at a2 = 0.46 (where the guard's ratio reaches 0.3),
+#: so a2 to 0.4 (the first order's inherited 0.5 is not met: its a2 is 4-5 % off at every
+#: amplitude there); a1 to 0.3, the bound of the spring's length, not measured (the saturated
+#: spring stays below a1 = 0.06 in these cases).
+VALID_MAX2 = {"a1": VALID_MAX["a1"], "a2": 0.4}
+
 #: Root slots (the most found on random scenes in the validity range: 5).
 MAX_STATES = 9
 
@@ -138,7 +147,7 @@ def _continue_rows(y0, P, P1, homotopy_steps, newton_steps, out):
 
 
 #: The scan of the swing's plane (``_scan_seeds``): radii |Z2| (geometric, a2 = 2 |Z2| from
-#: 2e-3 to VALID_MAX["a2"] and a little beyond) and angles.
+#: 2e-3 to the first order's VALID_MAX["a2"] and a little beyond, past VALID_MAX2) and angles.
 SCAN_RADII = 0.5 * np.geomspace(2e-3, 1.2 * VALID_MAX["a2"], 48)
 SCAN_ANGLES = 64
 
@@ -310,6 +319,6 @@ def solve(fl: Flow2, seeds=None) -> SteadyStates:
         a1=shaped(a1), a2=shaped(a2), theta1=shaped(th1), theta2=shaped(th2),
         count=shaped(found.sum(axis=1)), stable=shaped(stable), marginal=shaped(marginal),
         eigenvalues=shaped(lam), routh_hurwitz=shaped(rh), residual=shaped(resid),
-        valid=shaped(found & (a1 <= VALID_MAX["a1"]) & (a2 <= VALID_MAX["a2"]) & ~spurious),
+        valid=shaped(found & (a1 <= VALID_MAX2["a1"]) & (a2 <= VALID_MAX2["a2"]) & ~spurious),
         continuum=shaped(first.continuum.reshape(-1)),
         correction=shaped(correction), spurious=shaped(spurious), note=NOTE)
