@@ -42,7 +42,8 @@ def _fsolve_count(sigma1, sigma2):
             for t1 in th:
                 for t2 in th:
                     y0 = np.array([a1 * np.cos(t1), a1 * np.sin(t1), a2 * np.cos(t2), a2 * np.sin(t2)])
-                    y = fsolve(lambda v: M2.rhs(v, fl), y0, xtol=1e-13)
+                    # full_output: the verdict by the residual below, not fsolve's warning
+                    y = fsolve(lambda v: M2.rhs(v, fl), y0, xtol=1e-13, full_output=True)[0]
                     if M2.residual(y, fl) <= 1e-10 and not any(np.max(np.abs(y - r)) < 1e-7 for r in out):
                         out.append(y)
     return len(out)
