@@ -150,8 +150,11 @@ def tangent(J, previous=None) -> np.ndarray:
     """
     rows = [previous] if previous is not None else []
     if _issparse(J):
-        rows.append(np.random.default_rng(12345).standard_normal(J.shape[1]))
+        rows.append(None)       # the pseudo-random row, made only if needed (a generator costs
+                                # more than the solve of a small condensed system)
     for row in rows:
+        if row is None:
+            row = np.random.default_rng(12345).standard_normal(J.shape[1])
         e = np.zeros(J.shape[0] + 1)
         e[-1] = 1.0
         try:
@@ -632,7 +635,9 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
         s = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (min(a, b) < s < max(a, b)):
             s = 0.5 * (a + b)
-        guess = x0 + (s / s1) * (x1 - x0)
+        # the guess between the two points of the bracket (located ones once it shrinks): its
+        # error is O((b - a)^2), so the correction takes fewer steps as the bracket closes
+        guess = xa + ((s - a) / (b - a)) * (xb - xa)
         extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
         t = None
         if lu is not None:

@@ -54,6 +54,14 @@ from .field import Field
 #: The special points of a cycle branch (``kinds.CYCLE_KINDS``; AUTO labels in ``kinds.LABELS``).
 SPECIAL_KINDS = CYCLE_KINDS
 
+#: Where a test function changes sign, its zero is located in the arclength s to this fraction
+#: of the step that brackets it (``follow``'s ``event_tol``). The points of the bracket are
+#: Newton solutions to ``tol`` = 1e-11 (scaled, the step 1e-3 to 0.1), so s is known to about
+#: 1e-10 of the step at best: a tighter bracket only resolves the test function's rounding
+#: (iterations of the regula falsi at its noise floor). A fold's parameter is quadratic in s
+#: there, so its error is the square of this.
+EVENT_TOL = 1e-9
+
 
 @dataclass(frozen=True)
 class SpecialPoint:
@@ -299,7 +307,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     br = continuation.follow(problem.F, x0, jac=problem.jac, direction=direction, step=step,
                              max_step=max_step, max_points=max_points, bounds=(lo, hi),
                              tests=tests, scale=scale, stop_on=stop_on,
-                             reuse_jacobian=system is not None)
+                             reuse_jacobian=system is not None, event_tol=EVENT_TOL)
     return _record(problem, field, hopf, br, keep_orbits)
 
 

@@ -34,8 +34,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 
 @lru_cache(maxsize=None)
@@ -147,11 +145,14 @@ def residual(Y, T, q, f, mesh: Mesh, phase_index: int):
     return np.concatenate([R.ravel(), [phase]])
 
 
-def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, dq: float = None):
+def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, dq: float = None,
+             dense: bool = False):
     """Sparse (CSR) Jacobian of :func:`residual` in (Y, T[, q]); shape (M+1, M+1[+1]), M = N m n.
 
     Assembled directly in CSR order from a cached pattern (no COO conversion):
-    this runs once per Newton step of the continuation.
+    this runs once per Newton step of the continuation. ``dense``: the same entries as a
+    dense array, without scipy (the compiled path's check against this reference imports
+    no scipy.sparse).
     """
     N, m, n = mesh.intervals, mesh.m, Y.shape[1]
     L, D, _, _ = _basis(m)
@@ -174,6 +175,11 @@ def jacobian(Y, T, q, f, J, mesh: Mesh, phase_index: int, with_q: bool = False, 
         phase.append([fq0[phase_index]])
     data = np.concatenate([np.concatenate(cols, axis=1).ravel()] + [np.asarray(p, float) for p in phase])
     indices, indptr, order = _pattern(N, m, n, extra)
+    if dense:
+        out = np.zeros((M + 1, M + extra))
+        out[np.repeat(np.arange(M + 1), np.diff(indptr)), indices] = data[order]
+        return out
+    import scipy.sparse as sp     # the reference path only: the compiled one imports no scipy.sparse
     A = sp.csr_matrix((data[order], indices.copy(), indptr.copy()), shape=(M + 1, M + extra))
     A.has_sorted_indices = True
     return A
@@ -264,7 +270,7 @@ def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
         else:
             R = residual(Y, T, q, f, mesh, phase_index)
             A = jacobian(Y, T, q, f, J, mesh, phase_index)
-            d = spla.spsolve(A, -R)
+            d = _spsolve(A, -R)
         Y = Y + d[:-1].reshape(Y.shape)
         T = T + d[-1]
         step = float(np.max(np.abs(d[:-1])))
@@ -277,6 +283,12 @@ def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
     mu = sort_multipliers(np.linalg.eigvals(mono))
     return Orbit(Y=Y, period=T, q=float(q), mesh=mesh, multipliers=mu, residual=res,
                  converged=converged and np.isfinite(res), iterations=it)
+
+
+def _spsolve(A, b):
+    """SuperLU's solve of the sparse A (the reference path; scipy imported here only)."""
+    import scipy.sparse.linalg as spla
+    return spla.spsolve(A, b)
 
 
 def _final(Y, T, q, f, J, mesh, phase_index, system):
@@ -340,8 +352,9 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
         else:
             R = residual(Y, T, q, f, mesh, phase_index)
             A = jacobian(Y, T, q, f, J, mesh, phase_index, with_q=True)
+            import scipy.sparse as sp
             K = sp.vstack([A, sp.csr_matrix(row[None, :])]).tocsc()
-            d = spla.spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
+            d = _spsolve(K, -np.concatenate([R, [a2 - amplitude2]]))
         if not np.all(np.isfinite(d)):
             break
         Y = Y + d[:-2].reshape(Y.shape)

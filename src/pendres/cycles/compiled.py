@@ -744,7 +744,7 @@ class System:
         """The compiled residual and Jacobian equal the reference ones (numpy field) at (Y, T, q)."""
         f, J = self.field.f, self.field.J
         R0 = col.residual(Y, T, q, f, self.mesh, self.phase_index)
-        A0 = col.jacobian(Y, T, q, f, J, self.mesh, self.phase_index, with_q=self.e == 2).toarray()
+        A0 = col.jacobian(Y, T, q, f, J, self.mesh, self.phase_index, with_q=self.e == 2, dense=True)
         R, jac = self.evaluate(Y, T, q)
         A = jac.toarray()
         if self.e == 2:     # the reference's q column is a central difference: compare loosely
