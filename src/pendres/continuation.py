@@ -206,19 +206,27 @@ def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
 
     ``J0``: a Jacobian near x (the one at the previous point of the branch) used for the
     first step instead of a new one: the predictor's error is O(h^2) and J0's O(h), so the
-    first step leaves an O(h^3) error either way. ``reuse``: the Jacobian of the last step
-    is returned as the one at the converged x (they differ by the last correction, at most
-    ``tol``), instead of a new evaluation, and the iteration also stops when the
-    contraction of the steps says the next one would be below ``tol`` (|dx_k| theta / (1 -
-    theta), theta = |dx_k| / |dx_{k-1}|, the usual a-posteriori bound). Together they save
-    about two factorisations per point; the result differs from plain Newton within the
-    tolerance.
+    first step leaves an O(h^3) error either way. ``reuse`` (systems whose Jacobian and its
+    factorisation cost several residuals and solves: the cycle collocation systems): a
+    Jacobian made at an iterate serves the following steps while they contract by
+    :data:`REUSE_RATE` or better (a chord step on a Jacobian at distance d from the solution
+    contracts by O(d), and the first iterate is already close), the iteration also stops
+    when the contraction of the steps says the next one would be below ``tol`` (|dx_k| theta /
+    (1 - theta), theta = |dx_k| / |dx_{k-1}|, the usual a-posteriori bound of a contraction),
+    and the Jacobian returned is the one at the converged x (which the caller's tangent and
+    test functions need there anyway). Together they save about two Jacobians and
+    factorisations per point; the result differs from plain Newton within the tolerance.
     Returns (x, converged, iterations, J at x).
     """
     last = None
+    J = None
+    kept = False
     for k in range(1, max_newton + 1):
         f = sys.F(x)
-        J = J0 if (k == 1 and J0 is not None) else sys.J(x, f)
+        if k == 1 and J0 is not None:
+            J = J0
+        elif not kept:
+            J = sys.J(x, f)
         g, dg = extra(x)
         r = np.concatenate([f, [g]])
         try:
@@ -233,17 +241,21 @@ def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
         if reuse and not small and last is not None and size < last:
             theta = size / last
             small = size * theta / (1.0 - theta) <= tol * (1.0 + np.linalg.norm(x))
+        # the step's Jacobian kept for the next one: made at an iterate (not J0), and
+        # contracting well where it was already used
+        kept = (reuse and not (k == 1 and J0 is not None)
+                and (last is None or size <= REUSE_RATE * last))
         last = size
         if small:
             f = sys.F(x)
             if np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x))):
-                # the last step's Jacobian stands for the one at x only if that step was below
-                # tol (a stop on the contraction estimate may follow a larger last step)
-                if (reuse and not (k == 1 and J0 is not None)
-                        and size <= tol * (1.0 + np.linalg.norm(x))):
-                    return x, True, k, J
                 return x, True, k, sys.J(x, f)
     return x, False, max_newton, (J if reuse else sys.J(x))
+
+
+#: With ``reuse``: the contraction per step below which a Jacobian made at an earlier iterate
+#: keeps serving (a slower one: a new Jacobian at the next step, as in plain Newton).
+REUSE_RATE = 0.02
 
 
 #: Chord iterations before a full Newton takes over, and the contraction per iteration
