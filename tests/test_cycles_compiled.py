@@ -178,3 +178,51 @@ def test_a_kernel_that_disagrees_is_not_used(fig5_both, monkeypatch):
         assert cc.system(wrong, o.mesh, 0, 4, True, bounds=(-0.1, 0.04),
                          check=(o.Y, o.period, o.q)) is None
     assert said == [cc.FALLBACK]
+
+
+@pytest.fixture(scope="module")
+def fig3_set_both():
+    """The first cycle branch of the sweep in sigma1 of the Fig. 3 parameter set at
+    sigma2 = -0.01 (Hopf point to Hopf point, with a fold between), compiled and reference."""
+    import dataclasses
+    from pendres import cycles, sweeps
+    sc = load_scene(str(ROOT / "configs" / "fig4.yaml"))
+    params = dataclasses.replace(sc.params, p2=sc.params.w - 0.01)
+    values = np.linspace(sc.sweep.start, sc.sweep.stop, 201)
+    sw = sweeps.sweep(params, sc.coefficients, "sigma1", values)
+    field = of_scene(params, sc.coefficients, "sigma1")
+    value, y = min(cycles._hopf_guesses(sw), key=lambda g: g[0])
+    h = folds.refine_hopf(field.f, field.J, y, value)
+    bounds = (float(values[0]), float(values[-1]))
+    fast = cb.continue_from_hopf(field, h, bounds=bounds)
+    ref = cb.continue_from_hopf(field, h, bounds=bounds, compiled=False)
+    return fast, ref
+
+
+def test_fig3_set_branch_equals_the_reference(fig3_set_both):
+    """The compiled path's Newton (a Jacobian kept over the quadratically contracting steps),
+    its special points and multipliers against the numpy/SuperLU reference with plain Newton
+    (tolerances: module doc)."""
+    fast, ref = fig3_set_both
+    assert [s.kind for s in fast.special] == [s.kind for s in ref.special] == ["hopf", "fold", "hopf"]
+    for a, b in zip(fast.special, ref.special):
+        assert abs(a.value - b.value) <= 1e-7 * max(1.0, abs(b.value)) + 1e-9
+        assert abs(a.period / b.period - 1) <= 1e-7
+    fold_f, fold_r = fast.special[1], ref.special[1]
+    # at a fold two multipliers meet at 1 (a square-root singularity in the located point):
+    # compared to the square root of the location's tolerance; the others to 1e-6
+    assert np.max(np.abs(fold_f.multipliers - fold_r.multipliers)) <= 1e-4
+    assert np.max(np.abs(fold_f.multipliers[2:] - fold_r.multipliers[2:])) <= 1e-6
+    # every compiled point lies on the reference's curve: period and multipliers interpolated
+    # in the parameter between the reference's points (the two sides of the fold apart)
+    for part in (slice(0, int(np.argmax(ref.values)) + 1), slice(int(np.argmax(ref.values)), None)):
+        rv, rT = ref.values[part], ref.period[part]
+        o = np.argsort(rv)
+        inside = (fast.values > rv.min()) & (fast.values < rv.max())
+        side = np.arange(len(fast)) <= int(np.argmax(fast.values)) if part.start == 0 else \
+            np.arange(len(fast)) >= int(np.argmax(fast.values))
+        sel = inside & side
+        assert np.count_nonzero(sel) >= 3
+        T = np.interp(fast.values[sel], rv[o], rT[o])
+        # linear interpolation between reference points a step apart: error ~ step^2 T''
+        assert np.max(np.abs(fast.period[sel] / T - 1)) <= 2e-3

@@ -42,6 +42,7 @@ right-hand side's fingerprint as a closure constant (as ``integrate.make_stepper
 from __future__ import annotations
 
 import types
+import weakref
 
 import numpy as np
 
@@ -764,14 +765,33 @@ FALLBACK = ("the compiled periodic-orbit solver disagrees with the model's numpy
             "slower)")
 
 
+#: Per field (weakly, by its ``parameters``): the parameter curve of each range and the
+#: verdict of the check of each mesh and phase, so that the branches of one sweep (one field,
+#: one range) fit the interpolant and check the kernel once.
+_MEMO = weakref.WeakKeyDictionary()
+
+
 def system(field, mesh, phase_index: int, n: int, with_q: bool, bounds=None, check=None):
     """A compiled :class:`System`, or None where the field has no compiled kernel or the kernel
     disagrees with the field at the check point ``check = (Y, T, q)``; the latter is said on
-    stderr (:data:`FALLBACK`, through ``jit.say``: nothing under ``-q``), never silent."""
+    stderr (:data:`FALLBACK`, through ``jit.say``: nothing under ``-q``), never silent.
+    The check is made once per field, mesh and phase (the first branch's check point)."""
     if getattr(field, "kernel", None) is None or getattr(field, "parameters", None) is None:
         return None
-    s = System(field, mesh, phase_index, n, with_q, bounds)
-    if check is not None and not s.agrees(*check):
-        say(FALLBACK)
-        return None
+    try:
+        memo = _MEMO.setdefault(field.parameters, {})
+    except TypeError:       # not weakly referable: nothing kept
+        memo = {}
+    ckey = ("curve", None if bounds is None else (float(min(bounds)), float(max(bounds))))
+    s = System(field, mesh, phase_index, n, with_q, bounds, curve=memo.get(ckey))
+    memo[ckey] = s.curve
+    if check is not None:
+        vkey = ("agrees", mesh.m, np.asarray(mesh.h, float).tobytes(), int(phase_index), int(n),
+                bool(with_q))
+        ok = memo.get(vkey)
+        if ok is None:
+            ok = memo[vkey] = s.agrees(*check)
+        if not ok:
+            say(FALLBACK)
+            return None
     return s
