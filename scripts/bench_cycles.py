@@ -15,15 +15,26 @@
 Wall times are best of a few runs; the CPU time of the process is given as well, since on
 a shared machine the wall time also measures the other jobs.
 
-    python scripts/bench_cycles.py
+Before and after (``--before REV``, default :data:`BEFORE`; ``--before none`` skips it): the
+sources of REV (``git archive``) and of this checkout, each in processes of its own with its own
+numba cache, alternated round by round, CPU times (best of the rounds): that sweep as a command
+with and without ``--cycles`` (the cost of one orbit: the difference over the orbits), its
+cycle branches as library calls, and the cold compile of the cycle kernels (a fresh
+``NUMBA_CACHE_DIR``, after numba's own set-up).
+
+    python scripts/bench_cycles.py [--before REV] [--rounds 3]
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import json
 import os
+import resource
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -41,6 +52,127 @@ from pendres.cycles.field import of_scene
 from pendres.models.primary.flow import SlowFlow
 
 ROOT = Path(__file__).resolve().parent.parent
+
+#: The revision the paired section compares against: the cycle solver before its Newton kept a
+#: Jacobian over quadratically contracting steps, located special points to the branch's
+#: precision, shared the interpolant and the check along a sweep and stopped importing
+#: scipy.sparse.
+BEFORE = "44f50a4"
+
+#: The sweep of the per-orbit figure, as a command (``pendres`` arguments).
+SWEEP_ARGS = ["sweep", "sigma1", "configs/fig4.yaml", "--set", "params.sigma2=-0.01", "--num", "401",
+              "-q"]
+
+#: In a process of one version: the cycle branches of that sweep (the command's refined sweep)
+#: as library calls, best CPU of 3 after a first call; prints JSON.
+_LIBRARY = r"""
+import json, time
+from pendres import cycles, models, sweeps
+from pendres.cli import axes, common
+sc = common.load("configs/fig4.yaml", ("params.sigma2=-0.01",), warn_resonances=False)
+axis = axes.resolve_axis(sc.sweep, "sigma1", None, None, 401, model=sc.model_ref)
+sw = sweeps.sweep_scene(sc, axis, None)
+m = models.get(sc.model_ref)
+run = lambda: cycles.along_sweep(sw, sc.params, sc.coefficients, m)
+_, branches = run()
+best = 1e9
+for _ in range(3):
+    t = time.process_time(); run(); best = min(best, time.process_time() - t)
+print(json.dumps({"cpu": best, "orbits": sum(len(b) for b in branches),
+                  "special": [[(s.kind, float(s.value), float(s.period)) for s in b.special]
+                              for b in branches]}))
+"""
+
+#: In a process of one version on an empty numba cache: the compile of the cycle kernels (the
+#: warm-up's step), after numba's set-up (its first compile, of a one-line function); JSON.
+_COMPILE = r"""
+import json, time
+import numpy as np
+import numba
+numba.njit(lambda a: a[0] + 1.0)(np.ones(2))
+from pendres import warmup
+t = time.process_time()
+warmup._cycles("primary", warmup._params(**warmup._FULL))
+print(json.dumps({"cpu": time.process_time() - t}))
+"""
+
+
+def _child(args, env):
+    """(CPU s of the child process, its stdout)."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = subprocess.run(args, env=env, check=True, cwd=ROOT, capture_output=True, text=True).stdout
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime, out
+
+
+def _orbits(stdout: str) -> int:
+    d = json.loads(stdout)
+    return sum(len(m.get("cycles", [])) for m in d.get("members", [d]))
+
+
+def paired(before: str, rounds: int) -> list:
+    """The lines of the before/after section (module doc)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "before"
+        old.mkdir()
+        arch = subprocess.run(["git", "archive", before, "src"], cwd=ROOT, check=True,
+                              capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(old)], input=arch, check=True)
+        versions = {"before": old / "src", "after": ROOT / "src"}
+        base = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+        envs = {k: dict(base, PYTHONPATH=str(v)) for k, v in versions.items()}
+        cli = [sys.executable, "-m", "pendres.cli.main"] + SWEEP_ARGS
+        for env in envs.values():       # each version's kernels into its own cache first
+            _child(cli + ["--cycles"], env)
+        best = {k: {"plain": 1e9, "cycles": 1e9, "library": 1e9, "compile": 1e9} for k in envs}
+        info = {}
+        for r in range(rounds):
+            for k, env in envs.items():
+                b = best[k]
+                b["plain"] = min(b["plain"], _child(cli, env)[0])
+                cpu, out = _child(cli + ["--cycles", "--format", "json"], env)
+                b["cycles"] = min(b["cycles"], cpu)
+                b["orbits"] = _orbits(out)
+                lib = json.loads(_child([sys.executable, "-c", _LIBRARY], env)[1].strip().splitlines()[-1])
+                b["library"] = min(b["library"], lib["cpu"])
+                info[k] = lib
+                if r < 2:       # the compile: two rounds (a fresh cache each)
+                    cache = Path(tmp) / f"cache-{k}-{r}"
+                    cache.mkdir()
+                    out = _child([sys.executable, "-c", _COMPILE], dict(env, NUMBA_CACHE_DIR=str(cache)))[1]
+                    b["compile"] = min(b["compile"], json.loads(out.strip().splitlines()[-1])["cpu"])
+    kinds = {k: [[s[0] for s in br] for br in v["special"]] for k, v in info.items()}
+    same = kinds["before"] == kinds["after"]
+    dv = max((abs(a[1] - b[1]) for x, y in zip(info["before"]["special"], info["after"]["special"])
+              for a, b in zip(x, y) if a[0] != "homoclinic"), default=float("nan"))
+    dT = max((abs(a[2] / b[2] - 1) for x, y in zip(info["before"]["special"], info["after"]["special"])
+              for a, b in zip(x, y) if a[0] != "homoclinic"), default=float("nan"))
+    rows = []
+    for k in ("before", "after"):
+        b = best[k]
+        per = (b["cycles"] - b["plain"]) / b["orbits"] * 1e3
+        rows.append(f"| {k} | {b['plain']:.2f} s | {b['cycles']:.2f} s | {b['orbits']} | {per:.1f} ms | "
+                    f"{b['library']:.3f} s ({b['library'] / info[k]['orbits'] * 1e3:.1f} ms) | "
+                    f"{b['compile']:.1f} s |")
+    return [
+        "",
+        f"### Before and after (same run: `{before}` against this checkout, alternated, CPU)",
+        "",
+        f"`pendres {' '.join(SWEEP_ARGS)}` without and with `--cycles` (best of {rounds}; per orbit: "
+        "the difference over the orbits of the JSON output), its cycle branches as library calls "
+        "(`cycles.along_sweep` on the command's refined sweep: best of 3 per process), and the cold "
+        "compile of the cycle kernels (`warmup._cycles` on an empty `NUMBA_CACHE_DIR`, after numba's "
+        "set-up, best of 2):",
+        "",
+        "| version | command | with `--cycles` | orbits | per orbit | library: branches (per orbit) | "
+        "cold compile of the cycle kernels |",
+        "|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+        f"Special points: {'the same kinds in the same order' if same else 'DIFFERENT kinds'}, values "
+        f"within {dv:.1e} and periods within {dT:.1e} (relative) of each other (homoclinic stops "
+        "excepted: where a branch is stopped). Target of the per-orbit cost: 3 ms.",
+    ]
 
 
 def timed(fn, repeat=3):
@@ -69,6 +201,10 @@ def long_run(field, q, y0, period, periods=40):
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", default=BEFORE, help="revision to compare against ('none': skip)")
+    ap.add_argument("--rounds", type=int, default=3)
+    opts = ap.parse_args()
     scene = load_scene(str(ROOT / "configs" / "fig5.yaml"))
     field = of_scene(scene.params, scene.coefficients, "sigma2")
     q0 = 0.0026716982543
@@ -170,6 +306,8 @@ def main() -> None:
         f"({cli['cycles'] / cli['plain']:.2f}x; before: 14.9 s against 2.5 s, 6x). Load average "
         f"{load:.1f} on {os.cpu_count()} cores during the run.",
     ]
+    if opts.before != "none":
+        lines += paired(opts.before, opts.rounds)
     benchlib.write_section("cycles", "\n".join(lines))
 
 

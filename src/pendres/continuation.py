@@ -445,8 +445,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     tangent at ``x0`` (e.g. where an earlier branch stopped), which orients the first
     tangent and replaces the two SVDs of the Jacobian at the start by bordered solves.
     ``reuse_jacobian``: each corrector starts from the Jacobian of the previous point and
-    keeps its last step's Jacobian as the one at the new point (:func:`_newton`'s ``J0`` and
-    ``reuse``): two factorisations fewer per point, for systems whose factorisation is
+    keeps a Jacobian over the steps that contract quadratically (:func:`_newton`'s ``J0`` and
+    ``reuse``): about two factorisations fewer per point, for systems whose factorisation is
     most of the cost (the cycle collocation systems); the points agree with plain Newton
     within ``tol``. ``chord``: modified Newton reusing each point's factor at the next (module
     doc; a sparse Jacobian keeps the full Newton); its fallback is the Newton above.
