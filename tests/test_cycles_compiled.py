@@ -226,3 +226,35 @@ def test_fig3_set_branch_equals_the_reference(fig3_set_both):
         T = np.interp(fast.values[sel], rv[o], rT[o])
         # linear interpolation between reference points a step apart: error ~ step^2 T''
         assert np.max(np.abs(fast.period[sel] / T - 1)) <= 2e-3
+
+
+def test_slow_hopf_start_converges_at_the_rounding_floor():
+    """Near sigma1 = 0.1023 the Fig. 3 set at sigma2 = -0.01 has a Hopf point of frequency
+    ~0.002 (period ~2900: close to a Bogdanov-Takens point), where the period of the small
+    cycle is fixed only to ~1e-9 of itself and Newton's steps in it stagnate at ~1e-6 once the
+    residual is at rounding. The start must converge there (it used to run out of iterations
+    and the branch was dropped); reference: the numpy/SuperLU path, and the residual itself."""
+    import dataclasses
+    from pendres import cycles, sweeps
+    from pendres.cycles import collocation as col
+    sc = load_scene(str(ROOT / "configs" / "fig4.yaml"))
+    params = dataclasses.replace(sc.params, p2=sc.params.w - 0.01)
+    values = np.linspace(sc.sweep.start, sc.sweep.stop, 401)
+    sw = sweeps.sweep(params, sc.coefficients, "sigma1", values, refine=True)   # as the CLI's
+    field = of_scene(params, sc.coefficients, "sigma1")
+    guesses = [g for g in cycles._hopf_guesses(sw) if 0.1 < g[0] < 0.105]
+    assert guesses, "the slow Hopf point near sigma1 = 0.1023 is no longer in the sweep"
+    h = folds.refine_hopf(field.f, field.J, guesses[0][1], guesses[0][0])
+    assert h.period > 1000
+    mesh = col.Mesh.uniform(24, 4)
+    k = cb.phase_component(h)
+    yscale = max(float(np.max(np.abs(h.y))), 1e-3)
+    bounds = (float(values[0]), float(values[-1]))
+    system = cc.system(field, mesh, k, h.y.size, True, bounds=bounds)
+    fast, _ = cb.start_orbit(field, h, mesh, 1e-3 * yscale, system)
+    ref, _ = cb.start_orbit(field, h, mesh, 1e-3 * yscale, None)
+    for o in (fast, ref):
+        assert o.converged and o.iterations < 40
+        assert o.residual <= 1e-11
+    assert abs(fast.period / ref.period - 1) <= 1e-8
+    assert abs(fast.q - ref.q) <= 1e-9

@@ -343,6 +343,7 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
     Y, T, q = np.array(Y, float), float(T), float(q)
     scale = max(1.0, float(np.max(np.abs(Y))))
     converged = False
+    last = np.inf       # the previous step, relative to its unknowns
     for it in range(1, max_iter + 1):
         a2, G = mean_square_deviation(Y, mesh)
         row = np.concatenate([G.ravel(), [0.0, 0.0]])
@@ -359,10 +360,20 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
             break
         Y = Y + d[:-2].reshape(Y.shape)
         T, q = T + d[-2], q + d[-1]
-        if (np.max(np.abs(d[:-2])) <= tol * scale and abs(d[-2]) <= tol * max(1.0, T)
-                and abs(d[-1]) <= tol * max(1.0, abs(q))):
+        size = max(float(np.max(np.abs(d[:-2]))) / scale, abs(d[-2]) / max(1.0, T),
+                   abs(d[-1]) / max(1.0, abs(q)))
+        if size <= tol:
             converged = True
             break
+        # At the rounding floor: the residual is below the tolerance and the steps have
+        # stopped contracting. They are then the rounding of an ill-conditioned unknown
+        # (the period of the slow cycles born near a Bogdanov-Takens point, thousands of
+        # time units long, is fixed only to about 1e-9 of itself), not progress.
+        if (float(np.max(np.abs(R))) <= tol * scale and abs(a2 - amplitude2) <= tol * amplitude2
+                and size >= 0.5 * last):
+            converged = True
+            break
+        last = size
     res, mono = _final(Y, T, q, f, J, mesh, phase_index, system)
     mu = sort_multipliers(np.linalg.eigvals(mono))
     return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
