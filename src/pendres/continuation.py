@@ -261,13 +261,30 @@ EVENT_TANGENT_TOL = 1e-12
 #: which a fresh factor takes 6 and 10 iterations on the harmonic balance of Fig. 4: the
 #: thresholds of the count rule).
 KEEP_QUICK, KEEP_SLOW = 1e-3, 3e-3
+#: ``follow(tangent_tol=...)`` looser than TANGENT_TOL: the refinement still goes on until its
+#: last correction is below this fraction of the parameter component |t[-1]| (a contraction at
+#: up to CHORD_RATE leaves an error below the last correction, so that the component's sign,
+#: the fold test's, is certain; at a fold it falls back to TANGENT_TOL).
+SIGN_MARGIN = 0.1
+
+
+_GETRS: dict = {}
 
 
 def _solve(lu, r):
     """``lu_solve`` in the factor's own precision (a float32 factor is not cast up to float64
-    at every solve), the result in float64."""
-    from scipy.linalg import lu_solve   # only on these paths (the start-up path imports no scipy)
-    return np.asarray(lu_solve(lu, r.astype(lu[0].dtype, copy=False), check_finite=False), float)
+    at every solve), the result in float64. LAPACK's getrs called directly: these solves are
+    many and small (some thousand per branch), and ``lu_solve``'s argument checks cost a
+    third of each."""
+    a, piv = lu
+    getrs = _GETRS.get(a.dtype)
+    if getrs is None:
+        from scipy.linalg import get_lapack_funcs   # only here (the start-up path imports no scipy)
+        getrs = _GETRS[a.dtype] = get_lapack_funcs("getrs", (a,))
+    x, info = getrs(a, piv, r.astype(a.dtype, copy=False))
+    if info != 0:
+        raise ValueError(f"getrs: illegal argument {-info}")
+    return np.asarray(x, float)
 
 
 def _kept_factor(sys, xs, row):
@@ -291,47 +308,124 @@ def _kept_factor(sys, xs, row):
     return lu if np.all(np.isfinite(lu[0])) else None
 
 
-def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX):
+class _Mixer:
+    """Anderson acceleration (type II, Walker and Ni 2011) of a fixed-point iteration
+    ``x -> x + d(x)`` whose correction ``d`` is a solve with a kept factor: the next iterate
+    combines the last ``depth`` + 1 iterates and corrections so as to minimise the linearised
+    correction (for a linear problem, GMRES on the factor-preconditioned system). It contracts
+    where the factor made at an earlier point leaves a few slowly contracting directions,
+    which the plain iteration resolves only at their own rate: a factor serves more points."""
+
+    def __init__(self, depth: int):
+        self.depth = depth
+        self.xs, self.ds = [], []
+
+    def next(self, x, d):
+        if not self.depth:
+            return x + d
+        self.xs.append(x)
+        self.ds.append(d)
+        if len(self.ds) > self.depth + 1:
+            del self.xs[0], self.ds[0]
+        if len(self.ds) < 2:
+            return x + d
+        D, X = np.array(self.ds), np.array(self.xs)
+        dD, dX = D[1:] - D[:-1], X[1:] - X[:-1]              # (m, n)
+        # least squares min |d - dD^T gamma| by its normal equations (m <= depth: a small
+        # system; a degenerate history falls back to the plain step)
+        G = dD @ dD.T
+        try:
+            gamma = np.linalg.solve(G + (1e-14 * np.trace(G)) * np.eye(G.shape[0]), dD @ d)
+        except np.linalg.LinAlgError:
+            return x + d
+        out = x + d - gamma @ (dX + dD)
+        return out if np.all(np.isfinite(out)) else x + d
+
+
+#: Depth of the Anderson acceleration of the iterations on a kept factor (``follow(jvp=...)``:
+#: chord corrections and the tangent's refinement); 0 for the plain iterations.
+MIX_DEPTH = 4
+
+
+def _slow(step, history, k, depth) -> bool:
+    """Whether an iteration on a kept factor stopped contracting: the correction grew beyond
+    CHORD_RATE times the previous one (plain), or, accelerated, beyond CHORD_RATE times the one
+    two iterations before (a mixed step need not shrink the next correction at once)."""
+    if not np.isfinite(step):
+        return True
+    if not depth:
+        return step > CHORD_RATE * history[-1]
+    return step > (CHORD_RATE * history[-2] if k > 2 else history[-1] / CHORD_RATE)
+
+
+def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX, depth=0):
     """Chord iterations on [F(x); extra(x)] = 0 with the fixed factor ``lu`` of an earlier
-    bordered matrix. Returns (x, converged, iterations)."""
-    previous = np.inf
+    bordered matrix (``depth`` > 0: Anderson-accelerated, :class:`_Mixer`). Returns (x,
+    converged, iterations)."""
+    history = [np.inf, np.inf]
+    mix = _Mixer(depth)
     for k in range(1, limit + 1):
         f = sys.F(x)
         r = np.concatenate([f, [extra(x)[0]]])
         dx = _solve(lu, -r)
         step = float(np.linalg.norm(dx))
-        if not np.isfinite(step) or step > CHORD_RATE * previous:
+        if _slow(step, history, k, depth):
             return x, False, k
-        x = x + dx
-        previous = step
-        if step <= tol * (1.0 + np.linalg.norm(x)):
+        history.append(step)
+        if step <= tol * (1.0 + np.linalg.norm(x + dx)):
+            x = x + dx
             f = sys.F(x)
             ok = np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x)))
             return x, bool(ok), k
+        x = mix.next(x, dx)
     return x, False, limit
 
 
-def _refined_tangent(sys, x, previous, lu, tol=None):
+def _refined_tangent(sys, x, previous, lu, tol=None, loose=None, start=None, depth=None):
     """The unit tangent at x (oriented along ``previous``): the solution of the bordered
     system [J(x); previous] t = e_{n+1} of :func:`_tangent_factor`, by iterative refinement
     preconditioned with the factor ``lu`` of an earlier bordered matrix (one product with
     J(x) per iteration: ``sys.linear``), from ``previous``. Returns (t, iterations), t None
-    where the refinement contracts slowly (the factor no longer fits)."""
+    where the refinement contracts slowly (the factor no longer fits). ``loose``: a relative
+    tolerance above ``tol`` met where the correction is also below SIGN_MARGIN |t[-1]|.
+    ``start``: an estimate of the tangent to refine from (instead of ``previous``; the same
+    solution, fewer iterations)."""
     tol = TANGENT_TOL if tol is None else tol
+    depth = MIX_DEPTH if depth is None else depth
     apply = sys.linear(x)
-    t = np.array(previous, float)
-    last = np.inf
+    if start is not None and np.all(np.isfinite(start)) and float(np.dot(previous, start)) > 0.5:
+        # previous . t = 1 from the start; where the estimate leaves only the error the old
+        # factor contracts slowly, from previous again (a new factor costs some hundred steps)
+        t, k = _refine(apply, previous, lu, np.asarray(start, float) / float(np.dot(previous, start)),
+                       tol, loose, depth)
+        if t is not None:
+            return t, k
+        t, k2 = _refine(apply, previous, lu, np.array(previous, float), tol, loose, depth)
+        return t, k + k2
+    return _refine(apply, previous, lu, np.array(previous, float), tol, loose, depth)
+
+
+def _refine(apply, previous, lu, t, tol, loose, depth=0):
+    """:func:`_refined_tangent`'s iteration from ``t``."""
+    history = [np.inf, np.inf]
+    mix = _Mixer(depth)
     for k in range(1, KEEP_MAX + 1):
         r = np.concatenate([-apply(t), [1.0 - float(np.dot(previous, t))]])
         dt = _solve(lu, r)
         size = float(np.linalg.norm(dt))
         # the first corrections need not shrink at the asymptotic rate
-        if not np.isfinite(size) or size > (CHORD_RATE if k > 2 else 1.0) * last:
+        if k <= 2 and not depth:
+            if not np.isfinite(size) or size > history[-1]:
+                return None, k
+        elif _slow(size, history, k, depth):
             return None, k
-        t = t + dt
-        last = size
-        if size <= tol * np.linalg.norm(t):
+        history.append(size)
+        norm = np.linalg.norm(t + dt)
+        if size <= tol * norm or (loose is not None and size <= loose * norm
+                                  and size <= SIGN_MARGIN * abs(t[-1] + dt[-1])):
+            t = t + dt
             break
+        t = mix.next(t, dt)
     else:
         return None, KEEP_MAX
     if np.dot(t, previous) < 0:
@@ -370,7 +464,8 @@ def _kept_start(sys, xs, t0, tol):
     if lu is None:
         return None
     base = xs.copy()
-    x, ok, _ = _chord(sys, xs, lambda x: (float(np.dot(t0, x - base)), t0), lu, tol, KEEP_MAX)
+    x, ok, _ = _chord(sys, xs, lambda x: (float(np.dot(t0, x - base)), t0), lu, tol, KEEP_MAX,
+                      MIX_DEPTH)
     if not ok:
         return None
     t1 = _refined_tangent(sys, x, t0, lu)[0]
@@ -416,7 +511,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
            stop_on: Callable | None = None, tangent0=None,
            reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13,
-           jvp: Callable | None = None) -> Branch:
+           jvp: Callable | None = None, tangent_tol: float | None = None) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -437,7 +532,11 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     doc; a sparse Jacobian keeps the full Newton); its fallback is the Newton above.
     ``event_tol``: an event is located to this fraction of the step that brackets it (at a
     fold the parameter's error is its square). ``jvp(x) -> (v -> J(x) v)`` (unscaled x and v):
-    with ``chord``, the factor is kept across points (module doc).
+    with ``chord``, the factor is kept across points (module doc). ``tangent_tol``: with ``jvp``,
+    the relative accuracy to which the tangent at each point is refined where that leaves the
+    sign of its parameter component certain (:data:`SIGN_MARGIN`; default and near a fold
+    :data:`TANGENT_TOL`): the predictor needs no more (an error e moves it by e h, against the
+    curve's h^2 curvature / 2), a fold test reading that sign none either.
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -474,41 +573,51 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     events: list[Event] = []
     h = float(step)
     iterations = 0
+    # with a kept factor: the derivative of the unit tangent along the arclength at the last
+    # step (scaled), for the quadratic predictor and the tangent's first estimate
+    bend = None
     stop, reason, tag = f"reached max_points = {max_points}", Stop.MAX_POINTS, None
     while len(pts) < max_points:
         x_prev, t_prev = pts[-1], tans[-1]
         while True:
             pred = x_prev + h * t_prev
             extra = lambda x, p=pred, tt=t_prev: (float(np.dot(tt, x - p)), tt)  # noqa: E731
+            # with a kept factor the corrections start from the quadratic predictor (the same
+            # point solves the same system, in fewer chord iterations); pred, the linear one,
+            # stays the step control's yardstick
+            x_start = pred if (bend is None or not keep) else pred + (0.5 * h * h) * bend
             ok, used_chord = False, False
             if lu is not None:
-                x_new, ok, k = _chord(sys, pred, extra, lu, ctol, KEEP_MAX if keep else CHORD_MAX)
+                x_new, ok, k = _chord(sys, x_start, extra, lu, ctol, KEEP_MAX if keep else CHORD_MAX,
+                                      MIX_DEPTH if keep else 0)
                 iterations += k
                 if not ok and keep:
                     # a factor from some points back: renewed at the predictor before Newton
-                    lu_p = _kept_factor(sys, pred, t_prev)
+                    lu_p = _kept_factor(sys, x_start, t_prev)
                     if lu_p is not None:
                         lu = lu_p
-                        x_new, ok, k = _chord(sys, pred, extra, lu, ctol, KEEP_MAX)
+                        x_new, ok, k = _chord(sys, x_start, extra, lu, ctol, KEEP_MAX, MIX_DEPTH)
                         iterations += k
                 if ok:
                     used_chord = True
                     if not keep:
                         J = sys.J(x_new)
             if not ok:
-                x_new, ok, k, J = _newton(sys, pred, extra, tol, max_newton,
+                x_new, ok, k, J = _newton(sys, x_start, extra, tol, max_newton,
                                           J0=J_last if reuse_jacobian else None, reuse=reuse_jacobian)
                 iterations += k
             if ok:
                 t_new = None
+                guess = None if bend is None else t_prev + float(np.linalg.norm(x_new - x_prev)) * bend
                 if keep and used_chord and k <= KEEP_RENEW:
-                    t_new = _refined_tangent(sys, x_new, t_prev, lu)[0]
+                    t_new = _refined_tangent(sys, x_new, t_prev, lu, loose=tangent_tol, start=guess)[0]
                     lu_new = lu
                 if t_new is None and keep and used_chord:
                     # renewed at the new point: a slow chord, or a tangent it did not refine
                     lu_new = _kept_factor(sys, x_new, t_prev)
                     if lu_new is not None:
-                        t_new = _refined_tangent(sys, x_new, t_prev, lu_new)[0]
+                        t_new = _refined_tangent(sys, x_new, t_prev, lu_new, loose=tangent_tol,
+                                                 start=guess)[0]
                     if t_new is None:
                         J = sys.J(x_new)
                 if t_new is None and chord:
@@ -534,6 +643,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                       event_tol, lu if keep else None)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
+        if keep:
+            ds = float(np.linalg.norm(x_new - x_prev))
+            bend = (t_new - t_prev) / ds if ds > 0 else None
         pts.append(x_new)
         tans.append(t_new)
         J_last = J
@@ -636,11 +748,11 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
         extra = lambda x, s=s: (float(np.dot(t0, x - x0) - s), t0)  # noqa: E731
         t = None
         if lu is not None:
-            x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
+            x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX, MIX_DEPTH)
             if not ok:          # renewed at the guess
                 lu = _kept_factor(sys, guess, t0)
                 if lu is not None:
-                    x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX)
+                    x, ok, _ = _chord(sys, guess, extra, lu, tol, KEEP_MAX, MIX_DEPTH)
             if ok:
                 t = _refined_tangent(sys, x, t0, lu, EVENT_TANGENT_TOL)[0]
         if t is None:

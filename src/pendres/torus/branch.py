@@ -64,8 +64,14 @@ _GROW, _SHRINK = "box: grow", "box: shrink"
 #: Continue with the bordered factor kept across points (``follow``'s ``jvp``: a new
 #: factorisation only where the old one stops contracting); False factors at every point.
 KEEP_FACTOR = True
-#: Points after a restart on a new box before the box may shrink again.
-SETTLE = 8
+#: Points after a restart on a new box before the box may shrink again, and the interval
+#: (points) between the trials of a smaller box after that.
+SETTLE, SHRINK_EVERY = 8, 4
+#: The relative accuracy of the tangent at each point (``follow``'s ``tangent_tol``; refined
+#: further near a fold, whose test is the sign of its parameter component): it orients the
+#: predictor, whose error it changes by 1e-6 of a step, against the curvature's 1e-3 at which
+#: the step stops growing (continuation.KEEP_QUICK).
+TANGENT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -249,6 +255,7 @@ class _Tracer:
         # the half-shift symmetry, used by a trace whose start lies in its subspace
         self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
         self.sym = None
+        self._checked = {}          # box_check's residual and rings of the points it passed
 
     # -- coordinates of the continuation: grid values, or the symmetric subspace's -----
     def use_symmetry(self, X) -> None:
@@ -385,7 +392,8 @@ class _Tracer:
         return s
 
     def box_check(self, X, lam, shrink: bool = True):
-        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``."""
+        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``. A point that passes
+        (None, _SHRINK) leaves its outer rings and residual for :meth:`torus`."""
         m = self.frame.m
         est = hb.ring(X, X.shape)[:m]
         if np.any(est >= self.tol):
@@ -396,8 +404,11 @@ class _Tracer:
                     return truncation_failure(self.frame, self.frame.omega(self.params(lam)), X,
                                               self.residual(X, lam), self.tol)
             return _GROW
-        if self.residual(X, lam) >= self.tol:
+        res = self.residual(X, lam)
+        if res >= self.tol:
             return _GROW
+        if len(self._checked) < 4 * MAX_POINTS:     # bounded: one tracer traces one branch
+            self._checked[_digest(X, lam)] = (res, est)
         if shrink and self.smaller(X, lam) is not None:
             return _SHRINK
         return None
@@ -436,13 +447,24 @@ class _Tracer:
     def torus(self, X, lam, info=None):
         problem = Problem(self.params(lam), self.model, fr=self.frame)
         if info is None:
-            system = problem.system(X.shape)
-            est = hb.ring(X, X.shape)[:self.frame.m]
-            info = {"residual": float(system.pointwise_residual(X).max()),
+            # the check that admitted the point (box_check), else computed here
+            known = self._checked.get(_digest(X, lam))
+            if known is None:
+                known = (float(problem.system(X.shape).pointwise_residual(X).max()),
+                         hb.ring(X, X.shape)[:self.frame.m])
+            res, est = known
+            info = {"residual": float(res),
                     "truncation": [float(e) for e in est],
                     "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
                     "converged": True, "tol": self.tol}
         return problem.torus(X, info)
+
+
+def _digest(X, lam) -> tuple:
+    """A key of grid values and parameter (the values' bytes hashed: a point, not its copy)."""
+    import hashlib
+    X = np.ascontiguousarray(X, float)
+    return (float(lam), X.shape, hashlib.blake2b(X.tobytes(), digest_size=16).digest())
 
 
 def _lagrange(quad, lam) -> np.ndarray:
@@ -484,8 +506,11 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                 return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
             if count[0] > SETTLE and tr.others and _covered(tr.others, tr.frame, x[-1], _key(Y, tr.frame)):
                 return "joins an exact branch already traced"
-            # no shrinking right after a restart: a box just grown is not given back at once
-            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
+            # no shrinking right after a restart: a box just grown is not given back at once;
+            # then tried at every SHRINK_EVERY-th point (a trial costs a residual on the finer
+            # grid; a box kept a few points longer than needed only costs)
+            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE
+                                and (count[0] - SETTLE - 1) % SHRINK_EVERY == 0)
 
         def stop_on(x, t, shape3=shape3):
             reason = why(x, shape3)
@@ -496,7 +521,8 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             br = follow(F, x0, jac=jac, tangent0=t0, step=h, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
-                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL)
+                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL,
+                        tangent_tol=TANGENT_TOL)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
         base = len(pts) - 1
@@ -590,21 +616,21 @@ def _covered(branches, fr, lam, feats, same: float = SAME, floor: float = 1.0) -
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
         tab = b.keys(fr) if isinstance(b, ExactBranch) else b[1]
-        v = b.values if isinstance(b, ExactBranch) else b[0]
-        for i in range(len(v) - 1):
-            a, c = v[i], v[i + 1]
-            if not (min(a, c) <= lam <= max(a, c)):
-                continue
-            s = 0.0 if c == a else (lam - a) / (c - a)
-            ok = True
-            for k in keys:
-                ref = (1 - s) * tab[k][i] + s * tab[k][i + 1]
-                low = floor * (1e-3 if k != "z_mean" else 1e-4)
-                if abs(feats[k] - ref) > same * (abs(ref) + low):
-                    ok = False
-                    break
-            if ok:
-                return True
+        v = np.asarray(b.values if isinstance(b, ExactBranch) else b[0], float)
+        a, c = v[:-1], v[1:]
+        seg = np.flatnonzero((np.minimum(a, c) <= lam) & (lam <= np.maximum(a, c)))
+        if seg.size == 0:
+            continue
+        da = c[seg] - a[seg]
+        s = np.where(da == 0, 0.0, (lam - a[seg]) / np.where(da == 0, 1.0, da))
+        ok = np.ones(seg.size, bool)
+        for k in keys:
+            col = np.asarray(tab[k], float)
+            ref = (1 - s) * col[seg] + s * col[seg + 1]
+            low = floor * (1e-3 if k != "z_mean" else 1e-4)
+            ok &= np.abs(feats[k] - ref) <= same * (np.abs(ref) + low)
+        if ok.any():
+            return True
     return False
 
 
