@@ -318,19 +318,20 @@ class _Mixer:
 
     def __init__(self, depth: int):
         self.depth = depth
-        self.xs, self.ds = [], []
+        self.last = None            # (x, d) of the previous iterate
+        self.dX, self.dD = [], []   # the last ``depth`` differences of iterates and corrections
 
     def next(self, x, d):
         if not self.depth:
             return x + d
-        self.xs.append(x)
-        self.ds.append(d)
-        if len(self.ds) > self.depth + 1:
-            del self.xs[0], self.ds[0]
-        if len(self.ds) < 2:
+        last, self.last = self.last, (x, d)
+        if last is None:
             return x + d
-        D, X = np.array(self.ds), np.array(self.xs)
-        dD, dX = D[1:] - D[:-1], X[1:] - X[:-1]              # (m, n)
+        self.dX.append(x - last[0])
+        self.dD.append(d - last[1])
+        if len(self.dD) > self.depth:
+            del self.dX[0], self.dD[0]
+        dD = np.array(self.dD)                               # (m, n)
         # least squares min |d - dD^T gamma| by its normal equations (m <= depth: a small
         # system; a degenerate history falls back to the plain step)
         G = dD @ dD.T
@@ -338,7 +339,7 @@ class _Mixer:
             gamma = np.linalg.solve(G + (1e-14 * np.trace(G)) * np.eye(G.shape[0]), dD @ d)
         except np.linalg.LinAlgError:
             return x + d
-        out = x + d - gamma @ (dX + dD)
+        out = x + d - gamma @ (np.array(self.dX) + dD)
         return out if np.all(np.isfinite(out)) else x + d
 
 

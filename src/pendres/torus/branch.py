@@ -44,8 +44,12 @@ from .stability import classify_change, floquet
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
-#: Continuation steps (arclength in those units).
-STEP, MAX_STEP = 0.01, 0.1
+#: Continuation steps (arclength in those units). The step grows only where the corrector
+#: moved the predictor by at most continuation.KEEP_QUICK = 1e-3 (the curve's deviation from
+#: the chord between two points is a quarter of that): MAX_STEP bounds it on the nearly straight
+#: parts, where the points of Fig. 4 with MAX_STEP 0.1 lie within 2e-4 of the chords of those
+#: with 0.25 (docs/benchmarks.md, torus, Speed).
+STEP, MAX_STEP = 0.01, 0.25
 #: A fold is located to this fraction of its bracketing step (its parameter to the square).
 EVENT_TOL = 1e-7
 #: Points per direction of one branch (bounds the work and the memory).
@@ -71,7 +75,7 @@ SETTLE, SHRINK_EVERY = 8, 4
 #: further near a fold, whose test is the sign of its parameter component): it orients the
 #: predictor, whose error it changes by 1e-6 of a step, against the curvature's 1e-3 at which
 #: the step stops growing (continuation.KEEP_QUICK).
-TANGENT_TOL = 1e-6
+TANGENT_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -442,7 +446,7 @@ class _Tracer:
         """The torus at lambda from grid values X (adaptive box): (X, info). ``solved``: X is
         a point of the continuation on its box (:func:`~pendres.torus.solve.converge`)."""
         problem = Problem(self.params(lam), self.model, fr=self.frame)
-        return converge(problem, X, self.tol, solved)
+        return converge(problem, X, self.tol, solved, single=True)
 
     def torus(self, X, lam, info=None):
         problem = Problem(self.params(lam), self.model, fr=self.frame)

@@ -85,8 +85,10 @@ def _interp_matrices(n: int, m: int, orders=(0, 1, 2)) -> list[np.ndarray]:
     k = wavenumbers(n).astype(float)
     src = 2 * np.pi * np.arange(n) / n
     dst = 2 * np.pi * np.arange(m) / m
-    phase = np.exp(1j * k[None, None, :] * (dst[:, None, None] - src[None, :, None]))
-    return [np.ascontiguousarray(((1j * k) ** a * phase).sum(-1).real / n) for a in orders]
+    # sum_k (ik)^a e^{ik (dst_i - src_j)} as the product of e^{ik dst_i} and e^{-ik src_j}
+    to = np.exp(1j * np.outer(dst, k))             # (m, n): wavenumbers to the target points
+    back = np.exp(-1j * np.outer(k, src))          # (n, n): source values to wavenumbers
+    return [np.ascontiguousarray(((to * (1j * k) ** a) @ back).real / n) for a in orders]
 
 
 @dataclass(frozen=True)

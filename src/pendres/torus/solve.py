@@ -100,15 +100,15 @@ class Problem:
         :data:`~pendres.torus.symmetry.SYMMETRIC`), so that Newton may stay in it."""
         return self.symmetry is not None and self.symmetry.asymmetry(X) <= SYMMETRIC
 
-    def solve_on_box(self, X, max_iter: int = NEWTON_MAX):
+    def solve_on_box(self, X, max_iter: int = NEWTON_MAX, single: bool = False):
         """Newton on the box of ``X (2, N1, N2)``, in the symmetric subspace when X lies in
-        it: (X, converged, iterations, max |r|)."""
+        it: (X, converged, iterations, max |r|). ``single``: :func:`newton`'s."""
         system = self.system(X.shape)
         if self.symmetric(X):
             red = Reduced(system, self.symmetry)
-            y, ok, its, rn = newton(red, red.restrict(X), max_iter)
+            y, ok, its, rn = newton(red, red.restrict(X), max_iter, single=single)
             return red.lift(y), ok, its, rn
-        return newton(system, X, max_iter)
+        return newton(system, X, max_iter, single=single)
 
     def torus(self, X, info=None) -> Torus:
         X = np.asarray(X, float)
@@ -123,12 +123,23 @@ class Problem:
 REUSE_RATE = 0.25
 
 
-def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12):
+def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12,
+           single: bool = False):
     """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|).
 
     ``max_iter`` bounds the factorisations; a step on the previous factor (:data:`REUSE_RATE`)
-    counts as an iteration too, up to four times as many."""
+    counts as an iteration too, up to four times as many. ``single``: the Jacobian factored in
+    single precision (half the factorisation; the residual stays double, so that the iteration
+    still converges to ``xtol``, at a linear rate of the factor's relative error, which the
+    reuse rule then serves with the same factor): for a start already close to the solution
+    (a continuation's point on a new box), where the caller falls back to double precision
+    if it fails."""
     from scipy.linalg import lu_factor, lu_solve
+    if single:
+        from ..continuation import _solve as solve32
+
+        def lu_solve(lu, r, check_finite=False):       # noqa: F811  (the factor's own precision)
+            return solve32(lu, r)
     shape = X.shape
     x = X.reshape(-1).copy()
     r = system.residual(x).reshape(-1)
@@ -147,8 +158,10 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
             r = r.reshape(-1)
             rn = float(np.max(np.abs(r)))
             try:
-                lu = lu_factor(J, check_finite=False)
+                lu = lu_factor(J.astype(np.float32) if single else J, check_finite=False)
             except (ValueError, np.linalg.LinAlgError):
+                return x.reshape(shape), False, it, rn
+            if single and not np.all(np.isfinite(lu[0])):
                 return x.reshape(shape), False, it, rn
             factored += 1
             dx = -lu_solve(lu, r, check_finite=False)
@@ -197,11 +210,12 @@ def _fits(H, m) -> bool:
     return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
 
 
-def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
+def converge(problem: Problem, X, tol: float = TOL, solved: bool = False, single: bool = False):
     """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
 
     ``solved``: X already solves the harmonic balance on its own box (a continuation's point):
-    its truncation is judged without a Newton there first.
+    its truncation is judged without a Newton there first. ``single``: Newton with a single
+    precision factor first (:func:`newton`), in double precision where that does not converge.
     Raises :class:`TorusError` (module doc)."""
     m = problem.frame.m
     total = 0
@@ -212,7 +226,11 @@ def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
         if solved:
             ok, its, rn, solved = True, 0, 0.0, False
         else:
-            X, ok, its, rn = problem.solve_on_box(X)
+            X1, ok, its, rn = problem.solve_on_box(X, single=single)
+            if single and not ok:
+                X1, ok, its2, rn = problem.solve_on_box(X)
+                its += its2
+            X = X1
         total += its
         H = _box(X.shape)
         if not ok:
