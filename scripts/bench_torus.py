@@ -3,6 +3,8 @@
     python scripts/bench_torus.py            # writes the "torus" section of docs/benchmarks.md
     python scripts/bench_torus.py --quick    # fewer points, shorter runs (a smoke test)
     python scripts/bench_torus.py --speed    # only the speed subsection (the others' text kept)
+    python scripts/bench_torus.py --speed --against DIR   # and the exact branches of another
+                                             # checkout (e.g. a git worktree of main), paired
 
 Measured, each against an independent reference timed or computed in the same run:
 
@@ -418,9 +420,10 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
               "disagreeing ones, the Hill problem beside each change)", "along")
         + "\n"
         "The exact branches: pseudo-arclength continuation with the bordered factor kept across "
-        "points (`continuation.follow(jvp=...)`: single precision, renewed only where the chord "
-        "corrections or the tangent's refinement stop contracting), every point checked against "
-        "the truncation tolerance (outer ring and residual on the twice finer grid).\n\n"
+        "points (`continuation.follow(jvp=...)`: single precision; the chord corrections, from the "
+        "quadratic predictor, and the tangent's refinement Anderson-accelerated; the factor renewed "
+        "only where they stop contracting), every point checked against the truncation tolerance "
+        "(outer ring and residual on the twice finer grid).\n\n"
         f"Target: at most 5 s on this machine. Here {cpu:.1f} s CPU ({t['exact'][0]:.1f} s wall): "
         + ("reached. " if max(cpu, t["exact"][0]) <= 5.0 else "not reached. ")
         + f"Where the time of the exact branches goes (a second run under cProfile, shares of its "
@@ -434,7 +437,7 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
         "other processes compete and the wall times are inflated; the CPU times less so).")
 
 
-def speed_only():
+def speed_only(against=None, pairs=2):
     """``--speed``: measure the speed subsection and put it in place of the one in
     docs/benchmarks.md, every other part of the torus section kept as it was."""
     import re
@@ -442,6 +445,9 @@ def speed_only():
     note("Fig. 4: slow-flow sweep, exact branches, stability")
     ex4, t, grids, npts = speed_section()
     text = speed_text(ex4, t, grids, npts, load0, os.getloadavg()[0], alone=True)
+    if against is not None:
+        note(f"Fig. 4: exact branches, this tree against {against}, {pairs} alternating pairs")
+        text += "\n\n" + paired_text(against, pairs)
     doc = benchlib.DOC.read_text() if benchlib.DOC.exists() else ""
     m = re.search(r"<!-- bench:torus -->\n(.*?)\n\nMachine: [^\n]*\n<!-- /bench:torus -->", doc, re.S)
     body = m.group(1) if m else "## torus: the exact response against the full equations " \
@@ -449,6 +455,132 @@ def speed_only():
     pat = re.compile(r"### Speed: .*?(?=\n\n(?:### |Load average )|\Z)", re.S)
     body = pat.sub(lambda _: text, body) if pat.search(body) else body + "\n\n" + text
     benchlib.write_section("torus", body)
+
+
+#: One timed run of exact_branches (Fig. 4, stability=False) in a process of its own with the
+#: source tree argv[1]/src first on sys.path: JSON of its times and of what the comparison reads.
+_CHILD = r"""
+import json, os, sys, time
+from pathlib import Path
+root = Path(sys.argv[1]).resolve()
+sys.path.insert(0, str(root / "src"))
+import pendres
+assert Path(pendres.__file__).resolve().is_relative_to(root), pendres.__file__
+from pendres.config import load_scene
+from pendres.torus.branch import exact_branches
+sc = load_scene(Path(sys.argv[2]) / "configs" / "fig4.yaml")
+ax = sc.sweep
+exact_branches(sc.params, ax.parameter, ax.start, ax.start + 0.001, sc.model, stability=False)  # warm
+l0, w0, c0 = os.getloadavg()[0], time.perf_counter(), time.process_time()
+ex = exact_branches(sc.params, ax.parameter, ax.start, ax.stop, sc.model, stability=False)
+cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+out = {"cpu": cpu, "wall": wall, "load": [l0, os.getloadavg()[0]], "branches": []}
+for b in ex.branches:
+    k = b.keys(ex.frame)
+    out["branches"].append({"values": b.values.tolist(), "a1": k["a1"].tolist(), "a2": k["a2"].tolist(),
+                            "z_mean": k["z_mean"].tolist(), "stop": list(b.stop),
+                            "folds": [[f.value, bool(f.converged), f.kind] for f in b.folds],
+                            "worst": max(max(max(t.info["truncation"]), t.info["residual"]) for t in b.tori)})
+print(json.dumps(out))
+"""
+
+
+def _run_tree(root: Path) -> dict:
+    import json
+    import subprocess
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=os.environ.get("OPENBLAS_NUM_THREADS", "1"),
+               NUMBA_NUM_THREADS=os.environ.get("NUMBA_NUM_THREADS", "1"))
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(root), str(ROOT)], capture_output=True,
+                         text=True, env=env, timeout=1800, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _kind(stop: str) -> str:
+    """An end reason without its numbers (the words before the first parenthesis or colon)."""
+    return stop.split(" (")[0].split(":")[0].strip()
+
+
+def _polyline_distance(P, Q) -> float:
+    """The largest distance of the points P (k, d) to the polyline Q (l, d), over the points
+    that project inside one of its segments (the others lie beyond its ends)."""
+    worst = 0.0
+    q0, d = Q[:-1], np.diff(Q, axis=0)
+    dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    for p in P:
+        s = np.einsum("ij,ij->i", p - q0, d) / dd
+        inside = (s >= -1e-9) & (s <= 1 + 1e-9)
+        if inside.any():
+            dist = np.linalg.norm(p - q0[inside] - s[inside, None] * d[inside], axis=1)
+            worst = max(worst, float(dist.min()))
+    return worst
+
+
+def compare_branches(ref: dict, new: dict) -> list:
+    """Per branch (in the order traced): points, end reasons (without numbers) equal, the
+    largest fold difference, the largest distance of the reference's points to the new curve
+    and of the new points to the reference's (in the arclength's units: the range for sigma1,
+    AMPLITUDE_UNITS for a1 and a2, 0.05 for z's mean), each end's parameter value."""
+    from pendres.torus.branch import AMPLITUDE_UNITS
+    span = 0.2
+    rows = []
+    for a, b in zip(ref["branches"], new["branches"]):
+        def pts(x):
+            return np.c_[np.array(x["values"]) / span, np.array(x["a1"]) / AMPLITUDE_UNITS[0],
+                         np.array(x["a2"]) / AMPLITUDE_UNITS[1], np.array(x["z_mean"]) / AMPLITUDE_UNITS[0]]
+        fa, fb = a["folds"], b["folds"]
+        fold = (max(abs(x[0] - y[0]) for x, y in zip(fa, fb)) if fa and len(fa) == len(fb)
+                else (0.0 if not fa and not fb else float("nan")))
+        rows.append({"points": (len(a["values"]), len(b["values"])),
+                     "ends": [_kind(s) for s in a["stop"]] == [_kind(s) for s in b["stop"]],
+                     "kinds": [_kind(s) for s in b["stop"]],
+                     "folds": (len(fa), len(fb)), "fold_diff": fold,
+                     "ref_to_new": _polyline_distance(pts(a), pts(b)),
+                     "new_to_ref": _polyline_distance(pts(b), pts(a)),
+                     "range": ((min(a["values"]), max(a["values"])), (min(b["values"]), max(b["values"]))),
+                     "worst": (a["worst"], b["worst"])})
+    return rows
+
+
+def paired_text(against: Path, pairs: int) -> str:
+    """The exact branches of ``against`` (the code before) and of this tree, timed alternating
+    in processes of their own in the same run, and compared (:func:`compare_branches`)."""
+    runs = {"before": [], "after": []}
+    for _ in range(pairs):
+        runs["before"].append(_run_tree(against))
+        runs["after"].append(_run_tree(ROOT))
+    lines = ["#### Before and after, paired (`--speed --against DIR`)\n",
+             f"The exact branches of Fig. 4 (`exact_branches(..., stability=False)`) of `{against.name}` "
+             "(before) and of this tree (after), each in a process of its own, alternating, "
+             f"{pairs} pairs in this run:\n",
+             "| run | code | CPU time | wall time | load average (start, end) | points |",
+             "|---|---|---|---|---|---|"]
+    for i in range(pairs):
+        for code in ("before", "after"):
+            r = runs[code][i]
+            lines.append(f"| {i + 1} | {code} | {r['cpu']:.2f} s | {r['wall']:.2f} s | "
+                         f"{r['load'][0]:.1f}, {r['load'][1]:.1f} | "
+                         f"{sum(len(b['values']) for b in r['branches'])} |")
+    cb = [r["cpu"] for r in runs["before"]]
+    ca = [r["cpu"] for r in runs["after"]]
+    lines.append(f"\nCPU time, median of the runs: before {np.median(cb):.2f} s, after {np.median(ca):.2f} s "
+                 f"({np.median(cb) / np.median(ca):.2f} times faster).\n")
+    ref, new = runs["before"][0], runs["after"][0]
+    lines += ["The branches compared (first pair; distances in the arclength's units: the sigma1 range for "
+              "sigma1, 0.05 for a1 and z's mean, 0.5 for a2; each only over the points that project "
+              "inside the other curve):\n",
+              "| branch | points before / after | end reasons (after) | same end reasons | folds | "
+              "largest fold difference | before's points to after's curve | after's to before's | "
+              "sigma1 range before | after | largest truncation or residual (after) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for k, c in enumerate(compare_branches(ref, new)):
+        (a0, a1), (b0, b1) = c["range"]
+        lines.append(f"| {k} | {c['points'][0]} / {c['points'][1]} | {' / '.join(c['kinds'])} | "
+                     f"{'yes' if c['ends'] else 'no'} | {c['folds'][0]} / {c['folds'][1]} | "
+                     f"{c['fold_diff']:.1e} | {c['ref_to_new']:.1e} | {c['new_to_ref']:.1e} | "
+                     f"{a0:.5f}…{a1:.5f} | {b0:.5f}…{b1:.5f} | {c['worst'][1]:.1e} |")
+    if len(ref["branches"]) != len(new["branches"]):
+        lines.append(f"\nBranches: before {len(ref['branches'])}, after {len(new['branches'])}.")
+    return "\n".join(lines)
 
 
 def ex4_num() -> int:
@@ -480,9 +612,19 @@ def main():
                     help="only what needs no harmonic balance (the stability section)")
     ap.add_argument("--speed", action="store_true",
                     help="only the speed subsection (the rest of the section kept as written)")
+    ap.add_argument("--against", metavar="DIR", type=Path,
+                    help="with --speed: a checkout of the project (its src/) whose exact branches "
+                         "are timed in the same run, alternating with this one's, and compared")
+    ap.add_argument("--pairs", type=int, default=2, help="with --against: alternating pairs (default 2)")
     args = ap.parse_args()
+    if args.against is not None and not (args.against / "src" / "pendres").is_dir():
+        print(f"bench_torus: --against {args.against}: expected a checkout with src/pendres", file=sys.stderr)
+        sys.exit(2)
+    if args.pairs < 1:
+        print(f"bench_torus: --pairs {args.pairs}: expected an integer >= 1", file=sys.stderr)
+        sys.exit(2)
     if args.speed:
-        speed_only()
+        speed_only(args.against, args.pairs)
         return
     quick = args.quick
     load0 = os.getloadavg()[0]
