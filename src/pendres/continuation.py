@@ -344,19 +344,22 @@ class _Mixer:
 
 
 #: Depth of the Anderson acceleration of the iterations on a kept factor (``follow(jvp=...)``:
-#: chord corrections and the tangent's refinement); 0 for the plain iterations.
-MIX_DEPTH = 4
+#: chord corrections and the tangent's refinement); 0 for the plain iterations. An accelerated
+#: iteration counts as contracting while each correction is below MIX_RATE times the one two
+#: iterations before (a factorisation costs some twenty-five iterations: on Fig. 4, 0.8 renews
+#: a fifth fewer factors than CHORD_RATE for a tenth more iterations).
+MIX_DEPTH, MIX_RATE = 4, 0.8
 
 
 def _slow(step, history, k, depth) -> bool:
     """Whether an iteration on a kept factor stopped contracting: the correction grew beyond
-    CHORD_RATE times the previous one (plain), or, accelerated, beyond CHORD_RATE times the one
+    CHORD_RATE times the previous one (plain), or, accelerated, beyond MIX_RATE times the one
     two iterations before (a mixed step need not shrink the next correction at once)."""
     if not np.isfinite(step):
         return True
     if not depth:
         return step > CHORD_RATE * history[-1]
-    return step > (CHORD_RATE * history[-2] if k > 2 else history[-1] / CHORD_RATE)
+    return step > (MIX_RATE * history[-2] if k > 2 else history[-1] / CHORD_RATE)
 
 
 def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX, depth=0):
@@ -512,7 +515,8 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            tol: float = 1e-11, max_newton: int = 8, max_turn: float = 0.5,
            stop_on: Callable | None = None, tangent0=None,
            reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13,
-           jvp: Callable | None = None, tangent_tol: float | None = None) -> Branch:
+           jvp: Callable | None = None, tangent_tol: float | None = None,
+           check_start: bool = False) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -537,7 +541,10 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     the relative accuracy to which the tangent at each point is refined where that leaves the
     sign of its parameter component certain (:data:`SIGN_MARGIN`; default and near a fold
     :data:`TANGENT_TOL`): the predictor needs no more (an error e moves it by e h, against the
-    curve's h^2 curvature / 2), a fold test reading that sign none either.
+    curve's h^2 curvature / 2), a fold test reading that sign none either. ``check_start``:
+    ``stop_on`` asked at the corrected start point too (a start that was not a point of the curve,
+    e.g. a point resampled onto a new discretisation): where it answers, the branch is that one
+    point.
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -569,6 +576,10 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     ctol = tol * KEEP_TOL if keep else tol
     if start is None:
         lu = _tangent_factor(J, t)[1] if chord else None
+    if check_start and stop_on is not None:
+        why = stop_on(xs * scale, t)
+        if why:
+            return Branch(np.array([xs]) * scale, np.array([t]), [], why[1], 0, Stop.REQUESTED, why[0])
     pts, tans = [xs], [t]
     values = {name: fn(xs * scale, t) for name, fn in tests.items()}
     events: list[Event] = []

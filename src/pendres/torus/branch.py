@@ -29,14 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import interrupt
-from ..continuation import ContinuationError, follow
+from ..continuation import ContinuationError, Stop, follow
 from ..errors import SceneError
 from . import hb
 from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
-                    forced_seed, seed_from_slow, truncation_failure, _shape3)
+                    forced_seed, judge, seed_from_slow, truncation_failure, _shape3)
 from .symmetry import SYMMETRIC, Reduced, half_shift
 from ..models import get
 from ..records import record, summary
@@ -491,6 +491,8 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     t0 = np.zeros(tr.size(X0.shape) + 1)
     t0[-1] = sign
     h = STEP
+    unsolved = False            # X is a point resampled onto a grown box, not yet corrected
+    grown = None                # (H, rings) of the growth that gave it (solve.judge's previous)
     while True:
         interrupt.check()
         shape3 = X.shape
@@ -501,6 +503,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
         lo[-1], hi[-1] = tr.lo, tr.hi
 
         count = [0]
+        failed = [False]            # the last point did not pass the truncation check
 
         def why(x, shape3):
             interrupt.check()       # a long segment stops cleanly on a signal
@@ -513,8 +516,10 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             # no shrinking right after a restart: a box just grown is not given back at once;
             # then tried at every SHRINK_EVERY-th point (a trial costs a residual on the finer
             # grid; a box kept a few points longer than needed only costs)
-            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE
-                                and (count[0] - SETTLE - 1) % SHRINK_EVERY == 0)
+            out = tr.box_check(Y, x[-1], shrink=count[0] > SETTLE
+                               and (count[0] - SETTLE - 1) % SHRINK_EVERY == 0)
+            failed[0] = out is not None and out != _SHRINK
+            return out
 
         def stop_on(x, t, shape3=shape3):
             reason = why(x, shape3)
@@ -526,15 +531,18 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
                         chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL,
-                        tangent_tol=TANGENT_TOL)
+                        tangent_tol=TANGENT_TOL, check_start=unsolved)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
-        base = len(pts) - 1
+        # a resampled start is the segment's first point once corrected (and checked)
+        first = 0 if unsolved else 1
+        base = len(pts) - 1 + (1 - first)
         if len(br) > 1:
             # a restart on a new box goes on with the step the segment had reached (from STEP
             # again, the steps after every box change were a ramp of short ones)
             h = float(np.clip(np.linalg.norm((br.points[-1] - br.points[-2]) / scale), STEP, MAX_STEP))
-        for i in range(1, len(br)):
+            grown = None            # the next growth is at another point: nothing to compare
+        for i in range(first, len(br)):
             x = br.points[i]
             pts.append((tr.values(x[:-1], shape3).copy(), float(x[-1])))
         for ev in br.events:
@@ -542,27 +550,34 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                 folds.append((base + ev.index, tr.values(ev.x[:-1], shape3).copy(), float(ev.x[-1]),
                               bool(ev.converged)))
         if br.stop not in (_GROW, _SHRINK) or len(pts) >= budget:
+            if failed[0] and br.reason == Stop.REQUESTED and len(pts) > 1:
+                pts.pop()           # a point is reported only where it meets the tolerance
             return pts, folds, br.stop if len(pts) < budget else f"reached {budget} points"
-        # re-solve the last point on the new box and restart along the old tangent
         Xl, laml = pts[-1]
         t_old = br.tangents[-1] * scale
+        unsolved = False
         if br.stop == _GROW:
-            target = None
-            Xs = Xl
-        else:
-            target = tr.smaller(Xl, laml)
-            Xs = hb.resample_grid(Xl, target)
-        try:
-            Xn, _ = tr.solve_at(Xs, laml, solved=br.stop == _GROW)
-        except TorusError as exc:
+            # the last point fails its box: judged there (solve.judge, what converge does on
+            # a solved point) and resampled onto the grown box, where the next segment's start
+            # corrects it with the factor it makes anyway (one Newton and factorisation fewer
+            # than re-solving it first) and checks it before going on
             pts.pop()
-            return pts, folds, str(exc)
-        if br.stop == _GROW:
-            pts.pop()
+            try:
+                info, grow = judge(Problem(tr.params(laml), tr.model, fr=tr.frame), Xl, tr.tol, grown)
+            except TorusError as exc:
+                return pts, folds, str(exc)
+            if grow is None:        # passes after all (its residual at the check's rounding)
+                Xn = Xl
+                pts.append((Xl, laml))
+            else:
+                Xn, grown, unsolved = hb.resample_grid(Xl, grow[0]), grow[1], True
         else:
+            # re-solve the last point on the smaller box and restart along the old tangent
+            try:
+                Xn, _ = tr.solve_at(hb.resample_grid(Xl, tr.smaller(Xl, laml)), laml)
+            except TorusError as exc:
+                return pts, folds, str(exc)
             pts[-1] = (Xn, laml)
-        if br.stop == _GROW:
-            pts.append((Xn, laml))
         tX = hb.resample_grid(tr.values(t_old[:-1], shape3), Xn.shape[1:])
         t0 = np.concatenate([tr.coords(tX), [t_old[-1]]])
         X, lam = Xn, laml

@@ -222,7 +222,6 @@ def converge(problem: Problem, X, tol: float = TOL, solved: bool = False, single
     X = np.asarray(X, float)
     previous = None                 # (H, ring) before the last growth
     while True:
-        system = problem.system(X.shape)
         if solved:
             ok, its, rn, solved = True, 0, 0.0, False
         else:
@@ -236,30 +235,46 @@ def converge(problem: Problem, X, tol: float = TOL, solved: bool = False, single
         if not ok:
             raise TorusError(f"Newton did not converge on the box H = {H[:m]} ({its} iterations, "
                              f"max |residual| {rn:.2e})")
-        est = hb.ring(X, X.shape)
-        need = est[:m] >= tol
-        res = system.pointwise_residual(X)
-        if not need.any() and float(res.max()) >= tol:
-            need = _tail(est, H, problem.omega, m)
-        if not need.any():
-            info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
-                    "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
-                    "tol": float(tol)}
+        info, grow = judge(problem, X, tol, previous)
+        if info is not None:
+            info["iterations"] = total
             return X, info
-        # a ring that does not fall is a failure only while it is above the tolerance (growth
-        # asked for by the residual alone finds the rings at the rounding floor, which stays)
-        stalled = previous is not None and any(
-            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
-            and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
-            for j in range(m))
-        newH = _grow(H, list(need) + [False], m)
-        ahead = hb.needed_box(X, tol)[:m]
-        hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
-        if stalled or hopeless or not _fits(newH, m):
-            raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
-                                                previous if stalled else None, newH))
-        previous = (H, est)
-        X = hb.resample_grid(X, _grid_shape(newH))
+        shape, previous = grow
+        X = hb.resample_grid(X, shape)
+
+
+def judge(problem: Problem, X, tol: float = TOL, previous=None):
+    """The truncation of a solution ``X (2, N1, N2)`` on its box (module doc): ``(info, None)``
+    where it passes; else ``(None, (shape, (H, rings)))``, the grown box to solve on next and
+    what the next judgement compares its rings with (``previous``: that pair from the growth
+    before, None at the first). Raises :class:`TorusError` where the truncation stops converging
+    or the box it asks for exceeds the limits."""
+    m = problem.frame.m
+    system = problem.system(X.shape)
+    H = _box(X.shape)
+    est = hb.ring(X, X.shape)
+    need = est[:m] >= tol
+    res = system.pointwise_residual(X)
+    if not need.any() and float(res.max()) >= tol:
+        need = _tail(est, H, problem.omega, m)
+    if not need.any():
+        info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
+                "H": [int(h) for h in H[:m]], "converged": True, "iterations": 0,
+                "tol": float(tol)}
+        return info, None
+    # a ring that does not fall is a failure only while it is above the tolerance (growth
+    # asked for by the residual alone finds the rings at the rounding floor, which stays)
+    stalled = previous is not None and any(
+        H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
+        and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
+        for j in range(m))
+    newH = _grow(H, list(need) + [False], m)
+    ahead = hb.needed_box(X, tol)[:m]
+    hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
+    if stalled or hopeless or not _fits(newH, m):
+        raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
+                                            previous if stalled else None, newH))
+    return None, (_grid_shape(newH), (H, est))
 
 
 def truncation_failure(fr, omega, X, residual: float, tol: float, previous=None, newH=None) -> str:
