@@ -346,9 +346,11 @@ class _Mixer:
 #: Depth of the Anderson acceleration of the iterations on a kept factor (``follow(jvp=...)``:
 #: chord corrections and the tangent's refinement); 0 for the plain iterations. An accelerated
 #: iteration counts as contracting while each correction is below MIX_RATE times the one two
-#: iterations before (a factorisation costs some twenty-five iterations: on Fig. 4, 0.8 renews
-#: a fifth fewer factors than CHORD_RATE for a tenth more iterations).
-MIX_DEPTH, MIX_RATE = 4, 0.8
+#: iterations before (a factorisation costs some twenty-five iterations: on Fig. 4, 0.7 renews
+#: a sixth fewer factors than CHORD_RATE for a tenth more iterations; 0.8, a fifth fewer, left
+#: a point of the internal-1:2 saturation branch beside its fold 6e-8 from a re-solve by Newton,
+#: test_torus_kept_factor).
+MIX_DEPTH, MIX_RATE = 4, 0.7
 
 
 def _slow(step, history, k, depth) -> bool:
@@ -376,7 +378,15 @@ def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX, depth=0):
         if _slow(step, history, k, depth):
             return x, False, k
         history.append(step)
-        if step <= tol * (1.0 + np.linalg.norm(x + dx)):
+        small = step <= tol * (1.0 + np.linalg.norm(x + dx))
+        if small and depth and np.isfinite(history[-2]):
+            # the error left after a step is about step theta / (1 - theta) at the contraction
+            # theta the last two show: an accelerated iteration may stop contracting faster than
+            # MIX_RATE, so its last step is not taken for the error unless theta <= 1/2
+            theta = step / history[-2]
+            small = theta <= 0.5 or (theta < 1.0 and step * theta / (1.0 - theta)
+                                     <= tol * (1.0 + np.linalg.norm(x + dx)))
+        if small:
             x = x + dx
             f = sys.F(x)
             ok = np.max(np.abs(f), initial=0.0) <= max(1e3 * tol, 1e-8) * (1.0 + np.max(np.abs(x)))
@@ -468,8 +478,9 @@ def _kept_start(sys, xs, t0, tol):
     if lu is None:
         return None
     base = xs.copy()
-    x, ok, _ = _chord(sys, xs, lambda x: (float(np.dot(t0, x - base)), t0), lu, tol, KEEP_MAX,
-                      MIX_DEPTH)
+    # to the kept factor's tolerance (follow's ctol): the start may be a point not yet on the curve
+    x, ok, _ = _chord(sys, xs, lambda x: (float(np.dot(t0, x - base)), t0), lu, tol * KEEP_TOL,
+                      KEEP_MAX, MIX_DEPTH)
     if not ok:
         return None
     t1 = _refined_tangent(sys, x, t0, lu)[0]
