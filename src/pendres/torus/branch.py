@@ -73,8 +73,9 @@ KEEP_FACTOR = True
 SETTLE, SHRINK_EVERY = 8, 4
 #: The relative accuracy of the tangent at each point (``follow``'s ``tangent_tol``; refined
 #: further near a fold, whose test is the sign of its parameter component): it orients the
-#: predictor, whose error it changes by 1e-6 of a step, against the curvature's 1e-3 at which
-#: the step stops growing (continuation.KEEP_QUICK).
+#: predictor, whose error it changes by 1e-5 of a step (2.5e-6 at MAX_STEP), against the
+#: curvature's 1e-3 at which the step stops growing (continuation.KEEP_QUICK); on Fig. 4 the
+#: points, folds and ends are those of 1e-6.
 TANGENT_TOL = 1e-5
 
 
