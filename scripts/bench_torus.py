@@ -363,7 +363,9 @@ def speed_section():
 PARTS = (("new factorisations of the bordered Jacobian (and the Jacobian)", "continuation.py", "_kept_factor"),
          ("chord corrections on the kept factor", "continuation.py", "_chord"),
          ("the tangent's refinement", "continuation.py", "_refined_tangent"),
-         ("Newton on a new box at a box change", "branch.py", "solve_at"),
+         ("the start of each segment on a new box (its factorisation counted above too)",
+          "continuation.py", "_kept_start"),
+         ("the truncation verdict and the grown box at a box change", "solve.py", "judge"),
          ("the truncation checks of every point", "branch.py", "box_check"))
 
 
@@ -425,7 +427,9 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
         "only where they stop contracting), every point checked against the truncation tolerance "
         "(outer ring and residual on the twice finer grid).\n\n"
         f"Target: at most 5 s on this machine. Here {cpu:.1f} s CPU ({t['exact'][0]:.1f} s wall): "
-        + ("reached. " if max(cpu, t["exact"][0]) <= 5.0 else "not reached. ")
+        + ("reached. " if max(cpu, t["exact"][0]) <= 5.0 else
+           f"reached in CPU time, not in wall time (load average {load1:.1f} on 2 cores: the "
+           "process had the CPU for part of the time only). " if cpu <= 5.0 else "not reached. ")
         + f"Where the time of the exact branches goes (a second run under cProfile, shares of its "
         f"total): {parts}; the rest is the seeds and the bookkeeping. The dense systems are "
         f"of up to {big[1]} unknowns in the symmetric subspace (the largest box H = "
