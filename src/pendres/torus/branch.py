@@ -29,14 +29,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import interrupt
-from ..continuation import ContinuationError, follow
+from ..continuation import ContinuationError, Stop, follow
 from ..errors import SceneError
 from . import hb
 from .features import features
 from .pendulum import Pendulum, frame as _frame, scalars as _scalars
 from . import solve as _solve
 from .solve import (COLLOCATION, H_MAX, H_STALL, TOL, Problem, TorusError, converge, converge_near,
-                    forced_seed, seed_from_slow, truncation_failure, _shape3)
+                    forced_seed, judge, seed_from_slow, truncation_failure, _shape3)
 from .symmetry import SYMMETRIC, Reduced, half_shift
 from ..models import get
 from ..records import record, summary
@@ -44,8 +44,12 @@ from .stability import classify_change, floquet
 
 #: Amplitude units of z and phi in the arclength (with the swept range as lambda's unit).
 AMPLITUDE_UNITS = (0.05, 0.5)
-#: Continuation steps (arclength in those units).
-STEP, MAX_STEP = 0.01, 0.1
+#: Continuation steps (arclength in those units). The step grows only where the corrector
+#: moved the predictor by at most continuation.KEEP_QUICK = 1e-3 (the curve's deviation from
+#: the chord between two points is a quarter of that): MAX_STEP bounds it on the nearly straight
+#: parts, where the points of Fig. 4 with MAX_STEP 0.1 lie within 2e-4 of the chords of those
+#: with 0.25 (docs/benchmarks.md, torus, Speed).
+STEP, MAX_STEP = 0.01, 0.25
 #: A fold is located to this fraction of its bracketing step (its parameter to the square).
 EVENT_TOL = 1e-7
 #: Points per direction of one branch (bounds the work and the memory).
@@ -64,8 +68,15 @@ _GROW, _SHRINK = "box: grow", "box: shrink"
 #: Continue with the bordered factor kept across points (``follow``'s ``jvp``: a new
 #: factorisation only where the old one stops contracting); False factors at every point.
 KEEP_FACTOR = True
-#: Points after a restart on a new box before the box may shrink again.
-SETTLE = 8
+#: Points after a restart on a new box before the box may shrink again, and the interval
+#: (points) between the trials of a smaller box after that.
+SETTLE, SHRINK_EVERY = 8, 4
+#: The relative accuracy of the tangent at each point (``follow``'s ``tangent_tol``; refined
+#: further near a fold, whose test is the sign of its parameter component): it orients the
+#: predictor, whose error it changes by 1e-5 of a step (2.5e-6 at MAX_STEP), against the
+#: curvature's 1e-3 at which the step stops growing (continuation.KEEP_QUICK); on Fig. 4 the
+#: points, folds and ends are those of 1e-6.
+TANGENT_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -249,6 +260,7 @@ class _Tracer:
         # the half-shift symmetry, used by a trace whose start lies in its subspace
         self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
         self.sym = None
+        self._checked = {}          # box_check's residual and rings of the points it passed
 
     # -- coordinates of the continuation: grid values, or the symmetric subspace's -----
     def use_symmetry(self, X) -> None:
@@ -385,7 +397,8 @@ class _Tracer:
         return s
 
     def box_check(self, X, lam, shrink: bool = True):
-        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``."""
+        """_GROW, _SHRINK or None for the grid values ``X (2, N1, N2)``. A point that passes
+        (None, _SHRINK) leaves its outer rings and residual for :meth:`torus`."""
         m = self.frame.m
         est = hb.ring(X, X.shape)[:m]
         if np.any(est >= self.tol):
@@ -396,8 +409,11 @@ class _Tracer:
                     return truncation_failure(self.frame, self.frame.omega(self.params(lam)), X,
                                               self.residual(X, lam), self.tol)
             return _GROW
-        if self.residual(X, lam) >= self.tol:
+        res = self.residual(X, lam)
+        if res >= self.tol:
             return _GROW
+        if len(self._checked) < 4 * MAX_POINTS:     # bounded: one tracer traces one branch
+            self._checked[_digest(X, lam)] = (res, est)
         if shrink and self.smaller(X, lam) is not None:
             return _SHRINK
         return None
@@ -431,18 +447,29 @@ class _Tracer:
         """The torus at lambda from grid values X (adaptive box): (X, info). ``solved``: X is
         a point of the continuation on its box (:func:`~pendres.torus.solve.converge`)."""
         problem = Problem(self.params(lam), self.model, fr=self.frame)
-        return converge(problem, X, self.tol, solved)
+        return converge(problem, X, self.tol, solved, single=True)
 
     def torus(self, X, lam, info=None):
         problem = Problem(self.params(lam), self.model, fr=self.frame)
         if info is None:
-            system = problem.system(X.shape)
-            est = hb.ring(X, X.shape)[:self.frame.m]
-            info = {"residual": float(system.pointwise_residual(X).max()),
+            # the check that admitted the point (box_check), else computed here
+            known = self._checked.get(_digest(X, lam))
+            if known is None:
+                known = (float(problem.system(X.shape).pointwise_residual(X).max()),
+                         hb.ring(X, X.shape)[:self.frame.m])
+            res, est = known
+            info = {"residual": float(res),
                     "truncation": [float(e) for e in est],
                     "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
                     "converged": True, "tol": self.tol}
         return problem.torus(X, info)
+
+
+def _digest(X, lam) -> tuple:
+    """A key of grid values and parameter (the values' bytes hashed: a point, not its copy)."""
+    import hashlib
+    X = np.ascontiguousarray(X, float)
+    return (float(lam), X.shape, hashlib.blake2b(X.tobytes(), digest_size=16).digest())
 
 
 def _lagrange(quad, lam) -> np.ndarray:
@@ -465,6 +492,8 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
     t0 = np.zeros(tr.size(X0.shape) + 1)
     t0[-1] = sign
     h = STEP
+    unsolved = False            # X is a point resampled onto a grown box, not yet corrected
+    grown = None                # (H, rings) of the growth that gave it (solve.judge's previous)
     while True:
         interrupt.check()
         shape3 = X.shape
@@ -475,6 +504,7 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
         lo[-1], hi[-1] = tr.lo, tr.hi
 
         count = [0]
+        failed = [False]            # the last point did not pass the truncation check
 
         def why(x, shape3):
             interrupt.check()       # a long segment stops cleanly on a signal
@@ -484,8 +514,13 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                 return f"the spring length 1 + z falls below {MIN_LENGTH:g}"
             if count[0] > SETTLE and tr.others and _covered(tr.others, tr.frame, x[-1], _key(Y, tr.frame)):
                 return "joins an exact branch already traced"
-            # no shrinking right after a restart: a box just grown is not given back at once
-            return tr.box_check(Y, x[-1], shrink=count[0] > SETTLE)
+            # no shrinking right after a restart: a box just grown is not given back at once;
+            # then tried at every SHRINK_EVERY-th point (a trial costs a residual on the finer
+            # grid; a box kept a few points longer than needed only costs)
+            out = tr.box_check(Y, x[-1], shrink=count[0] > SETTLE
+                               and (count[0] - SETTLE - 1) % SHRINK_EVERY == 0)
+            failed[0] = out is not None and out != _SHRINK
+            return out
 
         def stop_on(x, t, shape3=shape3):
             reason = why(x, shape3)
@@ -496,15 +531,19 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
             br = follow(F, x0, jac=jac, tangent0=t0, step=h, max_step=MAX_STEP, min_step=1e-5,
                         max_points=max(2, budget - len(pts) + 1), bounds=(lo, hi), scale=scale,
                         tests={"fold": lambda x, t: float(t[-1])}, tol=1e-10, stop_on=stop_on,
-                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL)
+                        chord=True, jvp=jvp if KEEP_FACTOR else None, event_tol=EVENT_TOL,
+                        tangent_tol=TANGENT_TOL, check_start=unsolved)
         except ContinuationError as exc:
             return pts, folds, f"continuation could not start: {exc}"
-        base = len(pts) - 1
+        # a resampled start is the segment's first point once corrected (and checked)
+        first = 0 if unsolved else 1
+        base = len(pts) - 1 + (1 - first)
         if len(br) > 1:
             # a restart on a new box goes on with the step the segment had reached (from STEP
             # again, the steps after every box change were a ramp of short ones)
             h = float(np.clip(np.linalg.norm((br.points[-1] - br.points[-2]) / scale), STEP, MAX_STEP))
-        for i in range(1, len(br)):
+            grown = None            # the next growth is at another point: nothing to compare
+        for i in range(first, len(br)):
             x = br.points[i]
             pts.append((tr.values(x[:-1], shape3).copy(), float(x[-1])))
         for ev in br.events:
@@ -512,27 +551,34 @@ def _trace(tr: _Tracer, X0, lam0, sign: float, budget: int):
                 folds.append((base + ev.index, tr.values(ev.x[:-1], shape3).copy(), float(ev.x[-1]),
                               bool(ev.converged)))
         if br.stop not in (_GROW, _SHRINK) or len(pts) >= budget:
+            if failed[0] and br.reason == Stop.REQUESTED and len(pts) > 1:
+                pts.pop()           # a point is reported only where it meets the tolerance
             return pts, folds, br.stop if len(pts) < budget else f"reached {budget} points"
-        # re-solve the last point on the new box and restart along the old tangent
         Xl, laml = pts[-1]
         t_old = br.tangents[-1] * scale
+        unsolved = False
         if br.stop == _GROW:
-            target = None
-            Xs = Xl
-        else:
-            target = tr.smaller(Xl, laml)
-            Xs = hb.resample_grid(Xl, target)
-        try:
-            Xn, _ = tr.solve_at(Xs, laml, solved=br.stop == _GROW)
-        except TorusError as exc:
+            # the last point fails its box: judged there (solve.judge, what converge does on
+            # a solved point) and resampled onto the grown box, where the next segment's start
+            # corrects it with the factor it makes anyway (one Newton and factorisation fewer
+            # than re-solving it first) and checks it before going on
             pts.pop()
-            return pts, folds, str(exc)
-        if br.stop == _GROW:
-            pts.pop()
+            try:
+                info, grow = judge(Problem(tr.params(laml), tr.model, fr=tr.frame), Xl, tr.tol, grown)
+            except TorusError as exc:
+                return pts, folds, str(exc)
+            if grow is None:        # passes after all (its residual at the check's rounding)
+                Xn = Xl
+                pts.append((Xl, laml))
+            else:
+                Xn, grown, unsolved = hb.resample_grid(Xl, grow[0]), grow[1], True
         else:
+            # re-solve the last point on the smaller box and restart along the old tangent
+            try:
+                Xn, _ = tr.solve_at(hb.resample_grid(Xl, tr.smaller(Xl, laml)), laml)
+            except TorusError as exc:
+                return pts, folds, str(exc)
             pts[-1] = (Xn, laml)
-        if br.stop == _GROW:
-            pts.append((Xn, laml))
         tX = hb.resample_grid(tr.values(t_old[:-1], shape3), Xn.shape[1:])
         t0 = np.concatenate([tr.coords(tX), [t_old[-1]]])
         X, lam = Xn, laml
@@ -590,21 +636,21 @@ def _covered(branches, fr, lam, feats, same: float = SAME, floor: float = 1.0) -
     keys = [k for k, (c, kk) in zip(("a1", "a2"), fr.slow) if kk is not None] + ["z_mean"]
     for b in branches:
         tab = b.keys(fr) if isinstance(b, ExactBranch) else b[1]
-        v = b.values if isinstance(b, ExactBranch) else b[0]
-        for i in range(len(v) - 1):
-            a, c = v[i], v[i + 1]
-            if not (min(a, c) <= lam <= max(a, c)):
-                continue
-            s = 0.0 if c == a else (lam - a) / (c - a)
-            ok = True
-            for k in keys:
-                ref = (1 - s) * tab[k][i] + s * tab[k][i + 1]
-                low = floor * (1e-3 if k != "z_mean" else 1e-4)
-                if abs(feats[k] - ref) > same * (abs(ref) + low):
-                    ok = False
-                    break
-            if ok:
-                return True
+        v = np.asarray(b.values if isinstance(b, ExactBranch) else b[0], float)
+        a, c = v[:-1], v[1:]
+        seg = np.flatnonzero((np.minimum(a, c) <= lam) & (lam <= np.maximum(a, c)))
+        if seg.size == 0:
+            continue
+        da = c[seg] - a[seg]
+        s = np.where(da == 0, 0.0, (lam - a[seg]) / np.where(da == 0, 1.0, da))
+        ok = np.ones(seg.size, bool)
+        for k in keys:
+            col = np.asarray(tab[k], float)
+            ref = (1 - s) * col[seg] + s * col[seg + 1]
+            low = floor * (1e-3 if k != "z_mean" else 1e-4)
+            ok &= np.abs(feats[k] - ref) <= same * (np.abs(ref) + low)
+        if ok.any():
+            return True
     return False
 
 

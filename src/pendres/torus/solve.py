@@ -100,15 +100,15 @@ class Problem:
         :data:`~pendres.torus.symmetry.SYMMETRIC`), so that Newton may stay in it."""
         return self.symmetry is not None and self.symmetry.asymmetry(X) <= SYMMETRIC
 
-    def solve_on_box(self, X, max_iter: int = NEWTON_MAX):
+    def solve_on_box(self, X, max_iter: int = NEWTON_MAX, single: bool = False):
         """Newton on the box of ``X (2, N1, N2)``, in the symmetric subspace when X lies in
-        it: (X, converged, iterations, max |r|)."""
+        it: (X, converged, iterations, max |r|). ``single``: :func:`newton`'s."""
         system = self.system(X.shape)
         if self.symmetric(X):
             red = Reduced(system, self.symmetry)
-            y, ok, its, rn = newton(red, red.restrict(X), max_iter)
+            y, ok, its, rn = newton(red, red.restrict(X), max_iter, single=single)
             return red.lift(y), ok, its, rn
-        return newton(system, X, max_iter)
+        return newton(system, X, max_iter, single=single)
 
     def torus(self, X, info=None) -> Torus:
         X = np.asarray(X, float)
@@ -123,12 +123,23 @@ class Problem:
 REUSE_RATE = 0.25
 
 
-def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12):
+def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12,
+           single: bool = False):
     """Damped Newton on the HB residual; returns (X, converged, iterations, max |r|).
 
     ``max_iter`` bounds the factorisations; a step on the previous factor (:data:`REUSE_RATE`)
-    counts as an iteration too, up to four times as many."""
+    counts as an iteration too, up to four times as many. ``single``: the Jacobian factored in
+    single precision (half the factorisation; the residual stays double, so that the iteration
+    still converges to ``xtol``, at a linear rate of the factor's relative error, which the
+    reuse rule then serves with the same factor): for a start already close to the solution
+    (a continuation's point on a new box), where the caller falls back to double precision
+    if it fails."""
     from scipy.linalg import lu_factor, lu_solve
+    if single:
+        from ..continuation import _solve as solve32
+
+        def lu_solve(lu, r, check_finite=False):       # noqa: F811  (the factor's own precision)
+            return solve32(lu, r)
     shape = X.shape
     x = X.reshape(-1).copy()
     r = system.residual(x).reshape(-1)
@@ -147,8 +158,10 @@ def newton(system: hb.System, X, max_iter: int = NEWTON_MAX, xtol: float = 1e-12
             r = r.reshape(-1)
             rn = float(np.max(np.abs(r)))
             try:
-                lu = lu_factor(J, check_finite=False)
+                lu = lu_factor(J.astype(np.float32) if single else J, check_finite=False)
             except (ValueError, np.linalg.LinAlgError):
+                return x.reshape(shape), False, it, rn
+            if single and not np.all(np.isfinite(lu[0])):
                 return x.reshape(shape), False, it, rn
             factored += 1
             dx = -lu_solve(lu, r, check_finite=False)
@@ -197,51 +210,71 @@ def _fits(H, m) -> bool:
     return all(h <= hm for h, hm in zip(H[:m], H_MAX)) and int(np.prod(_grid_shape(H[:m]))) <= N_MAX
 
 
-def converge(problem: Problem, X, tol: float = TOL, solved: bool = False):
+def converge(problem: Problem, X, tol: float = TOL, solved: bool = False, single: bool = False):
     """Newton plus adaptive box from grid values ``X (2, N1, N2)``; returns (X, info).
 
     ``solved``: X already solves the harmonic balance on its own box (a continuation's point):
-    its truncation is judged without a Newton there first.
+    its truncation is judged without a Newton there first. ``single``: Newton with a single
+    precision factor first (:func:`newton`), in double precision where that does not converge.
     Raises :class:`TorusError` (module doc)."""
     m = problem.frame.m
     total = 0
     X = np.asarray(X, float)
     previous = None                 # (H, ring) before the last growth
     while True:
-        system = problem.system(X.shape)
         if solved:
             ok, its, rn, solved = True, 0, 0.0, False
         else:
-            X, ok, its, rn = problem.solve_on_box(X)
+            X1, ok, its, rn = problem.solve_on_box(X, single=single)
+            if single and not ok:
+                X1, ok, its2, rn = problem.solve_on_box(X)
+                its += its2
+            X = X1
         total += its
         H = _box(X.shape)
         if not ok:
             raise TorusError(f"Newton did not converge on the box H = {H[:m]} ({its} iterations, "
                              f"max |residual| {rn:.2e})")
-        est = hb.ring(X, X.shape)
-        need = est[:m] >= tol
-        res = system.pointwise_residual(X)
-        if not need.any() and float(res.max()) >= tol:
-            need = _tail(est, H, problem.omega, m)
-        if not need.any():
-            info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
-                    "H": [int(h) for h in H[:m]], "converged": True, "iterations": total,
-                    "tol": float(tol)}
+        info, grow = judge(problem, X, tol, previous)
+        if info is not None:
+            info["iterations"] = total
             return X, info
-        # a ring that does not fall is a failure only while it is above the tolerance (growth
-        # asked for by the residual alone finds the rings at the rounding floor, which stays)
-        stalled = previous is not None and any(
-            H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
-            and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
-            for j in range(m))
-        newH = _grow(H, list(need) + [False], m)
-        ahead = hb.needed_box(X, tol)[:m]
-        hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
-        if stalled or hopeless or not _fits(newH, m):
-            raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
-                                                previous if stalled else None, newH))
-        previous = (H, est)
-        X = hb.resample_grid(X, _grid_shape(newH))
+        shape, previous = grow
+        X = hb.resample_grid(X, shape)
+
+
+def judge(problem: Problem, X, tol: float = TOL, previous=None):
+    """The truncation of a solution ``X (2, N1, N2)`` on its box (module doc): ``(info, None)``
+    where it passes; else ``(None, (shape, (H, rings)))``, the grown box to solve on next and
+    what the next judgement compares its rings with (``previous``: that pair from the growth
+    before, None at the first). Raises :class:`TorusError` where the truncation stops converging
+    or the box it asks for exceeds the limits."""
+    m = problem.frame.m
+    system = problem.system(X.shape)
+    H = _box(X.shape)
+    est = hb.ring(X, X.shape)
+    need = est[:m] >= tol
+    res = system.pointwise_residual(X)
+    if not need.any() and float(res.max()) >= tol:
+        need = _tail(est, H, problem.omega, m)
+    if not need.any():
+        info = {"residual": float(res.max()), "truncation": [float(e) for e in est[:m]],
+                "H": [int(h) for h in H[:m]], "converged": True, "iterations": 0,
+                "tol": float(tol)}
+        return info, None
+    # a ring that does not fall is a failure only while it is above the tolerance (growth
+    # asked for by the residual alone finds the rings at the rounding floor, which stays)
+    stalled = previous is not None and any(
+        H[j] > previous[0][j] and previous[0][j] >= H_STALL and est[j] >= tol
+        and est[j] > STALL ** (H[j] - previous[0][j]) * previous[1][j]
+        for j in range(m))
+    newH = _grow(H, list(need) + [False], m)
+    ahead = hb.needed_box(X, tol)[:m]
+    hopeless = any(h >= H_STALL and a > hm for h, a, hm in zip(H[:m], ahead, H_MAX))
+    if stalled or hopeless or not _fits(newH, m):
+        raise TorusError(truncation_failure(problem.frame, problem.omega, X, float(res.max()), tol,
+                                            previous if stalled else None, newH))
+    return None, (_grid_shape(newH), (H, est))
 
 
 def truncation_failure(fr, omega, X, residual: float, tol: float, previous=None, newH=None) -> str:
