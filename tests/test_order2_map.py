@@ -85,6 +85,19 @@ def test_map_does_not_depend_on_the_orientation_of_the_grid(order2_map):
                                       order2_map.stable[i])
 
 
+def test_map_of_a_continued_model_says_completeness_is_not_certified():
+    """The counts of a model not certified complete carry that in their note (text, JSON and
+    HDF5 read it), as the sweep's states do; a certified model's map has none."""
+    from pendres import records
+    m2 = sweeps.count_map(FIG5.params, "derived", "sigma2", XS[:3], "sigma1", YS[:2],
+                          model=FIG5.model_ref)
+    assert sweeps.CONTINUED_MAP in m2.note and "not certified" in m2.note
+    assert records.record(m2)["note"] == m2.note
+    assert f"note: {m2.note}" in records.summary(m2)
+    m1 = sweeps.count_map(FIG5.params, "derived", "sigma2", XS[:3], "sigma1", YS[:2])
+    assert m1.note == "" and "note" not in records.record(m1)
+
+
 def test_map_of_a_continued_model_is_bounded():
     with pytest.raises(SceneError, match="map.y.num"):
         sweeps.count_map(FIG5.params, "derived", "sigma2", np.linspace(-0.01, 0, 1001), "sigma1",

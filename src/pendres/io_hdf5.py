@@ -530,7 +530,10 @@ def _map_layout(m, scene=None):
     scales = [(m.y, m.y_values, None), (m.x, m.x_values, None)]
     arrays = [("count", m.count, (m.y, m.x), {"long_name": "number of steady states"}),
               ("n_stable", m.stable, (m.y, m.x), {"long_name": "number of stable steady states"})]
-    return scales, arrays, {"kind": "map", "map_x": m.x, "map_y": m.y}
+    attrs = {"kind": "map", "map_x": m.x, "map_y": m.y}
+    if getattr(m, "note", ""):
+        attrs["note"] = m.note
+    return scales, arrays, attrs
 
 
 def _modulation_layout(result, scene):

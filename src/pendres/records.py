@@ -309,7 +309,8 @@ def _family_record(fam, scene=None) -> dict:
 def _map_record(m, scene=None) -> dict:
     return {"x": {"parameter": m.x, "values": m.x_values.tolist()},
             "y": {"parameter": m.y, "values": m.y_values.tolist()},
-            "count": m.count.tolist(), "stable": m.stable.tolist()}
+            "count": m.count.tolist(), "stable": m.stable.tolist(),
+            **({"note": m.note} if getattr(m, "note", "") else {})}
 
 
 def _sweep_summary(result, scene=None) -> str:
@@ -426,6 +427,8 @@ def _map_summary(m, scene=None) -> str:
         lines.append(f"  {int(n)} steady states: {int(k)} grid points")
     for n, k in zip(*np.unique(m.stable, return_counts=True)):
         lines.append(f"  {int(n)} stable: {int(k)} grid points")
+    if getattr(m, "note", ""):
+        lines.append(f"  note: {m.note}")
     return "\n".join(lines)
 
 

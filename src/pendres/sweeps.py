@@ -185,6 +185,10 @@ CONTINUED = ("along the sweep each value's states also continued from its neighb
              "(Newton's method), and the folds located on the states so continued; "
              "completeness is not certified")
 
+#: What a map adds to the states' note where the solver is not certified complete.
+CONTINUED_MAP = ("each point's states also continued from its neighbours along x and y "
+                 "(Newton's method); completeness is not certified")
+
 #: Two states at neighbouring values are the same state continued when their amplitudes
 #: differ by at most this, relative to the sweep's largest a1 and a2 (:func:`continue_along`).
 CONTINUE_TOL = 0.01
@@ -614,6 +618,7 @@ class CountMap:
     y_values: np.ndarray        # (ny,)
     count: np.ndarray           # (ny, nx) int
     stable: np.ndarray          # (ny, nx) int
+    note: str = ""              # what the counts do not guarantee (order 2: completeness)
 
 
 def count_map(params: Params, coefficients: str, x: str, x_values, y: str, y_values, *,
@@ -715,7 +720,8 @@ def _continued_map(params, coefficients, x, xv, y, yv, solver, progress, block, 
     states = continue_on(grid_neighbours(ny, nx), first(np.arange(nx * ny)), again)
     count = np.asarray(states.count).reshape(ny, nx).astype(np.int16)
     stable = np.sum(np.asarray(states.stable, bool), axis=-1).reshape(ny, nx).astype(np.int16)
-    return CountMap(x=x, y=y, x_values=xv, y_values=yv, count=count, stable=stable)
+    return CountMap(x=x, y=y, x_values=xv, y_values=yv, count=count, stable=stable,
+                    note=join_notes([getattr(states, "note", ""), CONTINUED_MAP]))
 
 
 # --------------------------------------------------------------------------- scenes
