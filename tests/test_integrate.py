@@ -72,6 +72,24 @@ def test_same_step_sequence_as_scipy(fig2_params, reference_rhs):
     np.testing.assert_allclose(tr.final, ref.y[:, -1], rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("method, scipy_method", [("dop853", "DOP853"), ("dopri5", "RK45")])
+def test_samples_are_the_dense_output_of_scipys_steps(method, scipy_method, fig2_params,
+                                                      reference_rhs):
+    """The samples (and hence the extrema, located on the same interpolant) are each step's
+    dense output: scipy's interpolant of the same steps (``dense_output=True``, evaluated at
+    the grid) agrees to rounding. Every sample falls inside a step here (dt 0.05 is far below
+    the steps), so the interpolant, not the step end, is what is compared."""
+    y0, end = (0.01, 0.0, 0.05, 0.0), 200.0
+    ref = solve_ivp(reference_rhs(fig2_params), (0, end), y0, method=scipy_method, rtol=1e-9,
+                    atol=1e-12, dense_output=True)
+    tr = run(fig2_params, y0, end, dt=0.05, rtol=1e-9, atol=1e-12, method=method)
+    assert tr.stats["steps"] == len(ref.t) - 1 and tr.stats["nfev"] == ref.nfev
+    got = np.stack([tr.series[k] for k in SERIES])
+    # the step states differ by rounding only (the test above: 1e-12); the interpolant
+    # adds a few roundings of the stage sums, over states of size <= 0.1
+    np.testing.assert_allclose(got, ref.sol(tr.t), rtol=0, atol=1e-12)
+
+
 SCENES = {
     # configs/fig2.yaml parameters, small start off rest, ~50 periods of z
     "fig2": (None, (0.01, 0.0, 0.05, 0.0), 300.0),

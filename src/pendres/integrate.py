@@ -22,13 +22,19 @@ once for both methods and every right-hand side.
 What is inlined and what is not is set by the compile time, which is numba's
 (type inference, lowering and its own inlining, which copies the callee's IR
 at each call site), not LLVM's: the helpers of every step are inlined
-(``inline="always"``), those of the first step and of a located extremum
-(:func:`_initial_h0`, :func:`_initial_h`, :func:`_root`) are compiled once on
-their own, and so is a right-hand side that is not inlined itself (the full
-ODE's ``ode.rhs_kernel``, called at five places of the kernel: inlined, it
-made up a fifth to a third of the kernel's compile; called, the warm
-integration is about 3 % slower, see ``docs/benchmarks.md``, "First run and
-start-up").
+(``inline="always"``); the dense output's evaluation (:func:`_dense_comp`,
+used at five places) and the helpers of the first step and of a located
+extremum (:func:`_initial_h0`, :func:`_initial_h`, :func:`_root`) are compiled
+once on their own, without the wrappers that would make them callable from
+Python (``no_cpython_wrapper``, ``no_cfunc_wrapper``: most of a small
+function's compile, and only compiled code calls them); and so is a
+right-hand side that is not inlined itself (the full ODE's
+``ode.rhs_kernel``, called at five places of the kernel: inlined, it made up
+a fifth to a third of the kernel's compile; called, the warm integration is
+about 3 % slower). ``min`` and ``max`` are written out as the comparisons
+Python's builtins make (``b if b < a else a``), since numba compiles each of
+its overloads of them as a function of its own. See ``docs/benchmarks.md``,
+"First run and start-up".
 
 Why the right-hand side is a global of the kernel and not an argument or a
 closure variable: numba keys its on-disk cache on the kernel's signature and
@@ -114,8 +120,13 @@ _NK853 = DOP853.c.size       # all stages, dense output included
 _NK5 = DOPRI5.stages + 1     # the FSAL row
 
 
-# --- inline helpers of the stepper --------------------------------------------
-@njit(cache=True, inline="always")
+# --- helpers of the stepper ---------------------------------------------------
+#: the options of a helper compiled on its own and called only from compiled code
+#: (no wrappers for Python callers: most of a small function's compile)
+_CALLED = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+
+
+@njit(**_CALLED)
 def _dense_comp(method, F, Q, y0, i, x):
     """Component ``i`` of the dense interpolant at ``x = (t - t_old) / h``.
 
@@ -135,7 +146,7 @@ def _dense_comp(method, F, Q, y0, i, x):
     return v + y0[i]
 
 
-@njit(cache=True)
+@njit(**_CALLED)
 def _root(method, F, Q, y0, i, a, b, ga, gb):
     """Zero of component ``i`` of the interpolant in [a, b] (x units).
 
@@ -188,7 +199,7 @@ def _stage_input(A, s, h, y, K, out, n):
         out[i] = y[i] + h * acc
 
 
-@njit(cache=True)
+@njit(**_CALLED)
 def _initial_h0(t_span, y, f, rtol, atol, scale, tmp, err, n):
     """First guess of the initial step (scipy ``_ivp.common.select_initial_step``).
 
@@ -205,23 +216,26 @@ def _initial_h0(t_span, y, f, rtol, atol, scale, tmp, err, n):
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
-    h0 = min(h0, t_span)
+    h0 = t_span if t_span < h0 else h0
     for i in range(n):
         tmp[i] = y[i] + h0 * f[i]
     return h0, d1
 
 
-@njit(cache=True)
+@njit(**_CALLED)
 def _initial_h(t_span, h0, d1, f, f1, scale, err, est_order, n):
     """The initial step from the probe ``f1 = f(t + h0, y + h0 f)``."""
     for i in range(n):
         err[i] = (f1[i] - f[i]) / scale[i]
     d2 = _rms(err, n) / h0
     if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
+        h1 = h0 * 1e-3
+        h1 = h1 if h1 > 1e-6 else 1e-6
     else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / (est_order + 1.0))
-    return min(100.0 * h0, h1, t_span)
+        h1 = (0.01 / (d2 if d2 > d1 else d1)) ** (1.0 / (est_order + 1.0))
+    h = 100.0 * h0
+    h = h1 if h1 < h else h
+    return t_span if t_span < h else h
 
 
 @njit(cache=True, inline="always")
@@ -232,7 +246,9 @@ def _error_norm(method, K, h, y, y_new, rtol, atol, scale, err, n):
     and 3rd-order estimates, ``h e5 / sqrt((e5 + 0.01 e3) n)`` (scipy's form).
     """
     for i in range(n):
-        scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        a = abs(y[i])
+        b = abs(y_new[i])
+        scale[i] = atol + (b if b > a else a) * rtol
     if method == 0:
         e5 = 0.0
         e3 = 0.0
@@ -480,12 +496,14 @@ def _stepper_template(METHOD, N, EXTREMA, KEY):
                     if error_norm == 0.0:
                         factor = MAX_FACTOR
                     else:
-                        factor = min(MAX_FACTOR, SAFETY * error_norm ** exponent)
+                        factor = SAFETY * error_norm ** exponent
+                        factor = factor if factor < MAX_FACTOR else MAX_FACTOR
                     if rejected:
-                        factor = min(1.0, factor)
+                        factor = factor if factor < 1.0 else 1.0
                     h_abs *= factor
                     break
-                h_abs *= max(MIN_FACTOR, SAFETY * error_norm ** exponent)
+                factor = SAFETY * error_norm ** exponent
+                h_abs *= factor if factor > MIN_FACTOR else MIN_FACTOR
                 rejected = True
                 cnt[CNT_REJECTED] += 1
             if failed:
