@@ -85,8 +85,9 @@ def test_samples_are_the_dense_output_of_scipys_steps(method, scipy_method, fig2
     tr = run(fig2_params, y0, end, dt=0.05, rtol=1e-9, atol=1e-12, method=method)
     assert tr.stats["steps"] == len(ref.t) - 1 and tr.stats["nfev"] == ref.nfev
     got = np.stack([tr.series[k] for k in SERIES])
-    # the step states differ by rounding only (the test above: 1e-12); the interpolant
-    # adds a few roundings of the stage sums, over states of size <= 0.1
+    # the step states differ by rounding only (the test above: 1e-12 at the end), grown over
+    # ~2000 (dop853) / ~7700 (dopri5) steps; the interpolant adds a few roundings of the stage
+    # sums, over states of size <= 0.14 (measured: 2.7e-13 and 6e-14, also under X86_V4 off)
     np.testing.assert_allclose(got, ref.sol(tr.t), rtol=0, atol=1e-12)
 
 
