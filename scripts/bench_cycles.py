@@ -299,8 +299,8 @@ def main() -> None:
         "(homoclinic stops excepted: where a branch is stopped) |",
         "",
         f"Per orbit of that sweep: reference {c_sr / nr * 1e3:.1f} ms (CPU), compiled "
-        f"{c_sf / nf * 1e3:.1f} ms; per orbit of the reference's {nr}, compiled {c_sf / nr * 1e3:.2f} ms "
-        f"(target 3 ms: {'met' if c_sf / nr * 1e3 <= 3 else 'NOT met'}).",
+        f"{c_sf / nf * 1e3:.1f} ms (the library's branches only; the 3 ms target is the command's cost "
+        "per orbit, (with - without cycles) / orbits: the before-and-after table below).",
         f"The command, warm, best of 2 (wall): `pendres sweep sigma1 configs/fig4.yaml --set "
         f"params.sigma2=-0.01 --num 401 -q` {cli['plain']:.2f} s, with `--cycles` {cli['cycles']:.2f} s "
         f"({cli['cycles'] / cli['plain']:.2f}x; before: 14.9 s against 2.5 s, 6x). Load average "
