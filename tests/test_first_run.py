@@ -3,6 +3,7 @@ its disk cache (none when it is, none under -q), and ``pendres warmup``."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -15,12 +16,17 @@ FIG3 = str(ROOT / "configs" / "fig3.yaml")
 FIG5 = str(ROOT / "configs" / "fig5.yaml")
 
 _PROBE = """
+import sys
 import numpy as np
 from pendres import jit
 jit.set_notifier(lambda line: print("NOTICE", line))
-from pendres import ode
-out = np.empty(4)
-ode.rhs_kernel(0.0, np.zeros(4), np.full(11, 0.1), out)
+from pendres import ode, ode_sweep
+out = np.empty(5)
+if "rhs" in sys.argv:
+    ode.rhs_kernel(0.0, np.zeros(4), np.full(11, 0.1), out[:4])
+    ode.rhs_kernel(0, np.zeros(4), np.full(11, 0.1), out[:4])   # a second signature, same kernel
+if "ramp" in sys.argv:
+    ode_sweep.ramp_px_rhs(0.0, np.zeros(5), np.full(ode_sweep.N_RAMP_PARAMS, 0.1), out)
 print("compiled", len(jit.compiled))
 """
 
@@ -29,20 +35,24 @@ def _env(cache):
     return subprocess_env(NUMBA_CACHE_DIR=str(cache))
 
 
-def test_one_line_before_a_compile_and_none_from_the_cache(tmp_path):
-    """A fresh cache: numba compiles, the notifier gets one line first; a second process
-    loads the kernel from the cache and says nothing."""
-    runs = [subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
-                           env=_env(tmp_path / "cache"), timeout=600) for _ in range(2)]
-    for r in runs:
+def test_one_line_per_kernel_that_compiles_and_none_from_the_cache(tmp_path):
+    """A fresh cache: numba compiles, the notifier gets one line first (one for the kernel,
+    not one per signature); a later process that compiles another kernel of the same kind
+    names that kernel (the line of the first one does not seem to come back); a process
+    that finds everything in the cache says nothing."""
+    def probe(*what):
+        r = subprocess.run([sys.executable, "-c", _PROBE, *what], capture_output=True, text=True,
+                           env=_env(tmp_path / "cache"), timeout=600)
         assert r.returncode == 0, r.stderr
-    first, second = (r.stdout.splitlines() for r in runs)
-    notices = [line for line in first if line.startswith("NOTICE")]
+        return r.stdout.splitlines()
+    first, second, third = probe("rhs"), probe("rhs", "ramp"), probe("rhs", "ramp")
     from pendres import jit
-    assert notices == ["NOTICE " + jit.message("pendres.ode")]
-    assert notices[0].startswith("NOTICE compiling the integrator for this machine (once, about ")
-    assert first[-1] == "compiled 1"
-    assert second == ["compiled 0"]
+    assert [line for line in first if line.startswith("NOTICE")] == [
+        "NOTICE " + jit.message("pendres.ode", "rhs_kernel")]
+    assert first[0].startswith("NOTICE compiling the integrator for this machine (once, about ")
+    assert first[-1] == "compiled 2"      # two signatures of rhs_kernel, one line
+    assert second == ["NOTICE " + jit.message("pendres.ode_sweep", "ramp_px_rhs"), "compiled 1"]
+    assert third == ["compiled 0"]
 
 
 def test_messages_name_each_kind_of_kernel():
@@ -50,6 +60,19 @@ def test_messages_name_each_kind_of_kernel():
     assert jit.message("pendres.integrate").startswith("compiling the integrator for this machine (once, about ")
     assert "steady-state solver" in jit.message("pendres.models.primary.steady")
     assert jit.message("elsewhere").startswith("compiling pendres's compiled kernels")
+    assert jit.message("pendres.ode", "rhs_kernel", first=False) == \
+        "compiling the integrator for this machine (once): rhs_kernel…"
+    # every module with kernels has its own kind in the line (none falls to the generic one)
+    kernels = [p for p in (ROOT / "src" / "pendres").rglob("*.py")
+               if re.search(r"^@njit", p.read_text(encoding="utf-8"), re.M) and p.name != "jit.py"]
+    modules = {".".join(p.relative_to(ROOT / "src").with_suffix("").parts) for p in kernels}
+    assert modules and modules <= set(jit.KINDS), sorted(modules - set(jit.KINDS))
+
+
+def test_a_stepper_is_named_by_its_right_hand_side_and_method():
+    from pendres import integrate, jit, ode
+    k = integrate.make_stepper(ode.rhs_kernel, 4, "dopri5", True)
+    assert jit._kernel_name(k.py_func) == "dopri5 steps of pendres.ode.rhs_kernel, with extrema"
 
 
 @pytest.mark.slow
@@ -60,8 +83,11 @@ def test_cli_says_it_compiles_unless_quiet(tmp_path):
     cmd = [sys.executable, "-m", "pendres.cli.main", "sweep", FIG5]
     loud = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
     assert loud.returncode == 0, loud.stderr
-    assert "compiling the steady-state solver for this machine (once, about" in loud.stderr
-    assert len(loud.stderr.splitlines()) == 1, loud.stderr
+    lines = loud.stderr.splitlines()
+    assert lines[0].startswith("compiling the steady-state solver for this machine (once, about "), lines
+    # one line per kernel that compiles, each named once; the forecast only with the first
+    assert all(x.startswith("compiling the steady-state solver for this machine (once): ") for x in lines[1:])
+    assert len({x.rsplit(": ", 1)[1] for x in lines}) == len(lines), lines
     quiet = subprocess.run(cmd + ["-q"], capture_output=True, text=True, env=_env(tmp_path / "b"),
                            timeout=900)
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr

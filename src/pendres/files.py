@@ -82,26 +82,32 @@ def atomic_path(path, final=None):
     import tempfile   # (and random) only when a file is written: `--help` stays as light as click
     target = Path(path)
     remove_stale_parts(target)
+    dest, tmp = target, None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
-                                   dir=_folder(target))
-    except OSError as exc:    # no room even for an empty file (inodes), a folder gone read-only
-        if exc.errno in WRITE_ERRNOS:
-            raise WriteError(target, exc) from None
-        raise
-    os.close(fd)
-    dest = target
-    interrupt.temporary(tmp, True)
-    try:
+        # the temporary file is created and noted (removed if the process must end at once)
+        # with signals held: a signal in between would leave it behind
+        with interrupt.held():
+            try:
+                fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
+                                           dir=_folder(target))
+            except OSError as exc:    # no room even for an empty file (inodes), a folder gone read-only
+                if exc.errno in WRITE_ERRNOS:
+                    raise WriteError(target, exc) from None
+                raise
+            interrupt.temporary(tmp, True)
+            os.close(fd)
         os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600
         yield tmp
         interrupt.check()
         dest = Path(final()) if final is not None else target
         if dest != target and dest.exists():   # else keep the target's mode (a private file's
             os.chmod(tmp, _mode_for(dest))      # partial result stays private)
-        os.replace(tmp, dest)
-        interrupt.note_written(dest)
+        with interrupt.held():   # a signal between the rename and its note: the file is complete
+            os.replace(tmp, dest)
+            interrupt.note_written(dest)
     except BaseException as exc:
+        if tmp is None:
+            raise
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:
@@ -110,7 +116,8 @@ def atomic_path(path, final=None):
             raise WriteError(dest, exc.os_error) from None
         raise
     finally:
-        interrupt.temporary(tmp, False)
+        if tmp is not None:
+            interrupt.temporary(tmp, False)
 
 
 #: Errors of writing a file that are the file system's, not the program's: full disk, quota,
@@ -133,10 +140,11 @@ def probe_writable(path) -> None:
     """Create and remove a temporary file beside ``path``; raises OSError if that fails."""
     import tempfile   # as in atomic_path
     target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
-                               dir=_folder(target))
-    os.close(fd)
-    os.unlink(tmp)
+    with interrupt.held():   # a signal between creating and removing it would leave it behind
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".part",
+                                   dir=_folder(target))
+        os.close(fd)
+        os.unlink(tmp)
 
 
 def free_bytes(path) -> int:

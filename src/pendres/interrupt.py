@@ -127,9 +127,34 @@ def _end_now(signum: int):   # pragma: no cover - exercised in a subprocess
     os._exit(128 + signum)
 
 
+#: Modules whose functions run as weakref callbacks: an exception there is printed
+#: ("Exception ignored in ...") and swallowed, as in a destructor.
+CALLBACK_MODULES = ("weakref", "_weakrefset")
+
+_held = 0
+
+
+@contextlib.contextmanager
+def held():
+    """A block that a signal does not interrupt (a temporary file created and noted, a file
+    renamed into place and noted as written): a signal inside it is deferred as in unsafe
+    code and raised when the block ends."""
+    global _held
+    _held += 1
+    try:
+        yield
+    finally:
+        _held -= 1
+    if not _held and _deferred:
+        check()
+
+
 def _unsafe(frame) -> bool:
-    """The interpreter is inside one of :data:`UNSAFE_MODULES` or inside a destructor (where
-    an exception is only printed, "Exception ignored in ...", and swallowed)."""
+    """The interpreter is inside one of :data:`UNSAFE_MODULES`, inside a destructor or a
+    weakref callback (where an exception is only printed, "Exception ignored in ...", and
+    swallowed), or inside a :func:`held` block."""
+    if _held:
+        return True
     depth = 0
     while frame is not None and depth < 500:
         name = frame.f_globals.get("__name__", "") or ""
@@ -138,6 +163,10 @@ def _unsafe(frame) -> bool:
         # an import stopped half-way leaves no object behind, and deferring through a whole
         # import of numba would delay the stop by seconds
         if code == "__del__" or (code != "<module>" and name.split(".", 1)[0] in UNSAFE_MODULES):
+            return True
+        # weakref callbacks (WeakValueDictionary's remove, a WeakSet's _remove, finalize):
+        # called like a destructor, their exception is only printed and swallowed
+        if name in CALLBACK_MODULES:
             return True
         frame, depth = frame.f_back, depth + 1
     return False

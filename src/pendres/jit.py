@@ -5,7 +5,8 @@ numba is loaded (below), a listener is registered for numba's ``numba:compile`` 
 which numba fires only when a kernel is not in its disk cache, just before it compiles
 it (``Dispatcher.compile``: the cache is tried first).
 So a first run on a new machine (or after an upgrade) is never silent: the listener
-hands one line per kind of kernel and process to the notifier that the command line
+hands one line per kernel that compiles (its kind, its name; the kind's forecast with the
+first of its kind in a process) to the notifier that the command line
 installed with :func:`set_notifier` (none under ``-q``; none in library use unless
 asked). Compiles nested in another one (a helper of the integrator) say nothing more.
 
@@ -47,8 +48,11 @@ KINDS = {
     "pendres.ode_sweep": ("the integrator", 6),
     "pendres.models.primary.flow": ("the integrator", 6),
     "pendres.models.primary.steady": ("the steady-state solver", 6),
+    "pendres.models.primary.second": ("the second-order primary model", 5),
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
+    "pendres.models.internal12.flow2": ("the second-order 1:2 internal-resonance model", 5),
+    "pendres.models.internal12.steady2": ("the second-order 1:2 internal-resonance model", 5),
     "pendres.torus.variational": ("the stability of the exact response", 10),
     "pendres.cycles.compiled": ("the periodic-orbit solver", 11),
 }
@@ -62,14 +66,36 @@ compiled: list = []
 
 
 def set_notifier(fn) -> None:
-    """``fn(line)`` is called once per kind of kernel before numba compiles it (None: silent)."""
+    """``fn(line)`` is called before numba compiles a kernel, once per kernel and process
+    (None: silent)."""
     global _notify
     _notify = fn
 
 
-def message(module: str) -> str:
+def message(module: str, kernel: str | None = None, first: bool = True) -> str:
+    """The line said before ``kernel`` of ``module`` compiles: the kind of kernel, its name
+    (so that a later command compiling another kernel of the same kind does not seem to
+    repeat a compile that was said to happen once), the forecast for the whole kind with
+    the first of its kernels in a process."""
     what, seconds = KINDS.get(module, OTHER)
-    return f"compiling {what} for this machine (once, about {seconds} s)…"
+    when = f"once, about {seconds} s" if first else "once"
+    return f"compiling {what} for this machine ({when})" + (f": {kernel}" if kernel else "") + "…"
+
+
+def _kernel_name(py) -> str:
+    """A kernel's name as the compile line gives it; a chunk kernel made per right-hand side
+    (``integrate.make_stepper``) by the right-hand side and its method."""
+    name = getattr(py, "__qualname__", None) or "?"
+    rhs = (getattr(py, "__globals__", None) or {}).get("RHS")
+    if "<locals>" not in name or rhs is None:
+        return name
+    import sys
+    free = dict(zip(py.__code__.co_freevars, (c.cell_contents for c in py.__closure__ or ())))
+    ids = getattr(sys.modules.get("pendres.integrate"), "METHOD_IDS", {})
+    method = next((m for m, i in ids.items() if i == free.get("METHOD")), "?")
+    rhs = getattr(rhs, "py_func", rhs)
+    extrema = ", with extrema" if free.get("EXTREMA") else ""
+    return f"{method} steps of {getattr(rhs, '__module__', '?')}.{getattr(rhs, '__qualname__', '?')}{extrema}"
 
 
 def _install() -> None:
@@ -86,12 +112,15 @@ def _install() -> None:
             if self.depth == 0:
                 _load()     # every kernel a dispatcher before the compiler reads globals
                 self.t0 = time.perf_counter()
-                module = getattr(getattr(ev.data.get("dispatcher"), "py_func", None), "__module__", "")
+                py = getattr(ev.data.get("dispatcher"), "py_func", None)
+                module = getattr(py, "__module__", "") or ""
                 self.module = module
                 what = KINDS.get(module, OTHER)[0]
-                if _notify is not None and what not in _said:
+                kernel = ("kernel", id(ev.data.get("dispatcher")))
+                if _notify is not None and kernel not in _said:   # once per kernel, not per signature
+                    _said.add(kernel)
+                    _notify(message(module, _kernel_name(py), first=what not in _said))
                     _said.add(what)
-                    _notify(message(module))
             self.depth += 1
 
         def on_end(self, ev):

@@ -312,3 +312,87 @@ def test_a_signal_the_process_was_started_with_ignored_stays_ignored(tmp_path, s
             proc.wait()
     assert proc.returncode == 0 and stderr == "", stderr
     assert out.is_file()
+
+
+# ------------------------------------------------------------------ races seen under load
+def test_a_signal_inside_a_weakref_callback_is_deferred_not_printed(monkeypatch):
+    """The reproduction (`simulate` interrupted under load, about 1 in 8): the SIGINT landed in
+    the callback of a WeakValueDictionary (h5py's object registry), where its exception was only
+    printed ("Exception ignored in: ... weakref.py ... remove") above the command's own line.
+    A weakref callback is treated as a destructor: the signal waits for safe code."""
+    import weakref
+    unraisable = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    finished = []
+
+    class Thing:
+        pass
+
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.1)
+        finished.append(True)           # not interrupted in here
+
+    with interrupt.handled():
+        with pytest.raises(interrupt.Interrupted):
+            thing = Thing()
+            weakref.finalize(thing, callback)
+            del thing                   # the callback runs inside weakref.finalize.__call__
+            assert finished == [True] and interrupt.received() == signal.SIGINT
+            interrupt.check()
+    assert finished == [True] and unraisable == []
+
+
+@pytest.mark.parametrize("where", ["mkstemp", "rename"])
+def test_a_signal_as_the_temporary_file_is_made_or_renamed_leaves_nothing_behind(tmp_path, monkeypatch,
+                                                                                  where):
+    """The reproduction (`test_exit_130_when_interrupted` under load): the test signals as soon
+    as the temporary file appears; a SIGINT between its creation and its note as a temporary
+    (or inside ``tempfile.mkstemp`` after the file was made) left the ``.part`` file behind. A
+    signal just after the rename: the file is complete and noted as written."""
+    import tempfile
+    target = tmp_path / "t.h5"
+    real_mkstemp, real_replace = tempfile.mkstemp, os.replace
+
+    def mkstemp(*a, **kw):
+        out = real_mkstemp(*a, **kw)
+        if where == "mkstemp":
+            os.kill(os.getpid(), signal.SIGINT)   # delivered at the next bytecode, inside mkstemp
+            sum(range(1000))
+        return out
+
+    def replace(src, dst):
+        real_replace(src, dst)
+        if where == "rename":
+            os.kill(os.getpid(), signal.SIGINT)
+            sum(range(1000))
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    monkeypatch.setattr(files.os, "replace", replace)
+    with interrupt.handled():
+        with pytest.raises(interrupt.Interrupted):
+            with files.atomic_path(target) as tmp:
+                Path(tmp).write_bytes(b"complete")
+        written = interrupt.written()
+    assert _parts(tmp_path, target.name) == []
+    if where == "mkstemp":
+        assert not target.exists() and written == []
+    else:
+        assert target.read_bytes() == b"complete" and written == [str(target)]
+
+
+def test_a_signal_while_writability_is_probed_leaves_nothing_behind(tmp_path, monkeypatch):
+    import tempfile
+    real_mkstemp = tempfile.mkstemp
+
+    def mkstemp(*a, **kw):
+        out = real_mkstemp(*a, **kw)
+        os.kill(os.getpid(), signal.SIGINT)
+        sum(range(1000))
+        return out
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    with interrupt.handled():
+        with pytest.raises(interrupt.Interrupted):
+            files.probe_writable(tmp_path / "t.h5")
+    assert list(tmp_path.iterdir()) == []
