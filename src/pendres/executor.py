@@ -41,6 +41,7 @@ refused.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 from functools import partial
@@ -103,7 +104,32 @@ def _init_worker(warm, parent: int) -> None:
     for name in ("SIGTERM", "SIGHUP"):
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_DFL)
+    # the parent forked this worker with the signals blocked (_forking): a signal that came
+    # in between is taken now, as a worker takes it
+    _unblock(signal)
     _call_warm(warm)
+
+
+def _unblock(signal) -> None:
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupt.SIGNALS)
+
+
+@contextlib.contextmanager
+def _forking():
+    """Signals blocked while a pool forks its workers: a worker inherits the parent's
+    handlers, which until its initializer replaces them would raise the parent's exception
+    in the worker (its traceback printed, the pool broken). The parent takes a signal that
+    came in between when the block ends."""
+    import signal
+    if not hasattr(signal, "pthread_sigmask"):   # pragma: no cover - not POSIX
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, interrupt.SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _in_worker(fn, task):
@@ -285,7 +311,8 @@ class Executor:
         pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(tasks)), initializer=_init_worker,
                                    initargs=(self.warm, os.getpid()))
         try:
-            futures = {pool.submit(_in_worker, fn, task): i for i, task in enumerate(tasks)}
+            with _forking():    # the first submit forks the workers
+                futures = {pool.submit(_in_worker, fn, task): i for i, task in enumerate(tasks)}
             pending, done_n = set(futures), 0
             while pending:
                 interrupt.check()   # a signal stops the run even if its exception was swallowed
@@ -295,10 +322,10 @@ class Executor:
                     done_n += 1
                     if progress:
                         progress(done_n, len(tasks))
+            pool.shutdown(wait=True)   # a signal meanwhile: the workers are ended as below
         except BaseException:
             _stop_workers(pool)
             raise
-        pool.shutdown(wait=True)
         return results
 
     def _run_dask(self, tasks, fn, progress):

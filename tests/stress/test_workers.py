@@ -354,3 +354,49 @@ def test_dask_scheduler_gone_mid_run_is_one_line(tmp_path):
         _stop(sched)
     lines = stderr.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith("Error: --scheduler:"), stderr
+
+
+def _square(x):
+    return x * x
+
+
+def _init_after_a_signal(warm, parent):
+    """A worker's initializer that a Ctrl-C reaches first (a terminal's reaches the whole
+    group): the signal lands between the fork and the worker's own handlers."""
+    from pendres import executor
+    os.kill(os.getpid(), signal.SIGINT)
+    sum(range(10000))               # a pending signal's handler runs at the next bytecodes
+    executor._real_init_worker(warm, parent)
+
+
+def test_a_signal_as_the_pool_forks_does_not_reach_the_workers_with_the_parents_handler(monkeypatch):
+    """The race behind the tracebacks of interrupted pool runs under load: a worker forked
+    while the run's handlers were installed kept them until its initializer, and a signal
+    then raised the parent's exception inside the worker (traceback printed, pool broken).
+    The workers are forked with the signals blocked; their initializer takes them as a worker
+    does (SIGINT ignored)."""
+    from pendres import executor, interrupt
+    monkeypatch.setattr(executor, "_real_init_worker", executor._init_worker, raising=False)
+    monkeypatch.setattr(executor, "_init_worker", _init_after_a_signal)
+    with interrupt.handled():
+        assert executor.Executor(jobs=2).run(list(range(6)), _square) == [x * x for x in range(6)]
+        assert interrupt.received() is None
+
+
+def test_a_signal_while_the_pool_forks_is_taken_by_the_parent_once_forked(monkeypatch):
+    from concurrent.futures import ProcessPoolExecutor
+    from pendres import executor, interrupt
+    real_submit = ProcessPoolExecutor.submit
+
+    def submit(self, *a, **kw):
+        out = real_submit(self, *a, **kw)
+        os.kill(os.getpid(), signal.SIGTERM)      # blocked while the workers are forked
+        sum(range(10000))
+        return out
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", submit)
+    with interrupt.handled():
+        t0 = time.monotonic()
+        with pytest.raises(interrupt.Interrupted) as info:
+            executor.Executor(jobs=2).run([0.5] * 4, time.sleep)
+        assert time.monotonic() - t0 < 5 and info.value.signum == signal.SIGTERM
