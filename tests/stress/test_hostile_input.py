@@ -187,3 +187,36 @@ def test_yaml_numbers_people_write_still_read(tmp_path):
     from pendres.config import parse_scene
     for text, value in (("0", 0.0), ("00", 0.0), ("07", 7.0), ("1_000", 1000.0), ("1e-3", 1e-3), ("0.5", 0.5)):
         assert parse_scene(f"params: {{w: 0.23, c2: {text}}}").params.c2 == value
+
+
+# ------------------------------------------------------------------ the newest features
+FIG4 = ROOT / "configs" / "fig4.yaml"
+
+
+@pytest.mark.parametrize("args, key, fragment", [
+    # a family the user gave is left out, not "--no-family"-ed (the advice was the scene's case)
+    (["sweep", FIG4, "--exact", "--family", "c2=0.001,0.002"], "--exact", "leave out --family"),
+    (["sweep", FIG6, "--exact"], "--exact", "add --no-family"),
+    (["sweep", FIG4, "--verify", "--family", "c2=0.001,0.002"], "--verify/--ode-sweep", "leave out --family"),
+    (["sweep", FIG6, "--verify"], "--verify/--ode-sweep", "add --no-family"),
+    (["steady", FIG4, "--exact", "--set", "params.f1=0.01"], "params.f1", "expected 0 for the exact response"),
+    (["verify", FIG6, "--exact", "--tol", "nan"], "--tol", "(0, 1)"),
+    (["verify", FIG6, "--exact", "--tol", "-1"], "--tol", "(0, 1)"),
+    (["verify", FIG6, "--exact", "--tol", "1e308"], "--tol", "(0, 1)"),
+    (["steady", FIG6, "--set", "order=3"], "order", "one of 1, 2"),
+    (["steady", FIG6, "--set", "order=true"], "order", "an integer"),
+    (["steady", FIG6, "--set", "order=2", "--set", "coefficients=paper"], "coefficients", "primary@2"),
+    (["steady", FIG6, "--set", "order=2", "--plot", "x.png"], "--plot", "order 2"),
+])
+def test_the_newest_options_refuse_in_one_line(args, key, fragment):
+    refused(args, key, fragment)
+
+
+@pytest.mark.parametrize("value, fragment", [('"2"', "got '2', expected an integer"),
+                                             ("2.5", "an integer"), ("[2]", "an integer"),
+                                             ("null", "an integer"), ("1e400", "an integer")])
+def test_order_written_in_the_scene_as_no_integer_is_refused(tmp_path, value, fragment):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(FIG6.read_text(encoding="utf-8") + f"\norder: {value}\n", encoding="utf-8")
+    for command in ("steady", "sweep", "map", "curves", "verify"):
+        refused([command, scene], "order", fragment, seconds=10)

@@ -65,13 +65,19 @@ def parse(verify, verify_num, ode_sweep, rate, jobs, scheduler, scheduler_file=N
             "scheduler": scheduler, "scheduler_file": scheduler_file, "wait_workers": wait_workers}
 
 
-def check_axis(opts: dict, axis, family) -> None:
-    """Refuse what the checks cannot do (a family; a ramp of anything but sigma1, sigma2)."""
+def single_curve(given: bool) -> str:
+    """What a command that takes no family expects, and how to get it: a family of the
+    scene's is left out with --no-family, one of --family by not giving it."""
+    return "a single curve (" + ("leave out --family" if given else "add --no-family") + ")"
+
+
+def check_axis(opts: dict, axis, family, given: bool = False) -> None:
+    """Refuse what the checks cannot do (a family, ``given`` by --family or the scene's; a
+    ramp of anything but sigma1, sigma2)."""
     if not (opts["verify"] or opts["ode_sweep"]):
         return
     if family:
-        raise SceneError("--verify/--ode-sweep", f"a family over {family[0]}",
-                         "a single curve (add --no-family)")
+        raise SceneError("--verify/--ode-sweep", f"a family over {family[0]}", single_curve(given))
     if opts["ode_sweep"]:
         # imported when run: numpy stays off `--help` and the option parsing
         from ..ode_sweep import RAMPED

@@ -66,10 +66,10 @@ def command(args, start, stop, num, family, no_family, cycles, exact, overrides,
     import dataclasses
     common.check_output_size(dataclasses.replace(sc, sweep=axis, family=fam), "sweep", output,
                              max_output_gb, "--num" if num is not None else "sweep.num", axis.num)
-    checks.check_axis(check_opts, axis, fam)
+    checks.check_axis(check_opts, axis, fam, given=bool(family))
     if exact:       # refused before any work where the harmonic balance does not apply
         if fam:
-            raise SceneError("--exact", f"a family over {fam[0]}", "a single curve (add --no-family)")
+            raise SceneError("--exact", f"a family over {fam[0]}", checks.single_curve(bool(family)))
         from ..torus.pendulum import frame
         frame(sc.params, sc.model_ref, varying=(axis.parameter,))
     with common.progress_bar(axis.num * members, f"sweep {axis.parameter}", quiet) as advance:
