@@ -245,9 +245,9 @@ def tasks(manifest: Manifest) -> list[Task]:
     Raises SceneError for what would fail at every point (an unknown scene key
     in the grid, a broken template) and for outputs that are not each a file of
     their own inside the folder (two points on one file after the paths are
-    resolved, a name leading out of the folder, a name too long); a value
-    refused at one point makes that point's task carry the message instead (it
-    fails, the others run).
+    resolved, a name leading out of the folder, a name too long) and for a value that every
+    point refuses alike (one of ``set``); a value refused at one point makes that point's
+    task carry the message instead (it fails, the others run).
     """
     text = manifest.scene_text or manifest.scene.read_text(encoding="utf-8")
     raw = scene_mapping(text, str(manifest.scene))
@@ -257,6 +257,7 @@ def tasks(manifest: Manifest) -> list[Task]:
     folder = _absolute(manifest.folder)
     out = []
     seen = {}
+    refusals = []
     for i, point in enumerate(manifest.points):
         sets = list(manifest.fixed) + [override_text(k, v) for k, v in point.items()]
         args = [*manifest.arguments, str(manifest.scene), *manifest.options]
@@ -268,6 +269,7 @@ def tasks(manifest: Manifest) -> list[Task]:
             scene = build_scene(apply_overrides(raw, sets), source=text, path=str(manifest.scene))
         except PendresError as exc:
             task.message = str(exc)
+            refusals.append(exc)
             out.append(task)
             continue
         name = render(manifest.output, scene, "output")
@@ -289,6 +291,10 @@ def tasks(manifest: Manifest) -> list[Task]:
                 o.split("=", 1)[0] for o in manifest.options}:
             task.args += ["--jobs", "1"]  # the batch's workers are the parallelism
         out.append(task)
+    if len(refusals) == len(out) and len({str(e) for e in refusals}) == 1:
+        # every point refused alike (a value of the manifest's `set`, such as order: 3): the
+        # manifest is refused, nothing runs
+        raise refusals[0]
     return out
 
 

@@ -220,3 +220,17 @@ def test_order_written_in_the_scene_as_no_integer_is_refused(tmp_path, value, fr
     scene.write_text(FIG6.read_text(encoding="utf-8") + f"\norder: {value}\n", encoding="utf-8")
     for command in ("steady", "sweep", "map", "curves", "verify"):
         refused([command, scene], "order", fragment, seconds=10)
+
+
+def test_a_manifest_set_that_every_point_refuses_is_refused_before_any_run(tmp_path):
+    """`set: [order=3]` in a manifest: each run failed on its own (exit 1, "2 of 2 runs
+    failed"); the same refusal at every point is the manifest's: one line, exit 2, no folder."""
+    m = manifest(tmp_path, "command: steady\nset: [order=3]\ngrid: {params.c2: [0.002, 0.02]}\n"
+                           "output: 'c2={params.c2}.h5'\n")
+    refused(batch(tmp_path, m), "order", "one of 1, 2")
+    assert not (tmp_path / "out").exists()
+    # one point's own bad value still fails only that point (exit 1, the other runs)
+    m = manifest(tmp_path, "command: steady\ngrid: {params.c2: [0.002, -1]}\noutput: 'c2={params.c2}.h5'\n",
+                 name="m2.yaml")
+    r = CliRunner().invoke(cli, [*map(str, batch(tmp_path, m))])
+    assert r.exit_code == 1, r.output
