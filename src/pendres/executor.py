@@ -157,6 +157,13 @@ def _stop_workers(pool) -> None:
                 p.join(1.0)
     with _suppress():
         pool.shutdown(wait=False, cancel_futures=True)
+    # the pool's manager thread closes its wake-up pipe as it sees the workers gone; left
+    # running, it races the interpreter's exit hook that writes to that pipe (a traceback
+    # from threading._shutdown, "Bad file descriptor", after the command's own line)
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        with _suppress():
+            manager.join(STOP_GRACE_S + 1.0)
 
 
 def _suppress():
