@@ -187,3 +187,50 @@ def test_yaml_numbers_people_write_still_read(tmp_path):
     from pendres.config import parse_scene
     for text, value in (("0", 0.0), ("00", 0.0), ("07", 7.0), ("1_000", 1000.0), ("1e-3", 1e-3), ("0.5", 0.5)):
         assert parse_scene(f"params: {{w: 0.23, c2: {text}}}").params.c2 == value
+
+
+# ------------------------------------------------------------------ the newest features
+FIG4 = ROOT / "configs" / "fig4.yaml"
+
+
+@pytest.mark.parametrize("args, key, fragment", [
+    # a family the user gave is left out, not "--no-family"-ed (the advice was the scene's case)
+    (["sweep", FIG4, "--exact", "--family", "c2=0.001,0.002"], "--exact", "leave out --family"),
+    (["sweep", FIG6, "--exact"], "--exact", "add --no-family"),
+    (["sweep", FIG4, "--verify", "--family", "c2=0.001,0.002"], "--verify/--ode-sweep", "leave out --family"),
+    (["sweep", FIG6, "--verify"], "--verify/--ode-sweep", "add --no-family"),
+    (["steady", FIG4, "--exact", "--set", "params.f1=0.01"], "params.f1", "expected 0 for the exact response"),
+    (["verify", FIG6, "--exact", "--tol", "nan"], "--tol", "(0, 1)"),
+    (["verify", FIG6, "--exact", "--tol", "-1"], "--tol", "(0, 1)"),
+    (["verify", FIG6, "--exact", "--tol", "1e308"], "--tol", "(0, 1)"),
+    (["steady", FIG6, "--set", "order=3"], "order", "one of 1, 2"),
+    (["steady", FIG6, "--set", "order=true"], "order", "an integer"),
+    (["steady", FIG6, "--set", "order=2", "--set", "coefficients=paper"], "coefficients", "primary@2"),
+    (["steady", FIG6, "--set", "order=2", "--plot", "x.png"], "--plot", "order 2"),
+])
+def test_the_newest_options_refuse_in_one_line(args, key, fragment):
+    refused(args, key, fragment)
+
+
+@pytest.mark.parametrize("value, fragment", [('"2"', "got '2', expected an integer"),
+                                             ("2.5", "an integer"), ("[2]", "an integer"),
+                                             ("null", "an integer"), ("1e400", "an integer")])
+def test_order_written_in_the_scene_as_no_integer_is_refused(tmp_path, value, fragment):
+    scene = tmp_path / "s.yaml"
+    scene.write_text(FIG6.read_text(encoding="utf-8") + f"\norder: {value}\n", encoding="utf-8")
+    for command in ("steady", "sweep", "map", "curves", "verify"):
+        refused([command, scene], "order", fragment, seconds=10)
+
+
+def test_a_manifest_set_that_every_point_refuses_is_refused_before_any_run(tmp_path):
+    """`set: [order=3]` in a manifest: each run failed on its own (exit 1, "2 of 2 runs
+    failed"); the same refusal at every point is the manifest's: one line, exit 2, no folder."""
+    m = manifest(tmp_path, "command: steady\nset: [order=3]\ngrid: {params.c2: [0.002, 0.02]}\n"
+                           "output: 'c2={params.c2}.h5'\n")
+    refused(batch(tmp_path, m), "order", "one of 1, 2")
+    assert not (tmp_path / "out").exists()
+    # one point's own bad value still fails only that point (exit 1, the other runs)
+    m = manifest(tmp_path, "command: steady\ngrid: {params.c2: [0.002, -1]}\noutput: 'c2={params.c2}.h5'\n",
+                 name="m2.yaml")
+    r = CliRunner().invoke(cli, [*map(str, batch(tmp_path, m))])
+    assert r.exit_code == 1, r.output
