@@ -91,3 +91,22 @@ def test_defaults():
     assert Executor().jobs == default_jobs() >= 1
     assert Executor(jobs=1).kind == "serial" and Executor(jobs=2).kind == "pool"
     assert Executor(jobs=3).run([], run_task) == []
+
+
+def test_a_stopped_pool_leaves_the_exit_hook_nothing_to_wake():
+    """After an interrupt ends a local pool (``executor._stop_workers``), the interpreter's
+    exit hook (concurrent.futures' ``_python_exit``, which writes to each pool manager's
+    wake-up pipe) no longer holds this pool's manager: on a loaded machine the manager could
+    still be closing that pipe when the hook wrote to it ('Bad file descriptor', a traceback
+    after the command's own line)."""
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import process as cf_process
+    from pendres import executor
+    pool = ProcessPoolExecutor(max_workers=1)
+    assert pool.submit(os.getpid).result(timeout=60) != os.getpid()
+    manager = pool._executor_manager_thread
+    assert manager in cf_process._threads_wakeups
+    executor._stop_workers(pool)
+    assert manager not in cf_process._threads_wakeups
+    manager.join(10)
+    assert not manager.is_alive()

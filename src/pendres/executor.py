@@ -143,6 +143,8 @@ def _stop_workers(pool) -> None:
     """End a local pool's worker processes now, busy ones included (SIGTERM, then SIGKILL)."""
     import time
     procs = list((getattr(pool, "_processes", None) or {}).values())
+    # taken now: the pool's shutdown below forgets it
+    manager = getattr(pool, "_executor_manager_thread", None)
     for p in procs:
         with _suppress():
             p.terminate()
@@ -160,10 +162,16 @@ def _stop_workers(pool) -> None:
     # the pool's manager thread closes its wake-up pipe as it sees the workers gone; left
     # running, it races the interpreter's exit hook that writes to that pipe (a traceback
     # from threading._shutdown, "Bad file descriptor", after the command's own line)
-    manager = getattr(pool, "_executor_manager_thread", None)
     if manager is not None:
         with _suppress():
             manager.join(STOP_GRACE_S + 1.0)
+        # and the exit hook is not left to wake it: where the join timed out (a loaded
+        # machine) the hook's check of the pipe and the thread's closing of it still race.
+        # The thread needs no wake-up: its workers are gone, it ends on its own, and the
+        # interpreter joins it at exit as any thread.
+        with _suppress():
+            from concurrent.futures import process as _process
+            _process._threads_wakeups.pop(manager, None)
 
 
 def _suppress():
