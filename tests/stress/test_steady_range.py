@@ -98,7 +98,13 @@ def test_states_over_the_range_solve_are_complete_and_at_most_seven(c1, c2, rx, 
         s = steady.solve(flow)
     check_states(flow, s)
     check_complete(flow, s)
-    assert int(np.sum(states_Y(s) <= steady.Y_CEILING)) == exact_merged_count(flow)
+    # the count in [0, Y_CEILING] jumps where a root lies at the ceiling itself: there a
+    # root within rounding of it may fall on either side (one found by this property: a2 = 100,
+    # Y = 1e4 exactly, with c2 = 1e-11, f2 = 5e-10)
+    Y = states_Y(s)
+    at_edge = int(np.sum(np.abs(Y / steady.Y_CEILING - 1.0) <= 1e-9))
+    inside = int(np.sum(Y <= steady.Y_CEILING)) - at_edge
+    assert inside <= exact_merged_count(flow) <= inside + at_edge
 
 
 @pytest.mark.slow
