@@ -103,6 +103,44 @@ def test_pendulum_jacobians_match_central_differences(collocation):
     assert np.max(np.abs(col - fd)) < 1e-6 * np.max(np.abs(fd))
 
 
+def test_fine_grid_residual_against_the_explicit_fourier_sum():
+    """The check's pointwise residual on the twice finer grid: the fields there against the
+    explicit sum over the box's Fourier coefficients (exp(i k . theta), the time derivatives
+    i k . omega), the residual and the scale of both equations against the formulas (13)-(14)
+    written out with numpy's cos and sin of phi."""
+    p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002, px=1.03, p2=0.2)
+    pr = S.Problem(p)
+    rng = np.random.default_rng(5)
+    shape = (5, 7)
+    X = 0.3 * rng.standard_normal((2,) + shape)
+    sysm = hb.System(pr.eq, shape, pr.omega, collocation=True)
+    fine = tuple(2 * n + 1 for n in shape)
+    g = hb.grid(shape, fine)
+    u, du, ddu, _ = hb.fields_on_fine(g, X, pr.omega)
+    c = np.fft.fft2(X, axes=(-2, -1)) / np.prod(shape)
+    k1, k2 = (np.rint(np.fft.fftfreq(n) * n) for n in shape)
+    t1, t2 = g.theta
+    E = np.exp(1j * (k1[:, None, None, None] * t1 + k2[None, :, None, None] * t2))  # (N1, N2, M1, M2)
+    nu = 1j * (k1[:, None] * pr.omega[0] + k2[None, :] * pr.omega[1])
+    for got, factor in ((u, 1.0), (du, nu), (ddu, nu * nu)):
+        want = np.einsum("fab,abmq->fmq", c * factor, E).real
+        assert np.max(np.abs(got - want)) < 1e-12 * (1.0 + np.max(np.abs(want)))
+    # (13)-(14) with their own trigonometry
+    w2, c1, c2, ax, f2 = pr.eq.s
+    cx, cf = np.cos(t1), np.cos(t2)
+    z, phi, zd, phid, zdd, phidd = u[0], u[1], du[0], du[1], ddu[0], ddu[1]
+    L = 1.0 + z
+    R = [zdd + c1 * zd - L * phid ** 2 + z + w2 * (1 - np.cos(phi)) - ax * cx * np.cos(phi),
+         L ** 2 * phidd + (c2 + 2 * L * zd) * phid + (w2 + ax * cx) * L * np.sin(phi) - f2 * cf]
+    S_ = [np.abs(zdd) + c1 * np.abs(zd) + np.abs(L) * phid ** 2 + np.abs(z) + w2 * np.abs(1 - np.cos(phi))
+          + ax * np.abs(cx * np.cos(phi)),
+          L ** 2 * np.abs(phidd) + (c2 + 2 * np.abs(L * zd)) * np.abs(phid)
+          + (w2 + ax * np.abs(cx)) * np.abs(L * np.sin(phi)) + f2 * np.abs(cf)]
+    want = np.array([np.max(np.abs(r)) / np.max(s_) for r, s_ in zip(R, S_)])
+    # 1 - cos phi there against its cancellation-free form: rounding of |phi|^2 / 2 ~ 1e-16
+    np.testing.assert_allclose(sysm.pointwise_residual(X), want, rtol=1e-10)
+
+
 def _shoot(params, y0, period, reference_rhs):
     """A periodic orbit of the full equations by shooting: y(T; y0) = y0 (scipy)."""
     from scipy.integrate import solve_ivp

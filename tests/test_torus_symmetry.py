@@ -57,6 +57,30 @@ def test_direct_subspace_jacobian_is_the_projected_collocation_jacobian():
     assert np.max(np.abs(E[:, -1] - col)) < 1e-12 * np.max(np.abs(col))
 
 
+def test_direct_residual_and_products_are_those_through_the_grid_values():
+    """The subspace's residual and Jacobian products evaluated from its coordinates directly
+    (``symmetry._Direct``: no grid values in between) against lift -> the full collocation
+    residual -> restrict, and against the assembled extended Jacobian times a vector."""
+    sc = load_scene(FIG4, [])
+    pr = S.Problem(sc.params.replace(sigma1=0.03), sc.model)
+    rng = np.random.default_rng(11)
+    X = S.seed_from_slow(pr, 0.03, 0.3, 1.2, 0.2, H=(4, 9)).values
+    X = X + 0.01 * pr.symmetry.lift(rng.standard_normal(X[0].size), X.shape[1:])
+    sysm = pr.system(X.shape)
+    red = Reduced(sysm, pr.symmetry)
+    assert red._ops is not None
+    y = red.restrict(X)
+    ref = red.restrict(sysm.residual(red.lift(y)))
+    # the same operators applied in another order: rounding of the derivative terms (|k omega|^2
+    # times the values' size, ~1e2 here)
+    assert np.max(np.abs(red.residual(y) - ref)) <= 1e-13 * (1.0 + np.max(np.abs(ref))) * 1e2
+    ds, dw = rng.standard_normal(5), rng.standard_normal(2)
+    E = red.extended_jacobian(y, ds, dw)
+    v = rng.standard_normal(E.shape[1])
+    got = red.linearisation(y, ds, dw)(v[:-1], v[-1])
+    assert np.max(np.abs(got - E @ v)) <= 1e-12 * np.max(np.abs(E)) * np.sum(np.abs(v))
+
+
 def test_frames_with_and_without_the_symmetry():
     from pendres.torus.pendulum import frame
     sc = load_scene(FIG4, [])

@@ -308,19 +308,25 @@ def _kept_factor(sys, xs, row):
     whose residuals are evaluated in double precision (chord corrections, the tangent's
     refinement), which therefore converge to double precision; single precision halves the
     factorisation and the memory each solve reads (mixed-precision iterative refinement).
-    The matrix is scaled, bordered and rounded in one pass over the Jacobian."""
-    from scipy.linalg import lu_factor
+    The matrix is scaled, bordered and rounded in one pass over the Jacobian, into Fortran
+    order, and factored in place by LAPACK's getrf (``lu_factor`` would first copy a C-ordered
+    matrix into that order: a tenth of the factorisation's time)."""
     J = sys.jac0(xs * sys.scale) if sys.jac0 is not None else None
     if not isinstance(J, np.ndarray) or J.ndim != 2:
         return None
     n = J.shape[0]
-    A = np.empty((n + 1, J.shape[1]), np.float32)
+    A = np.empty((n + 1, J.shape[1]), np.float32, order="F")
     np.multiply(J, sys.scale[None, :], out=A[:n], casting="same_kind")
     A[n] = row
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")          # a singular factor shows as non-finite
-        lu = lu_factor(A, overwrite_a=True, check_finite=False)
-    return lu if np.all(np.isfinite(lu[0])) else None
+    getrf = _GETRS.get("getrf")
+    if getrf is None:
+        from scipy.linalg import get_lapack_funcs   # only here (the start-up path imports no scipy)
+        getrf = _GETRS["getrf"] = get_lapack_funcs("getrf", (A,))
+    lu, piv, info = getrf(A, overwrite_a=True)
+    if info < 0:
+        raise ValueError(f"getrf: illegal argument {-info}")
+    # an exactly singular factor (info > 0) shows as non-finite solves; a non-finite matrix here
+    return (lu, piv) if np.all(np.isfinite(lu)) else None
 
 
 class _Mixer:
@@ -334,7 +340,10 @@ class _Mixer:
     def __init__(self, depth: int):
         self.depth = depth
         self.last = None            # (x, d) of the previous iterate
-        self.dX, self.dD = [], []   # the last ``depth`` differences of iterates and corrections
+        # the last ``depth`` differences of corrections (dD) and of iterates plus corrections
+        # (dS = dX + dD, what the update combines), oldest first, as rows of fixed arrays
+        self.dD = self.dS = None
+        self.m = 0
 
     def next(self, x, d):
         if not self.depth:
@@ -342,20 +351,39 @@ class _Mixer:
         last, self.last = self.last, (x, d)
         if last is None:
             return x + d
-        self.dX.append(x - last[0])
-        self.dD.append(d - last[1])
-        if len(self.dD) > self.depth:
-            del self.dX[0], self.dD[0]
-        dD = np.array(self.dD)                               # (m, n)
+        if self.dD is None:
+            self.dD = np.empty((self.depth, d.size))
+            self.dS = np.empty((self.depth, d.size))
+        if self.m == self.depth:        # the oldest row dropped
+            self.dD[:-1] = self.dD[1:]
+            self.dS[:-1] = self.dS[1:]
+            self.m -= 1
+        m = self.m
+        np.subtract(d, last[1], out=self.dD[m])
+        np.subtract(x, last[0], out=self.dS[m])
+        self.dS[m] += self.dD[m]
+        self.m = m = m + 1
+        dD = self.dD[:m]                                     # (m, n)
         # least squares min |d - dD^T gamma| by its normal equations (m <= depth: a small
-        # system; a degenerate history falls back to the plain step)
+        # system, solved by LAPACK's gesv called directly, np.linalg.solve's checks cost more
+        # than the solve; a degenerate history falls back to the plain step)
         G = dD @ dD.T
-        try:
-            gamma = np.linalg.solve(G + (1e-14 * np.trace(G)) * np.eye(G.shape[0]), dD @ d)
-        except np.linalg.LinAlgError:
+        G.flat[::m + 1] += 1e-14 * np.trace(G)
+        _, _, gamma, info = _gesv()(G, dD @ d, overwrite_a=True, overwrite_b=True)
+        if info != 0:
             return x + d
-        out = x + d - gamma @ (np.array(self.dX) + dD)
-        return out if np.all(np.isfinite(out)) else x + d
+        out = x + d - gamma @ self.dS[:m]
+        # a sum is finite only where every term is (inf, nan propagate)
+        return out if np.isfinite(np.sum(out)) else x + d
+
+
+def _gesv():
+    """LAPACK's dgesv (scipy's wrapper, made once)."""
+    f = _GETRS.get("gesv")
+    if f is None:
+        from scipy.linalg import get_lapack_funcs   # only here (the start-up path imports no scipy)
+        f = _GETRS["gesv"] = get_lapack_funcs("gesv", (np.zeros(1),))
+    return f
 
 
 #: Depth of the Anderson acceleration of the iterations on a kept factor (``follow(jvp=...)``:

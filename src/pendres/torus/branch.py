@@ -480,9 +480,11 @@ def _digest(X, lam) -> tuple:
 def _lagrange(quad, lam) -> np.ndarray:
     """The quadratic through ``quad = (nodes (3,), values (3, k))`` at ``lam``: (k,)."""
     x, y = quad
-    w = [((lam - x[1]) * (lam - x[2])) / ((x[0] - x[1]) * (x[0] - x[2])),
-         ((lam - x[0]) * (lam - x[2])) / ((x[1] - x[0]) * (x[1] - x[2])),
-         ((lam - x[0]) * (lam - x[1])) / ((x[2] - x[0]) * (x[2] - x[1]))]
+    x0, x1, x2 = (float(v) for v in x)         # the weights in Python floats: a residual
+    lam = float(lam)                            # evaluation asks for one point each
+    w = (((lam - x1) * (lam - x2)) / ((x0 - x1) * (x0 - x2)),
+         ((lam - x0) * (lam - x2)) / ((x1 - x0) * (x1 - x2)),
+         ((lam - x0) * (lam - x1)) / ((x2 - x0) * (x2 - x1)))
     return w[0] * y[0] + w[1] * y[1] + w[2] * y[2]
 
 

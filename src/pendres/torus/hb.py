@@ -160,12 +160,17 @@ def fields_on_fine(g: Grid, X, omega):
             d[(1, 1)] = np.matmul(d[(1, 0)], E2[1].T)
             d[(0, 2)] = np.matmul(X, E2[2].T)
     else:
-        d = {(0, 0): _two(E1[0], E2[0], X), (1, 0): _two(E1[1], E2[0], X),
-             (2, 0): _two(E1[2], E2[0], X)}
+        # E1^(a) X E2^(b)T for the six (a, b) needed: theta_1's three matrices stacked on X
+        # first (one product), then theta_2's on the rows that need each (three)
+        M1 = E1[0].shape[0]
+        L = np.matmul(np.concatenate(E1, axis=0), X)            # (nf, 3 M1, N2)
+        R0 = np.matmul(L, E2[0].T)
+        d = {(0, 0): R0[:, :M1], (1, 0): R0[:, M1:2 * M1], (2, 0): R0[:, 2 * M1:]}
         if g.shape[1] > 1:
-            d[(0, 1)] = _two(E1[0], E2[1], X)
-            d[(1, 1)] = _two(E1[1], E2[1], X)
-            d[(0, 2)] = _two(E1[0], E2[2], X)
+            R1 = np.matmul(L[:, :2 * M1], E2[1].T)
+            d[(0, 1)] = R1[:, :M1]
+            d[(1, 1)] = R1[:, M1:]
+            d[(0, 2)] = np.matmul(L[:, :M1], E2[2].T)
     if g.shape[1] == 1:
         z = np.zeros_like(d[(0, 0)])
         d[(0, 1)] = d[(1, 1)] = d[(0, 2)] = z
@@ -313,8 +318,11 @@ class System:
         fine = tuple(1 if n == 1 else refine * m + 1 for n, m in zip(shape, self.g.fine))
         g = grid(shape, fine)
         u, du, ddu, _ = fields_on_fine(g, np.asarray(X, float).reshape((self.nf,) + shape), self.omega)
-        R = self.eq.pointwise(u, du, ddu, g.theta)
-        S = self.eq.scale(u, du, ddu, g.theta)
+        if hasattr(self.eq, "pointwise_and_scale"):     # the two from one trigonometry
+            R, S = self.eq.pointwise_and_scale(u, du, ddu, g.theta)
+        else:
+            R = self.eq.pointwise(u, du, ddu, g.theta)
+            S = self.eq.scale(u, du, ddu, g.theta)
         top = np.max(np.abs(S).reshape(self.nf, -1), axis=1)
         res = np.max(np.abs(R).reshape(self.nf, -1), axis=1)
         return np.where(top > 0, res / np.where(top > 0, top, 1.0), res)

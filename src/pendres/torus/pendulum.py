@@ -107,6 +107,14 @@ def _phase(k, theta):
     return k[0] * theta[0] + k[1] * theta[1]
 
 
+def _trig(phi):
+    """(1 - cos phi, sin phi, cos phi) from the half angle's sine and cosine (1 - cos phi
+    without cancellation; two transcendental evaluations instead of three)."""
+    sh, ch = np.sin(0.5 * phi), np.cos(0.5 * phi)
+    omc = 2.0 * sh * sh
+    return omc, 2.0 * sh * ch, 1.0 - omc
+
+
 class Pendulum:
     """Equation set (:class:`pendres.torus.hb.Equations`) of (13)-(14) for one frame.
 
@@ -134,20 +142,43 @@ class Pendulum:
             hit = self._cache[key] = (theta[0], cx, c2)
         return hit[1], hit[2]
 
-    def pointwise(self, u, du, ddu, theta, jacobian: bool = False):
-        w2, c1, c2, ax, f2 = self.s
+    def pointwise(self, u, du, ddu, theta, jacobian: bool = False, trig=None):
+        w2, c1, c2, ax, f2 = np.asarray(self.s, float).tolist()
         z, phi = u[0], u[1]
         zd, phid = du[0], du[1]
         zdd, phidd = ddu[0], ddu[1]
         cx, cf = self._forcing(theta)
-        sh, ch = np.sin(0.5 * phi), np.cos(0.5 * phi)
-        omc = 2.0 * sh * sh              # 1 - cos phi without cancellation
-        s, c = 2.0 * sh * ch, 1.0 - omc
+        omc, s, c = _trig(phi) if trig is None else trig
         L = 1.0 + z
         A = ax * cx
         R = np.empty_like(u)
-        R[0] = zdd + c1 * zd - L * phid * phid + z + w2 * omc - A * c
-        R[1] = L * L * phidd + (c2 + 2.0 * L * zd) * phid + (w2 + A) * L * s - f2 * cf
+        R0, R1, t = R[0], R[1], np.empty_like(z)
+        # R0 = zdd + c1 zd - L phid^2 + z + w2 omc - A c and
+        # R1 = L^2 phidd + (c2 + 2 L zd) phid + (w2 + A) L s - f2 cf, left to right, in place
+        # (the residual is evaluated at every iteration of the corrector)
+        np.multiply(zd, c1, out=R0)
+        R0 += zdd
+        np.multiply(L, phid, out=t)
+        t *= phid
+        R0 -= t
+        R0 += z
+        np.multiply(omc, w2, out=t)
+        R0 += t
+        np.multiply(A, c, out=t)
+        R0 -= t
+        np.multiply(L, L, out=R1)
+        R1 *= phidd
+        np.multiply(L, 2.0, out=t)
+        t *= zd
+        t += c2
+        t *= phid
+        R1 += t
+        np.add(A, w2, out=t)
+        t *= L
+        t *= s
+        R1 += t
+        np.multiply(cf, f2, out=t)
+        R1 -= t
         if not jacobian:
             return R
         P = np.zeros((3, 2, 2) + z.shape)
@@ -163,28 +194,32 @@ class Pendulum:
         P[2, 1, 1] = L * L
         return R, P
 
-    def scale(self, u, du, ddu, theta):
+    def scale(self, u, du, ddu, theta, trig=None):
         w2, c1, c2, ax, f2 = np.abs(self.s)
         z, phi = u[0], u[1]
         zd, phid = du[0], du[1]
         zdd, phidd = ddu[0], ddu[1]
         cx, cf = self._forcing(theta)
+        omc, s, c = _trig(phi) if trig is None else trig
         L = np.abs(1.0 + z)
-        sh = np.sin(0.5 * phi)
         S = np.empty_like(u)
-        S[0] = (np.abs(zdd) + c1 * np.abs(zd) + L * phid * phid + np.abs(z) + w2 * 2 * sh * sh
-                + ax * np.abs(cx * np.cos(phi)))
+        S[0] = (np.abs(zdd) + c1 * np.abs(zd) + L * phid * phid + np.abs(z) + w2 * omc
+                + ax * np.abs(cx * c))
         S[1] = (L * L * np.abs(phidd) + (c2 + 2 * L * np.abs(zd)) * np.abs(phid)
-                + (w2 + ax * np.abs(cx)) * L * np.abs(np.sin(phi)) + f2 * np.abs(cf))
+                + (w2 + ax * np.abs(cx)) * L * np.abs(s) + f2 * np.abs(cf))
         return S
+
+    def pointwise_and_scale(self, u, du, ddu, theta):
+        """:meth:`pointwise` and :meth:`scale` from one evaluation of the trigonometry (what
+        costs most of either)."""
+        trig = _trig(u[1])
+        return self.pointwise(u, du, ddu, theta, trig=trig), self.scale(u, du, ddu, theta, trig=trig)
 
     def parameter_partials(self, u, du, ddu, theta):
         z, phi = u[0], u[1]
         zd, phid = du[0], du[1]
         cx, cf = self._forcing(theta)
-        sh, ch = np.sin(0.5 * phi), np.cos(0.5 * phi)
-        omc = 2.0 * sh * sh
-        s, c = 2.0 * sh * ch, 1.0 - omc
+        omc, s, c = _trig(phi)
         L = 1.0 + z
         D = np.zeros((5, 2) + z.shape)
         D[0, 0] = omc                    # w^2

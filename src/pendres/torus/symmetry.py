@@ -57,6 +57,40 @@ def _basis(n: int, parity: int) -> np.ndarray:
     return out
 
 
+@lru_cache(maxsize=64)
+def _derivative(n: int, parity: int):
+    """The angle derivative on the basis of :func:`_basis`: ``E^(1) Q = Q[:, perm] * sgn`` and
+    ``E^(2) Q = -Q * ksq`` (each pair cos k, sin k maps to -k sin k, k cos k; exact on the odd
+    grid). Returns (perm, sgn, ksq), each (d,)."""
+    perm, sgn, ksq = [], [], []
+    for k in range((n - 1) // 2 + 1):
+        if k % 2 != parity:
+            continue
+        c = len(perm)
+        if k == 0:
+            perm.append(c)
+            sgn.append(0.0)
+            ksq.append(0.0)
+            continue
+        perm += [c + 1, c]              # column c (cos) is -k times sin's, column c+1 k times cos's
+        sgn += [-float(k), float(k)]
+        ksq += [float(k * k)] * 2
+    out = tuple(np.array(v) for v in (perm, sgn, ksq))
+    for v in out:
+        v.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _pair(n: int, pa: int, pc: int) -> np.ndarray:
+    """``W (n, d_a d_c)``: ``W[m, (p, q)] = Q_a[m, p] Q_c[m, q]`` for the bases of parities
+    ``pa``, ``pc`` (so that ``G @ W`` is ``Q_a^T diag(G) Q_c`` for every row of G)."""
+    Qa, Qc = _basis(n, pa), _basis(n, pc)
+    out = (Qa[:, :, None] * Qc[:, None, :]).reshape(n, -1)
+    out.setflags(write=False)
+    return out
+
+
 def _parity_ok(k, axis, want) -> bool:
     return k is None or int(k[axis]) % 2 == want
 
@@ -164,43 +198,108 @@ class HalfShift:
         ``into``: an (n, n) array (a view, e.g. the first columns of the extended Jacobian) to
         write J into.
         """
-        (E1, E2) = g.E
+        (E1, _) = g.E
         w1, w2 = float(omega[0]), float(omega[1])
         N1, N2 = g.shape
-        Q = self.bases(g.shape)
-        # by the theta_1 factor: [(G, K_2)] per K_1 (None: the identity; an order: E^(order))
-        groups = {None: [(Pd[0], None), (w2 * Pd[1], 1), (w2 * w2 * Pd[2], 2)],
-                  1: [(w1 * Pd[1], None), (2 * w1 * w2 * Pd[2], 1)],
-                  2: [(w1 * w1 * Pd[2], None)]}
-        QT = [np.ascontiguousarray(q.T) for q in Q]
-        # K_2 Q_c for K_2 = identity, E2^(1), E2^(2)
-        KQ = [{None: np.ascontiguousarray(q), 1: E2[1] @ q, 2: E2[2] @ q} for q in Q]
-        offs = [0, N1 * Q[0].shape[1], N1 * (Q[0].shape[1] + Q[1].shape[1])]
+        parity = (0, 1)                 # z on the even basis, phi on the odd one
+        d = [_basis(N2, q).shape[1] for q in parity]
+        offs = [0, N1 * d[0], N1 * (d[0] + d[1])]
         J = np.empty((offs[2], offs[2])) if into is None else into
-        # theta_1's derivative matrices side by side: B[i1, k, j1] = E1^(k)[i1, j1], k = 1, 2
-        B = np.ascontiguousarray(np.stack([E1[1], E1[2]], axis=1))
+        # theta_1's derivative matrices side by side: B[i1, j1, k] = E1^(k)[i1, j1], k = 1, 2
+        B = np.ascontiguousarray(np.stack([E1[1], E1[2]], axis=-1))
         rows = np.arange(N1)
         for a in range(2):
             for c in range(2):
-                da, dc = Q[a].shape[1], Q[c].shape[1]
-                M = {}
-                for k1, terms in groups.items():
-                    T = np.zeros((N1, N2, dc))
-                    for G, K2 in terms:
-                        T += G[a, c][:, :, None] * KQ[c][K2]
-                    M[k1] = np.matmul(QT[a], T)                                 # (N1, da, dc)
-                # out[i1, :, j1, :] = delta_{i1 j1} M0[i1] + sum_k E1^(k)[i1, j1] Mk[i1]: the
-                # sum over k as one batched product (N1, da dc, 2) (N1, 2, N1)
-                A = np.stack([M[1], M[2]], axis=-1).reshape(N1, da * dc, 2)
-                R = np.matmul(A, B).reshape(N1, da, dc, N1)
-                R[rows, :, :, rows] += M[None]
-                J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]] = (
-                    R.transpose(0, 1, 3, 2).reshape(N1 * da, N1 * dc))
+                da, dc = d[a], d[c]
+                # Q_a^T diag(G[i1]) Q_c for the three partials G at once: one product with
+                # W[m, p, q] = Q_a[m, p] Q_c[m, q]
+                W = _pair(N2, parity[a], parity[c])
+                M0, M1, M2 = np.matmul(Pd[:, a, c].reshape(3 * N1, N2), W).reshape(3, N1, da, dc)
+                # theta_2's derivatives on the right: E2^(1) Q_c = Q_c D, E2^(2) Q_c = Q_c D^2
+                perm, sgn, ksq = _derivative(N2, parity[c])
+                M1D, M2D = M1[..., perm] * sgn, M2[..., perm] * sgn
+                # by the theta_1 factor K_1: identity, E1^(1), E1^(2)
+                K0 = M0 + w2 * M1D - (w2 * w2) * (M2 * ksq)
+                K1 = w1 * M1 + (2 * w1 * w2) * M2D
+                K2 = (w1 * w1) * M2
+                # out[i1, :, j1, :] = delta_{i1 j1} K0[i1] + sum_k E1^(k)[i1, j1] Kk[i1]: the
+                # sum over k as one batched product (N1, N1, 2) (N1, 2, da dc), laid out
+                # (i1, j1, p, q), so that its copy into the block, viewed as (i1, p, j1, q),
+                # moves rows of dc contiguous values
+                A = np.stack([K1, K2], axis=1).reshape(N1, 2, da * dc)
+                R = np.matmul(B, A).reshape(N1, N1, da, dc)
+                V = J[offs[a]:offs[a + 1], offs[c]:offs[c + 1]].reshape(N1, da, N1, dc)
+                V[...] = R.transpose(0, 2, 1, 3)
+                V[rows, :, rows, :] += K0
         return J
 
     def antisymmetric(self, J, shape) -> np.ndarray:
         """The block of ``J`` on the complementary subspace (module doc)."""
         return self.reduce(J, shape, anti=True)
+
+
+class _Direct:
+    """The collocation fields of subspace coordinates without their grid values first
+    (symmetry along theta_2, ``axis`` 1): per field ``u = A Q^T`` and its theta_2 derivatives
+    ``A (E2^(k) Q)^T`` in one product, the theta_1 derivatives by E1 on those, the residual
+    restricted by ``R Q``. The same operators as lift, ``hb.fields_on_fine`` and restrict,
+    in four products instead of a dozen and without grid values in between (the corrector's
+    iterations evaluate a residual or a Jacobian product each)."""
+
+    def __init__(self, g, sym: HalfShift):
+        E1, E2 = g.E
+        Q = sym.bases(g.shape)
+        self.N1, self.N2 = g.shape
+        self.d = tuple(q.shape[1] for q in Q)
+        self.nz = self.N1 * self.d[0]
+        self.Q = tuple(np.ascontiguousarray(q) for q in Q)
+        # (d_c, 3 N2): the basis and its first and second theta_2 derivatives, side by side
+        self.right = tuple(np.ascontiguousarray(np.concatenate([q.T, (E2[1] @ q).T, (E2[2] @ q).T],
+                                                               axis=1)) for q in Q)
+        self.left = np.ascontiguousarray(np.concatenate([E1[1], E1[2]], axis=0))    # (2 N1, N1)
+
+    def fields(self, y, omega, derivatives: bool = False):
+        """``U (3, 2, N1, N2)``: u, u', u'' of the coordinates ``y`` at frequencies ``omega``;
+        with ``derivatives`` also the angle derivatives (hb.fields_on_fine's ``d``)."""
+        N1, N2 = self.N1, self.N2
+        P = np.empty((2, N1, 3 * N2))
+        np.matmul(y[:self.nz].reshape(N1, self.d[0]), self.right[0], out=P[0])
+        np.matmul(y[self.nz:].reshape(N1, self.d[1]), self.right[1], out=P[1])
+        D = np.matmul(self.left, P[:, :, :2 * N2])          # (2, 2 N1, 2 N2)
+        d10, d11, d20 = D[:, :N1, :N2], D[:, :N1, N2:], D[:, N1:, :N2]
+        d01, d02 = P[:, :, N2:2 * N2], P[:, :, 2 * N2:]
+        w1, w2 = float(omega[0]), float(omega[1])
+        U = np.empty((3, 2, N1, N2))
+        U[0] = P[:, :, :N2]
+        np.multiply(d10, w1, out=U[1])
+        U[1] += w2 * d01
+        np.multiply(d20, w1 * w1, out=U[2])
+        U[2] += 2 * w1 * w2 * d11
+        U[2] += w2 * w2 * d02
+        if not derivatives:
+            return U
+        return U, {(0, 0): U[0], (1, 0): d10, (2, 0): d20, (0, 1): d01, (1, 1): d11, (0, 2): d02}
+
+    def restrict(self, R) -> np.ndarray:
+        """Coordinates of grid values ``R (2, N1, N2)`` (HalfShift.restrict)."""
+        out = np.empty(self.nz + self.N1 * self.d[1])
+        np.matmul(R[0], self.Q[0], out=out[:self.nz].reshape(self.N1, self.d[0]))
+        np.matmul(R[1], self.Q[1], out=out[self.nz:].reshape(self.N1, self.d[1]))
+        return out
+
+
+_DIRECT: dict = {}
+
+
+def _direct_ops(g, sym: HalfShift) -> _Direct:
+    """The :class:`_Direct` operators of a box (built once per shape)."""
+    key = (tuple(g.shape), sym.axis)
+    ops = _DIRECT.get(key)
+    if ops is None:
+        if len(_DIRECT) > 64:       # bounded: the boxes of one run are few
+            _DIRECT.clear()
+        ops = _DIRECT[key] = _Direct(g, sym)
+    return ops
 
 
 class Reduced:
@@ -210,6 +309,8 @@ class Reduced:
     def __init__(self, system, sym: HalfShift):
         self.system, self.sym = system, sym
         self.shape = tuple(system.g.shape)
+        # residuals and Jacobian products straight from the coordinates (:class:`_Direct`)
+        self._ops = (_direct_ops(system.g, sym) if self._direct and self.shape[1] > 1 else None)
 
     @property
     def n(self) -> int:
@@ -226,6 +327,10 @@ class Reduced:
         return self.sym.restrict(np.asarray(X, float).reshape((2,) + self.shape))
 
     def residual(self, y) -> np.ndarray:
+        ops = self._ops
+        if ops is not None:
+            U = ops.fields(np.asarray(y, float), self.system.omega)
+            return ops.restrict(self.system.eq.pointwise(U[0], U[1], U[2], self.system.g.theta))
         return self.restrict(self.system.residual(self.lift(y)))
 
     @property
@@ -249,8 +354,21 @@ class Reduced:
     def linearisation(self, y, dscalars, domega):
         """``(v, v_lambda) -> `` the extended Jacobian's product in these coordinates
         (:meth:`pendres.torus.hb.System.linearisation`; the subspace is invariant under it)."""
-        apply = self.system.linearisation(self.lift(y), dscalars, domega)
-        return lambda v, v_lambda: self.restrict(apply(self.lift(v), v_lambda))
+        ops = self._ops
+        if ops is None:
+            apply = self.system.linearisation(self.lift(y), dscalars, domega)
+            return lambda v, v_lambda: self.restrict(apply(self.lift(v), v_lambda))
+        system, omega = self.system, self.system.omega.copy()
+        U, d = ops.fields(np.asarray(y, float), omega, derivatives=True)
+        _, Pd = system.eq.pointwise(U[0], U[1], U[2], system.g.theta, jacobian=True)
+        col = ops.restrict(system.parameter_derivative(None, dscalars, domega, (U[0], U[1], U[2], d, Pd)))
+
+        def apply(v, v_lambda: float) -> np.ndarray:
+            # sum over the derivative order and the field of Pd[order, a, b] v_b^(order)
+            V = ops.fields(np.asarray(v, float), omega)
+            return ops.restrict(np.einsum("dabmq,dbmq->amq", Pd, V)) + float(v_lambda) * col
+
+        return apply
 
     def extended_jacobian(self, y, dscalars, domega) -> np.ndarray:
         X = self.lift(y)
