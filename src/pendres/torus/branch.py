@@ -266,6 +266,7 @@ class _Tracer:
         self.symmetry = half_shift(self.frame) if _solve.SYMMETRY else None
         self.sym = None
         self._checked = {}          # box_check's residual and rings of the points it passed
+        self._grids = {}            # shape3 -> the box's hb.Grid (collocation)
 
     # -- coordinates of the continuation: grid values, or the symmetric subspace's -----
     def use_symmetry(self, X) -> None:
@@ -355,7 +356,12 @@ class _Tracer:
         if q is None:
             return None
         self.eq.s = q[0]
-        sysm = hb.System(self.eq, shape3[1:], q[1], COLLOCATION)
+        g = self._grids.get(shape3)
+        sysm = hb.System(self.eq, shape3[1:], q[1], COLLOCATION, g=g)
+        if g is None:
+            if len(self._grids) > 64:       # bounded: the boxes of one branch are few
+                self._grids.clear()
+            self._grids[shape3] = sysm.g
         return Reduced(sysm, self.sym) if self.sym is not None and not full else sysm
 
     def functions(self, shape3):
@@ -433,13 +439,14 @@ class _Tracer:
         m = self.frame.m
         H = [(n - 1) // 2 for n in X.shape[1:]]
         new = list(H)
+        spec = None
         for j in range(m):
             if H[j] - 3 < 2:
                 continue
-            trial = list(H)
-            trial[j] = H[j] - 3
-            Y = hb.resample_grid(X, tuple(2 * h + 1 for h in trial))
-            if hb.ring(Y, Y.shape)[j] < 0.1 * self.tol:
+            # the outer ring of X truncated to H_j - 3 along j (what hb.ring gives on the
+            # resampled values: truncation keeps the coefficients), from X's own spectrum
+            spec = _spectrum(X) if spec is None else spec
+            if _truncated_ring(spec, j, H[j] - 3) < 0.1 * self.tol:
                 new[j] = H[j] - 3
         if new == H:
             return None
@@ -468,6 +475,24 @@ class _Tracer:
                     "H": [(n - 1) // 2 for n in X.shape[1:self.frame.m + 1]],
                     "converged": True, "tol": self.tol}
         return problem.torus(X, info)
+
+
+def _spectrum(X) -> np.ndarray:
+    """|c_k| of grid values ``X (nf, N1, N2)`` (FFT order; hb.ring's normalisation)."""
+    return np.abs(np.fft.fft2(X, axes=(-2, -1))) / (X.shape[-1] * X.shape[-2])
+
+
+def _truncated_ring(spec, j: int, h: int) -> float:
+    """:func:`pendres.torus.hb.ring` along direction ``j`` of the values whose spectrum ``spec``
+    is truncated to ``|k_j| <= h``: the largest |c_k| at ``|k_j| = h`` relative to the largest of
+    the same field within the truncation, maximised over the fields."""
+    n = spec.shape[1 + j]
+    keep = np.r_[0:h + 1, n - h:n]                  # |k_j| <= h in FFT order
+    inside = np.take(spec, keep, axis=1 + j)
+    top = inside.reshape(spec.shape[0], -1).max(axis=1)
+    edge = np.take(spec, [h, n - h], axis=1 + j).reshape(spec.shape[0], -1).max(axis=1)
+    rel = np.where(top > 0, edge / np.where(top > 0, top, 1.0), 0.0)
+    return float(rel.max())
 
 
 def _digest(X, lam) -> tuple:

@@ -194,9 +194,11 @@ class System:
     ``n = nf N1 N2`` in C order of ``X``; ``omega`` (2,).
     """
 
-    def __init__(self, equations, shape, omega, collocation: bool = False):
+    def __init__(self, equations, shape, omega, collocation: bool = False, g: Grid | None = None):
+        """``g``: the box's operators when the caller holds them (``grid(shape, shape if
+        collocation else None)``; a continuation makes a System per residual)."""
         self.eq = equations
-        self.g = grid(shape, tuple(shape) if collocation else None)
+        self.g = g if g is not None else grid(shape, tuple(shape) if collocation else None)
         om = np.zeros(2)
         om[:np.size(omega)] = np.asarray(omega, float)
         self.omega = om
