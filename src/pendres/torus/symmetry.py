@@ -374,7 +374,9 @@ class Reduced:
         X = self.lift(y)
         if self._direct:
             fine = self.system._partials(X)
-            E = np.empty((self.n, self.n + 1))
+            # in Fortran order: the order the kept factor's LAPACK takes it in (its scaled
+            # single-precision copy is then one contiguous pass)
+            E = np.empty((self.n, self.n + 1), order="F")
             self.sym.collocation_jacobian(self.system.g, self.system.omega, fine[4], into=E[:, :-1])
             E[:, -1] = self.restrict(self.system.parameter_derivative(X, dscalars, domega, fine))
             return E
