@@ -252,6 +252,34 @@ def test_nearly_coincident_roots_are_found_where_a_grid_cannot():
         steady.CERTIFY = old
 
 
+def test_certified_state_at_a_weakly_damped_fold_is_kept():
+    """Found by the range property: c1 = 1, c2 = 1e-12, rx = 10, f2 = 1e-10, w = 10, px = 2,
+    p2 = 20 (derived coefficients). Two roots 2.5e-14 apart in Y near 0.2133 (one state by the
+    DEDUPE_RTOL contract) besides Y ~ 1e-28; the pair is a fold of the almost undamped swing,
+    where nu2 ~ 7e-12 is the cancellation of terms of size ~70, so the state rounded to doubles
+    has a scaled residual ~2e-4 by rounding alone, and was dropped as failed. Reference: arb's
+    certified roots, and the residual of the listed state evaluated exactly (rational
+    arithmetic at the double state) against the one that rounding the state implies."""
+    import flint
+    p_ = Params(w=10.0, c1=1.0, c2=1e-12, rx=10.0, f2=1e-10, px=2.0, p2=20.0)
+    flow = slowflow.SlowFlow.from_params(p_, "derived")
+    s = steady.solve(flow)
+    assert int(s.count) == exact_merged_count(flow) == 2
+    balls = steady._merged(certify.real_root_balls(
+        certify.exact_polynomial(*(float(getattr(flow, k)) for k in KEYS)), steady.Y_CEILING))
+    np.testing.assert_allclose(states_Y(s)[1], float(balls[1].mid()), rtol=1e-12)
+    # exact detuning at the listed (double) state against the rounding scale of its terms
+    q = lambda v: flint.fmpq(*float(v).as_integer_ratio())   # noqa: E731
+    a1, a2 = q(s.a1[1]), q(s.a2[1])
+    nu2 = q(flow.sigma2) + q(flow.beta) * a1 * a1 + q(flow.gamma) * a2 * a2
+    terms = abs(float(flow.sigma2)) + abs(float(flow.beta)) * float(a1 * a1) \
+        + abs(float(flow.gamma)) * float(a2 * a2)
+    h2 = 0.5 * float(flow.c2)
+    exact_nu2 = np.sqrt((float(flow.F2) / float(a2)) ** 2 - h2 * h2)   # a2^2 (nu2^2 + h2^2) = F2^2
+    assert abs(abs(float(nu2)) - exact_nu2) <= 8 * np.finfo(float).eps * terms, (nu2, exact_nu2)
+    check_states(flow, s)
+
+
 def test_sturm_count_against_known_polynomials():
     """Reference: polynomials with known roots."""
     import flint

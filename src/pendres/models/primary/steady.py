@@ -590,10 +590,33 @@ FAILED_NEAR = 1e-2
 #: count doubtful (see :func:`_states_table`).
 WEAK_DAMPING_RTOL = 1e-6
 
-#: Residual up to which the state of a certified root is accepted (see :func:`_certify`): the
-#: root is certified and its state computed in arb, so the residual only measures the
-#: rounding of the state to doubles, which near nu_i = 0 is far above RESIDUAL_TOL.
+#: Residual up to which the state of a certified root is always accepted (see :func:`_certify`):
+#: the root is certified and its state computed in arb, so the residual only measures the
+#: rounding of the state to doubles, which near nu_i = 0 is far above RESIDUAL_TOL. Beyond it
+#: the state is accepted while its residual is within :func:`_rounding_bound`.
 CERTIFIED_RESIDUAL_TOL = 1e-4
+
+
+def _rounding_bound(y, flat):
+    """What rounding the Cartesian state ``y (M, 4)`` of a certified root to doubles can do to
+    its scaled residual (:func:`residual`), from the conditioning of the detunings: nu_i is a
+    sum of terms of total size T_i (|sigma1| + |alpha| Y, |sigma2| + |beta| X + |gamma| Y),
+    so rounding moves it by about eps T_i, and the scaled residual of mode i's equations by
+    that over h_i + |nu_i|. A factor 64 covers the few roundings of the state and of the
+    evaluation. Near a fold of a weakly damped mode (h_i, nu_i ~ 1e-12 against T_i ~ 10) this
+    is far above CERTIFIED_RESIDUAL_TOL."""
+    X = y[:, 0] ** 2 + y[:, 1] ** 2
+    Y = y[:, 2] ** 2 + y[:, 3] ** 2
+    nu1, nu2 = slowflow.detunings(flat, X, Y)
+    T1 = np.abs(flat.sigma1) + np.abs(flat.alpha) * Y
+    T2 = np.abs(flat.sigma2) + np.abs(flat.beta) * X + np.abs(flat.gamma) * Y
+    eps = np.finfo(float).eps
+    d1 = 0.5 * np.abs(flat.c1) + np.abs(nu1)
+    d2 = 0.5 * np.abs(flat.c2) + np.abs(nu2)
+    with np.errstate(divide="ignore", invalid="ignore"):   # a vanishing d_i accepts nothing more
+        b1 = np.where((X > 0) & (d1 > 0), 64 * eps * T1 / d1, 0.0)
+        b2 = np.where((Y > 0) & (d2 > 0), 64 * eps * T2 / d2, 0.0)
+    return np.nan_to_num(np.maximum(b1, b2), nan=0.0, posinf=0.0)
 
 
 def _merged(balls):
@@ -629,7 +652,7 @@ def _certify(flat, table, rows) -> np.ndarray:
         sub = _subset(flat, np.zeros(len(balls), int) + r)
         y = np.array([certify.state_of_root(args, b) for b in balls]).reshape(-1, 4)
         y, res = _newton(y, sub)
-        good = res <= CERTIFIED_RESIDUAL_TOL
+        good = (res <= CERTIFIED_RESIDUAL_TOL) | (res <= _rounding_bound(y, sub))
         redo = np.concatenate([slowflow.to_polar(y[good]), res[good, None]], axis=1)
         redo = redo[np.lexsort((redo[:, 0], redo[:, 2]))]
         beyond = table[r, :, 2] ** 2 > Y_CEILING   # states above the ceiling are kept as they were
