@@ -59,6 +59,34 @@ SWEEPS = [
      "14.9", "2.5"),
 ]
 
+#: What was measured when the primary model's steady-state solver lost its kernels (paired
+#: runs, not this script's: the figures of the two codes side by side).
+STEADY_NUMPY = (
+    "The primary model's steady-state solver has no compiled kernel: its row loops (the "
+    "polynomial's coefficients, the degrees, the companion matrices, the crowded rows, "
+    "the seeds, Newton in Y, the states of the roots) are numpy over all rows at once. "
+    "Compiled, they were seven kernels that a first `sweep configs/fig5.yaml` compiled "
+    "(on a fresh cache, CPU, load about 2: 1.1 s for the first, numba's set-up included, "
+    "then 0.4, 0.6, 0.4, 0.2, 0.6, 0.4 s; 3.7 s of the command's 5.2 s), and that every "
+    "warm run loaded with numba (about half a second). Alternating the two codes, each on"
+    " a fresh cache (3 rounds, CPU, load 2 to 7): a first `sweep configs/fig5.yaml` "
+    "5.71-7.25 s before, 1.00-1.35 s after; warm, best of 3 per round, 1.28-1.41 s "
+    "before, 0.93-1.42 s after (best of 4 alternating runs on warm caches: 1.24 s against"
+    " 1.03 s); a `map configs/fig5.yaml` of 201 x 201 points 2.30-2.82 s before, "
+    "1.92-2.53 s after (best of 4 alternating: 2.35 s against 2.25 s); the same results "
+    "bitwise (the sweep's and the map's output, and `steady.solve` of 105 single points "
+    "of every kind, as a batch and on two batches of 20000 random points: each row's "
+    "arithmetic is the same sequence of IEEE operations as the loop's). In the commands "
+    "of the table in order on one fresh cache (2 rounds), `sweep configs/fig5.yaml` took "
+    "6.42-6.61 s before and 1.03-1.22 s after; the `sweep --cycles` after it, which now "
+    "pays numba's set-up itself, was the same within the noise (16.0-17.8 s and 14.8-15.7"
+    " s; after the first `sweep` alone, 13.8-14.8 s and 15.5-17.5 s), and so was `verify`"
+    " (5.9-8.4 s, 7.7-8.4 s; warm, `--jobs 1`, best of 4 alternating runs, 5.84 s against"
+    " 5.98 s). One point alone costs more in numpy than compiled (0.74-0.89 ms compiled, "
+    "1.12-1.28 ms in numpy, best of 5 per round, 3 rounds; a library loop over single "
+    "points in one process), 10000 points the same (27.0-28.2 us against 27.0-29.9 us a "
+    "point).")
+
 COMPILE_LINE = "compiling "
 
 #: The warm start-up targets (issue 20 item 3): label of COMMANDS -> wall seconds.
@@ -135,9 +163,9 @@ def startup(cache, tmp, warm) -> list:
               + "; ".join(f"{name} {t:.3f} s" for name, t in phases) + ". "
               "`steady configs/fig3.yaml` of one scene loads "
               + (", ".join(m for m, on in loads.items() if on) or "none") + " of "
-              + ", ".join(loads) + ": its kernels run as Python for one point (`jit.interpreted`, bitwise the "
-              "compiled results), since importing numba and loading cached kernels costs about "
-              "three times the whole command."]
+              + ", ".join(loads) + ": the primary model's steady states are numpy, with no "
+              "kernel (importing numba and loading cached kernels would cost about three times "
+              "the whole command)."]
     return lines
 
 
@@ -379,7 +407,8 @@ def main() -> None:
               f"measured above in another process (the rest: importing, the run, the file); "
               f"`sweep configs/fig5.yaml --cycles` {first[4][1]:.1f} s CPU, against "
               f"{parts['cycles']:.1f} s for the cycle kernels alone in that measurement (below; "
-              "the steady-state kernels compiled in the `sweep` before it). The dop853 kernel's compile is now numba's typing "
+              "this process also pays numba's set-up, since the `sweep` before it compiles "
+              "nothing). The dop853 kernel's compile is now numba's typing "
               "and lowering of one function of about 1500 IR statements after inlining (its "
               "step, dense output and extrema scanning) and of its small helpers; a shorter "
               "compile needs fewer statements in all, not fewer specialisations (one per "
@@ -391,8 +420,9 @@ def main() -> None:
               "BLAS check: about 0.4 s of CPU on this machine), which pendres skips "
               "(`jit._load_cached_without_refresh`; a compile still sets it up), and makes "
               "the dispatchers of the kernels it uses only. Commands and code paths without "
-              "kernels do not import numba, and `steady` of one scene runs its kernels as "
-              "Python.", "",
+              "kernels do not import numba: among them the primary model's `steady`, `map` "
+              "and `sweep` without `--cycles`.", "",
+              STEADY_NUMPY, "",
               "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
               "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
               f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "

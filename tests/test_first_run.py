@@ -12,8 +12,8 @@ import pytest
 from conftest import subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
+FIG2 = str(ROOT / "configs" / "fig2.yaml")
 FIG3 = str(ROOT / "configs" / "fig3.yaml")
-FIG5 = str(ROOT / "configs" / "fig5.yaml")
 
 _PROBE = """
 import sys
@@ -58,7 +58,7 @@ def test_one_line_per_kernel_that_compiles_and_none_from_the_cache(tmp_path):
 def test_messages_name_each_kind_of_kernel():
     from pendres import jit
     assert jit.message("pendres.integrate").startswith("compiling the integrator for this machine (once, about ")
-    assert "steady-state solver" in jit.message("pendres.models.primary.steady")
+    assert "periodic-orbit solver" in jit.message("pendres.cycles.compiled")
     assert jit.message("elsewhere").startswith("compiling pendres's compiled kernels")
     assert jit.message("pendres.ode", "rhs_kernel", first=False) == \
         "compiling the integrator for this machine (once): rhs_kernel…"
@@ -77,21 +77,23 @@ def test_a_stepper_is_named_by_its_right_hand_side_and_method():
 
 @pytest.mark.slow
 def test_cli_says_it_compiles_unless_quiet(tmp_path):
-    """`pendres sweep` on a cold cache: the line on stderr; with -q (another cold cache)
-    stderr stays empty; warm, no line either. (`pendres steady` of one scene compiles
-    nothing: its kernels run as Python, ``tests/test_startup.py``.)"""
-    cmd = [sys.executable, "-m", "pendres.cli.main", "sweep", FIG5]
-    loud = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
+    """`pendres simulate` on a cold cache: the line on stderr; with -q (another cold cache)
+    stderr stays empty; warm, no line either. (`pendres steady` and `sweep` of the primary
+    model compile nothing: its steady states are numpy, ``tests/test_startup.py``.)"""
+    cmd = [sys.executable, "-m", "pendres.cli.main", "simulate", FIG2, "--set", "time.end=10"]
+    loud = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"),
+                          timeout=900, cwd=tmp_path)
     assert loud.returncode == 0, loud.stderr
     lines = loud.stderr.splitlines()
-    assert lines[0].startswith("compiling the steady-state solver for this machine (once, about "), lines
+    assert lines[0].startswith("compiling the integrator for this machine (once, about "), lines
     # one line per kernel that compiles, each named once; the forecast only with the first
-    assert all(x.startswith("compiling the steady-state solver for this machine (once): ") for x in lines[1:])
+    assert all(x.startswith("compiling the integrator for this machine (once): ") for x in lines[1:])
     assert len({x.rsplit(": ", 1)[1] for x in lines}) == len(lines), lines
     quiet = subprocess.run(cmd + ["-q"], capture_output=True, text=True, env=_env(tmp_path / "b"),
-                           timeout=900)
+                           timeout=900, cwd=tmp_path)
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
-    warm = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"), timeout=900)
+    warm = subprocess.run(cmd, capture_output=True, text=True, env=_env(tmp_path / "a"),
+                          timeout=900, cwd=tmp_path)
     assert warm.returncode == 0 and warm.stderr == "", warm.stderr
     assert warm.stdout == loud.stdout
 

@@ -1,5 +1,5 @@
-"""Warm start-up: `pendres steady` on one scene runs without numba, with the compiled
-kernels' results bitwise; kernels loaded from numba's cache skip numba's compiler set-up
+"""Warm start-up: `pendres steady` and `sweep` of the primary model run without numba (its
+steady states are numpy); kernels loaded from numba's cache skip numba's compiler set-up
 and give the same numbers as with it."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from conftest import subprocess_env
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = str(ROOT / "configs" / "fig2.yaml")
 FIG3 = str(ROOT / "configs" / "fig3.yaml")
+FIG5 = str(ROOT / "configs" / "fig5.yaml")
 
 
 def _run(code, *args, timeout=600):
@@ -25,87 +26,29 @@ def _run(code, *args, timeout=600):
     return r.stdout
 
 
-#: Every point solved alone twice in one process: first with the kernels run as Python
-#: (numba not loaded), then compiled (numba loaded); every field must agree bitwise. The
-#: points: random ones over a wide range (damping down to 1e-5, so crowded roots and the
-#: certified recount occur), the degenerate cases (F1 = 0, F2 = 0, alpha = 0, gamma = 0,
-#: undamped with and without forcing), and the hard and clustered points of test_steady.
-_SAME = """
-import dataclasses, math, sys
-import numpy as np
-from pendres import jit
-from pendres.models.primary import flow as slowflow, steady
-from test_steady import CLUSTERED, HARD
-
-jit.INTERPRET_BUDGET = 10**9
-rng = np.random.default_rng(20)
-n = 100
-lu = lambda lo, hi: np.exp(rng.uniform(math.log(lo), math.log(hi), n))
-sg = lambda: rng.choice([-1.0, 1.0], n)
-F = dict(c1=lu(1e-5, 5e-3), c2=lu(1e-5, 5e-3), sigma1=rng.uniform(-0.1, 0.1, n),
-         sigma2=rng.uniform(-0.1, 0.1, n), F1=lu(1e-5, 5e-3), F2=lu(1e-5, 5e-3),
-         alpha=sg() * lu(1e-3, 0.8), beta=sg() * lu(1e-3, 0.8), gamma=sg() * lu(1e-3, 0.8))
-F["F1"][:8] = 0; F["F2"][8:16] = 0; F["alpha"][16:24] = 0; F["gamma"][24:32] = 0
-F["c1"][32:36] = 0; F["F2"][32:36] = 0; F["c2"][36:40] = 0; F["F1"][36:40] = 0
-F["c1"][40:44] = 0; F["c2"][40:44] = 0
-for p in CLUSTERED + HARD:
-    for k in F:
-        F[k] = np.append(F[k], p[k])
-flow = slowflow.SlowFlow(**F)
-N = F["c1"].size
-python = [steady.solve(flow.take(i)) for i in range(N)]
-assert "numba" not in sys.modules
-jit._load()
-assert "numba" in sys.modules
-compiled = [steady.solve(flow.take(i)) for i in range(N)]
-differ = []
-for f in dataclasses.fields(python[0]):
-    if isinstance(getattr(python[0], f.name), (str, type(None))):
-        continue
-    a = np.ascontiguousarray([getattr(s, f.name) for s in python])
-    b = np.ascontiguousarray([getattr(s, f.name) for s in compiled])
-    if a.tobytes() != b.tobytes():
-        differ.append(f.name)
-counts = np.array([int(s.count) for s in compiled])
-print(N, sorted(set(counts.tolist())), differ)
-"""
-
-
-def test_one_point_in_python_is_the_compiled_kernels_bitwise():
-    out = _run(_SAME).split(maxsplit=1)
-    assert int(out[0]) == 100 + 5
-    counts, differ = out[1].rsplit("] ", 1)
-    assert {1, 3, 5, 7} <= set(eval(counts + "]"))   # the draws reach every count of states
-    assert differ.strip() == "[]", differ
-
-
 _STEADY = """
 import json, sys
 from click.testing import CliRunner
 from pendres.cli.main import cli
-from pendres import jit
 r = CliRunner().invoke(cli, ["steady", sys.argv[1], "--all-roots", "--format", "json"])
 assert r.exit_code == 0, r.output
 print(json.dumps({"numba": "numba" in sys.modules, "scipy.linalg": "scipy.linalg" in sys.modules,
                   "states": len(json.loads(r.output)["roots"])}))
-# a library loop over single points interprets until the budget is spent, then loads numba
-from pendres.models import steady_scene
-from pendres.config import load_scene
-scene = load_scene(sys.argv[1])
-for _ in range(jit.INTERPRET_BUDGET):
-    steady_scene(scene)
-print("numba after the budget", "numba" in sys.modules)
+# a sweep of many points (the states, their stability, folds and Hopf points) neither
+r = CliRunner().invoke(cli, ["sweep", sys.argv[2], "--set", "sweep.num=201", "--format", "json"])
+assert r.exit_code == 0, r.output
+print("numba after a sweep", "numba" in sys.modules, len(json.loads(r.output)["points"]))
 """
 
 
-def test_steady_command_does_not_load_numba():
+def test_steady_and_sweep_commands_do_not_load_numba():
     """`pendres steady` on one scene: no numba, no scipy.linalg (each costs a large part of
-    a second at start-up); a loop of single points switches to the compiled kernels."""
+    a second at start-up); `pendres sweep` of the primary model: no numba."""
     import json
-    first, second = _run(_STEADY, FIG3).splitlines()
+    first, second = _run(_STEADY, FIG3, FIG5).splitlines()
     got = json.loads(first)
     assert got == {"numba": False, "scipy.linalg": False, "states": 3}
-    assert second == "numba after the budget True"
+    assert second == "numba after a sweep False 201"
 
 
 #: A short full-ODE run with kernels loaded from numba's cache, either the way numba loads

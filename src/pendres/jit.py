@@ -21,23 +21,15 @@ second), and a command that finds its kernels in the cache makes only their disp
 
 Even with every kernel in the cache, and loaded without numba's compiler set-up
 (:func:`_load_cached_without_refresh`), numba costs a third of a second or more of CPU
-(its import, its runtime, the object code), far more than a slow flow's steady states of
-one parameter point cost in plain Python (a few ms). So a kernel declared
-``interpretable=True`` (its Python function computes bitwise what its compiled code does:
-squares written as products, no calls whose compiled form rounds differently;
-``tests/test_startup.py`` holds the steady-state solver to it) runs as that Python
-function inside an :func:`interpreted` block while numba is not loaded, for a batch of at
-most :data:`INTERPRET_ROWS` rows and until the process has interpreted
-:data:`INTERPRET_BUDGET` rows in all; past either, and whenever numba is loaded anyway,
-the compiled kernel runs. One source for both: the compiled kernel is numba's
-compilation of the same function.
+(its import, its runtime, the object code), and its first compile of a kernel a large
+part of a second more than the kernel's own: work that is cheap in numpy over arrays (the
+slow flow's steady states, :mod:`pendres.models.primary.steady`) is written in numpy
+instead, and loads no numba.
 """
 
 from __future__ import annotations
 
-import threading
 import time
-from contextlib import contextmanager
 
 #: Which kernels a top-level compile belongs to (module -> what the line calls them),
 #: and about how long that compile takes on a quiet 2-core x86-64 machine (s; measured
@@ -47,7 +39,6 @@ KINDS = {
     "pendres.ode": ("the integrator", 6),
     "pendres.ode_sweep": ("the integrator", 6),
     "pendres.models.primary.flow": ("the integrator", 6),
-    "pendres.models.primary.steady": ("the steady-state solver", 6),
     "pendres.models.primary.second": ("the second-order primary model", 5),
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
@@ -169,47 +160,13 @@ _pending: list = []
 _numba_njit = None
 
 
-#: The largest batch (rows of the kernel's work, as the caller counts them) that an
-#: :func:`interpreted` block runs as Python while numba is not loaded. A point of a slow
-#: flow's steady states takes ~5 ms in Python, loading numba ~1 s.
-INTERPRET_ROWS = 8
-
-#: Rows a process interprets in all before it loads numba instead (a library loop over
-#: single points then pays numba's load once rather than Python's pace for ever).
-INTERPRET_BUDGET = 64
-
-_local = threading.local()
-_interpreted_rows = 0
-
-
-@contextmanager
-def interpreted(rows: int):
-    """Within: ``interpretable`` kernels run as Python while numba is not loaded, if
-    ``rows`` (the size of the batch the block works on) is at most :data:`INTERPRET_ROWS`
-    and the process's budget (:data:`INTERPRET_BUDGET`) lasts (module doc). Results are
-    the same either way, bitwise; only the time differs."""
-    global _interpreted_rows
-    on = (_numba_njit is None and rows <= INTERPRET_ROWS
-          and _interpreted_rows + rows <= INTERPRET_BUDGET)
-    if on:
-        _interpreted_rows += rows
-    before = getattr(_local, "on", False)
-    _local.on = on
-    try:
-        yield on
-    finally:
-        _local.on = before
-
-
 class Deferred:
     """A kernel before numba is imported: calls and attribute reads go to its dispatcher
-    (created on the first of them); inside an :func:`interpreted` block an interpretable
-    kernel's call runs its Python function."""
+    (created on the first of them)."""
 
-    def __init__(self, fn, options, interpretable=False):
+    def __init__(self, fn, options):
         self.py_func = fn
         self.options = options
-        self.interpretable = interpretable
         self.dispatcher = None
         self.__wrapped__ = fn
         self.__doc__ = fn.__doc__
@@ -218,13 +175,6 @@ class Deferred:
         self.__module__ = fn.__module__
 
     def __call__(self, *args, **kwargs):
-        if self.interpretable and _numba_njit is None and getattr(_local, "on", False):
-            if self.options.get("error_model") == "numpy":
-                # numba's numpy error model: a division by zero is inf or nan, silently
-                import numpy as np   # imported here: jit stays importable without numpy
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                    return self.py_func(*args, **kwargs)
-            return self.py_func(*args, **kwargs)
         return resolve(self)(*args, **kwargs)
 
     def __getattr__(self, name):
@@ -287,12 +237,6 @@ def _load() -> None:
     _swap(done)
 
 
-def load() -> None:
-    """numba loaded and every kernel's dispatcher made now, so that no kernel runs as Python
-    (``pendres warmup`` compiles through the library paths of one point each)."""
-    _load()
-
-
 def resolve(fn):
     """The numba dispatcher of ``fn`` (a :class:`Deferred` or a dispatcher already)."""
     if isinstance(fn, Deferred):
@@ -302,20 +246,18 @@ def resolve(fn):
     return fn
 
 
-def njit(*args, interpretable: bool = False, **kwargs):
+def njit(*args, **kwargs):
     """``numba.njit`` (same arguments), deferred until a kernel is first used, with the
-    compile notice installed. ``interpretable=True`` declares that the Python function
-    computes bitwise what the compiled kernel does, so that an :func:`interpreted` block
-    may run it without numba (module doc)."""
+    compile notice installed."""
     if args and callable(args[0]) and len(args) == 1 and not kwargs:
-        return njit(interpretable=interpretable)(args[0])
+        return njit()(args[0])
     if args:
         raise TypeError("pendres.jit.njit takes keyword options only (no signatures)")
 
     def decorate(fn):
         if _numba_njit is not None:
             return _numba_njit(**kwargs)(fn)
-        d = Deferred(fn, kwargs, interpretable)
+        d = Deferred(fn, kwargs)
         _pending.append(d)
         return d
 

@@ -43,7 +43,9 @@ def _ramp(parameter: str, method: str) -> None:
     integrate.Stepper(k, p, np.full(5, 0.01), 0.0, 0.1).run(np.array([0.0, 0.05]))
 
 
-def _model_steps(name: str, params) -> list:
+def _model_steps(name: str, params, steady_kernels: bool = True) -> list:
+    """The model's slow flow, and its steady states where their solver has kernels (the
+    primary model's is numpy)."""
     model = get(name)
 
     coefficients = next(iter(model.coefficient_sets))
@@ -57,8 +59,8 @@ def _model_steps(name: str, params) -> list:
     def steady():
         model.solve(model.flow(params, coefficients))
 
-    return [(f"slow flow of the {name} model (integrator, dopri5)", slow_flow),
-            (f"steady states of the {name} model", steady)]
+    return [(f"slow flow of the {name} model (integrator, dopri5)", slow_flow)] + (
+        [(f"steady states of the {name} model", steady)] if steady_kernels else [])
 
 
 def _cycles(name: str, params) -> None:
@@ -101,7 +103,7 @@ def steps() -> list:
     """(what, callable) for every group of kernels, in the order :func:`run` takes them."""
     out = [("full equations (13)-(14), dop853", lambda: _full_ode("dop853")),
            ("full equations (13)-(14), dopri5", lambda: _full_ode("dopri5"))]
-    out += _model_steps("primary", _params(**_FULL))
+    out += _model_steps("primary", _params(**_FULL), steady_kernels=False)
     out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
     out += _model_steps("internal-1:2@2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
     out.append(("periodic orbits of the primary model (collocation)",
@@ -123,7 +125,6 @@ def run(before=None, after=None) -> list:
     whether numba compiled anything in that step (False: all loaded from the cache).
     ``before(what)`` is called before each step, ``after(what, seconds, compiled)`` after it."""
     rows = []
-    jit.load()      # compiled kernels throughout: one point would run the steady ones as Python
     for what, fn in steps():
         if before:
             before(what)

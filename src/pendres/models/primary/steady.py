@@ -47,12 +47,12 @@ have at most 3 isolated ones, so every result has exactly 7 slots.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import fields
 
 import numpy as np
 
-from ... import certify, jit, stability
-from ...jit import njit
+from ... import certify, stability
 from ..base import RESIDUAL_TOL, VALID_MAX as _VALID_MAX, SteadyStates, flat_array, stability_slots
 from . import flow as slowflow
 
@@ -103,47 +103,59 @@ NEWTON_STEPS = 4
 
 # --------------------------------------------------------------------------- polynomial
 
-# The kernels below are ``interpretable`` (``pendres.jit``): one parameter point runs them as
-# Python without loading numba, with the same results bitwise, so squares are written as
-# products (numba compiles x**2 to x * x; Python's pow can round differently).
+# The steps below are numpy over all rows at once, not compiled kernels: compiled, they would
+# cost a first `sweep` about 3 s of numba's compile and every run numba's import and load
+# (about half a second), more than they take in numpy for a map of 40000 points (see
+# docs/benchmarks.md, "First run and start-up"). Each row's arithmetic is the sequence of
+# IEEE operations of a loop over that row (squares as products, sums in the loop's order),
+# so the results are a compiled loop's, bitwise (where numpy's ufuncs compute as the C
+# library does: the powers of the companion scaling
+# are libm's ``pow`` on x86-64 without AVX-512, numpy's own SIMD code on some CPUs with it).
 
-@njit(cache=True, interpretable=True)
-def _polymul_into(a, b, out):
-    """out = a * b for polynomials stored lowest degree first (1-D, out zeroed here)."""
-    out[:] = 0.0
-    for i in range(a.shape[0]):
-        for j in range(b.shape[0]):
-            out[i + j] += a[i] * b[j]
+def _silent(fn):
+    """``fn`` with numpy's floating-point warnings off (overflow, 0/0 and the like give inf
+    and NaN silently, which the callers sort out, as in numba's compiled kernels)."""
+    @functools.wraps(fn)
+    def quiet(*args):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return fn(*args)
+    return quiet
 
 
-@njit(cache=True, interpretable=True)
+def _polymul_rows(a, b):
+    """Products a * b of rows of polynomials (N, .) stored lowest degree first: each
+    coefficient summed over i in increasing order, as the schoolbook loop over i, j does."""
+    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1))
+    for i in range(a.shape[1]):
+        out[:, i:i + b.shape[1]] += a[:, i, None] * b
+    return out
+
+
+@_silent
 def _polynomial_rows(c1, c2, s1, s2, F1, F2, al, be, ga, out):
     """Coefficients of p (or its degenerate variants) for flat parameter arrays into out (N, 8)."""
-    D, P, E, Q, DD = np.empty(3), np.empty(2), np.empty(4), np.empty(7), np.empty(5)
-    for r in range(out.shape[0]):
-        h1, h2 = 0.5 * c1[r], 0.5 * c2[r]
-        F2sq = F2[r] * F2[r]
-        out[r, :] = 0.0
-        if F2[r] == 0:                      # the state a2 = 0: the monomial Y
-            out[r, 1] = 1.0
-        elif F1[r] == 0:                    # Y ((sigma2 + gamma Y)^2 + h2^2) - F2^2
-            out[r, 0] = -F2sq
-            out[r, 1] = s2[r] * s2[r] + h2 * h2
-            out[r, 2] = 2 * s2[r] * ga[r]
-            out[r, 3] = ga[r] * ga[r]
-        else:
-            D[0], D[1], D[2] = s1[r] * s1[r] + h1 * h1, 2 * al[r] * s1[r], al[r] * al[r]
-            P[0], P[1] = s2[r], ga[r]
-            _polymul_into(P, D, E)
-            E[0] += be[r] * (F1[r] * F1[r])
-            _polymul_into(E, E, Q)
-            _polymul_into(D, D, DD)
-            for k in range(5):
-                Q[k] += (h2 * h2) * DD[k]
-            for k in range(7):
-                out[r, k + 1] = Q[k]
-            for k in range(5):
-                out[r, k] -= F2sq * DD[k]
+    h1, h2 = 0.5 * c1, 0.5 * c2
+    F2sq = F2 * F2
+    D = np.stack([s1 * s1 + h1 * h1, 2 * al * s1, al * al], axis=1)
+    E = _polymul_rows(np.stack([s2, ga], axis=1), D)
+    E[:, 0] += be * (F1 * F1)
+    Q = _polymul_rows(E, E)
+    DD = _polymul_rows(D, D)
+    Q[:, :5] += (h2 * h2)[:, None] * DD
+    out[:, 0] = 0.0
+    out[:, 1:] = Q
+    out[:, :5] -= F2sq[:, None] * DD
+    cubic = F1 == 0
+    if cubic.any():
+        out[cubic] = 0.0
+        out[cubic, 0] = -F2sq[cubic]
+        out[cubic, 1] = s2[cubic] * s2[cubic] + h2[cubic] * h2[cubic]
+        out[cubic, 2] = 2 * s2[cubic] * ga[cubic]
+        out[cubic, 3] = ga[cubic] * ga[cubic]
+    mono = F2 == 0
+    if mono.any():
+        out[mono] = 0.0
+        out[mono, 1] = 1.0
 
 
 def polynomial(flow: slowflow.SlowFlow) -> np.ndarray:
@@ -239,78 +251,48 @@ def _aberth(z, flow):
 _POWERS = Y_CEILING ** np.arange(8)
 
 
-@njit(cache=True, interpretable=True)
+@_silent
 def _degrees(coef, powers):
     """Degree of each row of ``coef`` (N, 8) once coefficients negligible for Y <= Y_CEILING are dropped."""
-    N = coef.shape[0]
-    degree = np.zeros(N, np.int64)
-    size = np.empty(8)
-    for r in range(N):
-        biggest = -np.inf
-        for k in range(8):
-            size[k] = np.abs(coef[r, k]) * powers[k]
-            if np.isnan(size[k]) or np.isnan(biggest):
-                biggest = np.nan
-            elif size[k] > biggest:
-                biggest = size[k]
-        for k in range(7, -1, -1):
-            if size[k] > 1e-13 * biggest:
-                degree[r] = k
-                break
-    return degree
+    size = np.abs(coef) * powers
+    biggest = size.max(axis=1)
+    above = size > 1e-13 * biggest[:, None]
+    return np.where(above.any(axis=1), 7 - np.argmax(above[:, ::-1], axis=1), 0)
 
 
-@njit(cache=True, interpretable=True)
+@_silent
 def _companions(coef, rows, n):
     """Companion matrices (len(rows), n, n) of the rows of degree n, scaled by Fujiwara's bound s."""
+    c = coef[rows]
+    lead = c[:, n, None]
+    k = np.arange(n)
+    ratio = np.abs(c[:, :n] / lead)
+    b = np.power(ratio, 1.0 / (n - k))
+    s = np.where(ratio > 0, b, 0.0).max(axis=1)
+    s = np.where(s > 0, 2.0 * s, 1.0)
     comp = np.zeros((rows.shape[0], n, n))
-    scale = np.empty(rows.shape[0])
-    for i in range(rows.shape[0]):
-        c = coef[rows[i]]
-        lead = c[n]
-        s = 0.0
-        for k in range(n):
-            ratio = np.abs(c[k] / lead)
-            if ratio > 0:
-                b = ratio ** (1.0 / (n - k))
-                if b > s:
-                    s = b
-        s = 2.0 * s if s > 0 else 1.0
-        scale[i] = s
-        for k in range(n):
-            comp[i, 0, n - 1 - k] = -(c[k] / lead * s ** float(k - n))   # b_k of t^n + sum b_k t^k
-        for k in range(1, n):
-            comp[i, k, k - 1] = 1.0
-    return comp, scale
+    comp[:, 0, n - 1 - k] = -(c[:, :n] / lead * np.power(s[:, None], (k - n).astype(float)))
+    comp[:, k[1:], k[1:] - 1] = 1.0
+    return comp, s
 
 
-@njit(cache=True, interpretable=True)
+@_silent
 def _crowded(t, gap_max):
     """Rows of roots t (rows, n) in the unit disc with two within gap_max, one near the positive real axis."""
-    m, n = t.shape
-    out = np.zeros(m, np.bool_)
-    for i in range(m):
-        for j in range(n):
-            if np.abs(t[i, j].imag) < 1e-2 and t[i, j].real > -1e-2:
-                for k in range(n):
-                    if k != j and np.abs(t[i, j] - t[i, k]) < gap_max:
-                        out[i] = True
-    return out
+    n = t.shape[1]
+    near = (np.abs(t.imag) < 1e-2) & (t.real > -1e-2)
+    close = np.abs(t[:, :, None] - t[:, None, :]) < gap_max
+    close &= ~np.eye(n, dtype=bool)
+    return (near[:, :, None] & close).any(axis=(1, 2))
 
 
-@njit(cache=True, interpretable=True)
+@_silent
 def _seeds(t, scale, rows, out):
     """Real candidates Y from the roots t (rows, n) into out[rows, :n] (NaN where not real)."""
-    m, n = t.shape
-    for i in range(m):
-        for j in range(n):
-            tr, ti = t[i, j].real, t[i, j].imag
-            if np.abs(ti) <= IMAG_TOL and tr >= -IMAG_TOL:
-                # a close pair of real roots may come out as a complex pair r +- i d: seed its
-                # two members at r + d and r - d (r + Im t) so that polishing can find both
-                out[rows[i], j] = max(tr + ti, 0.0) * scale[i]
-            else:
-                out[rows[i], j] = np.nan
+    tr, ti = t.real, t.imag
+    x = tr + ti
+    real = (np.abs(ti) <= IMAG_TOL) & (tr >= -IMAG_TOL)
+    out[rows, :t.shape[1]] = np.where(real, np.where(0.0 > x, 0.0, x) * scale[:, None], np.nan)
 
 
 def _real_roots(coef, flow):
@@ -347,19 +329,23 @@ def _real_roots(coef, flow):
 
 # --------------------------------------------------------------------------- states
 
-@njit(cache=True, error_model="numpy", interpretable=True)
+@_silent
 def _from_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
+    """The Cartesian states (M, 4) of the candidates Y (M,) (:func:`_from_Y`)."""
     out = np.empty((Y.shape[0], 4))
-    for m in range(Y.shape[0]):
-        h1, h2 = 0.5 * c1[m], 0.5 * c2[m]
-        nu1 = s1[m] + al[m] * Y[m]
-        d1 = nu1 * nu1 + h1 * h1
-        u1, v1 = (0.0, 0.0) if F1[m] == 0 else (-F1[m] * nu1 / d1, F1[m] * h1 / d1)
-        X = u1 * u1 + v1 * v1
-        nu2 = s2[m] + be[m] * X + ga[m] * Y[m]
-        d2 = nu2 * nu2 + h2 * h2
-        u2, v2 = (0.0, 0.0) if F2[m] == 0 else (-F2[m] * nu2 / d2, F2[m] * h2 / d2)
-        out[m, 0], out[m, 1], out[m, 2], out[m, 3] = u1, v1, u2, v2
+    h1, h2 = 0.5 * c1, 0.5 * c2
+    nu1 = s1 + al * Y
+    d1 = nu1 * nu1 + h1 * h1
+    f1 = F1 == 0
+    u1 = np.where(f1, 0.0, -F1 * nu1 / d1)
+    v1 = np.where(f1, 0.0, F1 * h1 / d1)
+    X = u1 * u1 + v1 * v1
+    nu2 = s2 + be * X + ga * Y
+    d2 = nu2 * nu2 + h2 * h2
+    f2 = F2 == 0
+    out[:, 0], out[:, 1] = u1, v1
+    out[:, 2] = np.where(f2, 0.0, -F2 * nu2 / d2)
+    out[:, 3] = np.where(f2, 0.0, F2 * h2 / d2)
     return out
 
 
@@ -392,7 +378,6 @@ def residual(y, flow: slowflow.SlowFlow):
     return rel.max(axis=-1)
 
 
-@njit(cache=True, inline="always", interpretable=True)
 def _g_and_slope(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
     """g(Y), g'(Y) and |g| relative to the size of its terms, for one candidate."""
     h1, h2 = 0.5 * c1, 0.5 * c2
@@ -408,27 +393,23 @@ def _g_and_slope(Y, c1, c2, s1, s2, F1, F2, al, be, ga):
     return g, slope, np.abs(g) / (Y * q + F2sq)
 
 
-@njit(cache=True, error_model="numpy", interpretable=True)
+@_silent
 def _newton_Y_rows(Y, c1, c2, s1, s2, F1, F2, al, be, ga, steps):
-    """Newton in Y on all candidates together (see :func:`_newton_Y`); Y is updated in place."""
-    M = Y.shape[0]
-    g, slope, rel = np.empty(M), np.empty(M), np.empty(M)
-    for m in range(M):
-        g[m], slope[m], rel[m] = _g_and_slope(Y[m], c1[m], c2[m], s1[m], s2[m], F1[m], F2[m],
-                                              al[m], be[m], ga[m])
+    """Newton in Y on all candidates together (see :func:`_newton_Y`); Y is updated in place.
+    A step is kept for the candidates it improves; the iteration goes on while one of them
+    still converges."""
+    g, slope, rel = _g_and_slope(Y, c1, c2, s1, s2, F1, F2, al, be, ga)
     for _ in range(steps):
-        going = False
-        for m in range(M):
-            trial = Y[m] - g[m] / slope[m]
-            if trial < 0.0:
-                trial = 0.0
-            g_t, slope_t, rel_t = _g_and_slope(trial, c1[m], c2[m], s1[m], s2[m], F1[m], F2[m],
-                                               al[m], be[m], ga[m])
-            if np.isfinite(rel_t) and rel_t < rel[m]:
-                going |= rel[m] > 1e-15 and rel_t < 0.5 * rel[m]
-                Y[m], g[m], slope[m], rel[m] = trial, g_t, slope_t, rel_t
+        trial = Y - g / slope
+        trial = np.where(trial < 0.0, 0.0, trial)
+        g_t, slope_t, rel_t = _g_and_slope(trial, c1, c2, s1, s2, F1, F2, al, be, ga)
+        better = np.isfinite(rel_t) & (rel_t < rel)
         # go on while some candidate still converges (at a double root |g| falls by
         # ~4 per step); candidates far from any real root stall and do not hold it up
+        going = np.any(better & (rel > 1e-15) & (rel_t < 0.5 * rel))
+        Y[:] = np.where(better, trial, Y)
+        g, slope, rel = (np.where(better, g_t, g), np.where(better, slope_t, slope),
+                         np.where(better, rel_t, rel))
         if not going:
             break
 
@@ -644,17 +625,14 @@ def solve(flow: slowflow.SlowFlow) -> SteadyStates:
 
     Vectorised: the parameters of ``flow`` may be arrays of any common shape S;
     the heavy parts (companion eigenvalues, Newton, Jacobian eigenvalues) are
-    batched calls over all points (numpy, and small numba kernels that loop over
-    the rows), so one point and many points run the same code (a few points run the
-    kernels' Python functions while numba is not loaded: the same code, not compiled).
+    batched numpy calls over all points, so one point and many points run the same code
+    (and none of it loads numba).
     """
     flat, S = _flat_flow(flow)
     N = flat.c1.shape[0]
     doubtful = np.zeros(N, bool)
-    # a few points: the kernels run as Python unless numba is loaded (``jit.interpreted``)
-    with jit.interpreted(N):
-        Y = _real_roots(_polynomial_flat(flat), flat)
-        table = _states_table(flat, Y, doubtful)
+    Y = _real_roots(_polynomial_flat(flat), flat)
+    table = _states_table(flat, Y, doubtful)
     if CERTIFY == "all":
         doubtful[:] = True
     if CERTIFY != "off" and doubtful.any():
