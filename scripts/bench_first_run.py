@@ -81,8 +81,8 @@ STEADY_NUMPY = (
     "6.42-6.61 s before and 1.03-1.22 s after; the `sweep --cycles` after it, which now "
     "pays numba's set-up itself, was the same within the noise (16.0-17.8 s and 14.8-15.7"
     " s; after the first `sweep` alone, 13.8-14.8 s and 15.5-17.5 s), and so was `verify`"
-    " (5.9-8.4 s, 7.7-8.4 s; warm, `--jobs 1`, best of 4 alternating runs, 5.84 s against"
-    " 5.98 s). One point alone costs more in numpy than compiled (0.74-0.89 ms compiled, "
+    " (5.9-8.4 s, 7.7-8.4 s; warm, best of 4 alternating runs, CPU of the process and its"
+    " workers, 5.82 s against 5.90 s). One point alone costs more in numpy than compiled (0.74-0.89 ms compiled, "
     "1.12-1.28 ms in numpy, best of 5 per round, 3 rounds; a library loop over single "
     "points in one process), 10000 points the same (27.0-28.2 us against 27.0-29.9 us a "
     "point).")
