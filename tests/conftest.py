@@ -1,8 +1,9 @@
 """Shared fixtures: the paper's Fig. 2 parameters, a scene-file writer, and an
-independent NumPy right-hand side of eqs. (13)-(14) for reference solutions."""
+independent right-hand side of eqs. (13)-(14) for reference solutions."""
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -32,19 +33,32 @@ def full_ode_rhs(params):
     """dy/dt of eqs. (13)-(14), written from the paper's equations, for scipy.
 
     Kept independent of ``pendres.ode`` so that reference solutions do not
-    share its code: (13) solved for z'', (14) divided by (1 + z)^2.
+    share its code: (13) solved for z'', (14) divided by (1 + z)^2. One state (scipy's
+    calls) is evaluated in Python floats with :mod:`math` (a call costs a few microseconds
+    instead of numpy's ~20 on scalars: the long references are mostly these calls), states
+    stacked along further axes with numpy; the same expressions either way.
     """
     w, c1, c2, f1, f2 = params.w, params.c1, params.c2, params.f1, params.f2
     p1, p2, rx, px, ry, py = params.p1, params.p2, params.rx, params.px, params.ry, params.py
+    w2, rx2, ry2 = w ** 2, rx * px ** 2, ry * py ** 2
+
+    def accelerations(t, z, zd, ph, phd, cos, sin):
+        L = 1.0 + z
+        cph, sph, cx, sy = cos(ph), sin(ph), cos(px * t), sin(py * t)
+        zdd = (f1 * cos(p1 * t) - c1 * zd + L * phd ** 2 - z - w2 * (1 - cph)
+               + rx2 * cx * cph + ry2 * sy * sph)
+        phdd = (f2 * cos(p2 * t) - (c2 + 2 * L * zd) * phd - w2 * sph * L
+                + ry2 * L * sy * cph - rx2 * L * cx * sph) / L ** 2
+        return zdd, phdd
 
     def rhs(t, y):
-        z, zd, ph, phd = y
-        L = 1.0 + z
-        zdd = (f1 * np.cos(p1 * t) - c1 * zd + L * phd ** 2 - z - w ** 2 * (1 - np.cos(ph))
-               + rx * px ** 2 * np.cos(px * t) * np.cos(ph) + ry * py ** 2 * np.sin(py * t) * np.sin(ph))
-        phdd = (f2 * np.cos(p2 * t) - (c2 + 2 * L * zd) * phd - w ** 2 * np.sin(ph) * L
-                + ry * py ** 2 * L * np.sin(py * t) * np.cos(ph)
-                - rx * px ** 2 * L * np.cos(px * t) * np.sin(ph)) / L ** 2
+        y = np.asarray(y)
+        if y.ndim == 1:
+            z, zd, ph, phd = y.tolist()
+            zdd, phdd = accelerations(float(t), z, zd, ph, phd, math.cos, math.sin)
+        else:
+            z, zd, ph, phd = y
+            zdd, phdd = accelerations(t, z, zd, ph, phd, np.cos, np.sin)
         return np.array([zd, zdd, phd, phdd])
 
     return rhs

@@ -25,7 +25,7 @@ from scipy.optimize import fsolve
 from pendres import curves, models, sweeps
 from pendres.errors import SceneError
 
-from test_order2_sweep import FIG5, M2, _fold_by_fsolve, _fsolve_roots
+from test_order2_sweep import FIG5, M2, _fixed, _fold_by_fsolve, _fsolve_roots
 
 #: The map: sigma2 across both folds (x), sigma1 around Fig. 5's value (y).
 XS = np.linspace(-0.0072, -0.0064, 9)
@@ -34,7 +34,7 @@ YS = np.linspace(-0.0055, -0.0045, 3)
 
 def _fsolve_count(sigma1, sigma2):
     """Distinct roots of the order-2 field at (sigma1, sigma2) from 108 starts."""
-    fl = M2.flow(FIG5.params, "derived", sigma1=np.float64(sigma1), sigma2=np.float64(sigma2))
+    fl = _fixed(M2.flow(FIG5.params, "derived", sigma1=np.float64(sigma1), sigma2=np.float64(sigma2)))
     out = []
     th = np.linspace(-np.pi, np.pi, 3, endpoint=False) + 0.3
     for a1 in (0.05, 0.12, 0.2):

@@ -18,6 +18,8 @@ sigma2 = -0.0070244, the second order's at -0.0067536 (the exact response's, by
 
 from __future__ import annotations
 
+import dataclasses
+
 import subprocess
 import sys
 
@@ -39,9 +41,16 @@ def _flow(sigma2):
     return M2.flow(FIG5.params, "derived", sigma2=np.float64(sigma2))
 
 
+def _fixed(fl):
+    """``fl`` with its field coefficients K evaluated once (as ``solve`` keeps them for its
+    flat flow): ``model.rhs`` then gives the same numbers without evaluating them again at
+    every call of a reference's fsolve."""
+    return dataclasses.replace(fl, K=fl.field_coefficients())
+
+
 def _fsolve_roots(sigma2, a1s, a2s, phases=4):
     """Distinct roots of the order-2 field from starts on a grid of amplitudes and phases."""
-    fl = _flow(sigma2)
+    fl = _fixed(_flow(sigma2))
     out = []
     th = np.linspace(-np.pi, np.pi, phases, endpoint=False) + 0.3
     for a1 in a1s:
@@ -59,7 +68,7 @@ def _fsolve_roots(sigma2, a1s, a2s, phases=4):
 def _fold_by_fsolve(y0, p0):
     """(state, sigma2) of the fold: fsolve on f = 0, det J_fd = 0 (scaled to comparable sizes)."""
     def det(y, p):
-        fl, h = _flow(p), 1e-7
+        fl, h = _fixed(_flow(p)), 1e-7
         J = np.stack([(M2.rhs(y + h * e, fl) - M2.rhs(y - h * e, fl)) / (2 * h) for e in np.eye(4)], -1)
         return np.linalg.det(J)
 

@@ -29,7 +29,8 @@ FIG4 = ROOT / "configs" / "fig4.yaml"
 
 def lsq_amplitude(t, x, freqs):
     """Complex amplitude A of freqs[0] in x ~ Re(A e^{i f t}) + the other tones, by
-    numpy's least squares (written here, not pendres's projector)."""
+    numpy's least squares (written here, not pendres's projector); x may also hold one
+    column per sample set (an array of amplitudes, each fitted on its own)."""
     cols = []
     for f in freqs:
         cols += [np.ones_like(t)] if f == 0 else [np.cos(f * t), np.sin(f * t)]
@@ -132,12 +133,12 @@ def test_modulated_response_is_measured_to_its_uncertainty_and_the_cycle_is_judg
     fz, fp = tones(p)
     s = (np.arange(128) + 0.5) / 128 * 2 * period - period     # two periods, whole
     centres = np.arange(t0 + period, t0 + span - period, period / 32)
-    a1, a2 = [], []
-    for tc in centres:
-        y = sol.sol(tc + s)
-        # a window's amplitude does not depend on where its time origin is
-        a1.append(abs(lsq_amplitude(s, y[0], fz)))
-        a2.append(abs(lsq_amplitude(s, y[2], fp)))
+    # every window's samples at once (one dense-output evaluation), one least-squares fit
+    # per window: a window's amplitude does not depend on where its time origin is, so all
+    # share the design matrix of s (lstsq with one column of samples per window)
+    y = sol.sol((centres[:, None] + s).ravel()).reshape(4, centres.size, s.size)
+    a1 = np.abs(lsq_amplitude(s, y[0].T, fz))
+    a2 = np.abs(lsq_amplitude(s, y[2].T, fp))
     for got, ref in ((m.a1_max, max(a1)), (m.a2_max, max(a2))):
         assert got == pytest.approx(ref, rel=5e-3)
     for got, ref, scale in ((m.a1_min, min(a1), max(a1)), (m.a2_min, min(a2), max(a2))):

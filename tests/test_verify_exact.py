@@ -93,10 +93,11 @@ def _reference_on(params, y0, t_end, rhs, rtol, window):
     y = sol.sol(t)
     px, p2 = params.px, params.p2
     ks = [(a, b) for a in range(0, 4) for b in range(-12, 13) if (a, b) > (0, 0) or (a == 0 and b > 0)]
-    cols = [np.ones_like(t)]
+    tf = t[::20]                              # the fit on every 20th sample (0.2 apart)
+    cols = [np.ones_like(tf)]
     for a, b in ks:
-        cols += [np.cos((a * px + b * p2) * t), np.sin((a * px + b * p2) * t)]
-    A = np.stack(cols, axis=1)[::20]          # the fit on every 20th sample (0.2 apart)
+        cols += [np.cos((a * px + b * p2) * tf), np.sin((a * px + b * p2) * tf)]
+    A = np.stack(cols, axis=1)
     out = {}
     for c, name, k in ((0, "a1", (1, 0)), (2, "a2", (0, 1))):
         coef = np.linalg.lstsq(A, y[c][::20], rcond=None)[0]

@@ -24,8 +24,10 @@ ROOT = Path(__file__).resolve().parents[2]
 FIG6 = ROOT / "configs" / "fig6.yaml"
 #: verify's runs that stay busy for minutes: with damping 1e-6 the transients of Fig. 6's
 #: scene decay over ~2e6 time units, so no run settles before the --t-max cap (the scene's own
-#: damping lets the runs settle within seconds, too soon to interrupt them mid-run).
-LONG_RUNS = ("--set", "params.c1=1e-6", "--set", "params.c2=1e-6", "--t-max", "1e7")
+#: damping lets the runs settle within seconds, too soon to interrupt them mid-run). The runs
+#: are those of the steady states and the --starts; the slow flow's cycles are not looked for
+#: (at this damping their search takes the parent ~15 s before any worker starts).
+LONG_RUNS = ("--set", "params.c1=1e-6", "--set", "params.c2=1e-6", "--t-max", "1e7", "--no-cycles")
 
 
 def _env():
@@ -206,6 +208,15 @@ def _scheduler(tmp_path):
     return proc, json.loads(f.read_text())["address"]
 
 
+def _wait_for_runs_on_the_cluster(address, timeout=120):
+    """Until the scheduler at ``address`` has a task of the run on a worker (pendres submits
+    its runs once the workers' warm-up plugin is registered: its warm-up is done by then),
+    asked by a client of the test's own (no worker)."""
+    from distributed import Client
+    with Client(address, timeout="30s", set_as_default=False) as client:
+        _wait_for(lambda: any(client.processing().values()), timeout, "a run on a worker")
+
+
 def _stop(proc):
     if proc.poll() is None:
         proc.terminate()
@@ -221,7 +232,8 @@ def test_dask_without_workers_gives_up_after_the_wait(tmp_path):
     sched, address = _scheduler(tmp_path)
     try:
         t0 = time.monotonic()
-        proc = _pendres("verify", FIG6, "--starts", "1", "-q", "--scheduler", address, "--wait-workers", "2")
+        proc = _pendres("verify", FIG6, "--starts", "1", "-q", "--no-cycles", "--scheduler", address,
+                        "--wait-workers", "2")
         _, stderr = proc.communicate(timeout=60)
         seconds = time.monotonic() - t0
     finally:
@@ -244,7 +256,7 @@ def test_dask_workers_gone_mid_run_gives_up_after_the_wait(tmp_path):
         proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "1", "-q", "--scheduler", address,
                         "--wait-workers", "3")
         # until the runs are on the worker (its warm-up done), then end the launcher
-        time.sleep(8)
+        _wait_for_runs_on_the_cluster(address)
         assert proc.poll() is None, proc.communicate()
         worker.send_signal(signal.SIGKILL)
         worker.wait(10)
@@ -318,9 +330,10 @@ def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
     second = None
     try:
         # enough runs that the first worker cannot finish them all before it is killed
-        proc = _pendres("verify", FIG6, "--starts", "12", "--format", "json", "-q", "--scheduler", address,
-                        "--wait-workers", "120")
-        time.sleep(4)
+        # (the runs of the states and starts: the slow flow's cycles, not the subject, not looked for)
+        proc = _pendres("verify", FIG6, "--starts", "12", "--no-cycles", "--format", "json", "-q",
+                        "--scheduler", address, "--wait-workers", "120")
+        _wait_for_runs_on_the_cluster(address)      # runs on the first worker, not all done
         assert proc.poll() is None, proc.communicate()
         _kill_tree(first)
         second = _worker(address)
@@ -332,7 +345,7 @@ def test_dask_tasks_lost_with_a_worker_are_run_by_the_next_one(tmp_path):
         _stop(sched)
     assert proc.returncode in (0, 1) and out.strip(), (proc.returncode, out, err)
     local = subprocess.run([sys.executable, "-m", "pendres.cli.main", "verify", str(FIG6), "--starts", "12",
-                            "--format", "json", "-q", "--jobs", "2"], env=_env(), capture_output=True,
+                            "--no-cycles", "--format", "json", "-q", "--jobs", "2"], env=_env(), capture_output=True,
                            text=True, timeout=300)
     assert local.returncode in (0, 1) and local.stdout.strip(), (local.returncode, local.stderr)
     verdicts = [s["verdict"] for s in json.loads(out)["states"]]
@@ -345,7 +358,7 @@ def test_dask_scheduler_gone_mid_run_is_one_line(tmp_path):
     worker = _worker(address)
     try:
         proc = _pendres("verify", FIG6, *LONG_RUNS, "--starts", "1", "-q", "--scheduler", address)
-        time.sleep(6)
+        _wait_for_runs_on_the_cluster(address)
         assert proc.poll() is None, proc.communicate()
         _kill_tree(sched)
         _, stderr = proc.communicate(timeout=120)
