@@ -46,8 +46,9 @@ SUCCESS = {
     "steady": lambda tmp: [str(CFG / "fig3.yaml")],
     "sweep": lambda tmp: [str(CFG / "fig4.yaml"), "--num", "41"],
     "map": lambda tmp: [str(CFG / "fig6.yaml"), "--x-num", "5", "--y-num", "4"],
+    # (the slow flow's cycles not looked for: ~3 s of each run, and the contract is the same)
     "verify": lambda tmp: [str(CFG / "fig4.yaml"), "--set", "params.sigma1=-0.03", "--starts", "0",
-                           "--jobs", "1"],
+                           "--jobs", "1", "--no-cycles"],
     "curves": lambda tmp: [str(CFG / "fig6.yaml")],
     "batch": lambda tmp: [manifest(tmp), "--jobs", "1"],
     "resonances": lambda tmp: [str(CFG / "fig4.yaml")],
