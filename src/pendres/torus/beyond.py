@@ -26,7 +26,11 @@ crossings, each fitted on its own. The verdict, only what the run establishes:
   than the polynomial separation a torus of three frequencies shears neighbours apart by: no
   torus and no periodic motion has a positive exponent;
 * ``unresolved``: neither fits and the exponent is not positive beyond its uncertainty (a
-  third frequency, weak chaos, a slow transient: not established);
+  third frequency, weak chaos, a slow transient: not established); where it is positive but
+  within its uncertainty, the neighbours are first followed for up to ``EXTEND`` more spans
+  and the exponent taken over the whole record (a chaotic motion's finite-time exponent
+  fluctuates with the start: a rounding-level change of it can move one span's estimate by
+  its uncertainty);
 * ``failed``: the run did not reach its end (the spring's length through zero, ...).
 
 :func:`probe_branches` runs the probes along the exact branches of a sweep (``sweep --exact``).
@@ -46,6 +50,9 @@ from .pendulum import Frame
 #: The run: settled for SETTLE, then the two neighbours over SPAN; the fits over the first
 #: WINDOW of the span, sampled every DT.
 SETTLE, SPAN = 40000.0, 20000.0
+#: Where neither lattice fits and the exponent is positive but within its uncertainty, the
+#: neighbours are followed for up to EXTEND more spans (the sections stay those of the first).
+EXTEND = 3
 #: Growth faster than t^POLY over the span's second half is asked of a chaotic verdict (a
 #: torus of three frequencies separates neighbours polynomially, by its shear: by at most 2^p
 #: over the second half for growth like t^p, a slope of p ln 2 / (span / 2)).
@@ -196,30 +203,68 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
         sec = np.empty((ts.size, 4))
         d = np.random.default_rng(7).standard_normal(4)
         d *= D0 / np.linalg.norm(d)
-        logs = np.empty(n)
-        acc = 0.0
-        for i in range(n):
-            t1 = t + tau
-            take = ts[(ts > t) & (ts <= t1)]
-            a = _run(p, y, t, t1, np.append(take, t1))
-            sec[got:got + take.size] = a[:-1]
-            got += take.size
-            b = _run(p, y + d, t, t1)[-1]
-            dd = b - a[-1]
-            g = float(np.linalg.norm(dd))
-            acc += np.log(g / D0)
-            logs[i] = acc
-            d, y, t = dd * (D0 / g), a[-1], t1
+        logs, acc = [], 0.0
+
+        def follow(count, sample):
+            # the two neighbours over ``count`` periods tau (the sections sampled on the first span)
+            nonlocal y, t, d, acc, got
+            for _ in range(count):
+                t1 = t + tau
+                if sample:
+                    take = ts[(ts > t) & (ts <= t1)]
+                    a = _run(p, y, t, t1, np.append(take, t1))
+                    sec[got:got + take.size] = a[:-1]
+                    got += take.size
+                    end = a[-1]
+                else:
+                    end = _run(p, y, t, t1)[-1]
+                dd = _run(p, y + d, t, t1)[-1] - end
+                g = float(np.linalg.norm(dd))
+                acc += np.log(g / D0)
+                logs.append(acc)
+                d, y, t = dd * (D0 / g), end, t1
+
+        follow(n, True)
+        fitted = _fits(torus, turn, sec[:got].T, got, j, axis, names)
+        ex = _exponent(np.array(logs), tau)
+        more = 0
+        # neither lattice fits and the exponent is positive but not yet beyond its uncertainty:
+        # the neighbours are followed further (the finite-time exponent of a chaotic motion
+        # fluctuates with its start; a longer record decides it), up to EXTEND more spans
+        while min(fitted.values()) > FIT_TOL and more < EXTEND and ex[0] > 0.0 and not _chaotic(*ex):
+            follow(n, False)
+            ex = _exponent(np.array(logs), tau)
+            more += 1
     except RuntimeError as exc:
         return Probe(parameter, float(value), "failed", float("nan"), float("nan"), {},
                      lattices, str(exc))
-    T = tau * np.arange(1, n + 1)
-    half = n // 2
-    le = float(acc / T[-1])
-    s1 = float(np.polyfit(T[:half], logs[:half], 1)[0])
-    s2 = float(np.polyfit(T[half:], logs[half:], 1)[0])
-    unc = abs(s1 - s2) + 1.0 / T[-1]
+    le, unc = ex[0], ex[1]
     sec = sec[:got].T                                        # (4, N)
+    fits = fitted
+    if axis is not None:
+        dn = [nm + "/2" if k == axis else nm for k, nm in enumerate(names)]
+        lattices[", ".join(dn)] = [w * (0.5 if k == axis else 1.0) for k, w in enumerate(om)]
+    on = torus.state(ts[:got])                               # the start's torus at those times
+    dist = float(np.max(np.abs(sec - on)) / max(float(np.max(np.abs(on))), 1e-300))
+    keys = list(fits)
+    if fits[keys[0]] <= FIT_TOL:
+        verdict = "torus"
+    elif len(keys) > 1 and fits[keys[1]] <= FIT_TOL:
+        verdict = "period-doubled torus"
+    elif _chaotic(*ex):
+        verdict = "chaotic"
+    else:
+        verdict = "unresolved"
+    return Probe(parameter, float(value), verdict, le, float(unc), fits, lattices,
+                 distance=dist, from_torus=start is None, crossings={"z": float(np.max(np.abs(sec[0]))),
+                                           "phi": float(np.max(np.abs(sec[2])))},
+                 settled=(settle, settled))
+
+
+def _fits(torus, turn, sec, got, j, axis, names):
+    """Relative rms residuals of the section ``sec (4, got)`` against one invariant curve (the
+    torus's lattice) and, with ``axis``, against two (the even and the odd crossings: the
+    lattice with base frequency ``axis`` halved); keyed by the lattices' names."""
     idx = np.arange(1, got + 1)
     psi = np.outer(turn, idx)[0] if turn.size else np.zeros(got)
     nh = 0
@@ -230,23 +275,24 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
     fits = {", ".join(names): _circle_residual(psi, sec, nh)}
     if axis is not None:
         dn = [nm + "/2" if k == axis else nm for k, nm in enumerate(names)]
-        lattices[", ".join(dn)] = [w * (0.5 if k == axis else 1.0) for k, w in enumerate(om)]
         fits[", ".join(dn)] = max(_circle_residual(psi[r::2], sec[:, r::2], nh) for r in (0, 1))
-    on = torus.state(ts[:got])                               # the start's torus at those times
-    dist = float(np.max(np.abs(sec - on)) / max(float(np.max(np.abs(on))), 1e-300))
-    keys = list(fits)
-    if fits[keys[0]] <= FIT_TOL:
-        verdict = "torus"
-    elif len(keys) > 1 and fits[keys[1]] <= FIT_TOL:
-        verdict = "period-doubled torus"
-    elif le - 3.0 * unc > 0.0 and s2 > POLY * np.log(2.0) / (T[-1] - T[half]):
-        verdict = "chaotic"
-    else:
-        verdict = "unresolved"
-    return Probe(parameter, float(value), verdict, le, float(unc), fits, lattices,
-                 distance=dist, from_torus=start is None, crossings={"z": float(np.max(np.abs(sec[0]))),
-                                           "phi": float(np.max(np.abs(sec[2])))},
-                 settled=(settle, settled))
+    return fits
+
+
+def _exponent(logs, tau):
+    """The largest Lyapunov exponent of the accumulated logarithms ``logs`` (one every
+    ``tau``): (exponent, uncertainty, slope over the second half, length of the second half)."""
+    n = logs.size
+    T = tau * np.arange(1, n + 1)
+    half = n // 2
+    s1 = float(np.polyfit(T[:half], logs[:half], 1)[0])
+    s2 = float(np.polyfit(T[half:], logs[half:], 1)[0])
+    return float(logs[-1] / T[-1]), abs(s1 - s2) + 1.0 / T[-1], s2, float(T[-1] - T[half])
+
+
+def _chaotic(le, unc, s2, second):
+    """The chaotic verdict's test (module doc)."""
+    return le - 3.0 * unc > 0.0 and s2 > POLY * np.log(2.0) / second
 
 
 def doubled_torus(pr: Probe, params, fr: Frame, axis: int, tol: float | None = None,
