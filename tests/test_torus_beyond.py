@@ -196,3 +196,21 @@ def test_an_end_where_the_truncation_failed_gets_the_full_equations_verdict():
     assert b.stop[1].startswith(why + "; there the full equations at sigma1 = -0.005 stay on the "
                                 "torus they start on")
     assert exact_record(ex)["branches"][0]["stop"][1] == b.stop[1]
+
+
+def test_exponent_of_a_record_against_closed_forms():
+    # logs growing exactly linearly at rate lam: the exponent is lam, the halves' slopes agree,
+    # so the uncertainty is 1 / T; a record whose second half grows faster than the first
+    # carries their difference as uncertainty (closed forms of least-squares slopes of lines)
+    tau, n, lam = 2.0, 4000, 3e-3
+    T = tau * np.arange(1, n + 1)
+    le, unc, s2, second = B._exponent(lam * T, tau)
+    # (least-squares slopes of a line over 4000 points: exact to a few hundred rounding errors)
+    assert abs(le - lam) <= 1e-10 * lam and abs(s2 - lam) <= 1e-10 * lam
+    assert abs(unc - 1 / T[-1]) <= 1e-10 * lam
+    assert second == T[-1] - T[n // 2]
+    assert B._chaotic(le, unc, s2, second)
+    kink = np.where(T <= T[n // 2 - 1], lam * T, lam * T[n // 2 - 1] + 2 * lam * (T - T[n // 2 - 1]))
+    le, unc, s2, _ = B._exponent(kink, tau)
+    assert abs(s2 - 2 * lam) <= 1e-10 * lam and abs(unc - (lam + 1 / T[-1])) <= 1e-10 * lam
+    assert not B._chaotic(-1e-3, 1e-4, 1e-3, second)
