@@ -394,8 +394,10 @@ def exact_profile(sc, ax):
     return out
 
 
-def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
-    """The speed subsection (markdown) from :func:`speed_section`'s results."""
+def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False, more=()) -> str:
+    """The speed subsection (markdown) from :func:`speed_section`'s results; ``more``: the CPU
+    times of further runs of this tree's exact branches in the same run (the paired ones), with
+    which the target is judged on the median of all."""
     nbr = len(ex4.branches)
     slow, slow_cpu = t["slow"]
 
@@ -432,10 +434,7 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
         "quadratic predictor, and the tangent's refinement Anderson-accelerated; the factor renewed "
         "only where they stop contracting), every point checked against the truncation tolerance "
         "(outer ring and residual on the twice finer grid).\n\n"
-        f"Target: at most 5 s on this machine. Here {cpu:.1f} s CPU ({t['exact'][0]:.1f} s wall): "
-        + ("reached. " if max(cpu, t["exact"][0]) <= 5.0 else
-           f"reached in CPU time, not in wall time (load average {load1:.1f} on 2 cores: the "
-           "process had the CPU for part of the time only). " if cpu <= 5.0 else "not reached. ")
+        + target_text(cpu, t["exact"][0], load1, more)
         + f"Where the time of the exact branches goes (a second run under cProfile, shares of its "
         f"total): {parts}; the rest is the seeds and the bookkeeping. The dense systems are "
         f"of up to {big[1]} unknowns in the symmetric subspace (the largest box H = "
@@ -447,6 +446,22 @@ def speed_text(ex4, t, grids, npts, load0, load1, alone: bool = False) -> str:
         "other processes compete and the wall times are inflated; the CPU times less so).")
 
 
+def target_text(cpu, wall, load1, more=()) -> str:
+    """The verdict on the 5 s target: from the one run, or with ``more`` runs from the median of
+    all of them (their spread said: single CPU times vary by a third on this machine)."""
+    head = f"Target: at most 5 s on this machine. Here {cpu:.1f} s CPU ({wall:.1f} s wall)"
+    if more:
+        allc = [cpu, *more]
+        med = float(np.median(allc))
+        return (head + f"; with the {len(more)} paired runs below, {len(allc)} runs of this tree: "
+                f"median {med:.2f} s CPU, {min(allc):.2f}-{max(allc):.2f} s: "
+                + ("reached (the median). " if med <= 5.0 else "not reached (the median). "))
+    return head + ": " + ("reached. " if max(cpu, wall) <= 5.0 else
+                          f"reached in CPU time, not in wall time (load average {load1:.1f} on 2 "
+                          "cores: the process had the CPU for part of the time only). "
+                          if cpu <= 5.0 else "not reached. ")
+
+
 def speed_only(against=None, pairs=2):
     """``--speed``: measure the speed subsection and put it in place of the one in
     docs/benchmarks.md, every other part of the torus section kept as it was."""
@@ -454,10 +469,14 @@ def speed_only(against=None, pairs=2):
     load0 = os.getloadavg()[0]
     note("Fig. 4: slow-flow sweep, exact branches, stability")
     ex4, t, grids, npts = speed_section()
-    text = speed_text(ex4, t, grids, npts, load0, os.getloadavg()[0], alone=True)
+    load1 = os.getloadavg()[0]
+    paired, more = "", ()
     if against is not None:
         note(f"Fig. 4: exact branches, this tree against {against}, {pairs} alternating pairs")
-        text += "\n\n" + paired_text(against, pairs)
+        paired, more = paired_text(against, pairs)
+    text = speed_text(ex4, t, grids, npts, load0, load1, alone=True, more=more)
+    if paired:
+        text += "\n\n" + paired
     doc = benchlib.DOC.read_text() if benchlib.DOC.exists() else ""
     m = re.search(r"<!-- bench:torus -->\n(.*?)\n\nMachine: [^\n]*\n<!-- /bench:torus -->", doc, re.S)
     body = m.group(1) if m else "## torus: the exact response against the full equations " \
@@ -745,9 +764,10 @@ def compare_branches(ref: dict, new: dict) -> list:
     return rows
 
 
-def paired_text(against: Path, pairs: int) -> str:
+def paired_text(against: Path, pairs: int) -> tuple:
     """The exact branches of ``against`` (the code before) and of this tree, timed alternating
-    in processes of their own in the same run, and compared (:func:`compare_branches`)."""
+    in processes of their own in the same run, and compared (:func:`compare_branches`).
+    Returns the text and the CPU times of this tree's runs."""
     runs = {"before": [], "after": []}
     for _ in range(pairs):
         runs["before"].append(_run_tree(against))
@@ -784,7 +804,7 @@ def paired_text(against: Path, pairs: int) -> str:
                      f"{a0:.5f}…{a1:.5f} | {b0:.5f}…{b1:.5f} | {c['worst'][1]:.1e} |")
     if len(ref["branches"]) != len(new["branches"]):
         lines.append(f"\nBranches: before {len(ref['branches'])}, after {len(new['branches'])}.")
-    return "\n".join(lines)
+    return "\n".join(lines), ca
 
 
 def ex4_num() -> int:
