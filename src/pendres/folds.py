@@ -573,11 +573,24 @@ class HopfPoint:
 
 def critical_pair(J) -> complex:
     """The eigenvalue with Im > 0 nearest to the imaginary axis, of J (n, n)."""
-    lam = np.linalg.eigvals(J)
+    return _pick_critical(np.linalg.eigvals(J))
+
+
+def _pick_critical(lam) -> complex:
     cplx = lam[lam.imag > 1e-14 * max(1.0, np.max(np.abs(lam)))]
     if cplx.size == 0:
         return complex(np.nan, np.nan)
     return complex(cplx[np.argmin(np.abs(cplx.real))])
+
+
+def _critical_real(Js) -> np.ndarray:
+    """Re of :func:`critical_pair` of each of the matrices Js (k, n, n), in one eigenvalue call
+    (LAPACK's geev on each matrix as one by one: the same values)."""
+    lam = np.linalg.eigvals(Js)
+    big = np.maximum(1.0, np.max(np.abs(lam), axis=1))
+    mask = lam.imag > 1e-14 * big[:, None]
+    k = np.argmin(np.where(mask, np.abs(lam.real), np.inf), axis=1)
+    return np.where(np.any(mask, axis=1), lam[np.arange(lam.shape[0]), k].real, np.nan)
 
 
 def _equilibrium(f, J, y, q, iterations=20):
@@ -591,23 +604,32 @@ def _equilibrium(f, J, y, q, iterations=20):
 
 
 def refine_hopf(f, J, y0, q0, *, lyapunov=True, iterations=30, dq=None) -> HopfPoint:
-    """Newton on (f = 0, Re lambda_c = 0) from the guess (y0, q0); see the module doc."""
+    """Newton on (f = 0, Re lambda_c = 0) from the guess (y0, q0); see the module doc.
+
+    ``f`` and ``J`` are vectorised over leading axes of y (as the cycle fields are): the
+    shifted states of the differences are evaluated as one stack, their eigenvalues in one
+    call."""
     y, q = np.array(y0, float), float(q0)
     n = y.size
     ys = max(1.0, float(np.max(np.abs(y))))
     converged = False
     for _ in range(iterations):
         eps_q = dq or 1e-6 * max(abs(q), 1e-2)
-        Jy = J(y, q)
-        g = np.concatenate([f(y, q), [critical_pair(Jy).real]])
+        # y, then y + e_i and y - e_i (e_i = 1e-6 ys along axis i) for each i
+        shifts = np.zeros((2 * n + 1, n))
+        for i in range(n):
+            shifts[1 + 2 * i, i] = 1e-6 * ys
+            shifts[2 + 2 * i, i] = -1e-6 * ys
+        Js = np.concatenate([J(y + shifts, q), J(y, q + eps_q)[None], J(y, q - eps_q)[None]])
+        crit = _critical_real(Js)
+        Jy = Js[0]
+        g = np.concatenate([f(y, q), [crit[0]]])
         A = np.zeros((n + 1, n + 1))
         A[:n, :n] = Jy
         A[:n, n] = (f(y, q + eps_q) - f(y, q - eps_q)) / (2 * eps_q)
-        A[n, n] = (critical_pair(J(y, q + eps_q)).real - critical_pair(J(y, q - eps_q)).real) / (2 * eps_q)
+        A[n, n] = (crit[2 * n + 1] - crit[2 * n + 2]) / (2 * eps_q)
         for i in range(n):
-            e = np.zeros(n)
-            e[i] = 1e-6 * ys
-            A[n, i] = (critical_pair(J(y + e, q)).real - critical_pair(J(y - e, q)).real) / (2e-6 * ys)
+            A[n, i] = (crit[1 + 2 * i] - crit[2 + 2 * i]) / (2e-6 * ys)
         d = np.linalg.solve(A, -g)
         y, q = y + d[:n], q + d[n]
         if not np.all(np.isfinite(d)):
@@ -629,6 +651,6 @@ def refine_hopf(f, J, y0, q0, *, lyapunov=True, iterations=30, dq=None) -> HopfP
     trans = (mu[0] - mu[1]) / (2 * h)
     l1 = np.nan
     if lyapunov:
-        l1 = float(normal_form.first_lyapunov(lambda z: f(z, q), y, J=Jy))
+        l1 = float(normal_form.first_lyapunov(lambda z: f(z, q), y, J=Jy, vectorised=True))
     return HopfPoint(q=q, y=y, omega=omega, eigenvector=v, transversality=float(trans),
                 lyapunov=l1, converged=bool(converged), residual=residual)

@@ -22,9 +22,15 @@ from typing import Callable
 import numpy as np
 
 
-def _bilinear(f, y0, h):
-    """Real symmetric B(u, v) = D^2 f(y0)[u, v] by central differences, extended to complex."""
+def _bilinear(f, y0, h, vectorised=False):
+    """Real symmetric B(u, v) = D^2 f(y0)[u, v] by central differences, extended to complex.
+
+    ``vectorised``: ``f`` takes a stack of states (k, n) -> (k, n); the four points of a
+    difference are then one call of f (the same sums in the same order: the same numbers)."""
     def real(u, v):
+        if vectorised:
+            F = f(np.stack([y0 + h * (u + v), y0 + h * (u - v), y0 - h * (u - v), y0 - h * (u + v)]))
+            return (F[0] - F[1] - F[2] + F[3]) / (4.0 * h * h)
         return (f(y0 + h * (u + v)) - f(y0 + h * (u - v)) - f(y0 - h * (u - v))
                 + f(y0 - h * (u + v))) / (4.0 * h * h)
 
@@ -41,14 +47,22 @@ def _bilinear(f, y0, h):
     return B
 
 
-def _trilinear(f, y0, h):
-    """Real symmetric C(u, v, w) = D^3 f(y0)[u, v, w] by central differences, extended to complex."""
+_SIGNS3 = [(s1, s2, s3) for s1 in (1.0, -1.0) for s2 in (1.0, -1.0) for s3 in (1.0, -1.0)]
+
+
+def _trilinear(f, y0, h, vectorised=False):
+    """Real symmetric C(u, v, w) = D^3 f(y0)[u, v, w] by central differences, extended to complex.
+
+    ``vectorised``: as in :func:`_bilinear` (the eight points in one call of f)."""
     def real(u, v, w):
         acc = 0.0
-        for s1 in (1.0, -1.0):
-            for s2 in (1.0, -1.0):
-                for s3 in (1.0, -1.0):
-                    acc = acc + s1 * s2 * s3 * f(y0 + h * (s1 * u + s2 * v + s3 * w))
+        if vectorised:
+            F = f(np.stack([y0 + h * (s1 * u + s2 * v + s3 * w) for s1, s2, s3 in _SIGNS3]))
+            for i, (s1, s2, s3) in enumerate(_SIGNS3):
+                acc = acc + s1 * s2 * s3 * F[i]
+            return acc / (8.0 * h ** 3)
+        for s1, s2, s3 in _SIGNS3:
+            acc = acc + s1 * s2 * s3 * f(y0 + h * (s1 * u + s2 * v + s3 * w))
         return acc / (8.0 * h ** 3)
 
     def C(u, v, w):
@@ -86,21 +100,23 @@ def hopf_frequency(J) -> float:
 
 
 def first_lyapunov(f: Callable, y0, J=None, *, h: float | None = None,
-                   B: Callable | None = None, C: Callable | None = None) -> float:
+                   B: Callable | None = None, C: Callable | None = None,
+                   vectorised: bool = False) -> float:
     """First Lyapunov coefficient l1 of y' = f(y) at the Hopf point y0.
 
     The multilinear forms are taken by differences with steps h and 2h and
     Richardson-extrapolated (error O(h^4) for a general field, exact up to rounding
     for a polynomial of degree <= 3); default h = 1e-2 max(1, |y0|_inf). See
-    :func:`_first_lyapunov` for the formula.
+    :func:`_first_lyapunov` for the formula. ``vectorised``: f takes a stack of states
+    (k, n) -> (k, n), and the points of each difference go to it in one call (the same value).
     """
     y0 = np.asarray(y0, float)
     if B is not None and C is not None:
         return _first_lyapunov(f, y0, J, h=h or 1e-3, B=B, C=C)
     if h is None:
         h = 1e-2 * max(1.0, float(np.max(np.abs(y0))))
-    l_h = _first_lyapunov(f, y0, J, h=h, B=B, C=C)
-    l_2h = _first_lyapunov(f, y0, J, h=2 * h, B=B, C=C)
+    l_h = _first_lyapunov(f, y0, J, h=h, B=B, C=C, vectorised=vectorised)
+    l_2h = _first_lyapunov(f, y0, J, h=2 * h, B=B, C=C, vectorised=vectorised)
     return (4.0 * l_h - l_2h) / 3.0
 
 
@@ -112,7 +128,8 @@ def lyapunov_scale(f: Callable, y0, J, *, h: float, B: Callable, C: Callable) ->
 
 
 def _first_lyapunov(f: Callable, y0, J=None, *, h: float,
-                    B: Callable | None = None, C: Callable | None = None, scale: bool = False) -> float:
+                    B: Callable | None = None, C: Callable | None = None, scale: bool = False,
+                    vectorised: bool = False) -> float:
     """First Lyapunov coefficient l1 of y' = f(y) at the Hopf point y0.
 
     ``f(y) -> (n,)`` at the bifurcation parameter; ``J`` its Jacobian at y0 (by
@@ -132,8 +149,8 @@ def _first_lyapunov(f: Callable, y0, J=None, *, h: float,
     n = y0.size
     fy = lambda y: np.asarray(f(y), float)  # noqa: E731
     A = np.asarray(J, float) if J is not None else _jacobian_fd(fy, y0, h)
-    B = B or _bilinear(fy, y0, h)
-    C = C or _trilinear(fy, y0, h)
+    B = B or _bilinear(fy, y0, h, vectorised)
+    C = C or _trilinear(fy, y0, h, vectorised)
     omega = hopf_frequency(A)
     lam, vec = np.linalg.eig(A)
     q = vec[:, np.argmin(np.abs(lam - 1j * omega))]

@@ -157,9 +157,10 @@ class Problem:
             mu = self._mu[key] = col.sort_multipliers(mu)
         return mu
 
-    def orbit(self, x, converged=True) -> col.Orbit:
+    def orbit(self, x, converged=True, residual=True) -> col.Orbit:
+        """The orbit at x (``residual`` False: its ``residual`` NaN, not evaluated)."""
         Y, T, q = self.unpack(x)
-        res = float(np.max(np.abs(self.F(x))))
+        res = float(np.max(np.abs(self.F(x)))) if residual else np.nan
         return col.Orbit(Y=Y, period=T, q=q, mesh=self.mesh, multipliers=self.multipliers(x),
                          residual=res, converged=converged, iterations=0)
 
@@ -292,7 +293,7 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
                         f"({T / hopf.period:.3g} x the Hopf period), the last two at "
                         f"{field.parameter} = {lo_q:.6g} and {hi_q:.6g}, closing in on a homoclinic "
                         f"orbit between them (stopped at {q:.8g}): approaching a homoclinic orbit")
-        a = np.sqrt(col.mean_square_deviation(Y, mesh)[0])
+        a = np.sqrt(col.mean_square_deviation(Y, mesh, gradient=False)[0])
         history.append(a)
         if len(history) >= 3 and a < history[-2] and a < 0.25 * max(history):
             # the amplitude falls linearly to zero at a Hopf point: stop before the step
@@ -316,30 +317,35 @@ def _record(problem: Problem, field: Field, hopf: HopfPoint, br, keep_orbits: bo
     m = pts.shape[0]
     values = pts[:, -1].copy()
     period = pts[:, -2].copy()
-    # every envelope in one batched computation (collocation.envelopes)
-    mins, maxs = col.envelopes([problem.orbit(x) for x in pts], field.amplitude_pairs)
+    # the located special points: (kind, x, converged, index)
+    located = [(ev.name, ev.x, ev.converged, ev.index) for ev in br.events
+               if ev.name != "torus" or _is_torus(problem.multipliers(ev.x))]
+    homoclinic = br.reason is continuation.Stop.REQUESTED and br.tag == "homoclinic"
+    if homoclinic:
+        located.append(("homoclinic", pts[-1], False, m - 1))
+    # every envelope, of the points and of the special points, in one batched computation
+    # (collocation.envelopes)
+    orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()
+    shapes = list(orbits) if keep_orbits else [problem.orbit(x, residual=False) for x in pts]
+    shapes += [problem.orbit(x, residual=False) for _, x, _, _ in located]
+    lo, hi = col.envelopes(shapes, field.amplitude_pairs)
+    mins, maxs = lo[:m], hi[:m]
     mus = np.array([problem.multipliers(x) for x in pts])
     stable = np.all(np.abs(mus[:, 1:]) < 1.0 - 1e-6, axis=1)
-    special = [_special(problem, "hopf", pts[0], True, 0)]
-    special[0] = SpecialPoint(kind="hopf", value=hopf.q, period=hopf.period,
-                              a_min=tuple(field.amplitudes(hopf.y)), a_max=tuple(field.amplitudes(hopf.y)),
-                              multipliers=special[0].multipliers, converged=hopf.converged, index=0)
-    for ev in br.events:
-        kind = ev.name
-        mu = problem.multipliers(ev.x)
-        if kind == "torus" and not _is_torus(mu):
-            continue
-        special.append(_special(problem, kind, ev.x, ev.converged, ev.index))
-    stop = br.stop
-    if br.reason is continuation.Stop.REQUESTED and br.tag == "homoclinic":
-        special.append(_special(problem, "homoclinic", pts[-1], False, m - 1))
-    elif br.reason is continuation.Stop.REQUESTED and br.tag == "hopf":
+    a_h = tuple(field.amplitudes(hopf.y))
+    special = [SpecialPoint(kind="hopf", value=hopf.q, period=hopf.period, a_min=a_h, a_max=a_h,
+                            multipliers=problem.multipliers(pts[0]), converged=hopf.converged, index=0)]
+    for i, (kind, x, converged, index) in enumerate(located):
+        Y, T, q = problem.unpack(x)
+        special.append(SpecialPoint(kind=kind, value=q, period=T, a_min=tuple(lo[m + i]),
+                                    a_max=tuple(hi[m + i]), multipliers=problem.multipliers(x),
+                                    converged=bool(converged), index=int(index)))
+    if br.reason is continuation.Stop.REQUESTED and br.tag == "hopf":
         special.append(_end_hopf(problem, field, pts[-1], m - 1))
     special.sort(key=lambda s: s.index)
-    orbits = tuple(problem.orbit(x) for x in pts) if keep_orbits else ()
     return CycleBranch(parameter=field.parameter, values=values, period=period,
                        a_min=np.array(mins), a_max=np.array(maxs), stable=stable, multipliers=mus,
-                       special=tuple(special), stop=stop, hopf=hopf,
+                       special=tuple(special), stop=br.stop, hopf=hopf,
                        phase_index=problem.phase_index, orbits=orbits)
 
 

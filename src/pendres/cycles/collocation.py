@@ -316,15 +316,18 @@ def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -
     return solve(f, J, sol.y.T, T_guess, q, mesh, phase_index, **kw)
 
 
-def mean_square_deviation(Y, mesh: Mesh):
+def mean_square_deviation(Y, mesh: Mesh, gradient: bool = True):
     """A^2 = int_0^1 |x(s) - xbar|^2 ds by Gauss quadrature (exact for the collocation polynomial
-    up to degree 2m - 1), with xbar the mean state; and its gradient with respect to Y (N m, n)."""
+    up to degree 2m - 1), with xbar the mean state; and its gradient with respect to Y (N m, n)
+    (``gradient`` False: None, A^2 alone, the same number, at a fraction of the cost)."""
     L, _, _, w = _basis(mesh.m)
-    P, _ = _at_collocation(Y, mesh)
+    P = np.einsum("ki,jin->jkn", L, Y[mesh.node_index()])   # x at the Gauss points, as _at_collocation
     W = mesh.h[:, None] * w[None, :]                    # (N, m) quadrature weights, sum 1
     xbar = np.einsum("jk,jkn->n", W, P)
     dev = P - xbar
     a2 = float(np.einsum("jk,jkn,jkn->", W, dev, dev))
+    if not gradient:
+        return a2, None
     dP = 2 * W[:, :, None] * dev                        # d a2 / d P (the xbar terms cancel)
     G = np.zeros_like(Y)
     np.add.at(G, mesh.node_index(), np.einsum("ki,jkn->jin", L, dP))
