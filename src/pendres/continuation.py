@@ -542,7 +542,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            stop_on: Callable | None = None, tangent0=None,
            reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13,
            jvp: Callable | None = None, tangent_tol: float | None = None,
-           check_start: bool = False) -> Branch:
+           check_start: bool = False, quadratic_events: bool = False) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -570,7 +570,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     curve's h^2 curvature / 2), a fold test reading that sign none either. ``check_start``:
     ``stop_on`` asked at the corrected start point too (a start that was not a point of the curve,
     e.g. a point resampled onto a new discretisation): where it answers, the branch is that one
-    point.
+    point. ``quadratic_events``: events located by inverse quadratic interpolation with an
+    a-posteriori stop (:func:`_locate`), to the same ``event_tol`` in fewer corrections, for
+    systems whose corrections are costly (the cycle collocation systems).
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -678,7 +680,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 pts.append(edge)
                 tans.append(t_new)
                 _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian,
-                      event_tol, lu if keep else None)
+                      event_tol, lu if keep else None, quadratic_events)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         if keep:
@@ -688,7 +690,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         tans.append(t_new)
         J_last = J
         _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol,
-              lu if keep else None)
+              lu if keep else None, quadratic_events)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -740,7 +742,7 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
 
 
 def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False, event_tol=1e-13,
-          lu=None):
+          lu=None, quadratic=False):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
@@ -762,26 +764,56 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
         x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, reuse=reuse,
-                        xtol=event_tol, lu=lu)
+                        xtol=event_tol, lu=lu, quadratic=quadratic)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
 
 
+def _inverse_quadratic(points):
+    """The zero of the quadratic s(g) through three (s, g) (inverse quadratic interpolation),
+    or None where two g coincide."""
+    (s0, g0), (s1, g1), (s2, g2) = points
+    if g0 == g1 or g1 == g2 or g0 == g2:
+        return None
+    return (s0 * g1 * g2 / ((g0 - g1) * (g0 - g2)) + s1 * g0 * g2 / ((g1 - g0) * (g1 - g2))
+            + s2 * g0 * g1 / ((g2 - g0) * (g2 - g1)))
+
+
 def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, reuse=False,
-            xtol=1e-13, lu=None):
-    """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
+            xtol=1e-13, lu=None, quadratic=False):
+    """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`).
+
+    ``quadratic``: each estimate from inverse quadratic interpolation through the last three
+    evaluations (the two points first, then a regula falsi step) while it stays inside the
+    bracket and the test falls at least by half per evaluation (else a bisection), and the
+    search stops once the next estimate is within ``xtol`` (of the step) of the last point
+    evaluated: on a smooth test the iteration converges superlinearly, so that distance bounds
+    the last point's error. About half the evaluations of the regula falsi, whose bracket
+    must close on both sides.
+    """
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
     best = xb if abs(gb) < abs(ga) else xa
     side = 0
     J = None
+    seen = [(0.0, v0), (s1, v1)]    # quadratic: the evaluations (s, test), in order
+    last = None                     # quadratic: (s, x, test) of the last evaluation
+    halve = False
     for _ in range(iterations):
         if abs(b - a) <= xtol * max(abs(s1), 1e-300):
             return best, True
         s = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        if quadratic:
+            iq = _inverse_quadratic(seen[-3:]) if len(seen) >= 3 else None
+            if halve:
+                s = 0.5 * (a + b)
+            elif iq is not None and min(a, b) < iq < max(a, b):
+                s = iq
         if not (min(a, b) < s < max(a, b)):
             s = 0.5 * (a + b)
+        if last is not None and abs(s - last[0]) <= xtol * abs(s1) and not halve:
+            return last[1], True
         # the guess between the two points of the bracket (located ones once it shrinks): its
         # error is O((b - a)^2), so the correction takes fewer steps as the bracket closes
         guess = xa + ((s - a) / (b - a)) * (xb - xa)
@@ -806,6 +838,10 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
         best = x
         if g == 0.0:
             return x, True
+        if quadratic:
+            halve = last is not None and abs(g) > 0.5 * abs(last[2])
+            seen.append((s, g))
+            last = (s, x, g)
         if np.sign(g) == np.sign(ga):
             a, ga, xa = s, g, x
             if side == -1:

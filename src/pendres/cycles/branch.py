@@ -308,7 +308,8 @@ def continue_from_hopf(field: Field, hopf: HopfPoint, *, bounds=None, mesh: col.
     br = continuation.follow(problem.F, x0, jac=problem.jac, direction=direction, step=step,
                              max_step=max_step, max_points=max_points, bounds=(lo, hi),
                              tests=tests, scale=scale, stop_on=stop_on,
-                             reuse_jacobian=system is not None, event_tol=EVENT_TOL)
+                             reuse_jacobian=system is not None, event_tol=EVENT_TOL,
+                             quadratic_events=system is not None)
     return _record(problem, field, hopf, br, keep_orbits)
 
 

@@ -23,10 +23,12 @@ Runge-Kutta core integrates), and the linear systems are solved by condensation:
 * **Solve** (:func:`bordered_solve`). The condensed cyclic system in (x_0 ... x_{N-1}, z)
   plus the border rows (phase condition, pseudo-arclength or amplitude row, each reduced
   through the interior-node relations) is one dense system of N n + e unknowns (98 for the
-  default mesh and n = 4), solved by LU with partial pivoting; the interior nodes follow by
-  back-substitution. The per-interval inverses do not depend on the border or the
-  right-hand side, so one condensation serves the Newton step, the tangent and every chord
-  iteration at that Jacobian.
+  default mesh and n = 4), solved by banded LU with partial pivoting (:func:`_chain`); the
+  interior nodes follow by back-substitution. Neither the per-interval inverses nor the
+  elimination of the chain x_1 ... x_{N-1} depends on the border rows or the right-hand side:
+  one condensation and one elimination serve the Newton step, the tangent and every chord
+  iteration at that Jacobian, each solve replaying the elimination's row operations on its
+  right-hand side and border rows (:func:`_chain_solve`, a fraction of the elimination).
 
 Why a dense solve of the condensed system and not a product of the S'_j (single shooting):
 the product loses digits as the monodromy's largest over smallest multiplier, which is huge
@@ -282,48 +284,37 @@ def monodromy(S, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _reduced_solve(S, U, W, Brow, beta):
-    """The condensed cyclic system with its border (module doc), by banded elimination.
+def _chain(S, U):
+    """The banded elimination of the condensed cyclic system (module doc): the part that
+    depends on neither the border rows nor the right-hand side, made once per Jacobian.
 
-    Unknowns x_0 ... x_{N-1} (n each) and z (e); equations x_{j+1} - S'_j x_j - U'_j z = W'_j
-    (x_N = x_0) and the e border rows ``Brow`` (e, N n + e) (on x_0 ... x_{N-1}, z) = ``beta``.
-    The chain unknowns x_1 ... x_{N-1} are eliminated in order with partial pivoting among the
-    2 n rows that hold each (what banded LU does), carrying x_0 and z as dense border
-    columns; the border rows are reduced alongside; the last (n + e) system in (x_0, z) is
-    solved with partial pivoting. Returns (x (N, n), z (e,)).
+    Unknowns x_0 ... x_{N-1} (n each) and z (e); equations x_{j+1} - S'_j x_j - U'_j z = ...
+    (x_N = x_0). The chain unknowns x_1 ... x_{N-1} are eliminated in order with partial
+    pivoting among the 2 n rows that hold each (what banded LU does), carrying x_0 and z as
+    dense border columns. Returns ``prow`` (N - 1, n, 2 n + n + e), the pivot rows of each
+    step (columns: current unknown | next | x_0, z), ``mult`` (N - 1, 2 n, n) the multipliers
+    and ``perm`` (N - 1, n) the row swaps (to replay on a right-hand side and on the border
+    rows: :func:`_chain_solve`), and ``last`` (n, n + e), the rows left on (x_0, z).
     """
     N, mn, n = S.shape
     e = U.shape[2]
     nb = n + e                       # border columns: x_0, z
-    wdt = 2 * n + nb + 1             # panel: current col | next col | border | rhs
-    piv_rows = np.zeros((N, n, wdt))  # the pivot rows of each step (for back-substitution)
+    wdt = 2 * n + nb                 # panel: current col | next col | border
+    prow = np.zeros((N - 1, n, wdt))
+    mult = np.zeros((N - 1, 2 * n, n))
+    perm = np.zeros((N - 1, n), np.int64)
     carry = np.zeros((n, wdt))
     panel = np.zeros((2 * n, wdt))
-    Bw = np.zeros((e, n + nb + 1))   # border rows: current chain col | border | rhs
-    Bfull = np.empty(Brow.shape)
-    for r in range(e):
-        for t in range(Brow.shape[1]):
-            Bfull[r, t] = Brow[r, t]
     cur = 0
     nxt = n
     bc = 2 * n
-    rc = 2 * n + nb
-    # row block 0: x_1 - S'_0 x_0 - U'_0 z = W'_0; its x_1 entries are the first "current" col
+    # row block 0: x_1 - S'_0 x_0 - U'_0 z; its x_1 entries are the first "current" col
     for a in range(n):
         carry[a, cur + a] = 1.0
         for b in range(n):
             carry[a, bc + b] = -S[0, mn - n + a, b]
         for c in range(e):
             carry[a, bc + n + c] = -U[0, mn - n + a, c]
-        carry[a, rc] = W[0, mn - n + a]
-    for r in range(e):
-        for c in range(nb):
-            Bw[r, n + c] = 0.0
-        for b in range(n):
-            Bw[r, n + b] = Bfull[r, b]            # x_0
-        for c in range(e):
-            Bw[r, n + n + c] = Bfull[r, N * n + c]  # z
-        Bw[r, n + nb] = beta[r]
     for step in range(N - 1):
         # chain unknown x_{step+1}; rows: the carry and row block step + 1
         j = step + 1
@@ -340,11 +331,6 @@ def _reduced_solve(S, U, W, Brow, beta):
                 panel[n + a, bc + a] += 1.0       # x_N = x_0
             for c in range(e):
                 panel[n + a, bc + n + c] = -U[j, mn - n + a, c]
-            panel[n + a, rc] = W[j, mn - n + a]
-        # border rows: their entries on x_{step+1} into the current column
-        for r in range(e):
-            for b in range(n):
-                Bw[r, b] = Bfull[r, j * n + b] if j < N else 0.0
         # eliminate the current column with partial pivoting over the 2 n panel rows
         for c in range(n):
             p = c
@@ -355,6 +341,7 @@ def _reduced_solve(S, U, W, Brow, beta):
                     p = i
             if big == 0.0:
                 raise np.linalg.LinAlgError("singular condensed collocation system")
+            perm[step, c] = p
             if p != c:
                 for t in range(wdt):
                     tmp = panel[c, t]
@@ -363,37 +350,101 @@ def _reduced_solve(S, U, W, Brow, beta):
             d = panel[c, cur + c]
             for i in range(c + 1, 2 * n):
                 f = panel[i, cur + c] / d
+                mult[step, i, c] = f
                 if f != 0.0:
                     for t in range(cur + c, wdt):
                         panel[i, t] -= f * panel[c, t]
-            for r in range(e):
-                f = Bw[r, c] / d
-                if f != 0.0:
-                    for t in range(c, n):
-                        Bw[r, t] -= f * panel[c, cur + t]
-                    # the border row's next-column entries accumulate into Bfull's next block
-                    if j < N - 1:
-                        for t in range(n):
-                            Bfull[r, (j + 1) * n + t] -= f * panel[c, nxt + t]
-                    for t in range(nb + 1):
-                        Bw[r, n + t] -= f * panel[c, bc + t]
         for a in range(n):
             for t in range(wdt):
-                piv_rows[step, a, t] = panel[a, t]
-        # the n rows left hold the next column (as their current one), the border and rhs
+                prow[step, a, t] = panel[a, t]
+        # the n rows left hold the next column (as their current one) and the border
         for a in range(n):
             for t in range(n):
                 carry[a, cur + t] = panel[n + a, nxt + t]
                 carry[a, nxt + t] = 0.0
-            for t in range(nb + 1):
+            for t in range(nb):
                 carry[a, bc + t] = panel[n + a, bc + t]
+    last = np.empty((n, nb))
+    for a in range(n):
+        for t in range(nb):
+            last[a, t] = carry[a, bc + t]
+    return prow, mult, perm, last
+
+
+@njit(cache=True, error_model="numpy")
+def _chain_solve(prow, mult, perm, last, W, Brow, beta):
+    """The condensed cyclic system with its border (module doc), on the elimination of
+    :func:`_chain`: its row operations replayed on the right-hand side ``W'_j`` (the last n
+    rows of ``W`` (N, m n)), the border rows ``Brow`` (e, N n + e) (on x_0 ... x_{N-1}, z)
+    reduced alongside through the pivot rows (right-hand side ``beta`` (e,)), the last
+    (n + e) system in (x_0, z) solved with partial pivoting, and the chain by
+    back-substitution. Returns (x (N, n), z (e,)).
+    """
+    N, mn = W.shape
+    n = last.shape[0]
+    nb = last.shape[1]
+    e = nb - n
+    cur = 0
+    nxt = n
+    bc = 2 * n
+    prhs = np.empty((N - 1, n))     # right-hand side of the pivot rows of each step
+    crhs = np.empty(n)              # of the carried rows
+    rp = np.empty(2 * n)
+    Bw = np.zeros((e, n + nb + 1))  # border rows: current chain col | border | rhs
+    Bfull = np.empty(Brow.shape)
+    for r in range(e):
+        for t in range(Brow.shape[1]):
+            Bfull[r, t] = Brow[r, t]
+    for a in range(n):
+        crhs[a] = W[0, mn - n + a]
+    for r in range(e):
+        for b in range(n):
+            Bw[r, n + b] = Bfull[r, b]            # x_0
+        for c in range(e):
+            Bw[r, n + n + c] = Bfull[r, N * n + c]  # z
+        Bw[r, n + nb] = beta[r]
+    for step in range(N - 1):
+        j = step + 1
+        for a in range(n):
+            rp[a] = crhs[a]
+            rp[n + a] = W[j, mn - n + a]
+        # border rows: their entries on x_{step+1} into the current column
+        for r in range(e):
+            for b in range(n):
+                Bw[r, b] = Bfull[r, j * n + b]
+        for c in range(n):
+            p = perm[step, c]
+            if p != c:
+                tmp = rp[c]
+                rp[c] = rp[p]
+                rp[p] = tmp
+            for i in range(c + 1, 2 * n):
+                f = mult[step, i, c]
+                if f != 0.0:
+                    rp[i] -= f * rp[c]
+            d = prow[step, c, cur + c]
+            for r in range(e):
+                f = Bw[r, c] / d
+                if f != 0.0:
+                    for t in range(c, n):
+                        Bw[r, t] -= f * prow[step, c, cur + t]
+                    # the border row's next-column entries accumulate into Bfull's next block
+                    if j < N - 1:
+                        for t in range(n):
+                            Bfull[r, (j + 1) * n + t] -= f * prow[step, c, nxt + t]
+                    for t in range(nb):
+                        Bw[r, n + t] -= f * prow[step, c, bc + t]
+                    Bw[r, n + nb] -= f * rp[c]
+        for a in range(n):
+            prhs[step, a] = rp[a]
+            crhs[a] = rp[n + a]
     # the last (n + e) system in the border unknowns (x_0, z)
     G = np.zeros((nb, nb))
     g = np.zeros(nb)
     for a in range(n):
         for t in range(nb):
-            G[a, t] = carry[a, bc + t]
-        g[a] = carry[a, rc]
+            G[a, t] = last[a, t]
+        g[a] = crhs[a]
     for r in range(e):
         for t in range(nb):
             G[n + r, t] = Bw[r, n + t]
@@ -418,35 +469,39 @@ def _reduced_solve(S, U, W, Brow, beta):
         j = step + 1
         v = np.empty(n)
         for a in range(n):
-            acc = piv_rows[step, a, rc]
+            acc = prhs[step, a]
             if j < N - 1:
                 for t in range(n):
-                    acc -= piv_rows[step, a, nxt + t] * x[j + 1, t]
+                    acc -= prow[step, a, nxt + t] * x[j + 1, t]
             for t in range(nb):
-                acc -= piv_rows[step, a, bc + t] * xb[t]
+                acc -= prow[step, a, bc + t] * xb[t]
             v[a] = acc
         for a in range(n - 1, -1, -1):
             acc = v[a]
             for t in range(a + 1, n):
-                acc -= piv_rows[step, a, cur + t] * x[j, t]
-            x[j, a] = acc / piv_rows[step, a, cur + a]
+                acc -= prow[step, a, cur + t] * x[j, t]
+            x[j, a] = acc / prow[step, a, cur + a]
     return x, z
 
 
-def bordered_solve(LU, piv, S, U, rows, rhs, m):
+def bordered_solve(LU, piv, S, U, rows, rhs, m, chain=None):
     """Solve the collocation system bordered by ``rows`` (module doc).
 
     Unknowns (N m n + e,): the node values Y (row-major (N m, n)), then z (e,). ``rows``
     (e, N m n + e) the border rows (the phase row first), ``rhs`` (N m n + e,): the
-    collocation rows' right-hand side, then the border rows'. Returns the solution.
+    collocation rows' right-hand side, then the border rows'. ``chain``: the elimination
+    :func:`_chain` of these S, U (made here when None; one per Jacobian serves every solve,
+    whatever its border and right-hand side). Returns the solution.
 
-    Three kernels called in turn (the interior nodes eliminated from the right-hand side
-    and the border, the condensed system, the interior nodes recovered) rather than one:
-    numba links a called kernel into its caller and LLVM optimises it again there, which
-    for the banded elimination doubled the compile of the whole solve.
+    Kernels called in turn (the interior nodes eliminated from the right-hand side and the
+    border, the condensed system, the interior nodes recovered) rather than one: numba links
+    a called kernel into its caller and LLVM optimises it again there, which for the banded
+    elimination doubled the compile of the whole solve.
     """
+    if chain is None:
+        chain = _chain(S, U)
     W, Brow, beta = _condensed_border(LU, piv, S, U, rows, rhs, m)
-    x, z = _reduced_solve(S, U, W, Brow, beta)
+    x, z = _chain_solve(*chain, W, Brow, beta)
     return _expand(S, U, W, x, z, m)
 
 
@@ -629,12 +684,23 @@ class Jacobian:
         return Jacobian(self.system, self.blocks, self.phase_row,
                         s if self.scale is None else self.scale * s, self._shared)
 
+    @property
+    def chain(self):
+        """The banded elimination of the condensed system (:func:`_chain`), made on the first
+        solve and shared by the scaled copies: every later solve at this Jacobian, whatever its
+        border row, replays it (:func:`_chain_solve`)."""
+        c = self._shared.get("chain")
+        if c is None:
+            _, _, S, U = self.cond
+            c = self._shared["chain"] = _chain(S, U)
+        return c
+
     def _solve(self, rows, rhs):
         # in y = scale * x the columns are unscaled: the border rows given on x become
         # row / scale, the phase row (a row of J) stays as it is
         LU, piv, S, U = self.cond
         x = bordered_solve(LU, piv, S, U, np.ascontiguousarray(rows), np.ascontiguousarray(rhs, float),
-                           self.system.mesh.m)
+                           self.system.mesh.m, self.chain)
         return x / self.scale if self.scale is not None else x
 
     def bordered_solve(self, row, rhs):
