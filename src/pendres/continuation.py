@@ -610,6 +610,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             return Branch(np.array([xs]) * scale, np.array([t]), [], why[1], 0, Stop.REQUESTED, why[0])
     pts, tans = [xs], [t]
     values = {name: fn(xs * scale, t) for name, fn in tests.items()}
+    earlier: dict = {}      # the tests' values one point further back (``quadratic_events``)
     events: list[Event] = []
     h = float(step)
     iterations = 0
@@ -680,7 +681,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 pts.append(edge)
                 tans.append(t_new)
                 _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian,
-                      event_tol, lu if keep else None, quadratic_events)
+                      event_tol, lu if keep else None, quadratic_events, earlier)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         if keep:
@@ -690,7 +691,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         tans.append(t_new)
         J_last = J
         _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol,
-              lu if keep else None, quadratic_events)
+              lu if keep else None, quadratic_events, earlier)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -742,7 +743,7 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
 
 
 def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False, event_tol=1e-13,
-          lu=None, quadratic=False):
+          lu=None, quadratic=False, earlier=None):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
@@ -750,7 +751,11 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
     is a function of s alone, whose zero in (0, s1) is found by Illinois regula
     falsi. Each evaluation costs one short Newton correction, whatever the size of
     the system; with a kept factor ``lu`` (``follow``'s ``jvp``), chord iterations on it and
-    the tangent refined with it.
+    the tangent refined with it. ``quadratic``: by :func:`_locate`'s inverse quadratic
+    interpolation, whose first estimate also uses the point before (its s along t0 and its
+    value, kept in ``earlier``: a point of the same curve, so a sample of the same function
+    of s). A test may carry ``spurious(x0, x1) -> bool`` (unscaled points): a sign change
+    it calls spurious there is not located (no event).
     """
     if not tests:
         return
@@ -761,10 +766,19 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
         v0 = values[name]
         v1 = fn(x1 * scale, t1)
         values[name] = v1
+        vm = None
+        if earlier is not None:
+            vm, earlier[name] = earlier.get(name), v0
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
+        spurious = getattr(fn, "spurious", None)
+        if spurious is not None and spurious(x0 * scale, x1 * scale):
+            continue
+        before = None
+        if quadratic and vm is not None and len(pts) >= 3 and np.isfinite(vm):
+            before = (float(np.dot(t0, pts[-3] - x0)), float(vm))
         x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, reuse=reuse,
-                        xtol=event_tol, lu=lu, quadratic=quadratic)
+                        xtol=event_tol, lu=lu, quadratic=quadratic, before=before)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
@@ -781,7 +795,7 @@ def _inverse_quadratic(points):
 
 
 def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, reuse=False,
-            xtol=1e-13, lu=None, quadratic=False):
+            xtol=1e-13, lu=None, quadratic=False, before=None):
     """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`).
 
     ``quadratic``: each estimate from inverse quadratic interpolation through the last three
@@ -790,7 +804,8 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
     search stops once the next estimate is within ``xtol`` (of the step) of the last point
     evaluated: on a smooth test the iteration converges superlinearly, so that distance bounds
     the last point's error. About half the evaluations of the regula falsi, whose bracket
-    must close on both sides.
+    must close on both sides. ``before``: (s, test) at a point of the curve before the
+    bracket (s < 0), which makes the first estimate an inverse quadratic one too.
     """
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
@@ -798,6 +813,8 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
     side = 0
     J = None
     seen = [(0.0, v0), (s1, v1)]    # quadratic: the evaluations (s, test), in order
+    if before is not None and before[0] < 0.0:
+        seen.insert(0, before)
     last = None                     # quadratic: (s, x, test) of the last evaluation
     halve = False
     for _ in range(iterations):

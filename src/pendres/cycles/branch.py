@@ -184,6 +184,13 @@ def _pair_products(mu):
 def _test_torus(problem):
     def test(x, t):
         return float(np.prod([p - 1.0 for p in _pair_products(problem.multipliers(x))]).real)
+
+    def spurious(x0, x1):
+        # every nontrivial multiplier real at both points: the sign change is a real pair's
+        # product through 1 (a neutral saddle cycle), which _record would discard anyway
+        return bool(np.all(problem.multipliers(x0)[1:].imag == 0.0)
+                    and np.all(problem.multipliers(x1)[1:].imag == 0.0))
+    test.spurious = spurious
     return test
 
 
