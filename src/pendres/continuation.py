@@ -755,7 +755,8 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
     interpolation, whose first estimate also uses the point before (its s along t0 and its
     value, kept in ``earlier``: a point of the same curve, so a sample of the same function
     of s). A test may carry ``spurious(x0, x1) -> bool`` (unscaled points): a sign change
-    it calls spurious there is not located (no event).
+    it calls spurious there is not located (no event); and ``needs_tangent = False`` where its
+    value does not depend on the tangent (then not solved for at each correction).
     """
     if not tests:
         return
@@ -850,7 +851,8 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
                                   reuse=reuse)
             if not ok:
                 return guess, False
-            t = tangent(J, t0)
+            # a test that reads only x (``needs_tangent`` False) is given t0 instead
+            t = tangent(J, t0) if getattr(fn, "needs_tangent", True) else t0
         g = fn(x * scale, t)
         best = x
         if g == 0.0:

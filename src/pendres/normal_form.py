@@ -53,22 +53,26 @@ _SIGNS3 = [(s1, s2, s3) for s1 in (1.0, -1.0) for s2 in (1.0, -1.0) for s3 in (1
 def _trilinear(f, y0, h, vectorised=False):
     """Real symmetric C(u, v, w) = D^3 f(y0)[u, v, w] by central differences, extended to complex.
 
-    ``vectorised``: as in :func:`_bilinear` (the eight points in one call of f)."""
+    ``vectorised``: as in :func:`_bilinear` (the points of every real part of a complex C in
+    one call of f)."""
+    def points(u, v, w):
+        return [y0 + h * (s1 * u + s2 * v + s3 * w) for s1, s2, s3 in _SIGNS3]
+
+    def combine(F):
+        acc = 0.0
+        for i, (s1, s2, s3) in enumerate(_SIGNS3):
+            acc = acc + s1 * s2 * s3 * F[i]
+        return acc / (8.0 * h ** 3)
+
     def real(u, v, w):
         acc = 0.0
-        if vectorised:
-            F = f(np.stack([y0 + h * (s1 * u + s2 * v + s3 * w) for s1, s2, s3 in _SIGNS3]))
-            for i, (s1, s2, s3) in enumerate(_SIGNS3):
-                acc = acc + s1 * s2 * s3 * F[i]
-            return acc / (8.0 * h ** 3)
         for s1, s2, s3 in _SIGNS3:
             acc = acc + s1 * s2 * s3 * f(y0 + h * (s1 * u + s2 * v + s3 * w))
         return acc / (8.0 * h ** 3)
 
     def C(u, v, w):
-        out = 0j
-        parts = [(u.real, 1.0), (u.imag, 1j)]
-        for a, ca in parts:
+        terms = []          # (coefficient, real arguments) of the real parts, in order
+        for a, ca in ((u.real, 1.0), (u.imag, 1j)):
             if not np.any(a):
                 continue
             for b, cb in ((v.real, 1.0), (v.imag, 1j)):
@@ -77,7 +81,16 @@ def _trilinear(f, y0, h, vectorised=False):
                 for c, cc in ((w.real, 1.0), (w.imag, 1j)):
                     if not np.any(c):
                         continue
-                    out = out + ca * cb * cc * real(a, b, c)
+                    terms.append((ca * cb * cc, (a, b, c)))
+        if vectorised and terms:
+            F = f(np.stack([p for _, args in terms for p in points(*args)]))
+            k = len(_SIGNS3)
+            values = [combine(F[i * k:(i + 1) * k]) for i in range(len(terms))]
+        else:
+            values = [real(*args) for _, args in terms]
+        out = 0j
+        for (coef, _), val in zip(terms, values):
+            out = out + coef * val
         return np.asarray(out, complex)
     return C
 

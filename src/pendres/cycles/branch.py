@@ -173,6 +173,7 @@ class Problem:
 def _test_period_doubling(problem):
     def test(x, t):
         return float(np.prod(problem.multipliers(x)[1:] + 1.0).real)
+    test.needs_tangent = False
     return test
 
 
@@ -191,6 +192,7 @@ def _test_torus(problem):
         return bool(np.all(problem.multipliers(x0)[1:].imag == 0.0)
                     and np.all(problem.multipliers(x1)[1:].imag == 0.0))
     test.spurious = spurious
+    test.needs_tangent = False
     return test
 
 
