@@ -53,11 +53,11 @@ from pendres.models.primary.flow import SlowFlow
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The revision the paired section compares against: the cycle solver before its Newton kept a
-#: Jacobian over quadratically contracting steps, located special points to the branch's
-#: precision, shared the interpolant and the check along a sweep and stopped importing
-#: scipy.sparse.
-BEFORE = "44f50a4"
+#: The revision the paired section compares against: the cycle solver before its events were
+#: located by inverse quadratic interpolation (and neutral saddles no longer located), its
+#: banded elimination was made once per Jacobian, and the Hopf points' differences were
+#: evaluated as stacks.
+BEFORE = "bf9b62b"
 
 #: The sweep of the per-orbit figure, as a command (``pendres`` arguments).
 SWEEP_ARGS = ["sweep", "sigma1", "configs/fig4.yaml", "--set", "params.sigma2=-0.01", "--num", "401",
@@ -79,7 +79,8 @@ best = 1e9
 for _ in range(3):
     t = time.process_time(); run(); best = min(best, time.process_time() - t)
 print(json.dumps({"cpu": best, "orbits": sum(len(b) for b in branches),
-                  "special": [[(s.kind, float(s.value), float(s.period)) for s in b.special]
+                  "special": [[(s.kind, float(s.value), float(s.period),
+                                [[float(m.real), float(m.imag)] for m in s.multipliers]) for s in b.special]
                               for b in branches]}))
 """
 
@@ -147,6 +148,10 @@ def paired(before: str, rounds: int) -> list:
               for a, b in zip(x, y) if a[0] != "homoclinic"), default=float("nan"))
     dT = max((abs(a[2] / b[2] - 1) for x, y in zip(info["before"]["special"], info["after"]["special"])
               for a, b in zip(x, y) if a[0] != "homoclinic"), default=float("nan"))
+    pairs = [(a, b) for x, y in zip(info["before"]["special"], info["after"]["special"])
+             for a, b in zip(x, y) if a[0] not in ("homoclinic", "hopf")]
+    dmu = {fold: max((float(np.max(np.abs(np.array(a[3]) - np.array(b[3])))) for a, b in pairs
+                      if (a[0] == "fold") == fold), default=float("nan")) for fold in (False, True)}
     rows = []
     for k in ("before", "after"):
         b = best[k]
@@ -171,7 +176,9 @@ def paired(before: str, rounds: int) -> list:
         "",
         f"Special points: {'the same kinds in the same order' if same else 'DIFFERENT kinds'}, values "
         f"within {dv:.1e} and periods within {dT:.1e} (relative) of each other (homoclinic stops "
-        "excepted: where a branch is stopped). Target of the per-orbit cost: 3 ms.",
+        "excepted: where a branch is stopped); their Floquet multipliers within "
+        f"{dmu[False]:.1e}, at the folds within {dmu[True]:.1e} (where two meet at 1 they move as "
+        "the square root of the fold's location error). Target of the per-orbit cost: 3 ms.",
     ]
 
 

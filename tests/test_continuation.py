@@ -118,3 +118,51 @@ def test_chord_follows_the_same_curve_and_finds_the_same_folds():
         assert min(np.max(np.abs(f - np.array(e))) for e in exact) < 1e-8
     assert chord.points[-1, 0] > 1.4     # through both folds to the far end, as plain does
     np.testing.assert_allclose(chord.points[-1], plain.points[-1], atol=1e-9)
+
+
+def test_quadratic_event_location_finds_the_closed_form_zeros():
+    """``quadratic_events`` (inverse quadratic interpolation with an a-posteriori stop) locates
+    zeros to the same ``event_tol`` as the regula falsi: the zeros of x^3 - 0.2 and of y - 0.9
+    on the unit circle (closed form: x = 0.2^(1/3), y = 0.9) and the fold of u^2 + lam = 1 at
+    (0, 1); with event_tol 1e-9 of steps below 0.1 the located s is within 1e-10, and the
+    points (Newton solutions to 1e-11) within a few 1e-10 of the closed form."""
+    tests = {"cube": lambda x, t: x[0] ** 3 - 0.2, "y": lambda x, t: x[1] - 0.9}
+    xc = 0.2 ** (1 / 3)
+    want = {"cube": [xc, np.sqrt(1 - xc ** 2)], "y": [np.sqrt(1 - 0.81), 0.9]}
+    for quadratic in (False, True):
+        br = follow(circle, [1.0, 0.0], direction=[0.0, 1.0], step=0.07, max_step=0.1,
+                    max_points=20, tests=tests, event_tol=1e-9, quadratic_events=quadratic)
+        got = {e.name: e for e in br.events}
+        assert set(got) == {"cube", "y"}
+        for name, xy in want.items():
+            assert got[name].converged
+            np.testing.assert_allclose(got[name].x, xy, atol=1e-9)
+    F = lambda x: np.array([x[0] ** 2 + x[1] - 1.0])  # noqa: E731
+    br = follow(F, [-1.0, 0.0], direction=[1.0, 1.0], step=0.05, max_points=200,
+                bounds=([-2.0, -1.0], [2.0, 2.0]), tests={"fold": lambda x, t: t[1]},
+                event_tol=1e-9, quadratic_events=True)
+    fold = [e for e in br.events if e.name == "fold"]
+    assert len(fold) == 1
+    # the fold's parameter is quadratic in s: lam to (1e-10)^2, u to 1e-10
+    assert abs(fold[0].x[0]) < 1e-9 and abs(fold[0].x[1] - 1.0) < 1e-12
+
+
+def test_a_sign_change_called_spurious_is_not_located():
+    """A test's ``spurious(x0, x1)`` drops a sign change without locating it (no event); the
+    test without it gives the event (the zero of x at (0, 1))."""
+    seen = []
+
+    def test(x, t):
+        return x[0]
+
+    def spurious(x0, x1):
+        seen.append((x0.copy(), x1.copy()))
+        return True
+    test.spurious = spurious
+    kw = dict(direction=[0.0, 1.0], step=0.07, max_points=40)
+    br = follow(circle, [1.0, 0.0], tests={"x": test}, **kw)
+    assert br.events == [] and len(seen) >= 1
+    x0, x1 = seen[0]
+    assert x0[0] > 0 > x1[0]                 # asked about the bracket of the sign change
+    br = follow(circle, [1.0, 0.0], tests={"x": lambda x, t: x[0]}, **kw)
+    assert [e.name for e in br.events][:1] == ["x"]

@@ -785,6 +785,11 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
                             residual=res))
 
 
+#: ``quadratic_events``: trials closer than this fraction of the step whose test values do
+#: not fall by half are at the test's rounding floor (the search stops there).
+FLOOR_SPACING = 1e-7
+
+
 def _inverse_quadratic(points):
     """The zero of the quadratic s(g) through three (s, g) (inverse quadratic interpolation),
     or None where two g coincide."""
@@ -805,8 +810,11 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
     search stops once the next estimate is within ``xtol`` (of the step) of the last point
     evaluated: on a smooth test the iteration converges superlinearly, so that distance bounds
     the last point's error. About half the evaluations of the regula falsi, whose bracket
-    must close on both sides. ``before``: (s, test) at a point of the curve before the
-    bracket (s < 0), which makes the first estimate an inverse quadratic one too.
+    must close on both sides. It also stops at the test's rounding floor, two trials within
+    :data:`FLOOR_SPACING` of the step whose values do not fall by half (a test whose noise
+    over its slope exceeds ``xtol`` resolves its zero no better). ``before``: (s, test) at a
+    point of the curve before the bracket (s < 0), which makes the first estimate an inverse
+    quadratic one too.
     """
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
@@ -859,6 +867,10 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
             return x, True
         if quadratic:
             halve = last is not None and abs(g) > 0.5 * abs(last[2])
+            if halve and abs(s - last[0]) <= FLOOR_SPACING * abs(s1):
+                # two trials this close whose test does not fall: its rounding floor, which
+                # resolves the zero no better (the smaller of the two)
+                return (x if abs(g) <= abs(last[2]) else last[1]), True
             seen.append((s, g))
             last = (s, x, g)
         if np.sign(g) == np.sign(ga):
