@@ -570,7 +570,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
            stop_on: Callable | None = None, tangent0=None,
            reuse_jacobian: bool = False, chord: bool = False, event_tol: float = 1e-13,
            jvp: Callable | None = None, tangent_tol: float | None = None,
-           check_start: bool = False) -> Branch:
+           check_start: bool = False, quadratic_events: bool = False) -> Branch:
     """Continue the curve F(x) = 0 through ``x0`` (corrected onto it first).
 
     ``F(x) -> (n,)`` for ``x (n+1,)``; ``jac(x) -> (n, n+1)``, dense or scipy.sparse (finite differences
@@ -598,7 +598,9 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     curve's h^2 curvature / 2), a fold test reading that sign none either. ``check_start``:
     ``stop_on`` asked at the corrected start point too (a start that was not a point of the curve,
     e.g. a point resampled onto a new discretisation): where it answers, the branch is that one
-    point.
+    point. ``quadratic_events``: events located by inverse quadratic interpolation with an
+    a-posteriori stop (:func:`_locate`), to the same ``event_tol`` in fewer corrections, for
+    systems whose corrections are costly (the cycle collocation systems).
     """
     x0 = np.asarray(x0, float)
     scale = np.ones_like(x0) if scale is None else np.asarray(scale, float)
@@ -636,6 +638,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             return Branch(np.array([xs]) * scale, np.array([t]), [], why[1], 0, Stop.REQUESTED, why[0])
     pts, tans = [xs], [t]
     values = {name: fn(xs * scale, t) for name, fn in tests.items()}
+    earlier: dict = {}      # the tests' values one point further back (``quadratic_events``)
     events: list[Event] = []
     h = float(step)
     iterations = 0
@@ -706,7 +709,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 pts.append(edge)
                 tans.append(t_new)
                 _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian,
-                      event_tol, lu if keep else None)
+                      event_tol, lu if keep else None, quadratic_events, earlier)
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         if keep:
@@ -716,7 +719,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
         tans.append(t_new)
         J_last = J
         _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol,
-              lu if keep else None)
+              lu if keep else None, quadratic_events, earlier)
         if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
@@ -768,7 +771,7 @@ def _boundary_point(sys, x_prev, x_new, bounds, scale, tol, max_newton):
 
 
 def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=False, event_tol=1e-13,
-          lu=None):
+          lu=None, quadratic=False, earlier=None):
     """Evaluate the tests at the newest point; locate sign changes since the previous one.
 
     A sign change is located in the arclength s along the previous tangent t0:
@@ -776,7 +779,12 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
     is a function of s alone, whose zero in (0, s1) is found by Illinois regula
     falsi. Each evaluation costs one short Newton correction, whatever the size of
     the system; with a kept factor ``lu`` (``follow``'s ``jvp``), chord iterations on it and
-    the tangent refined with it.
+    the tangent refined with it. ``quadratic``: by :func:`_locate`'s inverse quadratic
+    interpolation, whose first estimate also uses the point before (its s along t0 and its
+    value, kept in ``earlier``: a point of the same curve, so a sample of the same function
+    of s). A test may carry ``spurious(x0, x1) -> bool`` (unscaled points): a sign change
+    it calls spurious there is not located (no event); and ``needs_tangent = False`` where its
+    value does not depend on the tangent (then not solved for at each correction).
     """
     if not tests:
         return
@@ -787,29 +795,79 @@ def _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse=F
         v0 = values[name]
         v1 = fn(x1 * scale, t1)
         values[name] = v1
+        vm = None
+        if earlier is not None:
+            vm, earlier[name] = earlier.get(name), v0
         if not (np.isfinite(v0) and np.isfinite(v1)) or v0 == 0 or np.sign(v0) == np.sign(v1):
             continue
+        spurious = getattr(fn, "spurious", None)
+        if spurious is not None and spurious(x0 * scale, x1 * scale):
+            continue
+        before = None
+        if quadratic and vm is not None and len(pts) >= 3 and np.isfinite(vm):
+            before = (float(np.dot(t0, pts[-3] - x0)), float(vm))
         x, ok = _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, reuse=reuse,
-                        xtol=event_tol, lu=lu)
+                        xtol=event_tol, lu=lu, quadratic=quadratic, before=before)
         res = float(np.max(np.abs(sys.F(x)), initial=0.0))
         events.append(Event(name=name, index=len(pts) - 2, x=x * scale, converged=bool(ok),
                             residual=res))
 
 
+#: ``quadratic_events``: trials closer than this fraction of the step whose test values do
+#: not fall by half are at the test's rounding floor (the search stops there).
+FLOOR_SPACING = 1e-7
+
+
+def _inverse_quadratic(points):
+    """The zero of the quadratic s(g) through three (s, g) (inverse quadratic interpolation),
+    or None where two g coincide."""
+    (s0, g0), (s1, g1), (s2, g2) = points
+    if g0 == g1 or g1 == g2 or g0 == g2:
+        return None
+    return (s0 * g1 * g2 / ((g0 - g1) * (g0 - g2)) + s1 * g0 * g2 / ((g1 - g0) * (g1 - g2))
+            + s2 * g0 * g1 / ((g2 - g0) * (g2 - g1)))
+
+
 def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=40, reuse=False,
-            xtol=1e-13, lu=None):
-    """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`)."""
+            xtol=1e-13, lu=None, quadratic=False, before=None):
+    """Zero of the test ``fn`` between two consecutive points (see :func:`_scan`).
+
+    ``quadratic``: each estimate from inverse quadratic interpolation through the last three
+    evaluations (the two points first, then a regula falsi step) while it stays inside the
+    bracket and the test falls at least by half per evaluation (else a bisection), and the
+    search stops once the next estimate is within ``xtol`` (of the step) of the last point
+    evaluated: on a smooth test the iteration converges superlinearly, so that distance bounds
+    the last point's error. About half the evaluations of the regula falsi, whose bracket
+    must close on both sides. It also stops at the test's rounding floor, two trials within
+    :data:`FLOOR_SPACING` of the step whose values do not fall by half (a test whose noise
+    over its slope exceeds ``xtol`` resolves its zero no better). ``before``: (s, test) at a
+    point of the curve before the bracket (s < 0), which makes the first estimate an inverse
+    quadratic one too.
+    """
     a, b, ga, gb = 0.0, s1, v0, v1
     xa, xb = x0, x1
     best = xb if abs(gb) < abs(ga) else xa
     side = 0
     J = None
+    seen = [(0.0, v0), (s1, v1)]    # quadratic: the evaluations (s, test), in order
+    if before is not None and before[0] < 0.0:
+        seen.insert(0, before)
+    last = None                     # quadratic: (s, x, test) of the last evaluation
+    halve = False
     for _ in range(iterations):
         if abs(b - a) <= xtol * max(abs(s1), 1e-300):
             return best, True
         s = (a * gb - b * ga) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        if quadratic:
+            iq = _inverse_quadratic(seen[-3:]) if len(seen) >= 3 else None
+            if halve:
+                s = 0.5 * (a + b)
+            elif iq is not None and min(a, b) < iq < max(a, b):
+                s = iq
         if not (min(a, b) < s < max(a, b)):
             s = 0.5 * (a + b)
+        if last is not None and abs(s - last[0]) <= xtol * abs(s1) and not halve:
+            return last[1], True
         # the guess between the two points of the bracket (located ones once it shrinks): its
         # error is O((b - a)^2), so the correction takes fewer steps as the bracket closes
         guess = xa + ((s - a) / (b - a)) * (xb - xa)
@@ -829,11 +887,20 @@ def _locate(fn, sys, scale, x0, t0, x1, s1, v0, v1, tol, max_newton, iterations=
                                   reuse=reuse)
             if not ok:
                 return guess, False
-            t = tangent(J, t0)
+            # a test that reads only x (``needs_tangent`` False) is given t0 instead
+            t = tangent(J, t0) if getattr(fn, "needs_tangent", True) else t0
         g = fn(x * scale, t)
         best = x
         if g == 0.0:
             return x, True
+        if quadratic:
+            halve = last is not None and abs(g) > 0.5 * abs(last[2])
+            if halve and abs(s - last[0]) <= FLOOR_SPACING * abs(s1):
+                # two trials this close whose test does not fall: its rounding floor, which
+                # resolves the zero no better (the smaller of the two)
+                return (x if abs(g) <= abs(last[2]) else last[1]), True
+            seen.append((s, g))
+            last = (s, x, g)
         if np.sign(g) == np.sign(ga):
             a, ga, xa = s, g, x
             if side == -1:
