@@ -332,7 +332,10 @@ def main() -> None:
     lines += started
     lines += ["", "Cycle branches, warm, best of the runs: the sweep as it now runs by default "
               "(no cycles), with `--cycles`, and the cost of one periodic orbit "
-              "((with − without) / orbits):", "",
+              "((with − without) / orbits; the difference includes numba's import and the cycle "
+              "kernels' load from the cache, about half a second, which the default no longer "
+              "pays since its steady states need no kernel: `python scripts/bench_cycles.py` "
+              "measures the cost per orbit in one process):", "",
               "| sweep | default (no cycles) | `--cycles` | orbits | per orbit | ratio | "
               "before: default (cycles) | before: `--no-cycles` |", "|---|---|---|---|---|---|---|---|"]
     for (label, args, prev_def, prev_no), (plain, cyc, orbits) in zip(SWEEPS, sweeps):
@@ -426,10 +429,11 @@ def main() -> None:
               "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
               "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
               f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "
-              f"{kernels} (of their wall time). The banded elimination (`_reduced_solve`) is a "
-              "kernel of its own called from Python, no longer linked into the bordered solve and "
-              "optimised a second time there; what remains of it is mostly numba's lowering and "
-              "LLVM's optimisation of its loop nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
+              f"{kernels} (of their wall time). The banded elimination is two kernels of their "
+              "own called from Python: the elimination once per Jacobian (`_chain`) and its replay "
+              "by every solve at that Jacobian (`_chain_solve`), not linked into the bordered solve "
+              "and optimised a second time there; what remains of them is mostly numba's lowering "
+              "and LLVM's optimisation of their loop nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
               "(complex-step derivatives), inlined at its four call sites. `pendres warmup` "
               "compiles it with the rest; `verify` compiles it when the scene's sweep has Hopf "
               "points (it continues their branches).", "",
