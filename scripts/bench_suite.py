@@ -28,10 +28,10 @@ from pathlib import Path
 import benchlib
 
 ROOT = Path(__file__).resolve().parent.parent
-#: the previous round's clean-clone run of .ci/run (one pytest process, the warm-up's kernels
-#: compiled a second time by the tests' subprocesses, which ran src/ beside the installed copy)
-BEFORE = ("`python3 -m pytest -q` on a cold cache, one process: 1022 passed, 1 xfailed in 874.64 s (14.6 min) "
-          "by pytest's count; the fast part under X86_V4: 917 passed in 202.16 s")
+#: the previous clean-clone run of this script (bf9b62b: the same steps, two pytest-xdist workers)
+BEFORE = ("bf9b62b, the same steps: `python3 -m pytest -q` on a cold cache 420 s (7.0 min) wall, 813 s CPU, "
+          "1132 passed, 1 xfailed in 366.73 s by pytest's count; warm 377 s (6.3 min) wall, 730 s CPU; "
+          "the fast part under X86_V4 125 s (2.1 min), 1013 passed, 1 xfailed")
 
 
 def timed(cmd: str, cwd: Path, env: dict) -> tuple[float, float, str]:
