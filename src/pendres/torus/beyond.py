@@ -196,6 +196,9 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
     n = max(4, int(np.ceil(span / tau)))
     ts = settle + strobe * np.arange(1, int((n * tau) // strobe) + 1)
     lattices = {", ".join(names): om.tolist()}
+    if axis is not None:
+        dn = [nm + "/2" if k == axis else nm for k, nm in enumerate(names)]
+        lattices[", ".join(dn)] = [w * (0.5 if k == axis else 1.0) for k, w in enumerate(om)]
     try:
         y = _run(p, y0, t_0, settle)[-1]
         settled = y.copy()
@@ -225,7 +228,7 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
                 d, y, t = dd * (D0 / g), end, t1
 
         follow(n, True)
-        fitted = _fits(torus, turn, sec[:got].T, got, j, axis, names)
+        fitted = _fits(torus, turn, sec[:got].T, got, j, list(lattices))
         ex = _exponent(np.array(logs), tau)
         more = 0
         # neither lattice fits and the exponent is positive but not yet beyond its uncertainty:
@@ -241,9 +244,6 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
     le, unc = ex[0], ex[1]
     sec = sec[:got].T                                        # (4, N)
     fits = fitted
-    if axis is not None:
-        dn = [nm + "/2" if k == axis else nm for k, nm in enumerate(names)]
-        lattices[", ".join(dn)] = [w * (0.5 if k == axis else 1.0) for k, w in enumerate(om)]
     on = torus.state(ts[:got])                               # the start's torus at those times
     dist = float(np.max(np.abs(sec - on)) / max(float(np.max(np.abs(on))), 1e-300))
     keys = list(fits)
@@ -261,10 +261,10 @@ def probe(torus, parameter: str, value: float, axis: int | None = None, fr: Fram
                  settled=(settle, settled))
 
 
-def _fits(torus, turn, sec, got, j, axis, names):
+def _fits(torus, turn, sec, got, j, keys):
     """Relative rms residuals of the section ``sec (4, got)`` against one invariant curve (the
-    torus's lattice) and, with ``axis``, against two (the even and the odd crossings: the
-    lattice with base frequency ``axis`` halved); keyed by the lattices' names."""
+    torus's lattice, ``keys[0]``) and, with a second key, against two (the even and the odd
+    crossings: the lattice with the section's base frequency halved); keyed by ``keys``."""
     idx = np.arange(1, got + 1)
     psi = np.outer(turn, idx)[0] if turn.size else np.zeros(got)
     nh = 0
@@ -272,10 +272,9 @@ def _fits(torus, turn, sec, got, j, axis, names):
         shape = np.shape(torus.values)[1:]
         nh = max(HARMONICS, (shape[1 - j] - 1) // 2 + HARMONICS_MORE)
         nh = min(nh, max(1, got // 8 - 1))                  # 4 samples per unknown on each half
-    fits = {", ".join(names): _circle_residual(psi, sec, nh)}
-    if axis is not None:
-        dn = [nm + "/2" if k == axis else nm for k, nm in enumerate(names)]
-        fits[", ".join(dn)] = max(_circle_residual(psi[r::2], sec[:, r::2], nh) for r in (0, 1))
+    fits = {keys[0]: _circle_residual(psi, sec, nh)}
+    if len(keys) > 1:
+        fits[keys[1]] = max(_circle_residual(psi[r::2], sec[:, r::2], nh) for r in (0, 1))
     return fits
 
 
