@@ -70,80 +70,84 @@ def _evaluate_template(KEY):
         d R_j / d (nodes of interval j) (column (i, b) = i n + b); cT, cq (N, m n) the
         columns dR/dT, dR/dq; ph (n + 1,) the phase row d f_k(Y[0]) / d (Y[0], q).
         ``want_jac`` False: R only (one call of ``RHS`` per point instead of n + 1).
+
+        ``RHS`` (inlined by numba where it is called) is called at one place only: a loop
+        over the N m Gauss points and then Y[0] (the phase condition's point), and at each
+        over the complex-step directions (e_0 ... e_{n-1}, then dp/dq), or the point alone
+        without the Jacobian; each inlined copy of the complex right-hand side is a large
+        part of this kernel's compile.
         """
         KEY  # noqa: B018  (a closure constant: numba's cache key of this specialisation)
         N = h.shape[0]
         m = L.shape[0]
         n = Y.shape[1]
         Nm = N * m
+        k_p = p.shape[0]
         x = np.empty(n, np.complex128)
         out = np.empty(n, np.complex128)
-        pc = np.empty(p.shape[0], np.complex128)
+        pc = np.empty(k_p, np.complex128)
         Jl = np.empty((n, n))
         fl = np.empty(n)
         fq = np.empty(n)
-        for j in range(N):
-            hj = h[j]
-            for k in range(m):
-                # x and dx/ds at Gauss point k of interval j
+        nd = n + 1 if want_jac else 1
+        for g in range(Nm + 1):
+            j = g // m
+            k = g - j * m
+            if g < Nm:
+                # x at Gauss point k of interval j
                 for a in range(n):
                     s = 0.0
                     for i in range(m + 1):
                         s += L[k, i] * Y[(j * m + i) % Nm, a]
                     x[a] = s
-                for c in range(p.shape[0]):
-                    pc[c] = p[c]
+            else:
+                # the phase condition's point Y[0]
+                for a in range(n):
+                    x[a] = Y[0, a]
+            for c in range(k_p):
+                pc[c] = p[c]
+            for d in range(nd):
                 if want_jac:
-                    for b in range(n):
-                        x[b] += 1j * EPS
-                        RHS(0.0, x, pc, out)
-                        x[b] = x[b].real
-                        for a in range(n):
-                            Jl[a, b] = out[a].imag / EPS
-                            fl[a] = out[a].real
-                    for c in range(p.shape[0]):
-                        pc[c] = p[c] + 1j * EPS * dp[c]
-                    RHS(0.0, x, pc, out)
-                    for a in range(n):
-                        fq[a] = out[a].imag / EPS
-                else:
-                    RHS(0.0, x, pc, out)
+                    if d < n:
+                        x[d] += 1j * EPS
+                    else:
+                        for c in range(k_p):
+                            pc[c] = p[c] + 1j * EPS * dp[c]
+                RHS(0.0, x, pc, out)
+                if not want_jac:
                     for a in range(n):
                         fl[a] = out[a].real
-                row = (j * m + k) * n
-                for a in range(n):
-                    d = 0.0
-                    for i in range(m + 1):
-                        d += D[k, i] * Y[(j * m + i) % Nm, a]
-                    R[row + a] = d - hj * T * fl[a]
-                    if not want_jac:
-                        continue
-                    cT[j, k * n + a] = -hj * fl[a]
-                    cq[j, k * n + a] = -hj * T * fq[a]
-                    for i in range(m + 1):
-                        w = hj * T * L[k, i]
-                        for b in range(n):
-                            A[j, k * n + a, i * n + b] = -w * Jl[a, b]
-                        A[j, k * n + a, i * n + a] += D[k, i]
-        # the phase condition at Y[0]
-        for a in range(n):
-            x[a] = Y[0, a]
-        for c in range(p.shape[0]):
-            pc[c] = p[c]
-        if not want_jac:
-            RHS(0.0, x, pc, out)
-            R[Nm * n] = out[phase_index].real
-            return
-        for b in range(n):
-            x[b] += 1j * EPS
-            RHS(0.0, x, pc, out)
-            x[b] = x[b].real
-            ph[b] = out[phase_index].imag / EPS
-            R[Nm * n] = out[phase_index].real
-        for c in range(p.shape[0]):
-            pc[c] = p[c] + 1j * EPS * dp[c]
-        RHS(0.0, x, pc, out)
-        ph[n] = out[phase_index].imag / EPS
+                elif d < n:
+                    x[d] = x[d].real
+                    for a in range(n):
+                        Jl[a, d] = out[a].imag / EPS
+                        fl[a] = out[a].real
+                else:
+                    for a in range(n):
+                        fq[a] = out[a].imag / EPS
+            if g == Nm:
+                R[Nm * n] = fl[phase_index]
+                if want_jac:
+                    for b in range(n):
+                        ph[b] = Jl[phase_index, b]
+                    ph[n] = fq[phase_index]
+                continue
+            hj = h[j]
+            row = g * n
+            for a in range(n):
+                dd = 0.0
+                for i in range(m + 1):
+                    dd += D[k, i] * Y[(j * m + i) % Nm, a]
+                R[row + a] = dd - hj * T * fl[a]
+                if not want_jac:
+                    continue
+                cT[j, k * n + a] = -hj * fl[a]
+                cq[j, k * n + a] = -hj * T * fq[a]
+                for i in range(m + 1):
+                    w = hj * T * L[k, i]
+                    for b in range(n):
+                        A[j, k * n + a, i * n + b] = -w * Jl[a, b]
+                    A[j, k * n + a, i * n + a] += D[k, i]
 
     return evaluate
 
@@ -167,7 +171,12 @@ def evaluator(rhs):
     return kern
 
 
-@njit(cache=True, error_model="numpy")
+#: A helper called only from compiled code: compiled once, without the wrappers that would
+#: make it callable from Python (most of a small function's compile; as ``integrate``'s).
+_CALLED = dict(cache=True, error_model="numpy", no_cpython_wrapper=True, no_cfunc_wrapper=True)
+
+
+@njit(**_CALLED)
 def _lu(a, piv):
     """LU with partial pivoting of the square ``a`` in place (L unit lower, U upper); ``piv``
     the row swaps. Small dense blocks: plain loops, no LAPACK call (whose fixed cost per call
@@ -197,7 +206,7 @@ def _lu(a, piv):
                     a[i, t] -= f * a[c, t]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**_CALLED)
 def _lu_solve(a, piv, b):
     """Solve with the factors of :func:`_lu`, ``b`` (k, r) in place."""
     k = a.shape[0]
