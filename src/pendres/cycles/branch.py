@@ -153,8 +153,7 @@ class Problem:
                 mono = self.system.jacobian(Y, T, q).monodromy()
             else:
                 mono = col.monodromy(Y, T, q, self.field.J, self.mesh)
-            mu = np.linalg.eigvals(mono)
-            mu = self._mu[key] = col.sort_multipliers(mu)
+            mu = self._mu[key] = col.multipliers(mono)
         return mu
 
     def orbit(self, x, converged=True, residual=True) -> col.Orbit:

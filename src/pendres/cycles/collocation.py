@@ -243,12 +243,44 @@ class Orbit:
 
 
 def sort_multipliers(mu: np.ndarray) -> np.ndarray:
-    """The multiplier nearest to 1 first (the trivial one), then by decreasing modulus."""
+    """The multiplier nearest to 1 first (the trivial one), then by decreasing modulus (ties
+    in their given order). A handful of values: the order is found in Python, not by numpy's
+    calls (whose fixed costs were most of the multipliers' cost per orbit)."""
     mu = np.asarray(mu, complex)
-    k = int(np.argmin(np.abs(mu - 1.0)))
-    rest = np.delete(mu, k)
-    rest = rest[np.argsort(-np.abs(rest), kind="stable")]
-    return np.concatenate([[mu[k]], rest])
+    if not np.isfinite(mu).all():       # NaN: numpy's order (argmin takes the first NaN)
+        k = int(np.argmin(np.abs(mu - 1.0)))
+        rest = np.delete(mu, k)
+        return np.concatenate([[mu[k]], rest[np.argsort(-np.abs(rest), kind="stable")]])
+    dist = np.abs(mu - 1.0).tolist()
+    k = dist.index(min(dist))           # the first of the nearest, as argmin
+    size = np.abs(mu).tolist()
+    rest = sorted((i for i in range(len(size)) if i != k), key=lambda i: -size[i])   # stable
+    return mu[[k] + rest]
+
+
+try:        # numpy's gufunc behind np.linalg.eigvals (LAPACK's geev), without its checks
+    from numpy.linalg import _umath_linalg as _ulinalg
+    _EIGVALS = _ulinalg.eigvals
+except (ImportError, AttributeError):       # another numpy's layout: np.linalg.eigvals
+    _EIGVALS = None
+
+
+def multipliers(mono: np.ndarray) -> np.ndarray:
+    """The Floquet multipliers of the monodromy matrix ``mono`` (n, n): its eigenvalues
+    (``np.linalg.eigvals``), sorted by :func:`sort_multipliers`.
+
+    For a finite real square matrix numpy's gufunc is called directly (the same LAPACK
+    routine and values, without np.linalg.eigvals's checks and conversions: about two
+    thirds of its cost at n = 4); anything else, or a result that is not finite (no
+    convergence), goes through np.linalg.eigvals, which raises as it does."""
+    mono = np.asarray(mono)
+    if (_EIGVALS is not None and mono.dtype == np.float64 and mono.ndim == 2
+            and mono.shape[0] == mono.shape[1] and np.isfinite(mono).all()):
+        with np.errstate(invalid="ignore"):
+            w = _EIGVALS(mono, signature="d->D")
+        if np.isfinite(w).all():
+            return sort_multipliers(w)
+    return sort_multipliers(np.linalg.eigvals(mono))
 
 
 def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
@@ -280,7 +312,7 @@ def solve(f, J, Y, T, q, mesh: Mesh, phase_index: int, *, tol: float = 1e-11,
             converged = True
             break
     res, mono = _final(Y, T, q, f, J, mesh, phase_index, system)
-    mu = sort_multipliers(np.linalg.eigvals(mono))
+    mu = multipliers(mono)
     return Orbit(Y=Y, period=T, q=float(q), mesh=mesh, multipliers=mu, residual=res,
                  converged=converged and np.isfinite(res), iterations=it)
 
@@ -378,7 +410,7 @@ def solve_at_amplitude(f, J, Y, T, q, mesh: Mesh, phase_index: int, amplitude2: 
             break
         last = size
     res, mono = _final(Y, T, q, f, J, mesh, phase_index, system)
-    mu = sort_multipliers(np.linalg.eigvals(mono))
+    mu = multipliers(mono)
     return Orbit(Y=Y, period=T, q=q, mesh=mesh, multipliers=mu, residual=res,
                  converged=converged, iterations=it)
 
