@@ -53,11 +53,12 @@ from pendres.models.primary.flow import SlowFlow
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The revision the paired section compares against: the cycle solver before its events were
-#: located by inverse quadratic interpolation (and neutral saddles no longer located), its
-#: banded elimination was made once per Jacobian, and the Hopf points' differences were
-#: evaluated as stacks.
-BEFORE = "bf9b62b"
+#: The revision the paired section compares against: the cycle solver before its evaluation
+#: kernel called the right-hand side at one place, before its kernels allocated with np.empty
+#: only and before the multipliers were taken from numpy's eigenvalue gufunc directly. (The
+#: previous comparison, against bf9b62b: the events located by inverse quadratic interpolation,
+#: the banded elimination made once per Jacobian, the Hopf points' differences as stacks.)
+BEFORE = "40ea007"
 
 #: The sweep of the per-orbit figure, as a command (``pendres`` arguments).
 SWEEP_ARGS = ["sweep", "sigma1", "configs/fig4.yaml", "--set", "params.sigma2=-0.01", "--num", "401",

@@ -275,10 +275,11 @@ def monodromy(S, n):
     matrix product would compile numba's BLAS bindings for 4 x 4 matrices, and a slice
     assignment numba's slicing machinery (seconds of compile for four lines)."""
     N, mn, _ = S.shape
-    out = np.zeros((n, n))
+    out = np.empty((n, n))
     tmp = np.empty((n, n))
     for a in range(n):
-        out[a, a] = 1.0
+        for b in range(n):
+            out[a, b] = 1.0 if a == b else 0.0
     for j in range(N):
         for a in range(n):
             for b in range(n):
@@ -309,11 +310,16 @@ def _chain(S, U):
     e = U.shape[2]
     nb = n + e                       # border columns: x_0, z
     wdt = 2 * n + nb                 # panel: current col | next col | border
-    prow = np.zeros((N - 1, n, wdt))
-    mult = np.zeros((N - 1, 2 * n, n))
-    perm = np.zeros((N - 1, n), np.int64)
-    carry = np.zeros((n, wdt))
-    panel = np.zeros((2 * n, wdt))
+    # np.empty throughout, zeros written where needed: each of numba's np.zeros signatures
+    # is a compile of its own
+    prow = np.empty((N - 1, n, wdt))
+    mult = np.empty((N - 1, 2 * n, n))
+    perm = np.empty((N - 1, n), np.int64)
+    carry = np.empty((n, wdt))
+    panel = np.empty((2 * n, wdt))
+    for a in range(n):
+        for t in range(wdt):
+            carry[a, t] = 0.0
     cur = 0
     nxt = n
     bc = 2 * n
@@ -351,6 +357,8 @@ def _chain(S, U):
             if big == 0.0:
                 raise np.linalg.LinAlgError("singular condensed collocation system")
             perm[step, c] = p
+            for i in range(c + 1):
+                mult[step, i, c] = 0.0
             if p != c:
                 for t in range(wdt):
                     tmp = panel[c, t]
@@ -399,7 +407,7 @@ def _chain_solve(prow, mult, perm, last, W, Brow, beta):
     prhs = np.empty((N - 1, n))     # right-hand side of the pivot rows of each step
     crhs = np.empty(n)              # of the carried rows
     rp = np.empty(2 * n)
-    Bw = np.zeros((e, n + nb + 1))  # border rows: current chain col | border | rhs
+    Bw = np.empty((e, n + nb + 1))  # border rows: current chain col | border | rhs
     Bfull = np.empty(Brow.shape)
     for r in range(e):
         for t in range(Brow.shape[1]):
@@ -448,8 +456,8 @@ def _chain_solve(prow, mult, perm, last, W, Brow, beta):
             prhs[step, a] = rp[a]
             crhs[a] = rp[n + a]
     # the last (n + e) system in the border unknowns (x_0, z)
-    G = np.zeros((nb, nb))
-    g = np.zeros(nb)
+    G = np.empty((nb, nb))
+    g = np.empty(nb)
     for a in range(n):
         for t in range(nb):
             G[a, t] = last[a, t]
@@ -467,7 +475,7 @@ def _chain_solve(prow, mult, perm, last, W, Brow, beta):
     xb = np.empty(nb)
     for t in range(nb):
         xb[t] = gg[t, 0]
-    x = np.zeros((N, n))
+    x = np.empty((N, n))
     for b in range(n):
         x[0, b] = xb[b]
     z = np.empty(e)
@@ -532,9 +540,11 @@ def _condensed_border(LU, piv, S, U, rows, rhs, m):
         for i in range(mn):
             W[j, i] = b[i, 0]
     # border rows on (x_0 ... x_{N-1}, z), the interior nodes eliminated
-    Brow = np.zeros((e, N * n + e))
+    Brow = np.empty((e, N * n + e))
     beta = np.empty(e)
     for r in range(e):
+        for t in range(N * n):
+            Brow[r, t] = 0.0
         acc = rhs[M + r]
         for c in range(e):
             Brow[r, N * n + c] = rows[r, M + c]
