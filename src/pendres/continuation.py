@@ -91,6 +91,16 @@ class ContinuationError(ValueError):
     """The starting point could not be corrected onto the curve."""
 
 
+def _norm(v):
+    """``np.linalg.norm(v)``, computed as it computes it for a real vector (sqrt of the dot
+    product: the same value and type), without its dispatch (a few microseconds a call, and
+    the continuation takes several norms per corrector step)."""
+    v = np.asarray(v)
+    if v.ndim == 1 and v.dtype == np.float64:
+        return np.sqrt(v.dot(v))
+    return np.linalg.norm(v)
+
+
 def _fd_jacobian(F, x, f0=None, rel=1e-7):
     """Central-difference Jacobian of F at x, shape (n, n+1)."""
     x = np.asarray(x, float)
@@ -164,12 +174,12 @@ def tangent(J, previous=None) -> np.ndarray:
         if np.all(np.isfinite(t)):
             if previous is not None and np.dot(t, previous) < 0:
                 t = -t
-            return t / np.linalg.norm(t)
+            return t / _norm(t)
     _, _, vt = np.linalg.svd(J.toarray() if _issparse(J) else J)
     t = vt[-1]
     if previous is not None and np.dot(t, previous) < 0:
         t = -t
-    return t / np.linalg.norm(t)
+    return t / _norm(t)
 
 
 class _Scaled:
@@ -236,11 +246,11 @@ def _newton(sys, x, extra, tol, max_newton, J0=None, reuse=False):
         if not np.all(np.isfinite(dx)):
             return x, False, k, J
         x = x + dx
-        size = np.linalg.norm(dx)
-        small = size <= tol * (1.0 + np.linalg.norm(x))
+        size = _norm(dx)
+        small = size <= tol * (1.0 + _norm(x))
         if reuse and not small and last is not None and size < last:
             theta = size / last
-            small = size * theta / (1.0 - theta) <= tol * (1.0 + np.linalg.norm(x))
+            small = size * theta / (1.0 - theta) <= tol * (1.0 + _norm(x))
         # the step's Jacobian kept for the next one: made at an iterate (not J0), and
         # contracting well where it was already used
         kept = (reuse and not (k == 1 and J0 is not None)
@@ -417,18 +427,18 @@ def _chord(sys, x, extra, lu, tol, limit=CHORD_MAX, depth=0):
         f = sys.F(x)
         r = np.concatenate([f, [extra(x)[0]]])
         dx = _solve(lu, -r)
-        step = float(np.linalg.norm(dx))
+        step = float(_norm(dx))
         if _slow(step, history, k, depth):
             return x, False, k
         history.append(step)
-        small = step <= tol * (1.0 + np.linalg.norm(x + dx))
+        small = step <= tol * (1.0 + _norm(x + dx))
         if small and depth and np.isfinite(history[-2]):
             # the error left after a step is about step theta / (1 - theta) at the contraction
             # theta the last two show: an accelerated iteration may stop contracting faster than
             # MIX_RATE, so its last step is not taken for the error unless theta <= 1/2
             theta = step / history[-2]
             small = theta <= 0.5 or (theta < 1.0 and step * theta / (1.0 - theta)
-                                     <= tol * (1.0 + np.linalg.norm(x + dx)))
+                                     <= tol * (1.0 + _norm(x + dx)))
         if small:
             x = x + dx
             f = sys.F(x)
@@ -469,7 +479,7 @@ def _refine(apply, previous, lu, t, tol, loose, depth=0):
     for k in range(1, KEEP_MAX + 1):
         r = np.concatenate([-apply(t), [1.0 - float(np.dot(previous, t))]])
         dt = _solve(lu, r)
-        size = float(np.linalg.norm(dt))
+        size = float(_norm(dt))
         # the first corrections need not shrink at the asymptotic rate
         if k <= 2 and not depth:
             if not np.isfinite(size) or size > history[-1]:
@@ -477,7 +487,7 @@ def _refine(apply, previous, lu, t, tol, loose, depth=0):
         elif _slow(size, history, k, depth):
             return None, k
         history.append(size)
-        norm = np.linalg.norm(t + dt)
+        norm = _norm(t + dt)
         if size <= tol * norm or (loose is not None and size <= loose * norm
                                   and size <= SIGN_MARGIN * abs(t[-1] + dt[-1])):
             t = t + dt
@@ -487,7 +497,7 @@ def _refine(apply, previous, lu, t, tol, loose, depth=0):
         return None, KEEP_MAX
     if np.dot(t, previous) < 0:
         t = -t
-    return t / np.linalg.norm(t), k
+    return t / _norm(t), k
 
 
 def _tangent_factor(J, previous):
@@ -505,7 +515,7 @@ def _tangent_factor(J, previous):
         return tangent(J, previous), None
     if np.dot(t, previous) < 0:
         t = -t
-    return t / np.linalg.norm(t), lu
+    return t / _norm(t), lu
 
 
 def _kept_start(sys, xs, t0, tol):
@@ -545,7 +555,7 @@ def correct(F, x0, *, jac=None, scale=None, tol=1e-11, max_newton=20, fix=None,
     sys = _Scaled(F, jac, scale)
     xs = x0 / scale
     if fix is None:
-        t = tangent(sys.J(xs)) if normal is None else np.asarray(normal, float) / np.linalg.norm(normal)
+        t = tangent(sys.J(xs)) if normal is None else np.asarray(normal, float) / _norm(normal)
         base = xs.copy()
         extra = lambda x: (float(np.dot(t, x - base)), t)  # noqa: E731
     else:
@@ -612,7 +622,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
     t0 = None
     if tangent0 is not None:
         t0 = np.asarray(tangent0, float) / scale
-        t0 = t0 / np.linalg.norm(t0)
+        t0 = t0 / _norm(t0)
     keep = bool(chord) and jvp is not None
     start = _kept_start(sys, x0 / scale, t0, tol) if keep and t0 is not None else None
     if start is not None:
@@ -677,7 +687,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 iterations += k
             if ok:
                 t_new = None
-                guess = None if bend is None else t_prev + float(np.linalg.norm(x_new - x_prev)) * bend
+                guess = None if bend is None else t_prev + float(_norm(x_new - x_prev)) * bend
                 if keep and used_chord and k <= KEEP_RENEW:
                     t_new = _refined_tangent(sys, x_new, t_prev, lu, loose=tangent_tol, start=guess)[0]
                     lu_new = lu
@@ -694,7 +704,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 elif t_new is None:
                     t_new = tangent(J, t_prev)
                 turn = np.arccos(np.clip(np.dot(t_new, t_prev), -1.0, 1.0))
-                if turn <= max_turn and np.linalg.norm(x_new - x_prev) <= 2.0 * h:
+                if turn <= max_turn and _norm(x_new - x_prev) <= 2.0 * h:
                     if chord:
                         lu = lu_new
                     break
@@ -713,14 +723,14 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
             stop, reason = "left the box", Stop.LEFT_BOX
             break
         if keep:
-            ds = float(np.linalg.norm(x_new - x_prev))
+            ds = float(_norm(x_new - x_prev))
             bend = (t_new - t_prev) / ds if ds > 0 else None
         pts.append(x_new)
         tans.append(t_new)
         J_last = J
         _scan(tests, values, pts, tans, events, sys, scale, tol, max_newton, reuse_jacobian, event_tol,
               lu if keep else None, quadratic_events, earlier)
-        if len(pts) > 8 and np.linalg.norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
+        if len(pts) > 8 and _norm(x_new - pts[0]) < 0.75 * h and np.dot(t_new, tans[0]) > 0.9:
             pts.append(pts[0])
             tans.append(tans[0])
             stop, reason = "closed on itself", Stop.CLOSED
@@ -731,7 +741,7 @@ def follow(F: Callable, x0, *, jac: Callable | None = None, direction=None, step
                 (tag, stop), reason = why, Stop.REQUESTED
                 break
         if keep and used_chord:
-            moved = float(np.linalg.norm(x_new - pred))
+            moved = float(_norm(x_new - pred))
             quick, slow = moved <= KEEP_QUICK, moved >= KEEP_SLOW
         elif used_chord:
             quick, slow = k <= 6, k >= 10      # linear convergence: more, cheaper iterations

@@ -727,7 +727,9 @@ class Jacobian:
         if self.system.e != 2:
             raise ValueError("bordered_solve needs the continued system (T and q free)")
         row = np.asarray(row, float)
-        rows = np.stack([self.phase_row, row / self.scale if self.scale is not None else row])
+        rows = np.empty((2, self.phase_row.size))
+        rows[0] = self.phase_row
+        rows[1] = row / self.scale if self.scale is not None else row
         return self._solve(rows, rhs)
 
     def solve(self, rhs):
