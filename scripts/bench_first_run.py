@@ -429,14 +429,15 @@ def main() -> None:
               "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
               "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
               f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "
-              f"{kernels} (of their wall time). The banded elimination is two kernels of their "
-              "own called from Python: the elimination once per Jacobian (`_chain`) and its replay "
-              "by every solve at that Jacobian (`_chain_solve`), not linked into the bordered solve "
-              "and optimised a second time there; what remains of them is mostly numba's lowering "
-              "and LLVM's optimisation of their loop nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
-              "(complex-step derivatives), inlined at its four call sites. `pendres warmup` "
-              "compiles it with the rest; `verify` compiles it when the scene's sweep has Hopf "
-              "points (it continues their branches).", "",
+              f"{kernels} (of their wall time). "
+              "The banded elimination is two kernels of their own called from Python: the elimination once per Jacobian (`_chain`) and its replay by every solve at that Jacobian (`_chain_solve`), not linked into the bordered solve and optimised a second time there; what remains of them is mostly numba's lowering and LLVM's optimisation of their loop nests. "
+              'The evaluation kernel is the model\'s right-hand side in complex arithmetic (complex-step derivatives), inlined (the slow flows\' kernels are `inline="always"`) at one call site: one loop over the Gauss points and the phase condition\'s point, and in it over the complex-step directions; it was inlined at six (with and without the Jacobian, at the Gauss points and at the phase condition\'s point), then about 30 % of the cycle kernels\' compile. '
+              "The kernels allocate with `np.empty` only (each signature of numba's `np.zeros` is a compile of its own; the zeros are written where they are read), and the small LU helpers are compiled without the wrappers that would make them callable from Python. "
+              "Those changes, alternating the old (`40ea007`) and the new code in one run on fresh caches (load 4 to 6 on 2 cores, CPU): the cycle kernels' compile 11.8 s against 8.6 s (`python scripts/bench_cycles.py --before 40ea007 --rounds 6`, best of 2; one more pair, per kernel: 13.0 s against 10.1 s, `evaluate` 4.0 s against 1.8 s, `condense` 2.0 against 1.6 s, `_chain` 2.0 against 1.7 s, the others the same); a whole cold `sweep configs/fig5.yaml --cycles -q` 16.1 and 18.2 s before, 14.4 and 15.3 s after (2 rounds each); results bitwise the same (the orbits' residuals, Jacobian blocks, solves and monodromy matrices of both models, and the special points, periods and multipliers of the Fig. 3-set sweep). "
+              'Warm, the evaluation kernel at one call site is 5 to 15 % slower (best of 6 alternating processes: 68 against 63 us with the Jacobian, 29 against 25 us without, on the default mesh), a solve no slower (81 against 85 us), the branches of the Fig. 3-set sweep as library calls the same within the noise (0.52 against 0.54 s). '
+              "Tried and not kept: the three kernels of one solve (`_condensed_border`, `_chain_solve`, `_expand`) inlined into one (one call from Python per solve instead of three): its compile 6.2 and 7.0 s against 4.1 and 4.2 s for the three (same run, CPU): LLVM's optimisation grows faster than the function. "
+              "Not done: compiling half of the kernels in a second process on a cold cache. That process's own start (Python, numpy, numba, numba's set-up, pendres) is 1.3 s of CPU on this machine, and its half could at best be the four kernels after `condense` in the order of first use (about 5 s); it would save up to about 4 s of wall time on an idle 2-core machine and cost 1.3 s more CPU on a loaded one, for a second process that must be waited for before the kernels it compiles are called, stopped with the command (Ctrl-C, SIGTERM, a killed parent), silent under `-q`, and useless with a read-only cache. "
+              "`pendres warmup` compiles the cycle kernels with the rest; `verify` compiles them when the scene's sweep has Hopf points (it continues their branches).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
               "compiler on the installing machine (the package is pure Python, built by "

@@ -45,7 +45,7 @@ KINDS = {
     "pendres.models.internal12.flow2": ("the second-order 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady2": ("the second-order 1:2 internal-resonance model", 5),
     "pendres.torus.variational": ("the stability of the exact response", 10),
-    "pendres.cycles.compiled": ("the periodic-orbit solver", 11),
+    "pendres.cycles.compiled": ("the periodic-orbit solver", 9),
 }
 OTHER = ("pendres's compiled kernels", 5)
 
