@@ -305,3 +305,24 @@ def test_fig4_branch_stops_at_the_wiggles_of_a_homoclinic_approach():
     assert br.special[-1].kind == "homoclinic"
     fold_periods = [s.period for s in br.special if s.kind == "fold"]
     assert len(fold_periods) >= 4 and fold_periods[-1] > 2 * h.period
+
+
+def test_multipliers_are_the_eigenvalues_in_their_order():
+    """``col.multipliers`` (numpy's eigenvalue gufunc called directly, sorted in Python)
+    against np.linalg.eigvals of the same matrices sorted by the definition: the one nearest
+    to 1 first (the first of equals), then by decreasing modulus, equal moduli (conjugate
+    pairs, repeated values) in LAPACK's order. The same routine: the values must be equal,
+    not close. Not finite input raises as np.linalg.eigvals does."""
+    rng = np.random.default_rng(7)
+    mats = [rng.standard_normal((n, n)) * s for n in (1, 2, 4, 6) for s in (1e-3, 1.0, 1e3)]
+    mats += [np.round(3 * rng.standard_normal((4, 4))) for _ in range(20)]     # ties
+    mats += [np.eye(4), np.diag([1.0, -1.0, 1.0, 0.5]), np.array([[0.0, -1.0], [1.0, 0.0]])]
+    for a in mats:
+        w = np.linalg.eigvals(a).astype(complex)
+        d = np.abs(w - 1.0)
+        k = int(np.flatnonzero(d == d.min())[0])
+        rest = [i for i in range(w.size) if i != k]
+        order = [k] + sorted(rest, key=lambda i: (-abs(w[i]), rest.index(i)))
+        assert np.array_equal(col.multipliers(a), w[order])
+    with pytest.raises(np.linalg.LinAlgError):
+        col.multipliers(np.array([[np.nan, 0.0], [0.0, 1.0]]))
