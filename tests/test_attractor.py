@@ -135,3 +135,40 @@ def test_time_cap_gives_unsettled_with_the_reason():
 def test_settle_options_are_checked(bad):
     with pytest.raises(ValueError):
         Settle(**bad)
+
+
+def _peak_cases():
+    """Envelope-like records and the edge cases of the peak definition: plateaus (also at
+    the ends and on both sides of a peak), ties of the walk's barriers, NaN, short records."""
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 60.0, 3001)
+    cases = [
+        0.3 + 0.1 * np.sin(t) * np.exp(-0.02 * t) + 1e-4 * rng.standard_normal(t.size),
+        0.2 + 0.05 * np.cos(0.7 * t) + 0.02 * np.cos(3.1 * t),
+        np.round(rng.uniform(0, 1, 400), 1),             # many plateaus and equal heights
+        np.array([0.0, 1.0, 1.0, 1.0, 0.0, 2.0, 2.0, 0.5, 2.0, 2.0]),  # plateau at the end
+        np.array([1.0, 1.0, 0.0, 1.0, 0.0, 1.0, 1.0]),
+        np.array([0.0, 1.0, np.nan, 3.0, 1.0, 2.0, 0.0, np.nan, 0.5, 0.0]),
+        np.array([0.0, 1.0]), np.array([2.0]), np.zeros(0),
+    ]
+    cases += [rng.integers(0, 4, 60).astype(float) for _ in range(20)]
+    return cases
+
+
+def test_find_peaks_is_scipys_find_peaks_with_prominence():
+    # reference: scipy.signal.find_peaks, whose definitions (plateau midpoints, prominence
+    # walks to the nearest higher sample) attractor.find_peaks reimplements
+    from scipy.signal import find_peaks as scipy_find_peaks
+
+    from pendres.attractor import find_peaks
+
+    compared = 0
+    for x in _peak_cases():
+        finite = x[np.isfinite(x)]
+        ptp = float(np.ptp(finite)) if finite.size else 0.0
+        for prominence in (0.0, 0.01, 0.25 * ptp, 0.5 * ptp, 0.9 * ptp, 2.0 * ptp + 1.0):
+            want = scipy_find_peaks(x, prominence=prominence)[0] if x.size else np.zeros(0, int)
+            got = find_peaks(x, prominence)
+            assert np.array_equal(got, want), (x, prominence, got, want)
+            compared += len(want)
+    assert compared > 100        # the cases do have peaks to compare

@@ -472,10 +472,45 @@ def _cycle(tc, env, i0, i1):
     return out
 
 
+def find_peaks(x, prominence: float) -> np.ndarray:
+    """Indices of the local maxima of ``x`` (1-D) whose prominence is at least ``prominence``:
+    the same peaks as ``scipy.signal.find_peaks(x, prominence=prominence)[0]``, by the same
+    definitions (tests/test_attractor.py compares the two).
+
+    A local maximum is a run of equal samples (a plateau, one sample or more) with a smaller
+    sample on each side, not touching either end; its index is the run's middle (rounded
+    down). Its prominence is its height above the higher of the two lowest samples between
+    it and the nearest higher (or non-finite-comparable) sample on each side, or the ends.
+    scipy's module costs about a second of start-up (``scipy.signal`` imports
+    ``scipy.stats``); this is the one function of it the settling test uses.
+    """
+    x = np.ascontiguousarray(x, dtype=float)
+    n = x.size
+    if n < 3:
+        return np.zeros(0, np.intp)
+    # runs of equal samples (NaN != NaN: each NaN is a run of its own, as scipy's loop sees it)
+    starts = np.flatnonzero(np.concatenate([[True], x[1:] != x[:-1]]))
+    ends = np.concatenate([starts[1:] - 1, [n - 1]])
+    v = x[starts]
+    inner = np.arange(1, v.size - 1)
+    up = (v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])
+    runs = inner[up]
+    peaks = (starts[runs] + ends[runs]) // 2
+    keep = np.zeros(peaks.size, bool)
+    for j, p in enumerate(peaks):
+        h = x[p]
+        # walk out while the samples are <= the peak: stops at a higher one (or a NaN)
+        left = np.flatnonzero(~(x[:p] <= h))
+        lo = left[-1] + 1 if left.size else 0
+        right = np.flatnonzero(~(x[p + 1:] <= h))
+        hi = p + 1 + right[0] if right.size else n
+        base = max(float(np.min(x[lo:p + 1])), float(np.min(x[p:hi])))
+        keep[j] = h - base >= prominence
+    return peaks[keep]
+
+
 def _modulation(tc, a1, a2, settle: Settle):
     """Start time of two agreeing modulation cycles when the envelope repeats, else None."""
-    from scipy.signal import find_peaks
-
     scales = [max(float(np.max(a)), settle.amplitude_floor) for a in (a1, a2)]
     spreads = [(float(np.ptp(a[len(a) // 2:]))) / s for a, s in zip((a1, a2), scales)]
     lead = a1 if spreads[0] >= spreads[1] else a2
@@ -483,7 +518,7 @@ def _modulation(tc, a1, a2, settle: Settle):
     prominence = 0.25 * float(np.ptp(tail)) if len(tail) else 0.0
     if prominence <= 0:
         return None
-    peaks, _ = find_peaks(lead, prominence=prominence)
+    peaks = find_peaks(lead, prominence)
     if len(peaks) < 4:
         return None
     hop = tc[1] - tc[0]

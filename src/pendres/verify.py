@@ -136,7 +136,6 @@ def run_task(task: Task) -> Attractor:
 
 def warm(params: Params, method: str = "dop853") -> None:
     """Load the compiled kernels for ``params`` in a worker (once per process)."""
-    import scipy.signal  # noqa: F401  (used by the modulation test)
     measure(params, np.zeros(4), settle=Settle(window=1.0, t_max=2.0),
             solver=SolverOptions(method=method))
 

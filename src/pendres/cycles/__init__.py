@@ -94,14 +94,14 @@ def _pack(field, orbits, source) -> PointCycles:
 def _by_integration(scene, model, starts: int) -> PointCycles:
     """Long slow-flow runs from a few starts; a run that keeps moving seeds a cycle.
 
-    The runs use scipy's DOP853 on the field ``f(y, q)`` of :mod:`.field` with its dense output
-    (to find the period from upward crossings), not the one compiled core: they only seed the
-    collocation solve, whose converged orbit does not depend on them (``collocation.orbit_from_state``
-    likewise)."""
-    from scipy.integrate import solve_ivp
-
+    The runs are the one slow-flow integration (:func:`pendres.models.integration.integrate`,
+    the compiled Dormand-Prince 5(4) core at rtol 1e-9, atol 1e-12), sampled on the second
+    half of each run (to find the period from upward crossings), and one period from the
+    last crossing sampled at the mesh's nodes (rtol 1e-10) is the guess of the collocation
+    solve: the runs only seed Newton, whose converged orbit does not depend on them."""
     # imported on first use: scipy stays off the start-up path
     from . import collocation as col
+    from ..models.integration import integrate
     name = model.parameters[0]
     field = of_scene(scene.params, scene.coefficients, name, model)
     q = float(getattr(scene.params, name))
@@ -118,14 +118,15 @@ def _by_integration(scene, model, starts: int) -> PointCycles:
     ring = np.linspace(0, 2 * np.pi, max(starts - len(seeds), 1), endpoint=False)
     seeds += [scale * np.array([np.cos(a), np.sin(a), np.sin(a), np.cos(a)]) for a in ring]
     found = []
+    t = np.linspace(0.5 * t_end, t_end, 20001)
     for y0 in seeds[:max(starts, 1)]:
-        sol = solve_ivp(lambda t, y: field.f(y, q), (0.0, t_end), y0, method="DOP853",
-                        rtol=1e-9, atol=1e-12, dense_output=True)
-        y_end = sol.y[:, -1]
+        sol = integrate(model, flow, y0, np.concatenate([[0.0], t]), rtol=1e-9, atol=1e-12)
+        Y = sol.y[1:].T
+        if not np.all(np.isfinite(Y)):
+            continue                                  # the run failed: no seed
+        y_end = Y[:, -1]
         if y_eq.size and np.min(np.linalg.norm(y_eq - y_end, axis=1)) < 1e-6 * scale:
             continue                                  # settled on a steady state
-        t = np.linspace(0.5 * t_end, t_end, 20001)
-        Y = sol.sol(t)
         u = Y[0] - Y[0].mean()
         up = np.flatnonzero((u[:-1] < 0) & (u[1:] >= 0))
         if up.size < 3:
@@ -133,8 +134,12 @@ def _by_integration(scene, model, starts: int) -> PointCycles:
         T = float(np.median(np.diff(t[up])))
         k = int(np.argmax(np.ptp(Y, axis=1)))
         mesh = col.Mesh.uniform(24, 4)
+        # one period from the last whole crossing, sampled at the mesh's nodes: Newton's guess
+        guess = integrate(model, flow, Y[:, up[-2]], T * mesh.times(), rtol=1e-10, atol=1e-12).y
+        if not np.all(np.isfinite(guess)):
+            continue
         try:
-            o = col.orbit_from_state(field.f, field.J, Y[:, up[-2]], q, T, mesh, k)
+            o = col.solve(field.f, field.J, guess, T, q, mesh, k)
         except np.linalg.LinAlgError:
             continue
         from . import branch as _branch

@@ -300,22 +300,6 @@ def _final(Y, T, q, f, J, mesh, phase_index, system):
     return res, monodromy(Y, T, q, J, mesh)
 
 
-def orbit_from_state(f, J, y0, q, T_guess, mesh: Mesh, phase_index: int, **kw) -> Orbit:
-    """Orbit through an initial guess obtained by integrating from y0 over one T_guess.
-
-    Helper for starting the solver from a trajectory (e.g. after a long run that
-    settled on the cycle). Uses scipy's DOP853 on ``y' = f(y, q)``, not the one compiled
-    core (``models.integration``): the cycle code sees only the numpy field ``f(y, q)`` of
-    :mod:`.field` (any model, q the continued parameter), and the run only seeds Newton on
-    the collocation system, whose converged orbit does not depend on it.
-    """
-    from scipy.integrate import solve_ivp
-    t = T_guess * mesh.times()
-    sol = solve_ivp(lambda _t, y: f(y, q), (0.0, T_guess), np.asarray(y0, float), method="DOP853",
-                    rtol=1e-10, atol=1e-12, t_eval=t, dense_output=False)
-    return solve(f, J, sol.y.T, T_guess, q, mesh, phase_index, **kw)
-
-
 def mean_square_deviation(Y, mesh: Mesh, gradient: bool = True):
     """A^2 = int_0^1 |x(s) - xbar|^2 ds by Gauss quadrature (exact for the collocation polynomial
     up to degree 2m - 1), with xbar the mean state; and its gradient with respect to Y (N m, n)
