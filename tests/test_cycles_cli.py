@@ -126,3 +126,27 @@ def test_steady_cycles_json_and_text():
     assert t.exit_code == 0 and "stable periodic orbits of the slow flow" in t.stdout
     plain = run("steady", FIG5, "--set", "params.sigma2=0.004", "--format", "json")
     assert "cycles" not in json.loads(plain.stdout)
+
+
+def test_cycles_at_a_point_without_a_sweep_are_the_branchs_orbits():
+    # Fig. 3's scene has no sweep section: at_point integrates the slow flow from a few
+    # starts and seeds a collocation solve with the run that keeps moving. Fig. 5's scene
+    # (the same parameters, with a sweep over sigma2) finds its orbits on the cycle branch
+    # continued from the Hopf point instead: an independent route to the same stable orbit.
+    from pendres.config import load_scene
+    from pendres.cycles.point import at_point
+    runs = at_point(load_scene(ROOT / "configs" / "fig3.yaml", ("params.sigma2=0.005",)))
+    branch = at_point(load_scene(FIG5, ("params.sigma2=0.005",)))
+    assert runs.source == "slow-flow runs from a few starts"
+    assert branch.source.startswith("cycle branches")
+    (i,) = [k for k, o in enumerate(runs.orbits) if o.stable]
+    (j,) = [k for k, o in enumerate(branch.orbits) if o.stable]
+    # both are Newton solutions of the same collocation equations (one mesh, 24 intervals of
+    # degree 4; Newton stops at steps below 1e-11 of the state and of the period): they agree
+    # to that, far below the 1e-2 verify judges a cycle at (the 1e-8 allows for 1e3 of
+    # conditioning)
+    assert (runs.orbits[i].mesh.intervals, runs.orbits[i].mesh.m) == (branch.orbits[j].mesh.intervals,
+                                                                      branch.orbits[j].mesh.m)
+    assert runs.orbits[i].period == pytest.approx(branch.orbits[j].period, rel=1e-8)
+    np.testing.assert_allclose(runs.a_min[i], branch.a_min[j], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(runs.a_max[i], branch.a_max[j], rtol=0, atol=1e-8)
