@@ -496,17 +496,32 @@ def find_peaks(x, prominence: float) -> np.ndarray:
     up = (v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])
     runs = inner[up]
     peaks = (starts[runs] + ends[runs]) // 2
-    keep = np.zeros(peaks.size, bool)
-    for j, p in enumerate(peaks):
-        h = x[p]
-        # walk out while the samples are <= the peak: stops at a higher one (or a NaN)
-        left = np.flatnonzero(~(x[:p] <= h))
-        lo = left[-1] + 1 if left.size else 0
-        right = np.flatnonzero(~(x[p + 1:] <= h))
-        hi = p + 1 + right[0] if right.size else n
-        base = max(float(np.min(x[lo:p + 1])), float(np.min(x[p:hi])))
-        keep[j] = h - base >= prominence
-    return peaks[keep]
+    if peaks.size == 0:
+        return peaks
+    h = x[peaks]
+    # range maxima over blocks of 2^l samples (a sparse table): np.maximum passes
+    # NaN on, so "the block's max <= h" is "no sample of it stops the walk"
+    hi_tab = [x]
+    while (1 << len(hi_tab)) <= n:
+        half = 1 << (len(hi_tab) - 1)
+        hi_tab.append(np.maximum(hi_tab[-1][:-half], hi_tab[-1][half:]))
+    # the walks, by blocks of decreasing length (binary lifting): [lo, p] and [p, hi) are the
+    # longest ranges around p whose samples are all <= h
+    lo, hi = peaks.copy(), peaks + 1
+    for level in range(len(hi_tab) - 1, -1, -1):
+        size, table = 1 << level, hi_tab[level]
+        start = lo - size
+        can = start >= 0
+        clean = can & (table[np.where(can, start, 0)] <= h)
+        lo = np.where(clean, start, lo)
+        can = hi <= table.size - 1
+        clean = can & (table[np.where(can, hi, 0)] <= h)
+        hi = np.where(clean, hi + size, hi)
+    # the lowest sample of each walk, x[lo:p + 1] and x[p:hi] (no NaN in them: all <= h)
+    ext = np.append(x, np.inf)
+    left = np.minimum.reduceat(ext, np.column_stack([lo, peaks + 1]).ravel())[::2]
+    right = np.minimum.reduceat(ext, np.column_stack([peaks, hi]).ravel())[::2]
+    return peaks[h - np.maximum(left, right) >= prominence]
 
 
 def _modulation(tc, a1, a2, settle: Settle):
