@@ -436,7 +436,8 @@ def main() -> None:
               "and LLVM's optimisation of their loop nests. The evaluation kernel is the model's right-hand side in complex arithmetic "
               "(complex-step derivatives), inlined at its four call sites. `pendres warmup` "
               "compiles it with the rest; `verify` compiles it when the scene's sweep has Hopf "
-              "points (it continues their branches).", "",
+              "points (it continues their branches)."
+              " Its run at a point with no cycle on the branches (the table's row, sigma1 = 0.03) then runs the slow flow from a few starts with the compiled slow-flow integration (the dopri5 kernel `modulate` compiles, 2-3 ms a run) and judges with pendres's own `find_peaks` (scipy.signal, a second of import, is not loaded): paired with the code before, warm, 2.9-4.5 s of CPU against 6.2-9.6 s (load 2.7 to 5.6), and as the first run after the commands above 3.4-4.4 s against 7.1-7.7 s (the verify section's table).", "",
               "Ahead-of-time compilation at install time is not done: numba's AOT module "
               "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
               "compiler on the installing machine (the package is pure Python, built by "

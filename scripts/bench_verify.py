@@ -48,6 +48,9 @@ from pendres.verify import Task, random_starts, run_task, warm  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 N_RANDOM = 10
+#: The ``verify`` command itself, measured by paired runs against the code before (the
+#: commands are in the text); kept here so that a run of this script writes it again.
+COMMAND_TEXT = (Path(__file__).resolve().parent / "bench_verify_command.md").read_text().rstrip()
 REPEAT = 6
 #: The commit whose attractor measurement is "before" (sliding windows a quarter of two
 #: periods apart, the last modulation cycle only, no uncertainties).
@@ -592,6 +595,8 @@ Parallel speed-up on 2 processes against 1 ({len(many)} runs, pool start-up incl
 nothing shared, ran {t_burn1 / t_burn2:.2f}x faster on 2 processes than on 1 in the same run,
 the most this machine gave at the time). Results identical to the serial
 run: {same_pool}. {dask_text}
+
+{COMMAND_TEXT}
 
 """ + "\n\n" + checks_text + "\n\n" + precision
     benchlib.write_section("verify", body)
