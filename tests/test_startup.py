@@ -17,8 +17,8 @@ FIG3 = str(ROOT / "configs" / "fig3.yaml")
 FIG5 = str(ROOT / "configs" / "fig5.yaml")
 
 
-def _run(code, *args, timeout=600):
-    env = subprocess_env()
+def _run(code, *args, timeout=600, env=None):
+    env = subprocess_env(**(env or {}))
     env["PYTHONPATH"] += os.pathsep + str(ROOT / "tests")
     r = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                        env=env, timeout=timeout)
@@ -58,6 +58,9 @@ import sys
 from pendres import jit
 if sys.argv[1] == "plain":
     jit._load_cached_without_refresh = lambda: None
+if len(sys.argv) > 3:       # the runtime's file in this folder, not the cache's
+    _init = jit._initialize_runtime
+    jit._initialize_runtime = lambda ctx, folder: _init(ctx, sys.argv[3])
 from pendres.config import load_scene
 from pendres.simulation import simulate_scene
 traj = simulate_scene(load_scene(sys.argv[2], ["time.end=300"]))
@@ -65,17 +68,64 @@ import hashlib, numpy as np
 numbers = np.concatenate([traj.t, *traj.series.values(), traj.final,
                           *(np.ravel(v) for e in traj.extrema.values() for v in e)])
 print("scipy.linalg" in sys.modules, "numba.np.arraymath" in sys.modules,
+      "numba.np.arrayobj" in sys.modules, "numpy.ma" in sys.modules,
       hashlib.sha256(numbers.tobytes()).hexdigest(), numbers.size, len(jit.compiled))
 """
 
 
-def test_cached_kernels_load_without_numba_compiler_setup_same_numbers():
-    light = _run(_FULL, "light", FIG2).split()
+def test_cached_kernels_load_without_numba_compiler_setup_same_numbers(tmp_path):
+    """Loaded as pendres loads them (no compiler set-up, numba's own implementation modules
+    and numpy.ma not imported, the runtime's functions from their file), the cached kernels
+    give the numbers of numba's own loading; and so they do after the runtime's file is
+    written, and with a broken one."""
+    first = _run(_FULL, "light", FIG2, str(tmp_path)).split()   # writes the runtime's file
+    (runtime,) = tmp_path.glob("numba-runtime-*.nbo")
+    written = runtime.read_bytes()
+    light = _run(_FULL, "light", FIG2, str(tmp_path)).split()   # reads it
+    assert runtime.read_bytes() == written
+    runtime.write_bytes(b"not a pickle")
+    broken = _run(_FULL, "light", FIG2, str(tmp_path)).split()  # compiles, writes it again
+    assert runtime.read_bytes() == written
     plain = _run(_FULL, "plain", FIG2).split()
     assert plain[0:2] == ["True", "True"]      # numba's own loading imports both
-    if light[-1] == "0":                       # nothing compiled: a pure cache load
-        assert light[0:2] == ["False", "False"]
-    assert light[2:4] == plain[2:4]
+    if light[-1] == broken[-1] == "0":         # nothing compiled: a pure cache load imports none
+        assert light[0:4] == broken[0:4] == ["False"] * 4
+    assert first[4:6] == light[4:6] == broken[4:6] == plain[4:6]
+
+
+_TYPEOF = """
+import numpy as np
+from pendres import jit
+from pendres.integrate import make_stepper
+from pendres.ode import rhs_kernel
+kernel = make_stepper(rhs_kernel, 4, "dop853", extrema=True)
+import numba
+ours = jit._typeof_exact_arrays(lambda v: numba.typeof(v, numba.core.typing.typeof.Purpose.argument))
+a = np.arange(24.0).reshape(4, 6)
+ro = np.ones(3); ro.flags.writeable = False
+cases = [a, a.T, a[:, ::2], a[0], np.empty((0, 3)), np.array(2.5), ro, np.zeros(3, bool),
+         np.zeros(2, np.int64), np.zeros((2, 2), np.complex128), np.zeros(3, np.float32),
+         np.zeros(2, dtype=[("x", "f8"), ("n", "i4")]), np.ma.masked_array([1.0]), 1.5, 3, True]
+for v in cases:
+    try:
+        want = numba.typeof(v, numba.core.typing.typeof.Purpose.argument)
+    except Exception as e:
+        want = type(e).__name__
+    try:
+        got = ours(v)
+    except Exception as e:
+        got = type(e).__name__
+    print(repr(want) == repr(got), repr(want), repr(got))
+"""
+
+
+def test_arrays_typed_as_numba_types_them():
+    """The kernel's argument typing without numba's test for masked arrays gives numba's
+    own types (layouts, read-only, 0-d, empty, other dtypes), and leaves what is not a
+    plain ndarray (a masked array, scalars) to numba."""
+    lines = _run(_TYPEOF).splitlines()
+    assert len(lines) == 16
+    assert all(line.startswith("True ") for line in lines), "\n".join(lines)
 
 
 def test_a_command_process_ends_with_its_code_and_all_its_output(tmp_path):

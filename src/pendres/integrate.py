@@ -75,7 +75,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .jit import njit, resolve
+from .jit import njit, preload, resolve
 from .status import Status, describe
 from .tableaus import DOP853, DOPRI5, TABLEAUS
 
@@ -611,7 +611,7 @@ def make_stepper(rhs, n: int, method: str = "dop853", extrema: bool = False, ins
         fn = types.FunctionType(proto.__code__, scope, proto.__name__, None, proto.__closure__)
         fn.__qualname__ = proto.__qualname__
         fn.__doc__ = proto.__doc__
-        kern = _STEPPERS[key] = njit(cache=True)(fn)
+        kern = _STEPPERS[key] = preload(njit(cache=True)(fn))
     return kern
 
 

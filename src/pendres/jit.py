@@ -29,6 +29,7 @@ instead, and loads no numba.
 
 from __future__ import annotations
 
+import sys
 import time
 
 #: Which kernels a top-level compile belongs to (module -> what the line calls them),
@@ -102,6 +103,10 @@ def _install() -> None:
         def on_start(self, ev):
             if self.depth == 0:
                 _load()     # every kernel a dispatcher before the compiler reads globals
+                _fill_envs()
+                dispatcher = ev.data.get("dispatcher")
+                _initialize_runtime(dispatcher.targetctx,
+                                    getattr(getattr(dispatcher, "_cache", None), "_cache_path", None))
                 self.t0 = time.perf_counter()
                 py = getattr(ev.data.get("dispatcher"), "py_func", None)
                 module = getattr(py, "__module__", "") or ""
@@ -135,25 +140,194 @@ def _load_cached_without_refresh() -> None:
     installs their registries, about a third of a second on a 2-core machine, although a
     cached kernel is machine code that needs none of them: only numba's runtime (the
     memory allocator that ``NRT`` initialises), which is what is done here instead. A
-    compile still refreshes first (numba's compiler does so itself). Where numba's cache
-    class does not have the expected shape (another numba version), numba is left as it is.
+    compile still refreshes first (numba's compiler does so itself). The cached kernel's
+    environments are rebuilt as numba does, except those of numba's own library functions
+    compiled into it (``np.empty``'s, of ``numba.np.arrayobj``): numba imports their module
+    to hand its namespace to the environment, which machine code never reads (it reads
+    the environment's constants), and that import (with numba's string and hashing
+    implementations) costs about 0.03-0.05 s of a warm start; the namespace is filled in
+    before anything compiles (:func:`_fill_envs`). Where numba's cache or environment
+    classes do not have the expected shape (another numba version), numba is left as it is.
     """
     from numba.core import caching
-    from numba.core.runtime import rtsys
 
     cache = getattr(caching, "Cache", None)
     if cache is None or not all(hasattr(cache, a) for a in (
             "load_overload", "_load_overload", "_guard_against_spurious_io_errors")):
         return
 
+    from numba.core import environment
+    rebuild = getattr(environment, "_rebuild_env", None)
+    lazy = rebuild is not None and all(hasattr(environment, a) for a in (
+        "Environment", "lookup_environment"))
+
+    def lazy_rebuild(modname, consts, env_name):
+        # the environment of a function of numba's own library (np.empty's implementation,
+        # in numba.np.arrayobj) without importing its module: nopython code reads only the
+        # constants; the module's names are added before anything compiles (_fill_envs)
+        if modname in sys.modules or not str(modname).startswith("numba."):
+            return rebuild(modname, consts, env_name)
+        env = environment.lookup_environment(env_name)
+        if env is not None:
+            return env
+        scope = {"__name__": modname}
+        env = environment.Environment(scope)
+        env.consts[:] = consts
+        env.env_name = env_name
+        environment.Environment._memo[env_name] = env
+        _unfilled.append((modname, scope))
+        return env
+
     def load_overload(self, sig, target_context):
-        rtsys.initialize(target_context)
-        with self._guard_against_spurious_io_errors():
-            return self._load_overload(sig, target_context)
-        # None returned if the `with` block swallows an exception (as numba's own)
+        _initialize_runtime(target_context, getattr(self, "_cache_path", None))
+        if lazy:
+            environment._rebuild_env = lazy_rebuild   # what the cached kernel's pickle calls
+        try:
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+            # None returned if the `with` block swallows an exception (as numba's own)
+        finally:
+            if lazy:
+                environment._rebuild_env = rebuild
 
     load_overload.__doc__ = cache.load_overload.__doc__
     cache.load_overload = load_overload
+
+
+def _initialize_runtime(target_context, folder) -> None:
+    """Initialise numba's runtime (``rtsys.initialize``) with its few compiled functions
+    (reference counts, the data of a memory block, atomics) loaded from a file of object
+    code in ``folder`` (the kernels' cache folder) instead of compiled by LLVM, as every
+    process does otherwise (about 0.035 s of CPU, against 0.003 s loaded).
+
+    The file is named by a hash of what determines the machine code (the functions' LLVM
+    IR, which numba builds afresh each time, the machine as numba's cache keys it, the
+    llvmlite and numba versions) and written the first time, or again where it cannot be
+    read (atomically; a folder that cannot be written only means compiling again next
+    time). Where numba's runtime does not have the expected shape (another numba version),
+    or anything else fails, numba initialises it as it does itself."""
+    from numba.core.runtime import nrtdynmod, rtsys
+    if getattr(rtsys, "_init", False):
+        return
+    compile_nrt = getattr(nrtdynmod, "compile_nrt_functions", None)
+    if folder is None or compile_nrt is None or not hasattr(nrtdynmod, "create_nrt_module"):
+        rtsys.initialize(target_context)
+        return
+
+    def compile_or_load(ctx):
+        import hashlib
+        import os
+        import pickle
+
+        import llvmlite
+        import numba
+        try:
+            ir_mod, library = nrtdynmod.create_nrt_module(ctx)
+            codegen = ctx.codegen()
+            key = hashlib.sha256(repr((str(ir_mod), codegen.magic_tuple(), llvmlite.__version__,
+                                       numba.__version__)).encode()).hexdigest()[:24]
+            path = os.path.join(folder, f"numba-runtime-{key}.nbo")
+            try:
+                with open(path, "rb") as fh:
+                    return codegen.unserialize_library(pickle.load(fh))
+            except Exception:   # none yet, or not readable: compiled and written anew
+                pass
+            library.enable_object_caching()
+            library.add_ir_module(ir_mod)
+            library.finalize()
+            try:
+                tmp = f"{path}.{os.getpid()}.tmp"
+                with open(tmp, "wb") as fh:
+                    pickle.dump(library.serialize_using_object_code(), fh, protocol=4)
+                os.replace(tmp, path)
+            except OSError:
+                pass
+            return library
+        except Exception:   # another numba's runtime, or a broken file: numba's own way
+            return compile_nrt(ctx)
+
+    nrtdynmod.compile_nrt_functions = compile_or_load   # what rtsys.initialize calls
+    try:
+        rtsys.initialize(target_context)
+    finally:
+        nrtdynmod.compile_nrt_functions = compile_nrt
+
+
+#: (module name, namespace) of the environments rebuilt without their module
+_unfilled: list = []
+
+
+def _fill_envs() -> None:
+    """Give the environments of :func:`_load_cached_without_refresh` their module's names
+    (before a compile, which imports those modules anyway)."""
+    from importlib import import_module
+    while _unfilled:
+        modname, scope = _unfilled.pop()
+        scope.update(vars(import_module(modname)))
+
+
+def preload(dispatcher):
+    """Load ``dispatcher``'s one overload from numba's disk cache now, by the signature
+    in the cache's index, instead of on its first call; returns ``dispatcher``.
+
+    numba's first call of a kernel with no overload yet types every argument in Python
+    (``typeof``: for an array that imports ``numpy.ma``, 0.01-0.02 s, for its test of
+    masked arrays) and runs the compile chain's set-up (entry points) before it looks in
+    the cache; with the overload in place, the first call is dispatched as every later
+    one (by the arguments' types, in numba's C code). Nothing is done where the index
+    holds no entry for this machine and this code, or more than one (numba then picks the
+    overload on the first call as usual), or where numba's cache does not have the
+    expected shape (another numba version); nothing ever compiles here.
+    """
+    cache = getattr(dispatcher, "_cache", None)
+    index_file = getattr(cache, "_cache_file", None)
+    if getattr(dispatcher, "overloads", True) or not hasattr(index_file, "_load_index") \
+            or not hasattr(cache, "_index_key"):
+        return dispatcher
+    from numba.core.compiler_lock import global_compiler_lock
+    with global_compiler_lock:
+        try:
+            ctx = dispatcher.targetctx
+            codegen = ctx.codegen()
+            sigs = [key[0] for key in index_file._load_index()
+                    if key == cache._index_key(key[0], codegen)]
+        except Exception:   # an unreadable index: numba's own first call will say why
+            return dispatcher
+        if len(sigs) != 1 or dispatcher.overloads:
+            return dispatcher
+        cres = cache.load_overload(sigs[0], ctx)
+        if cres is None:
+            return dispatcher
+        dispatcher._cache_hits[sigs[0]] += 1
+        if not cres.objectmode:     # as numba's Dispatcher.compile after a cache hit
+            ctx.insert_user_function(cres.entry_point, cres.fndesc, [cres.library])
+        dispatcher.add_overload(cres)
+    dispatcher.typeof_pyval = _typeof_exact_arrays(dispatcher.typeof_pyval)
+    return dispatcher
+
+
+def _typeof_exact_arrays(general):
+    """numba's typing of a call's argument (``Dispatcher.typeof_pyval``, which numba's C
+    dispatcher asks once per process for each kind of array it has not seen), with the
+    arrays of type ``numpy.ndarray`` itself typed as numba's ``typeof`` types them
+    (dtype, dimensions, layout, writeable) but without its test for masked arrays, which
+    imports ``numpy.ma`` (0.01-0.02 s; an exact ndarray is no masked array).
+    ``tests/test_jit.py`` holds the two the same."""
+    import numpy as np
+    from numba.core import types
+    from numba.np import numpy_support
+
+    def typeof_pyval(val):
+        if type(val) is np.ndarray:
+            try:
+                return types.Array(numpy_support.from_dtype(val.dtype), val.ndim,
+                                   numpy_support.map_layout(val), readonly=not val.flags.writeable)
+            except Exception:   # what numba does not support: its own typeof says so
+                pass
+        return general(val)
+
+    typeof_pyval.general = general
+    return typeof_pyval
 
 
 _pending: list = []
