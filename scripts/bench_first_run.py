@@ -87,6 +87,59 @@ STEADY_NUMPY = (
     "points in one process), 10000 points the same (27.0-28.2 us against 27.0-29.9 us a "
     "point).")
 
+#: What was measured when a warm start stopped compiling numba's runtime, importing numba's
+#: library modules for the kernels' environments and typing the first call's arguments in
+#: Python, and when numba's compiler set-up stopped importing scipy.linalg (paired runs of
+#: ``scripts/ab_timing.py``, not this script's: the figures of the two codes side by side).
+WARM_LOAD = (
+    "Three more things numba does at a warm start pendres does not do either: numba "
+    "compiles its runtime's few functions (reference counts, atomics, the data of a memory "
+    "block) with LLVM in every process, which pendres loads as object code from a file "
+    "beside the kernels' cache (`jit._initialize_runtime`: written once, named by a hash "
+    "of their LLVM IR, the machine and the versions); it imports the module of each of its "
+    "library functions compiled into a kernel (`np.empty`'s, `numba.np.arrayobj`, with "
+    "numba's string and hashing implementations) to rebuild that function's environment, "
+    "whose names machine code never reads (they are filled in before anything compiles); "
+    "and on a kernel's first call it types the arguments in Python, importing `numpy.ma` "
+    "for its test of masked arrays, before it looks in the cache: the kernel's one "
+    "overload is loaded by the signature in the cache's index when the kernel is made "
+    "(`jit.preload`), and plain arrays are typed without that test (the same types: "
+    "`tests/test_startup.py`). Alternating this code and the one before it (40ea007) in "
+    "one run (`python scripts/ab_timing.py OLD_SRC NEW_SRC --rounds 10 --cold 3`, CPU, "
+    "best of 10 and median, load 2.3 to 4): the first kernel's load from the cache with "
+    "its first call 92 ms before, 31 ms after (medians 101 and 34 ms); a whole warm "
+    "`simulate configs/fig2.yaml -o` 0.766 s before, 0.682 s after (medians 0.802 and "
+    "0.748 s), `modulate configs/fig2.yaml -o` 0.570 and 0.536 s; numba's import the same "
+    "(0.204 and 0.207 s), the integration the same (the Fig. 2 scene with every output "
+    "0.151 and 0.149 s, without outputs 0.103 and 0.104 s); results bitwise the same (the "
+    "Fig. 2 scene with both methods, `modulate`, the ramped kernels of `sweep "
+    "configs/fig5.yaml --ode-sweep`). The warm `simulate -o` row of the table's previous "
+    "run (1.04 s CPU on a quieter machine) less those 0.084 s is about 0.96 s: the 1 s "
+    "target, by a few hundredths. What remains of it is numba's import (0.2-0.25 s), "
+    "numpy, click, yaml, pendres's modules and h5py (0.2-0.25 s together), the "
+    "integration (0.15-0.17 s), starting Python and writing the file.")
+
+COLD_SETUP = (
+    "numba's compiler set-up imports its NumPy functions' module (`numba.np.arraymath`), "
+    "which at its import asks whether scipy's BLAS is there by importing "
+    "`scipy.linalg.cython_blas`, and with it all of scipy.linalg; pendres answers that "
+    "question during that import by whether that extension module is installed (found "
+    "on scipy's path, not imported) and by numba's own test of its integer width "
+    "(`jit._import_arraymath_without_scipy_linalg`; a kernel that uses BLAS or LAPACK "
+    "imports scipy's modules when it compiles, as before). In the paired run above, on "
+    "fresh caches (3 rounds): numba's compiler set-up as pendres meets it (the first "
+    "compile of a one-line kernel, numba's import excluded) 0.71 s before, 0.31 s after "
+    "(medians 0.81 and 0.46 s); a whole first `simulate configs/fig2.yaml -o` 7.8 s "
+    "before, 6.2 s after (medians 8.3 and 7.7 s; the compile's own spread under that "
+    "load is a second). Tried and not kept: numba's `error_model=\"numpy\"` for the "
+    "kernel (no zero-division checks; bitwise the same results, since no reachable "
+    "division has a zero divisor) gave no shorter compile (the kernel's compile with a "
+    "short run after numba's set-up, 3 rounds, CPU: 5.8-6.1 s, against 4.4-6.9 s with "
+    "numba's default). The 5 s target stays out of reach: the dop853 kernel's own compile "
+    "(4.7 s in the measurement above) is most of the first run, and Fig. 2's `simulate` "
+    "uses every part of it (samples, dense output, extrema), so no part of it can move to "
+    "a kernel of its own for the commands that need it.")
+
 COMPILE_LINE = "compiling "
 
 #: The warm start-up targets (issue 20 item 3): label of COMMANDS -> wall seconds.
@@ -212,7 +265,8 @@ def run(args, cache, tmp):
 
 
 #: the compile of the first commands' kernels, piece by piece, in one process on a fresh cache
-#: (prints one JSON object): numba's set-up (its first compile, of a one-line function), the
+#: (prints one JSON object): numba's set-up (its import and first compile, of a one-line
+#: function made by ``pendres.jit.njit`` as every kernel of pendres is), the
 #: full ODE's right-hand side, the dop853 kernel (with numba's passes' shares of its compile),
 #: the collocation kernels of the cycles (warm-up's step for the primary model)
 BREAKDOWN = r"""
@@ -220,8 +274,8 @@ import json, time
 import numpy as np
 out = {}
 t = time.process_time()
-import numba
-numba.njit(lambda a: a[0] + 1.0)(np.ones(2))
+from pendres import jit
+jit.njit(lambda a: a[0] + 1.0)(np.ones(2))    # as pendres's kernels meet it (jit's set-up)
 out["numba set-up"] = time.process_time() - t
 from pendres import jit, ode, warmup
 t = time.process_time()
@@ -415,7 +469,7 @@ def main() -> None:
               "and lowering of one function of about 1500 IR statements after inlining (its "
               "step, dense output and extrema scanning) and of its small helpers; a shorter "
               "compile needs fewer statements in all, not fewer specialisations (one per "
-              "method already) nor the same statements in more functions.", "",
+              "method already) nor the same statements in more functions. " + COLD_SETUP, "",
               "A warm start that runs a kernel is numba's import and the kernel's "
               "load from the cache (numba's runtime set-up, the object code), the table "
               "above; numba itself would first set up its whole compiler before loading a "
@@ -424,7 +478,7 @@ def main() -> None:
               "(`jit._load_cached_without_refresh`; a compile still sets it up), and makes "
               "the dispatchers of the kernels it uses only. Commands and code paths without "
               "kernels do not import numba: among them the primary model's `steady`, `map` "
-              "and `sweep` without `--cycles`.", "",
+              "and `sweep` without `--cycles`. " + WARM_LOAD, "",
               STEADY_NUMPY, "",
               "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
               "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "

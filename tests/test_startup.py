@@ -153,3 +153,32 @@ def test_a_command_process_ends_with_its_code_and_all_its_output(tmp_path):
     assert "integration stopped" in stopped.stderr and "t_final" in stopped.stdout
     with h5py.File(tmp_path / "t.h5") as f:
         assert f.attrs["complete"] == 0 and f["t"].shape[0] >= 1
+
+
+_BLAS = """
+import sys
+import numpy as np
+from pendres import jit
+
+@jit.njit
+def plus(x):
+    return x + 1.0
+
+plus(1.0)       # numba's compiler set-up, with its NumPy functions, then one compile
+set_up = "scipy.linalg" in sys.modules
+
+@jit.njit
+def correlate(a, b):
+    return np.correlate(a, b)   # BLAS's inner product where arraymath found a BLAS
+
+a, b = np.arange(1.0, 4.0), np.array([2.0, -1.0, 0.5])
+print(set_up, "scipy.linalg" in sys.modules, np.array_equal(correlate(a, b), np.correlate(a, b)))
+"""
+
+
+def test_compiler_set_up_without_scipy_linalg_and_blas_kernels_still_work():
+    """numba's compiler set-up (its NumPy functions' module) does not import scipy.linalg;
+    a kernel whose np.correlate takes BLAS's inner product (the choice arraymath makes at
+    its import) imports it when it compiles and gives numpy's values (small halves and
+    integers: exact in any order of summation)."""
+    assert _run(_BLAS).split() == ["False", "True", "True"]

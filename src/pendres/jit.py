@@ -104,6 +104,7 @@ def _install() -> None:
             if self.depth == 0:
                 _load()     # every kernel a dispatcher before the compiler reads globals
                 _fill_envs()
+                _import_arraymath_without_scipy_linalg()
                 dispatcher = ev.data.get("dispatcher")
                 _initialize_runtime(dispatcher.targetctx,
                                     getattr(getattr(dispatcher, "_cache", None), "_cache_path", None))
@@ -251,6 +252,49 @@ def _initialize_runtime(target_context, folder) -> None:
         rtsys.initialize(target_context)
     finally:
         nrtdynmod.compile_nrt_functions = compile_nrt
+
+
+def _import_arraymath_without_scipy_linalg() -> None:
+    """Import ``numba.np.arraymath`` (numba's NumPy functions, which its compiler's set-up
+    imports before the first compile) with its test for a BLAS done without importing
+    ``scipy.linalg``: 0.15-0.3 s of CPU of the first compile in a process, for kernels
+    that use no linear algebra.
+
+    At its import the module asks ``numba.np.linalg.ensure_blas()`` whether scipy's BLAS
+    can be had (the answer picks the inner product of ``np.correlate``/``np.convolve``),
+    which imports ``scipy.linalg.cython_blas`` and with it all of ``scipy.linalg``. During
+    that import the question is answered by whether that extension module is installed
+    (found on scipy's path, not imported) and by numba's own test of its integer width;
+    numba's ``ensure_blas`` is put back right after, so every kernel that does use BLAS
+    or LAPACK imports scipy's modules as before, when it compiles. Where numba does not
+    have the expected shape (another version), or arraymath is imported already, numba
+    imports it itself."""
+    if "numba.np.arraymath" in sys.modules:
+        return
+    try:
+        from importlib.machinery import PathFinder
+        from os import path
+
+        import scipy
+        from numba.np import linalg
+        real = linalg.ensure_blas
+        width = linalg._check_lapack_int_width
+    except (ImportError, AttributeError):
+        return
+
+    def ensure_blas():
+        where = [path.join(p, "linalg") for p in scipy.__path__]
+        if PathFinder.find_spec("scipy.linalg.cython_blas", where) is None:
+            raise ImportError("scipy 0.16+ is required for linear algebra")
+        width()
+
+    linalg.ensure_blas = ensure_blas
+    try:
+        from numba.np import arraymath
+    finally:
+        linalg.ensure_blas = real
+    if getattr(arraymath, "ensure_blas", None) is ensure_blas:
+        arraymath.ensure_blas = real
 
 
 #: (module name, namespace) of the environments rebuilt without their module
