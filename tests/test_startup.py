@@ -168,17 +168,21 @@ plus(1.0)       # numba's compiler set-up, with its NumPy functions, then one co
 set_up = "scipy.linalg" in sys.modules
 
 @jit.njit
-def correlate(a, b):
-    return np.correlate(a, b)   # BLAS's inner product where arraymath found a BLAS
+def products(a, b):
+    return np.dot(a, b), np.correlate(a, b)   # BLAS's ddot; the product arraymath chose
 
 a, b = np.arange(1.0, 4.0), np.array([2.0, -1.0, 0.5])
-print(set_up, "scipy.linalg" in sys.modules, np.array_equal(correlate(a, b), np.correlate(a, b)))
+got = products(a, b)
+from numba.np import arraymath
+print(set_up, "scipy.linalg" in sys.modules,
+      got[0] == np.dot(a, b) and np.array_equal(got[1], np.correlate(a, b)),
+      arraymath._HAVE_BLAS == arraymath._check_blas())    # numba's own answer, by importing
 """
 
 
 def test_compiler_set_up_without_scipy_linalg_and_blas_kernels_still_work():
     """numba's compiler set-up (its NumPy functions' module) does not import scipy.linalg;
-    a kernel whose np.correlate takes BLAS's inner product (the choice arraymath makes at
-    its import) imports it when it compiles and gives numpy's values (small halves and
-    integers: exact in any order of summation)."""
-    assert _run(_BLAS).split() == ["False", "True", "True"]
+    a kernel with BLAS's dot imports it when it compiles, and it and np.correlate (whose
+    inner product arraymath chose at its import) give numpy's values (small halves and
+    integers: exact in any order of summation); that choice is numba's own answer."""
+    assert _run(_BLAS).split() == ["False", "True", "True", "True"]
