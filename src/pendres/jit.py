@@ -105,9 +105,7 @@ def _install() -> None:
                 _load()     # every kernel a dispatcher before the compiler reads globals
                 _fill_envs()
                 _import_arraymath_without_scipy_linalg()
-                dispatcher = ev.data.get("dispatcher")
-                _initialize_runtime(dispatcher.targetctx,
-                                    getattr(getattr(dispatcher, "_cache", None), "_cache_path", None))
+                _runtime_for(ev.data.get("dispatcher"))
                 self.t0 = time.perf_counter()
                 py = getattr(ev.data.get("dispatcher"), "py_func", None)
                 module = getattr(py, "__module__", "") or ""
@@ -254,6 +252,16 @@ def _initialize_runtime(target_context, folder) -> None:
         nrtdynmod.compile_nrt_functions = compile_nrt
 
 
+def _runtime_for(dispatcher) -> None:
+    """Before a compile for the CPU: numba's runtime as :func:`_initialize_runtime` sets it
+    up, its file in the folder of the kernel's cache (a kernel without a disk cache, or
+    for another target: numba sets it up itself, as before)."""
+    from numba.core.cpu import CPUContext
+    ctx = getattr(dispatcher, "targetctx", None)
+    if isinstance(ctx, CPUContext):
+        _initialize_runtime(ctx, getattr(getattr(dispatcher, "_cache", None), "_cache_path", None))
+
+
 def _import_arraymath_without_scipy_linalg() -> None:
     """Import ``numba.np.arraymath`` (numba's NumPy functions, which its compiler's set-up
     imports before the first compile) with its test for a BLAS done without importing
@@ -318,10 +326,12 @@ def preload(dispatcher):
     (``typeof``: for an array that imports ``numpy.ma``, 0.01-0.02 s, for its test of
     masked arrays) and runs the compile chain's set-up (entry points) before it looks in
     the cache; with the overload in place, the first call is dispatched as every later
-    one (by the arguments' types, in numba's C code). Nothing is done where the index
-    holds no entry for this machine and this code, or more than one (numba then picks the
-    overload on the first call as usual), or where numba's cache does not have the
-    expected shape (another numba version); nothing ever compiles here.
+    one (by the arguments' types, in numba's C code), and the arrays among them that numba
+    has not seen yet in this process are typed by :func:`_typeof_exact_arrays`. Nothing
+    is done where the index holds no entry for this machine and this code, or more than
+    one (numba then picks the overload on the first call as usual), or where numba's
+    cache does not have the expected shape (another numba version); nothing ever
+    compiles here.
     """
     cache = getattr(dispatcher, "_cache", None)
     index_file = getattr(cache, "_cache_file", None)
@@ -356,7 +366,7 @@ def _typeof_exact_arrays(general):
     arrays of type ``numpy.ndarray`` itself typed as numba's ``typeof`` types them
     (dtype, dimensions, layout, writeable) but without its test for masked arrays, which
     imports ``numpy.ma`` (0.01-0.02 s; an exact ndarray is no masked array).
-    ``tests/test_jit.py`` holds the two the same."""
+    ``tests/test_startup.py`` holds the two the same."""
     import numpy as np
     from numba.core import types
     from numba.np import numpy_support
@@ -370,7 +380,6 @@ def _typeof_exact_arrays(general):
                 pass
         return general(val)
 
-    typeof_pyval.general = general
     return typeof_pyval
 
 
