@@ -3,13 +3,26 @@ with stability, one point and vectorised over 10,000 points, against the primary
 `steady.solve` and a many-start scipy fsolve timed in the same run.
 
     python scripts/bench_internal12.py      # writes the "internal12" section of docs/benchmarks.md
+    python scripts/bench_internal12.py --commands --against DIR [--rounds 3]
 
 Targets (issue): under 1 ms per point with stability; 10,000 points under 1 s.
+
+``--commands --against DIR``: the model's commands as whole processes, first run (a fresh
+numba cache for each) and warm (best of 3 on that cache), the code of the checkout DIR (its
+``src`` first on the path) and of this one alternated command by command, ``--rounds``
+times; CPU time (user + system) of the process. Prints the figures (min-max over the
+rounds) and writes nothing: a before/after of a change, quoted where the change is
+described.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
+import resource
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -73,5 +86,57 @@ Targets: under 1 ms per point with stability, {N_VECTOR} points under 1 s.
     benchlib.write_section("internal12", body)
 
 
+#: (label, arguments after `pendres`) of --commands
+COMMANDS = [
+    ("sweep internal12_sweep", ["sweep", "configs/internal12_sweep.yaml"]),
+    ("sweep internal12_saturation", ["sweep", "configs/internal12_saturation.yaml"]),
+    ("steady internal12_sweep", ["steady", "configs/internal12_sweep.yaml"]),
+    ("modulate internal12_exchange", ["modulate", "configs/internal12_exchange.yaml"]),
+]
+
+
+def _cpu_of(cmd, env, cwd) -> float:
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, check=True, env=env, cwd=cwd, stdout=subprocess.DEVNULL, timeout=900)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def commands(against: Path, rounds: int) -> None:
+    """First and warm runs of COMMANDS, the checkout ``against`` and this one alternated."""
+    codes = [("before", against.resolve()), ("after", ROOT)]
+    got = {(c, lab, kind): [] for c, _ in codes for lab, _ in COMMANDS for kind in ("first", "warm")}
+    for r in range(rounds):
+        for label, args in COMMANDS:
+            for code, root in codes if r % 2 == 0 else codes[::-1]:
+                with tempfile.TemporaryDirectory() as tmp:
+                    env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"),
+                               PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1",
+                               NUMBA_NUM_THREADS="1")
+                    cmd = [sys.executable, "-m", "pendres.cli.main", *args]
+                    got[code, label, "first"].append(_cpu_of(cmd, env, root))
+                    got[code, label, "warm"].append(min(_cpu_of(cmd, env, root) for _ in range(3)))
+        print(f"round {r + 1} of {rounds} done (load {os.getloadavg()[0]:.1f})", file=sys.stderr)
+
+    def span(x):
+        return f"{min(x):.2f}-{max(x):.2f} s"
+    print(f"| command | first run, before | first run, after | warm, before | warm, after |")
+    print("|---|---|---|---|---|")
+    for label, args in COMMANDS:
+        print(f"| `pendres {' '.join(args)}` | " + " | ".join(
+            span(got[c, label, k]) for k in ("first", "warm") for c, _ in codes) + " |")
+    print(f"CPU s, {rounds} rounds, load {os.getloadavg()[0]:.1f} at the end")
+
+
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--commands", action="store_true", help="time the model's commands (see the doc)")
+    ap.add_argument("--against", type=Path, help="with --commands: the checkout of the code before")
+    ap.add_argument("--rounds", type=int, default=3)
+    a = ap.parse_args()
+    if a.commands:
+        if a.against is None:
+            ap.error("--commands needs --against DIR")
+        commands(a.against, a.rounds)
+    else:
+        main()

@@ -1,5 +1,5 @@
-"""Warm start-up: `pendres steady` and `sweep` of the primary model run without numba (its
-steady states are numpy); kernels loaded from numba's cache skip numba's compiler set-up
+"""Warm start-up: `pendres steady` and `sweep` of the primary and the internal-1:2 model run
+without numba (their steady states are numpy); kernels loaded from numba's cache skip numba's compiler set-up
 and give the same numbers as with it."""
 
 from __future__ import annotations
@@ -48,6 +48,17 @@ def test_steady_and_sweep_commands_do_not_load_numba():
     first, second = _run(_STEADY, FIG3, FIG5).splitlines()
     got = json.loads(first)
     assert got == {"numba": False, "scipy.linalg": False, "states": 3}
+    assert second == "numba after a sweep False 201"
+
+
+def test_internal12_steady_and_sweep_do_not_load_numba():
+    """The same for the internal-1:2 model (its steady states are numpy too): `steady` of the
+    sweep scene's point sigma1 = 0 (the trivial swing and the saturated state), a sweep
+    with its folds and branch points."""
+    import json
+    scene = str(ROOT / "configs" / "internal12_sweep.yaml")
+    first, second = _run(_STEADY, scene, scene).splitlines()
+    assert json.loads(first) == {"numba": False, "scipy.linalg": False, "states": 2}
     assert second == "numba after a sweep False 201"
 
 

@@ -23,8 +23,8 @@ Even with every kernel in the cache, and loaded without numba's compiler set-up
 (:func:`_load_cached_without_refresh`), numba costs a third of a second or more of CPU
 (its import, its runtime, the object code), and its first compile of a kernel a large
 part of a second more than the kernel's own: work that is cheap in numpy over arrays (the
-slow flow's steady states, :mod:`pendres.models.primary.steady`) is written in numpy
-instead, and loads no numba.
+slow flow's steady states, :mod:`pendres.models.primary.steady` and
+:mod:`pendres.models.internal12.steady`) is written in numpy instead, and loads no numba.
 """
 
 from __future__ import annotations
@@ -41,7 +41,6 @@ KINDS = {
     "pendres.models.primary.flow": ("the integrator", 6),
     "pendres.models.primary.second": ("the second-order primary model", 5),
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
-    "pendres.models.internal12.steady": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.flow2": ("the second-order 1:2 internal-resonance model", 5),
     "pendres.models.internal12.steady2": ("the second-order 1:2 internal-resonance model", 5),
     "pendres.torus.variational": ("the stability of the exact response", 10),

@@ -45,7 +45,7 @@ def _ramp(parameter: str, method: str) -> None:
 
 def _model_steps(name: str, params, steady_kernels: bool = True) -> list:
     """The model's slow flow, and its steady states where their solver has kernels (the
-    primary model's is numpy)."""
+    first-order solvers of both models are numpy)."""
     model = get(name)
 
     coefficients = next(iter(model.coefficient_sets))
@@ -104,7 +104,8 @@ def steps() -> list:
     out = [("full equations (13)-(14), dop853", lambda: _full_ode("dop853")),
            ("full equations (13)-(14), dopri5", lambda: _full_ode("dopri5"))]
     out += _model_steps("primary", _params(**_FULL), steady_kernels=False)
-    out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
+    out += _model_steps("internal-1:2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01),
+                        steady_kernels=False)
     out += _model_steps("internal-1:2@2", _params(w=0.5, rx=0.002, px=1.0, c1=0.02, c2=0.01))
     out.append(("periodic orbits of the primary model (collocation)",
                 lambda: _cycles("primary", _params(**_FULL))))

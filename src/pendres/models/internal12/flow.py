@@ -30,8 +30,9 @@ does; near their resonances (p1 = 1, py = w, ...: ``pendres.resonances``) the co
 in these orderings and is left out (it is smaller than the quadratic coupling by a factor
 of order c1).
 
-The vector field, its Jacobian, the compiled kernel and the scaled residual of the
-fixed-point equations; the steady states are :mod:`.steady`.
+The vector field, its Jacobian, the compiled kernels (the field for the integrator, its
+Jacobian for the second order's compiled homotopy) and the scaled residual of the
+fixed-point equations; the steady states are :mod:`.steady` (numpy, no kernel).
 """
 
 from __future__ import annotations
@@ -188,6 +189,18 @@ def kernel(t, y, p, out):
     out[1] = s1 * u1 - h1 * v1 - 0.5 * q * (u2 * u2 - v2 * v2) + F1
     out[2] = -h2 * u2 - nu * v2 + k2 * (u1 * v2 - v1 * u2)
     out[3] = nu * u2 - h2 * v2 + k2 * (u1 * u2 + v1 * v2) + F2
+
+
+@njit(cache=True)
+def jacobian_kernel(y, p, J):
+    """d kernel / d y for one parameter point into ``J`` (4, 4) (as :func:`jacobian`; for
+    compiled callers: the second order's homotopy from this flow)."""
+    u1, v1, u2, v2 = y[0], y[1], y[2], y[3]
+    h1, h2, s1, nu, q, k2 = 0.5 * p[0], 0.5 * p[1], p[2], p[3], p[6], 0.5 * p[7]
+    J[0, 0], J[0, 1], J[0, 2], J[0, 3] = -h1, -s1, q * v2, q * u2
+    J[1, 0], J[1, 1], J[1, 2], J[1, 3] = s1, -h1, -q * u2, q * v2
+    J[2, 0], J[2, 1], J[2, 2], J[2, 3] = k2 * v2, -k2 * u2, -h2 - k2 * v1, -nu + k2 * u1
+    J[3, 0], J[3, 1], J[3, 2], J[3, 3] = k2 * u2, k2 * v2, nu + k2 * u1, -h2 + k2 * v1
 
 
 def parameter_vector(fl: Flow) -> np.ndarray:

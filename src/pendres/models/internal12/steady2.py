@@ -118,7 +118,7 @@ def _newton_point(y, p, p1, lam, steps):
         _jacobian2(y, p, J)
         if lam < 1.0:
             flow1.kernel(0.0, y, p1, f1)
-            _steady1._jacobian1(y, p1, J1)
+            flow1.jacobian_kernel(y, p1, J1)
             f = (1.0 - lam) * f1 + lam * f
             J = (1.0 - lam) * J1 + lam * J
         if not (np.all(np.isfinite(f)) and np.all(np.isfinite(J))):
