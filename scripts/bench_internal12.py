@@ -18,6 +18,7 @@ described.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import subprocess
@@ -95,6 +96,32 @@ COMMANDS = [
 ]
 
 
+#: The library's cost per call, run with either code (CPU s, best of the repeats): one point
+#: with f2 > 0 (3 states) and one with f2 = 0, 10000 random points, a 2001-point sweep.
+_LIBRARY = r"""
+import json, time, numpy as np
+from pendres.models.internal12 import flow as flow12, steady as steady12
+from pendres.params import Params
+P = Params(w=0.5, c1=0.02, c2=0.01, rx=0.002, px=1.01, f2=2e-4, p2=0.505)
+P0 = Params(w=0.5, c1=0.02, c2=0.01, rx=0.002, px=1.01)
+one, one0 = flow12.from_params(P), flow12.from_params(P0)
+rng = np.random.default_rng(0)
+many = flow12.from_params(P, sigma1=rng.uniform(-0.06, 0.06, 10000), rx=rng.uniform(0, 0.004, 10000))
+sweep = flow12.from_params(P0, sigma1=np.linspace(-0.06, 0.06, 2001))
+for _ in range(50):
+    steady12.solve(one), steady12.solve(one0)
+def best(f, r):
+    out = []
+    for _ in range(r):
+        t = time.process_time(); f(); out.append(time.process_time() - t)
+    return min(out)
+print(json.dumps({"one, f2 > 0": best(lambda: [steady12.solve(one) for _ in range(100)], 5) / 100,
+                  "one, f2 = 0": best(lambda: [steady12.solve(one0) for _ in range(100)], 5) / 100,
+                  "10000 points": best(lambda: steady12.solve(many), 3),
+                  "2001-point sweep": best(lambda: steady12.solve(sweep), 3)}))
+"""
+
+
 def _cpu_of(cmd, env, cwd) -> float:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.run(cmd, check=True, env=env, cwd=cwd, stdout=subprocess.DEVNULL, timeout=900)
@@ -106,7 +133,17 @@ def commands(against: Path, rounds: int) -> None:
     """First and warm runs of COMMANDS, the checkout ``against`` and this one alternated."""
     codes = [("before", against.resolve()), ("after", ROOT)]
     got = {(c, lab, kind): [] for c, _ in codes for lab, _ in COMMANDS for kind in ("first", "warm")}
+    lib = {c: [] for c, _ in codes}
     for r in range(rounds):
+        for code, root in codes if r % 2 == 0 else codes[::-1]:
+            with tempfile.TemporaryDirectory() as tmp:
+                env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"),
+                           PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1")
+                subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
+                for _ in range(2):      # the second on a warm cache
+                    out = subprocess.run([sys.executable, "-c", _LIBRARY], check=True, env=env,
+                                         capture_output=True, text=True, timeout=900).stdout
+                lib[code].append(json.loads(out))
         for label, args in COMMANDS:
             for code, root in codes if r % 2 == 0 else codes[::-1]:
                 with tempfile.TemporaryDirectory() as tmp:
@@ -126,6 +163,15 @@ def commands(against: Path, rounds: int) -> None:
         print(f"| `pendres {' '.join(args)}` | " + " | ".join(
             span(got[c, label, k]) for k in ("first", "warm") for c, _ in codes) + " |")
     print(f"CPU s, {rounds} rounds, load {os.getloadavg()[0]:.1f} at the end")
+    print()
+    print("| `steady.solve` | before | after |")
+    print("|---|---|---|")
+    for key in lib[codes[0][0]][0]:
+        def cell(c):
+            x = [d[key] for d in lib[c]]
+            return (f"{min(x) * 1e6:.0f}-{max(x) * 1e6:.0f} us" if max(x) < 0.01
+                    else f"{min(x) * 1e3:.1f}-{max(x) * 1e3:.1f} ms")
+        print(f"| {key} | {cell(codes[0][0])} | {cell(codes[1][0])} |")
 
 
 if __name__ == "__main__":

@@ -74,13 +74,23 @@ def _div(a, b):
     are D != 0, g != 0, 1j kappa conj(Z2) with Z2 != 0, and det != 0)."""
     (ar, ai), (br, bi) = a, b
     big_r = np.abs(br) >= np.abs(bi)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    bad = (big_r & (br == 0)) | np.isnan(br) | np.isnan(bi)
+    if big_r.all():
+        ratio = bi / br
+        denom = br + bi * ratio
+        re, im = (ar + ai * ratio) / denom, (ai - ar * ratio) / denom
+    elif not big_r.any():
+        ratio = br / bi
+        denom = br * ratio + bi
+        re, im = (ar * ratio + ai) / denom, (ai * ratio - ar) / denom
+    else:
         ratio = np.where(big_r, bi / br, br / bi)
         denom = np.where(big_r, br + bi * ratio, br * ratio + bi)
         re = np.where(big_r, ar + ai * ratio, ar * ratio + ai) / denom
         im = np.where(big_r, ai - ar * ratio, ai * ratio - ar) / denom
-    bad = (big_r & (br == 0)) | np.isnan(br) | np.isnan(bi)
-    return np.where(bad, np.nan, re), np.where(bad, np.nan, im)
+    if bad.any():
+        re, im = np.where(bad, np.nan, re), np.where(bad, np.nan, im)
+    return re, im
 
 
 def _real(x):
@@ -121,8 +131,7 @@ def _residual_rows(y, fl: Flow):
                    h2 * u2 + nu * v2 + k2 * (u1 * v2 + v1 * u2),
                    nu * u2 + h2 * v2 + k2 * (u1 * u2 + v1 * v2) + F2], -1)
     r = np.abs(rhs(y, fl))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        v = np.where(sc > 0, r / np.where(sc > 0, sc, 1.0), r)
+    v = np.where(sc > 0, r / np.where(sc > 0, sc, 1.0), r)
     return np.fmax.reduce(v, axis=-1, initial=0.0)
 
 
@@ -146,9 +155,10 @@ def _polish(y, fl: Flow, steps):
         J = jacobian(ya, sub)
         r = rhs(ya, sub)
         go = ~(np.abs(np.linalg.det(J)) < DET_MIN)
-        active, sub, ya, J, r = active[go], _take(sub, go), ya[go], J[go], r[go]
-        if not active.size:
-            break
+        if not go.all():
+            active, sub, ya, J, r = active[go], _take(sub, go), ya[go], J[go], r[go]
+            if not active.size:
+                break
         trial = ya - np.linalg.solve(J, r[:, :, None])[:, :, 0]
         rt = _residual_rows(trial, sub)
         better = rt < res[active]
@@ -161,7 +171,7 @@ def _polish(y, fl: Flow, steps):
 def _candidates(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol):
     """The unpolished states of every row from the closed forms of the module doc, as
     Cartesian states in slots (N, MAX_STATES, 4) (NaN where a slot has none; a row's
-    candidates in its first slots, in the order of the one-row formulas), and the rows with
+    candidates in the order of the one-row formulas, from its first slot), and the rows with
     a continuum. Each row's arithmetic is the same sequence of IEEE operations as the
     formulas in Python's complex arithmetic, over all rows at once."""
     N, M = c1.shape[0], MAX_STATES
@@ -201,30 +211,29 @@ def _candidates(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol):
 
     # f2 = 0: the trivial swing, and the saturated pair |g(s)| = |K|
     rows = np.nonzero(zero_L)[0]
-    Dr = D[0][rows], D[1][rows]
-    Gr, Hr, Kr, F1r, qr = (G[0][rows], G[1][rows]), H[rows], K[rows], F1h[rows], q[rows]
-    put(rows, 0, _div(_real(-F1r), Dr), _real(0.0))
-    disc = Kr * Kr - Gr[1] * Gr[1]
-    has = (Kr != 0) & (disc >= 0)
-    root = np.sqrt(np.where(has, disc, 0.0))
-    for slot, sign in ((1, 1.0), (2, -1.0)) if has.any() else ():
-        with np.errstate(divide="ignore", invalid="ignore"):
+    if rows.size:
+        Dr = D[0][rows], D[1][rows]
+        Gr, Hr, Kr, F1r, qr = (G[0][rows], G[1][rows]), H[rows], K[rows], F1h[rows], q[rows]
+        put(rows, 0, _div(_real(-F1r), Dr), _real(0.0))
+        disc = Kr * Kr - Gr[1] * Gr[1]
+        has = (Kr != 0) & (disc >= 0)
+        root = np.sqrt(np.where(has, disc, 0.0))
+        for slot, sign in ((1, 1.0), (2, -1.0)):
             s = (-Gr[0] + sign * root) / Hr
-        ok = has & (s > 0)
-        if sign < 0:
-            ok &= root != 0
-        k = np.nonzero(ok)[0]
-        g = _add_real((Gr[0][k], Gr[1][k]), Hr[k] * s[k])
-        w = _div(_real(-Kr[k]), g)                    # -K / g
-        half = _mul(_HALF_J, _real(np.arctan2(w[1], w[0])))
-        e = np.exp(_complex(half))
-        z2 = _mul(_real(np.sqrt(s[k])), (e.real, e.imag))
-        flip = (z2[0] < 0) | ((z2[0] == 0) & (z2[1] < 0))
-        z2 = np.where(flip, -z2[0], z2[0]), np.where(flip, -z2[1], z2[1])
-        # the representative with |theta2| <= pi/2 (-z2, its mirror image, is not listed)
-        Z1 = _div(_sub_real(_mul(_mul(_real(qr[k]), z2), z2), F1r[k]), (Dr[0][k], Dr[1][k]))
-        put(rows[k], slot, Z1, z2)
-    with np.errstate(divide="ignore", invalid="ignore"):
+            ok = has & (s > 0)
+            if sign < 0:
+                ok &= root != 0
+            k = np.nonzero(ok)[0]
+            g = _add_real((Gr[0][k], Gr[1][k]), Hr[k] * s[k])
+            w = _div(_real(-Kr[k]), g)                    # -K / g
+            half = _mul(_HALF_J, _real(np.arctan2(w[1], w[0])))
+            e = np.exp(_complex(half))
+            z2 = _mul(_real(np.sqrt(s[k])), (e.real, e.imag))
+            flip = (z2[0] < 0) | ((z2[0] == 0) & (z2[1] < 0))
+            z2 = np.where(flip, -z2[0], z2[0]), np.where(flip, -z2[1], z2[1])
+            # the representative with |theta2| <= pi/2 (-z2, its mirror image, is not listed)
+            Z1 = _div(_sub_real(_mul(_mul(_real(qr[k]), z2), z2), F1r[k]), (Dr[0][k], Dr[1][k]))
+            put(rows[k], slot, Z1, z2)
         continuum[rows] = (Kr == 0) & (Gr[1] == 0) & (-Gr[0] / Hr > 0)
 
     # generic: the real roots s >= 0 of P(s), degree 5
@@ -278,11 +287,13 @@ def _state_rows(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol=IMAG_TOL,
     once: the candidates in slots, Newton on every candidate together, then the
     duplicates (in slot order) and the ordering."""
     N, M = c1.shape[0], MAX_STATES
-    y, continuum = _candidates(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol)
-    resid = np.full((N, M), np.nan)
-    row, slot = np.nonzero(np.all(np.isfinite(y), axis=-1))
-    yp, res = _polish(y[row, slot], Flow(*(c[row] for c in (c1, c2, sigma1, nu, F1, F2, q, kappa))),
-                      newton_steps)
+    with np.errstate(all="ignore"):     # the closed forms' degenerate cases, overflow in Newton
+        y, continuum = _candidates(c1, c2, sigma1, nu, F1, F2, q, kappa, imag_tol)
+        resid = np.full((N, M), np.nan)
+        row, slot = np.nonzero(np.all(np.isfinite(y), axis=-1))
+        yp, res = _polish(y[row, slot],
+                          Flow(*(c[row] for c in (c1, c2, sigma1, nu, F1, F2, q, kappa))),
+                          newton_steps)
     ok = res <= residual_tol
     y[:] = np.nan
     y[row[ok], slot[ok]], resid[row[ok], slot[ok]] = yp[ok], res[ok]
