@@ -49,6 +49,8 @@ COMMANDS = [
     ("sweep fig5 --cycles", ["sweep", str(CFG / "fig5.yaml"), "--cycles"], None, None),
     ("verify fig4 sigma1=0.03", ["verify", str(CFG / "fig4.yaml"), "--set", "params.sigma1=0.03"],
      23.0, None),
+    # before: the compiled 1:2 steady-state solver (STEADY12_NUMPY), its own fresh cache
+    ("sweep internal12", ["sweep", str(CFG / "internal12_sweep.yaml")], 15.6, 1.04),
 ]
 
 #: (label, arguments, previous default s, previous --no-cycles s)
@@ -86,6 +88,40 @@ STEADY_NUMPY = (
     "1.12-1.28 ms in numpy, best of 5 per round, 3 rounds; a library loop over single "
     "points in one process), 10000 points the same (27.0-28.2 us against 27.0-29.9 us a "
     "point).")
+
+#: The same for the internal-1:2 model's solver (paired runs of
+#: ``scripts/bench_internal12.py --commands --against DIR``, not this script's).
+STEADY12_NUMPY = (
+    "The internal-1:2 model's steady-state solver has no compiled kernel either: its loop "
+    "over the parameter points (the closed forms of its three cases, the companion matrices "
+    "of the degree-5 polynomial, Newton on the Cartesian equations, the duplicates and the "
+    "ordering) is numpy over all points at once. Compiled, it was a kernel with five helpers "
+    "and the model's field, which a first `sweep configs/internal12_sweep.yaml` compiled: "
+    "one by one in one process on a fresh cache (CPU, load about 2), the field 0.86 s "
+    "(numba's set-up included), the helpers 0.13, 0.59, 0.29 and 0.16 s, Newton's step "
+    "6.0 s (numba's bindings of LAPACK's `det` and `solve`), the loop itself 6.7 s (with "
+    "`eigvals`); 16.7 s all at once. Alternating the two codes, each command on a fresh cache"
+    " (`python scripts/bench_internal12.py --commands --against DIR`, DIR a checkout of the "
+    "compiled solver; 3 rounds, CPU, load 3.5 to 6.7): a first `sweep "
+    "configs/internal12_sweep.yaml` 15.6-20.1 s before, 0.68-0.95 s after; warm (best of 3 "
+    "per round) 1.04-1.13 s before, 0.62-0.71 s after; `sweep configs/internal12_saturation.yaml`"
+    " 15.5-18.3 s and 0.50-0.56 s first, 0.86-1.08 s and 0.47-0.71 s warm; `steady "
+    "configs/internal12_sweep.yaml` 15.2-20.8 s and 0.29-0.43 s first, 0.78-0.93 s and "
+    "0.30-0.31 s warm; `modulate configs/internal12_exchange.yaml`, which compiles the "
+    "integrator on the model's field, the same within the noise (4.7-5.1 s and 4.1-4.8 s "
+    "first, 0.66-0.69 s and 0.57-0.91 s warm). The same results bitwise: the `--format json` "
+    "output of both sweeps, of `steady --all-roots` and of a sweep with f2 = 2e-4; "
+    "`steady.solve` on 20000 random points each of the generic case, of f2 = 0 and of a mix "
+    "of the degenerate ones (sigma1 = c1 = 0, c1 = 0, rx = 0, c2 = f2 = 0, nu = 0), two seeds;"
+    " single points of every case (continua included); the two scenes' sweeps and one with f2"
+    " > 0 at 40001 points each, through their folds and branch points; with and without "
+    "`NPY_DISABLE_CPU_FEATURES=X86_V4`; and the second order's states, which start from the "
+    "first order's (300 random points). Each point's arithmetic is the same sequence of IEEE "
+    "operations as the compiled loop's: Python's complex product and quotient written out in "
+    "real arithmetic (numpy's complex multiply fuses its products where the CPU has FMA, and "
+    "its complex abs and quotient round otherwise), LAPACK's eigenvalues and solves per "
+    "matrix. One point costs more in numpy (1.2-1.9 ms against 0.34-0.41 ms compiled, "
+    "section internal12), a whole command less.")
 
 COMPILE_LINE = "compiling "
 
@@ -320,7 +356,9 @@ def main() -> None:
              "not; *warm*: the same again, best of "
              f"{opts.repeat}. CPU = user + system time of the process. *Before*: the figures "
              "measured before the full equations had one kernel per method for every scene, "
-             "before the compile line and before cycles became opt-in (a quieter machine).", "",
+             "before the compile line and before cycles became opt-in (a quieter machine); "
+             "for the internal-1:2 sweep, with the model's compiled steady-state solver, "
+             "alone on a fresh cache (below).", "",
              "| command | first run wall | first run CPU | compile line | warm wall | warm CPU "
              "| before: first run | before: warm |", "|---|---|---|---|---|---|---|---|"]
     for (label, args, prev_cold, prev_warm), (fw, fc, said), (ww, wc) in zip(COMMANDS, first, warm):
@@ -423,9 +461,10 @@ def main() -> None:
               "BLAS check: about 0.4 s of CPU on this machine), which pendres skips "
               "(`jit._load_cached_without_refresh`; a compile still sets it up), and makes "
               "the dispatchers of the kernels it uses only. Commands and code paths without "
-              "kernels do not import numba: among them the primary model's `steady`, `map` "
-              "and `sweep` without `--cycles`.", "",
+              "kernels do not import numba: among them `steady`, `map` and `sweep` without "
+              "`--cycles` of both models at first order.", "",
               STEADY_NUMPY, "",
+              STEADY12_NUMPY, "",
               "The compiled cycle solver (`cycles.compiled`) compiles once per machine on the "
               "first `--cycles` (the `sweep configs/fig5.yaml --cycles` row): "
               f"{parts['cycles']:.1f} s CPU for its kernels in the measurement above, shared as "

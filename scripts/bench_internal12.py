@@ -41,6 +41,20 @@ from pendres.params import Params  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 N_VECTOR = 10_000
+
+#: What was measured when the solver lost its compiled kernel (``--commands --against`` a
+#: checkout of the compiled solver: 3 rounds alternated, CPU, load 3.5 to 6.7).
+NUMPY_SOLVER = (
+    "The solver is numpy over all points at once, with no compiled kernel (the first run and "
+    "start-up section says what that saved). Against the compiled loop it replaced "
+    "(`python scripts/bench_internal12.py --commands --against DIR`, DIR a checkout of the "
+    "compiled solver; 3 rounds, the two codes alternated, CPU, the best of 5 (one point) or 3 per round, load 3.5 "
+    "to 6.7): one point with f2 > 0 1.21-1.92 ms against 0.34-0.41 ms compiled, one with "
+    "f2 = 0 0.85-1.43 ms against 0.28-0.50 ms (numpy's cost per call, about a hundred array "
+    "operations, over a handful of states), 10000 points 523-612 ms against 352-614 ms, a "
+    "2001-point sweep 36-37 ms against 13-24 ms. The target of 1 ms for one point is no "
+    "longer met on this loaded machine; a whole command is faster, since it no longer loads "
+    "numba (warm `sweep configs/internal12_sweep.yaml` 0.62-0.71 s against 1.04-1.13 s).")
 N_STARTS = 36
 
 
@@ -83,6 +97,8 @@ Targets: under 1 ms per point with stability, {N_VECTOR} points under 1 s.
 | primary model `steady.solve`, one point (Fig. 3 scene), same run | {t_prim * 1e6:.0f} us | {t_prim / t_one:.2f} |
 | `internal12.solve`, vectorised, {N_VECTOR} points (whole call) | {t_vec * 1e3:.0f} ms ({t_vec / N_VECTOR * 1e6:.1f} us per point) | {t_vec / N_VECTOR / t_one:.3f} |
 | `scipy.optimize.fsolve` from {N_STARTS} random starts + eigvals, one point | {t_fs * 1e3:.1f} ms | {t_fs / t_one:.0f} |
+
+{NUMPY_SOLVER}
 """
     benchlib.write_section("internal12", body)
 
