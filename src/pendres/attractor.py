@@ -472,10 +472,60 @@ def _cycle(tc, env, i0, i1):
     return out
 
 
+def find_peaks(x, prominence: float) -> np.ndarray:
+    """Indices of the local maxima of ``x`` (1-D) whose prominence is at least ``prominence``:
+    the same peaks as ``scipy.signal.find_peaks(x, prominence=prominence)[0]``, by the same
+    definitions (tests/test_attractor.py compares the two).
+
+    A local maximum is a run of equal samples (a plateau, one sample or more) with a smaller
+    sample on each side, not touching either end; its index is the run's middle (rounded
+    down). Its prominence is its height above the higher of the two lowest samples between
+    it and the nearest higher (or non-finite-comparable) sample on each side, or the ends.
+    scipy's module costs about a second of start-up (``scipy.signal`` imports
+    ``scipy.stats``); this is the one function of it the settling test uses.
+    """
+    x = np.ascontiguousarray(x, dtype=float)
+    n = x.size
+    if n < 3:
+        return np.zeros(0, np.intp)
+    # runs of equal samples (NaN != NaN: each NaN is a run of its own, as scipy's loop sees it)
+    starts = np.flatnonzero(np.concatenate([[True], x[1:] != x[:-1]]))
+    ends = np.concatenate([starts[1:] - 1, [n - 1]])
+    v = x[starts]
+    inner = np.arange(1, v.size - 1)
+    up = (v[inner - 1] < v[inner]) & (v[inner + 1] < v[inner])
+    runs = inner[up]
+    peaks = (starts[runs] + ends[runs]) // 2
+    if peaks.size == 0:
+        return peaks
+    h = x[peaks]
+    # range maxima over blocks of 2^l samples (a sparse table): np.maximum passes
+    # NaN on, so "the block's max <= h" is "no sample of it stops the walk"
+    hi_tab = [x]
+    while (1 << len(hi_tab)) <= n:
+        half = 1 << (len(hi_tab) - 1)
+        hi_tab.append(np.maximum(hi_tab[-1][:-half], hi_tab[-1][half:]))
+    # the walks, by blocks of decreasing length (binary lifting): [lo, p] and [p, hi) are the
+    # longest ranges around p whose samples are all <= h
+    lo, hi = peaks.copy(), peaks + 1
+    for level in range(len(hi_tab) - 1, -1, -1):
+        size, table = 1 << level, hi_tab[level]
+        start = lo - size
+        can = start >= 0
+        clean = can & (table[np.where(can, start, 0)] <= h)
+        lo = np.where(clean, start, lo)
+        can = hi <= table.size - 1
+        clean = can & (table[np.where(can, hi, 0)] <= h)
+        hi = np.where(clean, hi + size, hi)
+    # the lowest sample of each walk, x[lo:p + 1] and x[p:hi] (no NaN in them: all <= h)
+    ext = np.append(x, np.inf)
+    left = np.minimum.reduceat(ext, np.column_stack([lo, peaks + 1]).ravel())[::2]
+    right = np.minimum.reduceat(ext, np.column_stack([peaks, hi]).ravel())[::2]
+    return peaks[h - np.maximum(left, right) >= prominence]
+
+
 def _modulation(tc, a1, a2, settle: Settle):
     """Start time of two agreeing modulation cycles when the envelope repeats, else None."""
-    from scipy.signal import find_peaks
-
     scales = [max(float(np.max(a)), settle.amplitude_floor) for a in (a1, a2)]
     spreads = [(float(np.ptp(a[len(a) // 2:]))) / s for a, s in zip((a1, a2), scales)]
     lead = a1 if spreads[0] >= spreads[1] else a2
@@ -483,7 +533,7 @@ def _modulation(tc, a1, a2, settle: Settle):
     prominence = 0.25 * float(np.ptp(tail)) if len(tail) else 0.0
     if prominence <= 0:
         return None
-    peaks, _ = find_peaks(lead, prominence=prominence)
+    peaks = find_peaks(lead, prominence)
     if len(peaks) < 4:
         return None
     hop = tc[1] - tc[0]
