@@ -33,7 +33,7 @@ flagged (ratio ~ 0.5) and the full equations do have stable tori there, 11-41 % 
 
 from __future__ import annotations
 
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 
 import numpy as np
 
@@ -61,46 +61,55 @@ NOTE = ("order 2: the states are the first-order states continued in the second-
 
 
 def rows(flow, index):
-    """The flat flow of the rows ``index`` of a flat flow (a FlowBase of (N,) arrays)."""
-    return type(flow)(*(None if getattr(flow, f.name) is None
-                        else np.asarray(getattr(flow, f.name))[index] for f in fields(flow)))
+    """The flat flow of the rows ``index`` of a flat flow (a FlowBase of (N,) arrays, and of
+    such flows: a cache such as a second-order flow's first-order one)."""
+    def pick(x):
+        if x is None:
+            return None
+        return rows(x, index) if is_dataclass(x) else np.asarray(x)[index]
+
+    return type(flow)(*(pick(getattr(flow, f.name)) for f in fields(flow)))
 
 
-def _newton(y, flow, lam, rhs, jacobian, residual, monotone: bool = True):
-    """Newton on rhs(y, flow, lam) = 0 for each row; returns (y, residual). ``monotone``: a
-    step is taken only where it lowers the scaled residual (the homotopy's guard against
-    leaving its path); else every finite step is taken (a seed near a root: the scaled
-    residual is no merit function of Newton's method, and a first step can raise it on the
-    way to the root next to the seed), the residual judging the result."""
-    res = residual(y, flow, lam)
+def _newton(y, flow, lam, evaluate, monotone: bool = True):
+    """Newton on rhs(y, flow, lam) = 0 for each row; returns (y, residual). ``evaluate(y,
+    flow, lam, jacobian)``: (rhs, scaled residual, Jacobian or None) of the model (e.g.
+    :func:`pendres.models.primary.second.evaluate`). ``monotone``: a step is taken only
+    where it lowers the scaled residual (the homotopy's guard against leaving its path); else
+    every finite step is taken (a seed near a root: the scaled residual is no merit function
+    of Newton's method, and a first step can raise it on the way to the root next to the
+    seed), the residual judging the result. Only the rows not yet converged are evaluated,
+    and the field at a row's accepted step is the one its residual was judged on."""
+    y = np.array(y, dtype=float)
+    lam = np.broadcast_to(np.asarray(lam, float), (y.shape[0],))
+    r, res, _ = evaluate(y, flow, lam)
     for _ in range(NEWTON_STEPS):
-        live = res > RESIDUAL_TOL * 1e-3
-        if not live.any():
+        live = np.flatnonzero(res > RESIDUAL_TOL * 1e-3)
+        if live.size == 0:
             break
-        J = jacobian(y, flow, lam)
-        r = rhs(y, flow, lam)
+        sub, lsub, yl = rows(flow, live), lam[live], y[live]
+        J = evaluate(yl, sub, lsub, jacobian=True)[2]
         with np.errstate(all="ignore"):
             try:
-                step = np.linalg.solve(J, r[..., None])[..., 0]
+                step = np.linalg.solve(J, r[live][..., None])[..., 0]
             except np.linalg.LinAlgError:
-                step = (np.linalg.pinv(J) @ r[..., None])[..., 0]
-        trial = np.where(live[:, None], y - step, y)
-        rt = residual(trial, flow, lam)
-        better = np.isfinite(rt) & ((rt < res) if monotone else live)
+                step = (np.linalg.pinv(J) @ r[live][..., None])[..., 0]
+        trial = yl - step
+        rt_f, rt, _ = evaluate(trial, sub, lsub)
+        better = np.isfinite(rt) & ((rt < res[live]) if monotone else True)
         if not better.any():
             break
-        y = np.where(better[:, None], trial, y)
-        res = np.where(better, rt, res)
+        took = live[better]
+        y[took], r[took], res[took] = trial[better], rt_f[better], rt[better]
     return y, res
 
 
-def continue_states(y0, flow, rhs, jacobian, residual):
+def continue_states(y0, flow, evaluate):
     """Follow the roots ``y0`` (M, n) of ``rhs(., flow, 0)`` to roots of ``rhs(., flow, 1)``.
 
-    ``flow``: a flat flow of M rows (one per root); ``rhs``, ``jacobian``, ``residual``
-    take ``(y, flow, lam)``. Steps of lam are halved where Newton does not reach
-    ``RESIDUAL_TOL``; a row that fails even so is lost. Returns (y (M, n), residual (M,),
-    ok (M,)).
+    ``flow``: a flat flow of M rows (one per root); ``evaluate`` as :func:`_newton`'s. Steps
+    of lam are halved where Newton does not reach ``RESIDUAL_TOL``; a row that fails even so
+    is lost. Returns (y (M, n), residual (M,), ok (M,)).
     """
     y = np.array(y0, dtype=float)
     M = y.shape[0]
@@ -115,7 +124,7 @@ def continue_states(y0, flow, rhs, jacobian, residual):
         idx = np.nonzero(going)[0]
         target = np.minimum(lam[idx] + step[idx], 1.0)
         sub = rows(flow, idx)
-        yt, rt = _newton(y[idx], sub, target, rhs, jacobian, residual)
+        yt, rt = _newton(y[idx], sub, target, evaluate)
         good = rt <= RESIDUAL_TOL
         y[idx[good]], lam[idx[good]], res[idx[good]] = yt[good], target[good], rt[good]
         bad = idx[~good]
@@ -134,13 +143,14 @@ def seed_rows(seeds, N: int, n: int):
     return row, seeds[row, k]
 
 
-def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, residual, ratio,
-                    valid_max, slots: int, seeds=None) -> SteadyStates:
+def solve_continued(first: SteadyStates, flow, flat, shape, evaluate, ratio, valid_max,
+                    slots: int, seeds=None) -> SteadyStates:
     """The second-order states continued from the complete first-order states ``first``.
 
     ``flat``: the second-order flow flattened to N rows (parameter shape ``shape``);
     ``first``: the first-order states of the same points (shape ``shape`` + (K,));
-    ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the least
+    ``evaluate(y, flow, lam, jacobian)``: the model's (rhs, scaled residual, Jacobian or
+    None) (:func:`_newton`); ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the least
     number of root slots of the result (more where more states are found). ``seeds``
     (shape ``shape`` + (M, n), NaN rows ignored): candidates polished by Newton at lam = 1
     and listed where they converge (module doc). Stability from the Jacobian at lam = 1, as
@@ -150,11 +160,10 @@ def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, resid
     cart = first.cartesian.reshape(N, -1, first.cartesian.shape[-1])
     n = cart.shape[-1]
     row, slot = np.nonzero(np.isfinite(cart[..., 0]))
-    y, res, ok = continue_states(cart[row, slot], rows(flat, row), rhs, jacobian, residual)
+    y, res, ok = continue_states(cart[row, slot], rows(flat, row), evaluate)
     srow, sy = seed_rows(seeds, N, n)
     if srow.size:
-        ys, rs = _newton(sy, rows(flat, srow), np.ones(srow.size), rhs, jacobian, residual,
-                         monotone=False)
+        ys, rs = _newton(sy, rows(flat, srow), np.ones(srow.size), evaluate, monotone=False)
         good = np.isfinite(rs) & (rs <= RESIDUAL_TOL)
         # seeds after the continued states: a state both find keeps the continued one
         row = np.concatenate([row, srow[good]])
@@ -183,7 +192,7 @@ def solve_continued(first: SteadyStates, flow, flat, shape, rhs, jacobian, resid
     found = np.isfinite(table[..., 2])
     r2, s2 = np.nonzero(found)
     yc = cartesian(table[r2, s2, :n])
-    st = stability.of_jacobian(jacobian(yc, rows(flat, r2), 1.0))
+    st = stability.of_jacobian(evaluate(yc, rows(flat, r2), 1.0, jacobian=True)[2])
     stable, marginal, rh, lam = stability_slots(table.shape[:2], r2, s2, st)
     a1, th1, a2, th2 = (table[..., k] for k in range(4))
     correction = table[..., n + 1]

@@ -60,6 +60,9 @@ class SecondOrderFlow(FlowBase):
     #: the K_m of :meth:`field_coefficients` of a flat flow (N, T), computed once by
     #: :func:`solve` (None: evaluated when needed)
     K: np.ndarray | None = None
+    #: the first-order flow of :meth:`first` of a flat flow (N,), computed once by
+    #: :func:`solve` (None: evaluated when needed)
+    lam0: _slowflow.SlowFlow | None = None
 
     @classmethod
     def from_params(cls, params, coefficients: str = "derived", **overrides) -> "SecondOrderFlow":
@@ -77,7 +80,7 @@ class SecondOrderFlow(FlowBase):
         del first
         return cls(**{k: np.asarray(x, float) for k, x in v.items()})
 
-    # the parameter arrays only: K is a cache of a flat flow, rebuilt where needed
+    # the parameter arrays only: K and lam0 are caches of a flat flow, rebuilt where needed
     def broadcast(self):
         arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f), float) for f in _PARAMS))
         return SecondOrderFlow(*arrays)
@@ -92,6 +95,8 @@ class SecondOrderFlow(FlowBase):
 
     def first(self) -> _slowflow.SlowFlow:
         """The first-order ``derived`` flow of the same parameters (lam = 0)."""
+        if self.lam0 is not None:
+            return self.lam0
         cset = _coefficients.DERIVED
         alpha, beta, gamma = cset(self.w)
         px = 1.0 + np.asarray(self.sigma1, float)
@@ -180,10 +185,8 @@ def _real_jacobian(J):
     return out
 
 
-def rhs(y, flow: SecondOrderFlow, lam=1.0, _dZ=None):
-    """The second-order Cartesian field (..., 4); ``lam`` scales its difference from (44)-(47)."""
-    dZ = _series(y, flow)[0] if _dZ is None else _dZ
-    series = _real(dZ)
+def _homotopy(series, y, flow: SecondOrderFlow, lam):
+    """The field (44)-(47) + lam (series - (44)-(47)) (..., 4) of the series field ``series``."""
     if np.all(np.asarray(lam) == 1.0):
         return series
     first = _slowflow.rhs_cartesian(y, flow.first())
@@ -191,15 +194,23 @@ def rhs(y, flow: SecondOrderFlow, lam=1.0, _dZ=None):
     return first + lam * (series - first)
 
 
-def jacobian(y, flow: SecondOrderFlow, lam=1.0):
-    """d rhs / d y, (..., 4, 4)."""
-    _, J, _ = _series(y, flow, jacobian=True)
-    series = _real_jacobian(J)
+def _homotopy_jacobian(series, y, flow: SecondOrderFlow, lam):
+    """d/dy of :func:`_homotopy` (..., 4, 4) of the series field's Jacobian ``series``."""
     if np.all(np.asarray(lam) == 1.0):
         return series
     first = _slowflow.jacobian_cartesian(y, flow.first())
     lam = np.asarray(lam, float)[..., None, None]
     return first + lam * (series - first)
+
+
+def rhs(y, flow: SecondOrderFlow, lam=1.0):
+    """The second-order Cartesian field (..., 4); ``lam`` scales its difference from (44)-(47)."""
+    return _homotopy(_real(_series(y, flow)[0]), y, flow, lam)
+
+
+def jacobian(y, flow: SecondOrderFlow, lam=1.0):
+    """d rhs / d y, (..., 4, 4)."""
+    return _homotopy_jacobian(_real_jacobian(_series(y, flow, jacobian=True)[1]), y, flow, lam)
 
 
 def _scale1(y, first):
@@ -214,15 +225,29 @@ def _scale1(y, first):
                                         np.abs(h2 * v2) + np.abs(nu2 * u2) + np.abs(first.F2)), axis=-1)
 
 
-def residual(y, flow: SecondOrderFlow, lam=1.0):
-    """Scaled residual: max over the equations of |rhs_i| / (sum of |terms| of equation i)."""
-    dZ, _, size = _series(y, flow)
-    first = flow.first()
-    r = np.abs(rhs(y, flow, lam, _dZ=dZ))
-    scale = _scale1(y, first) + np.repeat(size, 2, axis=-1)
+def _scaled(f, y, flow: SecondOrderFlow, size):
+    """max over the equations of |f_i| / (sum of |terms| of equation i), ``size`` the series'
+    sums of |terms| (:func:`_series`)."""
+    r = np.abs(f)
+    scale = _scale1(y, flow.first()) + np.repeat(size, 2, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.divide(r, scale, out=r.copy(), where=scale > 0)
     return rel.max(axis=-1)
+
+
+def residual(y, flow: SecondOrderFlow, lam=1.0):
+    """Scaled residual: max over the equations of |rhs_i| / (sum of |terms| of equation i)."""
+    return evaluate(y, flow, lam)[1]
+
+
+def evaluate(y, flow: SecondOrderFlow, lam=1.0, jacobian: bool = False):
+    """(rhs, residual, d rhs / d y or None) of :func:`rhs`, :func:`residual`,
+    :func:`jacobian` from one pass over the terms (what a step of Newton's method needs,
+    ``secondorder``)."""
+    dZ, J, size = _series(y, flow, jacobian=jacobian)
+    f = _homotopy(_real(dZ), y, flow, lam)
+    return (f, _scaled(f, y, flow, size),
+            None if J is None else _homotopy_jacobian(_real_jacobian(J), y, flow, lam))
 
 
 def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
@@ -245,10 +270,12 @@ def solve(flow: SecondOrderFlow, seeds=None):
     b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
     flat = SecondOrderFlow(*(flat_array(getattr(b, f)) for f in _PARAMS))
-    flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients())
+    # the terms that depend on the parameters only, once for every evaluation of the field
+    flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients(),
+                           lam0=flat.first().broadcast())
     first = _steady.solve(flat.first())
-    return secondorder.solve_continued(first, flow, flat, S, rhs, jacobian, residual,
-                                       correction_ratio, VALID_MAX2, _steady.MAX_STATES, seeds)
+    return secondorder.solve_continued(first, flow, flat, S, evaluate, correction_ratio,
+                                       VALID_MAX2, _steady.MAX_STATES, seeds)
 
 
 # --------------------------------------------------------------------------- compiled kernel
