@@ -116,9 +116,9 @@ def test_first_order_part_of_the_series_is_44_47():
     F2 = f2/(w + p2): the forcing's exact frequency dependence (``derive_slowflow.forcing2``)."""
     p, fl = _flow()
     y = np.array([0.1, -0.05, 0.2, 0.03])
-    dZ, _, _ = second._series(y, fl, orders=(1, 2))
+    low, _ = second.parts(y, fl)
     ref = second._slowflow.rhs_cartesian(y, fl.first())
-    np.testing.assert_allclose(second._real(dZ), ref, rtol=1e-12, atol=1e-16)
+    np.testing.assert_allclose(low, ref, rtol=1e-12, atol=1e-16)
 
 
 @pytest.mark.parametrize("sigma", (-0.1, -0.05, 0.04, 0.1))

@@ -87,7 +87,10 @@ def _newton(y, flow, lam, evaluate, monotone: bool = True):
         live = np.flatnonzero(res > RESIDUAL_TOL * 1e-3)
         if live.size == 0:
             break
-        sub, lsub, yl = rows(flow, live), lam[live], y[live]
+        if live.size == y.shape[0]:
+            sub, lsub, yl = flow, lam, y.copy()
+        else:
+            sub, lsub, yl = rows(flow, live), lam[live], y[live]
         J = evaluate(yl, sub, lsub, jacobian=True)[2]
         with np.errstate(all="ignore"):
             try:

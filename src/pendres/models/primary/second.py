@@ -21,6 +21,7 @@ iteration.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,9 @@ class SecondOrderFlow(FlowBase):
     #: the first-order flow of :meth:`first` of a flat flow (N,), computed once by
     #: :func:`solve` (None: evaluated when needed)
     lam0: _slowflow.SlowFlow | None = None
+    #: the field's bilinear forms (:func:`forms`) of a flat flow, computed once by
+    #: :func:`solve` (None: evaluated when needed)
+    forms: "_Forms | None" = None
 
     @classmethod
     def from_params(cls, params, coefficients: str = "derived", **overrides) -> "SecondOrderFlow":
@@ -80,7 +84,7 @@ class SecondOrderFlow(FlowBase):
         del first
         return cls(**{k: np.asarray(x, float) for k, x in v.items()})
 
-    # the parameter arrays only: K and lam0 are caches of a flat flow, rebuilt where needed
+    # the parameter arrays only: K, lam0 and forms are caches of a flat flow, rebuilt where needed
     def broadcast(self):
         arrays = np.broadcast_arrays(*(np.asarray(getattr(self, f), float) for f in _PARAMS))
         return SecondOrderFlow(*arrays)
@@ -129,49 +133,98 @@ def _pow(x, n):
     return np.ones_like(x) if n == 0 else x**n
 
 
+# The field as two bilinear forms: a term's monomial is a factor of mode 1, Z1^p1 conj(Z1)^q1,
+# times one of mode 2, Z2^p2 conj(Z2)^q2, so dZ_j = F1 . B_j F2 with F1, F2 the distinct
+# factors of each mode and B_j (n1, n2) the K_m of the terms of equation j at their factors'
+# places (summed where terms share both factors). Split by order: B_low of the k <= 2 terms,
+# which are (44)-(47) (module doc), B_high of the second order's; the homotopy's field is
+# F1 . (B_low + lam B_high) F2.
+_PAIRS1 = sorted({(int(a), int(b)) for a, b in _FIELD[:, 2:4]})
+_PAIRS2 = sorted({(int(a), int(b)) for a, b in _FIELD[:, 4:6]})
 _TOP = int(_FIELD[:, 2:].max())
-_EQ0 = _FIELD[:, 0] == 0
 
 
-def _powers(x):
-    """x^0 .. x^_TOP and their derivatives p x^(p-1), stacked on a last axis (..., _TOP + 1)."""
-    P = np.empty(x.shape + (_TOP + 1,), complex)
-    dP = np.zeros_like(P)
-    P[..., 0] = 1.0
-    for p in range(1, _TOP + 1):
-        P[..., p] = P[..., p - 1] * x
-        dP[..., p] = p * P[..., p - 1]
-    return P, dP
+def _placement():
+    """(T, 2 (low, high), 2 (j), n1, n2): 1 where term m sits in the bilinear forms."""
+    S = np.zeros((len(_FIELD), 2, 2, len(_PAIRS1), len(_PAIRS2)))
+    for m, (j, k, p1, q1, p2, q2) in enumerate(_FIELD.tolist()):
+        S[m, int(k > 2), j, _PAIRS1.index((p1, q1)), _PAIRS2.index((p2, q2))] = 1.0
+    return S.reshape(len(_FIELD), -1)
 
 
-def _series(y, flow: SecondOrderFlow, jacobian: bool = False, orders=None):
-    """dZ_j of the series field, (..., 2) complex; with ``jacobian`` also
-    d dZ_j / d(u1, v1, u2, v2) (..., 2, 4) complex; ``orders``: the k to include (all: None).
-    Also returns the per-equation sum of |terms| (..., 2). Vectorised over the terms."""
+_PLACE = _placement()
+
+
+@dataclass(frozen=True)
+class _Forms:
+    """The bilinear forms of the field of a flow of shape S (:func:`forms`): ``low``,
+    ``high`` S + (2, n1, n2) complex; ``size`` S + (2, n1, n2): the sum of |K_m| of the terms
+    at each place (every order), so that F1| . size |F2| is the sum of |terms| of an equation."""
+
+    low: np.ndarray
+    high: np.ndarray
+    size: np.ndarray
+
+
+def forms(flow: SecondOrderFlow) -> _Forms:
+    """The bilinear forms of ``flow``'s field (the cached ones of a flat flow, :func:`solve`)."""
+    if flow.forms is not None:
+        return flow.forms
     K = flow.field_coefficients()
-    if orders is not None:
-        K = np.where(np.isin(_FIELD[:, 1], orders), K, 0.0)
-    Z1, B1, Z2, B2 = _monomials(y)
-    (P1, dP1), (Q1, dQ1), (P2, dP2), (Q2, dQ2) = (_powers(x) for x in (Z1, B1, Z2, B2))
-    p1, q1, p2, q2 = (_FIELD[:, c] for c in (2, 3, 4, 5))
-    M1 = P1[..., p1] * Q1[..., q1]
-    M2 = P2[..., p2] * Q2[..., q2]
-    term = K * M1 * M2                                        # (..., T)
-    dZ = np.stack([term[..., _EQ0].sum(-1), term[..., ~_EQ0].sum(-1)], axis=-1)
-    a = np.abs(term)
-    size = np.stack([a[..., _EQ0].sum(-1), a[..., ~_EQ0].sum(-1)], axis=-1)
+    shape = K.shape[:-1] + (2, 2, len(_PAIRS1), len(_PAIRS2))
+    B = (K @ _PLACE).reshape(shape)
+    size = (np.abs(K) @ _PLACE).reshape(shape).sum(axis=-4)
+    return _Forms(B[..., 0, :, :, :], B[..., 1, :, :, :], size)
+
+
+def _gathers():
+    """Indices into the powers (Z1, conj Z1, Z2, conj Z2)^0.._TOP flattened (4 (_TOP + 1)) of
+    the factors F1, F2 side by side (n1 + n2): the power of Z_j, of conj Z_j, and of each
+    lowered by one, with the exponents p, q (the derivatives' multipliers)."""
+    n = _TOP + 1
+    p, q = (np.array([c[i] for c in _PAIRS1] + [c[i] for c in _PAIRS2]) for i in (0, 1))
+    base = np.array([0] * len(_PAIRS1) + [2 * n] * len(_PAIRS2))
+    return (base + p, base + n + q, base + np.maximum(p - 1, 0), base + n + np.maximum(q - 1, 0),
+            p.astype(float), q.astype(float))
+
+
+_IZ, _IB, _IZ1, _IB1, _P, _Q = _gathers()
+_N1 = len(_PAIRS1)
+
+
+def _factors(y, jacobian: bool):
+    """F1 (..., n1), F2 (..., n2) of Cartesian states (..., 4), and with ``jacobian`` their
+    derivatives d/du_j = d/dZ_j + d/dconj(Z_j), d/dv_j = i (d/dZ_j - d/dconj(Z_j))."""
+    X = np.stack(_monomials(y), axis=-1)                  # (..., 4): Z1, conj Z1, Z2, conj Z2
+    P = np.empty(X.shape + (_TOP + 1,), complex)          # their powers 0 .. _TOP
+    P[..., 0] = 1.0
+    for n in range(1, _TOP + 1):
+        P[..., n] = P[..., n - 1] * X
+    P = P.reshape(P.shape[:-2] + (-1,))
+    Pz, Pb = P[..., _IZ], P[..., _IB]
+    F = Pz * Pb
+    if not jacobian:
+        return (F[..., :_N1], None, None), (F[..., _N1:], None, None)
+    dz = _P * P[..., _IZ1] * Pb
+    db = _Q * Pz * P[..., _IB1]
+    Fu, Fv = dz + db, 1j * (dz - db)
+    return ((F[..., :_N1], Fu[..., :_N1], Fv[..., :_N1]),
+            (F[..., _N1:], Fu[..., _N1:], Fv[..., _N1:]))
+
+
+def _bilinear(y, B, jacobian: bool):
+    """dZ_j (..., 2) of the forms B (S + (2, n1, n2)) at states y (..., 4), and with
+    ``jacobian`` d dZ_j / d(u1, v1, u2, v2) (..., 2, 4); also |F1|, |F2|."""
+    (F1, F1u, F1v), (F2, F2u, F2v) = _factors(y, jacobian)
+    G = np.einsum("...jab,...b->...ja", B, F2)
+    dZ = np.einsum("...ja,...a->...j", G, F1)
     J = None
     if jacobian:
-        dZ1 = dP1[..., p1] * Q1[..., q1]          # d M1 / d Z1
-        dB1 = P1[..., p1] * dQ1[..., q1]          # d M1 / d conj Z1
-        dZ2 = dP2[..., p2] * Q2[..., q2]
-        dB2 = P2[..., p2] * dQ2[..., q2]
-        # d/du = d/dZ + d/dZbar, d/dv = i (d/dZ - d/dZbar)
-        cols = [K * M2 * (dZ1 + dB1), K * M2 * 1j * (dZ1 - dB1),
-                K * M1 * (dZ2 + dB2), K * M1 * 1j * (dZ2 - dB2)]
-        J = np.stack([np.stack([c[..., _EQ0].sum(-1), c[..., ~_EQ0].sum(-1)], axis=-1)
-                      for c in cols], axis=-1)            # (..., 2, 4)
-    return dZ, J, size
+        H = np.einsum("...jab,...a->...jb", B, F1)
+        J = np.stack([np.einsum("...ja,...a->...j", G, F1u), np.einsum("...ja,...a->...j", G, F1v),
+                      np.einsum("...jb,...b->...j", H, F2u), np.einsum("...jb,...b->...j", H, F2v)],
+                     axis=-1)
+    return dZ, J, (np.abs(F1), np.abs(F2))
 
 
 def _real(dZ):
@@ -185,32 +238,22 @@ def _real_jacobian(J):
     return out
 
 
-def _homotopy(series, y, flow: SecondOrderFlow, lam):
-    """The field (44)-(47) + lam (series - (44)-(47)) (..., 4) of the series field ``series``."""
-    if np.all(np.asarray(lam) == 1.0):
-        return series
-    first = _slowflow.rhs_cartesian(y, flow.first())
-    lam = np.asarray(lam, float)[..., None]
-    return first + lam * (series - first)
-
-
-def _homotopy_jacobian(series, y, flow: SecondOrderFlow, lam):
-    """d/dy of :func:`_homotopy` (..., 4, 4) of the series field's Jacobian ``series``."""
-    if np.all(np.asarray(lam) == 1.0):
-        return series
-    first = _slowflow.jacobian_cartesian(y, flow.first())
-    lam = np.asarray(lam, float)[..., None, None]
-    return first + lam * (series - first)
+def parts(y, flow: SecondOrderFlow):
+    """The field at states y (..., 4) split by order: (its k <= 2 terms, which are
+    (44)-(47), and the second order's terms), each (..., 4)."""
+    f = forms(flow)
+    return tuple(_real(_bilinear(y, B, False)[0]) for B in (f.low, f.high))
 
 
 def rhs(y, flow: SecondOrderFlow, lam=1.0):
-    """The second-order Cartesian field (..., 4); ``lam`` scales its difference from (44)-(47)."""
-    return _homotopy(_real(_series(y, flow)[0]), y, flow, lam)
+    """The second-order Cartesian field (..., 4); ``lam`` scales its second-order terms
+    (the homotopy from (44)-(47) at lam = 0)."""
+    return evaluate(y, flow, lam, residual=False)[0]
 
 
 def jacobian(y, flow: SecondOrderFlow, lam=1.0):
     """d rhs / d y, (..., 4, 4)."""
-    return _homotopy_jacobian(_real_jacobian(_series(y, flow, jacobian=True)[1]), y, flow, lam)
+    return evaluate(y, flow, lam, jacobian=True, residual=False)[2]
 
 
 def _scale1(y, first):
@@ -226,8 +269,8 @@ def _scale1(y, first):
 
 
 def _scaled(f, y, flow: SecondOrderFlow, size):
-    """max over the equations of |f_i| / (sum of |terms| of equation i), ``size`` the series'
-    sums of |terms| (:func:`_series`)."""
+    """max over the equations of |f_i| / (sum of |terms| of equation i), ``size`` (..., 2)
+    the series' sums of |terms| of each complex equation."""
     r = np.abs(f)
     scale = _scale1(y, flow.first()) + np.repeat(size, 2, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -240,24 +283,26 @@ def residual(y, flow: SecondOrderFlow, lam=1.0):
     return evaluate(y, flow, lam)[1]
 
 
-def evaluate(y, flow: SecondOrderFlow, lam=1.0, jacobian: bool = False):
-    """(rhs, residual, d rhs / d y or None) of :func:`rhs`, :func:`residual`,
-    :func:`jacobian` from one pass over the terms (what a step of Newton's method needs,
-    ``secondorder``)."""
-    dZ, J, size = _series(y, flow, jacobian=jacobian)
-    f = _homotopy(_real(dZ), y, flow, lam)
-    return (f, _scaled(f, y, flow, size),
-            None if J is None else _homotopy_jacobian(_real_jacobian(J), y, flow, lam))
+def evaluate(y, flow: SecondOrderFlow, lam=1.0, jacobian: bool = False, residual: bool = True):
+    """(rhs, residual or None, d rhs / d y or None) of :func:`rhs`, :func:`residual`,
+    :func:`jacobian` at once (what a step of Newton's method needs, ``secondorder``)."""
+    f = forms(flow)
+    lam = np.asarray(lam, float)[..., None, None, None]
+    dZ, J, (A1, A2) = _bilinear(y, f.low + lam * f.high, jacobian)
+    out = _real(dZ)
+    res = None
+    if residual:
+        size = np.einsum("...a,...ja->...j", A1, np.einsum("...jab,...b->...ja", f.size, A2))
+        res = _scaled(out, y, flow, size)
+    return out, res, None if J is None else _real_jacobian(J)
 
 
 def correction_ratio(y, flow: SecondOrderFlow, lam=1.0):
     """The guard's ratio (``secondorder``): per mode |second-order part of dZ_j| over the
     first-order terms of mode j (sum of |terms| of its two equations); max over the modes."""
-    dZ, _, _ = _series(y, flow)
-    first = flow.first()
-    d2 = _real(dZ) - _slowflow.rhs_cartesian(y, first)
+    d2 = parts(y, flow)[1]
     num = np.hypot(d2[..., 0::2], d2[..., 1::2])
-    s = _scale1(y, first)
+    s = _scale1(y, flow.first())
     den = s[..., 0::2] + s[..., 1::2]
     with np.errstate(divide="ignore", invalid="ignore"):
         rel = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
@@ -273,6 +318,7 @@ def solve(flow: SecondOrderFlow, seeds=None):
     # the terms that depend on the parameters only, once for every evaluation of the field
     flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients(),
                            lam0=flat.first().broadcast())
+    flat = dataclasses.replace(flat, forms=forms(flat))
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, evaluate, correction_ratio,
                                        VALID_MAX2, _steady.MAX_STATES, seeds)
