@@ -121,6 +121,110 @@ def test_first_order_part_of_the_series_is_44_47():
     np.testing.assert_allclose(low, ref, rtol=1e-12, atol=1e-16)
 
 
+def _term_sum(y, K):
+    """Reference field: dZ_j of one state y (4,) as the plain sum over FIELD_TERMS of
+    K_m Z1^p1 conj(Z1)^q1 Z2^p2 conj(Z2)^q2 (Python complex arithmetic, term by term,
+    independent of the solver's bilinear forms), with its Jacobian (2, 4), the sums of
+    |terms| (2,) of each equation and those of the Jacobian's entries (2, 4); ``K`` (T,) the
+    field coefficients of one parameter point."""
+    Z1, Z2 = complex(y[0], y[1]), complex(y[2], y[3])
+    B1, B2 = Z1.conjugate(), Z2.conjugate()
+    dZ, J, size, Jsize = np.zeros(2, complex), np.zeros((2, 4), complex), np.zeros(2), np.zeros((2, 4))
+    for Km, (j, _, p1, q1, p2, q2) in zip(K, c2.FIELD_TERMS):
+        M1, M2 = Z1**p1 * B1**q1, Z2**p2 * B2**q2
+        d1z = p1 * Z1 ** max(p1 - 1, 0) * B1**q1          # d M1 / d Z1
+        d1b = q1 * Z1**p1 * B1 ** max(q1 - 1, 0)          # d M1 / d conj Z1
+        d2z = p2 * Z2 ** max(p2 - 1, 0) * B2**q2
+        d2b = q2 * Z2**p2 * B2 ** max(q2 - 1, 0)
+        dZ[j] += Km * M1 * M2
+        size[j] += abs(Km * M1 * M2)
+        dterm = Km * np.array([(d1z + d1b) * M2, 1j * (d1z - d1b) * M2,
+                               M1 * (d2z + d2b), M1 * 1j * (d2z - d2b)])
+        J[j] += dterm
+        Jsize[j] += np.abs(dterm)
+    return dZ, J, size, Jsize
+
+
+def test_bilinear_forms_are_the_sum_of_the_terms():
+    """rhs, Jacobian and the homotopy's field of the solver (the bilinear forms built once per
+    solve) against the term-by-term sum (:func:`_term_sum`) over parameter rows (a flat flow,
+    as ``solve`` builds it, with its cached forms) and lam in [0, 1]. Tolerance: the sums
+    cancel (the forced equations' terms nearly balance near a root), so the error is bounded
+    by a few T eps times the sum of |terms| of each equation, not by |rhs|."""
+    p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002, px=0.995, p2=0.2)
+    m2 = models.get("primary", 2)
+    sig = np.linspace(-0.1, 0.04, 6)
+    fl = m2.flow(p, "derived", sigma2=sig)
+    flat = second.SecondOrderFlow(*(np.array(getattr(fl.broadcast(), f)) for f in second._PARAMS))
+    cached = second.SecondOrderFlow(*(getattr(flat, f) for f in second._PARAMS),
+                                    lam0=flat.first(),
+                                    forms=second.forms(flat))
+    rng = np.random.default_rng(7)
+    y = rng.normal(scale=0.4, size=(sig.size, 4))
+    lam = rng.uniform(size=sig.size)
+    lam[0], lam[1] = 0.0, 1.0
+    K = flat.field_coefficients()
+    first = second._slowflow.rhs_cartesian(y, flat.first())
+    first_J = second._slowflow.jacobian_cartesian(y, flat.first())
+    f, res, J = second.evaluate(y, cached, lam, jacobian=True)
+    tol = 64 * len(c2.FIELD_TERMS) * np.finfo(float).eps
+    for n in range(sig.size):
+        dZ, dJ, size, Jsize = _term_sum(y[n], K[n])
+        ref = second._real(dZ)
+        ref_J = second._real_jacobian(dJ)
+        scale = np.repeat(size, 2)
+        assert np.all(np.abs(second.rhs(y[n], flat.take(n)) - ref) <= tol * scale)
+        # the homotopy: (44)-(47) + lam (series - (44)-(47))
+        hom = first[n] + lam[n] * (ref - first[n])
+        assert np.all(np.abs(f[n] - hom) <= tol * (scale + np.abs(first[n])))
+        hom_J = first_J[n] + lam[n] * (ref_J - first_J[n])
+        jscale = np.repeat(Jsize, 2, axis=0) + np.abs(first_J[n])
+        assert np.all(np.abs(J[n] - hom_J) <= tol * jscale)
+        # the scaled residual: |rhs_i| over (44)-(47)'s and the series' sums of |terms|
+        s1 = second._scale1(y[n], flat.first().take(n))
+        np.testing.assert_allclose(res[n], np.max(np.abs(f[n]) / (s1 + scale)), rtol=1e-12)
+
+
+def test_states_found_are_roots_of_the_term_sum():
+    """The states of a solve over Fig. 5's range (continued and seeded alike) are roots of the
+    term-by-term field (:func:`_term_sum`, independent of the solver's evaluation): scipy's
+    ``root`` polishes each near the solver's state at a tighter tolerance (xtol 1e-14), and the
+    two agree to what the conditioning allows, the Newton-step size J^-1 f of the solver's
+    state in the reference field (times 10, plus rounding of the state)."""
+    from scipy.optimize import root
+
+    p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002, px=0.995, p2=0.2)
+    m2 = models.get("primary", 2)
+    sig = np.linspace(-0.1, 0.04, 15)
+    fl = m2.flow(p, "derived", sigma2=sig)
+    st = m2.solve(fl)
+    K = fl.field_coefficients()
+    y = st.cartesian
+    checked = 0
+    for n, k in zip(*np.nonzero(np.isfinite(st.a1))):
+        def F(x):
+            return second._real(_term_sum(x, K[n])[0])
+
+        def dF(x):
+            return second._real_jacobian(_term_sum(x, K[n])[1])
+
+        y0 = y[n, k]
+        dZ, _, size, _ = _term_sum(y0, K[n])
+        f0 = second._real(dZ)
+        # the solver's acceptance (RESIDUAL_TOL) holds in the reference field
+        s1 = second._scale1(y0, fl.take(n).first())
+        assert np.max(np.abs(f0) / (s1 + np.repeat(size, 2))) <= models.base.RESIDUAL_TOL
+        # polished in the reference field: from a point displaced by 1e-6 (so that scipy
+        # has to find the root, not stop at the start) to xtol 1e-14
+        sol = root(F, y0 * (1 + 1e-6), jac=dF, method="hybr", options={"xtol": 1e-14})
+        assert np.max(np.abs(F(sol.x)) / (s1 + np.repeat(size, 2))) <= 1e-13, (n, k, sol.message)
+        newton = np.linalg.solve(dF(y0), f0)
+        bound = 10 * np.max(np.abs(newton)) + 1e-13 * (1 + np.max(np.abs(y0)))
+        assert np.max(np.abs(sol.x - y0)) <= bound, (n, k, sol.x - y0, bound)
+        checked += 1
+    assert checked >= sig.size        # one to three states per value over Fig. 5's range
+
+
 @pytest.mark.parametrize("sigma", (-0.1, -0.05, 0.04, 0.1))
 def test_linear_forced_response_is_exact_to_the_damping_squared(sigma):
     """Tiny forcing (nonlinear terms below 1e-9 relative): the second-order state against the

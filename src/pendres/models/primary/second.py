@@ -11,7 +11,10 @@ F2 = f2/(w + p2): the forcing's series in the detunings is summed to these close
 detuning corrections of the cubic ones, the forcing's damping corrections and couplings such
 as rx a1 a2 between the modes). The
 homotopy of :mod:`pendres.models.secondorder` runs from the first-order ``derived`` flow
-(lam = 0) to this one (lam = 1):  rhs(lam) = rhs1 + lam (rhs_series - rhs1).
+(lam = 0) to this one (lam = 1):  rhs(lam) = rhs1 + lam rhs2, rhs1 the k <= 2 terms (which
+are (44)-(47)), rhs2 the others. The field is evaluated as two bilinear forms in the
+factors of the modes, F1 . B_j F2 (:func:`forms`), which a solve builds once for all its
+evaluations.
 
 The motion adds the non-resonant harmonics z_2 .. z_4, phi_2 .. phi_4 (e.g. the mean
 w^2 a2^2/4-like shift and the 2 p2 component of z, the px +- p2 components of phi) to the
@@ -58,8 +61,7 @@ class SecondOrderFlow(FlowBase):
     sigma2: np.ndarray
     rx: np.ndarray
     f2: np.ndarray
-    #: the K_m of :meth:`field_coefficients` of a flat flow (N, T), computed once by
-    #: :func:`solve` (None: evaluated when needed)
+    #: the K_m of :meth:`field_coefficients` (None: evaluated when needed)
     K: np.ndarray | None = None
     #: the first-order flow of :meth:`first` of a flat flow (N,), computed once by
     #: :func:`solve` (None: evaluated when needed)
@@ -159,7 +161,7 @@ _PLACE = _placement()
 class _Forms:
     """The bilinear forms of the field of a flow of shape S (:func:`forms`): ``low``,
     ``high`` S + (2, n1, n2) complex; ``size`` S + (2, n1, n2): the sum of |K_m| of the terms
-    at each place (every order), so that F1| . size |F2| is the sum of |terms| of an equation."""
+    at each place (every order), so that |F1| . size |F2| is the sum of |terms| of an equation."""
 
     low: np.ndarray
     high: np.ndarray
@@ -193,8 +195,9 @@ _N1 = len(_PAIRS1)
 
 
 def _factors(y, jacobian: bool):
-    """F1 (..., n1), F2 (..., n2) of Cartesian states (..., 4), and with ``jacobian`` their
-    derivatives d/du_j = d/dZ_j + d/dconj(Z_j), d/dv_j = i (d/dZ_j - d/dconj(Z_j))."""
+    """F1, F2 side by side (..., n1 + n2) of Cartesian states (..., 4), and with ``jacobian``
+    their derivatives d/du_j = d/dZ_j + d/dconj(Z_j), d/dv_j = i (d/dZ_j - d/dconj(Z_j)) of
+    their own mode (..., 2 (u, v), n1 + n2)."""
     X = np.stack(_monomials(y), axis=-1)                  # (..., 4): Z1, conj Z1, Z2, conj Z2
     P = np.empty(X.shape + (_TOP + 1,), complex)          # their powers 0 .. _TOP
     P[..., 0] = 1.0
@@ -204,38 +207,36 @@ def _factors(y, jacobian: bool):
     Pz, Pb = P[..., _IZ], P[..., _IB]
     F = Pz * Pb
     if not jacobian:
-        return (F[..., :_N1], None, None), (F[..., _N1:], None, None)
+        return F, None
     dz = _P * P[..., _IZ1] * Pb
     db = _Q * Pz * P[..., _IB1]
-    Fu, Fv = dz + db, 1j * (dz - db)
-    return ((F[..., :_N1], Fu[..., :_N1], Fv[..., :_N1]),
-            (F[..., _N1:], Fu[..., _N1:], Fv[..., _N1:]))
+    return F, np.stack([dz + db, 1j * (dz - db)], axis=-2)
 
 
 def _bilinear(y, B, jacobian: bool):
     """dZ_j (..., 2) of the forms B (S + (2, n1, n2)) at states y (..., 4), and with
     ``jacobian`` d dZ_j / d(u1, v1, u2, v2) (..., 2, 4); also |F1|, |F2|."""
-    (F1, F1u, F1v), (F2, F2u, F2v) = _factors(y, jacobian)
+    F, D = _factors(y, jacobian)
+    F1, F2 = F[..., :_N1], F[..., _N1:]
     G = np.einsum("...jab,...b->...ja", B, F2)
     dZ = np.einsum("...ja,...a->...j", G, F1)
     J = None
     if jacobian:
         H = np.einsum("...jab,...a->...jb", B, F1)
-        J = np.stack([np.einsum("...ja,...a->...j", G, F1u), np.einsum("...ja,...a->...j", G, F1v),
-                      np.einsum("...jb,...b->...j", H, F2u), np.einsum("...jb,...b->...j", H, F2v)],
-                     axis=-1)
+        J = np.concatenate([np.einsum("...ja,...ca->...jc", G, D[..., :_N1]),
+                            np.einsum("...jb,...cb->...jc", H, D[..., _N1:])], axis=-1)
     return dZ, J, (np.abs(F1), np.abs(F2))
 
 
 def _real(dZ):
-    return np.stack([dZ[..., 0].real, dZ[..., 0].imag, dZ[..., 1].real, dZ[..., 1].imag], axis=-1)
+    """(Re dZ_1, Im dZ_1, Re dZ_2, Im dZ_2) (..., 4) of dZ (..., 2)."""
+    return np.ascontiguousarray(dZ).view(float)
 
 
 def _real_jacobian(J):
-    out = np.empty(J.shape[:-2] + (4, 4))
-    out[..., 0, :], out[..., 1, :] = J[..., 0, :].real, J[..., 0, :].imag
-    out[..., 2, :], out[..., 3, :] = J[..., 1, :].real, J[..., 1, :].imag
-    return out
+    """d(Re dZ_1, Im dZ_1, Re dZ_2, Im dZ_2) / dy (..., 4, 4) of J (..., 2, 4)."""
+    R = np.ascontiguousarray(J).view(float).reshape(J.shape + (2,))   # (..., j, k, re/im)
+    return np.swapaxes(R, -1, -2).reshape(J.shape[:-2] + (4, 4))
 
 
 def parts(y, flow: SecondOrderFlow):
@@ -315,10 +316,8 @@ def solve(flow: SecondOrderFlow, seeds=None):
     b = SecondOrderFlow(*(getattr(flow, f) for f in _PARAMS)).broadcast()
     S = b.shape
     flat = SecondOrderFlow(*(flat_array(getattr(b, f)) for f in _PARAMS))
-    # the terms that depend on the parameters only, once for every evaluation of the field
-    flat = SecondOrderFlow(*(getattr(flat, f) for f in _PARAMS), K=flat.field_coefficients(),
-                           lam0=flat.first().broadcast())
-    flat = dataclasses.replace(flat, forms=forms(flat))
+    # what depends on the parameters only, once for every evaluation of the field
+    flat = dataclasses.replace(flat, lam0=flat.first(), forms=forms(flat))
     first = _steady.solve(flat.first())
     return secondorder.solve_continued(first, flow, flat, S, evaluate, correction_ratio,
                                        VALID_MAX2, _steady.MAX_STATES, seeds)
