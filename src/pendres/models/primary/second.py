@@ -191,6 +191,7 @@ def _gathers():
 
 
 _IZ, _IB, _IZ1, _IB1, _P, _Q = _gathers()
+_RE, _IM, _CONJ = [0, 0, 2, 2], [1, 1, 3, 3], np.array([1.0, -1.0, 1.0, -1.0])
 _N1 = len(_PAIRS1)
 
 
@@ -198,10 +199,13 @@ def _factors(y, jacobian: bool):
     """F1, F2 side by side (..., n1 + n2) of Cartesian states (..., 4), and with ``jacobian``
     their derivatives d/du_j = d/dZ_j + d/dconj(Z_j), d/dv_j = i (d/dZ_j - d/dconj(Z_j)) of
     their own mode (..., 2 (u, v), n1 + n2)."""
-    X = np.stack(_monomials(y), axis=-1)                  # (..., 4): Z1, conj Z1, Z2, conj Z2
-    P = np.empty(X.shape + (_TOP + 1,), complex)          # their powers 0 .. _TOP
+    y = np.asarray(y, float)
+    P = np.empty(y.shape + (_TOP + 1,), complex)          # powers 0 .. _TOP of
     P[..., 0] = 1.0
-    for n in range(1, _TOP + 1):
+    X = P[..., 1]                                         # Z1, conj Z1, Z2, conj Z2
+    X.real = y[..., _RE]
+    X.imag = y[..., _IM] * _CONJ
+    for n in range(2, _TOP + 1):
         P[..., n] = P[..., n - 1] * X
     P = P.reshape(P.shape[:-2] + (-1,))
     Pz, Pb = P[..., _IZ], P[..., _IB]
@@ -258,15 +262,20 @@ def jacobian(y, flow: SecondOrderFlow, lam=1.0):
 
 
 def _scale1(y, first):
-    """Per component the sum of |terms| of the first-order field (the scale of its residual)."""
+    """Per component the sum of |terms| of the first-order field (the scale of its residual):
+    |h_j u_j| + |nu_j v_j|, |h_j v_j| + |nu_j u_j| + |F_j| (h_j = c_j / 2)."""
     y = np.asarray(y, float)
-    u1, v1, u2, v2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]
-    nu1, nu2 = _slowflow.detunings(first, u1**2 + v1**2, u2**2 + v2**2)
-    h1, h2 = 0.5 * first.c1, 0.5 * first.c2
-    return np.stack(np.broadcast_arrays(np.abs(h1 * u1) + np.abs(nu1 * v1),
-                                        np.abs(h1 * v1) + np.abs(nu1 * u1) + np.abs(first.F1),
-                                        np.abs(h2 * u2) + np.abs(nu2 * v2),
-                                        np.abs(h2 * v2) + np.abs(nu2 * u2) + np.abs(first.F2)), axis=-1)
+    sq = y * y
+    nu1, nu2 = _slowflow.detunings(first, sq[..., 0] + sq[..., 1], sq[..., 2] + sq[..., 3])
+    h1, h2 = 0.5 * np.asarray(first.c1, float), 0.5 * np.asarray(first.c2, float)
+    F1, F2 = np.abs(first.F1), np.abs(first.F2)
+    h = np.stack(np.broadcast_arrays(h1, h1, h2, h2), axis=-1)
+    F = np.stack(np.broadcast_arrays(0.0 * F1, F1, 0.0 * F2, F2), axis=-1)
+    return np.abs(h * y) + np.abs(np.stack([nu1, nu1, nu2, nu2], axis=-1) * y[..., _SWAP]) + F
+
+
+#: (v1, u1, v2, u2) of (u1, v1, u2, v2): the component each detuning multiplies
+_SWAP = [1, 0, 3, 2]
 
 
 def _scaled(f, y, flow: SecondOrderFlow, size):
