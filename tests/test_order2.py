@@ -129,7 +129,8 @@ def _term_sum(y, K):
     field coefficients of one parameter point."""
     Z1, Z2 = complex(y[0], y[1]), complex(y[2], y[3])
     B1, B2 = Z1.conjugate(), Z2.conjugate()
-    dZ, J, size, Jsize = np.zeros(2, complex), np.zeros((2, 4), complex), np.zeros(2), np.zeros((2, 4))
+    dZ, J = np.zeros(2, complex), np.zeros((2, 4), complex)
+    size, Jsize = np.zeros(2), np.zeros((2, 4))
     for Km, (j, _, p1, q1, p2, q2) in zip(K, c2.FIELD_TERMS):
         M1, M2 = Z1**p1 * B1**q1, Z2**p2 * B2**q2
         d1z = p1 * Z1 ** max(p1 - 1, 0) * B1**q1          # d M1 / d Z1
@@ -186,11 +187,11 @@ def test_bilinear_forms_are_the_sum_of_the_terms():
 
 
 def test_states_found_are_roots_of_the_term_sum():
-    """The states of a solve over Fig. 5's range (continued and seeded alike) are roots of the
-    term-by-term field (:func:`_term_sum`, independent of the solver's evaluation): scipy's
-    ``root`` polishes each near the solver's state at a tighter tolerance (xtol 1e-14), and the
-    two agree to what the conditioning allows, the Newton-step size J^-1 f of the solver's
-    state in the reference field (times 10, plus rounding of the state)."""
+    """The states of a solve over Fig. 5's range (the first-order states continued) are roots
+    of the term-by-term field (:func:`_term_sum`, independent of the solver's evaluation):
+    scipy's ``root`` polishes each near the solver's state at a tighter tolerance (xtol 1e-14),
+    and the two agree to what the conditioning allows, the Newton-step size J^-1 f of the
+    solver's state in the reference field (times 10, plus rounding of the state)."""
     from scipy.optimize import root
 
     p = Params(w=0.23, f2=0.001, c1=0.002, c2=0.003, rx=0.002, px=0.995, p2=0.2)

@@ -88,7 +88,7 @@ def _newton(y, flow, lam, evaluate, monotone: bool = True):
         if live.size == 0:
             break
         if live.size == y.shape[0]:
-            sub, lsub, yl = flow, lam, y.copy()
+            sub, lsub, yl = flow, lam, y
         else:
             sub, lsub, yl = rows(flow, live), lam[live], y[live]
         J = evaluate(yl, sub, lsub, jacobian=True)[2]
@@ -99,7 +99,7 @@ def _newton(y, flow, lam, evaluate, monotone: bool = True):
                 step = (np.linalg.pinv(J) @ r[live][..., None])[..., 0]
         trial = yl - step
         rt_f, rt, _ = evaluate(trial, sub, lsub)
-        better = np.isfinite(rt) & ((rt < res[live]) if monotone else True)
+        better = np.isfinite(rt) & (rt < res[live]) if monotone else np.isfinite(rt)
         if not better.any():
             break
         took = live[better]
@@ -153,8 +153,9 @@ def solve_continued(first: SteadyStates, flow, flat, shape, evaluate, ratio, val
     ``flat``: the second-order flow flattened to N rows (parameter shape ``shape``);
     ``first``: the first-order states of the same points (shape ``shape`` + (K,));
     ``evaluate(y, flow, lam, jacobian)``: the model's (rhs, scaled residual, Jacobian or
-    None) (:func:`_newton`); ``ratio(y, flow)``: the guard's correction ratio (module doc); ``slots``: the least
-    number of root slots of the result (more where more states are found). ``seeds``
+    None) (:func:`_newton`); ``ratio(y, flow)``: the guard's correction ratio (module doc);
+    ``slots``: the least number of root slots of the result (more where more states are
+    found). ``seeds``
     (shape ``shape`` + (M, n), NaN rows ignored): candidates polished by Newton at lam = 1
     and listed where they converge (module doc). Stability from the Jacobian at lam = 1, as
     at order 1.
