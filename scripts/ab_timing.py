@@ -85,8 +85,9 @@ def _env(src, cache=None):
     env = dict(os.environ, PYTHONPATH=str(Path(src).resolve()))
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     env.pop("PYTHONPYCACHEPREFIX", None)
-    if cache is not None:
+    if cache is not None:       # a cold cache: kernels compiled with an install ignored too
         env["NUMBA_CACHE_DIR"] = str(cache)
+        env["PENDRES_INSTALLED_KERNELS"] = "0"
     return env
 
 

@@ -141,7 +141,7 @@ def paired(before: str, rounds: int) -> list:
                 if r < 2:       # the compile: two rounds (a fresh cache each)
                     cache = Path(tmp) / f"cache-{k}-{r}"
                     cache.mkdir()
-                    out = _child([sys.executable, "-c", _COMPILE], dict(env, NUMBA_CACHE_DIR=str(cache)))[1]
+                    out = _child([sys.executable, "-c", _COMPILE], dict(env, NUMBA_CACHE_DIR=str(cache), PENDRES_INSTALLED_KERNELS="0"))[1]
                     b["compile"] = min(b["compile"], json.loads(out.strip().splitlines()[-1])["cpu"])
     kinds = {k: [[s[0] for s in br] for br in v["special"]] for k, v in info.items()}
     same = kinds["before"] == kinds["after"]

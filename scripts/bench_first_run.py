@@ -2,6 +2,13 @@
 
 Every command of the table runs as a new process, the way a user meets it:
 
+0. after ``pip install .`` of this checkout into a fresh virtual environment (the kernels
+   compiled by the build, ``setup.py``): the install timed against one with
+   ``PENDRES_BUILD_KERNELS=none``, then the commands' first runs (numba's own cache, and each
+   alone on a fresh ``NUMBA_CACHE_DIR``) and warm runs there;
+
+then, without kernels compiled at install (this checkout, ``PENDRES_INSTALLED_KERNELS=0``):
+
 1. first runs, in the order of the table, in a fresh numba cache (``NUMBA_CACHE_DIR`` a new
    empty folder): each compiles what the commands before it did not (the kernels are
    shared between commands); whether it printed the compile line is recorded;
@@ -258,15 +265,26 @@ def startup(cache, tmp, warm) -> list:
     return lines
 
 
-def _env(cache, tmp):
-    """The processes' environment: the fresh numba cache, and Python's bytecode cached beside
-    the sources, as an installed package has it (an environment that forbids writing bytecode
-    would otherwise recompile every module of pendres in every process; a separate bytecode
-    folder, ``PYTHONPYCACHEPREFIX``, would make the first process byte-compile numba, numpy,
-    scipy and the rest again, seconds that no first run after ``pip install`` pays)."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    env.pop("PYTHONDONTWRITEBYTECODE", None)
-    env.pop("PYTHONPYCACHEPREFIX", None)
+def _env(cache, tmp, installed=False):
+    """The processes' environment: the fresh numba cache (None: numba's own, beside the
+    installed sources), and Python's bytecode cached beside the sources, as an installed
+    package has it (an environment that forbids writing bytecode would otherwise recompile
+    every module of pendres in every process; a separate bytecode folder,
+    ``PYTHONPYCACHEPREFIX``, would make the first process byte-compile numba, numpy, scipy
+    and the rest again, seconds that no first run after ``pip install`` pays). Unless
+    ``installed``, the kernels compiled with an install are ignored
+    (``PENDRES_INSTALLED_KERNELS=0``): this checkout's own ``__pycache__`` holds whatever
+    ran here without ``NUMBA_CACHE_DIR``."""
+    env = dict(os.environ)
+    for name in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX", "NUMBA_CACHE_DIR",
+                 "PENDRES_INSTALLED_KERNELS"):
+        env.pop(name, None)
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache)
+    if not installed:
+        env["PENDRES_INSTALLED_KERNELS"] = "0"
+    else:
+        env.pop("PYTHONPATH", None)     # the environment's own pendres
     return env
 
 
@@ -277,18 +295,20 @@ def byte_compile() -> None:
     compileall.compile_dir(str(Path(pendres.__file__).parent), quiet=1)
 
 
-def run(args, cache, tmp):
-    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process; a fallback of the cycles
-    to the numpy path (the line ``FALLBACK`` on stderr) is recorded in :data:`FELL_BACK`."""
+def run(args, cache, tmp, python=None):
+    """(wall s, cpu s, stdout, stderr) of one `pendres ARGS` process (this checkout's, or with
+    ``python`` an environment's own pendres and its kernels compiled at install); a fallback
+    of the cycles to the numpy path (the line ``FALLBACK`` on stderr) is recorded in
+    :data:`FELL_BACK`."""
     args = [a.format(tmp=tmp) for a in args]
     for a in args:
         if a.endswith(".h5") and os.path.exists(a):
             os.remove(a)
-    env = _env(cache, tmp)
+    env = _env(cache, tmp, installed=python is not None)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "pendres.cli.main", *args], capture_output=True,
-                       text=True, env=env, cwd=tmp)
+    r = subprocess.run([python or sys.executable, "-m", "pendres.cli.main", *args],
+                       capture_output=True, text=True, env=env, cwd=tmp)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -345,9 +365,59 @@ def breakdown(tmp):
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def best(args, cache, tmp, repeat):
-    rows = [run(args, cache, tmp) for _ in range(repeat)]
+def best(args, cache, tmp, repeat, python=None):
+    rows = [run(args, cache, tmp, python) for _ in range(repeat)]
     return min(r[0] for r in rows), min(r[1] for r in rows), rows[-1]
+
+
+def after_install(tmp, repeat):
+    """The user's way: this checkout's files (``git ls-files``) installed by ``pip install .``
+    into fresh virtual environments, once as it is (the kernels of ``pendres.warmup.DEFAULT``
+    compiled by the build, ``setup.py``) and once with ``PENDRES_BUILD_KERNELS=none`` (the
+    dependencies from pip's cache either way); then the table's commands in the first one:
+    first runs in numba's own cache (beside the installed sources, as after ``pip install``),
+    the same with ``NUMBA_CACHE_DIR`` a fresh folder (a cluster's or CI's setting: the
+    installed kernels are read where they are), and warm runs. Returns a dict."""
+    checkout = Path(tmp) / "checkout"
+    listed = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, check=True,
+                            capture_output=True, text=True).stdout.splitlines()
+    for name in listed:
+        if (ROOT / name).is_file():
+            (checkout / name).parent.mkdir(parents=True, exist_ok=True)
+            (checkout / name).write_bytes((ROOT / name).read_bytes())
+    installs = {}
+    for which in ("none", "default"):
+        venv = Path(tmp) / f"venv-{which}"
+        subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+        env = _env(None, tmp, installed=True)
+        env["PENDRES_BUILD_KERNELS"] = which
+        env.pop("VIRTUAL_ENV", None)
+        subprocess.run(["rm", "-rf", str(checkout / "build")], check=True)
+        t0 = time.perf_counter()
+        r = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(checkout)],
+                           env=env, cwd=tmp, capture_output=True, text=True)
+        installs[which] = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise SystemExit(f"pip install ({which}) failed: {r.stderr[-2000:]}")
+        print(f"pip install . (PENDRES_BUILD_KERNELS={which}): {installs[which]:.1f} s", flush=True)
+    python = str(Path(tmp) / "venv-default" / "bin" / "python")
+    out = {"install": installs, "first": [], "fresh": [], "warm": []}
+    for label, args, *_ in COMMANDS:
+        wall, cpu, _, err = run(args, None, tmp, python)
+        said = any(line.startswith(COMPILE_LINE) for line in err.splitlines())
+        out["first"].append((wall, cpu, said))
+        print(f"installed, first {label}: {wall:.1f} s wall, {cpu:.1f} s cpu, compile line: {said}",
+              flush=True)
+    for label, args, *_ in COMMANDS:
+        cache = Path(tmp) / f"numba-cache-installed-{len(out['fresh'])}"
+        cache.mkdir()
+        wall, cpu, _, err = run(args, cache, tmp, python)
+        out["fresh"].append((wall, cpu, any(line.startswith(COMPILE_LINE) for line in err.splitlines())))
+    for label, args, *_ in COMMANDS:
+        w, c, _ = best(args, None, tmp, repeat, python)
+        out["warm"].append((w, c))
+        print(f"installed, warm {label}: {w:.2f} s wall, {c:.2f} s cpu", flush=True)
+    return out
 
 
 def n_orbits(stdout: str) -> int:
@@ -363,6 +433,8 @@ def main() -> None:
     opts = ap.parse_args()
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory(prefix="pendres-first-") as tmp:
+        installed = after_install(tmp, opts.repeat)
+        loads.append(os.getloadavg()[0])
         cache = Path(tmp) / "numba-cache"
         cache.mkdir()
         byte_compile()
@@ -402,13 +474,42 @@ def main() -> None:
             warmup = (cold, again)
             loads.append(os.getloadavg()[0])
 
+    from pendres import warmup as _warmup
+    inst = installed["install"]
     lines = ["## First run and start-up", "",
              "Written by `python scripts/bench_first_run.py"
              + (" --warmup" if opts.warmup else "") + "`: every figure is a whole `pendres` "
-             "process. *First run*: the commands in this order in a fresh numba cache "
-             "(`NUMBA_CACHE_DIR` an empty folder), so each compiles what the ones before it did "
-             "not; *warm*: the same again, best of "
-             f"{opts.repeat}. CPU = user + system time of the process. *Before*: the figures "
+             "process (or a whole `pip install`). CPU = user + system time of the process.", "",
+             "**After `pip install .`**, the README's quick start: the build compiles the "
+             "kernels of the commands the README shows on the shipped scenes (`setup.py`; the "
+             "groups " + ", ".join(f"`{k}`" for k in _warmup.DEFAULT) + " of `pendres.warmup`, "
+             "in as many processes as there are cores, up to 4) into numba's cache beside the "
+             "sources, and the wheel carries them; numba's own keys (its version, the source's "
+             "content, the CPU's name and features) decide that they are used, and `pendres` "
+             "reads them where they are when `NUMBA_CACHE_DIR` points elsewhere "
+             "(`jit._load_installed`). Here this checkout was installed into fresh virtual "
+             "environments, the dependencies from pip's cache: `pip install .` took "
+             f"{inst['default']:.0f} s, against {inst['none']:.0f} s with "
+             "`PENDRES_BUILD_KERNELS=none` (the difference: numpy and numba in pip's build "
+             "environment, and the compile). Then the commands in that environment, in this "
+             "order (*first run*: numba's own cache, as a user has it; *fresh cache*: each "
+             "command alone with `NUMBA_CACHE_DIR` an empty folder, as on a cluster or in CI; "
+             f"*warm*: best of {opts.repeat}):", "",
+             "| command | first run wall | first run CPU | compile line | fresh cache: wall "
+             "| warm wall | warm CPU | target: first run ≤ 5 s |", "|---|---|---|---|---|---|---|---|"]
+    for (label, args, *_), (fw, fc, said), (nw, _, nsaid), (ww, wc) in zip(
+            COMMANDS, installed["first"], installed["fresh"], installed["warm"]):
+        shown = " ".join(a.replace("{tmp}/", "") for a in args).replace(str(CFG) + "/", "configs/")
+        lines.append(f"| `pendres {shown}` | {fw:.1f} s | {fc:.1f} s | {'yes' if said else 'no'} | "
+                     f"{nw:.1f} s{' (compiled)' if nsaid else ''} | {ww:.2f} s | {wc:.2f} s | "
+                     f"{'met' if max(fw, nw) <= 5 else 'not met'} |")
+    lines += ["", "**Without kernels compiled at install** (an editable install, "
+              "`PENDRES_BUILD_KERNELS=none`, a wheel built on another machine or by another "
+              "numba, or a kernel outside the default groups), a first run compiles: "
+              "*first run*: the commands in this order in a fresh numba cache "
+             "(`NUMBA_CACHE_DIR` an empty folder, `PENDRES_INSTALLED_KERNELS=0`), so each "
+             "compiles what the ones before it did not; *warm*: the same again, best of "
+             f"{opts.repeat}. *Before*: the figures "
              "measured before the full equations had one kernel per method for every scene, "
              "before the compile line and before cycles became opt-in (a quieter machine); "
              "for the internal-1:2 sweep, with the model's compiled steady-state solver, "
@@ -496,7 +597,8 @@ def main() -> None:
               "compare across runs, but alternating the old and the new code in one run (the "
               "dop853 kernel's compile alone, fresh caches, load 5 to 9) gave 10.3-13.3 s "
               "against 6.6-8.3 s CPU, and the cycle kernels 23.1 s against 14.1 s.", "",
-              f"The 5 s target of a first run is not reached on this machine: `simulate` took "
+              f"Without the kernels compiled at install, the 5 s target of a first run is not "
+              f"reached on this machine: `simulate` took "
               f"{first[0][1]:.1f} s CPU, against {parts['numba set-up']:.1f} + "
               f"{parts['right-hand side']:.1f} + {parts['dop853 kernel']:.1f} s of compile "
               f"measured above in another process (the rest: importing, the run, the file); "
@@ -532,12 +634,16 @@ def main() -> None:
               "Not done: compiling half of the kernels in a second process on a cold cache. That process's own start (Python, numpy, numba, numba's set-up, pendres) is 1.3 s of CPU on this machine, and its half could at best be the four kernels after `condense` in the order of first use (about 5 s); it would save up to about 4 s of wall time on an idle 2-core machine and cost 1.3 s more CPU on a loaded one, for a second process that must be waited for before the kernels it compiles are called, stopped with the command (Ctrl-C, SIGTERM, a killed parent), silent under `-q`, and useless with a read-only cache. "
               "`pendres warmup` compiles the cycle kernels with the rest; `verify` compiles them when the scene's sweep has Hopf points (it continues their branches)."
               " Its run at a point with no cycle on the branches (the table's row, sigma1 = 0.03) then runs the slow flow from a few starts with the compiled slow-flow integration (the dopri5 kernel `modulate` compiles, 2-3 ms a run) and judges with pendres's own `find_peaks` (scipy.signal, a second of import, is not loaded): paired with the code before, warm, 2.9-4.5 s of CPU against 6.2-9.6 s (load 2.7 to 5.6), and as the first run after the commands above 3.4-4.4 s against 7.1-7.7 s (the verify section's table).", "",
-              "Ahead-of-time compilation at install time is not done: numba's AOT module "
-              "(`numba.pycc`) is pending deprecation with no released replacement, needs a C "
-              "compiler on the installing machine (the package is pure Python, built by "
-              "setuptools, with no compiled extension), and compiles for a generic CPU "
-              "instead of the machine's own; `pendres warmup` is the install-time step "
-              "instead."]
+              "Compiled at install time, but not ahead of time in numba's sense: numba's AOT "
+              "module (`numba.pycc`) is pending deprecation with no released replacement, needs "
+              "a C compiler on the installing machine (the package is pure Python, built by "
+              "setuptools, with no compiled extension) and compiles for a generic CPU instead "
+              "of the machine's own. The build runs numba's JIT on the building machine instead "
+              "and ships its ordinary cache: portable in that a wheel taken to another CPU, "
+              "Python or numba carries kernels that numba's keys reject, and that machine "
+              "compiles on first use as without them. `pendres warmup` compiles every group "
+              "afterwards (`PENDRES_BUILD_KERNELS=all` at the build needs scipy in its "
+              "environment, for the exact response's stability)."]
     lines += ["", f"Load average during the run: {min(loads):.1f} to {max(loads):.1f} on "
               f"{os.cpu_count()} cores: the machine was shared with other jobs, so wall times "
               "are inflated by about the load over the core count and vary between runs; "

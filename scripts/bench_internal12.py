@@ -154,7 +154,7 @@ def commands(against: Path, rounds: int) -> None:
         for code, root in codes if r % 2 == 0 else codes[::-1]:
             with tempfile.TemporaryDirectory() as tmp:
                 env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"),
-                           PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1")
+                           PENDRES_INSTALLED_KERNELS="0", PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1")
                 subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
                 for _ in range(2):      # the second on a warm cache
                     out = subprocess.run([sys.executable, "-c", _LIBRARY], check=True, env=env,
@@ -164,7 +164,7 @@ def commands(against: Path, rounds: int) -> None:
             for code, root in codes if r % 2 == 0 else codes[::-1]:
                 with tempfile.TemporaryDirectory() as tmp:
                     env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"),
-                               PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1",
+                               PENDRES_INSTALLED_KERNELS="0", PYTHONPATH=str(root / "src"), OPENBLAS_NUM_THREADS="1",
                                NUMBA_NUM_THREADS="1")
                     cmd = [sys.executable, "-m", "pendres.cli.main", *args]
                     got[code, label, "first"].append(_cpu_of(cmd, env, root))

@@ -128,44 +128,18 @@ _ONE_WORKER = {
 }
 
 
-#: one of the processes of the warm-up: it runs ``pendres.warmup``'s steps through
-#: ``warmup.run`` (which prepares what they need, e.g. numba loaded), each step that no other
-#: process has claimed yet (a file created exclusively in the folder argv[1]): the first free
-#: step goes to whichever process is free first, whatever each step costs
-_WARM_SHARE = """
-import os, sys
-from pendres import warmup
-
-def claim(k):
-    try:
-        os.close(os.open(os.path.join(sys.argv[1], str(k)), os.O_CREAT | os.O_EXCL))
-    except FileExistsError:
-        return False
-    return True
-
-steps = [(what, lambda k=k, fn=fn: claim(k) and fn()) for k, (what, fn) in enumerate(warmup.steps())]
-warmup.steps = lambda: steps
-warmup.run()
-"""
-
-
 def pytest_sessionstart(session):
     """With workers, the controlling process has every kernel compiled into the cache before
     they start: a cold cache is compiled once, not once per worker (each worker's
     ``compiled_kernels`` then only loads them). numba compiles in one thread, so the steps
-    of ``pendres.warmup`` are shared out between one process per worker."""
+    of ``pendres.warmup`` are shared out between one process per worker
+    (``warmup.run_shared``)."""
     config = session.config
     n = getattr(config.option, "numprocesses", None)
     if getattr(config, "workerinput", None) is not None or not n:
         return
-    import subprocess
-    import sys
-    import tempfile
-    with tempfile.TemporaryDirectory() as claims:
-        procs = [subprocess.Popen([sys.executable, "-c", _WARM_SHARE, claims], env=subprocess_env(),
-                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-                 for _ in range(n)]
-        failed = [out for out, code in ((p.communicate()[0], p.wait()) for p in procs) if code != 0]
+    from pendres import warmup
+    failed = warmup.run_shared(n, env=subprocess_env())
     if failed:
         raise pytest.UsageError("the warm-up of the compiled kernels failed:\n" + failed[0][-3000:])
 

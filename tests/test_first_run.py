@@ -3,13 +3,15 @@ its disk cache (none when it is, none under -q), and ``pendres warmup``."""
 
 from __future__ import annotations
 
+import importlib.util
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from conftest import subprocess_env
+from conftest import PENDRES_PATH, subprocess_env
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG2 = str(ROOT / "configs" / "fig2.yaml")
@@ -31,8 +33,10 @@ print("compiled", len(jit.compiled))
 """
 
 
-def _env(cache):
-    return subprocess_env(NUMBA_CACHE_DIR=str(cache))
+def _env(cache, installed="0"):
+    """A cold cache in ``cache``; the kernels compiled with the package
+    (``PENDRES_INSTALLED_KERNELS``, ``setup.py``) ignored unless ``installed`` is "1"."""
+    return subprocess_env(NUMBA_CACHE_DIR=str(cache), PENDRES_INSTALLED_KERNELS=installed)
 
 
 def test_one_line_per_kernel_that_compiles_and_none_from_the_cache(tmp_path):
@@ -142,3 +146,94 @@ def test_numba_is_imported_only_when_a_kernel_runs(tmp_path):
                        env=_env(tmp_path / "cache"), timeout=300)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
+
+
+_STEPPER = """
+import sys
+import numpy as np
+from pendres import integrate, jit
+from pendres.models.primary import flow
+jit.set_notifier(lambda line: print("NOTICE", line))
+k = integrate.make_stepper(flow.slow_rhs, 4, "dopri5")
+p = np.array([0.01, 0.02, 0.0, 0.005, 0.003, 0.002, 0.1, -0.2, 0.3])   # flow.SLOW_PARAM_ORDER
+sol = integrate.solve(k, p, np.array([0.1, 0.2, 0.3, 0.4]), np.linspace(0.0, 50.0, 6))
+print("compiled", len(jit.compiled))
+print(sol.y.tolist())
+"""
+
+
+def _load_setup():
+    spec = importlib.util.spec_from_file_location("pendres_setup", ROOT / "setup.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)     # defines the build step; setup() runs only as a script
+    return module
+
+
+@pytest.mark.slow
+def test_kernels_compiled_at_build_time_are_used_by_a_fresh_cache(tmp_path):
+    """The build step of ``setup.py`` (``compile_kernels``) on a copy of the package: numba
+    compiles the kernels of the group it is given into ``__pycache__`` beside the copy's
+    sources; a process with a fresh ``NUMBA_CACHE_DIR`` then loads them from there and
+    compiles nothing (what ``pip install .`` ships: the wheel carries those files), with
+    the same numbers as a process that compiles them itself (``PENDRES_INSTALLED_KERNELS=0``).
+    Cache files of an earlier build there are removed first."""
+    build = tmp_path / "build"
+    shutil.copytree(PENDRES_PATH / "pendres", build / "pendres",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    stale = build / "pendres" / "__pycache__" / "old.py311.nbi"
+    stale.parent.mkdir()
+    stale.write_bytes(b"an earlier build")
+    logged = []
+    assert _load_setup().compile_kernels(build, "flow-primary", log=logged.append), logged
+    assert not stale.exists() and logged[0].startswith("pendres: kernels (flow-primary) compiled")
+    assert any((build / "pendres").rglob("__pycache__/integrate.*.nbi"))
+
+    def probe(cache, installed):
+        env = {**_env(tmp_path / cache, installed), "PYTHONPATH": str(build)}
+        r = subprocess.run([sys.executable, "-c", _STEPPER], capture_output=True, text=True,
+                           env=env, timeout=600, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        return r.stdout.splitlines()
+    shipped, again, compiled = probe("a", "1"), probe("a", "1"), probe("b", "0")
+    assert shipped[0] == "compiled 0" and shipped == again, shipped
+    assert compiled[0].startswith("NOTICE compiling the integrator") and compiled[-2] != "compiled 0"
+    assert compiled[-1] == shipped[-1]      # the same numbers, bit for bit
+    assert not any((tmp_path / "a").rglob("*.nbi"))     # read where they are, not copied
+
+
+def test_build_kernels_names_its_groups():
+    """``PENDRES_BUILD_KERNELS``'s values (``pendres.warmup.keys``): the default is the groups
+    of ``DEFAULT``; every group has a cost for the order of a shared run; an unknown key is
+    refused by name."""
+    from pendres import warmup
+    every = warmup.keys("all")
+    assert len(every) == len(warmup.steps()) == len(set(every)) == len(warmup.SECONDS)
+    assert set(warmup.SECONDS) == set(every) and set(warmup.DEFAULT) < set(every)
+    assert warmup.keys("default") == [k for k in every if k in warmup.DEFAULT]
+    assert warmup.keys(" torus-map,ode-dop853 ") == ["ode-dop853", "torus-map"]   # the steps' order
+    with pytest.raises(ValueError, match="unknown group of kernels 'ode-rk4'"):
+        warmup.keys("ode-dop853,ode-rk4")
+
+
+def test_a_shared_warmup_runs_each_step_once_and_goes_on_after_a_failure(tmp_path, monkeypatch):
+    """Two runs sharing a claims folder (as ``run_shared``'s processes do) run each step once
+    between them, the longest first; with ``errors``, a failing step is recorded and the
+    others still run."""
+    from pendres import warmup
+    ran = []
+
+    def step(key):
+        def fn():
+            ran.append(key)
+            if key == "b":
+                raise RuntimeError("no such module")
+        return fn
+    monkeypatch.setattr(warmup, "_all_steps", lambda: [(k, k.upper(), step(k)) for k in "abc"])
+    monkeypatch.setattr(warmup, "SECONDS", {"a": 1, "b": 2, "c": 3})
+    errors = []
+    first = warmup.run(claims=str(tmp_path), only=["a", "b", "c"], errors=errors)
+    second = warmup.run(claims=str(tmp_path), errors=errors)
+    assert ran == ["c", "b", "a"] and second == []
+    assert [r[0] for r in first] == ["C", "A"] and [(w, str(e)) for w, e in errors] == [("B", "no such module")]
+    with pytest.raises(RuntimeError):
+        warmup.run(only=["b"])

@@ -71,7 +71,7 @@ if sys.argv[1] == "plain":
     jit._load_cached_without_refresh = lambda: None
 if len(sys.argv) > 3:       # the runtime's file in this folder, not the cache's
     _init = jit._initialize_runtime
-    jit._initialize_runtime = lambda ctx, folder: _init(ctx, sys.argv[3])
+    jit._initialize_runtime = lambda ctx, folder, installed=None: _init(ctx, sys.argv[3])
 from pendres.config import load_scene
 from pendres.simulation import simulate_scene
 traj = simulate_scene(load_scene(sys.argv[2], ["time.end=300"]))

@@ -75,18 +75,23 @@ def message(module: str, kernel: str | None = None, first: bool = True) -> str:
 
 def _kernel_name(py) -> str:
     """A kernel's name as the compile line gives it; a chunk kernel made per right-hand side
-    (``integrate.make_stepper``) by the right-hand side and its method."""
+    (``integrate.make_stepper``) by the right-hand side and its method, another kernel made
+    per right-hand side (the collocation's evaluation) by its own name and the right-hand
+    side."""
     name = getattr(py, "__qualname__", None) or "?"
     rhs = (getattr(py, "__globals__", None) or {}).get("RHS")
     if "<locals>" not in name or rhs is None:
         return name
     import sys
     free = dict(zip(py.__code__.co_freevars, (c.cell_contents for c in py.__closure__ or ())))
+    rhs = getattr(rhs, "py_func", rhs)
+    of = f"{getattr(rhs, '__module__', '?')}.{getattr(rhs, '__qualname__', '?')}"
+    if "METHOD" not in free:
+        return f"{name.split('.')[-1]} of {of}"
     ids = getattr(sys.modules.get("pendres.integrate"), "METHOD_IDS", {})
     method = next((m for m, i in ids.items() if i == free.get("METHOD")), "?")
-    rhs = getattr(rhs, "py_func", rhs)
     extrema = ", with extrema" if free.get("EXTREMA") else ""
-    return f"{method} steps of {getattr(rhs, '__module__', '?')}.{getattr(rhs, '__qualname__', '?')}{extrema}"
+    return f"{method} steps of {of}{extrema}"
 
 
 def _install() -> None:
@@ -177,12 +182,12 @@ def _load_cached_without_refresh() -> None:
         return env
 
     def load_overload(self, sig, target_context):
-        _initialize_runtime(target_context, getattr(self, "_cache_path", None))
+        _initialize_runtime(target_context, getattr(self, "_cache_path", None), _installed_folder(self))
         if lazy:
             environment._rebuild_env = lazy_rebuild   # what the cached kernel's pickle calls
         try:
             with self._guard_against_spurious_io_errors():
-                return self._load_overload(sig, target_context)
+                return self._load_overload(sig, target_context) or _load_installed(self, sig, target_context)
             # None returned if the `with` block swallows an exception (as numba's own)
         finally:
             if lazy:
@@ -192,11 +197,69 @@ def _load_cached_without_refresh() -> None:
     cache.load_overload = load_overload
 
 
-def _initialize_runtime(target_context, folder) -> None:
+def _installed_folder(cache):
+    """The ``__pycache__`` folder beside the source of ``cache``'s kernel, where the kernels
+    compiled when the package was built are (``setup.py``), when numba's cache for this
+    process is elsewhere (``NUMBA_CACHE_DIR`` set, or the installed folder not writable:
+    numba then caches in the user's folder); None where it is this process's cache itself
+    (numba reads it as its own), does not exist, or ``PENDRES_INSTALLED_KERNELS=0``."""
+    import os
+    found = getattr(cache, "_pendres_installed", False)
+    if found is not False:
+        return found
+    folder = None
+    try:
+        if os.environ.get("PENDRES_INSTALLED_KERNELS", "1").strip() != "0":
+            import inspect
+            here = os.path.join(os.path.dirname(os.path.abspath(inspect.getfile(cache._py_func))),
+                                "__pycache__")
+            if os.path.isdir(here) and os.path.abspath(cache._cache_path) != here:
+                folder = here
+    except Exception:   # a kernel without a source file, or another numba's cache
+        folder = None
+    cache._pendres_installed = folder
+    return folder
+
+
+def _installed_index(cache):
+    """numba's index of ``cache``'s kernel in its :func:`_installed_folder` (an
+    ``IndexDataCacheFile`` there, with this process's source stamp: numba's own checks of
+    its version, of the source's content and of the machine apply), or None."""
+    folder = _installed_folder(cache)
+    own = getattr(cache, "_cache_file", None)
+    if folder is None or own is None:
+        return None
+    try:
+        return type(own)(cache_path=folder, filename_base=cache._impl.filename_base,
+                         source_stamp=own._source_stamp)
+    except Exception:   # another numba's cache files
+        return None
+
+
+def _load_installed(cache, sig, target_context):
+    """``sig``'s overload of ``cache``'s kernel from the kernels compiled at build time
+    (:func:`_installed_folder`), read where they are (nothing is copied or written), or
+    None: not there, not for this machine, this numba or this source, or unreadable (numba
+    then compiles as without them)."""
+    if not getattr(cache, "_enabled", True):
+        return None
+    index = _installed_index(cache)
+    if index is None:
+        return None
+    try:
+        data = index.load(cache._index_key(sig, target_context.codegen()))
+        return None if data is None else cache._impl.rebuild(target_context, data)
+    except Exception:
+        return None
+
+
+def _initialize_runtime(target_context, folder, installed=None) -> None:
     """Initialise numba's runtime (``rtsys.initialize``) with its few compiled functions
     (reference counts, the data of a memory block, atomics) loaded from a file of object
     code in ``folder`` (the kernels' cache folder) instead of compiled by LLVM, as every
-    process does otherwise (about 0.035 s of CPU, against 0.003 s loaded).
+    process does otherwise (about 0.035 s of CPU, against 0.003 s loaded),
+    or loaded from the same file in ``installed`` (the folder of the kernels compiled when
+    the package was built, :func:`_installed_folder`).
 
     The file is named by a hash of what determines the machine code (the functions' LLVM
     IR, which numba builds afresh each time, the machine as numba's cache keys it, the
@@ -224,12 +287,14 @@ def _initialize_runtime(target_context, folder) -> None:
             codegen = ctx.codegen()
             key = hashlib.sha256(repr((str(ir_mod), codegen.magic_tuple(), llvmlite.__version__,
                                        numba.__version__)).encode()).hexdigest()[:24]
-            path = os.path.join(folder, f"numba-runtime-{key}.nbo")
-            try:
-                with open(path, "rb") as fh:
-                    return codegen.unserialize_library(pickle.load(fh))
-            except Exception:   # none yet, or not readable: compiled and written anew
-                pass
+            name = f"numba-runtime-{key}.nbo"
+            path = os.path.join(folder, name)
+            for where in (folder, installed) if installed else (folder,):
+                try:
+                    with open(os.path.join(where, name), "rb") as fh:
+                        return codegen.unserialize_library(pickle.load(fh))
+                except Exception:   # none yet, or not readable: compiled and written anew
+                    pass
             library.enable_object_caching()
             library.add_ir_module(ir_mod)
             library.finalize()
@@ -258,7 +323,9 @@ def _runtime_for(dispatcher) -> None:
     from numba.core.cpu import CPUContext
     ctx = getattr(dispatcher, "targetctx", None)
     if isinstance(ctx, CPUContext):
-        _initialize_runtime(ctx, getattr(getattr(dispatcher, "_cache", None), "_cache_path", None))
+        cache = getattr(dispatcher, "_cache", None)
+        _initialize_runtime(ctx, getattr(cache, "_cache_path", None),
+                            _installed_folder(cache) if cache is not None else None)
 
 
 def _import_arraymath_without_scipy_linalg() -> None:
@@ -344,6 +411,10 @@ def preload(dispatcher):
             codegen = ctx.codegen()
             sigs = [key[0] for key in index_file._load_index()
                     if key == cache._index_key(key[0], codegen)]
+            installed = _installed_index(cache) if not sigs else None
+            if installed is not None:   # none in this process's cache: those built with pendres
+                sigs = [key[0] for key in installed._load_index()
+                        if key == cache._index_key(key[0], codegen)]
         except Exception:   # an unreadable index: numba's own first call will say why
             return dispatcher
         if len(sigs) != 1 or dispatcher.overloads:
