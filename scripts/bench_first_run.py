@@ -359,7 +359,7 @@ def breakdown(tmp):
     cache = Path(tmp) / "numba-cache-breakdown"
     cache.mkdir()
     r = subprocess.run([sys.executable, "-c", BREAKDOWN], capture_output=True, text=True,
-                       env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)), cwd=tmp)
+                       env=_env(cache, tmp), cwd=tmp)
     if r.returncode != 0:
         raise SystemExit(f"compile breakdown failed: {r.stderr}")
     return json.loads(r.stdout.strip().splitlines()[-1])

@@ -3,9 +3,10 @@
 A clean clone of this repository's HEAD in a temporary folder, then exactly the steps of
 ``.ci/run``, each timed as a whole process (wall, and the CPU of the process and its children):
 
-1. a new virtual environment and the README's install of the test extras (``pip install '.[test]'``);
-2. the README's test command ``python3 -m pytest -q`` on a cold numba cache (the fresh install has
-   none: the kernels are compiled by the suite's warm-up, once, before its workers start);
+1. a new virtual environment and the README's install of the test extras (``pip install '.[test]'``),
+   whose build compiles the default groups of kernels (``setup.py``);
+2. the README's test command ``python3 -m pytest -q`` on that fresh install's numba cache (the
+   other kernels are compiled by the suite's warm-up, once, before its workers start);
 3. the same command again, warm: the difference to 2 is what compiling costs the suite;
 4. the fast part under ``NPY_DISABLE_CPU_FEATURES=X86_V4`` (numpy dispatching as on an AVX2-only CPU).
 
@@ -29,9 +30,10 @@ import benchlib
 
 ROOT = Path(__file__).resolve().parent.parent
 #: the previous clean-clone run of this script (bf9b62b: the same steps, two pytest-xdist workers)
-BEFORE = ("bf9b62b, the same steps: `python3 -m pytest -q` on a cold cache 420 s (7.0 min) wall, 813 s CPU, "
-          "1132 passed, 1 xfailed in 366.73 s by pytest's count; warm 377 s (6.3 min) wall, 730 s CPU; "
-          "the fast part under X86_V4 125 s (2.1 min), 1013 passed, 1 xfailed")
+BEFORE = ("7fb79cc, the same steps, before the build compiled any kernel: the install 89 s (1.5 min) "
+          "wall; `python3 -m pytest -q` on a cold cache 310 s (5.2 min) wall, 592 s CPU, 1143 passed, "
+          "1 xfailed in 275.33 s by pytest's count; warm 265 s (4.4 min) wall, 504 s CPU; the fast part "
+          "under X86_V4 107 s (1.8 min), 1024 passed, 1 xfailed")
 
 
 def timed(cmd: str, cwd: Path, env: dict) -> tuple[float, float, str]:
@@ -89,7 +91,8 @@ def main() -> int:
         "",
         f"A clean clone of {head} in a temporary folder, then the steps of `.ci/run`, each a whole "
         "process (CPU: user + system of it and its children). The suite runs on two pytest-xdist "
-        "workers (`addopts` in pyproject.toml); on a cold cache its warm-up compiles every kernel "
+        "workers (`addopts` in pyproject.toml). The install's build compiles the default groups of "
+        "kernels (`setup.py`, `pendres.warmup.DEFAULT`); the suite's warm-up compiles the others "
         "once, shared between one process per worker, before the workers start.",
         "",
         "| step | wall | CPU | pytest's summary |",
@@ -99,8 +102,9 @@ def main() -> int:
         lines.append(f"| {what} | {w:.0f} s ({w / 60:.1f} min) | {c:.0f} s | {s} |")
     lines += [
         "",
-        f"Compiling on a cold cache costs the suite about {cold - warm:.0f} s of wall time (cold − warm). "
-        f"Target: the suite ≤ 5 min on a cold cache on this machine (2 cores): {cold / 60:.1f} min.",
+        f"Compiling what the install did not costs the suite about {cold - warm:.0f} s of wall time "
+        f"(cold − warm). Target: the suite ≤ 5 min on a cold cache on this machine (2 cores): "
+        f"{cold / 60:.1f} min after the install, {(cold + rows[0][1]) / 60:.1f} min with it.",
         "",
         f"Before (the previous round's clean-clone run): {BEFORE}.",
         "",

@@ -19,6 +19,13 @@ code looks its callees up in those globals). So reading a scene, refusing bad in
 ``--help`` and the commands without kernels never pay numba's import (about half a
 second), and a command that finds its kernels in the cache makes only their dispatchers.
 
+The build compiles the default groups of kernels into numba's cache beside the sources
+(``setup.py``, ``pendres.warmup.DEFAULT``), and the wheel carries them. numba reads them there
+itself when that is its cache; when it is not (``NUMBA_CACHE_DIR`` set, or a folder numba
+cannot write), a kernel missing from numba's cache is read from there
+(:func:`_load_installed`), under numba's own keys (its version, the source's content, the
+machine); ``PENDRES_INSTALLED_KERNELS=0`` turns that off.
+
 Even with every kernel in the cache, and loaded without numba's compiler set-up
 (:func:`_load_cached_without_refresh`), numba costs a third of a second or more of CPU
 (its import, its runtime, the object code), and its first compile of a kernel a large

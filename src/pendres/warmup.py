@@ -6,6 +6,11 @@ load it in well under a second. A CI image, a cluster's shared environment or a 
 install runs :func:`run` once so that no command, no pool worker and no Dask worker
 compiles later. Each step calls the library the way the commands do, on a tiny problem,
 so the kernels and their signatures are exactly the ones the commands use.
+
+Each group of kernels has a key (:func:`keys`); ``python -m pendres.warmup --only KEYS --jobs
+N`` runs the groups in N processes at once (:func:`run_shared`), as the build does for the
+groups of :data:`DEFAULT` (``setup.py``: the wheel then carries them) and the suite's warm-up
+for all of them.
 """
 
 from __future__ import annotations
