@@ -77,6 +77,11 @@ def test_a_stepper_is_named_by_its_right_hand_side_and_method():
     from pendres import integrate, jit, ode
     k = integrate.make_stepper(ode.rhs_kernel, 4, "dopri5", True)
     assert jit._kernel_name(k.py_func) == "dopri5 steps of pendres.ode.rhs_kernel, with extrema"
+    # the collocation's evaluation, also made per right-hand side, by its own name
+    from pendres.cycles import compiled
+    from pendres.models.primary import flow
+    e = compiled.evaluator(flow.slow_rhs)
+    assert jit._kernel_name(e.py_func) == "evaluate of pendres.models.primary.flow.slow_rhs"
 
 
 @pytest.mark.slow
