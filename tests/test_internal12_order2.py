@@ -100,6 +100,59 @@ def test_jacobian_kernel_and_rhs_agree():
     assert np.isfinite(flow2.jacobian(np.zeros(4), fl.take(0))).all()
 
 
+def _lu_solve_compiled():
+    """steady2's linear solve (a helper only compiled code calls) behind a compiled caller
+    that returns (det, x) and leaves its arguments as they were."""
+    from numba import njit
+    from pendres import jit
+    lu = jit.resolve(steady2._lu_solve)
+
+    @njit
+    def solve(A, b):
+        A, x = A.copy(), b.copy()
+        return lu(A, x), x
+
+    return solve
+
+
+def test_newton_step_solve_against_numpy():
+    """The solve of Newton's step (``steady2._lu_solve``: Gaussian elimination with partial
+    pivoting, no LAPACK) against numpy's (LAPACK's gesv, and det), on random 4 x 4 matrices
+    of condition number 1 .. 1e13, some with their rows permuted, some with a tiny first
+    entry (which needs the pivoting: elimination without it fails here). Both solves are
+    backward stable, so they differ by at most a multiple of n eps cond(A) |x| (the
+    forward-error bound of each, 2-norms) and det by a multiple of n^2 eps cond(A) |det|;
+    the residual is at rounding relative to |A| |x| + |b| whatever the conditioning
+    (measured: at most 0.14, 0.68 and 0.22 of those multiples).
+    A zero pivot (a zero column) gives det 0, as numpy's; a permutation is solved exactly."""
+    solve = _lu_solve_compiled()
+    rng = np.random.default_rng(11)
+    n, eps = 4, np.finfo(float).eps
+    for k in range(600):
+        U = np.linalg.qr(rng.normal(size=(n, n)))[0]
+        V = np.linalg.qr(rng.normal(size=(n, n)))[0]
+        s = np.geomspace(1.0, 10.0 ** -rng.uniform(0, 13), n) * 10.0 ** rng.uniform(-3, 3)
+        A = (U * s) @ V.T
+        if k % 3 == 0:
+            A = A[rng.permutation(n)]
+        elif k % 3 == 1:        # a tiny first pivot: elimination without pivoting fails here
+            A[0, 0] *= 1e-15
+        b = rng.normal(size=n)
+        det, x = solve(A, b)
+        ref, cond = np.linalg.solve(A, b), np.linalg.cond(A)
+        err = np.linalg.norm(x - ref) / (n * eps * cond * np.linalg.norm(ref))
+        assert err <= 20, (k, cond, err)
+        assert np.max(np.abs(A @ x - b)) <= 20 * n * eps * np.max(np.abs(A) @ np.abs(x) + np.abs(b))
+        d_ref = np.linalg.det(A)
+        assert abs(det - d_ref) <= 20 * n * n * eps * cond * abs(d_ref), (k, cond, det, d_ref)
+    A = rng.normal(size=(n, n))
+    A[:, 0] = 0.0
+    assert solve(A, np.ones(n))[0] == 0.0 == np.linalg.det(A)
+    P = np.eye(n)[[2, 0, 3, 1]]
+    det, x = solve(P, np.arange(1.0, n + 1))
+    assert det == np.linalg.det(P) == -1.0 and np.array_equal(x, P.T @ np.arange(1.0, n + 1))
+
+
 def test_second_order_motion_round_trip():
     P = Params(w=0.49, c1=0.004, c2=0.004, rx=4e-3, px=1.01, f1=1e-3, p1=1.7, ry=1e-3, py=3.0)
     ini = Initial(z=0.03, zdot=-0.01, phi=0.12, phidot=0.02)

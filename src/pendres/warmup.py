@@ -140,7 +140,7 @@ DEFAULT = ("ode-dop853", "flow-primary", "flow-internal-1:2", "cycles-primary")
 #: processes sharing the steps (:func:`run_shared`) take the longest first, so that none is
 #: left with a long one at the end
 SECONDS = {"ode-dop853": 6, "ode-dopri5": 4, "flow-primary": 4, "flow-internal-1:2": 3,
-           "flow-internal-1:2@2": 4, "steady-internal-1:2@2": 17, "cycles-primary": 11,
+           "flow-internal-1:2@2": 4, "steady-internal-1:2@2": 7, "cycles-primary": 11,
            "cycles-internal-1:2": 2, "ramp-sigma1-dop853": 5, "ramp-sigma1-dopri5": 4,
            "ramp-sigma2-dop853": 5, "ramp-sigma2-dopri5": 4, "torus-hill": 1, "torus-map": 6}
 

@@ -54,6 +54,8 @@ MAX_STATES = 9
 #: Newton iterations of the final polish, and steps of the homotopy from the first order.
 NEWTON_STEPS = 30
 HOMOTOPY_STEPS = 8
+#: Newton iterations at each intermediate step of the homotopy.
+HOMOTOPY_NEWTON = 6
 
 #: How the states are found (``SteadyStates.note``).
 NOTE = ("order 2: the first-order states continued in the second-order terms, and the "
@@ -68,7 +70,12 @@ def _take(fl, idx):
 _TERMS_K = flow2.TERMS.copy()
 
 
-@njit(cache=True)
+#: Helpers called only from compiled code: compiled once, without the wrappers that would
+#: make them callable from Python (most of a small function's compile).
+_CALLED = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+
+
+@njit(**_CALLED)
 def _ipow(z, n):
     out = 1.0 + 0j
     for _ in range(n):
@@ -76,7 +83,7 @@ def _ipow(z, n):
     return out
 
 
-@njit(cache=True)
+@njit(**_CALLED)
 def _jacobian2(y, p, J):
     """d rhs / d y of the second-order field at one point (as :func:`.flow2.jacobian`);
     ``p`` = ``flow2.parameter_vector``."""
@@ -84,7 +91,10 @@ def _jacobian2(y, p, J):
     b[0] = 0.5 * (y[0] - 1j * y[1])
     b[2] = 0.5 * (y[2] - 1j * y[3])
     b[1], b[3] = np.conj(b[0]), np.conj(b[2])
-    D = np.zeros((2, 4), np.complex128)      # d(dZ_j/dtau) / d(Z1, conj Z1, Z2, conj Z2)
+    D = np.empty((2, 4), np.complex128)      # d(dZ_j/dtau) / d(Z1, conj Z1, Z2, conj Z2)
+    for j in range(2):                       # (not np.zeros: one allocation's compile less)
+        for g in range(4):
+            D[j, g] = 0.0
     for m in range(_TERMS_K.shape[0]):
         c = p[2 * m] + 1j * p[2 * m + 1]
         j = _TERMS_K[m, 0] - 1
@@ -105,12 +115,52 @@ def _jacobian2(y, p, J):
             J[2 * j, 2 * k + 1], J[2 * j + 1, 2 * k + 1] = 2 * dv.real, -2 * dv.imag
 
 
-@njit(cache=True)
+@njit(**_CALLED)
+def _lu_solve(A, b):
+    """Solve A x = b for the square ``A`` (n, n) by Gaussian elimination with partial
+    pivoting (the largest |entry| of the column, the first of equals, as LAPACK's getrf),
+    ``b`` (n,) overwritten by x and ``A`` by U and the multipliers; returns det(A), the
+    product of the pivots with the sign of the row swaps. A zero pivot stops the
+    elimination: 0.0 is returned and ``b`` is not solved. Plain loops, no LAPACK: the
+    system is 4 x 4, and numba's bindings of LAPACK cost seconds of compile."""
+    n = A.shape[0]
+    det = 1.0
+    for c in range(n):
+        r = c
+        big = abs(A[c, c])
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > big:
+                big = abs(A[i, c])
+                r = i
+        if r != c:
+            det = -det
+            for t in range(n):
+                A[c, t], A[r, t] = A[r, t], A[c, t]
+            b[c], b[r] = b[r], b[c]
+        d = A[c, c]
+        det *= d
+        if d == 0.0:
+            return 0.0
+        for i in range(c + 1, n):
+            f = A[i, c] / d
+            A[i, c] = f
+            for t in range(c + 1, n):
+                A[i, t] -= f * A[c, t]
+            b[i] -= f * b[c]
+    for c in range(n - 1, -1, -1):
+        s = b[c]
+        for t in range(c + 1, n):
+            s -= A[c, t] * b[t]
+        b[c] = s / A[c, c]
+    return det
+
+
+@njit(**_CALLED)
 def _newton_point(y, p, p1, lam, steps):
     """Newton on (1 - lam) (first-order field, parameters p1) + lam (second-order field, p)
-    from y (4,); stops when the step is below rounding, or the iterate is no longer finite,
-    beyond 10, or the Jacobian singular (the residual decides afterwards)."""
-    y = y.copy()
+    from y (4,), updated in place; stops when the step is below rounding, or the iterate is no
+    longer finite, beyond 10, or the Jacobian singular, |det| < 1e-300 (the residual decides
+    afterwards)."""
     f, f1 = np.empty(4), np.empty(4)
     J, J1 = np.empty((4, 4)), np.empty((4, 4))
     for _ in range(steps):
@@ -119,31 +169,43 @@ def _newton_point(y, p, p1, lam, steps):
         if lam < 1.0:
             flow1.kernel(0.0, y, p1, f1)
             flow1.jacobian_kernel(y, p1, J1)
-            f = (1.0 - lam) * f1 + lam * f
-            J = (1.0 - lam) * J1 + lam * J
-        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(J))):
+            for i in range(4):
+                f[i] = (1.0 - lam) * f1[i] + lam * f[i]
+                for k in range(4):
+                    J[i, k] = (1.0 - lam) * J1[i, k] + lam * J[i, k]
+        finite = True
+        for i in range(4):
+            finite = finite and np.isfinite(f[i])
+            for k in range(4):
+                finite = finite and np.isfinite(J[i, k])
+        if not finite:
             break
-        if abs(np.linalg.det(J)) < 1e-300:
+        if abs(_lu_solve(J, f)) < 1e-300:      # f is now the step
             break
-        dy = np.linalg.solve(J, f)
-        y = y - dy
-        if not (np.all(np.isfinite(y)) and np.max(np.abs(y)) < 10.0):
+        inside = True
+        small = True
+        for i in range(4):
+            y[i] -= f[i]
+            inside = inside and np.isfinite(y[i]) and abs(y[i]) < 10.0
+            small = small and abs(f[i]) <= 1e-15 * (1.0 + abs(y[i]))
+        if not inside:
             break
-        if np.all(np.abs(dy) <= 1e-15 * (1.0 + np.abs(y))):
+        if small:
             break
-    return y
 
 
 @njit(cache=True)
-def _continue_rows(y0, P, P1, homotopy_steps, newton_steps, out):
+def _continue_rows(y0, P, P1, homotopy_steps, homotopy_newton, newton_steps, out):
     """Every row of y0 (R, 4) continued from the first-order field (P1 rows) to the second
-    (P rows) in homotopy_steps steps of lam (6 Newton iterations each), then polished;
-    homotopy_steps = 0: Newton on the second-order field only."""
+    (P rows) in homotopy_steps steps of lam (homotopy_newton Newton iterations each), then
+    polished (newton_steps); homotopy_steps = 0: Newton on the second-order field only."""
     for r in range(y0.shape[0]):
-        y = y0[r]
+        y = out[r]
+        for i in range(4):      # element by element: a row assigned whole compiles numba's
+            y[i] = y0[r, i]     # shape-mismatch message (its string formatting, seconds)
         for k in range(1, homotopy_steps):
-            y = _newton_point(y, P[r], P1[r], k / homotopy_steps, 6)
-        out[r] = _newton_point(y, P[r], P1[r], 1.0, newton_steps)
+            _newton_point(y, P[r], P1[r], k / homotopy_steps, homotopy_newton)
+        _newton_point(y, P[r], P1[r], 1.0, newton_steps)
 
 
 #: The scan of the swing's plane (``_scan_seeds``): radii |Z2| (geometric, a2 = 2 |Z2| from
@@ -165,7 +227,7 @@ _EQ1_K = np.ascontiguousarray(np.nonzero(flow2.TERMS[:, 0] == 1)[0])
 _EQ2_K = np.ascontiguousarray(np.nonzero(flow2.TERMS[:, 0] == 2)[0])
 
 
-@njit(cache=True)
+@njit(**_CALLED)
 def _reduced(Z2, c):
     """(Z1, dZ2/dtau) at the swing's Z2 with Z1 from the spring's equation, linear in Z1:
     Z1 M(Z2) + C(Z2) = 0 (NaN where M = 0); ``c`` the complex coefficients of TERMS."""
@@ -268,15 +330,17 @@ def solve(fl: Flow2, seeds=None) -> SteadyStates:
                                         for f in fields(fl1)], -1))
     y = np.empty_like(starts)
     _continue_rows(np.ascontiguousarray(starts), P[rows], P1[rows], HOMOTOPY_STEPS,
-                   NEWTON_STEPS, y)
+                   HOMOTOPY_NEWTON, NEWTON_STEPS, y)
     srows, sy = _scan_seeds(flat, P)
     ys = np.empty_like(sy)
-    _continue_rows(np.ascontiguousarray(sy), P[srows], P1[srows], 0, NEWTON_STEPS, ys)
+    _continue_rows(np.ascontiguousarray(sy), P[srows], P1[srows], 0, HOMOTOPY_NEWTON,
+                   NEWTON_STEPS, ys)
     y, rows = np.concatenate([y, ys]), np.concatenate([rows, srows])
     crow, cy = secondorder.seed_rows(seeds, N, 4)
     if crow.size:
         yc = np.empty_like(cy)
-        _continue_rows(np.ascontiguousarray(cy), P[crow], P1[crow], 0, NEWTON_STEPS, yc)
+        _continue_rows(np.ascontiguousarray(cy), P[crow], P1[crow], 0, HOMOTOPY_NEWTON,
+                       NEWTON_STEPS, yc)
         y, rows = np.concatenate([y, yc]), np.concatenate([rows, crow])
     fl_rows = Flow2(*(getattr(flat, k)[rows] for k in ("w", "px", "c1", "c2", "rx", "f2")))
     res = residual(y, fl_rows)
