@@ -178,10 +178,11 @@ COLD_SETUP = (
     "kernel (no zero-division checks; bitwise the same results, since no reachable "
     "division has a zero divisor) gave no shorter compile (the kernel's compile with a "
     "short run after numba's set-up, 3 rounds, CPU: 5.8-6.1 s, against 4.4-6.9 s with "
-    "numba's default). The 5 s target stays out of reach: the dop853 kernel's own compile "
-    "(4.7 s in the measurement above) is most of the first run, and Fig. 2's `simulate` "
-    "uses every part of it (samples, dense output, extrema), so no part of it can move to "
-    "a kernel of its own for the commands that need it.")
+    "numba's default). Without kernels compiled at install the 5 s target stays out of "
+    "reach: the dop853 kernel's own compile is most of that first run, and Fig. 2's "
+    "`simulate` uses every part of it (samples, dense output, extrema), so no part of it "
+    "can move to a kernel of its own for the commands that need it; hence the build's "
+    "compile.")
 
 COMPILE_LINE = "compiling "
 
