@@ -50,7 +50,7 @@ KINDS = {
     "pendres.models.primary.second": ("the second-order primary model", 5),
     "pendres.models.internal12.flow": ("the 1:2 internal-resonance model", 5),
     "pendres.models.internal12.flow2": ("the second-order 1:2 internal-resonance model", 5),
-    "pendres.models.internal12.steady2": ("the second-order 1:2 internal-resonance model", 5),
+    "pendres.models.internal12.steady2": ("the second-order 1:2 internal-resonance model", 8),
     "pendres.torus.variational": ("the stability of the exact response", 10),
     "pendres.cycles.compiled": ("the periodic-orbit solver", 9),
 }
