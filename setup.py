@@ -62,8 +62,8 @@ def compile_kernels(build_lib: Path, which: str, log=print) -> bool:
         raise SystemExit(f"PENDRES_BUILD_KERNELS={which!r}: {said}")
     if done.returncode != 0:
         tail = (done.stdout + done.stderr).strip().splitlines()[-12:]
-        log("pendres: the kernels were not compiled at build time; they compile on first use:\n  "
-            + "\n  ".join(tail))
+        log("pendres: not every kernel was compiled at build time (those left compile on first "
+            "use):\n  " + "\n  ".join(tail))
         return False
     log(f"pendres: kernels ({which}) compiled for this machine in {time.perf_counter() - t0:.0f} s")
     return True
