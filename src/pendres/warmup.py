@@ -162,10 +162,15 @@ def keys(which: str = "all") -> list:
     return [k for k in every if k in asked]
 
 
+def _chosen(only) -> list:
+    """(key, what, callable) of every group, or of the groups of the keys ``only``."""
+    return [(k, what, fn) for k, what, fn in _all_steps() if only is None or k in only]
+
+
 def steps(only=None) -> list:
     """(what, callable) for every group of kernels (or the groups of the keys ``only``), in
     the order :func:`run` takes them."""
-    return [(what, fn) for k, what, fn in _all_steps() if only is None or k in only]
+    return [(what, fn) for _, what, fn in _chosen(only)]
 
 
 def run(before=None, after=None, only=None, claims=None, errors=None) -> list:
@@ -177,7 +182,7 @@ def run(before=None, after=None, only=None, claims=None, errors=None) -> list:
     created exclusively there. With ``errors`` (a list), a step that fails adds ``(what,
     exception)`` to it and the others still run; without, its exception propagates."""
     rows = []
-    chosen = [(k, what, fn) for k, what, fn in _all_steps() if only is None or k in only]
+    chosen = _chosen(only)
     if claims is not None:      # the longest first
         chosen.sort(key=lambda step: -SECONDS.get(step[0], 5))
     for key, what, fn in chosen:
